@@ -1,0 +1,11 @@
+//! `stlc-runtime`: what generated mission code and planners link against.
+//!
+//! - [`spec`]: the [`Specification`](spec::Specification) trait that generated code and the
+//!   compiler's reference evaluator implement;
+//! - [`mission`]: plain data about a mission (drones, bounds, grid, smoothing);
+//! - [`trajectory`]: minimum-jerk splines, dynamic feasibility rows, and the linear map L from
+//!   waypoints to samples.
+
+pub mod mission;
+pub mod spec;
+pub mod trajectory;

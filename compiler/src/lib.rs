@@ -1,1 +1,10 @@
+//! `stlc`: the compiler for Fly-by-Logic missions.
+//!
+//! Data flows one way: [`syntax`] (lexer, grammar, AST) → [`check`] (names, types, units,
+//! elaboration into an explicit formula over named drones) → [`ir`] and [`passes`] (negation
+//! normal form, horizon, strictification, smoothing bounds) → [`eval`] (the reference
+//! evaluator) and [`codegen`] (Rust source). Every stage reports through [`diag`].
 
+pub mod diag;
+pub mod source;
+pub mod syntax;

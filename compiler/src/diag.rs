@@ -1,0 +1,207 @@
+//! The one diagnostic type of the compiler, and its rendering.
+//!
+//! Every pass reports through [`Diagnostic`]: a severity, a stable `code` (for tools and
+//! tests), a message, primary and secondary labels, notes and help lines. Rendering goes through
+//! codespan-reporting for humans and through serde for `--message-format json`.
+
+use crate::source::{SourceMap, Span};
+use codespan_reporting::diagnostic as cs;
+use codespan_reporting::term;
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, PartialOrd, Ord)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    Error,
+    Warning,
+    Note,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Label {
+    pub span: Span,
+    pub message: String,
+    pub primary: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+#[must_use]
+pub struct Diagnostic {
+    pub severity: Severity,
+    /// A stable kebab-case identifier of the kind of problem, e.g. `unknown-name`.
+    pub code: &'static str,
+    pub message: String,
+    pub labels: Vec<Label>,
+    pub notes: Vec<String>,
+    pub help: Vec<String>,
+}
+
+impl Diagnostic {
+    pub fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic::new(Severity::Error, code, message)
+    }
+    pub fn warning(code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic::new(Severity::Warning, code, message)
+    }
+    fn new(severity: Severity, code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic { severity, code, message: message.into(), labels: vec![], notes: vec![], help: vec![] }
+    }
+    pub fn primary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
+        self.labels.push(Label { span, message: message.into(), primary: true });
+        self
+    }
+    pub fn secondary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
+        self.labels.push(Label { span, message: message.into(), primary: false });
+        self
+    }
+    pub fn note(mut self, note: impl Into<String>) -> Diagnostic {
+        self.notes.push(note.into());
+        self
+    }
+    pub fn help(mut self, help: impl Into<String>) -> Diagnostic {
+        self.help.push(help.into());
+        self
+    }
+    pub fn is_error(&self) -> bool {
+        self.severity == Severity::Error
+    }
+    /// The span of the first primary label, if any.
+    pub fn primary_span(&self) -> Option<Span> {
+        self.labels.iter().find(|l| l.primary).map(|l| l.span)
+    }
+
+    fn to_codespan(&self) -> cs::Diagnostic<usize> {
+        let severity = match self.severity {
+            Severity::Error => cs::Severity::Error,
+            Severity::Warning => cs::Severity::Warning,
+            Severity::Note => cs::Severity::Note,
+        };
+        let labels = self
+            .labels
+            .iter()
+            .map(|l| {
+                let style = if l.primary { cs::LabelStyle::Primary } else { cs::LabelStyle::Secondary };
+                cs::Label::new(style, l.span.file, l.span.range()).with_message(l.message.clone())
+            })
+            .collect();
+        let mut notes = self.notes.iter().map(|n| format!("note: {n}")).collect::<Vec<_>>();
+        notes.extend(self.help.iter().map(|h| format!("help: {h}")));
+        cs::Diagnostic::new(severity).with_code(self.code).with_message(self.message.clone()).with_labels(labels).with_notes(notes)
+    }
+
+    /// Renders the diagnostic as rustc-style text, with or without ANSI colour.
+    pub fn render(&self, sources: &SourceMap, color: bool) -> String {
+        let config = term::Config::default();
+        let diag = self.to_codespan();
+        if color {
+            let mut buf = term::termcolor::Buffer::ansi();
+            if term::emit_to_write_style(&mut buf, &config, sources.files(), &diag).is_ok() {
+                return String::from_utf8_lossy(buf.as_slice()).into_owned();
+            }
+        }
+        term::emit_into_string(&config, sources.files(), &diag).unwrap_or_else(|e| format!("{}: {} (could not render: {e})\n", self.code, self.message))
+    }
+
+    /// The machine-readable form used by `--message-format json`.
+    pub fn to_json(&self, sources: &SourceMap) -> JsonDiagnostic {
+        JsonDiagnostic {
+            severity: self.severity,
+            code: self.code,
+            message: self.message.clone(),
+            spans: self
+                .labels
+                .iter()
+                .map(|l| {
+                    let (line_start, column_start) = sources.line_col(l.span.file, l.span.start as usize);
+                    let (line_end, column_end) = sources.line_col(l.span.file, l.span.end as usize);
+                    JsonSpan {
+                        file: sources.name(l.span.file).to_string(),
+                        byte_start: l.span.start,
+                        byte_end: l.span.end,
+                        line_start,
+                        column_start,
+                        line_end,
+                        column_end,
+                        label: l.message.clone(),
+                        primary: l.primary,
+                    }
+                })
+                .collect(),
+            notes: self.notes.clone(),
+            help: self.help.clone(),
+            rendered: self.render(sources, false),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct JsonDiagnostic {
+    pub severity: Severity,
+    pub code: &'static str,
+    pub message: String,
+    pub spans: Vec<JsonSpan>,
+    pub notes: Vec<String>,
+    pub help: Vec<String>,
+    pub rendered: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct JsonSpan {
+    pub file: String,
+    pub byte_start: u32,
+    pub byte_end: u32,
+    pub line_start: usize,
+    pub column_start: usize,
+    pub line_end: usize,
+    pub column_end: usize,
+    pub label: String,
+    pub primary: bool,
+}
+
+/// The diagnostics of one compilation, in the order they were found.
+#[derive(Clone, Debug, Default)]
+pub struct Diagnostics(pub Vec<Diagnostic>);
+
+impl Diagnostics {
+    pub fn push(&mut self, d: Diagnostic) {
+        self.0.push(d);
+    }
+    pub fn extend(&mut self, ds: impl IntoIterator<Item = Diagnostic>) {
+        self.0.extend(ds);
+    }
+    pub fn has_errors(&self) -> bool {
+        self.0.iter().any(Diagnostic::is_error)
+    }
+    pub fn error_count(&self) -> usize {
+        self.0.iter().filter(|d| d.is_error()).count()
+    }
+    pub fn iter(&self) -> impl Iterator<Item = &Diagnostic> {
+        self.0.iter()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+    /// All diagnostics rendered one after another.
+    pub fn render(&self, sources: &SourceMap, color: bool) -> String {
+        self.0.iter().map(|d| d.render(sources, color)).collect()
+    }
+}
+
+/// "did you mean" candidates: the closest names by edit distance, if close enough.
+pub fn closest_name<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let mut best: Option<(f64, &str)> = None;
+    for c in candidates {
+        if c == name {
+            continue;
+        }
+        let score = strsim::jaro_winkler(name, c);
+        let close = score >= 0.8 || (strsim::levenshtein(name, c) <= 2 && name.len() > 2);
+        if close && best.is_none_or(|(s, _)| score > s) {
+            best = Some((score, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}

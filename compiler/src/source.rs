@@ -1,0 +1,73 @@
+//! Source files and byte spans.
+//!
+//! Every file the compiler reads (the mission, and each `use std::…` module) is registered in a
+//! [`SourceMap`], which implements codespan's `Files` so diagnostics can name file, line and
+//! column. Spans are byte ranges plus the file they belong to.
+
+use codespan_reporting::files::{Files, SimpleFiles};
+
+/// Index of a file in the [`SourceMap`].
+pub type FileId = usize;
+
+/// A byte range `start..end` in one file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
+pub struct Span {
+    pub file: FileId,
+    pub start: u32,
+    pub end: u32,
+}
+
+impl Span {
+    pub fn new(file: FileId, start: usize, end: usize) -> Span {
+        Span { file, start: clamp_u32(start), end: clamp_u32(end) }
+    }
+    /// The smallest span covering both (same file assumed; falls back to `self` otherwise).
+    pub fn to(self, other: Span) -> Span {
+        if self.file != other.file {
+            return self;
+        }
+        Span { file: self.file, start: self.start.min(other.start), end: self.end.max(other.end) }
+    }
+    pub fn range(self) -> std::ops::Range<usize> {
+        self.start as usize..self.end as usize
+    }
+}
+
+fn clamp_u32(x: usize) -> u32 {
+    u32::try_from(x).unwrap_or(u32::MAX)
+}
+
+/// All source files of one compilation.
+#[derive(Default)]
+pub struct SourceMap {
+    files: SimpleFiles<String, String>,
+}
+
+impl SourceMap {
+    pub fn new() -> SourceMap {
+        SourceMap::default()
+    }
+    /// Registers a file under the name diagnostics print for it.
+    pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
+        self.files.add(name.into(), text.into())
+    }
+    pub fn text(&self, id: FileId) -> &str {
+        self.files.get(id).map(|f| f.source().as_str()).unwrap_or("")
+    }
+    pub fn name(&self, id: FileId) -> &str {
+        self.files.get(id).map(|f| f.name().as_str()).unwrap_or("<unknown>")
+    }
+    /// The source text a span covers (empty if the span is out of range).
+    pub fn snippet(&self, span: Span) -> &str {
+        self.text(span.file).get(span.range()).unwrap_or("")
+    }
+    /// 1-based (line, column) of a byte offset.
+    pub fn line_col(&self, file: FileId, byte: usize) -> (usize, usize) {
+        let Ok(line) = self.files.line_index(file, byte) else { return (1, 1) };
+        let col = self.files.column_number(file, line, byte).unwrap_or(1);
+        (line + 1, col)
+    }
+    pub(crate) fn files(&self) -> &SimpleFiles<String, String> {
+        &self.files
+    }
+}

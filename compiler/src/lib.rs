@@ -7,4 +7,5 @@
 
 pub mod diag;
 pub mod source;
+pub mod check;
 pub mod syntax;

@@ -8,4 +8,5 @@
 
 pub mod mission;
 pub mod spec;
+pub mod trace;
 pub mod trajectory;

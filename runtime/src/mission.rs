@@ -92,11 +92,37 @@ impl SmoothingInfo {
     }
 }
 
-/// A region the mission names, reduced to its bounding box (for random starts).
+/// A region of space. Polytope rows are as written (not normalised): `normal · p ≤ offset`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shape {
+    Box(Aabb),
+    Ball { center: [f64; 3], radius: f64 },
+    Polytope { normals: Vec<[f64; 3]>, offsets: Vec<f64> },
+}
+
+impl Shape {
+    /// Closed membership test.
+    pub fn contains(&self, p: [f64; 3]) -> bool {
+        match self {
+            Shape::Box(b) => b.contains(p),
+            Shape::Ball { center, radius } => {
+                let d2: f64 = (0..3).map(|a| (p[a] - center[a]).powi(2)).sum();
+                d2 <= radius * radius
+            }
+            Shape::Polytope { normals, offsets } => normals
+                .iter()
+                .zip(offsets)
+                .all(|(n, b)| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] <= *b),
+        }
+    }
+}
+
+/// A region the mission names (random starts are drawn outside all of them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RegionInfo {
     pub name: String,
-    pub bounds: Aabb,
+    pub shape: Shape,
 }
 
 /// Everything the runtime needs about a mission besides its formula.

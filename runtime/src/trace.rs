@@ -1,0 +1,1 @@
+//! Reading recorded or simulated fleet trajectories (CSV traces).

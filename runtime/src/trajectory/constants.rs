@@ -41,7 +41,10 @@ fn unit_roots(p: &Poly) -> Vec<f64> {
     }
     let rest = &p[lowest..];
     let degree = rest.iter().rposition(|&c| c != 0.0).unwrap_or(0);
-    assert!(degree <= 2, "closed-form roots need a quadratic after factoring out s");
+    assert!(
+        degree <= 2,
+        "closed-form roots need a quadratic after factoring out s"
+    );
     match degree {
         1 => roots.push(-rest[0] / rest[1]),
         2 => {
@@ -70,14 +73,18 @@ fn extremum(p: &Poly, sign: f64) -> (f64, f64) {
     candidates
         .into_iter()
         .map(|s| (sign * eval(p, s), s))
-        .fold((f64::NEG_INFINITY, 0.0), |best, c| if c.0 > best.0 { c } else { best })
+        .fold((f64::NEG_INFINITY, 0.0), |best, c| {
+            if c.0 > best.0 { c } else { best }
+        })
 }
 
-/// The maximum of |p(s)| on [0, 1] and its argmax.
+/// The maximum of |p(s)| on [0, 1], and the argmax of the positive peak: for the
+/// antisymmetric K₂ the two peaks tie up to rounding, and the earlier (positive) one is the
+/// documented argmax.
 fn max_abs(p: &Poly) -> (f64, f64) {
     let hi = extremum(p, 1.0);
     let lo = extremum(p, -1.0);
-    if lo.0 > hi.0 { lo } else { hi }
+    (hi.0.max(lo.0), hi.1)
 }
 
 /// Normalised (Tf = 1) extrema; the per-period constants scale them by powers of 1/Tf.
@@ -114,7 +121,7 @@ pub struct FeasibilityConstants {
     pub k1_argmax: f64,
     /// K₂* = max |K₂| = 10/(√3·Tf²) (1/s²).
     pub k2_star: f64,
-    /// Where |K₂| first peaks, (1/2 − √3/6)·Tf; the opposite peak is at Tf minus this.
+    /// Where K₂ peaks positively, (1/2 − √3/6)·Tf; the negative peak is at Tf minus this.
     pub k2_argmax: f64,
     /// K₃(Tf) = 1.875/Tf (1/s): the end-velocity gain, also max K₃ since K₃ is non-decreasing.
     pub k3_end: f64,

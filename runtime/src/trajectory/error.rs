@@ -24,7 +24,11 @@ pub enum TrajectoryError {
         "sample period {sample_period} s does not divide waypoint period {waypoint_period} s \
          (ratio {ratio})"
     )]
-    SamplePeriodDoesNotDivide { waypoint_period: f64, sample_period: f64, ratio: f64 },
+    SamplePeriodDoesNotDivide {
+        waypoint_period: f64,
+        sample_period: f64,
+        ratio: f64,
+    },
 
     #[error("a plan needs at least one segment (N = 0)")]
     NoSegments,
@@ -33,22 +37,46 @@ pub enum TrajectoryError {
     NoDrones,
 
     #[error("{what}: expected length {expected}, got {found}")]
-    LengthMismatch { what: &'static str, expected: usize, found: usize },
+    LengthMismatch {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
 
     #[error("{what} {index} is out of range 1..={max}")]
-    IndexOutOfRange { what: &'static str, index: usize, max: usize },
+    IndexOutOfRange {
+        what: &'static str,
+        index: usize,
+        max: usize,
+    },
 
     #[error("drone {drone} ({name}): {what} on axis {} must be positive and finite, got {value}",
             axis_name(*axis))]
-    InvalidBound { drone: usize, name: String, axis: usize, what: &'static str, value: f64 },
+    InvalidBound {
+        drone: usize,
+        name: String,
+        axis: usize,
+        what: &'static str,
+        value: f64,
+    },
 
     #[error("drone {drone} ({name}): initial velocity {value} m/s on axis {} exceeds the bound \
              {bound} m/s", axis_name(*axis))]
-    InitialVelocityExceedsBound { drone: usize, name: String, axis: usize, value: f64, bound: f64 },
+    InitialVelocityExceedsBound {
+        drone: usize,
+        name: String,
+        axis: usize,
+        value: f64,
+        bound: f64,
+    },
 
     #[error("drone {drone}: stop-and-go motion starts at rest, but the initial velocity on axis \
              {} is {value} m/s", axis_name(*axis))]
-    NonZeroInitialVelocity { drone: usize, axis: usize, value: f64 },
+    NonZeroInitialVelocity {
+        drone: usize,
+        axis: usize,
+        value: f64,
+    },
 
     #[error("drone {drone}: the initial state is not finite")]
     NonFiniteInitialState { drone: usize },

@@ -1,0 +1,529 @@
+//! Dynamic feasibility (Theorems 4.1 and 4.2, trajectories.md §5–§6) and the other linear
+//! conditions on waypoints, as sparse rows `lower ≤ a·x ≤ upper` over the decision vector.
+//!
+//! The initial state is data, so rows of the first segment carry it in their bounds: a row
+//! `a·x + c ∈ [l, u]` is stored as `a·x ∈ [l − c, u − c]`. Rebuild the rows when the initial
+//! state changes.
+
+use super::constants::FeasibilityConstants;
+use super::error::{TrajectoryError, axis_name};
+use super::layout::{Layout, expect_len};
+use super::spline::InitialState;
+use crate::mission::{Aabb, DroneInfo, MissionInfo, Motion};
+
+/// What a row constrains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum RowKind {
+    /// Free velocity (V): the segment's end velocity (1.875/Tf)(p_k − p_{k−1}) − 0.875·v_{k−1}
+    /// within ±v̄. Written on the spline's own end velocity rather than on the variable v_k, so
+    /// it bounds the curve actually flown even where the consistency rows hold only
+    /// approximately (an SQP iterate).
+    Velocity,
+    /// Free velocity (A): Δ_k = p_k − p_{k−1} − Tf·v_{k−1} within ±ā/K₄(t').
+    Acceleration,
+    /// Stop-and-go: |p_k − p_{k−1}| ≤ σ = min(v̄/K₁*, ā/K₂*), Theorem 4.1's two rows in one.
+    StepBound,
+    /// Waypoint p_k inside the world box (waypoints only, not samples).
+    World,
+    /// Free velocity: the end velocity of the last segment is zero.
+    TerminalVelocity,
+    /// Free velocity (E): v_k equals the previous segment's end velocity.
+    Consistency,
+    /// A waypoint position or velocity fixed by [`LinearConstraints::pin`].
+    Pinned,
+}
+
+/// Which quantity a row is about, for messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct RowInfo {
+    pub kind: RowKind,
+    pub drone: usize,
+    /// Segment (or, for World and Pinned, waypoint) k, 1 … N.
+    pub k: usize,
+    pub axis: usize,
+}
+
+impl std::fmt::Display for RowInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let what = match self.kind {
+            RowKind::Velocity => "velocity bound of segment",
+            RowKind::Acceleration => "acceleration bound of segment",
+            RowKind::StepBound => "step bound of segment",
+            RowKind::World => "world box at waypoint",
+            RowKind::TerminalVelocity => "terminal velocity at waypoint",
+            RowKind::Consistency => "velocity consistency of segment",
+            RowKind::Pinned => "pinned value of waypoint",
+        };
+        write!(
+            f,
+            "drone {}: {what} {}, axis {}",
+            self.drone,
+            self.k,
+            axis_name(self.axis)
+        )
+    }
+}
+
+/// One row, borrowed.
+#[derive(Clone, Copy, Debug)]
+pub struct Row<'a> {
+    pub cols: &'a [usize],
+    pub vals: &'a [f64],
+    pub lower: f64,
+    pub upper: f64,
+    pub info: RowInfo,
+}
+
+impl Row<'_> {
+    /// a·x.
+    pub fn dot(&self, x: &[f64]) -> f64 {
+        self.cols
+            .iter()
+            .zip(self.vals)
+            .map(|(&c, &v)| v * x[c])
+            .sum()
+    }
+    pub fn is_equality(&self) -> bool {
+        self.lower == self.upper
+    }
+}
+
+/// A violated row: `value` = a·x lies `amount` outside [lower, upper].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Violation {
+    pub row: usize,
+    pub info: RowInfo,
+    pub value: f64,
+    pub lower: f64,
+    pub upper: f64,
+    pub amount: f64,
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} violated by {:.3e} ({} not in [{}, {}])",
+            self.info, self.amount, self.value, self.lower, self.upper
+        )
+    }
+}
+
+/// What besides dynamics the rows include.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FeasibilityOptions {
+    /// Keep waypoints p_1 … p_N inside this box.
+    pub world: Option<Aabb>,
+    /// Free velocity: end the plan at rest (v_N = 0). Stop-and-go always does, so no rows.
+    pub terminal_velocity_zero: bool,
+}
+
+/// Sparse rows `lower ≤ A·x ≤ upper` in compressed-row form, one [`RowInfo`] per row.
+/// Equalities have `lower == upper`; one-sided rows use ±∞.
+#[derive(Clone, Debug)]
+pub struct LinearConstraints {
+    layout: Layout,
+    row_start: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    info: Vec<RowInfo>,
+}
+
+/// A row under construction: entries on variables plus a constant from the data.
+#[derive(Default)]
+struct Terms {
+    entries: Vec<(usize, f64)>,
+    constant: f64,
+}
+
+impl Terms {
+    fn var(&mut self, col: usize, v: f64) -> &mut Self {
+        self.entries.push((col, v));
+        self
+    }
+    /// `v·value`, where `value` is a variable from `var` or, for waypoint 0, data.
+    fn term(&mut self, q: Quantity, v: f64) -> &mut Self {
+        match q {
+            Quantity::Var(c) => self.entries.push((c, v)),
+            Quantity::Data(d) => self.constant += v * d,
+        }
+        self
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Quantity {
+    Var(usize),
+    Data(f64),
+}
+
+impl LinearConstraints {
+    /// No rows yet.
+    pub fn empty(layout: Layout) -> Self {
+        Self {
+            layout,
+            row_start: vec![0],
+            cols: Vec::new(),
+            vals: Vec::new(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+            info: Vec::new(),
+        }
+    }
+
+    /// The feasibility rows of every drone, plus the world box and terminal velocity if asked.
+    pub fn feasibility(
+        layout: &Layout,
+        drones: &[DroneInfo],
+        init: &[InitialState],
+        options: &FeasibilityOptions,
+    ) -> Result<Self, TrajectoryError> {
+        expect_len("drones", layout.drones(), drones.len())?;
+        layout.check_init(init)?;
+        validate_drones(layout.motion(), drones, init)?;
+        if let Some(w) = &options.world {
+            for axis in 0..3 {
+                let (lo, hi) = (w.lo[axis], w.hi[axis]);
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                    return Err(TrajectoryError::InvalidWorld { axis, lo, hi });
+                }
+            }
+        }
+        let c = FeasibilityConstants::new(layout.waypoint_period());
+        let tf = layout.waypoint_period();
+        let free = layout.motion() == Motion::FreeVelocity;
+        let n = layout.segments();
+        let mut out = Self::empty(*layout);
+        for (d, drone) in drones.iter().enumerate() {
+            let p = |k: usize, a: usize| {
+                if k == 0 {
+                    Quantity::Data(init[d].pos[a])
+                } else {
+                    Quantity::Var(layout.pos(d, k, a))
+                }
+            };
+            let v = |k: usize, a: usize| {
+                if k == 0 {
+                    Quantity::Data(if free { init[d].vel[a] } else { 0.0 })
+                } else {
+                    layout
+                        .vel(d, k, a)
+                        .map_or(Quantity::Data(0.0), Quantity::Var)
+                }
+            };
+            // The spline's end velocity on segment k, as terms.
+            let end_velocity = |t: &mut Terms, k: usize, a: usize| {
+                t.term(p(k, a), c.k3_end)
+                    .term(p(k - 1, a), -c.k3_end)
+                    .term(v(k - 1, a), c.v0_end_gain);
+            };
+            for k in 1..=n {
+                for a in 0..3 {
+                    let info = |kind| RowInfo {
+                        kind,
+                        drone: d,
+                        k,
+                        axis: a,
+                    };
+                    let (vmax, amax) = (drone.vmax[a], drone.amax[a]);
+                    if free {
+                        let mut t = Terms::default();
+                        end_velocity(&mut t, k, a);
+                        out.push_terms(info(RowKind::Velocity), &t, -vmax, vmax);
+
+                        let mut t = Terms::default();
+                        t.term(p(k, a), 1.0)
+                            .term(p(k - 1, a), -1.0)
+                            .term(v(k - 1, a), -tf);
+                        let dev = c.free_velocity_deviation(amax);
+                        out.push_terms(info(RowKind::Acceleration), &t, -dev, dev);
+
+                        // v_k minus the end velocity of segment k.
+                        let mut t = Terms::default();
+                        t.term(v(k, a), 1.0)
+                            .term(p(k, a), -c.k3_end)
+                            .term(p(k - 1, a), c.k3_end)
+                            .term(v(k - 1, a), -c.v0_end_gain);
+                        out.push_terms(info(RowKind::Consistency), &t, 0.0, 0.0);
+
+                        if k == n && options.terminal_velocity_zero {
+                            let mut t = Terms::default();
+                            end_velocity(&mut t, k, a);
+                            out.push_terms(info(RowKind::TerminalVelocity), &t, 0.0, 0.0);
+                        }
+                    } else {
+                        let mut t = Terms::default();
+                        t.term(p(k, a), 1.0).term(p(k - 1, a), -1.0);
+                        let sigma = c.stop_and_go_step(vmax, amax);
+                        out.push_terms(info(RowKind::StepBound), &t, -sigma, sigma);
+                    }
+                    if let Some(w) = &options.world {
+                        let mut t = Terms::default();
+                        t.var(layout.pos(d, k, a), 1.0);
+                        out.push_terms(info(RowKind::World), &t, w.lo[a], w.hi[a]);
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// [`feasibility`](Self::feasibility) with the mission's drones, world box and terminal
+    /// velocity setting.
+    pub fn from_mission(
+        info: &MissionInfo,
+        init: &[InitialState],
+    ) -> Result<Self, TrajectoryError> {
+        let layout = Layout::from_mission(info)?;
+        let options = FeasibilityOptions {
+            world: Some(info.world),
+            terminal_velocity_zero: info.terminal_velocity_zero,
+        };
+        Self::feasibility(&layout, &info.drones, init, &options)
+    }
+
+    fn push_terms(&mut self, info: RowInfo, t: &Terms, lower: f64, upper: f64) {
+        let (cols, vals): (Vec<usize>, Vec<f64>) = t.entries.iter().copied().unzip();
+        self.push_unchecked(info, &cols, &vals, lower - t.constant, upper - t.constant);
+    }
+
+    fn push_unchecked(
+        &mut self,
+        info: RowInfo,
+        cols: &[usize],
+        vals: &[f64],
+        lower: f64,
+        upper: f64,
+    ) {
+        self.cols.extend_from_slice(cols);
+        self.vals.extend_from_slice(vals);
+        self.row_start.push(self.cols.len());
+        self.lower.push(lower);
+        self.upper.push(upper);
+        self.info.push(info);
+    }
+
+    /// Adds the row `lower ≤ Σ vals[i]·x[cols[i]] ≤ upper`.
+    pub fn push(
+        &mut self,
+        info: RowInfo,
+        cols: &[usize],
+        vals: &[f64],
+        lower: f64,
+        upper: f64,
+    ) -> Result<(), TrajectoryError> {
+        expect_len("row values", cols.len(), vals.len())?;
+        if let Some(&c) = cols.iter().find(|&&c| c >= self.layout.len()) {
+            return Err(TrajectoryError::IndexOutOfRange {
+                what: "column",
+                index: c,
+                max: self.layout.len() - 1,
+            });
+        }
+        self.push_unchecked(info, cols, vals, lower, upper);
+        Ok(())
+    }
+
+    /// Fixes waypoint k of `drone` to `pos` (and, free velocity only, its velocity to `vel`)
+    /// by equality rows: the vector keeps its size across replans, so warm starts carry over.
+    pub fn pin(
+        &mut self,
+        drone: usize,
+        k: usize,
+        pos: [f64; 3],
+        vel: Option<[f64; 3]>,
+    ) -> Result<(), TrajectoryError> {
+        let l = self.layout;
+        if drone >= l.drones() {
+            return Err(TrajectoryError::IndexOutOfRange {
+                what: "drone",
+                index: drone,
+                max: l.drones() - 1,
+            });
+        }
+        if !(1..=l.segments()).contains(&k) {
+            return Err(TrajectoryError::IndexOutOfRange {
+                what: "waypoint",
+                index: k,
+                max: l.segments(),
+            });
+        }
+        if vel.is_some() && l.motion() == Motion::StopAndGo {
+            return Err(TrajectoryError::NoVelocityVariables);
+        }
+        if !pos
+            .iter()
+            .chain(vel.iter().flatten())
+            .all(|v| v.is_finite())
+        {
+            return Err(TrajectoryError::NonFinitePin { drone, k });
+        }
+        for a in 0..3 {
+            let info = RowInfo {
+                kind: RowKind::Pinned,
+                drone,
+                k,
+                axis: a,
+            };
+            self.push_unchecked(info, &[l.pos(drone, k, a)], &[1.0], pos[a], pos[a]);
+        }
+        if let Some(vel) = vel {
+            for a in 0..3 {
+                let info = RowInfo {
+                    kind: RowKind::Pinned,
+                    drone,
+                    k,
+                    axis: a,
+                };
+                let col = l
+                    .vel(drone, k, a)
+                    .expect("free velocity has velocity variables");
+                self.push_unchecked(info, &[col], &[1.0], vel[a], vel[a]);
+            }
+        }
+        Ok(())
+    }
+
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.info.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.info.is_empty()
+    }
+    /// Number of columns: the decision vector's length.
+    pub fn ncols(&self) -> usize {
+        self.layout.len()
+    }
+    /// Row `i`.
+    ///
+    /// # Panics
+    /// If `i >= len()`, like slice indexing.
+    pub fn row(&self, i: usize) -> Row<'_> {
+        let (s, e) = (self.row_start[i], self.row_start[i + 1]);
+        Row {
+            cols: &self.cols[s..e],
+            vals: &self.vals[s..e],
+            lower: self.lower[i],
+            upper: self.upper[i],
+            info: self.info[i],
+        }
+    }
+    pub fn rows(&self) -> impl Iterator<Item = Row<'_>> {
+        (0..self.len()).map(|i| self.row(i))
+    }
+    /// (row, column, value) of every stored entry, row by row.
+    pub fn triplets(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+        (0..self.len()).flat_map(move |i| {
+            let (s, e) = (self.row_start[i], self.row_start[i + 1]);
+            (s..e).map(move |n| (i, self.cols[n], self.vals[n]))
+        })
+    }
+    /// Compressed-row offsets: row i's entries are `row_start[i]..row_start[i + 1]`.
+    pub fn row_start(&self) -> &[usize] {
+        &self.row_start
+    }
+    pub fn cols(&self) -> &[usize] {
+        &self.cols
+    }
+    pub fn vals(&self) -> &[f64] {
+        &self.vals
+    }
+    pub fn lower(&self) -> &[f64] {
+        &self.lower
+    }
+    pub fn upper(&self) -> &[f64] {
+        &self.upper
+    }
+    pub fn infos(&self) -> &[RowInfo] {
+        &self.info
+    }
+
+    /// A·x.
+    pub fn eval(&self, x: &[f64]) -> Result<Vec<f64>, TrajectoryError> {
+        self.layout.check_x(x.len())?;
+        Ok(self.rows().map(|r| r.dot(x)).collect())
+    }
+
+    /// The rows that `x` violates by more than `tol` (absolute), in row order.
+    pub fn check(&self, x: &[f64], tol: f64) -> Result<Vec<Violation>, TrajectoryError> {
+        if !(tol >= 0.0) {
+            return Err(TrajectoryError::InvalidTolerance(tol));
+        }
+        self.layout.check_x(x.len())?;
+        Ok(self
+            .rows()
+            .enumerate()
+            .filter_map(|(i, r)| {
+                let value = r.dot(x);
+                let amount = if value < r.lower {
+                    r.lower - value
+                } else if value > r.upper {
+                    value - r.upper
+                } else if value.is_nan() {
+                    f64::INFINITY
+                } else {
+                    0.0
+                };
+                (amount > tol).then_some(Violation {
+                    row: i,
+                    info: r.info,
+                    value,
+                    lower: r.lower,
+                    upper: r.upper,
+                    amount,
+                })
+            })
+            .collect())
+    }
+}
+
+/// Bounds positive and finite; the start within the velocity bound (Theorem 4.2 needs it) or,
+/// for stop-and-go, at rest.
+fn validate_drones(
+    motion: Motion,
+    drones: &[DroneInfo],
+    init: &[InitialState],
+) -> Result<(), TrajectoryError> {
+    for (d, (drone, s)) in drones.iter().zip(init).enumerate() {
+        for axis in 0..3 {
+            for (what, value) in [("vmax", drone.vmax[axis]), ("amax", drone.amax[axis])] {
+                if !(value.is_finite() && value > 0.0) {
+                    return Err(TrajectoryError::InvalidBound {
+                        drone: d,
+                        name: drone.name.clone(),
+                        axis,
+                        what,
+                        value,
+                    });
+                }
+            }
+            let v = s.vel[axis];
+            match motion {
+                Motion::StopAndGo if v != 0.0 => {
+                    return Err(TrajectoryError::NonZeroInitialVelocity {
+                        drone: d,
+                        axis,
+                        value: v,
+                    });
+                }
+                Motion::FreeVelocity if v.abs() > drone.vmax[axis] => {
+                    return Err(TrajectoryError::InitialVelocityExceedsBound {
+                        drone: d,
+                        name: drone.name.clone(),
+                        axis,
+                        value: v,
+                        bound: drone.vmax[axis],
+                    });
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(())
+}

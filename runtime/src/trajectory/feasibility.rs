@@ -360,27 +360,27 @@ impl LinearConstraints {
         {
             return Err(TrajectoryError::NonFinitePin { drone, k });
         }
-        for a in 0..3 {
+        for (axis, &p) in pos.iter().enumerate() {
             let info = RowInfo {
                 kind: RowKind::Pinned,
                 drone,
                 k,
-                axis: a,
+                axis,
             };
-            self.push_unchecked(info, &[l.pos(drone, k, a)], &[1.0], pos[a], pos[a]);
+            self.push_unchecked(info, &[l.pos(drone, k, axis)], &[1.0], p, p);
         }
         if let Some(vel) = vel {
-            for a in 0..3 {
+            for (axis, &v) in vel.iter().enumerate() {
                 let info = RowInfo {
                     kind: RowKind::Pinned,
                     drone,
                     k,
-                    axis: a,
+                    axis,
                 };
                 let col = l
-                    .vel(drone, k, a)
+                    .vel(drone, k, axis)
                     .expect("free velocity has velocity variables");
-                self.push_unchecked(info, &[col], &[1.0], vel[a], vel[a]);
+                self.push_unchecked(info, &[col], &[1.0], v, v);
             }
         }
         Ok(())
@@ -452,7 +452,7 @@ impl LinearConstraints {
 
     /// The rows that `x` violates by more than `tol` (absolute), in row order.
     pub fn check(&self, x: &[f64], tol: f64) -> Result<Vec<Violation>, TrajectoryError> {
-        if !(tol >= 0.0) {
+        if tol.is_nan() || tol < 0.0 {
             return Err(TrajectoryError::InvalidTolerance(tol));
         }
         self.layout.check_x(x.len())?;

@@ -31,10 +31,7 @@ fn bench(c: &mut Criterion) {
         let name = motion.as_str();
 
         c.bench_function(&format!("{name}/L pos"), |b| {
-            b.iter(|| {
-                map.apply(black_box(&x), black_box(&init), &mut q, None, None)
-                    .unwrap()
-            })
+            b.iter(|| map.apply(black_box(&x), black_box(&init), &mut q, None, None).unwrap())
         });
         c.bench_function(&format!("{name}/L pos+vel"), |b| {
             b.iter(|| {
@@ -43,10 +40,7 @@ fn bench(c: &mut Criterion) {
             })
         });
         c.bench_function(&format!("{name}/LT pos"), |b| {
-            b.iter(|| {
-                map.apply_transpose(black_box(&g), None, None, &mut gx)
-                    .unwrap()
-            })
+            b.iter(|| map.apply_transpose(black_box(&g), None, None, &mut gx).unwrap())
         });
         c.bench_function(&format!("{name}/LT pos+vel"), |b| {
             b.iter(|| {

@@ -4,8 +4,8 @@
 use proptest::prelude::*;
 use stlc_runtime::mission::{Aabb, DroneInfo, Motion};
 use stlc_runtime::trajectory::{
-    FeasibilityConstants, FeasibilityOptions, InitialState, Layout, LinearConstraints, Piece,
-    RowKind, SplineMap, Trajectory, TrajectoryError,
+    FeasibilityConstants, FeasibilityOptions, InitialState, Layout, LinearConstraints, Piece, RowKind, SplineMap,
+    Trajectory, TrajectoryError,
 };
 
 const MOTIONS: [Motion; 2] = [Motion::StopAndGo, Motion::FreeVelocity];
@@ -41,13 +41,7 @@ fn drone(vmax: [f64; 3], amax: [f64; 3]) -> DroneInfo {
 
 /// The feasible interval of the step p_k − p_{k−1} on one axis, given v_{k−1}: the rows of
 /// trajectories.md §5/§6 solved for the step.
-fn step_interval(
-    motion: Motion,
-    c: &FeasibilityConstants,
-    vmax: f64,
-    amax: f64,
-    v_prev: f64,
-) -> (f64, f64) {
+fn step_interval(motion: Motion, c: &FeasibilityConstants, vmax: f64, amax: f64, v_prev: f64) -> (f64, f64) {
     match motion {
         Motion::StopAndGo => {
             let s = c.stop_and_go_step(vmax, amax);
@@ -84,13 +78,7 @@ impl Scenario {
             let vmax = [0; 3].map(|_| rng.range(0.5, 3.0));
             let amax = [0; 3].map(|_| rng.range(0.5, 6.0));
             let pos = [0; 3].map(|_| rng.range(-2.0, 2.0));
-            let vel = std::array::from_fn(|a| {
-                if free {
-                    vmax[a] * rng.range(-1.0, 1.0)
-                } else {
-                    0.0
-                }
-            });
+            let vel = std::array::from_fn(|a| if free { vmax[a] * rng.range(-1.0, 1.0) } else { 0.0 });
             let s0 = InitialState { pos, vel };
             let (mut p, mut v) = (s0.pos, s0.vel);
             for k in 1..=layout.segments() {
@@ -153,22 +141,13 @@ impl Scenario {
     }
 
     fn trajectories(&self) -> Vec<Trajectory> {
-        SplineMap::new(self.layout)
-            .trajectories(&self.x, &self.init)
-            .unwrap()
+        SplineMap::new(self.layout).trajectories(&self.x, &self.init).unwrap()
     }
 }
 
 /// Max over [t0, t1] of |v|/v̄ and |a|/ā per axis (the worst axis), sampling every `step` and
 /// at the extra local times `extra` (offsets from t0).
-fn peak_ratios(
-    traj: &Trajectory,
-    d: &DroneInfo,
-    t0: f64,
-    t1: f64,
-    step: f64,
-    extra: &[f64],
-) -> (f64, f64) {
+fn peak_ratios(traj: &Trajectory, d: &DroneInfo, t0: f64, t1: f64, step: f64, extra: &[f64]) -> (f64, f64) {
     let n = ((t1 - t0) / step).floor() as usize;
     let times = (0..=n)
         .map(|i| t0 + i as f64 * step)
@@ -199,11 +178,7 @@ fn fixed_end_cost(p0: f64, v0: f64, pf: f64, vf: f64, t: f64) -> f64 {
     // c₃T³ + c₄T⁴ + c₅T⁵ = D, 3c₃T² + 4c₄T³ + 5c₅T⁴ = V, 6c₃T + 12c₄T² + 20c₅T³ = 0, in the
     // scaled unknowns e_i = c_i·T^i.
     let (dd, vv) = (pf - p0 - v0 * t, (vf - v0) * t);
-    let mut m = [
-        [1.0, 1.0, 1.0, dd],
-        [3.0, 4.0, 5.0, vv],
-        [6.0, 12.0, 20.0, 0.0],
-    ];
+    let mut m = [[1.0, 1.0, 1.0, dd], [3.0, 4.0, 5.0, vv], [6.0, 12.0, 20.0, 0.0]];
     for i in 0..3 {
         for r in i + 1..3 {
             let (pivot, f) = (m[i], m[r][i] / m[i][i]);
@@ -327,32 +302,21 @@ fn derived_constants_match_a_dense_grid_maximum() {
     for tf in [0.5, 1.0, 1.7, 3.0] {
         let c = FeasibilityConstants::new(tf);
         // The paper's t-forms (K₂ corrected), independent of the module's basis polynomials.
-        let k1 = |t: f64| {
-            30.0 * t.powi(4) / tf.powi(5) - 60.0 * t.powi(3) / tf.powi(4)
-                + 30.0 * t * t / tf.powi(3)
-        };
-        let k2 = |t: f64| {
-            120.0 * t.powi(3) / tf.powi(5) - 180.0 * t * t / tf.powi(4) + 60.0 * t / tf.powi(3)
-        };
+        let k1 = |t: f64| 30.0 * t.powi(4) / tf.powi(5) - 60.0 * t.powi(3) / tf.powi(4) + 30.0 * t * t / tf.powi(3);
+        let k2 = |t: f64| 120.0 * t.powi(3) / tf.powi(5) - 180.0 * t * t / tf.powi(4) + 60.0 * t / tf.powi(3);
         let k3 = |t: f64| {
             90.0 * t.powi(4) / (48.0 * tf.powi(5)) - 90.0 * t.powi(3) / (12.0 * tf.powi(4))
                 + 30.0 * t * t / (4.0 * tf.powi(3))
         };
         let k4 = |t: f64| {
-            90.0 * t.powi(3) / (12.0 * tf.powi(5)) - 90.0 * t * t / (4.0 * tf.powi(4))
-                + 30.0 * t / (2.0 * tf.powi(3))
+            90.0 * t.powi(3) / (12.0 * tf.powi(5)) - 90.0 * t * t / (4.0 * tf.powi(4)) + 30.0 * t / (2.0 * tf.powi(3))
         };
         let n = 100_000;
         let grid = |f: &dyn Fn(f64) -> f64| {
             (0..=n)
                 .map(|i| tf * i as f64 / n as f64)
                 .map(|t| (f(t), t))
-                .fold(
-                    (f64::NEG_INFINITY, 0.0),
-                    |b, v| {
-                        if v.0 > b.0 { v } else { b }
-                    },
-                )
+                .fold((f64::NEG_INFINITY, 0.0), |b, v| if v.0 > b.0 { v } else { b })
         };
         let g1 = grid(&|t| k1(t).abs());
         let g2 = grid(&|t| k2(t).abs());
@@ -505,19 +469,12 @@ fn world_terminal_consistency_and_pinned_rows_are_checked() {
     // The random plan does not end at rest: every terminal row of a moving axis is reported.
     let reported = kinds(&sc.x);
     assert!(!reported.is_empty());
-    assert!(
-        reported
-            .iter()
-            .all(|r| r.0 == RowKind::TerminalVelocity && r.2 == 3)
-    );
+    assert!(reported.iter().all(|r| r.0 == RowKind::TerminalVelocity && r.2 == 3));
 
     // A waypoint outside the world box.
     let mut x = sc.x.clone();
     x[layout.pos(1, 2, 0)] = hull.hi[0] + 0.01;
-    let worlds: Vec<_> = kinds(&x)
-        .into_iter()
-        .filter(|r| r.0 == RowKind::World)
-        .collect();
+    let worlds: Vec<_> = kinds(&x).into_iter().filter(|r| r.0 == RowKind::World).collect();
     assert_eq!(worlds, vec![(RowKind::World, 1, 2, 0)]);
 
     // A velocity variable inconsistent with the spline.
@@ -534,10 +491,10 @@ fn world_terminal_consistency_and_pinned_rows_are_checked() {
     let mut x = sc.x.clone();
     x[layout.vel(1, 1, 2).unwrap()] += 1e-6;
     let v = pinned.check(&x, 1e-9).unwrap();
-    assert!(v.iter().any(|v| v.info.kind == RowKind::Pinned
-        && v.info.drone == 1
-        && v.info.k == 1
-        && v.info.axis == 2));
+    assert!(
+        v.iter()
+            .any(|v| v.info.kind == RowKind::Pinned && v.info.drone == 1 && v.info.k == 1 && v.info.axis == 2)
+    );
     assert!(
         pinned
             .rows()
@@ -555,8 +512,7 @@ fn rows_carry_the_initial_state_in_their_bounds() {
         pos: [1.0, 2.0, 3.0],
         vel: [0.5, -0.5, 0.0],
     }];
-    let rows = LinearConstraints::feasibility(&layout, &[d], &init, &FeasibilityOptions::default())
-        .unwrap();
+    let rows = LinearConstraints::feasibility(&layout, &[d], &init, &FeasibilityOptions::default()).unwrap();
     let c = FeasibilityConstants::new(2.0);
     let vel_x = rows
         .rows()
@@ -565,18 +521,12 @@ fn rows_carry_the_initial_state_in_their_bounds() {
     // g·p₁ + (−g·p₀ − 0.875·v₀) ∈ [−1, 1].
     assert_eq!(vel_x.cols, &[layout.pos(0, 1, 0)]);
     let shift = -c.k3_end * 1.0 + c.v0_end_gain * 0.5;
-    assert!(
-        (vel_x.lower - (-1.0 - shift)).abs() < 1e-15 && (vel_x.upper - (1.0 - shift)).abs() < 1e-15
-    );
+    assert!((vel_x.lower - (-1.0 - shift)).abs() < 1e-15 && (vel_x.upper - (1.0 - shift)).abs() < 1e-15);
     // V, A and E per axis.
     assert_eq!(rows.len(), 9);
     let triplets: Vec<_> = rows.triplets().collect();
     assert_eq!(triplets.len(), rows.vals().len());
-    assert!(
-        triplets
-            .iter()
-            .all(|&(r, col, _)| r < rows.len() && col < layout.len())
-    );
+    assert!(triplets.iter().all(|&(r, col, _)| r < rows.len() && col < layout.len()));
     assert_eq!(rows.row_start().len(), rows.len() + 1);
 }
 
@@ -707,8 +657,7 @@ fn stop_and_go_ignores_the_initial_velocity_in_the_map_but_the_rows_reject_it() 
         vel: [0.3, 0.0, 0.0],
     }];
     map.apply(&x, &moving, &mut q1, None, None).unwrap();
-    map.apply(&x, &[InitialState::default()], &mut q2, None, None)
-        .unwrap();
+    map.apply(&x, &[InitialState::default()], &mut q2, None, None).unwrap();
     assert_eq!(q1, q2);
     let err = LinearConstraints::feasibility(
         &layout,
@@ -718,11 +667,7 @@ fn stop_and_go_ignores_the_initial_velocity_in_the_map_but_the_rows_reject_it() 
     );
     assert!(matches!(
         err,
-        Err(TrajectoryError::NonZeroInitialVelocity {
-            drone: 0,
-            axis: 0,
-            ..
-        })
+        Err(TrajectoryError::NonZeroInitialVelocity { drone: 0, axis: 0, .. })
     ));
 }
 
@@ -733,10 +678,7 @@ fn stop_and_go_ignores_the_initial_velocity_in_the_map_but_the_rows_reject_it() 
 fn bad_layouts_are_errors() {
     use TrajectoryError::*;
     let fv = Motion::FreeVelocity;
-    assert!(matches!(
-        Layout::new(1, 1, fv, 0.0, 0.1),
-        Err(NonPositivePeriod { .. })
-    ));
+    assert!(matches!(Layout::new(1, 1, fv, 0.0, 0.1), Err(NonPositivePeriod { .. })));
     assert!(matches!(
         Layout::new(1, 1, fv, -1.0, 0.1),
         Err(NonPositivePeriod { .. })
@@ -745,10 +687,7 @@ fn bad_layouts_are_errors() {
         Layout::new(1, 1, fv, f64::NAN, 0.1),
         Err(NonPositivePeriod { .. })
     ));
-    assert!(matches!(
-        Layout::new(1, 1, fv, 1.0, 0.0),
-        Err(NonPositivePeriod { .. })
-    ));
+    assert!(matches!(Layout::new(1, 1, fv, 1.0, 0.0), Err(NonPositivePeriod { .. })));
     assert!(matches!(
         Layout::new(1, 1, fv, 1.0, f64::INFINITY),
         Err(NonPositivePeriod { .. })
@@ -774,12 +713,7 @@ fn bad_layouts_are_errors() {
     // Within the relative 1e-9 a period counts as dividing.
     let l = Layout::new(1, 1, fv, 1.0, 0.05 * (1.0 + 1e-12)).unwrap();
     assert_eq!(l.samples_per_segment(), 20);
-    assert_eq!(
-        Layout::new(1, 1, fv, 0.3, 0.1)
-            .unwrap()
-            .samples_per_segment(),
-        3
-    );
+    assert_eq!(Layout::new(1, 1, fv, 0.3, 0.1).unwrap().samples_per_segment(), 3);
 }
 
 #[test]
@@ -836,22 +770,13 @@ fn bad_vectors_are_errors() {
         map.apply_transpose(&q, None, None, &mut g[1..]),
         Err(LengthMismatch { .. })
     ));
-    assert!(matches!(
-        map.trajectories(&x[1..], &init),
-        Err(LengthMismatch { .. })
-    ));
-    assert!(matches!(
-        map.waypoints(&x, &init, 2),
-        Err(IndexOutOfRange { .. })
-    ));
+    assert!(matches!(map.trajectories(&x[1..], &init), Err(LengthMismatch { .. })));
+    assert!(matches!(map.waypoints(&x, &init, 2), Err(IndexOutOfRange { .. })));
 
     let drones = vec![drone([1.0; 3], [1.0; 3]); 2];
     let opts = FeasibilityOptions::default();
     let rows = LinearConstraints::feasibility(&layout, &drones, &init, &opts).unwrap();
-    assert!(matches!(
-        rows.check(&x[1..], 1e-9),
-        Err(LengthMismatch { .. })
-    ));
+    assert!(matches!(rows.check(&x[1..], 1e-9), Err(LengthMismatch { .. })));
     assert!(matches!(rows.check(&x, -1.0), Err(InvalidTolerance(_))));
     assert!(matches!(rows.check(&x, f64::NAN), Err(InvalidTolerance(_))));
     assert!(matches!(rows.eval(&x[1..]), Err(LengthMismatch { .. })));
@@ -884,11 +809,7 @@ fn bad_feasibility_data_is_named() {
         },
     ];
     match LinearConstraints::feasibility(&layout, &drones, &fast, &opts) {
-        Err(
-            e @ InitialVelocityExceedsBound {
-                drone: 1, axis: 2, ..
-            },
-        ) => {
+        Err(e @ InitialVelocityExceedsBound { drone: 1, axis: 2, .. }) => {
             let msg = e.to_string();
             assert!(msg.contains("drones[1]") && msg.contains("axis z"), "{msg}");
         }
@@ -947,17 +868,11 @@ fn bad_feasibility_data_is_named() {
     ));
     assert!(matches!(
         rows.pin(0, 0, [0.0; 3], None),
-        Err(IndexOutOfRange {
-            what: "waypoint",
-            ..
-        })
+        Err(IndexOutOfRange { what: "waypoint", .. })
     ));
     assert!(matches!(
         rows.pin(0, 3, [0.0; 3], None),
-        Err(IndexOutOfRange {
-            what: "waypoint",
-            ..
-        })
+        Err(IndexOutOfRange { what: "waypoint", .. })
     ));
     assert!(matches!(
         rows.pin(0, 1, [f64::NAN, 0.0, 0.0], None),
@@ -971,11 +886,7 @@ fn bad_feasibility_data_is_named() {
         rows.push(rows.infos()[0], &[layout.len()], &[1.0], 0.0, 1.0),
         Err(IndexOutOfRange { .. })
     ));
-    assert_eq!(
-        rows.len(),
-        before,
-        "a failed call must not leave rows behind"
-    );
+    assert_eq!(rows.len(), before, "a failed call must not leave rows behind");
 
     let sg = Layout::new(1, 2, Motion::StopAndGo, 1.0, 0.5).unwrap();
     let mut rows = LinearConstraints::feasibility(&sg, &[ok], &init[..1], &opts).unwrap();

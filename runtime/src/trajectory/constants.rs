@@ -41,10 +41,7 @@ fn unit_roots(p: &Poly) -> Vec<f64> {
     }
     let rest = &p[lowest..];
     let degree = rest.iter().rposition(|&c| c != 0.0).unwrap_or(0);
-    assert!(
-        degree <= 2,
-        "closed-form roots need a quadratic after factoring out s"
-    );
+    assert!(degree <= 2, "closed-form roots need a quadratic after factoring out s");
     match degree {
         1 => roots.push(-rest[0] / rest[1]),
         2 => {
@@ -70,12 +67,10 @@ fn unit_roots(p: &Poly) -> Vec<f64> {
 fn extremum(p: &Poly, sign: f64) -> (f64, f64) {
     let mut candidates = unit_roots(&derivative(p));
     candidates.extend([0.0, 1.0]);
-    candidates.into_iter().map(|s| (sign * eval(p, s), s)).fold(
-        (f64::NEG_INFINITY, 0.0),
-        |best, c| {
-            if c.0 > best.0 { c } else { best }
-        },
-    )
+    candidates
+        .into_iter()
+        .map(|s| (sign * eval(p, s), s))
+        .fold((f64::NEG_INFINITY, 0.0), |best, c| if c.0 > best.0 { c } else { best })
 }
 
 /// The maximum of |p(s)| on [0, 1], and the argmax of the positive peak: for the

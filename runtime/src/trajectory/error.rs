@@ -72,11 +72,7 @@ pub enum TrajectoryError {
 
     #[error("drone {drone}: stop-and-go motion starts at rest, but the initial velocity on axis \
              {} is {value} m/s", axis_name(*axis))]
-    NonZeroInitialVelocity {
-        drone: usize,
-        axis: usize,
-        value: f64,
-    },
+    NonZeroInitialVelocity { drone: usize, axis: usize, value: f64 },
 
     #[error("drone {drone}: the initial state is not finite")]
     NonFiniteInitialState { drone: usize },

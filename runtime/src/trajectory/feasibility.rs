@@ -77,11 +77,7 @@ pub struct Row<'a> {
 impl Row<'_> {
     /// a·x.
     pub fn dot(&self, x: &[f64]) -> f64 {
-        self.cols
-            .iter()
-            .zip(self.vals)
-            .map(|(&c, &v)| v * x[c])
-            .sum()
+        self.cols.iter().zip(self.vals).map(|(&c, &v)| v * x[c]).sum()
     }
     pub fn is_equality(&self) -> bool {
         self.lower == self.upper
@@ -208,9 +204,7 @@ impl LinearConstraints {
                 if k == 0 {
                     Quantity::Data(if free { init[d].vel[a] } else { 0.0 })
                 } else {
-                    layout
-                        .vel(d, k, a)
-                        .map_or(Quantity::Data(0.0), Quantity::Var)
+                    layout.vel(d, k, a).map_or(Quantity::Data(0.0), Quantity::Var)
                 }
             };
             // The spline's end velocity on segment k, as terms.
@@ -234,9 +228,7 @@ impl LinearConstraints {
                         out.push_terms(info(RowKind::Velocity), &t, -vmax, vmax);
 
                         let mut t = Terms::default();
-                        t.term(p(k, a), 1.0)
-                            .term(p(k - 1, a), -1.0)
-                            .term(v(k - 1, a), -tf);
+                        t.term(p(k, a), 1.0).term(p(k - 1, a), -1.0).term(v(k - 1, a), -tf);
                         let dev = c.free_velocity_deviation(amax);
                         out.push_terms(info(RowKind::Acceleration), &t, -dev, dev);
 
@@ -272,10 +264,7 @@ impl LinearConstraints {
 
     /// [`feasibility`](Self::feasibility) with the mission's drones, world box and terminal
     /// velocity setting.
-    pub fn from_mission(
-        info: &MissionInfo,
-        init: &[InitialState],
-    ) -> Result<Self, TrajectoryError> {
+    pub fn from_mission(info: &MissionInfo, init: &[InitialState]) -> Result<Self, TrajectoryError> {
         let layout = Layout::from_mission(info)?;
         let options = FeasibilityOptions {
             world: Some(info.world),
@@ -289,14 +278,7 @@ impl LinearConstraints {
         self.push_unchecked(info, &cols, &vals, lower - t.constant, upper - t.constant);
     }
 
-    fn push_unchecked(
-        &mut self,
-        info: RowInfo,
-        cols: &[usize],
-        vals: &[f64],
-        lower: f64,
-        upper: f64,
-    ) {
+    fn push_unchecked(&mut self, info: RowInfo, cols: &[usize], vals: &[f64], lower: f64, upper: f64) {
         self.cols.extend_from_slice(cols);
         self.vals.extend_from_slice(vals);
         self.row_start.push(self.cols.len());
@@ -328,13 +310,7 @@ impl LinearConstraints {
 
     /// Fixes waypoint k of `drone` to `pos` (and, free velocity only, its velocity to `vel`)
     /// by equality rows: the vector keeps its size across replans, so warm starts carry over.
-    pub fn pin(
-        &mut self,
-        drone: usize,
-        k: usize,
-        pos: [f64; 3],
-        vel: Option<[f64; 3]>,
-    ) -> Result<(), TrajectoryError> {
+    pub fn pin(&mut self, drone: usize, k: usize, pos: [f64; 3], vel: Option<[f64; 3]>) -> Result<(), TrajectoryError> {
         let l = self.layout;
         if drone >= l.drones() {
             return Err(TrajectoryError::IndexOutOfRange {
@@ -353,11 +329,7 @@ impl LinearConstraints {
         if vel.is_some() && l.motion() == Motion::StopAndGo {
             return Err(TrajectoryError::NoVelocityVariables);
         }
-        if !pos
-            .iter()
-            .chain(vel.iter().flatten())
-            .all(|v| v.is_finite())
-        {
+        if !pos.iter().chain(vel.iter().flatten()).all(|v| v.is_finite()) {
             return Err(TrajectoryError::NonFinitePin { drone, k });
         }
         for (axis, &p) in pos.iter().enumerate() {
@@ -377,9 +349,7 @@ impl LinearConstraints {
                     k,
                     axis,
                 };
-                let col = l
-                    .vel(drone, k, axis)
-                    .expect("free velocity has velocity variables");
+                let col = l.vel(drone, k, axis).expect("free velocity has velocity variables");
                 self.push_unchecked(info, &[col], &[1.0], v, v);
             }
         }
@@ -485,11 +455,7 @@ impl LinearConstraints {
 
 /// Bounds positive and finite; the start within the velocity bound (Theorem 4.2 needs it) or,
 /// for stop-and-go, at rest.
-fn validate_drones(
-    motion: Motion,
-    drones: &[DroneInfo],
-    init: &[InitialState],
-) -> Result<(), TrajectoryError> {
+fn validate_drones(motion: Motion, drones: &[DroneInfo], init: &[InitialState]) -> Result<(), TrajectoryError> {
     for (d, (drone, s)) in drones.iter().zip(init).enumerate() {
         for axis in 0..3 {
             for (what, value) in [("vmax", drone.vmax[axis]), ("amax", drone.amax[axis])] {

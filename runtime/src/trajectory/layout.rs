@@ -28,10 +28,7 @@ impl Layout {
         waypoint_period: f64,
         sample_period: f64,
     ) -> Result<Self, TrajectoryError> {
-        for (name, value) in [
-            ("waypoint period", waypoint_period),
-            ("sample period", sample_period),
-        ] {
+        for (name, value) in [("waypoint period", waypoint_period), ("sample period", sample_period)] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(TrajectoryError::NonPositivePeriod { name, value });
             }
@@ -157,9 +154,7 @@ impl Layout {
         self.check(drone, k, axis);
         match self.motion {
             Motion::StopAndGo => None,
-            Motion::FreeVelocity => {
-                Some(drone * self.per_drone() + (self.segments + k - 1) * 3 + axis)
-            }
+            Motion::FreeVelocity => Some(drone * self.per_drone() + (self.segments + k - 1) * 3 + axis),
         }
     }
 
@@ -190,19 +185,11 @@ impl Layout {
     }
 }
 
-pub(crate) fn expect_len(
-    what: &'static str,
-    expected: usize,
-    found: usize,
-) -> Result<(), TrajectoryError> {
+pub(crate) fn expect_len(what: &'static str, expected: usize, found: usize) -> Result<(), TrajectoryError> {
     if expected == found {
         Ok(())
     } else {
-        Err(TrajectoryError::LengthMismatch {
-            what,
-            expected,
-            found,
-        })
+        Err(TrajectoryError::LengthMismatch { what, expected, found })
     }
 }
 

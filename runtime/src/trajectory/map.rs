@@ -12,26 +12,32 @@ use super::layout::{Layout, expect_len};
 use super::spline::{InitialState, Piece, Trajectory};
 use crate::mission::Motion;
 
-/// Weights of (p_{k−1}, p_k, v_{k−1}) in one sampled quantity.
-#[derive(Clone, Debug, Default)]
+/// The weights of (p_{k−1}, p_k, v_{k−1}) in one sampled quantity at local sample
+/// j = 1 … H, stored as q = carry·p_{k−1} + B_j·(p_k − p_{k−1}) + C_j·v_{k−1}: every
+/// quantity's p_{k−1} weight is `carry − B_j` (carry = 1 for positions, 0 for derivatives),
+/// and this form costs two multiply-adds per axis instead of three.
+///
+/// B and C are stored once per sample *coordinate* (each value three times, for x, y, z), so
+/// the inner loops run over the segment's 3H contiguous coordinates in chunks of six (two
+/// samples): element-wise, with no shuffling between axes, which is what SIMD wants.
+#[derive(Clone, Debug)]
 struct Table {
-    a: Vec<f64>,
+    carries: bool,
     b: Vec<f64>,
     c: Vec<f64>,
 }
 
 impl Table {
-    fn with_capacity(h: usize) -> Self {
+    fn with_capacity(carries: bool, h: usize) -> Self {
         Self {
-            a: Vec::with_capacity(h),
-            b: Vec::with_capacity(h),
-            c: Vec::with_capacity(h),
+            carries,
+            b: Vec::with_capacity(3 * h),
+            c: Vec::with_capacity(3 * h),
         }
     }
-    fn push(&mut self, a: f64, b: f64, c: f64) {
-        self.a.push(a);
-        self.b.push(b);
-        self.c.push(c);
+    fn push(&mut self, b: f64, c: f64) {
+        self.b.extend([b; 3]);
+        self.c.extend([c; 3]);
     }
 }
 
@@ -57,9 +63,9 @@ impl SplineMap {
         let d2 = derivative(&d1);
         let free = layout.motion() == Motion::FreeVelocity;
         let (mut pos, mut vel, mut acc) = (
-            Table::with_capacity(h),
-            Table::with_capacity(h),
-            Table::with_capacity(h),
+            Table::with_capacity(true, h),
+            Table::with_capacity(false, h),
+            Table::with_capacity(false, h),
         );
         for j in 1..=h {
             // j/H rather than j·dt': the last sample of a segment is then exactly s = 1.
@@ -67,21 +73,16 @@ impl SplineMap {
             let (p, dp, ddp) = (eval(&basis, s), eval(&d1, s) / tf, eval(&d2, s) / (tf * tf));
             if free {
                 // p = p₀ + v₀t + P(s)(p_f − p₀ − v₀Tf), and its derivatives.
-                pos.push(1.0 - p, p, s * tf - tf * p);
-                vel.push(-dp, dp, 1.0 - tf * dp);
-                acc.push(-ddp, ddp, -tf * ddp);
+                pos.push(p, s * tf - tf * p);
+                vel.push(dp, 1.0 - tf * dp);
+                acc.push(ddp, -tf * ddp);
             } else {
-                pos.push(1.0 - p, p, 0.0);
-                vel.push(-dp, dp, 0.0);
-                acc.push(-ddp, ddp, 0.0);
+                pos.push(p, 0.0);
+                vel.push(dp, 0.0);
+                acc.push(ddp, 0.0);
             }
         }
-        Self {
-            layout,
-            pos,
-            vel,
-            acc,
-        }
+        Self { layout, pos, vel, acc }
     }
 
     pub fn layout(&self) -> &Layout {
@@ -130,8 +131,19 @@ impl SplineMap {
     }
 
     /// One quantity for all drones; `first` is its value at sample 0.
-    #[inline]
-    fn fill(
+    fn fill(&self, x: &[f64], init: &[InitialState], out: &mut [f64], t: &Table, first: impl Fn(usize) -> [f64; 3]) {
+        match (self.layout.motion(), t.carries) {
+            (Motion::FreeVelocity, true) => self.fill_with::<true, true>(x, init, out, t, first),
+            (Motion::FreeVelocity, false) => self.fill_with::<true, false>(x, init, out, t, first),
+            (Motion::StopAndGo, true) => self.fill_with::<false, true>(x, init, out, t, first),
+            (Motion::StopAndGo, false) => self.fill_with::<false, false>(x, init, out, t, first),
+        }
+    }
+
+    // Monomorphised so that stop-and-go, whose C_j are zero, and derivatives, which carry no
+    // p_{k−1}, skip those terms.
+    #[inline(always)]
+    fn fill_with<const FREE: bool, const CARRY: bool>(
         &self,
         x: &[f64],
         init: &[InitialState],
@@ -141,30 +153,38 @@ impl SplineMap {
     ) {
         let l = &self.layout;
         let (h, nseg, samples) = (l.samples_per_segment(), l.segments(), l.samples());
-        let free = l.motion() == Motion::FreeVelocity;
         let per = l.per_drone();
-        let vel_base = 3 * nseg;
-        for (d, (xd, od)) in x
-            .chunks_exact(per)
-            .zip(out.chunks_exact_mut(3 * samples))
-            .enumerate()
-        {
+        for (d, (xd, od)) in x.chunks_exact(per).zip(out.chunks_exact_mut(3 * samples)).enumerate() {
             od[..3].copy_from_slice(&first(d));
+            let (pd, vd) = xd.split_at(3 * nseg);
             let mut p0 = init[d].pos;
-            let mut v0 = if free { init[d].vel } else { [0.0; 3] };
-            for (k, oseg) in od[3..].chunks_exact_mut(3 * h).enumerate() {
-                let p1: [f64; 3] = xd[3 * k..3 * k + 3].try_into().expect("chunk of 3");
-                for (j, o) in oseg.chunks_exact_mut(3).enumerate() {
-                    let (a, b, c) = (t.a[j], t.b[j], t.c[j]);
-                    o[0] = a * p0[0] + b * p1[0] + c * v0[0];
-                    o[1] = a * p0[1] + b * p1[1] + c * v0[1];
-                    o[2] = a * p0[2] + b * p1[2] + c * v0[2];
+            let mut v0 = init[d].vel;
+            for (k, (oseg, p1)) in od[3..].chunks_exact_mut(3 * h).zip(pd.chunks_exact(3)).enumerate() {
+                let step: [f64; 6] = std::array::from_fn(|i| p1[i % 3] - p0[i % 3]);
+                let base: [f64; 6] = std::array::from_fn(|i| if CARRY { p0[i % 3] } else { 0.0 });
+                let vel: [f64; 6] = std::array::from_fn(|i| v0[i % 3]);
+                let mut o6 = oseg.chunks_exact_mut(6);
+                let mut b6 = t.b.chunks_exact(6);
+                let mut c6 = t.c.chunks_exact(6);
+                for ((o, b), c) in (&mut o6).zip(&mut b6).zip(&mut c6) {
+                    for i in 0..6 {
+                        o[i] = base[i] + b[i] * step[i];
+                        if FREE {
+                            o[i] += c[i] * vel[i];
+                        }
+                    }
                 }
-                p0 = p1;
-                if free {
-                    v0 = xd[vel_base + 3 * k..vel_base + 3 * k + 3]
-                        .try_into()
-                        .expect("chunk of 3");
+                // An odd H leaves one sample.
+                let (o, b, c) = (o6.into_remainder(), b6.remainder(), c6.remainder());
+                for i in 0..o.len() {
+                    o[i] = base[i] + b[i] * step[i];
+                    if FREE {
+                        o[i] += c[i] * vel[i];
+                    }
+                }
+                p0.copy_from_slice(p1);
+                if FREE {
+                    v0.copy_from_slice(&vd[3 * k..3 * k + 3]);
                 }
             }
         }
@@ -201,31 +221,40 @@ impl SplineMap {
         Ok(())
     }
 
-    #[inline]
     fn pull(&self, g: &[f64], t: &Table, gx: &mut [f64]) {
+        match (self.layout.motion(), t.carries) {
+            (Motion::FreeVelocity, true) => self.pull_with::<true, true>(g, t, gx),
+            (Motion::FreeVelocity, false) => self.pull_with::<true, false>(g, t, gx),
+            (Motion::StopAndGo, true) => self.pull_with::<false, true>(g, t, gx),
+            (Motion::StopAndGo, false) => self.pull_with::<false, false>(g, t, gx),
+        }
+    }
+
+    #[inline(always)]
+    fn pull_with<const FREE: bool, const CARRY: bool>(&self, g: &[f64], t: &Table, gx: &mut [f64]) {
         let l = &self.layout;
         let (h, nseg, samples) = (l.samples_per_segment(), l.segments(), l.samples());
-        let free = l.motion() == Motion::FreeVelocity;
-        let per = l.per_drone();
-        let vel_base = 3 * nseg;
-        for (gd, xd) in g.chunks_exact(3 * samples).zip(gx.chunks_exact_mut(per)) {
+        for (gd, xd) in g.chunks_exact(3 * samples).zip(gx.chunks_exact_mut(l.per_drone())) {
+            let (pd, vd) = xd.split_at_mut(3 * nseg);
             for (k, gseg) in gd[3..].chunks_exact(3 * h).enumerate() {
-                let (mut sa, mut sb, mut sc) = ([0.0; 3], [0.0; 3], [0.0; 3]);
-                for (j, gj) in gseg.chunks_exact(3).enumerate() {
-                    let (a, b, c) = (t.a[j], t.b[j], t.c[j]);
-                    for ax in 0..3 {
-                        sa[ax] += a * gj[ax];
-                        sb[ax] += b * gj[ax];
-                        sc[ax] += c * gj[ax];
-                    }
+                // sg = Σ g (the carried p_{k−1}), sb = Σ B·g, sc = Σ C·g, as two samples' worth
+                // of lanes that are folded per axis at the end.
+                let mut sums = [[0.0; 6]; 3];
+                let mut g6 = gseg.chunks_exact(6);
+                let mut b6 = t.b.chunks_exact(6);
+                let mut c6 = t.c.chunks_exact(6);
+                for ((g, b), c) in (&mut g6).zip(&mut b6).zip(&mut c6) {
+                    accumulate::<FREE, CARRY>(&mut sums, g, b, c);
                 }
+                accumulate::<FREE, CARRY>(&mut sums, g6.remainder(), b6.remainder(), c6.remainder());
+                let [sg, sb, sc] = sums.map(|s| [s[0] + s[3], s[1] + s[4], s[2] + s[5]]);
                 // Segment k (0-based) runs from waypoint k to k + 1; waypoint 0 is data.
                 for ax in 0..3 {
-                    xd[3 * k + ax] += sb[ax];
+                    pd[3 * k + ax] += sb[ax];
                     if k > 0 {
-                        xd[3 * (k - 1) + ax] += sa[ax];
-                        if free {
-                            xd[vel_base + 3 * (k - 1) + ax] += sc[ax];
+                        pd[3 * (k - 1) + ax] += sg[ax] - sb[ax];
+                        if FREE {
+                            vd[3 * (k - 1) + ax] += sc[ax];
                         }
                     }
                 }
@@ -270,11 +299,7 @@ impl SplineMap {
     ///
     /// Segment k starts from the decision vector's v_{k−1}, as L does; if that disagrees with
     /// the previous segment's end velocity (consistency rows violated), the velocity jumps.
-    pub fn trajectories(
-        &self,
-        x: &[f64],
-        init: &[InitialState],
-    ) -> Result<Vec<Trajectory>, TrajectoryError> {
+    pub fn trajectories(&self, x: &[f64], init: &[InitialState]) -> Result<Vec<Trajectory>, TrajectoryError> {
         let l = &self.layout;
         (0..l.drones())
             .map(|d| {
@@ -286,5 +311,19 @@ impl SplineMap {
                 Trajectory::new(pieces)
             })
             .collect()
+    }
+}
+
+/// Adds one chunk (six coordinates, or the three of a last odd sample) into the lane sums.
+#[inline(always)]
+fn accumulate<const FREE: bool, const CARRY: bool>(s: &mut [[f64; 6]; 3], g: &[f64], b: &[f64], c: &[f64]) {
+    for i in 0..g.len().min(6) {
+        if CARRY {
+            s[0][i] += g[i];
+        }
+        s[1][i] += b[i] * g[i];
+        if FREE {
+            s[2][i] += c[i] * g[i];
+        }
     }
 }

@@ -57,22 +57,16 @@ pub fn segment_coeffs(motion: Motion, p0: f64, v0: f64, pf: f64, tf: f64) -> [f6
 impl Piece {
     /// The segment of `motion` from `start` to position `end` in `tf` seconds.
     pub fn segment(motion: Motion, start: &InitialState, end: [f64; 3], tf: f64) -> Self {
-        let coeffs =
-            std::array::from_fn(|a| segment_coeffs(motion, start.pos[a], start.vel[a], end[a], tf));
-        Self {
-            duration: tf,
-            coeffs,
-        }
+        let coeffs = std::array::from_fn(|a| segment_coeffs(motion, start.pos[a], start.vel[a], end[a], tf));
+        Self { duration: tf, coeffs }
     }
 
     /// The state at local time `tau` by Horner's rule (not range-checked: callers clamp).
     pub fn eval(&self, tau: f64) -> State {
         let mut s = State::default();
         for (a, c) in self.coeffs.iter().enumerate() {
-            s.pos[a] =
-                c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))));
-            s.vel[a] = c[1]
-                + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * (4.0 * c[4] + tau * 5.0 * c[5])));
+            s.pos[a] = c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))));
+            s.vel[a] = c[1] + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * (4.0 * c[4] + tau * 5.0 * c[5])));
             s.acc[a] = 2.0 * c[2] + tau * (6.0 * c[3] + tau * (12.0 * c[4] + tau * 20.0 * c[5]));
             s.jerk[a] = 6.0 * c[3] + tau * (24.0 * c[4] + tau * 60.0 * c[5]);
         }
@@ -82,10 +76,7 @@ impl Piece {
     /// The state at the end of the piece: the next piece's start.
     pub fn end_state(&self) -> InitialState {
         let s = self.eval(self.duration);
-        InitialState {
-            pos: s.pos,
-            vel: s.vel,
-        }
+        InitialState { pos: s.pos, vel: s.vel }
     }
 }
 
@@ -180,22 +171,11 @@ mod tests {
 
     #[test]
     fn eval_rejects_times_outside_and_clamps_rounding() {
-        let p = Piece::segment(
-            Motion::FreeVelocity,
-            &InitialState::default(),
-            [1.0, 2.0, 3.0],
-            1.0,
-        );
+        let p = Piece::segment(Motion::FreeVelocity, &InitialState::default(), [1.0, 2.0, 3.0], 1.0);
         let t = Trajectory::new(vec![p, p]).unwrap();
         assert_eq!(t.duration(), 2.0);
-        assert!(matches!(
-            t.eval(2.1),
-            Err(TrajectoryError::TimeOutOfRange { .. })
-        ));
-        assert!(matches!(
-            t.eval(-0.1),
-            Err(TrajectoryError::TimeOutOfRange { .. })
-        ));
+        assert!(matches!(t.eval(2.1), Err(TrajectoryError::TimeOutOfRange { .. })));
+        assert!(matches!(t.eval(-0.1), Err(TrajectoryError::TimeOutOfRange { .. })));
         assert!(t.eval(f64::NAN).is_err());
         let end = t.eval(2.0 + 1e-12).unwrap();
         assert_eq!(end, p.eval(1.0));
@@ -205,10 +185,7 @@ mod tests {
 
     #[test]
     fn bad_pieces_are_errors() {
-        assert_eq!(
-            Trajectory::new(vec![]),
-            Err(TrajectoryError::EmptyTrajectory)
-        );
+        assert_eq!(Trajectory::new(vec![]), Err(TrajectoryError::EmptyTrajectory));
         let mut p = Piece::segment(Motion::StopAndGo, &InitialState::default(), [1.0; 3], 1.0);
         p.duration = 0.0;
         assert!(matches!(

@@ -1,0 +1,278 @@
+//! Pretty-printing of the elaborated mission (`--emit ast`).
+
+use super::formula::*;
+use std::fmt::Write;
+
+/// Size figures of an elaborated formula, for `stlc check`'s summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FormulaStats {
+    /// Atomic predicates (region tests count once).
+    pub predicates: usize,
+    /// All nodes.
+    pub nodes: usize,
+    /// Temporal operators.
+    pub temporal: usize,
+    /// Top-level conjuncts.
+    pub conjuncts: usize,
+}
+
+impl FormulaStats {
+    pub fn of(f: &Formula) -> FormulaStats {
+        let mut s = FormulaStats { conjuncts: match &f.kind {
+            FormulaKind::And(v) => v.len(),
+            _ => 1,
+        }, ..Default::default() };
+        let mut stack = vec![f];
+        while let Some(f) = stack.pop() {
+            s.nodes += 1;
+            match &f.kind {
+                FormulaKind::True | FormulaKind::False => {}
+                FormulaKind::Pred(_) => s.predicates += 1,
+                FormulaKind::Not(a) => stack.push(a),
+                FormulaKind::And(v) | FormulaKind::Or(v) => stack.extend(v),
+                FormulaKind::Implies(a, b) => stack.extend([a.as_ref(), b.as_ref()]),
+                FormulaKind::Always(_, a) | FormulaKind::Eventually(_, a) => {
+                    s.temporal += 1;
+                    stack.push(a);
+                }
+                FormulaKind::Until(_, a, b) => {
+                    s.temporal += 1;
+                    stack.extend([a.as_ref(), b.as_ref()]);
+                }
+            }
+        }
+        s
+    }
+}
+
+fn num(v: f64) -> String {
+    if v == 0.0 { "0".into() } else { format!("{v}") }
+}
+
+fn point(p: [f64; 3]) -> String {
+    format!("({}, {}, {})", num(p[0]), num(p[1]), num(p[2]))
+}
+
+fn axes(p: [f64; 3]) -> String {
+    if p[0] == p[1] && p[1] == p[2] { num(p[0]) } else { point(p) }
+}
+
+pub fn shape_text(s: &Shape) -> String {
+    match s {
+        Shape::Box(b) => format!(
+            "box(x: [{}, {}], y: [{}, {}], z: [{}, {}])",
+            num(b.lo[0]),
+            num(b.hi[0]),
+            num(b.lo[1]),
+            num(b.hi[1]),
+            num(b.lo[2]),
+            num(b.hi[2])
+        ),
+        Shape::Ball { center, radius } => format!("ball(center: {}, radius: {})", point(*center), num(*radius)),
+        Shape::Polytope { normals, offsets } => {
+            let rows: Vec<String> = normals
+                .iter()
+                .zip(offsets)
+                .map(|(n, b)| {
+                    let mut t = String::new();
+                    for (a, c) in n.iter().enumerate() {
+                        if *c == 0.0 {
+                            continue;
+                        }
+                        let var = ["x", "y", "z"][a];
+                        if t.is_empty() {
+                            t = if *c == 1.0 { var.to_string() } else { format!("{}*{var}", num(*c)) };
+                        } else if *c < 0.0 {
+                            t += &format!(" - {}*{var}", num(-c));
+                        } else {
+                            t += &format!(" + {}*{var}", num(*c));
+                        }
+                    }
+                    format!("{t} <= {}", num(*b))
+                })
+                .collect();
+            format!("polytope({})", rows.join(", "))
+        }
+    }
+}
+
+fn interval(i: &Interval) -> String {
+    format!(
+        "{}{}, {}{}",
+        if i.lo_open { "(" } else { "[" },
+        num(i.lo),
+        num(i.hi),
+        if i.hi_open { ")" } else { "]" }
+    )
+}
+
+struct Printer<'m> {
+    m: &'m Mission,
+}
+
+impl Printer<'_> {
+    fn drone(&self, d: usize) -> &str {
+        self.m.drones.get(d).map_or("?", |d| d.name.as_str())
+    }
+
+    fn signal(&self, s: &Signal) -> String {
+        let (f, a) = match s.kind {
+            SignalKind::Pos(a) => ("", a),
+            SignalKind::Vel(a) => ("v", a),
+        };
+        format!("{}.{f}{}", self.drone(s.drone), ["x", "y", "z"][a as usize])
+    }
+
+    fn pred(&self, p: &Predicate) -> String {
+        match p {
+            Predicate::In { drone, region } => match &region.name {
+                Some(n) => format!("{} in {n}", self.drone(*drone)),
+                None => format!("{} in {}", self.drone(*drone), shape_text(&region.shape)),
+            },
+            Predicate::Affine(a) => {
+                let mut t = String::new();
+                for (s, c) in &a.terms {
+                    let sig = self.signal(s);
+                    let mag = c.abs();
+                    let term = if mag == 1.0 { sig } else { format!("{}*{sig}", num(mag)) };
+                    if t.is_empty() {
+                        t = if *c < 0.0 { format!("-{term}") } else { term };
+                    } else {
+                        t += if *c < 0.0 { " - " } else { " + " };
+                        t += &term;
+                    }
+                }
+                format!("{t} >= {}", num(-a.constant))
+            }
+            Predicate::Dist { drone, target, op, bound } => {
+                let tgt = match target {
+                    DistTarget::Drone(e) => self.drone(*e).to_string(),
+                    DistTarget::Point(p) => point(*p),
+                };
+                let op = match op {
+                    DistOp::AtLeast => ">=",
+                    DistOp::AtMost => "<=",
+                };
+                format!("dist({}, {tgt}) {op} {}", self.drone(*drone), num(*bound))
+            }
+        }
+    }
+
+    /// One-line form; compound operands are parenthesised.
+    fn inline(&self, f: &Formula) -> String {
+        let paren = |s: String, f: &Formula| match f.kind {
+            FormulaKind::And(_) | FormulaKind::Or(_) | FormulaKind::Implies(..) | FormulaKind::Until(..) | FormulaKind::Pred(_) => {
+                format!("({s})")
+            }
+            _ => s,
+        };
+        match &f.kind {
+            FormulaKind::True => "true".into(),
+            FormulaKind::False => "false".into(),
+            FormulaKind::Pred(p) => self.pred(p),
+            FormulaKind::Not(a) => format!("!{}", paren(self.inline(a), a)),
+            FormulaKind::And(v) | FormulaKind::Or(v) => {
+                let op = if matches!(f.kind, FormulaKind::And(_)) { " && " } else { " || " };
+                v.iter().map(|c| paren(self.inline(c), c)).collect::<Vec<_>>().join(op)
+            }
+            FormulaKind::Implies(a, b) => format!("{} -> {}", paren(self.inline(a), a), paren(self.inline(b), b)),
+            FormulaKind::Always(i, a) => format!("always{} {}", interval(i), paren(self.inline(a), a)),
+            FormulaKind::Eventually(i, a) => format!("eventually{} {}", interval(i), paren(self.inline(a), a)),
+            FormulaKind::Until(i, a, b) => format!("{} until{} {}", paren(self.inline(a), a), interval(i), paren(self.inline(b), b)),
+        }
+    }
+
+    fn block(&self, f: &Formula, indent: usize, out: &mut String) {
+        let line = self.inline(f);
+        if line.len() + indent <= 96 {
+            out.push_str(&line);
+            return;
+        }
+        let pad = " ".repeat(indent + 2);
+        match &f.kind {
+            FormulaKind::And(v) | FormulaKind::Or(v) => {
+                out.push_str(if matches!(f.kind, FormulaKind::And(_)) { "and(\n" } else { "or(\n" });
+                for c in v {
+                    out.push_str(&pad);
+                    self.block(c, indent + 2, out);
+                    out.push_str(",\n");
+                }
+                out.push_str(&" ".repeat(indent));
+                out.push(')');
+            }
+            FormulaKind::Always(i, a) | FormulaKind::Eventually(i, a) => {
+                let op = if matches!(f.kind, FormulaKind::Always(..)) { "always" } else { "eventually" };
+                let _ = write!(out, "{op}{} ", interval(i));
+                self.block(a, indent, out);
+            }
+            FormulaKind::Not(a) => {
+                out.push_str("!(");
+                self.block(a, indent, out);
+                out.push(')');
+            }
+            FormulaKind::Implies(a, b) | FormulaKind::Until(_, a, b) => {
+                let op = match &f.kind {
+                    FormulaKind::Until(i, ..) => format!("until{}", interval(i)),
+                    _ => "->".into(),
+                };
+                out.push_str("(\n");
+                out.push_str(&pad);
+                self.block(a, indent + 2, out);
+                let _ = write!(out, "\n{pad}{op}\n{pad}");
+                self.block(b, indent + 2, out);
+                let _ = write!(out, "\n{})", " ".repeat(indent));
+            }
+            _ => out.push_str(&line),
+        }
+    }
+}
+
+/// The elaborated mission as text: declarations, drones, plan and the explicit formula.
+pub fn print_mission(m: &Mission) -> String {
+    let p = Printer { m };
+    let mut out = String::new();
+    let _ = writeln!(out, "mission {}", m.name);
+    for param in &m.params {
+        let v = match param.value {
+            Value::Int(i) => i.to_string(),
+            Value::Real(v, d) => format!("{} {}", num(v), d.unit()).trim_end().to_string(),
+            Value::Bool(b) => b.to_string(),
+        };
+        let _ = writeln!(out, "param {} = {v}{}", param.name, if param.overridden { "  // --set" } else { "" });
+    }
+    let _ = writeln!(out, "world {}", shape_text(&Shape::Box(m.world)));
+    for r in &m.regions {
+        let _ = writeln!(out, "region {} = {}", r.name, shape_text(&r.shape));
+    }
+    for f in &m.fleets {
+        let d = &m.drones[f.first];
+        let members: Vec<&str> = m.drones[f.first..f.first + f.count].iter().map(|d| d.name.as_str()).collect();
+        let _ = writeln!(
+            out,
+            "fleet {} = {{{}}}  vmax = {} m/s  amax = {} m/s^2",
+            f.name,
+            members.join(", "),
+            axes(d.vmax),
+            axes(d.amax)
+        );
+    }
+    let pl = &m.plan;
+    let k = pl.smoothing.k.map_or("auto".to_string(), num);
+    let _ = writeln!(
+        out,
+        "plan {{ horizon = {}  waypoint_period = {} s  sample_period = {} s  motion = {}  smoothing = {}(k: {k}){} }}",
+        if pl.horizon.is_nan() { "auto".to_string() } else { format!("{} s", num(pl.horizon)) },
+        num(pl.waypoint_period),
+        num(pl.sample_period),
+        pl.motion.as_str(),
+        match pl.smoothing.kind {
+            SmoothingKind::Sound => "sound",
+            SmoothingKind::LogSumExp => "lse",
+        },
+        if pl.terminal_velocity_zero { "  terminal_velocity = zero" } else { "" }
+    );
+    out.push_str("spec =\n  ");
+    p.block(&m.spec, 2, &mut out);
+    out.push('\n');
+    out
+}

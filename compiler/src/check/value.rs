@@ -1,0 +1,101 @@
+//! Compile-time values: what an expression evaluates to during elaboration.
+
+use super::formula::{DistTarget, Formula, Region, Signal, Smoothing};
+use super::units::Dimension;
+
+/// A variable of an affine expression: a drone signal, or a coordinate inside `polytope(...)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Term {
+    Signal(Signal),
+    Coord(u8),
+}
+
+/// Σ cᵢ·termᵢ + constant, with the dimension of the whole expression.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lin {
+    pub terms: Vec<(Term, f64)>,
+    pub constant: f64,
+    pub dim: Dimension,
+}
+
+impl Lin {
+    pub fn term(t: Term, dim: Dimension) -> Lin {
+        Lin { terms: vec![(t, 1.0)], constant: 0.0, dim }
+    }
+    pub fn scale(mut self, c: f64) -> Lin {
+        for t in &mut self.terms {
+            t.1 *= c;
+        }
+        self.constant *= c;
+        self
+    }
+    /// self + c·other (dimensions already checked).
+    pub fn add_scaled(mut self, other: &Lin, c: f64) -> Lin {
+        for (t, v) in &other.terms {
+            match self.terms.iter_mut().find(|(u, _)| u == t) {
+                Some(slot) => slot.1 += c * v,
+                None => self.terms.push((*t, c * v)),
+            }
+        }
+        self.constant += c * other.constant;
+        self.terms.retain(|(_, v)| *v != 0.0);
+        self.terms.sort_by(|a, b| a.0.cmp(&b.0));
+        self
+    }
+}
+
+/// A template (`def`): the module it was defined in and its item index there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TemplateRef {
+    pub module: usize,
+    pub item: usize,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Val {
+    /// A number in SI units; `dim: None` is a unit-less literal that adopts the expected unit.
+    Num { v: f64, dim: Option<Dimension>, int: bool },
+    Bool(bool),
+    /// `[lo, hi]`
+    Range { lo: f64, hi: f64, dim: Option<Dimension> },
+    Tuple(Vec<Val>),
+    Region(Region),
+    Drone(usize),
+    /// A fleet or group: drone indices in order.
+    Group(Vec<usize>),
+    Lin(Lin),
+    Dist { drone: usize, target: DistTarget },
+    HalfSpace { normal: [f64; 3], offset: f64 },
+    Formula(Formula),
+    /// A bare word in a plan setting (`free_velocity`, `sound`).
+    Symbol(String),
+    Smoothing(Smoothing),
+    Template(TemplateRef),
+    /// Already reported; suppresses follow-up errors.
+    Error,
+}
+
+impl Val {
+    /// The type name used in messages.
+    pub fn type_name(&self) -> String {
+        match self {
+            Val::Num { dim: None, int: true, .. } => "integer".into(),
+            Val::Num { dim: None, .. } => "number".into(),
+            Val::Num { dim: Some(d), .. } => d.to_string(),
+            Val::Bool(_) => "bool".into(),
+            Val::Range { .. } => "range".into(),
+            Val::Tuple(v) => format!("{}-tuple", v.len()),
+            Val::Region(_) => "region".into(),
+            Val::Drone(_) => "drone".into(),
+            Val::Group(_) => "group of drones".into(),
+            Val::Lin(l) => format!("signal ({})", l.dim),
+            Val::Dist { .. } => "distance signal".into(),
+            Val::HalfSpace { .. } => "half-space".into(),
+            Val::Formula(_) => "formula".into(),
+            Val::Symbol(s) => format!("`{s}`"),
+            Val::Smoothing(_) => "smoothing".into(),
+            Val::Template(_) => "template".into(),
+            Val::Error => "<error>".into(),
+        }
+    }
+}

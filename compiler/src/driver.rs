@@ -1,0 +1,66 @@
+//! Reading a mission from disk or memory and running the front end on it.
+//!
+//! The CLI, the build-script API and the tests all go through these functions, so a mission
+//! checks the same way everywhere.
+
+use crate::check::{self, Override, formula::Mission};
+use crate::diag::{Diagnostic, Diagnostics};
+use crate::source::{FileId, SourceMap, Span};
+use std::path::{Path, PathBuf};
+
+/// A mission file that could not be read at all (as opposed to one with errors in it).
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("cannot read `{}`: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("cannot read `{}`: it is a directory", path.display())]
+    IsDirectory { path: PathBuf },
+}
+
+/// The front end's result for one mission file.
+pub struct Frontend {
+    pub sources: SourceMap,
+    pub file: FileId,
+    pub diagnostics: Diagnostics,
+    /// The elaborated mission, when there were no errors.
+    pub mission: Option<Mission>,
+}
+
+/// Parses and checks a mission given as bytes; `name` is how diagnostics refer to it.
+///
+/// Never panics: invalid UTF-8 is a located diagnostic, like any other error.
+pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend {
+    let mut sources = SourceMap::new();
+    match std::str::from_utf8(bytes) {
+        Ok(text) => {
+            let file = sources.add(name, text);
+            let (module, mut diagnostics) = {
+                let (m, d) = crate::syntax::parse_module(file, text);
+                (m, Diagnostics(d))
+            };
+            let (mission, check_diags) = check::check(&mut sources, file, module, overrides);
+            diagnostics.extend(check_diags.0);
+            let mission = if diagnostics.has_errors() { None } else { mission };
+            Frontend { sources, file, diagnostics, mission }
+        }
+        Err(e) => {
+            let text = String::from_utf8_lossy(bytes).into_owned();
+            // The lossy text keeps the valid prefix byte-for-byte, so the offset is right.
+            let at = e.valid_up_to();
+            let file = sources.add(name, text);
+            let d = Diagnostic::error("invalid-utf8", "the mission file is not valid UTF-8")
+                .primary(Span::new(file, at, at + 1), "invalid byte sequence here")
+                .help("save the file as UTF-8");
+            Frontend { sources, file, diagnostics: Diagnostics(vec![d]), mission: None }
+        }
+    }
+}
+
+/// Reads and checks a mission file.
+pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadError> {
+    if path.is_dir() {
+        return Err(LoadError::IsDirectory { path: path.to_path_buf() });
+    }
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Io { path: path.to_path_buf(), source })?;
+    Ok(check_bytes(&path.display().to_string(), &bytes, overrides))
+}

@@ -99,6 +99,7 @@ pub fn elaborate(sources: &mut SourceMap, file: FileId, module: ast::Module, ove
         nodes: 0,
         too_large_reported: false,
         stdlib_loaded: HashMap::new(),
+        broken_items: Vec::new(),
     };
     let mission = cx.run(file, module);
     let mut diags = Diagnostics::default();
@@ -128,6 +129,9 @@ struct Checker<'s> {
     nodes: usize,
     too_large_reported: bool,
     stdlib_loaded: HashMap<String, usize>,
+    /// Source text of declarations lost to syntax errors: names they declare are not
+    /// reported as unknown again.
+    broken_items: Vec<String>,
 }
 
 fn formula(kind: FormulaKind, span: Span) -> Formula {
@@ -144,6 +148,11 @@ impl Checker<'_> {
         let main = self.add_module(file, Rc::new(module));
         let ast = self.modules[main].ast.clone();
         let file_span = Span::new(file, 0, 0);
+        // A declaration lost to a syntax error must not be reported as missing too.
+        let had_syntax_errors = ast.items.iter().any(|i| matches!(i.kind, ItemKind::Error));
+        for item in ast.items.iter().filter(|i| matches!(i.kind, ItemKind::Error)) {
+            self.broken_items.push(self.sources.snippet(item.span).to_string());
+        }
 
         // Single-occurrence items.
         let mut mission_name: Option<(String, Span)> = None;
@@ -226,6 +235,7 @@ impl Checker<'_> {
                     }
                 }
             }
+            None if had_syntax_errors => None,
             None => {
                 self.diags.push(
                     Diagnostic::error("missing-item", "the mission has no `world`")
@@ -256,6 +266,7 @@ impl Checker<'_> {
                 let v = self.eval(&Env { module: main, locals: vec![] }, e);
                 self.to_formula(v, e.span, "the specification")
             }
+            None if had_syntax_errors => None,
             None => {
                 self.diags.push(
                     Diagnostic::error("missing-item", "the mission has no `spec`")
@@ -266,7 +277,7 @@ impl Checker<'_> {
             }
         };
 
-        if self.drones.is_empty() && !self.diags.has_errors() {
+        if self.drones.is_empty() && !self.diags.has_errors() && !had_syntax_errors {
             self.diags.push(
                 Diagnostic::error("missing-item", "the mission declares no drones")
                     .primary(file_span, "expected a `fleet` declaration")
@@ -902,6 +913,12 @@ impl Checker<'_> {
     }
 
     fn unknown_name(&mut self, env: &Env, id: &ast::Ident) -> Val {
+        let declared_in_broken_item = self.broken_items.iter().any(|text| {
+            text.split(|c: char| !(c.is_alphanumeric() || c == '_')).take(3).any(|w| w == id.name)
+        });
+        if declared_in_broken_item {
+            return Val::Error;
+        }
         let mut names: Vec<String> = env.locals.iter().map(|(n, _)| n.clone()).collect();
         names.extend(self.modules[env.module].globals.keys().cloned());
         names.extend(self.modules[env.module].imports.keys().cloned());
@@ -1453,6 +1470,9 @@ impl Checker<'_> {
     }
 
     fn eval_call(&mut self, env: &Env, e: &ast::Expr, name: &ast::Ident, args: &[ast::Arg]) -> Val {
+        if args.iter().any(|a| matches!(a.value.kind, ExprKind::Error)) {
+            return Val::Error;
+        }
         if let Some(v) = self.lookup(env, &name.name) {
             return match v {
                 Val::Template(t) => self.expand(env, e, name, t, args),

@@ -190,18 +190,23 @@ impl Diagnostics {
     }
 }
 
-/// "did you mean" candidates: the closest names by edit distance, if close enough.
+/// "did you mean": the closest candidate by edit distance (transpositions count once), if it
+/// is within a third of the name's length.
 pub fn closest_name<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let mut best: Option<(f64, &str)> = None;
+    let limit = (name.chars().count() / 3).max(1);
+    let mut best: Option<(usize, f64, &str)> = None;
     for c in candidates {
         if c == name {
             continue;
         }
+        let dist = if c.eq_ignore_ascii_case(name) { 0 } else { strsim::osa_distance(name, c) };
+        if dist > limit {
+            continue;
+        }
         let score = strsim::jaro_winkler(name, c);
-        let close = score >= 0.8 || (strsim::levenshtein(name, c) <= 2 && name.len() > 2);
-        if close && best.is_none_or(|(s, _)| score > s) {
-            best = Some((score, c));
+        if best.is_none_or(|(d, s, _)| dist < d || (dist == d && score > s)) {
+            best = Some((dist, score, c));
         }
     }
-    best.map(|(_, c)| c)
+    best.map(|(_, _, c)| c)
 }

@@ -1,0 +1,110 @@
+//! The `stlc` command line: exit codes, summaries, emitted output and hostile inputs.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn stlc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stlc")).args(args).current_dir(root()).output().expect("cannot run stlc")
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("stlc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+#[test]
+fn check_prints_a_summary_and_succeeds() {
+    let out = stlc(&["check", "examples/reach_avoid.fbl", "--set", "D=3"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    for needle in ["reach_avoid", "drones", "predicates", "formula", "horizon"] {
+        assert!(s.contains(needle), "summary lacks `{needle}`:\n{s}");
+    }
+}
+
+#[test]
+fn every_example_checks_from_the_command_line() {
+    for entry in std::fs::read_dir(root().join("examples")).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "fbl") {
+            let out = stlc(&["check", p.to_str().unwrap()]);
+            assert_eq!(out.status.code(), Some(0), "{}: {}", p.display(), text(&out.stderr));
+        }
+    }
+}
+
+#[test]
+fn emit_ast_prints_the_elaborated_formula() {
+    for args in [&["examples/reach_avoid.fbl", "--emit", "ast", "--set", "D=2"][..], &["check", "examples/reach_avoid.fbl", "--emit", "ast", "--set", "D=2"]] {
+        let out = stlc(args);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let s = text(&out.stdout);
+        assert!(s.contains("dist(drones[0], drones[1]) >= 0.1"), "{s}");
+        assert!(s.contains("eventually[0, 6] (drones[1] in goal)"), "{s}");
+    }
+}
+
+#[test]
+fn errors_exit_1_with_located_diagnostics() {
+    let p = temp_file("bad.fbl", b"world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nfleet d[2] { vmax = 1 m/s amax = 2 m/s^2 }\nspec = forall a in d: always[0, 6 m] (a.z >= 1)\n");
+    let out = stlc(&["check", p.to_str().unwrap(), "--color", "never"]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.contains("error[unit-mismatch]") && e.contains("bad.fbl:3:"), "{e}");
+}
+
+#[test]
+fn json_message_format_is_one_object_per_line() {
+    let p = temp_file("bad2.fbl", b"world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nfleet d[2] { vmax = 1 m/s amax = 2 m/s^2 }\nregion goal = box(x: [1, 2], y: [1, 2], z: [0, 1])\nspec = forall a in d: eventually[0, 5] (a in gaol)\n");
+    let out = stlc(&["check", p.to_str().unwrap(), "--message-format", "json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    let first: serde_json::Value = serde_json::from_str(e.lines().next().unwrap()).unwrap();
+    assert_eq!(first["code"], "unknown-name");
+    assert_eq!(first["severity"], "error");
+    assert_eq!(first["spans"][0]["line_start"], 4);
+    assert_eq!(first["help"][0], "did you mean `goal`?");
+}
+
+#[test]
+fn io_and_usage_errors_exit_2() {
+    assert_eq!(stlc(&["check", "no/such/file.fbl"]).status.code(), Some(2));
+    assert_eq!(stlc(&["check", "examples"]).status.code(), Some(2));
+    assert_eq!(stlc(&[]).status.code(), Some(2));
+    assert_eq!(stlc(&["check", "examples/reach_avoid.fbl", "--set", "novalue"]).status.code(), Some(2));
+    assert_eq!(stlc(&["examples/reach_avoid.fbl"]).status.code(), Some(2));
+    let help = stlc(&["check", "--help"]);
+    assert_eq!(help.status.code(), Some(0));
+    assert!(text(&help.stdout).contains("--set"));
+}
+
+#[test]
+fn hostile_inputs_get_diagnostics_not_crashes() {
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("empty.fbl", vec![], "missing-item"),
+        ("binary.fbl", vec![b'w', 0xff, 0xfe, b'\n'], "invalid-utf8"),
+        ("parens.fbl", "(".repeat(100_000).into_bytes(), "nesting-too-deep"),
+        ("nots.fbl", format!("spec = {}true", "!".repeat(100_000)).into_bytes(), "nesting-too-deep"),
+        ("ands.fbl", format!("spec = true{}", " && true".repeat(100_000)).into_bytes(), "error["),
+    ];
+    for (name, bytes, code) in cases {
+        let p = temp_file(name, &bytes);
+        let out = stlc(&["check", p.to_str().unwrap(), "--color", "never"]);
+        assert_eq!(out.status.code(), Some(1), "{name}: {}", text(&out.stderr));
+        assert!(text(&out.stderr).contains(code), "{name}: {}", text(&out.stderr));
+    }
+    let out = stlc(&["check", "examples/reach_avoid.fbl", "--set", "D=100000"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("fleet-too-large"));
+}

@@ -9,3 +9,6 @@ pub mod diag;
 pub mod source;
 pub mod check;
 pub mod syntax;
+pub mod ir;
+pub mod passes;
+pub mod eval;

@@ -1,0 +1,379 @@
+//! The compile entry point: elaborated mission → IR of φ and φ_s, horizons, margins, smoothing
+//! bounds and the runtime's [`MissionInfo`].
+
+use super::horizon::{self, Horizon};
+use super::nnf::{self, Lowered};
+use super::smoothing::{self, PathBound};
+use super::strictify::{self, Strictness};
+use crate::check::formula::{DistOp, DistTarget, Formula, FormulaKind, Mission, Predicate as SrcPred};
+use crate::diag::{Diagnostic, Diagnostics};
+use crate::ir::{ALIGN_TOL, Ir, PredKind, fmt_secs};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt;
+use stlc_runtime::mission::{DroneInfo, MissionInfo, RegionInfo, SmoothingInfo, SmoothingKind};
+
+/// Strictification margins of one predicate kind.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KindMargin {
+    pub kind: PredKind,
+    pub name: &'static str,
+    /// Predicate nodes of this kind in φ_s.
+    pub count: usize,
+    /// Largest rate bound R_μ (unit/s).
+    pub rate: f64,
+    /// Largest margin c_μ.
+    pub margin: f64,
+    pub unit: &'static str,
+}
+
+/// The smoothing of φ_s and its error bounds at the mission's k.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SmoothingReport {
+    pub kind: SmoothingKind,
+    pub k: f64,
+    /// Whether stlc chose k (the mission left it open).
+    pub k_chosen: bool,
+    /// Path sums: ρ − lower_path/k ≤ ρ̃ ≤ ρ + upper_path/k.
+    pub path: PathBound,
+    /// L at k, metres.
+    pub lower: f64,
+    /// U at k, metres (0 in sound mode).
+    pub upper: f64,
+}
+
+/// Everything later stages need about a compiled mission.
+#[derive(Clone, Debug)]
+pub struct Compiled {
+    pub info: MissionInfo,
+    /// φ in NNF.
+    pub phi: Ir,
+    /// φ_s, the strictified formula, in NNF.
+    pub phi_s: Ir,
+    pub horizon: Horizon,
+    pub strict_horizon: Horizon,
+    pub strictness: Strictness,
+    pub margins: Vec<KindMargin>,
+    pub smoothing: SmoothingReport,
+    /// Warnings (e.g. misaligned intervals); compilation succeeded despite them.
+    pub warnings: Diagnostics,
+}
+
+impl Compiled {
+    /// N·H, the index of the last plan sample.
+    pub fn plan_last(&self) -> usize {
+        self.info.samples() - 1
+    }
+    pub fn summary(&self) -> Summary {
+        let info = &self.info;
+        let mut conditions = vec![
+            "every axis velocity stays within the drone's vmax on the whole spline (the planner's feasibility rows)"
+                .to_string(),
+            format!(
+                "hrz(φ) = {} s ≤ plan {} s, and samples are the spline at t_i = i·dt'",
+                fmt_secs(self.horizon.seconds),
+                fmt_secs(info.horizon())
+            ),
+        ];
+        if info.uses_velocity {
+            conditions.push("every axis acceleration stays within the drone's amax (velocity predicates)".into());
+        }
+        let refinements = self.strictness.describe();
+        conditions.push(if refinements.is_empty() {
+            "strictification: baseline S1–S5".into()
+        } else {
+            format!("strictification: S1–S5 with {}", refinements.join(", "))
+        });
+        conditions.push(match self.smoothing.kind {
+            SmoothingKind::Sound => "smooth certificate: ρ̃_k(φ_s) > 0 ⇒ ρ(φ_s) > 0".into(),
+            SmoothingKind::LogSumExp => {
+                format!("smooth certificate: ρ̃_k(φ_s) > U = {:.4} m ⇒ ρ(φ_s) > 0", self.smoothing.upper)
+            }
+        });
+        Summary {
+            mission: info.name.clone(),
+            drones: info.drones.iter().map(|d| d.name.clone()).collect(),
+            predicates: self.phi.predicates().count(),
+            formula_size: self.phi.len(),
+            strict_formula_size: self.phi_s.len(),
+            horizon: self.horizon.clone(),
+            strict_horizon: self.strict_horizon.clone(),
+            plan_seconds: info.horizon(),
+            segments: info.segments,
+            samples: info.samples(),
+            sample_period: info.sample_period,
+            margins: self.margins.clone(),
+            guarantee: "continuous-time guarantee: sampled ρ(φ_s) > 0 ⇒ spline ⊨ φ".into(),
+            conditions,
+            smoothing: self.smoothing.clone(),
+        }
+    }
+}
+
+/// What `stlc check` prints.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub mission: String,
+    pub drones: Vec<String>,
+    /// Predicate nodes of φ (after hash-consing; a box counts its six faces).
+    pub predicates: usize,
+    /// IR nodes of φ and φ_s.
+    pub formula_size: usize,
+    pub strict_formula_size: usize,
+    pub horizon: Horizon,
+    pub strict_horizon: Horizon,
+    pub plan_seconds: f64,
+    pub segments: usize,
+    pub samples: usize,
+    pub sample_period: f64,
+    pub margins: Vec<KindMargin>,
+    pub guarantee: String,
+    pub conditions: Vec<String>,
+    pub smoothing: SmoothingReport,
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let drones = if self.drones.len() <= 8 {
+            self.drones.join(", ")
+        } else {
+            format!("{}, …, {}", self.drones[..3].join(", "), self.drones[self.drones.len() - 1])
+        };
+        writeln!(f, "mission {}: {} drone{} ({drones})", self.mission, self.drones.len(), plural(self.drones.len()))?;
+        writeln!(
+            f,
+            "formula: {} predicates, {} nodes (φ), {} nodes (φ_s)",
+            self.predicates, self.formula_size, self.strict_formula_size
+        )?;
+        writeln!(
+            f,
+            "horizon: φ {} s ({} samples), φ_s {} s ({} samples)",
+            fmt_secs(self.horizon.seconds),
+            self.horizon.samples,
+            fmt_secs(self.strict_horizon.seconds),
+            self.strict_horizon.samples
+        )?;
+        writeln!(
+            f,
+            "plan: {} s = N {} segments, {} samples per drone at dt' = {} s",
+            fmt_secs(self.plan_seconds),
+            self.segments,
+            self.samples,
+            fmt_secs(self.sample_period)
+        )?;
+        writeln!(f, "strictification margins:")?;
+        for m in &self.margins {
+            writeln!(
+                f,
+                "  {:<22} {:>4} × c = {:.4} {} (R = {:.4} {}/s)",
+                m.name, m.count, m.margin, m.unit, m.rate, m.unit
+            )?;
+        }
+        writeln!(f, "{}", self.guarantee)?;
+        for c in &self.conditions {
+            writeln!(f, "  if {c}")?;
+        }
+        let s = &self.smoothing;
+        let how = if s.k_chosen { " (chosen so that L ≤ 0.02 m)" } else { "" };
+        match s.kind {
+            SmoothingKind::Sound => writeln!(
+                f,
+                "smoothing: sound (SMIN / log-mean-exp), k = {:.1}{how}: ρ − {:.4} m ≤ ρ̃ ≤ ρ",
+                s.k, s.lower
+            ),
+            SmoothingKind::LogSumExp => writeln!(
+                f,
+                "smoothing: lse (paper), k = {:.1}{how}: ρ − {:.4} m ≤ ρ̃ ≤ ρ + {:.4} m",
+                s.k, s.lower, s.upper
+            ),
+        }
+    }
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
+fn near_integer(x: f64) -> Option<usize> {
+    let r = x.round();
+    ((x - r).abs() <= ALIGN_TOL * r.abs().max(1.0) && (1.0..1e9).contains(&r)).then_some(r as usize)
+}
+
+/// Compiles with the default strictification refinements ([`Strictness::DEFAULT`]).
+pub fn compile(mission: &Mission) -> Result<Compiled, Diagnostics> {
+    compile_with(mission, Strictness::DEFAULT)
+}
+
+/// Compiles with an explicit choice of strictification refinements.
+pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compiled, Diagnostics> {
+    let mut diags = Diagnostics::default();
+    let plan = &mission.plan;
+    let (h, tf, t) = (plan.sample_period, plan.waypoint_period, plan.horizon);
+    if !(h.is_finite() && h > 0.0 && tf.is_finite() && tf > 0.0 && t.is_finite() && t > 0.0) {
+        diags.push(
+            Diagnostic::error("invalid-plan-timing", "plan horizon, waypoint period and sample period must be positive")
+                .primary(plan.span, "in this plan"),
+        );
+        return Err(diags);
+    }
+    let Some(per_segment) = near_integer(tf / h) else {
+        diags.push(
+            Diagnostic::error(
+                "misaligned-sample-period",
+                format!("the sample period {} s does not divide the waypoint period {} s", fmt_secs(h), fmt_secs(tf)),
+            )
+            .primary(plan.span, "in this plan")
+            .help("choose a sample period Tf/H for an integer H"),
+        );
+        return Err(diags);
+    };
+    let Some(segments) = near_integer(t / tf) else {
+        diags.push(
+            Diagnostic::error(
+                "misaligned-plan-horizon",
+                format!("the plan horizon {} s is not a multiple of the waypoint period {} s", fmt_secs(t), fmt_secs(tf)),
+            )
+            .primary(plan.horizon_span, "plan horizon")
+            .help(format!("use N·{} s for an integer N", fmt_secs(tf))),
+        );
+        return Err(diags);
+    };
+    let plan_last = segments * per_segment;
+    let plan_seconds = segments as f64 * tf;
+    if let Some(k) = plan.smoothing.k
+        && !(k.is_finite() && k > 0.0)
+    {
+        diags.push(Diagnostic::error("invalid-sharpness", format!("smoothing sharpness k = {k} must be positive")).primary(plan.span, "in this plan"));
+    }
+
+    let mut found = Vec::new();
+    nnf::check_intervals(&mission.spec, h, &mut found);
+    diags.extend(found);
+    if diags.has_errors() {
+        return Err(diags);
+    }
+    let kind = plan.smoothing.kind;
+    let phi = match nnf::lower(mission, &mission.spec, plan_last, kind, None) {
+        Ok(l) => constant_diagnostic(l, &mission.spec, false, &mut diags),
+        Err(e) => {
+            diags.extend(e);
+            None
+        }
+    };
+    let Some(phi) = phi else { return Err(diags) };
+    let intervals = horizon::intervals(&mission.spec);
+    let hz = horizon::horizon(&phi);
+    if hz.samples > plan_last {
+        diags.push(horizon::exceeds_plan(&phi, &hz, plan_seconds, plan.horizon_span, false, &intervals));
+        return Err(diags);
+    }
+    let phi_s = match strictify::strictify(mission, plan_last, kind, strictness) {
+        Ok(l) => constant_diagnostic(l, &mission.spec, true, &mut diags),
+        Err(e) => {
+            diags.extend(e);
+            None
+        }
+    };
+    let Some(phi_s) = phi_s else { return Err(diags) };
+    let shz = horizon::horizon(&phi_s);
+    if shz.samples > plan_last {
+        let mut d = horizon::exceeds_plan(&phi_s, &shz, plan_seconds, plan.horizon_span, true, &intervals);
+        if !strictness.clip_plan_end {
+            d = d.help("or enable plan-end clipping of universal windows");
+        }
+        diags.push(d);
+        return Err(diags);
+    }
+    if diags.has_errors() {
+        return Err(diags);
+    }
+
+    let bounds = smoothing::path_bounds(&phi_s, kind);
+    let path = bounds[phi_s.root()];
+    let (k, k_chosen) = match plan.smoothing.k {
+        Some(k) => (k, false),
+        None => (smoothing::choose_k(path, kind), true),
+    };
+    let smoothing = SmoothingReport { kind, k, k_chosen, path, lower: path.lower / k, upper: path.upper / k };
+
+    let mut by_kind: BTreeMap<PredKind, KindMargin> = BTreeMap::new();
+    for (_, p) in phi_s.predicates() {
+        let e = by_kind.entry(p.kind).or_insert(KindMargin {
+            kind: p.kind,
+            name: p.kind.name(),
+            count: 0,
+            rate: 0.0,
+            margin: 0.0,
+            unit: p.kind.unit(),
+        });
+        e.count += 1;
+        e.rate = e.rate.max(p.rate);
+        e.margin = e.margin.max(p.margin);
+    }
+
+    let info = MissionInfo {
+        name: mission.name.clone(),
+        drones: mission
+            .drones
+            .iter()
+            .map(|d| DroneInfo { name: d.name.clone(), vmax: d.vmax, amax: d.amax, start: d.start })
+            .collect(),
+        world: mission.world,
+        waypoint_period: tf,
+        sample_period: h,
+        segments,
+        motion: plan.motion,
+        uses_velocity: phi.uses_velocity() || phi_s.uses_velocity(),
+        smoothing: SmoothingInfo { kind, k, lower_path: path.lower, upper_path: path.upper },
+        regions: mission.regions.iter().map(|r| RegionInfo { name: r.name.clone(), shape: r.shape.clone() }).collect(),
+        max_separation: max_separation(&mission.spec, false),
+        terminal_velocity_zero: plan.terminal_velocity_zero,
+    };
+    Ok(Compiled {
+        info,
+        phi,
+        phi_s,
+        horizon: hz,
+        strict_horizon: shz,
+        strictness,
+        margins: by_kind.into_values().collect(),
+        smoothing,
+        warnings: diags,
+    })
+}
+
+fn constant_diagnostic(l: Lowered, spec: &Formula, strict: bool, diags: &mut Diagnostics) -> Option<Ir> {
+    let what = if strict { "the strictified specification" } else { "the specification" };
+    match l {
+        Lowered::Ir(ir) => return Some(ir),
+        Lowered::Vacuous => diags.push(
+            Diagnostic::error("vacuous-formula", format!("{what} is always true: it folds to `true`"))
+                .primary(spec.span, "every trajectory satisfies this")
+                .note("robustness would be +∞, which neither the planner nor generated code can use")
+                .help("check for a `true` operand or an implication whose premise is `false`"),
+        ),
+        Lowered::Unsatisfiable => diags.push(
+            Diagnostic::error("unsatisfiable-formula", format!("{what} is always false: it folds to `false`"))
+                .primary(spec.span, "no trajectory satisfies this")
+                .help("check for a `false` operand, or an `until` whose right side is `false`"),
+        ),
+    }
+    None
+}
+
+/// The largest bound of a drone–drone `dist >= δ` that the formula requires (under an even
+/// number of negations; a negated `<=` counts too).
+fn max_separation(f: &Formula, neg: bool) -> f64 {
+    match &f.kind {
+        FormulaKind::True | FormulaKind::False => 0.0,
+        FormulaKind::Pred(SrcPred::Dist { target: DistTarget::Drone(_), op, bound, .. }) => {
+            if (*op == DistOp::AtLeast) != neg { *bound } else { 0.0 }
+        }
+        FormulaKind::Pred(_) => 0.0,
+        FormulaKind::Not(a) => max_separation(a, !neg),
+        FormulaKind::And(fs) | FormulaKind::Or(fs) => fs.iter().map(|a| max_separation(a, neg)).fold(0.0, f64::max),
+        FormulaKind::Implies(a, b) => max_separation(a, !neg).max(max_separation(b, neg)),
+        FormulaKind::Always(_, a) | FormulaKind::Eventually(_, a) => max_separation(a, neg),
+        FormulaKind::Until(_, a, b) => max_separation(a, neg).max(max_separation(b, neg)),
+    }
+}

@@ -1,0 +1,601 @@
+//! Lowering the elaborated [`Formula`] to the IR: negation normal form, flattening, folding.
+//!
+//! - **NNF** (`semantics.md` §6.3): negations are pushed into predicates, ¬◇ = □¬, ¬(φ U ψ) =
+//!   (¬φ) R (¬ψ), φ → ψ = ¬φ ∨ ψ, and ¬(d in region) becomes the region's "outside" predicate.
+//!   Exact robustness is unchanged; smooth robustness in sound mode needs it.
+//! - **Predicates** become their robustness functions: a box is an ∧ of six face margins
+//!   (signed L∞ depth), outside a box an ∨ of six negated faces, a polytope an ∧ of normalised
+//!   rows, balls/points/separations a Euclidean norm (not squared).
+//! - **Folding**: ⊤ and ⊥ disappear. Folds with a constant operand of Until/Release use identities
+//!   that hold in both the sampled and the continuous semantics (so they are also valid inside
+//!   the strictified formula): ⊤ U_I ψ = ◇_I ψ; φ U_I ⊤ = □_{[0,a)} φ ([0,a] if I is open at a);
+//!   ⊥ U_I ψ = ψ if 0 ∈ I else ⊥; and their duals for Release.
+//! - **Flattening** (§6.5): a same-kind child of an n-ary ∧/∨ is merged into it only where that
+//!   lowers the node's worst-path error sum; merging is never blind.
+//!
+//! The same lowering builds the strictified formula φ_s when given a [`Strictness`]: it then
+//! applies S1–S4 of [`super::strictify`] to predicates and windows as it creates them.
+
+use super::smoothing::{PathBound, node_bound};
+use super::strictify::{self, Strictness};
+use crate::check::formula::{
+    Affine, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate as SrcPred, Region, Shape, Signal,
+    SignalKind,
+};
+use crate::diag::Diagnostic;
+use crate::ir::{
+    Inner, Ir, IrBuilder, NodeId, NodeKind, NormTarget, PredFn, PredKind, Predicate, Role, Window, WindowError,
+    contains_zero, exact_window, fmt_secs, render_affine, strict_window,
+};
+use crate::source::Span;
+use stlc_runtime::mission::SmoothingKind;
+
+/// A lowered subformula: folded to a constant, or a node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Low {
+    Top,
+    Bot,
+    Node(NodeId),
+}
+
+/// The outcome of lowering a whole formula.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Lowered {
+    Ir(Ir),
+    /// The formula folded to ⊤ (every trajectory satisfies it).
+    Vacuous,
+    /// The formula folded to ⊥ (no trajectory satisfies it).
+    Unsatisfiable,
+}
+
+pub(crate) struct Lowerer<'m> {
+    mission: &'m Mission,
+    h: f64,
+    /// N·H, the last plan sample (for plan-end clipping).
+    plan_last: usize,
+    smoothing: SmoothingKind,
+    strict: Option<Strictness>,
+    b: IrBuilder,
+    bounds: Vec<PathBound>,
+    pub diags: Vec<Diagnostic>,
+    failed: bool,
+}
+
+/// Lowers `formula` of `mission` to the IR: the formula itself (`strict = None`) or its
+/// strictification. Errors are diagnostics; a formula that folds to a constant is reported as
+/// [`Lowered::Vacuous`] / [`Lowered::Unsatisfiable`] for the caller to diagnose.
+pub fn lower(
+    mission: &Mission,
+    formula: &Formula,
+    plan_last: usize,
+    smoothing: SmoothingKind,
+    strict: Option<Strictness>,
+) -> Result<Lowered, Vec<Diagnostic>> {
+    let mut l = Lowerer {
+        mission,
+        h: mission.plan.sample_period,
+        plan_last,
+        smoothing,
+        strict,
+        b: IrBuilder::new(),
+        bounds: Vec::new(),
+        diags: Vec::new(),
+        failed: false,
+    };
+    let root = l.lower(formula, false);
+    if l.failed {
+        return Err(l.diags);
+    }
+    let names = mission.drones.iter().map(|d| d.name.clone()).collect();
+    Ok(match root {
+        Low::Top => Lowered::Vacuous,
+        Low::Bot => Lowered::Unsatisfiable,
+        Low::Node(id) => Lowered::Ir(l.b.finish(id, l.h, names)),
+    })
+}
+
+/// Checks every interval of `formula` against the sample grid: intervals without a sample are
+/// errors, endpoints off the grid get a warning saying how they were rounded.
+pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
+    let mut seen = Vec::new();
+    visit_intervals(formula, &mut |iv| {
+        if seen.contains(&(iv.span, iv.lo.to_bits(), iv.hi.to_bits())) {
+            return;
+        }
+        seen.push((iv.span, iv.lo.to_bits(), iv.hi.to_bits()));
+        match exact_window(iv, h) {
+            Err(WindowError::NoSamples) => out.push(
+                Diagnostic::error(
+                    "interval-without-samples",
+                    format!("interval {} contains no sample time (dt' = {} s)", fmt_interval(iv), fmt_secs(h)),
+                )
+                .primary(iv.span, "no multiple of the sample period lies in here")
+                .help(format!("widen it to contain a multiple of {} s, or reduce sample_period", fmt_secs(h))),
+            ),
+            Err(WindowError::TooLong | WindowError::EmptyAfterStrictification) => out.push(
+                Diagnostic::error("interval-too-long", format!("interval {} is too long to sample", fmt_interval(iv)))
+                    .primary(iv.span, format!("more than 10^9 samples at dt' = {} s", fmt_secs(h))),
+            ),
+            Ok(o) => {
+                let mut parts = Vec::new();
+                if !o.lo_aligned {
+                    parts.push(format!(
+                        "the lower end {} s rounds up to the sample at {} s (offset {})",
+                        fmt_secs(iv.lo),
+                        fmt_secs(o.lo as f64 * h),
+                        o.lo
+                    ));
+                }
+                if !o.hi_aligned {
+                    parts.push(format!(
+                        "the upper end {} s rounds down to the sample at {} s (offset {})",
+                        fmt_secs(iv.hi),
+                        fmt_secs(o.hi as f64 * h),
+                        o.hi
+                    ));
+                }
+                if !parts.is_empty() {
+                    out.push(
+                        Diagnostic::warning(
+                            "misaligned-interval",
+                            format!(
+                                "interval {} is not aligned with the sample period ({} s)",
+                                fmt_interval(iv),
+                                fmt_secs(h)
+                            ),
+                        )
+                        .primary(iv.span, parts.join("; "))
+                        .note("windows contain exactly the sample times inside the interval: W(I) = {j : j·dt' ∈ I}")
+                        .help(format!("use multiples of {} s to make the window explicit", fmt_secs(h))),
+                    );
+                }
+            }
+        }
+    });
+}
+
+fn visit_intervals(f: &Formula, g: &mut impl FnMut(&Interval)) {
+    match &f.kind {
+        FormulaKind::True | FormulaKind::False | FormulaKind::Pred(_) => {}
+        FormulaKind::Not(a) => visit_intervals(a, g),
+        FormulaKind::And(fs) | FormulaKind::Or(fs) => fs.iter().for_each(|a| visit_intervals(a, g)),
+        FormulaKind::Implies(a, b) => {
+            visit_intervals(a, g);
+            visit_intervals(b, g);
+        }
+        FormulaKind::Always(iv, a) | FormulaKind::Eventually(iv, a) => {
+            g(iv);
+            visit_intervals(a, g);
+        }
+        FormulaKind::Until(iv, a, b) => {
+            g(iv);
+            visit_intervals(a, g);
+            visit_intervals(b, g);
+        }
+    }
+}
+
+pub fn fmt_interval(iv: &Interval) -> String {
+    format!(
+        "{}{}, {}{}",
+        if iv.lo_open { "(" } else { "[" },
+        fmt_secs(iv.lo),
+        fmt_secs(iv.hi),
+        if iv.hi_open { ")" } else { "]" }
+    )
+}
+
+impl Lowerer<'_> {
+    fn add(&mut self, kind: NodeKind, span: Span) -> NodeId {
+        let id = self.b.add(kind, span);
+        if id == self.bounds.len() {
+            let b = node_bound(&self.b.node(id).kind, |c| self.bounds[c], self.smoothing);
+            self.bounds.push(b);
+        }
+        id
+    }
+
+    fn push_unique(&mut self, d: Diagnostic) {
+        let dup = self.diags.iter().any(|e| e.code == d.code && e.primary_span() == d.primary_span());
+        if !dup {
+            self.diags.push(d);
+        }
+    }
+
+    fn lower(&mut self, f: &Formula, neg: bool) -> Low {
+        let span = f.span;
+        match &f.kind {
+            FormulaKind::True => constant(!neg),
+            FormulaKind::False => constant(neg),
+            FormulaKind::Pred(p) => self.pred(p, neg, span),
+            FormulaKind::Not(a) => self.lower(a, !neg),
+            FormulaKind::And(fs) | FormulaKind::Or(fs) => {
+                let parts: Vec<Low> = fs.iter().map(|a| self.lower(a, neg)).collect();
+                let is_and = matches!(f.kind, FormulaKind::And(_)) != neg;
+                self.junction(is_and, parts, span, None)
+            }
+            FormulaKind::Implies(a, b) => {
+                let parts = vec![self.lower(a, !neg), self.lower(b, neg)];
+                self.junction(neg, parts, span, None)
+            }
+            FormulaKind::Always(iv, a) | FormulaKind::Eventually(iv, a) => {
+                let c = self.lower(a, neg);
+                let universal = matches!(f.kind, FormulaKind::Always(..)) != neg;
+                if universal { self.always(iv, c, span) } else { self.eventually(iv, c, span) }
+            }
+            FormulaKind::Until(iv, a, b) => {
+                let (la, lb) = (self.lower(a, neg), self.lower(b, neg));
+                if neg { self.release(iv, la, lb, span) } else { self.until(iv, la, lb, span) }
+            }
+        }
+    }
+
+    /// ∧ (`is_and`) or ∨ of `parts`, folded and flattened.
+    fn junction(&mut self, is_and: bool, parts: Vec<Low>, span: Span, label: Option<String>) -> Low {
+        let (absorbing, neutral) = if is_and { (Low::Bot, Low::Top) } else { (Low::Top, Low::Bot) };
+        let mut kids = Vec::with_capacity(parts.len());
+        for p in parts {
+            match p {
+                Low::Node(n) => kids.push(n),
+                p if p == absorbing => return absorbing,
+                _ => {}
+            }
+        }
+        kids.sort_unstable();
+        kids.dedup();
+        match kids.len() {
+            0 => return neutral,
+            1 => return Low::Node(kids[0]),
+            _ => {}
+        }
+        self.flatten(is_and, &mut kids);
+        if kids.len() == 1 {
+            return Low::Node(kids[0]);
+        }
+        let id = self.add(if is_and { NodeKind::And(kids) } else { NodeKind::Or(kids) }, span);
+        if let Some(l) = label {
+            self.b.set_label(id, l);
+        }
+        Low::Node(id)
+    }
+
+    /// The path sum the junction's operator adds to: L for ∧ (both modes) and for ∨ in sound
+    /// mode, U for ∨ in paper mode. The other side is unchanged by merging a same-kind child.
+    fn junction_metric(&self, is_and: bool, kids: &[NodeId]) -> f64 {
+        let worst = kids
+            .iter()
+            .map(|&c| {
+                let b = self.bounds[c];
+                if is_and || self.smoothing == SmoothingKind::Sound { b.lower } else { b.upper }
+            })
+            .fold(0.0, f64::max);
+        worst + (kids.len() as f64).ln()
+    }
+
+    /// Greedily merges same-kind children while that strictly lowers the junction's bound.
+    fn flatten(&mut self, is_and: bool, kids: &mut Vec<NodeId>) {
+        loop {
+            let current = self.junction_metric(is_and, kids);
+            let mut best: Option<(f64, Vec<NodeId>)> = None;
+            for (pos, &c) in kids.iter().enumerate() {
+                let grand = match (&self.b.node(c).kind, is_and) {
+                    (NodeKind::And(g), true) | (NodeKind::Or(g), false) => g,
+                    _ => continue,
+                };
+                let mut merged: Vec<NodeId> =
+                    kids.iter().enumerate().filter(|&(i, _)| i != pos).map(|(_, &k)| k).chain(grand.iter().copied()).collect();
+                merged.sort_unstable();
+                merged.dedup();
+                let m = self.junction_metric(is_and, &merged);
+                if m < current - 1e-12 && best.as_ref().is_none_or(|(bm, _)| m < *bm) {
+                    best = Some((m, merged));
+                }
+            }
+            match best {
+                Some((_, merged)) => *kids = merged,
+                None => return,
+            }
+        }
+    }
+
+    fn window(&mut self, iv: &Interval, role: Role) -> Option<Window> {
+        let h = self.h;
+        let result = match self.strict {
+            None => exact_window(iv, h),
+            Some(_) => strict_window(iv, h, role),
+        };
+        match result {
+            Ok(o) => {
+                let clip = match (self.strict, role) {
+                    (Some(s), Role::Universal) if s.clip_plan_end && o.hi > self.plan_last => Some(self.plan_last),
+                    _ => None,
+                };
+                Some(Window { lo: o.lo, hi: o.hi, clip, span: iv.span })
+            }
+            Err(WindowError::EmptyAfterStrictification) => {
+                self.push_unique(strictify::empty_window_diagnostic(iv, h));
+                self.failed = true;
+                None
+            }
+            Err(e) => {
+                // Reported by `check_intervals` (exact) or implied by it (a universal window only
+                // grows under strictification); keep a diagnostic in case the caller skipped it.
+                let (code, what) = match e {
+                    WindowError::TooLong => ("interval-too-long", "is too long to sample"),
+                    _ => ("interval-without-samples", "contains no sample time"),
+                };
+                self.push_unique(
+                    Diagnostic::error(code, format!("interval {} {what}", fmt_interval(iv)))
+                        .primary(iv.span, format!("dt' = {} s", fmt_secs(h))),
+                );
+                self.failed = true;
+                None
+            }
+        }
+    }
+
+    fn temporal(&mut self, universal: bool, iv: &Interval, c: Low, span: Span) -> Low {
+        let Low::Node(c) = c else { return c };
+        let Some(w) = self.window(iv, if universal { Role::Universal } else { Role::Existential }) else {
+            return Low::Node(c);
+        };
+        if w.lo == 0 && w.hi == 0 {
+            return Low::Node(c);
+        }
+        Low::Node(self.add(if universal { NodeKind::Always(w, c) } else { NodeKind::Eventually(w, c) }, span))
+    }
+    fn always(&mut self, iv: &Interval, c: Low, span: Span) -> Low {
+        self.temporal(true, iv, c, span)
+    }
+    fn eventually(&mut self, iv: &Interval, c: Low, span: Span) -> Low {
+        self.temporal(false, iv, c, span)
+    }
+
+    fn until(&mut self, iv: &Interval, a: Low, b: Low, span: Span) -> Low {
+        let zero = contains_zero(iv, self.h);
+        match (a, b) {
+            (_, Low::Bot) => Low::Bot,
+            (Low::Bot, b) => {
+                if zero {
+                    b
+                } else {
+                    Low::Bot
+                }
+            }
+            (Low::Top, b) => self.eventually(iv, b, span),
+            (a, Low::Top) => {
+                if zero {
+                    Low::Top
+                } else {
+                    self.always(&prefix(iv), a, span)
+                }
+            }
+            (Low::Node(a), Low::Node(b)) => {
+                let Some(window) = self.window(iv, Role::Existential) else { return Low::Node(b) };
+                let inner = if self.strict.is_some() { Inner::Closed } else { Inner::Open };
+                Low::Node(self.add(NodeKind::Until { window, inner, pair: [a, b] }, span))
+            }
+        }
+    }
+
+    fn release(&mut self, iv: &Interval, a: Low, b: Low, span: Span) -> Low {
+        let zero = contains_zero(iv, self.h);
+        match (a, b) {
+            (_, Low::Top) => Low::Top,
+            (Low::Top, b) => {
+                if zero {
+                    b
+                } else {
+                    Low::Top
+                }
+            }
+            (Low::Bot, b) => self.always(iv, b, span),
+            (a, Low::Bot) => {
+                if zero {
+                    Low::Bot
+                } else {
+                    self.eventually(&prefix(iv), a, span)
+                }
+            }
+            (Low::Node(a), Low::Node(b)) => {
+                let Some(window) = self.window(iv, Role::Universal) else { return Low::Node(b) };
+                Low::Node(self.add(NodeKind::Release { window, inner: Inner::Open, pair: [a, b] }, span))
+            }
+        }
+    }
+
+    fn drone_ok(&mut self, d: usize, span: Span) -> bool {
+        if d < self.mission.drones.len() {
+            return true;
+        }
+        self.push_unique(
+            Diagnostic::error("unknown-drone-index", format!("predicate refers to drone #{d}, which does not exist"))
+                .primary(span, "here")
+                .note("this is a bug in the checker's elaboration"),
+        );
+        self.failed = true;
+        false
+    }
+
+    fn name(&self, d: usize) -> &str {
+        &self.mission.drones[d].name
+    }
+
+    fn leaf(&mut self, func: PredFn, kind: PredKind, rate: f64, description: String, span: Span) -> NodeId {
+        let margin = self.strict.map_or(0.0, |s| strictify::margin(rate, self.h, s));
+        self.add(NodeKind::Pred(Predicate { func, kind, rate, margin, description }), span)
+    }
+
+    fn pred(&mut self, p: &SrcPred, neg: bool, span: Span) -> Low {
+        match p {
+            SrcPred::In { drone, region } => {
+                if !self.drone_ok(*drone, span) {
+                    return Low::Top;
+                }
+                self.region(*drone, region, neg, span)
+            }
+            SrcPred::Affine(a) => self.affine(a, neg, span),
+            SrcPred::Dist { drone, target, op, bound } => {
+                if !self.drone_ok(*drone, span) {
+                    return Low::Top;
+                }
+                if let DistTarget::Drone(e) = target
+                    && !self.drone_ok(*e, span)
+                {
+                    return Low::Top;
+                }
+                // ‖·‖ − bound for `>=`; bound − ‖·‖ for `<=`; negation flips both.
+                let at_least = (*op == DistOp::AtLeast) != neg;
+                let sign = if at_least { 1.0 } else { -1.0 };
+                let offset = -sign * bound;
+                let vd = self.mission.drones[*drone].vmax;
+                let (first, target_ir, kind, rate, other) = match target {
+                    DistTarget::Drone(e) => {
+                        // Unordered pair: dist(d, e) and dist(e, d) are one node.
+                        let (a, b) = if drone <= e { (*drone, *e) } else { (*e, *drone) };
+                        let ve = self.mission.drones[*e].vmax;
+                        let rate = norm3([vd[0] + ve[0], vd[1] + ve[1], vd[2] + ve[2]]);
+                        (a, NormTarget::Drone(b), PredKind::Separation, rate, self.name(b).to_string())
+                    }
+                    DistTarget::Point(q) => {
+                        (*drone, NormTarget::Point(*q), PredKind::PointDistance, norm3(vd), fmt_point(q))
+                    }
+                };
+                let cmp = match (*op, neg) {
+                    (DistOp::AtLeast, false) => ">=",
+                    (DistOp::AtLeast, true) => "<",
+                    (DistOp::AtMost, false) => "<=",
+                    (DistOp::AtMost, true) => ">",
+                };
+                let desc = format!("dist({}, {other}) {cmp} {}", self.name(first), fmt_num(*bound));
+                Low::Node(self.leaf(PredFn::Norm { drone: first, target: target_ir, sign, offset }, kind, rate, desc, span))
+            }
+        }
+    }
+
+    fn region(&mut self, drone: usize, region: &Region, neg: bool, span: Span) -> Low {
+        let rname = region_name(region);
+        let dname = self.name(drone).to_string();
+        let group = format!("{dname} {} {rname}", if neg { "outside" } else { "in" });
+        let vmax = self.mission.drones[drone].vmax;
+        let sig = |a: usize| Signal { drone, kind: SignalKind::Pos(a as u8) };
+        match &region.shape {
+            Shape::Box(b) => {
+                let mut faces = Vec::with_capacity(6);
+                for a in 0..3 {
+                    let axis = ["x", "y", "z"][a];
+                    // Inside: p_a − lo_a ≥ 0 and hi_a − p_a ≥ 0; outside negates each.
+                    for (coef, constant, bound, inside_cmp, outside_cmp) in
+                        [(1.0, -b.lo[a], b.lo[a], ">=", "<="), (-1.0, b.hi[a], b.hi[a], "<=", ">=")]
+                    {
+                        let (c, k, cmp, kind) = if neg {
+                            (-coef, -constant, outside_cmp, PredKind::OutsideBoxFace)
+                        } else {
+                            (coef, constant, inside_cmp, PredKind::BoxFace)
+                        };
+                        let desc = format!("{group} (face {axis} {cmp} {})", fmt_num(bound));
+                        let func = PredFn::Affine { terms: vec![(sig(a), c)], constant: k };
+                        faces.push(Low::Node(self.leaf(func, kind, vmax[a], desc, span)));
+                    }
+                }
+                self.junction(!neg, faces, span, Some(group))
+            }
+            Shape::Ball { center, radius } => {
+                let (sign, kind) = if neg { (1.0, PredKind::OutsideBall) } else { (-1.0, PredKind::Ball) };
+                let func = PredFn::Norm { drone, target: NormTarget::Point(*center), sign, offset: -sign * radius };
+                Low::Node(self.leaf(func, kind, norm3(vmax), group, span))
+            }
+            Shape::Polytope { normals, offsets } => {
+                let mut rows = Vec::with_capacity(normals.len());
+                for (j, (n, off)) in normals.iter().zip(offsets).enumerate() {
+                    let len = norm3(*n);
+                    if !(len > 0.0 && len.is_finite() && off.is_finite()) {
+                        self.push_unique(
+                            Diagnostic::error(
+                                "degenerate-polytope",
+                                format!("row {j} of region {rname} has a zero or non-finite normal"),
+                            )
+                            .primary(span, "used here"),
+                        );
+                        self.failed = true;
+                        return Low::Top;
+                    }
+                    // Normalised: (b − n·p)/‖n‖ is a Euclidean distance to the row's plane.
+                    let s = if neg { -1.0 } else { 1.0 };
+                    let terms = (0..3).filter(|&a| n[a] != 0.0).map(|a| (sig(a), -s * n[a] / len)).collect();
+                    let rate: f64 = (0..3).map(|a| n[a].abs() / len * vmax[a]).sum();
+                    let kind = if neg { PredKind::OutsidePolytopeRow } else { PredKind::PolytopeRow };
+                    let desc = format!("{group} (row {j})");
+                    rows.push(Low::Node(self.leaf(PredFn::Affine { terms, constant: s * off / len }, kind, rate, desc, span)));
+                }
+                self.junction(!neg, rows, span, Some(group))
+            }
+        }
+    }
+
+    fn affine(&mut self, a: &Affine, neg: bool, span: Span) -> Low {
+        let s = if neg { -1.0 } else { 1.0 };
+        let mut terms: Vec<(Signal, f64)> = Vec::with_capacity(a.terms.len());
+        for (sig, c) in &a.terms {
+            if !self.drone_ok(sig.drone, span) {
+                return Low::Top;
+            }
+            match terms.iter_mut().find(|(t, _)| t == sig) {
+                Some((_, acc)) => *acc += s * c,
+                None => terms.push((*sig, s * c)),
+            }
+        }
+        terms.retain(|(_, c)| *c != 0.0);
+        terms.sort_by_key(|x| x.0);
+        let constant = s * a.constant;
+        let mut rate = 0.0;
+        let mut velocity = false;
+        for (sig, c) in &terms {
+            let d = &self.mission.drones[sig.drone];
+            rate += c.abs()
+                * match sig.kind {
+                    SignalKind::Pos(ax) => d.vmax[(ax as usize).min(2)],
+                    SignalKind::Vel(ax) => {
+                        velocity = true;
+                        d.amax[(ax as usize).min(2)]
+                    }
+                };
+        }
+        let names: Vec<String> = self.mission.drones.iter().map(|d| d.name.clone()).collect();
+        let desc = format!("{} >= 0", render_affine(&terms, constant, &names));
+        let kind = if velocity { PredKind::AffineVelocity } else { PredKind::Affine };
+        Low::Node(self.leaf(PredFn::Affine { terms, constant }, kind, rate, desc, span))
+    }
+}
+
+fn constant(top: bool) -> Low {
+    if top { Low::Top } else { Low::Bot }
+}
+
+/// [0, a) for a closed lower end a, [0, a] for an open one: the offsets l < j for every j ∈ W(I).
+fn prefix(iv: &Interval) -> Interval {
+    Interval { lo: 0.0, hi: iv.lo, lo_open: false, hi_open: !iv.lo_open, span: iv.span }
+}
+
+fn norm3(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+fn fmt_num(x: f64) -> String {
+    fmt_secs(x)
+}
+
+fn fmt_point(p: &[f64; 3]) -> String {
+    format!("({}, {}, {})", fmt_num(p[0]), fmt_num(p[1]), fmt_num(p[2]))
+}
+
+fn region_name(r: &Region) -> String {
+    if let Some(n) = &r.name {
+        return n.clone();
+    }
+    match &r.shape {
+        Shape::Box(b) => format!("box({}, {})", fmt_point(&b.lo), fmt_point(&b.hi)),
+        Shape::Ball { center, radius } => format!("ball({}, {})", fmt_point(center), fmt_num(*radius)),
+        Shape::Polytope { normals, .. } => format!("polytope({} rows)", normals.len()),
+    }
+}

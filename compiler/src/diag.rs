@@ -44,14 +44,29 @@ impl Diagnostic {
         Diagnostic::new(Severity::Warning, code, message)
     }
     fn new(severity: Severity, code: &'static str, message: impl Into<String>) -> Diagnostic {
-        Diagnostic { severity, code, message: message.into(), labels: vec![], notes: vec![], help: vec![] }
+        Diagnostic {
+            severity,
+            code,
+            message: message.into(),
+            labels: vec![],
+            notes: vec![],
+            help: vec![],
+        }
     }
     pub fn primary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
-        self.labels.push(Label { span, message: message.into(), primary: true });
+        self.labels.push(Label {
+            span,
+            message: message.into(),
+            primary: true,
+        });
         self
     }
     pub fn secondary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
-        self.labels.push(Label { span, message: message.into(), primary: false });
+        self.labels.push(Label {
+            span,
+            message: message.into(),
+            primary: false,
+        });
         self
     }
     pub fn note(mut self, note: impl Into<String>) -> Diagnostic {
@@ -80,13 +95,21 @@ impl Diagnostic {
             .labels
             .iter()
             .map(|l| {
-                let style = if l.primary { cs::LabelStyle::Primary } else { cs::LabelStyle::Secondary };
+                let style = if l.primary {
+                    cs::LabelStyle::Primary
+                } else {
+                    cs::LabelStyle::Secondary
+                };
                 cs::Label::new(style, l.span.file, l.span.range()).with_message(l.message.clone())
             })
             .collect();
         let mut notes = self.notes.iter().map(|n| format!("note: {n}")).collect::<Vec<_>>();
         notes.extend(self.help.iter().map(|h| format!("help: {h}")));
-        cs::Diagnostic::new(severity).with_code(self.code).with_message(self.message.clone()).with_labels(labels).with_notes(notes)
+        cs::Diagnostic::new(severity)
+            .with_code(self.code)
+            .with_message(self.message.clone())
+            .with_labels(labels)
+            .with_notes(notes)
     }
 
     /// Renders the diagnostic as rustc-style text, with or without ANSI colour.
@@ -99,7 +122,8 @@ impl Diagnostic {
                 return String::from_utf8_lossy(buf.as_slice()).into_owned();
             }
         }
-        term::emit_into_string(&config, sources.files(), &diag).unwrap_or_else(|e| format!("{}: {} (could not render: {e})\n", self.code, self.message))
+        term::emit_into_string(&config, sources.files(), &diag)
+            .unwrap_or_else(|e| format!("{}: {} (could not render: {e})\n", self.code, self.message))
     }
 
     /// The machine-readable form used by `--message-format json`.
@@ -199,7 +223,11 @@ pub fn closest_name<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str
         if c == name {
             continue;
         }
-        let dist = if c.eq_ignore_ascii_case(name) { 0 } else { strsim::osa_distance(name, c) };
+        let dist = if c.eq_ignore_ascii_case(name) {
+            0
+        } else {
+            strsim::osa_distance(name, c)
+        };
         if dist > limit {
             continue;
         }

@@ -41,7 +41,12 @@ pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend
             let (mission, check_diags) = check::check(&mut sources, file, module, overrides);
             diagnostics.extend(check_diags.0);
             let mission = if diagnostics.has_errors() { None } else { mission };
-            Frontend { sources, file, diagnostics, mission }
+            Frontend {
+                sources,
+                file,
+                diagnostics,
+                mission,
+            }
         }
         Err(e) => {
             let text = String::from_utf8_lossy(bytes).into_owned();
@@ -51,7 +56,12 @@ pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend
             let d = Diagnostic::error("invalid-utf8", "the mission file is not valid UTF-8")
                 .primary(Span::new(file, at, at + 1), "invalid byte sequence here")
                 .help("save the file as UTF-8");
-            Frontend { sources, file, diagnostics: Diagnostics(vec![d]), mission: None }
+            Frontend {
+                sources,
+                file,
+                diagnostics: Diagnostics(vec![d]),
+                mission: None,
+            }
         }
     }
 }
@@ -59,8 +69,13 @@ pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend
 /// Reads and checks a mission file.
 pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadError> {
     if path.is_dir() {
-        return Err(LoadError::IsDirectory { path: path.to_path_buf() });
+        return Err(LoadError::IsDirectory {
+            path: path.to_path_buf(),
+        });
     }
-    let bytes = std::fs::read(path).map_err(|source| LoadError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     Ok(check_bytes(&path.display().to_string(), &bytes, overrides))
 }

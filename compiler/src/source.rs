@@ -19,14 +19,22 @@ pub struct Span {
 
 impl Span {
     pub fn new(file: FileId, start: usize, end: usize) -> Span {
-        Span { file, start: clamp_u32(start), end: clamp_u32(end) }
+        Span {
+            file,
+            start: clamp_u32(start),
+            end: clamp_u32(end),
+        }
     }
     /// The smallest span covering both (same file assumed; falls back to `self` otherwise).
     pub fn to(self, other: Span) -> Span {
         if self.file != other.file {
             return self;
         }
-        Span { file: self.file, start: self.start.min(other.start), end: self.end.max(other.end) }
+        Span {
+            file: self.file,
+            start: self.start.min(other.start),
+            end: self.end.max(other.end),
+        }
     }
     pub fn range(self) -> std::ops::Range<usize> {
         self.start as usize..self.end as usize
@@ -63,7 +71,9 @@ impl SourceMap {
     }
     /// 1-based (line, column) of a byte offset.
     pub fn line_col(&self, file: FileId, byte: usize) -> (usize, usize) {
-        let Ok(line) = self.files.line_index(file, byte) else { return (1, 1) };
+        let Ok(line) = self.files.line_index(file, byte) else {
+            return (1, 1);
+        };
         let col = self.files.column_number(file, line, byte).unwrap_or(1);
         (line + 1, col)
     }

@@ -4,7 +4,11 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn stlc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stlc")).args(args).current_dir(root()).output().expect("cannot run stlc")
+    Command::new(env!("CARGO_BIN_EXE_stlc"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("cannot run stlc")
 }
 
 fn root() -> PathBuf {
@@ -46,7 +50,10 @@ fn every_example_checks_from_the_command_line() {
 
 #[test]
 fn emit_ast_prints_the_elaborated_formula() {
-    for args in [&["examples/reach_avoid.fbl", "--emit", "ast", "--set", "D=2"][..], &["check", "examples/reach_avoid.fbl", "--emit", "ast", "--set", "D=2"]] {
+    for args in [
+        &["examples/reach_avoid.fbl", "--emit", "ast", "--set", "D=2"][..],
+        &["check", "examples/reach_avoid.fbl", "--emit", "ast", "--set", "D=2"],
+    ] {
         let out = stlc(args);
         assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
         let s = text(&out.stdout);
@@ -82,7 +89,12 @@ fn io_and_usage_errors_exit_2() {
     assert_eq!(stlc(&["check", "no/such/file.fbl"]).status.code(), Some(2));
     assert_eq!(stlc(&["check", "examples"]).status.code(), Some(2));
     assert_eq!(stlc(&[]).status.code(), Some(2));
-    assert_eq!(stlc(&["check", "examples/reach_avoid.fbl", "--set", "novalue"]).status.code(), Some(2));
+    assert_eq!(
+        stlc(&["check", "examples/reach_avoid.fbl", "--set", "novalue"])
+            .status
+            .code(),
+        Some(2)
+    );
     assert_eq!(stlc(&["examples/reach_avoid.fbl"]).status.code(), Some(2));
     let help = stlc(&["check", "--help"]);
     assert_eq!(help.status.code(), Some(0));
@@ -95,8 +107,16 @@ fn hostile_inputs_get_diagnostics_not_crashes() {
         ("empty.fbl", vec![], "missing-item"),
         ("binary.fbl", vec![b'w', 0xff, 0xfe, b'\n'], "invalid-utf8"),
         ("parens.fbl", "(".repeat(100_000).into_bytes(), "nesting-too-deep"),
-        ("nots.fbl", format!("spec = {}true", "!".repeat(100_000)).into_bytes(), "nesting-too-deep"),
-        ("ands.fbl", format!("spec = true{}", " && true".repeat(100_000)).into_bytes(), "error["),
+        (
+            "nots.fbl",
+            format!("spec = {}true", "!".repeat(100_000)).into_bytes(),
+            "nesting-too-deep",
+        ),
+        (
+            "ands.fbl",
+            format!("spec = true{}", " && true".repeat(100_000)).into_bytes(),
+            "error[",
+        ),
     ];
     for (name, bytes, code) in cases {
         let p = temp_file(name, &bytes);

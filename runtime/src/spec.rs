@@ -64,7 +64,10 @@ pub trait Specification: Send {
     /// The sample layout the evaluation methods expect.
     fn layout(&self) -> SampleLayout {
         let info = self.info();
-        SampleLayout { drones: info.drones.len(), samples: info.samples() }
+        SampleLayout {
+            drones: info.drones.len(),
+            samples: info.samples(),
+        }
     }
 
     /// Exact robustness ρ(φ) at t = 0 on the samples.

@@ -21,13 +21,21 @@ fn parse_rendering(text: &str, file: &str) -> Vec<Rendered> {
     for line in text.lines() {
         if let Some(rest) = line.strip_prefix("error[").or_else(|| line.strip_prefix("warning[")) {
             let severity = if line.starts_with("error") { "ERROR" } else { "WARNING" };
-            out.push(Rendered { severity: severity.into(), headline: rest.to_string(), line: None });
-        } else if let Some(loc) = line.trim_start().strip_prefix("┌─ ") {
-            if let Some(last) = out.last_mut() {
-                if last.line.is_none() && loc.starts_with(file) {
-                    last.line = loc[file.len()..].trim_start_matches(':').split(':').next().and_then(|l| l.parse().ok());
-                }
-            }
+            out.push(Rendered {
+                severity: severity.into(),
+                headline: rest.to_string(),
+                line: None,
+            });
+        } else if let Some(loc) = line.trim_start().strip_prefix("┌─ ")
+            && let Some(last) = out.last_mut()
+            && last.line.is_none()
+            && loc.starts_with(file)
+        {
+            last.line = loc[file.len()..]
+                .trim_start_matches(':')
+                .split(':')
+                .next()
+                .and_then(|l| l.parse().ok());
         }
     }
     out
@@ -50,15 +58,25 @@ fn markers(source: &str) -> Vec<Marker> {
         };
         let rest = rest.trim();
         let (severity, text) = rest.split_once(' ').unwrap_or((rest, ""));
-        out.push(Marker { line: (!anywhere).then_some(i + 1), severity: severity.to_string(), text: text.trim().to_string() });
+        out.push(Marker {
+            line: (!anywhere).then_some(i + 1),
+            severity: severity.to_string(),
+            text: text.trim().to_string(),
+        });
     }
     out
 }
 
 fn overrides(source: &str) -> Vec<Override> {
-    let Some(first) = source.lines().next() else { return vec![] };
-    let Some(list) = first.strip_prefix("// set:") else { return vec![] };
-    list.split(',').map(|s| Override::parse(s.trim()).expect("bad `// set:` header")).collect()
+    let Some(first) = source.lines().next() else {
+        return vec![];
+    };
+    let Some(list) = first.strip_prefix("// set:") else {
+        return vec![];
+    };
+    list.split(',')
+        .map(|s| Override::parse(s.trim()).expect("bad `// set:` header"))
+        .collect()
 }
 
 #[test]
@@ -72,14 +90,29 @@ fn diagnostics_match_snapshots_and_markers() {
 
         let found = parse_rendering(&rendered, &name);
         let wanted = markers(&source);
-        assert!(!wanted.is_empty(), "{name}: a diagnostics test needs at least one `//~` marker");
+        assert!(
+            !wanted.is_empty(),
+            "{name}: a diagnostics test needs at least one `//~` marker"
+        );
         for m in &wanted {
-            let hit = found.iter().any(|d| d.severity == m.severity && (m.line.is_none() || d.line == m.line) && d.headline.contains(&m.text));
-            assert!(hit, "{name}: no {} matching `{}` at line {:?}; got:\n{rendered}", m.severity, m.text, m.line);
+            let hit = found.iter().any(|d| {
+                d.severity == m.severity && (m.line.is_none() || d.line == m.line) && d.headline.contains(&m.text)
+            });
+            assert!(
+                hit,
+                "{name}: no {} matching `{}` at line {:?}; got:\n{rendered}",
+                m.severity, m.text, m.line
+            );
         }
         for d in found.iter().filter(|d| d.severity == "ERROR") {
-            let marked = wanted.iter().any(|m| m.severity == "ERROR" && (m.line.is_none() || m.line == d.line) && d.headline.contains(&m.text));
-            assert!(marked, "{name}: error without a marker at line {:?}: {}\n{rendered}", d.line, d.headline);
+            let marked = wanted.iter().any(|m| {
+                m.severity == "ERROR" && (m.line.is_none() || m.line == d.line) && d.headline.contains(&m.text)
+            });
+            assert!(
+                marked,
+                "{name}: error without a marker at line {:?}: {}\n{rendered}",
+                d.line, d.headline
+            );
         }
         assert_eq!(front.mission.is_some(), !front.diagnostics.has_errors());
     });

@@ -8,7 +8,11 @@ fn example(name: &str, set: &[&str]) -> Mission {
     let path = format!("{}/../examples/{name}", env!("CARGO_MANIFEST_DIR"));
     let overrides: Vec<Override> = set.iter().map(|s| Override::parse(s).unwrap()).collect();
     let front = driver::check_path(path.as_ref(), &overrides).unwrap();
-    assert!(!front.diagnostics.has_errors(), "{name}: {}", front.diagnostics.render(&front.sources, false));
+    assert!(
+        !front.diagnostics.has_errors(),
+        "{name}: {}",
+        front.diagnostics.render(&front.sources, false)
+    );
     front.mission.unwrap()
 }
 
@@ -39,14 +43,21 @@ fn reach_avoid_shape(m: &Mission) -> ReachAvoidShape {
     let mut s = ReachAvoidShape::default();
     for c in conjuncts(&m.spec) {
         match &c.kind {
-            FormulaKind::Always(i, body) if i.lo == 0.0 && i.hi == 6.0 && !i.lo_open && !i.hi_open => match &body.kind {
-                FormulaKind::Not(inner) if region_name(inner) == Some("unsafe") => s.avoid += 1,
-                FormulaKind::Pred(Predicate::Dist { target: DistTarget::Drone(_), op: DistOp::AtLeast, bound, .. }) => {
-                    assert_eq!(*bound, 0.1);
-                    s.separation += 1;
+            FormulaKind::Always(i, body) if i.lo == 0.0 && i.hi == 6.0 && !i.lo_open && !i.hi_open => {
+                match &body.kind {
+                    FormulaKind::Not(inner) if region_name(inner) == Some("unsafe") => s.avoid += 1,
+                    FormulaKind::Pred(Predicate::Dist {
+                        target: DistTarget::Drone(_),
+                        op: DistOp::AtLeast,
+                        bound,
+                        ..
+                    }) => {
+                        assert_eq!(*bound, 0.1);
+                        s.separation += 1;
+                    }
+                    other => panic!("unexpected always body {other:?}"),
                 }
-                other => panic!("unexpected always body {other:?}"),
-            },
+            }
             FormulaKind::Eventually(i, body) if i.lo == 0.0 && i.hi == 6.0 => {
                 assert_eq!(region_name(body), Some("goal"));
                 s.reach += 1;
@@ -60,19 +71,42 @@ fn reach_avoid_shape(m: &Mission) -> ReachAvoidShape {
 #[test]
 fn reach_avoid_is_the_papers_eq_14() {
     let m = example("reach_avoid.fbl", &["D=3"]);
-    assert_eq!(m.drones.iter().map(|d| d.name.as_str()).collect::<Vec<_>>(), ["drones[0]", "drones[1]", "drones[2]"]);
-    assert_eq!(reach_avoid_shape(&m), ReachAvoidShape { avoid: 3, reach: 3, separation: 3 });
+    assert_eq!(
+        m.drones.iter().map(|d| d.name.as_str()).collect::<Vec<_>>(),
+        ["drones[0]", "drones[1]", "drones[2]"]
+    );
+    assert_eq!(
+        reach_avoid_shape(&m),
+        ReachAvoidShape {
+            avoid: 3,
+            reach: 3,
+            separation: 3
+        }
+    );
     assert_eq!(m.drones[0].vmax, [1.0; 3]);
     assert_eq!(m.drones[0].amax, [2.0; 3]);
-    assert_eq!((m.plan.horizon, m.plan.waypoint_period, m.plan.sample_period), (6.0, 1.0, 0.05));
+    assert_eq!(
+        (m.plan.horizon, m.plan.waypoint_period, m.plan.sample_period),
+        (6.0, 1.0, 0.05)
+    );
     let goal = m.regions.iter().find(|r| r.name == "goal").unwrap();
-    assert_eq!(format!("{:?}", goal.shape), "Box(Aabb { lo: [1.5, 1.5, 0.5], hi: [2.0, 2.0, 1.0] })");
+    assert_eq!(
+        format!("{:?}", goal.shape),
+        "Box(Aabb { lo: [1.5, 1.5, 0.5], hi: [2.0, 2.0, 1.0] })"
+    );
 }
 
 #[test]
 fn reach_avoid_scales_to_sixteen_drones() {
     let m = example("reach_avoid.fbl", &["D=16"]);
-    assert_eq!(reach_avoid_shape(&m), ReachAvoidShape { avoid: 16, reach: 16, separation: 120 });
+    assert_eq!(
+        reach_avoid_shape(&m),
+        ReachAvoidShape {
+            avoid: 16,
+            reach: 16,
+            separation: 120
+        }
+    );
     assert_eq!(m.drones[15].name, "drones[15]");
 }
 
@@ -86,7 +120,9 @@ fn multi_mission_is_the_papers_x_mission() {
     let mut always = 0;
     for c in &parts {
         match &c.kind {
-            FormulaKind::Eventually(i, body) => eventually.push((region_name(body).unwrap().to_string(), i.lo, i.hi, i.lo_open, i.hi_open)),
+            FormulaKind::Eventually(i, body) => {
+                eventually.push((region_name(body).unwrap().to_string(), i.lo, i.hi, i.lo_open, i.hi_open))
+            }
             FormulaKind::Always(..) => always += 1,
             other => panic!("unexpected {other:?}"),
         }
@@ -141,7 +177,11 @@ fn templates_expand_in_their_own_scope() {
            && visit_in_order(d, a, b, 12 s) && visit_in_order3(d, a, b, a, 12 s) && stay_out(d, b, 1 s) && reach_and_hold(d, a, 5 s, 1 s))\n\
            && separation(f, 0.2 m, 12 s) && separation_between(f - f[0], f[0], 0.3 m, 12 s) && keep_away(f[0], (0, 0, 1), 0.5 m, 12 s)\n";
     let front = driver::check_bytes("t.fbl", src, &[]);
-    assert!(!front.diagnostics.has_errors(), "{}", front.diagnostics.render(&front.sources, false));
+    assert!(
+        !front.diagnostics.has_errors(),
+        "{}",
+        front.diagnostics.render(&front.sources, false)
+    );
     let m = front.mission.unwrap();
     // A vmax tuple sets the bound per axis.
     assert_eq!(m.drones[0].vmax, [1.0, 1.0, 0.5]);

@@ -134,7 +134,10 @@ fn run() -> Outcome {
                 return Outcome::Usage;
             };
             if cli.emit.emit.is_none() {
-                eprintln!("error: nothing to do: give `--emit ast`, or use a subcommand such as `stlc check {}`", file.display());
+                eprintln!(
+                    "error: nothing to do: give `--emit ast`, or use a subcommand such as `stlc check {}`",
+                    file.display()
+                );
                 return Outcome::Usage;
             }
             cmd_check(&file, &common, &cli.emit, false)
@@ -146,7 +149,9 @@ fn use_color(c: ColorChoice) -> bool {
     match c {
         ColorChoice::Always => true,
         ColorChoice::Never => false,
-        ColorChoice::Auto => std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none(),
+        ColorChoice::Auto => {
+            std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none()
+        }
     }
 }
 
@@ -159,13 +164,22 @@ fn report(front: &Frontend, common: &Common) -> bool {
                 let _ = write!(err, "{}", d.render(&front.sources, use_color(common.color)));
             }
             MessageFormat::Json => {
-                let _ = writeln!(err, "{}", serde_json::to_string(&d.to_json(&front.sources)).unwrap_or_default());
+                let _ = writeln!(
+                    err,
+                    "{}",
+                    serde_json::to_string(&d.to_json(&front.sources)).unwrap_or_default()
+                );
             }
         }
     }
     let errors = front.diagnostics.error_count();
     if errors > 0 && common.message_format == MessageFormat::Human {
-        let _ = writeln!(err, "error: could not check `{}` due to {errors} previous error{}", front.sources.name(front.file), if errors == 1 { "" } else { "s" });
+        let _ = writeln!(
+            err,
+            "error: could not check `{}` due to {errors} previous error{}",
+            front.sources.name(front.file),
+            if errors == 1 { "" } else { "s" }
+        );
     }
     errors > 0
 }
@@ -207,18 +221,27 @@ fn cmd_check(file: &Path, common: &Common, emit: &EmitArgs, summary: bool) -> Ou
     if report(&front, common) {
         return Outcome::Failed;
     }
-    let Some(mission) = &front.mission else { return Outcome::Failed };
+    let Some(mission) = &front.mission else {
+        return Outcome::Failed;
+    };
     match emit.emit {
         Some(Emit::Ast) => return write_output(&stlc::check::print_mission(mission), emit.output.as_deref()),
         None => {}
     }
     if summary {
         let stats = stlc::check::FormulaStats::of(&mission.spec);
-        let fleets: Vec<String> = mission.fleets.iter().map(|f| format!("{} × {}", f.count, f.name)).collect();
+        let fleets: Vec<String> = mission
+            .fleets
+            .iter()
+            .map(|f| format!("{} × {}", f.count, f.name))
+            .collect();
         println!("ok: mission `{}` ({})", mission.name, front.sources.name(front.file));
         println!("  drones      {} ({})", mission.drones.len(), fleets.join(", "));
         println!("  predicates  {}", stats.predicates);
-        println!("  formula     {} nodes, {} temporal operators, {} top-level conjuncts", stats.nodes, stats.temporal, stats.conjuncts);
+        println!(
+            "  formula     {} nodes, {} temporal operators, {} top-level conjuncts",
+            stats.nodes, stats.temporal, stats.conjuncts
+        );
         println!(
             "  plan        horizon {} s, waypoint period {} s, sample period {} s, {}",
             mission.plan.horizon,

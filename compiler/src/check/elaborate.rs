@@ -26,7 +26,10 @@ impl Override {
     /// Parses `NAME=VALUE`.
     pub fn parse(text: &str) -> Result<Override, String> {
         match text.split_once('=') {
-            Some((n, v)) if !n.trim().is_empty() => Ok(Override { name: n.trim().to_string(), value: v.trim().to_string() }),
+            Some((n, v)) if !n.trim().is_empty() => Ok(Override {
+                name: n.trim().to_string(),
+                value: v.trim().to_string(),
+            }),
             _ => Err(format!("expected NAME=VALUE, found `{text}`")),
         }
     }
@@ -84,7 +87,12 @@ enum Memo {
 }
 
 /// Checks and elaborates the module in `file` (already parsed into `module`).
-pub fn elaborate(sources: &mut SourceMap, file: FileId, module: ast::Module, overrides: &[Override]) -> (Option<Mission>, Diagnostics) {
+pub fn elaborate(
+    sources: &mut SourceMap,
+    file: FileId,
+    module: ast::Module,
+    overrides: &[Override],
+) -> (Option<Mission>, Diagnostics) {
     let mut cx = Checker {
         sources,
         modules: Vec::new(),
@@ -216,20 +224,35 @@ impl Checker<'_> {
 
         let name = mission_name.map(|(n, _)| n).unwrap_or_else(|| {
             let n = self.sources.name(file);
-            std::path::Path::new(n).file_stem().and_then(|s| s.to_str()).unwrap_or("mission").to_string()
+            std::path::Path::new(n)
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("mission")
+                .to_string()
         });
 
         let world_box = match world {
             Some(item) => {
                 let ItemKind::World(e) = &item.kind else { unreachable!() };
-                match self.eval(&Env { module: main, locals: vec![] }, e) {
-                    Val::Region(Region { shape: Shape::Box(b), .. }) => Some((b, e.span)),
+                match self.eval(
+                    &Env {
+                        module: main,
+                        locals: vec![],
+                    },
+                    e,
+                ) {
+                    Val::Region(Region {
+                        shape: Shape::Box(b), ..
+                    }) => Some((b, e.span)),
                     Val::Error => None,
                     other => {
                         self.err(
-                            Diagnostic::error("wrong-type", format!("the world must be a box, found {}", other.type_name()))
-                                .primary(e.span, "expected `box(...)`")
-                                .help("write `world box(x: [-2, 2], y: [-2, 2], z: [0, 2])`"),
+                            Diagnostic::error(
+                                "wrong-type",
+                                format!("the world must be a box, found {}", other.type_name()),
+                            )
+                            .primary(e.span, "expected `box(...)`")
+                            .help("write `world box(x: [-2, 2], y: [-2, 2], z: [0, 2])`"),
                         );
                         None
                     }
@@ -248,13 +271,17 @@ impl Checker<'_> {
 
         let mut regions = Vec::new();
         for (i, item) in ast.items.iter().enumerate() {
-            if let ItemKind::Region { name, .. } = &item.kind {
-                if let Val::Region(r) = self.global_value(main, i) {
-                    if let Some((w, wspan)) = world_box {
-                        self.check_region_in_world(&r.shape, &w, item.span, wspan);
-                    }
-                    regions.push(NamedRegion { name: name.name.clone(), shape: r.shape, span: item.span });
+            if let ItemKind::Region { name, .. } = &item.kind
+                && let Val::Region(r) = self.global_value(main, i)
+            {
+                if let Some((w, wspan)) = world_box {
+                    self.check_region_in_world(&r.shape, &w, item.span, wspan);
                 }
+                regions.push(NamedRegion {
+                    name: name.name.clone(),
+                    shape: r.shape,
+                    span: item.span,
+                });
             }
         }
 
@@ -263,8 +290,14 @@ impl Checker<'_> {
         let spec_formula = match spec {
             Some(item) => {
                 let ItemKind::Spec(e) = &item.kind else { unreachable!() };
-                let v = self.eval(&Env { module: main, locals: vec![] }, e);
-                self.to_formula(v, e.span, "the specification")
+                let v = self.eval(
+                    &Env {
+                        module: main,
+                        locals: vec![],
+                    },
+                    e,
+                );
+                self.as_formula(v, e.span, "the specification")
             }
             None if had_syntax_errors => None,
             None => {
@@ -337,9 +370,20 @@ impl Checker<'_> {
                 );
                 continue;
             }
-            globals.insert(name.name.clone(), Global { kind, item: i, name_span: name.span });
+            globals.insert(
+                name.name.clone(),
+                Global {
+                    kind,
+                    item: i,
+                    name_span: name.span,
+                },
+            );
         }
-        self.modules.push(ModuleScope { ast: ast.clone(), globals, imports: HashMap::new() });
+        self.modules.push(ModuleScope {
+            ast: ast.clone(),
+            globals,
+            imports: HashMap::new(),
+        });
         let _ = file;
         // Imports are resolved after the module is registered so stdlib modules can import
         // each other.
@@ -357,7 +401,10 @@ impl Checker<'_> {
             self.diags.push(
                 Diagnostic::error("unknown-module", format!("unknown module `{}`", first.name))
                     .primary(first.span, "only the standard library can be imported")
-                    .help(format!("the standard library modules are: {}", stdlib::module_names().join(", "))),
+                    .help(format!(
+                        "the standard library modules are: {}",
+                        stdlib::module_names().join(", ")
+                    )),
             );
             return;
         }
@@ -365,17 +412,30 @@ impl Checker<'_> {
             self.diags.push(
                 Diagnostic::error("unknown-module", "`use std` needs a module name")
                     .primary(span, "e.g. `use std::reach_avoid`")
-                    .help(format!("the standard library modules are: {}", stdlib::module_names().join(", "))),
+                    .help(format!(
+                        "the standard library modules are: {}",
+                        stdlib::module_names().join(", ")
+                    )),
             );
             return;
         };
-        let Some(lib) = self.load_stdlib(&modname.name, modname.span) else { return };
+        let Some(lib) = self.load_stdlib(&modname.name, modname.span) else {
+            return;
+        };
         let lib_scope = &self.modules[lib];
         let mut defs: Vec<(String, TemplateRef)> = lib_scope
             .globals
             .iter()
             .filter(|(_, g)| g.kind == GlobalKind::Def)
-            .map(|(n, g)| (n.clone(), TemplateRef { module: lib, item: g.item }))
+            .map(|(n, g)| {
+                (
+                    n.clone(),
+                    TemplateRef {
+                        module: lib,
+                        item: g.item,
+                    },
+                )
+            })
             .collect();
         defs.sort_by(|a, b| a.0.cmp(&b.0));
         let chosen: Vec<(String, TemplateRef)> = match path.get(2) {
@@ -384,18 +444,25 @@ impl Checker<'_> {
                 Some(d) => vec![d.clone()],
                 None => {
                     let names: Vec<&str> = defs.iter().map(|(n, _)| n.as_str()).collect();
-                    let mut d = Diagnostic::error("unknown-name", format!("`std::{}` has no template `{}`", modname.name, item.name))
-                        .primary(item.span, "not found in this module");
+                    let mut d = Diagnostic::error(
+                        "unknown-name",
+                        format!("`std::{}` has no template `{}`", modname.name, item.name),
+                    )
+                    .primary(item.span, "not found in this module");
                     if let Some(c) = closest_name(&item.name, names.iter().copied()) {
                         d = d.help(format!("did you mean `{c}`?"));
                     }
-                    self.diags.push(d.note(format!("`std::{}` defines: {}", modname.name, names.join(", "))));
+                    self.diags
+                        .push(d.note(format!("`std::{}` defines: {}", modname.name, names.join(", "))));
                     return;
                 }
             },
         };
         if path.len() > 3 {
-            self.diags.push(Diagnostic::error("unknown-module", "import paths have at most three segments").primary(span, "e.g. `use std::patrol::patrol`"));
+            self.diags.push(
+                Diagnostic::error("unknown-module", "import paths have at most three segments")
+                    .primary(span, "e.g. `use std::patrol::patrol`"),
+            );
         }
         for (n, t) in chosen {
             self.modules[module].imports.insert(n, t);
@@ -408,11 +475,13 @@ impl Checker<'_> {
         }
         let Some(text) = stdlib::source(name) else {
             let names = stdlib::module_names();
-            let mut d = Diagnostic::error("unknown-module", format!("the standard library has no module `{name}`")).primary(span, "not found");
+            let mut d = Diagnostic::error("unknown-module", format!("the standard library has no module `{name}`"))
+                .primary(span, "not found");
             if let Some(c) = closest_name(name, names.iter().copied()) {
                 d = d.help(format!("did you mean `std::{c}`?"));
             }
-            self.diags.push(d.note(format!("the standard library modules are: {}", names.join(", "))));
+            self.diags
+                .push(d.note(format!("the standard library modules are: {}", names.join(", "))));
             return None;
         };
         let file = self.sources.add(format!("<std>/{name}.fbl"), text);
@@ -437,7 +506,10 @@ impl Checker<'_> {
             .collect();
         for o in self.overrides.clone() {
             if !params.contains(&o.name) {
-                let mut d = Diagnostic::error("unknown-parameter", format!("`--set {}={}` names no parameter of this mission", o.name, o.value));
+                let mut d = Diagnostic::error(
+                    "unknown-parameter",
+                    format!("`--set {}={}` names no parameter of this mission", o.name, o.value),
+                );
                 if let Some(c) = closest_name(&o.name, params.iter().map(String::as_str)) {
                     d = d.help(format!("did you mean `{c}`?"));
                 }
@@ -457,21 +529,33 @@ impl Checker<'_> {
         let ast = self.modules[main].ast.clone();
         let mut out = Vec::new();
         for (i, item) in ast.items.iter().enumerate() {
-            let ItemKind::Param { name, .. } = &item.kind else { continue };
+            let ItemKind::Param { name, .. } = &item.kind else {
+                continue;
+            };
             let value = match self.global_value(main, i) {
-                Val::Num { v, int: true, dim: None } => Value::Int(v as i64),
+                Val::Num {
+                    v,
+                    int: true,
+                    dim: None,
+                } => Value::Int(v as i64),
                 Val::Num { v, dim, .. } => Value::Real(v, dim.and_then(Dimension::known).unwrap_or(Dim::Dimensionless)),
                 Val::Bool(b) => Value::Bool(b),
                 _ => continue,
             };
             let overridden = self.overrides.iter().any(|o| o.name == name.name);
-            out.push(ParamValue { name: name.name.clone(), value, overridden });
+            out.push(ParamValue {
+                name: name.name.clone(),
+                value,
+                overridden,
+            });
         }
         out
     }
 
     fn eval_param(&mut self, module: usize, item: &ast::Item) -> Val {
-        let ItemKind::Param { name, ty, default } = &item.kind else { unreachable!() };
+        let ItemKind::Param { name, ty, default } = &item.kind else {
+            unreachable!()
+        };
         let env = Env { module, locals: vec![] };
         let declared = ty.as_ref().map(|t| (param_type(&t.name), t));
         if let Some((None, t)) = &declared {
@@ -482,18 +566,24 @@ impl Checker<'_> {
             );
         }
         let expected = declared.and_then(|(t, _)| t);
-        let over = if module == 0 { self.overrides.iter().find(|o| o.name == name.name).cloned() } else { None };
+        let over = if module == 0 {
+            self.overrides.iter().find(|o| o.name == name.name).cloned()
+        } else {
+            None
+        };
         let (val, span) = match &over {
-            Some(o) => match parse_override_value(&o.value) {
-                Some(v) => (v, None),
-                None => {
-                    return self.err(
+            Some(o) => {
+                match parse_override_value(&o.value) {
+                    Some(v) => (v, None),
+                    None => {
+                        return self.err(
                         Diagnostic::error("invalid-override", format!("cannot read `{}` as a value for parameter `{}`", o.value, o.name))
                             .secondary(name.span, "parameter declared here")
                             .help(format!("write a number with an optional unit ({KNOWN_UNITS}), or true/false, e.g. `--set {}=4`", o.name)),
                     );
+                    }
                 }
-            },
+            }
             None => (self.eval(&env, default), Some(default.span)),
         };
         if matches!(val, Val::Error) {
@@ -503,19 +593,36 @@ impl Checker<'_> {
             return match val {
                 Val::Num { .. } | Val::Bool(_) => val,
                 other => self.err(
-                    Diagnostic::error("wrong-type", format!("a parameter must be a number or a bool, found {}", other.type_name()))
-                        .primary(span.unwrap_or(name.span), "not a number")
-                        .help("use `let` for other values"),
+                    Diagnostic::error(
+                        "wrong-type",
+                        format!("a parameter must be a number or a bool, found {}", other.type_name()),
+                    )
+                    .primary(span.unwrap_or(name.span), "not a number")
+                    .help("use `let` for other values"),
                 ),
             };
         };
         match coerce_param(&val, expected) {
             Some(v) => v,
             None => {
-                let what = format!("parameter `{}` is declared `{}`, found {}", name.name, expected.name(), val.type_name());
-                let mut d = Diagnostic::error(if over.is_some() { "invalid-override" } else { "wrong-type" }, what);
+                let what = format!(
+                    "parameter `{}` is declared `{}`, found {}",
+                    name.name,
+                    expected.name(),
+                    val.type_name()
+                );
+                let mut d = Diagnostic::error(
+                    if over.is_some() {
+                        "invalid-override"
+                    } else {
+                        "wrong-type"
+                    },
+                    what,
+                );
                 d = match span {
-                    Some(s) => d.primary(s, format!("expected {}", expected.name())).secondary(ty.as_ref().map_or(name.span, |t| t.span), "declared type"),
+                    Some(s) => d
+                        .primary(s, format!("expected {}", expected.name()))
+                        .secondary(ty.as_ref().map_or(name.span, |t| t.span), "declared type"),
                     None => d.secondary(name.span, "parameter declared here"),
                 };
                 self.err(d)
@@ -551,8 +658,11 @@ impl Checker<'_> {
                 }
                 Val::Error => Val::Error,
                 other => self.err(
-                    Diagnostic::error("wrong-type", format!("a region must be a shape, found {}", other.type_name()))
-                        .primary(shape.span, "expected `box(...)`, `ball(...)` or `polytope(...)`"),
+                    Diagnostic::error(
+                        "wrong-type",
+                        format!("a region must be a shape, found {}", other.type_name()),
+                    )
+                    .primary(shape.span, "expected `box(...)`, `ball(...)` or `polytope(...)`"),
                 ),
             },
             ItemKind::Fleet { .. } => match self.fleet_of_item.get(&item) {
@@ -572,8 +682,11 @@ impl Checker<'_> {
                 Val::Drone(d) => Val::Group(vec![d]),
                 Val::Error => Val::Error,
                 other => self.err(
-                    Diagnostic::error("wrong-type", format!("a group is made of fleets and drones, found {}", other.type_name()))
-                        .primary(members.span, "expected e.g. `couriers + scouts`"),
+                    Diagnostic::error(
+                        "wrong-type",
+                        format!("a group is made of fleets and drones, found {}", other.type_name()),
+                    )
+                    .primary(members.span, "expected e.g. `couriers + scouts`"),
                 ),
             },
             ItemKind::Def { .. } => Val::Template(TemplateRef { module, item }),
@@ -587,12 +700,18 @@ impl Checker<'_> {
     fn declare_fleet(&mut self, module: usize, item: usize) {
         let ast = self.modules[module].ast.clone();
         let it = &ast.items[item];
-        let ItemKind::Fleet { name, size, props } = &it.kind else { return };
+        let ItemKind::Fleet { name, size, props } = &it.kind else {
+            return;
+        };
         let env = Env { module, locals: vec![] };
         let count = match size {
             None => Some(1),
             Some(e) => match self.eval(&env, e) {
-                Val::Num { v, dim: None, int: true } => {
+                Val::Num {
+                    v,
+                    dim: None,
+                    int: true,
+                } => {
                     if v < 1.0 {
                         self.diags.push(
                             Diagnostic::error("empty-fleet", format!("fleet `{}` has {} drones", name.name, v))
@@ -614,9 +733,12 @@ impl Checker<'_> {
                 Val::Error => None,
                 other => {
                     self.err(
-                        Diagnostic::error("wrong-type", format!("a fleet size must be a whole number, found {}", describe(&other)))
-                            .primary(e.span, "expected an integer")
-                            .help("fleet sizes are integers, e.g. `fleet drones[D]` with `param D: int = 4`"),
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!("a fleet size must be a whole number, found {}", describe(&other)),
+                        )
+                        .primary(e.span, "expected an integer")
+                        .help("fleet sizes are integers, e.g. `fleet drones[D]` with `param D: int = 4`"),
                     );
                     None
                 }
@@ -631,7 +753,7 @@ impl Checker<'_> {
                 "amax" => amax = self.per_axis(&env, &p.value, Dimension::ACCELERATION, "amax"),
                 "start" => {
                     let v = self.eval(&env, &p.value);
-                    start = self.to_point(v, p.value.span, "a start position");
+                    start = self.as_point(v, p.value.span, "a start position");
                     if start.is_some() && count != Some(1) {
                         self.diags.push(
                             Diagnostic::error("wrong-type", "`start` is only allowed on a fleet of one drone")
@@ -641,7 +763,8 @@ impl Checker<'_> {
                     }
                 }
                 other => {
-                    let mut d = Diagnostic::error("unknown-property", format!("fleets have no property `{other}`")).primary(p.name.span, "unknown property");
+                    let mut d = Diagnostic::error("unknown-property", format!("fleets have no property `{other}`"))
+                        .primary(p.name.span, "unknown property");
                     if let Some(c) = closest_name(other, ["vmax", "amax", "start"]) {
                         d = d.help(format!("did you mean `{c}`?"));
                     }
@@ -652,20 +775,43 @@ impl Checker<'_> {
         for (prop, val, example) in [("vmax", &vmax, "vmax = 1 m/s"), ("amax", &amax, "amax = 2 m/s^2")] {
             if val.is_none() && !props.iter().any(|p| p.name.name == prop) {
                 self.diags.push(
-                    Diagnostic::error("missing-property", format!("fleet `{}` does not declare `{prop}`", name.name))
-                        .primary(name.span, format!("`{prop}` missing"))
-                        .help(format!("add `{example}` inside the braces: the per-axis bound the planner guarantees")),
+                    Diagnostic::error(
+                        "missing-property",
+                        format!("fleet `{}` does not declare `{prop}`", name.name),
+                    )
+                    .primary(name.span, format!("`{prop}` missing"))
+                    .help(format!(
+                        "add `{example}` inside the braces: the per-axis bound the planner guarantees"
+                    )),
                 );
             }
         }
-        let (Some(count), Some(vmax), Some(amax)) = (count, vmax, amax) else { return };
+        let (Some(count), Some(vmax), Some(amax)) = (count, vmax, amax) else {
+            return;
+        };
         let fleet = self.fleets.len();
         let first = self.drones.len();
         for i in 0..count {
-            let dname = if size.is_some() { format!("{}[{i}]", name.name) } else { name.name.clone() };
-            self.drones.push(Drone { name: dname, fleet, vmax, amax, start });
+            let dname = if size.is_some() {
+                format!("{}[{i}]", name.name)
+            } else {
+                name.name.clone()
+            };
+            self.drones.push(Drone {
+                name: dname,
+                fleet,
+                vmax,
+                amax,
+                start,
+            });
         }
-        self.fleets.push(Fleet { name: name.name.clone(), first, count, indexed: size.is_some(), span: it.span });
+        self.fleets.push(Fleet {
+            name: name.name.clone(),
+            first,
+            count,
+            indexed: size.is_some(),
+            span: it.span,
+        });
         self.fleet_of_item.insert(item, fleet);
     }
 
@@ -694,9 +840,16 @@ impl Checker<'_> {
                 Val::Error => return None,
                 other => {
                     self.diags.push(
-                        Diagnostic::error("unit-mismatch", format!("`{what}` must be {}, found {}", dim, other.type_name()))
-                            .primary(e.span, format!("expected {dim}"))
-                            .help(if dim == Dimension::SPEED { "write e.g. `vmax = 1 m/s`" } else { "write e.g. `amax = 2 m/s^2`" }),
+                        Diagnostic::error(
+                            "unit-mismatch",
+                            format!("`{what}` must be {}, found {}", dim, other.type_name()),
+                        )
+                        .primary(e.span, format!("expected {dim}"))
+                        .help(if dim == Dimension::SPEED {
+                            "write e.g. `vmax = 1 m/s`"
+                        } else {
+                            "write e.g. `amax = 2 m/s^2`"
+                        }),
                     );
                     return None;
                 }
@@ -708,14 +861,20 @@ impl Checker<'_> {
     // ---------------------------------------------------------------- plan
 
     fn plan_settings(&mut self, main: usize, plan: Option<&ast::Item>, fallback_span: Span) -> Option<PlanSettings> {
-        let env = Env { module: main, locals: vec![] };
+        let env = Env {
+            module: main,
+            locals: vec![],
+        };
         let mut s = PlanSettings {
             horizon: f64::NAN,
             horizon_span: plan.map_or(fallback_span, |p| p.span),
             waypoint_period: 1.0,
             sample_period: 0.05,
             motion: Motion::FreeVelocity,
-            smoothing: Smoothing { kind: SmoothingKind::Sound, k: None },
+            smoothing: Smoothing {
+                kind: SmoothingKind::Sound,
+                k: None,
+            },
             terminal_velocity_zero: false,
             span: plan.map_or(fallback_span, |p| p.span),
         };
@@ -768,12 +927,27 @@ impl Checker<'_> {
                     },
                     "smoothing" => match v {
                         Val::Smoothing(sm) => s.smoothing = sm,
-                        Val::Symbol(m) if m == "sound" => s.smoothing = Smoothing { kind: SmoothingKind::Sound, k: None },
-                        Val::Symbol(m) if m == "lse" => s.smoothing = Smoothing { kind: SmoothingKind::LogSumExp, k: None },
+                        Val::Symbol(m) if m == "sound" => {
+                            s.smoothing = Smoothing {
+                                kind: SmoothingKind::Sound,
+                                k: None,
+                            }
+                        }
+                        Val::Symbol(m) if m == "lse" => {
+                            s.smoothing = Smoothing {
+                                kind: SmoothingKind::LogSumExp,
+                                k: None,
+                            }
+                        }
                         Val::Error => ok = false,
                         other => {
                             ok = false;
-                            self.bad_choice(&other, p.value.span, "smoothing", &["sound", "sound(k: 200)", "lse(k: 50)"]);
+                            self.bad_choice(
+                                &other,
+                                p.value.span,
+                                "smoothing",
+                                &["sound", "sound(k: 200)", "lse(k: 50)"],
+                            );
                         }
                     },
                     "terminal_velocity" => match v {
@@ -787,11 +961,13 @@ impl Checker<'_> {
                     },
                     other => {
                         ok = false;
-                        let mut d = Diagnostic::error("unknown-property", format!("plans have no setting `{other}`")).primary(p.name.span, "unknown setting");
+                        let mut d = Diagnostic::error("unknown-property", format!("plans have no setting `{other}`"))
+                            .primary(p.name.span, "unknown setting");
                         if let Some(c) = closest_name(other, PLAN_SETTINGS.iter().copied()) {
                             d = d.help(format!("did you mean `{c}`?"));
                         }
-                        self.diags.push(d.note(format!("plan settings are: {}", PLAN_SETTINGS.join(", "))));
+                        self.diags
+                            .push(d.note(format!("plan settings are: {}", PLAN_SETTINGS.join(", "))));
                     }
                 }
             }
@@ -802,18 +978,27 @@ impl Checker<'_> {
         let ratio = s.waypoint_period / s.sample_period;
         if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
             self.diags.push(
-                Diagnostic::error("sample-period-mismatch", format!("sample_period ({} s) does not divide waypoint_period ({} s)", s.sample_period, s.waypoint_period))
-                    .primary(dt_span, "must divide the waypoint period")
-                    .secondary(tf_span, "waypoint period")
-                    .help("choose e.g. 50 ms for a 1 s waypoint period"),
+                Diagnostic::error(
+                    "sample-period-mismatch",
+                    format!(
+                        "sample_period ({} s) does not divide waypoint_period ({} s)",
+                        s.sample_period, s.waypoint_period
+                    ),
+                )
+                .primary(dt_span, "must divide the waypoint period")
+                .secondary(tf_span, "waypoint period")
+                .help("choose e.g. 50 ms for a 1 s waypoint period"),
             );
             return None;
         }
         if ratio.round() > 10_000.0 {
             self.diags.push(
-                Diagnostic::error("sample-period-mismatch", format!("{} samples per waypoint period is too many", ratio.round()))
-                    .primary(dt_span, "too small")
-                    .help("use at most 10000 samples per segment"),
+                Diagnostic::error(
+                    "sample-period-mismatch",
+                    format!("{} samples per waypoint period is too many", ratio.round()),
+                )
+                .primary(dt_span, "too small")
+                .help("use at most 10000 samples per segment"),
             );
             return None;
         }
@@ -821,18 +1006,31 @@ impl Checker<'_> {
             let n = s.horizon / s.waypoint_period;
             if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
                 self.diags.push(
-                    Diagnostic::error("horizon-mismatch", format!("the horizon ({} s) is not a whole number of waypoint periods ({} s)", s.horizon, s.waypoint_period))
-                        .primary(s.horizon_span, "not a multiple of the waypoint period")
-                        .secondary(tf_span, "waypoint period")
-                        .help(format!("use {} s or {} s", n.floor().max(1.0) * s.waypoint_period, n.ceil() * s.waypoint_period)),
+                    Diagnostic::error(
+                        "horizon-mismatch",
+                        format!(
+                            "the horizon ({} s) is not a whole number of waypoint periods ({} s)",
+                            s.horizon, s.waypoint_period
+                        ),
+                    )
+                    .primary(s.horizon_span, "not a multiple of the waypoint period")
+                    .secondary(tf_span, "waypoint period")
+                    .help(format!(
+                        "use {} s or {} s",
+                        n.floor().max(1.0) * s.waypoint_period,
+                        n.ceil() * s.waypoint_period
+                    )),
                 );
                 return None;
             }
             if n.round() > 100_000.0 || (n.round() * ratio.round()) > 1e7 {
                 self.diags.push(
-                    Diagnostic::error("horizon-mismatch", format!("a horizon of {} s gives too many samples", s.horizon))
-                        .primary(s.horizon_span, "too long")
-                        .help("shorten the horizon or lengthen the sample period"),
+                    Diagnostic::error(
+                        "horizon-mismatch",
+                        format!("a horizon of {} s gives too many samples", s.horizon),
+                    )
+                    .primary(s.horizon_span, "too long")
+                    .help("shorten the horizon or lengthen the sample period"),
                 );
                 return None;
             }
@@ -841,13 +1039,15 @@ impl Checker<'_> {
     }
 
     fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {
-        let mut d = Diagnostic::error("invalid-setting", format!("`{what}` cannot be {}", v.type_name())).primary(span, "not one of the choices");
-        if let Val::Symbol(s) = v {
-            if let Some(c) = closest_name(s, choices.iter().copied()) {
-                d = d.help(format!("did you mean `{c}`?"));
-            }
+        let mut d = Diagnostic::error("invalid-setting", format!("`{what}` cannot be {}", v.type_name()))
+            .primary(span, "not one of the choices");
+        if let Val::Symbol(s) = v
+            && let Some(c) = closest_name(s, choices.iter().copied())
+        {
+            d = d.help(format!("did you mean `{c}`?"));
         }
-        self.diags.push(d.note(format!("`{what}` is one of: {}", choices.join(", "))));
+        self.diags
+            .push(d.note(format!("`{what}` is one of: {}", choices.join(", "))));
     }
 
     fn positive_time(&mut self, v: Val, span: Span, what: &str) -> Option<f64> {
@@ -856,16 +1056,22 @@ impl Checker<'_> {
                 if v > 0.0 && v.is_finite() {
                     Some(v)
                 } else {
-                    self.diags.push(Diagnostic::error("invalid-setting", format!("`{what}` must be positive, found {v}")).primary(span, "not a positive duration"));
+                    self.diags.push(
+                        Diagnostic::error("invalid-setting", format!("`{what}` must be positive, found {v}"))
+                            .primary(span, "not a positive duration"),
+                    );
                     None
                 }
             }
             Val::Error => None,
             other => {
                 self.diags.push(
-                    Diagnostic::error("unit-mismatch", format!("`{what}` must be a time, found {}", other.type_name()))
-                        .primary(span, "expected a time")
-                        .help("write e.g. `1 s` or `50 ms`"),
+                    Diagnostic::error(
+                        "unit-mismatch",
+                        format!("`{what}` must be a time, found {}", other.type_name()),
+                    )
+                    .primary(span, "expected a time")
+                    .help("write e.g. `1 s` or `50 ms`"),
                 );
                 None
             }
@@ -874,10 +1080,10 @@ impl Checker<'_> {
 
     /// Plan settings may name choices with bare words (`motion = stop_and_go`).
     fn eval_setting(&mut self, env: &Env, e: &ast::Expr) -> Val {
-        if let ExprKind::Name(id) = &e.kind {
-            if self.lookup(env, &id.name).is_none() {
-                return Val::Symbol(id.name.clone());
-            }
+        if let ExprKind::Name(id) = &e.kind
+            && self.lookup(env, &id.name).is_none()
+        {
+            return Val::Symbol(id.name.clone());
         }
         self.eval(env, e)
     }
@@ -914,7 +1120,9 @@ impl Checker<'_> {
 
     fn unknown_name(&mut self, env: &Env, id: &ast::Ident) -> Val {
         let declared_in_broken_item = self.broken_items.iter().any(|text| {
-            text.split(|c: char| !(c.is_alphanumeric() || c == '_')).take(3).any(|w| w == id.name)
+            text.split(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .take(3)
+                .any(|w| w == id.name)
         });
         if declared_in_broken_item {
             return Val::Error;
@@ -923,11 +1131,16 @@ impl Checker<'_> {
         names.extend(self.modules[env.module].globals.keys().cloned());
         names.extend(self.modules[env.module].imports.keys().cloned());
         names.extend(BUILTINS.iter().map(|s| s.to_string()));
-        let mut d = Diagnostic::error("unknown-name", format!("cannot find `{}` in this scope", id.name)).primary(id.span, "not found");
+        let mut d = Diagnostic::error("unknown-name", format!("cannot find `{}` in this scope", id.name))
+            .primary(id.span, "not found");
         if let Some(c) = closest_name(&id.name, names.iter().map(String::as_str)) {
             d = d.help(format!("did you mean `{c}`?"));
         } else if stdlib::defines(&id.name).is_some() {
-            d = d.help(format!("`{}` is in the standard library: add `use std::{}`", id.name, stdlib::defines(&id.name).unwrap_or_default()));
+            d = d.help(format!(
+                "`{}` is in the standard library: add `use std::{}`",
+                id.name,
+                stdlib::defines(&id.name).unwrap_or_default()
+            ));
         }
         self.err(d)
     }
@@ -938,9 +1151,12 @@ impl Checker<'_> {
             if !self.too_large_reported {
                 self.too_large_reported = true;
                 self.diags.push(
-                    Diagnostic::error("formula-too-large", format!("the elaborated formula has more than {MAX_FORMULA_NODES} nodes"))
-                        .primary(span, "expanding this exceeds the limit")
-                        .help("reduce the fleet sizes or the number of quantified pairs"),
+                    Diagnostic::error(
+                        "formula-too-large",
+                        format!("the elaborated formula has more than {MAX_FORMULA_NODES} nodes"),
+                    )
+                    .primary(span, "expanding this exceeds the limit")
+                    .help("reduce the fleet sizes or the number of quantified pairs"),
                 );
             }
             return false;
@@ -955,9 +1171,17 @@ impl Checker<'_> {
         match &e.kind {
             ExprKind::Error => Val::Error,
             ExprKind::Number { value, is_int, unit } => match unit {
-                None => Val::Num { v: *value, dim: None, int: *is_int },
+                None => Val::Num {
+                    v: *value,
+                    dim: None,
+                    int: *is_int,
+                },
                 Some(u) => match parse_unit(&u.text) {
-                    Some((scale, dim)) => Val::Num { v: value * scale, dim: Some(dim), int: false },
+                    Some((scale, dim)) => Val::Num {
+                        v: value * scale,
+                        dim: Some(dim),
+                        int: false,
+                    },
                     None => self.err(
                         Diagnostic::error("unknown-unit", format!("unknown unit `{}`", u.text))
                             .primary(u.span, "not a unit stlc knows")
@@ -982,7 +1206,15 @@ impl Checker<'_> {
                     },
                     (Val::Error, _) | (_, Val::Error) => Val::Error,
                     (a, b) => self.err(
-                        Diagnostic::error("wrong-type", format!("a range needs two numbers, found {} and {}", a.type_name(), b.type_name())).primary(e.span, "expected `[lo, hi]` of numbers"),
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!(
+                                "a range needs two numbers, found {} and {}",
+                                a.type_name(),
+                                b.type_name()
+                            ),
+                        )
+                        .primary(e.span, "expected `[lo, hi]` of numbers"),
                     ),
                 }
             }
@@ -1001,7 +1233,8 @@ impl Checker<'_> {
                     }
                     (UnOp::Not, other) => self.expected_formula(&other, inner.span, "`!`"),
                     (UnOp::Neg, other) => self.err(
-                        Diagnostic::error("wrong-type", format!("cannot negate {}", other.type_name())).primary(inner.span, "expected a number or a signal"),
+                        Diagnostic::error("wrong-type", format!("cannot negate {}", other.type_name()))
+                            .primary(inner.span, "expected a number or a signal"),
                     ),
                 }
             }
@@ -1019,14 +1252,20 @@ impl Checker<'_> {
                     }
                     (Val::Drone(d), Val::Group(g)) => Val::Bool(g.contains(&d)),
                     (Val::Drone(_), other) => self.err(
-                        Diagnostic::error("wrong-type", format!("expected a region after `in`, found {}", other.type_name()))
-                            .primary(r.span, "not a region")
-                            .help("declare one with `region goal = box(...)`"),
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!("expected a region after `in`, found {}", other.type_name()),
+                        )
+                        .primary(r.span, "not a region")
+                        .help("declare one with `region goal = box(...)`"),
                     ),
                     (other, _) => self.err(
-                        Diagnostic::error("wrong-type", format!("expected a drone before `in`, found {}", other.type_name()))
-                            .primary(l.span, "not a drone")
-                            .help("quantify over a fleet: `forall d in drones: d in goal`"),
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!("expected a drone before `in`, found {}", other.type_name()),
+                        )
+                        .primary(l.span, "not a drone")
+                        .help("quantify over a fleet: `forall d in drones: d in goal`"),
                     ),
                 }
             }
@@ -1039,21 +1278,42 @@ impl Checker<'_> {
                 let i = self.eval(env, idx);
                 match (b, i) {
                     (Val::Error, _) | (_, Val::Error) => Val::Error,
-                    (Val::Group(g), Val::Num { v, dim: None, int: true }) => {
+                    (
+                        Val::Group(g),
+                        Val::Num {
+                            v,
+                            dim: None,
+                            int: true,
+                        },
+                    ) => {
                         if v >= 0.0 && (v as usize) < g.len() {
                             Val::Drone(g[v as usize])
                         } else {
                             self.err(
-                                Diagnostic::error("index-out-of-range", format!("index {v} is out of range for a group of {} drones", g.len()))
-                                    .primary(idx.span, format!("valid indices are 0 to {}", g.len().saturating_sub(1))),
+                                Diagnostic::error(
+                                    "index-out-of-range",
+                                    format!("index {v} is out of range for a group of {} drones", g.len()),
+                                )
+                                .primary(
+                                    idx.span,
+                                    format!("valid indices are 0 to {}", g.len().saturating_sub(1)),
+                                ),
                             )
                         }
                     }
                     (Val::Group(_), other) => self.err(
-                        Diagnostic::error("wrong-type", format!("a drone index must be an integer, found {}", describe(&other))).primary(idx.span, "expected an integer"),
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!("a drone index must be an integer, found {}", describe(&other)),
+                        )
+                        .primary(idx.span, "expected an integer"),
                     ),
                     (other, _) => self.err(
-                        Diagnostic::error("wrong-type", format!("only fleets and groups can be indexed, found {}", other.type_name())).primary(base.span, "not a fleet or group"),
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!("only fleets and groups can be indexed, found {}", other.type_name()),
+                        )
+                        .primary(base.span, "not a fleet or group"),
                     ),
                 }
             }
@@ -1061,8 +1321,10 @@ impl Checker<'_> {
             ExprKind::Temporal(op, interval, body) => {
                 let iv = self.interval(env, interval);
                 let b = self.eval(env, body);
-                let bf = self.to_formula(b, body.span, "a temporal operator");
-                let (Some(iv), Some(bf)) = (iv, bf) else { return Val::Error };
+                let bf = self.as_formula(b, body.span, "a temporal operator");
+                let (Some(iv), Some(bf)) = (iv, bf) else {
+                    return Val::Error;
+                };
                 if !self.count_node(e.span) {
                     return Val::Error;
                 }
@@ -1076,23 +1338,34 @@ impl Checker<'_> {
                 let lv = self.eval(env, l);
                 let iv = self.interval(env, interval);
                 let rv = self.eval(env, r);
-                let lf = self.to_formula(lv, l.span, "`until`");
-                let rf = self.to_formula(rv, r.span, "`until`");
-                let (Some(iv), Some(lf), Some(rf)) = (iv, lf, rf) else { return Val::Error };
+                let lf = self.as_formula(lv, l.span, "`until`");
+                let rf = self.as_formula(rv, r.span, "`until`");
+                let (Some(iv), Some(lf), Some(rf)) = (iv, lf, rf) else {
+                    return Val::Error;
+                };
                 if !self.count_node(e.span) {
                     return Val::Error;
                 }
                 Val::Formula(formula(FormulaKind::Until(iv, Box::new(lf), Box::new(rf)), e.span))
             }
-            ExprKind::Quant { q, vars, domain, filter, body } => self.eval_quant(env, e, *q, vars, domain, filter.as_deref(), body),
+            ExprKind::Quant {
+                q,
+                vars,
+                domain,
+                filter,
+                body,
+            } => self.eval_quant(env, e, *q, vars, domain, filter.as_deref(), body),
         }
     }
 
     fn mismatch(&self, span: Span, a: Option<Dimension>, b: Option<Dimension>) -> Diagnostic {
         let name = |d: Option<Dimension>| d.map_or("a number".to_string(), |d| d.to_string());
-        Diagnostic::error("unit-mismatch", format!("mismatched units: {} and {}", name(a), name(b)))
-            .primary(span, "these quantities cannot be combined")
-            .help("write both sides in compatible units")
+        Diagnostic::error(
+            "unit-mismatch",
+            format!("mismatched units: {} and {}", name(a), name(b)),
+        )
+        .primary(span, "these quantities cannot be combined")
+        .help("write both sides in compatible units")
     }
 
     fn expected_formula(&mut self, v: &Val, span: Span, ctx: &str) -> Val {
@@ -1104,7 +1377,7 @@ impl Checker<'_> {
     }
 
     /// Converts a formula-like value into a formula (`true`/`false` become constants).
-    fn to_formula(&mut self, v: Val, span: Span, ctx: &str) -> Option<Formula> {
+    fn as_formula(&mut self, v: Val, span: Span, ctx: &str) -> Option<Formula> {
         match v {
             Val::Formula(f) => Some(f),
             Val::Bool(true) => Some(formula(FormulaKind::True, span)),
@@ -1126,16 +1399,22 @@ impl Checker<'_> {
                     if v.is_finite() {
                         Some(v)
                     } else {
-                        cx.diags.push(Diagnostic::error("unbounded-interval", "interval bounds must be finite").primary(span, "not finite"));
+                        cx.diags.push(
+                            Diagnostic::error("unbounded-interval", "interval bounds must be finite")
+                                .primary(span, "not finite"),
+                        );
                         None
                     }
                 }
                 Val::Error => None,
                 other => {
                     cx.diags.push(
-                        Diagnostic::error("unit-mismatch", format!("interval bounds are times, found {}", other.type_name()))
-                            .primary(span, "expected a time")
-                            .help("write seconds (`[0, 5]`, `[0, 5 s]`) or milliseconds (`[0, 500 ms]`)"),
+                        Diagnostic::error(
+                            "unit-mismatch",
+                            format!("interval bounds are times, found {}", other.type_name()),
+                        )
+                        .primary(span, "expected a time")
+                        .help("write seconds (`[0, 5]`, `[0, 5 s]`) or milliseconds (`[0, 500 ms]`)"),
                     );
                     None
                 }
@@ -1146,29 +1425,44 @@ impl Checker<'_> {
         let (lo_v, hi_v) = (lo_v?, hi_v?);
         if lo_v < 0.0 {
             self.diags.push(
-                Diagnostic::error("negative-interval", format!("the interval starts at {lo_v} s, before now"))
-                    .primary(iv.lo.span, "must be at least 0")
-                    .help("STL intervals look forward from the current time: use `[0, ...]`"),
+                Diagnostic::error(
+                    "negative-interval",
+                    format!("the interval starts at {lo_v} s, before now"),
+                )
+                .primary(iv.lo.span, "must be at least 0")
+                .help("STL intervals look forward from the current time: use `[0, ...]`"),
             );
             return None;
         }
         if hi_v < lo_v {
             self.diags.push(
-                Diagnostic::error("inverted-interval", format!("the interval ends ({hi_v} s) before it starts ({lo_v} s)"))
-                    .primary(iv.span, "inverted interval")
-                    .help(format!("did you mean `[{}, {}]`?", fmt_num(hi_v), fmt_num(lo_v))),
+                Diagnostic::error(
+                    "inverted-interval",
+                    format!("the interval ends ({hi_v} s) before it starts ({lo_v} s)"),
+                )
+                .primary(iv.span, "inverted interval")
+                .help(format!("did you mean `[{}, {}]`?", fmt_num(hi_v), fmt_num(lo_v))),
             );
             return None;
         }
         if hi_v == lo_v {
             self.diags.push(
-                Diagnostic::error("empty-interval", format!("the interval [{lo_v}, {hi_v}] is a single instant"))
-                    .primary(iv.span, "has no length")
-                    .help("temporal operators need a non-singleton interval `[a, b]` with a < b"),
+                Diagnostic::error(
+                    "empty-interval",
+                    format!("the interval [{lo_v}, {hi_v}] is a single instant"),
+                )
+                .primary(iv.span, "has no length")
+                .help("temporal operators need a non-singleton interval `[a, b]` with a < b"),
             );
             return None;
         }
-        Some(Interval { lo: lo_v, hi: hi_v, lo_open: iv.lo_open, hi_open: iv.hi_open, span: iv.span })
+        Some(Interval {
+            lo: lo_v,
+            hi: hi_v,
+            lo_open: iv.lo_open,
+            hi_open: iv.hi_open,
+            span: iv.span,
+        })
     }
 
     fn field(&mut self, b: Val, span: Span, field: &ast::Ident) -> Val {
@@ -1182,15 +1476,32 @@ impl Checker<'_> {
             Val::Error => Val::Error,
             Val::Drone(d) => {
                 let f = field.name.as_str();
-                let pos = |a: u8| Val::Lin(Lin::term(Term::Signal(Signal { drone: d, kind: SignalKind::Pos(a) }), Dimension::LENGTH));
-                let vel = |a: u8| Val::Lin(Lin::term(Term::Signal(Signal { drone: d, kind: SignalKind::Vel(a) }), Dimension::SPEED));
+                let pos = |a: u8| {
+                    Val::Lin(Lin::term(
+                        Term::Signal(Signal {
+                            drone: d,
+                            kind: SignalKind::Pos(a),
+                        }),
+                        Dimension::LENGTH,
+                    ))
+                };
+                let vel = |a: u8| {
+                    Val::Lin(Lin::term(
+                        Term::Signal(Signal {
+                            drone: d,
+                            kind: SignalKind::Vel(a),
+                        }),
+                        Dimension::SPEED,
+                    ))
+                };
                 match f {
                     "x" | "y" | "z" => pos(axis(f.chars().next().unwrap_or('x')).unwrap_or(0)),
                     "vx" | "vy" | "vz" => vel(axis(f.chars().nth(1).unwrap_or('x')).unwrap_or(0)),
                     "pos" => Val::Tuple((0..3).map(pos).collect()),
                     "vel" => Val::Tuple((0..3).map(vel).collect()),
                     _ => {
-                        let mut d = Diagnostic::error("unknown-field", format!("drones have no signal `{f}`")).primary(field.span, "unknown signal");
+                        let mut d = Diagnostic::error("unknown-field", format!("drones have no signal `{f}`"))
+                            .primary(field.span, "unknown signal");
                         if let Some(c) = closest_name(f, DRONE_FIELDS.iter().copied()) {
                             d = d.help(format!("did you mean `{c}`?"));
                         }
@@ -1202,11 +1513,17 @@ impl Checker<'_> {
                 "x" => items[0].clone(),
                 "y" => items[1].clone(),
                 "z" => items[2].clone(),
-                other => self.err(Diagnostic::error("unknown-field", format!("points have no component `{other}`")).primary(field.span, "expected x, y or z")),
+                other => self.err(
+                    Diagnostic::error("unknown-field", format!("points have no component `{other}`"))
+                        .primary(field.span, "expected x, y or z"),
+                ),
             },
             other => self.err(
-                Diagnostic::error("unknown-field", format!("{} has no field `{}`", other.type_name(), field.name))
-                    .primary(span.to(field.span), "fields exist on drones (`d.x`, `d.vz`) and points"),
+                Diagnostic::error(
+                    "unknown-field",
+                    format!("{} has no field `{}`", other.type_name(), field.name),
+                )
+                .primary(span.to(field.span), "fields exist on drones (`d.x`, `d.vz`) and points"),
             ),
         }
     }
@@ -1245,7 +1562,11 @@ impl Checker<'_> {
             }
             let is_and = op == BinOp::And;
             if forms.is_empty() {
-                return Val::Bool(if is_and { bools.iter().all(|b| *b) } else { bools.iter().any(|b| *b) });
+                return Val::Bool(if is_and {
+                    bools.iter().all(|b| *b)
+                } else {
+                    bools.iter().any(|b| *b)
+                });
             }
             for b in bools {
                 forms.push(formula(if b { FormulaKind::True } else { FormulaKind::False }, e.span));
@@ -1253,7 +1574,14 @@ impl Checker<'_> {
             if !self.count_node(e.span) {
                 return Val::Error;
             }
-            return Val::Formula(formula(if is_and { FormulaKind::And(forms) } else { FormulaKind::Or(forms) }, e.span));
+            return Val::Formula(formula(
+                if is_and {
+                    FormulaKind::And(forms)
+                } else {
+                    FormulaKind::Or(forms)
+                },
+                e.span,
+            ));
         }
         let lv = self.eval(env, l);
         let rv = self.eval(env, r);
@@ -1264,9 +1592,11 @@ impl Checker<'_> {
             BinOp::Implies => match (lv, rv) {
                 (Val::Bool(a), Val::Bool(b)) => Val::Bool(!a || b),
                 (a, b) => {
-                    let af = self.to_formula(a, l.span, "`->`");
-                    let bf = self.to_formula(b, r.span, "`->`");
-                    let (Some(af), Some(bf)) = (af, bf) else { return Val::Error };
+                    let af = self.as_formula(a, l.span, "`->`");
+                    let bf = self.as_formula(b, r.span, "`->`");
+                    let (Some(af), Some(bf)) = (af, bf) else {
+                        return Val::Error;
+                    };
                     if !self.count_node(e.span) {
                         return Val::Error;
                     }
@@ -1274,7 +1604,9 @@ impl Checker<'_> {
                 }
             },
             BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => self.arith(e, op, lv, l.span, rv, r.span),
-            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => self.compare(e, op, lv, l.span, rv, r.span),
+            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => {
+                self.compare(e, op, lv, l.span, rv, r.span)
+            }
             BinOp::And | BinOp::Or => unreachable!("handled above"),
         }
     }
@@ -1282,21 +1614,36 @@ impl Checker<'_> {
     fn arith(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
         use Val::*;
         match (op, lv, rv) {
-            (BinOp::Add | BinOp::Sub, Num { v: a, dim: da, int: ia }, Num { v: b, dim: db, int: ib }) => match unify_dim(da, db) {
-                Ok(dim) => Num { v: if op == BinOp::Add { a + b } else { a - b }, dim, int: ia && ib },
-                Err(()) => self.err(self.mismatch(e.span, da, db)),
+            (BinOp::Add | BinOp::Sub, Num { v: a, dim: da, int: ia }, Num { v: b, dim: db, int: ib }) => {
+                match unify_dim(da, db) {
+                    Ok(dim) => Num {
+                        v: if op == BinOp::Add { a + b } else { a - b },
+                        dim,
+                        int: ia && ib,
+                    },
+                    Err(()) => self.err(self.mismatch(e.span, da, db)),
+                }
+            }
+            (BinOp::Mul, Num { v: a, dim: da, int: ia }, Num { v: b, dim: db, int: ib }) => Num {
+                v: a * b,
+                dim: mul_dim(da, db),
+                int: ia && ib,
             },
-            (BinOp::Mul, Num { v: a, dim: da, int: ia }, Num { v: b, dim: db, int: ib }) => Num { v: a * b, dim: mul_dim(da, db), int: ia && ib },
             (BinOp::Div, Num { v: a, dim: da, int: ia }, Num { v: b, dim: db, int: ib }) => {
                 if b == 0.0 {
-                    return self.err(Diagnostic::error("division-by-zero", "division by zero").primary(rs, "this is zero"));
+                    return self
+                        .err(Diagnostic::error("division-by-zero", "division by zero").primary(rs, "this is zero"));
                 }
                 let q = a / b;
                 let dim = match (da, db) {
                     (None, None) => None,
-                    (a, b) => Some(a.unwrap_or(Dimension::NONE).div(b.unwrap_or(Dimension::NONE))),
+                    (a, b) => Some(a.unwrap_or(Dimension::NONE).per(b.unwrap_or(Dimension::NONE))),
                 };
-                Num { v: q, dim, int: ia && ib && q.fract() == 0.0 }
+                Num {
+                    v: q,
+                    dim,
+                    int: ia && ib && q.fract() == 0.0,
+                }
             }
             (BinOp::Add | BinOp::Sub, Lin(a), Lin(b)) => {
                 if a.dim != b.dim {
@@ -1321,16 +1668,17 @@ impl Checker<'_> {
                 Lin(b)
             }
             (BinOp::Mul, Lin(a), Num { v, dim, .. }) | (BinOp::Mul, Num { v, dim, .. }, Lin(a)) => {
-                let d = a.dim.mul(dim.unwrap_or(Dimension::NONE));
+                let d = a.dim.times(dim.unwrap_or(Dimension::NONE));
                 let mut s = a.scale(v);
                 s.dim = d;
                 Lin(s)
             }
             (BinOp::Div, Lin(a), Num { v, dim, .. }) => {
                 if v == 0.0 {
-                    return self.err(Diagnostic::error("division-by-zero", "division by zero").primary(rs, "this is zero"));
+                    return self
+                        .err(Diagnostic::error("division-by-zero", "division by zero").primary(rs, "this is zero"));
                 }
-                let d = a.dim.div(dim.unwrap_or(Dimension::NONE));
+                let d = a.dim.per(dim.unwrap_or(Dimension::NONE));
                 let mut s = a.scale(1.0 / v);
                 s.dim = d;
                 Lin(s)
@@ -1366,10 +1714,18 @@ impl Checker<'_> {
                 Tuple(out)
             }
             (_, a, b) => self.err(
-                Diagnostic::error("wrong-type", format!("cannot apply `{}` to {} and {}", op.as_str(), a.type_name(), b.type_name()))
-                    .primary(e.span, "unsupported operands")
-                    .secondary(ls, a.type_name())
-                    .secondary(rs, b.type_name()),
+                Diagnostic::error(
+                    "wrong-type",
+                    format!(
+                        "cannot apply `{}` to {} and {}",
+                        op.as_str(),
+                        a.type_name(),
+                        b.type_name()
+                    ),
+                )
+                .primary(e.span, "unsupported operands")
+                .secondary(ls, a.type_name())
+                .secondary(rs, b.type_name()),
             ),
         }
     }
@@ -1387,7 +1743,12 @@ impl Checker<'_> {
             }
             (Drone(a), Drone(b)) => Bool(cmp_f64(op, a as f64, b as f64)),
             (Bool(a), Bool(b)) if matches!(op, BinOp::Eq | BinOp::Ne) => Bool((a == b) == (op == BinOp::Eq)),
-            (a, b) if (ge || le) && (matches!(a, Lin(_)) || matches!(b, Lin(_))) && matches!(a, Num { .. } | Lin(_)) && matches!(b, Num { .. } | Lin(_)) => {
+            (a, b)
+                if (ge || le)
+                    && (matches!(a, Lin(_)) || matches!(b, Lin(_)))
+                    && matches!(a, Num { .. } | Lin(_))
+                    && matches!(b, Num { .. } | Lin(_)) =>
+            {
                 let dim = match (&a, &b) {
                     (Lin(x), _) | (_, Lin(x)) => x.dim,
                     _ => Dimension::NONE,
@@ -1397,37 +1758,64 @@ impl Checker<'_> {
                     (Err(d), _) | (_, Err(d)) => return self.err(self.mismatch(e.span, Some(dim), d)),
                 };
                 // Normalise `lhs op rhs` to `expr >= 0`.
-                let diff = if ge { a.add_scaled(&b, -1.0) } else { b.add_scaled(&a, -1.0) };
+                let diff = if ge {
+                    a.add_scaled(&b, -1.0)
+                } else {
+                    b.add_scaled(&a, -1.0)
+                };
                 self.affine_pred(e.span, diff)
             }
-            (a @ (Dist { .. } | Num { .. }), b @ (Dist { .. } | Num { .. })) if (ge || le) && (matches!(a, Dist { .. }) != matches!(b, Dist { .. })) => {
+            (a @ (Dist { .. } | Num { .. }), b @ (Dist { .. } | Num { .. }))
+                if (ge || le) && (matches!(a, Dist { .. }) != matches!(b, Dist { .. })) =>
+            {
                 let dist_on_left = matches!(a, Dist { .. });
-                let (Dist { drone, target }, Num { v, dim, .. }) = (if dist_on_left { (a, b) } else { (b, a) }) else { unreachable!() };
+                let (Dist { drone, target }, Num { v, dim, .. }) = (if dist_on_left { (a, b) } else { (b, a) }) else {
+                    unreachable!()
+                };
                 if dim.is_some_and(|d| d != Dimension::LENGTH) {
                     return self.err(self.mismatch(e.span, Some(Dimension::LENGTH), dim));
                 }
                 let at_least = ge == dist_on_left;
                 if v < 0.0 {
                     return self.err(
-                        Diagnostic::error("invalid-bound", format!("a distance bound must not be negative, found {v}"))
-                            .primary(if dist_on_left { rs } else { ls }, "negative distance"),
+                        Diagnostic::error(
+                            "invalid-bound",
+                            format!("a distance bound must not be negative, found {v}"),
+                        )
+                        .primary(if dist_on_left { rs } else { ls }, "negative distance"),
                     );
                 }
                 if !self.count_node(e.span) {
                     return Val::Error;
                 }
-                Formula(formula(FormulaKind::Pred(Predicate::Dist { drone, target, op: if at_least { DistOp::AtLeast } else { DistOp::AtMost }, bound: v }), e.span))
+                Formula(formula(
+                    FormulaKind::Pred(Predicate::Dist {
+                        drone,
+                        target,
+                        op: if at_least { DistOp::AtLeast } else { DistOp::AtMost },
+                        bound: v,
+                    }),
+                    e.span,
+                ))
             }
-            (Lin(_), _) | (_, Lin(_)) | (Dist { .. }, _) | (_, Dist { .. }) if matches!(op, BinOp::Eq | BinOp::Ne) => self.err(
-                Diagnostic::error("equality-on-signal", format!("`{}` on a signal has no useful robustness", op.as_str()))
+            (Lin(_), _) | (_, Lin(_)) | (Dist { .. }, _) | (_, Dist { .. }) if matches!(op, BinOp::Eq | BinOp::Ne) => {
+                self.err(
+                    Diagnostic::error(
+                        "equality-on-signal",
+                        format!("`{}` on a signal has no useful robustness", op.as_str()),
+                    )
                     .primary(e.span, "signals are compared with `<=`, `>=`, `<` or `>`")
                     .help("to stay near a value, bound it on both sides: `x >= a && x <= b`"),
-            ),
+                )
+            }
             (a, b) => self.err(
-                Diagnostic::error("wrong-type", format!("cannot compare {} with {}", a.type_name(), b.type_name()))
-                    .primary(e.span, format!("unsupported comparison `{}`", op.as_str()))
-                    .secondary(ls, a.type_name())
-                    .secondary(rs, b.type_name()),
+                Diagnostic::error(
+                    "wrong-type",
+                    format!("cannot compare {} with {}", a.type_name(), b.type_name()),
+                )
+                .primary(e.span, format!("unsupported comparison `{}`", op.as_str()))
+                .secondary(ls, a.type_name())
+                .secondary(rs, b.type_name()),
             ),
         }
     }
@@ -1437,7 +1825,10 @@ impl Checker<'_> {
         let coords = diff.terms.iter().any(|(t, _)| matches!(t, Term::Coord(_)));
         let signals = diff.terms.iter().any(|(t, _)| matches!(t, Term::Signal(_)));
         if coords && signals {
-            return self.err(Diagnostic::error("wrong-type", "a half-space cannot mention drone signals").primary(span, "mixes coordinates and signals"));
+            return self.err(
+                Diagnostic::error("wrong-type", "a half-space cannot mention drone signals")
+                    .primary(span, "mixes coordinates and signals"),
+            );
         }
         if coords {
             // diff = c·p + b ≥ 0  ⇔  (−c)·p ≤ b
@@ -1447,13 +1838,19 @@ impl Checker<'_> {
                     normal[*a as usize] = -v;
                 }
             }
-            return Val::HalfSpace { normal, offset: diff.constant };
+            return Val::HalfSpace {
+                normal,
+                offset: diff.constant,
+            };
         }
         if diff.terms.is_empty() {
             return Val::Bool(diff.constant >= 0.0);
         }
         let Some(dim) = diff.dim.known() else {
-            return self.err(Diagnostic::error("unit-mismatch", format!("a predicate in {} is not supported", diff.dim)).primary(span, "expected lengths or speeds"));
+            return self.err(
+                Diagnostic::error("unit-mismatch", format!("a predicate in {} is not supported", diff.dim))
+                    .primary(span, "expected lengths or speeds"),
+            );
         };
         if !self.count_node(span) {
             return Val::Error;
@@ -1466,7 +1863,14 @@ impl Checker<'_> {
                 Term::Coord(_) => None,
             })
             .collect();
-        Val::Formula(formula(FormulaKind::Pred(Predicate::Affine(Affine { terms, constant: diff.constant, dim })), span))
+        Val::Formula(formula(
+            FormulaKind::Pred(Predicate::Affine(Affine {
+                terms,
+                constant: diff.constant,
+                dim,
+            })),
+            span,
+        ))
     }
 
     fn eval_call(&mut self, env: &Env, e: &ast::Expr, name: &ast::Ident, args: &[ast::Arg]) -> Val {
@@ -1478,7 +1882,11 @@ impl Checker<'_> {
                 Val::Template(t) => self.expand(env, e, name, t, args),
                 Val::Error => Val::Error,
                 other => self.err(
-                    Diagnostic::error("not-callable", format!("`{}` is {}, not a template", name.name, other.type_name())).primary(name.span, "cannot be called"),
+                    Diagnostic::error(
+                        "not-callable",
+                        format!("`{}` is {}, not a template", name.name, other.type_name()),
+                    )
+                    .primary(name.span, "cannot be called"),
                 ),
             };
         }
@@ -1488,27 +1896,43 @@ impl Checker<'_> {
             "polytope" => self.builtin_polytope(env, e, args),
             "dist" => self.builtin_dist(env, e, args),
             "sound" | "lse" => {
-                let kind = if name.name == "sound" { SmoothingKind::Sound } else { SmoothingKind::LogSumExp };
+                let kind = if name.name == "sound" {
+                    SmoothingKind::Sound
+                } else {
+                    SmoothingKind::LogSumExp
+                };
                 let mut k = None;
                 for a in args {
                     if a.name.as_ref().is_some_and(|n| n.name != "k") {
                         let n = a.name.as_ref().map(|n| n.name.clone()).unwrap_or_default();
-                        return self.err(Diagnostic::error("unknown-argument", format!("`{}` takes only `k`, not `{n}`", name.name)).primary(a.span, "unknown argument"));
+                        return self.err(
+                            Diagnostic::error("unknown-argument", format!("`{}` takes only `k`, not `{n}`", name.name))
+                                .primary(a.span, "unknown argument"),
+                        );
                     }
                     match self.eval(env, &a.value) {
                         Val::Num { v, dim: None, .. } if v > 0.0 && v <= 1e4 => k = Some(v),
                         Val::Error => return Val::Error,
                         other => {
                             return self.err(
-                                Diagnostic::error("invalid-setting", format!("the sharpness k must be a number in (0, 10000], found {}", describe(&other)))
-                                    .primary(a.value.span, "invalid sharpness")
-                                    .help("typical values are 20 to 500"),
+                                Diagnostic::error(
+                                    "invalid-setting",
+                                    format!(
+                                        "the sharpness k must be a number in (0, 10000], found {}",
+                                        describe(&other)
+                                    ),
+                                )
+                                .primary(a.value.span, "invalid sharpness")
+                                .help("typical values are 20 to 500"),
                             );
                         }
                     }
                 }
                 if args.len() > 1 {
-                    return self.err(Diagnostic::error("wrong-arity", format!("`{}` takes one argument", name.name)).primary(e.span, "too many arguments"));
+                    return self.err(
+                        Diagnostic::error("wrong-arity", format!("`{}` takes one argument", name.name))
+                            .primary(e.span, "too many arguments"),
+                    );
                 }
                 Val::Smoothing(Smoothing { kind, k })
             }
@@ -1516,7 +1940,13 @@ impl Checker<'_> {
         }
     }
 
-    fn named_args<'a>(&mut self, call: &str, e: &ast::Expr, args: &'a [ast::Arg], allowed: &[&str]) -> Option<HashMap<String, &'a ast::Arg>> {
+    fn named_args<'a>(
+        &mut self,
+        call: &str,
+        e: &ast::Expr,
+        args: &'a [ast::Arg],
+        allowed: &[&str],
+    ) -> Option<HashMap<String, &'a ast::Arg>> {
         let mut out = HashMap::new();
         for a in args {
             let Some(n) = &a.name else {
@@ -1528,15 +1958,20 @@ impl Checker<'_> {
                 return None;
             };
             if !allowed.contains(&n.name.as_str()) {
-                let mut d = Diagnostic::error("unknown-argument", format!("`{call}` has no argument `{}`", n.name)).primary(n.span, "unknown argument");
+                let mut d = Diagnostic::error("unknown-argument", format!("`{call}` has no argument `{}`", n.name))
+                    .primary(n.span, "unknown argument");
                 if let Some(c) = closest_name(&n.name, allowed.iter().copied()) {
                     d = d.help(format!("did you mean `{c}`?"));
                 }
-                self.diags.push(d.note(format!("`{call}` takes: {}", allowed.join(", "))));
+                self.diags
+                    .push(d.note(format!("`{call}` takes: {}", allowed.join(", "))));
                 return None;
             }
             if out.insert(n.name.clone(), a).is_some() {
-                self.diags.push(Diagnostic::error("duplicate-argument", format!("argument `{}` is given twice", n.name)).primary(a.span, "given again here"));
+                self.diags.push(
+                    Diagnostic::error("duplicate-argument", format!("argument `{}` is given twice", n.name))
+                        .primary(a.span, "given again here"),
+                );
                 return None;
             }
         }
@@ -1560,8 +1995,11 @@ impl Checker<'_> {
             Val::Error => None,
             other => {
                 self.diags.push(
-                    Diagnostic::error("wrong-type", format!("expected a range of lengths, found {}", other.type_name()))
-                        .primary(a.value.span, "expected `[lo, hi]` in metres"),
+                    Diagnostic::error(
+                        "wrong-type",
+                        format!("expected a range of lengths, found {}", other.type_name()),
+                    )
+                    .primary(a.value.span, "expected `[lo, hi]` in metres"),
                 );
                 None
             }
@@ -1576,7 +2014,10 @@ impl Checker<'_> {
         let has = |k: &str| named.contains_key(k);
         let (lo, hi) = if has("x") || has("y") || has("z") {
             if has("center") || has("half") || has("lo") || has("hi") {
-                return self.err(Diagnostic::error("wrong-arity", "mix of box forms").primary(e.span, "use either x/y/z ranges, center/half, or lo/hi"));
+                return self.err(
+                    Diagnostic::error("wrong-arity", "mix of box forms")
+                        .primary(e.span, "use either x/y/z ranges, center/half, or lo/hi"),
+                );
             }
             let mut lo = [0.0; 3];
             let mut hi = [0.0; 3];
@@ -1588,42 +2029,72 @@ impl Checker<'_> {
                             .help("write `box(x: [..], y: [..], z: [..])`"),
                     );
                 };
-                let Some((l, h)) = self.length_range(env, arg) else { return Val::Error };
+                let Some((l, h)) = self.length_range(env, arg) else {
+                    return Val::Error;
+                };
                 lo[a] = l;
                 hi[a] = h;
             }
             (lo, hi)
         } else if has("center") || has("half") {
             let (Some(c), Some(h)) = (named.get("center"), named.get("half")) else {
-                return self.err(Diagnostic::error("missing-argument", "`box(center: ..)` needs both `center` and `half`").primary(e.span, "incomplete box"));
+                return self.err(
+                    Diagnostic::error("missing-argument", "`box(center: ..)` needs both `center` and `half`")
+                        .primary(e.span, "incomplete box"),
+                );
             };
             let cv = self.eval(env, &c.value);
-            let Some(center) = self.to_point(cv, c.value.span, "a box centre") else { return Val::Error };
+            let Some(center) = self.as_point(cv, c.value.span, "a box centre") else {
+                return Val::Error;
+            };
             let hv = self.eval(env, &h.value);
             let half = match hv {
-                Val::Tuple(_) => match self.to_point(hv, h.value.span, "box half-widths") {
+                Val::Tuple(_) => match self.as_point(hv, h.value.span, "box half-widths") {
                     Some(p) => p,
                     None => return Val::Error,
                 },
                 Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => [v; 3],
                 Val::Error => return Val::Error,
                 other => {
-                    return self.err(Diagnostic::error("wrong-type", format!("a half-width is a length, found {}", other.type_name())).primary(h.value.span, "expected a length"));
+                    return self.err(
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!("a half-width is a length, found {}", other.type_name()),
+                        )
+                        .primary(h.value.span, "expected a length"),
+                    );
                 }
             };
             if half.iter().any(|h| *h < 0.0) {
-                return self.err(Diagnostic::error("inverted-range", "a half-width is negative").primary(h.value.span, "must be positive"));
+                return self.err(
+                    Diagnostic::error("inverted-range", "a half-width is negative")
+                        .primary(h.value.span, "must be positive"),
+                );
             }
-            ([center[0] - half[0], center[1] - half[1], center[2] - half[2]], [center[0] + half[0], center[1] + half[1], center[2] + half[2]])
+            (
+                [center[0] - half[0], center[1] - half[1], center[2] - half[2]],
+                [center[0] + half[0], center[1] + half[1], center[2] + half[2]],
+            )
         } else if has("lo") || has("hi") {
             let (Some(l), Some(h)) = (named.get("lo"), named.get("hi")) else {
-                return self.err(Diagnostic::error("missing-argument", "`box(lo: .., hi: ..)` needs both corners").primary(e.span, "incomplete box"));
+                return self.err(
+                    Diagnostic::error("missing-argument", "`box(lo: .., hi: ..)` needs both corners")
+                        .primary(e.span, "incomplete box"),
+                );
             };
             let lv = self.eval(env, &l.value);
             let hv = self.eval(env, &h.value);
-            let (Some(lo), Some(hi)) = (self.to_point(lv, l.value.span, "a corner"), self.to_point(hv, h.value.span, "a corner")) else { return Val::Error };
+            let (Some(lo), Some(hi)) = (
+                self.as_point(lv, l.value.span, "a corner"),
+                self.as_point(hv, h.value.span, "a corner"),
+            ) else {
+                return Val::Error;
+            };
             if (0..3).any(|a| hi[a] < lo[a]) {
-                return self.err(Diagnostic::error("inverted-range", "the box's `hi` corner is below its `lo` corner").primary(e.span, "inverted box"));
+                return self.err(
+                    Diagnostic::error("inverted-range", "the box's `hi` corner is below its `lo` corner")
+                        .primary(e.span, "inverted box"),
+                );
             }
             (lo, hi)
         } else {
@@ -1641,11 +2112,16 @@ impl Checker<'_> {
                     .help("a region needs a positive extent on every axis"),
             );
         }
-        Val::Region(Region { name: None, shape: Shape::Box(Aabb { lo, hi }) })
+        Val::Region(Region {
+            name: None,
+            shape: Shape::Box(Aabb { lo, hi }),
+        })
     }
 
     fn builtin_ball(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
-        let Some(named) = self.named_args("ball", e, args, &["center", "radius"]) else { return Val::Error };
+        let Some(named) = self.named_args("ball", e, args, &["center", "radius"]) else {
+            return Val::Error;
+        };
         let (Some(c), Some(r)) = (named.get("center"), named.get("radius")) else {
             return self.err(
                 Diagnostic::error("missing-argument", "`ball` needs `center` and `radius`")
@@ -1654,16 +2130,30 @@ impl Checker<'_> {
             );
         };
         let cv = self.eval(env, &c.value);
-        let Some(center) = self.to_point(cv, c.value.span, "a ball centre") else { return Val::Error };
+        let Some(center) = self.as_point(cv, c.value.span, "a ball centre") else {
+            return Val::Error;
+        };
         match self.eval(env, &r.value) {
             Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => {
                 if v <= 0.0 || !v.is_finite() {
-                    return self.err(Diagnostic::error("empty-region", format!("a ball of radius {v} has no volume")).primary(r.value.span, "radius must be positive"));
+                    return self.err(
+                        Diagnostic::error("empty-region", format!("a ball of radius {v} has no volume"))
+                            .primary(r.value.span, "radius must be positive"),
+                    );
                 }
-                Val::Region(Region { name: None, shape: Shape::Ball { center, radius: v } })
+                Val::Region(Region {
+                    name: None,
+                    shape: Shape::Ball { center, radius: v },
+                })
             }
             Val::Error => Val::Error,
-            other => self.err(Diagnostic::error("unit-mismatch", format!("a radius is a length, found {}", other.type_name())).primary(r.value.span, "expected a length")),
+            other => self.err(
+                Diagnostic::error(
+                    "unit-mismatch",
+                    format!("a radius is a length, found {}", other.type_name()),
+                )
+                .primary(r.value.span, "expected a length"),
+            ),
         }
     }
 
@@ -1676,12 +2166,18 @@ impl Checker<'_> {
         let mut offsets = Vec::new();
         for a in args {
             if let Some(n) = &a.name {
-                return self.err(Diagnostic::error("unknown-argument", "`polytope` takes inequalities, not named arguments").primary(n.span, "unexpected name"));
+                return self.err(
+                    Diagnostic::error("unknown-argument", "`polytope` takes inequalities, not named arguments")
+                        .primary(n.span, "unexpected name"),
+                );
             }
             match self.eval(&inner, &a.value) {
                 Val::HalfSpace { normal, offset } => {
                     if normal.iter().all(|c| *c == 0.0) {
-                        return self.err(Diagnostic::error("wrong-type", "this inequality does not mention x, y or z").primary(a.value.span, "not a half-space"));
+                        return self.err(
+                            Diagnostic::error("wrong-type", "this inequality does not mention x, y or z")
+                                .primary(a.value.span, "not a half-space"),
+                        );
                     }
                     normals.push(normal);
                     offsets.push(offset);
@@ -1689,42 +2185,72 @@ impl Checker<'_> {
                 Val::Error => return Val::Error,
                 other => {
                     return self.err(
-                        Diagnostic::error("wrong-type", format!("`polytope` takes linear inequalities in x, y, z, found {}", other.type_name()))
-                            .primary(a.value.span, "expected e.g. `x + y <= 1`"),
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!(
+                                "`polytope` takes linear inequalities in x, y, z, found {}",
+                                other.type_name()
+                            ),
+                        )
+                        .primary(a.value.span, "expected e.g. `x + y <= 1`"),
                     );
                 }
             }
         }
         if normals.is_empty() {
-            return self.err(Diagnostic::error("missing-argument", "`polytope` needs at least one inequality").primary(e.span, "e.g. `polytope(x + y <= 1, z <= 2)`"));
+            return self.err(
+                Diagnostic::error("missing-argument", "`polytope` needs at least one inequality")
+                    .primary(e.span, "e.g. `polytope(x + y <= 1, z <= 2)`"),
+            );
         }
-        Val::Region(Region { name: None, shape: Shape::Polytope { normals, offsets } })
+        Val::Region(Region {
+            name: None,
+            shape: Shape::Polytope { normals, offsets },
+        })
     }
 
     fn builtin_dist(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
         if args.len() != 2 || args.iter().any(|a| a.name.is_some()) {
             return self.err(
-                Diagnostic::error("wrong-arity", format!("`dist` takes two arguments, found {}", args.len()))
-                    .primary(e.span, "expected `dist(drone, drone)` or `dist(drone, point)`"),
+                Diagnostic::error(
+                    "wrong-arity",
+                    format!("`dist` takes two arguments, found {}", args.len()),
+                )
+                .primary(e.span, "expected `dist(drone, drone)` or `dist(drone, point)`"),
             );
         }
         let a = self.eval(env, &args[0].value);
         let b = self.eval(env, &args[1].value);
         match (a, b) {
             (Val::Error, _) | (_, Val::Error) => Val::Error,
-            (Val::Drone(d), Val::Drone(o)) => Val::Dist { drone: d, target: DistTarget::Drone(o) },
-            (Val::Drone(d), p @ Val::Tuple(_)) | (p @ Val::Tuple(_), Val::Drone(d)) => match self.to_point(p, args[1].value.span, "a point") {
-                Some(pt) => Val::Dist { drone: d, target: DistTarget::Point(pt) },
-                None => Val::Error,
+            (Val::Drone(d), Val::Drone(o)) => Val::Dist {
+                drone: d,
+                target: DistTarget::Drone(o),
             },
+            (Val::Drone(d), p @ Val::Tuple(_)) | (p @ Val::Tuple(_), Val::Drone(d)) => {
+                match self.as_point(p, args[1].value.span, "a point") {
+                    Some(pt) => Val::Dist {
+                        drone: d,
+                        target: DistTarget::Point(pt),
+                    },
+                    None => Val::Error,
+                }
+            }
             (a, b) => self.err(
-                Diagnostic::error("wrong-type", format!("`dist` measures drones and points, found {} and {}", a.type_name(), b.type_name()))
-                    .primary(e.span, "expected `dist(drone, drone)` or `dist(drone, point)`"),
+                Diagnostic::error(
+                    "wrong-type",
+                    format!(
+                        "`dist` measures drones and points, found {} and {}",
+                        a.type_name(),
+                        b.type_name()
+                    ),
+                )
+                .primary(e.span, "expected `dist(drone, drone)` or `dist(drone, point)`"),
             ),
         }
     }
 
-    fn to_point(&mut self, v: Val, span: Span, what: &str) -> Option<[f64; 3]> {
+    fn as_point(&mut self, v: Val, span: Span, what: &str) -> Option<[f64; 3]> {
         match v {
             Val::Tuple(items) if items.len() == 3 => {
                 let mut out = [0.0; 3];
@@ -1733,7 +2259,13 @@ impl Checker<'_> {
                         Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => out[a] = v,
                         Val::Error => return None,
                         other => {
-                            self.diags.push(Diagnostic::error("unit-mismatch", format!("{what} has coordinates in metres, found {}", other.type_name())).primary(span, "expected lengths"));
+                            self.diags.push(
+                                Diagnostic::error(
+                                    "unit-mismatch",
+                                    format!("{what} has coordinates in metres, found {}", other.type_name()),
+                                )
+                                .primary(span, "expected lengths"),
+                            );
                             return None;
                         }
                     }
@@ -1742,7 +2274,13 @@ impl Checker<'_> {
             }
             Val::Error => None,
             other => {
-                self.diags.push(Diagnostic::error("wrong-type", format!("{what} is a point `(x, y, z)`, found {}", other.type_name())).primary(span, "expected `(x, y, z)`"));
+                self.diags.push(
+                    Diagnostic::error(
+                        "wrong-type",
+                        format!("{what} is a point `(x, y, z)`, found {}", other.type_name()),
+                    )
+                    .primary(span, "expected `(x, y, z)`"),
+                );
                 None
             }
         }
@@ -1750,27 +2288,54 @@ impl Checker<'_> {
 
     fn expand(&mut self, env: &Env, e: &ast::Expr, name: &ast::Ident, t: TemplateRef, args: &[ast::Arg]) -> Val {
         let ast = self.modules[t.module].ast.clone();
-        let ItemKind::Def { name: dname, params, body } = &ast.items[t.item].kind else { return Val::Error };
+        let ItemKind::Def {
+            name: dname,
+            params,
+            body,
+        } = &ast.items[t.item].kind
+        else {
+            return Val::Error;
+        };
         if self.template_stack.contains(&t) {
             return self.err(
-                Diagnostic::error("recursive-template", format!("template `{}` expands into itself", dname.name))
-                    .primary(name.span, "recursive call")
-                    .secondary(dname.span, "template defined here")
-                    .help("templates are expanded at compile time and cannot recurse"),
+                Diagnostic::error(
+                    "recursive-template",
+                    format!("template `{}` expands into itself", dname.name),
+                )
+                .primary(name.span, "recursive call")
+                .secondary(dname.span, "template defined here")
+                .help("templates are expanded at compile time and cannot recurse"),
             );
         }
         if self.template_stack.len() >= MAX_TEMPLATE_DEPTH {
-            return self.err(Diagnostic::error("recursive-template", "templates are nested too deeply").primary(name.span, format!("more than {MAX_TEMPLATE_DEPTH} nested expansions")));
-        }
-        if args.len() != params.len() {
-            let sig: Vec<String> = params.iter().map(|p| format!("{}: {}", p.name.name, p.ty.name)).collect();
             return self.err(
-                Diagnostic::error("wrong-arity", format!("`{}` takes {} arguments, found {}", dname.name, params.len(), args.len()))
-                    .primary(e.span, "wrong number of arguments")
-                    .secondary(dname.span, format!("defined as `{}({})`", dname.name, sig.join(", "))),
+                Diagnostic::error("recursive-template", "templates are nested too deeply")
+                    .primary(name.span, format!("more than {MAX_TEMPLATE_DEPTH} nested expansions")),
             );
         }
-        let mut inner = Env { module: t.module, locals: vec![] };
+        if args.len() != params.len() {
+            let sig: Vec<String> = params
+                .iter()
+                .map(|p| format!("{}: {}", p.name.name, p.ty.name))
+                .collect();
+            return self.err(
+                Diagnostic::error(
+                    "wrong-arity",
+                    format!(
+                        "`{}` takes {} arguments, found {}",
+                        dname.name,
+                        params.len(),
+                        args.len()
+                    ),
+                )
+                .primary(e.span, "wrong number of arguments")
+                .secondary(dname.span, format!("defined as `{}({})`", dname.name, sig.join(", "))),
+            );
+        }
+        let mut inner = Env {
+            module: t.module,
+            locals: vec![],
+        };
         let mut bound: Vec<Option<Val>> = vec![None; params.len()];
         for (i, a) in args.iter().enumerate() {
             let slot = match &a.name {
@@ -1779,9 +2344,12 @@ impl Checker<'_> {
                     Some(p) => p,
                     None => {
                         return self.err(
-                            Diagnostic::error("unknown-argument", format!("`{}` has no parameter `{}`", dname.name, n.name))
-                                .primary(n.span, "unknown parameter")
-                                .secondary(dname.span, "template defined here"),
+                            Diagnostic::error(
+                                "unknown-argument",
+                                format!("`{}` has no parameter `{}`", dname.name, n.name),
+                            )
+                            .primary(n.span, "unknown parameter")
+                            .secondary(dname.span, "template defined here"),
                         );
                     }
                 },
@@ -1802,9 +2370,17 @@ impl Checker<'_> {
                 }
                 Err(Some(expected)) => {
                     return self.err(
-                        Diagnostic::error("wrong-type", format!("argument `{}` of `{}` must be {expected}, found {}", p.name.name, dname.name, v.type_name()))
-                            .primary(a.value.span, format!("expected {expected}"))
-                            .secondary(p.span, "parameter declared here"),
+                        Diagnostic::error(
+                            "wrong-type",
+                            format!(
+                                "argument `{}` of `{}` must be {expected}, found {}",
+                                p.name.name,
+                                dname.name,
+                                v.type_name()
+                            ),
+                        )
+                        .primary(a.value.span, format!("expected {expected}"))
+                        .secondary(p.span, "parameter declared here"),
                     );
                 }
             }
@@ -1813,7 +2389,13 @@ impl Checker<'_> {
             match v {
                 Some(v) => inner = inner.with(&p.name.name, v),
                 None => {
-                    return self.err(Diagnostic::error("missing-argument", format!("argument `{}` of `{}` is missing", p.name.name, dname.name)).primary(e.span, "incomplete call"));
+                    return self.err(
+                        Diagnostic::error(
+                            "missing-argument",
+                            format!("argument `{}` of `{}` is missing", p.name.name, dname.name),
+                        )
+                        .primary(e.span, "incomplete call"),
+                    );
                 }
             }
         }
@@ -1824,28 +2406,47 @@ impl Checker<'_> {
         // Errors inside a template body point into the template; say where it was used.
         for d in &mut self.diags.0[before..] {
             if !d.labels.iter().any(|l| l.span == name.span) {
-                d.labels.push(crate::diag::Label { span: e.span, message: format!("in this use of `{}`", dname.name), primary: false });
+                d.labels.push(crate::diag::Label {
+                    span: e.span,
+                    message: format!("in this use of `{}`", dname.name),
+                    primary: false,
+                });
             }
         }
         v
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn eval_quant(&mut self, env: &Env, e: &ast::Expr, q: Quantifier, vars: &[ast::Ident], domain: &ast::Expr, filter: Option<&ast::Expr>, body: &ast::Expr) -> Val {
+    fn eval_quant(
+        &mut self,
+        env: &Env,
+        e: &ast::Expr,
+        q: Quantifier,
+        vars: &[ast::Ident],
+        domain: &ast::Expr,
+        filter: Option<&ast::Expr>,
+        body: &ast::Expr,
+    ) -> Val {
         let members = match self.eval(env, domain) {
             Val::Group(g) => g,
             Val::Drone(d) => vec![d],
             Val::Error => return Val::Error,
             other => {
                 return self.err(
-                    Diagnostic::error("wrong-type", format!("quantifiers range over fleets and groups, found {}", other.type_name()))
-                        .primary(domain.span, "not a fleet or group"),
+                    Diagnostic::error(
+                        "wrong-type",
+                        format!("quantifiers range over fleets and groups, found {}", other.type_name()),
+                    )
+                    .primary(domain.span, "not a fleet or group"),
                 );
             }
         };
         for (i, v) in vars.iter().enumerate() {
             if vars[..i].iter().any(|w| w.name == v.name) {
-                return self.err(Diagnostic::error("duplicate-name", format!("`{}` is bound twice", v.name)).primary(v.span, "bound again here"));
+                return self.err(
+                    Diagnostic::error("duplicate-name", format!("`{}` is bound twice", v.name))
+                        .primary(v.span, "bound again here"),
+                );
             }
         }
         // Assignments of distinct members to the variables, in lexicographic order.
@@ -1854,9 +2455,12 @@ impl Checker<'_> {
         let count = (0..k).fold(1f64, |acc, i| acc * (n.saturating_sub(i)) as f64);
         if count > MAX_FORMULA_NODES as f64 {
             return self.err(
-                Diagnostic::error("formula-too-large", format!("this quantifier expands to {count:.0} cases"))
-                    .primary(e.span, "too many cases")
-                    .help("reduce the fleet sizes or the number of quantified variables"),
+                Diagnostic::error(
+                    "formula-too-large",
+                    format!("this quantifier expands to {count:.0} cases"),
+                )
+                .primary(e.span, "too many cases")
+                .help("reduce the fleet sizes or the number of quantified variables"),
             );
         }
         let mut parts = Vec::new();
@@ -1891,7 +2495,10 @@ impl Checker<'_> {
                 if keep {
                     match self.eval(&inner, body) {
                         Val::Formula(f) => parts.push(f),
-                        Val::Bool(b) => parts.push(formula(if b { FormulaKind::True } else { FormulaKind::False }, body.span)),
+                        Val::Bool(b) => parts.push(formula(
+                            if b { FormulaKind::True } else { FormulaKind::False },
+                            body.span,
+                        )),
                         Val::Error => {
                             failed = true;
                             break 'outer;
@@ -1934,7 +2541,14 @@ impl Checker<'_> {
     }
 }
 
-const PLAN_SETTINGS: &[&str] = &["horizon", "waypoint_period", "sample_period", "motion", "smoothing", "terminal_velocity"];
+const PLAN_SETTINGS: &[&str] = &[
+    "horizon",
+    "waypoint_period",
+    "sample_period",
+    "motion",
+    "smoothing",
+    "terminal_velocity",
+];
 const DRONE_FIELDS: &[&str] = &["x", "y", "z", "vx", "vy", "vz", "pos", "vel"];
 const BUILTINS: &[&str] = &["box", "ball", "polytope", "dist", "sound", "lse"];
 
@@ -1943,12 +2557,20 @@ fn is_builtin(name: &str) -> bool {
 }
 
 fn mission_name_span(m: &ast::Module) -> Option<Span> {
-    m.items.iter().find(|i| matches!(i.kind, ItemKind::Mission(_))).map(|i| i.span)
+    m.items
+        .iter()
+        .find(|i| matches!(i.kind, ItemKind::Mission(_)))
+        .map(|i| i.span)
 }
 
 fn item_name(it: &ast::Item) -> Option<&str> {
     match &it.kind {
-        ItemKind::Param { name, .. } | ItemKind::Let { name, .. } | ItemKind::Region { name, .. } | ItemKind::Fleet { name, .. } | ItemKind::Group { name, .. } | ItemKind::Def { name, .. } => Some(&name.name),
+        ItemKind::Param { name, .. }
+        | ItemKind::Let { name, .. }
+        | ItemKind::Region { name, .. }
+        | ItemKind::Fleet { name, .. }
+        | ItemKind::Group { name, .. }
+        | ItemKind::Def { name, .. } => Some(&name.name),
         _ => None,
     }
 }
@@ -1964,7 +2586,7 @@ fn unify_dim(a: Option<Dimension>, b: Option<Dimension>) -> Result<Option<Dimens
 fn mul_dim(a: Option<Dimension>, b: Option<Dimension>) -> Option<Dimension> {
     match (a, b) {
         (None, None) => None,
-        (a, b) => Some(a.unwrap_or(Dimension::NONE).mul(b.unwrap_or(Dimension::NONE))),
+        (a, b) => Some(a.unwrap_or(Dimension::NONE).times(b.unwrap_or(Dimension::NONE))),
     }
 }
 
@@ -1981,7 +2603,11 @@ fn cmp_f64(op: BinOp, a: f64, b: f64) -> bool {
 }
 
 fn fmt_num(v: f64) -> String {
-    if v.fract() == 0.0 && v.abs() < 1e15 { format!("{}", v as i64) } else { format!("{v}") }
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v}")
+    }
 }
 
 fn describe(v: &Val) -> String {
@@ -2030,9 +2656,28 @@ fn param_type(name: &str) -> Option<ParamType> {
 
 fn coerce_param(v: &Val, t: ParamType) -> Option<Val> {
     match (t, v) {
-        (ParamType::Int, Val::Num { v, dim: None, int: true }) => Some(Val::Num { v: *v, dim: None, int: true }),
-        (ParamType::Real(None), Val::Num { v, dim: None, .. }) => Some(Val::Num { v: *v, dim: None, int: false }),
-        (ParamType::Real(Some(d)), Val::Num { v, dim, .. }) if dim.is_none() || *dim == Some(d) => Some(Val::Num { v: *v, dim: Some(d), int: false }),
+        (
+            ParamType::Int,
+            Val::Num {
+                v,
+                dim: None,
+                int: true,
+            },
+        ) => Some(Val::Num {
+            v: *v,
+            dim: None,
+            int: true,
+        }),
+        (ParamType::Real(None), Val::Num { v, dim: None, .. }) => Some(Val::Num {
+            v: *v,
+            dim: None,
+            int: false,
+        }),
+        (ParamType::Real(Some(d)), Val::Num { v, dim, .. }) if dim.is_none() || *dim == Some(d) => Some(Val::Num {
+            v: *v,
+            dim: Some(d),
+            int: false,
+        }),
         (ParamType::Bool, Val::Bool(b)) => Some(Val::Bool(*b)),
         _ => None,
     }
@@ -2041,7 +2686,11 @@ fn coerce_param(v: &Val, t: ParamType) -> Option<Val> {
 /// Checks a template argument against its declared type. `Err(None)`: unknown type name.
 fn coerce_arg(v: &Val, ty: &str) -> Result<Val, Option<&'static str>> {
     let dimmed = |d: Dimension, what: &'static str| match v {
-        Val::Num { v, dim, .. } if dim.is_none() || *dim == Some(d) => Ok(Val::Num { v: *v, dim: Some(d), int: false }),
+        Val::Num { v, dim, .. } if dim.is_none() || *dim == Some(d) => Ok(Val::Num {
+            v: *v,
+            dim: Some(d),
+            int: false,
+        }),
         _ => Err(Some(what)),
     };
     match ty {
@@ -2056,11 +2705,38 @@ fn coerce_arg(v: &Val, ty: &str) -> Result<Val, Option<&'static str>> {
         "length" => dimmed(Dimension::LENGTH, "a length"),
         "speed" => dimmed(Dimension::SPEED, "a speed"),
         "acceleration" => dimmed(Dimension::ACCELERATION, "an acceleration"),
-        "int" => matches!(v, Val::Num { int: true, dim: None, .. }).then(|| v.clone()).ok_or(Some("an integer")),
-        "real" | "number" => matches!(v, Val::Num { dim: None, .. }).then(|| v.clone()).ok_or(Some("a number")),
-        "formula" | "bool" => matches!(v, Val::Formula(_) | Val::Bool(_)).then(|| v.clone()).ok_or(Some("a formula")),
+        "int" => matches!(
+            v,
+            Val::Num {
+                int: true,
+                dim: None,
+                ..
+            }
+        )
+        .then(|| v.clone())
+        .ok_or(Some("an integer")),
+        "real" | "number" => matches!(v, Val::Num { dim: None, .. })
+            .then(|| v.clone())
+            .ok_or(Some("a number")),
+        "formula" | "bool" => matches!(v, Val::Formula(_) | Val::Bool(_))
+            .then(|| v.clone())
+            .ok_or(Some("a formula")),
         "point" => match v {
-            Val::Tuple(items) if items.len() == 3 && items.iter().all(|i| matches!(i, Val::Num { dim: None, .. } | Val::Num { dim: Some(Dimension::LENGTH), .. })) => Ok(v.clone()),
+            Val::Tuple(items)
+                if items.len() == 3
+                    && items.iter().all(|i| {
+                        matches!(
+                            i,
+                            Val::Num { dim: None, .. }
+                                | Val::Num {
+                                    dim: Some(Dimension::LENGTH),
+                                    ..
+                                }
+                        )
+                    }) =>
+            {
+                Ok(v.clone())
+            }
             _ => Err(Some("a point `(x, y, z)`")),
         },
         _ => Err(None),
@@ -2083,7 +2759,11 @@ fn lin_of(v: Val, dim: Dimension) -> Result<Lin, Option<Dimension>> {
     match v {
         Val::Lin(x) if x.dim == dim => Ok(x),
         Val::Lin(x) => Err(Some(x.dim)),
-        Val::Num { v, dim: d, .. } if d.is_none() || d == Some(dim) => Ok(Lin { terms: vec![], constant: v, dim }),
+        Val::Num { v, dim: d, .. } if d.is_none() || d == Some(dim) => Ok(Lin {
+            terms: vec![],
+            constant: v,
+            dim,
+        }),
         Val::Num { dim: d, .. } => Err(d),
         _ => Err(None),
     }
@@ -2097,7 +2777,9 @@ fn parse_override_value(text: &str) -> Option<Val> {
         "false" => return Some(Val::Bool(false)),
         _ => {}
     }
-    let split = t.find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E'))).unwrap_or(t.len());
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
+        .unwrap_or(t.len());
     // An exponent marker followed by a unit letter ("5em") is not a number; back off.
     let (mut num, mut unit) = t.split_at(split);
     while num.ends_with(['e', 'E']) {
@@ -2112,18 +2794,33 @@ fn parse_override_value(text: &str) -> Option<Val> {
     }
     if unit.is_empty() {
         if is_int && v.abs() < 9e15 {
-            return Some(Val::Num { v, dim: None, int: true });
+            return Some(Val::Num {
+                v,
+                dim: None,
+                int: true,
+            });
         }
-        return Some(Val::Num { v, dim: None, int: false });
+        return Some(Val::Num {
+            v,
+            dim: None,
+            int: false,
+        });
     }
     let (scale, dim) = parse_unit(unit)?;
-    Some(Val::Num { v: v * scale, dim: Some(dim), int: false })
+    Some(Val::Num {
+        v: v * scale,
+        dim: Some(dim),
+        int: false,
+    })
 }
 
 fn bounding_box(shape: &Shape) -> Option<Aabb> {
     match shape {
         Shape::Box(b) => Some(*b),
-        Shape::Ball { center, radius } => Some(Aabb { lo: center.map(|c| c - radius), hi: center.map(|c| c + radius) }),
+        Shape::Ball { center, radius } => Some(Aabb {
+            lo: center.map(|c| c - radius),
+            hi: center.map(|c| c + radius),
+        }),
         Shape::Polytope { .. } => None,
     }
 }
@@ -2134,9 +2831,30 @@ mod tests {
 
     #[test]
     fn override_values_parse_with_units() {
-        assert_eq!(parse_override_value("16"), Some(Val::Num { v: 16.0, dim: None, int: true }));
-        assert_eq!(parse_override_value("0.2 m"), Some(Val::Num { v: 0.2, dim: Some(Dimension::LENGTH), int: false }));
-        assert_eq!(parse_override_value("50ms"), Some(Val::Num { v: 0.05, dim: Some(Dimension::TIME), int: false }));
+        assert_eq!(
+            parse_override_value("16"),
+            Some(Val::Num {
+                v: 16.0,
+                dim: None,
+                int: true
+            })
+        );
+        assert_eq!(
+            parse_override_value("0.2 m"),
+            Some(Val::Num {
+                v: 0.2,
+                dim: Some(Dimension::LENGTH),
+                int: false
+            })
+        );
+        assert_eq!(
+            parse_override_value("50ms"),
+            Some(Val::Num {
+                v: 0.05,
+                dim: Some(Dimension::TIME),
+                int: false
+            })
+        );
         assert_eq!(parse_override_value("true"), Some(Val::Bool(true)));
         assert_eq!(parse_override_value("abc"), None);
         assert_eq!(parse_override_value("1e999"), None);

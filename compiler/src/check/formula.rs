@@ -173,7 +173,12 @@ pub enum Predicate {
     /// Σ cᵢ·sᵢ + constant ≥ 0; `<=`/`<` comparisons are flipped into this form.
     Affine(Affine),
     /// Distance between a drone and another drone or a point compared with a bound.
-    Dist { drone: usize, target: DistTarget, op: DistOp, bound: f64 },
+    Dist {
+        drone: usize,
+        target: DistTarget,
+        op: DistOp,
+        bound: f64,
+    },
 }
 
 /// A region as used in a predicate: its name (if it was named) and its shape.

@@ -18,10 +18,13 @@ pub struct FormulaStats {
 
 impl FormulaStats {
     pub fn of(f: &Formula) -> FormulaStats {
-        let mut s = FormulaStats { conjuncts: match &f.kind {
-            FormulaKind::And(v) => v.len(),
-            _ => 1,
-        }, ..Default::default() };
+        let mut s = FormulaStats {
+            conjuncts: match &f.kind {
+                FormulaKind::And(v) => v.len(),
+                _ => 1,
+            },
+            ..Default::default()
+        };
         let mut stack = vec![f];
         while let Some(f) = stack.pop() {
             s.nodes += 1;
@@ -54,7 +57,11 @@ fn point(p: [f64; 3]) -> String {
 }
 
 fn axes(p: [f64; 3]) -> String {
-    if p[0] == p[1] && p[1] == p[2] { num(p[0]) } else { point(p) }
+    if p[0] == p[1] && p[1] == p[2] {
+        num(p[0])
+    } else {
+        point(p)
+    }
 }
 
 pub fn shape_text(s: &Shape) -> String {
@@ -81,7 +88,11 @@ pub fn shape_text(s: &Shape) -> String {
                         }
                         let var = ["x", "y", "z"][a];
                         if t.is_empty() {
-                            t = if *c == 1.0 { var.to_string() } else { format!("{}*{var}", num(*c)) };
+                            t = if *c == 1.0 {
+                                var.to_string()
+                            } else {
+                                format!("{}*{var}", num(*c))
+                            };
                         } else if *c < 0.0 {
                             t += &format!(" - {}*{var}", num(-c));
                         } else {
@@ -144,7 +155,12 @@ impl Printer<'_> {
                 }
                 format!("{t} >= {}", num(-a.constant))
             }
-            Predicate::Dist { drone, target, op, bound } => {
+            Predicate::Dist {
+                drone,
+                target,
+                op,
+                bound,
+            } => {
                 let tgt = match target {
                     DistTarget::Drone(e) => self.drone(*e).to_string(),
                     DistTarget::Point(p) => point(*p),
@@ -161,7 +177,11 @@ impl Printer<'_> {
     /// One-line form; compound operands are parenthesised.
     fn inline(&self, f: &Formula) -> String {
         let paren = |s: String, f: &Formula| match f.kind {
-            FormulaKind::And(_) | FormulaKind::Or(_) | FormulaKind::Implies(..) | FormulaKind::Until(..) | FormulaKind::Pred(_) => {
+            FormulaKind::And(_)
+            | FormulaKind::Or(_)
+            | FormulaKind::Implies(..)
+            | FormulaKind::Until(..)
+            | FormulaKind::Pred(_) => {
                 format!("({s})")
             }
             _ => s,
@@ -172,13 +192,22 @@ impl Printer<'_> {
             FormulaKind::Pred(p) => self.pred(p),
             FormulaKind::Not(a) => format!("!{}", paren(self.inline(a), a)),
             FormulaKind::And(v) | FormulaKind::Or(v) => {
-                let op = if matches!(f.kind, FormulaKind::And(_)) { " && " } else { " || " };
+                let op = if matches!(f.kind, FormulaKind::And(_)) {
+                    " && "
+                } else {
+                    " || "
+                };
                 v.iter().map(|c| paren(self.inline(c), c)).collect::<Vec<_>>().join(op)
             }
             FormulaKind::Implies(a, b) => format!("{} -> {}", paren(self.inline(a), a), paren(self.inline(b), b)),
             FormulaKind::Always(i, a) => format!("always{} {}", interval(i), paren(self.inline(a), a)),
             FormulaKind::Eventually(i, a) => format!("eventually{} {}", interval(i), paren(self.inline(a), a)),
-            FormulaKind::Until(i, a, b) => format!("{} until{} {}", paren(self.inline(a), a), interval(i), paren(self.inline(b), b)),
+            FormulaKind::Until(i, a, b) => format!(
+                "{} until{} {}",
+                paren(self.inline(a), a),
+                interval(i),
+                paren(self.inline(b), b)
+            ),
         }
     }
 
@@ -191,7 +220,11 @@ impl Printer<'_> {
         let pad = " ".repeat(indent + 2);
         match &f.kind {
             FormulaKind::And(v) | FormulaKind::Or(v) => {
-                out.push_str(if matches!(f.kind, FormulaKind::And(_)) { "and(\n" } else { "or(\n" });
+                out.push_str(if matches!(f.kind, FormulaKind::And(_)) {
+                    "and(\n"
+                } else {
+                    "or(\n"
+                });
                 for c in v {
                     out.push_str(&pad);
                     self.block(c, indent + 2, out);
@@ -201,7 +234,11 @@ impl Printer<'_> {
                 out.push(')');
             }
             FormulaKind::Always(i, a) | FormulaKind::Eventually(i, a) => {
-                let op = if matches!(f.kind, FormulaKind::Always(..)) { "always" } else { "eventually" };
+                let op = if matches!(f.kind, FormulaKind::Always(..)) {
+                    "always"
+                } else {
+                    "eventually"
+                };
                 let _ = write!(out, "{op}{} ", interval(i));
                 self.block(a, indent, out);
             }
@@ -238,7 +275,12 @@ pub fn print_mission(m: &Mission) -> String {
             Value::Real(v, d) => format!("{} {}", num(v), d.unit()).trim_end().to_string(),
             Value::Bool(b) => b.to_string(),
         };
-        let _ = writeln!(out, "param {} = {v}{}", param.name, if param.overridden { "  // --set" } else { "" });
+        let _ = writeln!(
+            out,
+            "param {} = {v}{}",
+            param.name,
+            if param.overridden { "  // --set" } else { "" }
+        );
     }
     let _ = writeln!(out, "world {}", shape_text(&Shape::Box(m.world)));
     for r in &m.regions {
@@ -246,7 +288,10 @@ pub fn print_mission(m: &Mission) -> String {
     }
     for f in &m.fleets {
         let d = &m.drones[f.first];
-        let members: Vec<&str> = m.drones[f.first..f.first + f.count].iter().map(|d| d.name.as_str()).collect();
+        let members: Vec<&str> = m.drones[f.first..f.first + f.count]
+            .iter()
+            .map(|d| d.name.as_str())
+            .collect();
         let _ = writeln!(
             out,
             "fleet {} = {{{}}}  vmax = {} m/s  amax = {} m/s^2",
@@ -261,7 +306,11 @@ pub fn print_mission(m: &Mission) -> String {
     let _ = writeln!(
         out,
         "plan {{ horizon = {}  waypoint_period = {} s  sample_period = {} s  motion = {}  smoothing = {}(k: {k}){} }}",
-        if pl.horizon.is_nan() { "auto".to_string() } else { format!("{} s", num(pl.horizon)) },
+        if pl.horizon.is_nan() {
+            "auto".to_string()
+        } else {
+            format!("{} s", num(pl.horizon))
+        },
         num(pl.waypoint_period),
         num(pl.sample_period),
         pl.motion.as_str(),
@@ -269,7 +318,11 @@ pub fn print_mission(m: &Mission) -> String {
             SmoothingKind::Sound => "sound",
             SmoothingKind::LogSumExp => "lse",
         },
-        if pl.terminal_velocity_zero { "  terminal_velocity = zero" } else { "" }
+        if pl.terminal_velocity_zero {
+            "  terminal_velocity = zero"
+        } else {
+            ""
+        }
     );
     out.push_str("spec =\n  ");
     p.block(&m.spec, 2, &mut out);

@@ -22,11 +22,17 @@ impl Dimension {
     pub const SPEED: Dimension = Dimension { length: 1, time: -1 };
     pub const ACCELERATION: Dimension = Dimension { length: 1, time: -2 };
 
-    pub fn mul(self, o: Dimension) -> Dimension {
-        Dimension { length: self.length.saturating_add(o.length), time: self.time.saturating_add(o.time) }
+    pub fn times(self, o: Dimension) -> Dimension {
+        Dimension {
+            length: self.length.saturating_add(o.length),
+            time: self.time.saturating_add(o.time),
+        }
     }
-    pub fn div(self, o: Dimension) -> Dimension {
-        Dimension { length: self.length.saturating_sub(o.length), time: self.time.saturating_sub(o.time) }
+    pub fn per(self, o: Dimension) -> Dimension {
+        Dimension {
+            length: self.length.saturating_sub(o.length),
+            time: self.time.saturating_sub(o.time),
+        }
     }
     /// The named dimension, if this is one the language knows.
     pub fn known(self) -> Option<Dim> {
@@ -102,7 +108,7 @@ pub fn parse_unit(text: &str) -> Option<(f64, Dimension)> {
     let (dscale, ddim) = simple_unit(base)?;
     let mut out_dim = dim;
     for _ in 0..power {
-        out_dim = out_dim.div(ddim);
+        out_dim = out_dim.per(ddim);
     }
     Some((scale / dscale.powi(power), out_dim))
 }
@@ -125,8 +131,11 @@ mod tests {
 
     #[test]
     fn dimensions_multiply() {
-        assert_eq!(Dimension::SPEED.mul(Dimension::TIME), Dimension::LENGTH);
-        assert_eq!(Dimension::LENGTH.div(Dimension::TIME).div(Dimension::TIME), Dimension::ACCELERATION);
+        assert_eq!(Dimension::SPEED.times(Dimension::TIME), Dimension::LENGTH);
+        assert_eq!(
+            Dimension::LENGTH.per(Dimension::TIME).per(Dimension::TIME),
+            Dimension::ACCELERATION
+        );
         assert_eq!(Dimension { length: 2, time: 0 }.to_string(), "m^2");
     }
 }

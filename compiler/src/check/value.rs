@@ -20,7 +20,11 @@ pub struct Lin {
 
 impl Lin {
     pub fn term(t: Term, dim: Dimension) -> Lin {
-        Lin { terms: vec![(t, 1.0)], constant: 0.0, dim }
+        Lin {
+            terms: vec![(t, 1.0)],
+            constant: 0.0,
+            dim,
+        }
     }
     pub fn scale(mut self, c: f64) -> Lin {
         for t in &mut self.terms {
@@ -39,7 +43,7 @@ impl Lin {
         }
         self.constant += c * other.constant;
         self.terms.retain(|(_, v)| *v != 0.0);
-        self.terms.sort_by(|a, b| a.0.cmp(&b.0));
+        self.terms.sort_by_key(|t| t.0);
         self
     }
 }
@@ -54,18 +58,32 @@ pub struct TemplateRef {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Val {
     /// A number in SI units; `dim: None` is a unit-less literal that adopts the expected unit.
-    Num { v: f64, dim: Option<Dimension>, int: bool },
+    Num {
+        v: f64,
+        dim: Option<Dimension>,
+        int: bool,
+    },
     Bool(bool),
     /// `[lo, hi]`
-    Range { lo: f64, hi: f64, dim: Option<Dimension> },
+    Range {
+        lo: f64,
+        hi: f64,
+        dim: Option<Dimension>,
+    },
     Tuple(Vec<Val>),
     Region(Region),
     Drone(usize),
     /// A fleet or group: drone indices in order.
     Group(Vec<usize>),
     Lin(Lin),
-    Dist { drone: usize, target: DistTarget },
-    HalfSpace { normal: [f64; 3], offset: f64 },
+    Dist {
+        drone: usize,
+        target: DistTarget,
+    },
+    HalfSpace {
+        normal: [f64; 3],
+        offset: f64,
+    },
     Formula(Formula),
     /// A bare word in a plan setting (`free_velocity`, `sound`).
     Symbol(String),
@@ -79,7 +97,9 @@ impl Val {
     /// The type name used in messages.
     pub fn type_name(&self) -> String {
         match self {
-            Val::Num { dim: None, int: true, .. } => "integer".into(),
+            Val::Num {
+                dim: None, int: true, ..
+            } => "integer".into(),
             Val::Num { dim: None, .. } => "number".into(),
             Val::Num { dim: Some(d), .. } => d.to_string(),
             Val::Bool(_) => "bool".into(),

@@ -66,6 +66,26 @@ pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend
     }
 }
 
+impl Frontend {
+    /// Runs the passes (NNF, horizon, strictification, smoothing) on the checked mission.
+    ///
+    /// Warnings and errors are appended to `self.diagnostics`; `None` when there are errors
+    /// (including those of the front end).
+    pub fn compile(&mut self) -> Option<crate::passes::Compiled> {
+        let mission = self.mission.as_ref()?;
+        match crate::passes::compile(mission) {
+            Ok(mut c) => {
+                self.diagnostics.extend(std::mem::take(&mut c.warnings).0);
+                Some(c)
+            }
+            Err(d) => {
+                self.diagnostics.extend(d.0);
+                None
+            }
+        }
+    }
+}
+
 /// Reads and checks a mission file.
 pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadError> {
     if path.is_dir() {

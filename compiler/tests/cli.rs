@@ -128,3 +128,85 @@ fn hostile_inputs_get_diagnostics_not_crashes() {
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).contains("fleet-too-large"));
 }
+
+fn hover_trace(rows: usize, p: [f64; 3]) -> String {
+    let mut s = String::from("t,drones[0].x,drones[0].y,drones[0].z\n");
+    for i in 0..rows {
+        s += &format!("{},{},{},{}\n", i as f64 * 0.05, p[0], p[1], p[2]);
+    }
+    s
+}
+
+#[test]
+fn eval_reports_robustness_as_json() {
+    let trace = temp_file("hover.csv", hover_trace(121, [1.75, 1.75, 0.75]).as_bytes());
+    let out = stlc(&[
+        "eval",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "robustness",
+        "strict_robustness",
+        "smooth_robustness",
+        "satisfied",
+        "critical",
+    ] {
+        assert!(v.get(key).is_some(), "missing `{key}` in {v}");
+    }
+    // Hovering at the goal centre: the goal depth (0.25 m) decides, and φ holds.
+    assert!((v["robustness"].as_f64().unwrap() - 0.25).abs() < 1e-9, "{v}");
+    assert_eq!(v["satisfied"], true);
+    let human = stlc(&[
+        "eval",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    assert_eq!(human.status.code(), Some(0));
+    assert!(!human.stdout.is_empty());
+}
+
+#[test]
+fn eval_rejects_bad_traces_with_line_and_column() {
+    let mut bad = hover_trace(121, [1.75, 1.75, 0.75]);
+    bad = bad.replacen("0.1,1.75,1.75,0.75", "0.1,1.75,NaN,0.75", 1);
+    let cases = [
+        ("nan.csv", bad, "line 4"),
+        ("short.csv", hover_trace(10, [0.0, 0.0, 1.5]), "sample"),
+        (
+            "cols.csv",
+            "t,drones[7].x,drones[7].y,drones[7].z\n0,0,0,0\n".to_string(),
+            "drones[7]",
+        ),
+    ];
+    for (name, body, needle) in cases {
+        let p = temp_file(name, body.as_bytes());
+        let out = stlc(&[
+            "eval",
+            "examples/reach_avoid.fbl",
+            "--set",
+            "D=1",
+            "--trace",
+            p.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(1), "{name}: {}", text(&out.stdout));
+        assert!(text(&out.stderr).contains(needle), "{name}: {}", text(&out.stderr));
+    }
+}
+
+#[test]
+fn emit_ir_prints_both_formulas() {
+    let out = stlc(&["examples/reach_avoid.fbl", "--emit", "ir", "--set", "D=2"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(s.contains("// φ (") && s.contains("// φ_s"), "{s}");
+}

@@ -47,7 +47,8 @@ struct Common {
 
 #[derive(Args, Debug, Clone, Default)]
 struct EmitArgs {
-    /// Print a stage of the compilation: the elaborated formula (`ast`).
+    /// Print a stage of the compilation: the elaborated formula (`ast`) or the STL IR of φ and
+    /// of its strictification φ_s (`ir`).
     #[arg(long, value_enum)]
     emit: Option<Emit>,
     /// Write the emitted output to this file instead of stdout.
@@ -64,12 +65,32 @@ enum Command {
         #[command(flatten)]
         emit: EmitArgs,
     },
+    /// Evaluate a recorded or simulated trajectory (CSV trace) against a mission.
+    ///
+    /// Trace format: header `t,<drone>.x,<drone>.y,<drone>.z,...` with every drone as the
+    /// checker names it (e.g. `drones[0].x`), optional `<drone>.vx,.vy,.vz` columns, one row per
+    /// sample at exactly the mission's sample period from t = 0, at least hrz(φ) long.
+    /// Exit 0 when the trace was evaluated (satisfied or not), 1 on errors in the mission or
+    /// the trace.
+    Eval {
+        /// The mission file.
+        file: PathBuf,
+        /// The trace to evaluate.
+        #[arg(long, value_name = "TRACE.csv")]
+        trace: PathBuf,
+        /// Print the report as JSON (keys `robustness`, `strict_robustness`, `smooth_robustness`,
+        /// `smooth_bound`, `satisfied`, `certified`, `critical`, ...).
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 enum Emit {
     /// The elaborated formula over named drones.
     Ast,
+    /// The STL IR (negation normal form, windows in samples) of φ and φ_s.
+    Ir,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -128,6 +149,7 @@ fn run() -> Outcome {
     let common = cli.common.clone();
     match cli.command {
         Some(Command::Check { file, emit }) => cmd_check(&file, &common, &emit, true),
+        Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common),
         None => {
             let Some(file) = cli.file else {
                 eprintln!("error: no mission file given (try `stlc --help`)");
@@ -214,41 +236,81 @@ fn write_output(text: &str, out: Option<&Path>) -> Outcome {
 }
 
 fn cmd_check(file: &Path, common: &Common, emit: &EmitArgs, summary: bool) -> Outcome {
-    let front = match load(file, common) {
+    let mut front = match load(file, common) {
         Ok(f) => f,
         Err(o) => return o,
     };
+    if emit.emit == Some(Emit::Ast) {
+        if report(&front, common) {
+            return Outcome::Failed;
+        }
+        let Some(mission) = &front.mission else {
+            return Outcome::Failed;
+        };
+        return write_output(&stlc::check::print_mission(mission), emit.output.as_deref());
+    }
+    let compiled = front.compile();
     if report(&front, common) {
         return Outcome::Failed;
     }
-    let Some(mission) = &front.mission else {
+    let Some(compiled) = compiled else {
         return Outcome::Failed;
     };
-    match emit.emit {
-        Some(Emit::Ast) => return write_output(&stlc::check::print_mission(mission), emit.output.as_deref()),
-        None => {}
+    if emit.emit == Some(Emit::Ir) {
+        let text = format!(
+            "// φ ({} nodes)\n{}\n// φ_s, strictified ({} nodes)\n{}",
+            compiled.phi.len(),
+            compiled.phi.display(Some(&front.sources)),
+            compiled.phi_s.len(),
+            compiled.phi_s.display(Some(&front.sources))
+        );
+        return write_output(&text, emit.output.as_deref());
     }
     if summary {
-        let stats = stlc::check::FormulaStats::of(&mission.spec);
-        let fleets: Vec<String> = mission
-            .fleets
-            .iter()
-            .map(|f| format!("{} × {}", f.count, f.name))
-            .collect();
-        println!("ok: mission `{}` ({})", mission.name, front.sources.name(front.file));
-        println!("  drones      {} ({})", mission.drones.len(), fleets.join(", "));
-        println!("  predicates  {}", stats.predicates);
-        println!(
-            "  formula     {} nodes, {} temporal operators, {} top-level conjuncts",
-            stats.nodes, stats.temporal, stats.conjuncts
-        );
-        println!(
-            "  plan        horizon {} s, waypoint period {} s, sample period {} s, {}",
-            mission.plan.horizon,
-            mission.plan.waypoint_period,
-            mission.plan.sample_period,
-            mission.plan.motion.as_str()
-        );
+        print!("{}", compiled.summary());
     }
     Outcome::Ok
+}
+
+fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common) -> Outcome {
+    let mut front = match load(file, common) {
+        Ok(f) => f,
+        Err(o) => return o,
+    };
+    let compiled = front.compile();
+    if report(&front, common) {
+        return Outcome::Failed;
+    }
+    let Some(compiled) = compiled else {
+        return Outcome::Failed;
+    };
+    let text = match std::fs::read(trace_path) {
+        Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
+        Err(e) => {
+            eprintln!("error: cannot read `{}`: {e}", trace_path.display());
+            return Outcome::Usage;
+        }
+    };
+    let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
+    let trace = match stlc_runtime::trace::parse_trace(&text, &names, compiled.info.sample_period) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {}: {e}", trace_path.display());
+            return Outcome::Failed;
+        }
+    };
+    match stlc::eval::eval_report(&compiled, &trace, Some(&front.sources)) {
+        Ok(r) => {
+            let out = if json {
+                serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"
+            } else {
+                r.to_string()
+            };
+            write_output(&out, None)
+        }
+        Err(e) => {
+            eprintln!("error: {}: {e}", trace_path.display());
+            Outcome::Failed
+        }
+    }
 }

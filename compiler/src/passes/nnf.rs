@@ -272,22 +272,33 @@ impl Lowerer<'_> {
         worst + (kids.len() as f64).ln()
     }
 
-    /// Greedily merges same-kind children while that strictly lowers the junction's bound.
+    /// Merges same-kind children where that strictly lowers the junction's bound. Children are
+    /// tried in order of decreasing bound, as growing sets: merging one of several equally bad
+    /// siblings never helps on its own (the max is unchanged), merging all of them may.
     fn flatten(&mut self, is_and: bool, kids: &mut Vec<NodeId>) {
+        let side = |b: PathBound| if is_and || self.smoothing == SmoothingKind::Sound { b.lower } else { b.upper };
         loop {
             let current = self.junction_metric(is_and, kids);
+            let mut same: Vec<NodeId> = kids
+                .iter()
+                .copied()
+                .filter(|&c| matches!((&self.b.node(c).kind, is_and), (NodeKind::And(_), true) | (NodeKind::Or(_), false)))
+                .collect();
+            if same.is_empty() {
+                return;
+            }
+            same.sort_by(|&x, &y| side(self.bounds[y]).total_cmp(&side(self.bounds[x])));
             let mut best: Option<(f64, Vec<NodeId>)> = None;
-            for (pos, &c) in kids.iter().enumerate() {
-                let grand = match (&self.b.node(c).kind, is_and) {
-                    (NodeKind::And(g), true) | (NodeKind::Or(g), false) => g,
-                    _ => continue,
-                };
-                let mut merged: Vec<NodeId> =
-                    kids.iter().enumerate().filter(|&(i, _)| i != pos).map(|(_, &k)| k).chain(grand.iter().copied()).collect();
+            for r in 1..=same.len() {
+                let merged_set = &same[..r];
+                let mut merged: Vec<NodeId> = kids.iter().copied().filter(|k| !merged_set.contains(k)).collect();
+                for &c in merged_set {
+                    merged.extend_from_slice(self.b.node(c).children());
+                }
                 merged.sort_unstable();
                 merged.dedup();
                 let m = self.junction_metric(is_and, &merged);
-                if m < current - 1e-12 && best.as_ref().is_none_or(|(bm, _)| m < *bm) {
+                if m < current - 1e-12 && best.as_ref().is_none_or(|(bm, _)| m < *bm - 1e-12) {
                     best = Some((m, merged));
                 }
             }

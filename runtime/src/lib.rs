@@ -7,6 +7,8 @@
 //!   waypoints to samples.
 
 pub mod mission;
+#[cfg(feature = "planner")]
+pub mod optimize;
 pub mod spec;
 pub mod trace;
 pub mod trajectory;

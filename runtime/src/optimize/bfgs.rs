@@ -1,0 +1,197 @@
+//! A block-diagonal damped BFGS model, one dense block per drone.
+//!
+//! The feasibility rows never couple drones, so with a block-diagonal Hessian model the KKT
+//! matrix of every QP is block-diagonal too and Clarabel's sparse LDLᵀ costs D small dense
+//! factorisations instead of one dense one over the fleet. Coupling through the objective
+//! (separation) is still seen by the gradient; only its curvature across drones is dropped.
+
+/// B = blockdiag(B₀, …, B_{D−1}), each symmetric positive definite, stored full row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlockBfgs {
+    block: usize,
+    blocks: usize,
+    mats: Vec<f64>,
+    /// Whether a block has seen an accepted update (its first one rescales it).
+    updated: Vec<bool>,
+    bs: Vec<f64>,
+    r: Vec<f64>,
+}
+
+/// Bounds on the Shanno–Phua scale yᵀy/sᵀy of the first update: near a kink of the smooth
+/// robustness one pair can suggest a curvature of 10⁶, and starting there freezes the steps.
+const SCALE_RANGE: (f64, f64) = (1e-2, 1e4);
+
+impl BlockBfgs {
+    /// `blocks` identity blocks of size `block`, scaled by `scale`.
+    pub fn new(blocks: usize, block: usize, scale: f64) -> Self {
+        let mut b = Self {
+            block,
+            blocks,
+            mats: vec![0.0; blocks * block * block],
+            updated: vec![false; blocks],
+            bs: vec![0.0; block],
+            r: vec![0.0; block],
+        };
+        b.reset(scale);
+        b
+    }
+
+    pub fn dim(&self) -> usize {
+        self.block * self.blocks
+    }
+    pub fn block(&self) -> usize {
+        self.block
+    }
+    pub fn blocks(&self) -> usize {
+        self.blocks
+    }
+
+    /// Back to `scale`·I, as after a QP failure.
+    pub fn reset(&mut self, scale: f64) {
+        let m = self.block;
+        self.mats.fill(0.0);
+        for blk in 0..self.blocks {
+            for i in 0..m {
+                self.mats[blk * m * m + i * m + i] = scale;
+            }
+        }
+        self.updated.fill(false);
+    }
+
+    /// Multiplies every block by `factor` > 0.
+    pub fn scale(&mut self, factor: f64) {
+        self.mats.iter_mut().for_each(|v| *v *= factor);
+    }
+
+    /// dᵀBd.
+    pub fn quad(&self, d: &[f64]) -> f64 {
+        let m = self.block;
+        let mut total = 0.0;
+        for (blk, db) in d.chunks_exact(m).enumerate() {
+            let a = &self.mats[blk * m * m..(blk + 1) * m * m];
+            for i in 0..m {
+                let row = &a[i * m..(i + 1) * m];
+                let bi: f64 = row.iter().zip(db).map(|(x, y)| x * y).sum();
+                total += db[i] * bi;
+            }
+        }
+        total
+    }
+
+    /// Powell-damped BFGS update of each block with its slice of (s, y) (Nocedal and Wright,
+    /// Procedure 18.2): the damping keeps every block positive definite, which Clarabel needs,
+    /// even where the smooth robustness is locally concave.
+    pub fn update(&mut self, s: &[f64], y: &[f64]) {
+        let m = self.block;
+        for blk in 0..self.blocks {
+            let (sb, yb) = (&s[blk * m..(blk + 1) * m], &y[blk * m..(blk + 1) * m]);
+            let ss: f64 = sb.iter().map(|v| v * v).sum();
+            if ss < 1e-24 {
+                continue;
+            }
+            let sy: f64 = sb.iter().zip(yb).map(|(a, b)| a * b).sum();
+            if !self.updated[blk] && sy > 0.0 {
+                let yy: f64 = yb.iter().map(|v| v * v).sum();
+                let scale = (yy / sy).clamp(SCALE_RANGE.0, SCALE_RANGE.1);
+                let a = &mut self.mats[blk * m * m..(blk + 1) * m * m];
+                a.fill(0.0);
+                for i in 0..m {
+                    a[i * m + i] = scale;
+                }
+            }
+            self.updated[blk] = true;
+            let a = &mut self.mats[blk * m * m..(blk + 1) * m * m];
+            for i in 0..m {
+                self.bs[i] = a[i * m..(i + 1) * m].iter().zip(sb).map(|(x, y)| x * y).sum();
+            }
+            let sbs: f64 = sb.iter().zip(&self.bs).map(|(a, b)| a * b).sum();
+            if !(sbs > 0.0 && sbs.is_finite() && sy.is_finite()) {
+                continue;
+            }
+            let theta = if sy >= 0.2 * sbs { 1.0 } else { 0.8 * sbs / (sbs - sy) };
+            for ((r, &yi), &bsi) in self.r.iter_mut().zip(yb).zip(&self.bs) {
+                *r = theta * yi + (1.0 - theta) * bsi;
+            }
+            let sr: f64 = sb.iter().zip(&self.r).map(|(a, b)| a * b).sum();
+            if !(sr > 0.0 && sr.is_finite()) {
+                continue;
+            }
+            for i in 0..m {
+                for j in 0..m {
+                    a[i * m + j] += self.r[i] * self.r[j] / sr - self.bs[i] * self.bs[j] / sbs;
+                }
+            }
+        }
+    }
+
+    /// The upper triangle in the column-major order of [`upper_pattern`](Self::upper_pattern).
+    pub fn write_upper(&self, out: &mut [f64]) {
+        let m = self.block;
+        let mut n = 0;
+        for blk in 0..self.blocks {
+            let a = &self.mats[blk * m * m..(blk + 1) * m * m];
+            for j in 0..m {
+                for i in 0..=j {
+                    // Symmetrised so that rounding in the rank-two update never leaks asymmetry.
+                    out[n] = 0.5 * (a[i * m + j] + a[j * m + i]);
+                    n += 1;
+                }
+            }
+        }
+    }
+
+    /// CSC (colptr, rowval) of the block-diagonal upper triangle.
+    pub fn upper_pattern(&self) -> (Vec<usize>, Vec<usize>) {
+        let m = self.block;
+        let mut colptr = vec![0];
+        let mut rowval = Vec::with_capacity(self.blocks * m * (m + 1) / 2);
+        for blk in 0..self.blocks {
+            for j in 0..m {
+                for i in 0..=j {
+                    rowval.push(blk * m + i);
+                }
+                colptr.push(rowval.len());
+            }
+        }
+        (colptr, rowval)
+    }
+
+    pub fn upper_len(&self) -> usize {
+        self.blocks * self.block * (self.block + 1) / 2
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn damped_update_stays_positive_definite_on_negative_curvature() {
+        let mut b = BlockBfgs::new(2, 2, 1.0);
+        // sᵀy < 0 on block 0: undamped BFGS would lose definiteness.
+        b.update(&[1.0, 0.0, 0.5, 0.5], &[-1.0, 0.2, 1.0, 0.3]);
+        for d in [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [1.0, -1.0, 1.0, -1.0],
+            [0.3, 0.7, -2.0, 1.0],
+        ] {
+            assert!(b.quad(&d) > 0.0, "{d:?}");
+        }
+    }
+
+    #[test]
+    fn secant_condition_holds_without_damping() {
+        let mut b = BlockBfgs::new(1, 3, 1.0);
+        let (s, y) = ([0.1, -0.2, 0.3], [0.3, -0.1, 0.5]);
+        b.update(&[0.0; 3], &[0.0; 3]);
+        b.updated[0] = true;
+        b.update(&s, &y);
+        let mut full = vec![0.0; 6];
+        b.write_upper(&mut full);
+        let bs: Vec<f64> = (0..3).map(|i| (0..3).map(|j| b.mats[i * 3 + j] * s[j]).sum()).collect();
+        for i in 0..3 {
+            assert!((bs[i] - y[i]).abs() < 1e-12, "{bs:?} vs {y:?}");
+        }
+    }
+}

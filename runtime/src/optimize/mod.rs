@@ -1,0 +1,232 @@
+//! The planner: maximise the smooth robustness ρ̃_k(φ_s)(L·x) over the waypoint vector x
+//! subject to the feasibility rows (paper eq. (12)), by SQP with Clarabel QPs.
+//!
+//! # Method (`stack-notes.md` §6)
+//!
+//! - **Feasible directions.** Every QP keeps all linear rows exactly, in the step d, around a
+//!   feasible iterate; a phase-1 projection (nearest feasible point, one Clarabel QP) makes
+//!   the initial guess feasible. Every x + αd, α ∈ [0, 1], is then feasible, so Armijo
+//!   backtracking on f = −ρ̃ alone suffices, with no merit function.
+//! - **Hessian model.** Damped BFGS in per-drone dense blocks ([`BlockBfgs`]): the rows never
+//!   couple drones, so the KKT system stays block-diagonal and cheap for hundreds of variables.
+//! - **Trust region.** An ℓ∞ box on d that grows after good full steps and shrinks after
+//!   backtracking, so a poor model never throws an iterate far.
+//! - **Continuation on k.** Stages k₀, k₀·r, …, ending at the mission's k; each stage starts from
+//!   the previous one's point and Hessian model (`semantics.md` §6.7).
+//! - **Modes.** [`Mode::Robust`] runs to convergence at the final k; [`Mode::Boolean`] stops as
+//!   soon as ρ̃ at the *final* k exceeds `smoothing.certificate_threshold(k)` (0 in sound
+//!   mode), which certifies φ in continuous time (`semantics.md` §8).
+//! - **Multi-start.** Start 0 is the initial guess; start i > 0 adds seeded uniform noise of
+//!   ±`perturbation` metres to every waypoint position. Starts run on a local rayon pool; the
+//!   best plan is kept: certified first, then highest exact ρ(φ_s), then lowest index. In
+//!   Boolean mode, once start i certifies every start with a higher index stops; lower ones run
+//!   on, so the result is the lowest certifying index, the same for a seed whatever the timing.
+//!
+//! # Initial guess
+//!
+//! Unless the caller passes one, every drone hovers at its start: p_k = p₀ (clamped into the
+//! world box) and v_k = 0. With a non-zero start velocity that is infeasible, and phase 1
+//! repairs it.
+//!
+//! # Per-drone margin
+//!
+//! The trait gives no per-drone robustness, so [`DronePlan::min_slack`] is the smallest
+//! slack of that drone's inequality rows (velocity, acceleration, step or world bound), in the
+//! row's own unit: how close the plan comes to its dynamic limits. The caller may add per-drone
+//! robustness from its own evaluator.
+
+mod bfgs;
+mod plan;
+mod planner;
+mod qp;
+mod sqp;
+mod starts;
+
+use std::time::Duration;
+
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::trajectory::TrajectoryError;
+
+pub use bfgs::BlockBfgs;
+pub use plan::{DronePlan, PiecePlan, Plan, Robustness};
+pub use planner::{Planner, ShrinkingHorizon};
+pub use starts::{SplitMix64, StartOptions, random_starts};
+
+/// What the optimisation aims for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Maximise ρ̃ to convergence.
+    Robust,
+    /// Stop as soon as the continuous-time certificate holds.
+    Boolean,
+}
+
+/// Why a run ended.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// The predicted decrease (or the step) fell below tolerance at the final k: a KKT point.
+    Converged,
+    /// Boolean mode: the certificate holds.
+    Certified,
+    /// The line search failed with a trust region at its minimum: no progress possible.
+    Stalled,
+    MaxIterations,
+    TimeBudget,
+    /// A start with a lower index certified first (Boolean multi-start only).
+    Cancelled,
+    /// Clarabel failed twice in a row, even after a Hessian reset.
+    QpFailure {
+        solver_status: String,
+    },
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Status::Converged => write!(f, "converged"),
+            Status::Certified => write!(f, "certified"),
+            Status::Stalled => write!(f, "stalled"),
+            Status::MaxIterations => write!(f, "iteration limit"),
+            Status::TimeBudget => write!(f, "time budget"),
+            Status::Cancelled => write!(f, "cancelled"),
+            Status::QpFailure { solver_status } => write!(f, "QP failure ({solver_status})"),
+        }
+    }
+}
+
+/// Options of [`Planner`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannerOptions {
+    pub mode: Mode,
+    /// Multi-start count, ≥ 1.
+    pub starts: usize,
+    pub seed: u64,
+    /// Threads of the local rayon pool; 0 lets rayon choose.
+    pub threads: usize,
+    /// SQP iterations per start, over all stages.
+    pub max_iterations: usize,
+    /// Wall-clock budget of a whole `plan` call.
+    pub time_budget: Option<Duration>,
+    /// First sharpness of the continuation; `None` is the mission's k / 25.
+    pub k_start: Option<f64>,
+    /// Growth of k per stage, > 1.
+    pub k_factor: f64,
+    /// Initial and largest ℓ∞ trust radius (m, or m/s on velocity variables).
+    pub trust_radius: f64,
+    pub max_trust_radius: f64,
+    /// Amplitude of the multi-start waypoint noise (m).
+    pub perturbation: f64,
+    /// Stop a stage when the QP's predicted decrease of ρ̃ is below this (m).
+    pub tolerance: f64,
+    /// ... or when ‖d‖∞ is below this.
+    pub step_tolerance: f64,
+    /// Absolute tolerance of the final feasibility check.
+    pub feasibility_tolerance: f64,
+}
+
+impl Default for PlannerOptions {
+    fn default() -> Self {
+        Self {
+            mode: Mode::Robust,
+            starts: 1,
+            seed: 0,
+            threads: 0,
+            max_iterations: 300,
+            time_budget: None,
+            k_start: None,
+            k_factor: 5.0,
+            trust_radius: 0.5,
+            max_trust_radius: 4.0,
+            perturbation: 0.3,
+            tolerance: 1e-7,
+            step_tolerance: 1e-7,
+            feasibility_tolerance: 1e-6,
+        }
+    }
+}
+
+impl PlannerOptions {
+    fn validate(&self) -> Result<(), PlanError> {
+        let bad = |name: &'static str, reason: String| Err(PlanError::InvalidOption { name, reason });
+        if self.starts == 0 {
+            return bad("starts", "at least one start is needed".into());
+        }
+        if !(self.k_factor.is_finite() && self.k_factor > 1.0) {
+            return bad("k_factor", format!("must be finite and > 1, got {}", self.k_factor));
+        }
+        if let Some(k) = self.k_start
+            && !(k.is_finite() && k > 0.0)
+        {
+            return bad("k_start", format!("must be positive and finite, got {k}"));
+        }
+        for (name, v) in [
+            ("trust_radius", self.trust_radius),
+            ("max_trust_radius", self.max_trust_radius),
+            ("tolerance", self.tolerance),
+            ("step_tolerance", self.step_tolerance),
+            ("feasibility_tolerance", self.feasibility_tolerance),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name, format!("must be positive and finite, got {v}"));
+            }
+        }
+        if !(self.perturbation.is_finite() && self.perturbation >= 0.0) {
+            return bad(
+                "perturbation",
+                format!("must be non-negative, got {}", self.perturbation),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Everything that stops the planner from producing a plan.
+#[derive(Debug, Error)]
+pub enum PlanError {
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
+
+    #[error("invalid planner option {name}: {reason}")]
+    InvalidOption { name: &'static str, reason: String },
+
+    #[error(
+        "the specification's sample layout ({found_drones} drones × {found_samples} samples) does not match its mission ({drones} × {samples})"
+    )]
+    LayoutMismatch {
+        drones: usize,
+        samples: usize,
+        found_drones: usize,
+        found_samples: usize,
+    },
+
+    #[error("the mission's sharpness k must be positive and finite, got {0}")]
+    InvalidSharpness(f64),
+
+    #[error("drone {drone} ({name}) starts at {pos:?}, outside the world box")]
+    StartOutsideWorld { drone: usize, name: String, pos: [f64; 3] },
+
+    #[error("initial guess: expected {expected} finite values, got {found} (or a non-finite one)")]
+    BadGuess { expected: usize, found: usize },
+
+    #[error("the feasibility constraints admit no plan (phase 1 ended with {status})")]
+    Infeasible { status: String },
+
+    #[error("the plan violates {count} feasibility rows; first: {first}")]
+    InfeasiblePlan { count: usize, first: String },
+
+    #[error("QP solver: {0}")]
+    Solver(String),
+
+    #[error("thread pool: {0}")]
+    ThreadPool(String),
+
+    #[error("cannot place {drones} random starts: {reason}")]
+    NoPlacement { drones: usize, reason: String },
+
+    #[error("shrinking horizon: re-plan at waypoint {k} is not in {min}..={max}")]
+    ReplanOutOfRange { k: usize, min: usize, max: usize },
+}

@@ -122,6 +122,8 @@ pub struct PlannerOptions {
     pub perturbation: f64,
     /// Stop a stage when the QP's predicted decrease of ρ̃ is below this (m).
     pub tolerance: f64,
+    /// The same test for the intermediate stages of the continuation (m).
+    pub stage_tolerance: f64,
     /// ... or when ‖d‖∞ is below this.
     pub step_tolerance: f64,
     /// Absolute tolerance of the final feasibility check.
@@ -142,7 +144,8 @@ impl Default for PlannerOptions {
             trust_radius: 0.5,
             max_trust_radius: 4.0,
             perturbation: 0.3,
-            tolerance: 1e-7,
+            tolerance: 1e-6,
+            stage_tolerance: 1e-3,
             step_tolerance: 1e-7,
             feasibility_tolerance: 1e-6,
         }
@@ -167,6 +170,7 @@ impl PlannerOptions {
             ("trust_radius", self.trust_radius),
             ("max_trust_radius", self.max_trust_radius),
             ("tolerance", self.tolerance),
+            ("stage_tolerance", self.stage_tolerance),
             ("step_tolerance", self.step_tolerance),
             ("feasibility_tolerance", self.feasibility_tolerance),
         ] {

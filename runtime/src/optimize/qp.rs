@@ -35,6 +35,9 @@ fn settings(max_iter: u32) -> Result<DefaultSettings<f64>, PlanError> {
         .tol_gap_abs(1e-8)
         .tol_gap_rel(1e-8)
         .tol_feas(1e-9)
+        // These QPs are small and well conditioned; refinement doubled the solve time for no
+        // change in the SQP's path (measured on the reach-avoid benchmark).
+        .iterative_refinement_enable(false)
         .build()
         .map_err(|e| PlanError::Solver(e.to_string()))
 }

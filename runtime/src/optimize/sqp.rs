@@ -182,7 +182,14 @@ pub(crate) fn run<S: Specification>(
             let dnorm = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let gd: f64 = g.iter().zip(d).map(|(a, b)| a * b).sum();
             let pred = -(gd + 0.5 * hessian.quad(d));
-            if pred <= options.tolerance || dnorm <= options.step_tolerance {
+            // Intermediate stages only steer toward a basin: solving them loosely saves most of
+            // the iterations, and the final stage is solved to the real tolerance.
+            let tol = if last {
+                options.tolerance
+            } else {
+                options.stage_tolerance
+            };
+            if pred <= tol || dnorm <= options.step_tolerance {
                 if last {
                     status = Status::Converged;
                     break 'stages;

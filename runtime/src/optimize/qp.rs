@@ -23,8 +23,10 @@ enum Source {
     Upper { row: usize },
     /// −a·d ≤ a·x − l.
     Lower { row: usize },
-    /// ±d_i ≤ Δ.
-    Trust,
+    /// d_i ≤ min(Δ, hi_i − x_i): the trust region merged with the variable's own bounds.
+    TrustUpper { col: usize },
+    /// −d_i ≤ min(Δ, x_i − lo_i).
+    TrustLower { col: usize },
 }
 
 fn settings(max_iter: u32) -> Result<DefaultSettings<f64>, PlanError> {
@@ -48,6 +50,14 @@ struct Rows {
     sources: Vec<Source>,
     eq: usize,
     triplets: (Vec<usize>, Vec<usize>, Vec<f64>),
+    /// With a trust region: per variable, the intersection of its single-variable rows.
+    bounds: Vec<(f64, f64)>,
+}
+
+/// A row `l ≤ x_c ≤ u` on one variable with unit coefficient (the world box), which the trust
+/// region rows absorb: two fewer rows per waypoint coordinate in every QP.
+fn variable_bound(row: &crate::trajectory::Row<'_>) -> Option<usize> {
+    (!row.is_equality() && row.cols.len() == 1 && row.vals[0] == 1.0).then(|| row.cols[0])
 }
 
 fn rows(cons: &LinearConstraints, trust: bool) -> Rows {
@@ -69,8 +79,13 @@ fn rows(cons: &LinearConstraints, trust: bool) -> Rows {
         }
     }
     let eq = sources.len();
+    let mut bounds = vec![(f64::NEG_INFINITY, f64::INFINITY); if trust { cons.ncols() } else { 0 }];
     for (r, row) in cons.rows().enumerate() {
         if row.is_equality() {
+            continue;
+        }
+        if trust && let Some(c) = variable_bound(&row) {
+            bounds[c] = (bounds[c].0.max(row.lower), bounds[c].1.min(row.upper));
             continue;
         }
         if row.upper.is_finite() {
@@ -82,11 +97,14 @@ fn rows(cons: &LinearConstraints, trust: bool) -> Rows {
     }
     if trust {
         for i in 0..cons.ncols() {
-            for sign in [1.0, -1.0] {
+            for (sign, src) in [
+                (1.0, Source::TrustUpper { col: i }),
+                (-1.0, Source::TrustLower { col: i }),
+            ] {
                 ri.push(sources.len());
                 ci.push(i);
                 vi.push(sign);
-                sources.push(Source::Trust);
+                sources.push(src);
             }
         }
     }
@@ -94,6 +112,7 @@ fn rows(cons: &LinearConstraints, trust: bool) -> Rows {
         sources,
         eq,
         triplets: (ri, ci, vi),
+        bounds,
     }
 }
 
@@ -122,6 +141,7 @@ pub(crate) enum QpResult {
 pub(crate) struct StepQp {
     solver: DefaultSolver<f64>,
     sources: Vec<Source>,
+    bounds: Vec<(f64, f64)>,
     cons: LinearConstraints,
     ax: Vec<f64>,
     b: Vec<f64>,
@@ -149,6 +169,7 @@ impl StepQp {
         Ok(Self {
             solver,
             sources: rows.sources,
+            bounds: rows.bounds,
             cons: cons.clone(),
             ax: vec![0.0; cons.len()],
             b,
@@ -177,7 +198,8 @@ impl StepQp {
                 // feasible and the trust region can never make the QP infeasible.
                 Source::Upper { row } => (upper[row] - self.ax[row]).max(0.0),
                 Source::Lower { row } => (self.ax[row] - lower[row]).max(0.0),
-                Source::Trust => radius,
+                Source::TrustUpper { col } => radius.min(self.bounds[col].1 - x[col]).max(0.0),
+                Source::TrustLower { col } => radius.min(x[col] - self.bounds[col].0).max(0.0),
             };
         }
         hessian.write_upper(&mut self.pnz);
@@ -210,7 +232,7 @@ pub(crate) fn project(cons: &LinearConstraints, guess: &[f64]) -> Result<Vec<f64
             Source::Equal { row } => lower[row],
             Source::Upper { row } => upper[row],
             Source::Lower { row } => -lower[row],
-            Source::Trust => unreachable!("phase 1 has no trust region"),
+            Source::TrustUpper { .. } | Source::TrustLower { .. } => unreachable!("phase 1 has no trust region"),
         })
         .collect();
     let p = CscMatrix::identity(n);

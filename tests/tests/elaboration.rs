@@ -203,3 +203,25 @@ fn pair_quantifiers_range_over_distinct_drones() {
     // Ordered pairs of distinct drones: 3 · 2.
     assert_eq!(conjuncts(&m.spec).len(), 6);
 }
+
+#[test]
+fn single_drone_fleets_are_drones() {
+    let src = b"world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nregion goal = box(x: [1, 2], y: [1, 2], z: [0, 1])\n\
+        fleet solo { vmax = 1 m/s  amax = 2 m/s^2  start = (0, 0, 0.5) }\nfleet d[2] { vmax = 1 m/s  amax = 2 m/s^2 }\n\
+        group pair = d[0] + d[1]\n\
+        spec = eventually[0, 5] (solo in goal) && always[0, 5] (solo.z >= 0.2 m) && (forall a in pair: always[0, 5] dist(a, solo) >= 0.3)\n";
+    let front = driver::check_bytes("t.fbl", src, &[]);
+    assert!(
+        !front.diagnostics.has_errors(),
+        "{}",
+        front.diagnostics.render(&front.sources, false)
+    );
+    let m = front.mission.unwrap();
+    assert_eq!(m.drones[0].name, "solo");
+    assert_eq!(m.drones[0].start, Some([0.0, 0.0, 0.5]));
+    let text = stlc::check::print_mission(&m);
+    assert!(
+        text.contains("eventually[0, 5] (solo in goal)") && text.contains("dist(d[1], solo) >= 0.3"),
+        "{text}"
+    );
+}

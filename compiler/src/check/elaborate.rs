@@ -668,7 +668,12 @@ impl Checker<'_> {
             ItemKind::Fleet { .. } => match self.fleet_of_item.get(&item) {
                 Some(&f) if module == 0 => {
                     let fl = &self.fleets[f];
-                    Val::Group((fl.first..fl.first + fl.count).collect())
+                    // A fleet declared without a size is one drone, usable as `solo.x`.
+                    if fl.indexed {
+                        Val::Group((fl.first..fl.first + fl.count).collect())
+                    } else {
+                        Val::Drone(fl.first)
+                    }
                 }
                 // The declaration itself was already reported.
                 None if module == 0 => Val::Error,
@@ -1704,6 +1709,7 @@ impl Checker<'_> {
                 }
                 Group(g)
             }
+            (BinOp::Add, Drone(a), Drone(b)) => Group(if a == b { vec![a] } else { vec![a, b] }),
             (BinOp::Sub, Group(a), Group(b)) => Group(a.into_iter().filter(|d| !b.contains(d)).collect()),
             (BinOp::Sub, Group(a), Drone(d)) => Group(a.into_iter().filter(|x| *x != d).collect()),
             (BinOp::Add | BinOp::Sub, Tuple(a), Tuple(b)) if a.len() == b.len() => {
@@ -2223,6 +2229,14 @@ impl Checker<'_> {
         let b = self.eval(env, &args[1].value);
         match (a, b) {
             (Val::Error, _) | (_, Val::Error) => Val::Error,
+            (Val::Drone(d), Val::Drone(o)) if d == o => self.err(
+                Diagnostic::error(
+                    "self-distance",
+                    format!("`dist` of `{}` to itself is always 0", self.drones[d].name),
+                )
+                .primary(e.span, "both arguments are the same drone")
+                .help("pair quantifiers range over distinct drones: `forall d, e in drones, d < e: ...`"),
+            ),
             (Val::Drone(d), Val::Drone(o)) => Val::Dist {
                 drone: d,
                 target: DistTarget::Drone(o),

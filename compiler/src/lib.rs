@@ -6,9 +6,13 @@
 //! evaluator) and [`codegen`] (Rust source). Every stage reports through [`diag`].
 
 pub mod diag;
+pub mod driver;
 pub mod source;
 pub mod check;
 pub mod syntax;
 pub mod ir;
 pub mod passes;
 pub mod eval;
+/// `stlc plan`: the reference evaluator driving the runtime planner.
+#[cfg(feature = "cli")]
+pub mod planning;

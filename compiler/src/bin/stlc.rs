@@ -83,6 +83,51 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Plan trajectories that satisfy the mission (SQP on Clarabel QPs).
+    ///
+    /// Starts come from --starts (a JSON object mapping drone names to [x, y, z], at rest),
+    /// --random-starts SEED (uniform in the world, outside every region the mission names,
+    /// pairwise at least the largest separation bound + 5 cm apart), or, when neither is given,
+    /// the `start` each drone declares. Exit 0 when the plan carries the continuous-time
+    /// certificate, 1 when it does not (the plan found is still written with -o) or the mission
+    /// has errors, 2 on usage or I/O errors.
+    Plan {
+        /// The mission file.
+        file: PathBuf,
+        /// Robust: maximise robustness to convergence; boolean: stop once the certificate holds.
+        #[arg(long, value_enum, default_value_t = PlanMode::Robust)]
+        mode: PlanMode,
+        /// Start positions: a JSON object mapping drone names to [x, y, z].
+        #[arg(long, value_name = "STARTS.json", conflicts_with = "random_starts")]
+        starts: Option<PathBuf>,
+        /// Draw start positions at random with this seed.
+        #[arg(long, value_name = "SEED")]
+        random_starts: Option<u64>,
+        /// Number of optimiser starts run in parallel (perturbed initial guesses); the best is kept.
+        #[arg(long, value_name = "N", default_value_t = 1)]
+        multistart: usize,
+        /// Worker threads for multi-start (0: one per core).
+        #[arg(long, value_name = "N", default_value_t = 0)]
+        threads: usize,
+        /// Seed of the multi-start perturbations.
+        #[arg(long, value_name = "SEED", default_value_t = 0)]
+        seed: u64,
+        /// SQP iteration limit per start.
+        #[arg(long, value_name = "N")]
+        max_iterations: Option<usize>,
+        /// Wall-clock budget in seconds.
+        #[arg(long, value_name = "SECONDS")]
+        time_budget: Option<f64>,
+        /// Write the plan as JSON to this file (`-` for stdout).
+        #[arg(short = 'o', long = "output", value_name = "PLAN.json")]
+        output: Option<PathBuf>,
+    },
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+enum PlanMode {
+    Robust,
+    Boolean,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -150,6 +195,31 @@ fn run() -> Outcome {
     match cli.command {
         Some(Command::Check { file, emit }) => cmd_check(&file, &common, &emit, true),
         Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common),
+        Some(Command::Plan {
+            file,
+            mode,
+            starts,
+            random_starts,
+            multistart,
+            threads,
+            seed,
+            max_iterations,
+            time_budget,
+            output,
+        }) => {
+            let args = PlanArgs {
+                mode,
+                starts,
+                random_starts,
+                multistart,
+                threads,
+                seed,
+                max_iterations,
+                time_budget,
+                output,
+            };
+            cmd_plan(&file, &args, &common)
+        }
         None => {
             let Some(file) = cli.file else {
                 eprintln!("error: no mission file given (try `stlc --help`)");
@@ -311,6 +381,163 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common) -> Outc
         Err(e) => {
             eprintln!("error: {}: {e}", trace_path.display());
             Outcome::Failed
+        }
+    }
+}
+
+struct PlanArgs {
+    mode: PlanMode,
+    starts: Option<PathBuf>,
+    random_starts: Option<u64>,
+    multistart: usize,
+    threads: usize,
+    seed: u64,
+    max_iterations: Option<usize>,
+    time_budget: Option<f64>,
+    output: Option<PathBuf>,
+}
+
+fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
+    use stlc::planning::{self, Starts};
+    use stlc_runtime::optimize::{Mode, PlannerOptions};
+    let started = std::time::Instant::now();
+    let mut front = match load(file, common) {
+        Ok(f) => f,
+        Err(o) => return o,
+    };
+    let compiled = front.compile();
+    if report(&front, common) {
+        return Outcome::Failed;
+    }
+    let (Some(compiled), Some(mission)) = (compiled, front.mission.as_ref()) else {
+        return Outcome::Failed;
+    };
+    let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
+    let starts = match (&args.starts, args.random_starts) {
+        (Some(path), _) => {
+            let text = match std::fs::read_to_string(path) {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("error: cannot read `{}`: {e}", path.display());
+                    return Outcome::Usage;
+                }
+            };
+            match planning::parse_starts(&text, &names) {
+                Ok(s) => Starts::Given(s),
+                Err(e) => {
+                    eprintln!("error: {}: {e}", path.display());
+                    return Outcome::Failed;
+                }
+            }
+        }
+        (None, Some(seed)) => Starts::Random(seed),
+        (None, None) => Starts::Declared,
+    };
+    let positions = match planning::start_positions(&compiled, mission, &starts) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Outcome::Failed;
+        }
+    };
+    let mut options = PlannerOptions {
+        mode: match args.mode {
+            PlanMode::Robust => Mode::Robust,
+            PlanMode::Boolean => Mode::Boolean,
+        },
+        starts: args.multistart.max(1),
+        seed: args.seed,
+        threads: args.threads,
+        ..PlannerOptions::default()
+    };
+    if let Some(n) = args.max_iterations {
+        options.max_iterations = n;
+    }
+    if let Some(t) = args.time_budget {
+        if !(t.is_finite() && t > 0.0) {
+            eprintln!("error: --time-budget must be a positive number of seconds");
+            return Outcome::Usage;
+        }
+        options.time_budget = Some(std::time::Duration::from_secs_f64(t));
+    }
+    let spinner = indicatif::ProgressBar::new_spinner();
+    spinner.set_message(format!(
+        "planning {} ({} drones, {} start(s))",
+        mission.name,
+        names.len(),
+        options.starts
+    ));
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    let result = planning::plan(&compiled, mission, &positions, options);
+    spinner.finish_and_clear();
+    let plan = match result {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: planning failed: {e}");
+            return Outcome::Failed;
+        }
+    };
+    let total = started.elapsed().as_secs_f64();
+    let r = &plan.robustness;
+    println!(
+        "mission {}: {} drones, {} mode, {}",
+        plan.mission,
+        plan.drones.len(),
+        args.mode.as_str(),
+        plan.motion.as_str()
+    );
+    println!(
+        "robustness: sampled ρ(φ) = {:.4}, strict ρ(φ_s) = {:.4}, smooth ρ̃(φ_s) = {:.4} (k = {:.1})",
+        r.sampled, r.strict, r.smooth, r.k
+    );
+    println!(
+        "result: {} — {}",
+        plan.status,
+        if r.certified {
+            "certified: the spline satisfies φ in continuous time"
+        } else if r.satisfied {
+            "satisfied at the samples only, not certified"
+        } else {
+            "NOT satisfied"
+        }
+    );
+    println!(
+        "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations (start {} of {})",
+        plan.solve_time_s * 1e3,
+        total * 1e3,
+        plan.iterations,
+        plan.start_index + 1,
+        plan.starts
+    );
+    for d in &plan.drones {
+        let last = d.waypoints.last().copied().unwrap_or(d.start);
+        println!(
+            "  {:<14} start ({:.2}, {:.2}, {:.2}) → end ({:.2}, {:.2}, {:.2}), feasibility margin {:.3}",
+            d.name, d.start[0], d.start[1], d.start[2], last[0], last[1], last[2], d.min_slack
+        );
+    }
+    if let Some(reason) = &plan.reason {
+        println!("note: {reason}");
+    }
+    if let Some(out) = &args.output {
+        let json = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
+        let written = if out.as_os_str() == "-" {
+            write_output(&json, None)
+        } else {
+            write_output(&json, Some(out))
+        };
+        if !matches!(written, Outcome::Ok) {
+            return written;
+        }
+    }
+    if plan.certified() { Outcome::Ok } else { Outcome::Failed }
+}
+
+impl PlanMode {
+    fn as_str(self) -> &'static str {
+        match self {
+            PlanMode::Robust => "robust",
+            PlanMode::Boolean => "boolean",
         }
     }
 }

@@ -1,0 +1,178 @@
+//! `stlc plan`: planning a compiled mission with the runtime's SQP planner and the reference
+//! evaluator, from start positions given in a file, drawn at random, or declared in the mission.
+
+use crate::check::formula::{Mission, Value};
+use crate::diag::closest_name;
+use crate::eval::Evaluator;
+use crate::passes::Compiled;
+use stlc_runtime::optimize::{Plan, PlanError, Planner, PlannerOptions, StartOptions, random_starts};
+use stlc_runtime::trajectory::InitialState;
+
+/// A starts file that cannot be used.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum StartsError {
+    #[error("line {line}, column {column}: {message}")]
+    Json {
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("the starts file must be a JSON object mapping drone names to [x, y, z]")]
+    NotAnObject,
+    #[error("unknown drone `{name}`{}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default())]
+    UnknownDrone { name: String, hint: Option<String> },
+    #[error("no start for drone `{name}`")]
+    Missing { name: String },
+    #[error("the start of `{name}` must be an array of three finite numbers [x, y, z]")]
+    BadPoint { name: String },
+}
+
+/// Reads `STARTS.json`: `{"drones[0]": [x, y, z], ...}`, one entry per drone (velocity 0).
+pub fn parse_starts(text: &str, drone_names: &[String]) -> Result<Vec<[f64; 3]>, StartsError> {
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| StartsError::Json {
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })?;
+    let serde_json::Value::Object(map) = value else {
+        return Err(StartsError::NotAnObject);
+    };
+    for name in map.keys() {
+        if !drone_names.contains(name) {
+            let hint = closest_name(name, drone_names.iter().map(String::as_str)).map(str::to_string);
+            return Err(StartsError::UnknownDrone {
+                name: name.clone(),
+                hint,
+            });
+        }
+    }
+    drone_names
+        .iter()
+        .map(|name| {
+            let v = map
+                .get(name)
+                .ok_or_else(|| StartsError::Missing { name: name.clone() })?;
+            let bad = || StartsError::BadPoint { name: name.clone() };
+            let arr = v.as_array().filter(|a| a.len() == 3).ok_or_else(bad)?;
+            let mut p = [0.0; 3];
+            for (slot, x) in p.iter_mut().zip(arr) {
+                *slot = x.as_f64().filter(|f| f.is_finite()).ok_or_else(bad)?;
+            }
+            Ok(p)
+        })
+        .collect()
+}
+
+/// Where the start positions come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Starts {
+    /// Given explicitly, one per drone in declaration order.
+    Given(Vec<[f64; 3]>),
+    /// Drawn by `stlc_runtime::optimize::random_starts` with this seed.
+    Random(u64),
+    /// The `start` declared for every drone in the mission.
+    Declared,
+}
+
+/// Why `stlc plan` could not produce a plan at all.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanningError {
+    #[error(transparent)]
+    Planner(#[from] PlanError),
+    #[error("drone `{0}` has no declared `start`: give --starts FILE or --random-starts SEED")]
+    NoDeclaredStart(String),
+}
+
+/// The mission's parameters as JSON (`PLAN.json`'s `params`).
+pub fn params_json(mission: &Mission) -> serde_json::Value {
+    let mut map = serde_json::Map::new();
+    for p in &mission.params {
+        let v = match p.value {
+            Value::Int(i) => serde_json::json!(i),
+            Value::Real(r, _) => serde_json::json!(r),
+            Value::Bool(b) => serde_json::json!(b),
+        };
+        map.insert(p.name.clone(), v);
+    }
+    serde_json::Value::Object(map)
+}
+
+/// Resolves the start positions of every drone.
+pub fn start_positions(
+    compiled: &Compiled,
+    mission: &Mission,
+    starts: &Starts,
+) -> Result<Vec<[f64; 3]>, PlanningError> {
+    match starts {
+        Starts::Given(v) => Ok(v.clone()),
+        Starts::Random(seed) => Ok(random_starts(&compiled.info, *seed, &StartOptions::default())?),
+        Starts::Declared => mission
+            .drones
+            .iter()
+            .map(|d| d.start.ok_or_else(|| PlanningError::NoDeclaredStart(d.name.clone())))
+            .collect(),
+    }
+}
+
+/// Plans the mission with the reference evaluator; the plan carries the mission's parameters.
+pub fn plan(
+    compiled: &Compiled,
+    mission: &Mission,
+    starts: &[[f64; 3]],
+    options: PlannerOptions,
+) -> Result<Plan, PlanningError> {
+    let spec = Evaluator::new(compiled);
+    let planner = Planner::new(spec, options)?;
+    let init: Vec<InitialState> = starts.iter().map(|p| InitialState::at_rest(*p)).collect();
+    let mut plan = planner.plan(&init)?;
+    plan.params = params_json(mission);
+    Ok(plan)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names() -> Vec<String> {
+        vec!["drones[0]".into(), "drones[1]".into()]
+    }
+
+    #[test]
+    fn starts_files_are_read_and_checked() {
+        let ok = parse_starts(r#"{"drones[1]": [1, 2, 3], "drones[0]": [0.5, -1, 1.5]}"#, &names()).unwrap();
+        assert_eq!(ok, vec![[0.5, -1.0, 1.5], [1.0, 2.0, 3.0]]);
+        assert!(matches!(
+            parse_starts("[1, 2]", &names()),
+            Err(StartsError::NotAnObject)
+        ));
+        assert!(matches!(
+            parse_starts("{\n  \"drones[0]\": [1, 2,\n", &names()),
+            Err(StartsError::Json { line: 3, .. })
+        ));
+        assert_eq!(
+            parse_starts(r#"{"drones[0]": [0, 0, 1], "drone[1]": [0, 0, 1]}"#, &names()),
+            Err(StartsError::UnknownDrone {
+                name: "drone[1]".into(),
+                hint: Some("drones[1]".into())
+            })
+        );
+        assert_eq!(
+            parse_starts(r#"{"drones[0]": [0, 0, 1]}"#, &names()),
+            Err(StartsError::Missing {
+                name: "drones[1]".into()
+            })
+        );
+        assert_eq!(
+            parse_starts(r#"{"drones[0]": [0, 0], "drones[1]": [0, 0, 1]}"#, &names()),
+            Err(StartsError::BadPoint {
+                name: "drones[0]".into()
+            })
+        );
+        assert_eq!(
+            parse_starts(r#"{"drones[0]": [0, "a", 1], "drones[1]": [0, 0, 1]}"#, &names()),
+            Err(StartsError::BadPoint {
+                name: "drones[0]".into()
+            })
+        );
+    }
+}

@@ -108,6 +108,7 @@ pub fn elaborate(
         too_large_reported: false,
         stdlib_loaded: HashMap::new(),
         broken_items: Vec::new(),
+        used: std::collections::HashSet::new(),
     };
     let mission = cx.run(file, module);
     let mut diags = Diagnostics::default();
@@ -140,6 +141,8 @@ struct Checker<'s> {
     /// Source text of declarations lost to syntax errors: names they declare are not
     /// reported as unknown again.
     broken_items: Vec<String>,
+    /// Declarations of the mission file that some expression referred to.
+    used: std::collections::HashSet<usize>,
 }
 
 fn formula(kind: FormulaKind, span: Span) -> Formula {
@@ -318,6 +321,9 @@ impl Checker<'_> {
             );
         }
 
+        if !had_syntax_errors && !self.diags.has_errors() {
+            self.warn_unused(main);
+        }
         let params = self.param_values(main);
         let (world, world_span) = world_box?;
         let mut plan = plan_settings?;
@@ -339,6 +345,41 @@ impl Checker<'_> {
             plan,
             spec,
         })
+    }
+
+    /// Declarations the specification never reaches are usually mistakes (a misspelt use
+    /// resolves elsewhere, or a constraint was forgotten).
+    fn warn_unused(&mut self, main: usize) {
+        let ast = self.modules[main].ast.clone();
+        for (i, item) in ast.items.iter().enumerate() {
+            if self.used.contains(&i) {
+                continue;
+            }
+            let (what, name) = match &item.kind {
+                ItemKind::Param { name, .. } => ("parameter", name),
+                ItemKind::Let { name, .. } => ("constant", name),
+                ItemKind::Region { name, .. } => ("region", name),
+                ItemKind::Group { name, .. } => ("group", name),
+                ItemKind::Def { name, .. } => ("template", name),
+                ItemKind::Fleet { name, .. } => {
+                    self.diags.push(
+                        Diagnostic::warning(
+                            "unused-declaration",
+                            format!("fleet `{}` is not mentioned by the spec", name.name),
+                        )
+                        .primary(name.span, "its drones are planned without any constraint")
+                        .help("quantify over it (`forall d in ...`) or remove it"),
+                    );
+                    continue;
+                }
+                _ => continue,
+            };
+            self.diags.push(
+                Diagnostic::warning("unused-declaration", format!("{what} `{}` is never used", name.name))
+                    .primary(name.span, "declared here")
+                    .help("remove it, or refer to it where it was meant to be used"),
+            );
+        }
     }
 
     fn add_module(&mut self, file: FileId, ast: Rc<ast::Module>) -> usize {
@@ -1115,6 +1156,9 @@ impl Checker<'_> {
             return Some(v.clone());
         }
         if let Some(g) = self.modules[env.module].globals.get(name).copied() {
+            if env.module == 0 {
+                self.used.insert(g.item);
+            }
             return Some(self.global_value(env.module, g.item));
         }
         if let Some(t) = self.modules[env.module].imports.get(name).copied() {

@@ -3,6 +3,20 @@
 //! Exit codes: 0 success, 1 the mission (or trace, or plan) has errors, 2 usage or I/O errors.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// `print!` that ignores a closed stdout (`stlc check x | head`) instead of panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        let _ = write!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
+/// `println!` that ignores a closed stdout.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -337,7 +351,7 @@ fn cmd_check(file: &Path, common: &Common, emit: &EmitArgs, summary: bool) -> Ou
         return write_output(&text, emit.output.as_deref());
     }
     if summary {
-        print!("{}", compiled.summary());
+        out!("{}", compiled.summary());
     }
     Outcome::Ok
 }
@@ -479,18 +493,21 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
     };
     let total = started.elapsed().as_secs_f64();
     let r = &plan.robustness;
-    println!(
+    outln!(
         "mission {}: {} drones, {} mode, {}",
         plan.mission,
         plan.drones.len(),
         args.mode.as_str(),
         plan.motion.as_str()
     );
-    println!(
+    outln!(
         "robustness: sampled ρ(φ) = {:.4}, strict ρ(φ_s) = {:.4}, smooth ρ̃(φ_s) = {:.4} (k = {:.1})",
-        r.sampled, r.strict, r.smooth, r.k
+        r.sampled,
+        r.strict,
+        r.smooth,
+        r.k
     );
-    println!(
+    outln!(
         "result: {} — {}",
         plan.status,
         if r.certified {
@@ -501,7 +518,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
             "NOT satisfied"
         }
     );
-    println!(
+    outln!(
         "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations (start {} of {})",
         plan.solve_time_s * 1e3,
         total * 1e3,
@@ -511,13 +528,20 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
     );
     for d in &plan.drones {
         let last = d.waypoints.last().copied().unwrap_or(d.start);
-        println!(
+        outln!(
             "  {:<14} start ({:.2}, {:.2}, {:.2}) → end ({:.2}, {:.2}, {:.2}), feasibility margin {:.3}",
-            d.name, d.start[0], d.start[1], d.start[2], last[0], last[1], last[2], d.min_slack
+            d.name,
+            d.start[0],
+            d.start[1],
+            d.start[2],
+            last[0],
+            last[1],
+            last[2],
+            d.min_slack
         );
     }
     if let Some(reason) = &plan.reason {
-        println!("note: {reason}");
+        outln!("note: {reason}");
     }
     if let Some(out) = &args.output {
         let json = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";

@@ -1,6 +1,6 @@
 //! Snapshot tests of rendered diagnostics, with inline markers checked both ways.
 //!
-//! Every `tests/diagnostics/*.fbl` is checked through the library. Level 1 snapshots the
+//! Every `tests/diagnostics/*.fbl` is checked and compiled through the library. Level 1 snapshots the
 //! rendered text (colour off). Level 2 reads the `┌─ file:line:col` headers back out of the
 //! rendering and matches them against `//~ ERROR <substring>` markers at the end of the
 //! offending line (`//~? ERROR …` for a diagnostic without a location): every marker needs a
@@ -84,7 +84,9 @@ fn diagnostics_match_snapshots_and_markers() {
     insta::glob!("../diagnostics", "*.fbl", |path| {
         let source = std::fs::read_to_string(path).unwrap();
         let name = format!("diagnostics/{}", path.file_name().unwrap().to_string_lossy());
-        let front = stlc::driver::check_bytes(&name, source.as_bytes(), &overrides(&source));
+        let mut front = stlc::driver::check_bytes(&name, source.as_bytes(), &overrides(&source));
+        // The passes (horizon, strictification, smoothing) report too.
+        let compiled = front.compile();
         let rendered = front.diagnostics.render(&front.sources, false);
         insta::assert_snapshot!(rendered);
 
@@ -114,6 +116,6 @@ fn diagnostics_match_snapshots_and_markers() {
                 d.line, d.headline
             );
         }
-        assert_eq!(front.mission.is_some(), !front.diagnostics.has_errors());
+        assert_eq!(compiled.is_some(), !front.diagnostics.has_errors());
     });
 }

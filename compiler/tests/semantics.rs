@@ -33,9 +33,14 @@ fn rho(spec: Formula, h: f64, xs: &[f64], ys: &[f64]) -> f64 {
         other => panic!("{other:?}"),
     };
     let pos = xy(xs, ys);
-    let r = IrEvaluator::new(ir, 1).exact(Samples { pos: &pos, vel: &[] }, n).unwrap();
+    let r = IrEvaluator::new(ir, 1)
+        .exact(Samples { pos: &pos, vel: &[] }, n)
+        .unwrap();
     let oracle_value = oracle(&m.spec, &Signal2::from_flat(1, n, &pos, &[]), h, 0);
-    assert!((r - oracle_value).abs() < 1e-12, "evaluator {r} vs oracle {oracle_value}");
+    assert!(
+        (r - oracle_value).abs() < 1e-12,
+        "evaluator {r} vs oracle {oracle_value}"
+    );
     r
 }
 
@@ -74,7 +79,10 @@ fn temporal_operators_on_a_hand_trace() {
     assert_eq!(rho(eventually(closed(0.15, 0.45), p()), h, &XS, &YS), 5.0);
     assert_eq!(rho(always(closed(0.15, 0.45), p()), h, &XS, &YS), -2.0);
     // □[0,0.2] ◇[0,0.1] p: min over t = 0..2 of max(x_t, x_{t+1}) = min(3, 3, 5).
-    assert_eq!(rho(always(closed(0.0, 0.2), eventually(closed(0.0, 0.1), p())), h, &XS, &YS), 3.0);
+    assert_eq!(
+        rho(always(closed(0.0, 0.2), eventually(closed(0.0, 0.1), p())), h, &XS, &YS),
+        3.0
+    );
     // ¬□ = ◇¬ after NNF.
     assert_eq!(rho(not(always(closed(0.0, 0.3), p())), h, &XS, &YS), 2.0);
 }
@@ -94,7 +102,10 @@ fn until_and_release_on_a_hand_trace() {
     assert_eq!(rho(until(iv(0.1, 0.5, true, false), p(), tt()), h, &XS, &YS), 1.0);
     assert_eq!(rho(until(closed(0.0, 0.5), ff(), p()), h, &XS, &YS), 1.0);
     // ¬(p U ⊥) = ⊤: joined with q it leaves q.
-    assert_eq!(rho(and(vec![not(until(closed(0.3, 0.5), p(), ff())), q()]), h, &XS, &YS), -1.0);
+    assert_eq!(
+        rho(and(vec![not(until(closed(0.3, 0.5), p(), ff())), q()]), h, &XS, &YS),
+        -1.0
+    );
     // p R ⊥ = ◇_[0,a) p: ¬(¬p U ⊤) with a = 0.3.
     assert_eq!(rho(not(until(closed(0.3, 0.5), not(p()), tt())), h, &XS, &YS), 3.0);
 }
@@ -126,7 +137,10 @@ fn windows_in_offsets_at_h_005() {
     let h = 0.05;
     let m = mission(
         1,
-        and(vec![eventually(closed(0.0, 10.0), p()), eventually(iv(10.0, 20.0, true, false), q())]),
+        and(vec![
+            eventually(closed(0.0, 10.0), p()),
+            eventually(iv(10.0, 20.0, true, false), q()),
+        ]),
         20.0,
         1.0,
         h,
@@ -134,7 +148,12 @@ fn windows_in_offsets_at_h_005() {
         None,
     );
     let c = compile(&m).unwrap();
-    let mut windows: Vec<(usize, usize)> = c.phi.nodes.iter().filter_map(|n| n.window().map(|w| (w.lo, w.hi))).collect();
+    let mut windows: Vec<(usize, usize)> = c
+        .phi
+        .nodes
+        .iter()
+        .filter_map(|n| n.window().map(|w| (w.lo, w.hi)))
+        .collect();
     windows.sort();
     assert_eq!(windows, vec![(0, 200), (201, 400)]);
     let n = 401;
@@ -143,12 +162,27 @@ fn windows_in_offsets_at_h_005() {
     assert_eq!(rho(eventually(closed(0.0, 10.0), p()), h, &at(200), &[]), 1.0);
     let ones = vec![1.0; n];
     // ...but outside (10, 20]; the first sample inside is 201.
-    let open = |xs: &[f64]| rho(and(vec![eventually(iv(10.0, 20.0, true, false), p()), q()]), h, xs, &ones);
+    let open = |xs: &[f64]| {
+        rho(
+            and(vec![eventually(iv(10.0, 20.0, true, false), p()), q()]),
+            h,
+            xs,
+            &ones,
+        )
+    };
     assert_eq!(open(&at(200)), -1.0);
     assert_eq!(open(&at(201)), 1.0);
     assert_eq!(open(&at(400)), 1.0);
     // (10, 20) excludes 400.
-    assert_eq!(rho(and(vec![eventually(iv(10.0, 20.0, true, true), p()), q()]), h, &at(400), &ones), -1.0);
+    assert_eq!(
+        rho(
+            and(vec![eventually(iv(10.0, 20.0, true, true), p()), q()]),
+            h,
+            &at(400),
+            &ones
+        ),
+        -1.0
+    );
 }
 
 #[test]
@@ -164,14 +198,26 @@ fn horizon_of_the_papers_example_is_6_s() {
     assert_eq!(c.info.samples(), 121);
     // Open ends: (10, 20) reads up to 399, (10, 20] up to 400.
     for (hi_open, want) in [(true, 399), (false, 400)] {
-        let m = mission(1, eventually(iv(10.0, 20.0, true, hi_open), p()), 20.0, 1.0, 0.05, SmoothingKind::Sound, None);
+        let m = mission(
+            1,
+            eventually(iv(10.0, 20.0, true, hi_open), p()),
+            20.0,
+            1.0,
+            0.05,
+            SmoothingKind::Sound,
+            None,
+        );
         assert_eq!(compile(&m).unwrap().horizon.samples, want);
     }
 }
 
 fn diag_codes(m: &Mission, s: Strictness) -> Vec<(&'static str, String, Vec<String>)> {
     match compile_with(m, s) {
-        Ok(c) => c.warnings.iter().map(|d| (d.code, d.message.clone(), d.help.clone())).collect(),
+        Ok(c) => c
+            .warnings
+            .iter()
+            .map(|d| (d.code, d.message.clone(), d.help.clone()))
+            .collect(),
         Err(d) => d.iter().map(|d| (d.code, d.message.clone(), d.help.clone())).collect(),
     }
 }
@@ -181,7 +227,10 @@ fn horizon_beyond_the_plan_is_a_diagnostic_naming_the_chain() {
     let spec = always(closed(0.0, 4.0), eventually(closed(1.0, 3.0), p()));
     let m = mission(1, spec, 6.0, 1.0, 0.05, SmoothingKind::Sound, None);
     let err = compile(&m).unwrap_err();
-    let d = err.iter().find(|d| d.code == "horizon-exceeds-plan").expect("diagnostic");
+    let d = err
+        .iter()
+        .find(|d| d.code == "horizon-exceeds-plan")
+        .expect("diagnostic");
     assert_eq!(d.message, "horizon of the formula (7 s) exceeds the plan (6 s)");
     // Both operators of the chain are labelled, outermost as primary.
     assert_eq!(d.labels.len(), 3, "{:?}", d.labels);
@@ -195,48 +244,101 @@ fn strict_horizon_needs_plan_end_clipping_for_the_paper_mission() {
     let m = reach_avoid(1);
     let base = diag_codes(&m, Strictness::BASELINE);
     assert_eq!(base[0].0, "horizon-exceeds-plan");
-    assert_eq!(base[0].1, "horizon of the strictified formula (6.05 s) exceeds the plan (6 s)");
+    assert_eq!(
+        base[0].1,
+        "horizon of the strictified formula (6.05 s) exceeds the plan (6 s)"
+    );
     assert!(base[0].2.iter().any(|h| h.contains("clipping")));
     assert!(compile(&m).is_ok());
 }
 
 #[test]
 fn windows_emptied_by_strictification_and_sample_free_intervals_are_errors() {
-    let m = mission(1, eventually(closed(1.0, 1.05), p()), 6.0, 1.0, 0.05, SmoothingKind::Sound, None);
+    let m = mission(
+        1,
+        eventually(closed(1.0, 1.05), p()),
+        6.0,
+        1.0,
+        0.05,
+        SmoothingKind::Sound,
+        None,
+    );
     let d = diag_codes(&m, Strictness::DEFAULT);
     assert_eq!(d.len(), 1);
     assert_eq!(d[0].0, "empty-after-strictification");
-    assert!(d[0].1.contains("[1, 1.05] is shorter than two sampling periods (2·dt' = 0.1 s)"), "{}", d[0].1);
+    assert!(
+        d[0].1
+            .contains("[1, 1.05] is shorter than two sampling periods (2·dt' = 0.1 s)"),
+        "{}",
+        d[0].1
+    );
     assert_eq!(d[0].2, vec!["lengthen it or reduce sample_period".to_string()]);
     let err = compile(&m).unwrap_err();
     assert_eq!(err.0[0].primary_span(), Some(closed(1.0, 1.05).span));
     // A universal window of the same length is fine: it only grows.
-    assert!(compile(&mission(1, always(closed(1.0, 1.05), p()), 6.0, 1.0, 0.05, SmoothingKind::Sound, None)).is_ok());
-    let m = mission(1, eventually(closed(0.51, 0.54), p()), 6.0, 1.0, 0.05, SmoothingKind::Sound, None);
+    assert!(
+        compile(&mission(
+            1,
+            always(closed(1.0, 1.05), p()),
+            6.0,
+            1.0,
+            0.05,
+            SmoothingKind::Sound,
+            None
+        ))
+        .is_ok()
+    );
+    let m = mission(
+        1,
+        eventually(closed(0.51, 0.54), p()),
+        6.0,
+        1.0,
+        0.05,
+        SmoothingKind::Sound,
+        None,
+    );
     assert_eq!(diag_codes(&m, Strictness::DEFAULT)[0].0, "interval-without-samples");
 }
 
 #[test]
 fn constant_formulas_and_misaligned_intervals_are_reported() {
     let m = |spec| mission(1, spec, 6.0, 1.0, 0.05, SmoothingKind::Sound, None);
-    assert_eq!(diag_codes(&m(always(closed(0.0, 1.0), tt())), Strictness::DEFAULT)[0].0, "vacuous-formula");
-    assert_eq!(diag_codes(&m(and(vec![p(), ff()])), Strictness::DEFAULT)[0].0, "unsatisfiable-formula");
-    assert_eq!(diag_codes(&m(implies(ff(), p())), Strictness::DEFAULT)[0].0, "vacuous-formula");
+    assert_eq!(
+        diag_codes(&m(always(closed(0.0, 1.0), tt())), Strictness::DEFAULT)[0].0,
+        "vacuous-formula"
+    );
+    assert_eq!(
+        diag_codes(&m(and(vec![p(), ff()])), Strictness::DEFAULT)[0].0,
+        "unsatisfiable-formula"
+    );
+    assert_eq!(
+        diag_codes(&m(implies(ff(), p())), Strictness::DEFAULT)[0].0,
+        "vacuous-formula"
+    );
     let w = diag_codes(&m(eventually(closed(0.52, 1.0), p())), Strictness::DEFAULT);
     assert_eq!(w.len(), 1);
     assert_eq!(w[0].0, "misaligned-interval");
     let c = compile(&m(eventually(closed(0.52, 1.0), p()))).unwrap();
     let label = &c.warnings.0[0].labels[0].message;
-    assert!(label.contains("rounds up to the sample at 0.55 s (offset 11)"), "{label}");
+    assert!(
+        label.contains("rounds up to the sample at 0.55 s (offset 11)"),
+        "{label}"
+    );
 }
 
 #[test]
 fn nnf_has_no_negation_above_predicates_and_release_for_negated_until() {
-    let spec = not(and(vec![until(closed(0.0, 1.0), p(), q()), always(closed(0.0, 1.0), in_box(0, "b", [0.0; 3], [1.0; 3]))]));
+    let spec = not(and(vec![
+        until(closed(0.0, 1.0), p(), q()),
+        always(closed(0.0, 1.0), in_box(0, "b", [0.0; 3], [1.0; 3])),
+    ]));
     let m = mission(1, spec, 2.0, 1.0, 0.05, SmoothingKind::Sound, None);
     let c = compile(&m).unwrap();
     let kinds: Vec<&str> = c.phi.nodes.iter().map(|n| n.kind_name()).collect();
-    assert!(kinds.contains(&"release") && kinds.contains(&"eventually") && kinds.contains(&"or"), "{kinds:?}");
+    assert!(
+        kinds.contains(&"release") && kinds.contains(&"eventually") && kinds.contains(&"or"),
+        "{kinds:?}"
+    );
     assert!(!kinds.contains(&"until") && !kinds.contains(&"always"));
     // The root ∨ absorbed the outside-box ∨? No: it sits under ◇. The root is ∨(R, ◇).
     assert!(matches!(c.phi.node(c.phi.root()).kind, NodeKind::Or(ref k) if k.len() == 2));
@@ -247,10 +349,19 @@ fn nnf_has_no_negation_above_predicates_and_release_for_negated_until() {
 #[test]
 fn shared_subformulas_are_one_node() {
     let goal = || in_box(0, "goal", [1.0; 3], [2.0; 3]);
-    let spec = and(vec![eventually(closed(0.0, 1.0), goal()), eventually(closed(0.0, 2.0), goal()), always(closed(0.0, 1.0), goal())]);
+    let spec = and(vec![
+        eventually(closed(0.0, 1.0), goal()),
+        eventually(closed(0.0, 2.0), goal()),
+        always(closed(0.0, 1.0), goal()),
+    ]);
     let c = compile(&mission(1, spec, 2.0, 1.0, 0.05, SmoothingKind::Sound, None)).unwrap();
     assert_eq!(c.phi.predicates().count(), 6);
-    let boxes = c.phi.nodes.iter().filter(|n| n.label.as_deref() == Some("drones[0] in goal")).count();
+    let boxes = c
+        .phi
+        .nodes
+        .iter()
+        .filter(|n| n.label.as_deref() == Some("drones[0] in goal"))
+        .count();
     assert_eq!(boxes, 1);
 }
 
@@ -259,7 +370,10 @@ fn flattening_lowers_the_bound_and_is_not_blind() {
     // Reach-avoid D = 1: the root has 2 terms, path sum ln 2 + ln 121 + ln 6 (semantics §6.5).
     let c = compile(&reach_avoid(1)).unwrap();
     let phi = smoothing::path_bounds(&c.phi, SmoothingKind::Sound)[c.phi.root()];
-    assert!((phi.lower - (2f64.ln() + 121f64.ln() + 6f64.ln())).abs() < 1e-9, "{phi:?}");
+    assert!(
+        (phi.lower - (2f64.ln() + 121f64.ln() + 6f64.ln())).abs() < 1e-9,
+        "{phi:?}"
+    );
     // φ_s: □ widened to 122 offsets (clipped to 121 at t = 0; the bound uses 122), ◇ narrowed.
     let expect = 2f64.ln() + 122f64.ln() + 6f64.ln();
     assert!((c.smoothing.path.lower - expect).abs() < 1e-9, "{:?}", c.smoothing);
@@ -275,7 +389,10 @@ fn flattening_lowers_the_bound_and_is_not_blind() {
     assert_eq!(c.phi.len(), 7);
     // But a same-kind child is not merged where that raises the worst path: the ◇'s long
     // path stays under a 2-term root instead of a 7-term one.
-    let spec = and(vec![eventually(closed(0.0, 6.0), p()), and((0..6).map(|i| axis_ge(0, 1, 1.0, i as f64)).collect())]);
+    let spec = and(vec![
+        eventually(closed(0.0, 6.0), p()),
+        and((0..6).map(|i| axis_ge(0, 1, 1.0, i as f64)).collect()),
+    ]);
     let c = compile(&mission(1, spec, 6.0, 1.0, 0.05, SmoothingKind::Sound, None)).unwrap();
     assert!(matches!(&c.phi.node(c.phi.root()).kind, NodeKind::And(k) if k.len() == 2));
 }
@@ -290,9 +407,17 @@ fn paper_mission_info_margins_and_summary() {
     assert_eq!(info.max_separation, 0.1);
     assert!(!info.uses_velocity);
     assert_eq!(info.regions.len(), 2);
-    let face = c.margins.iter().find(|m| m.kind == stlc::ir::PredKind::BoxFace).unwrap();
+    let face = c
+        .margins
+        .iter()
+        .find(|m| m.kind == stlc::ir::PredKind::BoxFace)
+        .unwrap();
     assert!((face.margin - 0.025).abs() < 1e-12);
-    let sep = c.margins.iter().find(|m| m.kind == stlc::ir::PredKind::Separation).unwrap();
+    let sep = c
+        .margins
+        .iter()
+        .find(|m| m.kind == stlc::ir::PredKind::Separation)
+        .unwrap();
     assert!((sep.rate - 12f64.sqrt()).abs() < 1e-12 && (sep.margin - 12f64.sqrt() * 0.025).abs() < 1e-12);
     let s = c.summary().to_string();
     for needle in [
@@ -336,7 +461,11 @@ fn attribution_names_conjunct_predicate_drone_time_and_span() {
     let r = ev.robustness(s);
     assert!((r + 0.5).abs() < 1e-12, "{r}");
     let a = ev.attribution_on(s, 121).unwrap();
-    assert!(a.predicate.starts_with("drones[0] outside unsafe (face"), "{}", a.predicate);
+    assert!(
+        a.predicate.starts_with("drones[0] outside unsafe (face"),
+        "{}",
+        a.predicate
+    );
     assert_eq!(a.drones, vec!["drones[0]".to_string()]);
     assert_eq!(a.time, 0.0);
     assert!((a.value - r).abs() < 1e-15);
@@ -359,12 +488,28 @@ fn eval_report_from_a_csv_trace() {
     let names: Vec<String> = c.info.drones.iter().map(|d| d.name.clone()).collect();
     // Both drones deep in the goal, 0.5 m apart in z... the goal is 0.5 m tall: 0.1 apart.
     let pos = parked(&[[1.75, 1.75, 0.7], [1.75, 1.75, 0.85]], 121);
-    let t = Trace { layout: stlc_runtime::spec::SampleLayout { drones: 2, samples: 121 }, sample_period: 0.05, pos, vel: vec![] };
+    let t = Trace {
+        layout: stlc_runtime::spec::SampleLayout {
+            drones: 2,
+            samples: 121,
+        },
+        sample_period: 0.05,
+        pos,
+        vel: vec![],
+    };
     let text = write_trace(&t, &names);
     let trace = parse_trace(&text, &names, 0.05).unwrap();
     let r = eval_report(&c, &trace, None).unwrap();
     let v = serde_json::to_value(&r).unwrap();
-    for key in ["robustness", "strict_robustness", "smooth_robustness", "smooth_bound", "satisfied", "certified", "critical"] {
+    for key in [
+        "robustness",
+        "strict_robustness",
+        "smooth_robustness",
+        "smooth_bound",
+        "satisfied",
+        "certified",
+        "critical",
+    ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert!(v["smooth_bound"].get("lower").is_some() && v["smooth_bound"].get("upper").is_some());
@@ -376,19 +521,53 @@ fn eval_report_from_a_csv_trace() {
     let short: String = text.lines().take(100).map(|l| format!("{l}\n")).collect();
     let trace = parse_trace(&short, &names, 0.05).unwrap();
     let e = eval_report(&c, &trace, None).unwrap_err();
-    assert!(matches!(e, EvalError::TooFewSamples { have: 99, need: 121, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            EvalError::TooFewSamples {
+                have: 99,
+                need: 121,
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("needs at least 121"), "{e}");
 }
 
 #[test]
 fn longer_traces_than_the_plan_are_accepted_and_read_only_up_to_the_horizon() {
-    let m = mission(1, eventually(closed(0.0, 1.0), p()), 2.0, 1.0, 0.05, SmoothingKind::Sound, None);
+    let m = mission(
+        1,
+        eventually(closed(0.0, 1.0), p()),
+        2.0,
+        1.0,
+        0.05,
+        SmoothingKind::Sound,
+        None,
+    );
     let c = compile(&m).unwrap();
     let mut ev = Evaluator::new(&c);
     let mut xs = vec![-1.0; 300];
-    let a = ev.robustness_on(Samples { pos: &xy(&xs, &[]), vel: &[] }, 300).unwrap();
+    let a = ev
+        .robustness_on(
+            Samples {
+                pos: &xy(&xs, &[]),
+                vel: &[],
+            },
+            300,
+        )
+        .unwrap();
     xs[250] = 5.0;
-    let b = ev.robustness_on(Samples { pos: &xy(&xs, &[]), vel: &[] }, 300).unwrap();
+    let b = ev
+        .robustness_on(
+            Samples {
+                pos: &xy(&xs, &[]),
+                vel: &[],
+            },
+            300,
+        )
+        .unwrap();
     assert_eq!(a, b);
     assert_eq!(ev.required_samples(), 21);
 }
@@ -401,7 +580,12 @@ const PLAN: f64 = 3.0;
 const N: usize = 61;
 
 fn interval() -> impl Strategy<Value = Interval> {
-    (prop::sample::select(vec![0.0, 0.05, 0.1, 0.13, 0.2, 0.3]), prop::sample::select(vec![0.1, 0.17, 0.3, 0.4, 0.55]), any::<bool>(), any::<bool>())
+    (
+        prop::sample::select(vec![0.0, 0.05, 0.1, 0.13, 0.2, 0.3]),
+        prop::sample::select(vec![0.1, 0.17, 0.3, 0.4, 0.55]),
+        any::<bool>(),
+        any::<bool>(),
+    )
         .prop_map(|(lo, len, a, b)| iv(lo, lo + len, a, b))
 }
 
@@ -436,7 +620,10 @@ fn formula() -> impl Strategy<Value = Formula> {
 
 fn trace(scale: f64) -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
     let n = 2 * N * 3;
-    (prop::collection::vec(-scale..scale, n), prop::collection::vec(-scale..scale, n))
+    (
+        prop::collection::vec(-scale..scale, n),
+        prop::collection::vec(-scale..scale, n),
+    )
 }
 
 fn compiled(spec: Formula, kind: SmoothingKind) -> Option<(Mission, stlc::passes::Compiled)> {

@@ -40,7 +40,10 @@ pub struct Trace {
 
 impl Trace {
     pub fn samples(&self) -> Samples<'_> {
-        Samples { pos: &self.pos, vel: &self.vel }
+        Samples {
+            pos: &self.pos,
+            vel: &self.vel,
+        }
     }
     pub fn has_velocity(&self) -> bool {
         !self.vel.is_empty()
@@ -61,7 +64,12 @@ pub enum TraceError {
     #[error("line 1, column {column}: the first column must be `t`, found `{found}`")]
     FirstColumnNotTime { column: usize, found: String },
     #[error("line 1, column {column}: unknown drone `{drone}` in column `{name}`{}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default())]
-    UnknownDrone { column: usize, name: String, drone: String, hint: Option<String> },
+    UnknownDrone {
+        column: usize,
+        name: String,
+        drone: String,
+        hint: Option<String>,
+    },
     #[error("line 1, column {column}: unknown column `{name}` (expected `<drone>.x|y|z` or `<drone>.vx|vy|vz`)")]
     UnknownColumn { column: usize, name: String },
     #[error("line 1, column {column}: duplicate column `{name}` (first at column {first})")]
@@ -75,7 +83,13 @@ pub enum TraceError {
     #[error("line {line}, column {column}: `{text}` is not finite")]
     NotFinite { line: usize, column: usize, text: String },
     #[error("line {line}, column 1: time {found} s, expected {expected} s (row {row} at dt' = {sample_period} s)")]
-    NonUniformTime { line: usize, row: usize, found: f64, expected: f64, sample_period: f64 },
+    NonUniformTime {
+        line: usize,
+        row: usize,
+        found: f64,
+        expected: f64,
+        sample_period: f64,
+    },
     #[error("line 1: the header has no data rows")]
     NoRows,
     #[error("the sample period must be positive and finite, got {0}")]
@@ -106,7 +120,12 @@ fn edit_distance(a: &str, b: &str) -> usize {
 
 /// A near miss worth suggesting: at most two edits away.
 fn closest<'a>(name: &str, candidates: &'a [String]) -> Option<&'a String> {
-    candidates.iter().map(|c| (edit_distance(name, c), c)).filter(|(d, _)| *d <= 2).min_by_key(|(d, _)| *d).map(|(_, c)| c)
+    candidates
+        .iter()
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|(d, _)| *d <= 2)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c)
 }
 
 /// Parses a CSV trace of the drones `drone_names` (in declaration order) sampled every
@@ -123,7 +142,10 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
     let header = header.trim_start_matches('\u{feff}');
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
     if names[0] != "t" {
-        return Err(TraceError::FirstColumnNotTime { column: 1, found: names[0].to_string() });
+        return Err(TraceError::FirstColumnNotTime {
+            column: 1,
+            found: names[0].to_string(),
+        });
     }
     let d = drone_names.len();
     let mut cols = Vec::with_capacity(names.len());
@@ -134,10 +156,17 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
     for (i, name) in names.iter().enumerate().skip(1) {
         let column = i + 1;
         if *name == "t" {
-            return Err(TraceError::DuplicateColumn { column, name: name.to_string(), first: 1 });
+            return Err(TraceError::DuplicateColumn {
+                column,
+                name: name.to_string(),
+                first: 1,
+            });
         }
         let Some((drone, field)) = name.rsplit_once('.') else {
-            return Err(TraceError::UnknownColumn { column, name: name.to_string() });
+            return Err(TraceError::UnknownColumn {
+                column,
+                name: name.to_string(),
+            });
         };
         let (vel, axis) = match field {
             "x" => (false, 0),
@@ -146,7 +175,12 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
             "vx" => (true, 0),
             "vy" => (true, 1),
             "vz" => (true, 2),
-            _ => return Err(TraceError::UnknownColumn { column, name: name.to_string() }),
+            _ => {
+                return Err(TraceError::UnknownColumn {
+                    column,
+                    name: name.to_string(),
+                });
+            }
         };
         let Some(di) = drone_names.iter().position(|n| n == drone) else {
             return Err(TraceError::UnknownDrone {
@@ -156,9 +190,17 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
                 hint: closest(drone, drone_names).cloned(),
             });
         };
-        let slot = if vel { &mut vel_at[di * 3 + axis] } else { &mut pos_at[di * 3 + axis] };
+        let slot = if vel {
+            &mut vel_at[di * 3 + axis]
+        } else {
+            &mut pos_at[di * 3 + axis]
+        };
         if let Some(first) = *slot {
-            return Err(TraceError::DuplicateColumn { column, name: name.to_string(), first });
+            return Err(TraceError::DuplicateColumn {
+                column,
+                name: name.to_string(),
+                first,
+            });
         }
         *slot = Some(column);
         cols.push(if vel { Col::Vel(di, axis) } else { Col::Pos(di, axis) });
@@ -166,38 +208,63 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
     let axis_name = ["x", "y", "z"];
     for (i, c) in pos_at.iter().enumerate() {
         if c.is_none() {
-            return Err(TraceError::MissingColumn { name: format!("{}.{}", drone_names[i / 3], axis_name[i % 3]) });
+            return Err(TraceError::MissingColumn {
+                name: format!("{}.{}", drone_names[i / 3], axis_name[i % 3]),
+            });
         }
     }
     let has_vel = vel_at.iter().any(Option::is_some);
     if has_vel && let Some(i) = vel_at.iter().position(Option::is_none) {
-        return Err(TraceError::MissingColumn { name: format!("{}.v{}", drone_names[i / 3], axis_name[i % 3]) });
+        return Err(TraceError::MissingColumn {
+            name: format!("{}.v{}", drone_names[i / 3], axis_name[i % 3]),
+        });
     }
     let rows = &lines[1..];
     if rows.is_empty() {
         return Err(TraceError::NoRows);
     }
-    let layout = SampleLayout { drones: d, samples: rows.len() };
+    let layout = SampleLayout {
+        drones: d,
+        samples: rows.len(),
+    };
     let mut pos = vec![0.0; layout.len()];
     let mut vel = if has_vel { vec![0.0; layout.len()] } else { Vec::new() };
     for (row, text) in rows.iter().enumerate() {
         let line = row + 2;
         let fields: Vec<&str> = text.split(',').collect();
         if fields.len() != cols.len() {
-            return Err(TraceError::FieldCount { line, expected: cols.len(), found: fields.len() });
+            return Err(TraceError::FieldCount {
+                line,
+                expected: cols.len(),
+                found: fields.len(),
+            });
         }
         for (i, (field, col)) in fields.iter().zip(&cols).enumerate() {
             let column = i + 1;
             let f = field.trim();
-            let v: f64 = f.parse().map_err(|_| TraceError::BadNumber { line, column, text: f.to_string() })?;
+            let v: f64 = f.parse().map_err(|_| TraceError::BadNumber {
+                line,
+                column,
+                text: f.to_string(),
+            })?;
             if !v.is_finite() {
-                return Err(TraceError::NotFinite { line, column, text: f.to_string() });
+                return Err(TraceError::NotFinite {
+                    line,
+                    column,
+                    text: f.to_string(),
+                });
             }
             match *col {
                 Col::Time => {
                     let expected = row as f64 * sample_period;
                     if (v - expected).abs() > TIME_TOLERANCE {
-                        return Err(TraceError::NonUniformTime { line, row, found: v, expected, sample_period });
+                        return Err(TraceError::NonUniformTime {
+                            line,
+                            row,
+                            found: v,
+                            expected,
+                            sample_period,
+                        });
                     }
                 }
                 Col::Pos(di, a) => pos[layout.index(di, row, a)] = v,
@@ -205,7 +272,12 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
             }
         }
     }
-    Ok(Trace { layout, sample_period, pos, vel })
+    Ok(Trace {
+        layout,
+        sample_period,
+        pos,
+        vel,
+    })
 }
 
 /// Writes `trace` in the format [`parse_trace`] reads (positions, and velocities if present).
@@ -288,7 +360,10 @@ mod tests {
         assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,abc\n")).contains("line 2, column 7: cannot parse `abc`"));
         assert!(e(&format!("{HEADER}\n0,1,NaN,3,4,5,6\n")).contains("line 2, column 3: `NaN` is not finite"));
         assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,inf\n")).contains("not finite"));
-        assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,6\n0.1,1,2,3,4,5,6\n")).contains("line 3, column 1: time 0.1 s, expected 0.05 s"));
+        assert!(
+            e(&format!("{HEADER}\n0,1,2,3,4,5,6\n0.1,1,2,3,4,5,6\n"))
+                .contains("line 3, column 1: time 0.1 s, expected 0.05 s")
+        );
         assert!(e(&format!("{HEADER}\n0.01,1,2,3,4,5,6\n")).contains("line 2"));
         assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,6\n\n0.1,1,2,3,4,5,6\n")).contains("line 3: expected 7 fields"));
         assert!(parse_trace("t", &n, 0.0).is_err());

@@ -17,7 +17,13 @@ pub struct SpanRef {
 
 impl SpanRef {
     pub fn new(span: Span) -> SpanRef {
-        SpanRef { file: span.file, start: span.start, end: span.end, line: None, column: None }
+        SpanRef {
+            file: span.file,
+            start: span.start,
+            end: span.end,
+            line: None,
+            column: None,
+        }
     }
     pub fn resolve(&mut self, sources: &SourceMap) {
         let (l, c) = sources.line_col(self.file, self.start as usize);
@@ -25,7 +31,11 @@ impl SpanRef {
         self.column = Some(c);
     }
     pub fn span(&self) -> Span {
-        Span { file: self.file, start: self.start, end: self.end }
+        Span {
+            file: self.file,
+            start: self.start,
+            end: self.end,
+        }
     }
 }
 
@@ -100,7 +110,10 @@ pub(super) fn trace_back(ir: &Ir, fr: &Frame, buf: &mut Buffers) -> Attribution 
             }
             NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
                 let (jlo, jhi) = w.at(t);
-                let j = first_extreme((jlo..=jhi).map(|j| at(buf, *c, t + j)), matches!(node.kind, NodeKind::Always(..)));
+                let j = first_extreme(
+                    (jlo..=jhi).map(|j| at(buf, *c, t + j)),
+                    matches!(node.kind, NodeKind::Always(..)),
+                );
                 (*c, t + jlo + j)
             }
             NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
@@ -113,9 +126,12 @@ pub(super) fn trace_back(ir: &Ir, fr: &Frame, buf: &mut Buffers) -> Attribution 
                 };
                 // inner(j) = min(rhs(t+j), min_{l < j+extra} lhs(t+l)) for Until, dual for Release.
                 let lhs_ext = |cnt: usize| {
-                    (0..cnt).map(|l| at(buf, lhs, t + l)).fold(if until { f64::INFINITY } else { f64::NEG_INFINITY }, |a, b| {
-                        if until { a.min(b) } else { a.max(b) }
-                    })
+                    (0..cnt).map(|l| at(buf, lhs, t + l)).fold(
+                        if until { f64::INFINITY } else { f64::NEG_INFINITY },
+                        |a, b| {
+                            if until { a.min(b) } else { a.max(b) }
+                        },
+                    )
                 };
                 let innerv = |j: usize| {
                     let (r, p) = (at(buf, rhs, t + j), lhs_ext(j + extra));

@@ -18,10 +18,10 @@ pub mod report;
 pub use attribution::{Attribution, SpanRef};
 pub use report::{EvalReport, eval_report};
 
+use crate::check::formula::SignalKind;
 use crate::ir::{Inner, Ir, NodeKind, NormTarget, PredFn, Predicate};
 use crate::passes::Compiled;
 use crate::passes::horizon;
-use crate::check::formula::SignalKind;
 use stlc_runtime::mission::{MissionInfo, SmoothingKind};
 use stlc_runtime::spec::{SampleGradient, SampleLayout, Samples, Specification};
 use thiserror::Error;
@@ -32,9 +32,21 @@ pub enum EvalError {
     #[error(
         "the trace has {have} samples per drone, but {what} needs at least {need} (its horizon is {horizon_seconds} s at dt' = {sample_period} s, plus t = 0)"
     )]
-    TooFewSamples { what: &'static str, have: usize, need: usize, horizon_seconds: f64, sample_period: f64 },
+    TooFewSamples {
+        what: &'static str,
+        have: usize,
+        need: usize,
+        horizon_seconds: f64,
+        sample_period: f64,
+    },
     #[error("{what} has {got} values, expected {expected} ({drones} drones × {samples} samples × 3 axes)")]
-    WrongLength { what: &'static str, expected: usize, got: usize, drones: usize, samples: usize },
+    WrongLength {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+        drones: usize,
+        samples: usize,
+    },
     #[error("the mission reads velocities, but the trace has none")]
     MissingVelocity,
     #[error("the smoothing sharpness must be positive and finite, got {0}")]
@@ -59,8 +71,14 @@ impl Sem {
     fn max(self, a: &[f64]) -> f64 {
         match self {
             Sem::Exact => a.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            Sem::Smooth { k, kind: SmoothingKind::Sound } => ops::lme(k, a),
-            Sem::Smooth { k, kind: SmoothingKind::LogSumExp } => ops::lse(k, a),
+            Sem::Smooth {
+                k,
+                kind: SmoothingKind::Sound,
+            } => ops::lme(k, a),
+            Sem::Smooth {
+                k,
+                kind: SmoothingKind::LogSumExp,
+            } => ops::lse(k, a),
         }
     }
     #[inline]
@@ -82,7 +100,10 @@ impl Sem {
     #[inline]
     fn max_offset(self, m: usize) -> f64 {
         match self {
-            Sem::Smooth { k, kind: SmoothingKind::Sound } => (m as f64).ln() / k,
+            Sem::Smooth {
+                k,
+                kind: SmoothingKind::Sound,
+            } => (m as f64).ln() / k,
             _ => 0.0,
         }
     }
@@ -93,7 +114,14 @@ impl Sem {
 struct Frame {
     range: Vec<Option<(usize, usize)>>,
     base: Vec<usize>,
+    /// Where the smooth forward sweep stores the softmax weights of an ∧/∨/□/◇ node (one row
+    /// of `stride` per evaluation time), so that the backward sweep needs no exponentials.
+    woff: Vec<usize>,
+    stride: Vec<usize>,
 }
+
+/// Weight caching is skipped above this many floats (deeply nested long windows).
+const WEIGHT_BUDGET: usize = 1 << 24;
 
 impl Frame {
     #[inline]
@@ -116,6 +144,7 @@ struct Buffers {
     prefix: Vec<f64>,
     prefix_adj: Vec<f64>,
     inner: Vec<f64>,
+    weights: Vec<f64>,
 }
 
 /// An evaluator of one IR formula at t = 0.
@@ -172,6 +201,8 @@ impl IrEvaluator {
             }
         }
         let mut base = Vec::with_capacity(n);
+        let (mut woff, mut stride) = (vec![usize::MAX; n], vec![0; n]);
+        let mut wtotal = 0usize;
         let mut total = 0;
         let (mut fan, mut longest, mut reads) = (1usize, 0usize, 0usize);
         for (id, node) in ir.nodes.iter().enumerate() {
@@ -188,9 +219,28 @@ impl IrEvaluator {
             if let Some(w) = node.window() {
                 longest = longest.max(w.hi + 2);
             }
+            let row = match &node.kind {
+                NodeKind::And(k) | NodeKind::Or(k) => k.len(),
+                NodeKind::Always(w, _) | NodeKind::Eventually(w, _) => w.count(),
+                _ => 0,
+            };
+            if let (Some((lo, hi)), true) = (range[id], row > 0) {
+                woff[id] = wtotal;
+                stride[id] = row;
+                wtotal = wtotal.saturating_add(row.saturating_mul(hi - lo + 1));
+            }
+        }
+        if wtotal > WEIGHT_BUDGET {
+            woff.fill(usize::MAX);
+            wtotal = 0;
         }
         IrEvaluator {
-            frame: Frame { range, base },
+            frame: Frame {
+                range,
+                base,
+                woff,
+                stride,
+            },
             buf: Buffers {
                 vals: vec![0.0; total],
                 adj: vec![0.0; total],
@@ -198,6 +248,7 @@ impl IrEvaluator {
                 prefix: vec![0.0; longest + 1],
                 prefix_adj: vec![0.0; longest + 1],
                 inner: vec![0.0; longest + 1],
+                weights: vec![0.0; wtotal],
             },
             reads,
             required: hz.samples + 1,
@@ -223,7 +274,10 @@ impl IrEvaluator {
     }
 
     fn check(&self, s: &Samples<'_>, samples: usize) -> Result<SampleLayout, EvalError> {
-        let layout = SampleLayout { drones: self.drones, samples };
+        let layout = SampleLayout {
+            drones: self.drones,
+            samples,
+        };
         if samples < self.required_samples() {
             return Err(EvalError::TooFewSamples {
                 what: self.what,
@@ -233,7 +287,13 @@ impl IrEvaluator {
                 sample_period: self.ir.sample_period,
             });
         }
-        let wrong = |what, got| EvalError::WrongLength { what, expected: layout.len(), got, drones: self.drones, samples };
+        let wrong = |what, got| EvalError::WrongLength {
+            what,
+            expected: layout.len(),
+            got,
+            drones: self.drones,
+            samples,
+        };
         if s.pos.len() != layout.len() {
             return Err(wrong("the position slice", s.pos.len()));
         }
@@ -278,7 +338,13 @@ impl IrEvaluator {
         if !(k.is_finite() && k > 0.0) {
             return Err(EvalError::InvalidSharpness(k));
         }
-        let wrong = |what, got| EvalError::WrongLength { what, expected: layout.len(), got, drones: self.drones, samples };
+        let wrong = |what, got| EvalError::WrongLength {
+            what,
+            expected: layout.len(),
+            got,
+            drones: self.drones,
+            samples,
+        };
         if grad.pos.len() != layout.len() {
             return Err(wrong("the position gradient", grad.pos.len()));
         }
@@ -307,20 +373,44 @@ impl IrEvaluator {
         let (ir, fr, buf) = (&self.ir, &self.frame, &mut self.buf);
         for (id, node) in ir.nodes.iter().enumerate() {
             let Some((lo, hi)) = fr.range[id] else { continue };
+            if let NodeKind::Pred(p) = &node.kind {
+                // The hot loop of every evaluation: one predicate over its needed times.
+                let out = &mut buf.vals[fr.base[id]..][..hi - lo + 1];
+                for (t, v) in (lo..=hi).zip(out) {
+                    *v = pred_value(p, s, layout, t);
+                }
+                continue;
+            }
             for t in lo..=hi {
                 let v = match &node.kind {
-                    NodeKind::Pred(p) => pred_value(p, s, layout, t),
+                    NodeKind::Pred(_) => continue,
                     NodeKind::And(k) | NodeKind::Or(k) => {
                         for (slot, &c) in buf.args.iter_mut().zip(k) {
                             *slot = buf.vals[fr.idx(c, t)];
                         }
                         let a = &buf.args[..k.len()];
-                        if matches!(node.kind, NodeKind::And(_)) { sem.min(a) } else { sem.max(a) }
+                        let is_min = matches!(node.kind, NodeKind::And(_));
+                        match (sem, fr.woff[id]) {
+                            (Sem::Smooth { k, kind }, off) if off != usize::MAX => {
+                                let w = &mut buf.weights[off + (t - lo) * fr.stride[id]..][..a.len()];
+                                smooth_weighted(k, kind, is_min, a, w)
+                            }
+                            _ if is_min => sem.min(a),
+                            _ => sem.max(a),
+                        }
                     }
                     NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
                         let (jlo, jhi) = w.at(t);
                         let a = &buf.vals[fr.idx(*c, t + jlo)..=fr.idx(*c, t + jhi)];
-                        if matches!(node.kind, NodeKind::Always(..)) { sem.min(a) } else { sem.max(a) }
+                        let is_min = matches!(node.kind, NodeKind::Always(..));
+                        match (sem, fr.woff[id]) {
+                            (Sem::Smooth { k, kind }, off) if off != usize::MAX => {
+                                let w = &mut buf.weights[off + (t - lo) * fr.stride[id]..][..a.len()];
+                                smooth_weighted(k, kind, is_min, a, w)
+                            }
+                            _ if is_min => sem.min(a),
+                            _ => sem.max(a),
+                        }
                     }
                     NodeKind::Until { window, inner, pair } => {
                         let m = chain(sem, fr, buf, true, window.at(t), *inner, *pair, t);
@@ -331,13 +421,23 @@ impl IrEvaluator {
                         sem.min(&buf.inner[..m])
                     }
                 };
-                debug_assert!(!v.is_nan() || s.pos.iter().chain(s.vel).any(|x| x.is_nan()), "NaN at node {id}, t = {t}");
+                debug_assert!(
+                    !v.is_nan() || s.pos.iter().chain(s.vel).any(|x| x.is_nan()),
+                    "NaN at node {id}, t = {t}"
+                );
                 buf.vals[fr.idx(id, t)] = v;
             }
         }
     }
 
-    fn backward(&mut self, k: f64, kind: SmoothingKind, s: &Samples<'_>, layout: SampleLayout, grad: &mut SampleGradient<'_>) {
+    fn backward(
+        &mut self,
+        k: f64,
+        kind: SmoothingKind,
+        s: &Samples<'_>,
+        layout: SampleLayout,
+        grad: &mut SampleGradient<'_>,
+    ) {
         let sem = Sem::Smooth { k, kind };
         let (ir, fr, buf) = (&self.ir, &self.frame, &mut self.buf);
         buf.adj.fill(0.0);
@@ -346,7 +446,13 @@ impl IrEvaluator {
         // is first turned back into its LSE value by adding ln(m)/k.
         let wmin = |a: f64, v: f64| ops::smin_weight(k, a, v);
         let wmax = |a: f64, v: f64| ops::lse_weight(k, a, v);
-        let lme_off = |m: usize| if kind == SmoothingKind::Sound { (m as f64).ln() / k } else { 0.0 };
+        let lme_off = |m: usize| {
+            if kind == SmoothingKind::Sound {
+                (m as f64).ln() / k
+            } else {
+                0.0
+            }
+        };
         for (id, node) in ir.nodes.iter().enumerate().rev() {
             let Some((lo, hi)) = fr.range[id] else { continue };
             for t in lo..=hi {
@@ -355,8 +461,24 @@ impl IrEvaluator {
                     continue;
                 }
                 let v = buf.vals[fr.idx(id, t)];
+                let cached = fr.woff[id] != usize::MAX;
                 match &node.kind {
                     NodeKind::Pred(p) => pred_grad(p, s, layout, t, g, grad),
+                    NodeKind::And(kids) | NodeKind::Or(kids) if cached => {
+                        let row = fr.woff[id] + (t - lo) * fr.stride[id];
+                        for (i, &c) in kids.iter().enumerate() {
+                            let ci = fr.idx(c, t);
+                            buf.adj[ci] += g * buf.weights[row + i];
+                        }
+                    }
+                    NodeKind::Always(w, c) | NodeKind::Eventually(w, c) if cached => {
+                        let (jlo, jhi) = w.at(t);
+                        let i0 = fr.idx(*c, t + jlo);
+                        let row = fr.woff[id] + (t - lo) * fr.stride[id];
+                        for j in 0..=(jhi - jlo) {
+                            buf.adj[i0 + j] += g * buf.weights[row + j];
+                        }
+                    }
                     NodeKind::And(kids) => {
                         for &c in kids {
                             let i = fr.idx(c, t);
@@ -422,14 +544,30 @@ impl IrEvaluator {
                                 continue;
                             }
                             let (x, out, prev) = (buf.vals[li], buf.prefix[n], buf.prefix[n - 1]);
-                            let (wx, wp) =
-                                if until { (wmin(x, out), wmin(prev, out)) } else { (wmax(x, out), wmax(prev, out)) };
+                            let (wx, wp) = if until {
+                                (wmin(x, out), wmin(prev, out))
+                            } else {
+                                (wmax(x, out), wmax(prev, out))
+                            };
                             buf.adj[li] += pa * wx;
                             buf.prefix_adj[n - 1] += pa * wp;
                         }
                     }
                 }
             }
+        }
+    }
+}
+
+#[inline]
+fn smooth_weighted(k: f64, kind: SmoothingKind, is_min: bool, a: &[f64], w: &mut [f64]) -> f64 {
+    if is_min {
+        ops::smin_weights(k, a, w)
+    } else {
+        let v = ops::lse_weights(k, a, w);
+        match kind {
+            SmoothingKind::Sound => v - (a.len() as f64).ln() / k,
+            SmoothingKind::LogSumExp => v,
         }
     }
 }
@@ -503,10 +641,23 @@ const NORM_GUARD: f64 = 1e-12;
 
 pub(crate) fn pred_value(p: &Predicate, s: &Samples<'_>, layout: SampleLayout, t: usize) -> f64 {
     match &p.func {
-        PredFn::Affine { terms, constant } => {
-            terms.iter().map(|(sig, c)| c * signal(s, layout, sig.drone, t, sig.kind)).sum::<f64>() + constant - p.margin
-        }
-        PredFn::Norm { drone, target, sign, offset } => {
+        PredFn::Affine { terms, constant } => match terms.as_slice() {
+            [(sig, c)] => c * signal(s, layout, sig.drone, t, sig.kind) + (constant - p.margin),
+            _ => {
+                terms
+                    .iter()
+                    .map(|(sig, c)| c * signal(s, layout, sig.drone, t, sig.kind))
+                    .sum::<f64>()
+                    + constant
+                    - p.margin
+            }
+        },
+        PredFn::Norm {
+            drone,
+            target,
+            sign,
+            offset,
+        } => {
             let (_, n) = norm_parts(target, s, layout, *drone, t);
             sign * n + offset - p.margin
         }
@@ -523,7 +674,9 @@ fn pred_grad(p: &Predicate, s: &Samples<'_>, layout: SampleLayout, t: usize, g: 
                 }
             }
         }
-        PredFn::Norm { drone, target, sign, .. } => {
+        PredFn::Norm {
+            drone, target, sign, ..
+        } => {
             let (d, n) = norm_parts(target, s, layout, *drone, t);
             if n < NORM_GUARD {
                 return;

@@ -43,6 +43,41 @@ pub fn lme(k: f64, a: &[f64]) -> f64 {
     lse(k, a) - (a.len() as f64).ln() / k
 }
 
+/// Beyond this exponent e^{−x} < 2e-22: far below one ulp of a sum that is ≥ 1 even after a
+/// million such terms, so skipping the exponential changes nothing but the time.
+const NEGLIGIBLE: f64 = 50.0;
+
+/// SMIN_k(a), writing the softmin weights ∂SMIN/∂aᵢ into `w` (which they fill exactly).
+#[inline]
+pub fn smin_weights(k: f64, a: &[f64], w: &mut [f64]) -> f64 {
+    let m = a.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut s = 0.0;
+    for (x, wi) in a.iter().zip(w.iter_mut()) {
+        let d = k * (x - m);
+        *wi = if d > NEGLIGIBLE { 0.0 } else { (-d).exp() };
+        s += *wi;
+    }
+    let inv = 1.0 / s;
+    w[..a.len()].iter_mut().for_each(|wi| *wi *= inv);
+    // s ≥ 1 (the minimum contributes exactly 1), so ln_1p(s − 1) keeps the small-s accuracy.
+    m - (s - 1.0).ln_1p() / k
+}
+
+/// LSE_k(a), writing the softmax weights into `w` (also LME's weights).
+#[inline]
+pub fn lse_weights(k: f64, a: &[f64], w: &mut [f64]) -> f64 {
+    let m = a.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut s = 0.0;
+    for (x, wi) in a.iter().zip(w.iter_mut()) {
+        let d = k * (m - x);
+        *wi = if d > NEGLIGIBLE { 0.0 } else { (-d).exp() };
+        s += *wi;
+    }
+    let inv = 1.0 / s;
+    w[..a.len()].iter_mut().for_each(|wi| *wi *= inv);
+    m + (s - 1.0).ln_1p() / k
+}
+
 /// Binary SMIN.
 #[inline]
 pub fn smin2(k: f64, a: f64, b: f64) -> f64 {
@@ -106,6 +141,21 @@ mod tests {
         let v = smin(k, &[a, b, 0.2]);
         let s: f64 = [a, b, 0.2].iter().map(|&x| smin_weight(k, x, v)).sum();
         assert!((s - 1.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn weighted_forms_agree_with_plain_ones() {
+        let a = [0.3, -1.2, 0.29, 4.0, -1.2];
+        let mut w = [0.0; 5];
+        for k in [0.5, 7.0, 1e4] {
+            assert!((smin_weights(k, &a, &mut w) - smin(k, &a)).abs() < 1e-13);
+            let v = smin(k, &a);
+            for (x, wi) in a.iter().zip(&w) {
+                assert!((wi - smin_weight(k, *x, v)).abs() < 1e-12);
+            }
+            assert!((lse_weights(k, &a, &mut w) - lse(k, &a)).abs() < 1e-13);
+            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+        }
     }
 
     #[test]

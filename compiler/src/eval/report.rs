@@ -69,7 +69,10 @@ pub fn eval_report(compiled: &Compiled, trace: &Trace, sources: Option<&SourceMa
         smooth_robustness,
         smoothing: info.kind,
         k,
-        smooth_bound: Bound { lower: info.lower_bound(k), upper: info.upper_bound(k) },
+        smooth_bound: Bound {
+            lower: info.lower_bound(k),
+            upper: info.upper_bound(k),
+        },
         satisfied: robustness > 0.0,
         certified: strict_robustness > 0.0,
         smooth_certified: smooth_robustness > info.certificate_threshold(k),
@@ -80,8 +83,18 @@ pub fn eval_report(compiled: &Compiled, trace: &Trace, sources: Option<&SourceMa
 
 impl fmt::Display for EvalReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let verdict = if self.satisfied { "satisfied at the samples" } else { "violated at the samples" };
-        writeln!(f, "mission {}: {} samples at dt' = {} s", self.mission, self.samples, fmt_secs(self.sample_period))?;
+        let verdict = if self.satisfied {
+            "satisfied at the samples"
+        } else {
+            "violated at the samples"
+        };
+        writeln!(
+            f,
+            "mission {}: {} samples at dt' = {} s",
+            self.mission,
+            self.samples,
+            fmt_secs(self.sample_period)
+        )?;
         writeln!(f, "robustness ρ(φ)        = {:+.6} m  ({verdict})", self.robustness)?;
         let cert = if self.certified {
             "certified: the spline satisfies φ in continuous time"
@@ -111,11 +124,23 @@ impl fmt::Display for EvalReport {
             fmt_secs(c.time)
         )?;
         if c.conjuncts > 1 {
-            writeln!(f, "  in conjunct {} of {}: {}", c.conjunct + 1, c.conjuncts, c.conjunct_text)?;
+            writeln!(
+                f,
+                "  in conjunct {} of {}: {}",
+                c.conjunct + 1,
+                c.conjuncts,
+                c.conjunct_text
+            )?;
         }
         if !self.certified && self.satisfied {
             let s = &self.strict_critical;
-            writeln!(f, "  the certificate fails at {} = {:+.6} at t = {} s", s.predicate, s.value, fmt_secs(s.time))?;
+            writeln!(
+                f,
+                "  the certificate fails at {} = {:+.6} at t = {} s",
+                s.predicate,
+                s.value,
+                fmt_secs(s.time)
+            )?;
         }
         Ok(())
     }

@@ -83,7 +83,12 @@ pub enum PredFn {
     /// Σ cᵢ·sᵢ + constant.
     Affine { terms: Vec<(Signal, f64)>, constant: f64 },
     /// sign·‖p_drone − target‖₂ + offset, with sign = ±1.
-    Norm { drone: usize, target: NormTarget, sign: f64, offset: f64 },
+    Norm {
+        drone: usize,
+        target: NormTarget,
+        sign: f64,
+        offset: f64,
+    },
 }
 
 /// An atomic predicate: robustness μ(x_t) − margin.
@@ -104,7 +109,11 @@ impl Predicate {
     pub fn drones(&self) -> Vec<usize> {
         let mut ds = match &self.func {
             PredFn::Affine { terms, .. } => terms.iter().map(|(s, _)| s.drone).collect(),
-            PredFn::Norm { drone, target: NormTarget::Drone(e), .. } => vec![*drone, *e],
+            PredFn::Norm {
+                drone,
+                target: NormTarget::Drone(e),
+                ..
+            } => vec![*drone, *e],
             PredFn::Norm { drone, .. } => vec![*drone],
         };
         ds.sort_unstable();
@@ -180,9 +189,17 @@ pub enum NodeKind {
     Always(Window, NodeId),
     Eventually(Window, NodeId),
     /// `pair = [lhs, rhs]`: max over j of min(rhs(t+j), min over the inner l of lhs(t+l)).
-    Until { window: Window, inner: Inner, pair: [NodeId; 2] },
+    Until {
+        window: Window,
+        inner: Inner,
+        pair: [NodeId; 2],
+    },
     /// `pair = [lhs, rhs]`: min over j of max(rhs(t+j), max over the inner l of lhs(t+l)).
-    Release { window: Window, inner: Inner, pair: [NodeId; 2] },
+    Release {
+        window: Window,
+        inner: Inner,
+        pair: [NodeId; 2],
+    },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -288,7 +305,11 @@ impl Ir {
         match &node.kind {
             NodeKind::Pred(p) => out.push_str(&p.description),
             NodeKind::And(k) | NodeKind::Or(k) => {
-                let op = if matches!(node.kind, NodeKind::And(_)) { " and " } else { " or " };
+                let op = if matches!(node.kind, NodeKind::And(_)) {
+                    " and "
+                } else {
+                    " or "
+                };
                 out.push('(');
                 for (i, c) in k.iter().enumerate() {
                     if i > 0 {
@@ -299,13 +320,21 @@ impl Ir {
                 out.push(')');
             }
             NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
-                out.push_str(if matches!(node.kind, NodeKind::Always(..)) { "always" } else { "eventually" });
+                out.push_str(if matches!(node.kind, NodeKind::Always(..)) {
+                    "always"
+                } else {
+                    "eventually"
+                });
                 out.push_str(&win(w));
                 out.push(' ');
                 self.render_into(*c, out, max_len);
             }
             NodeKind::Until { window, pair, .. } | NodeKind::Release { window, pair, .. } => {
-                let op = if matches!(node.kind, NodeKind::Until { .. }) { "until" } else { "release" };
+                let op = if matches!(node.kind, NodeKind::Until { .. }) {
+                    "until"
+                } else {
+                    "release"
+                };
                 out.push('(');
                 self.render_into(pair[0], out, max_len);
                 out.push_str(&format!(" {op}{} ", win(window)));
@@ -365,7 +394,11 @@ impl fmt::Display for IrDisplay<'_> {
             };
             match &node.kind {
                 NodeKind::Pred(p) => {
-                    line.push_str(&format!("{}  μ = {}", p.description, render_fn(&p.func, &ir.drone_names)));
+                    line.push_str(&format!(
+                        "{}  μ = {}",
+                        p.description,
+                        render_fn(&p.func, &ir.drone_names)
+                    ));
                     line.push_str(&format!("  R = {} {}/s", fmt_num(p.rate), p.kind.unit()));
                     if p.margin != 0.0 {
                         line.push_str(&format!("  margin {} {}", fmt_num(p.margin), p.kind.unit()));
@@ -429,7 +462,11 @@ pub fn render_affine(terms: &[(Signal, f64)], constant: f64, names: &[String]) -
         if terms.is_empty() {
             s.push_str(&fmt_num(constant));
         } else {
-            s.push_str(&format!(" {} {}", if constant < 0.0 { "-" } else { "+" }, fmt_num(constant.abs())));
+            s.push_str(&format!(
+                " {} {}",
+                if constant < 0.0 { "-" } else { "+" },
+                fmt_num(constant.abs())
+            ));
         }
     }
     s
@@ -438,14 +475,23 @@ pub fn render_affine(terms: &[(Signal, f64)], constant: f64, names: &[String]) -
 fn render_fn(f: &PredFn, names: &[String]) -> String {
     match f {
         PredFn::Affine { terms, constant } => render_affine(terms, *constant, names),
-        PredFn::Norm { drone, target, sign, offset } => {
+        PredFn::Norm {
+            drone,
+            target,
+            sign,
+            offset,
+        } => {
             let d = names.get(*drone).map(String::as_str).unwrap_or("?");
             let t = match target {
                 NormTarget::Drone(e) => names.get(*e).cloned().unwrap_or_else(|| "?".into()),
                 NormTarget::Point(p) => format!("({}, {}, {})", fmt_num(p[0]), fmt_num(p[1]), fmt_num(p[2])),
             };
             let sgn = if *sign < 0.0 { "-" } else { "" };
-            let off = if *offset < 0.0 { format!(" - {}", fmt_num(-offset)) } else { format!(" + {}", fmt_num(*offset)) };
+            let off = if *offset < 0.0 {
+                format!(" - {}", fmt_num(-offset))
+            } else {
+                format!(" + {}", fmt_num(*offset))
+            };
             format!("{sgn}|{d} - {t}|{off}")
         }
     }
@@ -467,7 +513,10 @@ impl Default for IrBuilder {
 
 impl IrBuilder {
     pub fn new() -> IrBuilder {
-        IrBuilder { nodes: Vec::new(), index: HashMap::new() }
+        IrBuilder {
+            nodes: Vec::new(),
+            index: HashMap::new(),
+        }
     }
     /// Adds a node, or returns the existing structurally equal one (keeping its span).
     /// Children of ∧/∨ are sorted and deduplicated here.
@@ -481,7 +530,11 @@ impl IrBuilder {
             return id;
         }
         let id = self.nodes.len();
-        self.nodes.push(Node { kind, span, label: None });
+        self.nodes.push(Node {
+            kind,
+            span,
+            label: None,
+        });
         self.index.insert(key, id);
         id
     }
@@ -523,7 +576,11 @@ impl IrBuilder {
             }
             nodes.push(node);
         }
-        Ir { nodes, sample_period, drone_names }
+        Ir {
+            nodes,
+            sample_period,
+            drone_names,
+        }
     }
 }
 
@@ -556,7 +613,12 @@ fn node_key(kind: &NodeKind) -> Vec<u64> {
                     }
                     k.push(constant.to_bits());
                 }
-                PredFn::Norm { drone, target, sign, offset } => {
+                PredFn::Norm {
+                    drone,
+                    target,
+                    sign,
+                    offset,
+                } => {
                     k.push(1);
                     k.push(*drone as u64);
                     match target {
@@ -599,7 +661,16 @@ mod tests {
 
     fn face(c: f64) -> NodeKind {
         NodeKind::Pred(Predicate {
-            func: PredFn::Affine { terms: vec![(Signal { drone: 0, kind: SignalKind::Pos(0) }, 1.0)], constant: c },
+            func: PredFn::Affine {
+                terms: vec![(
+                    Signal {
+                        drone: 0,
+                        kind: SignalKind::Pos(0),
+                    },
+                    1.0,
+                )],
+                constant: c,
+            },
             kind: PredKind::BoxFace,
             rate: 1.0,
             margin: 0.0,
@@ -629,7 +700,12 @@ mod tests {
         let dead = b.add(face(5.0), Span::default());
         let a = b.add(face(1.0), Span::default());
         let c = b.add(face(2.0), Span::default());
-        let w = Window { lo: 0, hi: 3, clip: None, span: Span::default() };
+        let w = Window {
+            lo: 0,
+            hi: 3,
+            clip: None,
+            span: Span::default(),
+        };
         let al = b.add(NodeKind::Always(w, a), Span::default());
         let root = b.add(NodeKind::And(vec![al, c]), Span::default());
         let ir = b.finish(root, 0.05, vec!["drones[0]".into()]);
@@ -645,11 +721,21 @@ mod tests {
 
     #[test]
     fn clipped_window_never_reads_past_the_plan_end() {
-        let w = Window { lo: 0, hi: 121, clip: Some(120), span: Span::default() };
+        let w = Window {
+            lo: 0,
+            hi: 121,
+            clip: Some(120),
+            span: Span::default(),
+        };
         assert_eq!(w.at(0), (0, 120));
         assert_eq!(w.at(100), (0, 20));
         assert_eq!(w.at(120), (0, 0));
-        let w = Window { lo: 5, hi: 10, clip: Some(120), span: Span::default() };
+        let w = Window {
+            lo: 5,
+            hi: 10,
+            clip: Some(120),
+            span: Span::default(),
+        };
         assert_eq!(w.at(118), (2, 2));
         assert_eq!(w.at(10), (5, 10));
     }

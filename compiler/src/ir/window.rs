@@ -71,13 +71,24 @@ fn to_offsets(lo: f64, hi: f64, lo_x: f64, hi_x: f64, empty: WindowError) -> Res
     if hi < lo {
         return Err(empty);
     }
-    Ok(Offsets { lo: lo as usize, hi: hi as usize, lo_aligned: snap(lo_x).is_some(), hi_aligned: snap(hi_x).is_some() })
+    Ok(Offsets {
+        lo: lo as usize,
+        hi: hi as usize,
+        lo_aligned: snap(lo_x).is_some(),
+        hi_aligned: snap(hi_x).is_some(),
+    })
 }
 
 /// W(I) at sample period `h`.
 pub fn exact_window(iv: &Interval, h: f64) -> Result<Offsets, WindowError> {
     let (a, b) = (iv.lo / h, iv.hi / h);
-    to_offsets(first_index(a, iv.lo_open), last_index(b, iv.hi_open), a, b, WindowError::NoSamples)
+    to_offsets(
+        first_index(a, iv.lo_open),
+        last_index(b, iv.hi_open),
+        a,
+        b,
+        WindowError::NoSamples,
+    )
 }
 
 /// Whether offset 0 is in W(I), i.e. t itself is in t + I (used to fold Until/Release with a
@@ -94,10 +105,20 @@ pub fn contains_zero(iv: &Interval, h: f64) -> bool {
 pub fn strict_window(iv: &Interval, h: f64, role: Role) -> Result<Offsets, WindowError> {
     let (a, b) = (iv.lo / h, iv.hi / h);
     match role {
-        Role::Existential => {
-            to_offsets(first_index(a + 1.0, false), last_index(b - 1.0, false), a, b, WindowError::EmptyAfterStrictification)
-        }
-        Role::Universal => to_offsets(first_index(a - 1.0, false), last_index(b + 1.0, false), a, b, WindowError::NoSamples),
+        Role::Existential => to_offsets(
+            first_index(a + 1.0, false),
+            last_index(b - 1.0, false),
+            a,
+            b,
+            WindowError::EmptyAfterStrictification,
+        ),
+        Role::Universal => to_offsets(
+            first_index(a - 1.0, false),
+            last_index(b + 1.0, false),
+            a,
+            b,
+            WindowError::NoSamples,
+        ),
     }
 }
 
@@ -107,7 +128,13 @@ mod tests {
     use crate::source::Span;
 
     fn iv(lo: f64, hi: f64, lo_open: bool, hi_open: bool) -> Interval {
-        Interval { lo, hi, lo_open, hi_open, span: Span::default() }
+        Interval {
+            lo,
+            hi,
+            lo_open,
+            hi_open,
+            span: Span::default(),
+        }
     }
     fn w(o: Result<Offsets, WindowError>) -> (usize, usize) {
         let o = o.unwrap();
@@ -138,8 +165,14 @@ mod tests {
 
     #[test]
     fn interval_between_samples_has_no_samples() {
-        assert_eq!(exact_window(&iv(0.51, 0.54, false, false), 0.05), Err(WindowError::NoSamples));
-        assert_eq!(exact_window(&iv(0.5, 0.55, true, true), 0.05), Err(WindowError::NoSamples));
+        assert_eq!(
+            exact_window(&iv(0.51, 0.54, false, false), 0.05),
+            Err(WindowError::NoSamples)
+        );
+        assert_eq!(
+            exact_window(&iv(0.5, 0.55, true, true), 0.05),
+            Err(WindowError::NoSamples)
+        );
         assert_eq!(w(exact_window(&iv(0.5, 0.55, true, false), 0.05)), (11, 11));
     }
 
@@ -153,19 +186,34 @@ mod tests {
         assert_eq!(w(strict_window(&i, h, Role::Existential)), (201, 399));
         assert_eq!(w(strict_window(&i, h, Role::Universal)), (199, 401));
         // Non-aligned: a + h ≤ j·h ≤ b − h with a = 0.52, b = 1.01.
-        assert_eq!(w(strict_window(&iv(0.52, 1.01, false, false), h, Role::Existential)), (12, 19));
-        assert_eq!(w(strict_window(&iv(0.52, 1.01, false, false), h, Role::Universal)), (10, 21));
+        assert_eq!(
+            w(strict_window(&iv(0.52, 1.01, false, false), h, Role::Existential)),
+            (12, 19)
+        );
+        assert_eq!(
+            w(strict_window(&iv(0.52, 1.01, false, false), h, Role::Universal)),
+            (10, 21)
+        );
         // Shorter than two periods: nothing survives.
         assert_eq!(
             strict_window(&iv(1.0, 1.09, false, false), h, Role::Existential),
             Err(WindowError::EmptyAfterStrictification)
         );
-        assert_eq!(w(strict_window(&iv(1.0, 1.1, false, false), h, Role::Existential)), (21, 21));
+        assert_eq!(
+            w(strict_window(&iv(1.0, 1.1, false, false), h, Role::Existential)),
+            (21, 21)
+        );
     }
 
     #[test]
     fn huge_intervals_are_rejected_not_overflowed() {
-        assert_eq!(exact_window(&iv(0.0, 1e300, false, false), 0.05), Err(WindowError::TooLong));
-        assert_eq!(exact_window(&iv(0.0, f64::INFINITY, false, false), 0.05), Err(WindowError::TooLong));
+        assert_eq!(
+            exact_window(&iv(0.0, 1e300, false, false), 0.05),
+            Err(WindowError::TooLong)
+        );
+        assert_eq!(
+            exact_window(&iv(0.0, f64::INFINITY, false, false), 0.05),
+            Err(WindowError::TooLong)
+        );
     }
 }

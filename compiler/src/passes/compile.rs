@@ -87,7 +87,10 @@ impl Compiled {
         conditions.push(match self.smoothing.kind {
             SmoothingKind::Sound => "smooth certificate: ρ̃_k(φ_s) > 0 ⇒ ρ(φ_s) > 0".into(),
             SmoothingKind::LogSumExp => {
-                format!("smooth certificate: ρ̃_k(φ_s) > U = {:.4} m ⇒ ρ(φ_s) > 0", self.smoothing.upper)
+                format!(
+                    "smooth certificate: ρ̃_k(φ_s) > U = {:.4} m ⇒ ρ(φ_s) > 0",
+                    self.smoothing.upper
+                )
             }
         });
         Summary {
@@ -137,9 +140,19 @@ impl fmt::Display for Summary {
         let drones = if self.drones.len() <= 8 {
             self.drones.join(", ")
         } else {
-            format!("{}, …, {}", self.drones[..3].join(", "), self.drones[self.drones.len() - 1])
+            format!(
+                "{}, …, {}",
+                self.drones[..3].join(", "),
+                self.drones[self.drones.len() - 1]
+            )
         };
-        writeln!(f, "mission {}: {} drone{} ({drones})", self.mission, self.drones.len(), plural(self.drones.len()))?;
+        writeln!(
+            f,
+            "mission {}: {} drone{} ({drones})",
+            self.mission,
+            self.drones.len(),
+            plural(self.drones.len())
+        )?;
         writeln!(
             f,
             "formula: {} predicates, {} nodes (φ), {} nodes (φ_s)",
@@ -174,7 +187,11 @@ impl fmt::Display for Summary {
             writeln!(f, "  if {c}")?;
         }
         let s = &self.smoothing;
-        let how = if s.k_chosen { " (chosen so that L ≤ 0.02 m)" } else { "" };
+        let how = if s.k_chosen {
+            " (chosen so that L ≤ 0.02 m)"
+        } else {
+            ""
+        };
         match s.kind {
             SmoothingKind::Sound => writeln!(
                 f,
@@ -211,8 +228,11 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let (h, tf, t) = (plan.sample_period, plan.waypoint_period, plan.horizon);
     if !(h.is_finite() && h > 0.0 && tf.is_finite() && tf > 0.0 && t.is_finite() && t > 0.0) {
         diags.push(
-            Diagnostic::error("invalid-plan-timing", "plan horizon, waypoint period and sample period must be positive")
-                .primary(plan.span, "in this plan"),
+            Diagnostic::error(
+                "invalid-plan-timing",
+                "plan horizon, waypoint period and sample period must be positive",
+            )
+            .primary(plan.span, "in this plan"),
         );
         return Err(diags);
     }
@@ -220,7 +240,11 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         diags.push(
             Diagnostic::error(
                 "misaligned-sample-period",
-                format!("the sample period {} s does not divide the waypoint period {} s", fmt_secs(h), fmt_secs(tf)),
+                format!(
+                    "the sample period {} s does not divide the waypoint period {} s",
+                    fmt_secs(h),
+                    fmt_secs(tf)
+                ),
             )
             .primary(plan.span, "in this plan")
             .help("choose a sample period Tf/H for an integer H"),
@@ -231,7 +255,11 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         diags.push(
             Diagnostic::error(
                 "misaligned-plan-horizon",
-                format!("the plan horizon {} s is not a multiple of the waypoint period {} s", fmt_secs(t), fmt_secs(tf)),
+                format!(
+                    "the plan horizon {} s is not a multiple of the waypoint period {} s",
+                    fmt_secs(t),
+                    fmt_secs(tf)
+                ),
             )
             .primary(plan.horizon_span, "plan horizon")
             .help(format!("use N·{} s for an integer N", fmt_secs(tf))),
@@ -243,7 +271,13 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     if let Some(k) = plan.smoothing.k
         && !(k.is_finite() && k > 0.0)
     {
-        diags.push(Diagnostic::error("invalid-sharpness", format!("smoothing sharpness k = {k} must be positive")).primary(plan.span, "in this plan"));
+        diags.push(
+            Diagnostic::error(
+                "invalid-sharpness",
+                format!("smoothing sharpness k = {k} must be positive"),
+            )
+            .primary(plan.span, "in this plan"),
+        );
     }
 
     let mut found = Vec::new();
@@ -264,7 +298,14 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let intervals = horizon::intervals(&mission.spec);
     let hz = horizon::horizon(&phi);
     if hz.samples > plan_last {
-        diags.push(horizon::exceeds_plan(&phi, &hz, plan_seconds, plan.horizon_span, false, &intervals));
+        diags.push(horizon::exceeds_plan(
+            &phi,
+            &hz,
+            plan_seconds,
+            plan.horizon_span,
+            false,
+            &intervals,
+        ));
         return Err(diags);
     }
     let phi_s = match strictify::strictify(mission, plan_last, kind, strictness) {
@@ -294,7 +335,14 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         Some(k) => (k, false),
         None => (smoothing::choose_k(path, kind), true),
     };
-    let smoothing = SmoothingReport { kind, k, k_chosen, path, lower: path.lower / k, upper: path.upper / k };
+    let smoothing = SmoothingReport {
+        kind,
+        k,
+        k_chosen,
+        path,
+        lower: path.lower / k,
+        upper: path.upper / k,
+    };
 
     let mut by_kind: BTreeMap<PredKind, KindMargin> = BTreeMap::new();
     for (_, p) in phi_s.predicates() {
@@ -316,7 +364,12 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         drones: mission
             .drones
             .iter()
-            .map(|d| DroneInfo { name: d.name.clone(), vmax: d.vmax, amax: d.amax, start: d.start })
+            .map(|d| DroneInfo {
+                name: d.name.clone(),
+                vmax: d.vmax,
+                amax: d.amax,
+                start: d.start,
+            })
             .collect(),
         world: mission.world,
         waypoint_period: tf,
@@ -324,8 +377,20 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         segments,
         motion: plan.motion,
         uses_velocity: phi.uses_velocity() || phi_s.uses_velocity(),
-        smoothing: SmoothingInfo { kind, k, lower_path: path.lower, upper_path: path.upper },
-        regions: mission.regions.iter().map(|r| RegionInfo { name: r.name.clone(), shape: r.shape.clone() }).collect(),
+        smoothing: SmoothingInfo {
+            kind,
+            k,
+            lower_path: path.lower,
+            upper_path: path.upper,
+        },
+        regions: mission
+            .regions
+            .iter()
+            .map(|r| RegionInfo {
+                name: r.name.clone(),
+                shape: r.shape.clone(),
+            })
+            .collect(),
         max_separation: max_separation(&mission.spec, false),
         terminal_velocity_zero: plan.terminal_velocity_zero,
     };
@@ -343,7 +408,11 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
 }
 
 fn constant_diagnostic(l: Lowered, spec: &Formula, strict: bool, diags: &mut Diagnostics) -> Option<Ir> {
-    let what = if strict { "the strictified specification" } else { "the specification" };
+    let what = if strict {
+        "the strictified specification"
+    } else {
+        "the specification"
+    };
     match l {
         Lowered::Ir(ir) => return Some(ir),
         Lowered::Vacuous => diags.push(
@@ -353,9 +422,12 @@ fn constant_diagnostic(l: Lowered, spec: &Formula, strict: bool, diags: &mut Dia
                 .help("check for a `true` operand or an implication whose premise is `false`"),
         ),
         Lowered::Unsatisfiable => diags.push(
-            Diagnostic::error("unsatisfiable-formula", format!("{what} is always false: it folds to `false`"))
-                .primary(spec.span, "no trajectory satisfies this")
-                .help("check for a `false` operand, or an `until` whose right side is `false`"),
+            Diagnostic::error(
+                "unsatisfiable-formula",
+                format!("{what} is always false: it folds to `false`"),
+            )
+            .primary(spec.span, "no trajectory satisfies this")
+            .help("check for a `false` operand, or an `until` whose right side is `false`"),
         ),
     }
     None
@@ -366,8 +438,17 @@ fn constant_diagnostic(l: Lowered, spec: &Formula, strict: bool, diags: &mut Dia
 fn max_separation(f: &Formula, neg: bool) -> f64 {
     match &f.kind {
         FormulaKind::True | FormulaKind::False => 0.0,
-        FormulaKind::Pred(SrcPred::Dist { target: DistTarget::Drone(_), op, bound, .. }) => {
-            if (*op == DistOp::AtLeast) != neg { *bound } else { 0.0 }
+        FormulaKind::Pred(SrcPred::Dist {
+            target: DistTarget::Drone(_),
+            op,
+            bound,
+            ..
+        }) => {
+            if (*op == DistOp::AtLeast) != neg {
+                *bound
+            } else {
+                0.0
+            }
         }
         FormulaKind::Pred(_) => 0.0,
         FormulaKind::Not(a) => max_separation(a, !neg),

@@ -52,8 +52,13 @@ pub fn horizon(ir: &Ir) -> Horizon {
             reached[c] = true;
         }
     }
-    let (deepest, samples) =
-        latest.iter().copied().enumerate().filter(|&(i, _)| reached[i]).max_by_key(|&(i, t)| (t, usize::MAX - i)).unwrap_or((0, 0));
+    let (deepest, samples) = latest
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(i, _)| reached[i])
+        .max_by_key(|&(i, t)| (t, usize::MAX - i))
+        .unwrap_or((0, 0));
     let mut chain = Vec::new();
     let mut cur = deepest;
     while via[cur] != usize::MAX {
@@ -63,15 +68,34 @@ pub fn horizon(ir: &Ir) -> Horizon {
         }
     }
     chain.reverse();
-    Horizon { samples, seconds: samples as f64 * ir.sample_period, chain }
+    Horizon {
+        samples,
+        seconds: samples as f64 * ir.sample_period,
+        chain,
+    }
 }
 
 /// The diagnostic for a horizon beyond the plan's last sample, labelled on the operator chain.
-pub fn exceeds_plan(ir: &Ir, hz: &Horizon, plan_seconds: f64, plan_span: Span, strict: bool, intervals: &[Interval]) -> Diagnostic {
-    let what = if strict { "the strictified formula" } else { "the formula" };
+pub fn exceeds_plan(
+    ir: &Ir,
+    hz: &Horizon,
+    plan_seconds: f64,
+    plan_span: Span,
+    strict: bool,
+    intervals: &[Interval],
+) -> Diagnostic {
+    let what = if strict {
+        "the strictified formula"
+    } else {
+        "the formula"
+    };
     let mut d = Diagnostic::error(
         "horizon-exceeds-plan",
-        format!("horizon of {what} ({} s) exceeds the plan ({} s)", fmt_secs(hz.seconds), fmt_secs(plan_seconds)),
+        format!(
+            "horizon of {what} ({} s) exceeds the plan ({} s)",
+            fmt_secs(hz.seconds),
+            fmt_secs(plan_seconds)
+        ),
     );
     let h = ir.sample_period;
     for (i, &id) in hz.chain.iter().enumerate() {
@@ -79,16 +103,26 @@ pub fn exceeds_plan(ir: &Ir, hz: &Horizon, plan_seconds: f64, plan_span: Span, s
         let Some(w) = node.window() else { continue };
         let src = intervals.iter().find(|iv| iv.span == w.span).map(fmt_interval);
         let msg = match src {
-            Some(s) if strict => format!("{s} reads up to {} s after its start once widened", fmt_secs(w.hi as f64 * h)),
+            Some(s) if strict => format!(
+                "{s} reads up to {} s after its start once widened",
+                fmt_secs(w.hi as f64 * h)
+            ),
             Some(s) => format!("{s} reads up to {} s after its start", fmt_secs(w.hi as f64 * h)),
             None => format!("reads up to {} s after its start", fmt_secs(w.hi as f64 * h)),
         };
         let span = if w.span == Span::default() { node.span } else { w.span };
-        d = if i == 0 { d.primary(span, msg) } else { d.secondary(span, msg) };
+        d = if i == 0 {
+            d.primary(span, msg)
+        } else {
+            d.secondary(span, msg)
+        };
     }
     d = d.secondary(plan_span, format!("the plan lasts {} s", fmt_secs(plan_seconds)));
     let needed = hz.seconds;
-    d = d.help(format!("lengthen the plan to at least {} s, or shorten the windows on this chain", fmt_secs(needed)));
+    d = d.help(format!(
+        "lengthen the plan to at least {} s, or shorten the windows on this chain",
+        fmt_secs(needed)
+    ));
     if strict {
         d = d.note(
             "strictification widens every universal window by one sample at each end; \

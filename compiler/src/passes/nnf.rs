@@ -107,14 +107,24 @@ pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
             Err(WindowError::NoSamples) => out.push(
                 Diagnostic::error(
                     "interval-without-samples",
-                    format!("interval {} contains no sample time (dt' = {} s)", fmt_interval(iv), fmt_secs(h)),
+                    format!(
+                        "interval {} contains no sample time (dt' = {} s)",
+                        fmt_interval(iv),
+                        fmt_secs(h)
+                    ),
                 )
                 .primary(iv.span, "no multiple of the sample period lies in here")
-                .help(format!("widen it to contain a multiple of {} s, or reduce sample_period", fmt_secs(h))),
+                .help(format!(
+                    "widen it to contain a multiple of {} s, or reduce sample_period",
+                    fmt_secs(h)
+                )),
             ),
             Err(WindowError::TooLong | WindowError::EmptyAfterStrictification) => out.push(
-                Diagnostic::error("interval-too-long", format!("interval {} is too long to sample", fmt_interval(iv)))
-                    .primary(iv.span, format!("more than 10^9 samples at dt' = {} s", fmt_secs(h))),
+                Diagnostic::error(
+                    "interval-too-long",
+                    format!("interval {} is too long to sample", fmt_interval(iv)),
+                )
+                .primary(iv.span, format!("more than 10^9 samples at dt' = {} s", fmt_secs(h))),
             ),
             Ok(o) => {
                 let mut parts = Vec::new();
@@ -146,7 +156,10 @@ pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
                         )
                         .primary(iv.span, parts.join("; "))
                         .note("windows contain exactly the sample times inside the interval: W(I) = {j : j·dt' ∈ I}")
-                        .help(format!("use multiples of {} s to make the window explicit", fmt_secs(h))),
+                        .help(format!(
+                            "use multiples of {} s to make the window explicit",
+                            fmt_secs(h)
+                        )),
                     );
                 }
             }
@@ -196,7 +209,10 @@ impl Lowerer<'_> {
     }
 
     fn push_unique(&mut self, d: Diagnostic) {
-        let dup = self.diags.iter().any(|e| e.code == d.code && e.primary_span() == d.primary_span());
+        let dup = self
+            .diags
+            .iter()
+            .any(|e| e.code == d.code && e.primary_span() == d.primary_span());
         if !dup {
             self.diags.push(d);
         }
@@ -221,18 +237,30 @@ impl Lowerer<'_> {
             FormulaKind::Always(iv, a) | FormulaKind::Eventually(iv, a) => {
                 let c = self.lower(a, neg);
                 let universal = matches!(f.kind, FormulaKind::Always(..)) != neg;
-                if universal { self.always(iv, c, span) } else { self.eventually(iv, c, span) }
+                if universal {
+                    self.always(iv, c, span)
+                } else {
+                    self.eventually(iv, c, span)
+                }
             }
             FormulaKind::Until(iv, a, b) => {
                 let (la, lb) = (self.lower(a, neg), self.lower(b, neg));
-                if neg { self.release(iv, la, lb, span) } else { self.until(iv, la, lb, span) }
+                if neg {
+                    self.release(iv, la, lb, span)
+                } else {
+                    self.until(iv, la, lb, span)
+                }
             }
         }
     }
 
     /// ∧ (`is_and`) or ∨ of `parts`, folded and flattened.
     fn junction(&mut self, is_and: bool, parts: Vec<Low>, span: Span, label: Option<String>) -> Low {
-        let (absorbing, neutral) = if is_and { (Low::Bot, Low::Top) } else { (Low::Top, Low::Bot) };
+        let (absorbing, neutral) = if is_and {
+            (Low::Bot, Low::Top)
+        } else {
+            (Low::Top, Low::Bot)
+        };
         let mut kids = Vec::with_capacity(parts.len());
         for p in parts {
             match p {
@@ -252,7 +280,14 @@ impl Lowerer<'_> {
         if kids.len() == 1 {
             return Low::Node(kids[0]);
         }
-        let id = self.add(if is_and { NodeKind::And(kids) } else { NodeKind::Or(kids) }, span);
+        let id = self.add(
+            if is_and {
+                NodeKind::And(kids)
+            } else {
+                NodeKind::Or(kids)
+            },
+            span,
+        );
         if let Some(l) = label {
             self.b.set_label(id, l);
         }
@@ -266,7 +301,11 @@ impl Lowerer<'_> {
             .iter()
             .map(|&c| {
                 let b = self.bounds[c];
-                if is_and || self.smoothing == SmoothingKind::Sound { b.lower } else { b.upper }
+                if is_and || self.smoothing == SmoothingKind::Sound {
+                    b.lower
+                } else {
+                    b.upper
+                }
             })
             .fold(0.0, f64::max);
         worst + (kids.len() as f64).ln()
@@ -276,13 +315,24 @@ impl Lowerer<'_> {
     /// tried in order of decreasing bound, as growing sets: merging one of several equally bad
     /// siblings never helps on its own (the max is unchanged), merging all of them may.
     fn flatten(&mut self, is_and: bool, kids: &mut Vec<NodeId>) {
-        let side = |b: PathBound| if is_and || self.smoothing == SmoothingKind::Sound { b.lower } else { b.upper };
+        let side = |b: PathBound| {
+            if is_and || self.smoothing == SmoothingKind::Sound {
+                b.lower
+            } else {
+                b.upper
+            }
+        };
         loop {
             let current = self.junction_metric(is_and, kids);
             let mut same: Vec<NodeId> = kids
                 .iter()
                 .copied()
-                .filter(|&c| matches!((&self.b.node(c).kind, is_and), (NodeKind::And(_), true) | (NodeKind::Or(_), false)))
+                .filter(|&c| {
+                    matches!(
+                        (&self.b.node(c).kind, is_and),
+                        (NodeKind::And(_), true) | (NodeKind::Or(_), false)
+                    )
+                })
                 .collect();
             if same.is_empty() {
                 return;
@@ -321,7 +371,12 @@ impl Lowerer<'_> {
                     (Some(s), Role::Universal) if s.clip_plan_end && o.hi > self.plan_last => Some(self.plan_last),
                     _ => None,
                 };
-                Some(Window { lo: o.lo, hi: o.hi, clip, span: iv.span })
+                Some(Window {
+                    lo: o.lo,
+                    hi: o.hi,
+                    clip,
+                    span: iv.span,
+                })
             }
             Err(WindowError::EmptyAfterStrictification) => {
                 self.push_unique(strictify::empty_window_diagnostic(iv, h));
@@ -353,7 +408,14 @@ impl Lowerer<'_> {
         if w.lo == 0 && w.hi == 0 {
             return Low::Node(c);
         }
-        Low::Node(self.add(if universal { NodeKind::Always(w, c) } else { NodeKind::Eventually(w, c) }, span))
+        Low::Node(self.add(
+            if universal {
+                NodeKind::Always(w, c)
+            } else {
+                NodeKind::Eventually(w, c)
+            },
+            span,
+        ))
     }
     fn always(&mut self, iv: &Interval, c: Low, span: Span) -> Low {
         self.temporal(true, iv, c, span)
@@ -382,9 +444,22 @@ impl Lowerer<'_> {
                 }
             }
             (Low::Node(a), Low::Node(b)) => {
-                let Some(window) = self.window(iv, Role::Existential) else { return Low::Node(b) };
-                let inner = if self.strict.is_some() { Inner::Closed } else { Inner::Open };
-                Low::Node(self.add(NodeKind::Until { window, inner, pair: [a, b] }, span))
+                let Some(window) = self.window(iv, Role::Existential) else {
+                    return Low::Node(b);
+                };
+                let inner = if self.strict.is_some() {
+                    Inner::Closed
+                } else {
+                    Inner::Open
+                };
+                Low::Node(self.add(
+                    NodeKind::Until {
+                        window,
+                        inner,
+                        pair: [a, b],
+                    },
+                    span,
+                ))
             }
         }
     }
@@ -409,8 +484,17 @@ impl Lowerer<'_> {
                 }
             }
             (Low::Node(a), Low::Node(b)) => {
-                let Some(window) = self.window(iv, Role::Universal) else { return Low::Node(b) };
-                Low::Node(self.add(NodeKind::Release { window, inner: Inner::Open, pair: [a, b] }, span))
+                let Some(window) = self.window(iv, Role::Universal) else {
+                    return Low::Node(b);
+                };
+                Low::Node(self.add(
+                    NodeKind::Release {
+                        window,
+                        inner: Inner::Open,
+                        pair: [a, b],
+                    },
+                    span,
+                ))
             }
         }
     }
@@ -420,9 +504,12 @@ impl Lowerer<'_> {
             return true;
         }
         self.push_unique(
-            Diagnostic::error("unknown-drone-index", format!("predicate refers to drone #{d}, which does not exist"))
-                .primary(span, "here")
-                .note("this is a bug in the checker's elaboration"),
+            Diagnostic::error(
+                "unknown-drone-index",
+                format!("predicate refers to drone #{d}, which does not exist"),
+            )
+            .primary(span, "here")
+            .note("this is a bug in the checker's elaboration"),
         );
         self.failed = true;
         false
@@ -434,7 +521,16 @@ impl Lowerer<'_> {
 
     fn leaf(&mut self, func: PredFn, kind: PredKind, rate: f64, description: String, span: Span) -> NodeId {
         let margin = self.strict.map_or(0.0, |s| strictify::margin(rate, self.h, s));
-        self.add(NodeKind::Pred(Predicate { func, kind, rate, margin, description }), span)
+        self.add(
+            NodeKind::Pred(Predicate {
+                func,
+                kind,
+                rate,
+                margin,
+                description,
+            }),
+            span,
+        )
     }
 
     fn pred(&mut self, p: &SrcPred, neg: bool, span: Span) -> Low {
@@ -446,7 +542,12 @@ impl Lowerer<'_> {
                 self.region(*drone, region, neg, span)
             }
             SrcPred::Affine(a) => self.affine(a, neg, span),
-            SrcPred::Dist { drone, target, op, bound } => {
+            SrcPred::Dist {
+                drone,
+                target,
+                op,
+                bound,
+            } => {
                 if !self.drone_ok(*drone, span) {
                     return Low::Top;
                 }
@@ -466,11 +567,21 @@ impl Lowerer<'_> {
                         let (a, b) = if drone <= e { (*drone, *e) } else { (*e, *drone) };
                         let ve = self.mission.drones[*e].vmax;
                         let rate = norm3([vd[0] + ve[0], vd[1] + ve[1], vd[2] + ve[2]]);
-                        (a, NormTarget::Drone(b), PredKind::Separation, rate, self.name(b).to_string())
+                        (
+                            a,
+                            NormTarget::Drone(b),
+                            PredKind::Separation,
+                            rate,
+                            self.name(b).to_string(),
+                        )
                     }
-                    DistTarget::Point(q) => {
-                        (*drone, NormTarget::Point(*q), PredKind::PointDistance, norm3(vd), fmt_point(q))
-                    }
+                    DistTarget::Point(q) => (
+                        *drone,
+                        NormTarget::Point(*q),
+                        PredKind::PointDistance,
+                        norm3(vd),
+                        fmt_point(q),
+                    ),
                 };
                 let cmp = match (*op, neg) {
                     (DistOp::AtLeast, false) => ">=",
@@ -479,7 +590,18 @@ impl Lowerer<'_> {
                     (DistOp::AtMost, true) => ">",
                 };
                 let desc = format!("dist({}, {other}) {cmp} {}", self.name(first), fmt_num(*bound));
-                Low::Node(self.leaf(PredFn::Norm { drone: first, target: target_ir, sign, offset }, kind, rate, desc, span))
+                Low::Node(self.leaf(
+                    PredFn::Norm {
+                        drone: first,
+                        target: target_ir,
+                        sign,
+                        offset,
+                    },
+                    kind,
+                    rate,
+                    desc,
+                    span,
+                ))
             }
         }
     }
@@ -489,31 +611,47 @@ impl Lowerer<'_> {
         let dname = self.name(drone).to_string();
         let group = format!("{dname} {} {rname}", if neg { "outside" } else { "in" });
         let vmax = self.mission.drones[drone].vmax;
-        let sig = |a: usize| Signal { drone, kind: SignalKind::Pos(a as u8) };
+        let sig = |a: usize| Signal {
+            drone,
+            kind: SignalKind::Pos(a as u8),
+        };
         match &region.shape {
             Shape::Box(b) => {
                 let mut faces = Vec::with_capacity(6);
                 for a in 0..3 {
                     let axis = ["x", "y", "z"][a];
                     // Inside: p_a − lo_a ≥ 0 and hi_a − p_a ≥ 0; outside negates each.
-                    for (coef, constant, bound, inside_cmp, outside_cmp) in
-                        [(1.0, -b.lo[a], b.lo[a], ">=", "<="), (-1.0, b.hi[a], b.hi[a], "<=", ">=")]
-                    {
+                    for (coef, constant, bound, inside_cmp, outside_cmp) in [
+                        (1.0, -b.lo[a], b.lo[a], ">=", "<="),
+                        (-1.0, b.hi[a], b.hi[a], "<=", ">="),
+                    ] {
                         let (c, k, cmp, kind) = if neg {
                             (-coef, -constant, outside_cmp, PredKind::OutsideBoxFace)
                         } else {
                             (coef, constant, inside_cmp, PredKind::BoxFace)
                         };
                         let desc = format!("{group} (face {axis} {cmp} {})", fmt_num(bound));
-                        let func = PredFn::Affine { terms: vec![(sig(a), c)], constant: k };
+                        let func = PredFn::Affine {
+                            terms: vec![(sig(a), c)],
+                            constant: k,
+                        };
                         faces.push(Low::Node(self.leaf(func, kind, vmax[a], desc, span)));
                     }
                 }
                 self.junction(!neg, faces, span, Some(group))
             }
             Shape::Ball { center, radius } => {
-                let (sign, kind) = if neg { (1.0, PredKind::OutsideBall) } else { (-1.0, PredKind::Ball) };
-                let func = PredFn::Norm { drone, target: NormTarget::Point(*center), sign, offset: -sign * radius };
+                let (sign, kind) = if neg {
+                    (1.0, PredKind::OutsideBall)
+                } else {
+                    (-1.0, PredKind::Ball)
+                };
+                let func = PredFn::Norm {
+                    drone,
+                    target: NormTarget::Point(*center),
+                    sign,
+                    offset: -sign * radius,
+                };
                 Low::Node(self.leaf(func, kind, norm3(vmax), group, span))
             }
             Shape::Polytope { normals, offsets } => {
@@ -533,11 +671,27 @@ impl Lowerer<'_> {
                     }
                     // Normalised: (b − n·p)/‖n‖ is a Euclidean distance to the row's plane.
                     let s = if neg { -1.0 } else { 1.0 };
-                    let terms = (0..3).filter(|&a| n[a] != 0.0).map(|a| (sig(a), -s * n[a] / len)).collect();
+                    let terms = (0..3)
+                        .filter(|&a| n[a] != 0.0)
+                        .map(|a| (sig(a), -s * n[a] / len))
+                        .collect();
                     let rate: f64 = (0..3).map(|a| n[a].abs() / len * vmax[a]).sum();
-                    let kind = if neg { PredKind::OutsidePolytopeRow } else { PredKind::PolytopeRow };
+                    let kind = if neg {
+                        PredKind::OutsidePolytopeRow
+                    } else {
+                        PredKind::PolytopeRow
+                    };
                     let desc = format!("{group} (row {j})");
-                    rows.push(Low::Node(self.leaf(PredFn::Affine { terms, constant: s * off / len }, kind, rate, desc, span)));
+                    rows.push(Low::Node(self.leaf(
+                        PredFn::Affine {
+                            terms,
+                            constant: s * off / len,
+                        },
+                        kind,
+                        rate,
+                        desc,
+                        span,
+                    )));
                 }
                 self.junction(!neg, rows, span, Some(group))
             }
@@ -574,7 +728,11 @@ impl Lowerer<'_> {
         }
         let names: Vec<String> = self.mission.drones.iter().map(|d| d.name.clone()).collect();
         let desc = format!("{} >= 0", render_affine(&terms, constant, &names));
-        let kind = if velocity { PredKind::AffineVelocity } else { PredKind::Affine };
+        let kind = if velocity {
+            PredKind::AffineVelocity
+        } else {
+            PredKind::Affine
+        };
         Low::Node(self.leaf(PredFn::Affine { terms, constant }, kind, rate, desc, span))
     }
 }
@@ -585,7 +743,13 @@ fn constant(top: bool) -> Low {
 
 /// [0, a) for a closed lower end a, [0, a] for an open one: the offsets l < j for every j ∈ W(I).
 fn prefix(iv: &Interval) -> Interval {
-    Interval { lo: 0.0, hi: iv.lo, lo_open: false, hi_open: !iv.lo_open, span: iv.span }
+    Interval {
+        lo: 0.0,
+        hi: iv.lo,
+        lo_open: false,
+        hi_open: !iv.lo_open,
+        span: iv.span,
+    }
 }
 
 fn norm3(v: [f64; 3]) -> f64 {

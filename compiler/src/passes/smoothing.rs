@@ -24,7 +24,10 @@ pub struct PathBound {
 
 impl PathBound {
     fn max(self, o: PathBound) -> PathBound {
-        PathBound { lower: self.lower.max(o.lower), upper: self.upper.max(o.upper) }
+        PathBound {
+            lower: self.lower.max(o.lower),
+            upper: self.upper.max(o.upper),
+        }
     }
 }
 
@@ -40,10 +43,19 @@ fn ln(m: usize) -> f64 {
 /// The bound of one node from its children's (§6.4 table, generalised to n-ary nodes).
 pub fn node_bound(kind: &NodeKind, child: impl Fn(NodeId) -> PathBound, mode: SmoothingKind) -> PathBound {
     let worst = |ids: &[NodeId]| ids.iter().fold(PathBound::default(), |acc, &c| acc.max(child(c)));
-    let min_node = |b: PathBound, m: usize| PathBound { lower: b.lower + ln(m), upper: b.upper };
+    let min_node = |b: PathBound, m: usize| PathBound {
+        lower: b.lower + ln(m),
+        upper: b.upper,
+    };
     let max_node = |b: PathBound, m: usize| match mode {
-        SmoothingKind::Sound => PathBound { lower: b.lower + ln(m), upper: b.upper },
-        SmoothingKind::LogSumExp => PathBound { lower: b.lower, upper: b.upper + ln(m) },
+        SmoothingKind::Sound => PathBound {
+            lower: b.lower + ln(m),
+            upper: b.upper,
+        },
+        SmoothingKind::LogSumExp => PathBound {
+            lower: b.lower,
+            upper: b.upper + ln(m),
+        },
     };
     match kind {
         NodeKind::Pred(_) => PathBound::default(),
@@ -92,7 +104,16 @@ mod tests {
 
     fn pred() -> NodeKind {
         NodeKind::Pred(Predicate {
-            func: PredFn::Affine { terms: vec![(Signal { drone: 0, kind: SignalKind::Pos(0) }, 1.0)], constant: 0.0 },
+            func: PredFn::Affine {
+                terms: vec![(
+                    Signal {
+                        drone: 0,
+                        kind: SignalKind::Pos(0),
+                    },
+                    1.0,
+                )],
+                constant: 0.0,
+            },
             kind: PredKind::BoxFace,
             rate: 1.0,
             margin: 0.0,
@@ -100,7 +121,12 @@ mod tests {
         })
     }
     fn w(lo: usize, hi: usize) -> Window {
-        Window { lo, hi, clip: None, span: Span::default() }
+        Window {
+            lo,
+            hi,
+            clip: None,
+            span: Span::default(),
+        }
     }
 
     #[test]
@@ -114,20 +140,36 @@ mod tests {
         assert_eq!(root.upper, 0.0);
         assert!((choose_k(root, SmoothingKind::Sound) - 364.0).abs() < 1.0);
         // Paper mode: goal term L = ln 6, U = ln 121.
-        let face_min = node_bound(&NodeKind::And(vec![0, 1, 2, 3, 4, 5]), |_| faces, SmoothingKind::LogSumExp);
-        let ev = node_bound(&NodeKind::Eventually(w(0, 120), 6), |_| face_min, SmoothingKind::LogSumExp);
+        let face_min = node_bound(
+            &NodeKind::And(vec![0, 1, 2, 3, 4, 5]),
+            |_| faces,
+            SmoothingKind::LogSumExp,
+        );
+        let ev = node_bound(
+            &NodeKind::Eventually(w(0, 120), 6),
+            |_| face_min,
+            SmoothingKind::LogSumExp,
+        );
         assert!((ev.lower - 6f64.ln()).abs() < 1e-12 && (ev.upper - 121f64.ln()).abs() < 1e-12);
     }
 
     #[test]
     fn until_and_release_bounds_use_inner_and_outer_counts() {
         let b = |_| PathBound { lower: 1.0, upper: 0.5 };
-        let u = NodeKind::Until { window: w(2, 9), inner: Inner::Open, pair: [0, 1] };
+        let u = NodeKind::Until {
+            window: w(2, 9),
+            inner: Inner::Open,
+            pair: [0, 1],
+        };
         let s = node_bound(&u, b, SmoothingKind::Sound);
         assert!((s.lower - (1.0 + 10f64.ln() + 8f64.ln())).abs() < 1e-12);
         let l = node_bound(&u, b, SmoothingKind::LogSumExp);
         assert!((l.lower - (1.0 + 10f64.ln())).abs() < 1e-12 && (l.upper - (0.5 + 8f64.ln())).abs() < 1e-12);
-        let r = NodeKind::Release { window: w(0, 4), inner: Inner::Closed, pair: [0, 1] };
+        let r = NodeKind::Release {
+            window: w(0, 4),
+            inner: Inner::Closed,
+            pair: [0, 1],
+        };
         let l = node_bound(&r, b, SmoothingKind::LogSumExp);
         assert!((l.lower - (1.0 + 5f64.ln())).abs() < 1e-12 && (l.upper - (0.5 + 6f64.ln())).abs() < 1e-12);
         assert_eq!(node_bound(&pred(), b, SmoothingKind::Sound), PathBound::default());
@@ -136,7 +178,13 @@ mod tests {
     #[test]
     fn k_is_clamped() {
         assert_eq!(choose_k(PathBound::default(), SmoothingKind::Sound), K_MIN);
-        assert_eq!(choose_k(PathBound { lower: 1e6, upper: 0.0 }, SmoothingKind::Sound), K_MAX);
-        assert_eq!(choose_k(PathBound { lower: 1.0, upper: 4.0 }, SmoothingKind::LogSumExp), 200.0);
+        assert_eq!(
+            choose_k(PathBound { lower: 1e6, upper: 0.0 }, SmoothingKind::Sound),
+            K_MAX
+        );
+        assert_eq!(
+            choose_k(PathBound { lower: 1.0, upper: 4.0 }, SmoothingKind::LogSumExp),
+            200.0
+        );
     }
 }

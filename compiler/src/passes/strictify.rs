@@ -34,9 +34,15 @@ pub struct Strictness {
 
 impl Strictness {
     /// What stlc uses: both refinements, each backed by the strictification property test.
-    pub const DEFAULT: Strictness = Strictness { half_period_margins: true, clip_plan_end: true };
+    pub const DEFAULT: Strictness = Strictness {
+        half_period_margins: true,
+        clip_plan_end: true,
+    };
     /// The baseline construction of §7.3 without refinements.
-    pub const BASELINE: Strictness = Strictness { half_period_margins: false, clip_plan_end: false };
+    pub const BASELINE: Strictness = Strictness {
+        half_period_margins: false,
+        clip_plan_end: false,
+    };
 
     pub fn describe(&self) -> Vec<&'static str> {
         let mut v = Vec::new();
@@ -58,7 +64,11 @@ impl Default for Strictness {
 
 /// S1: the margin c_μ of a predicate with rate bound `rate` at sample period `h`.
 pub fn margin(rate: f64, h: f64, s: Strictness) -> f64 {
-    if s.half_period_margins { rate * h / 2.0 } else { rate * h }
+    if s.half_period_margins {
+        rate * h / 2.0
+    } else {
+        rate * h
+    }
 }
 
 pub(crate) fn empty_window_diagnostic(iv: &Interval, h: f64) -> Diagnostic {

@@ -7,13 +7,22 @@ use stlc::check::formula::*;
 use stlc::source::Span;
 
 pub fn iv(lo: f64, hi: f64, lo_open: bool, hi_open: bool) -> Interval {
-    Interval { lo, hi, lo_open, hi_open, span: Span::new(0, (lo * 100.0) as usize, (hi * 100.0) as usize + 1) }
+    Interval {
+        lo,
+        hi,
+        lo_open,
+        hi_open,
+        span: Span::new(0, (lo * 100.0) as usize, (hi * 100.0) as usize + 1),
+    }
 }
 pub fn closed(lo: f64, hi: f64) -> Interval {
     iv(lo, hi, false, false)
 }
 pub fn f(kind: FormulaKind) -> Formula {
-    Formula { kind, span: Span::default() }
+    Formula {
+        kind,
+        span: Span::default(),
+    }
 }
 pub fn tt() -> Formula {
     f(FormulaKind::True)
@@ -48,35 +57,81 @@ pub fn pred(p: Predicate) -> Formula {
 /// `c·(drone.axis) + constant >= 0`.
 pub fn axis_ge(drone: usize, axis: u8, c: f64, constant: f64) -> Formula {
     pred(Predicate::Affine(Affine {
-        terms: vec![(Signal { drone, kind: SignalKind::Pos(axis) }, c)],
+        terms: vec![(
+            Signal {
+                drone,
+                kind: SignalKind::Pos(axis),
+            },
+            c,
+        )],
         constant,
         dim: Dim::Length,
     }))
 }
 pub fn in_box(drone: usize, name: &str, lo: [f64; 3], hi: [f64; 3]) -> Formula {
-    pred(Predicate::In { drone, region: Region { name: Some(name.into()), shape: Shape::Box(Aabb { lo, hi }) } })
+    pred(Predicate::In {
+        drone,
+        region: Region {
+            name: Some(name.into()),
+            shape: Shape::Box(Aabb { lo, hi }),
+        },
+    })
 }
 pub fn in_ball(drone: usize, center: [f64; 3], radius: f64) -> Formula {
-    pred(Predicate::In { drone, region: Region { name: None, shape: Shape::Ball { center, radius } } })
+    pred(Predicate::In {
+        drone,
+        region: Region {
+            name: None,
+            shape: Shape::Ball { center, radius },
+        },
+    })
 }
 pub fn separation(d: usize, e: usize, bound: f64) -> Formula {
-    pred(Predicate::Dist { drone: d, target: DistTarget::Drone(e), op: DistOp::AtLeast, bound })
+    pred(Predicate::Dist {
+        drone: d,
+        target: DistTarget::Drone(e),
+        op: DistOp::AtLeast,
+        bound,
+    })
 }
 
 pub fn drone(i: usize, vmax: f64, amax: f64) -> Drone {
-    Drone { name: format!("drones[{i}]"), fleet: 0, vmax: [vmax; 3], amax: [amax; 3], start: None }
+    Drone {
+        name: format!("drones[{i}]"),
+        fleet: 0,
+        vmax: [vmax; 3],
+        amax: [amax; 3],
+        start: None,
+    }
 }
 
-pub fn mission(drones: usize, spec: Formula, horizon: f64, tf: f64, h: f64, kind: SmoothingKind, k: Option<f64>) -> Mission {
+pub fn mission(
+    drones: usize,
+    spec: Formula,
+    horizon: f64,
+    tf: f64,
+    h: f64,
+    kind: SmoothingKind,
+    k: Option<f64>,
+) -> Mission {
     Mission {
         name: "test".into(),
         file: 0,
         params: vec![],
-        world: Aabb { lo: [-2.0, -2.0, 0.0], hi: [2.0, 2.0, 2.0] },
+        world: Aabb {
+            lo: [-2.0, -2.0, 0.0],
+            hi: [2.0, 2.0, 2.0],
+        },
         world_span: Span::default(),
         regions: vec![],
         drones: (0..drones).map(|i| drone(i, 1.0, 2.0)).collect(),
-        fleets: vec![Fleet { name: "drones".into(), first: 0, count: drones, indexed: true, span: Span::default() }],
+        fleets: vec![Fleet {
+            name: "drones".into(),
+            first: 0,
+            count: drones,
+            indexed: true,
+            span: Span::default(),
+        }],
         plan: PlanSettings {
             horizon,
             horizon_span: Span::new(0, 1, 2),
@@ -118,8 +173,19 @@ pub fn reach_avoid(d: usize) -> Mission {
     let mut m = mission(d, and(all), 6.0, 1.0, 0.05, SmoothingKind::Sound, None);
     m.name = "reach_avoid".into();
     m.regions = vec![
-        NamedRegion { name: "goal".into(), shape: Shape::Box(Aabb { lo: goal.0, hi: goal.1 }), span: Span::default() },
-        NamedRegion { name: "unsafe".into(), shape: Shape::Box(Aabb { lo: unsafe_.0, hi: unsafe_.1 }), span: Span::default() },
+        NamedRegion {
+            name: "goal".into(),
+            shape: Shape::Box(Aabb { lo: goal.0, hi: goal.1 }),
+            span: Span::default(),
+        },
+        NamedRegion {
+            name: "unsafe".into(),
+            shape: Shape::Box(Aabb {
+                lo: unsafe_.0,
+                hi: unsafe_.1,
+            }),
+            span: Span::default(),
+        },
     ];
     m
 }
@@ -161,11 +227,19 @@ impl Signal2 {
     pub fn from_flat(drones: usize, samples: usize, pos: &[f64], vel: &[f64]) -> Signal2 {
         let get = |v: &[f64], d: usize, i: usize| {
             let b = (d * samples + i) * 3;
-            if v.is_empty() { [0.0; 3] } else { [v[b], v[b + 1], v[b + 2]] }
+            if v.is_empty() {
+                [0.0; 3]
+            } else {
+                [v[b], v[b + 1], v[b + 2]]
+            }
         };
         Signal2 {
-            pos: (0..drones).map(|d| (0..samples).map(|i| get(pos, d, i)).collect()).collect(),
-            vel: (0..drones).map(|d| (0..samples).map(|i| get(vel, d, i)).collect()).collect(),
+            pos: (0..drones)
+                .map(|d| (0..samples).map(|i| get(pos, d, i)).collect())
+                .collect(),
+            vel: (0..drones)
+                .map(|d| (0..samples).map(|i| get(vel, d, i)).collect())
+                .collect(),
         }
     }
 }
@@ -185,7 +259,9 @@ pub fn oracle_pred(p: &Predicate, s: &Signal2, t: usize) -> f64 {
         Predicate::In { drone, region } => {
             let q = s.pos[*drone][t];
             match &region.shape {
-                Shape::Box(b) => (0..3).map(|a| (q[a] - b.lo[a]).min(b.hi[a] - q[a])).fold(f64::INFINITY, f64::min),
+                Shape::Box(b) => (0..3)
+                    .map(|a| (q[a] - b.lo[a]).min(b.hi[a] - q[a]))
+                    .fold(f64::INFINITY, f64::min),
                 Shape::Ball { center, radius } => radius - dist(q, *center),
                 Shape::Polytope { normals, offsets } => normals
                     .iter()
@@ -206,7 +282,12 @@ pub fn oracle_pred(p: &Predicate, s: &Signal2, t: usize) -> f64 {
                 .sum::<f64>()
                 + a.constant
         }
-        Predicate::Dist { drone, target, op, bound } => {
+        Predicate::Dist {
+            drone,
+            target,
+            op,
+            bound,
+        } => {
             let q = match target {
                 DistTarget::Drone(e) => s.pos[*e][t],
                 DistTarget::Point(p) => *p,
@@ -243,10 +324,14 @@ pub fn oracle(phi: &Formula, s: &Signal2, h: f64, t: usize) -> f64 {
         FormulaKind::And(v) => v.iter().map(|a| oracle(a, s, h, t)).fold(f64::INFINITY, f64::min),
         FormulaKind::Or(v) => v.iter().map(|a| oracle(a, s, h, t)).fold(f64::NEG_INFINITY, f64::max),
         FormulaKind::Implies(a, b) => (-oracle(a, s, h, t)).max(oracle(b, s, h, t)),
-        FormulaKind::Always(i, a) => window(i).iter().map(|j| oracle(a, s, h, t + j)).fold(f64::INFINITY, f64::min),
-        FormulaKind::Eventually(i, a) => {
-            window(i).iter().map(|j| oracle(a, s, h, t + j)).fold(f64::NEG_INFINITY, f64::max)
-        }
+        FormulaKind::Always(i, a) => window(i)
+            .iter()
+            .map(|j| oracle(a, s, h, t + j))
+            .fold(f64::INFINITY, f64::min),
+        FormulaKind::Eventually(i, a) => window(i)
+            .iter()
+            .map(|j| oracle(a, s, h, t + j))
+            .fold(f64::NEG_INFINITY, f64::max),
         FormulaKind::Until(i, a, b) => {
             let mut best = f64::NEG_INFINITY;
             for j in window(i) {

@@ -13,6 +13,8 @@ pub mod syntax;
 pub mod ir;
 pub mod passes;
 pub mod eval;
+pub mod codegen;
+pub mod build;
 /// `stlc plan`: the reference evaluator driving the runtime planner.
 #[cfg(feature = "cli")]
 pub mod planning;

@@ -6,6 +6,7 @@
 //! - [`trajectory`]: minimum-jerk splines, dynamic feasibility rows, and the linear map L from
 //!   waypoints to samples.
 
+mod include;
 pub mod mission;
 #[cfg(feature = "planner")]
 pub mod optimize;

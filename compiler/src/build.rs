@@ -1,0 +1,229 @@
+//! Compiling missions from a build script (`stlc::build`), like `prost-build` or `lalrpop`.
+//!
+//! In the `build.rs` of a crate with `stlc = { path = "...", default-features = false }` as a
+//! build-dependency and `stlc-runtime` as a dependency:
+//!
+//! ```no_run
+//! if let Err(e) = stlc::build::compile_missions(&["missions/patrol.fbl"]) {
+//!     // Cargo shows a failed build script's stderr: the rendered diagnostics.
+//!     eprintln!("{e}");
+//!     std::process::exit(1);
+//! }
+//! ```
+//!
+//! and in the crate: `stlc_runtime::include_mission!("patrol");`, which defines
+//! `mod patrol { pub struct Mission; .. }` implementing `Specification`.
+//!
+//! - Each mission becomes `OUT_DIR/stlc/<file stem>.rs`, a module named after the file stem,
+//!   written only when its content changes (file watchers and incremental builds stay quiet).
+//! - `cargo::rerun-if-changed=` is printed for every mission file. Imports (`use std::…`) come
+//!   from the standard library embedded in the compiler, so they change only with the compiler
+//!   itself, which Cargo already tracks; there are no user-file imports to list.
+//! - Warnings are printed as `cargo::warning=` lines, one per diagnostic headline.
+//! - The output is exactly what `stlc FILE --emit rust` prints: both go through
+//!   [`codegen::generate`] with [`codegen::CodegenOptions::for_path`].
+
+use crate::check::Override;
+use crate::check::formula::Smoothing;
+use crate::codegen::{self, CodegenError, CodegenOptions};
+use crate::driver::{self, LoadError};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Why a mission could not be compiled to Rust.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// The mission has errors; the message is the rendered diagnostics, without colour.
+    #[error("{rendered}error: could not compile mission `{}` due to {count} previous error{}", path.display(), if *count == 1 { "" } else { "s" })]
+    Mission {
+        path: PathBuf,
+        rendered: String,
+        count: usize,
+    },
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error("cannot write `{}`: {source}", path.display())]
+    Write { path: PathBuf, source: std::io::Error },
+    #[error("cannot generate Rust for `{}`: {source}", path.display())]
+    Codegen { path: PathBuf, source: CodegenError },
+    #[error("`{0}` is not a valid parameter override (expected NAME=VALUE)")]
+    BadParam(String),
+    #[error("no output directory: set `Config::out_dir` or run from a build script (OUT_DIR)")]
+    NoOutDir,
+    #[error("`{}` has no file stem to name the generated module after", .0.display())]
+    NoStem(PathBuf),
+}
+
+/// One generated file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Generated {
+    /// The mission file.
+    pub mission: PathBuf,
+    /// The generated module's name (the mission file's stem, sanitised).
+    pub module: String,
+    /// `OUT_DIR/stlc/<stem>.rs`.
+    pub path: PathBuf,
+    /// Whether the file was (re)written; `false` when it already had this content.
+    pub written: bool,
+}
+
+/// Build-script configuration (`&mut self` setters, then [`Config::compile`]).
+#[derive(Clone, Debug)]
+pub struct Config {
+    params: Vec<Override>,
+    smoothing: Option<Smoothing>,
+    out_dir: Option<PathBuf>,
+    runtime_path: String,
+    rerun: bool,
+    format: bool,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config::new()
+    }
+}
+
+impl Config {
+    pub fn new() -> Config {
+        Config {
+            params: Vec::new(),
+            smoothing: None,
+            out_dir: None,
+            runtime_path: CodegenOptions::default().runtime_path,
+            rerun: true,
+            format: true,
+        }
+    }
+    /// Overrides a mission parameter, as `--set NAME=VALUE` does (`"D", "16"`, `"delta", "0.2 m"`).
+    pub fn set_param(&mut self, name: impl Into<String>, value: impl Into<String>) -> &mut Self {
+        self.params.push(Override {
+            name: name.into(),
+            value: value.into(),
+        });
+        self
+    }
+    /// Overrides the mission's `smoothing` setting (kind and final sharpness k).
+    pub fn smoothing(&mut self, smoothing: Smoothing) -> &mut Self {
+        self.smoothing = Some(smoothing);
+        self
+    }
+    /// Where `stlc/<stem>.rs` goes; defaults to `OUT_DIR`.
+    pub fn out_dir(&mut self, path: impl Into<PathBuf>) -> &mut Self {
+        self.out_dir = Some(path.into());
+        self
+    }
+    /// The runtime crate's path in the generated code, e.g. `::my_crate::stlc_runtime`.
+    pub fn runtime_path(&mut self, path: impl Into<String>) -> &mut Self {
+        self.runtime_path = path.into();
+        self
+    }
+    /// Print `cargo::rerun-if-changed` and `cargo::warning` lines (default true). Once a build
+    /// script prints any `rerun-if-changed`, Cargo reruns it only when a listed file changes.
+    pub fn emit_rerun_directives(&mut self, on: bool) -> &mut Self {
+        self.rerun = on;
+        self
+    }
+    /// Pretty-print the output with prettyplease (default true).
+    pub fn format(&mut self, on: bool) -> &mut Self {
+        self.format = on;
+        self
+    }
+
+    /// Generates the Rust source of one mission, without writing it.
+    pub fn generate(&self, mission: &Path) -> Result<(String, String), Error> {
+        if self.rerun {
+            println!("cargo::rerun-if-changed={}", mission.display());
+        }
+        let mut opts = CodegenOptions::for_path(mission).ok_or_else(|| Error::NoStem(mission.to_path_buf()))?;
+        opts.runtime_path = self.runtime_path.clone();
+        opts.format = self.format;
+        let module = opts.module_name.clone().unwrap_or_default();
+        let code = generate_path(mission, &self.params, self.smoothing, &opts, self.rerun)?;
+        Ok((module, code))
+    }
+
+    /// Compiles every mission into `out_dir/stlc/<stem>.rs`.
+    pub fn compile(&self, missions: &[impl AsRef<Path>]) -> Result<Vec<Generated>, Error> {
+        let out = match &self.out_dir {
+            Some(d) => d.clone(),
+            None => std::env::var_os("OUT_DIR").map(PathBuf::from).ok_or(Error::NoOutDir)?,
+        };
+        let dir = out.join("stlc");
+        std::fs::create_dir_all(&dir).map_err(|source| Error::Write {
+            path: dir.clone(),
+            source,
+        })?;
+        let mut done = Vec::new();
+        for m in missions {
+            let m = m.as_ref();
+            let (module, code) = self.generate(m)?;
+            let stem = m.file_stem().ok_or_else(|| Error::NoStem(m.to_path_buf()))?;
+            let path = dir.join(stem).with_extension("rs");
+            let written = write_if_changed(&path, &code)?;
+            done.push(Generated {
+                mission: m.to_path_buf(),
+                module,
+                path,
+                written,
+            });
+        }
+        Ok(done)
+    }
+}
+
+/// The common case: default configuration, output in `OUT_DIR`.
+pub fn compile_missions(missions: &[impl AsRef<Path>]) -> Result<(), Error> {
+    Config::new().compile(missions).map(|_| ())
+}
+
+/// Front end, passes and code generation for one mission file: the path shared by the CLI's
+/// `--emit rust` (through [`codegen::generate`] on the same options) and the build API.
+pub fn generate_path(
+    mission: &Path,
+    params: &[Override],
+    smoothing: Option<Smoothing>,
+    opts: &CodegenOptions,
+    cargo_warnings: bool,
+) -> Result<String, Error> {
+    for p in params {
+        if p.name.trim().is_empty() {
+            return Err(Error::BadParam(format!("{}={}", p.name, p.value)));
+        }
+    }
+    let mut front = driver::check_path(mission, params)?;
+    if let (Some(s), Some(m)) = (smoothing, front.mission.as_mut()) {
+        m.plan.smoothing = s;
+    }
+    let compiled = front.compile();
+    if cargo_warnings {
+        for d in front.diagnostics.iter().filter(|d| !d.is_error()) {
+            let head = d.render(&front.sources, false);
+            let head = head.lines().next().unwrap_or_default();
+            println!("cargo::warning={}: {head}", mission.display());
+        }
+    }
+    let Some(compiled) = compiled.filter(|_| !front.diagnostics.has_errors()) else {
+        return Err(Error::Mission {
+            path: mission.to_path_buf(),
+            rendered: front.diagnostics.render(&front.sources, false),
+            count: front.diagnostics.error_count(),
+        });
+    };
+    codegen::generate(&compiled, opts).map_err(|source| Error::Codegen {
+        path: mission.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes `text` unless the file already holds exactly it; returns whether it wrote.
+fn write_if_changed(path: &Path, text: &str) -> Result<bool, Error> {
+    if std::fs::read(path).is_ok_and(|old| old == text.as_bytes()) {
+        return Ok(false);
+    }
+    std::fs::write(path, text).map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(true)
+}

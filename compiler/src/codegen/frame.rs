@@ -1,0 +1,79 @@
+//! Which sample times each node is evaluated at, and where its values live.
+//!
+//! This is the reference evaluator's frame (`crate::eval`), computed the same way, so that the
+//! generated code evaluates exactly the same (node, time) pairs and reads the same samples.
+
+use crate::ir::{Ir, NodeKind};
+
+#[derive(Clone, Debug)]
+pub(super) struct Frame {
+    /// Needed evaluation times `lo ..= hi` per node (`None`: never evaluated).
+    pub range: Vec<Option<(usize, usize)>>,
+    /// Offset of each node's first value in the value buffer.
+    pub base: Vec<usize>,
+    /// Length of the value buffer.
+    pub total: usize,
+    /// Samples read: the largest predicate time + 1.
+    pub reads: usize,
+    /// Prefix-buffer length for Until/Release: the largest window end + 2.
+    pub longest: usize,
+}
+
+impl Frame {
+    pub fn new(ir: &Ir) -> Frame {
+        let n = ir.len();
+        let mut range: Vec<Option<(usize, usize)>> = vec![None; n];
+        if n > 0 {
+            range[ir.root()] = Some((0, 0));
+        }
+        for id in (0..n).rev() {
+            let Some((a, b)) = range[id] else { continue };
+            let mut need = |c: usize, lo: usize, hi: usize| {
+                range[c] = Some(match range[c] {
+                    None => (lo, hi),
+                    Some((l, h)) => (l.min(lo), h.max(hi)),
+                });
+            };
+            match &ir.node(id).kind {
+                NodeKind::Pred(_) => {}
+                NodeKind::And(k) | NodeKind::Or(k) => k.iter().for_each(|&c| need(c, a, b)),
+                NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => need(*c, a + w.at(a).0, b + w.at(b).1),
+                NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
+                    need(pair[1], a + window.at(a).0, b + window.at(b).1);
+                    let (mut lo, mut hi) = (usize::MAX, 0);
+                    for t in a..=b {
+                        let count = window.at(t).1 + inner.extra();
+                        if count > 0 {
+                            lo = lo.min(t);
+                            hi = hi.max(t + count - 1);
+                        }
+                    }
+                    if lo <= hi {
+                        need(pair[0], lo, hi);
+                    }
+                }
+            }
+        }
+        let mut base = Vec::with_capacity(n);
+        let (mut total, mut reads, mut longest) = (0, 0, 0);
+        for (id, node) in ir.nodes.iter().enumerate() {
+            base.push(total);
+            if let Some((lo, hi)) = range[id] {
+                total += hi - lo + 1;
+                if matches!(node.kind, NodeKind::Pred(_)) {
+                    reads = reads.max(hi + 1);
+                }
+            }
+            if let Some(w) = node.window() {
+                longest = longest.max(w.hi + 2);
+            }
+        }
+        Frame {
+            range,
+            base,
+            total,
+            reads,
+            longest,
+        }
+    }
+}

@@ -1,0 +1,1148 @@
+//! Rust code generation: a compiled mission (φ and the smoothed, strictified φ_s in IR form)
+//! becomes one self-contained Rust module implementing
+//! [`Specification`](stlc_runtime::spec::Specification).
+//!
+//! What the generated code looks like, and why:
+//! - One function per pass: exact forward of φ, a forward of φ_s generic over the semantics
+//!   (monomorphised for exact and smooth), and the reverse sweep of φ_s. Each IR node becomes one
+//!   loop over the sample times its parents need, computed here exactly as the reference
+//!   evaluator computes them ([`crate::eval`]), with every buffer offset, window, sample count,
+//!   margin, region coefficient and LME constant ln(m) folded into literals.
+//! - Predicate bodies are unrolled (one face, one line); ∧/∨ children are read into a stack
+//!   array; temporal windows are slices of the child's value buffer. The Until/Release inner
+//!   min is the reference's running prefix (linear time).
+//! - All buffers are allocated once in `new()`; evaluation never allocates.
+//! - Smooth operators are max-shifted as in [`crate::eval::ops`], and additionally skip terms
+//!   whose shifted exponent is below −[`CUTOFF`]: e^−40 ≈ 4e−18 is under f64 resolution of the
+//!   sum they join (which is ≥ 1), so the value is unchanged to rounding, and skipping most
+//!   exponentials is where the speed-up over the evaluator comes from. Softmax weights below
+//!   that level come out as exactly 0 instead of ~1e−18 of their parent's adjoint.
+//! - The generated code names runtime items only through the configurable runtime path, has no
+//!   `unsafe`, and emits no non-finite literal (a non-finite constant is a [`CodegenError`]).
+//! - Output is deterministic: nodes are visited in IR order, no map is iterated.
+
+mod frame;
+
+use crate::check::formula::SignalKind;
+use crate::ir::{Inner, Ir, NodeKind, NormTarget, PredFn, Predicate, Window};
+use crate::passes::Compiled;
+use frame::Frame;
+use proc_macro2::{Ident, Literal, TokenStream};
+use quote::{format_ident, quote};
+use stlc_runtime::mission::{MissionInfo, Motion, Shape, SmoothingKind};
+use thiserror::Error;
+
+/// Terms with a shifted exponent beyond −CUTOFF are skipped (see the module docs).
+pub const CUTOFF: f64 = 40.0;
+
+/// Below this distance a norm's gradient is undefined; the zero subgradient is used (as in the
+/// reference evaluator).
+const NORM_GUARD: f64 = 1e-12;
+
+/// How to generate.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CodegenOptions {
+    /// Named in the `@generated` header, e.g. `missions/patrol.fbl`.
+    pub source_name: String,
+    /// Path of the runtime crate in the generated code, e.g. `::stlc_runtime`.
+    pub runtime_path: String,
+    /// The generated module's name; `None` uses the mission name.
+    pub module_name: Option<String>,
+    /// The generated type's name.
+    pub type_name: String,
+    /// Pretty-print with prettyplease (otherwise one long line of tokens).
+    pub format: bool,
+}
+
+impl Default for CodegenOptions {
+    fn default() -> Self {
+        CodegenOptions {
+            source_name: "<mission>".into(),
+            runtime_path: "::stlc_runtime".into(),
+            module_name: None,
+            type_name: "Mission".into(),
+            format: true,
+        }
+    }
+}
+
+impl CodegenOptions {
+    /// The options for a mission file, shared by `stlc FILE --emit rust` and [`crate::build`]:
+    /// the header names the path as given, the module is the file stem. `None` without a stem.
+    pub fn for_path(path: &std::path::Path) -> Option<CodegenOptions> {
+        let stem = path.file_stem()?.to_string_lossy();
+        Some(CodegenOptions {
+            source_name: path.display().to_string(),
+            module_name: Some(sanitize_ident(&stem)),
+            ..CodegenOptions::default()
+        })
+    }
+}
+
+/// Why a mission could not be turned into Rust.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum CodegenError {
+    #[error("`{0}` is not a valid Rust identifier for the generated {1}")]
+    InvalidIdent(String, &'static str),
+    #[error("`{0}` is not a valid runtime path (expected e.g. `::stlc_runtime`)")]
+    InvalidRuntimePath(String),
+    #[error("{what} is {value}, which cannot be written as a Rust literal")]
+    NonFinite { what: String, value: f64 },
+    #[error("{formula} reads sample {need} but the plan has only {have} samples per drone")]
+    ReadsPastPlan {
+        formula: &'static str,
+        need: usize,
+        have: usize,
+    },
+    #[error("{0} is empty")]
+    EmptyFormula(&'static str),
+    #[error("internal error: the generated code does not parse: {0}")]
+    Unparsable(String),
+}
+
+/// Generates the Rust module for `compiled`. The CLI (`--emit rust`) and [`crate::build`] both
+/// call this, so they produce the same bytes.
+pub fn generate(compiled: &Compiled, opts: &CodegenOptions) -> Result<String, CodegenError> {
+    let tokens = generate_tokens(compiled, opts)?;
+    let body = if opts.format {
+        let file: syn::File = syn::parse2(tokens).map_err(|e| CodegenError::Unparsable(e.to_string()))?;
+        prettyplease::unparse(&file)
+    } else {
+        let mut s = tokens.to_string();
+        s.push('\n');
+        s
+    };
+    Ok(format!("{}{body}", header(compiled, opts)))
+}
+
+fn header(c: &Compiled, opts: &CodegenOptions) -> String {
+    // Single-line comment text: a source name with a newline must not end the comment.
+    let src: String = opts
+        .source_name
+        .chars()
+        .map(|c| if c.is_control() { '?' } else { c })
+        .collect();
+    format!(
+        "// @generated by stlc {} from `{src}` (mission `{}`). Do not edit: regenerate with\n\
+         // `stlc {src} --emit rust` or `stlc::build`.\n\n",
+        env!("CARGO_PKG_VERSION"),
+        c.info.name.replace(|ch: char| ch.is_control(), "?"),
+    )
+}
+
+/// A valid identifier from a mission name: non-identifier characters become `_`.
+pub fn sanitize_ident(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
+        .collect();
+    if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
+        s.insert(0, '_');
+    }
+    if syn::parse_str::<Ident>(&s).is_err() {
+        // A keyword such as `loop`: a raw-free suffix keeps it readable.
+        s.push('_');
+    }
+    s
+}
+
+fn ident(s: &str, what: &'static str) -> Result<Ident, CodegenError> {
+    syn::parse_str::<Ident>(s).map_err(|_| CodegenError::InvalidIdent(s.to_string(), what))
+}
+
+/// A float literal; negative values as an explicit negation (a negative literal token may be
+/// split by the tokenizer anyway).
+fn lit(x: f64, what: &str) -> Result<TokenStream, CodegenError> {
+    if !x.is_finite() {
+        return Err(CodegenError::NonFinite {
+            what: what.to_string(),
+            value: x,
+        });
+    }
+    let l = Literal::f64_suffixed(x.abs());
+    Ok(if x.is_sign_negative() {
+        quote!((-#l))
+    } else {
+        quote!(#l)
+    })
+}
+
+fn lit_us(x: usize) -> Literal {
+    Literal::usize_unsuffixed(x)
+}
+
+fn lits(xs: &[f64], what: &str) -> Result<TokenStream, CodegenError> {
+    let v = xs.iter().map(|&x| lit(x, what)).collect::<Result<Vec<_>, _>>()?;
+    Ok(quote!([#(#v),*]))
+}
+
+/// The formula-specific part: one IR, its frame, and how to read signals.
+struct Gen<'a> {
+    ir: &'a Ir,
+    fr: Frame,
+    samples: usize,
+    sound: bool,
+    what: &'static str,
+}
+
+impl<'a> Gen<'a> {
+    fn new(ir: &'a Ir, samples: usize, sound: bool, what: &'static str) -> Result<Gen<'a>, CodegenError> {
+        if ir.is_empty() {
+            return Err(CodegenError::EmptyFormula(what));
+        }
+        let fr = Frame::new(ir);
+        if fr.reads > samples {
+            return Err(CodegenError::ReadsPastPlan {
+                formula: what,
+                need: fr.reads - 1,
+                have: samples,
+            });
+        }
+        Ok(Gen {
+            ir,
+            fr,
+            samples,
+            sound,
+            what,
+        })
+    }
+
+    /// Index expression of node `n`'s value at time `time + plus`, where `time` is a `usize`
+    /// expression with `time + plus` inside the node's range (so nothing underflows).
+    fn at(&self, n: usize, time: &TokenStream, plus: usize) -> TokenStream {
+        let (lo, _) = self.fr.range[n].unwrap_or((0, 0));
+        let off = (self.fr.base[n] + plus) as i64 - lo as i64;
+        match off {
+            0 => quote!(#time),
+            o if o > 0 => {
+                let o = lit_us(o as usize);
+                quote!(#time + #o)
+            }
+            o => {
+                let o = lit_us((-o) as usize);
+                quote!(#time - #o)
+            }
+        }
+    }
+
+    /// `(jlo, jhi)` of a window at time `t`: constants, or the clipped form of [`Window::at`].
+    fn window_bounds(&self, w: &Window) -> (TokenStream, bool) {
+        let (lo, hi) = (lit_us(w.lo), lit_us(w.hi));
+        match w.clip {
+            None => (quote!(let (jlo, jhi): (usize, usize) = (#lo, #hi);), false),
+            Some(last) => {
+                let last = lit_us(last);
+                let lo_room = if w.lo == 0 { quote!(0) } else { quote!(#lo.min(room)) };
+                (
+                    quote! {
+                        let (jlo, jhi): (usize, usize) = if t + #hi > #last {
+                            let room = #last - t.min(#last);
+                            (#lo_room, room)
+                        } else {
+                            (#lo, #hi)
+                        };
+                    },
+                    true,
+                )
+            }
+        }
+    }
+
+    /// ln(m) for an LME over `m` arguments (0 in paper mode, where max is plain LSE).
+    fn ln_m(&self, m: usize) -> Result<TokenStream, CodegenError> {
+        lit(if self.sound { (m as f64).ln() } else { 0.0 }, "ln(m)")
+    }
+
+    fn ln_m_dyn(&self, m: TokenStream) -> TokenStream {
+        if self.sound {
+            quote!(((#m) as f64).ln())
+        } else {
+            quote!(0.0)
+        }
+    }
+
+    /// Wraps `body` (which uses `t`) in the loop over node `n`'s evaluation times.
+    fn over_times(&self, n: usize, body: TokenStream) -> TokenStream {
+        let Some((lo, hi)) = self.fr.range[n] else {
+            return TokenStream::new();
+        };
+        if lo == hi {
+            let lo = lit_us(lo);
+            quote! { { let t: usize = #lo; #body } }
+        } else {
+            let (lo, hi) = (lit_us(lo), lit_us(hi));
+            quote! { for t in #lo..=#hi { #body } }
+        }
+    }
+
+    fn signal(&self, drone: usize, kind: SignalKind) -> TokenStream {
+        let (slice, axis) = match kind {
+            SignalKind::Pos(a) => (quote!(pos), a as usize),
+            SignalKind::Vel(a) => (quote!(vel), a as usize),
+        };
+        let off = drone * self.samples * 3 + axis;
+        if off == 0 {
+            quote!(#slice[3 * t])
+        } else {
+            let off = lit_us(off);
+            quote!(#slice[3 * t + #off])
+        }
+    }
+
+    fn pos_index(&self, drone: usize, axis: usize) -> TokenStream {
+        let off = drone * self.samples * 3 + axis;
+        if off == 0 {
+            quote!(3 * t)
+        } else {
+            let off = lit_us(off);
+            quote!(3 * t + #off)
+        }
+    }
+
+    /// `let d0 = ..; let d1 = ..; let d2 = ..; let n = ‖d‖;` for a norm predicate.
+    fn norm_parts(&self, drone: usize, target: &NormTarget) -> Result<TokenStream, CodegenError> {
+        let mut lets = Vec::new();
+        for a in 0..3 {
+            let p = self.signal(drone, SignalKind::Pos(a as u8));
+            let d = format_ident!("d{a}");
+            let rhs = match target {
+                NormTarget::Drone(e) => {
+                    let q = self.signal(*e, SignalKind::Pos(a as u8));
+                    quote!(#p - #q)
+                }
+                NormTarget::Point(q) if q[a] == 0.0 && q[a].is_sign_positive() => quote!(#p),
+                NormTarget::Point(q) => {
+                    let c = lit(q[a], "a point coordinate")?;
+                    quote!(#p - #c)
+                }
+            };
+            lets.push(quote!(let #d: f64 = #rhs;));
+        }
+        Ok(quote! { #(#lets)* let n = (d0 * d0 + d1 * d1 + d2 * d2).sqrt(); })
+    }
+
+    fn pred_value(&self, p: &Predicate) -> Result<TokenStream, CodegenError> {
+        match &p.func {
+            PredFn::Affine { terms, constant } => {
+                let mut e = TokenStream::new();
+                for (i, (sig, c)) in terms.iter().enumerate() {
+                    let x = self.signal(sig.drone, sig.kind);
+                    let mag = c.abs();
+                    let term = if mag == 1.0 {
+                        x
+                    } else {
+                        let m = lit(mag, "a predicate coefficient")?;
+                        quote!(#m * #x)
+                    };
+                    let neg = c.is_sign_negative();
+                    e = match (i, neg) {
+                        (0, false) => term,
+                        (0, true) => quote!(-#term),
+                        (_, false) => quote!(#e + #term),
+                        (_, true) => quote!(#e - #term),
+                    };
+                }
+                let k = constant - p.margin;
+                Ok(add_const(e, k, "a predicate constant")?)
+            }
+            PredFn::Norm {
+                drone,
+                target,
+                sign,
+                offset,
+            } => {
+                let parts = self.norm_parts(*drone, target)?;
+                let n = if *sign < 0.0 { quote!(-n) } else { quote!(n) };
+                let v = add_const(n, offset - p.margin, "a predicate offset")?;
+                Ok(quote!({ #parts #v }))
+            }
+        }
+    }
+
+    fn pred_grad(&self, p: &Predicate) -> Result<TokenStream, CodegenError> {
+        match &p.func {
+            PredFn::Affine { terms, .. } => {
+                let mut out = Vec::new();
+                for (sig, c) in terms {
+                    let (slice, axis) = match sig.kind {
+                        SignalKind::Pos(a) => (quote!(gpos), a as usize),
+                        SignalKind::Vel(a) => (quote!(gvel), a as usize),
+                    };
+                    let i = self.pos_index(sig.drone, axis);
+                    out.push(if *c == 1.0 {
+                        quote!(#slice[#i] += g;)
+                    } else if *c == -1.0 {
+                        quote!(#slice[#i] -= g;)
+                    } else {
+                        let c = lit(*c, "a predicate coefficient")?;
+                        quote!(#slice[#i] += g * #c;)
+                    });
+                }
+                Ok(quote!(#(#out)*))
+            }
+            PredFn::Norm {
+                drone, target, sign, ..
+            } => {
+                let parts = self.norm_parts(*drone, target)?;
+                let gs = if *sign < 0.0 { quote!(-g) } else { quote!(g) };
+                let guard = lit(NORM_GUARD, "the norm guard")?;
+                let mut upd = Vec::new();
+                for a in 0..3 {
+                    let d = format_ident!("d{a}");
+                    let i = self.pos_index(*drone, a);
+                    upd.push(quote!(let ga = #gs * #d / n; gpos[#i] += ga;));
+                    if let NormTarget::Drone(e) = target {
+                        let j = self.pos_index(*e, a);
+                        upd.push(quote!(gpos[#j] -= ga;));
+                    }
+                }
+                Ok(quote! { #parts if n >= #guard { #(#upd)* } })
+            }
+        }
+    }
+
+    fn chain_args(&self, until: bool, inner: Inner, pair: [usize; 2], w: &Window) -> TokenStream {
+        let [lhs, rhs] = pair;
+        let side = |n: usize| match self.fr.range[n] {
+            Some((lo, _)) => {
+                let lo = lit_us(lo);
+                let b = match self.fr.base[n] {
+                    0 => quote!(t),
+                    b => {
+                        let b = lit_us(b);
+                        quote!(#b + t)
+                    }
+                };
+                (b, quote!(#lo))
+            }
+            // Never read: the Until's inner window is empty at every needed time.
+            None => (quote!(0), quote!(0)),
+        };
+        let ((lb, llo), (rb, rlo)) = (side(lhs), side(rhs));
+        let extra = lit_us(inner.extra());
+        let sound = self.sound;
+        let _ = w;
+        quote! {
+            &Chain { lhs: #lb, lhs_lo: #llo, rhs: #rb, rhs_lo: #rlo, jlo, jhi, extra: #extra, until: #until, sound: #sound }
+        }
+    }
+
+    /// The forward sweep: every node's values, in topological order.
+    fn forward(&self) -> Result<TokenStream, CodegenError> {
+        let t = quote!(t);
+        let mut out = Vec::new();
+        for (id, node) in self.ir.nodes.iter().enumerate() {
+            let dst = self.at(id, &t, 0);
+            let body = match &node.kind {
+                NodeKind::Pred(p) => {
+                    let v = self.pred_value(p)?;
+                    quote!(v[#dst] = #v;)
+                }
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    let args = k.iter().map(|&c| {
+                        let i = self.at(c, &t, 0);
+                        quote!(v[#i])
+                    });
+                    let arr = quote!([#(#args),*]);
+                    if matches!(node.kind, NodeKind::And(_)) {
+                        quote!(v[#dst] = o.min(&#arr);)
+                    } else {
+                        let ln = self.ln_m(k.len())?;
+                        quote!(v[#dst] = o.lme(&#arr, #ln);)
+                    }
+                }
+                NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
+                    let always = matches!(node.kind, NodeKind::Always(..));
+                    let (slice, ln) = match w.clip {
+                        None => {
+                            let (s, e) = (self.at(*c, &t, w.lo), self.at(*c, &t, w.hi));
+                            (quote!(&v[#s..=#e]), self.ln_m(w.count())?)
+                        }
+                        Some(_) => {
+                            let (bounds, _) = self.window_bounds(w);
+                            let (s, e) = (self.at(*c, &quote!(t + jlo), 0), self.at(*c, &quote!(t + jhi), 0));
+                            let ln = self.ln_m_dyn(quote!(jhi - jlo + 1));
+                            (quote!({ #bounds &v[#s..=#e] }), ln)
+                        }
+                    };
+                    if always {
+                        quote!(v[#dst] = o.min(#slice);)
+                    } else {
+                        quote!(v[#dst] = o.lme(#slice, #ln);)
+                    }
+                }
+                NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
+                    let until = matches!(node.kind, NodeKind::Until { .. });
+                    let (bounds, clipped) = self.window_bounds(window);
+                    let args = self.chain_args(until, *inner, *pair, window);
+                    let ln = if clipped {
+                        self.ln_m_dyn(quote!(m))
+                    } else {
+                        self.ln_m(window.count())?
+                    };
+                    let fold = if until {
+                        quote!(o.lme(&sc.inner[..m], #ln))
+                    } else {
+                        quote!(o.min(&sc.inner[..m]))
+                    };
+                    quote! {
+                        #bounds
+                        let m = chain(o, v, #args, sc);
+                        v[#dst] = #fold;
+                    }
+                }
+            };
+            out.push(self.over_times(id, body));
+        }
+        Ok(quote!(#(#out)*))
+    }
+
+    /// The reverse sweep over φ_s: adjoints from the root down, then into the samples.
+    fn backward(&self) -> Result<TokenStream, CodegenError> {
+        let t = quote!(t);
+        let mut out = Vec::new();
+        for (id, node) in self.ir.nodes.iter().enumerate().rev() {
+            let me = self.at(id, &t, 0);
+            let body = match &node.kind {
+                NodeKind::Pred(p) => self.pred_grad(p)?,
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    let and = matches!(node.kind, NodeKind::And(_));
+                    let w = if and { quote!(wmin) } else { quote!(wmax) };
+                    let upd = k.iter().map(|&c| {
+                        let i = self.at(c, &t, 0);
+                        quote!(adj[#i] += g * #w(k, v[#i], val);)
+                    });
+                    let shift = if !and && self.sound && k.len() > 1 {
+                        let ln = self.ln_m(k.len())?;
+                        quote!(let val = val + #ln / k;)
+                    } else {
+                        TokenStream::new()
+                    };
+                    quote!(let val = v[#me]; #shift #(#upd)*)
+                }
+                NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
+                    let always = matches!(node.kind, NodeKind::Always(..));
+                    let (bounds, clipped) = self.window_bounds(w);
+                    let (s, e) = (self.at(*c, &quote!(t + jlo), 0), self.at(*c, &quote!(t + jhi), 0));
+                    let shift = if always || !self.sound {
+                        TokenStream::new()
+                    } else if clipped {
+                        let ln = self.ln_m_dyn(quote!(jhi - jlo + 1));
+                        quote!(let val = val + #ln / k;)
+                    } else {
+                        let ln = self.ln_m(w.count())?;
+                        quote!(let val = val + #ln / k;)
+                    };
+                    let w = if always { quote!(wmin) } else { quote!(wmax) };
+                    quote! {
+                        #bounds
+                        let val = v[#me];
+                        #shift
+                        for i in #s..=#e {
+                            adj[i] += g * #w(k, v[i], val);
+                        }
+                    }
+                }
+                NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
+                    let until = matches!(node.kind, NodeKind::Until { .. });
+                    let (bounds, _) = self.window_bounds(window);
+                    let args = self.chain_args(until, *inner, *pair, window);
+                    quote! {
+                        #bounds
+                        chain_back(k, v, adj, #args, g, v[#me], sc);
+                    }
+                }
+            };
+            let body = quote! {
+                let g = adj[#me];
+                if g != 0.0 { #body }
+            };
+            out.push(self.over_times(id, body));
+        }
+        Ok(quote!(#(#out)*))
+    }
+
+    fn has_chain(&self) -> bool {
+        self.ir
+            .nodes
+            .iter()
+            .any(|n| matches!(n.kind, NodeKind::Until { .. } | NodeKind::Release { .. }))
+    }
+    fn uses_any_max(&self) -> bool {
+        self.ir.nodes.iter().any(|n| {
+            matches!(
+                n.kind,
+                NodeKind::Or(_) | NodeKind::Eventually(..) | NodeKind::Until { .. }
+            )
+        })
+    }
+    fn uses_any_min(&self) -> bool {
+        self.ir.nodes.iter().any(|n| {
+            matches!(
+                n.kind,
+                NodeKind::And(_) | NodeKind::Always(..) | NodeKind::Release { .. }
+            )
+        })
+    }
+    fn root_index(&self) -> Literal {
+        lit_us(self.fr.base[self.ir.root()])
+    }
+}
+
+/// `e + k`, `e - |k|` or `e`; `e` alone may be empty (a constant predicate).
+fn add_const(e: TokenStream, k: f64, what: &str) -> Result<TokenStream, CodegenError> {
+    if e.is_empty() {
+        return lit(k, what);
+    }
+    if k == 0.0 {
+        return Ok(e);
+    }
+    let m = lit(k.abs(), what)?;
+    Ok(if k < 0.0 { quote!(#e - #m) } else { quote!(#e + #m) })
+}
+
+fn motion_tokens(m: Motion, rt: &TokenStream) -> TokenStream {
+    match m {
+        Motion::StopAndGo => quote!(#rt::mission::Motion::StopAndGo),
+        Motion::FreeVelocity => quote!(#rt::mission::Motion::FreeVelocity),
+    }
+}
+
+fn opt3(x: Option<[f64; 3]>, what: &str) -> Result<TokenStream, CodegenError> {
+    Ok(match x {
+        Some(p) => {
+            let p = lits(&p, what)?;
+            quote!(::core::option::Option::Some(#p))
+        }
+        None => quote!(::core::option::Option::None),
+    })
+}
+
+/// A literal expression constructing `info`.
+fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, CodegenError> {
+    let name = &info.name;
+    let mut drones = Vec::new();
+    for d in &info.drones {
+        let n = &d.name;
+        let vmax = lits(&d.vmax, "a speed bound")?;
+        let amax = lits(&d.amax, "an acceleration bound")?;
+        let start = opt3(d.start, "a start position")?;
+        drones.push(quote! {
+            #rt::mission::DroneInfo { name: ::std::string::String::from(#n), vmax: #vmax, amax: #amax, start: #start }
+        });
+    }
+    let aabb = |b: &stlc_runtime::mission::Aabb, what: &str| -> Result<TokenStream, CodegenError> {
+        let (lo, hi) = (lits(&b.lo, what)?, lits(&b.hi, what)?);
+        Ok(quote!(#rt::mission::Aabb { lo: #lo, hi: #hi }))
+    };
+    let world = aabb(&info.world, "the world box")?;
+    let mut regions = Vec::new();
+    for r in &info.regions {
+        let n = &r.name;
+        let shape = match &r.shape {
+            Shape::Box(b) => {
+                let b = aabb(b, "a region box")?;
+                quote!(#rt::mission::Shape::Box(#b))
+            }
+            Shape::Ball { center, radius } => {
+                let (c, r) = (lits(center, "a ball centre")?, lit(*radius, "a ball radius")?);
+                quote!(#rt::mission::Shape::Ball { center: #c, radius: #r })
+            }
+            Shape::Polytope { normals, offsets } => {
+                let ns = normals
+                    .iter()
+                    .map(|n| lits(n, "a polytope normal"))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let os = lits(offsets, "a polytope offset")?;
+                quote!(#rt::mission::Shape::Polytope { normals: ::std::vec![#(#ns),*], offsets: ::std::vec::Vec::from(#os) })
+            }
+        };
+        regions.push(quote!(#rt::mission::RegionInfo { name: ::std::string::String::from(#n), shape: #shape }));
+    }
+    let (tf, dt) = (
+        lit(info.waypoint_period, "the waypoint period")?,
+        lit(info.sample_period, "the sample period")?,
+    );
+    let segments = lit_us(info.segments);
+    let motion = motion_tokens(info.motion, rt);
+    let uses_velocity = info.uses_velocity;
+    let s = &info.smoothing;
+    let kind = match s.kind {
+        SmoothingKind::Sound => quote!(#rt::mission::SmoothingKind::Sound),
+        SmoothingKind::LogSumExp => quote!(#rt::mission::SmoothingKind::LogSumExp),
+    };
+    let (k, lp, up) = (
+        lit(s.k, "the sharpness k")?,
+        lit(s.lower_path, "a smoothing bound")?,
+        lit(s.upper_path, "a smoothing bound")?,
+    );
+    let max_sep = lit(info.max_separation, "the separation bound")?;
+    let tvz = info.terminal_velocity_zero;
+    Ok(quote! {
+        #rt::mission::MissionInfo {
+            name: ::std::string::String::from(#name),
+            drones: ::std::vec![#(#drones),*],
+            world: #world,
+            waypoint_period: #tf,
+            sample_period: #dt,
+            segments: #segments,
+            motion: #motion,
+            uses_velocity: #uses_velocity,
+            smoothing: #rt::mission::SmoothingInfo { kind: #kind, k: #k, lower_path: #lp, upper_path: #up },
+            regions: ::std::vec![#(#regions),*],
+            max_separation: #max_sep,
+            terminal_velocity_zero: #tvz,
+        }
+    })
+}
+
+/// The generated module as tokens (unformatted).
+pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStream, CodegenError> {
+    let rt: TokenStream = syn::parse_str::<syn::Path>(&opts.runtime_path)
+        .map_err(|_| CodegenError::InvalidRuntimePath(opts.runtime_path.clone()))
+        .map(|p| quote!(#p))?;
+    let module = ident(
+        &opts.module_name.clone().unwrap_or_else(|| sanitize_ident(&c.info.name)),
+        "module name",
+    )?;
+    let ty = ident(&opts.type_name, "type name")?;
+    let info = &c.info;
+    let samples = info.samples();
+    let sound = info.smoothing.kind == SmoothingKind::Sound;
+    let phi = Gen::new(&c.phi, samples, sound, "the formula")?;
+    let phi_s = Gen::new(&c.phi_s, samples, sound, "the strictified formula")?;
+    let info_expr = info_tokens(info, &rt)?;
+
+    let len = lit_us(info.drones.len() * samples * 3);
+    let vals_len = lit_us(phi.fr.total.max(phi_s.fr.total));
+    let adj_len = lit_us(phi_s.fr.total);
+    let uses_vel = info.uses_velocity;
+    let (root_phi, root_s) = (phi.root_index(), phi_s.root_index());
+    let fwd_phi = phi.forward()?;
+    let fwd_s = phi_s.forward()?;
+    let back_s = phi_s.backward()?;
+    let chains = phi.has_chain() || phi_s.has_chain();
+    let longest = lit_us(phi.fr.longest.max(phi_s.fr.longest) + 1);
+    let cutoff = lit(CUTOFF, "the cutoff")?;
+
+    let (sc_field, sc_init, sc_param, sc_arg, sc_ty) = if chains {
+        (
+            quote!(sc: Scratch,),
+            quote!(sc: Scratch { prefix: ::std::vec![0.0; #longest], prefix_adj: ::std::vec![0.0; #longest], inner: ::std::vec![0.0; #longest] },),
+            quote!(sc: &mut Scratch),
+            quote!(&mut self.sc),
+            quote! {
+                /// Until/Release prefix buffers, sized for the longest window.
+                #[derive(Clone, Debug)]
+                struct Scratch { prefix: ::std::vec::Vec<f64>, prefix_adj: ::std::vec::Vec<f64>, inner: ::std::vec::Vec<f64> }
+            },
+        )
+    } else {
+        (
+            TokenStream::new(),
+            TokenStream::new(),
+            quote!(_sc: &mut ()),
+            quote!(&mut ()),
+            TokenStream::new(),
+        )
+    };
+    let chain_fns = if chains { chain_helpers() } else { TokenStream::new() };
+    // The binary operators only serve Until/Release (dead code otherwise).
+    let (chain_decls, exact_chain, smooth_chain) = if chains {
+        (
+            quote! {
+                fn min2(&self, a: f64, b: f64) -> f64;
+                fn max2(&self, a: f64, b: f64) -> f64;
+                fn off(&self, ln_m: f64) -> f64;
+            },
+            quote! {
+                #[inline]
+                fn min2(&self, a: f64, b: f64) -> f64 { a.min(b) }
+                #[inline]
+                fn max2(&self, a: f64, b: f64) -> f64 { a.max(b) }
+                #[inline]
+                fn off(&self, _ln_m: f64) -> f64 { 0.0 }
+            },
+            quote! {
+                #[inline]
+                fn min2(&self, a: f64, b: f64) -> f64 {
+                    a.min(b) - (-self.k * (a - b).abs()).exp().ln_1p() / self.k
+                }
+                #[inline]
+                fn max2(&self, a: f64, b: f64) -> f64 {
+                    a.max(b) + (-self.k * (a - b).abs()).exp().ln_1p() / self.k
+                }
+                #[inline]
+                fn off(&self, ln_m: f64) -> f64 { ln_m / self.k }
+            },
+        )
+    } else {
+        (TokenStream::new(), TokenStream::new(), TokenStream::new())
+    };
+    let any_max = phi.uses_any_max() || phi_s.uses_any_max();
+    let wmax_fn = if phi_s.uses_any_max() || chains {
+        quote! {
+            /// ∂LSE/∂a given the LSE value `v` (also LME's, with v = LME + ln(m)/k).
+            #[inline]
+            fn wmax(k: f64, a: f64, v: f64) -> f64 {
+                let e = k * (v - a);
+                if e > CUTOFF { 0.0 } else { (-e).exp() }
+            }
+        }
+    } else {
+        TokenStream::new()
+    };
+    let _ = any_max;
+    let uses_min = phi.uses_any_min() || phi_s.uses_any_min();
+    let uses_max = phi.uses_any_max() || phi_s.uses_any_max();
+    let none = TokenStream::new;
+    let (min_decl, exact_min, smooth_min) = if uses_min {
+        (
+            quote!(
+                fn min(&self, a: &[f64]) -> f64;
+            ),
+            quote! {
+                #[inline]
+                fn min(&self, a: &[f64]) -> f64 { a.iter().copied().fold(a[0], f64::min) }
+            },
+            SMOOTH_MIN
+                .parse::<TokenStream>()
+                .map_err(|e| CodegenError::Unparsable(e.to_string()))?,
+        )
+    } else {
+        (none(), none(), none())
+    };
+    let (lme_decl, exact_lme, smooth_lme) = if uses_max {
+        (
+            quote! {
+                /// Max (exact), or LSE − ln(m)/k (smooth; ln_m = 0 in paper mode).
+                fn lme(&self, a: &[f64], ln_m: f64) -> f64;
+            },
+            quote! {
+                #[inline]
+                fn lme(&self, a: &[f64], _ln_m: f64) -> f64 { a.iter().copied().fold(a[0], f64::max) }
+            },
+            SMOOTH_LME
+                .parse::<TokenStream>()
+                .map_err(|e| CodegenError::Unparsable(e.to_string()))?,
+        )
+    } else {
+        (none(), none(), none())
+    };
+    let any_smooth_op = uses_min || uses_max || chains;
+    let cutoff_const = if any_smooth_op {
+        quote!(const CUTOFF: f64 = #cutoff;)
+    } else {
+        none()
+    };
+    // A formula that is one predicate has no smooth operator to read k.
+    let smooth_allow = if any_smooth_op {
+        none()
+    } else {
+        quote!(#[allow(dead_code)])
+    };
+    let wmin_fn = if phi_s.uses_any_min() || chains {
+        quote! {
+                /// ∂SMIN/∂a given the SMIN value `v`.
+                #[inline]
+                fn wmin(k: f64, a: f64, v: f64) -> f64 {
+                    let e = k * (a - v);
+                    if e > CUTOFF { 0.0 } else { (-e).exp() }
+                }
+        }
+    } else {
+        TokenStream::new()
+    };
+    let vel_check = if uses_vel {
+        quote! {
+            assert_eq!(s.vel.len(), LEN, "stlc: the velocity slice has the wrong length");
+        }
+    } else {
+        TokenStream::new()
+    };
+    let gvel_check = if uses_vel {
+        quote! {
+            assert_eq!(grad.vel.len(), LEN, "stlc: the velocity gradient has the wrong length");
+        }
+    } else {
+        TokenStream::new()
+    };
+    let doc = format!(
+        " The generated specification of mission `{}`: {} drones, {} samples per drone at dt' = {} s, \
+         φ with {} nodes, φ_s with {} nodes, {} smoothing, final k = {}.",
+        info.name,
+        info.drones.len(),
+        samples,
+        info.sample_period,
+        c.phi.len(),
+        c.phi_s.len(),
+        if sound { "sound (SMIN/LME)" } else { "paper (LSE)" },
+        info.smoothing.k
+    );
+    let ty_doc = format!(
+        " Mission `{}`; implements `Specification`. Create once, evaluate many times.",
+        info.name
+    );
+    let phi_what = phi.what;
+    let _ = phi_what;
+    Ok(quote! {
+        #[doc = #doc]
+        // Literals are ln(m) constants and coordinates computed by the compiler; some happen to
+        // equal well-known constants (ln 2). Loops index several buffers at constant offsets.
+        #[allow(clippy::approx_constant, clippy::needless_range_loop, clippy::excessive_precision, clippy::unreadable_literal)]
+        pub mod #module {
+            use #rt::spec::{SampleGradient, Samples, Specification};
+
+            /// Values per position (and velocity) slice: drones × samples × 3.
+            const LEN: usize = #len;
+            #cutoff_const
+
+            #[doc = #ty_doc]
+            #[derive(Clone, Debug)]
+            pub struct #ty {
+                info: #rt::mission::MissionInfo,
+                vals: ::std::vec::Vec<f64>,
+                adj: ::std::vec::Vec<f64>,
+                #sc_field
+            }
+
+            impl #ty {
+                /// Allocates the evaluation buffers (once).
+                pub fn new() -> #ty {
+                    #ty {
+                        info: #info_expr,
+                        vals: ::std::vec![0.0; #vals_len],
+                        adj: ::std::vec![0.0; #adj_len],
+                        #sc_init
+                    }
+                }
+            }
+
+            impl ::core::default::Default for #ty {
+                fn default() -> #ty { #ty::new() }
+            }
+
+            impl Specification for #ty {
+                fn info(&self) -> &#rt::mission::MissionInfo { &self.info }
+                fn robustness(&mut self, s: Samples<'_>) -> f64 {
+                    check(&s);
+                    phi(&Exact, &mut self.vals, s.pos, s.vel, #sc_arg);
+                    self.vals[#root_phi]
+                }
+                fn strict_robustness(&mut self, s: Samples<'_>) -> f64 {
+                    check(&s);
+                    phi_s(&Exact, &mut self.vals, s.pos, s.vel, #sc_arg);
+                    self.vals[#root_s]
+                }
+                fn smooth_robustness(&mut self, s: Samples<'_>, k: f64) -> f64 {
+                    check(&s);
+                    check_k(k);
+                    phi_s(&Smooth { k }, &mut self.vals, s.pos, s.vel, #sc_arg);
+                    self.vals[#root_s]
+                }
+                fn smooth_gradient(&mut self, s: Samples<'_>, k: f64, grad: SampleGradient<'_>) -> f64 {
+                    check(&s);
+                    check_k(k);
+                    assert_eq!(grad.pos.len(), LEN, "stlc: the position gradient has the wrong length");
+                    #gvel_check
+                    phi_s(&Smooth { k }, &mut self.vals, s.pos, s.vel, #sc_arg);
+                    grad.pos.fill(0.0);
+                    grad.vel.fill(0.0);
+                    self.adj.fill(0.0);
+                    self.adj[#root_s] = 1.0;
+                    phi_s_back(k, &self.vals, &mut self.adj, s.pos, grad.pos, grad.vel, #sc_arg);
+                    self.vals[#root_s]
+                }
+            }
+
+            /// The trait allows panics on wrongly sized slices; callers check the layout once.
+            fn check(s: &Samples<'_>) {
+                assert_eq!(s.pos.len(), LEN, "stlc: the position slice has the wrong length");
+                #vel_check
+            }
+
+            fn check_k(k: f64) {
+                assert!(k.is_finite() && k > 0.0, "stlc: the smoothing sharpness must be positive and finite, got {k}");
+            }
+
+            #sc_ty
+
+            /// Exact or smooth min/max, so that one forward sweep serves both semantics.
+            trait Ops {
+                #min_decl
+                #lme_decl
+                #chain_decls
+            }
+
+            struct Exact;
+
+            impl Ops for Exact {
+                #exact_min
+                #exact_lme
+                #exact_chain
+            }
+
+            /// Max-shifted smooth operators at sharpness k (`semantics.md` §6.6).
+            #smooth_allow
+            struct Smooth { k: f64 }
+
+            impl Ops for Smooth {
+                #smooth_min
+                #smooth_lme
+                #smooth_chain
+            }
+
+            #wmin_fn
+
+            #wmax_fn
+
+            #chain_fns
+
+            /// Exact robustness of φ: every node at the times its parents need.
+            fn phi<O: Ops>(o: &O, v: &mut [f64], pos: &[f64], vel: &[f64], #sc_param) {
+                let _ = (o, &vel);
+                #fwd_phi
+            }
+
+            /// φ_s, exact or smooth.
+            fn phi_s<O: Ops>(o: &O, v: &mut [f64], pos: &[f64], vel: &[f64], #sc_param) {
+                let _ = (o, &vel);
+                #fwd_s
+            }
+
+            /// Reverse sweep of smooth φ_s: softmax-weighted adjoints, then the samples.
+            fn phi_s_back(k: f64, v: &[f64], adj: &mut [f64], pos: &[f64], gpos: &mut [f64], gvel: &mut [f64], #sc_param) {
+                let _ = (k, v, &pos, &gpos, &gvel);
+                #back_s
+            }
+        }
+    })
+}
+
+/// Smooth min with the max shift and the CUTOFF skip (source text, so it reads like Rust).
+const SMOOTH_MIN: &str = r#"
+                #[inline]
+                fn min(&self, a: &[f64]) -> f64 {
+                    let k = self.k;
+                    let m = a.iter().copied().fold(a[0], f64::min);
+                    let mut s = 0.0;
+                    let mut skipped = false;
+                    for &x in a {
+                        if !skipped && x == m { skipped = true; continue; }
+                        let e = k * (x - m);
+                        if e < CUTOFF { s += (-e).exp(); }
+                    }
+                    m - s.ln_1p() / k
+                }
+"#;
+
+/// Smooth LME (LSE − ln(m)/k) with the max shift and the CUTOFF skip.
+const SMOOTH_LME: &str = r#"
+                #[inline]
+                fn lme(&self, a: &[f64], ln_m: f64) -> f64 {
+                    let k = self.k;
+                    let m = a.iter().copied().fold(a[0], f64::max);
+                    let mut s = 0.0;
+                    let mut skipped = false;
+                    for &x in a {
+                        if !skipped && x == m { skipped = true; continue; }
+                        let e = k * (m - x);
+                        if e < CUTOFF { s += (-e).exp(); }
+                    }
+                    m + s.ln_1p() / k - ln_m / k
+                }
+"#;
+
+/// The Until/Release running-prefix helpers, mirroring the reference evaluator's `chain`.
+fn chain_helpers() -> TokenStream {
+    quote! {
+        /// One Until/Release at one evaluation time: where its operands' values are
+        /// (`base + t` and the buffer's first time), the outer offsets and the inner shape.
+        struct Chain { lhs: usize, lhs_lo: usize, rhs: usize, rhs_lo: usize, jlo: usize, jhi: usize, extra: usize, until: bool, sound: bool }
+
+        /// Fills the running prefix (min for Until, offset-free max for Release) and the inner
+        /// value per outer offset; returns the number of outer offsets. Linear in the window.
+        fn chain<O: Ops>(o: &O, v: &[f64], c: &Chain, sc: &mut Scratch) -> usize {
+            let n_lhs = c.jhi + c.extra;
+            for n in 1..=n_lhs {
+                let x = v[c.lhs + n - 1 - c.lhs_lo];
+                sc.prefix[n] = if n == 1 { x } else if c.until { o.min2(sc.prefix[n - 1], x) } else { o.max2(sc.prefix[n - 1], x) };
+            }
+            for j in c.jlo..=c.jhi {
+                let cnt = j + c.extra;
+                let r = v[c.rhs + j - c.rhs_lo];
+                sc.inner[j - c.jlo] = if cnt == 0 {
+                    r
+                } else if c.until {
+                    o.min2(sc.prefix[cnt], r)
+                } else {
+                    let off = if c.sound { o.off(((cnt + 1) as f64).ln()) } else { 0.0 };
+                    o.max2(sc.prefix[cnt], r) - off
+                };
+            }
+            c.jhi - c.jlo + 1
+        }
+
+        /// The reverse of [`chain`] plus the outer fold, for adjoint `g` of value `val`.
+        fn chain_back(k: f64, v: &[f64], adj: &mut [f64], c: &Chain, g: f64, val: f64, sc: &mut Scratch) {
+            let m = chain(&Smooth { k }, v, c, sc);
+            let lme_off = |m: usize| if c.sound { (m as f64).ln() / k } else { 0.0 };
+            let outer = if c.until { val + lme_off(m) } else { val };
+            let n_lhs = c.jhi + c.extra;
+            sc.prefix_adj[..=n_lhs].fill(0.0);
+            for j in c.jlo..=c.jhi {
+                let cnt = j + c.extra;
+                let iv = sc.inner[j - c.jlo];
+                let gj = g * if c.until { wmax(k, iv, outer) } else { wmin(k, iv, outer) };
+                let ri = c.rhs + j - c.rhs_lo;
+                if cnt == 0 {
+                    adj[ri] += gj;
+                    continue;
+                }
+                let (r, p) = (v[ri], sc.prefix[cnt]);
+                if c.until {
+                    adj[ri] += gj * wmin(k, r, iv);
+                    sc.prefix_adj[cnt] += gj * wmin(k, p, iv);
+                } else {
+                    let free = iv + lme_off(cnt + 1);
+                    adj[ri] += gj * wmax(k, r, free);
+                    sc.prefix_adj[cnt] += gj * wmax(k, p, free);
+                }
+            }
+            for n in (1..=n_lhs).rev() {
+                let pa = sc.prefix_adj[n];
+                if pa == 0.0 { continue; }
+                let li = c.lhs + n - 1 - c.lhs_lo;
+                if n == 1 {
+                    adj[li] += pa;
+                    continue;
+                }
+                let (x, out, prev) = (v[li], sc.prefix[n], sc.prefix[n - 1]);
+                let (wx, wp) = if c.until { (wmin(k, x, out), wmin(k, prev, out)) } else { (wmax(k, x, out), wmax(k, prev, out)) };
+                adj[li] += pa * wx;
+                sc.prefix_adj[n - 1] += pa * wp;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn literals_refuse_non_finite_and_negate_explicitly() {
+        assert!(matches!(lit(f64::INFINITY, "x"), Err(CodegenError::NonFinite { .. })));
+        assert!(matches!(lit(f64::NAN, "x"), Err(CodegenError::NonFinite { .. })));
+        assert_eq!(lit(-1.5, "x").unwrap().to_string(), "(- 1.5f64)");
+        assert_eq!(lit(0.05, "x").unwrap().to_string(), "0.05f64");
+    }
+
+    #[test]
+    fn identifiers_are_sanitised() {
+        assert_eq!(sanitize_ident("reach-avoid"), "reach_avoid");
+        assert_eq!(sanitize_ident("3d"), "_3d");
+        assert_eq!(sanitize_ident("loop"), "loop_");
+        assert_eq!(sanitize_ident(""), "_");
+    }
+}

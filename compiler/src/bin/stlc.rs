@@ -150,6 +150,9 @@ enum Emit {
     Ast,
     /// The STL IR (negation normal form, windows in samples) of φ and φ_s.
     Ir,
+    /// A Rust module implementing `stlc_runtime::spec::Specification` (what `stlc::build`
+    /// writes; the module is named after the file stem).
+    Rust,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -340,6 +343,20 @@ fn cmd_check(file: &Path, common: &Common, emit: &EmitArgs, summary: bool) -> Ou
     let Some(compiled) = compiled else {
         return Outcome::Failed;
     };
+    if emit.emit == Some(Emit::Rust) {
+        // The same options as `stlc::build`, so both produce the same bytes.
+        let Some(opts) = stlc::codegen::CodegenOptions::for_path(file) else {
+            eprintln!("error: `{}` has no file stem to name the generated module after", file.display());
+            return Outcome::Usage;
+        };
+        return match stlc::codegen::generate(&compiled, &opts) {
+            Ok(code) => write_output(&code, emit.output.as_deref()),
+            Err(e) => {
+                eprintln!("error: cannot generate Rust for `{}`: {e}", file.display());
+                Outcome::Failed
+            }
+        };
+    }
     if emit.emit == Some(Emit::Ir) {
         let text = format!(
             "// φ ({} nodes)\n{}\n// φ_s, strictified ({} nodes)\n{}",

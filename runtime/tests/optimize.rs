@@ -164,12 +164,19 @@ fn shrinking_horizon_keeps_past_waypoints() {
     let mut sh = ShrinkingHorizon::new(spec.clone(), opts(Mode::Boolean), &init).unwrap();
     let first = sh.plan().clone();
     assert!(first.certified());
-    // The fleet arrives near the planned waypoint 1, a little off.
+    // The fleet arrives near the planned waypoint 1, a little off, toward the world's centre
+    // (an outward error can leave no feasible plan when the plan runs along a world face at
+    // its acceleration limit).
+    let toward = |v: f64, e: f64| v - e * v.signum();
     let measured: Vec<InitialState> = first
         .drones
         .iter()
         .map(|d| InitialState {
-            pos: [d.waypoints[1][0] + 0.02, d.waypoints[1][1] - 0.01, d.waypoints[1][2]],
+            pos: [
+                toward(d.waypoints[1][0], 0.02),
+                toward(d.waypoints[1][1], 0.01),
+                d.waypoints[1][2],
+            ],
             vel: d.velocities[1],
         })
         .collect();

@@ -58,6 +58,23 @@ impl BlockBfgs {
         self.updated.fill(false);
     }
 
+    /// Each block without its first `drop` rows and columns (the model restricted to the
+    /// trailing variables, as when a shrinking-horizon re-plan fixes leading waypoints).
+    pub(crate) fn trailing(&self, drop: usize) -> Self {
+        let (m, k) = (self.block, self.block - drop.min(self.block));
+        let mut out = Self::new(self.blocks, k, 1.0);
+        for blk in 0..self.blocks {
+            let a = &self.mats[blk * m * m..(blk + 1) * m * m];
+            for i in 0..k {
+                for j in 0..k {
+                    out.mats[blk * k * k + i * k + j] = a[(i + m - k) * m + j + m - k];
+                }
+            }
+        }
+        out.updated.copy_from_slice(&self.updated);
+        out
+    }
+
     /// Multiplies every block by `factor` > 0.
     pub fn scale(&mut self, factor: f64) {
         self.mats.iter_mut().for_each(|v| *v *= factor);

@@ -7,6 +7,10 @@
 //!   feasible iterate; a phase-1 projection (nearest feasible point, one Clarabel QP) makes
 //!   the initial guess feasible. Every x + αd, α ∈ [0, 1], is then feasible, so Armijo
 //!   backtracking on f = −ρ̃ alone suffices, with no merit function.
+//! - **Reduced variables.** The SQP works in the waypoint positions alone ([`reduce`]): the
+//!   velocities follow from the consistency equalities, which vanish, so every QP has half the
+//!   variables, no consistency rows, and 18×18 Hessian blocks for six segments; all rows are
+//!   rewritten exactly, and the world box becomes bounds merged into the trust region.
 //! - **Hessian model.** Damped BFGS in per-drone dense blocks ([`BlockBfgs`]): the rows never
 //!   couple drones, so the KKT system stays block-diagonal and cheap for hundreds of variables.
 //! - **Trust region.** An ℓ∞ box on d that grows after good full steps and shrinks after
@@ -16,6 +20,8 @@
 //! - **Modes.** [`Mode::Robust`] runs to convergence at the final k; [`Mode::Boolean`] stops as
 //!   soon as ρ̃ at the *final* k exceeds `smoothing.certificate_threshold(k)` (0 in sound
 //!   mode), which certifies φ in continuous time (`semantics.md` §8).
+//! - **Retries.** When no start certifies, up to `retries` further perturbed starts run in
+//!   turn (indices `starts`, `starts` + 1, …, deterministic for a seed) until one does.
 //! - **Multi-start.** Start 0 is the initial guess; start i > 0 adds seeded uniform noise of
 //!   ±`perturbation` metres to every waypoint position. Starts run on a local rayon pool; the
 //!   best plan is kept: certified first, then highest exact ρ(φ_s), then lowest index. In
@@ -39,6 +45,7 @@ mod bfgs;
 mod plan;
 mod planner;
 mod qp;
+mod reduce;
 mod sqp;
 mod starts;
 
@@ -115,7 +122,7 @@ pub struct PlannerOptions {
     pub k_start: Option<f64>,
     /// Growth of k per stage, > 1.
     pub k_factor: f64,
-    /// Initial and largest ℓ∞ trust radius (m, or m/s on velocity variables).
+    /// Initial and largest ℓ∞ trust radius on the reduced variables (m).
     pub trust_radius: f64,
     pub max_trust_radius: f64,
     /// Amplitude of the multi-start waypoint noise (m).
@@ -128,6 +135,9 @@ pub struct PlannerOptions {
     pub step_tolerance: f64,
     /// Absolute tolerance of the final feasibility check.
     pub feasibility_tolerance: f64,
+    /// When no start certifies, up to this many further perturbed starts (indices `starts`,
+    /// `starts` + 1, …) run one after another until one does.
+    pub retries: usize,
 }
 
 impl Default for PlannerOptions {
@@ -145,9 +155,10 @@ impl Default for PlannerOptions {
             max_trust_radius: 4.0,
             perturbation: 0.3,
             tolerance: 1e-6,
-            stage_tolerance: 1e-3,
+            stage_tolerance: 1e-4,
             step_tolerance: 1e-7,
             feasibility_tolerance: 1e-6,
+            retries: 3,
         }
     }
 }

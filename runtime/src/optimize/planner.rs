@@ -8,6 +8,7 @@ use rayon::prelude::*;
 use super::bfgs::BlockBfgs;
 use super::plan::{Plan, build};
 use super::qp::project;
+use super::reduce::{ReducedRows, Reduction};
 use super::sqp::{Cancel, Evaluator, RunOutcome, run, stages};
 use super::starts::SplitMix64;
 use super::{PlanError, PlannerOptions, Status};
@@ -147,16 +148,22 @@ impl<S: Specification + Clone> Planner<S> {
         // Only Send is asked of S: each start owns its clone, and the closure borrows no S.
         let specs: Vec<(usize, S)> = (0..n).map(|i| (i, self.spec.clone())).collect();
         let (layout, map, options) = (&self.layout, &self.map, &self.options);
+        let red = Reduction::new(self.layout, starts, 0, None);
+        let zcons = red.constrain(&cons)?;
+        let (red, zcons) = (&red, &zcons);
         let one = |(i, spec): (usize, S)| -> Result<Candidate, PlanError> {
             let mut x = guess.clone();
             if i > 0 {
                 perturb(layout, options, &mut x, i);
             }
-            let x = feasible(&cons, x)?;
+            let z = feasible(zcons, red.reduce(&x, starts))?;
             let mut ev = Evaluator::new(spec, map.clone(), starts.to_vec());
-            let hessian = BlockBfgs::new(layout.drones(), layout.per_drone(), 1.0);
+            let hessian = BlockBfgs::new(layout.drones(), red.per_drone(), 1.0);
             let cancel = Some(Cancel { best: &best, index: i });
-            let outcome = run(&mut ev, &cons, x, hessian, &stages, options, deadline, cancel)?;
+            let mut outcome = run(&mut ev, red, zcons, z, hessian, &stages, options, deadline, cancel)?;
+            let mut x = vec![0.0; layout.len()];
+            red.expand(&outcome.x, &mut x);
+            outcome.x = x;
             if outcome.status == Status::Certified {
                 best.fetch_min(i, Ordering::Relaxed);
             }
@@ -176,19 +183,31 @@ impl<S: Specification + Clone> Planner<S> {
             _ => specs.into_iter().map(one).collect(),
         };
         let mut chosen: Option<Candidate> = None;
-        for r in results {
-            let c = r?;
-            if c.outcome.status == Status::Cancelled {
-                continue;
+        let mut tried = n;
+        let mut results = results;
+        loop {
+            for r in results {
+                let c = r?;
+                if c.outcome.status == Status::Cancelled {
+                    continue;
+                }
+                let better = match &chosen {
+                    None => true,
+                    // Strictly better only, so ties keep the lower index.
+                    Some(b) => (c.certified, c.strict) > (b.certified, b.strict),
+                };
+                if better {
+                    chosen = Some(c);
+                }
             }
-            let better = match &chosen {
-                None => true,
-                // Strictly better only, so ties keep the lower index.
-                Some(b) => (c.certified, c.strict) > (b.certified, b.strict),
-            };
-            if better {
-                chosen = Some(c);
+            if chosen.as_ref().is_some_and(|c| c.certified)
+                || tried >= n + self.options.retries
+                || deadline.is_some_and(|d| Instant::now() >= d)
+            {
+                break;
             }
+            results = vec![one((tried, self.spec.clone()))];
+            tried += 1;
         }
         let c = chosen.expect("start 0 is never cancelled");
         let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
@@ -200,7 +219,7 @@ impl<S: Specification + Clone> Planner<S> {
             c.outcome.status,
             c.outcome.iterations,
             c.index,
-            n,
+            tried,
             self.options.feasibility_tolerance,
         )?;
         plan.solve_time_s = t0.elapsed().as_secs_f64();
@@ -221,12 +240,12 @@ fn perturb(layout: &Layout, options: &PlannerOptions, x: &mut [f64], index: usiz
     }
 }
 
-/// `x` itself when it satisfies `cons`, otherwise its phase-1 projection.
-fn feasible(cons: &LinearConstraints, x: Vec<f64>) -> Result<Vec<f64>, PlanError> {
-    if cons.check(&x, GUESS_TOLERANCE)?.is_empty() {
-        Ok(x)
+/// `z` itself when it satisfies `cons`, otherwise its phase-1 projection.
+fn feasible(cons: &ReducedRows, z: Vec<f64>) -> Result<Vec<f64>, PlanError> {
+    if cons.holds(&z, GUESS_TOLERANCE) {
+        Ok(z)
     } else {
-        project(cons, &x)
+        project(cons, &z)
     }
 }
 
@@ -327,21 +346,28 @@ impl<S: Specification + Clone> ShrinkingHorizon<S> {
                 }
             }
         }
-        let x = feasible(&cons, x)?;
+        let red = Reduction::new(layout, &self.init, k, Some(&x));
+        let zcons = red.constrain(&cons)?;
+        let z = feasible(&zcons, red.reduce(&x, &self.init))?;
         let planner = &self.planner;
         let k_final = info.smoothing.k;
         let mut ev = Evaluator::new(planner.spec.clone(), planner.map.clone(), self.init.clone());
         let deadline = planner.options.time_budget.map(|b| t0 + b);
-        let outcome = run(
+        let hessian = self.hessian.trailing(3 * (k - self.last_k));
+        let mut outcome = run(
             &mut ev,
-            &cons,
-            x,
-            self.hessian.clone(),
+            &red,
+            &zcons,
+            z,
+            hessian,
             &[k_final],
             &planner.options,
             deadline,
             None,
         )?;
+        let mut x = vec![0.0; layout.len()];
+        red.expand(&outcome.x, &mut x);
+        outcome.x = x;
         let mut plan = build(
             &mut ev,
             &cons,

@@ -12,7 +12,7 @@ use clarabel::solver::{
 
 use super::PlanError;
 use super::bfgs::BlockBfgs;
-use crate::trajectory::LinearConstraints;
+use super::reduce::{ReducedRow, ReducedRows};
 
 /// Where one Clarabel row comes from. Clarabel's nonnegative cone reads `A·d ≤ b`.
 #[derive(Clone, Copy, Debug)]
@@ -54,13 +54,22 @@ struct Rows {
     bounds: Vec<(f64, f64)>,
 }
 
-/// A row `l ≤ x_c ≤ u` on one variable with unit coefficient (the world box), which the trust
-/// region rows absorb: two fewer rows per waypoint coordinate in every QP.
-fn variable_bound(row: &crate::trajectory::Row<'_>) -> Option<usize> {
-    (!row.is_equality() && row.cols.len() == 1 && row.vals[0] == 1.0).then(|| row.cols[0])
+/// A row `l ≤ a·z_c ≤ u` on one variable (an acceleration box in layout D, a world box in
+/// stop-and-go), which the trust region rows absorb as bounds on z_c: two fewer rows each.
+fn variable_bound(row: &ReducedRow<'_>) -> Option<(usize, f64, f64)> {
+    if row.is_equality() || row.cols.len() != 1 || row.vals[0] == 0.0 {
+        return None;
+    }
+    let a = row.vals[0];
+    let (l, u) = if a > 0.0 {
+        (row.lower / a, row.upper / a)
+    } else {
+        (row.upper / a, row.lower / a)
+    };
+    Some((row.cols[0], l, u))
 }
 
-fn rows(cons: &LinearConstraints, trust: bool) -> Rows {
+fn rows(cons: &ReducedRows, trust: bool) -> Rows {
     let mut sources = Vec::new();
     let (mut ri, mut ci, mut vi) = (Vec::new(), Vec::new(), Vec::new());
     let mut add = |sources: &mut Vec<Source>, src: Source, sign: f64, r: usize| {
@@ -84,8 +93,8 @@ fn rows(cons: &LinearConstraints, trust: bool) -> Rows {
         if row.is_equality() {
             continue;
         }
-        if trust && let Some(c) = variable_bound(&row) {
-            bounds[c] = (bounds[c].0.max(row.lower), bounds[c].1.min(row.upper));
+        if trust && let Some((c, l, u)) = variable_bound(&row) {
+            bounds[c] = (bounds[c].0.max(l), bounds[c].1.min(u));
             continue;
         }
         if row.upper.is_finite() {
@@ -142,7 +151,7 @@ pub(crate) struct StepQp {
     solver: DefaultSolver<f64>,
     sources: Vec<Source>,
     bounds: Vec<(f64, f64)>,
-    cons: LinearConstraints,
+    cons: ReducedRows,
     ax: Vec<f64>,
     b: Vec<f64>,
     pnz: Vec<f64>,
@@ -151,7 +160,7 @@ pub(crate) struct StepQp {
 }
 
 impl StepQp {
-    pub(crate) fn new(cons: &LinearConstraints, hessian: &BlockBfgs) -> Result<Self, PlanError> {
+    pub(crate) fn new(cons: &ReducedRows, hessian: &BlockBfgs) -> Result<Self, PlanError> {
         let n = cons.ncols();
         let rows = rows(cons, true);
         let (ri, ci, vi) = &rows.triplets;
@@ -219,7 +228,7 @@ impl StepQp {
 }
 
 /// Phase 1: the point of the constraint set nearest to `guess` in the Euclidean norm.
-pub(crate) fn project(cons: &LinearConstraints, guess: &[f64]) -> Result<Vec<f64>, PlanError> {
+pub(crate) fn project(cons: &ReducedRows, guess: &[f64]) -> Result<Vec<f64>, PlanError> {
     let n = cons.ncols();
     let rows = rows(cons, false);
     let (ri, ci, vi) = &rows.triplets;

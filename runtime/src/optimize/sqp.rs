@@ -5,9 +5,10 @@ use std::time::Instant;
 
 use super::bfgs::BlockBfgs;
 use super::qp::{QpResult, StepQp};
+use super::reduce::{ReducedRows, Reduction};
 use super::{Mode, PlanError, PlannerOptions, Status};
 use crate::spec::{SampleGradient, Samples, Specification};
-use crate::trajectory::{InitialState, LinearConstraints, SplineMap};
+use crate::trajectory::{InitialState, SplineMap};
 
 /// A specification with the spline map and sample buffers it is evaluated through.
 pub(crate) struct Evaluator<S> {
@@ -19,6 +20,8 @@ pub(crate) struct Evaluator<S> {
     vel: Vec<f64>,
     gpos: Vec<f64>,
     gvel: Vec<f64>,
+    xbuf: Vec<f64>,
+    gxbuf: Vec<f64>,
 }
 
 impl<S: Specification> Evaluator<S> {
@@ -35,6 +38,8 @@ impl<S: Specification> Evaluator<S> {
             vel: vec![0.0; nv],
             gpos: vec![0.0; n],
             gvel: vec![0.0; nv],
+            xbuf: Vec::new(),
+            gxbuf: Vec::new(),
         }
     }
 
@@ -71,6 +76,33 @@ impl<S: Specification> Evaluator<S> {
         Ok(value)
     }
 
+    fn expand(&mut self, red: &Reduction, z: &[f64]) -> Vec<f64> {
+        let mut x = std::mem::take(&mut self.xbuf);
+        x.resize(red_len(self), 0.0);
+        red.expand(z, &mut x);
+        x
+    }
+
+    /// ρ̃_k at the reduced point z.
+    pub(crate) fn smooth_z(&mut self, red: &Reduction, z: &[f64], k: f64) -> Result<f64, PlanError> {
+        let x = self.expand(red, z);
+        let r = self.smooth(&x, k);
+        self.xbuf = x;
+        r
+    }
+
+    /// ρ̃_k and its gradient with respect to z, written into `gz`.
+    pub(crate) fn gradient_z(&mut self, red: &Reduction, z: &[f64], k: f64, gz: &mut [f64]) -> Result<f64, PlanError> {
+        let x = self.expand(red, z);
+        let mut gx = std::mem::take(&mut self.gxbuf);
+        gx.resize(x.len(), 0.0);
+        let r = self.gradient(&x, k, &mut gx);
+        red.pull_back(&gx, gz);
+        self.xbuf = x;
+        self.gxbuf = gx;
+        r
+    }
+
     /// Exact (ρ(φ), ρ(φ_s)) on the samples.
     pub(crate) fn exact(&mut self, x: &[f64]) -> Result<(f64, f64), PlanError> {
         self.sample(x)?;
@@ -80,6 +112,10 @@ impl<S: Specification> Evaluator<S> {
         };
         Ok((self.spec.robustness(s), self.spec.strict_robustness(s)))
     }
+}
+
+fn red_len<S: Specification>(ev: &Evaluator<S>) -> usize {
+    ev.map.layout().len()
 }
 
 /// The sharpness of every continuation stage, ending exactly at `k_final`.
@@ -112,11 +148,13 @@ const ARMIJO: f64 = 1e-4;
 const BACKTRACKS: usize = 8;
 const RADIUS_MIN: f64 = 1e-7;
 
-/// Maximises ρ̃ from the feasible `x` through the `stages` of k.
+/// Maximises ρ̃ from the feasible reduced point `x` (rows `cons`, map `red`) through the
+/// `stages` of k.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run<S: Specification>(
     ev: &mut Evaluator<S>,
-    cons: &LinearConstraints,
+    red: &Reduction,
+    cons: &ReducedRows,
     mut x: Vec<f64>,
     mut hessian: BlockBfgs,
     stages: &[f64],
@@ -136,12 +174,12 @@ pub(crate) fn run<S: Specification>(
     'stages: for (stage, &k) in stages.iter().enumerate() {
         let last = stage + 1 == stages.len();
         // f = −ρ̃, minimised; g = ∇f.
-        let mut f = -ev.gradient(&x, k, &mut g)?;
+        let mut f = -ev.gradient_z(red, &x, k, &mut g)?;
         g.iter_mut().for_each(|v| *v = -*v);
         let mut reset_once = false;
         loop {
             if options.mode == Mode::Boolean {
-                let smooth_final = if last { -f } else { ev.smooth(&x, k_final)? };
+                let smooth_final = if last { -f } else { ev.smooth_z(red, &x, k_final)? };
                 if smooth_final > threshold {
                     status = Status::Certified;
                     break 'stages;
@@ -202,7 +240,7 @@ pub(crate) fn run<S: Specification>(
                 for i in 0..n {
                     x_new[i] = x[i] + alpha * d[i];
                 }
-                let f_try = -ev.smooth(&x_new, k)?;
+                let f_try = -ev.smooth_z(red, &x_new, k)?;
                 if f_try <= f + ARMIJO * alpha * gd {
                     accepted = Some(f_try);
                     break;
@@ -228,7 +266,7 @@ pub(crate) fn run<S: Specification>(
             } else if alpha < 1.0 {
                 radius = (alpha * dnorm).max(options.step_tolerance * 10.0);
             }
-            let f_new = -ev.gradient(&x_new, k, &mut g_new)?;
+            let f_new = -ev.gradient_z(red, &x_new, k, &mut g_new)?;
             g_new.iter_mut().for_each(|v| *v = -*v);
             for i in 0..n {
                 s[i] = x_new[i] - x[i];

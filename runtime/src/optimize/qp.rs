@@ -34,8 +34,8 @@ fn settings(max_iter: u32) -> Result<DefaultSettings<f64>, PlanError> {
         .verbose(false)
         .presolve_enable(false)
         .max_iter(max_iter)
-        .tol_gap_abs(1e-8)
-        .tol_gap_rel(1e-8)
+        .tol_gap_abs(1e-7)
+        .tol_gap_rel(1e-6)
         .tol_feas(1e-9)
         // These QPs are small and well conditioned; refinement doubled the solve time for no
         // change in the SQP's path (measured on the reach-avoid benchmark).

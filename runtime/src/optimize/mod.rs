@@ -154,7 +154,7 @@ impl Default for PlannerOptions {
             trust_radius: 0.5,
             max_trust_radius: 4.0,
             perturbation: 0.3,
-            tolerance: 1e-6,
+            tolerance: 1e-4,
             stage_tolerance: 1e-4,
             step_tolerance: 1e-7,
             feasibility_tolerance: 1e-6,

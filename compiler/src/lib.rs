@@ -5,16 +5,16 @@
 //! normal form, horizon, strictification, smoothing bounds) → [`eval`] (the reference
 //! evaluator) and [`codegen`] (Rust source). Every stage reports through [`diag`].
 
+pub mod build;
+pub mod check;
+pub mod codegen;
 pub mod diag;
 pub mod driver;
-pub mod source;
-pub mod check;
-pub mod syntax;
+pub mod eval;
 pub mod ir;
 pub mod passes;
-pub mod eval;
-pub mod codegen;
-pub mod build;
 /// `stlc plan`: the reference evaluator driving the runtime planner.
 #[cfg(feature = "cli")]
 pub mod planning;
+pub mod source;
+pub mod syntax;

@@ -172,15 +172,12 @@ fn formula(rng: &mut Rng, fine: &[Vec<State>], h: f64, depth: usize) -> Formula 
     }
 }
 
+/// Per drone: (vmax, amax) per axis.
+type Bounds = Vec<([f64; 3], [f64; 3])>;
+
 /// Random feasible splines; returns the fine-grid states and per-drone (vmax, amax) that the
 /// splines respect on the whole continuous trajectory.
-fn trajectories(
-    rng: &mut Rng,
-    drones: usize,
-    segments: usize,
-    tf: f64,
-    fine_dt: f64,
-) -> (Vec<Vec<State>>, Vec<([f64; 3], [f64; 3])>) {
+fn trajectories(rng: &mut Rng, drones: usize, segments: usize, tf: f64, fine_dt: f64) -> (Vec<Vec<State>>, Bounds) {
     let total = segments as f64 * tf;
     let steps = (total / fine_dt).round() as usize;
     let mut fine = Vec::new();
@@ -494,13 +491,9 @@ fn fine_evaluator_agrees_with_the_oracle_on_a_coarse_grid() {
         }
         compared += 1;
         let n = sig.pos[0].len();
-        for t in 0..n - hz {
+        for (t, &value) in all.iter().enumerate().take(n - hz) {
             let o = oracle(&spec, &sig, 0.05, t);
-            assert!(
-                (all[t] - o).abs() < 1e-12 || (all[t] == o),
-                "t = {t}: {} vs {o}",
-                all[t]
-            );
+            assert!((value - o).abs() < 1e-12 || (value == o), "t = {t}: {value} vs {o}");
         }
     }
     assert!(compared >= 50, "{compared}");

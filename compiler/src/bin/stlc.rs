@@ -346,7 +346,10 @@ fn cmd_check(file: &Path, common: &Common, emit: &EmitArgs, summary: bool) -> Ou
     if emit.emit == Some(Emit::Rust) {
         // The same options as `stlc::build`, so both produce the same bytes.
         let Some(opts) = stlc::codegen::CodegenOptions::for_path(file) else {
-            eprintln!("error: `{}` has no file stem to name the generated module after", file.display());
+            eprintln!(
+                "error: `{}` has no file stem to name the generated module after",
+                file.display()
+            );
             return Outcome::Usage;
         };
         return match stlc::codegen::generate(&compiled, &opts) {

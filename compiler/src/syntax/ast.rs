@@ -31,7 +31,11 @@ pub enum ItemKind {
     /// `use std::a::b` — the path segments after `use`.
     Use(Vec<Ident>),
     /// `param NAME: TYPE = DEFAULT` (the type is optional).
-    Param { name: Ident, ty: Option<Ident>, default: Expr },
+    Param {
+        name: Ident,
+        ty: Option<Ident>,
+        default: Expr,
+    },
     /// `let NAME = EXPR`
     Let { name: Ident, value: Expr },
     /// `world EXPR`
@@ -39,13 +43,21 @@ pub enum ItemKind {
     /// `region NAME = EXPR`
     Region { name: Ident, shape: Expr },
     /// `fleet NAME[SIZE] { PROPS }`; without `[SIZE]` the fleet is one drone named NAME.
-    Fleet { name: Ident, size: Option<Expr>, props: Vec<Prop> },
+    Fleet {
+        name: Ident,
+        size: Option<Expr>,
+        props: Vec<Prop>,
+    },
     /// `group NAME = EXPR` (e.g. `couriers + scouts`).
     Group { name: Ident, members: Expr },
     /// `plan { PROPS }`
     Plan(Vec<Prop>),
     /// `def NAME(PARAMS) = BODY`
-    Def { name: Ident, params: Vec<DefParam>, body: Expr },
+    Def {
+        name: Ident,
+        params: Vec<DefParam>,
+        body: Expr,
+    },
     /// `spec = FORMULA`
     Spec(Expr),
     /// A declaration the parser could not read; already reported.
@@ -162,7 +174,11 @@ pub struct Arg {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {
     /// A numeric literal as written, with its optional unit: `4`, `0.1 m`, `2 m/s^2`.
-    Number { value: f64, is_int: bool, unit: Option<UnitExpr> },
+    Number {
+        value: f64,
+        is_int: bool,
+        unit: Option<UnitExpr>,
+    },
     Bool(bool),
     /// A name: a parameter, `let`, region, fleet, group, bound drone, or template parameter.
     Name(Ident),
@@ -187,7 +203,13 @@ pub enum ExprKind {
     /// `φ until I ψ`
     Until(Box<Expr>, Interval, Box<Expr>),
     /// `forall d, e in G, FILTER: φ` — binders, the fleet/group, an optional filter, the body.
-    Quant { q: Quantifier, vars: Vec<Ident>, domain: Box<Expr>, filter: Option<Box<Expr>>, body: Box<Expr> },
+    Quant {
+        q: Quantifier,
+        vars: Vec<Ident>,
+        domain: Box<Expr>,
+        filter: Option<Box<Expr>>,
+        body: Box<Expr>,
+    },
     /// An expression the parser could not read; already reported.
     Error,
 }

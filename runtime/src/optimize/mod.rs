@@ -30,9 +30,11 @@
 //!
 //! # Initial guess
 //!
-//! Unless the caller passes one, every drone hovers at its start: p_k = p₀ (clamped into the
-//! world box) and v_k = 0. With a non-zero start velocity that is infeasible, and phase 1
-//! repairs it.
+//! Unless the caller passes one, the guess starts with every drone hovering at its start:
+//! p_k = p₀ (clamped into the world box) and v_k = 0. With `directed_guess` (the default) each
+//! drone then takes, in turn, the best of hovering and flying to each named region (directly
+//! or over the top), judged by the specification's ρ̃ at the first stage's k ([`guess`]).
+//! Phase 1 repairs any infeasibility (a non-zero start velocity, a too-fast path).
 //!
 //! # Per-drone margin
 //!
@@ -42,6 +44,7 @@
 //! robustness from its own evaluator.
 
 mod bfgs;
+mod guess;
 mod plan;
 mod planner;
 mod qp;
@@ -138,6 +141,9 @@ pub struct PlannerOptions {
     /// When no start certifies, up to this many further perturbed starts (indices `starts`,
     /// `starts` + 1, …) run one after another until one does.
     pub retries: usize,
+    /// Without a caller's guess, start from the directed guess (per drone the best of hover
+    /// and flying to each region, judged by ρ̃ at the first stage's k) instead of hover.
+    pub directed_guess: bool,
 }
 
 impl Default for PlannerOptions {
@@ -159,6 +165,7 @@ impl Default for PlannerOptions {
             step_tolerance: 1e-7,
             feasibility_tolerance: 1e-6,
             retries: 3,
+            directed_guess: true,
         }
     }
 }

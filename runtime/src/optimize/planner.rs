@@ -6,6 +6,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::bfgs::BlockBfgs;
+use super::guess::directed;
 use super::plan::{Plan, build};
 use super::qp::project;
 use super::reduce::{ReducedRows, Reduction};
@@ -128,6 +129,7 @@ impl<S: Specification + Clone> Planner<S> {
     fn solve(&self, starts: &[InitialState], guess: Option<&[f64]>) -> Result<(Plan, BlockBfgs), PlanError> {
         let t0 = Instant::now();
         let cons = self.constraints(starts)?;
+        let guess_given = guess.is_some();
         let guess = match guess {
             Some(g) => {
                 if g.len() != self.layout.len() || g.iter().any(|v| !v.is_finite()) {
@@ -142,6 +144,13 @@ impl<S: Specification + Clone> Planner<S> {
         };
         let k_final = self.info().smoothing.k;
         let stages = stages(k_final, &self.options);
+        let guess = match guess_given {
+            false if self.options.directed_guess => {
+                let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
+                directed(&mut ev, &self.layout, starts, guess, stages[0])
+            }
+            _ => guess,
+        };
         let deadline = self.options.time_budget.map(|b| t0 + b);
         let best = AtomicUsize::new(usize::MAX);
         let n = self.options.starts;

@@ -1,0 +1,170 @@
+//! The directed initial guess: per drone, the best of hovering and flying to a point of each
+//! named region (directly, or over the top at a cruise altitude), chosen by the specification
+//! itself.
+//!
+//! The planner does not know which region is a goal and which an obstacle, so it asks the
+//! specification: starting from every drone hovering, it sweeps the drones in order and gives
+//! each one the candidate path that maximises the smooth robustness at the first (softest)
+//! continuation stage, the others held fixed. Hover is always a candidate, so the guess is
+//! never worse than hover at that k. Targets are spread on a small lattice inside the region
+//! so that drones sharing a region do not share a point. Every path is a smooth-step
+//! interpolation along a polyline, arriving at the earliest waypoint the per-axis speed bound
+//! allows (plus one for the acceleration), then holding. Phase 1 makes the guess feasible.
+//! Deterministic: no randomness, fixed sweep order, ties keep the earlier candidate.
+
+use super::sqp::Evaluator;
+use crate::mission::{MissionInfo, Shape};
+use crate::spec::Specification;
+use crate::trajectory::{InitialState, Layout};
+
+/// A point of `shape` for drone `d` of `drones`: the centre plus a lattice offset of at most
+/// 30 % of the half-size per axis (balls and polytopes: the centre / vertex mean only).
+fn target(shape: &Shape, d: usize, drones: usize) -> Option<[f64; 3]> {
+    match shape {
+        Shape::Box(b) => {
+            let c: [f64; 3] = std::array::from_fn(|a| 0.5 * (b.lo[a] + b.hi[a]));
+            if drones == 1 {
+                return Some(c);
+            }
+            // 3×3×3 lattice, centre first, then faces, edges, corners; wraps after 27.
+            const ORDER: [[i8; 3]; 27] = lattice();
+            let o = ORDER[d % 27];
+            Some(std::array::from_fn(|a| {
+                c[a] + 0.3 * 0.5 * (b.hi[a] - b.lo[a]) * f64::from(o[a])
+            }))
+        }
+        Shape::Ball { center, .. } => Some(*center),
+        Shape::Polytope { .. } => None,
+    }
+}
+
+const fn lattice() -> [[i8; 3]; 27] {
+    let mut out = [[0i8; 3]; 27];
+    let mut n = 0;
+    let mut ones = 0;
+    while ones <= 3 {
+        let mut c = 0;
+        while c < 27 {
+            let p = [(c % 3) as i8 - 1, (c / 3 % 3) as i8 - 1, (c / 9) as i8 - 1];
+            let nz = (p[0] != 0) as i32 + (p[1] != 0) as i32 + (p[2] != 0) as i32;
+            if nz == ones {
+                out[n] = p;
+                n += 1;
+            }
+            c += 1;
+        }
+        ones += 1;
+    }
+    out
+}
+
+fn smoothstep(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
+/// Writes drone `d`'s waypoints: along `via` (start first, target last), arriving at the
+/// earliest feasible waypoint, then holding.
+fn write_path(layout: &Layout, info: &MissionInfo, d: usize, via: &[[f64; 3]], x: &mut [f64]) {
+    let n = layout.segments();
+    let tf = info.waypoint_period;
+    let vmax = info.drones[d].vmax;
+    let amax = info.drones[d].amax;
+    let legs: Vec<f64> = via
+        .windows(2)
+        .map(|w| (0..3).map(|a| (w[1][a] - w[0][a]).powi(2)).sum::<f64>().sqrt())
+        .collect();
+    let total: f64 = legs.iter().sum();
+    // Per-axis travel over the whole path, against the per-axis speed.
+    let need = (0..3)
+        .map(|a| {
+            let dist: f64 = via.windows(2).map(|w| (w[1][a] - w[0][a]).abs()).sum();
+            dist / vmax[a].max(1e-9) + vmax[a] / amax[a].max(1e-9)
+        })
+        .fold(0.0f64, f64::max);
+    let arrive = ((need / tf).ceil() as usize).clamp(1, n);
+    for k in 1..=n {
+        let s = smoothstep(k as f64 / arrive as f64) * total;
+        let mut p = *via.last().expect("a path has a target");
+        let mut acc = 0.0;
+        for (i, &len) in legs.iter().enumerate() {
+            if s <= acc + len && len > 0.0 {
+                let u = (s - acc) / len;
+                p = std::array::from_fn(|a| via[i][a] + u * (via[i + 1][a] - via[i][a]));
+                break;
+            }
+            acc += len;
+        }
+        for (a, &v) in p.iter().enumerate() {
+            x[layout.pos(d, k, a)] = v.clamp(info.world.lo[a], info.world.hi[a]);
+        }
+    }
+}
+
+/// The candidate paths of drone `d`: its hover path first, then per region a direct path and,
+/// when the cruise altitude is above both ends, a path over the top.
+fn candidates(info: &MissionInfo, d: usize, start: [f64; 3]) -> Vec<Vec<[f64; 3]>> {
+    let drones = info.drones.len();
+    let mut out = vec![vec![start]];
+    // Cruise above every region's top if the world allows, else 3/4 of the world height.
+    let (wlo, whi) = (info.world.lo[2], info.world.hi[2]);
+    let top = info
+        .regions
+        .iter()
+        .filter_map(|r| match &r.shape {
+            Shape::Box(b) => Some(b.hi[2]),
+            Shape::Ball { center, radius } => Some(center[2] + radius),
+            Shape::Polytope { .. } => None,
+        })
+        .fold(wlo, f64::max);
+    let cruise = if top < whi {
+        0.5 * (top + whi)
+    } else {
+        wlo + 0.75 * (whi - wlo)
+    };
+    for r in &info.regions {
+        let Some(t) = target(&r.shape, d, drones) else { continue };
+        out.push(vec![start, t]);
+        if cruise > start[2] && cruise > t[2] {
+            out.push(vec![start, [start[0], start[1], cruise], [t[0], t[1], cruise], t]);
+        }
+    }
+    out
+}
+
+/// The directed guess from `hover` (every drone hovering), chosen at sharpness `k`.
+pub(crate) fn directed<S: Specification>(
+    ev: &mut Evaluator<S>,
+    layout: &Layout,
+    starts: &[InitialState],
+    hover: Vec<f64>,
+    k: f64,
+) -> Vec<f64> {
+    let info = ev.spec.info().clone();
+    if info.regions.is_empty() {
+        return hover;
+    }
+    let mut x = hover;
+    let Ok(mut best) = ev.smooth(&x, k) else { return x };
+    let mut trial = x.clone();
+    for (d, s) in starts.iter().enumerate() {
+        let start = std::array::from_fn(|a| s.pos[a].clamp(info.world.lo[a], info.world.hi[a]));
+        let mut chosen: Option<Vec<[f64; 3]>> = None;
+        for via in candidates(&info, d, start).into_iter().skip(1) {
+            write_path(layout, &info, d, &via, &mut trial);
+            match ev.smooth(&trial, k) {
+                Ok(v) if v > best => {
+                    best = v;
+                    chosen = Some(via);
+                }
+                _ => {}
+            }
+        }
+        match chosen {
+            Some(via) => write_path(layout, &info, d, &via, &mut x),
+            None => write_path(layout, &info, d, &[start], &mut x),
+        }
+        trial.copy_from_slice(&x);
+    }
+    x
+}

@@ -1143,6 +1143,7 @@ mod tests {
         assert_eq!(sanitize_ident("reach-avoid"), "reach_avoid");
         assert_eq!(sanitize_ident("3d"), "_3d");
         assert_eq!(sanitize_ident("loop"), "loop_");
-        assert_eq!(sanitize_ident(""), "_");
+        // `_` alone is not an identifier.
+        assert_eq!(sanitize_ident(""), "__");
     }
 }

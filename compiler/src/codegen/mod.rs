@@ -427,13 +427,42 @@ impl<'a> Gen<'a> {
         }
     }
 
+    /// `let aI: f64 = ..;` per child predicate of a group node, and the names `aI`.
+    fn group_values(&self, k: &[usize]) -> Result<(Vec<TokenStream>, Vec<Ident>), CodegenError> {
+        let mut lets = Vec::new();
+        let mut names = Vec::new();
+        for (i, &c) in k.iter().enumerate() {
+            let NodeKind::Pred(p) = &self.ir.node(c).kind else {
+                unreachable!("a group's children are predicates")
+            };
+            let a = format_ident!("a{i}");
+            let val = self.pred_value(p)?;
+            lets.push(quote!(let #a: f64 = #val;));
+            names.push(a);
+        }
+        Ok((lets, names))
+    }
+
     /// The forward sweep: every node's values, in topological order.
     fn forward(&self) -> Result<TokenStream, CodegenError> {
         let t = quote!(t);
         let mut out = Vec::new();
         for (id, node) in self.ir.nodes.iter().enumerate() {
+            if self.fr.fused[id] {
+                continue;
+            }
             let dst = self.at(id, &t, 0);
             let body = match &node.kind {
+                NodeKind::And(k) | NodeKind::Or(k) if self.fr.group[id] => {
+                    let (lets, args) = self.group_values(k)?;
+                    let arr = quote!([#(#args),*]);
+                    if matches!(node.kind, NodeKind::And(_)) {
+                        quote!(#(#lets)* v[#dst] = o.min(&#arr);)
+                    } else {
+                        let ln = self.ln_m(k.len())?;
+                        quote!(#(#lets)* v[#dst] = o.lme(&#arr, #ln);)
+                    }
+                }
                 NodeKind::Pred(p) => {
                     let v = self.pred_value(p)?;
                     quote!(v[#dst] = #v;)
@@ -502,8 +531,31 @@ impl<'a> Gen<'a> {
         let t = quote!(t);
         let mut out = Vec::new();
         for (id, node) in self.ir.nodes.iter().enumerate().rev() {
+            if self.fr.fused[id] {
+                continue;
+            }
             let me = self.at(id, &t, 0);
             let body = match &node.kind {
+                NodeKind::And(k) | NodeKind::Or(k) if self.fr.group[id] => {
+                    let and = matches!(node.kind, NodeKind::And(_));
+                    let w = if and { quote!(wmin) } else { quote!(wmax) };
+                    let (lets, args) = self.group_values(k)?;
+                    let mut upd = Vec::new();
+                    for (&c, a) in k.iter().zip(&args) {
+                        let NodeKind::Pred(p) = &self.ir.node(c).kind else {
+                            unreachable!("a group's children are predicates")
+                        };
+                        let grad = self.pred_grad(p)?;
+                        upd.push(quote!({ let g = g * #w(k, #a, val); if g != 0.0 { #grad } }));
+                    }
+                    let shift = if !and && self.sound && k.len() > 1 {
+                        let ln = self.ln_m(k.len())?;
+                        quote!(let val = val + #ln / k;)
+                    } else {
+                        TokenStream::new()
+                    };
+                    quote!(#(#lets)* let val = v[#me]; #shift #(#upd)*)
+                }
                 NodeKind::Pred(p) => self.pred_grad(p)?,
                 NodeKind::And(k) | NodeKind::Or(k) => {
                     let and = matches!(node.kind, NodeKind::And(_));
@@ -950,7 +1002,7 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
                     grad.vel.fill(0.0);
                     self.adj.fill(0.0);
                     self.adj[#root_s] = 1.0;
-                    phi_s_back(k, &self.vals, &mut self.adj, s.pos, grad.pos, grad.vel, #sc_arg);
+                    phi_s_back(k, &self.vals, &mut self.adj, s.pos, s.vel, grad.pos, grad.vel, #sc_arg);
                     self.vals[#root_s]
                 }
             }
@@ -1011,8 +1063,9 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
             }
 
             /// Reverse sweep of smooth φ_s: softmax-weighted adjoints, then the samples.
-            fn phi_s_back(k: f64, v: &[f64], adj: &mut [f64], pos: &[f64], gpos: &mut [f64], gvel: &mut [f64], #sc_param) {
-                let _ = (k, v, &pos, &gpos, &gvel);
+            #[allow(clippy::too_many_arguments)]
+            fn phi_s_back(k: f64, v: &[f64], adj: &mut [f64], pos: &[f64], vel: &[f64], gpos: &mut [f64], gvel: &mut [f64], #sc_param) {
+                let _ = (k, v, &pos, &vel, &gpos, &gvel);
                 #back_s
             }
         }

@@ -164,7 +164,7 @@ impl Default for PlannerOptions {
             stage_tolerance: 1e-3,
             step_tolerance: 1e-7,
             feasibility_tolerance: 1e-6,
-            retries: 3,
+            retries: 8,
             directed_guess: true,
         }
     }

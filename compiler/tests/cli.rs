@@ -210,3 +210,94 @@ fn emit_ir_prints_both_formulas() {
     let s = text(&out.stdout);
     assert!(s.contains("// φ (") && s.contains("// φ_s"), "{s}");
 }
+
+#[test]
+fn plan_writes_a_certified_plan_json() {
+    let out_path = std::env::temp_dir().join(format!("stlc-cli-{}-plan.json", std::process::id()));
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--random-starts",
+        "3",
+        "--mode",
+        "boolean",
+        "-o",
+        out_path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}{}", text(&out.stdout), text(&out.stderr));
+    assert!(text(&out.stdout).contains("certified"), "{}", text(&out.stdout));
+    let plan: serde_json::Value = serde_json::from_slice(&std::fs::read(&out_path).unwrap()).unwrap();
+    for key in [
+        "mission",
+        "params",
+        "mode",
+        "motion",
+        "waypoint_period",
+        "sample_period",
+        "drones",
+        "robustness",
+        "solve_time_s",
+    ] {
+        assert!(plan.get(key).is_some(), "PLAN.json lacks `{key}`");
+    }
+    assert_eq!(plan["params"]["D"], 1);
+    assert_eq!(plan["mode"], "boolean");
+    let drone = &plan["drones"][0];
+    assert_eq!(drone["name"], "drones[0]");
+    assert_eq!(drone["waypoints"].as_array().unwrap().len(), 7);
+    let piece = &drone["pieces"][0];
+    assert_eq!(piece["x"].as_array().unwrap().len(), 6);
+    assert_eq!(piece["duration"], 1.0);
+    for key in ["smooth", "sampled", "strict"] {
+        assert!(
+            plan["robustness"][key].as_f64().unwrap() > 0.0,
+            "{key}: {}",
+            plan["robustness"]
+        );
+    }
+}
+
+#[test]
+fn plan_reads_starts_files_and_rejects_bad_ones() {
+    let good = temp_file(
+        "starts.json",
+        br#"{"drones[0]": [-1.5, -1.5, 1.5], "drones[1]": [-1.5, 1.5, 1.5]}"#,
+    );
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=2",
+        "--starts",
+        good.to_str().unwrap(),
+        "--mode",
+        "boolean",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}{}", text(&out.stdout), text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("start (-1.50, -1.50, 1.50)"),
+        "{}",
+        text(&out.stdout)
+    );
+    let bad = temp_file("bad-starts.json", br#"{"drones[0]": [0, 0, 1], "drone[1]": [0, 0, 1]}"#);
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=2",
+        "--starts",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("did you mean `drones[1]`"),
+        "{}",
+        text(&out.stderr)
+    );
+    // No starts declared in the mission, none given: a clear error.
+    let out = stlc(&["plan", "examples/reach_avoid.fbl", "--set", "D=2"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("--random-starts"), "{}", text(&out.stderr));
+}

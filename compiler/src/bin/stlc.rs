@@ -108,33 +108,8 @@ enum Command {
     Plan {
         /// The mission file.
         file: PathBuf,
-        /// Robust: maximise robustness to convergence; boolean: stop once the certificate holds.
-        #[arg(long, value_enum, default_value_t = PlanMode::Robust)]
-        mode: PlanMode,
-        /// Start positions: a JSON object mapping drone names to [x, y, z].
-        #[arg(long, value_name = "STARTS.json", conflicts_with = "random_starts")]
-        starts: Option<PathBuf>,
-        /// Draw start positions at random with this seed.
-        #[arg(long, value_name = "SEED")]
-        random_starts: Option<u64>,
-        /// Number of optimiser starts run in parallel (perturbed initial guesses); the best is kept.
-        #[arg(long, value_name = "N", default_value_t = 1)]
-        multistart: usize,
-        /// Worker threads for multi-start (0: one per core).
-        #[arg(long, value_name = "N", default_value_t = 0)]
-        threads: usize,
-        /// Seed of the multi-start perturbations.
-        #[arg(long, value_name = "SEED", default_value_t = 0)]
-        seed: u64,
-        /// SQP iteration limit per start.
-        #[arg(long, value_name = "N")]
-        max_iterations: Option<usize>,
-        /// Wall-clock budget in seconds.
-        #[arg(long, value_name = "SECONDS")]
-        time_budget: Option<f64>,
-        /// Write the plan as JSON to this file (`-` for stdout).
-        #[arg(short = 'o', long = "output", value_name = "PLAN.json")]
-        output: Option<PathBuf>,
+        #[command(flatten)]
+        args: PlanArgs,
     },
 }
 
@@ -212,31 +187,7 @@ fn run() -> Outcome {
     match cli.command {
         Some(Command::Check { file, emit }) => cmd_check(&file, &common, &emit, true),
         Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common),
-        Some(Command::Plan {
-            file,
-            mode,
-            starts,
-            random_starts,
-            multistart,
-            threads,
-            seed,
-            max_iterations,
-            time_budget,
-            output,
-        }) => {
-            let args = PlanArgs {
-                mode,
-                starts,
-                random_starts,
-                multistart,
-                threads,
-                seed,
-                max_iterations,
-                time_budget,
-                output,
-            };
-            cmd_plan(&file, &args, &common)
-        }
+        Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common),
         None => {
             let Some(file) = cli.file else {
                 eprintln!("error: no mission file given (try `stlc --help`)");
@@ -419,15 +370,34 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common) -> Outc
     }
 }
 
+#[derive(Args, Debug)]
 struct PlanArgs {
+    /// Robust: maximise robustness to convergence; boolean: stop once the certificate holds.
+    #[arg(long, value_enum, default_value_t = PlanMode::Robust)]
     mode: PlanMode,
+    /// Start positions: a JSON object mapping drone names to [x, y, z].
+    #[arg(long, value_name = "STARTS.json", conflicts_with = "random_starts")]
     starts: Option<PathBuf>,
+    /// Draw start positions at random with this seed.
+    #[arg(long, value_name = "SEED")]
     random_starts: Option<u64>,
+    /// Number of optimiser starts run in parallel (perturbed initial guesses); the best is kept.
+    #[arg(long, value_name = "N", default_value_t = 1)]
     multistart: usize,
+    /// Worker threads for multi-start (0: one per core).
+    #[arg(long, value_name = "N", default_value_t = 0)]
     threads: usize,
+    /// Seed of the multi-start perturbations.
+    #[arg(long, value_name = "SEED", default_value_t = 0)]
     seed: u64,
+    /// SQP iteration limit per start.
+    #[arg(long, value_name = "N")]
     max_iterations: Option<usize>,
+    /// Wall-clock budget in seconds.
+    #[arg(long, value_name = "SECONDS")]
     time_budget: Option<f64>,
+    /// Write the plan as JSON to this file (`-` for stdout).
+    #[arg(short = 'o', long = "output", value_name = "PLAN.json")]
     output: Option<PathBuf>,
 }
 

@@ -7,8 +7,11 @@
 //! - any region of the mission contains one of the 27 points p + margin·{−1, 0, 1}³ (a grid
 //!   test of "within `margin` of the region", exact for boxes whose sides are longer than
 //!   `margin`), or
-//! - it lies closer than `max_separation + separation_margin` (Euclidean) to a drone placed
-//!   before it.
+//! - it lies closer than `max_separation + strict + separation_margin` (Euclidean) to a drone
+//!   placed before it, where `strict` = max over drones of ‖v̄‖₂ · dt' bounds the margin the
+//!   strictified separation adds (R·dt'/2 with R = ‖v̄_d + v̄_e‖₂): starts are pinned at t = 0, so
+//!   two drones placed closer than that could never certify, whatever the plan (0 when the
+//!   mission has no separation).
 //!
 //! Drones are placed in order. A drone that cannot be placed within `tries_per_drone` draws
 //! restarts the whole placement; after `restarts` restarts the call fails with
@@ -74,7 +77,17 @@ impl Default for StartOptions {
 /// Random start positions for every drone of `info`, by the rule in the module docs.
 pub fn random_starts(info: &MissionInfo, seed: u64, options: &StartOptions) -> Result<Vec<[f64; 3]>, PlanError> {
     let m = options.margin;
-    let sep = info.max_separation + options.separation_margin;
+    let strict = if info.max_separation > 0.0 {
+        let fastest = info
+            .drones
+            .iter()
+            .map(|d| d.vmax.iter().map(|v| v * v).sum::<f64>().sqrt())
+            .fold(0.0, f64::max);
+        fastest * info.sample_period
+    } else {
+        0.0
+    };
+    let sep = info.max_separation + strict + options.separation_margin;
     let drones = info.drones.len();
     let (lo, hi): ([f64; 3], [f64; 3]) = (
         std::array::from_fn(|a| info.world.lo[a] + m),

@@ -1085,7 +1085,8 @@ const SMOOTH_MIN: &str = r#"
                         let e = k * (x - m);
                         if e < CUTOFF { s += (-e).exp(); }
                     }
-                    m - s.ln_1p() / k
+                    // Every other term skipped: ln(1 + 0) = 0 exactly, without the libm call.
+                    if s == 0.0 { m } else { m - s.ln_1p() / k }
                 }
 "#;
 
@@ -1102,7 +1103,7 @@ const SMOOTH_LME: &str = r#"
                         let e = k * (m - x);
                         if e < CUTOFF { s += (-e).exp(); }
                     }
-                    m + s.ln_1p() / k - ln_m / k
+                    if s == 0.0 { m - ln_m / k } else { m + s.ln_1p() / k - ln_m / k }
                 }
 "#;
 

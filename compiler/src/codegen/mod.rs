@@ -8,8 +8,10 @@
 //!   loop over the sample times its parents need, computed here exactly as the reference
 //!   evaluator computes them ([`crate::eval`]), with every buffer offset, window, sample count,
 //!   margin, region coefficient and LME constant ln(m) folded into literals.
-//! - Predicate bodies are unrolled (one face, one line); ∧/∨ children are read into a stack
-//!   array; temporal windows are slices of the child's value buffer. The Until/Release inner
+//! - Predicate bodies are unrolled (one face, one line). A predicate whose only parent is an
+//!   ∧/∨ of such predicates (a box's faces) is fused: computed in registers in the parent's loop
+//!   and recomputed in its reverse step, with no buffer slot. Other ∧/∨ children are read into
+//!   a stack array; temporal windows are slices of the child's value buffer. The Until/Release inner
 //!   min is the reference's running prefix (linear time).
 //! - All buffers are allocated once in `new()`; evaluation never allocates.
 //! - Smooth operators are max-shifted as in [`crate::eval::ops`], and additionally skip terms

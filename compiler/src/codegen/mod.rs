@@ -13,6 +13,10 @@
 //!   and recomputed in its reverse step, with no buffer slot. Other ∧/∨ children are read into
 //!   a stack array; temporal windows are slices of the child's value buffer. The Until/Release inner
 //!   min is the reference's running prefix (linear time).
+//! - Runs of structurally identical `always`/`eventually`-over-distance pairs (the D² separation
+//!   constraints) become one loop over a constant table of drone offsets, predicate constants
+//!   and buffer bases (module `runs`), instead of one loop per node: a fraction of the code size.
+//! - Min/max folds run in four lanes without NaN handling (all values are finite).
 //! - All buffers are allocated once in `new()`; evaluation never allocates.
 //! - Smooth operators are max-shifted as in [`crate::eval::ops`], and additionally skip terms
 //!   whose shifted exponent is below −[`CUTOFF`]: e^−40 ≈ 4e−18 is under f64 resolution of the
@@ -24,6 +28,7 @@
 //! - Output is deterministic: nodes are visited in IR order, no map is iterated.
 
 mod frame;
+mod runs;
 
 use crate::check::formula::SignalKind;
 use crate::ir::{Inner, Ir, NodeKind, NormTarget, PredFn, Predicate, Window};
@@ -449,8 +454,17 @@ impl<'a> Gen<'a> {
     fn forward(&self) -> Result<TokenStream, CodegenError> {
         let t = quote!(t);
         let mut out = Vec::new();
+        let runs = self.find_runs();
+        let mut in_run = vec![false; self.ir.len()];
+        for r in &runs {
+            in_run[r.start..r.start + 2 * r.len].fill(true);
+        }
         for (id, node) in self.ir.nodes.iter().enumerate() {
-            if self.fr.fused[id] {
+            if let Some(r) = runs.iter().find(|r| r.start == id) {
+                out.push(self.run_forward(r)?);
+                continue;
+            }
+            if self.fr.fused[id] || in_run[id] {
                 continue;
             }
             let dst = self.at(id, &t, 0);
@@ -532,8 +546,17 @@ impl<'a> Gen<'a> {
     fn backward(&self) -> Result<TokenStream, CodegenError> {
         let t = quote!(t);
         let mut out = Vec::new();
+        let runs = self.find_runs();
+        let mut in_run = vec![false; self.ir.len()];
+        for r in &runs {
+            in_run[r.start..r.start + 2 * r.len].fill(true);
+        }
         for (id, node) in self.ir.nodes.iter().enumerate().rev() {
-            if self.fr.fused[id] {
+            if let Some(r) = runs.iter().find(|r| r.start + 2 * r.len - 1 == id) {
+                out.push(self.run_backward(r)?);
+                continue;
+            }
+            if self.fr.fused[id] || in_run[id] {
                 continue;
             }
             let me = self.at(id, &t, 0);
@@ -857,7 +880,7 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
             ),
             quote! {
                 #[inline]
-                fn min(&self, a: &[f64]) -> f64 { a.iter().copied().fold(a[0], f64::min) }
+                fn min(&self, a: &[f64]) -> f64 { min_of(a) }
             },
             SMOOTH_MIN
                 .parse::<TokenStream>()
@@ -874,7 +897,7 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
             },
             quote! {
                 #[inline]
-                fn lme(&self, a: &[f64], _ln_m: f64) -> f64 { a.iter().copied().fold(a[0], f64::max) }
+                fn lme(&self, a: &[f64], _ln_m: f64) -> f64 { max_of(a) }
             },
             SMOOTH_LME
                 .parse::<TokenStream>()
@@ -883,6 +906,35 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
     } else {
         (none(), none(), none())
     };
+    // Folds in four independent lanes, without NaN handling (every value is finite): the
+    // compiler keeps them in vector registers, and the result is the exact extremum.
+    let mut fold_fns = TokenStream::new();
+    for (used, name, op, what) in [
+        (uses_min, quote!(min_of), quote!(<), "minimum"),
+        (uses_max, quote!(max_of), quote!(>), "maximum"),
+    ] {
+        if used {
+            let doc = format!(" The {what} of a non-empty slice of finite values.");
+            fold_fns.extend(quote! {
+                #[doc = #doc]
+                #[inline]
+                fn #name(a: &[f64]) -> f64 {
+                    let mut m = [a[0]; 4];
+                    let mut chunks = a.chunks_exact(4);
+                    for c in &mut chunks {
+                        for l in 0..4 {
+                            m[l] = if c[l] #op m[l] { c[l] } else { m[l] };
+                        }
+                    }
+                    let mut r = m[0];
+                    for &x in m[1..].iter().chain(chunks.remainder()) {
+                        r = if x #op r { x } else { r };
+                    }
+                    r
+                }
+            });
+        }
+    }
     let any_smooth_op = uses_min || uses_max || chains;
     let cutoff_const = if any_smooth_op {
         quote!(const CUTOFF: f64 = #cutoff;)
@@ -1046,6 +1098,8 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
                 #smooth_chain
             }
 
+            #fold_fns
+
             #wmin_fn
 
             #wmax_fn
@@ -1079,7 +1133,7 @@ const SMOOTH_MIN: &str = r#"
                 #[inline]
                 fn min(&self, a: &[f64]) -> f64 {
                     let k = self.k;
-                    let m = a.iter().copied().fold(a[0], f64::min);
+                    let m = min_of(a);
                     let mut s = 0.0;
                     let mut skipped = false;
                     for &x in a {
@@ -1097,7 +1151,7 @@ const SMOOTH_LME: &str = r#"
                 #[inline]
                 fn lme(&self, a: &[f64], ln_m: f64) -> f64 {
                     let k = self.k;
-                    let m = a.iter().copied().fold(a[0], f64::max);
+                    let m = max_of(a);
                     let mut s = 0.0;
                     let mut skipped = false;
                     for &x in a {

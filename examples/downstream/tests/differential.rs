@@ -19,6 +19,10 @@ mod generated {
     stlc_runtime::include_mission!("package_delivery");
     stlc_runtime::include_mission!("surveillance_loop");
     include!(concat!(env!("OUT_DIR"), "/random.rs"));
+    // The benchmark sizes: runs of separation pairs (table loops) only appear with D >= 3.
+    stlc_runtime::include_mission!("ra_d4");
+    stlc_runtime::include_mission!("ra_d16");
+    stlc_runtime::include_mission!("mm_d8");
 }
 
 fn overrides(list: &[(&str, &str)]) -> Vec<Override> {
@@ -190,6 +194,30 @@ fn examples_agree_with_the_reference_evaluator() {
     ];
     for (i, (name, mut g, mut r)) in cases.into_iter().enumerate() {
         compare(name, g.as_mut(), &mut r, 17 + i as u64);
+    }
+}
+
+#[test]
+fn benchmark_sizes_agree_with_the_reference_evaluator() {
+    let cases: Vec<(&str, Box<dyn Specification>, Evaluator)> = vec![
+        (
+            "ra_d4",
+            Box::new(generated::ra_d4::Mission::new()),
+            reference("../reach_avoid.fbl", &[("D", "4")]),
+        ),
+        (
+            "ra_d16",
+            Box::new(generated::ra_d16::Mission::new()),
+            reference("../reach_avoid.fbl", &[("D", "16")]),
+        ),
+        (
+            "mm_d8",
+            Box::new(generated::mm_d8::Mission::new()),
+            reference("../multi_mission.fbl", &[("D", "8")]),
+        ),
+    ];
+    for (i, (name, mut g, mut r)) in cases.into_iter().enumerate() {
+        compare(name, g.as_mut(), &mut r, 41 + i as u64);
     }
 }
 

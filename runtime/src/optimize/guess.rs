@@ -11,6 +11,10 @@
 //! interpolation along a polyline, arriving at the earliest waypoint the per-axis speed bound
 //! allows (plus one for the acceleration), then holding. Phase 1 makes the guess feasible.
 //! Deterministic: no randomness, fixed sweep order, ties keep the earlier candidate.
+//!
+//! [`sequenced`] is the retry guess for missions that visit regions in turn: per drone a
+//! schedule of legs (depart at waypoint j from the last target, fly to a region target,
+//! hold), grown greedily at a soft k from the best few first legs.
 
 use super::sqp::Evaluator;
 use crate::mission::{MissionInfo, Shape};
@@ -66,39 +70,61 @@ fn smoothstep(s: f64) -> f64 {
 /// Writes drone `d`'s waypoints: along `via` (start first, target last), arriving at the
 /// earliest feasible waypoint, then holding.
 fn write_path(layout: &Layout, info: &MissionInfo, d: usize, via: &[[f64; 3]], x: &mut [f64]) {
+    write_schedule(layout, info, d, &[(0, via.to_vec())], x);
+}
+
+/// One leg of a schedule: the departure waypoint and the polyline flown (from first).
+type Leg = (usize, Vec<[f64; 3]>);
+
+/// Writes drone `d`'s waypoints from a schedule of legs `(depart, via)`: leg `i` leaves
+/// `via[0]` (the previous leg's target) at waypoint `depart`, arrives at the earliest feasible
+/// waypoint after it, then holds until the next leg departs. Returns the last leg's arrival.
+fn write_schedule(layout: &Layout, info: &MissionInfo, d: usize, legs: &[Leg], x: &mut [f64]) -> usize {
+    let n = layout.segments();
+    let mut last_arrival = 0;
+    for (i, (depart, via)) in legs.iter().enumerate() {
+        let end = legs.get(i + 1).map_or(n, |l| l.0.min(n));
+        let arrive = leg_duration(info, d, via, layout);
+        last_arrival = (depart + arrive).min(n);
+        let total_legs: Vec<f64> = via
+            .windows(2)
+            .map(|w| (0..3).map(|a| (w[1][a] - w[0][a]).powi(2)).sum::<f64>().sqrt())
+            .collect();
+        let total: f64 = total_legs.iter().sum();
+        for k in (depart + 1)..=end {
+            let s = smoothstep((k - depart) as f64 / arrive as f64) * total;
+            let mut p = *via.last().expect("a path has a target");
+            let mut acc = 0.0;
+            for (j, &len) in total_legs.iter().enumerate() {
+                if s <= acc + len && len > 0.0 {
+                    let u = (s - acc) / len;
+                    p = std::array::from_fn(|a| via[j][a] + u * (via[j + 1][a] - via[j][a]));
+                    break;
+                }
+                acc += len;
+            }
+            for (a, &v) in p.iter().enumerate() {
+                x[layout.pos(d, k, a)] = v.clamp(info.world.lo[a], info.world.hi[a]);
+            }
+        }
+    }
+    last_arrival
+}
+
+/// Waypoints drone `d` needs to fly `via` (at least one): per-axis travel against the
+/// per-axis speed, plus one speed-up time for the acceleration.
+fn leg_duration(info: &MissionInfo, d: usize, via: &[[f64; 3]], layout: &Layout) -> usize {
     let n = layout.segments();
     let tf = info.waypoint_period;
     let vmax = info.drones[d].vmax;
     let amax = info.drones[d].amax;
-    let legs: Vec<f64> = via
-        .windows(2)
-        .map(|w| (0..3).map(|a| (w[1][a] - w[0][a]).powi(2)).sum::<f64>().sqrt())
-        .collect();
-    let total: f64 = legs.iter().sum();
-    // Per-axis travel over the whole path, against the per-axis speed.
     let need = (0..3)
         .map(|a| {
             let dist: f64 = via.windows(2).map(|w| (w[1][a] - w[0][a]).abs()).sum();
             dist / vmax[a].max(1e-9) + vmax[a] / amax[a].max(1e-9)
         })
         .fold(0.0f64, f64::max);
-    let arrive = ((need / tf).ceil() as usize).clamp(1, n);
-    for k in 1..=n {
-        let s = smoothstep(k as f64 / arrive as f64) * total;
-        let mut p = *via.last().expect("a path has a target");
-        let mut acc = 0.0;
-        for (i, &len) in legs.iter().enumerate() {
-            if s <= acc + len && len > 0.0 {
-                let u = (s - acc) / len;
-                p = std::array::from_fn(|a| via[i][a] + u * (via[i + 1][a] - via[i][a]));
-                break;
-            }
-            acc += len;
-        }
-        for (a, &v) in p.iter().enumerate() {
-            x[layout.pos(d, k, a)] = v.clamp(info.world.lo[a], info.world.hi[a]);
-        }
-    }
+    ((need / tf).ceil() as usize).clamp(1, n)
 }
 
 /// The candidate paths of drone `d`: its hover path first, then per region a direct path and,
@@ -132,6 +158,12 @@ fn candidates(info: &MissionInfo, d: usize, start: [f64; 3]) -> Vec<Vec<[f64; 3]
     out
 }
 
+/// At most this many region legs per drone in [`sequenced`].
+const MAX_LEGS: usize = 5;
+
+/// How many of the best first legs [`sequenced`] extends.
+const FIRST_LEGS: usize = 3;
+
 /// The directed guess from `hover` (every drone hovering), chosen at sharpness `k`.
 pub(crate) fn directed<S: Specification>(
     ev: &mut Evaluator<S>,
@@ -160,11 +192,98 @@ pub(crate) fn directed<S: Specification>(
                 _ => {}
             }
         }
-        match chosen {
-            Some(via) => write_path(layout, &info, d, &via, &mut x),
-            None => write_path(layout, &info, d, &[start], &mut x),
-        }
+        let via = chosen.unwrap_or_else(|| vec![start]);
+        write_path(layout, &info, d, &via, &mut x);
         trial.copy_from_slice(&x);
     }
     x
+}
+
+/// Sharpness at which [`sequenced`] scores schedules: soft enough that every conjunct, not
+/// only the worst, moves the score.
+const SEQUENCE_K: f64 = 1.0;
+
+/// Sequenced missions (visit A, then B, then A again in given windows): per drone, a schedule
+/// built greedily from hover, each round appending the leg to a region target, departing at
+/// any waypoint after the last arrival, that most improves ρ̃ at [`SEQUENCE_K`]. Replaces `x`
+/// only if the result scores better there.
+pub(crate) fn sequenced<S: Specification>(
+    ev: &mut Evaluator<S>,
+    layout: &Layout,
+    starts: &[InitialState],
+    x: Vec<f64>,
+) -> Vec<f64> {
+    let info = &ev.spec.info().clone();
+    if info.regions.is_empty() {
+        return x;
+    }
+    let k = SEQUENCE_K;
+    let Ok(base) = ev.smooth(&x, k) else { return x };
+    let drones = info.drones.len();
+    let mut y = x.clone();
+    let mut trial = x.clone();
+    for (d, s) in starts.iter().enumerate() {
+        let start = std::array::from_fn(|a| s.pos[a].clamp(info.world.lo[a], info.world.hi[a]));
+        let targets: Vec<[f64; 3]> = info
+            .regions
+            .iter()
+            .filter_map(|r| target(&r.shape, d, drones))
+            .collect();
+        // First legs: every target, scored alone; the best few are extended greedily.
+        let mut firsts: Vec<(f64, Vec<Leg>, usize)> = Vec::new();
+        let hover = vec![(0, vec![start])];
+        let arr = write_schedule(layout, info, d, &hover, &mut trial);
+        let Ok(v) = ev.smooth(&trial, k) else { return x };
+        firsts.push((v, hover, arr));
+        for &t in &targets {
+            let legs = vec![(0, vec![start, t])];
+            let arr = write_schedule(layout, info, d, &legs, &mut trial);
+            let Ok(v) = ev.smooth(&trial, k) else { return x };
+            firsts.push((v, legs, arr));
+        }
+        // Stable sort, best first: ties keep the earlier candidate.
+        firsts.sort_by(|a, b| b.0.total_cmp(&a.0));
+        firsts.truncate(FIRST_LEGS);
+        let mut overall: Option<(f64, Vec<Leg>)> = None;
+        for (mut best, mut legs, mut arrival) in firsts {
+            for _ in 1..MAX_LEGS {
+                let from = *legs.last().and_then(|l| l.1.last()).expect("a leg has a target");
+                let mut pick: Option<(usize, [f64; 3], usize)> = None;
+                for &t in &targets {
+                    if (0..3).all(|a| (t[a] - from[a]).abs() < 1e-9) {
+                        continue;
+                    }
+                    for depart in arrival..layout.segments() {
+                        legs.push((depart, vec![from, t]));
+                        let arr = write_schedule(layout, info, d, &legs, &mut trial);
+                        legs.pop();
+                        match ev.smooth(&trial, k) {
+                            Ok(v) if v > best => {
+                                best = v;
+                                pick = Some((depart, t, arr));
+                            }
+                            _ => {}
+                        }
+                    }
+                }
+                match pick {
+                    Some((depart, t, arr)) => {
+                        legs.push((depart, vec![from, t]));
+                        arrival = arr;
+                    }
+                    None => break,
+                }
+            }
+            if overall.as_ref().is_none_or(|o| best > o.0) {
+                overall = Some((best, legs));
+            }
+        }
+        let (_, legs) = overall.expect("hover is a candidate");
+        write_schedule(layout, info, d, &legs, &mut y);
+        trial.copy_from_slice(&y);
+    }
+    match ev.smooth(&y, k) {
+        Ok(v) if v > base => y,
+        _ => x,
+    }
 }

@@ -21,7 +21,9 @@
 //!   soon as ρ̃ at the *final* k exceeds `smoothing.certificate_threshold(k)` (0 in sound
 //!   mode), which certifies φ in continuous time (`semantics.md` §8).
 //! - **Retries.** When no start certifies, up to `retries` further perturbed starts run in
-//!   turn (indices `starts`, `starts` + 1, …, deterministic for a seed) until one does.
+//!   turn (indices `starts`, `starts` + 1, …, deterministic for a seed) until one does. With
+//!   the directed guess, retries start from the *sequenced* guess instead when it differs
+//!   (the first unperturbed, later ones perturbed; see below).
 //! - **Multi-start.** Start 0 is the initial guess; start i > 0 adds seeded uniform noise of
 //!   ±`perturbation` metres to every waypoint position. Starts run on a local rayon pool; the
 //!   best plan is kept: certified first, then highest exact ρ(φ_s), then lowest index. In
@@ -35,6 +37,12 @@
 //! drone then takes, in turn, the best of hovering and flying to each named region (directly
 //! or over the top), judged by the specification's ρ̃ at the first stage's k ([`guess`]).
 //! Phase 1 repairs any infeasibility (a non-zero start velocity, a too-fast path).
+//!
+//! Missions that visit regions in sequence (zone 1 in [0, 5], zone 2 in (5, 10), …) defeat a
+//! one-region guess, so before the first retry the planner builds a *sequenced* guess
+//! ([`guess`]): per drone, schedules of legs to region targets, each departing at a waypoint
+//! after the last arrival, grown greedily from the best few first legs while ρ̃ at a soft
+//! k = 1 improves (a soft k lets every conjunct, not only the worst, move the score).
 //!
 //! # Per-drone margin
 //!

@@ -6,7 +6,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::bfgs::BlockBfgs;
-use super::guess::directed;
+use super::guess::{directed, sequenced};
 use super::plan::{Plan, build};
 use super::qp::project;
 use super::reduce::{ReducedRows, Reduction};
@@ -160,9 +160,9 @@ impl<S: Specification + Clone> Planner<S> {
         let red = Reduction::new(self.layout, starts, 0, None);
         let zcons = red.constrain(&cons)?;
         let (red, zcons) = (&red, &zcons);
-        let one = |(i, spec): (usize, S)| -> Result<Candidate, PlanError> {
-            let mut x = guess.clone();
-            if i > 0 {
+        let one = |base: &[f64], perturbed: bool, (i, spec): (usize, S)| -> Result<Candidate, PlanError> {
+            let mut x = base.to_vec();
+            if perturbed {
                 perturb(layout, options, &mut x, i);
             }
             let z = feasible(zcons, red.reduce(&x, starts))?;
@@ -188,12 +188,13 @@ impl<S: Specification + Clone> Planner<S> {
             })
         };
         let results: Vec<Result<Candidate, PlanError>> = match &self.pool {
-            Some(pool) if n > 1 => pool.install(|| specs.into_par_iter().map(one).collect()),
-            _ => specs.into_iter().map(one).collect(),
+            Some(pool) if n > 1 => pool.install(|| specs.into_par_iter().map(|s| one(&guess, s.0 > 0, s)).collect()),
+            _ => specs.into_iter().map(|s| one(&guess, s.0 > 0, s)).collect(),
         };
         let mut chosen: Option<Candidate> = None;
         let mut tried = n;
         let mut results = results;
+        let mut retry_guess: Option<Vec<f64>> = None;
         loop {
             for r in results {
                 let c = r?;
@@ -215,7 +216,16 @@ impl<S: Specification + Clone> Planner<S> {
             {
                 break;
             }
-            results = vec![one((tried, self.spec.clone()))];
+            // Retries start from the sequenced guess (unperturbed first) when it differs.
+            if tried == n && !guess_given && self.options.directed_guess {
+                let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
+                let seq = sequenced(&mut ev, &self.layout, starts, guess.clone());
+                retry_guess = (seq != guess).then_some(seq);
+            }
+            results = vec![match &retry_guess {
+                Some(g) => one(g, tried > n, (tried, self.spec.clone())),
+                None => one(&guess, true, (tried, self.spec.clone())),
+            }];
             tried += 1;
         }
         let c = chosen.expect("start 0 is never cancelled");

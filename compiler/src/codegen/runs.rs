@@ -284,24 +284,58 @@ impl Gen<'_> {
         let gs = if key.negative { quote!(-g) } else { quote!(g) };
         let guard = lit(NORM_GUARD, "the norm guard")?;
         let pi = Self::run_index(quote!(p), quote!(t), TokenStream::new(), plo);
+        let grad = quote! {
+            #norm
+            if n >= #guard {
+                let ga = #gs * d0 / n;
+                gpos[3 * t + a] += ga;
+                gpos[3 * t + b] -= ga;
+                let ga = #gs * d1 / n;
+                gpos[3 * t + a + 1] += ga;
+                gpos[3 * t + b + 1] -= ga;
+                let ga = #gs * d2 / n;
+                gpos[3 * t + a + 2] += ga;
+                gpos[3 * t + b + 2] -= ga;
+            }
+        };
+        if alo == ahi {
+            // One evaluation time: the predicate's adjoint at each sample is exactly its weight
+            // times g (0 + x = x), so it goes straight into the samples, with no buffer.
+            let fused = Self::times(
+                alo,
+                ahi,
+                quote! {
+                    let g = adj[#di];
+                    if g != 0.0 {
+                        #bounds
+                        let val = v[#di];
+                        #shift
+                        let t0 = t;
+                        for t in t0 + jlo..=t0 + jhi {
+                            let g = g * #wf(k, v[#pi], val);
+                            if g != 0.0 {
+                                #grad
+                            }
+                        }
+                    }
+                },
+            );
+            return Ok(quote! {
+                {
+                    #table
+                    for &(a, b, _c, p, dst) in RUN.iter().rev() {
+                        #fused
+                    }
+                }
+            });
+        }
         let pred = Self::times(
             plo,
             phi,
             quote! {
                 let g = adj[#pi];
                 if g != 0.0 {
-                    #norm
-                    if n >= #guard {
-                        let ga = #gs * d0 / n;
-                        gpos[3 * t + a] += ga;
-                        gpos[3 * t + b] -= ga;
-                        let ga = #gs * d1 / n;
-                        gpos[3 * t + a + 1] += ga;
-                        gpos[3 * t + b + 1] -= ga;
-                        let ga = #gs * d2 / n;
-                        gpos[3 * t + a + 2] += ga;
-                        gpos[3 * t + b + 2] -= ga;
-                    }
+                    #grad
                 }
             },
         );

@@ -301,3 +301,17 @@ fn plan_reads_starts_files_and_rejects_bad_ones() {
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).contains("--random-starts"), "{}", text(&out.stderr));
 }
+
+#[test]
+fn corridor_example_plans_from_its_starts_file() {
+    let out = stlc(&[
+        "plan",
+        "examples/corridor.fbl",
+        "--starts",
+        "examples/corridor.starts.json",
+        "--mode",
+        "boolean",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}{}", text(&out.stdout), text(&out.stderr));
+    assert!(text(&out.stdout).contains("certified"));
+}

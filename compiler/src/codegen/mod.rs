@@ -926,8 +926,10 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
                             m[l] = if c[l] #op m[l] { c[l] } else { m[l] };
                         }
                     }
-                    let mut r = m[0];
-                    for &x in m[1..].iter().chain(chunks.remainder()) {
+                    let x = if m[1] #op m[0] { m[1] } else { m[0] };
+                    let y = if m[3] #op m[2] { m[3] } else { m[2] };
+                    let mut r = if y #op x { y } else { x };
+                    for &x in chunks.remainder() {
                         r = if x #op r { x } else { r };
                     }
                     r

@@ -1138,10 +1138,12 @@ const SMOOTH_MIN: &str = r#"
                     let m = min_of(a);
                     let mut s = 0.0;
                     let mut skipped = false;
+                    // k·(x − m) < CUTOFF as one comparison on x (equal up to rounding at the
+                    // boundary, where the term is ~e^−40).
+                    let hi = m + CUTOFF / k;
                     for &x in a {
                         if !skipped && x == m { skipped = true; continue; }
-                        let e = k * (x - m);
-                        if e < CUTOFF { s += (-e).exp(); }
+                        if x < hi { s += (-(k * (x - m))).exp(); }
                     }
                     // Every other term skipped: ln(1 + 0) = 0 exactly, without the libm call.
                     if s == 0.0 { m } else { m - s.ln_1p() / k }
@@ -1156,10 +1158,10 @@ const SMOOTH_LME: &str = r#"
                     let m = max_of(a);
                     let mut s = 0.0;
                     let mut skipped = false;
+                    let lo = m - CUTOFF / k;
                     for &x in a {
                         if !skipped && x == m { skipped = true; continue; }
-                        let e = k * (m - x);
-                        if e < CUTOFF { s += (-e).exp(); }
+                        if x > lo { s += (-(k * (m - x))).exp(); }
                     }
                     if s == 0.0 { m - ln_m / k } else { m + s.ln_1p() / k - ln_m / k }
                 }

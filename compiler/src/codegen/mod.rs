@@ -277,8 +277,9 @@ impl<'a> Gen<'a> {
             let lo = lit_us(lo);
             quote! { { let t: usize = #lo; #body } }
         } else {
-            let (lo, hi) = (lit_us(lo), lit_us(hi));
-            quote! { for t in #lo..=#hi { #body } }
+            // A half-open range: `..=` keeps an exhausted flag that costs every iteration.
+            let (lo, end) = (lit_us(lo), lit_us(hi + 1));
+            quote! { for t in #lo..#end { #body } }
         }
     }
 
@@ -615,7 +616,7 @@ impl<'a> Gen<'a> {
                         #bounds
                         let val = v[#me];
                         #shift
-                        for i in #s..=#e {
+                        for i in #s..#e + 1 {
                             adj[i] += g * #w(k, v[i], val);
                         }
                     }

@@ -172,8 +172,9 @@ impl Gen<'_> {
             let lo = lit_us(lo);
             quote! { { let t: usize = #lo; #body } }
         } else {
-            let (lo, hi) = (lit_us(lo), lit_us(hi));
-            quote! { for t in #lo..=#hi { #body } }
+            // A half-open range: `..=` keeps an exhausted flag that costs every iteration.
+            let (lo, end) = (lit_us(lo), lit_us(hi + 1));
+            quote! { for t in #lo..#end { #body } }
         }
     }
 
@@ -274,7 +275,7 @@ impl Gen<'_> {
                     #bounds
                     let val = v[#di];
                     #shift
-                    for i in #s..=#e {
+                    for i in #s..#e + 1 {
                         adj[i] += g * #wf(k, v[i], val);
                     }
                 }

@@ -312,7 +312,7 @@ impl Gen<'_> {
                         let val = v[#di];
                         #shift
                         let t0 = t;
-                        for t in t0 + jlo..=t0 + jhi {
+                        for t in t0 + jlo..t0 + jhi + 1 {
                             let g = g * #wf(k, v[#pi], val);
                             if g != 0.0 {
                                 #grad

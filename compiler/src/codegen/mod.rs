@@ -1142,9 +1142,13 @@ const SMOOTH_MIN: &str = r#"
                     // k·(x − m) < CUTOFF as one comparison on x (equal up to rounding at the
                     // boundary, where the term is ~e^−40).
                     let hi = m + CUTOFF / k;
+                    // m itself passes the skip test (CUTOFF/k > 0), so the common case, a
+                    // skipped term, is one comparison.
                     for &x in a {
-                        if !skipped && x == m { skipped = true; continue; }
-                        if x < hi { s += (-(k * (x - m))).exp(); }
+                        if x < hi {
+                            if !skipped && x == m { skipped = true; continue; }
+                            s += (-(k * (x - m))).exp();
+                        }
                     }
                     // Every other term skipped: ln(1 + 0) = 0 exactly, without the libm call.
                     if s == 0.0 { m } else { m - s.ln_1p() / k }
@@ -1161,8 +1165,10 @@ const SMOOTH_LME: &str = r#"
                     let mut skipped = false;
                     let lo = m - CUTOFF / k;
                     for &x in a {
-                        if !skipped && x == m { skipped = true; continue; }
-                        if x > lo { s += (-(k * (m - x))).exp(); }
+                        if x > lo {
+                            if !skipped && x == m { skipped = true; continue; }
+                            s += (-(k * (m - x))).exp();
+                        }
                     }
                     if s == 0.0 { m - ln_m / k } else { m + s.ln_1p() / k - ln_m / k }
                 }

@@ -27,38 +27,7 @@ pub(super) struct Frame {
 impl Frame {
     pub fn new(ir: &Ir) -> Frame {
         let n = ir.len();
-        let mut range: Vec<Option<(usize, usize)>> = vec![None; n];
-        if n > 0 {
-            range[ir.root()] = Some((0, 0));
-        }
-        for id in (0..n).rev() {
-            let Some((a, b)) = range[id] else { continue };
-            let mut need = |c: usize, lo: usize, hi: usize| {
-                range[c] = Some(match range[c] {
-                    None => (lo, hi),
-                    Some((l, h)) => (l.min(lo), h.max(hi)),
-                });
-            };
-            match &ir.node(id).kind {
-                NodeKind::Pred(_) => {}
-                NodeKind::And(k) | NodeKind::Or(k) => k.iter().for_each(|&c| need(c, a, b)),
-                NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => need(*c, a + w.at(a).0, b + w.at(b).1),
-                NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
-                    need(pair[1], a + window.at(a).0, b + window.at(b).1);
-                    let (mut lo, mut hi) = (usize::MAX, 0);
-                    for t in a..=b {
-                        let count = window.at(t).1 + inner.extra();
-                        if count > 0 {
-                            lo = lo.min(t);
-                            hi = hi.max(t + count - 1);
-                        }
-                    }
-                    if lo <= hi {
-                        need(pair[0], lo, hi);
-                    }
-                }
-            }
-        }
+        let range = ir.needed_ranges();
         // A predicate referenced once, by an ∧/∨ all of whose children are such predicates.
         let mut refs = vec![0usize; n];
         for node in &ir.nodes {

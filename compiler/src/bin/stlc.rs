@@ -454,6 +454,10 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
         threads: args.threads,
         ..PlannerOptions::default()
     };
+    if args.threads > 1024 || args.multistart > 100_000 {
+        eprintln!("error: --threads is at most 1024 and --multistart at most 100000");
+        return Outcome::Usage;
+    }
     if let Some(n) = args.max_iterations {
         options.max_iterations = n;
     }

@@ -3,6 +3,8 @@
 //! - [`spec`]: the [`Specification`](spec::Specification) trait that generated code and the
 //!   compiler's reference evaluator implement;
 //! - [`mission`]: plain data about a mission (drones, bounds, grid, smoothing);
+//! - [`structure`]: the formula's task tree (reach, hold, avoid, order, alternatives) for the
+//!   planner's initialiser;
 //! - [`trajectory`]: minimum-jerk splines, dynamic feasibility rows, and the linear map L from
 //!   waypoints to samples.
 
@@ -11,5 +13,6 @@ pub mod mission;
 #[cfg(feature = "planner")]
 pub mod optimize;
 pub mod spec;
+pub mod structure;
 pub mod trace;
 pub mod trajectory;

@@ -146,6 +146,10 @@ pub struct MissionInfo {
     pub max_separation: f64,
     /// Whether the plan must end at rest (v_N = 0).
     pub terminal_velocity_zero: bool,
+    /// What the formula asks of each drone, for the planner's initialiser (empty when the
+    /// producer predates it: the planner then guesses from the region list alone).
+    #[serde(default)]
+    pub structure: crate::structure::MissionStructure,
 }
 
 impl MissionInfo {

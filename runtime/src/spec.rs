@@ -5,7 +5,7 @@
 //! flat `f64` slice, drone-major, then sample, then axis (x, y, z), so that the spline map L
 //! can write it directly and gradients come back in the same shape.
 
-use crate::mission::MissionInfo;
+use crate::mission::{MissionInfo, SmoothingKind};
 
 /// Shape of the sampled signal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,4 +81,25 @@ pub trait Specification: Send {
 
     /// Smooth robustness ρ̃_k(φ_s) and its gradient, written (not added) into `grad`.
     fn smooth_gradient(&mut self, samples: Samples<'_>, k: f64, grad: SampleGradient<'_>) -> f64;
+
+    /// ρ̃_k(φ_s) with the smoothing `kind` instead of the mission's: the planner's search may
+    /// climb another landscape than the one the mission names. Implementations that only know
+    /// their mission's smoothing (the default) ignore `kind`.
+    fn smooth_robustness_as(&mut self, samples: Samples<'_>, k: f64, kind: SmoothingKind) -> f64 {
+        let _ = kind;
+        self.smooth_robustness(samples, k)
+    }
+
+    /// [`smooth_gradient`](Self::smooth_gradient) with the smoothing `kind` (see
+    /// [`smooth_robustness_as`](Self::smooth_robustness_as)).
+    fn smooth_gradient_as(
+        &mut self,
+        samples: Samples<'_>,
+        k: f64,
+        kind: SmoothingKind,
+        grad: SampleGradient<'_>,
+    ) -> f64 {
+        let _ = kind;
+        self.smooth_gradient(samples, k, grad)
+    }
 }

@@ -290,15 +290,24 @@ fn bad_inputs_are_errors() {
             ..PlannerOptions::default()
         },
         PlannerOptions {
-            k_factor: 1.0,
+            continuation: stlc_runtime::optimize::ContinuationOptions {
+                k_factor: 1.0,
+                ..Default::default()
+            },
             ..PlannerOptions::default()
         },
         PlannerOptions {
-            trust_radius: -1.0,
+            trust_region: stlc_runtime::optimize::TrustRegionOptions {
+                initial: -1.0,
+                ..Default::default()
+            },
             ..PlannerOptions::default()
         },
         PlannerOptions {
-            k_start: Some(f64::NAN),
+            continuation: stlc_runtime::optimize::ContinuationOptions {
+                k_start: Some(f64::NAN),
+                ..Default::default()
+            },
             ..PlannerOptions::default()
         },
     ] {

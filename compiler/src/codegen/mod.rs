@@ -37,6 +37,7 @@ use frame::Frame;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 use stlc_runtime::mission::{MissionInfo, Motion, Shape, SmoothingKind};
+use stlc_runtime::structure::{MissionStructure, Task};
 use thiserror::Error;
 
 /// Terms with a shifted exponent beyond −CUTOFF are skipped (see the module docs).
@@ -717,26 +718,10 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
     let mut regions = Vec::new();
     for r in &info.regions {
         let n = &r.name;
-        let shape = match &r.shape {
-            Shape::Box(b) => {
-                let b = aabb(b, "a region box")?;
-                quote!(#rt::mission::Shape::Box(#b))
-            }
-            Shape::Ball { center, radius } => {
-                let (c, r) = (lits(center, "a ball centre")?, lit(*radius, "a ball radius")?);
-                quote!(#rt::mission::Shape::Ball { center: #c, radius: #r })
-            }
-            Shape::Polytope { normals, offsets } => {
-                let ns = normals
-                    .iter()
-                    .map(|n| lits(n, "a polytope normal"))
-                    .collect::<Result<Vec<_>, _>>()?;
-                let os = lits(offsets, "a polytope offset")?;
-                quote!(#rt::mission::Shape::Polytope { normals: ::std::vec![#(#ns),*], offsets: ::std::vec::Vec::from(#os) })
-            }
-        };
+        let shape = shape_tokens(&r.shape, rt)?;
         regions.push(quote!(#rt::mission::RegionInfo { name: ::std::string::String::from(#n), shape: #shape }));
     }
+    let structure = structure_tokens(&info.structure, rt)?;
     let (tf, dt) = (
         lit(info.waypoint_period, "the waypoint period")?,
         lit(info.sample_period, "the sample period")?,
@@ -770,7 +755,87 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
             regions: ::std::vec![#(#regions),*],
             max_separation: #max_sep,
             terminal_velocity_zero: #tvz,
+            structure: #structure,
         }
+    })
+}
+
+fn shape_tokens(shape: &Shape, rt: &TokenStream) -> Result<TokenStream, CodegenError> {
+    Ok(match shape {
+        Shape::Box(b) => {
+            let (lo, hi) = (lits(&b.lo, "a region box")?, lits(&b.hi, "a region box")?);
+            quote!(#rt::mission::Shape::Box(#rt::mission::Aabb { lo: #lo, hi: #hi }))
+        }
+        Shape::Ball { center, radius } => {
+            let (c, r) = (lits(center, "a ball centre")?, lit(*radius, "a ball radius")?);
+            quote!(#rt::mission::Shape::Ball { center: #c, radius: #r })
+        }
+        Shape::Polytope { normals, offsets } => {
+            let ns = normals
+                .iter()
+                .map(|n| lits(n, "a polytope normal"))
+                .collect::<Result<Vec<_>, _>>()?;
+            let os = lits(offsets, "a polytope offset")?;
+            quote!(#rt::mission::Shape::Polytope { normals: ::std::vec![#(#ns),*], offsets: ::std::vec::Vec::from(#os) })
+        }
+    })
+}
+
+/// The formula's task structure (`stlc_runtime::structure`), so that generated code gives the
+/// planner's initialiser what the reference evaluator gives it.
+fn structure_tokens(st: &MissionStructure, rt: &TokenStream) -> Result<TokenStream, CodegenError> {
+    let regions = st
+        .regions
+        .iter()
+        .map(|s| shape_tokens(s, rt))
+        .collect::<Result<Vec<_>, _>>()?;
+    let task = match &st.task {
+        Some(t) => {
+            let t = task_tokens(t, rt)?;
+            quote!(::core::option::Option::Some(#t))
+        }
+        None => quote!(::core::option::Option::None),
+    };
+    Ok(quote!(#rt::structure::MissionStructure { regions: ::std::vec![#(#regions),*], task: #task }))
+}
+
+fn task_tokens(t: &Task, rt: &TokenStream) -> Result<TokenStream, CodegenError> {
+    let tk = quote!(#rt::structure::Task);
+    let boxed = |t: &Task| -> Result<TokenStream, CodegenError> {
+        let t = task_tokens(t, rt)?;
+        Ok(quote!(::std::boxed::Box::new(#t)))
+    };
+    Ok(match t {
+        Task::All(ts) | Task::Any(ts) => {
+            let ts = ts.iter().map(|t| task_tokens(t, rt)).collect::<Result<Vec<_>, _>>()?;
+            if matches!(t, Task::All(_)) {
+                quote!(#tk::All(::std::vec![#(#ts),*]))
+            } else {
+                quote!(#tk::Any(::std::vec![#(#ts),*]))
+            }
+        }
+        Task::In { drone, region } | Task::Out { drone, region } => {
+            let (d, r) = (lit_us(*drone), lit_us(*region));
+            if matches!(t, Task::In { .. }) {
+                quote!(#tk::In { drone: #d, region: #r })
+            } else {
+                quote!(#tk::Out { drone: #d, region: #r })
+            }
+        }
+        Task::Always { lo, hi, task } | Task::Eventually { lo, hi, task } => {
+            let (l, h, c) = (lit(*lo, "a window")?, lit(*hi, "a window")?, boxed(task)?);
+            if matches!(t, Task::Always { .. }) {
+                quote!(#tk::Always { lo: #l, hi: #h, task: #c })
+            } else {
+                quote!(#tk::Eventually { lo: #l, hi: #h, task: #c })
+            }
+        }
+        Task::Until { lo, hi, hold, reach } => {
+            let (l, h) = (lit(*lo, "a window")?, lit(*hi, "a window")?);
+            let (a, b) = (boxed(hold)?, boxed(reach)?);
+            quote!(#tk::Until { lo: #l, hi: #h, hold: #a, reach: #b })
+        }
+        Task::Other => quote!(#tk::Other),
     })
 }
 

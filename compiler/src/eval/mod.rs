@@ -748,4 +748,18 @@ impl Specification for Evaluator {
         let n = self.info.samples();
         or_panic(self.smooth_gradient_on(samples, n, k, grad))
     }
+    fn smooth_robustness_as(&mut self, samples: Samples<'_>, k: f64, kind: SmoothingKind) -> f64 {
+        let n = self.info.samples();
+        or_panic(self.phi_s.smooth(samples, n, k, kind))
+    }
+    fn smooth_gradient_as(
+        &mut self,
+        samples: Samples<'_>,
+        k: f64,
+        kind: SmoothingKind,
+        grad: SampleGradient<'_>,
+    ) -> f64 {
+        let n = self.info.samples();
+        or_panic(self.phi_s.smooth_gradient(samples, n, k, kind, grad))
+    }
 }

@@ -393,6 +393,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
             .collect(),
         max_separation: max_separation(&mission.spec, false),
         terminal_velocity_zero: plan.terminal_velocity_zero,
+        structure: super::structure::extract(mission),
     };
     Ok(Compiled {
         info,

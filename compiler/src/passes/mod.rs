@@ -6,6 +6,7 @@ pub mod horizon;
 pub mod nnf;
 pub mod smoothing;
 pub mod strictify;
+pub mod structure;
 
 pub use compile::{Compiled, KindMargin, SmoothingReport, Summary, compile, compile_with};
 pub use strictify::Strictness;

@@ -17,9 +17,7 @@ pub struct BlockBfgs {
     r: Vec<f64>,
 }
 
-/// Bounds on the Shanno–Phua scale yᵀy/sᵀy of the first update: near a kink of the smooth
-/// robustness one pair can suggest a curvature of 10⁶, and starting there freezes the steps.
-const SCALE_RANGE: (f64, f64) = (1e-2, 1e4);
+use super::HessianOptions;
 
 impl BlockBfgs {
     /// `blocks` identity blocks of size `block`, scaled by `scale`.
@@ -98,7 +96,7 @@ impl BlockBfgs {
     /// Powell-damped BFGS update of each block with its slice of (s, y) (Nocedal and Wright,
     /// Procedure 18.2): the damping keeps every block positive definite, which Clarabel needs,
     /// even where the smooth robustness is locally concave.
-    pub fn update(&mut self, s: &[f64], y: &[f64]) {
+    pub fn update(&mut self, s: &[f64], y: &[f64], options: &HessianOptions) {
         let m = self.block;
         for blk in 0..self.blocks {
             let (sb, yb) = (&s[blk * m..(blk + 1) * m], &y[blk * m..(blk + 1) * m]);
@@ -109,7 +107,7 @@ impl BlockBfgs {
             let sy: f64 = sb.iter().zip(yb).map(|(a, b)| a * b).sum();
             if !self.updated[blk] && sy > 0.0 {
                 let yy: f64 = yb.iter().map(|v| v * v).sum();
-                let scale = (yy / sy).clamp(SCALE_RANGE.0, SCALE_RANGE.1);
+                let scale = (yy / sy).clamp(options.first_scale_min, options.first_scale_max);
                 let a = &mut self.mats[blk * m * m..(blk + 1) * m * m];
                 a.fill(0.0);
                 for i in 0..m {
@@ -125,7 +123,12 @@ impl BlockBfgs {
             if !(sbs > 0.0 && sbs.is_finite() && sy.is_finite()) {
                 continue;
             }
-            let theta = if sy >= 0.2 * sbs { 1.0 } else { 0.8 * sbs / (sbs - sy) };
+            let damp = options.damping;
+            let theta = if sy >= damp * sbs {
+                1.0
+            } else {
+                (1.0 - damp) * sbs / (sbs - sy)
+            };
             for ((r, &yi), &bsi) in self.r.iter_mut().zip(yb).zip(&self.bs) {
                 *r = theta * yi + (1.0 - theta) * bsi;
             }
@@ -186,7 +189,11 @@ mod tests {
     fn damped_update_stays_positive_definite_on_negative_curvature() {
         let mut b = BlockBfgs::new(2, 2, 1.0);
         // sᵀy < 0 on block 0: undamped BFGS would lose definiteness.
-        b.update(&[1.0, 0.0, 0.5, 0.5], &[-1.0, 0.2, 1.0, 0.3]);
+        b.update(
+            &[1.0, 0.0, 0.5, 0.5],
+            &[-1.0, 0.2, 1.0, 0.3],
+            &HessianOptions::default(),
+        );
         for d in [
             [1.0, 0.0, 0.0, 0.0],
             [0.0, 1.0, 0.0, 0.0],
@@ -201,9 +208,10 @@ mod tests {
     fn secant_condition_holds_without_damping() {
         let mut b = BlockBfgs::new(1, 3, 1.0);
         let (s, y) = ([0.1, -0.2, 0.3], [0.3, -0.1, 0.5]);
-        b.update(&[0.0; 3], &[0.0; 3]);
+        let o = HessianOptions::default();
+        b.update(&[0.0; 3], &[0.0; 3], &o);
         b.updated[0] = true;
-        b.update(&s, &y);
+        b.update(&s, &y, &o);
         let mut full = vec![0.0; 6];
         b.write_upper(&mut full);
         let bs: Vec<f64> = (0..3).map(|i| (0..3).map(|j| b.mats[i * 3 + j] * s[j]).sum()).collect();

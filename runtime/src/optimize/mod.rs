@@ -52,15 +52,16 @@
 //! robustness from its own evaluator.
 
 mod bfgs;
+mod control;
 mod guess;
+mod options;
 mod plan;
 mod planner;
 mod qp;
 mod reduce;
+mod route;
 mod sqp;
 mod starts;
-
-use std::time::Duration;
 
 use serde::Serialize;
 use thiserror::Error;
@@ -68,19 +69,14 @@ use thiserror::Error;
 use crate::trajectory::TrajectoryError;
 
 pub use bfgs::BlockBfgs;
+pub use control::Control;
+pub use options::{
+    ContinuationOptions, GuessOptions, HessianOptions, LineSearchOptions, MAX_STARTS, Mode, PlannerOptions, QpOptions,
+    SearchSmoothing, TrustRegionOptions,
+};
 pub use plan::{DronePlan, PiecePlan, Plan, Robustness};
 pub use planner::{Planner, ShrinkingHorizon};
 pub use starts::{SplitMix64, StartOptions, random_starts};
-
-/// What the optimisation aims for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Mode {
-    /// Maximise ρ̃ to convergence.
-    Robust,
-    /// Stop as soon as the continuous-time certificate holds.
-    Boolean,
-}
 
 /// Why a run ended.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
@@ -96,6 +92,8 @@ pub enum Status {
     TimeBudget,
     /// A start with a lower index certified first (Boolean multi-start only).
     Cancelled,
+    /// The caller cancelled the run ([`Control::cancel`], e.g. on Ctrl-C).
+    Interrupted,
     /// Clarabel failed twice in a row, even after a Hessian reset.
     QpFailure {
         solver_status: String,
@@ -111,106 +109,9 @@ impl std::fmt::Display for Status {
             Status::MaxIterations => write!(f, "iteration limit"),
             Status::TimeBudget => write!(f, "time budget"),
             Status::Cancelled => write!(f, "cancelled"),
+            Status::Interrupted => write!(f, "interrupted"),
             Status::QpFailure { solver_status } => write!(f, "QP failure ({solver_status})"),
         }
-    }
-}
-
-/// Options of [`Planner`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct PlannerOptions {
-    pub mode: Mode,
-    /// Multi-start count, ≥ 1.
-    pub starts: usize,
-    pub seed: u64,
-    /// Threads of the local rayon pool; 0 lets rayon choose.
-    pub threads: usize,
-    /// SQP iterations per start, over all stages.
-    pub max_iterations: usize,
-    /// Wall-clock budget of a whole `plan` call.
-    pub time_budget: Option<Duration>,
-    /// First sharpness of the continuation; `None` is the mission's k / 25.
-    pub k_start: Option<f64>,
-    /// Growth of k per stage, > 1.
-    pub k_factor: f64,
-    /// Initial and largest ℓ∞ trust radius on the reduced variables (m).
-    pub trust_radius: f64,
-    pub max_trust_radius: f64,
-    /// Amplitude of the multi-start waypoint noise (m).
-    pub perturbation: f64,
-    /// Stop a stage when the QP's predicted decrease of ρ̃ is below this (m).
-    pub tolerance: f64,
-    /// The same test for the intermediate stages of the continuation (m).
-    pub stage_tolerance: f64,
-    /// ... or when ‖d‖∞ is below this.
-    pub step_tolerance: f64,
-    /// Absolute tolerance of the final feasibility check.
-    pub feasibility_tolerance: f64,
-    /// When no start certifies, up to this many further perturbed starts (indices `starts`,
-    /// `starts` + 1, …) run one after another until one does.
-    pub retries: usize,
-    /// Without a caller's guess, start from the directed guess (per drone the best of hover
-    /// and flying to each region, judged by ρ̃ at the first stage's k) instead of hover.
-    pub directed_guess: bool,
-}
-
-impl Default for PlannerOptions {
-    fn default() -> Self {
-        Self {
-            mode: Mode::Robust,
-            starts: 1,
-            seed: 0,
-            threads: 0,
-            max_iterations: 300,
-            time_budget: None,
-            k_start: None,
-            k_factor: 3.0,
-            trust_radius: 0.5,
-            max_trust_radius: 4.0,
-            perturbation: 0.3,
-            tolerance: 1e-4,
-            stage_tolerance: 1e-3,
-            step_tolerance: 1e-7,
-            feasibility_tolerance: 1e-6,
-            retries: 8,
-            directed_guess: true,
-        }
-    }
-}
-
-impl PlannerOptions {
-    fn validate(&self) -> Result<(), PlanError> {
-        let bad = |name: &'static str, reason: String| Err(PlanError::InvalidOption { name, reason });
-        if self.starts == 0 {
-            return bad("starts", "at least one start is needed".into());
-        }
-        if !(self.k_factor.is_finite() && self.k_factor > 1.0) {
-            return bad("k_factor", format!("must be finite and > 1, got {}", self.k_factor));
-        }
-        if let Some(k) = self.k_start
-            && !(k.is_finite() && k > 0.0)
-        {
-            return bad("k_start", format!("must be positive and finite, got {k}"));
-        }
-        for (name, v) in [
-            ("trust_radius", self.trust_radius),
-            ("max_trust_radius", self.max_trust_radius),
-            ("tolerance", self.tolerance),
-            ("stage_tolerance", self.stage_tolerance),
-            ("step_tolerance", self.step_tolerance),
-            ("feasibility_tolerance", self.feasibility_tolerance),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(name, format!("must be positive and finite, got {v}"));
-            }
-        }
-        if !(self.perturbation.is_finite() && self.perturbation >= 0.0) {
-            return bad(
-                "perturbation",
-                format!("must be non-negative, got {}", self.perturbation),
-            );
-        }
-        Ok(())
     }
 }
 

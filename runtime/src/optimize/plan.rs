@@ -41,8 +41,8 @@ pub struct Robustness {
     pub strict: f64,
     /// `sampled > 0`: φ holds at the samples.
     pub satisfied: bool,
-    /// `smooth > threshold` (and, as a cross-check of the evaluator's bounds, `strict > 0`):
-    /// φ holds in continuous time.
+    /// `strict > 0`: the sampled strictified formula holds, so φ holds in continuous time
+    /// (`semantics.md` §8); the smooth value only steers the search.
     pub certified: bool,
     /// The certificate threshold at the final k (0 in sound mode).
     pub threshold: f64,
@@ -67,9 +67,12 @@ pub struct Plan {
     /// SQP iterations of the kept start.
     pub iterations: usize,
     pub status: Status,
-    /// Which start was kept, of how many.
+    /// Which start was kept, of how many (retries included).
     pub start_index: usize,
     pub starts: usize,
+    /// How many of `starts` were retries, run one after another once the parallel starts had
+    /// not certified.
+    pub retries: usize,
     /// Why the plan is not certified, when it is not.
     pub reason: Option<String>,
     /// The decision vector (layout in [`crate::trajectory`]), for warm starts.
@@ -109,7 +112,7 @@ pub(crate) fn build<S: Specification>(
     let threshold = info.smoothing.certificate_threshold(k);
     let smooth = ev.smooth(x, k)?;
     let (sampled, strict) = ev.exact(x)?;
-    let certified = smooth > threshold && strict > 0.0;
+    let certified = strict > 0.0;
     let trajectories = ev.map.trajectories(x, &ev.init)?;
     let layout = *ev.map.layout();
     let mut slack = vec![f64::INFINITY; layout.drones()];
@@ -150,9 +153,7 @@ pub(crate) fn build<S: Specification>(
             "smooth robustness {smooth:.4} clears the threshold but exact ρ(φ_s) = {strict:.4} ≤ 0: the evaluator's error bound is wrong"
         ))
     } else {
-        Some(format!(
-            "smooth robustness {smooth:.4} ≤ certificate threshold {threshold:.4} at k = {k} ({status})"
-        ))
+        Some(format!("exact strict robustness ρ(φ_s) = {strict:.4} ≤ 0 ({status})"))
     };
     Ok(Plan {
         mission: info.name.clone(),
@@ -176,6 +177,7 @@ pub(crate) fn build<S: Specification>(
         status,
         start_index,
         starts,
+        retries: 0,
         reason,
         decision: x.to_vec(),
     })

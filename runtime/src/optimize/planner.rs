@@ -10,15 +10,13 @@ use super::guess::{directed, sequenced};
 use super::plan::{Plan, build};
 use super::qp::project;
 use super::reduce::{ReducedRows, Reduction};
-use super::sqp::{Cancel, Evaluator, RunOutcome, run, stages};
+use super::route;
+use super::sqp::{Evaluator, RunOutcome, Stops, run, stages};
 use super::starts::SplitMix64;
-use super::{PlanError, PlannerOptions, Status};
+use super::{Control, PlanError, PlannerOptions, Status};
 use crate::mission::{MissionInfo, Motion};
 use crate::spec::Specification;
 use crate::trajectory::{InitialState, Layout, LinearConstraints, RowKind, SplineMap, TrajectoryError};
-
-/// Tolerance under which a guess counts as feasible and skips phase 1.
-const GUESS_TOLERANCE: f64 = 1e-9;
 
 /// Plans missions of one specification. Clone-per-thread: every start gets its own copy of
 /// `S`, whose `&mut self` methods keep scratch space.
@@ -123,14 +121,31 @@ impl<S: Specification + Clone> Planner<S> {
 
     /// One-shot plan from `guess` (a decision vector; `None` for the hover guess).
     pub fn plan_from(&self, starts: &[InitialState], guess: Option<&[f64]>) -> Result<Plan, PlanError> {
-        self.solve(starts, guess).map(|(plan, _)| plan)
+        self.plan_with(starts, guess, &Control::new())
     }
 
-    fn solve(&self, starts: &[InitialState], guess: Option<&[f64]>) -> Result<(Plan, BlockBfgs), PlanError> {
+    /// One-shot plan with a caller's [`Control`]: cancel it (e.g. on Ctrl-C) and the best plan
+    /// so far comes back with status [`Status::Interrupted`]; read it for progress.
+    pub fn plan_with(
+        &self,
+        starts: &[InitialState],
+        guess: Option<&[f64]>,
+        control: &Control,
+    ) -> Result<Plan, PlanError> {
+        self.solve(starts, guess, control).map(|(plan, _)| plan)
+    }
+
+    fn solve(
+        &self,
+        starts: &[InitialState],
+        guess: Option<&[f64]>,
+        control: &Control,
+    ) -> Result<(Plan, BlockBfgs), PlanError> {
         let t0 = Instant::now();
+        let options = &self.options;
+        let deadline = options.time_budget.map(|b| t0 + b);
         let cons = self.constraints(starts)?;
-        let guess_given = guess.is_some();
-        let guess = match guess {
+        let guesses: Vec<Vec<f64>> = match guess {
             Some(g) => {
                 if g.len() != self.layout.len() || g.iter().any(|v| !v.is_finite()) {
                     return Err(PlanError::BadGuess {
@@ -138,117 +153,146 @@ impl<S: Specification + Clone> Planner<S> {
                         found: g.len(),
                     });
                 }
-                g.to_vec()
+                vec![g.to_vec()]
             }
-            None => self.hover_guess(starts)?,
+            None => self.initial_guesses(starts, deadline)?,
         };
         let k_final = self.info().smoothing.k;
-        let stages = stages(k_final, &self.options);
-        let guess = match guess_given {
-            false if self.options.directed_guess => {
-                let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
-                directed(&mut ev, &self.layout, starts, guess, stages[0])
-            }
-            _ => guess,
-        };
-        let deadline = self.options.time_budget.map(|b| t0 + b);
+        let stages = stages(k_final, options);
         let best = AtomicUsize::new(usize::MAX);
-        let n = self.options.starts;
-        // Only Send is asked of S: each start owns its clone, and the closure borrows no S.
-        let specs: Vec<(usize, S)> = (0..n).map(|i| (i, self.spec.clone())).collect();
-        let (layout, map, options) = (&self.layout, &self.map, &self.options);
+        let n = options.starts;
+        let (layout, map, spec) = (&self.layout, &self.map, &self.spec);
         let red = Reduction::new(self.layout, starts, 0, None);
         let zcons = red.constrain(&cons)?;
-        let (red, zcons) = (&red, &zcons);
-        let one = |base: &[f64], perturbed: bool, (i, spec): (usize, S)| -> Result<Candidate, PlanError> {
-            let mut x = base.to_vec();
-            if perturbed {
+        let (red, zcons, guesses, stages) = (&red, &zcons, &guesses, &stages);
+        // Start i flies guess i (distinct routes first), perturbed once the routes are used up.
+        let one = |ev: &mut Evaluator<S>, i: usize| -> Result<Candidate, PlanError> {
+            control.start_begun();
+            let mut x = guesses[i % guesses.len()].clone();
+            if i >= guesses.len() {
                 perturb(layout, options, &mut x, i);
             }
-            let z = feasible(zcons, red.reduce(&x, starts))?;
-            let mut ev = Evaluator::new(spec, map.clone(), starts.to_vec());
-            let hessian = BlockBfgs::new(layout.drones(), red.per_drone(), 1.0);
-            let cancel = Some(Cancel { best: &best, index: i });
-            let mut outcome = run(&mut ev, red, zcons, z, hessian, &stages, options, deadline, cancel)?;
+            let z = feasible(zcons, red.reduce(&x, starts), options)?;
+            let hessian = BlockBfgs::new(layout.drones(), red.per_drone(), options.hessian.initial_scale);
+            let stops = Stops {
+                control,
+                deadline,
+                best: Some(&best),
+                index: i,
+            };
+            let mut outcome = run(ev, red, zcons, z, hessian, stages, options, &stops)?;
             let mut x = vec![0.0; layout.len()];
             red.expand(&outcome.x, &mut x);
             outcome.x = x;
             if outcome.status == Status::Certified {
                 best.fetch_min(i, Ordering::Relaxed);
             }
-            let info = ev.spec.info();
-            let threshold = info.smoothing.certificate_threshold(k_final);
-            let smooth = ev.smooth(&outcome.x, k_final)?;
             let (_, strict) = ev.exact(&outcome.x)?;
+            control.start_done();
             Ok(Candidate {
                 index: i,
-                certified: smooth > threshold && strict > 0.0,
+                certified: strict > 0.0,
                 strict,
                 outcome,
             })
         };
-        let results: Vec<Result<Candidate, PlanError>> = match &self.pool {
-            Some(pool) if n > 1 => pool.install(|| specs.into_par_iter().map(|s| one(&guess, s.0 > 0, s)).collect()),
-            _ => specs.into_iter().map(|s| one(&guess, s.0 > 0, s)).collect(),
+        // Only Send is asked of S: workers clone it from behind a lock.
+        let template = std::sync::Mutex::new(spec.clone());
+        let fresh = || {
+            let spec = template.lock().unwrap_or_else(|e| e.into_inner()).clone();
+            Evaluator::new(spec, map.clone(), starts.to_vec())
         };
-        let mut chosen: Option<Candidate> = None;
+        // One evaluator per worker, not per start, and only the best candidate is kept: memory
+        // does not grow with the number of starts.
+        let chosen = match &self.pool {
+            Some(pool) if n > 1 => pool.install(|| {
+                (0..n)
+                    .into_par_iter()
+                    .map_init(fresh, |ev, i| one(ev, i).map(Some))
+                    .reduce(|| Ok(None), pick)
+            }),
+            _ => {
+                let mut ev = fresh();
+                (0..n).map(|i| one(&mut ev, i).map(Some)).fold(Ok(None), pick)
+            }
+        }?;
+        let mut chosen = chosen;
         let mut tried = n;
-        let mut results = results;
-        let mut retry_guess: Option<Vec<f64>> = None;
-        loop {
-            for r in results {
-                let c = r?;
-                if c.outcome.status == Status::Cancelled {
-                    continue;
-                }
-                let better = match &chosen {
-                    None => true,
-                    // Strictly better only, so ties keep the lower index.
-                    Some(b) => (c.certified, c.strict) > (b.certified, b.strict),
-                };
-                if better {
-                    chosen = Some(c);
-                }
-            }
-            if chosen.as_ref().is_some_and(|c| c.certified)
-                || tried >= n + self.options.retries
-                || deadline.is_some_and(|d| Instant::now() >= d)
-            {
-                break;
-            }
-            // Retries start from the sequenced guess (unperturbed first) when it differs.
-            if tried == n && !guess_given && self.options.directed_guess {
-                let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
-                let seq = sequenced(&mut ev, &self.layout, starts, guess.clone());
-                retry_guess = (seq != guess).then_some(seq);
-            }
-            results = vec![match &retry_guess {
-                Some(g) => one(g, tried > n, (tried, self.spec.clone())),
-                None => one(&guess, true, (tried, self.spec.clone())),
-            }];
+        let mut ev = fresh();
+        let retry_stop = options.retry_time_limit.map(|l| t0 + l);
+        while !chosen.as_ref().is_some_and(|c| c.certified)
+            && tried < n + options.retries
+            && !control.is_cancelled()
+            && !deadline.is_some_and(|d| Instant::now() >= d)
+            && !retry_stop.is_some_and(|d| Instant::now() >= d)
+        {
+            chosen = pick(Ok(chosen), one(&mut ev, tried).map(Some))?;
             tried += 1;
         }
         let c = chosen.expect("start 0 is never cancelled");
-        let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
         let mut plan = build(
             &mut ev,
             &cons,
             &c.outcome.x,
-            self.options.mode,
+            options.mode,
             c.outcome.status,
             c.outcome.iterations,
             c.index,
             tried,
-            self.options.feasibility_tolerance,
+            options.feasibility_tolerance,
         )?;
+        plan.retries = tried - n;
         plan.solve_time_s = t0.elapsed().as_secs_f64();
         Ok((plan, c.outcome.hessian))
     }
+
+    /// The starts' guesses without a caller's: the initialiser's routes (distinct homotopy
+    /// classes, orders and choices, best first), else the directed guess, else hover.
+    fn initial_guesses(&self, starts: &[InitialState], deadline: Option<Instant>) -> Result<Vec<Vec<f64>>, PlanError> {
+        let hover = self.hover_guess(starts)?;
+        let options = &self.options;
+        if !options.guess.routes {
+            return Ok(vec![hover]);
+        }
+        let k0 = stages(self.info().smoothing.k, options)[0];
+        let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
+        let mut out = route::guesses(&mut ev, &self.layout, starts, &options.guess, k0, deadline);
+        if out.is_empty() {
+            out.push(directed(&mut ev, &self.layout, starts, hover.clone(), k0));
+            let seq = sequenced(&mut ev, &self.layout, starts, hover);
+            if seq != out[0] {
+                out.push(seq);
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The better of two candidates: certified first, then the higher exact ρ(φ_s), then the lower
+/// index (so the choice does not depend on timing); an error wins over any candidate.
+fn pick(
+    a: Result<Option<Candidate>, PlanError>,
+    b: Result<Option<Candidate>, PlanError>,
+) -> Result<Option<Candidate>, PlanError> {
+    let (a, b) = (a?, b?);
+    Ok(match (a, b) {
+        (None, x) | (x, None) => x,
+        (Some(a), Some(b)) => {
+            let (a, b) = if a.index < b.index { (a, b) } else { (b, a) };
+            if b.outcome.status == Status::Cancelled {
+                Some(a)
+            } else if a.outcome.status == Status::Cancelled || (b.certified, b.strict) > (a.certified, a.strict) {
+                Some(b)
+            } else {
+                Some(a)
+            }
+        }
+    })
 }
 
 /// Seeded uniform noise on the waypoint positions of start `index`.
 fn perturb(layout: &Layout, options: &PlannerOptions, x: &mut [f64], index: usize) {
-    let a = options.perturbation;
+    let a = options.guess.perturbation;
     let mut rng = SplitMix64::stream(options.seed, index as u64);
     for d in 0..layout.drones() {
         for k in 1..=layout.segments() {
@@ -260,11 +304,11 @@ fn perturb(layout: &Layout, options: &PlannerOptions, x: &mut [f64], index: usiz
 }
 
 /// `z` itself when it satisfies `cons`, otherwise its phase-1 projection.
-fn feasible(cons: &ReducedRows, z: Vec<f64>) -> Result<Vec<f64>, PlanError> {
-    if cons.holds(&z, GUESS_TOLERANCE) {
+fn feasible(cons: &ReducedRows, z: Vec<f64>, options: &PlannerOptions) -> Result<Vec<f64>, PlanError> {
+    if cons.holds(&z, options.qp.guess_tolerance) {
         Ok(z)
     } else {
-        project(cons, &z)
+        project(cons, &z, &options.qp)
     }
 }
 
@@ -288,7 +332,7 @@ pub struct ShrinkingHorizon<S> {
 impl<S: Specification + Clone> ShrinkingHorizon<S> {
     pub fn new(spec: S, options: PlannerOptions, starts: &[InitialState]) -> Result<Self, PlanError> {
         let planner = Planner::new(spec, options)?;
-        let (plan, hessian) = planner.solve(starts, None)?;
+        let (plan, hessian) = planner.solve(starts, None, &Control::new())?;
         Ok(Self {
             planner,
             init: starts.to_vec(),
@@ -367,23 +411,20 @@ impl<S: Specification + Clone> ShrinkingHorizon<S> {
         }
         let red = Reduction::new(layout, &self.init, k, Some(&x));
         let zcons = red.constrain(&cons)?;
-        let z = feasible(&zcons, red.reduce(&x, &self.init))?;
         let planner = &self.planner;
+        let z = feasible(&zcons, red.reduce(&x, &self.init), &planner.options)?;
         let k_final = info.smoothing.k;
         let mut ev = Evaluator::new(planner.spec.clone(), planner.map.clone(), self.init.clone());
         let deadline = planner.options.time_budget.map(|b| t0 + b);
         let hessian = self.hessian.trailing(3 * (k - self.last_k));
-        let mut outcome = run(
-            &mut ev,
-            &red,
-            &zcons,
-            z,
-            hessian,
-            &[k_final],
-            &planner.options,
+        let control = Control::new();
+        let stops = Stops {
+            control: &control,
             deadline,
-            None,
-        )?;
+            best: None,
+            index: 0,
+        };
+        let mut outcome = run(&mut ev, &red, &zcons, z, hessian, &[k_final], &planner.options, &stops)?;
         let mut x = vec![0.0; layout.len()];
         red.expand(&outcome.x, &mut x);
         outcome.x = x;

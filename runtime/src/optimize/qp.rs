@@ -10,9 +10,9 @@ use clarabel::solver::{
     ZeroConeT,
 };
 
-use super::PlanError;
 use super::bfgs::BlockBfgs;
 use super::reduce::{ReducedRow, ReducedRows};
+use super::{PlanError, QpOptions};
 
 /// Where one Clarabel row comes from. Clarabel's nonnegative cone reads `A·d ≤ b`.
 #[derive(Clone, Copy, Debug)]
@@ -29,14 +29,14 @@ enum Source {
     TrustLower { col: usize },
 }
 
-fn settings(max_iter: u32) -> Result<DefaultSettings<f64>, PlanError> {
+fn settings(max_iter: u32, o: &QpOptions) -> Result<DefaultSettings<f64>, PlanError> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)
         .max_iter(max_iter)
-        .tol_gap_abs(1e-7)
-        .tol_gap_rel(1e-6)
-        .tol_feas(1e-9)
+        .tol_gap_abs(o.tol_gap_abs)
+        .tol_gap_rel(o.tol_gap_rel)
+        .tol_feas(o.tol_feas)
         // These QPs are small and well conditioned; refinement doubled the solve time for no
         // change in the SQP's path (measured on the reach-avoid benchmark).
         .iterative_refinement_enable(false)
@@ -143,7 +143,7 @@ fn status_ok(s: SolverStatus) -> bool {
 /// The outcome of one QP solve.
 pub(crate) enum QpResult {
     Step,
-    Failed(SolverStatus),
+    Failed(String),
 }
 
 /// minimise ½dᵀBd + gᵀd s.t. the rows of `cons` hold at x + d and ‖d‖∞ ≤ Δ.
@@ -160,7 +160,7 @@ pub(crate) struct StepQp {
 }
 
 impl StepQp {
-    pub(crate) fn new(cons: &ReducedRows, hessian: &BlockBfgs) -> Result<Self, PlanError> {
+    pub(crate) fn new(cons: &ReducedRows, hessian: &BlockBfgs, options: &QpOptions) -> Result<Self, PlanError> {
         let n = cons.ncols();
         let rows = rows(cons, true);
         let (ri, ci, vi) = &rows.triplets;
@@ -170,8 +170,15 @@ impl StepQp {
         hessian.write_upper(&mut pnz);
         let p = CscMatrix::new(n, n, colptr, rowval, pnz.clone());
         let b = vec![1.0; rows.sources.len()];
-        let solver = DefaultSolver::new(&p, &vec![0.0; n], &a, &b, &cones(&rows), settings(100)?)
-            .map_err(|e| PlanError::Solver(e.to_string()))?;
+        let solver = DefaultSolver::new(
+            &p,
+            &vec![0.0; n],
+            &a,
+            &b,
+            &cones(&rows),
+            settings(options.max_iterations, options)?,
+        )
+        .map_err(|e| PlanError::Solver(e.to_string()))?;
         if !solver.is_data_update_allowed() {
             return Err(PlanError::Solver("Clarabel refuses in-place data updates".into()));
         }
@@ -220,7 +227,7 @@ impl StepQp {
         self.solver.solve();
         let status = self.solver.solution.status;
         if !status_ok(status) || self.solver.solution.x.iter().any(|v| !v.is_finite()) {
-            return Ok(QpResult::Failed(status));
+            return Ok(QpResult::Failed(format!("{status:?}")));
         }
         self.d.copy_from_slice(&self.solver.solution.x);
         Ok(QpResult::Step)
@@ -228,7 +235,7 @@ impl StepQp {
 }
 
 /// Phase 1: the point of the constraint set nearest to `guess` in the Euclidean norm.
-pub(crate) fn project(cons: &ReducedRows, guess: &[f64]) -> Result<Vec<f64>, PlanError> {
+pub(crate) fn project(cons: &ReducedRows, guess: &[f64], options: &QpOptions) -> Result<Vec<f64>, PlanError> {
     let n = cons.ncols();
     let rows = rows(cons, false);
     let (ri, ci, vi) = &rows.triplets;
@@ -246,8 +253,15 @@ pub(crate) fn project(cons: &ReducedRows, guess: &[f64]) -> Result<Vec<f64>, Pla
         .collect();
     let p = CscMatrix::identity(n);
     let q: Vec<f64> = guess.iter().map(|v| -v).collect();
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones(&rows), settings(200)?)
-        .map_err(|e| PlanError::Solver(e.to_string()))?;
+    let mut solver = DefaultSolver::new(
+        &p,
+        &q,
+        &a,
+        &b,
+        &cones(&rows),
+        settings(options.projection_max_iterations, options)?,
+    )
+    .map_err(|e| PlanError::Solver(e.to_string()))?;
     solver.solve();
     let status = solver.solution.status;
     if !status_ok(status) {

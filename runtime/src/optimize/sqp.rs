@@ -6,7 +6,8 @@ use std::time::Instant;
 use super::bfgs::BlockBfgs;
 use super::qp::{QpResult, StepQp};
 use super::reduce::{ReducedRows, Reduction};
-use super::{Mode, PlanError, PlannerOptions, Status};
+use super::{Control, Mode, PlanError, PlannerOptions, SearchSmoothing, Status};
+use crate::mission::SmoothingKind;
 use crate::spec::{SampleGradient, Samples, Specification};
 use crate::trajectory::{InitialState, SplineMap};
 
@@ -49,18 +50,24 @@ impl<S: Specification> Evaluator<S> {
         Ok(())
     }
 
-    /// ρ̃_k(φ_s)(L·x).
+    /// ρ̃_k(φ_s)(L·x) in the mission's smoothing.
     pub(crate) fn smooth(&mut self, x: &[f64], k: f64) -> Result<f64, PlanError> {
+        let kind = self.spec.info().smoothing.kind;
+        self.smooth_as(x, k, kind)
+    }
+
+    /// ρ̃_k(φ_s)(L·x) in the smoothing `kind`.
+    pub(crate) fn smooth_as(&mut self, x: &[f64], k: f64, kind: SmoothingKind) -> Result<f64, PlanError> {
         self.sample(x)?;
         let s = Samples {
             pos: &self.pos,
             vel: &self.vel,
         };
-        Ok(self.spec.smooth_robustness(s, k))
+        Ok(self.spec.smooth_robustness_as(s, k, kind))
     }
 
     /// ρ̃_k and its gradient Lᵀ·∇ρ̃ with respect to x, written into `gx`.
-    pub(crate) fn gradient(&mut self, x: &[f64], k: f64, gx: &mut [f64]) -> Result<f64, PlanError> {
+    fn gradient(&mut self, x: &[f64], k: f64, kind: SmoothingKind, gx: &mut [f64]) -> Result<f64, PlanError> {
         self.sample(x)?;
         let s = Samples {
             pos: &self.pos,
@@ -70,7 +77,7 @@ impl<S: Specification> Evaluator<S> {
             pos: &mut self.gpos,
             vel: &mut self.gvel,
         };
-        let value = self.spec.smooth_gradient(s, k, g);
+        let value = self.spec.smooth_gradient_as(s, k, kind, g);
         let gvel = self.uses_velocity.then_some(&self.gvel[..]);
         self.map.apply_transpose(&self.gpos, gvel, None, gx)?;
         Ok(value)
@@ -84,19 +91,46 @@ impl<S: Specification> Evaluator<S> {
     }
 
     /// ρ̃_k at the reduced point z.
-    pub(crate) fn smooth_z(&mut self, red: &Reduction, z: &[f64], k: f64) -> Result<f64, PlanError> {
+    pub(crate) fn smooth_z(
+        &mut self,
+        red: &Reduction,
+        z: &[f64],
+        k: f64,
+        kind: SmoothingKind,
+    ) -> Result<f64, PlanError> {
         let x = self.expand(red, z);
-        let r = self.smooth(&x, k);
+        let r = self.smooth_as(&x, k, kind);
+        self.xbuf = x;
+        r
+    }
+
+    /// Exact ρ(φ_s) at the reduced point z.
+    pub(crate) fn strict_z(&mut self, red: &Reduction, z: &[f64]) -> Result<f64, PlanError> {
+        let x = self.expand(red, z);
+        let r = self.sample(&x).map(|()| {
+            let s = Samples {
+                pos: &self.pos,
+                vel: &self.vel,
+            };
+            self.spec.strict_robustness(s)
+        });
         self.xbuf = x;
         r
     }
 
     /// ρ̃_k and its gradient with respect to z, written into `gz`.
-    pub(crate) fn gradient_z(&mut self, red: &Reduction, z: &[f64], k: f64, gz: &mut [f64]) -> Result<f64, PlanError> {
+    pub(crate) fn gradient_z(
+        &mut self,
+        red: &Reduction,
+        z: &[f64],
+        k: f64,
+        kind: SmoothingKind,
+        gz: &mut [f64],
+    ) -> Result<f64, PlanError> {
         let x = self.expand(red, z);
         let mut gx = std::mem::take(&mut self.gxbuf);
         gx.resize(x.len(), 0.0);
-        let r = self.gradient(&x, k, &mut gx);
+        let r = self.gradient(&x, k, kind, &mut gx);
         red.pull_back(&gx, gz);
         self.xbuf = x;
         self.gxbuf = gx;
@@ -120,21 +154,42 @@ fn red_len<S: Specification>(ev: &Evaluator<S>) -> usize {
 
 /// The sharpness of every continuation stage, ending exactly at `k_final`.
 pub(crate) fn stages(k_final: f64, options: &PlannerOptions) -> Vec<f64> {
-    let mut k = options.k_start.unwrap_or(k_final / 25.0).min(k_final);
+    let c = &options.continuation;
+    let mut k = c.k_start.unwrap_or(k_final / c.start_ratio).min(k_final);
     let mut out = Vec::new();
-    while k < k_final / options.k_factor.sqrt() {
+    while k < k_final / c.k_factor.sqrt() {
         out.push(k);
-        k *= options.k_factor;
+        k *= c.k_factor;
     }
     out.push(k_final);
     out
 }
 
-/// Stops a run once a start with a lower index has certified (Boolean mode): only higher
-/// indices are cancelled, so the lowest certifying index wins regardless of timing.
-pub(crate) struct Cancel<'a> {
-    pub(crate) best: &'a AtomicUsize,
+/// What may stop a run from outside: the caller's [`Control`], the deadline, and (Boolean
+/// multi-start) a start with a lower index that certified first. Only higher indices are
+/// cancelled, so the lowest certifying index wins regardless of timing.
+pub(crate) struct Stops<'a> {
+    pub(crate) control: &'a Control,
+    pub(crate) deadline: Option<Instant>,
+    pub(crate) best: Option<&'a AtomicUsize>,
     pub(crate) index: usize,
+}
+
+impl Stops<'_> {
+    fn check(&self) -> Option<Status> {
+        if self.control.is_cancelled() {
+            return Some(Status::Interrupted);
+        }
+        if let Some(b) = self.best
+            && b.load(Ordering::Relaxed) < self.index
+        {
+            return Some(Status::Cancelled);
+        }
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            return Some(Status::TimeBudget);
+        }
+        None
+    }
 }
 
 pub(crate) struct RunOutcome {
@@ -144,12 +199,12 @@ pub(crate) struct RunOutcome {
     pub(crate) iterations: usize,
 }
 
-const ARMIJO: f64 = 1e-4;
-const BACKTRACKS: usize = 8;
-const RADIUS_MIN: f64 = 1e-7;
-
 /// Maximises ρ̃ from the feasible reduced point `x` (rows `cons`, map `red`) through the
 /// `stages` of k.
+///
+/// In Boolean mode the certificate, exact ρ(φ_s) > 0 on the samples, is tested at the start and
+/// on every accepted iterate of every stage, and the run stops at the first that has it: the
+/// smooth robustness only drives the search.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run<S: Specification>(
     ev: &mut Evaluator<S>,
@@ -159,60 +214,62 @@ pub(crate) fn run<S: Specification>(
     mut hessian: BlockBfgs,
     stages: &[f64],
     options: &PlannerOptions,
-    deadline: Option<Instant>,
-    cancel: Option<Cancel<'_>>,
+    stops: &Stops<'_>,
 ) -> Result<RunOutcome, PlanError> {
     let n = x.len();
-    let k_final = *stages.last().expect("at least one stage");
-    let threshold = ev.spec.info().smoothing.certificate_threshold(k_final);
-    let mut qp = StepQp::new(cons, &hessian)?;
+    let (tr, ls, hs) = (&options.trust_region, &options.line_search, &options.hessian);
+    let boolean = options.mode == Mode::Boolean;
+    let certified = |ev: &mut Evaluator<S>, x: &[f64]| -> Result<bool, PlanError> {
+        let strict = ev.strict_z(red, x)?;
+        stops.control.record_strict(strict);
+        Ok(strict > 0.0)
+    };
+    let done = |x: Vec<f64>, hessian, status, iterations| {
+        Ok(RunOutcome {
+            x,
+            hessian,
+            status,
+            iterations,
+        })
+    };
+    if boolean && certified(ev, &x)? {
+        return done(x, hessian, Status::Certified, 0);
+    }
+    let mut qp = StepQp::new(cons, &hessian, &options.qp)?;
     let (mut g, mut g_new, mut x_new, mut s, mut y) =
         (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let mut radius = options.trust_radius;
+    let mut radius = tr.initial;
     let mut iterations = 0;
     let mut status = Status::Converged;
     'stages: for (stage, &k) in stages.iter().enumerate() {
         let last = stage + 1 == stages.len();
+        let smoothing = search_smoothing(ev, options.search, last);
         // f = −ρ̃, minimised; g = ∇f.
-        let mut f = -ev.gradient_z(red, &x, k, &mut g)?;
+        let mut f = -ev.gradient_z(red, &x, k, smoothing, &mut g)?;
         g.iter_mut().for_each(|v| *v = -*v);
         let mut reset_once = false;
         loop {
-            if options.mode == Mode::Boolean {
-                let smooth_final = if last { -f } else { ev.smooth_z(red, &x, k_final)? };
-                if smooth_final > threshold {
-                    status = Status::Certified;
-                    break 'stages;
-                }
-            }
-            if let Some(c) = &cancel
-                && c.best.load(Ordering::Relaxed) < c.index
-            {
-                status = Status::Cancelled;
+            if let Some(st) = stops.check() {
+                status = st;
                 break 'stages;
             }
             if iterations >= options.max_iterations {
                 status = Status::MaxIterations;
                 break 'stages;
             }
-            if deadline.is_some_and(|d| Instant::now() >= d) {
-                status = Status::TimeBudget;
-                break 'stages;
-            }
             iterations += 1;
+            stops.control.iteration();
             match qp.solve(&x, &g, &hessian, radius)? {
                 QpResult::Step => {}
                 QpResult::Failed(st) => {
                     // A poor model is the usual cause: restart it once, smaller region.
                     if reset_once {
-                        status = Status::QpFailure {
-                            solver_status: format!("{st:?}"),
-                        };
+                        status = Status::QpFailure { solver_status: st };
                         break 'stages;
                     }
                     reset_once = true;
-                    hessian.reset(1.0);
-                    radius = (radius * 0.25).max(RADIUS_MIN);
+                    hessian.reset(hs.initial_scale);
+                    radius = (radius * tr.shrink).max(tr.min);
                     continue;
                 }
             }
@@ -225,7 +282,7 @@ pub(crate) fn run<S: Specification>(
             let tol = if last {
                 options.tolerance
             } else {
-                options.stage_tolerance
+                options.continuation.stage_tolerance
             };
             if pred <= tol || dnorm <= options.step_tolerance {
                 if last {
@@ -236,22 +293,22 @@ pub(crate) fn run<S: Specification>(
             }
             let mut alpha = 1.0;
             let mut accepted = None;
-            for _ in 0..BACKTRACKS {
+            for _ in 0..ls.backtracks {
                 for i in 0..n {
                     x_new[i] = x[i] + alpha * d[i];
                 }
-                let f_try = -ev.smooth_z(red, &x_new, k)?;
-                if f_try <= f + ARMIJO * alpha * gd {
+                let f_try = -ev.smooth_z(red, &x_new, k, smoothing)?;
+                if f_try <= f + ls.armijo * alpha * gd {
                     accepted = Some(f_try);
                     break;
                 }
-                alpha *= 0.5;
+                alpha *= ls.factor;
             }
             let Some(f_acc) = accepted else {
                 // The model predicts a decrease the objective refuses at every tried length:
                 // trust it less.
-                radius = (0.25 * dnorm).max(RADIUS_MIN);
-                if radius <= RADIUS_MIN {
+                radius = (tr.shrink * dnorm).max(tr.min);
+                if radius <= tr.min {
                     status = Status::Stalled;
                     if last {
                         break 'stages;
@@ -261,28 +318,40 @@ pub(crate) fn run<S: Specification>(
                 continue;
             };
             let ratio = (f - f_acc) / pred;
-            if alpha == 1.0 && ratio > 0.75 && dnorm >= 0.9 * radius {
-                radius = (2.0 * radius).min(options.max_trust_radius);
+            if alpha == 1.0 && ratio > tr.good_ratio && dnorm >= tr.boundary_fraction * radius {
+                radius = (tr.grow * radius).min(tr.max);
             } else if alpha < 1.0 {
-                radius = (alpha * dnorm).max(options.step_tolerance * 10.0);
+                radius = (alpha * dnorm).max(tr.min);
             }
-            let f_new = -ev.gradient_z(red, &x_new, k, &mut g_new)?;
+            let f_new = -ev.gradient_z(red, &x_new, k, smoothing, &mut g_new)?;
             g_new.iter_mut().for_each(|v| *v = -*v);
             for i in 0..n {
                 s[i] = x_new[i] - x[i];
                 y[i] = g_new[i] - g[i];
             }
-            hessian.update(&s, &y);
+            hessian.update(&s, &y, hs);
             std::mem::swap(&mut x, &mut x_new);
             std::mem::swap(&mut g, &mut g_new);
             f = f_new;
             reset_once = false;
+            if boolean && certified(ev, &x)? {
+                status = Status::Certified;
+                break 'stages;
+            }
         }
     }
-    Ok(RunOutcome {
-        x,
-        hessian,
-        status,
-        iterations,
-    })
+    if !boolean {
+        let strict = ev.strict_z(red, &x)?;
+        stops.control.record_strict(strict);
+    }
+    done(x, hessian, status, iterations)
+}
+
+/// The smoothing of a stage: the mission's own in the final stage, and in the others the one
+/// `search` asks for.
+fn search_smoothing<S: Specification>(ev: &Evaluator<S>, search: SearchSmoothing, last: bool) -> SmoothingKind {
+    match search {
+        SearchSmoothing::LseStages if !last => SmoothingKind::LogSumExp,
+        _ => ev.spec.info().smoothing.kind,
+    }
 }

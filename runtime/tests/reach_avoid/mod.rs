@@ -70,6 +70,7 @@ pub fn mission(drones: usize, sample_period: f64) -> ReachAvoid {
         ],
         max_separation: 0.1,
         terminal_velocity_zero: false,
+        structure: Default::default(),
     };
     ReachAvoid {
         info,

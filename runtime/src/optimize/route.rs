@@ -1,0 +1,923 @@
+//! The global initialiser: per-drone routes from the formula's structure
+//! ([`crate::structure`]), time-parametrised to its windows.
+//!
+//! # From the formula to obligations
+//!
+//! The task tree is *strengthened* into plain obligations per drone, one set per combination
+//! of choices:
+//! - `eventually[a, b] (d in R)` → a **visit**: be at a point of R at some t ∈ [a, b];
+//!   `eventually[a, b] always[0, h] (d in R)` a visit that **holds** h seconds;
+//! - `always[a, b] !(d in R)` → **avoid** R during [a, b]; `always[a, b] (d in R)` → **stay**
+//!   inside R during [a, b] (an altitude band, a corridor);
+//! - `φ until[a, b] ψ` → ψ's visit, and φ's avoids last *until that visit*, whenever the
+//!   schedule puts it (keys before doors);
+//! - `always[a, b] eventually[c, d] ψ` (a patrol) → visits in consecutive windows of half the
+//!   inner length, so that no gap between two visits exceeds d − c;
+//! - a disjunction (either-or targets, `exists`, an implication) → one obligation set per
+//!   branch, in the formula's order (each is a different start); `always` over a disjunction
+//!   is strengthened to a disjunction of `always`s.
+//!
+//! Conditions the structure marks as "other" (separation, velocity bounds) are left to the
+//! optimiser.
+//!
+//! # Routes: graph search on a rectilinear decomposition
+//!
+//! The world box is cut along every face of every avoided or stayed-in region (inflated by
+//! `clearance`), and large cells are split further, into a non-uniform 3-D grid whose cells are
+//! each entirely free or entirely inside an avoided box. A* over face-adjacent free cells finds
+//! an obstacle-free corridor between two points; string pulling shortens it to a few straight
+//! legs. We chose this over sampling-based planners (RRT*, PRM) because the missions' regions
+//! are boxes: the decomposition is exact for them, deterministic, and small (a few hundred
+//! cells), so a search costs microseconds and needs no seed; balls are planned around through
+//! their bounding boxes, which is conservative. Alternative routes in other homotopy classes
+//! (left, right or over an obstacle) come from re-running the search with the cells of the
+//! routes found so far penalised.
+//!
+//! # Schedules
+//!
+//! Each drone's visits are taken earliest deadline first; visits with equal windows (targets
+//! "in any order") nearest first, skipping those not reachable yet (a door still avoided). A
+//! drone flies to each target as soon as the window allows (arriving no earlier than its
+//! start), holds as long as asked, and waits there until it must leave for the next one. Legs
+//! are flown along their polyline with a smooth-step profile whose duration respects the
+//! per-axis speed and acceleration bounds, so sampling the route at the waypoint times gives a
+//! guess the phase-1 projection changes little. Drones sharing a target region get distinct
+//! points of it.
+//!
+//! Candidates (choice × route variant) are ranked by exact ρ(φ_s), then by ρ̃ at the first
+//! continuation stage; the planner's start i flies candidate i.
+
+use std::collections::BinaryHeap;
+use std::time::Instant;
+
+use super::GuessOptions;
+use super::sqp::Evaluator;
+use crate::mission::{Aabb, MissionInfo, Shape};
+use crate::spec::Specification;
+use crate::structure::Task;
+use crate::trajectory::{InitialState, Layout};
+
+/// Obligation sets (combinations of choices) explored at most.
+const MAX_CHOICES: usize = 12;
+/// Patrol windows generated per `always … eventually` at most.
+const MAX_PERIODIC: usize = 400;
+
+#[derive(Clone, Debug)]
+struct Visit {
+    id: usize,
+    drone: usize,
+    region: usize,
+    lo: f64,
+    hi: f64,
+    hold: f64,
+}
+
+#[derive(Clone, Debug)]
+struct Avoid {
+    drone: usize,
+    region: usize,
+    lo: f64,
+    hi: f64,
+    /// The avoid ends when this visit is made (an `until`), if before `hi`.
+    until: Option<usize>,
+}
+
+#[derive(Clone, Debug)]
+struct Stay {
+    drone: usize,
+    region: usize,
+    lo: f64,
+    hi: f64,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Obligations {
+    visits: Vec<Visit>,
+    avoids: Vec<Avoid>,
+    stays: Vec<Stay>,
+}
+
+impl Obligations {
+    fn merge(&mut self, o: &Obligations) {
+        self.visits.extend(o.visits.iter().cloned());
+        self.avoids.extend(o.avoids.iter().cloned());
+        self.stays.extend(o.stays.iter().cloned());
+    }
+    fn is_empty(&self) -> bool {
+        self.visits.is_empty() && self.avoids.is_empty() && self.stays.is_empty()
+    }
+}
+
+/// Strengthens `task` (evaluated at some t ∈ [lo, hi] when `!forall`, at every t when
+/// `forall`) into alternative obligation sets.
+struct Instantiate {
+    next_id: usize,
+}
+
+impl Instantiate {
+    fn task(&mut self, task: &Task, lo: f64, hi: f64, forall: bool) -> Vec<Obligations> {
+        match task {
+            Task::Other => vec![Obligations::default()],
+            Task::In { drone, region } => {
+                let mut o = Obligations::default();
+                if forall && hi > lo {
+                    o.stays.push(Stay {
+                        drone: *drone,
+                        region: *region,
+                        lo,
+                        hi,
+                    });
+                } else {
+                    o.visits.push(self.visit(*drone, *region, lo, hi, 0.0));
+                }
+                vec![o]
+            }
+            Task::Out { drone, region } => {
+                let mut o = Obligations::default();
+                // Being outside at one instant of a window is not worth planning for.
+                if forall || hi <= lo {
+                    o.avoids.push(Avoid {
+                        drone: *drone,
+                        region: *region,
+                        lo,
+                        hi,
+                        until: None,
+                    });
+                }
+                vec![o]
+            }
+            Task::All(ts) => {
+                let mut acc = vec![Obligations::default()];
+                for t in ts {
+                    let alts = self.task(t, lo, hi, forall);
+                    let mut next = Vec::new();
+                    'outer: for a in &acc {
+                        for b in &alts {
+                            let mut m = a.clone();
+                            m.merge(b);
+                            next.push(m);
+                            if next.len() >= MAX_CHOICES {
+                                break 'outer;
+                            }
+                        }
+                    }
+                    acc = next;
+                }
+                acc
+            }
+            Task::Any(ts) => {
+                let mut out = Vec::new();
+                for t in ts {
+                    out.extend(self.task(t, lo, hi, forall));
+                    if out.len() >= MAX_CHOICES {
+                        out.truncate(MAX_CHOICES);
+                        break;
+                    }
+                }
+                out
+            }
+            Task::Always { lo: a, hi: b, task } => {
+                if forall || hi <= lo {
+                    return self.task(task, lo + a, hi + b, true);
+                }
+                // Some t ∈ [lo, hi] with `task` on [t + a, t + b]: a visit that holds, when it
+                // is a plain membership; otherwise the earliest t.
+                if let Task::In { drone, region } = **task {
+                    let mut o = Obligations::default();
+                    o.visits.push(self.visit(drone, region, lo + a, hi + a, b - a));
+                    return vec![o];
+                }
+                self.task(task, lo + a, lo + b, true)
+            }
+            Task::Eventually { lo: a, hi: b, task } => {
+                if !forall || hi <= lo {
+                    return self.task(task, lo + a, hi + b, false);
+                }
+                let len = b - a;
+                if len <= 0.0 {
+                    return self.task(task, lo + a, hi + a, true);
+                }
+                // A patrol: one occurrence in every window of half the inner length keeps every
+                // gap at most `len`.
+                let step = 0.5 * len;
+                let mut acc = vec![Obligations::default()];
+                let mut start = lo + a;
+                let mut count = 0;
+                while start <= hi + a && count < MAX_PERIODIC {
+                    let alts = self.task(task, start, (start + step).min(hi + b), false);
+                    let first = alts.into_iter().next().unwrap_or_default();
+                    acc.iter_mut().for_each(|o| o.merge(&first));
+                    start += step;
+                    count += 1;
+                }
+                acc
+            }
+            Task::Until {
+                lo: a,
+                hi: b,
+                hold,
+                reach,
+            } => {
+                let reaches = self.task(reach, lo + a, lo + b, false);
+                let holds = self.task(hold, lo, lo + b, true);
+                let mut out = Vec::new();
+                'outer: for r in &reaches {
+                    let until = r.visits.first().map(|v| v.id);
+                    for h in &holds {
+                        let mut m = r.clone();
+                        let mut h = h.clone();
+                        for av in &mut h.avoids {
+                            av.until = until;
+                        }
+                        m.merge(&h);
+                        out.push(m);
+                        if out.len() >= MAX_CHOICES {
+                            break 'outer;
+                        }
+                    }
+                }
+                out
+            }
+        }
+    }
+
+    fn visit(&mut self, drone: usize, region: usize, lo: f64, hi: f64, hold: f64) -> Visit {
+        self.next_id += 1;
+        Visit {
+            id: self.next_id,
+            drone,
+            region,
+            lo,
+            hi,
+            hold,
+        }
+    }
+}
+
+/// The bounding box of a shape (polytopes: none).
+fn bounds(shape: &Shape) -> Option<Aabb> {
+    match shape {
+        Shape::Box(b) => Some(*b),
+        Shape::Ball { center, radius } => Some(Aabb {
+            lo: std::array::from_fn(|a| center[a] - radius),
+            hi: std::array::from_fn(|a| center[a] + radius),
+        }),
+        Shape::Polytope { .. } => None,
+    }
+}
+
+fn inflate(b: &Aabb, c: f64) -> Aabb {
+    Aabb {
+        lo: std::array::from_fn(|a| b.lo[a] - c),
+        hi: std::array::from_fn(|a| b.hi[a] + c),
+    }
+}
+
+fn intersect(a: &Aabb, b: &Aabb) -> Aabb {
+    Aabb {
+        lo: std::array::from_fn(|i| a.lo[i].max(b.lo[i])),
+        hi: std::array::from_fn(|i| a.hi[i].min(b.hi[i])),
+    }
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// Whether the segment a→b meets the open box `b` (slab test).
+fn segment_hits(p: [f64; 3], q: [f64; 3], b: &Aabb) -> bool {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for i in 0..3 {
+        let d = q[i] - p[i];
+        if d.abs() < 1e-12 {
+            if p[i] <= b.lo[i] || p[i] >= b.hi[i] {
+                return false;
+            }
+            continue;
+        }
+        let (mut a, mut c) = ((b.lo[i] - p[i]) / d, (b.hi[i] - p[i]) / d);
+        if a > c {
+            std::mem::swap(&mut a, &mut c);
+        }
+        t0 = t0.max(a);
+        t1 = t1.min(c);
+        if t0 >= t1 {
+            return false;
+        }
+    }
+    true
+}
+
+/// The free space of one leg: the world (or the stays' intersection) minus the active avoids.
+struct Space {
+    inside: Aabb,
+    /// (inflated, raw) boxes to keep out of.
+    obstacles: Vec<(Aabb, Aabb)>,
+}
+
+impl Space {
+    fn blocks(&self, p: [f64; 3]) -> bool {
+        !self.inside.contains(p) || self.obstacles.iter().any(|(inf, _)| strictly_in(inf, p))
+    }
+    /// Whether a→b is free; an endpoint inside an inflated box is tested against the raw box.
+    fn segment_free(&self, a: [f64; 3], b: [f64; 3]) -> bool {
+        let tol = 1e-9;
+        let grown = inflate(&self.inside, tol);
+        if !grown.contains(a) || !grown.contains(b) {
+            return false;
+        }
+        self.obstacles.iter().all(|(inf, raw)| {
+            let test = if strictly_in(inf, a) || strictly_in(inf, b) {
+                raw
+            } else {
+                inf
+            };
+            !segment_hits(a, b, test)
+        })
+    }
+}
+
+fn strictly_in(b: &Aabb, p: [f64; 3]) -> bool {
+    (0..3).all(|i| b.lo[i] < p[i] && p[i] < b.hi[i])
+}
+
+/// A rectilinear grid over the world along every obstacle face.
+struct Grid {
+    lines: [Vec<f64>; 3],
+}
+
+impl Grid {
+    fn new(world: &Aabb, boxes: &[Aabb]) -> Self {
+        let lines = std::array::from_fn(|a| {
+            let (lo, hi) = (world.lo[a], world.hi[a]);
+            let mut v = vec![lo, hi];
+            for b in boxes {
+                for x in [b.lo[a], b.hi[a]] {
+                    if x > lo && x < hi {
+                        v.push(x);
+                    }
+                }
+            }
+            v.sort_by(f64::total_cmp);
+            v.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+            // Split long cells so that routes may bend inside them.
+            let max = (hi - lo) / 6.0;
+            let mut out = vec![v[0]];
+            for w in v.windows(2) {
+                let parts = ((w[1] - w[0]) / max).ceil().max(1.0) as usize;
+                for j in 1..=parts {
+                    out.push(w[0] + (w[1] - w[0]) * j as f64 / parts as f64);
+                }
+            }
+            out
+        });
+        Self { lines }
+    }
+    fn dims(&self) -> [usize; 3] {
+        std::array::from_fn(|a| self.lines[a].len() - 1)
+    }
+    fn len(&self) -> usize {
+        self.dims().iter().product()
+    }
+    fn index(&self, c: [usize; 3]) -> usize {
+        let n = self.dims();
+        (c[2] * n[1] + c[1]) * n[0] + c[0]
+    }
+    fn cell(&self, i: usize) -> [usize; 3] {
+        let n = self.dims();
+        [i % n[0], i / n[0] % n[1], i / (n[0] * n[1])]
+    }
+    fn center(&self, c: [usize; 3]) -> [f64; 3] {
+        std::array::from_fn(|a| 0.5 * (self.lines[a][c[a]] + self.lines[a][c[a] + 1]))
+    }
+    fn locate(&self, p: [f64; 3]) -> [usize; 3] {
+        std::array::from_fn(|a| {
+            let l = &self.lines[a];
+            let j = l.partition_point(|&x| x <= p[a]);
+            j.saturating_sub(1).min(l.len() - 2)
+        })
+    }
+
+    /// A* from a to b over free cells, cost scaled by `penalty`; the corridor as points.
+    fn search(&self, space: &Space, a: [f64; 3], b: [f64; 3], penalty: &[f64]) -> Option<Vec<[f64; 3]>> {
+        let n = self.len();
+        let (start, goal) = (self.index(self.locate(a)), self.index(self.locate(b)));
+        let free: Vec<bool> = (0..n)
+            .map(|i| i == start || i == goal || !space.blocks(self.center(self.cell(i))))
+            .collect();
+        let mut g = vec![f64::INFINITY; n];
+        let mut from = vec![usize::MAX; n];
+        #[derive(PartialEq)]
+        struct Entry(f64, usize);
+        impl Eq for Entry {}
+        impl PartialOrd for Entry {
+            fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+                Some(self.cmp(o))
+            }
+        }
+        impl Ord for Entry {
+            fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+                o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+            }
+        }
+        let mut open = BinaryHeap::new();
+        g[start] = 0.0;
+        let goal_c = self.center(self.cell(goal));
+        open.push(Entry(dist(self.center(self.cell(start)), goal_c), start));
+        let dims = self.dims();
+        while let Some(Entry(_, i)) = open.pop() {
+            if i == goal {
+                break;
+            }
+            let c = self.cell(i);
+            let pc = self.center(c);
+            for a in 0..3 {
+                for step in [-1i64, 1] {
+                    let j = c[a] as i64 + step;
+                    if j < 0 || j >= dims[a] as i64 {
+                        continue;
+                    }
+                    let mut nc = c;
+                    nc[a] = j as usize;
+                    let ni = self.index(nc);
+                    if !free[ni] {
+                        continue;
+                    }
+                    let q = self.center(nc);
+                    let cost = g[i] + dist(pc, q) * penalty[ni];
+                    if cost < g[ni] {
+                        g[ni] = cost;
+                        from[ni] = i;
+                        open.push(Entry(cost + dist(q, goal_c), ni));
+                    }
+                }
+            }
+        }
+        if !g[goal].is_finite() {
+            return None;
+        }
+        let mut cells = vec![goal];
+        while let Some(&c) = cells.last() {
+            if c == start {
+                break;
+            }
+            cells.push(from[c]);
+        }
+        cells.reverse();
+        let mut pts = vec![a];
+        pts.extend(
+            cells[1..cells.len().saturating_sub(1)]
+                .iter()
+                .map(|&c| self.center(self.cell(c))),
+        );
+        pts.push(b);
+        Some(pts)
+    }
+}
+
+/// Shortens a corridor to the fewest straight legs that stay free (greedy string pulling).
+fn pull(space: &Space, pts: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let mut out = vec![pts[0]];
+    let mut i = 0;
+    while i + 1 < pts.len() {
+        let mut j = pts.len() - 1;
+        while j > i + 1 && !space.segment_free(pts[i], pts[j]) {
+            j -= 1;
+        }
+        out.push(pts[j]);
+        i = j;
+    }
+    out
+}
+
+/// One timed move: wait at `path[0]` until `depart`, then fly `path` in `duration` seconds.
+#[derive(Clone, Debug)]
+struct Move {
+    depart: f64,
+    duration: f64,
+    path: Vec<[f64; 3]>,
+}
+
+/// A drone's schedule: its moves and how late its visits were (s, summed).
+#[derive(Clone, Debug)]
+struct Route {
+    start: [f64; 3],
+    moves: Vec<Move>,
+    lateness: f64,
+}
+
+impl Route {
+    fn position(&self, t: f64) -> [f64; 3] {
+        let mut p = self.start;
+        for m in &self.moves {
+            if t < m.depart {
+                return p;
+            }
+            let s = ((t - m.depart) / m.duration.max(1e-9)).clamp(0.0, 1.0);
+            let s = s * s * (3.0 - 2.0 * s);
+            let lens: Vec<f64> = m.path.windows(2).map(|w| dist(w[0], w[1])).collect();
+            let total: f64 = lens.iter().sum();
+            let mut target = s * total;
+            p = *m.path.last().expect("a move has a target");
+            for (w, &l) in m.path.windows(2).zip(&lens) {
+                if target <= l && l > 0.0 {
+                    let u = target / l;
+                    p = std::array::from_fn(|a| w[0][a] + u * (w[1][a] - w[0][a]));
+                    break;
+                }
+                target -= l;
+            }
+            if s < 1.0 {
+                return p;
+            }
+        }
+        p
+    }
+}
+
+/// Per-drone routing context for one obligation set.
+struct Router<'a> {
+    info: &'a MissionInfo,
+    grid: &'a Grid,
+    boxes: &'a [Option<Aabb>],
+    options: &'a GuessOptions,
+}
+
+impl Router<'_> {
+    fn space(&self, drone: usize, ob: &Obligations, t0: f64, t1: f64, done: &[(usize, f64)]) -> Space {
+        let c = self.options.clearance;
+        let mut inside = self.info.world;
+        for s in ob.stays.iter().filter(|s| s.drone == drone && s.lo < t1 && s.hi > t0) {
+            if let Some(b) = self.boxes[s.region] {
+                inside = intersect(&inside, &b);
+            }
+        }
+        let mut obstacles = Vec::new();
+        for av in ob.avoids.iter().filter(|a| a.drone == drone) {
+            let end = match av.until {
+                Some(id) => done.iter().find(|d| d.0 == id).map_or(av.hi, |d| d.1.min(av.hi)),
+                None => av.hi,
+            };
+            if av.lo < t1
+                && end > t0
+                && let Some(b) = self.boxes[av.region]
+            {
+                obstacles.push((inflate(&b, c), b));
+            }
+        }
+        Space { inside, obstacles }
+    }
+
+    /// Seconds to fly `path` from rest to rest under the smooth-step profile.
+    fn duration(&self, drone: usize, path: &[[f64; 3]]) -> f64 {
+        let d = &self.info.drones[drone];
+        (0..3)
+            .map(|a| {
+                let len: f64 = path.windows(2).map(|w| (w[1][a] - w[0][a]).abs()).sum();
+                // Smooth step: peak speed 1.5·len/τ, peak acceleration 6·len/τ².
+                (1.5 * len / d.vmax[a]).max((6.0 * len / d.amax[a]).sqrt())
+            })
+            .fold(0.0, f64::max)
+    }
+
+    fn path(&self, space: &Space, a: [f64; 3], b: [f64; 3], penalty: &[f64], detour: bool) -> Option<Vec<[f64; 3]>> {
+        if !detour && space.segment_free(a, b) {
+            return Some(vec![a, b]);
+        }
+        self.grid.search(space, a, b, penalty).map(|pts| pull(space, &pts))
+    }
+
+    /// The schedule of `drone`, or `None` if it has nothing to do.
+    fn route(
+        &self,
+        drone: usize,
+        start: [f64; 3],
+        ob: &Obligations,
+        targets: &[[f64; 3]],
+        penalty: &mut [f64],
+        variant: usize,
+    ) -> Option<Route> {
+        let mut pending: Vec<&Visit> = ob.visits.iter().filter(|v| v.drone == drone).collect();
+        let has_space = ob.avoids.iter().any(|a| a.drone == drone) || ob.stays.iter().any(|s| s.drone == drone);
+        if pending.is_empty() && !has_space {
+            return None;
+        }
+        let tf = self.info.waypoint_period;
+        let margin = 0.5 * tf;
+        let horizon = self.info.horizon();
+        let mut route = Route {
+            start,
+            moves: Vec::new(),
+            lateness: 0.0,
+        };
+        let mut done: Vec<(usize, f64)> = Vec::new();
+        let (mut t, mut p) = (0.0, start);
+        // Entering a stay (id 0) aims at the centre of the stay inside the world.
+        let goal_of = |v: &Visit| match (v.id, self.boxes[v.region]) {
+            (0, Some(b)) => spread(&intersect(&b, &self.info.world), 0, 1, 0.0),
+            _ => targets[v.id],
+        };
+        // A stay that does not contain the start is entered first.
+        let enter: Vec<Visit> = ob
+            .stays
+            .iter()
+            .filter(|s| s.drone == drone)
+            .filter_map(|s| {
+                let b = self.boxes[s.region]?;
+                (!b.contains(start)).then(|| Visit {
+                    id: 0,
+                    drone,
+                    region: s.region,
+                    lo: 0.0,
+                    hi: s.lo,
+                    hold: s.hi - s.lo,
+                })
+            })
+            .collect();
+        pending.extend(enter.iter());
+        pending.sort_by(|a, b| a.hi.total_cmp(&b.hi).then(a.lo.total_cmp(&b.lo)));
+        while !pending.is_empty() {
+            // The earliest deadline first; among equal windows the nearest reachable.
+            let first = pending[0];
+            let same: Vec<usize> = (0..pending.len())
+                .filter(|&i| (pending[i].hi - first.hi).abs() < 1e-9 && (pending[i].lo - first.lo).abs() < 1e-9)
+                .collect();
+            let mut best: Option<(f64, usize, Vec<[f64; 3]>)> = None;
+            for &i in &same {
+                let v = pending[i];
+                let goal = goal_of(v);
+                let est = dist(p, goal) / self.info.drones[drone].vmax[0];
+                let space = self.space(drone, ob, t, t + est.max(tf), &done);
+                if let Some(path) = self.path(&space, p, goal, penalty, variant > 0) {
+                    let len: f64 = path.windows(2).map(|w| dist(w[0], w[1])).sum();
+                    if best.as_ref().is_none_or(|b| len < b.0) {
+                        best = Some((len, i, path));
+                    }
+                }
+            }
+            let (len, i, path) = best.unwrap_or_else(|| (dist(p, goal_of(first)), 0, vec![p, goal_of(first)]));
+            let v = pending.remove(i);
+            for w in path.windows(2) {
+                let (ca, cb) = (self.grid.locate(w[0]), self.grid.locate(w[1]));
+                for c in [ca, cb] {
+                    penalty[self.grid.index(c)] *= 4.0;
+                }
+            }
+            let duration = self.duration(drone, &path);
+            let depart = t.max(v.lo + margin - duration);
+            let arrive = depart + duration;
+            route.lateness += (arrive - (v.hi - margin)).max(0.0);
+            if len > 1e-9 {
+                route.moves.push(Move { depart, duration, path });
+            }
+            done.push((v.id, arrive));
+            t = (arrive + v.hold + tf).min(horizon);
+            p = goal_of(v);
+        }
+        Some(route)
+    }
+}
+
+/// Points of each visit's region for its drone (distinct points for drones sharing a region),
+/// inside the drone's stays; indexed by visit id.
+fn targets(info: &MissionInfo, ob: &Obligations, boxes: &[Option<Aabb>], clearance: f64) -> Vec<[f64; 3]> {
+    let max_id = ob.visits.iter().map(|v| v.id).max().unwrap_or(0);
+    let mut out = vec![[0.0; 3]; max_id + 1];
+    let drones_of = |region: usize| -> Vec<usize> {
+        let mut ds: Vec<usize> = ob
+            .visits
+            .iter()
+            .filter(|v| v.region == region)
+            .map(|v| v.drone)
+            .collect();
+        ds.sort_unstable();
+        ds.dedup();
+        ds
+    };
+    for v in &ob.visits {
+        let Some(b) = boxes[v.region] else {
+            out[v.id] = info.world.lo.map(|_| f64::NAN);
+            continue;
+        };
+        let mut b = intersect(&b, &info.world);
+        for s in ob
+            .stays
+            .iter()
+            .filter(|s| s.drone == v.drone && s.lo <= v.hi && s.hi >= v.lo)
+        {
+            if let Some(sb) = boxes[s.region] {
+                let i = intersect(&b, &sb);
+                if (0..3).all(|a| i.lo[a] <= i.hi[a]) {
+                    b = i;
+                }
+            }
+        }
+        let sharing = drones_of(v.region);
+        let rank = sharing.iter().position(|&d| d == v.drone).unwrap_or(0);
+        out[v.id] = spread(&b, rank, sharing.len(), clearance);
+    }
+    out
+}
+
+/// Point `rank` of `count` inside `b`: the centre for one, else a lattice over the box's
+/// interior (kept `clearance` inside where the box allows).
+fn spread(b: &Aabb, rank: usize, count: usize, clearance: f64) -> [f64; 3] {
+    let c: [f64; 3] = std::array::from_fn(|a| 0.5 * (b.lo[a] + b.hi[a]));
+    if count <= 1 {
+        return c;
+    }
+    let per = (count as f64).cbrt().ceil() as usize;
+    let idx = [rank % per, rank / per % per, rank / (per * per)];
+    std::array::from_fn(|a| {
+        let half = (0.5 * (b.hi[a] - b.lo[a]) - clearance).max(0.0);
+        if per == 1 || half == 0.0 {
+            return c[a];
+        }
+        c[a] - half + 2.0 * half * idx[a] as f64 / (per - 1) as f64
+    })
+}
+
+/// Writes drone `d`'s waypoints from its route.
+fn write(layout: &Layout, info: &MissionInfo, d: usize, route: &Route, x: &mut [f64]) {
+    let tf = info.waypoint_period;
+    for k in 1..=layout.segments() {
+        let p = route.position(k as f64 * tf);
+        for (a, &v) in p.iter().enumerate() {
+            x[layout.pos(d, k, a)] = v.clamp(info.world.lo[a], info.world.hi[a]);
+        }
+    }
+}
+
+/// The initialiser's guesses, best first (empty when the structure gives nothing to plan).
+pub(crate) fn guesses<S: Specification>(
+    ev: &mut Evaluator<S>,
+    layout: &Layout,
+    starts: &[InitialState],
+    options: &GuessOptions,
+    k0: f64,
+    deadline: Option<Instant>,
+) -> Vec<Vec<f64>> {
+    let info = ev.spec.info().clone();
+    let Some(task) = &info.structure.task else {
+        return Vec::new();
+    };
+    let sets: Vec<Obligations> = Instantiate { next_id: 0 }
+        .task(task, 0.0, 0.0, false)
+        .into_iter()
+        .filter(|o| !o.is_empty())
+        .collect();
+    if sets.is_empty() {
+        return Vec::new();
+    }
+    let boxes: Vec<Option<Aabb>> = info.structure.regions.iter().map(bounds).collect();
+    let c = options.clearance;
+    let mut grid_boxes: Vec<Aabb> = Vec::new();
+    for o in &sets {
+        for r in o
+            .avoids
+            .iter()
+            .map(|a| a.region)
+            .chain(o.stays.iter().map(|s| s.region))
+        {
+            if let Some(b) = boxes[r] {
+                grid_boxes.push(inflate(&b, c));
+                grid_boxes.push(b);
+            }
+        }
+    }
+    let grid = Grid::new(&info.world, &grid_boxes);
+    let router = Router {
+        info: &info,
+        grid: &grid,
+        boxes: &boxes,
+        options,
+    };
+    let hover: Vec<f64> = {
+        let mut x = vec![0.0; layout.len()];
+        for (d, s) in starts.iter().enumerate() {
+            for k in 1..=layout.segments() {
+                for a in 0..3 {
+                    x[layout.pos(d, k, a)] = s.pos[a].clamp(info.world.lo[a], info.world.hi[a]);
+                }
+            }
+        }
+        x
+    };
+    let mut scored: Vec<(bool, f64, f64, Vec<f64>)> = Vec::new();
+    let variants = options.alternatives.max(1);
+    for ob in &sets {
+        let tg = targets(&info, ob, &boxes, c);
+        let mut penalties: Vec<Vec<f64>> = vec![vec![1.0; grid.len()]; starts.len()];
+        for variant in 0..variants {
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                break;
+            }
+            let mut x = hover.clone();
+            let mut lateness = 0.0;
+            for (d, s) in starts.iter().enumerate() {
+                let start = std::array::from_fn(|a| s.pos[a].clamp(info.world.lo[a], info.world.hi[a]));
+                if let Some(r) = router.route(d, start, ob, &tg, &mut penalties[d], variant) {
+                    if r.moves.iter().any(|m| m.path.iter().flatten().any(|v| !v.is_finite())) {
+                        continue;
+                    }
+                    lateness += r.lateness;
+                    write(layout, &info, d, &r, &mut x);
+                }
+            }
+            if scored.iter().any(|s| s.3 == x) {
+                continue;
+            }
+            let strict = ev.exact(&x).map(|e| e.1).unwrap_or(f64::NEG_INFINITY);
+            let smooth = ev.smooth(&x, k0).unwrap_or(f64::NEG_INFINITY);
+            scored.push((strict > 0.0, smooth, lateness, x));
+        }
+    }
+    // Certified-looking first, then by smooth robustness; stable, so ties keep the order of
+    // choices and variants.
+    scored.sort_by(|a, b| b.0.cmp(&a.0).then(b.1.total_cmp(&a.1)).then(a.2.total_cmp(&b.2)));
+    scored.into_iter().map(|s| s.3).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_routes_around_an_obstacle_on_the_straight_line() {
+        let world = Aabb {
+            lo: [0.0, 0.0, 0.9],
+            hi: [10.0, 10.0, 1.1],
+        };
+        let wall = Aabb {
+            lo: [3.0, 4.0, 0.0],
+            hi: [5.0, 6.0, 3.0],
+        };
+        let inflated = inflate(&wall, 0.2);
+        let grid = Grid::new(&world, &[inflated, wall]);
+        let space = Space {
+            inside: world,
+            obstacles: vec![(inflated, wall)],
+        };
+        let (a, b) = ([1.0, 2.0, 1.0], [7.5, 8.5, 1.0]);
+        assert!(!space.segment_free(a, b));
+        let pts = pull(&space, &grid.search(&space, a, b, &vec![1.0; grid.len()]).unwrap());
+        assert!(pts.len() >= 3, "{pts:?}");
+        for w in pts.windows(2) {
+            assert!(space.segment_free(w[0], w[1]), "{pts:?}");
+        }
+        assert_eq!(pts[0], a);
+        assert_eq!(*pts.last().unwrap(), b);
+    }
+
+    #[test]
+    fn patrols_become_visits_in_half_length_windows() {
+        let task = Task::Always {
+            lo: 0.0,
+            hi: 60.0,
+            task: Box::new(Task::Eventually {
+                lo: 0.0,
+                hi: 10.0,
+                task: Box::new(Task::In { drone: 0, region: 0 }),
+            }),
+        };
+        let sets = Instantiate { next_id: 0 }.task(&task, 0.0, 0.0, false);
+        assert_eq!(sets.len(), 1);
+        let v = &sets[0].visits;
+        assert_eq!(v.len(), 13);
+        for w in v.windows(2) {
+            assert!(w[1].hi - w[0].lo <= 10.0 + 1e-9);
+        }
+    }
+
+    #[test]
+    fn until_ends_the_avoid_at_its_visit_and_choices_multiply() {
+        let task = Task::All(vec![
+            Task::Until {
+                lo: 0.0,
+                hi: 40.0,
+                hold: Box::new(Task::Out { drone: 0, region: 1 }),
+                reach: Box::new(Task::In { drone: 0, region: 2 }),
+            },
+            Task::Any(vec![
+                Task::Eventually {
+                    lo: 0.0,
+                    hi: 50.0,
+                    task: Box::new(Task::In { drone: 0, region: 3 }),
+                },
+                Task::Eventually {
+                    lo: 0.0,
+                    hi: 50.0,
+                    task: Box::new(Task::In { drone: 0, region: 4 }),
+                },
+            ]),
+        ]);
+        let sets = Instantiate { next_id: 0 }.task(&task, 0.0, 0.0, false);
+        assert_eq!(sets.len(), 2);
+        for s in &sets {
+            assert_eq!(s.avoids[0].until, Some(s.visits[0].id));
+            assert_eq!(s.visits[0].region, 2);
+        }
+        assert_eq!(sets[0].visits[1].region, 3);
+        assert_eq!(sets[1].visits[1].region, 4);
+    }
+}

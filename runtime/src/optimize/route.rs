@@ -47,7 +47,7 @@
 //! Candidates (choice × route variant) are ranked by exact ρ(φ_s), then by ρ̃ at the first
 //! continuation stage; the planner's start i flies candidate i.
 
-use std::collections::BinaryHeap;
+use std::collections::{BinaryHeap, HashMap};
 use std::time::Instant;
 
 use super::GuessOptions;
@@ -70,6 +70,9 @@ struct Visit {
     lo: f64,
     hi: f64,
     hold: f64,
+    /// A patrol: after each visit the next is due within `.0` s, until one is made at or after
+    /// `.1`.
+    period: Option<(f64, f64)>,
 }
 
 #[derive(Clone, Debug)]
@@ -197,8 +200,18 @@ impl Instantiate {
                 if len <= 0.0 {
                     return self.task(task, lo + a, hi + a, true);
                 }
-                // A patrol: one occurrence in every window of half the inner length keeps every
-                // gap at most `len`.
+                // A patrol: every t ∈ [lo, hi] needs an occurrence in [t + a, t + b], i.e. a first
+                // one by lo + b and no gap longer than b − a up to hi + a. A plain membership is
+                // a recurring visit the scheduler renews; anything else is strengthened to
+                // occurrences in consecutive windows of half the inner length.
+                if let Task::In { drone, region } = **task {
+                    let mut v = self.visit(drone, region, lo + a, lo + b, 0.0);
+                    v.period = Some((len, hi + a));
+                    return vec![Obligations {
+                        visits: vec![v],
+                        ..Obligations::default()
+                    }];
+                }
                 let step = 0.5 * len;
                 let mut acc = vec![Obligations::default()];
                 let mut start = lo + a;
@@ -250,6 +263,7 @@ impl Instantiate {
             lo,
             hi,
             hold,
+            period: None,
         }
     }
 }
@@ -402,6 +416,9 @@ impl Grid {
     fn search(&self, space: &Space, a: [f64; 3], b: [f64; 3], penalty: &[f64]) -> Option<Vec<[f64; 3]>> {
         let n = self.len();
         let (start, goal) = (self.index(self.locate(a)), self.index(self.locate(b)));
+        if start == goal {
+            return Some(vec![a, b]);
+        }
         let free: Vec<bool> = (0..n)
             .map(|i| i == start || i == goal || !space.blocks(self.center(self.cell(i))))
             .collect();
@@ -593,11 +610,11 @@ impl Router<'_> {
         drone: usize,
         start: [f64; 3],
         ob: &Obligations,
-        targets: &[[f64; 3]],
+        targets: &Targets,
         penalty: &mut [f64],
         variant: usize,
     ) -> Option<Route> {
-        let mut pending: Vec<&Visit> = ob.visits.iter().filter(|v| v.drone == drone).collect();
+        let mut pending: Vec<Visit> = ob.visits.iter().filter(|v| v.drone == drone).cloned().collect();
         let has_space = ob.avoids.iter().any(|a| a.drone == drone) || ob.stays.iter().any(|s| s.drone == drone);
         if pending.is_empty() && !has_space {
             return None;
@@ -615,51 +632,64 @@ impl Router<'_> {
         // Entering a stay (id 0) aims at the centre of the stay inside the world.
         let goal_of = |v: &Visit| match (v.id, self.boxes[v.region]) {
             (0, Some(b)) => spread(&intersect(&b, &self.info.world), 0, 1, 0.0),
-            _ => targets[v.id],
+            _ => targets.get(&(v.drone, v.region)).copied().unwrap_or([f64::NAN; 3]),
         };
+        // Ids of renewed patrol visits, above every id the formula produced.
+        let mut next_id = usize::MAX / 2;
         // A stay that does not contain the start is entered first.
-        let enter: Vec<Visit> = ob
-            .stays
-            .iter()
-            .filter(|s| s.drone == drone)
-            .filter_map(|s| {
-                let b = self.boxes[s.region]?;
-                (!b.contains(start)).then(|| Visit {
-                    id: 0,
-                    drone,
-                    region: s.region,
-                    lo: 0.0,
-                    hi: s.lo,
-                    hold: s.hi - s.lo,
-                })
+        let enter = ob.stays.iter().filter(|s| s.drone == drone).filter_map(|s| {
+            let b = self.boxes[s.region]?;
+            (!b.contains(start)).then(|| Visit {
+                id: 0,
+                drone,
+                region: s.region,
+                lo: 0.0,
+                hi: s.lo,
+                hold: s.hi - s.lo,
+                period: None,
             })
-            .collect();
-        pending.extend(enter.iter());
-        pending.sort_by(|a, b| a.hi.total_cmp(&b.hi).then(a.lo.total_cmp(&b.lo)));
-        while !pending.is_empty() {
-            // The earliest deadline first; among equal windows the nearest reachable.
-            let first = pending[0];
-            let same: Vec<usize> = (0..pending.len())
-                .filter(|&i| (pending[i].hi - first.hi).abs() < 1e-9 && (pending[i].lo - first.lo).abs() < 1e-9)
-                .collect();
+        });
+        pending.extend(enter);
+        let mut rounds = 0;
+        while !pending.is_empty() && rounds < 4 * MAX_PERIODIC {
+            rounds += 1;
+            pending.sort_by(|a, b| a.hi.total_cmp(&b.hi).then(a.lo.total_cmp(&b.lo)));
+            // The earliest deadline first; among equal windows the nearest; a visit that is not
+            // reachable yet (behind a door still avoided) gives way to the next window.
             let mut best: Option<(f64, usize, Vec<[f64; 3]>)> = None;
-            for &i in &same {
-                let v = pending[i];
-                let goal = goal_of(v);
-                let est = dist(p, goal) / self.info.drones[drone].vmax[0];
-                let space = self.space(drone, ob, t, t + est.max(tf), &done);
-                if let Some(path) = self.path(&space, p, goal, penalty, variant > 0) {
-                    let len: f64 = path.windows(2).map(|w| dist(w[0], w[1])).sum();
-                    if best.as_ref().is_none_or(|b| len < b.0) {
-                        best = Some((len, i, path));
+            let mut g = 0;
+            while g < pending.len() && best.is_none() {
+                let (lo, hi) = (pending[g].lo, pending[g].hi);
+                let mut h = g;
+                while h < pending.len() && (pending[h].hi - hi).abs() < 1e-9 && (pending[h].lo - lo).abs() < 1e-9 {
+                    let goal = goal_of(&pending[h]);
+                    let est = dist(p, goal) / self.info.drones[drone].vmax[0];
+                    let space = self.space(drone, ob, t, t + est.max(tf), &done);
+                    if goal.iter().all(|c| c.is_finite())
+                        && let Some(path) = self.path(&space, p, goal, penalty, variant > 0)
+                    {
+                        let len: f64 = path.windows(2).map(|w| dist(w[0], w[1])).sum();
+                        if best.as_ref().is_none_or(|b| len < b.0) {
+                            best = Some((len, h, path));
+                        }
                     }
+                    h += 1;
                 }
+                g = h;
             }
-            let (len, i, path) = best.unwrap_or_else(|| (dist(p, goal_of(first)), 0, vec![p, goal_of(first)]));
+            let (len, i, path) = match best {
+                Some(b) => b,
+                None => {
+                    let goal = goal_of(&pending[0]);
+                    (dist(p, goal), 0, vec![p, goal])
+                }
+            };
             let v = pending.remove(i);
+            if path.iter().flatten().any(|c| !c.is_finite()) {
+                continue;
+            }
             for w in path.windows(2) {
-                let (ca, cb) = (self.grid.locate(w[0]), self.grid.locate(w[1]));
-                for c in [ca, cb] {
+                for c in [self.grid.locate(w[0]), self.grid.locate(w[1])] {
                     penalty[self.grid.index(c)] *= 4.0;
                 }
             }
@@ -672,17 +702,30 @@ impl Router<'_> {
             }
             done.push((v.id, arrive));
             t = (arrive + v.hold + tf).min(horizon);
-            p = goal_of(v);
+            p = goal_of(&v);
+            if let Some((period, until)) = v.period
+                && arrive < until
+            {
+                next_id += 1;
+                pending.push(Visit {
+                    id: next_id,
+                    lo: arrive + tf,
+                    hi: arrive + period,
+                    ..v
+                });
+            }
         }
         Some(route)
     }
 }
 
-/// Points of each visit's region for its drone (distinct points for drones sharing a region),
-/// inside the drone's stays; indexed by visit id.
-fn targets(info: &MissionInfo, ob: &Obligations, boxes: &[Option<Aabb>], clearance: f64) -> Vec<[f64; 3]> {
-    let max_id = ob.visits.iter().map(|v| v.id).max().unwrap_or(0);
-    let mut out = vec![[0.0; 3]; max_id + 1];
+/// The point each drone aims at in each region it visits.
+type Targets = HashMap<(usize, usize), [f64; 3]>;
+
+/// Points of each visited region for each of its drones (distinct points for drones sharing a
+/// region), inside the drone's stays.
+fn targets(info: &MissionInfo, ob: &Obligations, boxes: &[Option<Aabb>], clearance: f64) -> Targets {
+    let mut out = Targets::new();
     let drones_of = |region: usize| -> Vec<usize> {
         let mut ds: Vec<usize> = ob
             .visits
@@ -695,16 +738,9 @@ fn targets(info: &MissionInfo, ob: &Obligations, boxes: &[Option<Aabb>], clearan
         ds
     };
     for v in &ob.visits {
-        let Some(b) = boxes[v.region] else {
-            out[v.id] = info.world.lo.map(|_| f64::NAN);
-            continue;
-        };
+        let Some(b) = boxes[v.region] else { continue };
         let mut b = intersect(&b, &info.world);
-        for s in ob
-            .stays
-            .iter()
-            .filter(|s| s.drone == v.drone && s.lo <= v.hi && s.hi >= v.lo)
-        {
+        for s in ob.stays.iter().filter(|s| s.drone == v.drone) {
             if let Some(sb) = boxes[s.region] {
                 let i = intersect(&b, &sb);
                 if (0..3).all(|a| i.lo[a] <= i.hi[a]) {
@@ -714,7 +750,7 @@ fn targets(info: &MissionInfo, ob: &Obligations, boxes: &[Option<Aabb>], clearan
         }
         let sharing = drones_of(v.region);
         let rank = sharing.iter().position(|&d| d == v.drone).unwrap_or(0);
-        out[v.id] = spread(&b, rank, sharing.len(), clearance);
+        out.insert((v.drone, v.region), spread(&b, rank, sharing.len(), clearance));
     }
     out
 }
@@ -735,6 +771,39 @@ fn spread(b: &Aabb, rank: usize, count: usize, clearance: f64) -> [f64; 3] {
         }
         c[a] - half + 2.0 * half * idx[a] as f64 / (per - 1) as f64
     })
+}
+
+/// Per drone, in order, the route variant that comes least close to the drones already chosen
+/// (summed shortfall below `clearance` every 0.25 s); ties keep the lower variant.
+fn deconflict(routes: &[Vec<Option<Route>>], clearance: f64, horizon: f64) -> Vec<usize> {
+    let times: Vec<f64> = (0..=(horizon / 0.25) as usize).map(|i| i as f64 * 0.25).collect();
+    let mut chosen: Vec<Vec<[f64; 3]>> = Vec::new();
+    let mut out = Vec::new();
+    for variants in routes {
+        let mut best = (f64::INFINITY, 0, Vec::new());
+        for (j, r) in variants.iter().enumerate() {
+            let Some(r) = r else { continue };
+            let track: Vec<[f64; 3]> = times.iter().map(|&t| r.position(t)).collect();
+            let shortfall: f64 = chosen
+                .iter()
+                .map(|other| {
+                    track
+                        .iter()
+                        .zip(other)
+                        .map(|(p, q)| (clearance - dist(*p, *q)).max(0.0))
+                        .sum::<f64>()
+                })
+                .sum();
+            if shortfall < best.0 {
+                best = (shortfall, j, track);
+            }
+        }
+        if !best.2.is_empty() {
+            chosen.push(best.2);
+        }
+        out.push(best.1);
+    }
+    out
 }
 
 /// Writes drone `d`'s waypoints from its route.
@@ -805,23 +874,38 @@ pub(crate) fn guesses<S: Specification>(
     };
     let mut scored: Vec<(bool, f64, f64, Vec<f64>)> = Vec::new();
     let variants = options.alternatives.max(1);
+    let drones = starts.len();
+    let sep = info.max_separation;
     for ob in &sets {
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            break;
+        }
         let tg = targets(&info, ob, &boxes, c);
-        let mut penalties: Vec<Vec<f64>> = vec![vec![1.0; grid.len()]; starts.len()];
-        for variant in 0..variants {
-            if deadline.is_some_and(|d| Instant::now() >= d) {
-                break;
-            }
+        // routes[d][j]: drone d's route variant j (None: nothing to plan, or no finite target).
+        let routes: Vec<Vec<Option<Route>>> = starts
+            .iter()
+            .enumerate()
+            .map(|(d, s)| {
+                let start = std::array::from_fn(|a| s.pos[a].clamp(info.world.lo[a], info.world.hi[a]));
+                let mut penalty = vec![1.0; grid.len()];
+                (0..variants)
+                    .map(|j| router.route(d, start, ob, &tg, &mut penalty, j))
+                    .collect()
+            })
+            .collect();
+        // The same variant for every drone, and (with separation) a greedy choice per drone
+        // that keeps clear of the drones chosen before it.
+        let mut combos: Vec<Vec<usize>> = (0..variants).map(|j| vec![j; drones]).collect();
+        if drones > 1 && sep > 0.0 {
+            combos.insert(0, deconflict(&routes, sep + c, info.horizon()));
+        }
+        for combo in combos {
             let mut x = hover.clone();
             let mut lateness = 0.0;
-            for (d, s) in starts.iter().enumerate() {
-                let start = std::array::from_fn(|a| s.pos[a].clamp(info.world.lo[a], info.world.hi[a]));
-                if let Some(r) = router.route(d, start, ob, &tg, &mut penalties[d], variant) {
-                    if r.moves.iter().any(|m| m.path.iter().flatten().any(|v| !v.is_finite())) {
-                        continue;
-                    }
+            for (d, &j) in combo.iter().enumerate() {
+                if let Some(r) = &routes[d][j] {
                     lateness += r.lateness;
-                    write(layout, &info, d, &r, &mut x);
+                    write(layout, &info, d, r, &mut x);
                 }
             }
             if scored.iter().any(|s| s.3 == x) {
@@ -870,7 +954,7 @@ mod tests {
     }
 
     #[test]
-    fn patrols_become_visits_in_half_length_windows() {
+    fn patrols_become_recurring_visits() {
         let task = Task::Always {
             lo: 0.0,
             hi: 60.0,
@@ -883,10 +967,9 @@ mod tests {
         let sets = Instantiate { next_id: 0 }.task(&task, 0.0, 0.0, false);
         assert_eq!(sets.len(), 1);
         let v = &sets[0].visits;
-        assert_eq!(v.len(), 13);
-        for w in v.windows(2) {
-            assert!(w[1].hi - w[0].lo <= 10.0 + 1e-9);
-        }
+        assert_eq!(v.len(), 1);
+        assert_eq!((v[0].lo, v[0].hi), (0.0, 10.0));
+        assert_eq!(v[0].period, Some((10.0, 60.0)));
     }
 
     #[test]

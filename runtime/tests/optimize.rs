@@ -54,6 +54,31 @@ fn assert_feasible(spec: &ReachAvoid, init: &[InitialState], plan: &stlc_runtime
     let cons = LinearConstraints::from_mission(&spec.info, init).unwrap();
     let v = cons.check(&plan.decision, 1e-6).unwrap();
     assert!(v.is_empty(), "{}", v[0]);
+    // Inside the world box in continuous time, not only at the waypoints: a 1 ms grid.
+    let w = spec.info.world;
+    for d in &plan.drones {
+        let pieces = d
+            .pieces
+            .iter()
+            .map(|p| stlc_runtime::trajectory::Piece {
+                duration: p.duration,
+                coeffs: [p.x, p.y, p.z],
+            })
+            .collect();
+        let t = Trajectory::new(pieces).unwrap();
+        let n = (spec.info.horizon() / 1e-3).round() as usize;
+        for i in 0..=n {
+            let p = t.eval(i as f64 * 1e-3).unwrap().pos;
+            for a in 0..3 {
+                assert!(
+                    p[a] >= w.lo[a] - 1e-6 && p[a] <= w.hi[a] + 1e-6,
+                    "{} at {} ms: {p:?}",
+                    d.name,
+                    i
+                );
+            }
+        }
+    }
 }
 
 #[test]

@@ -115,6 +115,8 @@ impl Scenario {
     }
 
     /// The smallest box holding every waypoint, so World rows are active but satisfied.
+    /// The smallest box holding every waypoint and every Bernstein control point of every piece
+    /// (the world box the plan just fits in).
     fn hull(&self) -> Aabb {
         let mut w = Aabb {
             lo: [f64::INFINITY; 3],
@@ -126,6 +128,16 @@ impl Scenario {
                     let p = self.x[self.layout.pos(d, k, a)];
                     w.lo[a] = w.lo[a].min(p);
                     w.hi[a] = w.hi[a].max(p);
+                }
+            }
+        }
+        for traj in self.trajectories() {
+            for piece in traj.pieces() {
+                for a in 0..3 {
+                    for b in bernstein(&piece.coeffs[a], piece.duration) {
+                        w.lo[a] = w.lo[a].min(b);
+                        w.hi[a] = w.hi[a].max(b);
+                    }
                 }
             }
         }
@@ -143,6 +155,13 @@ impl Scenario {
     fn trajectories(&self) -> Vec<Trajectory> {
         SplineMap::new(self.layout).trajectories(&self.x, &self.init).unwrap()
     }
+}
+
+/// The degree-5 Bernstein control points of a piece c₀ + c₁t + … + c₅t⁵ on [0, duration].
+fn bernstein(c: &[f64; 6], duration: f64) -> [f64; 6] {
+    let binom = |n: usize, k: usize| (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64);
+    let a: Vec<f64> = (0..6).map(|i| c[i] * duration.powi(i as i32)).collect();
+    std::array::from_fn(|j| (0..=j).map(|i| binom(j, i) / binom(5, i) * a[i]).sum())
 }
 
 /// Max over [t0, t1] of |v|/v̄ and |a|/ā per axis (the worst axis), sampling every `step` and
@@ -449,6 +468,73 @@ proptest! {
         let extra = [c.k1_argmax, c.k2_argmax, tf - c.k2_argmax, c.t_prime];
         let (rv, ra) = peak_ratios(traj, &sc.drones[d], t0, t0 + tf, 1e-3, &extra);
         prop_assert!(rv.max(ra) > 1.0 + 1e-5, "no sample violates: {rv}, {ra}");
+    }
+}
+
+#[test]
+fn world_rows_stop_a_piece_bending_out_of_the_box_between_waypoints() {
+    // Rising at 1 m/s toward a ceiling at z = 2 with both waypoints at 1.8 m: the free-velocity
+    // piece overshoots to about 1.8 + 0.293 m between them.
+    let layout = Layout::new(1, 2, Motion::FreeVelocity, 1.0, 0.05).unwrap();
+    let drones = vec![drone([1.0; 3], [4.0; 3])];
+    let init = vec![InitialState {
+        pos: [1.0, 1.0, 1.8],
+        vel: [0.0, 0.0, 1.0],
+    }];
+    let world = Aabb {
+        lo: [0.0; 3],
+        hi: [2.0; 3],
+    };
+    let options = FeasibilityOptions {
+        world: Some(world),
+        terminal_velocity_zero: false,
+    };
+    let rows = LinearConstraints::feasibility(&layout, &drones, &init, &options).unwrap();
+    let c = FeasibilityConstants::new(1.0);
+    let mut x = vec![0.0; layout.len()];
+    let (mut p, mut v) = (1.8, 1.0);
+    for k in 1..=2 {
+        x[layout.pos(0, k, 0)] = 1.0;
+        x[layout.pos(0, k, 1)] = 1.0;
+        x[layout.pos(0, k, 2)] = 1.8;
+        v = c.k3_end * (1.8 - p) + c.v0_end_gain * v;
+        p = 1.8;
+        x[layout.vel(0, k, 2).unwrap()] = v;
+    }
+    let traj = &SplineMap::new(layout).trajectories(&x, &init).unwrap()[0];
+    let peak = (0..=2000)
+        .map(|i| traj.eval(i as f64 * 1e-3).unwrap().pos[2])
+        .fold(f64::MIN, f64::max);
+    assert!(peak > 2.05, "the piece should bulge out: {peak}");
+    let violated = rows.check(&x, 1e-9).unwrap();
+    assert!(!violated.is_empty());
+    assert!(
+        violated.iter().all(|v| v.info.kind == RowKind::WorldSpline),
+        "{violated:?}"
+    );
+    assert!(violated.iter().any(|v| v.info.k == 1 && v.info.axis == 2));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Random free-velocity plans that satisfy every row, the world rows included, stay inside
+    /// the world box on a 1 ms grid.
+    #[test]
+    fn plans_satisfying_the_world_rows_stay_inside_in_continuous_time(seed in any::<u64>()) {
+        let layout = Layout::new(2, 4, Motion::FreeVelocity, 1.0, 0.05).unwrap();
+        let sc = Scenario::feasible(layout, seed, 0.5);
+        let hull = sc.hull();
+        let rows = sc.constraints(Some(hull), false);
+        prop_assert!(rows.check(&sc.x, 1e-9).unwrap().is_empty());
+        for traj in sc.trajectories() {
+            for i in 0..=4000 {
+                let p = traj.eval(i as f64 * 1e-3).unwrap().pos;
+                for a in 0..3 {
+                    prop_assert!(p[a] >= hull.lo[a] - 1e-9 && p[a] <= hull.hi[a] + 1e-9, "{p:?} outside {hull:?}");
+                }
+            }
+        }
     }
 }
 

@@ -23,8 +23,11 @@ pub enum RowKind {
     Acceleration,
     /// Stop-and-go: |p_k − p_{k−1}| ≤ σ = min(v̄/K₁*, ā/K₂*), Theorem 4.1's two rows in one.
     StepBound,
-    /// Waypoint p_k inside the world box (waypoints only, not samples).
+    /// Waypoint p_k inside the world box.
     World,
+    /// Free velocity: a Bernstein control point of segment k's quintic inside the world box
+    /// (with the waypoint rows, the whole piece stays inside in continuous time).
+    WorldSpline,
     /// Free velocity: the end velocity of the last segment is zero.
     TerminalVelocity,
     /// Free velocity (E): v_k equals the previous segment's end velocity.
@@ -50,6 +53,7 @@ impl std::fmt::Display for RowInfo {
             RowKind::Acceleration => "acceleration bound of segment",
             RowKind::StepBound => "step bound of segment",
             RowKind::World => "world box at waypoint",
+            RowKind::WorldSpline => "world box between the waypoints of segment",
             RowKind::TerminalVelocity => "terminal velocity at waypoint",
             RowKind::Consistency => "velocity consistency of segment",
             RowKind::Pinned => "pinned value of waypoint",
@@ -105,10 +109,22 @@ impl std::fmt::Display for Violation {
     }
 }
 
+/// Bernstein control points b₂, b₃, b₄ of a free-velocity piece as (coefficient of p_{k−1},
+/// of p_k, of Tf·v_{k−1}). With s = t/Tf the piece is p₀ + v₀Tf·s + Δ·P(s), Δ = p_k − p_{k−1}
+/// − Tf·v_{k−1}, P(s) = 2.5s³ − 1.875s⁴ + 0.375s⁵; converting its monomial coefficients to the
+/// degree-5 Bernstein basis gives b₀ = p_{k−1}, b₁ = p_{k−1} + Tf·v/5, b₂ = p_{k−1} + 2Tf·v/5,
+/// b₃ = 0.75p_{k−1} + 0.25p_k + 0.35Tf·v, b₄ = 0.375p_{k−1} + 0.625p_k + 0.175Tf·v, b₅ = p_k. The
+/// piece lies in the convex hull of its control points, so control points inside the box keep
+/// it inside for every t. (A stop-and-go piece has b₀ = b₁ = b₂ and b₃ = b₄ = b₅: its
+/// waypoints suffice.)
+pub const BERNSTEIN_WORLD_POINTS: [(f64, f64, f64); 3] = [(1.0, 0.0, 0.4), (0.75, 0.25, 0.35), (0.375, 0.625, 0.175)];
+
 /// What besides dynamics the rows include.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FeasibilityOptions {
-    /// Keep waypoints p_1 … p_N inside this box.
+    /// Keep the trajectory inside this box: waypoints p_1 … p_N, and in free velocity the
+    /// Bernstein control points of every piece, so in continuous time (conservatively: a piece
+    /// whose control points leave the box may itself stay inside).
     pub world: Option<Aabb>,
     /// Free velocity: end the plan at rest (v_N = 0). Stop-and-go always does, so no rows.
     pub terminal_velocity_zero: bool,
@@ -255,6 +271,21 @@ impl LinearConstraints {
                         let mut t = Terms::default();
                         t.var(layout.pos(d, k, a), 1.0);
                         out.push_terms(info(RowKind::World), &t, w.lo[a], w.hi[a]);
+                        if free {
+                            // Control points b₂, b₃, b₄ of the piece (b₀ and b₅ are the waypoints,
+                            // b₁ lies between b₀ and b₂); on the first segment b₂ is data.
+                            for (c_prev, c_next, c_vel) in BERNSTEIN_WORLD_POINTS {
+                                if k == 1 && c_next == 0.0 {
+                                    continue;
+                                }
+                                let mut t = Terms::default();
+                                t.term(p(k - 1, a), c_prev).term(v(k - 1, a), c_vel * tf);
+                                if c_next != 0.0 {
+                                    t.term(p(k, a), c_next);
+                                }
+                                out.push_terms(info(RowKind::WorldSpline), &t, w.lo[a], w.hi[a]);
+                            }
+                        }
                     }
                 }
             }

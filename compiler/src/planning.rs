@@ -3,10 +3,12 @@
 
 use crate::check::formula::{Mission, Value};
 use crate::diag::closest_name;
-use crate::eval::Evaluator;
+use crate::eval::{Attribution, Evaluator};
 use crate::passes::Compiled;
-use stlc_runtime::optimize::{Plan, PlanError, Planner, PlannerOptions, StartOptions, random_starts};
-use stlc_runtime::trajectory::InitialState;
+use crate::source::SourceMap;
+use stlc_runtime::optimize::{Control, Plan, PlanError, Planner, PlannerOptions, StartOptions, random_starts};
+use stlc_runtime::spec::Samples;
+use stlc_runtime::trajectory::{InitialState, Layout, SplineMap};
 
 /// A starts file that cannot be used.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -121,12 +123,52 @@ pub fn plan(
     starts: &[[f64; 3]],
     options: PlannerOptions,
 ) -> Result<Plan, PlanningError> {
+    plan_with(compiled, mission, starts, options, &Control::new())
+}
+
+/// [`plan`] with a caller's [`Control`]: cancel it (Ctrl-C) to get the best plan so far, read it
+/// for progress.
+pub fn plan_with(
+    compiled: &Compiled,
+    mission: &Mission,
+    starts: &[[f64; 3]],
+    options: PlannerOptions,
+    control: &Control,
+) -> Result<Plan, PlanningError> {
     let spec = Evaluator::new(compiled);
     let planner = Planner::new(spec, options)?;
     let init: Vec<InitialState> = starts.iter().map(|p| InitialState::at_rest(*p)).collect();
-    let mut plan = planner.plan(&init)?;
+    let mut plan = planner.plan_with(&init, None, control)?;
     plan.params = params_json(mission);
     Ok(plan)
+}
+
+/// Where the plan's exact ρ(φ_s) is decided: the conjunct, predicate, drones and time that fail
+/// when the plan is not certified. `None` if the plan does not fit the mission.
+pub fn failure(compiled: &Compiled, plan: &Plan, sources: Option<&SourceMap>) -> Option<Attribution> {
+    let info = &compiled.info;
+    let layout = Layout::from_mission(info).ok()?;
+    let init: Vec<InitialState> = plan
+        .drones
+        .iter()
+        .map(|d| InitialState {
+            pos: d.start,
+            vel: d.start_velocity,
+        })
+        .collect();
+    let map = SplineMap::new(layout);
+    let mut pos = vec![0.0; map.output_len()];
+    let mut vel = vec![0.0; if info.uses_velocity { map.output_len() } else { 0 }];
+    let v = info.uses_velocity.then_some(&mut vel[..]);
+    map.apply(&plan.decision, &init, &mut pos, v, None).ok()?;
+    let mut ev = Evaluator::new(compiled);
+    let mut a = ev
+        .strict_attribution_on(Samples { pos: &pos, vel: &vel }, info.samples())
+        .ok()?;
+    if let Some(src) = sources {
+        a.resolve(src);
+    }
+    Some(a)
 }
 
 #[cfg(test)]

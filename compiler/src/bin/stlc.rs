@@ -372,7 +372,8 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common) -> Outc
 
 #[derive(Args, Debug)]
 struct PlanArgs {
-    /// Robust: maximise robustness to convergence; boolean: stop once the certificate holds.
+    /// Robust: maximise robustness to convergence; boolean: stop at the first iterate whose
+    /// exact strict robustness ρ(φ_s) is positive (the continuous-time certificate).
     #[arg(long, value_enum, default_value_t = PlanMode::Robust)]
     mode: PlanMode,
     /// Start positions: a JSON object mapping drone names to [x, y, z].
@@ -381,9 +382,16 @@ struct PlanArgs {
     /// Draw start positions at random with this seed.
     #[arg(long, value_name = "SEED")]
     random_starts: Option<u64>,
-    /// Number of optimiser starts run in parallel (perturbed initial guesses); the best is kept.
+    /// Optimiser starts run in parallel; the best plan is kept. Start i flies the i-th route
+    /// of the initialiser (distinct homotopy classes, orders and either-or choices, best
+    /// first), perturbed once the routes are used up. At most 100000.
     #[arg(long, value_name = "N", default_value_t = 1)]
     multistart: usize,
+    /// When no parallel start certifies, up to N further starts run one after another until
+    /// one does; none start after 30 s of planning, nor when a reachability bound proves the
+    /// mission infeasible.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    retries: usize,
     /// Worker threads for multi-start (0: one per core).
     #[arg(long, value_name = "N", default_value_t = 0)]
     threads: usize,
@@ -393,9 +401,16 @@ struct PlanArgs {
     /// SQP iteration limit per start.
     #[arg(long, value_name = "N")]
     max_iterations: Option<usize>,
-    /// Wall-clock budget in seconds.
+    /// Wall-clock budget in seconds, from the start of the command (reading and compiling the
+    /// mission included). When it runs out, or on Ctrl-C, the best plan so far is reported and
+    /// written with -o, marked by its status and certificate.
     #[arg(long, value_name = "SECONDS")]
     time_budget: Option<f64>,
+    /// Planner options as JSON: any subset of the fields of `PlannerOptions` (trust region,
+    /// line search, QP tolerances, continuation, initial guess, ...); the flags above override
+    /// the file.
+    #[arg(long, value_name = "OPTIONS.json")]
+    planner_options: Option<PathBuf>,
     /// Write the plan as JSON to this file (`-` for stdout).
     #[arg(short = 'o', long = "output", value_name = "PLAN.json")]
     output: Option<PathBuf>,
@@ -403,7 +418,7 @@ struct PlanArgs {
 
 fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
     use stlc::planning::{self, Starts};
-    use stlc_runtime::optimize::{Mode, PlannerOptions};
+    use stlc_runtime::optimize::{Control, Mode, PlannerOptions, Status};
     let started = std::time::Instant::now();
     let mut front = match load(file, common) {
         Ok(f) => f,
@@ -444,17 +459,32 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
             return Outcome::Failed;
         }
     };
-    let mut options = PlannerOptions {
-        mode: match args.mode {
-            PlanMode::Robust => Mode::Robust,
-            PlanMode::Boolean => Mode::Boolean,
-        },
-        starts: args.multistart.max(1),
-        seed: args.seed,
-        threads: args.threads,
-        ..PlannerOptions::default()
+    let mut options = match &args.planner_options {
+        Some(path) => {
+            let parsed = std::fs::read_to_string(path)
+                .map_err(|e| format!("cannot read `{}`: {e}", path.display()))
+                .and_then(|t| {
+                    serde_json::from_str::<PlannerOptions>(&t).map_err(|e| format!("{}: {e}", path.display()))
+                });
+            match parsed {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return Outcome::Usage;
+                }
+            }
+        }
+        None => PlannerOptions::default(),
     };
-    if args.threads > 1024 || args.multistart > 100_000 {
+    options.mode = match args.mode {
+        PlanMode::Robust => Mode::Robust,
+        PlanMode::Boolean => Mode::Boolean,
+    };
+    options.starts = args.multistart.max(1);
+    options.seed = args.seed;
+    options.threads = args.threads;
+    options.retries = args.retries;
+    if args.threads > 1024 || args.multistart > stlc_runtime::optimize::MAX_STARTS {
         eprintln!("error: --threads is at most 1024 and --multistart at most 100000");
         return Outcome::Usage;
     }
@@ -466,18 +496,33 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
             eprintln!("error: --time-budget must be a positive number of seconds");
             return Outcome::Usage;
         }
-        options.time_budget = Some(std::time::Duration::from_secs_f64(t));
+        // The budget runs from the command's start: what reading and compiling took is spent.
+        let left = (t - started.elapsed().as_secs_f64()).max(1e-3);
+        options.time_budget = Some(std::time::Duration::from_secs_f64(left));
     }
-    let spinner = indicatif::ProgressBar::new_spinner();
-    spinner.set_message(format!(
-        "planning {} ({} drones, {} start(s))",
-        mission.name,
-        names.len(),
-        options.starts
-    ));
-    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-    let result = planning::plan(&compiled, mission, &positions, options);
-    spinner.finish_and_clear();
+    if let Err(e) = options.validate() {
+        eprintln!("error: {e}");
+        return Outcome::Usage;
+    }
+    let control = std::sync::Arc::new(Control::new());
+    {
+        // Ctrl-C (or SIGTERM) stops the search; the best plan so far is still reported and
+        // written. A second one exits at once.
+        let control = control.clone();
+        let _ = ctrlc::set_handler(move || {
+            if control.is_cancelled() {
+                std::process::exit(130);
+            }
+            control.cancel();
+        });
+    }
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let result = std::thread::scope(|scope| {
+        scope.spawn(|| progress(&control, &done, &mission.name, names.len()));
+        let r = planning::plan_with(&compiled, mission, &positions, options, &control);
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        r
+    });
     let plan = match result {
         Ok(p) => p,
         Err(e) => {
@@ -485,6 +530,15 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
             return Outcome::Failed;
         }
     };
+    match plan.status {
+        Status::Interrupted => {
+            eprintln!("interrupted: reporting the best plan found so far (status `interrupted`)")
+        }
+        Status::TimeBudget => {
+            eprintln!("time budget exhausted: reporting the best plan found so far (status `time_budget`)")
+        }
+        _ => {}
+    }
     let total = started.elapsed().as_secs_f64();
     let r = &plan.robustness;
     outln!(
@@ -512,13 +566,26 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
             "NOT satisfied"
         }
     );
+    let parallel = plan.starts - plan.retries;
+    let kept = if plan.start_index < parallel {
+        format!("start {}", plan.start_index + 1)
+    } else {
+        format!("retry {}", plan.start_index - parallel + 1)
+    };
+    let retries = if plan.retries > 0 {
+        format!(
+            " (+{} retr{})",
+            plan.retries,
+            if plan.retries == 1 { "y" } else { "ies" }
+        )
+    } else {
+        String::new()
+    };
     outln!(
-        "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations (start {} of {})",
+        "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations ({kept} of {parallel}{retries})",
         plan.solve_time_s * 1e3,
         total * 1e3,
         plan.iterations,
-        plan.start_index + 1,
-        plan.starts
     );
     for d in &plan.drones {
         let last = d.waypoints.last().copied().unwrap_or(d.start);
@@ -537,6 +604,35 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
     if let Some(reason) = &plan.reason {
         outln!("note: {reason}");
     }
+    if !r.certified {
+        if let Some(a) = planning::failure(&compiled, &plan, Some(&front.sources)) {
+            let at = match (a.span.line, a.span.column) {
+                (Some(l), Some(c)) => format!(" ({}:{l}:{c})", front.sources.name(a.span.span().file)),
+                _ => String::new(),
+            };
+            outln!(
+                "fails: conjunct {} of {}, `{}`: {} ({}) = {:+.4} at t = {} s{at}",
+                a.conjunct + 1,
+                a.conjuncts,
+                a.conjunct_text,
+                a.predicate,
+                a.drones.join(", "),
+                a.value,
+                stlc::ir::fmt_secs(a.time)
+            );
+        }
+        match &plan.unreachable {
+            Some(u) => outln!("infeasible: {u}; no plan exists from these starts"),
+            None => outln!(
+                "the search gave up ({} start{} + {} retr{}); the reachability bound does not prove the mission infeasible: \
+                 try --multistart N, --retries N or a longer --time-budget",
+                parallel,
+                if parallel == 1 { "" } else { "s" },
+                plan.retries,
+                if plan.retries == 1 { "y" } else { "ies" }
+            ),
+        }
+    }
     if let Some(out) = &args.output {
         let json = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
         let written = if out.as_os_str() == "-" {
@@ -549,6 +645,52 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
         }
     }
     if plan.certified() { Outcome::Ok } else { Outcome::Failed }
+}
+
+/// Progress on stderr while the planner runs longer than a second: a spinner on a terminal,
+/// otherwise a line every 5 s. Shows the best exact strict robustness ρ(φ_s) so far.
+fn progress(
+    control: &stlc_runtime::optimize::Control,
+    done: &std::sync::atomic::AtomicBool,
+    mission: &str,
+    drones: usize,
+) {
+    use std::sync::atomic::Ordering;
+    use std::time::{Duration, Instant};
+    let t0 = Instant::now();
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut spinner: Option<indicatif::ProgressBar> = None;
+    let mut last_line = t0;
+    while !done.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(50));
+        let elapsed = t0.elapsed();
+        if elapsed < Duration::from_secs(1) {
+            continue;
+        }
+        let (finished, begun) = control.starts();
+        let best = control
+            .best_strict()
+            .map_or("none yet".to_string(), |v| format!("{v:+.4}"));
+        let msg = format!(
+            "planning {mission} ({drones} drones): {:.1} s, {finished}/{begun} starts done, {} SQP iterations, best exact ρ(φ_s) {best}",
+            elapsed.as_secs_f64(),
+            control.iterations()
+        );
+        if tty {
+            let s = spinner.get_or_insert_with(|| {
+                let s = indicatif::ProgressBar::new_spinner();
+                s.enable_steady_tick(Duration::from_millis(120));
+                s
+            });
+            s.set_message(msg);
+        } else if last_line == t0 || last_line.elapsed() >= Duration::from_secs(5) {
+            eprintln!("{msg}");
+            last_line = Instant::now();
+        }
+    }
+    if let Some(s) = spinner {
+        s.finish_and_clear();
+    }
 }
 
 impl PlanMode {

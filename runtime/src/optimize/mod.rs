@@ -52,6 +52,7 @@
 //! robustness from its own evaluator.
 
 mod bfgs;
+mod bound;
 mod control;
 mod guess;
 mod options;
@@ -69,6 +70,7 @@ use thiserror::Error;
 use crate::trajectory::TrajectoryError;
 
 pub use bfgs::BlockBfgs;
+pub use bound::{Unreachable, unreachable};
 pub use control::Control;
 pub use options::{
     ContinuationOptions, GuessOptions, HessianOptions, LineSearchOptions, MAX_STARTS, Mode, PlannerOptions, QpOptions,

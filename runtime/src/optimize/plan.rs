@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 
+use super::bound::Unreachable;
 use super::sqp::Evaluator;
 use super::{Mode, PlanError, Status};
 use crate::mission::Motion;
@@ -75,6 +76,10 @@ pub struct Plan {
     pub retries: usize,
     /// Why the plan is not certified, when it is not.
     pub reason: Option<String>,
+    /// When not certified: a proof that no plan exists from these starts (a required region
+    /// beyond the speed bound's reach), if the cheap bound finds one. `None` then means the
+    /// search gave up, not that the mission is infeasible.
+    pub unreachable: Option<Unreachable>,
     /// The decision vector (layout in [`crate::trajectory`]), for warm starts.
     #[serde(skip)]
     pub decision: Vec<f64>,
@@ -179,6 +184,7 @@ pub(crate) fn build<S: Specification>(
         starts,
         retries: 0,
         reason,
+        unreachable: None,
         decision: x.to_vec(),
     })
 }

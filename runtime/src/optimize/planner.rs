@@ -6,6 +6,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::bfgs::BlockBfgs;
+use super::bound;
 use super::guess::{directed, sequenced};
 use super::plan::{Plan, build};
 use super::qp::project;
@@ -220,8 +221,11 @@ impl<S: Specification + Clone> Planner<S> {
         let mut tried = n;
         let mut ev = fresh();
         let retry_stop = options.retry_time_limit.map(|l| t0 + l);
+        // Retrying a mission the reachability bound refutes only burns time.
+        let proof = bound::unreachable(self.info(), starts);
+        let retries = if proof.is_some() { 0 } else { options.retries };
         while !chosen.as_ref().is_some_and(|c| c.certified)
-            && tried < n + options.retries
+            && tried < n + retries
             && !control.is_cancelled()
             && !deadline.is_some_and(|d| Instant::now() >= d)
             && !retry_stop.is_some_and(|d| Instant::now() >= d)
@@ -242,6 +246,9 @@ impl<S: Specification + Clone> Planner<S> {
             options.feasibility_tolerance,
         )?;
         plan.retries = tried - n;
+        if !plan.certified() {
+            plan.unreachable = proof;
+        }
         plan.solve_time_s = t0.elapsed().as_secs_f64();
         Ok((plan, c.outcome.hessian))
     }

@@ -165,6 +165,10 @@ pub(crate) fn stages(k_final: f64, options: &PlannerOptions) -> Vec<f64> {
     out
 }
 
+/// Robust mode measures exact ρ(φ_s) for the caller's progress display every this many
+/// iterations (Boolean mode does on every accepted iterate, as its stopping test).
+const PROGRESS_EVERY: usize = 8;
+
 /// What may stop a run from outside: the caller's [`Control`], the deadline, and (Boolean
 /// multi-start) a start with a lower index that certified first. Only higher indices are
 /// cancelled, so the lowest certifying index wins regardless of timing.
@@ -334,9 +338,13 @@ pub(crate) fn run<S: Specification>(
             std::mem::swap(&mut g, &mut g_new);
             f = f_new;
             reset_once = false;
-            if boolean && certified(ev, &x)? {
-                status = Status::Certified;
-                break 'stages;
+            if boolean {
+                if certified(ev, &x)? {
+                    status = Status::Certified;
+                    break 'stages;
+                }
+            } else if iterations % PROGRESS_EVERY == 0 {
+                certified(ev, &x)?;
             }
         }
     }

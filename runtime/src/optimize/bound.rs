@@ -1,0 +1,163 @@
+//! A cheap proof that a mission cannot be satisfied from given starts: a region the formula
+//! requires a drone to be in by time t lies farther from its start, along some axis, than the
+//! drone's speed bound lets it fly in t (|p_a(t) − p_a(0)| ≤ v̄_a·t holds in continuous time
+//! for every feasible plan).
+//!
+//! The bound reads the formula's structure ([`crate::structure`]): a requirement under an
+//! `all` proves infeasibility alone, one under an `any` only if every alternative is proved
+//! infeasible; `eventually[a, b]` and `until[a, b]` add b to the latest evaluation time,
+//! `always[a, b]` adds a (its first instant must hold). Balls are bounded by their boxes, so a
+//! proof is always sound; a mission the bound cannot refute may still be infeasible.
+
+use serde::Serialize;
+
+use crate::mission::{MissionInfo, Shape};
+use crate::structure::Task;
+use crate::trajectory::InitialState;
+
+/// Why no plan can satisfy the mission.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Unreachable {
+    pub drone: String,
+    /// The region's name when the mission names it.
+    pub region: Option<String>,
+    /// The latest time by which the drone must be inside (s).
+    pub by: f64,
+    /// The axis (0 = x) and the distance to the region along it (m).
+    pub axis: usize,
+    pub distance: f64,
+    /// v̄_axis · by: the farthest the drone can fly along the axis (m).
+    pub reach: f64,
+}
+
+impl std::fmt::Display for Unreachable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let region = self
+            .region
+            .as_deref()
+            .map(|r| format!("`{r}`"))
+            .unwrap_or("a region".into());
+        write!(
+            f,
+            "{} must be in {region} by t = {} s, but it starts {:.3} m from it along {} and can fly at most v̄·t = {:.3} m",
+            self.drone,
+            self.by,
+            self.distance,
+            ["x", "y", "z"][self.axis],
+            self.reach
+        )
+    }
+}
+
+/// A proof that the mission is infeasible from `starts`, if the bound finds one.
+pub fn unreachable(info: &MissionInfo, starts: &[InitialState]) -> Option<Unreachable> {
+    let task = info.structure.task.as_ref()?;
+    proof(info, starts, task, 0.0)
+}
+
+fn proof(info: &MissionInfo, starts: &[InitialState], task: &Task, by: f64) -> Option<Unreachable> {
+    match task {
+        Task::In { drone, region } => {
+            let start = starts.get(*drone)?.pos;
+            let shape = info.structure.regions.get(*region)?;
+            let (lo, hi) = match shape {
+                Shape::Box(b) => (b.lo, b.hi),
+                Shape::Ball { center, radius } => (center.map(|c| c - radius), center.map(|c| c + radius)),
+                Shape::Polytope { .. } => return None,
+            };
+            let d = info.drones.get(*drone)?;
+            (0..3).find_map(|a| {
+                let distance = (lo[a] - start[a]).max(start[a] - hi[a]).max(0.0);
+                let reach = d.vmax[a] * by;
+                (distance > reach + 1e-9).then(|| Unreachable {
+                    drone: d.name.clone(),
+                    region: info.regions.iter().find(|r| r.shape == *shape).map(|r| r.name.clone()),
+                    by,
+                    axis: a,
+                    distance,
+                    reach,
+                })
+            })
+        }
+        Task::Out { .. } | Task::Other => None,
+        Task::All(ts) => ts.iter().find_map(|t| proof(info, starts, t, by)),
+        Task::Any(ts) => {
+            let proofs: Vec<Unreachable> = ts.iter().map_while(|t| proof(info, starts, t, by)).collect();
+            (proofs.len() == ts.len()).then(|| proofs.into_iter().next()).flatten()
+        }
+        Task::Eventually { hi, task, .. } => proof(info, starts, task, by + hi),
+        Task::Always { lo, task, .. } => proof(info, starts, task, by + lo),
+        Task::Until { hi, reach, .. } => proof(info, starts, reach, by + hi),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::{Aabb, DroneInfo, Motion, RegionInfo, SmoothingInfo, SmoothingKind};
+    use crate::structure::MissionStructure;
+
+    fn info(task: Task) -> MissionInfo {
+        let goal = Shape::Box(Aabb {
+            lo: [13.0, 1.5, 0.5],
+            hi: [14.0, 2.5, 1.5],
+        });
+        MissionInfo {
+            name: "t".into(),
+            drones: vec![DroneInfo {
+                name: "drone".into(),
+                vmax: [1.0; 3],
+                amax: [2.0; 3],
+                start: None,
+            }],
+            world: Aabb {
+                lo: [0.0; 3],
+                hi: [14.0, 4.0, 2.0],
+            },
+            waypoint_period: 1.0,
+            sample_period: 0.05,
+            segments: 6,
+            motion: Motion::FreeVelocity,
+            uses_velocity: false,
+            smoothing: SmoothingInfo {
+                kind: SmoothingKind::Sound,
+                k: 100.0,
+                lower_path: 1.0,
+                upper_path: 0.0,
+            },
+            regions: vec![RegionInfo {
+                name: "goal".into(),
+                shape: goal.clone(),
+            }],
+            max_separation: 0.0,
+            terminal_velocity_zero: false,
+            structure: MissionStructure {
+                regions: vec![goal],
+                task: Some(task),
+            },
+        }
+    }
+
+    fn reach(hi: f64) -> Task {
+        Task::Eventually {
+            lo: 0.0,
+            hi,
+            task: Box::new(Task::In { drone: 0, region: 0 }),
+        }
+    }
+
+    #[test]
+    fn a_goal_beyond_vmax_times_t_is_proved_unreachable() {
+        let start = [InitialState::at_rest([1.0, 2.0, 1.0])];
+        let p = unreachable(&info(reach(6.0)), &start).unwrap();
+        assert_eq!((p.axis, p.distance, p.reach, p.by), (0, 12.0, 6.0, 6.0));
+        assert_eq!(p.region.as_deref(), Some("goal"));
+        assert!(p.to_string().contains("must be in `goal` by t = 6 s"), "{p}");
+        assert_eq!(unreachable(&info(reach(13.0)), &start), None);
+        // One reachable alternative is enough to refute the proof; none under `all` is not.
+        let any = Task::Any(vec![reach(6.0), reach(20.0)]);
+        assert_eq!(unreachable(&info(any), &start), None);
+        let all = Task::All(vec![reach(20.0), Task::Other, reach(6.0)]);
+        assert!(unreachable(&info(all), &start).is_some());
+    }
+}

@@ -1,0 +1,192 @@
+//! The planning benchmark: user-style missions (`examples/bench/*.fbl`), not the paper's.
+//!
+//! `cargo run --release -p stlc --bin plan-bench -- [--runs R] [--mode boolean|robust|both]
+//! [--multistart N] [--search mission|lse-stages] [--only NAME]...`
+//!
+//! Every mission is planned R times with the default planner settings (plus the flags given),
+//! single-threaded. Run r starts from: the mission's `NAME.starts.json` or the drones' declared
+//! starts, moved by seeded noise of up to ±0.25 m per axis for r > 0 (redrawn while inside a
+//! region or outside the world); or, when neither exists, `random_starts` with seed r. Printed
+//! per mission and mode: certified runs (exact ρ(φ_s) > 0, the continuous-time certificate),
+//! median and largest in-process time (compile + plan), mean exact sampled ρ(φ) (ρ*), and how
+//! many plans stay inside the world box on a 1 ms grid.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use stlc_runtime::mission::MissionInfo;
+use stlc_runtime::optimize::{Mode, Plan, PlannerOptions, SearchSmoothing, SplitMix64, StartOptions, random_starts};
+use stlc_runtime::trajectory::{Piece, Trajectory};
+
+struct Run {
+    seconds: f64,
+    certified: bool,
+    rho: f64,
+    inside: bool,
+}
+
+fn starts_for(dir: &Path, stem: &str, info: &MissionInfo, run: u64) -> Result<Vec<[f64; 3]>, String> {
+    let names: Vec<String> = info.drones.iter().map(|d| d.name.clone()).collect();
+    let file = dir.join(format!("{stem}.starts.json"));
+    let base: Option<Vec<[f64; 3]>> = if file.exists() {
+        let text = std::fs::read_to_string(&file).map_err(|e| e.to_string())?;
+        Some(stlc::planning::parse_starts(&text, &names).map_err(|e| format!("{}: {e}", file.display()))?)
+    } else {
+        info.drones.iter().map(|d| d.start).collect()
+    };
+    let Some(base) = base else {
+        return random_starts(info, run, &StartOptions::default()).map_err(|e| e.to_string());
+    };
+    if run == 0 {
+        return Ok(base);
+    }
+    let mut rng = SplitMix64::stream(0x5eed, run);
+    let w = info.world;
+    Ok(base
+        .iter()
+        .map(|p| {
+            for _ in 0..50 {
+                let q: [f64; 3] = std::array::from_fn(|a| (p[a] + rng.uniform(-0.25, 0.25)).clamp(w.lo[a], w.hi[a]));
+                if !info.regions.iter().any(|r| r.shape.contains(q)) {
+                    return q;
+                }
+            }
+            *p
+        })
+        .collect())
+}
+
+/// Whether every drone's pieces stay inside the world box on a 1 ms grid.
+fn inside_world(info: &MissionInfo, plan: &Plan) -> bool {
+    let w = info.world;
+    plan.drones.iter().all(|d| {
+        let pieces = d
+            .pieces
+            .iter()
+            .map(|p| Piece {
+                duration: p.duration,
+                coeffs: [p.x, p.y, p.z],
+            })
+            .collect();
+        let Ok(t) = Trajectory::new(pieces) else { return false };
+        let n = (info.horizon() / 1e-3).round() as usize;
+        (0..=n).all(|i| {
+            t.eval(i as f64 * 1e-3)
+                .map(|s| (0..3).all(|a| s.pos[a] >= w.lo[a] - 1e-6 && s.pos[a] <= w.hi[a] + 1e-6))
+                .unwrap_or(false)
+        })
+    })
+}
+
+fn run_one(path: &Path, mode: Mode, run: u64, base: &PlannerOptions) -> Result<Run, String> {
+    let t0 = Instant::now();
+    let mut front = stlc::driver::check_path(path, &[]).map_err(|e| e.to_string())?;
+    let compiled = front
+        .compile()
+        .ok_or_else(|| front.diagnostics.render(&front.sources, false))?;
+    let mission = front.mission.as_ref().ok_or("no mission")?;
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+    let starts = starts_for(path.parent().unwrap_or(Path::new(".")), stem, &compiled.info, run)?;
+    let options = PlannerOptions {
+        mode,
+        threads: 1,
+        ..base.clone()
+    };
+    let plan = stlc::planning::plan(&compiled, mission, &starts, options).map_err(|e| e.to_string())?;
+    let seconds = t0.elapsed().as_secs_f64();
+    Ok(Run {
+        seconds,
+        certified: plan.robustness.certified,
+        rho: plan.robustness.sampled,
+        inside: inside_world(&compiled.info, &plan),
+    })
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn main() {
+    let mut runs = 5u64;
+    let mut modes = vec![Mode::Boolean, Mode::Robust];
+    let mut only: Vec<String> = Vec::new();
+    let mut options = PlannerOptions::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = || args.next().unwrap_or_default();
+        match a.as_str() {
+            "--runs" => runs = value().parse().unwrap_or(runs),
+            "--multistart" => options.starts = value().parse().unwrap_or(1),
+            "--mode" => {
+                modes = match value().as_str() {
+                    "boolean" => vec![Mode::Boolean],
+                    "robust" => vec![Mode::Robust],
+                    _ => vec![Mode::Boolean, Mode::Robust],
+                }
+            }
+            "--search" => {
+                options.search = match value().as_str() {
+                    "lse-stages" => SearchSmoothing::LseStages,
+                    _ => SearchSmoothing::Mission,
+                }
+            }
+            "--only" => only.push(value()),
+            other => {
+                eprintln!("unknown argument {other}");
+                std::process::exit(2);
+            }
+        }
+    }
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/bench");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    files.retain(|p| p.extension().is_some_and(|e| e == "fbl"));
+    files.sort();
+    println!(
+        "runs {runs}, multistart {}, search {:?}, retries {} (defaults otherwise)\n",
+        options.starts, options.search, options.retries
+    );
+    println!("| mission | mode | certified | median time (s) | max time (s) | mean ρ* | inside world at 1 ms |");
+    println!("|---|---|---|---|---|---|---|");
+    for path in &files {
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or_default()
+            .to_string();
+        if !only.is_empty() && !only.contains(&stem) {
+            continue;
+        }
+        for &mode in &modes {
+            let mut results = Vec::new();
+            for r in 0..runs {
+                match run_one(path, mode, r, &options) {
+                    Ok(x) => results.push(x),
+                    Err(e) => eprintln!("{stem} run {r}: {e}"),
+                }
+            }
+            let ok = results.iter().filter(|r| r.certified).count();
+            let inside = results.iter().filter(|r| r.inside).count();
+            let times: Vec<f64> = results.iter().map(|r| r.seconds).collect();
+            let max = times.iter().copied().fold(0.0, f64::max);
+            let rho = results.iter().map(|r| r.rho).sum::<f64>() / results.len().max(1) as f64;
+            println!(
+                "| {stem} | {} | {ok}/{} | {:.4} | {:.4} | {rho:.3} | {inside}/{} |",
+                if mode == Mode::Boolean { "boolean" } else { "robust" },
+                results.len(),
+                median(times),
+                max,
+                results.len()
+            );
+        }
+    }
+}

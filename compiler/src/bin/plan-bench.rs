@@ -5,8 +5,8 @@
 //!
 //! Every mission is planned R times with the default planner settings (plus the flags given),
 //! single-threaded. Run r starts from: the mission's `NAME.starts.json` or the drones' declared
-//! starts, moved by seeded noise of up to ±0.25 m per axis for r > 0 (redrawn while inside a
-//! region or outside the world); or, when neither exists, `random_starts` with seed r. Printed
+//! starts, moved by seeded noise of up to ±0.25 m in x and y for r > 0 (redrawn while inside a
+//! region; z is kept because altitude bands pin it at t = 0); or, when neither exists, `random_starts` with seed r. Printed
 //! per mission and mode: certified runs (exact ρ(φ_s) > 0, the continuous-time certificate),
 //! median and largest in-process time (compile + plan), mean exact sampled ρ(φ) (ρ*), and how
 //! many plans stay inside the world box on a 1 ms grid.
@@ -45,7 +45,11 @@ fn starts_for(dir: &Path, stem: &str, info: &MissionInfo, run: u64) -> Result<Ve
         .iter()
         .map(|p| {
             for _ in 0..50 {
-                let q: [f64; 3] = std::array::from_fn(|a| (p[a] + rng.uniform(-0.25, 0.25)).clamp(w.lo[a], w.hi[a]));
+                // Horizontal only: altitude bands often pin z at t = 0.
+                let q: [f64; 3] = std::array::from_fn(|a| match a {
+                    2 => p[a],
+                    _ => (p[a] + rng.uniform(-0.25, 0.25)).clamp(w.lo[a], w.hi[a]),
+                });
                 if !info.regions.iter().any(|r| r.shape.contains(q)) {
                     return q;
                 }

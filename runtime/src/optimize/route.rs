@@ -404,6 +404,23 @@ impl Grid {
     fn center(&self, c: [usize; 3]) -> [f64; 3] {
         std::array::from_fn(|a| 0.5 * (self.lines[a][c[a]] + self.lines[a][c[a] + 1]))
     }
+    /// The cells the segment a→b passes through (sampled at a quarter of the smallest cell).
+    fn crossed(&self, a: [f64; 3], b: [f64; 3]) -> Vec<usize> {
+        let smallest = (0..3)
+            .flat_map(|ax| self.lines[ax].windows(2).map(|w| w[1] - w[0]))
+            .fold(f64::INFINITY, f64::min)
+            .max(1e-3);
+        let steps = ((dist(a, b) / (0.25 * smallest)).ceil() as usize).clamp(1, 10_000);
+        let mut out: Vec<usize> = (0..=steps)
+            .map(|i| {
+                let u = i as f64 / steps as f64;
+                self.index(self.locate(std::array::from_fn(|ax| a[ax] + u * (b[ax] - a[ax]))))
+            })
+            .collect();
+        out.dedup();
+        out
+    }
+
     fn locate(&self, p: [f64; 3]) -> [usize; 3] {
         std::array::from_fn(|a| {
             let l = &self.lines[a];
@@ -492,13 +509,31 @@ impl Grid {
     }
 }
 
-/// Shortens a corridor to the fewest straight legs that stay free (greedy string pulling).
-fn pull(space: &Space, pts: &[[f64; 3]]) -> Vec<[f64; 3]> {
+/// Shortens a corridor to the fewest straight legs that stay free (greedy string pulling),
+/// never through cells more penalised than the corridor itself (so an alternative route does
+/// not collapse back onto the routes found before it).
+fn pull(space: &Space, grid: &Grid, penalty: &[f64], pts: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    // The ends' own cells are shared by every route between them: they do not count.
+    let ends = [
+        grid.index(grid.locate(pts[0])),
+        grid.index(grid.locate(pts[pts.len() - 1])),
+    ];
+    let worst = |a: [f64; 3], b: [f64; 3]| {
+        grid.crossed(a, b)
+            .into_iter()
+            .filter(|c| !ends.contains(c))
+            .map(|c| penalty[c])
+            .fold(1.0, f64::max)
+    };
     let mut out = vec![pts[0]];
     let mut i = 0;
     while i + 1 < pts.len() {
         let mut j = pts.len() - 1;
-        while j > i + 1 && !space.segment_free(pts[i], pts[j]) {
+        while j > i + 1 {
+            let own = pts[i..=j].windows(2).map(|w| worst(w[0], w[1])).fold(1.0, f64::max);
+            if space.segment_free(pts[i], pts[j]) && worst(pts[i], pts[j]) <= own {
+                break;
+            }
             j -= 1;
         }
         out.push(pts[j]);
@@ -601,7 +636,9 @@ impl Router<'_> {
         if !detour && space.segment_free(a, b) {
             return Some(vec![a, b]);
         }
-        self.grid.search(space, a, b, penalty).map(|pts| pull(space, &pts))
+        self.grid
+            .search(space, a, b, penalty)
+            .map(|pts| pull(space, self.grid, penalty, &pts))
     }
 
     /// The schedule of `drone`, or `None` if it has nothing to do.
@@ -688,10 +725,11 @@ impl Router<'_> {
             if path.iter().flatten().any(|c| !c.is_finite()) {
                 continue;
             }
-            for w in path.windows(2) {
-                for c in [self.grid.locate(w[0]), self.grid.locate(w[1])] {
-                    penalty[self.grid.index(c)] *= 4.0;
-                }
+            let mut used: Vec<usize> = path.windows(2).flat_map(|w| self.grid.crossed(w[0], w[1])).collect();
+            used.sort_unstable();
+            used.dedup();
+            for c in used {
+                penalty[c] *= 4.0;
             }
             let duration = self.duration(drone, &path);
             let depart = t.max(v.lo + margin - duration);
@@ -944,7 +982,8 @@ mod tests {
         };
         let (a, b) = ([1.0, 2.0, 1.0], [7.5, 8.5, 1.0]);
         assert!(!space.segment_free(a, b));
-        let pts = pull(&space, &grid.search(&space, a, b, &vec![1.0; grid.len()]).unwrap());
+        let flat = vec![1.0; grid.len()];
+        let pts = pull(&space, &grid, &flat, &grid.search(&space, a, b, &flat).unwrap());
         assert!(pts.len() >= 3, "{pts:?}");
         for w in pts.windows(2) {
             assert!(space.segment_free(w[0], w[1]), "{pts:?}");

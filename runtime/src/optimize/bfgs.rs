@@ -1,9 +1,9 @@
-//! A block-diagonal damped BFGS model, one dense block per drone.
+//! A block-diagonal damped BFGS model, one dense block per drone and axis.
 //!
-//! The feasibility rows never couple drones, so with a block-diagonal Hessian model the KKT
-//! matrix of every QP is block-diagonal too and Clarabel's sparse LDLᵀ costs D small dense
-//! factorisations instead of one dense one over the fleet. Coupling through the objective
-//! (separation) is still seen by the gradient; only its curvature across drones is dropped.
+//! The feasibility rows never couple drones or axes, so with a Hessian model over the same
+//! blocks every QP splits into 3·D independent small problems ([`super::qp`]). Coupling
+//! through the objective (separation, distances, polytopes) is still seen by the gradient;
+//! only its curvature across blocks is dropped.
 
 /// B = blockdiag(B₀, …, B_{D−1}), each symmetric positive definite, stored full row-major.
 #[derive(Clone, Debug, PartialEq)]
@@ -76,6 +76,12 @@ impl BlockBfgs {
     /// Multiplies every block by `factor` > 0.
     pub fn scale(&mut self, factor: f64) {
         self.mats.iter_mut().for_each(|v| *v *= factor);
+    }
+
+    /// Block `b`, full and row-major.
+    pub(crate) fn matrix(&self, b: usize) -> &[f64] {
+        let m = self.block;
+        &self.mats[b * m * m..(b + 1) * m * m]
     }
 
     /// dᵀBd.

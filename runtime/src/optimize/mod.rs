@@ -55,6 +55,7 @@ mod bfgs;
 mod bound;
 mod control;
 mod guess;
+mod ipm;
 mod options;
 mod plan;
 mod planner;

@@ -142,17 +142,17 @@ impl Default for HessianOptions {
     }
 }
 
-/// The QP solver inside every SQP step and the phase-1 projection.
+/// The interior-point QP solver of every SQP step and of the phase-1 projection (one small
+/// dense problem per drone and axis).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct QpOptions {
-    /// Interior-point iterations of one step QP.
+    /// Interior-point iterations of one block of a step QP.
     pub max_iterations: u32,
-    /// Interior-point iterations of the phase-1 projection.
+    /// Interior-point iterations of one block of the phase-1 projection.
     pub projection_max_iterations: u32,
-    pub tol_gap_abs: f64,
-    pub tol_gap_rel: f64,
-    pub tol_feas: f64,
+    /// Relative tolerance on the residuals and the duality gap.
+    pub tolerance: f64,
     /// A guess satisfying every row to this (absolute) skips phase 1.
     pub guess_tolerance: f64,
 }
@@ -160,11 +160,9 @@ pub struct QpOptions {
 impl Default for QpOptions {
     fn default() -> Self {
         Self {
-            max_iterations: 100,
+            max_iterations: 60,
             projection_max_iterations: 200,
-            tol_gap_abs: 1e-7,
-            tol_gap_rel: 1e-6,
-            tol_feas: 1e-9,
+            tolerance: 1e-9,
             guess_tolerance: 1e-9,
         }
     }
@@ -358,9 +356,7 @@ impl PlannerOptions {
         if q.max_iterations == 0 || q.projection_max_iterations == 0 {
             return bad("qp.max_iterations", "at least one iteration is needed".into());
         }
-        positive("qp.tol_gap_abs", q.tol_gap_abs)?;
-        positive("qp.tol_gap_rel", q.tol_gap_rel)?;
-        positive("qp.tol_feas", q.tol_feas)?;
+        positive("qp.tolerance", q.tolerance)?;
         positive("qp.guess_tolerance", q.guess_tolerance)?;
         let g = &self.guess;
         if !(g.perturbation.is_finite() && g.perturbation >= 0.0) {

@@ -173,8 +173,8 @@ impl<S: Specification + Clone> Planner<S> {
             if i >= guesses.len() {
                 perturb(layout, options, &mut x, i);
             }
-            let z = feasible(zcons, red.reduce(&x, starts), options)?;
-            let hessian = BlockBfgs::new(layout.drones(), red.per_drone(), options.hessian.initial_scale);
+            let z = feasible(zcons, red, red.reduce(&x, starts), options)?;
+            let hessian = BlockBfgs::new(3 * layout.drones(), red.per_axis(), options.hessian.initial_scale);
             let stops = Stops {
                 control,
                 deadline,
@@ -311,11 +311,11 @@ fn perturb(layout: &Layout, options: &PlannerOptions, x: &mut [f64], index: usiz
 }
 
 /// `z` itself when it satisfies `cons`, otherwise its phase-1 projection.
-fn feasible(cons: &ReducedRows, z: Vec<f64>, options: &PlannerOptions) -> Result<Vec<f64>, PlanError> {
+fn feasible(cons: &ReducedRows, red: &Reduction, z: Vec<f64>, options: &PlannerOptions) -> Result<Vec<f64>, PlanError> {
     if cons.holds(&z, options.qp.guess_tolerance) {
         Ok(z)
     } else {
-        project(cons, &z, &options.qp)
+        project(cons, &z, red.per_axis(), &options.qp)
     }
 }
 
@@ -419,11 +419,11 @@ impl<S: Specification + Clone> ShrinkingHorizon<S> {
         let red = Reduction::new(layout, &self.init, k, Some(&x));
         let zcons = red.constrain(&cons)?;
         let planner = &self.planner;
-        let z = feasible(&zcons, red.reduce(&x, &self.init), &planner.options)?;
+        let z = feasible(&zcons, &red, red.reduce(&x, &self.init), &planner.options)?;
         let k_final = info.smoothing.k;
         let mut ev = Evaluator::new(planner.spec.clone(), planner.map.clone(), self.init.clone());
         let deadline = planner.options.time_budget.map(|b| t0 + b);
-        let hessian = self.hessian.trailing(3 * (k - self.last_k));
+        let hessian = self.hessian.trailing(k - self.last_k);
         let control = Control::new();
         let stops = Stops {
             control: &control,

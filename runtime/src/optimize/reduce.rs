@@ -3,8 +3,7 @@
 //! # Layout (`trajectories.md` §9)
 //!
 //! Waypoints 1 … s of every drone are fixed (s = 0 for a one-shot plan; s = k for a
-//! shrinking-horizon re-plan at waypoint k); the free ones are parametrised per drone,
-//! waypoint-major, axis-minor:
+//! shrinking-horizon re-plan at waypoint k); the free ones are parametrised per drone:
 //!
 //! - **free velocity: layout B**, the positions p_j alone; the velocities follow from the
 //!   consistency equality v_j = K₃(Tf)·(p_j − p_{j−1}) + (1 − Tf·K₃(Tf))·v_{j−1} (built in:
@@ -15,6 +14,9 @@
 //!   sums of Δ, and with a unit initial Hessian and trust region in Δ the SQP found poor local
 //!   optima on the reach-avoid benchmark: 2 of 5 D = 8 starts failed, against 0 with B.)
 //! - **stop-and-go:** z is the free positions themselves.
+//!
+//! Within a drone, z is axis-major (all free x, then y, then z): every feasibility row lies on
+//! one axis of one drone, so the QPs split into independent (drone, axis) blocks.
 //!
 //! Every row of the mission's [`LinearConstraints`] is rewritten exactly in z
 //! ([`Reduction::constrain`]); rows that become constant (consistency, pins) are checked and
@@ -92,12 +94,6 @@ impl ReducedRows {
     pub(crate) fn rows(&self) -> impl Iterator<Item = ReducedRow<'_>> {
         (0..self.len()).map(|r| self.row(r))
     }
-    pub(crate) fn lower(&self) -> &[f64] {
-        &self.lower
-    }
-    pub(crate) fn upper(&self) -> &[f64] {
-        &self.upper
-    }
     /// Whether z satisfies every row to `tol`.
     pub(crate) fn holds(&self, z: &[f64], tol: f64) -> bool {
         self.rows().all(|r| {
@@ -162,9 +158,16 @@ impl Reduction {
     pub(crate) fn len(&self) -> usize {
         self.nz * self.layout.drones()
     }
-    /// Reduced variables per drone.
-    pub(crate) fn per_drone(&self) -> usize {
-        self.nz
+
+    /// Free waypoints per drone and axis: the size of one QP block.
+    pub(crate) fn per_axis(&self) -> usize {
+        self.nz / 3
+    }
+
+    /// Index within a drone's block of waypoint j's coordinate on `axis`: axis-major, so every
+    /// (drone, axis) is one contiguous block (the rows never couple axes).
+    fn local(&self, j: usize, axis: usize) -> usize {
+        axis * self.per_axis() + (j - self.fixed - 1)
     }
 
     /// (p, v) of drone `d` at waypoint `j` in `x` (the initial state at j = 0).
@@ -188,7 +191,7 @@ impl Reduction {
         let c = FeasibilityConstants::new(l.waypoint_period());
         for j in self.fixed + 1..=l.segments() {
             for a in 0..3 {
-                let zi = z[(j - self.fixed - 1) * 3 + a];
+                let zi = z[self.local(j, a)];
                 match l.motion() {
                     Motion::FreeVelocity => {
                         let pn = zi;
@@ -251,7 +254,7 @@ impl Reduction {
             let (mut p, mut v) = self.state(&self.x0, init, d, self.fixed);
             for j in self.fixed + 1..=l.segments() {
                 for a in 0..3 {
-                    let zi = &mut z[d * self.nz + (j - self.fixed - 1) * 3 + a];
+                    let zi = &mut z[d * self.nz + self.local(j, a)];
                     let pn = x[l.pos(d, j, a)];
                     match l.motion() {
                         Motion::FreeVelocity => {

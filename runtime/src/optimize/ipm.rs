@@ -1,0 +1,439 @@
+//! A dense primal-dual interior-point method (Mehrotra predictor–corrector) for the small QPs
+//! of one (drone, axis) block:
+//!
+//! minimise ½dᵀPd + qᵀd subject to G·d ≤ h (dense rows), ±d_i ≤ b (bounds), E·d = e.
+//!
+//! The blocks have a few dozen variables, so the normal matrix P + GᵀWG (W = Z·S⁻¹) is formed
+//! and factored densely (Cholesky) at every iteration; equalities (at most a handful) go
+//! through its Schur complement. Bound rows only touch the diagonal. Infeasible starts are
+//! fine: s and z start positive and the residuals are driven to zero together with the gap.
+
+/// One bound row: `sign · d[index] ≤ h`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bound {
+    pub(crate) index: usize,
+    pub(crate) sign: f64,
+    pub(crate) h: f64,
+}
+
+/// The QP's data; rows are dense, row-major, `n` wide.
+pub(crate) struct Problem<'a> {
+    pub(crate) n: usize,
+    /// n × n, symmetric positive definite.
+    pub(crate) p: &'a [f64],
+    pub(crate) q: &'a [f64],
+    pub(crate) g: &'a [f64],
+    pub(crate) h: &'a [f64],
+    pub(crate) bounds: &'a [Bound],
+    pub(crate) e_rows: &'a [f64],
+    pub(crate) e: &'a [f64],
+}
+
+/// Tolerances and limits of [`solve`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Settings {
+    pub(crate) max_iterations: u32,
+    /// Relative tolerance on the residuals and the duality gap.
+    pub(crate) tolerance: f64,
+}
+
+/// Why a solve failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Failure {
+    MaxIterations,
+    /// The normal matrix lost definiteness (rounding) or a value became non-finite.
+    Numerical,
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::MaxIterations => write!(f, "interior point: iteration limit"),
+            Failure::Numerical => write!(f, "interior point: numerical failure"),
+        }
+    }
+}
+
+/// Reusable buffers, so that a block solves without allocating after its first call.
+#[derive(Default)]
+pub(crate) struct Workspace {
+    k: Vec<f64>,
+    s: Vec<f64>,
+    z: Vec<f64>,
+    y: Vec<f64>,
+    rd: Vec<f64>,
+    rp: Vec<f64>,
+    re: Vec<f64>,
+    rhs: Vec<f64>,
+    dd: Vec<f64>,
+    ds: Vec<f64>,
+    dz: Vec<f64>,
+    dy: Vec<f64>,
+    gd: Vec<f64>,
+    kinv_et: Vec<f64>,
+    schur: Vec<f64>,
+    tmp: Vec<f64>,
+    best: Vec<f64>,
+}
+
+fn resize(v: &mut Vec<f64>, n: usize) {
+    v.clear();
+    v.resize(n, 0.0);
+}
+
+/// In-place Cholesky of the n × n row-major `a` (lower triangle); false if not positive
+/// definite.
+fn cholesky(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if !(d > 0.0) || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for k in 0..j {
+                v -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = v / d;
+        }
+    }
+    true
+}
+
+/// Solves L·Lᵀ·x = b in place.
+fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[i * n + k] * b[k];
+        }
+        b[i] = v / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut v = b[i];
+        for k in i + 1..n {
+            v -= l[k * n + i] * b[k];
+        }
+        b[i] = v / l[i * n + i];
+    }
+}
+
+/// The largest α ≤ 1 with v + α·dv ≥ (1 − τ)·v componentwise (τ = 0.99 of the way to 0).
+fn step_to_boundary(v: &[f64], dv: &[f64]) -> f64 {
+    let mut a = 1.0f64;
+    for (x, dx) in v.iter().zip(dv) {
+        if *dx < 0.0 {
+            a = a.min(-0.99 * x / dx);
+        }
+    }
+    a
+}
+
+/// Minimises the QP; the solution is written into `d` (length n).
+pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d: &mut [f64]) -> Result<u32, Failure> {
+    let n = pr.n;
+    let mg = pr.h.len();
+    let mb = pr.bounds.len();
+    let m = mg + mb;
+    let me = pr.e.len();
+    for v in [&mut ws.s, &mut ws.z, &mut ws.rp, &mut ws.ds, &mut ws.dz, &mut ws.gd] {
+        resize(v, m);
+    }
+    for v in [&mut ws.rd, &mut ws.rhs, &mut ws.dd, &mut ws.tmp] {
+        resize(v, n);
+    }
+    for v in [&mut ws.y, &mut ws.re, &mut ws.dy] {
+        resize(v, me);
+    }
+    resize(&mut ws.k, n * n);
+    resize(&mut ws.kinv_et, me * n);
+    resize(&mut ws.schur, me * me);
+    d.fill(0.0);
+    let hval = |i: usize| if i < mg { pr.h[i] } else { pr.bounds[i - mg].h };
+    let scale_h = (0..m).map(|i| hval(i).abs()).fold(1.0f64, f64::max);
+    let scale_q = pr.q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+    for i in 0..m {
+        ws.s[i] = hval(i).max(1e-2 * scale_h.min(1.0)).max(1e-8);
+        ws.z[i] = 1.0;
+    }
+    let tol = settings.tolerance;
+    let mut best = (f64::INFINITY, 0u32);
+    let mut failure = Failure::MaxIterations;
+    // G·v for the dense and bound rows together.
+    let apply_g = |v: &[f64], out: &mut [f64]| {
+        for r in 0..mg {
+            let row = &pr.g[r * n..(r + 1) * n];
+            out[r] = row.iter().zip(v).map(|(a, b)| a * b).sum();
+        }
+        for (i, b) in pr.bounds.iter().enumerate() {
+            out[mg + i] = b.sign * v[b.index];
+        }
+    };
+    // out += Gᵀ·w.
+    let apply_gt = |w: &[f64], out: &mut [f64]| {
+        for r in 0..mg {
+            let wr = w[r];
+            if wr != 0.0 {
+                let row = &pr.g[r * n..(r + 1) * n];
+                for (o, a) in out.iter_mut().zip(row) {
+                    *o += a * wr;
+                }
+            }
+        }
+        for (i, b) in pr.bounds.iter().enumerate() {
+            out[b.index] += b.sign * w[mg + i];
+        }
+    };
+    for it in 0..settings.max_iterations {
+        // Residuals: r_d = P d + q + Gᵀz + Eᵀy, r_p = G d + s − h, r_e = E d − e.
+        for i in 0..n {
+            let row = &pr.p[i * n..(i + 1) * n];
+            ws.rd[i] = pr.q[i] + row.iter().zip(d.iter()).map(|(a, b)| a * b).sum::<f64>();
+        }
+        apply_gt(&ws.z, &mut ws.rd);
+        for j in 0..me {
+            let row = &pr.e_rows[j * n..(j + 1) * n];
+            for (o, a) in ws.rd.iter_mut().zip(row) {
+                *o += a * ws.y[j];
+            }
+            ws.re[j] = row.iter().zip(d.iter()).map(|(a, b)| a * b).sum::<f64>() - pr.e[j];
+        }
+        apply_g(d, &mut ws.gd);
+        for i in 0..m {
+            ws.rp[i] = ws.gd[i] + ws.s[i] - hval(i);
+        }
+        let mu = if m > 0 {
+            ws.s.iter().zip(&ws.z).map(|(a, b)| a * b).sum::<f64>() / m as f64
+        } else {
+            0.0
+        };
+        let inf = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let (nd, np, ne) = (inf(&ws.rd), inf(&ws.rp), inf(&ws.re));
+        if !(nd.is_finite() && np.is_finite() && ne.is_finite() && mu.is_finite()) {
+            failure = Failure::Numerical;
+            break;
+        }
+        // The dual residual is judged against the size of the terms it sums (Gᵀz can be large
+        // near a degenerate vertex, and rounding then sets its floor).
+        let zmax = inf(&ws.z);
+        let gmax = inf(pr.g).max(1.0);
+        let scale_d = scale_q + zmax * gmax;
+        let primal_ok = np <= tol * scale_h && ne <= tol * scale_h;
+        if primal_ok && nd <= tol * scale_d && mu <= tol * scale_h {
+            return Ok(it);
+        }
+        // The best nearly converged iterate, in case rounding stalls the last digits.
+        let merit = (nd / scale_d).max(mu / scale_h);
+        if primal_ok && merit < best.0 {
+            best = (merit, it);
+            ws.best.clear();
+            ws.best.extend_from_slice(d);
+        }
+        // K = P + GᵀWG, W = z/s, factored once for both the predictor and the corrector.
+        ws.k.copy_from_slice(pr.p);
+        for r in 0..mg {
+            let w = ws.z[r] / ws.s[r];
+            let row = &pr.g[r * n..(r + 1) * n];
+            for i in 0..n {
+                let wi = w * row[i];
+                if wi == 0.0 {
+                    continue;
+                }
+                let krow = &mut ws.k[i * n..(i + 1) * n];
+                for (kv, a) in krow[..=i].iter_mut().zip(&row[..=i]) {
+                    *kv += wi * a;
+                }
+            }
+        }
+        for (i, b) in pr.bounds.iter().enumerate() {
+            ws.k[b.index * n + b.index] += ws.z[mg + i] / ws.s[mg + i];
+        }
+        // A relative nudge of the diagonal only: an absolute one scaled by the largest entry
+        // would swamp the small pivots once W grows near the solution.
+        for i in 0..n {
+            ws.k[i * n + i] *= 1.0 + 1e-13;
+        }
+        if !cholesky(&mut ws.k, n) {
+            failure = Failure::Numerical;
+            break;
+        }
+        // Schur complement of the equalities: S_e = E K⁻¹ Eᵀ.
+        for j in 0..me {
+            let col = &mut ws.kinv_et[j * n..(j + 1) * n];
+            col.copy_from_slice(&pr.e_rows[j * n..(j + 1) * n]);
+            chol_solve(&ws.k, n, col);
+        }
+        for a in 0..me {
+            for b in 0..me {
+                let ea = &pr.e_rows[a * n..(a + 1) * n];
+                ws.schur[a * me + b] = ea.iter().zip(&ws.kinv_et[b * n..(b + 1) * n]).map(|(x, y)| x * y).sum();
+            }
+        }
+        if me > 0 && !cholesky(&mut ws.schur, me) {
+            failure = Failure::Numerical;
+            break;
+        }
+        let mut sigma_mu = 0.0;
+        let mut corrector = false;
+        loop {
+            // r_c = s∘z (+ Δs_aff∘Δz_aff − σμ for the corrector); Δz = W(GΔd + r_p) − r_c/s.
+            // rhs = −r_d − Gᵀ(W r_p − r_c/s).
+            for i in 0..m {
+                let rc = ws.s[i] * ws.z[i] + if corrector { ws.ds[i] * ws.dz[i] - sigma_mu } else { 0.0 };
+                ws.gd[i] = (ws.z[i] * ws.rp[i] - rc) / ws.s[i];
+                // Keep r_c for the recovery of Δs below.
+                ws.ds[i] = rc;
+            }
+            for i in 0..n {
+                ws.rhs[i] = -ws.rd[i];
+            }
+            ws.tmp.fill(0.0);
+            apply_gt(&ws.gd, &mut ws.tmp);
+            for i in 0..n {
+                ws.rhs[i] -= ws.tmp[i];
+            }
+            ws.dd.copy_from_slice(&ws.rhs);
+            chol_solve(&ws.k, n, &mut ws.dd);
+            if me > 0 {
+                // E Δd = −r_e: Δy = S_e⁻¹(E K⁻¹ rhs + r_e), Δd = K⁻¹(rhs − EᵀΔy).
+                for j in 0..me {
+                    let ej = &pr.e_rows[j * n..(j + 1) * n];
+                    ws.dy[j] = ej.iter().zip(&ws.dd).map(|(a, b)| a * b).sum::<f64>() + ws.re[j];
+                }
+                chol_solve(&ws.schur, me, &mut ws.dy);
+                for j in 0..me {
+                    let c = &ws.kinv_et[j * n..(j + 1) * n];
+                    for (o, v) in ws.dd.iter_mut().zip(c) {
+                        *o -= v * ws.dy[j];
+                    }
+                }
+            }
+            apply_g(&ws.dd, &mut ws.dz);
+            for i in 0..m {
+                // Δz = W(GΔd + r_p) − r_c/s; Δs = −(r_c + sΔz)/z.
+                let gdd = ws.dz[i];
+                let rc = ws.ds[i];
+                let dz = ws.z[i] / ws.s[i] * (gdd + ws.rp[i]) - rc / ws.s[i];
+                ws.dz[i] = dz;
+                ws.ds[i] = -(rc + ws.s[i] * dz) / ws.z[i];
+            }
+            if corrector {
+                break;
+            }
+            let a = step_to_boundary(&ws.s, &ws.ds).min(step_to_boundary(&ws.z, &ws.dz));
+            let mu_aff = if m > 0 {
+                (0..m)
+                    .map(|i| (ws.s[i] + a * ws.ds[i]) * (ws.z[i] + a * ws.dz[i]))
+                    .sum::<f64>()
+                    / m as f64
+            } else {
+                0.0
+            };
+            let sigma = if mu > 0.0 { (mu_aff / mu).powi(3).min(1.0) } else { 0.0 };
+            sigma_mu = sigma * mu;
+            corrector = true;
+        }
+        let a = step_to_boundary(&ws.s, &ws.ds).min(step_to_boundary(&ws.z, &ws.dz));
+        for i in 0..n {
+            d[i] += a * ws.dd[i];
+        }
+        for i in 0..m {
+            ws.s[i] += a * ws.ds[i];
+            ws.z[i] += a * ws.dz[i];
+        }
+        for j in 0..me {
+            ws.y[j] += a * ws.dy[j];
+        }
+    }
+    // Feasible to the tolerance and within √tol of optimal: good enough for a step or a
+    // projection (the caller checks feasibility again).
+    if best.0 <= tol.sqrt() {
+        d.copy_from_slice(&ws.best);
+        return Ok(best.1);
+    }
+    Err(failure)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_box_and_row_constrained_qp_to_its_kkt_point() {
+        // min ½‖d − (2, −1.5, 0.5)‖² s.t. d₀ + d₁ ≤ 0.5, |d_i| ≤ 1, d₂ = 0.2.
+        let n = 3;
+        let p = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let q = [-2.0, 1.5, -0.5];
+        let g = [1.0, 1.0, 0.0];
+        let h = [0.5];
+        let bounds: Vec<Bound> = (0..3)
+            .flat_map(|i| [1.0, -1.0].map(|sign| Bound { index: i, sign, h: 1.0 }))
+            .collect();
+        let (e_rows, e) = ([0.0, 0.0, 1.0], [0.2]);
+        let pr = Problem {
+            n,
+            p: &p,
+            q: &q,
+            g: &g,
+            h: &h,
+            bounds: &bounds,
+            e_rows: &e_rows,
+            e: &e,
+        };
+        let mut d = [0.0; 3];
+        let settings = Settings {
+            max_iterations: 50,
+            tolerance: 1e-10,
+        };
+        solve(&pr, settings, &mut Workspace::default(), &mut d).unwrap();
+        // d₀ = 1 (bound), d₁ = −1 (bound; the row d₀ + d₁ ≤ 0.5 is inactive), d₂ = 0.2.
+        for (a, b) in d.iter().zip([1.0, -1.0, 0.2]) {
+            assert!((a - b).abs() < 1e-7, "{d:?}");
+        }
+        // Pulled toward (2, 1) the row binds: the projection of (2, 1) onto d₀ + d₁ = 0.5 is
+        // (0.75, −0.25), inside the bounds.
+        let q2 = [-2.0, -1.0, -0.5];
+        let pr = Problem { q: &q2, ..pr };
+        solve(&pr, settings, &mut Workspace::default(), &mut d).unwrap();
+        for (a, b) in d.iter().zip([0.75, -0.25, 0.2]) {
+            assert!((a - b).abs() < 1e-7, "{d:?}");
+        }
+    }
+
+    #[test]
+    fn an_infeasible_qp_fails_instead_of_returning_a_point() {
+        let p = [1.0];
+        let bounds = [
+            Bound {
+                index: 0,
+                sign: 1.0,
+                h: -1.0,
+            },
+            Bound {
+                index: 0,
+                sign: -1.0,
+                h: -1.0,
+            },
+        ];
+        let pr = Problem {
+            n: 1,
+            p: &p,
+            q: &[0.0],
+            g: &[],
+            h: &[],
+            bounds: &bounds,
+            e_rows: &[],
+            e: &[],
+        };
+        let settings = Settings {
+            max_iterations: 60,
+            tolerance: 1e-9,
+        };
+        assert!(solve(&pr, settings, &mut Workspace::default(), &mut [0.0]).is_err());
+    }
+}

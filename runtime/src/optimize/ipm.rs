@@ -23,6 +23,9 @@ pub(crate) struct Problem<'a> {
     pub(crate) p: &'a [f64],
     pub(crate) q: &'a [f64],
     pub(crate) g: &'a [f64],
+    /// Per dense row, the columns `lo..hi` outside which it is zero (the rows of a block are
+    /// prefixes: a waypoint's velocity depends on the waypoints before it only).
+    pub(crate) spans: &'a [(usize, usize)],
     pub(crate) h: &'a [f64],
     pub(crate) bounds: &'a [Bound],
     pub(crate) e_rows: &'a [f64],
@@ -167,8 +170,9 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
     // G·v for the dense and bound rows together.
     let apply_g = |v: &[f64], out: &mut [f64]| {
         for r in 0..mg {
-            let row = &pr.g[r * n..(r + 1) * n];
-            out[r] = row.iter().zip(v).map(|(a, b)| a * b).sum();
+            let (lo, hi) = pr.spans[r];
+            let row = &pr.g[r * n + lo..r * n + hi];
+            out[r] = row.iter().zip(&v[lo..hi]).map(|(a, b)| a * b).sum();
         }
         for (i, b) in pr.bounds.iter().enumerate() {
             out[mg + i] = b.sign * v[b.index];
@@ -179,8 +183,9 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         for r in 0..mg {
             let wr = w[r];
             if wr != 0.0 {
-                let row = &pr.g[r * n..(r + 1) * n];
-                for (o, a) in out.iter_mut().zip(row) {
+                let (lo, hi) = pr.spans[r];
+                let row = &pr.g[r * n + lo..r * n + hi];
+                for (o, a) in out[lo..hi].iter_mut().zip(row) {
                     *o += a * wr;
                 }
             }
@@ -239,13 +244,14 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         for r in 0..mg {
             let w = ws.z[r] / ws.s[r];
             let row = &pr.g[r * n..(r + 1) * n];
-            for i in 0..n {
+            let (lo, hi) = pr.spans[r];
+            for i in lo..hi {
                 let wi = w * row[i];
                 if wi == 0.0 {
                     continue;
                 }
                 let krow = &mut ws.k[i * n..(i + 1) * n];
-                for (kv, a) in krow[..=i].iter_mut().zip(&row[..=i]) {
+                for (kv, a) in krow[lo..=i].iter_mut().zip(&row[lo..=i]) {
                     *kv += wi * a;
                 }
             }
@@ -370,6 +376,7 @@ mod tests {
         let p = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
         let q = [-2.0, 1.5, -0.5];
         let g = [1.0, 1.0, 0.0];
+        let spans = [(0, 2)];
         let h = [0.5];
         let bounds: Vec<Bound> = (0..3)
             .flat_map(|i| [1.0, -1.0].map(|sign| Bound { index: i, sign, h: 1.0 }))
@@ -380,6 +387,7 @@ mod tests {
             p: &p,
             q: &q,
             g: &g,
+            spans: &spans,
             h: &h,
             bounds: &bounds,
             e_rows: &e_rows,
@@ -425,6 +433,7 @@ mod tests {
             p: &p,
             q: &[0.0],
             g: &[],
+            spans: &[],
             h: &[],
             bounds: &bounds,
             e_rows: &[],

@@ -32,10 +32,13 @@ struct Block {
     upper: Vec<f64>,
     /// ‖a‖₁ of each row, for the screening.
     l1: Vec<f64>,
+    /// The nonzero columns `lo..hi` of each row.
+    span: Vec<(usize, usize)>,
     /// Per variable, the intersection of its single-variable rows.
     bounds: Vec<(f64, f64)>,
     ws: Workspace,
     g: Vec<f64>,
+    spans: Vec<(usize, usize)>,
     h: Vec<f64>,
     bnd: Vec<Bound>,
     e_rows: Vec<f64>,
@@ -53,6 +56,7 @@ impl Block {
     }
     fn clear(&mut self) {
         self.g.clear();
+        self.spans.clear();
         self.h.clear();
         self.bnd.clear();
         self.e_rows.clear();
@@ -71,9 +75,11 @@ fn blocks(cons: &ReducedRows, size: usize) -> Result<Vec<Block>, PlanError> {
             lower: Vec::new(),
             upper: Vec::new(),
             l1: Vec::new(),
+            span: Vec::new(),
             bounds: vec![(f64::NEG_INFINITY, f64::INFINITY); size],
             ws: Workspace::default(),
             g: Vec::new(),
+            spans: Vec::new(),
             h: Vec::new(),
             bnd: Vec::new(),
             e_rows: Vec::new(),
@@ -107,6 +113,9 @@ fn blocks(cons: &ReducedRows, size: usize) -> Result<Vec<Block>, PlanError> {
         blk.lower.push(row.lower);
         blk.upper.push(row.upper);
         blk.l1.push(row.vals.iter().map(|v| v.abs()).sum());
+        let local = row.cols.iter().map(|&c| c - blk.offset);
+        blk.span
+            .push((local.clone().min().unwrap_or(0), local.max().map_or(0, |m| m + 1)));
     }
     Ok(out)
 }
@@ -155,10 +164,12 @@ impl StepQp {
                 let reach = blk.l1[r] * radius * (1.0 + 1e-9);
                 if u.is_finite() && u - ax <= reach {
                     blk.g.extend_from_slice(a);
+                    blk.spans.push(blk.span[r]);
                     blk.h.push((u - ax).max(0.0));
                 }
                 if l.is_finite() && ax - l <= reach {
                     blk.g.extend(a.iter().map(|v| -v));
+                    blk.spans.push(blk.span[r]);
                     blk.h.push((ax - l).max(0.0));
                 }
             }
@@ -180,6 +191,7 @@ impl StepQp {
                 p: hessian.matrix(bi),
                 q: &blk.q,
                 g: &blk.g,
+                spans: &blk.spans,
                 h: &blk.h,
                 bounds: &blk.bnd,
                 e_rows: &blk.e_rows,
@@ -225,16 +237,22 @@ pub(crate) fn project(
             }
             if u.is_finite() {
                 blk.g.extend_from_slice(&a);
+                blk.spans.push(blk.span[r]);
                 blk.h.push(u);
             }
             if l.is_finite() {
                 blk.g.extend(a.iter().map(|v| -v));
+                blk.spans.push(blk.span[r]);
                 blk.h.push(-l);
             }
         }
         for (i, &(lo, hi)) in blk.bounds.iter().enumerate() {
             if hi.is_finite() {
-                blk.bnd.push(Bound { index: i, sign: 1.0, h: hi });
+                blk.bnd.push(Bound {
+                    index: i,
+                    sign: 1.0,
+                    h: hi,
+                });
             }
             if lo.is_finite() {
                 blk.bnd.push(Bound {
@@ -252,14 +270,14 @@ pub(crate) fn project(
             p: &identity,
             q: &blk.q,
             g: &blk.g,
+            spans: &blk.spans,
             h: &blk.h,
             bounds: &blk.bnd,
             e_rows: &blk.e_rows,
             e: &blk.e,
         };
-        ipm::solve(&pr, settings, &mut blk.ws, &mut blk.d).map_err(|f| PlanError::Infeasible {
-            status: f.to_string(),
-        })?;
+        ipm::solve(&pr, settings, &mut blk.ws, &mut blk.d)
+            .map_err(|f| PlanError::Infeasible { status: f.to_string() })?;
         out[o..o + n].copy_from_slice(&blk.d);
     }
     Ok(out)

@@ -1,0 +1,137 @@
+//! The planner on compiled missions: the formula-reading initialiser, Boolean mode's early
+//! stop, the reachability bound and cancellation.
+#![cfg(feature = "cli")]
+
+use std::path::Path;
+use stlc::passes::Compiled;
+use stlc_runtime::optimize::{Control, GuessOptions, Mode, Plan, PlannerOptions, Status};
+
+fn compile(file: &str) -> (Compiled, stlc::check::formula::Mission) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples").join(file);
+    let mut front = stlc::driver::check_path(&path, &[]).unwrap();
+    let compiled = front.compile().expect("the mission compiles");
+    (compiled, front.mission.unwrap())
+}
+
+fn plan(file: &str, options: PlannerOptions) -> (Compiled, Plan) {
+    let (c, m) = compile(file);
+    let starts: Vec<[f64; 3]> = c.info.drones.iter().map(|d| d.start.unwrap()).collect();
+    let p = stlc::planning::plan(&c, &m, &starts, options).unwrap();
+    (c, p)
+}
+
+fn boolean() -> PlannerOptions {
+    PlannerOptions {
+        mode: Mode::Boolean,
+        retries: 0,
+        ..PlannerOptions::default()
+    }
+}
+
+#[test]
+fn the_initialiser_routes_around_an_obstacle_on_the_straight_line() {
+    // Start (1, 2), goal (7..8, 8..9), a floor-to-ceiling pillar (3..5, 4..6) on the line.
+    let (c, p) = plan("bench/line_obstacle.fbl", boolean());
+    assert!(p.certified(), "{:?} {:?}", p.status, p.reason);
+    assert_eq!(p.status, Status::Certified);
+    assert!(
+        p.iterations <= 3,
+        "the route should nearly certify by itself: {} iterations",
+        p.iterations
+    );
+    // The straight line would cross the pillar; the plan never does, at 1 ms.
+    let pillar = &c.info.regions.iter().find(|r| r.name == "pillar").unwrap().shape;
+    let d = &p.drones[0];
+    for piece in &d.pieces {
+        for i in 0..=1000 {
+            let t = piece.duration * i as f64 / 1000.0;
+            let ev = |c: &[f64; 6]| c.iter().rev().fold(0.0, |acc, v| acc * t + v);
+            assert!(!pillar.contains([ev(&piece.x), ev(&piece.y), ev(&piece.z)]));
+        }
+    }
+    // Hovering at the start instead, the same search does not certify in one start.
+    let hover = PlannerOptions {
+        guess: GuessOptions {
+            routes: false,
+            ..GuessOptions::default()
+        },
+        max_iterations: 40,
+        ..boolean()
+    };
+    let (_, h) = plan("bench/line_obstacle.fbl", hover);
+    assert!(h.iterations > p.iterations, "{} vs {}", h.iterations, p.iterations);
+}
+
+#[test]
+fn boolean_mode_stops_at_the_first_iterate_with_positive_strict_robustness() {
+    // The paper's reach-avoid, two drones from hover: the search needs iterations, and Boolean
+    // mode must stop at the first accepted iterate whose exact ρ(φ_s) is positive, well before
+    // Robust mode converges.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/reach_avoid.fbl");
+    let set = [stlc::check::Override::parse("D=2").unwrap()];
+    let mut front = stlc::driver::check_path(&path, &set).unwrap();
+    let c = front.compile().unwrap();
+    let m = front.mission.unwrap();
+    let starts = [[-1.25, -1.25, 1.75], [1.25, -1.25, 1.75]];
+    let b = PlannerOptions {
+        guess: GuessOptions {
+            routes: false,
+            ..GuessOptions::default()
+        },
+        ..boolean()
+    };
+    let run = |o: PlannerOptions| stlc::planning::plan(&c, &m, &starts, o).unwrap();
+    let pb = run(b.clone());
+    let pr = run(PlannerOptions {
+        mode: Mode::Robust,
+        ..b.clone()
+    });
+    assert_eq!(pb.status, Status::Certified, "{:?}", pb.reason);
+    assert!(pb.robustness.strict > 0.0);
+    assert!(
+        pb.iterations > 0 && pb.iterations < pr.iterations,
+        "{} vs {}",
+        pb.iterations,
+        pr.iterations
+    );
+    assert!(pr.robustness.strict >= pb.robustness.strict);
+    // One iteration fewer is not certified: the stop came at the first certifying iterate.
+    let ps = run(PlannerOptions {
+        max_iterations: pb.iterations - 1,
+        ..b
+    });
+    assert!(!ps.certified(), "{:?}", ps.robustness);
+}
+
+#[test]
+fn an_unreachable_goal_is_proved_infeasible_and_never_certified() {
+    let (_, p) = plan("bench/infeasible.fbl", PlannerOptions::default());
+    assert!(!p.certified());
+    let u = p.unreachable.expect("the bound proves it");
+    assert_eq!((u.axis, u.by), (0, 6.0));
+    assert!(u.distance > u.reach);
+    // No retries are spent on a mission the bound refutes.
+    assert_eq!(p.retries, 0);
+}
+
+#[test]
+fn a_cancelled_run_returns_its_best_plan_marked_interrupted() {
+    let (c, m) = compile("bench/line_obstacle.fbl");
+    let starts: Vec<[f64; 3]> = c.info.drones.iter().map(|d| d.start.unwrap()).collect();
+    let control = Control::new();
+    control.cancel();
+    let p = stlc::planning::plan_with(&c, &m, &starts, PlannerOptions::default(), &control).unwrap();
+    assert_eq!(p.status, Status::Interrupted);
+    assert_eq!(p.iterations, 0);
+    assert_eq!(p.drones.len(), 1);
+}
+
+#[test]
+fn planner_options_read_from_json_reject_bad_values_by_name() {
+    let o: PlannerOptions = serde_json::from_str(r#"{"line_search": {"factor": 0.3}, "retries": 2}"#).unwrap();
+    assert_eq!(o.retries, 2);
+    o.validate().unwrap();
+    let bad: PlannerOptions = serde_json::from_str(r#"{"trust_region": {"grow": 0.5}}"#).unwrap();
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("trust_region.grow"), "{e}");
+}

@@ -124,6 +124,15 @@ pub enum PlanError {
     #[error(transparent)]
     Trajectory(#[from] TrajectoryError),
 
+    #[error(
+        "the plan is too large for the planner: about {megabytes} MB for {segments} segments, over the limit of {limit} MB (`max_memory_mb`); shorten the horizon or lengthen the waypoint period"
+    )]
+    TooLarge {
+        megabytes: u64,
+        limit: u64,
+        segments: usize,
+    },
+
     #[error("invalid planner option {name}: {reason}")]
     InvalidOption { name: &'static str, reason: String },
 

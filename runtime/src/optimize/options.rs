@@ -223,6 +223,9 @@ pub struct PlannerOptions {
     pub step_tolerance: f64,
     /// Absolute tolerance of the final feasibility check.
     pub feasibility_tolerance: f64,
+    /// Memory the planner may reserve (MB), checked against an estimate before any
+    /// allocation (the reduced rows grow with the square of the segment count).
+    pub max_memory_mb: u64,
     /// Which smoothing the search climbs (the certificate is exact ρ(φ_s) > 0 either way).
     pub search: SearchSmoothing,
     pub continuation: ContinuationOptions,
@@ -247,6 +250,7 @@ impl Default for PlannerOptions {
             tolerance: 1e-4,
             step_tolerance: 1e-7,
             feasibility_tolerance: 1e-6,
+            max_memory_mb: 2048,
             search: SearchSmoothing::Mission,
             continuation: ContinuationOptions::default(),
             trust_region: TrustRegionOptions::default(),
@@ -293,6 +297,9 @@ impl PlannerOptions {
             if d.is_some_and(|d| d.is_zero()) {
                 return bad(name, "must be positive".into());
             }
+        }
+        if self.max_memory_mb == 0 {
+            return bad("max_memory_mb", "must be positive".into());
         }
         positive("tolerance", self.tolerance)?;
         positive("step_tolerance", self.step_tolerance)?;

@@ -42,6 +42,19 @@ impl<S: Specification + Clone> Planner<S> {
         options.validate()?;
         let info = spec.info();
         let layout = Layout::from_mission(info)?;
+        let workers = match options.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            t => t,
+        }
+        .min(options.starts);
+        let need = memory_estimate(&layout, workers);
+        if need > options.max_memory_mb.saturating_mul(1 << 20) {
+            return Err(PlanError::TooLarge {
+                megabytes: need >> 20,
+                limit: options.max_memory_mb,
+                segments: layout.segments(),
+            });
+        }
         let (want, found) = (layout.sample_layout(), spec.layout());
         if want != found {
             return Err(PlanError::LayoutMismatch {
@@ -295,6 +308,19 @@ fn pick(
             }
         }
     })
+}
+
+/// Bytes the planner reserves, roughly: the reduction's per-drone map and the feasibility rows
+/// in reduced form (both grow with N², since a free-velocity waypoint's velocity depends on all
+/// waypoints before it), and per worker the Hessian blocks, the QP blocks' dense rows and the
+/// sample buffers. Checked before anything is allocated.
+fn memory_estimate(layout: &Layout, workers: usize) -> u64 {
+    let (d, n) = (layout.drones() as u64, layout.segments() as u64);
+    let rows_per_axis = 6 * n;
+    let shared = 8 * (layout.per_drone() as u64) * 3 * n + 16 * d * 3 * rows_per_axis * (n / 2 + 1);
+    let samples = (layout.samples() as u64) * d * 3;
+    let per_worker = 8 * 3 * d * n * n + 2 * 8 * 3 * d * rows_per_axis * n + 8 * 6 * samples;
+    shared + workers.max(1) as u64 * per_worker
 }
 
 /// Seeded uniform noise on the waypoint positions of start `index`.

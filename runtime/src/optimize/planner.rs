@@ -180,7 +180,19 @@ impl<S: Specification + Clone> Planner<S> {
         let zcons = red.constrain(&cons)?;
         let (red, zcons, guesses, stages) = (&red, &zcons, &guesses, &stages);
         // Start i flies guess i (distinct routes first), perturbed once the routes are used up.
-        let one = |ev: &mut Evaluator<S>, i: usize| -> Result<Candidate, PlanError> {
+        let one = |ev: &mut Evaluator<S>, i: usize| -> Result<Option<Candidate>, PlanError> {
+            // Starts after the first are skipped outright once the run is over for them (a
+            // deadline, a cancellation, a lower start certified): 100000 starts cost nothing
+            // past the budget.
+            let stops = Stops {
+                control,
+                deadline,
+                best: Some(&best),
+                index: i,
+            };
+            if i > 0 && stops.check().is_some() {
+                return Ok(None);
+            }
             control.start_begun();
             let mut x = guesses[i % guesses.len()].clone();
             if i >= guesses.len() {
@@ -188,12 +200,6 @@ impl<S: Specification + Clone> Planner<S> {
             }
             let z = feasible(zcons, red, red.reduce(&x, starts), options)?;
             let hessian = BlockBfgs::new(3 * layout.drones(), red.per_axis(), options.hessian.initial_scale);
-            let stops = Stops {
-                control,
-                deadline,
-                best: Some(&best),
-                index: i,
-            };
             let mut outcome = run(ev, red, zcons, z, hessian, stages, options, &stops)?;
             let mut x = vec![0.0; layout.len()];
             red.expand(&outcome.x, &mut x);
@@ -203,12 +209,12 @@ impl<S: Specification + Clone> Planner<S> {
             }
             let (_, strict) = ev.exact(&outcome.x)?;
             control.start_done();
-            Ok(Candidate {
+            Ok(Some(Candidate {
                 index: i,
                 certified: strict > 0.0,
                 strict,
                 outcome,
-            })
+            }))
         };
         // Only Send is asked of S: workers clone it from behind a lock.
         let template = std::sync::Mutex::new(spec.clone());
@@ -222,12 +228,12 @@ impl<S: Specification + Clone> Planner<S> {
             Some(pool) if n > 1 => pool.install(|| {
                 (0..n)
                     .into_par_iter()
-                    .map_init(fresh, |ev, i| one(ev, i).map(Some))
+                    .map_init(fresh, |ev, i| one(ev, i))
                     .reduce(|| Ok(None), pick)
             }),
             _ => {
                 let mut ev = fresh();
-                (0..n).map(|i| one(&mut ev, i).map(Some)).fold(Ok(None), pick)
+                (0..n).map(|i| one(&mut ev, i)).fold(Ok(None), pick)
             }
         }?;
         let mut chosen = chosen;
@@ -243,7 +249,7 @@ impl<S: Specification + Clone> Planner<S> {
             && !deadline.is_some_and(|d| Instant::now() >= d)
             && !retry_stop.is_some_and(|d| Instant::now() >= d)
         {
-            chosen = pick(Ok(chosen), one(&mut ev, tried).map(Some))?;
+            chosen = pick(Ok(chosen), one(&mut ev, tried))?;
             tried += 1;
         }
         let c = chosen.expect("start 0 is never cancelled");

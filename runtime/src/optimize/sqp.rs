@@ -180,7 +180,7 @@ pub(crate) struct Stops<'a> {
 }
 
 impl Stops<'_> {
-    fn check(&self) -> Option<Status> {
+    pub(crate) fn check(&self) -> Option<Status> {
         if self.control.is_cancelled() {
             return Some(Status::Interrupted);
         }

@@ -518,9 +518,11 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
     }
     let done = std::sync::atomic::AtomicBool::new(false);
     let result = std::thread::scope(|scope| {
-        scope.spawn(|| progress(&control, &done, &mission.name, names.len()));
+        let shown = scope.spawn(|| progress(&control, &done, &mission.name, names.len()));
         let r = planning::plan_with(&compiled, mission, &positions, options, &control);
         done.store(true, std::sync::atomic::Ordering::Relaxed);
+        // Wake it from its wait so that a fast plan does not wait for a progress tick.
+        shown.thread().unpark();
         r
     });
     let plan = match result {
@@ -662,7 +664,10 @@ fn progress(
     let mut spinner: Option<indicatif::ProgressBar> = None;
     let mut last_line = t0;
     while !done.load(Ordering::Relaxed) {
-        std::thread::sleep(Duration::from_millis(50));
+        std::thread::park_timeout(Duration::from_millis(50));
+        if done.load(Ordering::Relaxed) {
+            break;
+        }
         let elapsed = t0.elapsed();
         if elapsed < Duration::from_secs(1) {
             continue;

@@ -97,7 +97,14 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Plan trajectories that satisfy the mission (SQP on Clarabel QPs).
+    /// Plan trajectories that satisfy the mission.
+    ///
+    /// The search: every drone is first routed from the formula (regions to reach, hold and
+    /// avoid, their windows, `until` orderings and either-or choices; A* around the avoided
+    /// boxes), then SQP maximises the smooth robustness of the strictified formula. A plan is
+    /// certified when its exact strict robustness ρ(φ_s) is positive: then it satisfies the
+    /// mission in continuous time. --multistart runs distinct routes in parallel, --retries
+    /// more starts after them, --time-budget bounds it all.
     ///
     /// Starts come from --starts (a JSON object mapping drone names to [x, y, z], at rest),
     /// --random-starts SEED (uniform in the world, outside every region the mission names,

@@ -1,48 +1,66 @@
 //! The planner: maximise the smooth robustness ρ̃_k(φ_s)(L·x) over the waypoint vector x
-//! subject to the feasibility rows (paper eq. (12)), by SQP with Clarabel QPs.
+//! subject to the feasibility rows (paper eq. (12)), by SQP on small interior-point QPs, from
+//! starts the formula's structure routes.
 //!
 //! # Method (`stack-notes.md` §6)
 //!
 //! - **Feasible directions.** Every QP keeps all linear rows exactly, in the step d, around a
-//!   feasible iterate; a phase-1 projection (nearest feasible point, one Clarabel QP) makes
-//!   the initial guess feasible. Every x + αd, α ∈ [0, 1], is then feasible, so Armijo
-//!   backtracking on f = −ρ̃ alone suffices, with no merit function.
+//!   feasible iterate; a phase-1 projection (nearest feasible point) makes the initial guess
+//!   feasible. Every x + αd, α ∈ [0, 1], is then feasible, so Armijo backtracking on f = −ρ̃
+//!   alone suffices, with no merit function.
 //! - **Reduced variables.** The SQP works in the waypoint positions alone ([`reduce`]): the
-//!   velocities follow from the consistency equalities, which vanish, so every QP has half the
-//!   variables, no consistency rows, and 18×18 Hessian blocks for six segments; all rows are
-//!   rewritten exactly, and the world box becomes bounds merged into the trust region.
-//! - **Hessian model.** Damped BFGS in per-drone dense blocks ([`BlockBfgs`]): the rows never
-//!   couple drones, so the KKT system stays block-diagonal and cheap for hundreds of variables.
+//!   velocities follow from the consistency equalities, which vanish; all rows are rewritten
+//!   exactly. The world box holds in continuous time: besides the waypoints, the Bernstein
+//!   control points of every free-velocity piece are rows (`RowKind::WorldSpline`), and a
+//!   piece lies in the hull of its control points. This is conservative: a piece whose
+//!   control points stick out may itself stay inside (a drone flying fast toward a wall just
+//!   before braking), so plans keep a little more room from the walls than they strictly need.
+//! - **Blocks.** No row couples two drones or two axes, so the Hessian model is damped BFGS in
+//!   one dense block per (drone, axis) ([`BlockBfgs`]) and every QP splits into 3·D problems
+//!   of N variables, each solved by a dense Mehrotra interior-point method ([`ipm`], [`qp`]).
+//!   Rows no step inside the trust region can reach are screened out exactly. Curvature across
+//!   axes and drones (separation) is seen by the gradient only.
 //! - **Trust region.** An ℓ∞ box on d that grows after good full steps and shrinks after
 //!   backtracking, so a poor model never throws an iterate far.
 //! - **Continuation on k.** Stages k₀, k₀·r, …, ending at the mission's k; each stage starts from
-//!   the previous one's point and Hessian model (`semantics.md` §6.7).
-//! - **Modes.** [`Mode::Robust`] runs to convergence at the final k; [`Mode::Boolean`] stops as
-//!   soon as ρ̃ at the *final* k exceeds `smoothing.certificate_threshold(k)` (0 in sound
-//!   mode), which certifies φ in continuous time (`semantics.md` §8).
-//! - **Retries.** When no start certifies, up to `retries` further perturbed starts run in
-//!   turn (indices `starts`, `starts` + 1, …, deterministic for a seed) until one does. With
-//!   the directed guess, retries start from the *sequenced* guess instead when it differs
-//!   (the first unperturbed, later ones perturbed; see below).
-//! - **Multi-start.** Start 0 is the initial guess; start i > 0 adds seeded uniform noise of
-//!   ±`perturbation` metres to every waypoint position. Starts run on a local rayon pool; the
-//!   best plan is kept: certified first, then highest exact ρ(φ_s), then lowest index. In
-//!   Boolean mode, once start i certifies every start with a higher index stops; lower ones run
-//!   on, so the result is the lowest certifying index, the same for a seed whatever the timing.
+//!   the previous one's point and Hessian model (`semantics.md` §6.7). [`SearchSmoothing`]
+//!   chooses the landscape of the intermediate stages: the mission's own (the default) or the
+//!   paper's log-sum-exp (measured slower on the planning benchmark, docs/benchmarks.md).
+//! - **The certificate** is exact: sampled ρ(φ_s) > 0 implies φ in continuous time
+//!   (`semantics.md` §7–8). The smooth robustness only drives the search. [`Mode::Boolean`]
+//!   tests the certificate on the start and on every accepted iterate of every stage and stops
+//!   at the first that has it; [`Mode::Robust`] runs to convergence at the final k.
+//! - **Starts.** Start i flies the initialiser's i-th guess ([`route`]): distinct homotopy
+//!   classes, orders and either-or choices, best first; once those are used up, start i adds
+//!   seeded uniform noise of ±`guess.perturbation` metres to a guess. Starts run on a local
+//!   rayon pool with one evaluator per worker, and only the best result is kept, so memory does
+//!   not grow with the number of starts; starts that begin after the deadline, a cancellation
+//!   or a lower start's certificate are skipped. The best plan: certified first, then highest
+//!   exact ρ(φ_s), then lowest index. In Boolean mode, once start i certifies every start with
+//!   a higher index stops; lower ones run on, so the result is the lowest certifying index,
+//!   the same for a seed whatever the timing.
+//! - **Retries.** When no start certifies, up to `retries` (default 8) further starts run one
+//!   after another, none after `retry_time_limit` (default 30 s), and none when the
+//!   reachability bound ([`unreachable`]) proves the mission infeasible.
+//! - **Control.** [`Control`] cancels a run (Ctrl-C in `stlc plan`): every start ends at its
+//!   current, feasible iterate and the best plan so far comes back with status
+//!   [`Status::Interrupted`]. It also reports progress: starts, iterations and the best exact
+//!   ρ(φ_s) seen.
+//! - **Budgets.** `time_budget` runs from the start of the call; `max_memory_mb` bounds an
+//!   estimate of what the call reserves, checked before any allocation (the reduced rows grow
+//!   with the square of the segment count: a 2000-segment plan is refused at once).
+//! - **Options.** Every constant of the method is a field of [`PlannerOptions`] (serde, with
+//!   [`PlannerOptions::validate`] naming the field at fault).
 //!
 //! # Initial guess
 //!
-//! Unless the caller passes one, the guess starts with every drone hovering at its start:
-//! p_k = p₀ (clamped into the world box) and v_k = 0. With `directed_guess` (the default) each
-//! drone then takes, in turn, the best of hovering and flying to each named region (directly
-//! or over the top), judged by the specification's ρ̃ at the first stage's k ([`guess`]).
-//! Phase 1 repairs any infeasibility (a non-zero start velocity, a too-fast path).
-//!
-//! Missions that visit regions in sequence (zone 1 in [0, 5], zone 2 in (5, 10), …) defeat a
-//! one-region guess, so before the first retry the planner builds a *sequenced* guess
-//! ([`guess`]): per drone, schedules of legs to region targets, each departing at a waypoint
-//! after the last arrival, grown greedily from the best few first legs while ρ̃ at a soft
-//! k = 1 improves (a soft k lets every conjunct, not only the worst, move the score).
+//! Unless the caller passes one, the guesses come from the formula ([`route`]: obligations per
+//! drone, A* on a rectilinear decomposition of the world around the avoided boxes, schedules
+//! fitted to the windows). A mission whose structure gives nothing to route (no region
+//! membership in the formula, or a producer that predates the structure) falls back to the
+//! directed guess ([`guess`]): per drone the best of hovering and flying to each named region,
+//! judged by ρ̃ at the first stage's k, then a *sequenced* guess for missions that visit
+//! regions in turn. With `guess.routes = false` every drone hovers at its start.
 //!
 //! # Per-drone margin
 //!

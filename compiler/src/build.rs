@@ -1,13 +1,13 @@
 //! Compiling missions from a build script (`stlc::build`), like `prost-build` or `lalrpop`.
 //!
-//! In the `build.rs` of a crate with `stlc = { path = "...", default-features = false }` as a
-//! build-dependency and `stlc-runtime` as a dependency:
+//! In the `build.rs` of a crate with `stlc` (without default features) as a build-dependency
+//! and `stlc-runtime` as a dependency (the README's "Use from build.rs" section is a complete,
+//! tested example):
 //!
 //! ```no_run
-//! if let Err(e) = stlc::build::compile_missions(&["missions/patrol.fbl"]) {
-//!     // Cargo shows a failed build script's stderr: the rendered diagnostics.
-//!     eprintln!("{e}");
-//!     std::process::exit(1);
+//! fn main() -> Result<(), stlc::build::Error> {
+//!     // On error, Cargo shows the rendered diagnostics (`Error`'s `Debug` is its `Display`).
+//!     stlc::build::compile_missions(&["missions/patrol.fbl"])
 //! }
 //! ```
 //!
@@ -15,11 +15,19 @@
 //! `mod patrol { pub struct Mission; .. }` implementing `Specification`.
 //!
 //! - Each mission becomes `OUT_DIR/stlc/<file stem>.rs`, a module named after the file stem,
-//!   written only when its content changes (file watchers and incremental builds stay quiet).
+//!   written only when its content changes (file watchers and incremental builds stay quiet),
+//!   and atomically (a temporary file renamed into place).
+//! - Two different mission files with the same stem (`a/hop.fbl`, `b/hop.fbl`) would write the
+//!   same file: that is [`Error::StemCollision`], naming both, whether they are compiled in one
+//!   call or in several calls of the same build script. Compiling the same file again (say with
+//!   other parameters) replaces its module.
+//! - Parameter overrides are last-wins, as on the command line: `set_param("D", "3")` then
+//!   `set_param("D", "5")` compiles with D = 5.
 //! - `cargo::rerun-if-changed=` is printed for every mission file. Imports (`use std::…`) come
 //!   from the standard library embedded in the compiler, so they change only with the compiler
 //!   itself, which Cargo already tracks; there are no user-file imports to list.
-//! - Warnings are printed as `cargo::warning=` lines, one per diagnostic headline.
+//! - Warnings are printed as `cargo::warning=FILE:LINE:COLUMN: warning[code]: message` lines,
+//!   one per diagnostic.
 //! - The output is exactly what `stlc FILE --emit rust` prints: both go through
 //!   [`codegen::generate`] with [`codegen::CodegenOptions::for_path`].
 
@@ -27,11 +35,17 @@ use crate::check::Override;
 use crate::check::formula::Smoothing;
 use crate::codegen::{self, CodegenError, CodegenOptions};
 use crate::driver::{self, LoadError};
+use crate::output::{self, OutputError};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
 use thiserror::Error;
 
 /// Why a mission could not be compiled to Rust.
-#[derive(Debug, Error)]
+///
+/// `Debug` shows the same text as `Display` (the rendered diagnostics), so a build script's
+/// `fn main() -> Result<(), Error>`, `?` or `.unwrap()` prints them readably.
+#[derive(Error)]
 pub enum Error {
     /// The mission has errors; the message is the rendered diagnostics, without colour.
     #[error("{rendered}error: could not compile mission `{}` due to {count} previous error{}", path.display(), if *count == 1 { "" } else { "s" })]
@@ -42,8 +56,10 @@ pub enum Error {
     },
     #[error(transparent)]
     Load(#[from] LoadError),
-    #[error("cannot write `{}`: {source}", path.display())]
-    Write { path: PathBuf, source: std::io::Error },
+    #[error("cannot create `{}`: {source}", path.display())]
+    CreateDir { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Write(#[from] OutputError),
     #[error("cannot generate Rust for `{}`: {source}", path.display())]
     Codegen { path: PathBuf, source: CodegenError },
     #[error("`{0}` is not a valid parameter override (expected NAME=VALUE)")]
@@ -52,6 +68,45 @@ pub enum Error {
     NoOutDir,
     #[error("`{}` has no file stem to name the generated module after", .0.display())]
     NoStem(PathBuf),
+    #[error(
+        "`{}` and `{}` would both be generated as `{}`: `include_mission!` finds a mission by its file stem, so rename one of the files",
+        mission.display(), other.display(), output.display()
+    )]
+    StemCollision {
+        mission: PathBuf,
+        /// The mission compiled earlier to the same output.
+        other: PathBuf,
+        output: PathBuf,
+    },
+}
+
+impl std::fmt::Debug for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(self, f)
+    }
+}
+
+/// Which mission file wrote each generated file in this process (a build script is one
+/// process): how two missions with one stem are caught across `compile` calls.
+static WRITTEN: Mutex<Option<HashMap<PathBuf, PathBuf>>> = Mutex::new(None);
+
+/// Records that `mission` generates `output`, or names the other mission that already does.
+fn claim(output: &Path, mission: &Path) -> Result<(), Error> {
+    let key = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let mut guard = WRITTEN.lock().unwrap_or_else(PoisonError::into_inner);
+    let owners = guard.get_or_insert_with(HashMap::new);
+    let out_key = output.parent().map(key).unwrap_or_default().join(output.file_name().unwrap_or_default());
+    match owners.get(&out_key) {
+        Some(other) if *other != key(mission) => Err(Error::StemCollision {
+            mission: mission.to_path_buf(),
+            other: other.clone(),
+            output: output.to_path_buf(),
+        }),
+        _ => {
+            owners.insert(out_key, key(mission));
+            Ok(())
+        }
+    }
 }
 
 /// One generated file.
@@ -96,11 +151,15 @@ impl Config {
         }
     }
     /// Overrides a mission parameter, as `--set NAME=VALUE` does (`"D", "16"`, `"delta", "0.2 m"`).
+    /// Setting the same parameter again replaces the earlier value (last wins, as on the
+    /// command line).
     pub fn set_param(&mut self, name: impl Into<String>, value: impl Into<String>) -> &mut Self {
-        self.params.push(Override {
+        let o = Override {
             name: name.into(),
             value: value.into(),
-        });
+        };
+        self.params.retain(|p| p.name != o.name);
+        self.params.push(o);
         self
     }
     /// Overrides the mission's `smoothing` setting (kind and final sharpness k).
@@ -150,16 +209,18 @@ impl Config {
             None => std::env::var_os("OUT_DIR").map(PathBuf::from).ok_or(Error::NoOutDir)?,
         };
         let dir = out.join("stlc");
-        std::fs::create_dir_all(&dir).map_err(|source| Error::Write {
+        std::fs::create_dir_all(&dir).map_err(|source| Error::CreateDir {
             path: dir.clone(),
             source,
         })?;
         let mut done = Vec::new();
         for m in missions {
             let m = m.as_ref();
-            let (module, code) = self.generate(m)?;
             let stem = m.file_stem().ok_or_else(|| Error::NoStem(m.to_path_buf()))?;
             let path = dir.join(stem).with_extension("rs");
+            // Before the work, so that a collision is reported whichever mission has errors.
+            claim(&path, m)?;
+            let (module, code) = self.generate(m)?;
             let written = write_if_changed(&path, &code)?;
             done.push(Generated {
                 mission: m.to_path_buf(),
@@ -198,9 +259,7 @@ pub fn generate_path(
     let compiled = front.compile();
     if cargo_warnings {
         for d in front.diagnostics.iter().filter(|d| !d.is_error()) {
-            let head = d.render(&front.sources, false);
-            let head = head.lines().next().unwrap_or_default();
-            println!("cargo::warning={}: {head}", mission.display());
+            println!("cargo::warning={}", cargo_warning(&front, d, mission));
         }
     }
     let Some(compiled) = compiled.filter(|_| !front.diagnostics.has_errors()) else {
@@ -216,14 +275,24 @@ pub fn generate_path(
     })
 }
 
+/// One warning as a single `cargo::warning=` line: `FILE:LINE:COLUMN: warning[code]: message`
+/// (Cargo shows only one line per directive, so labels and notes are left out).
+fn cargo_warning(front: &driver::Frontend, d: &crate::diag::Diagnostic, mission: &Path) -> String {
+    let head = format!("warning[{}]: {}", d.code, d.message.replace('\n', " "));
+    match d.primary_span() {
+        Some(span) => {
+            let (line, column) = front.sources.line_col(span.file, span.start as usize);
+            format!("{}:{line}:{column}: {head}", front.sources.name(span.file))
+        }
+        None => format!("{}: {head}", mission.display()),
+    }
+}
+
 /// Writes `text` unless the file already holds exactly it; returns whether it wrote.
 fn write_if_changed(path: &Path, text: &str) -> Result<bool, Error> {
     if std::fs::read(path).is_ok_and(|old| old == text.as_bytes()) {
         return Ok(false);
     }
-    std::fs::write(path, text).map_err(|source| Error::Write {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    output::write_atomic(path, text.as_bytes())?;
     Ok(true)
 }

@@ -26,10 +26,25 @@ pub struct Frontend {
     pub mission: Option<Mission>,
 }
 
+/// The overrides that take effect: for a parameter set more than once, the last value wins
+/// (`--set D=3 --set D=5` is D = 5, as `Config::set_param` twice is), in first-mention order.
+pub fn last_wins(overrides: &[Override]) -> Vec<Override> {
+    let mut out: Vec<Override> = Vec::with_capacity(overrides.len());
+    for o in overrides {
+        match out.iter_mut().find(|p| p.name == o.name) {
+            Some(p) => p.value.clone_from(&o.value),
+            None => out.push(o.clone()),
+        }
+    }
+    out
+}
+
 /// Parses and checks a mission given as bytes; `name` is how diagnostics refer to it.
+/// Repeated overrides of one parameter are [last-wins](last_wins).
 ///
 /// Never panics: invalid UTF-8 is a located diagnostic, like any other error.
 pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend {
+    let overrides = &last_wins(overrides)[..];
     let mut sources = SourceMap::new();
     match std::str::from_utf8(bytes) {
         Ok(text) => {

@@ -11,7 +11,7 @@ use stlc_runtime::trajectory::InitialState;
 /// A starts file that cannot be used.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum StartsError {
-    #[error("line {line}, column {column}: {message}")]
+    #[error("{message}")]
     Json {
         line: usize,
         column: usize,
@@ -27,12 +27,66 @@ pub enum StartsError {
     BadPoint { name: String },
 }
 
+impl StartsError {
+    /// A stable kebab-case identifier, as in the compiler's diagnostics.
+    pub fn code(&self) -> &'static str {
+        match self {
+            StartsError::Json { .. } => "starts-invalid-json",
+            StartsError::NotAnObject => "starts-not-an-object",
+            StartsError::UnknownDrone { .. } => "starts-unknown-drone",
+            StartsError::Missing { .. } => "starts-missing-drone",
+            StartsError::BadPoint { .. } => "starts-bad-point",
+        }
+    }
+
+    /// What to say under the located text.
+    pub fn label(&self) -> &'static str {
+        match self {
+            StartsError::Json { .. } => "invalid JSON",
+            StartsError::NotAnObject => "expected `{`",
+            StartsError::UnknownDrone { .. } => "no such drone in the mission",
+            StartsError::Missing { .. } => "missing",
+            StartsError::BadPoint { .. } => "its value is not [x, y, z]",
+        }
+    }
+
+    /// The bytes of `text` (the file [`parse_starts`] read) that the error is about, if any.
+    pub fn locate(&self, text: &str) -> Option<std::ops::Range<usize>> {
+        let at = |start: usize| {
+            let start = start.min(text.len());
+            let len = text[start..].chars().next().map_or(0, char::len_utf8);
+            start..start + len
+        };
+        match self {
+            StartsError::Json { line, column, .. } => {
+                // serde_json counts lines from 1 and bytes within the line from 1 (0 at a line
+                // start).
+                let line_start: usize = text.split_inclusive('\n').take(line.saturating_sub(1)).map(str::len).sum();
+                Some(at(line_start + column.saturating_sub(1)))
+            }
+            StartsError::NotAnObject => Some(at(text.len() - text.trim_start().len())),
+            // Drone names are identifiers with indices, which JSON never escapes; a name in
+            // quotes can only be an object key, since every value is an array of numbers.
+            StartsError::UnknownDrone { name, .. } | StartsError::BadPoint { name } => {
+                let quoted = format!("\"{name}\"");
+                text.find(&quoted).map(|i| i..i + quoted.len())
+            }
+            StartsError::Missing { .. } => None,
+        }
+    }
+}
+
 /// Reads `STARTS.json`: `{"drones[0]": [x, y, z], ...}`, one entry per drone (velocity 0).
 pub fn parse_starts(text: &str, drone_names: &[String]) -> Result<Vec<[f64; 3]>, StartsError> {
-    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| StartsError::Json {
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+        // serde_json ends its message with the position, which the error carries anyway.
+        let message = e.to_string();
+        let suffix = format!(" at line {} column {}", e.line(), e.column());
+        StartsError::Json {
+            line: e.line(),
+            column: e.column(),
+            message: message.strip_suffix(&suffix).unwrap_or(&message).to_string(),
+        }
     })?;
     let serde_json::Value::Object(map) = value else {
         return Err(StartsError::NotAnObject);
@@ -145,12 +199,20 @@ mod tests {
             parse_starts("[1, 2]", &names()),
             Err(StartsError::NotAnObject)
         ));
-        assert!(matches!(
-            parse_starts("{\n  \"drones[0]\": [1, 2,\n", &names()),
-            Err(StartsError::Json { line: 3, .. })
-        ));
+        let text = "{\n  \"drones[0]\": [1, 2,\n";
+        let err = parse_starts(text, &names()).unwrap_err();
+        assert!(matches!(err, StartsError::Json { line: 3, .. }), "{err:?}");
+        assert!(!err.to_string().contains("at line"), "{err}");
+        assert_eq!(err.locate(text), Some(text.len()..text.len()));
+        let text = "{\"drones[0]\": [1, 2, x]}";
+        let err = parse_starts(text, &names()).unwrap_err();
+        assert_eq!(err.code(), "starts-invalid-json");
+        assert_eq!(err.locate(text).map(|r| &text[r]), Some("x"));
+        let text = r#"{"drones[0]": [0, 0, 1], "drone[1]": [0, 0, 1]}"#;
+        let err = parse_starts(text, &names()).unwrap_err();
+        assert_eq!(err.locate(text).map(|r| &text[r]), Some("\"drone[1]\""));
         assert_eq!(
-            parse_starts(r#"{"drones[0]": [0, 0, 1], "drone[1]": [0, 0, 1]}"#, &names()),
+            parse_starts(text, &names()),
             Err(StartsError::UnknownDrone {
                 name: "drone[1]".into(),
                 hint: Some("drones[1]".into())

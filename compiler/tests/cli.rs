@@ -1,4 +1,5 @@
-//! The `stlc` command line: exit codes, summaries, emitted output and hostile inputs.
+//! The `stlc` command line: exit codes, summaries, emitted output, output files, messages and
+//! hostile inputs.
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -17,6 +18,12 @@ fn root() -> PathBuf {
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
+}
+
+fn temp_dir() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("stlc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
 }
 
 fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {
@@ -180,7 +187,7 @@ fn eval_rejects_bad_traces_with_line_and_column() {
     let mut bad = hover_trace(121, [1.75, 1.75, 0.75]);
     bad = bad.replacen("0.1,1.75,1.75,0.75", "0.1,1.75,NaN,0.75", 1);
     let cases = [
-        ("nan.csv", bad, "line 4"),
+        ("nan.csv", bad, "nan.csv:4:"),
         ("short.csv", hover_trace(10, [0.0, 0.0, 1.5]), "sample"),
         (
             "cols.csv",
@@ -314,4 +321,263 @@ fn corridor_example_plans_from_its_starts_file() {
     ]);
     assert_eq!(out.status.code(), Some(0), "{}{}", text(&out.stdout), text(&out.stderr));
     assert!(text(&out.stdout).contains("certified"));
+}
+
+/// A mission the planner cannot satisfy: one drone, 3.5 m from the goal per axis, 1 s to get
+/// there at 1 m/s. Planning it is fast and never certified.
+const UNREACHABLE: &str = "world box(x: [-2, 2], y: [-2, 2], z: [0, 2])
+region goal = box(x: [1.5, 2], y: [1.5, 2], z: [0.5, 1])
+fleet drones[1] { vmax = 1 m/s  amax = 2 m/s^2  start = (-1.5, -1.5, 1) }
+spec = forall d in drones: eventually[0, 1] (d in goal)
+";
+
+/// A mission with a type error (exit 1 once read).
+const BROKEN: &str = "world box(x: [-2, 2], y: [-2, 2], z: [0, 2])
+fleet d[1] { vmax = 1 m/s  amax = 2 m/s^2 }
+spec = forall a in d: always[0, 6 m] (a.z >= 1)
+";
+
+#[test]
+fn every_subcommand_uses_the_same_exit_codes() {
+    let broken = temp_file("codes-broken.fbl", BROKEN.as_bytes());
+    let broken = broken.to_str().unwrap();
+    let unreachable = temp_file("codes-unreachable.fbl", UNREACHABLE.as_bytes());
+    let unreachable = unreachable.to_str().unwrap();
+    let inside = temp_file("codes-inside.csv", hover_trace(121, [1.75, 1.75, 0.75]).as_bytes());
+    let outside = temp_file("codes-outside.csv", hover_trace(121, [0.0, 0.0, 1.5]).as_bytes());
+    let bad_trace = temp_file("codes-bad.csv", b"t,drones[0].x\n");
+    let ra = "examples/reach_avoid.fbl";
+    let eval = |trace: &PathBuf| {
+        stlc(&["eval", ra, "--set", "D=1", "--trace", trace.to_str().unwrap()])
+            .status
+            .code()
+    };
+    let cases: Vec<(Vec<&str>, i32)> = vec![
+        // 0: success.
+        (vec!["check", ra], 0),
+        (vec![ra, "--emit", "ir"], 0),
+        (vec!["plan", ra, "--set", "D=1", "--random-starts", "3", "--mode", "boolean"], 0),
+        // 1: errors in the mission or its inputs.
+        (vec!["check", broken], 1),
+        (vec![broken, "--emit", "rust"], 1),
+        (vec!["plan", broken, "--random-starts", "1"], 1),
+        (vec!["eval", broken, "--trace", "x.csv"], 1),
+        // 2: usage or I/O.
+        (vec!["check", "no/such/file.fbl"], 2),
+        (vec!["plan", "no/such/file.fbl"], 2),
+        (vec!["eval", ra, "--trace", "no/such/trace.csv"], 2),
+        (vec!["plan", ra, "--starts", "no/such/starts.json"], 2),
+        (vec!["check", ra, "--no-such-flag"], 2),
+        (vec!["plan", ra, "--threads", "5000"], 2),
+        // 3: the result was produced but is not certified.
+        (vec!["plan", unreachable], 3),
+    ];
+    for (args, code) in &cases {
+        let out = stlc(args);
+        assert_eq!(out.status.code(), Some(*code), "stlc {args:?}: {}", text(&out.stderr));
+    }
+    assert_eq!(eval(&inside), Some(0), "a satisfying trace");
+    assert_eq!(eval(&outside), Some(3), "a violating trace");
+    assert_eq!(eval(&bad_trace), Some(1), "an invalid trace");
+}
+
+#[test]
+fn every_help_lists_the_exit_codes() {
+    for args in [&["--help"][..], &["check", "--help"], &["eval", "--help"], &["plan", "--help"]] {
+        let out = stlc(args);
+        assert_eq!(out.status.code(), Some(0));
+        let help = text(&out.stdout);
+        for line in ["Exit codes", "0  success", "1  errors in the mission", "2  usage or I/O", "3  result written"] {
+            assert!(help.contains(line), "`stlc {args:?}` lacks `{line}`:\n{help}");
+        }
+    }
+}
+
+#[test]
+fn unwritable_outputs_fail_before_any_work() {
+    let dir = temp_dir().join("outputs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let missing = dir.join("no/such/folder/out.json");
+    let mut refused = vec![
+        (dir.to_str().unwrap().to_string(), "is a folder"),
+        (missing.to_str().unwrap().to_string(), "does not exist"),
+    ];
+    if std::path::Path::new("/proc/self").is_dir() {
+        refused.push(("/proc/x.json".to_string(), "no file can be created in `/proc`"));
+    }
+    // The mission has errors: exit 2 (not 1) shows the output was checked first.
+    let broken = temp_file("outputs-broken.fbl", BROKEN.as_bytes());
+    let broken = broken.to_str().unwrap();
+    for (out, why) in &refused {
+        for args in [
+            vec!["plan", broken, "--random-starts", "1", "-o", out],
+            vec!["check", broken, "-o", out],
+            vec![broken, "--emit", "rust", "-o", out],
+            vec!["check", broken, "--emit", "ast", "-o", out],
+        ] {
+            let o = stlc(&args);
+            let e = text(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "stlc {args:?}: {e}");
+            assert!(e.contains("error[cannot-write]") && e.contains(why), "stlc {args:?}: {e}");
+            assert!(!e.contains("unit-mismatch"), "the mission was checked first: {e}");
+        }
+    }
+}
+
+#[test]
+fn outputs_are_written_whole_and_only_the_result() {
+    let dir = temp_dir().join("written");
+    std::fs::create_dir_all(&dir).unwrap();
+    // `check -o` writes the summary there, not to stdout.
+    let summary = dir.join("summary.txt");
+    let o = stlc(&["check", "examples/reach_avoid.fbl", "-o", summary.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(o.stdout.is_empty(), "{}", text(&o.stdout));
+    assert!(std::fs::read_to_string(&summary).unwrap().contains("mission reach_avoid"));
+    // `--emit rust -o` replaces an existing file and leaves no temporary behind.
+    let rs = dir.join("mission.rs");
+    std::fs::write(&rs, "old").unwrap();
+    let o = stlc(&["examples/reach_avoid.fbl", "--set", "D=1", "--emit", "rust", "-o", rs.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(std::fs::read_to_string(&rs).unwrap().contains("impl"));
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["mission.rs", "summary.txt"]);
+}
+
+#[test]
+fn plan_to_stdout_prints_the_json_alone() {
+    let o = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--random-starts",
+        "3",
+        "--mode",
+        "boolean",
+        "-o",
+        "-",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let plan: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is one JSON document");
+    assert_eq!(plan["mission"], "reach_avoid");
+    let e = text(&o.stderr);
+    assert!(e.contains("robustness:") && e.contains("certified"), "the summary goes to stderr: {e}");
+}
+
+#[test]
+fn repeated_set_is_last_wins() {
+    let o = stlc(&["check", "examples/reach_avoid.fbl", "--set", "D=3", "--set", "D=5"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let s = text(&o.stdout);
+    assert!(s.contains("5 drones"), "{s}");
+    let o = stlc(&["examples/reach_avoid.fbl", "--emit", "ast", "--set", "D=5", "--set", "D=2"]);
+    let s = text(&o.stdout);
+    assert!(s.contains("drones[1]") && !s.contains("drones[2]"), "{s}");
+}
+
+#[test]
+fn a_misspelt_subcommand_gets_a_suggestion() {
+    for args in [&["chek", "examples/reach_avoid.fbl"][..], &["--set", "D=2", "paln", "x.fbl"]] {
+        let o = stlc(args);
+        assert_eq!(o.status.code(), Some(2));
+        let e = text(&o.stderr);
+        let wanted = if args.contains(&"chek") { "'check'" } else { "'plan'" };
+        assert!(e.contains("unrecognized subcommand") && e.contains(wanted), "{e}");
+    }
+    // An existing file is never taken for a misspelt subcommand.
+    let p = temp_file("chek", b"");
+    let o = stlc(&[p.to_str().unwrap(), "--emit", "ast"]);
+    assert!(!text(&o.stderr).contains("unrecognized subcommand"), "{}", text(&o.stderr));
+}
+
+/// Every line of stderr is a JSON diagnostic; returns them.
+fn json_lines(out: &Output) -> Vec<serde_json::Value> {
+    let e = text(&out.stderr);
+    assert!(!e.trim().is_empty(), "no diagnostics");
+    e.lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|err| panic!("not JSON ({err}): {l}")))
+        .collect()
+}
+
+#[test]
+fn json_message_format_covers_io_trace_starts_and_usage_errors() {
+    let trace = temp_file("json-trace.csv", b"t,drones[0].x,drones[0].y,drones[0].z\n0,1,NaN,2\n");
+    let starts = temp_file("json-starts.json", br#"{"drones[0]": [0, 0, 1], "drone[1]": [0, 0, 1]}"#);
+    let cases: Vec<(Vec<&str>, &str, i32)> = vec![
+        (vec!["check", "no/such/file.fbl"], "cannot-read", 2),
+        (vec!["check", "examples/reach_avoid.fbl", "-o", "no/such/dir/x"], "cannot-write", 2),
+        (
+            vec!["eval", "examples/reach_avoid.fbl", "--set", "D=1", "--trace", trace.to_str().unwrap()],
+            "trace-not-finite",
+            1,
+        ),
+        (
+            vec!["plan", "examples/reach_avoid.fbl", "--set", "D=2", "--starts", starts.to_str().unwrap()],
+            "starts-unknown-drone",
+            1,
+        ),
+        (vec!["check", "examples/reach_avoid.fbl", "--bogus"], "invalid-usage", 2),
+        (vec!["examples/reach_avoid.fbl"], "invalid-usage", 2),
+    ];
+    for (mut args, code, exit) in cases {
+        args.extend(["--message-format", "json"]);
+        let out = stlc(&args);
+        assert_eq!(out.status.code(), Some(exit), "stlc {args:?}");
+        let first = &json_lines(&out)[0];
+        assert_eq!(first["code"], code, "stlc {args:?}: {first}");
+        assert_eq!(first["severity"], "error");
+    }
+    // The trace error points into the trace file.
+    let out = stlc(&[
+        "eval",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--message-format",
+        "json",
+    ]);
+    let d = &json_lines(&out)[0];
+    assert_eq!(d["spans"][0]["file"], trace.to_str().unwrap());
+    assert_eq!((d["spans"][0]["line_start"].as_u64(), d["spans"][0]["column_start"].as_u64()), (Some(2), Some(5)));
+}
+
+#[test]
+fn trace_and_starts_errors_are_located_with_codes() {
+    let trace = temp_file("located.csv", b"t,drones[0].x,drones[0].y,drones[0].z\n0,1,2,1\n0.05,1,abc,1\n");
+    let out = stlc(&[
+        "eval",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--color",
+        "never",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.contains("error[trace-bad-number]: cannot parse `abc` as a number"), "{e}");
+    assert!(e.contains(&format!("{}:3:8", trace.display())), "{e}");
+    let starts = temp_file("located.json", b"{\n  \"drones[0]\": [0, 0, 1],\n  \"drones[1]\": [0, 0, ]\n}\n");
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=2",
+        "--starts",
+        starts.to_str().unwrap(),
+        "--color",
+        "never",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.contains("error[starts-invalid-json]"), "{e}");
+    assert!(e.contains(&format!("{}:3:", starts.display())), "{e}");
 }

@@ -18,10 +18,12 @@
 //! - Blank lines at the end are ignored; a blank line in between is an error (it would shift
 //!   every later time).
 //!
-//! Errors name the 1-based line and column. Whether the trace is long enough for a formula is
+//! Errors carry the 1-based line and character column (shown as `LINE:COLUMN: message`), the
+//! byte range of the offending text and a stable code. Whether the trace is long enough for a formula is
 //! the evaluator's check (it knows the horizon).
 
 use crate::spec::{SampleLayout, Samples};
+use std::ops::Range;
 use thiserror::Error;
 
 /// Tolerance on each row's time stamp, seconds.
@@ -57,43 +59,97 @@ impl Trace {
     }
 }
 
+/// Where an error is in the trace text.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column, in characters.
+    pub column: usize,
+    /// The offending text as a byte range of the whole input (for underlining it).
+    pub bytes: Range<usize>,
+}
+
+/// A trace that cannot be read: what is wrong, and where (`LINE:COLUMN: message` when shown).
 #[derive(Clone, Debug, PartialEq, Error)]
-pub enum TraceError {
+#[error("{}{kind}", .at.as_ref().map(|a| format!("{}:{}: ", a.line, a.column)).unwrap_or_default())]
+pub struct TraceError {
+    pub kind: TraceErrorKind,
+    /// `None` for errors about the whole trace (empty input, invalid sample period).
+    pub at: Option<Location>,
+}
+
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum TraceErrorKind {
     #[error("the trace is empty (expected a header line `t,<drone>.x,...`)")]
     Empty,
-    #[error("line 1, column {column}: the first column must be `t`, found `{found}`")]
-    FirstColumnNotTime { column: usize, found: String },
-    #[error("line 1, column {column}: unknown drone `{drone}` in column `{name}`{}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default())]
+    #[error("the first column must be `t`, found `{found}`")]
+    FirstColumnNotTime { found: String },
+    #[error("unknown drone `{drone}` in column `{name}`{}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default())]
     UnknownDrone {
-        column: usize,
         name: String,
         drone: String,
         hint: Option<String>,
     },
-    #[error("line 1, column {column}: unknown column `{name}` (expected `<drone>.x|y|z` or `<drone>.vx|vy|vz`)")]
-    UnknownColumn { column: usize, name: String },
-    #[error("line 1, column {column}: duplicate column `{name}` (first at column {first})")]
-    DuplicateColumn { column: usize, name: String, first: usize },
-    #[error("line 1: missing column `{name}`")]
+    #[error("unknown column `{name}` (expected `<drone>.x|y|z` or `<drone>.vx|vy|vz`)")]
+    UnknownColumn { name: String },
+    #[error("duplicate column `{name}` (first at column {first})")]
+    DuplicateColumn { name: String, first: usize },
+    #[error("missing column `{name}`")]
     MissingColumn { name: String },
-    #[error("line {line}: expected {expected} fields like the header, found {found}")]
-    FieldCount { line: usize, expected: usize, found: usize },
-    #[error("line {line}, column {column}: cannot parse `{text}` as a number")]
-    BadNumber { line: usize, column: usize, text: String },
-    #[error("line {line}, column {column}: `{text}` is not finite")]
-    NotFinite { line: usize, column: usize, text: String },
-    #[error("line {line}, column 1: time {found} s, expected {expected} s (row {row} at dt' = {sample_period} s)")]
+    #[error("expected {expected} fields like the header, found {found}")]
+    FieldCount { expected: usize, found: usize },
+    #[error("cannot parse `{text}` as a number")]
+    BadNumber { text: String },
+    #[error("`{text}` is not finite")]
+    NotFinite { text: String },
+    #[error("time {found} s, expected {expected} s (row {row} at dt' = {sample_period} s)")]
     NonUniformTime {
-        line: usize,
         row: usize,
         found: f64,
         expected: f64,
         sample_period: f64,
     },
-    #[error("line 1: the header has no data rows")]
+    #[error("the header has no data rows")]
     NoRows,
     #[error("the sample period must be positive and finite, got {0}")]
     BadSamplePeriod(f64),
+}
+
+impl TraceErrorKind {
+    /// A stable kebab-case identifier, as in the compiler's diagnostics (`error[trace-bad-number]`).
+    pub fn code(&self) -> &'static str {
+        match self {
+            TraceErrorKind::Empty => "trace-empty",
+            TraceErrorKind::FirstColumnNotTime { .. } => "trace-first-column",
+            TraceErrorKind::UnknownDrone { .. } => "trace-unknown-drone",
+            TraceErrorKind::UnknownColumn { .. } => "trace-unknown-column",
+            TraceErrorKind::DuplicateColumn { .. } => "trace-duplicate-column",
+            TraceErrorKind::MissingColumn { .. } => "trace-missing-column",
+            TraceErrorKind::FieldCount { .. } => "trace-field-count",
+            TraceErrorKind::BadNumber { .. } => "trace-bad-number",
+            TraceErrorKind::NotFinite { .. } => "trace-not-finite",
+            TraceErrorKind::NonUniformTime { .. } => "trace-time-step",
+            TraceErrorKind::NoRows => "trace-no-rows",
+            TraceErrorKind::BadSamplePeriod(_) => "trace-sample-period",
+        }
+    }
+    /// What to say under the underlined text.
+    pub fn label(&self) -> &'static str {
+        match self {
+            TraceErrorKind::Empty | TraceErrorKind::BadSamplePeriod(_) => "here",
+            TraceErrorKind::FirstColumnNotTime { .. } => "expected `t`",
+            TraceErrorKind::UnknownDrone { .. } => "no such drone in the mission",
+            TraceErrorKind::UnknownColumn { .. } => "unknown column",
+            TraceErrorKind::DuplicateColumn { .. } => "duplicate column",
+            TraceErrorKind::MissingColumn { .. } => "this header lacks the column",
+            TraceErrorKind::FieldCount { .. } => "wrong number of fields",
+            TraceErrorKind::BadNumber { .. } => "not a number",
+            TraceErrorKind::NotFinite { .. } => "not a finite number",
+            TraceErrorKind::NonUniformTime { .. } => "unexpected time",
+            TraceErrorKind::NoRows => "no rows follow this header",
+        }
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -128,45 +184,109 @@ fn closest<'a>(name: &str, candidates: &'a [String]) -> Option<&'a String> {
         .map(|(_, c)| c)
 }
 
+/// One line of the input: its 1-based number, its text (without the line break) and where the
+/// text starts in the input.
+#[derive(Clone, Copy)]
+struct Line<'a> {
+    number: usize,
+    start: usize,
+    text: &'a str,
+}
+
+impl<'a> Line<'a> {
+    /// The comma-separated fields, trimmed, each with its byte offset in the input.
+    fn fields(&self) -> Vec<(usize, &'a str)> {
+        let mut out = Vec::new();
+        let mut at = 0;
+        for raw in self.text.split(',') {
+            let lead = raw.len() - raw.trim_start().len();
+            out.push((self.start + at + lead, raw.trim()));
+            at += raw.len() + 1;
+        }
+        out
+    }
+    /// The location of `len` bytes at input offset `byte` on this line.
+    fn at(&self, byte: usize, len: usize) -> Location {
+        let within = byte.saturating_sub(self.start).min(self.text.len());
+        let column = self.text.get(..within).map_or(within, |s| s.chars().count()) + 1;
+        Location {
+            line: self.number,
+            column,
+            bytes: byte..byte + len,
+        }
+    }
+    /// The whole line.
+    fn whole(&self) -> Location {
+        self.at(self.start, self.text.len())
+    }
+}
+
+/// The lines of `text` with their offsets (`\n` and `\r\n` breaks).
+fn lines(text: &str) -> Vec<Line<'_>> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for (i, chunk) in text.split_inclusive('\n').enumerate() {
+        let body = chunk.strip_suffix('\n').unwrap_or(chunk);
+        let body = body.strip_suffix('\r').unwrap_or(body);
+        out.push(Line {
+            number: i + 1,
+            start,
+            text: body,
+        });
+        start += chunk.len();
+    }
+    out
+}
+
 /// Parses a CSV trace of the drones `drone_names` (in declaration order) sampled every
 /// `sample_period` seconds.
 pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Result<Trace, TraceError> {
+    let fail = |kind, at| Err(TraceError { kind, at });
     if !(sample_period.is_finite() && sample_period > 0.0) {
-        return Err(TraceError::BadSamplePeriod(sample_period));
+        return fail(TraceErrorKind::BadSamplePeriod(sample_period), None);
     }
-    let mut lines: Vec<&str> = text.lines().collect();
-    while lines.last().is_some_and(|l| l.trim().is_empty()) {
+    let mut lines = lines(text);
+    while lines.last().is_some_and(|l| l.text.trim().is_empty()) {
         lines.pop();
     }
-    let header = lines.first().ok_or(TraceError::Empty)?;
-    let header = header.trim_start_matches('\u{feff}');
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
-    if names[0] != "t" {
-        return Err(TraceError::FirstColumnNotTime {
-            column: 1,
-            found: names[0].to_string(),
-        });
+    let Some(mut header) = lines.first().copied() else {
+        return fail(TraceErrorKind::Empty, None);
+    };
+    if let Some(rest) = header.text.strip_prefix('\u{feff}') {
+        header.start += '\u{feff}'.len_utf8();
+        header.text = rest;
+    }
+    let names = header.fields();
+    let (t_at, t_name) = names[0];
+    if t_name != "t" {
+        return fail(
+            TraceErrorKind::FirstColumnNotTime {
+                found: t_name.to_string(),
+            },
+            Some(header.at(t_at, t_name.len())),
+        );
     }
     let d = drone_names.len();
     let mut cols = Vec::with_capacity(names.len());
-    // Column (1-based) holding each position/velocity coordinate, if any.
+    // Header field (0-based) holding each position/velocity coordinate, if any.
     let mut pos_at = vec![None; d * 3];
     let mut vel_at = vec![None; d * 3];
     cols.push(Col::Time);
-    for (i, name) in names.iter().enumerate().skip(1) {
-        let column = i + 1;
-        if *name == "t" {
-            return Err(TraceError::DuplicateColumn {
-                column,
-                name: name.to_string(),
-                first: 1,
-            });
+    for (i, &(byte, name)) in names.iter().enumerate().skip(1) {
+        let here = Some(header.at(byte, name.len()));
+        let column_of = |field: usize| header.at(names[field].0, 0).column;
+        if name == "t" {
+            return fail(
+                TraceErrorKind::DuplicateColumn {
+                    name: name.to_string(),
+                    first: column_of(0),
+                },
+                here,
+            );
         }
+        let unknown = || TraceErrorKind::UnknownColumn { name: name.to_string() };
         let Some((drone, field)) = name.rsplit_once('.') else {
-            return Err(TraceError::UnknownColumn {
-                column,
-                name: name.to_string(),
-            });
+            return fail(unknown(), here);
         };
         let (vel, axis) = match field {
             "x" => (false, 0),
@@ -175,20 +295,17 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
             "vx" => (true, 0),
             "vy" => (true, 1),
             "vz" => (true, 2),
-            _ => {
-                return Err(TraceError::UnknownColumn {
-                    column,
-                    name: name.to_string(),
-                });
-            }
+            _ => return fail(unknown(), here),
         };
         let Some(di) = drone_names.iter().position(|n| n == drone) else {
-            return Err(TraceError::UnknownDrone {
-                column,
-                name: name.to_string(),
-                drone: drone.to_string(),
-                hint: closest(drone, drone_names).cloned(),
-            });
+            return fail(
+                TraceErrorKind::UnknownDrone {
+                    name: name.to_string(),
+                    drone: drone.to_string(),
+                    hint: closest(drone, drone_names).cloned(),
+                },
+                Some(header.at(byte, drone.len())),
+            );
         };
         let slot = if vel {
             &mut vel_at[di * 3 + axis]
@@ -196,32 +313,38 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
             &mut pos_at[di * 3 + axis]
         };
         if let Some(first) = *slot {
-            return Err(TraceError::DuplicateColumn {
-                column,
-                name: name.to_string(),
-                first,
-            });
+            return fail(
+                TraceErrorKind::DuplicateColumn {
+                    name: name.to_string(),
+                    first: column_of(first),
+                },
+                here,
+            );
         }
-        *slot = Some(column);
+        *slot = Some(i);
         cols.push(if vel { Col::Vel(di, axis) } else { Col::Pos(di, axis) });
     }
     let axis_name = ["x", "y", "z"];
-    for (i, c) in pos_at.iter().enumerate() {
-        if c.is_none() {
-            return Err(TraceError::MissingColumn {
+    if let Some(i) = pos_at.iter().position(Option::is_none) {
+        return fail(
+            TraceErrorKind::MissingColumn {
                 name: format!("{}.{}", drone_names[i / 3], axis_name[i % 3]),
-            });
-        }
+            },
+            Some(header.whole()),
+        );
     }
     let has_vel = vel_at.iter().any(Option::is_some);
     if has_vel && let Some(i) = vel_at.iter().position(Option::is_none) {
-        return Err(TraceError::MissingColumn {
-            name: format!("{}.v{}", drone_names[i / 3], axis_name[i % 3]),
-        });
+        return fail(
+            TraceErrorKind::MissingColumn {
+                name: format!("{}.v{}", drone_names[i / 3], axis_name[i % 3]),
+            },
+            Some(header.whole()),
+        );
     }
     let rows = &lines[1..];
     if rows.is_empty() {
-        return Err(TraceError::NoRows);
+        return fail(TraceErrorKind::NoRows, Some(header.whole()));
     }
     let layout = SampleLayout {
         drones: d,
@@ -229,42 +352,38 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
     };
     let mut pos = vec![0.0; layout.len()];
     let mut vel = if has_vel { vec![0.0; layout.len()] } else { Vec::new() };
-    for (row, text) in rows.iter().enumerate() {
-        let line = row + 2;
-        let fields: Vec<&str> = text.split(',').collect();
+    for (row, line) in rows.iter().enumerate() {
+        let fields = line.fields();
         if fields.len() != cols.len() {
-            return Err(TraceError::FieldCount {
-                line,
-                expected: cols.len(),
-                found: fields.len(),
-            });
+            return fail(
+                TraceErrorKind::FieldCount {
+                    expected: cols.len(),
+                    found: fields.len(),
+                },
+                Some(line.whole()),
+            );
         }
-        for (i, (field, col)) in fields.iter().zip(&cols).enumerate() {
-            let column = i + 1;
-            let f = field.trim();
-            let v: f64 = f.parse().map_err(|_| TraceError::BadNumber {
-                line,
-                column,
-                text: f.to_string(),
-            })?;
+        for (&(byte, f), col) in fields.iter().zip(&cols) {
+            let here = || Some(line.at(byte, f.len()));
+            let Ok(v) = f.parse::<f64>() else {
+                return fail(TraceErrorKind::BadNumber { text: f.to_string() }, here());
+            };
             if !v.is_finite() {
-                return Err(TraceError::NotFinite {
-                    line,
-                    column,
-                    text: f.to_string(),
-                });
+                return fail(TraceErrorKind::NotFinite { text: f.to_string() }, here());
             }
             match *col {
                 Col::Time => {
                     let expected = row as f64 * sample_period;
                     if (v - expected).abs() > TIME_TOLERANCE {
-                        return Err(TraceError::NonUniformTime {
-                            line,
-                            row,
-                            found: v,
-                            expected,
-                            sample_period,
-                        });
+                        return fail(
+                            TraceErrorKind::NonUniformTime {
+                                row,
+                                found: v,
+                                expected,
+                                sample_period,
+                            },
+                            here(),
+                        );
                     }
                 }
                 Col::Pos(di, a) => pos[layout.index(di, row, a)] = v,
@@ -347,26 +466,44 @@ mod tests {
         let n = names();
         let e = |s: &str| parse_trace(s, &n, 0.05).unwrap_err().to_string();
         assert!(e("").contains("empty"));
-        assert!(e("x,drones[0].x").contains("column 1"));
-        assert!(e("t,drones[9].x").contains("unknown drone `drones[9]`"));
+        assert!(e("x,drones[0].x").starts_with("1:1: the first column must be `t`"));
+        assert!(e("t,drones[9].x").contains("1:3: unknown drone `drones[9]`"));
         assert!(e("t,drone[0].x").contains("did you mean `drones[0]`"));
         assert!(e("t,drones[0].w").contains("unknown column `drones[0].w`"));
-        assert!(e("t,drones[0].x,drones[0].x").contains("line 1, column 3: duplicate column"));
+        assert!(e("t,drones[0].x,drones[0].x").contains("1:15: duplicate column `drones[0].x` (first at column 3)"));
         assert!(e("t,drones[0].x,drones[0].y,drones[0].z").contains("missing column `drones[1].x`"));
         let vel = format!("{HEADER},drones[0].vx\n");
         assert!(e(&vel).contains("missing column `drones[0].vy`"));
         assert!(e(HEADER).contains("no data rows"));
-        assert!(e(&format!("{HEADER}\n0,1,2,3,4,5\n")).contains("line 2: expected 7 fields"));
-        assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,abc\n")).contains("line 2, column 7: cannot parse `abc`"));
-        assert!(e(&format!("{HEADER}\n0,1,NaN,3,4,5,6\n")).contains("line 2, column 3: `NaN` is not finite"));
+        assert!(e(&format!("{HEADER}\n0,1,2,3,4,5\n")).contains("2:1: expected 7 fields"));
+        assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,abc\n")).contains("2:13: cannot parse `abc`"));
+        assert!(e(&format!("{HEADER}\n0,1,NaN,3,4,5,6\n")).contains("2:5: `NaN` is not finite"));
         assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,inf\n")).contains("not finite"));
-        assert!(
-            e(&format!("{HEADER}\n0,1,2,3,4,5,6\n0.1,1,2,3,4,5,6\n"))
-                .contains("line 3, column 1: time 0.1 s, expected 0.05 s")
-        );
-        assert!(e(&format!("{HEADER}\n0.01,1,2,3,4,5,6\n")).contains("line 2"));
-        assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,6\n\n0.1,1,2,3,4,5,6\n")).contains("line 3: expected 7 fields"));
+        assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,6\n0.1,1,2,3,4,5,6\n")).contains("3:1: time 0.1 s, expected 0.05 s"));
+        assert!(e(&format!("{HEADER}\n0.01,1,2,3,4,5,6\n")).starts_with("2:1:"));
+        assert!(e(&format!("{HEADER}\n0,1,2,3,4,5,6\n\n0.1,1,2,3,4,5,6\n")).contains("3:1: expected 7 fields"));
         assert!(parse_trace("t", &n, 0.0).is_err());
+    }
+
+    #[test]
+    fn locations_point_at_the_offending_text() {
+        let n = names();
+        // CRLF line breaks, a byte-order mark and spaces around fields: the byte range still
+        // covers exactly the field.
+        let text = format!("\u{feff}{HEADER}\r\n0, 1,2,3,4,5,6\r\n0.05,1, 2,3,4,5, x\u{e9}y\r\n");
+        let err = parse_trace(&text, &n, 0.05).unwrap_err();
+        assert_eq!(err.kind.code(), "trace-bad-number");
+        let at = err.at.unwrap();
+        assert_eq!(&text[at.bytes.clone()], "x\u{e9}y");
+        assert_eq!((at.line, at.column), (3, 18));
+        // Columns count characters, not bytes.
+        let err = parse_trace("t,\u{e9}.x,\u{e9}.y,\u{e9}.z,q.x\n", &["\u{e9}".to_string()], 0.05).unwrap_err();
+        assert_eq!(err.at.map(|a| (a.column, a.bytes)), Some((15, 17..18)));
+        let err = parse_trace("t,drone[1].x\n", &n, 0.05).unwrap_err();
+        assert_eq!(err.kind.code(), "trace-unknown-drone");
+        assert_eq!(err.at.unwrap().bytes, 2..10);
+        let err = parse_trace("t", &n, f64::NAN).unwrap_err();
+        assert_eq!((err.kind.code(), err.at), ("trace-sample-period", None));
     }
 
     #[test]

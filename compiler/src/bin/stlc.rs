@@ -1,27 +1,22 @@
 //! `stlc`: check, analyse, evaluate, plan and compile Fly-by-Logic missions.
 //!
-//! Exit codes: 0 success, 1 the mission (or trace, or plan) has errors, 2 usage or I/O errors.
+//! The file reads top to bottom: the command line (clap), [`Outcome`] (the exit codes every
+//! subcommand shares), [`Reporter`] (every message, as text or JSON), [`Destination`] (output
+//! files, checked before the work and written atomically), then one `cmd_*` function per
+//! subcommand. A new subcommand adds a `Command` variant, a line in `run` and its `cmd_*`,
+//! returns an [`Outcome`] and reports through the [`Reporter`].
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
-
-/// `print!` that ignores a closed stdout (`stlc check x | head`) instead of panicking.
-macro_rules! out {
-    ($($arg:tt)*) => {{
-        let _ = write!(std::io::stdout().lock(), $($arg)*);
-    }};
-}
-
-/// `println!` that ignores a closed stdout.
-macro_rules! outln {
-    ($($arg:tt)*) => {{
-        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
-    }};
-}
+use clap::error::{ContextKind, ContextValue, ErrorKind};
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
+use std::ffi::OsString;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use stlc::check::Override;
+use stlc::diag::Diagnostic;
 use stlc::driver::{self, Frontend};
+use stlc::output::OutputFile;
+use stlc::source::{SourceMap, Span};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -29,8 +24,7 @@ use stlc::driver::{self, Frontend};
     version,
     about = "Compiler and planner for Fly-by-Logic drone missions (Signal Temporal Logic)",
     long_about = "Checks .fbl missions, prints their elaborated formula, evaluates recorded \
-                  trajectories against them and plans fleet trajectories that satisfy them.\n\n\
-                  Exit codes: 0 success, 1 errors in the mission or its inputs, 2 usage or I/O errors.",
+                  trajectories against them and plans fleet trajectories that satisfy them.",
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true
 )]
@@ -48,10 +42,12 @@ struct Cli {
 
 #[derive(Args, Debug, Clone)]
 struct Common {
-    /// Override a mission parameter, e.g. `--set D=16` or `--set delta=0.2m` (repeatable).
+    /// Override a mission parameter, e.g. `--set D=16` or `--set delta=0.2m` (repeatable; when
+    /// a parameter is set twice, the last value wins).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_override, global = true)]
     set: Vec<Override>,
-    /// How to print diagnostics: rustc-style text on stderr, or one JSON object per line.
+    /// How to print diagnostics and errors: rustc-style text on stderr, or one JSON object per
+    /// line on stderr.
     #[arg(long, value_enum, default_value_t = MessageFormat::Human, global = true)]
     message_format: MessageFormat,
     /// When to colour human-readable diagnostics.
@@ -61,11 +57,12 @@ struct Common {
 
 #[derive(Args, Debug, Clone, Default)]
 struct EmitArgs {
-    /// Print a stage of the compilation: the elaborated formula (`ast`) or the STL IR of φ and
-    /// of its strictification φ_s (`ir`).
+    /// Print a stage of the compilation: the elaborated formula (`ast`), the STL IR of φ and of
+    /// its strictification φ_s (`ir`), or the generated Rust module (`rust`).
     #[arg(long, value_enum)]
     emit: Option<Emit>,
-    /// Write the emitted output to this file instead of stdout.
+    /// Write the output (the emitted stage, or `check`'s summary) to this file instead of
+    /// stdout (`-` for stdout). Checked before any work; written atomically.
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     output: Option<PathBuf>,
 }
@@ -84,8 +81,8 @@ enum Command {
     /// Trace format: header `t,<drone>.x,<drone>.y,<drone>.z,...` with every drone as the
     /// checker names it (e.g. `drones[0].x`), optional `<drone>.vx,.vy,.vz` columns, one row per
     /// sample at exactly the mission's sample period from t = 0, at least hrz(φ) long.
-    /// Exit 0 when the trace was evaluated (satisfied or not), 1 on errors in the mission or
-    /// the trace.
+    /// Exit 0 when the trace satisfies the mission (ρ(φ) > 0), 3 when it was evaluated and
+    /// violates it, 1 on errors in the mission or the trace.
     Eval {
         /// The mission file.
         file: PathBuf,
@@ -103,8 +100,8 @@ enum Command {
     /// --random-starts SEED (uniform in the world, outside every region the mission names,
     /// pairwise at least the largest separation bound + 5 cm apart), or, when neither is given,
     /// the `start` each drone declares. Exit 0 when the plan carries the continuous-time
-    /// certificate, 1 when it does not (the plan found is still written with -o) or the mission
-    /// has errors, 2 on usage or I/O errors.
+    /// certificate, 3 when it does not (the plan found is still written with -o), 1 when the
+    /// mission or the starts have errors or no plan could be computed.
     Plan {
         /// The mission file.
         file: PathBuf,
@@ -147,211 +144,424 @@ fn parse_override(s: &str) -> Result<Override, String> {
     Override::parse(s)
 }
 
-/// How a command ended, mapped onto the exit codes.
+// ------------------------------------------------------------------------------- exit codes
+
+/// How a command ended: the exit codes of every `stlc` subcommand, in one place.
+///
+/// Scripts rely on these, so a new subcommand maps its results onto them rather than adding
+/// codes: 1 means "fix your input", 2 "fix the command line or the file system", 3 "the tool
+/// worked, but the answer is no". A panic exits with 101 (a bug in stlc; `main` says so).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Outcome {
-    Ok,
-    /// Errors in the mission or its inputs (already printed).
-    Failed,
-    /// Usage or I/O error (already printed).
-    Usage,
+    /// 0: done, and the result holds: the mission checks, the plan is certified, the trace
+    /// satisfies the mission.
+    Success,
+    /// 1: errors in the mission or in one of its inputs (trace, starts file, plan file), or no
+    /// result could be computed from them; the diagnostics are printed.
+    InvalidInput,
+    /// 2: a usage error (bad flags, nothing to do) or an I/O error (an input that cannot be
+    /// read, an output that cannot be written).
+    UsageOrIo,
+    /// 3: the command ran and wrote its result, but the result does not carry the guarantee it
+    /// checks: a plan without the continuous-time certificate, a trace that violates the
+    /// mission.
+    NotCertified,
 }
+
+impl Outcome {
+    fn code(self) -> u8 {
+        match self {
+            Outcome::Success => 0,
+            Outcome::InvalidInput => 1,
+            Outcome::UsageOrIo => 2,
+            Outcome::NotCertified => 3,
+        }
+    }
+}
+
+/// The exit-code table shown at the end of every `--help`.
+const EXIT_CODES_HELP: &str = "\
+Exit codes (the same for every subcommand):
+  0  success: the mission checks, the plan is certified, the trace satisfies the mission
+  1  errors in the mission or its inputs (trace, starts file, plan file)
+  2  usage or I/O error (bad flags, unreadable input, unwritable output)
+  3  result written, but not certified (plan) or not satisfied (trace)";
+
+// --------------------------------------------------------------------------------- messages
+
+/// Prints every message the tool produces besides its results: diagnostics of the mission,
+/// and errors about files and flags, as rustc-style text or as one JSON object per line.
+struct Reporter {
+    format: MessageFormat,
+    color: bool,
+}
+
+impl Reporter {
+    fn new(common: &Common) -> Reporter {
+        let color = match common.color {
+            ColorChoice::Always => true,
+            ColorChoice::Never => false,
+            ColorChoice::Auto => {
+                std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none()
+            }
+        };
+        Reporter {
+            format: common.message_format,
+            color,
+        }
+    }
+
+    /// Prints one diagnostic; `sources` holds the files its spans point into.
+    fn emit(&self, d: &Diagnostic, sources: &SourceMap) {
+        let mut err = std::io::stderr().lock();
+        let _ = match self.format {
+            MessageFormat::Human => write!(err, "{}", d.render(sources, self.color)),
+            MessageFormat::Json => writeln!(
+                err,
+                "{}",
+                serde_json::to_string(&d.to_json(sources)).unwrap_or_default()
+            ),
+        };
+    }
+
+    /// Prints `d` and returns `outcome`: the last words of a command that stops.
+    fn fail(&self, outcome: Outcome, d: Diagnostic, sources: &SourceMap) -> Outcome {
+        self.emit(&d, sources);
+        outcome
+    }
+
+    /// An error about no particular place in any file (flags, I/O).
+    fn fail_plain(&self, outcome: Outcome, code: &'static str, message: impl Into<String>) -> Outcome {
+        self.fail(outcome, Diagnostic::error(code, message), &SourceMap::new())
+    }
+
+    /// Prints the mission's diagnostics; returns whether any was an error.
+    fn frontend(&self, front: &Frontend) -> bool {
+        for d in front.diagnostics.iter() {
+            self.emit(d, &front.sources);
+        }
+        let errors = front.diagnostics.error_count();
+        if errors > 0 && self.format == MessageFormat::Human {
+            let _ = writeln!(
+                std::io::stderr().lock(),
+                "error: could not check `{}` due to {errors} previous error{}",
+                front.sources.name(front.file),
+                if errors == 1 { "" } else { "s" }
+            );
+        }
+        errors > 0
+    }
+}
+
+// ---------------------------------------------------------------------------------- outputs
+
+/// Where a result goes: stdout, or a file checked before the work starts.
+enum Destination {
+    Stdout,
+    File(OutputFile),
+}
+
+impl Destination {
+    /// `None` and `-` are stdout; a file must be writable now, or the command stops with 2
+    /// before doing any work.
+    fn check(path: Option<&Path>, reporter: &Reporter) -> Result<Destination, Outcome> {
+        match path {
+            None => Ok(Destination::Stdout),
+            Some(p) if p.as_os_str() == "-" => Ok(Destination::Stdout),
+            Some(p) => OutputFile::check(p)
+                .map(Destination::File)
+                .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, "cannot-write", e.to_string())),
+        }
+    }
+
+    fn is_stdout(&self) -> bool {
+        matches!(self, Destination::Stdout)
+    }
+
+    fn write(&self, text: &str, reporter: &Reporter) -> Outcome {
+        match self {
+            Destination::File(file) => match file.write(text.as_bytes()) {
+                Ok(()) => Outcome::Success,
+                Err(e) => reporter.fail_plain(Outcome::UsageOrIo, "cannot-write", e.to_string()),
+            },
+            Destination::Stdout => {
+                let mut out = std::io::stdout().lock();
+                match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+                    Ok(()) => Outcome::Success,
+                    // A closed pipe (`stlc check x | head`) is not worth a message.
+                    Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Outcome::UsageOrIo,
+                    Err(e) => reporter.fail_plain(Outcome::UsageOrIo, "cannot-write", format!("cannot write to stdout: {e}")),
+                }
+            }
+        }
+    }
+}
+
+// ------------------------------------------------------------------------------------- main
 
 fn main() -> ExitCode {
     // Deeply nested missions are rejected by the parser, but templates and quantifiers can
     // still build deep trees; a large stack keeps every pass comfortable.
     let child = std::thread::Builder::new().stack_size(256 << 20).spawn(run);
     match child.map(|h| h.join()) {
-        Ok(Ok(Outcome::Ok)) => ExitCode::SUCCESS,
-        Ok(Ok(Outcome::Failed)) => ExitCode::from(1),
-        Ok(Ok(Outcome::Usage)) => ExitCode::from(2),
+        Ok(Ok(outcome)) => ExitCode::from(outcome.code()),
         Ok(Err(_)) => {
             eprintln!("error: internal compiler error (a panic); please report this with the mission that caused it");
             ExitCode::from(101)
         }
         Err(e) => {
             eprintln!("error: cannot start the compiler thread: {e}");
-            ExitCode::from(2)
+            ExitCode::from(Outcome::UsageOrIo.code())
         }
     }
+}
+
+/// The clap command, with the exit-code table on every (sub)command's help.
+fn cli_command() -> clap::Command {
+    Cli::command()
+        .after_help(EXIT_CODES_HELP)
+        .mut_subcommands(|s| s.after_help(EXIT_CODES_HELP))
 }
 
 fn run() -> Outcome {
-    let cli = match Cli::try_parse() {
+    let args: Vec<OsString> = std::env::args_os().collect();
+    let mut cmd = cli_command();
+    if let Some(e) = misspelt_subcommand(&cmd, &args) {
+        return usage_error(&e, &args);
+    }
+    let cli = match cmd
+        .try_get_matches_from_mut(&args)
+        .and_then(|m| Cli::from_arg_matches(&m))
+    {
         Ok(c) => c,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() { Outcome::Usage } else { Outcome::Ok };
-        }
+        Err(e) => return usage_error(&e, &args),
     };
     let common = cli.common.clone();
+    let reporter = Reporter::new(&common);
     match cli.command {
-        Some(Command::Check { file, emit }) => cmd_check(&file, &common, &emit, true),
-        Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common),
-        Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common),
+        Some(Command::Check { file, emit }) => cmd_check(&file, &common, &reporter, &emit, true),
+        Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common, &reporter),
+        Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common, &reporter),
         None => {
             let Some(file) = cli.file else {
-                eprintln!("error: no mission file given (try `stlc --help`)");
-                return Outcome::Usage;
+                return reporter.fail_plain(
+                    Outcome::UsageOrIo,
+                    "invalid-usage",
+                    "no mission file given (try `stlc --help`)",
+                );
             };
             if cli.emit.emit.is_none() {
-                eprintln!(
-                    "error: nothing to do: give `--emit ast`, or use a subcommand such as `stlc check {}`",
-                    file.display()
+                return reporter.fail_plain(
+                    Outcome::UsageOrIo,
+                    "invalid-usage",
+                    format!(
+                        "nothing to do: give `--emit ast`, or use a subcommand such as `stlc check {}`",
+                        file.display()
+                    ),
                 );
-                return Outcome::Usage;
             }
-            cmd_check(&file, &common, &cli.emit, false)
+            cmd_check(&file, &common, &reporter, &cli.emit, false)
         }
     }
 }
 
-fn use_color(c: ColorChoice) -> bool {
-    match c {
-        ColorChoice::Always => true,
-        ColorChoice::Never => false,
-        ColorChoice::Auto => {
-            std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none()
-        }
+/// Prints a clap error (or `--help`, `--version`); as a JSON diagnostic under
+/// `--message-format json`, since then the flags were read far enough to know that.
+fn usage_error(e: &clap::Error, args: &[OsString]) -> Outcome {
+    if !e.use_stderr() {
+        let _ = e.print();
+        return Outcome::Success;
     }
-}
-
-/// Prints every diagnostic in the chosen format; returns whether any was an error.
-fn report(front: &Frontend, common: &Common) -> bool {
-    let mut err = std::io::stderr().lock();
-    for d in front.diagnostics.iter() {
-        match common.message_format {
-            MessageFormat::Human => {
-                let _ = write!(err, "{}", d.render(&front.sources, use_color(common.color)));
-            }
-            MessageFormat::Json => {
-                let _ = writeln!(
-                    err,
-                    "{}",
-                    serde_json::to_string(&d.to_json(&front.sources)).unwrap_or_default()
-                );
-            }
+    if wants_json(args) {
+        let text = e.render().to_string();
+        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+        let message = lines.next().unwrap_or("invalid usage").trim_start_matches("error: ");
+        let mut d = Diagnostic::error("invalid-usage", message);
+        for tip in lines.filter_map(|l| l.trim().strip_prefix("tip: ")) {
+            d = d.help(tip);
         }
-    }
-    let errors = front.diagnostics.error_count();
-    if errors > 0 && common.message_format == MessageFormat::Human {
         let _ = writeln!(
-            err,
-            "error: could not check `{}` due to {errors} previous error{}",
-            front.sources.name(front.file),
-            if errors == 1 { "" } else { "s" }
+            std::io::stderr().lock(),
+            "{}",
+            serde_json::to_string(&d.to_json(&SourceMap::new())).unwrap_or_default()
         );
+    } else {
+        let _ = e.print();
     }
-    errors > 0
+    Outcome::UsageOrIo
 }
 
-fn load(file: &Path, common: &Common) -> Result<Frontend, Outcome> {
-    match driver::check_path(file, &common.set) {
-        Ok(f) => Ok(f),
-        Err(e) => {
-            eprintln!("error: {e}");
-            Err(Outcome::Usage)
+fn wants_json(args: &[OsString]) -> bool {
+    args.iter()
+        .zip(args.iter().skip(1).map(Some).chain([None]))
+        .any(|(a, next)| a == "--message-format=json" || (a == "--message-format" && next.is_some_and(|n| n == "json")))
+}
+
+/// `stlc chek x.fbl`: the word is read as a mission file (`stlc FILE --emit …`), so clap has
+/// no chance to say "did you mean `check`". When the first positional argument is no file and
+/// is close to a subcommand's name, this is clap's own "unrecognized subcommand" error with
+/// the suggestion.
+fn misspelt_subcommand(cmd: &clap::Command, args: &[OsString]) -> Option<clap::Error> {
+    let takes_value = |flag: &str| {
+        cmd.get_arguments().any(|a| {
+            a.get_action().takes_values()
+                && (a.get_long().is_some_and(|l| flag.strip_prefix("--") == Some(l))
+                    || a.get_short().is_some_and(|s| flag.strip_prefix('-') == Some(s.encode_utf8(&mut [0; 4]))))
+        })
+    };
+    let mut rest = args.iter().skip(1).map(|a| a.to_string_lossy());
+    let word = loop {
+        let a = rest.next()?;
+        if a == "--" {
+            break rest.next()?;
         }
-    }
-}
-
-fn write_output(text: &str, out: Option<&Path>) -> Outcome {
-    match out {
-        Some(path) => match std::fs::write(path, text) {
-            Ok(()) => Outcome::Ok,
-            Err(e) => {
-                eprintln!("error: cannot write `{}`: {e}", path.display());
-                Outcome::Usage
+        if a.starts_with('-') && a.len() > 1 {
+            if !a.contains('=') && takes_value(&a) {
+                rest.next();
             }
-        },
-        None => {
-            let mut out = std::io::stdout().lock();
-            if out.write_all(text.as_bytes()).and_then(|_| out.flush()).is_err() {
-                return Outcome::Usage;
-            }
-            Outcome::Ok
+            continue;
         }
+        break a;
+    };
+    let names: Vec<&str> = cmd.get_subcommands().map(|s| s.get_name()).collect();
+    if names.contains(&word.as_ref()) || Path::new(word.as_ref()).exists() {
+        return None;
+    }
+    let suggestion = stlc::diag::closest_name(&word, names.iter().copied())?;
+    let mut err = clap::Error::new(ErrorKind::InvalidSubcommand).with_cmd(cmd);
+    err.insert(ContextKind::InvalidSubcommand, ContextValue::String(word.into_owned()));
+    err.insert(
+        ContextKind::SuggestedSubcommand,
+        ContextValue::Strings(vec![suggestion.to_string()]),
+    );
+    err.insert(
+        ContextKind::Usage,
+        ContextValue::StyledStr(cmd.clone().render_usage()),
+    );
+    Some(err)
+}
+
+// ------------------------------------------------------------------------------ subcommands
+
+/// Reads and checks the mission; an unreadable file is an I/O error (exit 2).
+fn load(file: &Path, common: &Common, reporter: &Reporter) -> Result<Frontend, Outcome> {
+    driver::check_path(file, &common.set).map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, "cannot-read", e.to_string()))
+}
+
+/// Reads an input file named on the command line (trace, starts) into the mission's source
+/// map, so that errors in it can point at their line and column.
+fn read_input(path: &Path, sources: &mut SourceMap, reporter: &Reporter) -> Result<stlc::source::FileId, Outcome> {
+    let bytes = if path.is_dir() {
+        Err(std::io::Error::other("it is a folder"))
+    } else {
+        std::fs::read(path)
+    };
+    match bytes {
+        Ok(b) => Ok(sources.add(path.display().to_string(), String::from_utf8_lossy(&b).into_owned())),
+        Err(e) => Err(reporter.fail_plain(
+            Outcome::UsageOrIo,
+            "cannot-read",
+            format!("cannot read `{}`: {e}", path.display()),
+        )),
     }
 }
 
-fn cmd_check(file: &Path, common: &Common, emit: &EmitArgs, summary: bool) -> Outcome {
-    let mut front = match load(file, common) {
+fn cmd_check(file: &Path, common: &Common, reporter: &Reporter, emit: &EmitArgs, summary: bool) -> Outcome {
+    let dest = match Destination::check(emit.output.as_deref(), reporter) {
+        Ok(d) => d,
+        Err(o) => return o,
+    };
+    let mut front = match load(file, common, reporter) {
         Ok(f) => f,
         Err(o) => return o,
     };
     if emit.emit == Some(Emit::Ast) {
-        if report(&front, common) {
-            return Outcome::Failed;
+        if reporter.frontend(&front) {
+            return Outcome::InvalidInput;
         }
         let Some(mission) = &front.mission else {
-            return Outcome::Failed;
+            return Outcome::InvalidInput;
         };
-        return write_output(&stlc::check::print_mission(mission), emit.output.as_deref());
+        return dest.write(&stlc::check::print_mission(mission), reporter);
     }
     let compiled = front.compile();
-    if report(&front, common) {
-        return Outcome::Failed;
+    if reporter.frontend(&front) {
+        return Outcome::InvalidInput;
     }
     let Some(compiled) = compiled else {
-        return Outcome::Failed;
+        return Outcome::InvalidInput;
     };
-    if emit.emit == Some(Emit::Rust) {
-        // The same options as `stlc::build`, so both produce the same bytes.
-        let Some(opts) = stlc::codegen::CodegenOptions::for_path(file) else {
-            eprintln!(
-                "error: `{}` has no file stem to name the generated module after",
-                file.display()
-            );
-            return Outcome::Usage;
-        };
-        return match stlc::codegen::generate(&compiled, &opts) {
-            Ok(code) => write_output(&code, emit.output.as_deref()),
-            Err(e) => {
-                eprintln!("error: cannot generate Rust for `{}`: {e}", file.display());
-                Outcome::Failed
+    match emit.emit {
+        Some(Emit::Rust) => {
+            // The same options as `stlc::build`, so both produce the same bytes.
+            let Some(opts) = stlc::codegen::CodegenOptions::for_path(file) else {
+                return reporter.fail_plain(
+                    Outcome::UsageOrIo,
+                    "invalid-usage",
+                    format!(
+                        "`{}` has no file stem to name the generated module after",
+                        file.display()
+                    ),
+                );
+            };
+            match stlc::codegen::generate(&compiled, &opts) {
+                Ok(code) => dest.write(&code, reporter),
+                Err(e) => reporter.fail_plain(
+                    Outcome::InvalidInput,
+                    "codegen-failed",
+                    format!("cannot generate Rust for `{}`: {e}", file.display()),
+                ),
             }
-        };
+        }
+        Some(Emit::Ir) => {
+            let text = format!(
+                "// φ ({} nodes)\n{}\n// φ_s, strictified ({} nodes)\n{}",
+                compiled.phi.len(),
+                compiled.phi.display(Some(&front.sources)),
+                compiled.phi_s.len(),
+                compiled.phi_s.display(Some(&front.sources))
+            );
+            dest.write(&text, reporter)
+        }
+        Some(Emit::Ast) => unreachable!("handled before the passes"),
+        None if summary => dest.write(&compiled.summary().to_string(), reporter),
+        None => Outcome::Success,
     }
-    if emit.emit == Some(Emit::Ir) {
-        let text = format!(
-            "// φ ({} nodes)\n{}\n// φ_s, strictified ({} nodes)\n{}",
-            compiled.phi.len(),
-            compiled.phi.display(Some(&front.sources)),
-            compiled.phi_s.len(),
-            compiled.phi_s.display(Some(&front.sources))
-        );
-        return write_output(&text, emit.output.as_deref());
-    }
-    if summary {
-        out!("{}", compiled.summary());
-    }
-    Outcome::Ok
 }
 
-fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common) -> Outcome {
-    let mut front = match load(file, common) {
+fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporter: &Reporter) -> Outcome {
+    use stlc::eval::EvalError;
+    let mut front = match load(file, common, reporter) {
         Ok(f) => f,
         Err(o) => return o,
     };
     let compiled = front.compile();
-    if report(&front, common) {
-        return Outcome::Failed;
+    if reporter.frontend(&front) {
+        return Outcome::InvalidInput;
     }
     let Some(compiled) = compiled else {
-        return Outcome::Failed;
+        return Outcome::InvalidInput;
     };
-    let text = match std::fs::read(trace_path) {
-        Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
-        Err(e) => {
-            eprintln!("error: cannot read `{}`: {e}", trace_path.display());
-            return Outcome::Usage;
-        }
+    let trace_file = match read_input(trace_path, &mut front.sources, reporter) {
+        Ok(id) => id,
+        Err(o) => return o,
     };
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
-    let trace = match stlc_runtime::trace::parse_trace(&text, &names, compiled.info.sample_period) {
+    let text = front.sources.text(trace_file);
+    let trace = match stlc_runtime::trace::parse_trace(text, &names, compiled.info.sample_period) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!("error: {}: {e}", trace_path.display());
-            return Outcome::Failed;
+            let mut d = Diagnostic::error(e.kind.code(), e.kind.to_string());
+            match &e.at {
+                Some(at) => {
+                    d = d.primary(
+                        Span::new(trace_file, at.bytes.start, at.bytes.end),
+                        e.kind.label(),
+                    );
+                }
+                None => d = d.note(format!("in `{}`", trace_path.display())),
+            }
+            return reporter.fail(Outcome::InvalidInput, d, &front.sources);
         }
     };
     match stlc::eval::eval_report(&compiled, &trace, Some(&front.sources)) {
@@ -361,11 +571,19 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common) -> Outc
             } else {
                 r.to_string()
             };
-            write_output(&out, None)
+            match Destination::Stdout.write(&out, reporter) {
+                Outcome::Success if !r.satisfied => Outcome::NotCertified,
+                o => o,
+            }
         }
         Err(e) => {
-            eprintln!("error: {}: {e}", trace_path.display());
-            Outcome::Failed
+            let code = match e {
+                EvalError::TooFewSamples { .. } => "trace-too-short",
+                EvalError::MissingVelocity => "trace-missing-velocity",
+                EvalError::WrongLength { .. } | EvalError::InvalidSharpness(_) => "eval-failed",
+            };
+            let d = Diagnostic::error(code, e.to_string()).note(format!("in `{}`", trace_path.display()));
+            reporter.fail(Outcome::InvalidInput, d, &front.sources)
         }
     }
 }
@@ -396,53 +614,85 @@ struct PlanArgs {
     /// Wall-clock budget in seconds.
     #[arg(long, value_name = "SECONDS")]
     time_budget: Option<f64>,
-    /// Write the plan as JSON to this file (`-` for stdout).
+    /// Write the plan as JSON to this file, checked before planning and written atomically.
+    /// With `-`, the JSON alone goes to stdout and the summary to stderr.
     #[arg(short = 'o', long = "output", value_name = "PLAN.json")]
     output: Option<PathBuf>,
 }
 
-fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
-    use stlc::planning::{self, Starts};
-    use stlc_runtime::optimize::{Mode, PlannerOptions};
+fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) -> Outcome {
+    use stlc::planning::{self, PlanningError, Starts};
+    use stlc_runtime::optimize::{Mode, PlanError, PlannerOptions};
     let started = std::time::Instant::now();
-    let mut front = match load(file, common) {
+    let dest = match args.output.as_deref().map(|p| Destination::check(Some(p), reporter)) {
+        None => None,
+        Some(Ok(d)) => Some(d),
+        Some(Err(o)) => return o,
+    };
+    if args.threads > 1024 || args.multistart > 100_000 {
+        return reporter.fail_plain(
+            Outcome::UsageOrIo,
+            "invalid-usage",
+            "--threads is at most 1024 and --multistart at most 100000",
+        );
+    }
+    if let Some(t) = args.time_budget
+        && !(t.is_finite() && t > 0.0)
+    {
+        return reporter.fail_plain(
+            Outcome::UsageOrIo,
+            "invalid-usage",
+            "--time-budget must be a positive number of seconds",
+        );
+    }
+    let mut front = match load(file, common, reporter) {
         Ok(f) => f,
         Err(o) => return o,
     };
     let compiled = front.compile();
-    if report(&front, common) {
-        return Outcome::Failed;
+    if reporter.frontend(&front) {
+        return Outcome::InvalidInput;
     }
-    let (Some(compiled), Some(mission)) = (compiled, front.mission.as_ref()) else {
-        return Outcome::Failed;
+    let Some(compiled) = compiled else {
+        return Outcome::InvalidInput;
     };
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
     let starts = match (&args.starts, args.random_starts) {
         (Some(path), _) => {
-            let text = match std::fs::read_to_string(path) {
-                Ok(t) => t,
-                Err(e) => {
-                    eprintln!("error: cannot read `{}`: {e}", path.display());
-                    return Outcome::Usage;
-                }
+            let id = match read_input(path, &mut front.sources, reporter) {
+                Ok(id) => id,
+                Err(o) => return o,
             };
-            match planning::parse_starts(&text, &names) {
+            let text = front.sources.text(id);
+            match planning::parse_starts(text, &names) {
                 Ok(s) => Starts::Given(s),
                 Err(e) => {
-                    eprintln!("error: {}: {e}", path.display());
-                    return Outcome::Failed;
+                    let d = Diagnostic::error(e.code(), e.to_string());
+                    let d = match e.locate(text) {
+                        Some(r) => d.primary(Span::new(id, r.start, r.end), e.label()),
+                        None => d.note(format!("in `{}`", path.display())),
+                    };
+                    return reporter.fail(Outcome::InvalidInput, d, &front.sources);
                 }
             }
         }
         (None, Some(seed)) => Starts::Random(seed),
         (None, None) => Starts::Declared,
     };
+    let Some(mission) = front.mission.as_ref() else {
+        return Outcome::InvalidInput;
+    };
+    let planning_failed = |e: PlanningError| {
+        let code = match &e {
+            PlanningError::NoDeclaredStart(_) => "no-start",
+            PlanningError::Planner(PlanError::StartOutsideWorld { .. }) => "start-outside-world",
+            PlanningError::Planner(_) => "planning-failed",
+        };
+        reporter.fail_plain(Outcome::InvalidInput, code, e.to_string())
+    };
     let positions = match planning::start_positions(&compiled, mission, &starts) {
         Ok(p) => p,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Outcome::Failed;
-        }
+        Err(e) => return planning_failed(e),
     };
     let mut options = PlannerOptions {
         mode: match args.mode {
@@ -454,18 +704,10 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
         threads: args.threads,
         ..PlannerOptions::default()
     };
-    if args.threads > 1024 || args.multistart > 100_000 {
-        eprintln!("error: --threads is at most 1024 and --multistart at most 100000");
-        return Outcome::Usage;
-    }
     if let Some(n) = args.max_iterations {
         options.max_iterations = n;
     }
     if let Some(t) = args.time_budget {
-        if !(t.is_finite() && t > 0.0) {
-            eprintln!("error: --time-budget must be a positive number of seconds");
-            return Outcome::Usage;
-        }
         options.time_budget = Some(std::time::Duration::from_secs_f64(t));
     }
     let spinner = indicatif::ProgressBar::new_spinner();
@@ -480,28 +722,55 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
     spinner.finish_and_clear();
     let plan = match result {
         Ok(p) => p,
-        Err(e) => {
-            eprintln!("error: planning failed: {e}");
-            return Outcome::Failed;
-        }
+        Err(e) => return planning_failed(e),
     };
-    let total = started.elapsed().as_secs_f64();
+    // With `-o -` stdout carries the JSON alone, so the summary goes to stderr.
+    let json_on_stdout = dest.as_ref().is_some_and(Destination::is_stdout);
+    let summary = plan_summary(&plan, args.mode, started.elapsed().as_secs_f64());
+    let summary_written = if json_on_stdout {
+        let _ = std::io::stderr().lock().write_all(summary.as_bytes());
+        Outcome::Success
+    } else {
+        Destination::Stdout.write(&summary, reporter)
+    };
+    if let Some(dest) = &dest {
+        let json = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
+        let written = dest.write(&json, reporter);
+        if written != Outcome::Success {
+            return written;
+        }
+    }
+    // Without -o the summary was the only output.
+    if dest.is_none() && summary_written != Outcome::Success {
+        return summary_written;
+    }
+    if plan.certified() {
+        Outcome::Success
+    } else {
+        Outcome::NotCertified
+    }
+}
+
+/// The human summary of a plan: robustness, result, timing, each drone's start and end.
+fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f64) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
     let r = &plan.robustness;
-    outln!(
+    let _ = writeln!(
+        s,
         "mission {}: {} drones, {} mode, {}",
         plan.mission,
         plan.drones.len(),
-        args.mode.as_str(),
+        mode.as_str(),
         plan.motion.as_str()
     );
-    outln!(
+    let _ = writeln!(
+        s,
         "robustness: sampled ρ(φ) = {:.4}, strict ρ(φ_s) = {:.4}, smooth ρ̃(φ_s) = {:.4} (k = {:.1})",
-        r.sampled,
-        r.strict,
-        r.smooth,
-        r.k
+        r.sampled, r.strict, r.smooth, r.k
     );
-    outln!(
+    let _ = writeln!(
+        s,
         "result: {} — {}",
         plan.status,
         if r.certified {
@@ -512,43 +781,27 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
             "NOT satisfied"
         }
     );
-    outln!(
+    let _ = writeln!(
+        s,
         "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations (start {} of {})",
         plan.solve_time_s * 1e3,
-        total * 1e3,
+        total_s * 1e3,
         plan.iterations,
         plan.start_index + 1,
         plan.starts
     );
     for d in &plan.drones {
         let last = d.waypoints.last().copied().unwrap_or(d.start);
-        outln!(
+        let _ = writeln!(
+            s,
             "  {:<14} start ({:.2}, {:.2}, {:.2}) → end ({:.2}, {:.2}, {:.2}), feasibility margin {:.3}",
-            d.name,
-            d.start[0],
-            d.start[1],
-            d.start[2],
-            last[0],
-            last[1],
-            last[2],
-            d.min_slack
+            d.name, d.start[0], d.start[1], d.start[2], last[0], last[1], last[2], d.min_slack
         );
     }
     if let Some(reason) = &plan.reason {
-        outln!("note: {reason}");
+        let _ = writeln!(s, "note: {reason}");
     }
-    if let Some(out) = &args.output {
-        let json = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
-        let written = if out.as_os_str() == "-" {
-            write_output(&json, None)
-        } else {
-            write_output(&json, Some(out))
-        };
-        if !matches!(written, Outcome::Ok) {
-            return written;
-        }
-    }
-    if plan.certified() { Outcome::Ok } else { Outcome::Failed }
+    s
 }
 
 impl PlanMode {

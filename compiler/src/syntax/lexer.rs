@@ -321,6 +321,35 @@ pub struct LexReport {
     pub after_temporal: Vec<usize>,
     /// The text ends right after a temporal keyword.
     pub eof_after_temporal: bool,
+    /// Declaration keywords met while a bracket was open: (keyword start, the innermost open
+    /// bracket). A syntax error at such a keyword is most likely that bracket's missing close.
+    pub open_at_item: Vec<(usize, OpenBracket)>,
+    /// The innermost bracket still open at the end of the text.
+    pub open_at_eof: Option<OpenBracket>,
+    /// Brackets right after a temporal keyword, as in `eventually (a in goal)`: (start of the
+    /// closing bracket, the opening one). The parser reads such a bracket as the start of an
+    /// interval, so an error at its close means the interval is missing.
+    pub temporal_groups: Vec<(usize, OpenBracket)>,
+}
+
+/// A bracket seen opening (and perhaps never closed).
+#[derive(Clone, Debug, PartialEq)]
+pub struct OpenBracket {
+    pub start: usize,
+    pub open: char,
+    /// The temporal keyword right before it, as written (`eventually`, `F`, ...).
+    pub after_temporal: Option<String>,
+}
+
+impl OpenBracket {
+    /// The bracket that closes this one.
+    pub fn close(&self) -> char {
+        match self.open {
+            '(' => ')',
+            '[' => ']',
+            _ => '}',
+        }
+    }
 }
 
 type RawItem = (Result<Raw, LexError>, Range<usize>);
@@ -337,6 +366,10 @@ pub struct Lexer<'a, 'r> {
     depth: u32,
     done: bool,
     prev_temporal: bool,
+    /// The temporal keyword just read, as written, while `prev_temporal`.
+    temporal_word: &'a str,
+    /// The brackets open at this point, innermost last (at most `MAX_BRACKET_DEPTH`).
+    open: Vec<OpenBracket>,
 }
 
 impl<'a, 'r> Lexer<'a, 'r> {
@@ -350,6 +383,8 @@ impl<'a, 'r> Lexer<'a, 'r> {
             depth: 0,
             done: false,
             prev_temporal: false,
+            temporal_word: "",
+            open: Vec::new(),
         }
     }
 
@@ -611,15 +646,61 @@ impl Iterator for Lexer<'_, '_> {
     fn next(&mut self) -> Option<Spanned> {
         let next = self.next_token();
         match &next {
-            Some((start, tok, _)) => {
+            Some((start, tok, end)) => {
                 if self.prev_temporal && !matches!(tok, Tok::LParen | Tok::LBracket) {
                     self.report.after_temporal.push(*start);
                 }
+                self.track_brackets(*start, tok);
                 self.prev_temporal = matches!(tok, Tok::Always | Tok::Eventually | Tok::Until);
+                if self.prev_temporal {
+                    self.temporal_word = self.slice(*start..*end);
+                }
             }
-            None => self.report.eof_after_temporal = self.prev_temporal && !self.report.truncated,
+            None => {
+                self.report.eof_after_temporal = self.prev_temporal && !self.report.truncated;
+                self.report.open_at_eof = self.open.last().cloned();
+            }
         }
         next.map(Ok)
+    }
+}
+
+impl Lexer<'_, '_> {
+    /// Keeps the stack of open brackets for the parser's messages about unclosed brackets and
+    /// missing intervals (see [`LexReport`]).
+    fn track_brackets(&mut self, start: usize, tok: &Tok) {
+        match tok {
+            Tok::LParen | Tok::LBracket | Tok::LBrace => self.open.push(OpenBracket {
+                start,
+                open: match tok {
+                    Tok::LParen => '(',
+                    Tok::LBracket => '[',
+                    _ => '{',
+                },
+                after_temporal: self.prev_temporal.then(|| self.temporal_word.to_string()),
+            }),
+            Tok::RParen | Tok::RBracket | Tok::RBrace => {
+                if let Some(b) = self.open.pop()
+                    && b.after_temporal.is_some()
+                {
+                    self.report.temporal_groups.push((start, b));
+                }
+            }
+            Tok::Mission | Tok::Use | Tok::Param | Tok::Let | Tok::World | Tok::Plan | Tok::Def | Tok::Spec => {
+                if let Some(b) = self.open.last() {
+                    self.report.open_at_item.push((start, b.clone()));
+                }
+                // These only start declarations, where the parser resumes after an error.
+                self.open.clear();
+            }
+            // Also type names inside brackets (`def f(r: region)`), so they leave the stack.
+            Tok::Region | Tok::Fleet | Tok::Group => {
+                if let Some(b) = self.open.last() {
+                    self.report.open_at_item.push((start, b.clone()));
+                }
+            }
+            _ => {}
+        }
     }
 }
 

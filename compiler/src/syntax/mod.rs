@@ -72,6 +72,35 @@ impl Converter<'_> {
         }
     }
 
+    /// `eventually (a in goal)`: the bracket after the keyword was read as the start of an
+    /// interval, so the parser wants a `,` at its close. Say so, and show the fix.
+    fn missing_interval(&self, d: Diagnostic, at: usize, expected: &[String]) -> Diagnostic {
+        if !expected.iter().any(|e| e == "\",\"") {
+            return d;
+        }
+        let Some((_, b)) = self.report.temporal_groups.iter().find(|(close, _)| *close == at) else {
+            return d;
+        };
+        let keyword = b.after_temporal.as_deref().unwrap_or("eventually");
+        let operand = lexer::truncate(self.text.get(b.start + 1..at).unwrap_or("").trim(), 32);
+        d.secondary(
+            self.span(b.start, b.start + 1),
+            format!("read as the start of the interval of `{keyword}`"),
+        )
+        .help(format!(
+            "`{keyword}` needs an interval before its operand, e.g. `{keyword}[0, 5] ({operand})`"
+        ))
+    }
+
+    /// Points at the bracket that is still open where the parse went wrong.
+    fn unclosed(&self, d: Diagnostic, b: &lexer::OpenBracket) -> Diagnostic {
+        d.secondary(
+            self.span(b.start, b.start + 1),
+            format!("this `{}` is never closed", b.open),
+        )
+        .help(format!("add the missing `{}`", b.close()))
+    }
+
     /// The diagnostic for one parse error, or `None` when the lexer already reported its cause.
     fn convert(&self, e: ParseError<usize, Tok, LexError>) -> Option<Diagnostic> {
         match e {
@@ -95,7 +124,12 @@ impl Converter<'_> {
                     d = d.note(note);
                 }
                 let after_temporal = self.report.after_temporal.binary_search(&l).is_ok();
-                Some(self.temporal_help(d, after_temporal))
+                let d = self.temporal_help(d, after_temporal);
+                let d = self.missing_interval(d, l, &expected);
+                Some(match self.report.open_at_item.iter().find(|(at, _)| *at == l) {
+                    Some((_, b)) => self.unclosed(d, b),
+                    None => d,
+                })
             }
             ParseError::UnrecognizedEof { expected, .. } => {
                 if self.report.truncated {
@@ -107,7 +141,11 @@ impl Converter<'_> {
                 if let Some(note) = expected_note(&expected) {
                     d = d.note(note);
                 }
-                Some(self.temporal_help(d, self.report.eof_after_temporal))
+                let d = self.temporal_help(d, self.report.eof_after_temporal);
+                Some(match &self.report.open_at_eof {
+                    Some(b) => self.unclosed(d, b),
+                    None => d,
+                })
             }
             ParseError::ExtraToken {
                 token: (_, Tok::Error, _),

@@ -95,7 +95,11 @@ fn claim(output: &Path, mission: &Path) -> Result<(), Error> {
     let key = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     let mut guard = WRITTEN.lock().unwrap_or_else(PoisonError::into_inner);
     let owners = guard.get_or_insert_with(HashMap::new);
-    let out_key = output.parent().map(key).unwrap_or_default().join(output.file_name().unwrap_or_default());
+    let out_key = output
+        .parent()
+        .map(key)
+        .unwrap_or_default()
+        .join(output.file_name().unwrap_or_default());
     match owners.get(&out_key) {
         Some(other) if *other != key(mission) => Err(Error::StemCollision {
             mission: mission.to_path_buf(),
@@ -295,4 +299,25 @@ fn write_if_changed(path: &Path, text: &str) -> Result<bool, Error> {
     }
     output::write_atomic(path, text.as_bytes())?;
     Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cargo_warnings_carry_file_line_and_column() {
+        let text = "world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nregion goal = box(x: [1, 2], y: [1, 2], z: [0, 1])\nlet T = 5 s\nfleet d[1] { vmax = 1 m/s  amax = 2 m/s^2 }\nspec = forall a in d: eventually[0, 5] (a in goal)\n";
+        let front = driver::check_bytes("missions/w.fbl", text.as_bytes(), &[]);
+        let lines: Vec<String> = front
+            .diagnostics
+            .iter()
+            .filter(|d| !d.is_error())
+            .map(|d| cargo_warning(&front, d, Path::new("missions/w.fbl")))
+            .collect();
+        assert_eq!(
+            lines,
+            ["missions/w.fbl:3:5: warning[unused-declaration]: constant `T` is never used"]
+        );
+    }
 }

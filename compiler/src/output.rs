@@ -124,7 +124,10 @@ fn folder_of(path: &Path) -> &Path {
 /// A temporary file next to `target`: hidden, named after it, with the permissions a newly
 /// created file gets (`0o666` minus the umask) rather than tempfile's private `0o600`.
 fn temp_file_in(folder: &Path, target: &Path) -> std::io::Result<tempfile::NamedTempFile> {
-    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let prefix = format!(".{name}.");
     let mut builder = tempfile::Builder::new();
     builder.prefix(&prefix).suffix(".tmp");
@@ -189,7 +192,10 @@ mod tests {
         std::fs::set_permissions(&ro, perms).unwrap();
         assert!(matches!(OutputFile::check(&ro), Err(OutputError::ReadOnly { .. })));
         // The checks leave nothing behind.
-        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(left, vec![std::ffi::OsString::from("ro.json")]);
     }
 
@@ -204,7 +210,10 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), b"second");
         write_atomic(&path, b"third").unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"third");
-        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("plan.json")]);
         #[cfg(unix)]
         {

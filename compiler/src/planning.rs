@@ -61,7 +61,11 @@ impl StartsError {
             StartsError::Json { line, column, .. } => {
                 // serde_json counts lines from 1 and bytes within the line from 1 (0 at a line
                 // start).
-                let line_start: usize = text.split_inclusive('\n').take(line.saturating_sub(1)).map(str::len).sum();
+                let line_start: usize = text
+                    .split_inclusive('\n')
+                    .take(line.saturating_sub(1))
+                    .map(str::len)
+                    .sum();
                 Some(at(line_start + column.saturating_sub(1)))
             }
             StartsError::NotAnObject => Some(at(text.len() - text.trim_start().len())),

@@ -356,7 +356,10 @@ fn every_subcommand_uses_the_same_exit_codes() {
         // 0: success.
         (vec!["check", ra], 0),
         (vec![ra, "--emit", "ir"], 0),
-        (vec!["plan", ra, "--set", "D=1", "--random-starts", "3", "--mode", "boolean"], 0),
+        (
+            vec!["plan", ra, "--set", "D=1", "--random-starts", "3", "--mode", "boolean"],
+            0,
+        ),
         // 1: errors in the mission or its inputs.
         (vec!["check", broken], 1),
         (vec![broken, "--emit", "rust"], 1),
@@ -383,11 +386,22 @@ fn every_subcommand_uses_the_same_exit_codes() {
 
 #[test]
 fn every_help_lists_the_exit_codes() {
-    for args in [&["--help"][..], &["check", "--help"], &["eval", "--help"], &["plan", "--help"]] {
+    for args in [
+        &["--help"][..],
+        &["check", "--help"],
+        &["eval", "--help"],
+        &["plan", "--help"],
+    ] {
         let out = stlc(args);
         assert_eq!(out.status.code(), Some(0));
         let help = text(&out.stdout);
-        for line in ["Exit codes", "0  success", "1  errors in the mission", "2  usage or I/O", "3  result written"] {
+        for line in [
+            "Exit codes",
+            "0  success",
+            "1  errors in the mission",
+            "2  usage or I/O",
+            "3  result written",
+        ] {
             assert!(help.contains(line), "`stlc {args:?}` lacks `{line}`:\n{help}");
         }
     }
@@ -418,7 +432,10 @@ fn unwritable_outputs_fail_before_any_work() {
             let o = stlc(&args);
             let e = text(&o.stderr);
             assert_eq!(o.status.code(), Some(2), "stlc {args:?}: {e}");
-            assert!(e.contains("error[cannot-write]") && e.contains(why), "stlc {args:?}: {e}");
+            assert!(
+                e.contains("error[cannot-write]") && e.contains(why),
+                "stlc {args:?}: {e}"
+            );
             assert!(!e.contains("unit-mismatch"), "the mission was checked first: {e}");
         }
     }
@@ -433,11 +450,23 @@ fn outputs_are_written_whole_and_only_the_result() {
     let o = stlc(&["check", "examples/reach_avoid.fbl", "-o", summary.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     assert!(o.stdout.is_empty(), "{}", text(&o.stdout));
-    assert!(std::fs::read_to_string(&summary).unwrap().contains("mission reach_avoid"));
+    assert!(
+        std::fs::read_to_string(&summary)
+            .unwrap()
+            .contains("mission reach_avoid")
+    );
     // `--emit rust -o` replaces an existing file and leaves no temporary behind.
     let rs = dir.join("mission.rs");
     std::fs::write(&rs, "old").unwrap();
-    let o = stlc(&["examples/reach_avoid.fbl", "--set", "D=1", "--emit", "rust", "-o", rs.to_str().unwrap()]);
+    let o = stlc(&[
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--emit",
+        "rust",
+        "-o",
+        rs.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     assert!(std::fs::read_to_string(&rs).unwrap().contains("impl"));
     let mut names: Vec<String> = std::fs::read_dir(&dir)
@@ -466,7 +495,10 @@ fn plan_to_stdout_prints_the_json_alone() {
     let plan: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is one JSON document");
     assert_eq!(plan["mission"], "reach_avoid");
     let e = text(&o.stderr);
-    assert!(e.contains("robustness:") && e.contains("certified"), "the summary goes to stderr: {e}");
+    assert!(
+        e.contains("robustness:") && e.contains("certified"),
+        "the summary goes to stderr: {e}"
+    );
 }
 
 #[test]
@@ -475,14 +507,25 @@ fn repeated_set_is_last_wins() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     let s = text(&o.stdout);
     assert!(s.contains("5 drones"), "{s}");
-    let o = stlc(&["examples/reach_avoid.fbl", "--emit", "ast", "--set", "D=5", "--set", "D=2"]);
+    let o = stlc(&[
+        "examples/reach_avoid.fbl",
+        "--emit",
+        "ast",
+        "--set",
+        "D=5",
+        "--set",
+        "D=2",
+    ]);
     let s = text(&o.stdout);
     assert!(s.contains("drones[1]") && !s.contains("drones[2]"), "{s}");
 }
 
 #[test]
 fn a_misspelt_subcommand_gets_a_suggestion() {
-    for args in [&["chek", "examples/reach_avoid.fbl"][..], &["--set", "D=2", "paln", "x.fbl"]] {
+    for args in [
+        &["chek", "examples/reach_avoid.fbl"][..],
+        &["--set", "D=2", "paln", "x.fbl"],
+    ] {
         let o = stlc(args);
         assert_eq!(o.status.code(), Some(2));
         let e = text(&o.stderr);
@@ -492,7 +535,11 @@ fn a_misspelt_subcommand_gets_a_suggestion() {
     // An existing file is never taken for a misspelt subcommand.
     let p = temp_file("chek", b"");
     let o = stlc(&[p.to_str().unwrap(), "--emit", "ast"]);
-    assert!(!text(&o.stderr).contains("unrecognized subcommand"), "{}", text(&o.stderr));
+    assert!(
+        !text(&o.stderr).contains("unrecognized subcommand"),
+        "{}",
+        text(&o.stderr)
+    );
 }
 
 /// Every line of stderr is a JSON diagnostic; returns them.
@@ -507,17 +554,38 @@ fn json_lines(out: &Output) -> Vec<serde_json::Value> {
 #[test]
 fn json_message_format_covers_io_trace_starts_and_usage_errors() {
     let trace = temp_file("json-trace.csv", b"t,drones[0].x,drones[0].y,drones[0].z\n0,1,NaN,2\n");
-    let starts = temp_file("json-starts.json", br#"{"drones[0]": [0, 0, 1], "drone[1]": [0, 0, 1]}"#);
+    let starts = temp_file(
+        "json-starts.json",
+        br#"{"drones[0]": [0, 0, 1], "drone[1]": [0, 0, 1]}"#,
+    );
     let cases: Vec<(Vec<&str>, &str, i32)> = vec![
         (vec!["check", "no/such/file.fbl"], "cannot-read", 2),
-        (vec!["check", "examples/reach_avoid.fbl", "-o", "no/such/dir/x"], "cannot-write", 2),
         (
-            vec!["eval", "examples/reach_avoid.fbl", "--set", "D=1", "--trace", trace.to_str().unwrap()],
+            vec!["check", "examples/reach_avoid.fbl", "-o", "no/such/dir/x"],
+            "cannot-write",
+            2,
+        ),
+        (
+            vec![
+                "eval",
+                "examples/reach_avoid.fbl",
+                "--set",
+                "D=1",
+                "--trace",
+                trace.to_str().unwrap(),
+            ],
             "trace-not-finite",
             1,
         ),
         (
-            vec!["plan", "examples/reach_avoid.fbl", "--set", "D=2", "--starts", starts.to_str().unwrap()],
+            vec![
+                "plan",
+                "examples/reach_avoid.fbl",
+                "--set",
+                "D=2",
+                "--starts",
+                starts.to_str().unwrap(),
+            ],
             "starts-unknown-drone",
             1,
         ),
@@ -545,12 +613,21 @@ fn json_message_format_covers_io_trace_starts_and_usage_errors() {
     ]);
     let d = &json_lines(&out)[0];
     assert_eq!(d["spans"][0]["file"], trace.to_str().unwrap());
-    assert_eq!((d["spans"][0]["line_start"].as_u64(), d["spans"][0]["column_start"].as_u64()), (Some(2), Some(5)));
+    assert_eq!(
+        (
+            d["spans"][0]["line_start"].as_u64(),
+            d["spans"][0]["column_start"].as_u64()
+        ),
+        (Some(2), Some(5))
+    );
 }
 
 #[test]
 fn trace_and_starts_errors_are_located_with_codes() {
-    let trace = temp_file("located.csv", b"t,drones[0].x,drones[0].y,drones[0].z\n0,1,2,1\n0.05,1,abc,1\n");
+    let trace = temp_file(
+        "located.csv",
+        b"t,drones[0].x,drones[0].y,drones[0].z\n0,1,2,1\n0.05,1,abc,1\n",
+    );
     let out = stlc(&[
         "eval",
         "examples/reach_avoid.fbl",
@@ -563,9 +640,15 @@ fn trace_and_starts_errors_are_located_with_codes() {
     ]);
     assert_eq!(out.status.code(), Some(1));
     let e = text(&out.stderr);
-    assert!(e.contains("error[trace-bad-number]: cannot parse `abc` as a number"), "{e}");
+    assert!(
+        e.contains("error[trace-bad-number]: cannot parse `abc` as a number"),
+        "{e}"
+    );
     assert!(e.contains(&format!("{}:3:8", trace.display())), "{e}");
-    let starts = temp_file("located.json", b"{\n  \"drones[0]\": [0, 0, 1],\n  \"drones[1]\": [0, 0, ]\n}\n");
+    let starts = temp_file(
+        "located.json",
+        b"{\n  \"drones[0]\": [0, 0, 1],\n  \"drones[1]\": [0, 0, ]\n}\n",
+    );
     let out = stlc(&[
         "plan",
         "examples/reach_avoid.fbl",

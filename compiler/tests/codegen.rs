@@ -248,3 +248,77 @@ fn smoothing_override_reaches_the_generated_info() {
     assert!(text.contains("SmoothingKind::LogSumExp"), "kind not applied");
     assert!(text.contains("k: 12.5f64"), "k not applied");
 }
+
+#[test]
+fn set_param_twice_is_last_wins() {
+    let dir = scratch("last-wins");
+    let m = dir.join("ra.fbl");
+    std::fs::copy(examples().join("reach_avoid.fbl"), &m).unwrap();
+    let g = Config::new()
+        .out_dir(dir.join("out"))
+        .emit_rerun_directives(false)
+        .set_param("D", "3")
+        .set_param("D", "5")
+        .compile(&[&m])
+        .unwrap();
+    let text = std::fs::read_to_string(&g[0].path).unwrap();
+    assert!(
+        text.contains(": 5 drones,"),
+        "D = 5 expected:\n{}",
+        &text[..600.min(text.len())]
+    );
+}
+
+#[test]
+fn equal_stems_in_different_folders_are_a_named_error() {
+    let dir = scratch("stems");
+    for sub in ["a", "b"] {
+        std::fs::create_dir_all(dir.join(sub)).unwrap();
+        std::fs::write(dir.join(sub).join("hop.fbl"), TINY).unwrap();
+    }
+    let (a, b) = (dir.join("a/hop.fbl"), dir.join("b/hop.fbl"));
+    let mut cfg = Config::new();
+    cfg.out_dir(dir.join("out")).emit_rerun_directives(false);
+    // In one call...
+    let err = cfg.compile(&[&a, &b]).unwrap_err();
+    assert!(matches!(err, Error::StemCollision { .. }), "{err:?}");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("a/hop.fbl") && msg.contains("b/hop.fbl") && msg.contains("hop.rs"),
+        "{msg}"
+    );
+    // ... and in separate calls of the same build script; the first module is kept.
+    let first = std::fs::read_to_string(dir.join("out/stlc/hop.rs")).unwrap();
+    assert!(matches!(cfg.compile(&[&b]), Err(Error::StemCollision { .. })));
+    assert_eq!(std::fs::read_to_string(dir.join("out/stlc/hop.rs")).unwrap(), first);
+    // The same file again is no collision (say, with other parameters), nor is another stem.
+    cfg.compile(&[&a]).unwrap();
+    std::fs::copy(&b, dir.join("b/hop2.fbl")).unwrap();
+    cfg.compile(&[dir.join("b/hop2.fbl")]).unwrap();
+    // Another output folder is another namespace.
+    Config::new()
+        .out_dir(dir.join("other"))
+        .emit_rerun_directives(false)
+        .compile(&[&b])
+        .unwrap();
+}
+
+#[test]
+fn build_errors_debug_print_the_rendered_diagnostics() {
+    let dir = scratch("debug");
+    let m = dir.join("bad.fbl");
+    std::fs::write(&m, TINY.replace("drones[0] in goal", "drones[0] in gaol")).unwrap();
+    let err = Config::new()
+        .out_dir(dir.join("out"))
+        .emit_rerun_directives(false)
+        .compile(&[&m])
+        .unwrap_err();
+    // What `unwrap()` or `fn main() -> Result<(), Error>` in a build script prints.
+    let debug = format!("{err:?}");
+    assert_eq!(debug, err.to_string());
+    assert!(
+        debug.contains("error[unknown-name]") && debug.contains("┌─ ") && debug.lines().count() > 3,
+        "{debug}"
+    );
+    assert!(!debug.contains("\\n") && !debug.starts_with("Mission"), "{debug}");
+}

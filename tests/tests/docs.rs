@@ -171,3 +171,166 @@ fn block_extraction_understands_the_markers() {
         vec!["unit-mismatch", "wrong-type"]
     );
 }
+
+/// Every fenced block: (1-based line of the opening fence, info string, text).
+fn fenced_blocks(doc: &str) -> Vec<(usize, String, String)> {
+    let mut out = Vec::new();
+    let mut open: Option<(usize, String, String)> = None;
+    for (i, line) in doc.lines().enumerate() {
+        let trimmed = line.trim_start();
+        match &mut open {
+            Some((_, _, text)) if !trimmed.starts_with("```") => {
+                text.push_str(line);
+                text.push('\n');
+            }
+            Some(_) => out.push(open.take().unwrap()),
+            None => {
+                if let Some(info) = trimmed.strip_prefix("```") {
+                    open = Some((i + 1, info.trim().to_string(), String::new()));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The name a mission declares on its first line (`mission NAME`).
+fn mission_name(text: &str) -> Option<&str> {
+    text.lines()
+        .find(|l| !l.trim().is_empty())?
+        .strip_prefix("mission ")
+        .map(str::trim)
+}
+
+/// What a sample output block shows.
+enum Sample {
+    /// `$ stlc check NAME.fbl`
+    Summary,
+    /// `$ stlc NAME.fbl --emit ast`
+    Ast,
+    /// The rendered diagnostics of an `fbl,error` block.
+    Diagnostics,
+}
+
+impl Sample {
+    fn print(&self, front: &mut driver::Frontend) -> String {
+        match self {
+            Sample::Summary => front.compile().expect("the mission compiles").summary().to_string(),
+            Sample::Ast => stlc::check::print_mission(front.mission.as_ref().expect("the mission checks")),
+            Sample::Diagnostics => front.diagnostics.render(&front.sources, false),
+        }
+    }
+}
+
+#[test]
+fn sample_outputs_are_what_the_tool_prints() {
+    // `$ stlc check NAME.fbl` and `$ stlc NAME.fbl --emit ast` blocks show the output for the
+    // mission `NAME` of an earlier block; a `text` block right after an `fbl,error` block that
+    // starts with `error[` is that mission's rendered diagnostics.
+    let doc = read("docs/language.md");
+    let blocks = fenced_blocks(&doc);
+    let mut checked = 0;
+    let mut failures = Vec::new();
+    for (i, (line, info, text)) in blocks.iter().enumerate() {
+        if info != "text" {
+            continue;
+        }
+        let earlier = |name: &str| {
+            blocks[..i]
+                .iter()
+                .rev()
+                .find(|(_, info, t)| info.starts_with("fbl") && mission_name(t) == Some(name))
+                .map(|(_, _, t)| t.clone())
+        };
+        let (source, file, expected, sample) = if let Some(rest) = text.strip_prefix("$ stlc ") {
+            let (command, expected) = rest.split_once('\n').unwrap_or((rest, ""));
+            let words: Vec<&str> = command.split_whitespace().collect();
+            let (file, sample) = match words.as_slice() {
+                ["check", file] => (*file, Sample::Summary),
+                [file, "--emit", "ast"] => (*file, Sample::Ast),
+                _ => {
+                    failures.push(format!(
+                        "docs/language.md:{line}: untested sample command `stlc {command}`"
+                    ));
+                    continue;
+                }
+            };
+            let name = file.trim_end_matches(".fbl");
+            let Some(source) = earlier(name) else {
+                failures.push(format!("docs/language.md:{line}: no earlier mission `{name}`"));
+                continue;
+            };
+            (source, file.to_string(), expected, sample)
+        } else if text.starts_with("error[") && i > 0 && blocks[i - 1].1 == "fbl,error" {
+            let source = blocks[i - 1].2.clone();
+            let name = mission_name(&source).expect("the error sample names its mission");
+            let file = format!("{name}.fbl");
+            (source, file, text.as_str(), Sample::Diagnostics)
+        } else {
+            continue;
+        };
+        let mut front = driver::check_bytes(&file, source.as_bytes(), &[]);
+        let printed = sample.print(&mut front);
+        if printed.trim_end() != expected.trim_end() {
+            failures.push(format!(
+                "docs/language.md:{line}: the sample differs from what stlc prints:\n--- doc\n{expected}\n--- stlc\n{printed}"
+            ));
+        }
+        checked += 1;
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+    assert!(checked >= 3, "expected the §1 samples to be checked, checked {checked}");
+}
+
+#[test]
+fn docs_cite_only_files_in_the_repository() {
+    // Backticked paths with a folder (`compiler/src/build.rs`) and relative links
+    // (`[x](semantics.md)`) must exist; the project's docs never send readers outside it.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut failures = Vec::new();
+    let docs: Vec<String> = std::fs::read_dir(root.join("docs"))
+        .unwrap()
+        .map(|e| format!("docs/{}", e.unwrap().file_name().to_string_lossy()))
+        .filter(|p| p.ends_with(".md"))
+        .chain(["README.md".to_string()])
+        .collect();
+    let top: Vec<String> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    for doc in &docs {
+        let text = read(doc);
+        let base = std::path::Path::new(doc).parent().unwrap().to_path_buf();
+        for forbidden in ["/work/", "shared reference", "reference folder"] {
+            if text.contains(forbidden) {
+                failures.push(format!("{doc} cites `{forbidden}`, which readers do not have"));
+            }
+        }
+        let mut cited = Vec::new();
+        for (i, piece) in text.split('`').enumerate() {
+            // Odd pieces are inside backticks; a path starts with a top-level entry.
+            if i % 2 == 1
+                && !piece.contains(' ')
+                && piece.contains('/')
+                && top.iter().any(|t| piece.starts_with(&format!("{t}/")))
+            {
+                cited.push(root.join(piece.trim_end_matches(['.', ',', ':'])));
+            }
+        }
+        let mut rest = text.as_str();
+        while let Some(i) = rest.find("](") {
+            rest = &rest[i + 2..];
+            let target = &rest[..rest.find(')').unwrap_or(0)];
+            let target = target.split('#').next().unwrap_or("");
+            if !target.is_empty() && !target.contains("://") {
+                cited.push(root.join(&base).join(target));
+            }
+        }
+        for path in cited {
+            if !path.exists() {
+                failures.push(format!("{doc} cites `{}`, which does not exist", path.display()));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

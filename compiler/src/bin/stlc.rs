@@ -290,7 +290,11 @@ impl Destination {
                     Ok(()) => Outcome::Success,
                     // A closed pipe (`stlc check x | head`) is not worth a message.
                     Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Outcome::UsageOrIo,
-                    Err(e) => reporter.fail_plain(Outcome::UsageOrIo, "cannot-write", format!("cannot write to stdout: {e}")),
+                    Err(e) => reporter.fail_plain(
+                        Outcome::UsageOrIo,
+                        "cannot-write",
+                        format!("cannot write to stdout: {e}"),
+                    ),
                 }
             }
         }
@@ -406,7 +410,8 @@ fn misspelt_subcommand(cmd: &clap::Command, args: &[OsString]) -> Option<clap::E
         cmd.get_arguments().any(|a| {
             a.get_action().takes_values()
                 && (a.get_long().is_some_and(|l| flag.strip_prefix("--") == Some(l))
-                    || a.get_short().is_some_and(|s| flag.strip_prefix('-') == Some(s.encode_utf8(&mut [0; 4]))))
+                    || a.get_short()
+                        .is_some_and(|s| flag.strip_prefix('-') == Some(s.encode_utf8(&mut [0; 4]))))
         })
     };
     let mut rest = args.iter().skip(1).map(|a| a.to_string_lossy());
@@ -434,10 +439,7 @@ fn misspelt_subcommand(cmd: &clap::Command, args: &[OsString]) -> Option<clap::E
         ContextKind::SuggestedSubcommand,
         ContextValue::Strings(vec![suggestion.to_string()]),
     );
-    err.insert(
-        ContextKind::Usage,
-        ContextValue::StyledStr(cmd.clone().render_usage()),
-    );
+    err.insert(ContextKind::Usage, ContextValue::StyledStr(cmd.clone().render_usage()));
     Some(err)
 }
 
@@ -445,7 +447,8 @@ fn misspelt_subcommand(cmd: &clap::Command, args: &[OsString]) -> Option<clap::E
 
 /// Reads and checks the mission; an unreadable file is an I/O error (exit 2).
 fn load(file: &Path, common: &Common, reporter: &Reporter) -> Result<Frontend, Outcome> {
-    driver::check_path(file, &common.set).map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, "cannot-read", e.to_string()))
+    driver::check_path(file, &common.set)
+        .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, "cannot-read", e.to_string()))
 }
 
 /// Reads an input file named on the command line (trace, starts) into the mission's source
@@ -554,10 +557,7 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
             let mut d = Diagnostic::error(e.kind.code(), e.kind.to_string());
             match &e.at {
                 Some(at) => {
-                    d = d.primary(
-                        Span::new(trace_file, at.bytes.start, at.bytes.end),
-                        e.kind.label(),
-                    );
+                    d = d.primary(Span::new(trace_file, at.bytes.start, at.bytes.end), e.kind.label());
                 }
                 None => d = d.note(format!("in `{}`", trace_path.display())),
             }

@@ -102,7 +102,12 @@ fn readme_build_rs_example_builds_and_runs_outside_the_workspace() {
     }
     std::fs::copy(root.join("Cargo.lock"), app.join("Cargo.lock")).unwrap();
 
-    let target = root.join("target");
+    // This test's own target folder (`<target>/debug/deps/readme-…`), wherever it is.
+    let exe = std::env::current_exe().unwrap();
+    let target = exe
+        .ancestors()
+        .nth(3)
+        .map_or_else(|| root.join("target"), Path::to_path_buf);
     let out = Command::new(&cargo)
         .args(["build", "--offline", "--quiet"])
         .current_dir(&app)

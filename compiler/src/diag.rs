@@ -1,8 +1,13 @@
 //! The one diagnostic type of the compiler, and its rendering.
 //!
-//! Every pass reports through [`Diagnostic`]: a severity, a stable `code` (for tools and
-//! tests), a message, primary and secondary labels, notes and help lines. Rendering goes through
-//! codespan-reporting for humans and through serde for `--message-format json`.
+//! Every pass reports through [`Diagnostic`]: a severity, a stable [`Code`] (for tools and
+//! tests; [`code`] is the registry of all of them), a message, primary and secondary labels,
+//! notes and help lines. Rendering goes through codespan-reporting for humans and through
+//! serde for `--message-format json`.
+
+pub mod code;
+
+pub use code::Code;
 
 use crate::source::{SourceMap, Span};
 use codespan_reporting::diagnostic as cs;
@@ -28,8 +33,8 @@ pub struct Label {
 #[must_use]
 pub struct Diagnostic {
     pub severity: Severity,
-    /// A stable kebab-case identifier of the kind of problem, e.g. `unknown-name`.
-    pub code: &'static str,
+    /// The kind of problem; displays as its stable kebab-case name, e.g. `unknown-name`.
+    pub code: Code,
     pub message: String,
     pub labels: Vec<Label>,
     pub notes: Vec<String>,
@@ -37,13 +42,13 @@ pub struct Diagnostic {
 }
 
 impl Diagnostic {
-    pub fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
+    pub fn error(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic::new(Severity::Error, code, message)
     }
-    pub fn warning(code: &'static str, message: impl Into<String>) -> Diagnostic {
+    pub fn warning(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic::new(Severity::Warning, code, message)
     }
-    fn new(severity: Severity, code: &'static str, message: impl Into<String>) -> Diagnostic {
+    fn new(severity: Severity, code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic {
             severity,
             code,
@@ -106,7 +111,7 @@ impl Diagnostic {
         let mut notes = self.notes.iter().map(|n| format!("note: {n}")).collect::<Vec<_>>();
         notes.extend(self.help.iter().map(|h| format!("help: {h}")));
         cs::Diagnostic::new(severity)
-            .with_code(self.code)
+            .with_code(self.code.as_str())
             .with_message(self.message.clone())
             .with_labels(labels)
             .with_notes(notes)
@@ -161,7 +166,7 @@ impl Diagnostic {
 #[derive(Clone, Debug, Serialize)]
 pub struct JsonDiagnostic {
     pub severity: Severity,
-    pub code: &'static str,
+    pub code: Code,
     pub message: String,
     pub spans: Vec<JsonSpan>,
     pub notes: Vec<String>,

@@ -4,7 +4,7 @@
 //! checks the same way everywhere.
 
 use crate::check::{self, Override, formula::Mission};
-use crate::diag::{Diagnostic, Diagnostics};
+use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::source::{FileId, SourceMap, Span};
 use std::path::{Path, PathBuf};
 
@@ -53,7 +53,7 @@ pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend
             // The lossy text keeps the valid prefix byte-for-byte, so the offset is right.
             let at = e.valid_up_to();
             let file = sources.add(name, text);
-            let d = Diagnostic::error("invalid-utf8", "the mission file is not valid UTF-8")
+            let d = Diagnostic::error(Code::InvalidUtf8, "the mission file is not valid UTF-8")
                 .primary(Span::new(file, at, at + 1), "invalid byte sequence here")
                 .help("save the file as UTF-8");
             Frontend {

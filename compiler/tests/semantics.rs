@@ -216,9 +216,12 @@ fn diag_codes(m: &Mission, s: Strictness) -> Vec<(&'static str, String, Vec<Stri
         Ok(c) => c
             .warnings
             .iter()
-            .map(|d| (d.code, d.message.clone(), d.help.clone()))
+            .map(|d| (d.code.as_str(), d.message.clone(), d.help.clone()))
             .collect(),
-        Err(d) => d.iter().map(|d| (d.code, d.message.clone(), d.help.clone())).collect(),
+        Err(d) => d
+            .iter()
+            .map(|d| (d.code.as_str(), d.message.clone(), d.help.clone()))
+            .collect(),
     }
 }
 

@@ -122,7 +122,7 @@ fn language_reference_blocks_check_as_marked() {
                     .diagnostics
                     .iter()
                     .filter(|d| d.is_error())
-                    .map(|d| d.code)
+                    .map(|d| d.code.as_str())
                     .collect();
                 for code in expected_codes(&b.text) {
                     if !got.contains(&code.as_str()) {

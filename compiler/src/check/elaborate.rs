@@ -9,7 +9,7 @@ use super::formula::*;
 use super::stdlib;
 use super::units::{Dimension, KNOWN_UNITS, parse_unit};
 use super::value::{Lin, TemplateRef, Term, Val};
-use crate::diag::{Diagnostic, Diagnostics, closest_name};
+use crate::diag::{Code, Diagnostic, Diagnostics, closest_name};
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::ast::{self, BinOp, ExprKind, ItemKind, Quantifier, TemporalOp, UnOp};
 use std::collections::HashMap;
@@ -176,7 +176,7 @@ impl Checker<'_> {
                     if let Some((_, first)) = &mission_name {
                         let first = *first;
                         self.diags.push(
-                            Diagnostic::error("duplicate-item", "the mission is named twice")
+                            Diagnostic::error(Code::DuplicateItem, "the mission is named twice")
                                 .primary(item.span, "second `mission`")
                                 .secondary(first, "first named here"),
                         );
@@ -198,7 +198,7 @@ impl Checker<'_> {
                 };
                 let first_span = first.span;
                 self.diags.push(
-                    Diagnostic::error("duplicate-item", format!("`{what}` is declared twice"))
+                    Diagnostic::error(Code::DuplicateItem, format!("`{what}` is declared twice"))
                         .primary(item.span, format!("second `{what}`"))
                         .secondary(first_span, "first declared here")
                         .help(format!("a mission has exactly one `{what}`")),
@@ -251,7 +251,7 @@ impl Checker<'_> {
                     other => {
                         self.err(
                             Diagnostic::error(
-                                "wrong-type",
+                                Code::WrongType,
                                 format!("the world must be a box, found {}", other.type_name()),
                             )
                             .primary(e.span, "expected `box(...)`")
@@ -264,7 +264,7 @@ impl Checker<'_> {
             None if had_syntax_errors => None,
             None => {
                 self.diags.push(
-                    Diagnostic::error("missing-item", "the mission has no `world`")
+                    Diagnostic::error(Code::MissingItem, "the mission has no `world`")
                         .primary(file_span, "expected a `world box(...)` declaration")
                         .help("add `world box(x: [-2, 2], y: [-2, 2], z: [0, 2])`"),
                 );
@@ -305,7 +305,7 @@ impl Checker<'_> {
             None if had_syntax_errors => None,
             None => {
                 self.diags.push(
-                    Diagnostic::error("missing-item", "the mission has no `spec`")
+                    Diagnostic::error(Code::MissingItem, "the mission has no `spec`")
                         .primary(file_span, "expected a `spec = ...` declaration")
                         .help("add e.g. `spec = forall d in drones: eventually[0, 5] (d in goal)`"),
                 );
@@ -315,7 +315,7 @@ impl Checker<'_> {
 
         if self.drones.is_empty() && !self.diags.has_errors() && !had_syntax_errors {
             self.diags.push(
-                Diagnostic::error("missing-item", "the mission declares no drones")
+                Diagnostic::error(Code::MissingItem, "the mission declares no drones")
                     .primary(file_span, "expected a `fleet` declaration")
                     .help("add `fleet drones[2] { vmax = 1 m/s  amax = 2 m/s^2 }`"),
             );
@@ -364,7 +364,7 @@ impl Checker<'_> {
                 ItemKind::Fleet { name, .. } => {
                     self.diags.push(
                         Diagnostic::warning(
-                            "unused-declaration",
+                            Code::UnusedDeclaration,
                             format!("fleet `{}` is not mentioned by the spec", name.name),
                         )
                         .primary(name.span, "its drones are planned without any constraint")
@@ -375,7 +375,7 @@ impl Checker<'_> {
                 _ => continue,
             };
             self.diags.push(
-                Diagnostic::warning("unused-declaration", format!("{what} `{}` is never used", name.name))
+                Diagnostic::warning(Code::UnusedDeclaration, format!("{what} `{}` is never used", name.name))
                     .primary(name.span, "declared here")
                     .help("remove it, or refer to it where it was meant to be used"),
             );
@@ -397,7 +397,7 @@ impl Checker<'_> {
             };
             if let Some(prev) = globals.get(&name.name) {
                 self.diags.push(
-                    Diagnostic::error("duplicate-name", format!("`{}` is declared twice", name.name))
+                    Diagnostic::error(Code::DuplicateName, format!("`{}` is declared twice", name.name))
                         .primary(name.span, "declared again here")
                         .secondary(prev.name_span, "first declared here"),
                 );
@@ -405,7 +405,7 @@ impl Checker<'_> {
             }
             if is_builtin(&name.name) {
                 self.diags.push(
-                    Diagnostic::error("reserved-name", format!("`{}` is a built-in name", name.name))
+                    Diagnostic::error(Code::ReservedName, format!("`{}` is a built-in name", name.name))
                         .primary(name.span, "cannot be redeclared")
                         .help("choose another name"),
                 );
@@ -440,7 +440,7 @@ impl Checker<'_> {
         let Some(first) = path.first() else { return };
         if first.name != "std" {
             self.diags.push(
-                Diagnostic::error("unknown-module", format!("unknown module `{}`", first.name))
+                Diagnostic::error(Code::UnknownModule, format!("unknown module `{}`", first.name))
                     .primary(first.span, "only the standard library can be imported")
                     .help(format!(
                         "the standard library modules are: {}",
@@ -451,7 +451,7 @@ impl Checker<'_> {
         }
         let Some(modname) = path.get(1) else {
             self.diags.push(
-                Diagnostic::error("unknown-module", "`use std` needs a module name")
+                Diagnostic::error(Code::UnknownModule, "`use std` needs a module name")
                     .primary(span, "e.g. `use std::reach_avoid`")
                     .help(format!(
                         "the standard library modules are: {}",
@@ -486,7 +486,7 @@ impl Checker<'_> {
                 None => {
                     let names: Vec<&str> = defs.iter().map(|(n, _)| n.as_str()).collect();
                     let mut d = Diagnostic::error(
-                        "unknown-name",
+                        Code::UnknownName,
                         format!("`std::{}` has no template `{}`", modname.name, item.name),
                     )
                     .primary(item.span, "not found in this module");
@@ -501,7 +501,7 @@ impl Checker<'_> {
         };
         if path.len() > 3 {
             self.diags.push(
-                Diagnostic::error("unknown-module", "import paths have at most three segments")
+                Diagnostic::error(Code::UnknownModule, "import paths have at most three segments")
                     .primary(span, "e.g. `use std::patrol::patrol`"),
             );
         }
@@ -516,8 +516,11 @@ impl Checker<'_> {
         }
         let Some(text) = stdlib::source(name) else {
             let names = stdlib::module_names();
-            let mut d = Diagnostic::error("unknown-module", format!("the standard library has no module `{name}`"))
-                .primary(span, "not found");
+            let mut d = Diagnostic::error(
+                Code::UnknownModule,
+                format!("the standard library has no module `{name}`"),
+            )
+            .primary(span, "not found");
             if let Some(c) = closest_name(name, names.iter().copied()) {
                 d = d.help(format!("did you mean `std::{c}`?"));
             }
@@ -548,7 +551,7 @@ impl Checker<'_> {
         for o in self.overrides.clone() {
             if !params.contains(&o.name) {
                 let mut d = Diagnostic::error(
-                    "unknown-parameter",
+                    Code::UnknownParameter,
                     format!("`--set {}={}` names no parameter of this mission", o.name, o.value),
                 );
                 if let Some(c) = closest_name(&o.name, params.iter().map(String::as_str)) {
@@ -601,7 +604,7 @@ impl Checker<'_> {
         let declared = ty.as_ref().map(|t| (param_type(&t.name), t));
         if let Some((None, t)) = &declared {
             return self.err(
-                Diagnostic::error("unknown-type", format!("unknown parameter type `{}`", t.name))
+                Diagnostic::error(Code::UnknownType, format!("unknown parameter type `{}`", t.name))
                     .primary(t.span, "not a type")
                     .help("parameter types are: int, real, time, length, speed, acceleration, bool"),
             );
@@ -618,7 +621,7 @@ impl Checker<'_> {
                     Some(v) => (v, None),
                     None => {
                         return self.err(
-                        Diagnostic::error("invalid-override", format!("cannot read `{}` as a value for parameter `{}`", o.value, o.name))
+                        Diagnostic::error(Code::InvalidOverride, format!("cannot read `{}` as a value for parameter `{}`", o.value, o.name))
                             .secondary(name.span, "parameter declared here")
                             .help(format!("write a number with an optional unit ({KNOWN_UNITS}), or true/false, e.g. `--set {}=4`", o.name)),
                     );
@@ -635,7 +638,7 @@ impl Checker<'_> {
                 Val::Num { .. } | Val::Bool(_) => val,
                 other => self.err(
                     Diagnostic::error(
-                        "wrong-type",
+                        Code::WrongType,
                         format!("a parameter must be a number or a bool, found {}", other.type_name()),
                     )
                     .primary(span.unwrap_or(name.span), "not a number")
@@ -654,9 +657,9 @@ impl Checker<'_> {
                 );
                 let mut d = Diagnostic::error(
                     if over.is_some() {
-                        "invalid-override"
+                        Code::InvalidOverride
                     } else {
-                        "wrong-type"
+                        Code::WrongType
                     },
                     what,
                 );
@@ -682,9 +685,12 @@ impl Checker<'_> {
         if self.in_progress.contains_key(&(module, item)) {
             let name = item_name(it).unwrap_or("?");
             return self.err(
-                Diagnostic::error("cyclic-definition", format!("`{name}` is defined in terms of itself"))
-                    .primary(it.span, "this definition refers back to itself")
-                    .help("break the cycle by writing one of the values directly"),
+                Diagnostic::error(
+                    Code::CyclicDefinition,
+                    format!("`{name}` is defined in terms of itself"),
+                )
+                .primary(it.span, "this definition refers back to itself")
+                .help("break the cycle by writing one of the values directly"),
             );
         }
         self.in_progress.insert((module, item), Memo::InProgress);
@@ -700,7 +706,7 @@ impl Checker<'_> {
                 Val::Error => Val::Error,
                 other => self.err(
                     Diagnostic::error(
-                        "wrong-type",
+                        Code::WrongType,
                         format!("a region must be a shape, found {}", other.type_name()),
                     )
                     .primary(shape.span, "expected `box(...)`, `ball(...)` or `polytope(...)`"),
@@ -719,7 +725,7 @@ impl Checker<'_> {
                 // The declaration itself was already reported.
                 None if module == 0 => Val::Error,
                 _ => self.err(
-                    Diagnostic::error("misplaced-item", "fleets can only be declared in the mission file")
+                    Diagnostic::error(Code::MisplacedItem, "fleets can only be declared in the mission file")
                         .primary(it.span, "not allowed in a library module"),
                 ),
             },
@@ -729,7 +735,7 @@ impl Checker<'_> {
                 Val::Error => Val::Error,
                 other => self.err(
                     Diagnostic::error(
-                        "wrong-type",
+                        Code::WrongType,
                         format!("a group is made of fleets and drones, found {}", other.type_name()),
                     )
                     .primary(members.span, "expected e.g. `couriers + scouts`"),
@@ -760,14 +766,14 @@ impl Checker<'_> {
                 } => {
                     if v < 1.0 {
                         self.diags.push(
-                            Diagnostic::error("empty-fleet", format!("fleet `{}` has {} drones", name.name, v))
+                            Diagnostic::error(Code::EmptyFleet, format!("fleet `{}` has {} drones", name.name, v))
                                 .primary(e.span, "a fleet needs at least one drone")
                                 .help("check the parameter the size is computed from"),
                         );
                         None
                     } else if v as usize + self.drones.len() > MAX_DRONES {
                         self.diags.push(
-                            Diagnostic::error("fleet-too-large", format!("fleet `{}` has {} drones", name.name, v))
+                            Diagnostic::error(Code::FleetTooLarge, format!("fleet `{}` has {} drones", name.name, v))
                                 .primary(e.span, format!("stlc plans at most {MAX_DRONES} drones in one mission"))
                                 .help("split the mission, or lower the fleet size"),
                         );
@@ -780,7 +786,7 @@ impl Checker<'_> {
                 other => {
                     self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!("a fleet size must be a whole number, found {}", describe(&other)),
                         )
                         .primary(e.span, "expected an integer")
@@ -802,14 +808,14 @@ impl Checker<'_> {
                     start = self.as_point(v, p.value.span, "a start position");
                     if start.is_some() && count != Some(1) {
                         self.diags.push(
-                            Diagnostic::error("wrong-type", "`start` is only allowed on a fleet of one drone")
+                            Diagnostic::error(Code::WrongType, "`start` is only allowed on a fleet of one drone")
                                 .primary(p.span, "this fleet has several drones")
                                 .help("starts of larger fleets come at plan time: `stlc plan --starts FILE`"),
                         );
                     }
                 }
                 other => {
-                    let mut d = Diagnostic::error("unknown-property", format!("fleets have no property `{other}`"))
+                    let mut d = Diagnostic::error(Code::UnknownProperty, format!("fleets have no property `{other}`"))
                         .primary(p.name.span, "unknown property");
                     if let Some(c) = closest_name(other, ["vmax", "amax", "start"]) {
                         d = d.help(format!("did you mean `{c}`?"));
@@ -822,7 +828,7 @@ impl Checker<'_> {
             if val.is_none() && !props.iter().any(|p| p.name.name == prop) {
                 self.diags.push(
                     Diagnostic::error(
-                        "missing-property",
+                        Code::MissingProperty,
                         format!("fleet `{}` does not declare `{prop}`", name.name),
                     )
                     .primary(name.span, format!("`{prop}` missing"))
@@ -875,7 +881,7 @@ impl Checker<'_> {
                 Val::Num { v, dim: d, .. } if d.is_none() || d == Some(dim) => {
                     if !(v > 0.0 && v.is_finite()) {
                         self.diags.push(
-                            Diagnostic::error("invalid-bound", format!("`{what}` must be positive, found {v}"))
+                            Diagnostic::error(Code::InvalidBound, format!("`{what}` must be positive, found {v}"))
                                 .primary(e.span, "not a positive bound")
                                 .help("bounds are magnitudes, applied in both directions of each axis"),
                         );
@@ -887,7 +893,7 @@ impl Checker<'_> {
                 other => {
                     self.diags.push(
                         Diagnostic::error(
-                            "unit-mismatch",
+                            Code::UnitMismatch,
                             format!("`{what}` must be {}, found {}", dim, other.type_name()),
                         )
                         .primary(e.span, format!("expected {dim}"))
@@ -932,7 +938,7 @@ impl Checker<'_> {
             for p in props {
                 if let Some(first) = seen.insert(&p.name.name, p.span) {
                     self.diags.push(
-                        Diagnostic::error("duplicate-property", format!("`{}` is set twice", p.name.name))
+                        Diagnostic::error(Code::DuplicateProperty, format!("`{}` is set twice", p.name.name))
                             .primary(p.span, "set again here")
                             .secondary(first, "first set here"),
                     );
@@ -1007,8 +1013,9 @@ impl Checker<'_> {
                     },
                     other => {
                         ok = false;
-                        let mut d = Diagnostic::error("unknown-property", format!("plans have no setting `{other}`"))
-                            .primary(p.name.span, "unknown setting");
+                        let mut d =
+                            Diagnostic::error(Code::UnknownProperty, format!("plans have no setting `{other}`"))
+                                .primary(p.name.span, "unknown setting");
                         if let Some(c) = closest_name(other, PLAN_SETTINGS.iter().copied()) {
                             d = d.help(format!("did you mean `{c}`?"));
                         }
@@ -1025,7 +1032,7 @@ impl Checker<'_> {
         if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
             self.diags.push(
                 Diagnostic::error(
-                    "sample-period-mismatch",
+                    Code::SamplePeriodMismatch,
                     format!(
                         "sample_period ({} s) does not divide waypoint_period ({} s)",
                         s.sample_period, s.waypoint_period
@@ -1040,7 +1047,7 @@ impl Checker<'_> {
         if ratio.round() > 10_000.0 {
             self.diags.push(
                 Diagnostic::error(
-                    "sample-period-mismatch",
+                    Code::SamplePeriodMismatch,
                     format!("{} samples per waypoint period is too many", ratio.round()),
                 )
                 .primary(dt_span, "too small")
@@ -1053,7 +1060,7 @@ impl Checker<'_> {
             if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
                 self.diags.push(
                     Diagnostic::error(
-                        "horizon-mismatch",
+                        Code::HorizonMismatch,
                         format!(
                             "the horizon ({} s) is not a whole number of waypoint periods ({} s)",
                             s.horizon, s.waypoint_period
@@ -1072,7 +1079,7 @@ impl Checker<'_> {
             if n.round() > 100_000.0 || (n.round() * ratio.round()) > 1e7 {
                 self.diags.push(
                     Diagnostic::error(
-                        "horizon-mismatch",
+                        Code::HorizonMismatch,
                         format!("a horizon of {} s gives too many samples", s.horizon),
                     )
                     .primary(s.horizon_span, "too long")
@@ -1085,7 +1092,7 @@ impl Checker<'_> {
     }
 
     fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {
-        let mut d = Diagnostic::error("invalid-setting", format!("`{what}` cannot be {}", v.type_name()))
+        let mut d = Diagnostic::error(Code::InvalidSetting, format!("`{what}` cannot be {}", v.type_name()))
             .primary(span, "not one of the choices");
         if let Val::Symbol(s) = v
             && let Some(c) = closest_name(s, choices.iter().copied())
@@ -1103,7 +1110,7 @@ impl Checker<'_> {
                     Some(v)
                 } else {
                     self.diags.push(
-                        Diagnostic::error("invalid-setting", format!("`{what}` must be positive, found {v}"))
+                        Diagnostic::error(Code::InvalidSetting, format!("`{what}` must be positive, found {v}"))
                             .primary(span, "not a positive duration"),
                     );
                     None
@@ -1113,7 +1120,7 @@ impl Checker<'_> {
             other => {
                 self.diags.push(
                     Diagnostic::error(
-                        "unit-mismatch",
+                        Code::UnitMismatch,
                         format!("`{what}` must be a time, found {}", other.type_name()),
                     )
                     .primary(span, "expected a time")
@@ -1141,7 +1148,7 @@ impl Checker<'_> {
         let disjoint = (0..3).any(|a| bb.hi[a] <= world.lo[a] || bb.lo[a] >= world.hi[a]);
         if disjoint {
             self.diags.push(
-                Diagnostic::error("region-outside-world", "this region lies outside the world")
+                Diagnostic::error(Code::RegionOutsideWorld, "this region lies outside the world")
                     .primary(span, "no point of it is inside the world box")
                     .secondary(world_span, "the world")
                     .help("move the region, or enlarge the world"),
@@ -1180,7 +1187,7 @@ impl Checker<'_> {
         names.extend(self.modules[env.module].globals.keys().cloned());
         names.extend(self.modules[env.module].imports.keys().cloned());
         names.extend(BUILTINS.iter().map(|s| s.to_string()));
-        let mut d = Diagnostic::error("unknown-name", format!("cannot find `{}` in this scope", id.name))
+        let mut d = Diagnostic::error(Code::UnknownName, format!("cannot find `{}` in this scope", id.name))
             .primary(id.span, "not found");
         if let Some(c) = closest_name(&id.name, names.iter().map(String::as_str)) {
             d = d.help(format!("did you mean `{c}`?"));
@@ -1201,7 +1208,7 @@ impl Checker<'_> {
                 self.too_large_reported = true;
                 self.diags.push(
                     Diagnostic::error(
-                        "formula-too-large",
+                        Code::FormulaTooLarge,
                         format!("the elaborated formula has more than {MAX_FORMULA_NODES} nodes"),
                     )
                     .primary(span, "expanding this exceeds the limit")
@@ -1232,7 +1239,7 @@ impl Checker<'_> {
                         int: false,
                     },
                     None => self.err(
-                        Diagnostic::error("unknown-unit", format!("unknown unit `{}`", u.text))
+                        Diagnostic::error(Code::UnknownUnit, format!("unknown unit `{}`", u.text))
                             .primary(u.span, "not a unit stlc knows")
                             .note(format!("units are: {KNOWN_UNITS}")),
                     ),
@@ -1256,7 +1263,7 @@ impl Checker<'_> {
                     (Val::Error, _) | (_, Val::Error) => Val::Error,
                     (a, b) => self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!(
                                 "a range needs two numbers, found {} and {}",
                                 a.type_name(),
@@ -1282,7 +1289,7 @@ impl Checker<'_> {
                     }
                     (UnOp::Not, other) => self.expected_formula(&other, inner.span, "`!`"),
                     (UnOp::Neg, other) => self.err(
-                        Diagnostic::error("wrong-type", format!("cannot negate {}", other.type_name()))
+                        Diagnostic::error(Code::WrongType, format!("cannot negate {}", other.type_name()))
                             .primary(inner.span, "expected a number or a signal"),
                     ),
                 }
@@ -1302,7 +1309,7 @@ impl Checker<'_> {
                     (Val::Drone(d), Val::Group(g)) => Val::Bool(g.contains(&d)),
                     (Val::Drone(_), other) => self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!("expected a region after `in`, found {}", other.type_name()),
                         )
                         .primary(r.span, "not a region")
@@ -1310,7 +1317,7 @@ impl Checker<'_> {
                     ),
                     (other, _) => self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!("expected a drone before `in`, found {}", other.type_name()),
                         )
                         .primary(l.span, "not a drone")
@@ -1340,7 +1347,7 @@ impl Checker<'_> {
                         } else {
                             self.err(
                                 Diagnostic::error(
-                                    "index-out-of-range",
+                                    Code::IndexOutOfRange,
                                     format!("index {v} is out of range for a group of {} drones", g.len()),
                                 )
                                 .primary(
@@ -1352,14 +1359,14 @@ impl Checker<'_> {
                     }
                     (Val::Group(_), other) => self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!("a drone index must be an integer, found {}", describe(&other)),
                         )
                         .primary(idx.span, "expected an integer"),
                     ),
                     (other, _) => self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!("only fleets and groups can be indexed, found {}", other.type_name()),
                         )
                         .primary(base.span, "not a fleet or group"),
@@ -1410,7 +1417,7 @@ impl Checker<'_> {
     fn mismatch(&self, span: Span, a: Option<Dimension>, b: Option<Dimension>) -> Diagnostic {
         let name = |d: Option<Dimension>| d.map_or("a number".to_string(), |d| d.to_string());
         Diagnostic::error(
-            "unit-mismatch",
+            Code::UnitMismatch,
             format!("mismatched units: {} and {}", name(a), name(b)),
         )
         .primary(span, "these quantities cannot be combined")
@@ -1419,9 +1426,12 @@ impl Checker<'_> {
 
     fn expected_formula(&mut self, v: &Val, span: Span, ctx: &str) -> Val {
         self.err(
-            Diagnostic::error("wrong-type", format!("{ctx} needs a formula, found {}", v.type_name()))
-                .primary(span, "not a formula")
-                .help("formulas are comparisons (`d.z >= 1 m`), region tests (`d in goal`) and their combinations"),
+            Diagnostic::error(
+                Code::WrongType,
+                format!("{ctx} needs a formula, found {}", v.type_name()),
+            )
+            .primary(span, "not a formula")
+            .help("formulas are comparisons (`d.z >= 1 m`), region tests (`d in goal`) and their combinations"),
         )
     }
 
@@ -1449,7 +1459,7 @@ impl Checker<'_> {
                         Some(v)
                     } else {
                         cx.diags.push(
-                            Diagnostic::error("unbounded-interval", "interval bounds must be finite")
+                            Diagnostic::error(Code::UnboundedInterval, "interval bounds must be finite")
                                 .primary(span, "not finite"),
                         );
                         None
@@ -1459,7 +1469,7 @@ impl Checker<'_> {
                 other => {
                     cx.diags.push(
                         Diagnostic::error(
-                            "unit-mismatch",
+                            Code::UnitMismatch,
                             format!("interval bounds are times, found {}", other.type_name()),
                         )
                         .primary(span, "expected a time")
@@ -1475,7 +1485,7 @@ impl Checker<'_> {
         if lo_v < 0.0 {
             self.diags.push(
                 Diagnostic::error(
-                    "negative-interval",
+                    Code::NegativeInterval,
                     format!("the interval starts at {lo_v} s, before now"),
                 )
                 .primary(iv.lo.span, "must be at least 0")
@@ -1486,7 +1496,7 @@ impl Checker<'_> {
         if hi_v < lo_v {
             self.diags.push(
                 Diagnostic::error(
-                    "inverted-interval",
+                    Code::InvertedInterval,
                     format!("the interval ends ({hi_v} s) before it starts ({lo_v} s)"),
                 )
                 .primary(iv.span, "inverted interval")
@@ -1497,7 +1507,7 @@ impl Checker<'_> {
         if hi_v == lo_v {
             self.diags.push(
                 Diagnostic::error(
-                    "empty-interval",
+                    Code::EmptyInterval,
                     format!("the interval [{lo_v}, {hi_v}] is a single instant"),
                 )
                 .primary(iv.span, "has no length")
@@ -1549,7 +1559,7 @@ impl Checker<'_> {
                     "pos" => Val::Tuple((0..3).map(pos).collect()),
                     "vel" => Val::Tuple((0..3).map(vel).collect()),
                     _ => {
-                        let mut d = Diagnostic::error("unknown-field", format!("drones have no signal `{f}`"))
+                        let mut d = Diagnostic::error(Code::UnknownField, format!("drones have no signal `{f}`"))
                             .primary(field.span, "unknown signal");
                         if let Some(c) = closest_name(f, DRONE_FIELDS.iter().copied()) {
                             d = d.help(format!("did you mean `{c}`?"));
@@ -1563,13 +1573,13 @@ impl Checker<'_> {
                 "y" => items[1].clone(),
                 "z" => items[2].clone(),
                 other => self.err(
-                    Diagnostic::error("unknown-field", format!("points have no component `{other}`"))
+                    Diagnostic::error(Code::UnknownField, format!("points have no component `{other}`"))
                         .primary(field.span, "expected x, y or z"),
                 ),
             },
             other => self.err(
                 Diagnostic::error(
-                    "unknown-field",
+                    Code::UnknownField,
                     format!("{} has no field `{}`", other.type_name(), field.name),
                 )
                 .primary(span.to(field.span), "fields exist on drones (`d.x`, `d.vz`) and points"),
@@ -1681,7 +1691,7 @@ impl Checker<'_> {
             (BinOp::Div, Num { v: a, dim: da, int: ia }, Num { v: b, dim: db, int: ib }) => {
                 if b == 0.0 {
                     return self
-                        .err(Diagnostic::error("division-by-zero", "division by zero").primary(rs, "this is zero"));
+                        .err(Diagnostic::error(Code::DivisionByZero, "division by zero").primary(rs, "this is zero"));
                 }
                 let q = a / b;
                 let dim = match (da, db) {
@@ -1725,7 +1735,7 @@ impl Checker<'_> {
             (BinOp::Div, Lin(a), Num { v, dim, .. }) => {
                 if v == 0.0 {
                     return self
-                        .err(Diagnostic::error("division-by-zero", "division by zero").primary(rs, "this is zero"));
+                        .err(Diagnostic::error(Code::DivisionByZero, "division by zero").primary(rs, "this is zero"));
                 }
                 let d = a.dim.per(dim.unwrap_or(Dimension::NONE));
                 let mut s = a.scale(1.0 / v);
@@ -1733,7 +1743,7 @@ impl Checker<'_> {
                 Lin(s)
             }
             (BinOp::Mul | BinOp::Div, Lin(_), Lin(_)) | (BinOp::Div, Num { .. }, Lin(_)) => self.err(
-                Diagnostic::error("nonlinear-signal", "signals can only be combined affinely")
+                Diagnostic::error(Code::NonlinearSignal, "signals can only be combined affinely")
                     .primary(e.span, "this product of signals is not affine")
                     .help("predicates are affine in positions and velocities; use `dist(a, b)` for distances"),
             ),
@@ -1765,7 +1775,7 @@ impl Checker<'_> {
             }
             (_, a, b) => self.err(
                 Diagnostic::error(
-                    "wrong-type",
+                    Code::WrongType,
                     format!(
                         "cannot apply `{}` to {} and {}",
                         op.as_str(),
@@ -1829,7 +1839,7 @@ impl Checker<'_> {
                 if v < 0.0 {
                     return self.err(
                         Diagnostic::error(
-                            "invalid-bound",
+                            Code::InvalidBound,
                             format!("a distance bound must not be negative, found {v}"),
                         )
                         .primary(if dist_on_left { rs } else { ls }, "negative distance"),
@@ -1851,7 +1861,7 @@ impl Checker<'_> {
             (Lin(_), _) | (_, Lin(_)) | (Dist { .. }, _) | (_, Dist { .. }) if matches!(op, BinOp::Eq | BinOp::Ne) => {
                 self.err(
                     Diagnostic::error(
-                        "equality-on-signal",
+                        Code::EqualityOnSignal,
                         format!("`{}` on a signal has no useful robustness", op.as_str()),
                     )
                     .primary(e.span, "signals are compared with `<=`, `>=`, `<` or `>`")
@@ -1860,7 +1870,7 @@ impl Checker<'_> {
             }
             (a, b) => self.err(
                 Diagnostic::error(
-                    "wrong-type",
+                    Code::WrongType,
                     format!("cannot compare {} with {}", a.type_name(), b.type_name()),
                 )
                 .primary(e.span, format!("unsupported comparison `{}`", op.as_str()))
@@ -1876,7 +1886,7 @@ impl Checker<'_> {
         let signals = diff.terms.iter().any(|(t, _)| matches!(t, Term::Signal(_)));
         if coords && signals {
             return self.err(
-                Diagnostic::error("wrong-type", "a half-space cannot mention drone signals")
+                Diagnostic::error(Code::WrongType, "a half-space cannot mention drone signals")
                     .primary(span, "mixes coordinates and signals"),
             );
         }
@@ -1898,8 +1908,11 @@ impl Checker<'_> {
         }
         let Some(dim) = diff.dim.known() else {
             return self.err(
-                Diagnostic::error("unit-mismatch", format!("a predicate in {} is not supported", diff.dim))
-                    .primary(span, "expected lengths or speeds"),
+                Diagnostic::error(
+                    Code::UnitMismatch,
+                    format!("a predicate in {} is not supported", diff.dim),
+                )
+                .primary(span, "expected lengths or speeds"),
             );
         };
         if !self.count_node(span) {
@@ -1933,7 +1946,7 @@ impl Checker<'_> {
                 Val::Error => Val::Error,
                 other => self.err(
                     Diagnostic::error(
-                        "not-callable",
+                        Code::NotCallable,
                         format!("`{}` is {}, not a template", name.name, other.type_name()),
                     )
                     .primary(name.span, "cannot be called"),
@@ -1956,8 +1969,11 @@ impl Checker<'_> {
                     if a.name.as_ref().is_some_and(|n| n.name != "k") {
                         let n = a.name.as_ref().map(|n| n.name.clone()).unwrap_or_default();
                         return self.err(
-                            Diagnostic::error("unknown-argument", format!("`{}` takes only `k`, not `{n}`", name.name))
-                                .primary(a.span, "unknown argument"),
+                            Diagnostic::error(
+                                Code::UnknownArgument,
+                                format!("`{}` takes only `k`, not `{n}`", name.name),
+                            )
+                            .primary(a.span, "unknown argument"),
                         );
                     }
                     match self.eval(env, &a.value) {
@@ -1966,7 +1982,7 @@ impl Checker<'_> {
                         other => {
                             return self.err(
                                 Diagnostic::error(
-                                    "invalid-setting",
+                                    Code::InvalidSetting,
                                     format!(
                                         "the sharpness k must be a number in (0, 10000], found {}",
                                         describe(&other)
@@ -1980,7 +1996,7 @@ impl Checker<'_> {
                 }
                 if args.len() > 1 {
                     return self.err(
-                        Diagnostic::error("wrong-arity", format!("`{}` takes one argument", name.name))
+                        Diagnostic::error(Code::WrongArity, format!("`{}` takes one argument", name.name))
                             .primary(e.span, "too many arguments"),
                     );
                 }
@@ -2001,14 +2017,14 @@ impl Checker<'_> {
         for a in args {
             let Some(n) = &a.name else {
                 self.diags.push(
-                    Diagnostic::error("wrong-arity", format!("`{call}` takes named arguments"))
+                    Diagnostic::error(Code::WrongArity, format!("`{call}` takes named arguments"))
                         .primary(a.span, "name this argument")
                         .help(format!("`{call}` takes: {}", allowed.join(", "))),
                 );
                 return None;
             };
             if !allowed.contains(&n.name.as_str()) {
-                let mut d = Diagnostic::error("unknown-argument", format!("`{call}` has no argument `{}`", n.name))
+                let mut d = Diagnostic::error(Code::UnknownArgument, format!("`{call}` has no argument `{}`", n.name))
                     .primary(n.span, "unknown argument");
                 if let Some(c) = closest_name(&n.name, allowed.iter().copied()) {
                     d = d.help(format!("did you mean `{c}`?"));
@@ -2019,7 +2035,7 @@ impl Checker<'_> {
             }
             if out.insert(n.name.clone(), a).is_some() {
                 self.diags.push(
-                    Diagnostic::error("duplicate-argument", format!("argument `{}` is given twice", n.name))
+                    Diagnostic::error(Code::DuplicateArgument, format!("argument `{}` is given twice", n.name))
                         .primary(a.span, "given again here"),
                 );
                 return None;
@@ -2034,7 +2050,7 @@ impl Checker<'_> {
             Val::Range { lo, hi, dim } if dim.is_none() || dim == Some(Dimension::LENGTH) => {
                 if hi < lo {
                     self.diags.push(
-                        Diagnostic::error("inverted-range", format!("the range [{lo}, {hi}] is inverted"))
+                        Diagnostic::error(Code::InvertedRange, format!("the range [{lo}, {hi}] is inverted"))
                             .primary(a.value.span, "lower bound above upper bound")
                             .help(format!("did you mean `[{}, {}]`?", fmt_num(hi), fmt_num(lo))),
                     );
@@ -2046,7 +2062,7 @@ impl Checker<'_> {
             other => {
                 self.diags.push(
                     Diagnostic::error(
-                        "wrong-type",
+                        Code::WrongType,
                         format!("expected a range of lengths, found {}", other.type_name()),
                     )
                     .primary(a.value.span, "expected `[lo, hi]` in metres"),
@@ -2065,7 +2081,7 @@ impl Checker<'_> {
         let (lo, hi) = if has("x") || has("y") || has("z") {
             if has("center") || has("half") || has("lo") || has("hi") {
                 return self.err(
-                    Diagnostic::error("wrong-arity", "mix of box forms")
+                    Diagnostic::error(Code::WrongArity, "mix of box forms")
                         .primary(e.span, "use either x/y/z ranges, center/half, or lo/hi"),
                 );
             }
@@ -2074,7 +2090,7 @@ impl Checker<'_> {
             for (a, k) in ["x", "y", "z"].iter().enumerate() {
                 let Some(arg) = named.get(*k) else {
                     return self.err(
-                        Diagnostic::error("missing-argument", format!("`box` needs a `{k}` range"))
+                        Diagnostic::error(Code::MissingArgument, format!("`box` needs a `{k}` range"))
                             .primary(e.span, format!("`{k}` missing"))
                             .help("write `box(x: [..], y: [..], z: [..])`"),
                     );
@@ -2089,8 +2105,11 @@ impl Checker<'_> {
         } else if has("center") || has("half") {
             let (Some(c), Some(h)) = (named.get("center"), named.get("half")) else {
                 return self.err(
-                    Diagnostic::error("missing-argument", "`box(center: ..)` needs both `center` and `half`")
-                        .primary(e.span, "incomplete box"),
+                    Diagnostic::error(
+                        Code::MissingArgument,
+                        "`box(center: ..)` needs both `center` and `half`",
+                    )
+                    .primary(e.span, "incomplete box"),
                 );
             };
             let cv = self.eval(env, &c.value);
@@ -2108,7 +2127,7 @@ impl Checker<'_> {
                 other => {
                     return self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!("a half-width is a length, found {}", other.type_name()),
                         )
                         .primary(h.value.span, "expected a length"),
@@ -2117,7 +2136,7 @@ impl Checker<'_> {
             };
             if half.iter().any(|h| *h < 0.0) {
                 return self.err(
-                    Diagnostic::error("inverted-range", "a half-width is negative")
+                    Diagnostic::error(Code::InvertedRange, "a half-width is negative")
                         .primary(h.value.span, "must be positive"),
                 );
             }
@@ -2128,7 +2147,7 @@ impl Checker<'_> {
         } else if has("lo") || has("hi") {
             let (Some(l), Some(h)) = (named.get("lo"), named.get("hi")) else {
                 return self.err(
-                    Diagnostic::error("missing-argument", "`box(lo: .., hi: ..)` needs both corners")
+                    Diagnostic::error(Code::MissingArgument, "`box(lo: .., hi: ..)` needs both corners")
                         .primary(e.span, "incomplete box"),
                 );
             };
@@ -2142,14 +2161,14 @@ impl Checker<'_> {
             };
             if (0..3).any(|a| hi[a] < lo[a]) {
                 return self.err(
-                    Diagnostic::error("inverted-range", "the box's `hi` corner is below its `lo` corner")
+                    Diagnostic::error(Code::InvertedRange, "the box's `hi` corner is below its `lo` corner")
                         .primary(e.span, "inverted box"),
                 );
             }
             (lo, hi)
         } else {
             return self.err(
-                Diagnostic::error("missing-argument", "`box` needs its extent")
+                Diagnostic::error(Code::MissingArgument, "`box` needs its extent")
                     .primary(e.span, "no arguments")
                     .help("write `box(x: [..], y: [..], z: [..])` or `box(center: (..), half: ..)`"),
             );
@@ -2157,7 +2176,7 @@ impl Checker<'_> {
         if (0..3).any(|a| hi[a] <= lo[a]) {
             let axis = (0..3).find(|a| hi[*a] <= lo[*a]).unwrap_or(0);
             return self.err(
-                Diagnostic::error("empty-region", "this box has zero volume")
+                Diagnostic::error(Code::EmptyRegion, "this box has zero volume")
                     .primary(e.span, format!("its {} extent is empty", ["x", "y", "z"][axis]))
                     .help("a region needs a positive extent on every axis"),
             );
@@ -2174,7 +2193,7 @@ impl Checker<'_> {
         };
         let (Some(c), Some(r)) = (named.get("center"), named.get("radius")) else {
             return self.err(
-                Diagnostic::error("missing-argument", "`ball` needs `center` and `radius`")
+                Diagnostic::error(Code::MissingArgument, "`ball` needs `center` and `radius`")
                     .primary(e.span, "incomplete ball")
                     .help("write `ball(center: (0, 0, 1), radius: 0.5 m)`"),
             );
@@ -2187,7 +2206,7 @@ impl Checker<'_> {
             Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => {
                 if v <= 0.0 || !v.is_finite() {
                     return self.err(
-                        Diagnostic::error("empty-region", format!("a ball of radius {v} has no volume"))
+                        Diagnostic::error(Code::EmptyRegion, format!("a ball of radius {v} has no volume"))
                             .primary(r.value.span, "radius must be positive"),
                     );
                 }
@@ -2199,7 +2218,7 @@ impl Checker<'_> {
             Val::Error => Val::Error,
             other => self.err(
                 Diagnostic::error(
-                    "unit-mismatch",
+                    Code::UnitMismatch,
                     format!("a radius is a length, found {}", other.type_name()),
                 )
                 .primary(r.value.span, "expected a length"),
@@ -2217,15 +2236,18 @@ impl Checker<'_> {
         for a in args {
             if let Some(n) = &a.name {
                 return self.err(
-                    Diagnostic::error("unknown-argument", "`polytope` takes inequalities, not named arguments")
-                        .primary(n.span, "unexpected name"),
+                    Diagnostic::error(
+                        Code::UnknownArgument,
+                        "`polytope` takes inequalities, not named arguments",
+                    )
+                    .primary(n.span, "unexpected name"),
                 );
             }
             match self.eval(&inner, &a.value) {
                 Val::HalfSpace { normal, offset } => {
                     if normal.iter().all(|c| *c == 0.0) {
                         return self.err(
-                            Diagnostic::error("wrong-type", "this inequality does not mention x, y or z")
+                            Diagnostic::error(Code::WrongType, "this inequality does not mention x, y or z")
                                 .primary(a.value.span, "not a half-space"),
                         );
                     }
@@ -2236,7 +2258,7 @@ impl Checker<'_> {
                 other => {
                     return self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!(
                                 "`polytope` takes linear inequalities in x, y, z, found {}",
                                 other.type_name()
@@ -2249,7 +2271,7 @@ impl Checker<'_> {
         }
         if normals.is_empty() {
             return self.err(
-                Diagnostic::error("missing-argument", "`polytope` needs at least one inequality")
+                Diagnostic::error(Code::MissingArgument, "`polytope` needs at least one inequality")
                     .primary(e.span, "e.g. `polytope(x + y <= 1, z <= 2)`"),
             );
         }
@@ -2263,7 +2285,7 @@ impl Checker<'_> {
         if args.len() != 2 || args.iter().any(|a| a.name.is_some()) {
             return self.err(
                 Diagnostic::error(
-                    "wrong-arity",
+                    Code::WrongArity,
                     format!("`dist` takes two arguments, found {}", args.len()),
                 )
                 .primary(e.span, "expected `dist(drone, drone)` or `dist(drone, point)`"),
@@ -2275,7 +2297,7 @@ impl Checker<'_> {
             (Val::Error, _) | (_, Val::Error) => Val::Error,
             (Val::Drone(d), Val::Drone(o)) if d == o => self.err(
                 Diagnostic::error(
-                    "self-distance",
+                    Code::SelfDistance,
                     format!("`dist` of `{}` to itself is always 0", self.drones[d].name),
                 )
                 .primary(e.span, "both arguments are the same drone")
@@ -2296,7 +2318,7 @@ impl Checker<'_> {
             }
             (a, b) => self.err(
                 Diagnostic::error(
-                    "wrong-type",
+                    Code::WrongType,
                     format!(
                         "`dist` measures drones and points, found {} and {}",
                         a.type_name(),
@@ -2319,7 +2341,7 @@ impl Checker<'_> {
                         other => {
                             self.diags.push(
                                 Diagnostic::error(
-                                    "unit-mismatch",
+                                    Code::UnitMismatch,
                                     format!("{what} has coordinates in metres, found {}", other.type_name()),
                                 )
                                 .primary(span, "expected lengths"),
@@ -2334,7 +2356,7 @@ impl Checker<'_> {
             other => {
                 self.diags.push(
                     Diagnostic::error(
-                        "wrong-type",
+                        Code::WrongType,
                         format!("{what} is a point `(x, y, z)`, found {}", other.type_name()),
                     )
                     .primary(span, "expected `(x, y, z)`"),
@@ -2357,7 +2379,7 @@ impl Checker<'_> {
         if self.template_stack.contains(&t) {
             return self.err(
                 Diagnostic::error(
-                    "recursive-template",
+                    Code::RecursiveTemplate,
                     format!("template `{}` expands into itself", dname.name),
                 )
                 .primary(name.span, "recursive call")
@@ -2367,7 +2389,7 @@ impl Checker<'_> {
         }
         if self.template_stack.len() >= MAX_TEMPLATE_DEPTH {
             return self.err(
-                Diagnostic::error("recursive-template", "templates are nested too deeply")
+                Diagnostic::error(Code::RecursiveTemplate, "templates are nested too deeply")
                     .primary(name.span, format!("more than {MAX_TEMPLATE_DEPTH} nested expansions")),
             );
         }
@@ -2378,7 +2400,7 @@ impl Checker<'_> {
                 .collect();
             return self.err(
                 Diagnostic::error(
-                    "wrong-arity",
+                    Code::WrongArity,
                     format!(
                         "`{}` takes {} arguments, found {}",
                         dname.name,
@@ -2403,7 +2425,7 @@ impl Checker<'_> {
                     None => {
                         return self.err(
                             Diagnostic::error(
-                                "unknown-argument",
+                                Code::UnknownArgument,
                                 format!("`{}` has no parameter `{}`", dname.name, n.name),
                             )
                             .primary(n.span, "unknown parameter")
@@ -2421,7 +2443,7 @@ impl Checker<'_> {
                 Ok(v) => bound[slot] = Some(v),
                 Err(None) => {
                     return self.err(
-                        Diagnostic::error("unknown-type", format!("unknown parameter type `{}`", p.ty.name))
+                        Diagnostic::error(Code::UnknownType, format!("unknown parameter type `{}`", p.ty.name))
                             .primary(p.ty.span, "not a type")
                             .note("template parameter types are: drone, group, region, time, length, speed, acceleration, int, real, formula, point"),
                     );
@@ -2429,7 +2451,7 @@ impl Checker<'_> {
                 Err(Some(expected)) => {
                     return self.err(
                         Diagnostic::error(
-                            "wrong-type",
+                            Code::WrongType,
                             format!(
                                 "argument `{}` of `{}` must be {expected}, found {}",
                                 p.name.name,
@@ -2449,7 +2471,7 @@ impl Checker<'_> {
                 None => {
                     return self.err(
                         Diagnostic::error(
-                            "missing-argument",
+                            Code::MissingArgument,
                             format!("argument `{}` of `{}` is missing", p.name.name, dname.name),
                         )
                         .primary(e.span, "incomplete call"),
@@ -2492,7 +2514,7 @@ impl Checker<'_> {
             other => {
                 return self.err(
                     Diagnostic::error(
-                        "wrong-type",
+                        Code::WrongType,
                         format!("quantifiers range over fleets and groups, found {}", other.type_name()),
                     )
                     .primary(domain.span, "not a fleet or group"),
@@ -2502,7 +2524,7 @@ impl Checker<'_> {
         for (i, v) in vars.iter().enumerate() {
             if vars[..i].iter().any(|w| w.name == v.name) {
                 return self.err(
-                    Diagnostic::error("duplicate-name", format!("`{}` is bound twice", v.name))
+                    Diagnostic::error(Code::DuplicateName, format!("`{}` is bound twice", v.name))
                         .primary(v.span, "bound again here"),
                 );
             }
@@ -2514,7 +2536,7 @@ impl Checker<'_> {
         if count > MAX_FORMULA_NODES as f64 {
             return self.err(
                 Diagnostic::error(
-                    "formula-too-large",
+                    Code::FormulaTooLarge,
                     format!("this quantifier expands to {count:.0} cases"),
                 )
                 .primary(e.span, "too many cases")
@@ -2541,7 +2563,7 @@ impl Checker<'_> {
                         }
                         other => {
                             self.err(
-                                Diagnostic::error("wrong-type", format!("a quantifier filter must be decidable at compile time, found {}", other.type_name()))
+                                Diagnostic::error(Code::WrongType, format!("a quantifier filter must be decidable at compile time, found {}", other.type_name()))
                                     .primary(f.span, "not a compile-time condition")
                                     .help("filters compare drones (`d < e`, `d != e`) or test group membership (`d in couriers`)"),
                             );

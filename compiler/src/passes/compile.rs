@@ -6,7 +6,7 @@ use super::nnf::{self, Lowered};
 use super::smoothing::{self, PathBound};
 use super::strictify::{self, Strictness};
 use crate::check::formula::{DistOp, DistTarget, Formula, FormulaKind, Mission, Predicate as SrcPred};
-use crate::diag::{Diagnostic, Diagnostics};
+use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::ir::{ALIGN_TOL, Ir, PredKind, fmt_secs};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -229,7 +229,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     if !(h.is_finite() && h > 0.0 && tf.is_finite() && tf > 0.0 && t.is_finite() && t > 0.0) {
         diags.push(
             Diagnostic::error(
-                "invalid-plan-timing",
+                Code::InvalidPlanTiming,
                 "plan horizon, waypoint period and sample period must be positive",
             )
             .primary(plan.span, "in this plan"),
@@ -239,7 +239,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let Some(per_segment) = near_integer(tf / h) else {
         diags.push(
             Diagnostic::error(
-                "misaligned-sample-period",
+                Code::MisalignedSamplePeriod,
                 format!(
                     "the sample period {} s does not divide the waypoint period {} s",
                     fmt_secs(h),
@@ -254,7 +254,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let Some(segments) = near_integer(t / tf) else {
         diags.push(
             Diagnostic::error(
-                "misaligned-plan-horizon",
+                Code::MisalignedPlanHorizon,
                 format!(
                     "the plan horizon {} s is not a multiple of the waypoint period {} s",
                     fmt_secs(t),
@@ -273,7 +273,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     {
         diags.push(
             Diagnostic::error(
-                "invalid-sharpness",
+                Code::InvalidSetting,
                 format!("smoothing sharpness k = {k} must be positive"),
             )
             .primary(plan.span, "in this plan"),
@@ -416,14 +416,17 @@ fn constant_diagnostic(l: Lowered, spec: &Formula, strict: bool, diags: &mut Dia
     match l {
         Lowered::Ir(ir) => return Some(ir),
         Lowered::Vacuous => diags.push(
-            Diagnostic::error("vacuous-formula", format!("{what} is always true: it folds to `true`"))
-                .primary(spec.span, "every trajectory satisfies this")
-                .note("robustness would be +∞, which neither the planner nor generated code can use")
-                .help("check for a `true` operand or an implication whose premise is `false`"),
+            Diagnostic::error(
+                Code::VacuousFormula,
+                format!("{what} is always true: it folds to `true`"),
+            )
+            .primary(spec.span, "every trajectory satisfies this")
+            .note("robustness would be +∞, which neither the planner nor generated code can use")
+            .help("check for a `true` operand or an implication whose premise is `false`"),
         ),
         Lowered::Unsatisfiable => diags.push(
             Diagnostic::error(
-                "unsatisfiable-formula",
+                Code::UnsatisfiableFormula,
                 format!("{what} is always false: it folds to `false`"),
             )
             .primary(spec.span, "no trajectory satisfies this")

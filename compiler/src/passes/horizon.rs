@@ -7,7 +7,7 @@
 
 use super::nnf::fmt_interval;
 use crate::check::formula::Interval;
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::ir::{Ir, NodeId, fmt_secs};
 use crate::source::Span;
 use serde::Serialize;
@@ -90,7 +90,7 @@ pub fn exceeds_plan(
         "the formula"
     };
     let mut d = Diagnostic::error(
-        "horizon-exceeds-plan",
+        Code::HorizonExceedsPlan,
         format!(
             "horizon of {what} ({} s) exceeds the plan ({} s)",
             fmt_secs(hz.seconds),

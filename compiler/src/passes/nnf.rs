@@ -22,7 +22,7 @@ use crate::check::formula::{
     Affine, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate as SrcPred, Region, Shape, Signal,
     SignalKind,
 };
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::ir::{
     Inner, Ir, IrBuilder, NodeId, NodeKind, NormTarget, PredFn, PredKind, Predicate, Role, Window, WindowError,
     contains_zero, exact_window, fmt_secs, render_affine, strict_window,
@@ -106,7 +106,7 @@ pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
         match exact_window(iv, h) {
             Err(WindowError::NoSamples) => out.push(
                 Diagnostic::error(
-                    "interval-without-samples",
+                    Code::IntervalWithoutSamples,
                     format!(
                         "interval {} contains no sample time (dt' = {} s)",
                         fmt_interval(iv),
@@ -121,7 +121,7 @@ pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
             ),
             Err(WindowError::TooLong | WindowError::EmptyAfterStrictification) => out.push(
                 Diagnostic::error(
-                    "interval-too-long",
+                    Code::IntervalTooLong,
                     format!("interval {} is too long to sample", fmt_interval(iv)),
                 )
                 .primary(iv.span, format!("more than 10^9 samples at dt' = {} s", fmt_secs(h))),
@@ -147,7 +147,7 @@ pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
                 if !parts.is_empty() {
                     out.push(
                         Diagnostic::warning(
-                            "misaligned-interval",
+                            Code::MisalignedInterval,
                             format!(
                                 "interval {} is not aligned with the sample period ({} s)",
                                 fmt_interval(iv),
@@ -387,8 +387,8 @@ impl Lowerer<'_> {
                 // Reported by `check_intervals` (exact) or implied by it (a universal window only
                 // grows under strictification); keep a diagnostic in case the caller skipped it.
                 let (code, what) = match e {
-                    WindowError::TooLong => ("interval-too-long", "is too long to sample"),
-                    _ => ("interval-without-samples", "contains no sample time"),
+                    WindowError::TooLong => (Code::IntervalTooLong, "is too long to sample"),
+                    _ => (Code::IntervalWithoutSamples, "contains no sample time"),
                 };
                 self.push_unique(
                     Diagnostic::error(code, format!("interval {} {what}", fmt_interval(iv)))
@@ -505,7 +505,7 @@ impl Lowerer<'_> {
         }
         self.push_unique(
             Diagnostic::error(
-                "unknown-drone-index",
+                Code::UnknownDroneIndex,
                 format!("predicate refers to drone #{d}, which does not exist"),
             )
             .primary(span, "here")
@@ -661,7 +661,7 @@ impl Lowerer<'_> {
                     if !(len > 0.0 && len.is_finite() && off.is_finite()) {
                         self.push_unique(
                             Diagnostic::error(
-                                "degenerate-polytope",
+                                Code::DegeneratePolytope,
                                 format!("row {j} of region {rname} has a zero or non-finite normal"),
                             )
                             .primary(span, "used here"),

@@ -18,7 +18,7 @@
 
 use super::nnf::{self, Lowered, fmt_interval};
 use crate::check::formula::{Interval, Mission};
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::ir::fmt_secs;
 use serde::Serialize;
 use stlc_runtime::mission::SmoothingKind;
@@ -73,7 +73,7 @@ pub fn margin(rate: f64, h: f64, s: Strictness) -> f64 {
 
 pub(crate) fn empty_window_diagnostic(iv: &Interval, h: f64) -> Diagnostic {
     Diagnostic::error(
-        "empty-after-strictification",
+        Code::EmptyAfterStrictification,
         format!(
             "interval {} is shorter than two sampling periods (2·dt' = {} s): strictification leaves no sample",
             fmt_interval(iv),

@@ -8,7 +8,7 @@
 
 use super::ast::{Arg, BinOp, Expr, ExprKind, Ident, Interval, Quantifier, TemporalOp, UnOp, UnitExpr};
 use super::lexer::{LexError, NumberLit, Tok};
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::source::{FileId, Span};
 use lalrpop_util::ErrorRecovery;
 
@@ -70,7 +70,7 @@ impl Ctx {
         let depth = below + 1;
         if depth > MAX_EXPR_DEPTH {
             self.diags.push(
-                Diagnostic::error("nesting-too-deep", "expression nested too deeply")
+                Diagnostic::error(Code::NestingTooDeep, "expression nested too deeply")
                     .primary(span, format!("this is more than {MAX_EXPR_DEPTH} levels deep"))
                     .help("name parts of it with `let` or `def`"),
             );

@@ -7,7 +7,7 @@
 //! they are recorded in a [`LexReport`] and the parser sees [`Tok::Error`], which no grammar rule
 //! accepts, so ordinary error recovery resynchronises.
 
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::source::{FileId, Span};
 use logos::Logos;
 use std::collections::VecDeque;
@@ -442,7 +442,7 @@ impl<'a, 'r> Lexer<'a, 'r> {
             _ => {
                 let shown = truncate(text, 24);
                 self.report.diags.push(
-                    Diagnostic::error("invalid-number", format!("number `{shown}` is too large"))
+                    Diagnostic::error(Code::InvalidNumber, format!("number `{shown}` is too large"))
                         .primary(self.span(r.start, r.end), "does not fit a 64-bit float")
                         .note(format!("the largest number is about {:e}", f64::MAX)),
                 );
@@ -471,7 +471,7 @@ impl<'a, 'r> Lexer<'a, 'r> {
         let text = self.slice(start..end);
         let shown: String = truncate(text, 16).chars().flat_map(char::escape_debug).collect();
         let plural = if text.chars().nth(1).is_some() { "s" } else { "" };
-        let mut d = Diagnostic::error("invalid-character", format!("invalid character{plural} `{shown}`"))
+        let mut d = Diagnostic::error(Code::InvalidCharacter, format!("invalid character{plural} `{shown}`"))
             .primary(self.span(start, end), "not part of the mission language");
         if let Some(help) = text.chars().find_map(lookalike) {
             d = d.help(help);
@@ -486,7 +486,7 @@ impl<'a, 'r> Lexer<'a, 'r> {
             return true;
         }
         self.report.diags.push(
-            Diagnostic::error("nesting-too-deep", "brackets nested too deeply")
+            Diagnostic::error(Code::NestingTooDeep, "brackets nested too deeply")
                 .primary(
                     self.span(r.start, r.end),
                     format!("more than {MAX_BRACKET_DEPTH} brackets are open here"),
@@ -519,7 +519,7 @@ impl<'a, 'r> Lexer<'a, 'r> {
                     end,
                 }) => {
                     self.report.diags.push(
-                        Diagnostic::error("unterminated-comment", "unterminated block comment")
+                        Diagnostic::error(Code::UnterminatedComment, "unterminated block comment")
                             .primary(self.span(start, end), "this comment is never closed")
                             .help("close it with `*/`"),
                     );

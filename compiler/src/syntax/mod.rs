@@ -21,7 +21,7 @@ mod tests;
 pub use actions::{MAX_EXPR_DEPTH, expr_depth};
 pub use lexer::MAX_BRACKET_DEPTH;
 
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::source::{FileId, Span};
 use actions::Ctx;
 use lalrpop_util::ParseError;
@@ -89,7 +89,7 @@ impl Converter<'_> {
                     Tok::Number(_) | Tok::BadNumber => "unexpected number",
                     _ => "unexpected token",
                 };
-                let mut d = Diagnostic::error("unexpected-token", format!("unexpected `{shown}`"))
+                let mut d = Diagnostic::error(Code::UnexpectedToken, format!("unexpected `{shown}`"))
                     .primary(self.span(l, r), label);
                 if let Some(note) = expected_note(&expected) {
                     d = d.note(note);
@@ -102,7 +102,7 @@ impl Converter<'_> {
                     return None;
                 }
                 let end = self.text.len();
-                let mut d = Diagnostic::error("unexpected-eof", "unexpected end of file")
+                let mut d = Diagnostic::error(Code::UnexpectedEof, "unexpected end of file")
                     .primary(self.span(end, end), "the file ends here");
                 if let Some(note) = expected_note(&expected) {
                     d = d.note(note);
@@ -115,21 +115,21 @@ impl Converter<'_> {
             ParseError::ExtraToken { token: (l, _, r) } => {
                 let shown = lexer::truncate(self.text.get(l..r).unwrap_or(""), 32);
                 Some(
-                    Diagnostic::error("extra-token", format!("extra token `{shown}`"))
+                    Diagnostic::error(Code::ExtraToken, format!("extra token `{shown}`"))
                         .primary(self.span(l, r), "expected the end of the file"),
                 )
             }
             ParseError::User { error } => Some(
                 match error.kind {
-                    LexErrorKind::InvalidCharacter => Diagnostic::error("invalid-character", "invalid character"),
+                    LexErrorKind::InvalidCharacter => Diagnostic::error(Code::InvalidCharacter, "invalid character"),
                     LexErrorKind::UnterminatedComment => {
-                        Diagnostic::error("unterminated-comment", "unterminated block comment")
+                        Diagnostic::error(Code::UnterminatedComment, "unterminated block comment")
                     }
                 }
                 .primary(self.span(error.start, error.end), "here"),
             ),
             ParseError::InvalidToken { location } => Some(
-                Diagnostic::error("internal-error", "the parser rejected a token the lexer produced")
+                Diagnostic::error(Code::InternalError, "the parser rejected a token the lexer produced")
                     .primary(self.span(location, location), "here")
                     .note("this is a bug in stlc"),
             ),

@@ -29,7 +29,7 @@ fn parse_ok(text: &str) -> Module {
 }
 
 fn codes(text: &str) -> Vec<&'static str> {
-    parse_module(0, text).1.iter().map(|d| d.code).collect()
+    parse_module(0, text).1.iter().map(|d| d.code.as_str()).collect()
 }
 
 fn diags(text: &str) -> Vec<Diagnostic> {
@@ -537,7 +537,10 @@ fn extra_token_and_internal_error_are_mapped() {
             token: (2, Tok::Ident("b".into()), 3),
         })
         .unwrap();
-    assert_eq!((d.code, d.primary_span().unwrap().range()), ("extra-token", 2..3));
+    assert_eq!(
+        (d.code.as_str(), d.primary_span().unwrap().range()),
+        ("extra-token", 2..3)
+    );
     let d = conv.convert(ParseError::InvalidToken { location: 1 }).unwrap();
     assert_eq!(d.code, "internal-error");
 }

@@ -1,0 +1,247 @@
+//! The registry of diagnostic codes: every kind of problem stlc reports, in one enum.
+//!
+//! A code is the stable, machine-readable half of a diagnostic: it is printed as
+//! `error[code]`, serialised as `"code"` by `--message-format json`, matched by tests and
+//! listed in the language reference (docs/language.md §11, tested against [`Code::ALL`]). The
+//! kebab-case spelling of each variant is written next to it, so a grep for a code finds its
+//! definition; the variants are grouped by the stage (and, in the checker, the module) that
+//! owns the rule.
+
+use serde::{Serialize, Serializer};
+use std::fmt;
+
+macro_rules! codes {
+    ($( $(#[$attr:meta])* $variant:ident = $name:literal, )*) => {
+        /// The kind of a [`Diagnostic`](super::Diagnostic); its `Display` is the stable
+        /// kebab-case name (`Code::WrongType` prints `wrong-type`).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        #[non_exhaustive]
+        pub enum Code {
+            $( $(#[$attr])* $variant, )*
+        }
+
+        impl Code {
+            /// Every code, in declaration order (grouped by the stage that reports it).
+            pub const ALL: &'static [Code] = &[$(Code::$variant),*];
+
+            /// The stable kebab-case name, as shown in `error[...]` and in JSON output.
+            pub const fn as_str(self) -> &'static str {
+                match self {
+                    $(Code::$variant => $name,)*
+                }
+            }
+        }
+    };
+}
+
+codes! {
+    // ---- syntax: the lexer and the parser
+    /// A character outside the language (`≤`, `∧`, `"`); the help gives the ASCII spelling.
+    InvalidCharacter = "invalid-character",
+    /// A number literal too large for a 64-bit float (`1e999`).
+    InvalidNumber = "invalid-number",
+    /// A `/*` block comment without its `*/`.
+    UnterminatedComment = "unterminated-comment",
+    /// An expression more than 200 levels deep, or more than 200 open brackets.
+    NestingTooDeep = "nesting-too-deep",
+    /// A syntax error: a token the grammar does not allow here.
+    UnexpectedToken = "unexpected-token",
+    /// The file ends in the middle of an item.
+    UnexpectedEof = "unexpected-eof",
+    /// Input left over where the file should end.
+    ExtraToken = "extra-token",
+    /// The parser rejected a token the lexer produced: a bug in stlc.
+    InternalError = "internal-error",
+
+    // ---- driver: reading the file
+    /// A mission file that is not valid UTF-8.
+    InvalidUtf8 = "invalid-utf8",
+
+    // ---- check::modules: items, names and imports
+    /// `use` of a non-`std` module, of an unknown `std` module, or a path of more than three segments.
+    UnknownModule = "unknown-module",
+    /// A name not in scope, or `use std::M::T` where `M` has no template `T`.
+    UnknownName = "unknown-name",
+    /// An item where it is not allowed: a `fleet` in a library module.
+    MisplacedItem = "misplaced-item",
+    /// A second `mission`, `world`, `plan` or `spec`.
+    DuplicateItem = "duplicate-item",
+    /// No `world`, no `spec`, or no drones.
+    MissingItem = "missing-item",
+    /// Two declarations of one name, or a quantifier binding one variable twice.
+    DuplicateName = "duplicate-name",
+    /// A declaration named like a built-in (`box`, `ball`, `polytope`, `dist`, `sound`, `lse`).
+    ReservedName = "reserved-name",
+    /// A declaration whose value depends on itself.
+    CyclicDefinition = "cyclic-definition",
+    /// (warning) A declaration of the mission file that the specification never reaches.
+    UnusedDeclaration = "unused-declaration",
+
+    // ---- check::params: parameters and `--set` overrides
+    /// `--set NAME=...` where the mission declares no parameter `NAME`.
+    UnknownParameter = "unknown-parameter",
+    /// A `--set` value that cannot be read, or does not fit the parameter's declared type.
+    InvalidOverride = "invalid-override",
+    /// An unknown parameter or template-parameter type.
+    UnknownType = "unknown-type",
+
+    // ---- check::declarations: world, regions, fleets and groups
+    /// A fleet size below 1.
+    EmptyFleet = "empty-fleet",
+    /// More drones in the mission than stlc plans (1024).
+    FleetTooLarge = "fleet-too-large",
+    /// A fleet without `vmax` or `amax`.
+    MissingProperty = "missing-property",
+    /// A fleet property other than `vmax`, `amax`, `start`, or an unknown plan setting.
+    UnknownProperty = "unknown-property",
+    /// A `vmax` or `amax` that is not positive, or a negative `dist` bound.
+    InvalidBound = "invalid-bound",
+    /// A box or ball region that does not overlap the world box.
+    RegionOutsideWorld = "region-outside-world",
+
+    // ---- check::plan: plan settings
+    /// A plan setting given twice.
+    DuplicateProperty = "duplicate-property",
+    /// A plan setting outside its choices, a non-positive time, or a sharpness k outside (0, 10000].
+    InvalidSetting = "invalid-setting",
+    /// A `sample_period` that does not divide `waypoint_period`, or too many samples per period.
+    SamplePeriodMismatch = "sample-period-mismatch",
+    /// A `horizon` that is not a whole number of waypoint periods, or too many of them.
+    HorizonMismatch = "horizon-mismatch",
+
+    // ---- check::expr: expressions, units, intervals and predicates
+    /// A unit the compiler cannot read (`m/s^5`).
+    UnknownUnit = "unknown-unit",
+    /// Incompatible dimensions: in `+`, `-` or a comparison, or where a setting, bound or
+    /// interval expects a particular unit.
+    UnitMismatch = "unit-mismatch",
+    /// A value of the wrong kind for where it is used.
+    WrongType = "wrong-type",
+    /// Dividing by a literal or computed zero.
+    DivisionByZero = "division-by-zero",
+    /// A product or quotient of signals, or a constant divided by a signal.
+    NonlinearSignal = "nonlinear-signal",
+    /// `==` or `!=` on a signal or distance.
+    EqualityOnSignal = "equality-on-signal",
+    /// A drone signal other than `x y z vx vy vz pos vel`, or a field on a value without fields.
+    UnknownField = "unknown-field",
+    /// `drones[i]` with `i` outside the fleet or group.
+    IndexOutOfRange = "index-out-of-range",
+    /// More elaborated formula nodes, or quantifier cases, than the compiler accepts.
+    FormulaTooLarge = "formula-too-large",
+    /// An interval bound that is not finite.
+    UnboundedInterval = "unbounded-interval",
+    /// An interval starting before 0.
+    NegativeInterval = "negative-interval",
+    /// An interval whose upper bound is below its lower bound.
+    InvertedInterval = "inverted-interval",
+    /// A singleton interval `[a, a]`.
+    EmptyInterval = "empty-interval",
+
+    // ---- check::builtins: `box`, `ball`, `polytope`, `dist`, `sound`, `lse`
+    /// Calling something that is not a template or a built-in.
+    NotCallable = "not-callable",
+    /// An argument name a built-in or a template does not have.
+    UnknownArgument = "unknown-argument",
+    /// A named argument given twice.
+    DuplicateArgument = "duplicate-argument",
+    /// An incomplete `box` or `ball`, an empty `polytope()`, or an unset template parameter.
+    MissingArgument = "missing-argument",
+    /// A wrong number or form of arguments to a template or a built-in.
+    WrongArity = "wrong-arity",
+    /// A `[lo, hi]` range with `hi < lo`, a negative half-width, or a box corner `hi` below `lo`.
+    InvertedRange = "inverted-range",
+    /// A box with zero extent on an axis, or a ball with a radius that is not positive.
+    EmptyRegion = "empty-region",
+    /// `dist(d, d)`: a drone's distance to itself.
+    SelfDistance = "self-distance",
+
+    // ---- check::templates: `def` expansion
+    /// A template that expands into itself, or expansions nested too deeply.
+    RecursiveTemplate = "recursive-template",
+
+    // ---- passes: timing, intervals on the sample grid, lowering, horizon, strictification
+    /// Plan horizon, waypoint period or sample period not positive (a mission built through
+    /// the library API; `stlc check` reports `invalid-setting` first).
+    InvalidPlanTiming = "invalid-plan-timing",
+    /// The sample period does not divide the waypoint period (a mission built through the
+    /// library API; `stlc check` reports `sample-period-mismatch` first).
+    MisalignedSamplePeriod = "misaligned-sample-period",
+    /// The plan horizon is not a multiple of the waypoint period (a mission built through the
+    /// library API; `stlc check` reports `horizon-mismatch` first).
+    MisalignedPlanHorizon = "misaligned-plan-horizon",
+    /// An interval that contains no sample time.
+    IntervalWithoutSamples = "interval-without-samples",
+    /// An interval too long to sample (more than 10^9 samples).
+    IntervalTooLong = "interval-too-long",
+    /// (warning) An interval end off the sample grid; the window keeps the samples inside.
+    MisalignedInterval = "misaligned-interval",
+    /// A predicate naming a drone the mission does not have (a bug in elaboration, or a
+    /// mission built through the library API).
+    UnknownDroneIndex = "unknown-drone-index",
+    /// A polytope row with a zero or non-finite normal.
+    DegeneratePolytope = "degenerate-polytope",
+    /// A specification that folds to `true`.
+    VacuousFormula = "vacuous-formula",
+    /// A specification that folds to `false`.
+    UnsatisfiableFormula = "unsatisfiable-formula",
+    /// A formula whose horizon is longer than the plan.
+    HorizonExceedsPlan = "horizon-exceeds-plan",
+    /// An interval that strictification shrinks to nothing.
+    EmptyAfterStrictification = "empty-after-strictification",
+}
+
+impl fmt::Display for Code {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl Serialize for Code {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+/// Lets tests and tools compare a code with its name: `d.code == "wrong-type"`.
+impl PartialEq<&str> for Code {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Code;
+    use std::collections::HashSet;
+
+    #[test]
+    fn names_are_unique_kebab_case() {
+        let mut seen = HashSet::new();
+        for c in Code::ALL {
+            let name = c.as_str();
+            assert!(seen.insert(name), "{name} is listed twice");
+            assert!(
+                !name.is_empty()
+                    && !name.starts_with('-')
+                    && !name.ends_with('-')
+                    && !name.contains("--")
+                    && name
+                        .chars()
+                        .all(|ch| ch.is_ascii_lowercase() || ch.is_ascii_digit() || ch == '-'),
+                "{name} is not kebab-case"
+            );
+            assert_eq!(c.to_string(), name);
+            // The name is the variant's own name in kebab case (`WrongType` is `wrong-type`).
+            let mut kebab = String::new();
+            for (i, ch) in format!("{c:?}").chars().enumerate() {
+                if ch.is_ascii_uppercase() && i > 0 {
+                    kebab.push('-');
+                }
+                kebab.push(ch.to_ascii_lowercase());
+            }
+            assert_eq!(kebab, name, "variant {c:?}");
+            assert_eq!(serde_json::to_string(c).unwrap(), format!("\"{name}\""));
+        }
+    }
+}

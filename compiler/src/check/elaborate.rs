@@ -5,6 +5,7 @@
 //! detection), templates are expanded at their call sites in the scope of the module that
 //! defines them, and quantifiers are unrolled over the members of their fleet or group.
 
+use super::context::{Checker, Env, Global, GlobalKind, MAX_FORMULA_NODES, Memo, ModuleScope, formula};
 use super::formula::*;
 use super::stdlib;
 use super::units::{Dimension, KNOWN_UNITS, parse_unit};
@@ -38,53 +39,8 @@ impl Override {
 /// The largest fleet (and fleet total) the compiler accepts; larger missions are rejected
 /// before any expansion so that `--set D=100000` cannot hang the compiler.
 pub const MAX_DRONES: usize = 1024;
-/// Upper bound on elaborated formula nodes.
-pub const MAX_FORMULA_NODES: usize = 2_000_000;
 /// Upper bound on nested template expansion.
 const MAX_TEMPLATE_DEPTH: usize = 64;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum GlobalKind {
-    Param,
-    Let,
-    Region,
-    Fleet,
-    Group,
-    Def,
-}
-
-#[derive(Clone, Copy, Debug)]
-struct Global {
-    kind: GlobalKind,
-    item: usize,
-    name_span: Span,
-}
-
-struct ModuleScope {
-    ast: Rc<ast::Module>,
-    globals: HashMap<String, Global>,
-    /// `use` imports: name → template defined elsewhere.
-    imports: HashMap<String, TemplateRef>,
-}
-
-#[derive(Clone, Default)]
-struct Env {
-    module: usize,
-    locals: Vec<(String, Val)>,
-}
-
-impl Env {
-    fn with(&self, name: &str, val: Val) -> Env {
-        let mut e = self.clone();
-        e.locals.push((name.to_string(), val));
-        e
-    }
-}
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Memo {
-    InProgress,
-}
 
 /// Checks and elaborates the module in `file` (already parsed into `module`).
 pub fn elaborate(
@@ -93,23 +49,7 @@ pub fn elaborate(
     module: ast::Module,
     overrides: &[Override],
 ) -> (Option<Mission>, Diagnostics) {
-    let mut cx = Checker {
-        sources,
-        modules: Vec::new(),
-        diags: Diagnostics::default(),
-        values: HashMap::new(),
-        in_progress: HashMap::new(),
-        drones: Vec::new(),
-        fleets: Vec::new(),
-        fleet_of_item: HashMap::new(),
-        overrides: overrides.to_vec(),
-        template_stack: Vec::new(),
-        nodes: 0,
-        too_large_reported: false,
-        stdlib_loaded: HashMap::new(),
-        broken_items: Vec::new(),
-        used: std::collections::HashSet::new(),
-    };
+    let mut cx = Checker::new(sources, overrides);
     let mission = cx.run(file, module);
     let mut diags = Diagnostics::default();
     // Template expansion repeats errors once per call site; report each once.
@@ -124,37 +64,7 @@ pub fn elaborate(
     (mission, diags)
 }
 
-struct Checker<'s> {
-    sources: &'s mut SourceMap,
-    modules: Vec<ModuleScope>,
-    diags: Diagnostics,
-    values: HashMap<(usize, usize), Val>,
-    in_progress: HashMap<(usize, usize), Memo>,
-    drones: Vec<Drone>,
-    fleets: Vec<Fleet>,
-    fleet_of_item: HashMap<usize, usize>,
-    overrides: Vec<Override>,
-    template_stack: Vec<TemplateRef>,
-    nodes: usize,
-    too_large_reported: bool,
-    stdlib_loaded: HashMap<String, usize>,
-    /// Source text of declarations lost to syntax errors: names they declare are not
-    /// reported as unknown again.
-    broken_items: Vec<String>,
-    /// Declarations of the mission file that some expression referred to.
-    used: std::collections::HashSet<usize>,
-}
-
-fn formula(kind: FormulaKind, span: Span) -> Formula {
-    Formula { kind, span }
-}
-
 impl Checker<'_> {
-    fn err(&mut self, d: Diagnostic) -> Val {
-        self.diags.push(d);
-        Val::Error
-    }
-
     fn run(&mut self, file: FileId, module: ast::Module) -> Option<Mission> {
         let main = self.add_module(file, Rc::new(module));
         let ast = self.modules[main].ast.clone();
@@ -1199,25 +1109,6 @@ impl Checker<'_> {
             ));
         }
         self.err(d)
-    }
-
-    fn count_node(&mut self, span: Span) -> bool {
-        self.nodes += 1;
-        if self.nodes > MAX_FORMULA_NODES {
-            if !self.too_large_reported {
-                self.too_large_reported = true;
-                self.diags.push(
-                    Diagnostic::error(
-                        Code::FormulaTooLarge,
-                        format!("the elaborated formula has more than {MAX_FORMULA_NODES} nodes"),
-                    )
-                    .primary(span, "expanding this exceeds the limit")
-                    .help("reduce the fleet sizes or the number of quantified pairs"),
-                );
-            }
-            return false;
-        }
-        true
     }
 
     fn eval(&mut self, env: &Env, e: &ast::Expr) -> Val {

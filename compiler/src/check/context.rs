@@ -1,0 +1,146 @@
+//! The checker's shared state: what every part of the check needs.
+//!
+//! [`Checker`] holds the loaded modules and their scopes, the memoised values of declarations,
+//! the drones and fleets declared so far, the `--set` overrides, the template expansion stack,
+//! the formula-size budget and the diagnostics. Each concern of the check is an `impl Checker`
+//! block in its own module; [`Env`] is the lexical environment an expression is evaluated in.
+
+use super::elaborate::Override;
+use super::formula::*;
+use super::value::{TemplateRef, Val};
+use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::source::{SourceMap, Span};
+use crate::syntax::ast;
+use std::collections::HashMap;
+use std::rc::Rc;
+
+/// Upper bound on elaborated formula nodes.
+pub const MAX_FORMULA_NODES: usize = 2_000_000;
+
+/// What a module-level name declares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum GlobalKind {
+    Param,
+    Let,
+    Region,
+    Fleet,
+    Group,
+    Def,
+}
+
+/// A module-level declaration: its kind, its item index in the module and where it is named.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Global {
+    pub(super) kind: GlobalKind,
+    pub(super) item: usize,
+    pub(super) name_span: Span,
+}
+
+/// One loaded module (the mission file is module 0) and the names it declares and imports.
+pub(super) struct ModuleScope {
+    pub(super) ast: Rc<ast::Module>,
+    pub(super) globals: HashMap<String, Global>,
+    /// `use` imports: name → template defined elsewhere.
+    pub(super) imports: HashMap<String, TemplateRef>,
+}
+
+/// The lexical environment of an expression: its module and the local bindings (template
+/// parameters, quantified variables, `polytope` coordinates), innermost last.
+#[derive(Clone, Default)]
+pub(super) struct Env {
+    pub(super) module: usize,
+    pub(super) locals: Vec<(String, Val)>,
+}
+
+impl Env {
+    pub(super) fn with(&self, name: &str, val: Val) -> Env {
+        let mut e = self.clone();
+        e.locals.push((name.to_string(), val));
+        e
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(super) enum Memo {
+    InProgress,
+}
+
+/// The state of one check, shared by every part of it.
+pub(super) struct Checker<'s> {
+    /// Where standard-library modules are added as they are loaded.
+    pub(super) sources: &'s mut SourceMap,
+    pub(super) modules: Vec<ModuleScope>,
+    pub(super) diags: Diagnostics,
+    /// Memoised values of declarations, by (module, item).
+    pub(super) values: HashMap<(usize, usize), Val>,
+    pub(super) in_progress: HashMap<(usize, usize), Memo>,
+    pub(super) drones: Vec<Drone>,
+    pub(super) fleets: Vec<Fleet>,
+    /// Item index of a `fleet` in the mission file → its index in `fleets`.
+    pub(super) fleet_of_item: HashMap<usize, usize>,
+    pub(super) overrides: Vec<Override>,
+    /// Templates being expanded, outermost first.
+    pub(super) template_stack: Vec<TemplateRef>,
+    /// Formula nodes built so far, against [`MAX_FORMULA_NODES`].
+    pub(super) nodes: usize,
+    pub(super) too_large_reported: bool,
+    /// Standard-library module name → its index in `modules`.
+    pub(super) stdlib_loaded: HashMap<String, usize>,
+    /// Source text of declarations lost to syntax errors: names they declare are not
+    /// reported as unknown again.
+    pub(super) broken_items: Vec<String>,
+    /// Declarations of the mission file that some expression referred to.
+    pub(super) used: std::collections::HashSet<usize>,
+}
+
+pub(super) fn formula(kind: FormulaKind, span: Span) -> Formula {
+    Formula { kind, span }
+}
+
+impl<'s> Checker<'s> {
+    pub(super) fn new(sources: &'s mut SourceMap, overrides: &[Override]) -> Checker<'s> {
+        Checker {
+            sources,
+            modules: Vec::new(),
+            diags: Diagnostics::default(),
+            values: HashMap::new(),
+            in_progress: HashMap::new(),
+            drones: Vec::new(),
+            fleets: Vec::new(),
+            fleet_of_item: HashMap::new(),
+            overrides: overrides.to_vec(),
+            template_stack: Vec::new(),
+            nodes: 0,
+            too_large_reported: false,
+            stdlib_loaded: HashMap::new(),
+            broken_items: Vec::new(),
+            used: std::collections::HashSet::new(),
+        }
+    }
+
+    /// Records `d` and returns the error value, so a failed expression is reported once.
+    pub(super) fn err(&mut self, d: Diagnostic) -> Val {
+        self.diags.push(d);
+        Val::Error
+    }
+
+    /// Counts one formula node against the budget; false (reported once) when it is spent.
+    pub(super) fn count_node(&mut self, span: Span) -> bool {
+        self.nodes += 1;
+        if self.nodes > MAX_FORMULA_NODES {
+            if !self.too_large_reported {
+                self.too_large_reported = true;
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::FormulaTooLarge,
+                        format!("the elaborated formula has more than {MAX_FORMULA_NODES} nodes"),
+                    )
+                    .primary(span, "expanding this exceeds the limit")
+                    .help("reduce the fleet sizes or the number of quantified pairs"),
+                );
+            }
+            return false;
+        }
+        true
+    }
+}

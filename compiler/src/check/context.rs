@@ -5,8 +5,8 @@
 //! the formula-size budget and the diagnostics. Each concern of the check is an `impl Checker`
 //! block in its own module; [`Env`] is the lexical environment an expression is evaluated in.
 
-use super::elaborate::Override;
 use super::formula::*;
+use super::params::Override;
 use super::value::{TemplateRef, Val};
 use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::source::{SourceMap, Span};

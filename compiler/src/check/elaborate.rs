@@ -7,6 +7,7 @@
 
 use super::context::{Checker, Env, Global, GlobalKind, MAX_FORMULA_NODES, Memo, ModuleScope, formula};
 use super::formula::*;
+use super::params::Override;
 use super::stdlib;
 use super::units::{Dimension, KNOWN_UNITS, parse_unit};
 use super::value::{Lin, TemplateRef, Term, Val};
@@ -15,26 +16,6 @@ use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::ast::{self, BinOp, ExprKind, ItemKind, Quantifier, TemporalOp, UnOp};
 use std::collections::HashMap;
 use std::rc::Rc;
-
-/// A parameter override from the command line or the library API: `--set NAME=VALUE`.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Override {
-    pub name: String,
-    pub value: String,
-}
-
-impl Override {
-    /// Parses `NAME=VALUE`.
-    pub fn parse(text: &str) -> Result<Override, String> {
-        match text.split_once('=') {
-            Some((n, v)) if !n.trim().is_empty() => Ok(Override {
-                name: n.trim().to_string(),
-                value: v.trim().to_string(),
-            }),
-            _ => Err(format!("expected NAME=VALUE, found `{text}`")),
-        }
-    }
-}
 
 /// The largest fleet (and fleet total) the compiler accepts; larger missions are rejected
 /// before any expansion so that `--set D=100000` cannot hang the compiler.
@@ -65,7 +46,7 @@ pub fn elaborate(
 }
 
 impl Checker<'_> {
-    fn run(&mut self, file: FileId, module: ast::Module) -> Option<Mission> {
+    pub(super) fn run(&mut self, file: FileId, module: ast::Module) -> Option<Mission> {
         let main = self.add_module(file, Rc::new(module));
         let ast = self.modules[main].ast.clone();
         let file_span = Span::new(file, 0, 0);
@@ -259,7 +240,7 @@ impl Checker<'_> {
 
     /// Declarations the specification never reaches are usually mistakes (a misspelt use
     /// resolves elsewhere, or a constraint was forgotten).
-    fn warn_unused(&mut self, main: usize) {
+    pub(super) fn warn_unused(&mut self, main: usize) {
         let ast = self.modules[main].ast.clone();
         for (i, item) in ast.items.iter().enumerate() {
             if self.used.contains(&i) {
@@ -292,7 +273,7 @@ impl Checker<'_> {
         }
     }
 
-    fn add_module(&mut self, file: FileId, ast: Rc<ast::Module>) -> usize {
+    pub(super) fn add_module(&mut self, file: FileId, ast: Rc<ast::Module>) -> usize {
         let id = self.modules.len();
         let mut globals: HashMap<String, Global> = HashMap::new();
         for (i, item) in ast.items.iter().enumerate() {
@@ -346,7 +327,7 @@ impl Checker<'_> {
         id
     }
 
-    fn resolve_use(&mut self, module: usize, path: &[ast::Ident], span: Span) {
+    pub(super) fn resolve_use(&mut self, module: usize, path: &[ast::Ident], span: Span) {
         let Some(first) = path.first() else { return };
         if first.name != "std" {
             self.diags.push(
@@ -420,7 +401,7 @@ impl Checker<'_> {
         }
     }
 
-    fn load_stdlib(&mut self, name: &str, span: Span) -> Option<usize> {
+    pub(super) fn load_stdlib(&mut self, name: &str, span: Span) -> Option<usize> {
         if let Some(id) = self.stdlib_loaded.get(name) {
             return Some(*id);
         }
@@ -451,142 +432,9 @@ impl Checker<'_> {
 
     // ---------------------------------------------------------------- parameters
 
-    fn check_overrides(&mut self, main: usize) {
-        let params: Vec<String> = self.modules[main]
-            .globals
-            .iter()
-            .filter(|(_, g)| g.kind == GlobalKind::Param)
-            .map(|(n, _)| n.clone())
-            .collect();
-        for o in self.overrides.clone() {
-            if !params.contains(&o.name) {
-                let mut d = Diagnostic::error(
-                    Code::UnknownParameter,
-                    format!("`--set {}={}` names no parameter of this mission", o.name, o.value),
-                );
-                if let Some(c) = closest_name(&o.name, params.iter().map(String::as_str)) {
-                    d = d.help(format!("did you mean `{c}`?"));
-                }
-                if params.is_empty() {
-                    d = d.note("this mission declares no parameters");
-                } else {
-                    let mut sorted = params.clone();
-                    sorted.sort();
-                    d = d.note(format!("its parameters are: {}", sorted.join(", ")));
-                }
-                self.diags.push(d);
-            }
-        }
-    }
-
-    fn param_values(&mut self, main: usize) -> Vec<ParamValue> {
-        let ast = self.modules[main].ast.clone();
-        let mut out = Vec::new();
-        for (i, item) in ast.items.iter().enumerate() {
-            let ItemKind::Param { name, .. } = &item.kind else {
-                continue;
-            };
-            let value = match self.global_value(main, i) {
-                Val::Num {
-                    v,
-                    int: true,
-                    dim: None,
-                } => Value::Int(v as i64),
-                Val::Num { v, dim, .. } => Value::Real(v, dim.and_then(Dimension::known).unwrap_or(Dim::Dimensionless)),
-                Val::Bool(b) => Value::Bool(b),
-                _ => continue,
-            };
-            let overridden = self.overrides.iter().any(|o| o.name == name.name);
-            out.push(ParamValue {
-                name: name.name.clone(),
-                value,
-                overridden,
-            });
-        }
-        out
-    }
-
-    fn eval_param(&mut self, module: usize, item: &ast::Item) -> Val {
-        let ItemKind::Param { name, ty, default } = &item.kind else {
-            unreachable!()
-        };
-        let env = Env { module, locals: vec![] };
-        let declared = ty.as_ref().map(|t| (param_type(&t.name), t));
-        if let Some((None, t)) = &declared {
-            return self.err(
-                Diagnostic::error(Code::UnknownType, format!("unknown parameter type `{}`", t.name))
-                    .primary(t.span, "not a type")
-                    .help("parameter types are: int, real, time, length, speed, acceleration, bool"),
-            );
-        }
-        let expected = declared.and_then(|(t, _)| t);
-        let over = if module == 0 {
-            self.overrides.iter().find(|o| o.name == name.name).cloned()
-        } else {
-            None
-        };
-        let (val, span) = match &over {
-            Some(o) => {
-                match parse_override_value(&o.value) {
-                    Some(v) => (v, None),
-                    None => {
-                        return self.err(
-                        Diagnostic::error(Code::InvalidOverride, format!("cannot read `{}` as a value for parameter `{}`", o.value, o.name))
-                            .secondary(name.span, "parameter declared here")
-                            .help(format!("write a number with an optional unit ({KNOWN_UNITS}), or true/false, e.g. `--set {}=4`", o.name)),
-                    );
-                    }
-                }
-            }
-            None => (self.eval(&env, default), Some(default.span)),
-        };
-        if matches!(val, Val::Error) {
-            return Val::Error;
-        }
-        let Some(expected) = expected else {
-            return match val {
-                Val::Num { .. } | Val::Bool(_) => val,
-                other => self.err(
-                    Diagnostic::error(
-                        Code::WrongType,
-                        format!("a parameter must be a number or a bool, found {}", other.type_name()),
-                    )
-                    .primary(span.unwrap_or(name.span), "not a number")
-                    .help("use `let` for other values"),
-                ),
-            };
-        };
-        match coerce_param(&val, expected) {
-            Some(v) => v,
-            None => {
-                let what = format!(
-                    "parameter `{}` is declared `{}`, found {}",
-                    name.name,
-                    expected.name(),
-                    val.type_name()
-                );
-                let mut d = Diagnostic::error(
-                    if over.is_some() {
-                        Code::InvalidOverride
-                    } else {
-                        Code::WrongType
-                    },
-                    what,
-                );
-                d = match span {
-                    Some(s) => d
-                        .primary(s, format!("expected {}", expected.name()))
-                        .secondary(ty.as_ref().map_or(name.span, |t| t.span), "declared type"),
-                    None => d.secondary(name.span, "parameter declared here"),
-                };
-                self.err(d)
-            }
-        }
-    }
-
     // ---------------------------------------------------------------- globals
 
-    fn global_value(&mut self, module: usize, item: usize) -> Val {
+    pub(super) fn global_value(&mut self, module: usize, item: usize) -> Val {
         if let Some(v) = self.values.get(&(module, item)) {
             return v.clone();
         }
@@ -659,7 +507,7 @@ impl Checker<'_> {
         v
     }
 
-    fn declare_fleet(&mut self, module: usize, item: usize) {
+    pub(super) fn declare_fleet(&mut self, module: usize, item: usize) {
         let ast = self.modules[module].ast.clone();
         let it = &ast.items[item];
         let ItemKind::Fleet { name, size, props } = &it.kind else {
@@ -778,7 +626,7 @@ impl Checker<'_> {
     }
 
     /// A per-axis bound: a positive scalar for all axes or a 3-tuple.
-    fn per_axis(&mut self, env: &Env, e: &ast::Expr, dim: Dimension, what: &str) -> Option<[f64; 3]> {
+    pub(super) fn per_axis(&mut self, env: &Env, e: &ast::Expr, dim: Dimension, what: &str) -> Option<[f64; 3]> {
         let v = self.eval(env, e);
         let items = match v {
             Val::Tuple(items) if items.len() == 3 => items,
@@ -822,7 +670,12 @@ impl Checker<'_> {
 
     // ---------------------------------------------------------------- plan
 
-    fn plan_settings(&mut self, main: usize, plan: Option<&ast::Item>, fallback_span: Span) -> Option<PlanSettings> {
+    pub(super) fn plan_settings(
+        &mut self,
+        main: usize,
+        plan: Option<&ast::Item>,
+        fallback_span: Span,
+    ) -> Option<PlanSettings> {
         let env = Env {
             module: main,
             locals: vec![],
@@ -1001,7 +854,7 @@ impl Checker<'_> {
         Some(s)
     }
 
-    fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {
+    pub(super) fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {
         let mut d = Diagnostic::error(Code::InvalidSetting, format!("`{what}` cannot be {}", v.type_name()))
             .primary(span, "not one of the choices");
         if let Val::Symbol(s) = v
@@ -1013,7 +866,7 @@ impl Checker<'_> {
             .push(d.note(format!("`{what}` is one of: {}", choices.join(", "))));
     }
 
-    fn positive_time(&mut self, v: Val, span: Span, what: &str) -> Option<f64> {
+    pub(super) fn positive_time(&mut self, v: Val, span: Span, what: &str) -> Option<f64> {
         match v {
             Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::TIME) => {
                 if v > 0.0 && v.is_finite() {
@@ -1042,7 +895,7 @@ impl Checker<'_> {
     }
 
     /// Plan settings may name choices with bare words (`motion = stop_and_go`).
-    fn eval_setting(&mut self, env: &Env, e: &ast::Expr) -> Val {
+    pub(super) fn eval_setting(&mut self, env: &Env, e: &ast::Expr) -> Val {
         if let ExprKind::Name(id) = &e.kind
             && self.lookup(env, &id.name).is_none()
         {
@@ -1053,7 +906,7 @@ impl Checker<'_> {
 
     // ---------------------------------------------------------------- regions
 
-    fn check_region_in_world(&mut self, shape: &Shape, world: &Aabb, span: Span, world_span: Span) {
+    pub(super) fn check_region_in_world(&mut self, shape: &Shape, world: &Aabb, span: Span, world_span: Span) {
         let Some(bb) = bounding_box(shape) else { return };
         let disjoint = (0..3).any(|a| bb.hi[a] <= world.lo[a] || bb.lo[a] >= world.hi[a]);
         if disjoint {
@@ -1068,7 +921,7 @@ impl Checker<'_> {
 
     // ---------------------------------------------------------------- expressions
 
-    fn lookup(&mut self, env: &Env, name: &str) -> Option<Val> {
+    pub(super) fn lookup(&mut self, env: &Env, name: &str) -> Option<Val> {
         if let Some((_, v)) = env.locals.iter().rev().find(|(n, _)| n == name) {
             return Some(v.clone());
         }
@@ -1084,7 +937,7 @@ impl Checker<'_> {
         None
     }
 
-    fn unknown_name(&mut self, env: &Env, id: &ast::Ident) -> Val {
+    pub(super) fn unknown_name(&mut self, env: &Env, id: &ast::Ident) -> Val {
         let declared_in_broken_item = self.broken_items.iter().any(|text| {
             text.split(|c: char| !(c.is_alphanumeric() || c == '_'))
                 .take(3)
@@ -1111,7 +964,7 @@ impl Checker<'_> {
         self.err(d)
     }
 
-    fn eval(&mut self, env: &Env, e: &ast::Expr) -> Val {
+    pub(super) fn eval(&mut self, env: &Env, e: &ast::Expr) -> Val {
         if self.too_large_reported {
             return Val::Error;
         }
@@ -1305,7 +1158,7 @@ impl Checker<'_> {
         }
     }
 
-    fn mismatch(&self, span: Span, a: Option<Dimension>, b: Option<Dimension>) -> Diagnostic {
+    pub(super) fn mismatch(&self, span: Span, a: Option<Dimension>, b: Option<Dimension>) -> Diagnostic {
         let name = |d: Option<Dimension>| d.map_or("a number".to_string(), |d| d.to_string());
         Diagnostic::error(
             Code::UnitMismatch,
@@ -1315,7 +1168,7 @@ impl Checker<'_> {
         .help("write both sides in compatible units")
     }
 
-    fn expected_formula(&mut self, v: &Val, span: Span, ctx: &str) -> Val {
+    pub(super) fn expected_formula(&mut self, v: &Val, span: Span, ctx: &str) -> Val {
         self.err(
             Diagnostic::error(
                 Code::WrongType,
@@ -1327,7 +1180,7 @@ impl Checker<'_> {
     }
 
     /// Converts a formula-like value into a formula (`true`/`false` become constants).
-    fn as_formula(&mut self, v: Val, span: Span, ctx: &str) -> Option<Formula> {
+    pub(super) fn as_formula(&mut self, v: Val, span: Span, ctx: &str) -> Option<Formula> {
         match v {
             Val::Formula(f) => Some(f),
             Val::Bool(true) => Some(formula(FormulaKind::True, span)),
@@ -1340,7 +1193,7 @@ impl Checker<'_> {
         }
     }
 
-    fn interval(&mut self, env: &Env, iv: &ast::Interval) -> Option<Interval> {
+    pub(super) fn interval(&mut self, env: &Env, iv: &ast::Interval) -> Option<Interval> {
         let lo = self.eval(env, &iv.lo);
         let hi = self.eval(env, &iv.hi);
         let time = |cx: &mut Self, v: Val, span: Span| -> Option<f64> {
@@ -1415,7 +1268,7 @@ impl Checker<'_> {
         })
     }
 
-    fn field(&mut self, b: Val, span: Span, field: &ast::Ident) -> Val {
+    pub(super) fn field(&mut self, b: Val, span: Span, field: &ast::Ident) -> Val {
         let axis = |c: char| match c {
             'x' => Some(0u8),
             'y' => Some(1),
@@ -1478,7 +1331,7 @@ impl Checker<'_> {
         }
     }
 
-    fn eval_binary(&mut self, env: &Env, e: &ast::Expr, op: BinOp, l: &ast::Expr, r: &ast::Expr) -> Val {
+    pub(super) fn eval_binary(&mut self, env: &Env, e: &ast::Expr, op: BinOp, l: &ast::Expr, r: &ast::Expr) -> Val {
         // Flatten chains of the same logical operator iteratively: long `&&` chains are common
         // in generated missions and must not recurse once per operand.
         if matches!(op, BinOp::And | BinOp::Or) {
@@ -1561,7 +1414,7 @@ impl Checker<'_> {
         }
     }
 
-    fn arith(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
+    pub(super) fn arith(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
         use Val::*;
         match (op, lv, rv) {
             (BinOp::Add | BinOp::Sub, Num { v: a, dim: da, int: ia }, Num { v: b, dim: db, int: ib }) => {
@@ -1681,7 +1534,7 @@ impl Checker<'_> {
         }
     }
 
-    fn compare(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
+    pub(super) fn compare(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
         use Val::*;
         let ge = matches!(op, BinOp::Gt | BinOp::Ge);
         let le = matches!(op, BinOp::Lt | BinOp::Le);
@@ -1772,7 +1625,7 @@ impl Checker<'_> {
     }
 
     /// Builds an affine predicate, or a half-space when the terms are polytope coordinates.
-    fn affine_pred(&mut self, span: Span, diff: Lin) -> Val {
+    pub(super) fn affine_pred(&mut self, span: Span, diff: Lin) -> Val {
         let coords = diff.terms.iter().any(|(t, _)| matches!(t, Term::Coord(_)));
         let signals = diff.terms.iter().any(|(t, _)| matches!(t, Term::Signal(_)));
         if coords && signals {
@@ -1827,7 +1680,7 @@ impl Checker<'_> {
         ))
     }
 
-    fn eval_call(&mut self, env: &Env, e: &ast::Expr, name: &ast::Ident, args: &[ast::Arg]) -> Val {
+    pub(super) fn eval_call(&mut self, env: &Env, e: &ast::Expr, name: &ast::Ident, args: &[ast::Arg]) -> Val {
         if args.iter().any(|a| matches!(a.value.kind, ExprKind::Error)) {
             return Val::Error;
         }
@@ -1897,7 +1750,7 @@ impl Checker<'_> {
         }
     }
 
-    fn named_args<'a>(
+    pub(super) fn named_args<'a>(
         &mut self,
         call: &str,
         e: &ast::Expr,
@@ -1936,7 +1789,7 @@ impl Checker<'_> {
         Some(out)
     }
 
-    fn length_range(&mut self, env: &Env, a: &ast::Arg) -> Option<(f64, f64)> {
+    pub(super) fn length_range(&mut self, env: &Env, a: &ast::Arg) -> Option<(f64, f64)> {
         match self.eval(env, &a.value) {
             Val::Range { lo, hi, dim } if dim.is_none() || dim == Some(Dimension::LENGTH) => {
                 if hi < lo {
@@ -1963,7 +1816,7 @@ impl Checker<'_> {
         }
     }
 
-    fn builtin_box(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
+    pub(super) fn builtin_box(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
         let named = match self.named_args("box", e, args, &["x", "y", "z", "center", "half", "lo", "hi"]) {
             Some(n) => n,
             None => return Val::Error,
@@ -2078,7 +1931,7 @@ impl Checker<'_> {
         })
     }
 
-    fn builtin_ball(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
+    pub(super) fn builtin_ball(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
         let Some(named) = self.named_args("ball", e, args, &["center", "radius"]) else {
             return Val::Error;
         };
@@ -2117,7 +1970,7 @@ impl Checker<'_> {
         }
     }
 
-    fn builtin_polytope(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
+    pub(super) fn builtin_polytope(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
         let mut inner = env.clone();
         for (a, n) in ["x", "y", "z"].iter().enumerate() {
             inner = inner.with(n, Val::Lin(Lin::term(Term::Coord(a as u8), Dimension::LENGTH)));
@@ -2172,7 +2025,7 @@ impl Checker<'_> {
         })
     }
 
-    fn builtin_dist(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
+    pub(super) fn builtin_dist(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
         if args.len() != 2 || args.iter().any(|a| a.name.is_some()) {
             return self.err(
                 Diagnostic::error(
@@ -2221,7 +2074,7 @@ impl Checker<'_> {
         }
     }
 
-    fn as_point(&mut self, v: Val, span: Span, what: &str) -> Option<[f64; 3]> {
+    pub(super) fn as_point(&mut self, v: Val, span: Span, what: &str) -> Option<[f64; 3]> {
         match v {
             Val::Tuple(items) if items.len() == 3 => {
                 let mut out = [0.0; 3];
@@ -2257,7 +2110,14 @@ impl Checker<'_> {
         }
     }
 
-    fn expand(&mut self, env: &Env, e: &ast::Expr, name: &ast::Ident, t: TemplateRef, args: &[ast::Arg]) -> Val {
+    pub(super) fn expand(
+        &mut self,
+        env: &Env,
+        e: &ast::Expr,
+        name: &ast::Ident,
+        t: TemplateRef,
+        args: &[ast::Arg],
+    ) -> Val {
         let ast = self.modules[t.module].ast.clone();
         let ItemKind::Def {
             name: dname,
@@ -2388,7 +2248,7 @@ impl Checker<'_> {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn eval_quant(
+    pub(super) fn eval_quant(
         &mut self,
         env: &Env,
         e: &ast::Expr,
@@ -2588,72 +2448,6 @@ fn describe(v: &Val) -> String {
     }
 }
 
-#[derive(Clone, Copy)]
-enum ParamType {
-    Int,
-    Real(Option<Dimension>),
-    Bool,
-}
-
-impl ParamType {
-    fn name(self) -> &'static str {
-        match self {
-            ParamType::Int => "int",
-            ParamType::Bool => "bool",
-            ParamType::Real(None) => "real",
-            ParamType::Real(Some(d)) => match d.known() {
-                Some(Dim::Time) => "time",
-                Some(Dim::Length) => "length",
-                Some(Dim::Speed) => "speed",
-                Some(Dim::Acceleration) => "acceleration",
-                _ => "real",
-            },
-        }
-    }
-}
-
-fn param_type(name: &str) -> Option<ParamType> {
-    Some(match name {
-        "int" => ParamType::Int,
-        "real" | "number" => ParamType::Real(None),
-        "time" => ParamType::Real(Some(Dimension::TIME)),
-        "length" => ParamType::Real(Some(Dimension::LENGTH)),
-        "speed" => ParamType::Real(Some(Dimension::SPEED)),
-        "acceleration" => ParamType::Real(Some(Dimension::ACCELERATION)),
-        "bool" => ParamType::Bool,
-        _ => return None,
-    })
-}
-
-fn coerce_param(v: &Val, t: ParamType) -> Option<Val> {
-    match (t, v) {
-        (
-            ParamType::Int,
-            Val::Num {
-                v,
-                dim: None,
-                int: true,
-            },
-        ) => Some(Val::Num {
-            v: *v,
-            dim: None,
-            int: true,
-        }),
-        (ParamType::Real(None), Val::Num { v, dim: None, .. }) => Some(Val::Num {
-            v: *v,
-            dim: None,
-            int: false,
-        }),
-        (ParamType::Real(Some(d)), Val::Num { v, dim, .. }) if dim.is_none() || *dim == Some(d) => Some(Val::Num {
-            v: *v,
-            dim: Some(d),
-            int: false,
-        }),
-        (ParamType::Bool, Val::Bool(b)) => Some(Val::Bool(*b)),
-        _ => None,
-    }
-}
-
 /// Checks a template argument against its declared type. `Err(None)`: unknown type name.
 fn coerce_arg(v: &Val, ty: &str) -> Result<Val, Option<&'static str>> {
     let dimmed = |d: Dimension, what: &'static str| match v {
@@ -2740,51 +2534,6 @@ fn lin_of(v: Val, dim: Dimension) -> Result<Lin, Option<Dimension>> {
     }
 }
 
-/// Reads a `--set` value: a number with an optional unit, or `true`/`false`.
-fn parse_override_value(text: &str) -> Option<Val> {
-    let t = text.trim();
-    match t {
-        "true" => return Some(Val::Bool(true)),
-        "false" => return Some(Val::Bool(false)),
-        _ => {}
-    }
-    let split = t
-        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
-        .unwrap_or(t.len());
-    // An exponent marker followed by a unit letter ("5em") is not a number; back off.
-    let (mut num, mut unit) = t.split_at(split);
-    while num.ends_with(['e', 'E']) {
-        num = &t[..num.len() - 1];
-        unit = &t[num.len()..];
-    }
-    let unit = unit.trim();
-    let is_int = !num.contains(['.', 'e', 'E']);
-    let v: f64 = num.parse().ok()?;
-    if !v.is_finite() {
-        return None;
-    }
-    if unit.is_empty() {
-        if is_int && v.abs() < 9e15 {
-            return Some(Val::Num {
-                v,
-                dim: None,
-                int: true,
-            });
-        }
-        return Some(Val::Num {
-            v,
-            dim: None,
-            int: false,
-        });
-    }
-    let (scale, dim) = parse_unit(unit)?;
-    Some(Val::Num {
-        v: v * scale,
-        dim: Some(dim),
-        int: false,
-    })
-}
-
 fn bounding_box(shape: &Shape) -> Option<Aabb> {
     match shape {
         Shape::Box(b) => Some(*b),
@@ -2793,42 +2542,5 @@ fn bounding_box(shape: &Shape) -> Option<Aabb> {
             hi: center.map(|c| c + radius),
         }),
         Shape::Polytope { .. } => None,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn override_values_parse_with_units() {
-        assert_eq!(
-            parse_override_value("16"),
-            Some(Val::Num {
-                v: 16.0,
-                dim: None,
-                int: true
-            })
-        );
-        assert_eq!(
-            parse_override_value("0.2 m"),
-            Some(Val::Num {
-                v: 0.2,
-                dim: Some(Dimension::LENGTH),
-                int: false
-            })
-        );
-        assert_eq!(
-            parse_override_value("50ms"),
-            Some(Val::Num {
-                v: 0.05,
-                dim: Some(Dimension::TIME),
-                int: false
-            })
-        );
-        assert_eq!(parse_override_value("true"), Some(Val::Bool(true)));
-        assert_eq!(parse_override_value("abc"), None);
-        assert_eq!(parse_override_value("1e999"), None);
-        assert_eq!(parse_override_value("3 parsecs"), None);
     }
 }

@@ -6,10 +6,12 @@
 mod context;
 mod elaborate;
 pub mod formula;
+mod params;
 mod print;
 pub mod stdlib;
 pub mod units;
 mod value;
 
-pub use elaborate::{MAX_DRONES, Override, elaborate as check};
+pub use elaborate::{MAX_DRONES, elaborate as check};
+pub use params::Override;
 pub use print::{FormulaStats, print_mission};

@@ -9,8 +9,9 @@ use super::context::{Checker, Env, Global, GlobalKind, MAX_FORMULA_NODES, Memo, 
 use super::formula::*;
 use super::params::Override;
 use super::stdlib;
-use super::units::{Dimension, KNOWN_UNITS, parse_unit};
+use super::units::{Dimension, KNOWN_UNITS, mul_dim, parse_unit, unify_dim};
 use super::value::{Lin, TemplateRef, Term, Val};
+use super::value::{describe, fmt_num};
 use crate::diag::{Code, Diagnostic, Diagnostics, closest_name};
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::ast::{self, BinOp, ExprKind, ItemKind, Quantifier, TemporalOp, UnOp};
@@ -2406,21 +2407,6 @@ fn item_name(it: &ast::Item) -> Option<&str> {
     }
 }
 
-fn unify_dim(a: Option<Dimension>, b: Option<Dimension>) -> Result<Option<Dimension>, ()> {
-    match (a, b) {
-        (None, x) | (x, None) => Ok(x),
-        (Some(x), Some(y)) if x == y => Ok(Some(x)),
-        _ => Err(()),
-    }
-}
-
-fn mul_dim(a: Option<Dimension>, b: Option<Dimension>) -> Option<Dimension> {
-    match (a, b) {
-        (None, None) => None,
-        (a, b) => Some(a.unwrap_or(Dimension::NONE).times(b.unwrap_or(Dimension::NONE))),
-    }
-}
-
 fn cmp_f64(op: BinOp, a: f64, b: f64) -> bool {
     match op {
         BinOp::Lt => a < b,
@@ -2430,21 +2416,6 @@ fn cmp_f64(op: BinOp, a: f64, b: f64) -> bool {
         BinOp::Eq => a == b,
         BinOp::Ne => a != b,
         _ => false,
-    }
-}
-
-fn fmt_num(v: f64) -> String {
-    if v.fract() == 0.0 && v.abs() < 1e15 {
-        format!("{}", v as i64)
-    } else {
-        format!("{v}")
-    }
-}
-
-fn describe(v: &Val) -> String {
-    match v {
-        Val::Num { v, dim: None, .. } => format!("the number {}", fmt_num(*v)),
-        other => other.type_name(),
     }
 }
 

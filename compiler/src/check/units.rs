@@ -113,6 +113,24 @@ pub fn parse_unit(text: &str) -> Option<(f64, Dimension)> {
     Some((scale / dscale.powi(power), out_dim))
 }
 
+/// The dimension of a sum or comparison: a unit-less operand adopts the other's unit;
+/// `Err` when both have different units.
+pub(super) fn unify_dim(a: Option<Dimension>, b: Option<Dimension>) -> Result<Option<Dimension>, ()> {
+    match (a, b) {
+        (None, x) | (x, None) => Ok(x),
+        (Some(x), Some(y)) if x == y => Ok(Some(x)),
+        _ => Err(()),
+    }
+}
+
+/// The dimension of a product (`None` only when both operands are unit-less).
+pub(super) fn mul_dim(a: Option<Dimension>, b: Option<Dimension>) -> Option<Dimension> {
+    match (a, b) {
+        (None, None) => None,
+        (a, b) => Some(a.unwrap_or(Dimension::NONE).times(b.unwrap_or(Dimension::NONE))),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -119,3 +119,20 @@ impl Val {
         }
     }
 }
+
+/// A number as written in a message: integers without a fractional part.
+pub(super) fn fmt_num(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A value for a message: its type, or the number itself when it is a plain number.
+pub(super) fn describe(v: &Val) -> String {
+    match v {
+        Val::Num { v, dim: None, .. } => format!("the number {}", fmt_num(*v)),
+        other => other.type_name(),
+    }
+}

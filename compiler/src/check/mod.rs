@@ -6,6 +6,7 @@
 mod context;
 mod elaborate;
 pub mod formula;
+mod modules;
 mod params;
 mod print;
 pub mod stdlib;

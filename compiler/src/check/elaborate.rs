@@ -5,7 +5,7 @@
 //! detection), templates are expanded at their call sites in the scope of the module that
 //! defines them, and quantifiers are unrolled over the members of their fleet or group.
 
-use super::context::{Checker, Env, MAX_FORMULA_NODES, Memo, formula};
+use super::context::{Checker, Env, MAX_FORMULA_NODES, formula};
 use super::formula::*;
 use super::params::Override;
 use super::units::{Dimension, KNOWN_UNITS, parse_unit};
@@ -18,9 +18,6 @@ use crate::syntax::ast::{self, BinOp, ExprKind, ItemKind, Quantifier, TemporalOp
 use std::collections::HashMap;
 use std::rc::Rc;
 
-/// The largest fleet (and fleet total) the compiler accepts; larger missions are rejected
-/// before any expansion so that `--set D=100000` cannot hang the compiler.
-pub const MAX_DRONES: usize = 1024;
 /// Upper bound on nested template expansion.
 const MAX_TEMPLATE_DEPTH: usize = 64;
 
@@ -239,276 +236,7 @@ impl Checker<'_> {
         })
     }
 
-    /// Declarations the specification never reaches are usually mistakes (a misspelt use
-    /// resolves elsewhere, or a constraint was forgotten).
-    pub(super) fn warn_unused(&mut self, main: usize) {
-        let ast = self.modules[main].ast.clone();
-        for (i, item) in ast.items.iter().enumerate() {
-            if self.used.contains(&i) {
-                continue;
-            }
-            let (what, name) = match &item.kind {
-                ItemKind::Param { name, .. } => ("parameter", name),
-                ItemKind::Let { name, .. } => ("constant", name),
-                ItemKind::Region { name, .. } => ("region", name),
-                ItemKind::Group { name, .. } => ("group", name),
-                ItemKind::Def { name, .. } => ("template", name),
-                ItemKind::Fleet { name, .. } => {
-                    self.diags.push(
-                        Diagnostic::warning(
-                            Code::UnusedDeclaration,
-                            format!("fleet `{}` is not mentioned by the spec", name.name),
-                        )
-                        .primary(name.span, "its drones are planned without any constraint")
-                        .help("quantify over it (`forall d in ...`) or remove it"),
-                    );
-                    continue;
-                }
-                _ => continue,
-            };
-            self.diags.push(
-                Diagnostic::warning(Code::UnusedDeclaration, format!("{what} `{}` is never used", name.name))
-                    .primary(name.span, "declared here")
-                    .help("remove it, or refer to it where it was meant to be used"),
-            );
-        }
-    }
-
     // ---------------------------------------------------------------- globals
-
-    pub(super) fn global_value(&mut self, module: usize, item: usize) -> Val {
-        if let Some(v) = self.values.get(&(module, item)) {
-            return v.clone();
-        }
-        let ast = self.modules[module].ast.clone();
-        let it = &ast.items[item];
-        if self.in_progress.contains_key(&(module, item)) {
-            let name = item_name(it).unwrap_or("?");
-            return self.err(
-                Diagnostic::error(
-                    Code::CyclicDefinition,
-                    format!("`{name}` is defined in terms of itself"),
-                )
-                .primary(it.span, "this definition refers back to itself")
-                .help("break the cycle by writing one of the values directly"),
-            );
-        }
-        self.in_progress.insert((module, item), Memo::InProgress);
-        let env = Env { module, locals: vec![] };
-        let v = match &it.kind {
-            ItemKind::Param { .. } => self.eval_param(module, it),
-            ItemKind::Let { value, .. } => self.eval(&env, value),
-            ItemKind::Region { name, shape } => match self.eval(&env, shape) {
-                Val::Region(mut r) => {
-                    r.name = Some(name.name.clone());
-                    Val::Region(r)
-                }
-                Val::Error => Val::Error,
-                other => self.err(
-                    Diagnostic::error(
-                        Code::WrongType,
-                        format!("a region must be a shape, found {}", other.type_name()),
-                    )
-                    .primary(shape.span, "expected `box(...)`, `ball(...)` or `polytope(...)`"),
-                ),
-            },
-            ItemKind::Fleet { .. } => match self.fleet_of_item.get(&item) {
-                Some(&f) if module == 0 => {
-                    let fl = &self.fleets[f];
-                    // A fleet declared without a size is one drone, usable as `solo.x`.
-                    if fl.indexed {
-                        Val::Group((fl.first..fl.first + fl.count).collect())
-                    } else {
-                        Val::Drone(fl.first)
-                    }
-                }
-                // The declaration itself was already reported.
-                None if module == 0 => Val::Error,
-                _ => self.err(
-                    Diagnostic::error(Code::MisplacedItem, "fleets can only be declared in the mission file")
-                        .primary(it.span, "not allowed in a library module"),
-                ),
-            },
-            ItemKind::Group { members, .. } => match self.eval(&env, members) {
-                Val::Group(g) => Val::Group(g),
-                Val::Drone(d) => Val::Group(vec![d]),
-                Val::Error => Val::Error,
-                other => self.err(
-                    Diagnostic::error(
-                        Code::WrongType,
-                        format!("a group is made of fleets and drones, found {}", other.type_name()),
-                    )
-                    .primary(members.span, "expected e.g. `couriers + scouts`"),
-                ),
-            },
-            ItemKind::Def { .. } => Val::Template(TemplateRef { module, item }),
-            _ => Val::Error,
-        };
-        self.in_progress.remove(&(module, item));
-        self.values.insert((module, item), v.clone());
-        v
-    }
-
-    pub(super) fn declare_fleet(&mut self, module: usize, item: usize) {
-        let ast = self.modules[module].ast.clone();
-        let it = &ast.items[item];
-        let ItemKind::Fleet { name, size, props } = &it.kind else {
-            return;
-        };
-        let env = Env { module, locals: vec![] };
-        let count = match size {
-            None => Some(1),
-            Some(e) => match self.eval(&env, e) {
-                Val::Num {
-                    v,
-                    dim: None,
-                    int: true,
-                } => {
-                    if v < 1.0 {
-                        self.diags.push(
-                            Diagnostic::error(Code::EmptyFleet, format!("fleet `{}` has {} drones", name.name, v))
-                                .primary(e.span, "a fleet needs at least one drone")
-                                .help("check the parameter the size is computed from"),
-                        );
-                        None
-                    } else if v as usize + self.drones.len() > MAX_DRONES {
-                        self.diags.push(
-                            Diagnostic::error(Code::FleetTooLarge, format!("fleet `{}` has {} drones", name.name, v))
-                                .primary(e.span, format!("stlc plans at most {MAX_DRONES} drones in one mission"))
-                                .help("split the mission, or lower the fleet size"),
-                        );
-                        None
-                    } else {
-                        Some(v as usize)
-                    }
-                }
-                Val::Error => None,
-                other => {
-                    self.err(
-                        Diagnostic::error(
-                            Code::WrongType,
-                            format!("a fleet size must be a whole number, found {}", describe(&other)),
-                        )
-                        .primary(e.span, "expected an integer")
-                        .help("fleet sizes are integers, e.g. `fleet drones[D]` with `param D: int = 4`"),
-                    );
-                    None
-                }
-            },
-        };
-        let mut vmax = None;
-        let mut amax = None;
-        let mut start = None;
-        for p in props {
-            match p.name.name.as_str() {
-                "vmax" => vmax = self.per_axis(&env, &p.value, Dimension::SPEED, "vmax"),
-                "amax" => amax = self.per_axis(&env, &p.value, Dimension::ACCELERATION, "amax"),
-                "start" => {
-                    let v = self.eval(&env, &p.value);
-                    start = self.as_point(v, p.value.span, "a start position");
-                    if start.is_some() && count != Some(1) {
-                        self.diags.push(
-                            Diagnostic::error(Code::WrongType, "`start` is only allowed on a fleet of one drone")
-                                .primary(p.span, "this fleet has several drones")
-                                .help("starts of larger fleets come at plan time: `stlc plan --starts FILE`"),
-                        );
-                    }
-                }
-                other => {
-                    let mut d = Diagnostic::error(Code::UnknownProperty, format!("fleets have no property `{other}`"))
-                        .primary(p.name.span, "unknown property");
-                    if let Some(c) = closest_name(other, ["vmax", "amax", "start"]) {
-                        d = d.help(format!("did you mean `{c}`?"));
-                    }
-                    self.diags.push(d.note("fleet properties are: vmax, amax, start"));
-                }
-            }
-        }
-        for (prop, val, example) in [("vmax", &vmax, "vmax = 1 m/s"), ("amax", &amax, "amax = 2 m/s^2")] {
-            if val.is_none() && !props.iter().any(|p| p.name.name == prop) {
-                self.diags.push(
-                    Diagnostic::error(
-                        Code::MissingProperty,
-                        format!("fleet `{}` does not declare `{prop}`", name.name),
-                    )
-                    .primary(name.span, format!("`{prop}` missing"))
-                    .help(format!(
-                        "add `{example}` inside the braces: the per-axis bound the planner guarantees"
-                    )),
-                );
-            }
-        }
-        let (Some(count), Some(vmax), Some(amax)) = (count, vmax, amax) else {
-            return;
-        };
-        let fleet = self.fleets.len();
-        let first = self.drones.len();
-        for i in 0..count {
-            let dname = if size.is_some() {
-                format!("{}[{i}]", name.name)
-            } else {
-                name.name.clone()
-            };
-            self.drones.push(Drone {
-                name: dname,
-                fleet,
-                vmax,
-                amax,
-                start,
-            });
-        }
-        self.fleets.push(Fleet {
-            name: name.name.clone(),
-            first,
-            count,
-            indexed: size.is_some(),
-            span: it.span,
-        });
-        self.fleet_of_item.insert(item, fleet);
-    }
-
-    /// A per-axis bound: a positive scalar for all axes or a 3-tuple.
-    pub(super) fn per_axis(&mut self, env: &Env, e: &ast::Expr, dim: Dimension, what: &str) -> Option<[f64; 3]> {
-        let v = self.eval(env, e);
-        let items = match v {
-            Val::Tuple(items) if items.len() == 3 => items,
-            Val::Error => return None,
-            other => vec![other.clone(), other.clone(), other],
-        };
-        let mut out = [0.0; 3];
-        for (a, item) in items.into_iter().enumerate() {
-            match item {
-                Val::Num { v, dim: d, .. } if d.is_none() || d == Some(dim) => {
-                    if !(v > 0.0 && v.is_finite()) {
-                        self.diags.push(
-                            Diagnostic::error(Code::InvalidBound, format!("`{what}` must be positive, found {v}"))
-                                .primary(e.span, "not a positive bound")
-                                .help("bounds are magnitudes, applied in both directions of each axis"),
-                        );
-                        return None;
-                    }
-                    out[a] = v;
-                }
-                Val::Error => return None,
-                other => {
-                    self.diags.push(
-                        Diagnostic::error(
-                            Code::UnitMismatch,
-                            format!("`{what}` must be {}, found {}", dim, other.type_name()),
-                        )
-                        .primary(e.span, format!("expected {dim}"))
-                        .help(if dim == Dimension::SPEED {
-                            "write e.g. `vmax = 1 m/s`"
-                        } else {
-                            "write e.g. `amax = 2 m/s^2`"
-                        }),
-                    );
-                    return None;
-                }
-            }
-        }
-        Some(out)
-    }
 
     // ---------------------------------------------------------------- plan
 
@@ -747,19 +475,6 @@ impl Checker<'_> {
     }
 
     // ---------------------------------------------------------------- regions
-
-    pub(super) fn check_region_in_world(&mut self, shape: &Shape, world: &Aabb, span: Span, world_span: Span) {
-        let Some(bb) = bounding_box(shape) else { return };
-        let disjoint = (0..3).any(|a| bb.hi[a] <= world.lo[a] || bb.lo[a] >= world.hi[a]);
-        if disjoint {
-            self.diags.push(
-                Diagnostic::error(Code::RegionOutsideWorld, "this region lies outside the world")
-                    .primary(span, "no point of it is inside the world box")
-                    .secondary(world_span, "the world")
-                    .help("move the region, or enlarge the world"),
-            );
-        }
-    }
 
     // ---------------------------------------------------------------- expressions
 
@@ -2188,18 +1903,6 @@ fn mission_name_span(m: &ast::Module) -> Option<Span> {
         .map(|i| i.span)
 }
 
-fn item_name(it: &ast::Item) -> Option<&str> {
-    match &it.kind {
-        ItemKind::Param { name, .. }
-        | ItemKind::Let { name, .. }
-        | ItemKind::Region { name, .. }
-        | ItemKind::Fleet { name, .. }
-        | ItemKind::Group { name, .. }
-        | ItemKind::Def { name, .. } => Some(&name.name),
-        _ => None,
-    }
-}
-
 fn cmp_f64(op: BinOp, a: f64, b: f64) -> bool {
     match op {
         BinOp::Lt => a < b,
@@ -2295,16 +1998,5 @@ fn lin_of(v: Val, dim: Dimension) -> Result<Lin, Option<Dimension>> {
         }),
         Val::Num { dim: d, .. } => Err(d),
         _ => Err(None),
-    }
-}
-
-fn bounding_box(shape: &Shape) -> Option<Aabb> {
-    match shape {
-        Shape::Box(b) => Some(*b),
-        Shape::Ball { center, radius } => Some(Aabb {
-            lo: center.map(|c| c - radius),
-            hi: center.map(|c| c + radius),
-        }),
-        Shape::Polytope { .. } => None,
     }
 }

@@ -4,6 +4,7 @@
 //! [`formula::Mission`] (the IR's input) or the diagnostics that stop it.
 
 mod context;
+mod declarations;
 mod elaborate;
 pub mod formula;
 mod modules;
@@ -13,6 +14,7 @@ pub mod stdlib;
 pub mod units;
 mod value;
 
-pub use elaborate::{MAX_DRONES, elaborate as check};
+pub use declarations::MAX_DRONES;
+pub use elaborate::elaborate as check;
 pub use params::Override;
 pub use print::{FormulaStats, print_mission};

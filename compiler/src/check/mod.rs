@@ -9,6 +9,7 @@ mod elaborate;
 pub mod formula;
 mod modules;
 mod params;
+mod plan;
 mod print;
 pub mod stdlib;
 pub mod units;

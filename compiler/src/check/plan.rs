@@ -1,0 +1,261 @@
+//! Plan settings: the `plan { ... }` block.
+//!
+//! Owns the defaults (1 s waypoint period, 50 ms sample period, free velocity, sound
+//! smoothing), the choices each setting accepts, and the sampling rules the settings must meet
+//! before any formula is lowered: the sample period divides the waypoint period, and an
+//! explicit horizon is a whole number of waypoint periods, both within a relative 1e-9 and
+//! under the sample-count limits.
+
+use super::context::{Checker, Env};
+use super::formula::*;
+use super::units::Dimension;
+use super::value::Val;
+use crate::diag::{Code, Diagnostic, closest_name};
+use crate::source::Span;
+use crate::syntax::ast::{self, ExprKind, ItemKind};
+use std::collections::HashMap;
+
+pub(super) const PLAN_SETTINGS: &[&str] = &[
+    "horizon",
+    "waypoint_period",
+    "sample_period",
+    "motion",
+    "smoothing",
+    "terminal_velocity",
+];
+
+impl Checker<'_> {
+    pub(super) fn plan_settings(
+        &mut self,
+        main: usize,
+        plan: Option<&ast::Item>,
+        fallback_span: Span,
+    ) -> Option<PlanSettings> {
+        let env = Env {
+            module: main,
+            locals: vec![],
+        };
+        let mut s = PlanSettings {
+            horizon: f64::NAN,
+            horizon_span: plan.map_or(fallback_span, |p| p.span),
+            waypoint_period: 1.0,
+            sample_period: 0.05,
+            motion: Motion::FreeVelocity,
+            smoothing: Smoothing {
+                kind: SmoothingKind::Sound,
+                k: None,
+            },
+            terminal_velocity_zero: false,
+            span: plan.map_or(fallback_span, |p| p.span),
+        };
+        let mut ok = true;
+        let mut tf_span = s.span;
+        let mut dt_span = s.span;
+        if let Some(ItemKind::Plan(props)) = plan.map(|p| &p.kind) {
+            let mut seen: HashMap<&str, Span> = HashMap::new();
+            for p in props {
+                if let Some(first) = seen.insert(&p.name.name, p.span) {
+                    self.diags.push(
+                        Diagnostic::error(Code::DuplicateProperty, format!("`{}` is set twice", p.name.name))
+                            .primary(p.span, "set again here")
+                            .secondary(first, "first set here"),
+                    );
+                    ok = false;
+                    continue;
+                }
+                let v = self.eval_setting(&env, &p.value);
+                match p.name.name.as_str() {
+                    "horizon" => match self.positive_time(v, p.value.span, "horizon") {
+                        Some(t) => {
+                            s.horizon = t;
+                            s.horizon_span = p.value.span;
+                        }
+                        None => ok = false,
+                    },
+                    "waypoint_period" => match self.positive_time(v, p.value.span, "waypoint_period") {
+                        Some(t) => {
+                            s.waypoint_period = t;
+                            tf_span = p.value.span;
+                        }
+                        None => ok = false,
+                    },
+                    "sample_period" => match self.positive_time(v, p.value.span, "sample_period") {
+                        Some(t) => {
+                            s.sample_period = t;
+                            dt_span = p.value.span;
+                        }
+                        None => ok = false,
+                    },
+                    "motion" => match v {
+                        Val::Symbol(m) if m == "free_velocity" => s.motion = Motion::FreeVelocity,
+                        Val::Symbol(m) if m == "stop_and_go" => s.motion = Motion::StopAndGo,
+                        Val::Error => ok = false,
+                        other => {
+                            ok = false;
+                            self.bad_choice(&other, p.value.span, "motion", &["free_velocity", "stop_and_go"]);
+                        }
+                    },
+                    "smoothing" => match v {
+                        Val::Smoothing(sm) => s.smoothing = sm,
+                        Val::Symbol(m) if m == "sound" => {
+                            s.smoothing = Smoothing {
+                                kind: SmoothingKind::Sound,
+                                k: None,
+                            }
+                        }
+                        Val::Symbol(m) if m == "lse" => {
+                            s.smoothing = Smoothing {
+                                kind: SmoothingKind::LogSumExp,
+                                k: None,
+                            }
+                        }
+                        Val::Error => ok = false,
+                        other => {
+                            ok = false;
+                            self.bad_choice(
+                                &other,
+                                p.value.span,
+                                "smoothing",
+                                &["sound", "sound(k: 200)", "lse(k: 50)"],
+                            );
+                        }
+                    },
+                    "terminal_velocity" => match v {
+                        Val::Symbol(m) if m == "zero" => s.terminal_velocity_zero = true,
+                        Val::Symbol(m) if m == "free" => s.terminal_velocity_zero = false,
+                        Val::Error => ok = false,
+                        other => {
+                            ok = false;
+                            self.bad_choice(&other, p.value.span, "terminal_velocity", &["zero", "free"]);
+                        }
+                    },
+                    other => {
+                        ok = false;
+                        let mut d =
+                            Diagnostic::error(Code::UnknownProperty, format!("plans have no setting `{other}`"))
+                                .primary(p.name.span, "unknown setting");
+                        if let Some(c) = closest_name(other, PLAN_SETTINGS.iter().copied()) {
+                            d = d.help(format!("did you mean `{c}`?"));
+                        }
+                        self.diags
+                            .push(d.note(format!("plan settings are: {}", PLAN_SETTINGS.join(", "))));
+                    }
+                }
+            }
+        }
+        if !ok {
+            return None;
+        }
+        let ratio = s.waypoint_period / s.sample_period;
+        if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::SamplePeriodMismatch,
+                    format!(
+                        "sample_period ({} s) does not divide waypoint_period ({} s)",
+                        s.sample_period, s.waypoint_period
+                    ),
+                )
+                .primary(dt_span, "must divide the waypoint period")
+                .secondary(tf_span, "waypoint period")
+                .help("choose e.g. 50 ms for a 1 s waypoint period"),
+            );
+            return None;
+        }
+        if ratio.round() > 10_000.0 {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::SamplePeriodMismatch,
+                    format!("{} samples per waypoint period is too many", ratio.round()),
+                )
+                .primary(dt_span, "too small")
+                .help("use at most 10000 samples per segment"),
+            );
+            return None;
+        }
+        if !s.horizon.is_nan() {
+            let n = s.horizon / s.waypoint_period;
+            if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::HorizonMismatch,
+                        format!(
+                            "the horizon ({} s) is not a whole number of waypoint periods ({} s)",
+                            s.horizon, s.waypoint_period
+                        ),
+                    )
+                    .primary(s.horizon_span, "not a multiple of the waypoint period")
+                    .secondary(tf_span, "waypoint period")
+                    .help(format!(
+                        "use {} s or {} s",
+                        n.floor().max(1.0) * s.waypoint_period,
+                        n.ceil() * s.waypoint_period
+                    )),
+                );
+                return None;
+            }
+            if n.round() > 100_000.0 || (n.round() * ratio.round()) > 1e7 {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::HorizonMismatch,
+                        format!("a horizon of {} s gives too many samples", s.horizon),
+                    )
+                    .primary(s.horizon_span, "too long")
+                    .help("shorten the horizon or lengthen the sample period"),
+                );
+                return None;
+            }
+        }
+        Some(s)
+    }
+
+    pub(super) fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {
+        let mut d = Diagnostic::error(Code::InvalidSetting, format!("`{what}` cannot be {}", v.type_name()))
+            .primary(span, "not one of the choices");
+        if let Val::Symbol(s) = v
+            && let Some(c) = closest_name(s, choices.iter().copied())
+        {
+            d = d.help(format!("did you mean `{c}`?"));
+        }
+        self.diags
+            .push(d.note(format!("`{what}` is one of: {}", choices.join(", "))));
+    }
+
+    pub(super) fn positive_time(&mut self, v: Val, span: Span, what: &str) -> Option<f64> {
+        match v {
+            Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::TIME) => {
+                if v > 0.0 && v.is_finite() {
+                    Some(v)
+                } else {
+                    self.diags.push(
+                        Diagnostic::error(Code::InvalidSetting, format!("`{what}` must be positive, found {v}"))
+                            .primary(span, "not a positive duration"),
+                    );
+                    None
+                }
+            }
+            Val::Error => None,
+            other => {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::UnitMismatch,
+                        format!("`{what}` must be a time, found {}", other.type_name()),
+                    )
+                    .primary(span, "expected a time")
+                    .help("write e.g. `1 s` or `50 ms`"),
+                );
+                None
+            }
+        }
+    }
+
+    /// Plan settings may name choices with bare words (`motion = stop_and_go`).
+    pub(super) fn eval_setting(&mut self, env: &Env, e: &ast::Expr) -> Val {
+        if let ExprKind::Name(id) = &e.kind
+            && self.lookup(env, &id.name).is_none()
+        {
+            return Val::Symbol(id.name.clone());
+        }
+        self.eval(env, e)
+    }
+}

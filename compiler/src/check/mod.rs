@@ -6,6 +6,7 @@
 mod context;
 mod declarations;
 mod elaborate;
+mod expr;
 pub mod formula;
 mod modules;
 mod params;

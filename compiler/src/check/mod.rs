@@ -9,6 +9,7 @@ mod elaborate;
 mod expr;
 pub mod formula;
 mod modules;
+mod operators;
 mod params;
 mod plan;
 mod print;

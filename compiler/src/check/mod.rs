@@ -3,6 +3,7 @@
 //! [`check`] is the pass's entry point: it takes a parsed module and returns the elaborated
 //! [`formula::Mission`] (the IR's input) or the diagnostics that stop it.
 
+mod builtins;
 mod context;
 mod declarations;
 mod elaborate;

@@ -15,6 +15,7 @@ mod params;
 mod plan;
 mod print;
 pub mod stdlib;
+mod templates;
 pub mod units;
 mod value;
 

@@ -14,6 +14,7 @@ mod operators;
 mod params;
 mod plan;
 mod print;
+mod quantifiers;
 pub mod stdlib;
 mod templates;
 pub mod units;

@@ -2,13 +2,35 @@
 //!
 //! [`check`] is the pass's entry point: it takes a parsed module and returns the elaborated
 //! [`formula::Mission`] (the IR's input) or the diagnostics that stop it.
+//!
+//! Type checking and elaboration are one walk over the AST: every expression evaluates to a
+//! compile-time value (`value::Val`) whose variant is its type. The walk is one `Checker`
+//! (`context`: the state every part needs) with one `impl` block per concern, each the one
+//! home of its rules:
+//!
+//! | module | owns |
+//! |---|---|
+//! | `mission` | the entry point, evaluation order, items a mission has once or must have |
+//! | `modules` | modules, `use` imports, declared names and name lookup |
+//! | `params` | parameters, their types and `--set` overrides |
+//! | `declarations` | `let`, `region`, `fleet`, `group`, `def`: on-demand evaluation, cycles, fleet bounds, unused declarations |
+//! | `plan` | the `plan` block: settings, choices, sampling rules |
+//! | `expr` | literals and units, names, signals, indexing, intervals, temporal operators |
+//! | `operators` | `&&`/`\|\|`/`->`, arithmetic and comparisons: affine predicates and their units |
+//! | `builtins` | calls: `box`, `ball`, `polytope`, `dist`, `sound`, `lse` |
+//! | `templates` | `def` expansion: arguments, recursion and depth |
+//! | `quantifiers` | `forall`/`exists` over fleets and groups, unrolled |
+//!
+//! Beside them: [`formula`] (the output), [`units`] (dimensions and unit parsing), `value`
+//! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
+//! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
 
 mod builtins;
 mod context;
 mod declarations;
-mod elaborate;
 mod expr;
 pub mod formula;
+mod mission;
 mod modules;
 mod operators;
 mod params;
@@ -21,6 +43,6 @@ pub mod units;
 mod value;
 
 pub use declarations::MAX_DRONES;
-pub use elaborate::elaborate as check;
+pub use mission::check;
 pub use params::Override;
 pub use print::{FormulaStats, print_mission};

@@ -1,9 +1,13 @@
-//! Elaboration: resolve names, check types and units, expand templates and quantifiers.
+//! The check of one mission file, from its items to the elaborated [`Mission`].
 //!
 //! Type checking and elaboration are one walk: every expression evaluates to a [`Val`] whose
-//! variant is its type. Declarations are order-independent and evaluated on demand (with cycle
-//! detection), templates are expanded at their call sites in the scope of the module that
-//! defines them, and quantifiers are unrolled over the members of their fleet or group.
+//! variant is its type. [`check`] drives it in a fixed order: modules and imports, the
+//! `--set` overrides, fleets (quantifiers need every drone), every declaration (so errors in
+//! unused ones are reported too), the world, regions, plan settings and finally the
+//! specification. This module owns the rules about the file as a whole: one `mission`,
+//! `world`, `plan` and `spec` each (`duplicate-item`), a world, a spec and drones present
+//! (`missing-item`), a box world, and a plan as long as the formula needs when no horizon is
+//! given. Each diagnostic is reported once, however many template expansions repeat it.
 
 use super::context::{Checker, Env};
 use super::formula::*;
@@ -15,7 +19,7 @@ use crate::syntax::ast::{self, ItemKind};
 use std::rc::Rc;
 
 /// Checks and elaborates the module in `file` (already parsed into `module`).
-pub fn elaborate(
+pub fn check(
     sources: &mut SourceMap,
     file: FileId,
     module: ast::Module,

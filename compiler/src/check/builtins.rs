@@ -6,16 +6,16 @@
 //! itself.
 
 use super::context::{Checker, Env};
-use super::formula::*;
+use super::formula::{Aabb, DistTarget, Region, Shape, Smoothing, SmoothingKind};
 use super::units::Dimension;
-use super::value::{Lin, Term, Val};
-use super::value::{describe, fmt_num};
+use super::value::{Lin, Term, Val, describe, fmt_num};
 use crate::diag::{Code, Diagnostic, closest_name};
 use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind};
 use std::collections::HashMap;
 
 impl Checker<'_> {
+    /// A call: a template in scope, else a built-in, else `unknown-name`.
     pub(super) fn eval_call(&mut self, env: &Env, e: &ast::Expr, name: &ast::Ident, args: &[ast::Arg]) -> Val {
         if args.iter().any(|a| matches!(a.value.kind, ExprKind::Error)) {
             return Val::Error;
@@ -38,58 +38,60 @@ impl Checker<'_> {
             "ball" => self.builtin_ball(env, e, args),
             "polytope" => self.builtin_polytope(env, e, args),
             "dist" => self.builtin_dist(env, e, args),
-            "sound" | "lse" => {
-                let kind = if name.name == "sound" {
-                    SmoothingKind::Sound
-                } else {
-                    SmoothingKind::LogSumExp
-                };
-                let mut k = None;
-                for a in args {
-                    if a.name.as_ref().is_some_and(|n| n.name != "k") {
-                        let n = a.name.as_ref().map(|n| n.name.clone()).unwrap_or_default();
-                        return self.err(
-                            Diagnostic::error(
-                                Code::UnknownArgument,
-                                format!("`{}` takes only `k`, not `{n}`", name.name),
-                            )
-                            .primary(a.span, "unknown argument"),
-                        );
-                    }
-                    match self.eval(env, &a.value) {
-                        Val::Num { v, dim: None, .. } if v > 0.0 && v <= 1e4 => k = Some(v),
-                        Val::Error => return Val::Error,
-                        other => {
-                            return self.err(
-                                Diagnostic::error(
-                                    Code::InvalidSetting,
-                                    format!(
-                                        "the sharpness k must be a number in (0, 10000], found {}",
-                                        describe(&other)
-                                    ),
-                                )
-                                .primary(a.value.span, "invalid sharpness")
-                                .help("typical values are 20 to 500"),
-                            );
-                        }
-                    }
-                }
-                if args.len() > 1 {
-                    return self.err(
-                        Diagnostic::error(Code::WrongArity, format!("`{}` takes one argument", name.name))
-                            .primary(e.span, "too many arguments"),
-                    );
-                }
-                Val::Smoothing(Smoothing { kind, k })
-            }
+            "sound" | "lse" => self.builtin_smoothing(env, e, name, args),
             _ => self.unknown_name(env, name),
         }
     }
 
-    pub(super) fn named_args<'a>(
+    /// `sound(k: ..)` and `lse(k: ..)`: a smoothing choice with an optional sharpness.
+    fn builtin_smoothing(&mut self, env: &Env, e: &ast::Expr, name: &ast::Ident, args: &[ast::Arg]) -> Val {
+        let kind = if name.name == "sound" {
+            SmoothingKind::Sound
+        } else {
+            SmoothingKind::LogSumExp
+        };
+        let mut k = None;
+        for a in args {
+            if a.name.as_ref().is_some_and(|n| n.name != "k") {
+                let n = a.name.as_ref().map(|n| n.name.clone()).unwrap_or_default();
+                return self.err(
+                    Diagnostic::error(
+                        Code::UnknownArgument,
+                        format!("`{}` takes only `k`, not `{n}`", name.name),
+                    )
+                    .primary(a.span, "unknown argument"),
+                );
+            }
+            match self.eval(env, &a.value) {
+                Val::Num { v, dim: None, .. } if v > 0.0 && v <= 1e4 => k = Some(v),
+                Val::Error => return Val::Error,
+                other => {
+                    return self.err(
+                        Diagnostic::error(
+                            Code::InvalidSetting,
+                            format!(
+                                "the sharpness k must be a number in (0, 10000], found {}",
+                                describe(&other)
+                            ),
+                        )
+                        .primary(a.value.span, "invalid sharpness")
+                        .help("typical values are 20 to 500"),
+                    );
+                }
+            }
+        }
+        if args.len() > 1 {
+            return self.err(
+                Diagnostic::error(Code::WrongArity, format!("`{}` takes one argument", name.name))
+                    .primary(e.span, "too many arguments"),
+            );
+        }
+        Val::Smoothing(Smoothing { kind, k })
+    }
+
+    fn named_args<'a>(
         &mut self,
         call: &str,
-        e: &ast::Expr,
         args: &'a [ast::Arg],
         allowed: &[&str],
     ) -> Option<HashMap<String, &'a ast::Arg>> {
@@ -121,11 +123,10 @@ impl Checker<'_> {
                 return None;
             }
         }
-        let _ = e;
         Some(out)
     }
 
-    pub(super) fn length_range(&mut self, env: &Env, a: &ast::Arg) -> Option<(f64, f64)> {
+    fn length_range(&mut self, env: &Env, a: &ast::Arg) -> Option<(f64, f64)> {
         match self.eval(env, &a.value) {
             Val::Range { lo, hi, dim } if dim.is_none() || dim == Some(Dimension::LENGTH) => {
                 if hi < lo {
@@ -152,8 +153,8 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn builtin_box(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
-        let named = match self.named_args("box", e, args, &["x", "y", "z", "center", "half", "lo", "hi"]) {
+    fn builtin_box(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
+        let named = match self.named_args("box", args, &["x", "y", "z", "center", "half", "lo", "hi"]) {
             Some(n) => n,
             None => return Val::Error,
         };
@@ -267,8 +268,8 @@ impl Checker<'_> {
         })
     }
 
-    pub(super) fn builtin_ball(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
-        let Some(named) = self.named_args("ball", e, args, &["center", "radius"]) else {
+    fn builtin_ball(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
+        let Some(named) = self.named_args("ball", args, &["center", "radius"]) else {
             return Val::Error;
         };
         let (Some(c), Some(r)) = (named.get("center"), named.get("radius")) else {
@@ -306,7 +307,7 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn builtin_polytope(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
+    fn builtin_polytope(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
         let mut inner = env.clone();
         for (a, n) in ["x", "y", "z"].iter().enumerate() {
             inner = inner.with(n, Val::Lin(Lin::term(Term::Coord(a as u8), Dimension::LENGTH)));
@@ -361,7 +362,7 @@ impl Checker<'_> {
         })
     }
 
-    pub(super) fn builtin_dist(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
+    fn builtin_dist(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {
         if args.len() != 2 || args.iter().any(|a| a.name.is_some()) {
             return self.err(
                 Diagnostic::error(
@@ -410,6 +411,7 @@ impl Checker<'_> {
         }
     }
 
+    /// A point `(x, y, z)` of lengths.
     pub(super) fn as_point(&mut self, v: Val, span: Span, what: &str) -> Option<[f64; 3]> {
         match v {
             Val::Tuple(items) if items.len() == 3 => {

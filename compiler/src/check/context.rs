@@ -5,13 +5,13 @@
 //! the formula-size budget and the diagnostics. Each concern of the check is an `impl Checker`
 //! block in its own module; [`Env`] is the lexical environment an expression is evaluated in.
 
-use super::formula::*;
+use super::formula::{Drone, Fleet, Formula, FormulaKind};
 use super::params::Override;
 use super::value::{TemplateRef, Val};
 use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::source::{SourceMap, Span};
 use crate::syntax::ast;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::rc::Rc;
 
 /// Upper bound on elaborated formula nodes.
@@ -53,16 +53,12 @@ pub(super) struct Env {
 }
 
 impl Env {
+    /// This environment with one more local binding (shadowing earlier ones).
     pub(super) fn with(&self, name: &str, val: Val) -> Env {
         let mut e = self.clone();
         e.locals.push((name.to_string(), val));
         e
     }
-}
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub(super) enum Memo {
-    InProgress,
 }
 
 /// The state of one check, shared by every part of it.
@@ -73,7 +69,8 @@ pub(super) struct Checker<'s> {
     pub(super) diags: Diagnostics,
     /// Memoised values of declarations, by (module, item).
     pub(super) values: HashMap<(usize, usize), Val>,
-    pub(super) in_progress: HashMap<(usize, usize), Memo>,
+    /// Declarations being evaluated: reaching one again is a cycle.
+    pub(super) in_progress: HashSet<(usize, usize)>,
     pub(super) drones: Vec<Drone>,
     pub(super) fleets: Vec<Fleet>,
     /// Item index of a `fleet` in the mission file → its index in `fleets`.
@@ -90,21 +87,23 @@ pub(super) struct Checker<'s> {
     /// reported as unknown again.
     pub(super) broken_items: Vec<String>,
     /// Declarations of the mission file that some expression referred to.
-    pub(super) used: std::collections::HashSet<usize>,
+    pub(super) used: HashSet<usize>,
 }
 
+/// A formula node with its source span.
 pub(super) fn formula(kind: FormulaKind, span: Span) -> Formula {
     Formula { kind, span }
 }
 
 impl<'s> Checker<'s> {
+    /// A fresh check of a mission with the given `--set` overrides.
     pub(super) fn new(sources: &'s mut SourceMap, overrides: &[Override]) -> Checker<'s> {
         Checker {
             sources,
             modules: Vec::new(),
             diags: Diagnostics::default(),
             values: HashMap::new(),
-            in_progress: HashMap::new(),
+            in_progress: HashSet::new(),
             drones: Vec::new(),
             fleets: Vec::new(),
             fleet_of_item: HashMap::new(),
@@ -114,7 +113,7 @@ impl<'s> Checker<'s> {
             too_large_reported: false,
             stdlib_loaded: HashMap::new(),
             broken_items: Vec::new(),
-            used: std::collections::HashSet::new(),
+            used: HashSet::new(),
         }
     }
 

@@ -6,11 +6,10 @@
 //! rules (size, `vmax`/`amax`/`start`, the [`MAX_DRONES`] limit), the rule that regions
 //! overlap the world, and the warning for declarations the specification never reaches.
 
-use super::context::{Checker, Env, Memo};
-use super::formula::*;
+use super::context::{Checker, Env};
+use super::formula::{Aabb, Drone, Fleet, Shape};
 use super::units::Dimension;
-use super::value::describe;
-use super::value::{TemplateRef, Val};
+use super::value::{TemplateRef, Val, describe};
 use crate::diag::{Code, Diagnostic, closest_name};
 use crate::source::Span;
 use crate::syntax::ast::{self, ItemKind};
@@ -19,7 +18,7 @@ use crate::syntax::ast::{self, ItemKind};
 /// before any expansion so that `--set D=100000` cannot hang the compiler.
 pub const MAX_DRONES: usize = 1024;
 
-pub(super) fn item_name(it: &ast::Item) -> Option<&str> {
+fn item_name(it: &ast::Item) -> Option<&str> {
     match &it.kind {
         ItemKind::Param { name, .. }
         | ItemKind::Let { name, .. }
@@ -31,7 +30,7 @@ pub(super) fn item_name(it: &ast::Item) -> Option<&str> {
     }
 }
 
-pub(super) fn bounding_box(shape: &Shape) -> Option<Aabb> {
+fn bounding_box(shape: &Shape) -> Option<Aabb> {
     match shape {
         Shape::Box(b) => Some(*b),
         Shape::Ball { center, radius } => Some(Aabb {
@@ -43,13 +42,14 @@ pub(super) fn bounding_box(shape: &Shape) -> Option<Aabb> {
 }
 
 impl Checker<'_> {
+    /// The value of declaration `item` of `module`, evaluated on first use and memoised.
     pub(super) fn global_value(&mut self, module: usize, item: usize) -> Val {
         if let Some(v) = self.values.get(&(module, item)) {
             return v.clone();
         }
         let ast = self.modules[module].ast.clone();
         let it = &ast.items[item];
-        if self.in_progress.contains_key(&(module, item)) {
+        if self.in_progress.contains(&(module, item)) {
             let name = item_name(it).unwrap_or("?");
             return self.err(
                 Diagnostic::error(
@@ -60,7 +60,7 @@ impl Checker<'_> {
                 .help("break the cycle by writing one of the values directly"),
             );
         }
-        self.in_progress.insert((module, item), Memo::InProgress);
+        self.in_progress.insert((module, item));
         let env = Env { module, locals: vec![] };
         let v = match &it.kind {
             ItemKind::Param { .. } => self.eval_param(module, it),
@@ -116,6 +116,7 @@ impl Checker<'_> {
         v
     }
 
+    /// Adds the drones of a `fleet` item, after checking its size and properties.
     pub(super) fn declare_fleet(&mut self, module: usize, item: usize) {
         let ast = self.modules[module].ast.clone();
         let it = &ast.items[item];
@@ -235,7 +236,7 @@ impl Checker<'_> {
     }
 
     /// A per-axis bound: a positive scalar for all axes or a 3-tuple.
-    pub(super) fn per_axis(&mut self, env: &Env, e: &ast::Expr, dim: Dimension, what: &str) -> Option<[f64; 3]> {
+    fn per_axis(&mut self, env: &Env, e: &ast::Expr, dim: Dimension, what: &str) -> Option<[f64; 3]> {
         let v = self.eval(env, e);
         let items = match v {
             Val::Tuple(items) if items.len() == 3 => items,
@@ -277,6 +278,7 @@ impl Checker<'_> {
         Some(out)
     }
 
+    /// A box or ball region must overlap the world box.
     pub(super) fn check_region_in_world(&mut self, shape: &Shape, world: &Aabb, span: Span, world_span: Span) {
         let Some(bb) = bounding_box(shape) else { return };
         let disjoint = (0..3).any(|a| bb.hi[a] <= world.lo[a] || bb.lo[a] >= world.hi[a]);

@@ -7,18 +7,18 @@
 //! `templates`, quantifiers in `quantifiers`.
 
 use super::context::{Checker, Env, formula};
-use super::formula::*;
-use super::units::unify_dim;
-use super::units::{Dimension, KNOWN_UNITS, parse_unit};
-use super::value::{Lin, Term, Val};
-use super::value::{describe, fmt_num};
+use super::formula::{Formula, FormulaKind, Interval, Predicate, Signal, SignalKind};
+use super::units::{Dimension, KNOWN_UNITS, parse_unit, unify_dim};
+use super::value::{Lin, Term, Val, describe, fmt_num};
 use crate::diag::{Code, Diagnostic, closest_name};
 use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind, TemporalOp, UnOp};
 
-pub(super) const DRONE_FIELDS: &[&str] = &["x", "y", "z", "vx", "vy", "vz", "pos", "vel"];
+const DRONE_FIELDS: &[&str] = &["x", "y", "z", "vx", "vy", "vz", "pos", "vel"];
 
 impl Checker<'_> {
+    /// Evaluates (and so type-checks) `e` in `env`; errors are reported and give
+    /// [`Val::Error`], which every caller passes on silently.
     pub(super) fn eval(&mut self, env: &Env, e: &ast::Expr) -> Val {
         if self.too_large_reported {
             return Val::Error;
@@ -213,6 +213,7 @@ impl Checker<'_> {
         }
     }
 
+    /// The `unit-mismatch` diagnostic for two operands of dimensions `a` and `b`.
     pub(super) fn mismatch(&self, span: Span, a: Option<Dimension>, b: Option<Dimension>) -> Diagnostic {
         let name = |d: Option<Dimension>| d.map_or("a number".to_string(), |d| d.to_string());
         Diagnostic::error(
@@ -223,6 +224,7 @@ impl Checker<'_> {
         .help("write both sides in compatible units")
     }
 
+    /// Reports a non-formula where `ctx` needs a formula.
     pub(super) fn expected_formula(&mut self, v: &Val, span: Span, ctx: &str) -> Val {
         self.err(
             Diagnostic::error(
@@ -248,6 +250,7 @@ impl Checker<'_> {
         }
     }
 
+    /// A temporal operator's interval in seconds: finite, from 0 on, not inverted or empty.
     pub(super) fn interval(&mut self, env: &Env, iv: &ast::Interval) -> Option<Interval> {
         let lo = self.eval(env, &iv.lo);
         let hi = self.eval(env, &iv.hi);
@@ -323,7 +326,7 @@ impl Checker<'_> {
         })
     }
 
-    pub(super) fn field(&mut self, b: Val, span: Span, field: &ast::Ident) -> Val {
+    fn field(&mut self, b: Val, span: Span, field: &ast::Ident) -> Val {
         let axis = |c: char| match c {
             'x' => Some(0u8),
             'y' => Some(1),

@@ -10,7 +10,7 @@
 //! given. Each diagnostic is reported once, however many template expansions repeat it.
 
 use super::context::{Checker, Env};
-use super::formula::*;
+use super::formula::{Formula, FormulaKind, Mission, NamedRegion, Region, Shape};
 use super::params::Override;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, Diagnostics};
@@ -41,8 +41,9 @@ pub fn check(
 }
 
 impl Checker<'_> {
-    pub(super) fn run(&mut self, file: FileId, module: ast::Module) -> Option<Mission> {
-        let main = self.add_module(file, Rc::new(module));
+    /// Checks the mission file in the fixed order described in the module docs.
+    fn run(&mut self, file: FileId, module: ast::Module) -> Option<Mission> {
+        let main = self.add_module(Rc::new(module));
         let ast = self.modules[main].ast.clone();
         let file_span = Span::new(file, 0, 0);
         // A declaration lost to a syntax error must not be reported as missing too.

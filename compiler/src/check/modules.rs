@@ -11,19 +11,21 @@ use super::context::{Checker, Env, Global, GlobalKind, ModuleScope};
 use super::stdlib;
 use super::value::{TemplateRef, Val};
 use crate::diag::{Code, Diagnostic, closest_name};
-use crate::source::{FileId, Span};
+use crate::source::Span;
 use crate::syntax::ast::{self, ItemKind};
 use std::collections::HashMap;
 use std::rc::Rc;
 
-pub(super) const BUILTINS: &[&str] = &["box", "ball", "polytope", "dist", "sound", "lse"];
+const BUILTINS: &[&str] = &["box", "ball", "polytope", "dist", "sound", "lse"];
 
-pub(super) fn is_builtin(name: &str) -> bool {
+fn is_builtin(name: &str) -> bool {
     BUILTINS.contains(&name)
 }
 
 impl Checker<'_> {
-    pub(super) fn add_module(&mut self, file: FileId, ast: Rc<ast::Module>) -> usize {
+    /// Registers a parsed module and its declared names, then resolves its imports; returns
+    /// its index.
+    pub(super) fn add_module(&mut self, ast: Rc<ast::Module>) -> usize {
         let id = self.modules.len();
         let mut globals: HashMap<String, Global> = HashMap::new();
         for (i, item) in ast.items.iter().enumerate() {
@@ -66,7 +68,6 @@ impl Checker<'_> {
             globals,
             imports: HashMap::new(),
         });
-        let _ = file;
         // Imports are resolved after the module is registered so stdlib modules can import
         // each other.
         for item in &ast.items {
@@ -77,7 +78,7 @@ impl Checker<'_> {
         id
     }
 
-    pub(super) fn resolve_use(&mut self, module: usize, path: &[ast::Ident], span: Span) {
+    fn resolve_use(&mut self, module: usize, path: &[ast::Ident], span: Span) {
         let Some(first) = path.first() else { return };
         if first.name != "std" {
             self.diags.push(
@@ -151,7 +152,7 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn load_stdlib(&mut self, name: &str, span: Span) -> Option<usize> {
+    fn load_stdlib(&mut self, name: &str, span: Span) -> Option<usize> {
         if let Some(id) = self.stdlib_loaded.get(name) {
             return Some(*id);
         }
@@ -175,11 +176,13 @@ impl Checker<'_> {
         // Register before resolving its imports to stop import cycles.
         let id = self.modules.len();
         self.stdlib_loaded.insert(name.to_string(), id);
-        let got = self.add_module(file, Rc::new(module));
+        let got = self.add_module(Rc::new(module));
         debug_assert_eq!(got, id);
         Some(id)
     }
 
+    /// The value of `name` in `env`: a local binding, a declaration of the module, or an
+    /// imported template. `None` when the name is not in scope.
     pub(super) fn lookup(&mut self, env: &Env, name: &str) -> Option<Val> {
         if let Some((_, v)) = env.locals.iter().rev().find(|(n, _)| n == name) {
             return Some(v.clone());
@@ -196,6 +199,8 @@ impl Checker<'_> {
         None
     }
 
+    /// Reports `unknown-name` (unless the name was declared by an item lost to a syntax
+    /// error), with the closest name in scope or the standard-library import that has it.
     pub(super) fn unknown_name(&mut self, env: &Env, id: &ast::Ident) -> Val {
         let declared_in_broken_item = self.broken_items.iter().any(|text| {
             text.split(|c: char| !(c.is_alphanumeric() || c == '_'))

@@ -7,15 +7,14 @@
 //! chains are flattened without recursion.
 
 use super::context::{Checker, Env, formula};
-use super::formula::*;
-use super::units::Dimension;
-use super::units::{mul_dim, unify_dim};
+use super::formula::{Affine, DistOp, FormulaKind, Predicate};
+use super::units::{Dimension, mul_dim, unify_dim};
 use super::value::{Lin, Term, Val};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
 use crate::syntax::ast::{self, BinOp, ExprKind};
 
-pub(super) fn cmp_f64(op: BinOp, a: f64, b: f64) -> bool {
+fn cmp_f64(op: BinOp, a: f64, b: f64) -> bool {
     match op {
         BinOp::Lt => a < b,
         BinOp::Le => a <= b,
@@ -27,7 +26,7 @@ pub(super) fn cmp_f64(op: BinOp, a: f64, b: f64) -> bool {
     }
 }
 
-pub(super) fn lin_of(v: Val, dim: Dimension) -> Result<Lin, Option<Dimension>> {
+fn lin_of(v: Val, dim: Dimension) -> Result<Lin, Option<Dimension>> {
     match v {
         Val::Lin(x) if x.dim == dim => Ok(x),
         Val::Lin(x) => Err(Some(x.dim)),
@@ -42,6 +41,7 @@ pub(super) fn lin_of(v: Val, dim: Dimension) -> Result<Lin, Option<Dimension>> {
 }
 
 impl Checker<'_> {
+    /// A binary operator: logic chains, arithmetic (`arith`) or a comparison (`compare`).
     pub(super) fn eval_binary(&mut self, env: &Env, e: &ast::Expr, op: BinOp, l: &ast::Expr, r: &ast::Expr) -> Val {
         // Flatten chains of the same logical operator iteratively: long `&&` chains are common
         // in generated missions and must not recurse once per operand.
@@ -125,7 +125,7 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn arith(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
+    fn arith(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
         use Val::*;
         match (op, lv, rv) {
             (BinOp::Add | BinOp::Sub, Num { v: a, dim: da, int: ia }, Num { v: b, dim: db, int: ib }) => {
@@ -245,7 +245,7 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn compare(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
+    fn compare(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {
         use Val::*;
         let ge = matches!(op, BinOp::Gt | BinOp::Ge);
         let le = matches!(op, BinOp::Lt | BinOp::Le);
@@ -336,7 +336,7 @@ impl Checker<'_> {
     }
 
     /// Builds an affine predicate, or a half-space when the terms are polytope coordinates.
-    pub(super) fn affine_pred(&mut self, span: Span, diff: Lin) -> Val {
+    fn affine_pred(&mut self, span: Span, diff: Lin) -> Val {
         let coords = diff.terms.iter().any(|(t, _)| matches!(t, Term::Coord(_)));
         let signals = diff.terms.iter().any(|(t, _)| matches!(t, Term::Signal(_)));
         if coords && signals {

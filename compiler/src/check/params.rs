@@ -4,10 +4,10 @@
 //! Overrides are checked against the mission's parameters before anything is evaluated
 //! (`unknown-parameter`); an override's text is read as a number with an optional unit or a
 //! bool and replaces the default (`invalid-override` when it cannot be read or does not fit the
-//! declared type). The resulting values are reported in [`Mission::params`].
+//! declared type). The resulting values are reported in [`Mission::params`](super::formula::Mission::params).
 
 use super::context::{Checker, Env, GlobalKind};
-use super::formula::*;
+use super::formula::{Dim, ParamValue, Value};
 use super::units::{Dimension, KNOWN_UNITS, parse_unit};
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, closest_name};
@@ -34,7 +34,7 @@ impl Override {
 }
 
 #[derive(Clone, Copy)]
-pub(super) enum ParamType {
+enum ParamType {
     Int,
     Real(Option<Dimension>),
     Bool,
@@ -57,7 +57,7 @@ impl ParamType {
     }
 }
 
-pub(super) fn param_type(name: &str) -> Option<ParamType> {
+fn param_type(name: &str) -> Option<ParamType> {
     Some(match name {
         "int" => ParamType::Int,
         "real" | "number" => ParamType::Real(None),
@@ -70,7 +70,7 @@ pub(super) fn param_type(name: &str) -> Option<ParamType> {
     })
 }
 
-pub(super) fn coerce_param(v: &Val, t: ParamType) -> Option<Val> {
+fn coerce_param(v: &Val, t: ParamType) -> Option<Val> {
     match (t, v) {
         (
             ParamType::Int,
@@ -100,7 +100,7 @@ pub(super) fn coerce_param(v: &Val, t: ParamType) -> Option<Val> {
 }
 
 /// Reads a `--set` value: a number with an optional unit, or `true`/`false`.
-pub(super) fn parse_override_value(text: &str) -> Option<Val> {
+fn parse_override_value(text: &str) -> Option<Val> {
     let t = text.trim();
     match t {
         "true" => return Some(Val::Bool(true)),
@@ -145,6 +145,7 @@ pub(super) fn parse_override_value(text: &str) -> Option<Val> {
 }
 
 impl Checker<'_> {
+    /// Every override must name a parameter of the mission file.
     pub(super) fn check_overrides(&mut self, main: usize) {
         let params: Vec<String> = self.modules[main]
             .globals
@@ -173,6 +174,7 @@ impl Checker<'_> {
         }
     }
 
+    /// The mission file's parameters with their final values, for [`Mission::params`](super::formula::Mission::params).
     pub(super) fn param_values(&mut self, main: usize) -> Vec<ParamValue> {
         let ast = self.modules[main].ast.clone();
         let mut out = Vec::new();
@@ -200,6 +202,8 @@ impl Checker<'_> {
         out
     }
 
+    /// A parameter's value: its override (module 0 only) or its default, checked against its
+    /// declared type.
     pub(super) fn eval_param(&mut self, module: usize, item: &ast::Item) -> Val {
         let ItemKind::Param { name, ty, default } = &item.kind else {
             unreachable!()

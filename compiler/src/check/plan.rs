@@ -7,7 +7,7 @@
 //! under the sample-count limits.
 
 use super::context::{Checker, Env};
-use super::formula::*;
+use super::formula::{Motion, PlanSettings, Smoothing, SmoothingKind};
 use super::units::Dimension;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, closest_name};
@@ -15,7 +15,7 @@ use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind, ItemKind};
 use std::collections::HashMap;
 
-pub(super) const PLAN_SETTINGS: &[&str] = &[
+const PLAN_SETTINGS: &[&str] = &[
     "horizon",
     "waypoint_period",
     "sample_period",
@@ -25,6 +25,7 @@ pub(super) const PLAN_SETTINGS: &[&str] = &[
 ];
 
 impl Checker<'_> {
+    /// The plan settings with their defaults, or `None` when one of them is rejected.
     pub(super) fn plan_settings(
         &mut self,
         main: usize,
@@ -209,7 +210,7 @@ impl Checker<'_> {
         Some(s)
     }
 
-    pub(super) fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {
+    fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {
         let mut d = Diagnostic::error(Code::InvalidSetting, format!("`{what}` cannot be {}", v.type_name()))
             .primary(span, "not one of the choices");
         if let Val::Symbol(s) = v
@@ -221,7 +222,7 @@ impl Checker<'_> {
             .push(d.note(format!("`{what}` is one of: {}", choices.join(", "))));
     }
 
-    pub(super) fn positive_time(&mut self, v: Val, span: Span, what: &str) -> Option<f64> {
+    fn positive_time(&mut self, v: Val, span: Span, what: &str) -> Option<f64> {
         match v {
             Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::TIME) => {
                 if v > 0.0 && v.is_finite() {
@@ -250,7 +251,7 @@ impl Checker<'_> {
     }
 
     /// Plan settings may name choices with bare words (`motion = stop_and_go`).
-    pub(super) fn eval_setting(&mut self, env: &Env, e: &ast::Expr) -> Val {
+    fn eval_setting(&mut self, env: &Env, e: &ast::Expr) -> Val {
         if let ExprKind::Name(id) = &e.kind
             && self.lookup(env, &id.name).is_none()
         {

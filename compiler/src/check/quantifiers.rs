@@ -5,12 +5,14 @@
 //! case limit, and how an empty quantifier folds (`forall` to true, `exists` to false).
 
 use super::context::{Checker, Env, MAX_FORMULA_NODES, formula};
-use super::formula::*;
+use super::formula::FormulaKind;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic};
 use crate::syntax::ast::{self, Quantifier};
 
 impl Checker<'_> {
+    /// `q vars in domain, filter: body`: one case per assignment of distinct members, joined
+    /// by `&&` (forall) or `||` (exists).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn eval_quant(
         &mut self,

@@ -12,10 +12,10 @@ use crate::diag::{Code, Diagnostic};
 use crate::syntax::ast::{self, ItemKind};
 
 /// Upper bound on nested template expansion.
-pub(super) const MAX_TEMPLATE_DEPTH: usize = 64;
+const MAX_TEMPLATE_DEPTH: usize = 64;
 
 /// Checks a template argument against its declared type. `Err(None)`: unknown type name.
-pub(super) fn coerce_arg(v: &Val, ty: &str) -> Result<Val, Option<&'static str>> {
+fn coerce_arg(v: &Val, ty: &str) -> Result<Val, Option<&'static str>> {
     let dimmed = |d: Dimension, what: &'static str| match v {
         Val::Num { v, dim, .. } if dim.is_none() || *dim == Some(d) => Ok(Val::Num {
             v: *v,
@@ -75,6 +75,8 @@ pub(super) fn coerce_arg(v: &Val, ty: &str) -> Result<Val, Option<&'static str>>
 }
 
 impl Checker<'_> {
+    /// Expands template `t` at the call `e`: checks the arguments, then evaluates the body in
+    /// the template's module with its parameters bound.
     pub(super) fn expand(
         &mut self,
         env: &Env,

@@ -2,7 +2,7 @@
 //! evaluator, from start positions given in a file, drawn at random, or declared in the mission.
 
 use crate::check::formula::{Mission, Value};
-use crate::diag::closest_name;
+use crate::diag::{Code, closest_name};
 use crate::eval::Evaluator;
 use crate::passes::Compiled;
 use stlc_runtime::optimize::{Plan, PlanError, Planner, PlannerOptions, StartOptions, random_starts};
@@ -28,14 +28,14 @@ pub enum StartsError {
 }
 
 impl StartsError {
-    /// A stable kebab-case identifier, as in the compiler's diagnostics.
-    pub fn code(&self) -> &'static str {
+    /// The diagnostic code the command line reports it under.
+    pub fn code(&self) -> Code {
         match self {
-            StartsError::Json { .. } => "starts-invalid-json",
-            StartsError::NotAnObject => "starts-not-an-object",
-            StartsError::UnknownDrone { .. } => "starts-unknown-drone",
-            StartsError::Missing { .. } => "starts-missing-drone",
-            StartsError::BadPoint { .. } => "starts-bad-point",
+            StartsError::Json { .. } => Code::StartsInvalidJson,
+            StartsError::NotAnObject => Code::StartsNotAnObject,
+            StartsError::UnknownDrone { .. } => Code::StartsUnknownDrone,
+            StartsError::Missing { .. } => Code::StartsMissingDrone,
+            StartsError::BadPoint { .. } => Code::StartsBadPoint,
         }
     }
 

@@ -18,8 +18,8 @@
 //! - Blank lines at the end are ignored; a blank line in between is an error (it would shift
 //!   every later time).
 //!
-//! Errors carry the 1-based line and character column (shown as `LINE:COLUMN: message`), the
-//! byte range of the offending text and a stable code. Whether the trace is long enough for a formula is
+//! Errors carry their kind, the 1-based line and character column (shown as
+//! `LINE:COLUMN: message`) and the byte range of the offending text. Whether the trace is long enough for a formula is
 //! the evaluator's check (it knows the horizon).
 
 use crate::spec::{SampleLayout, Samples};
@@ -117,23 +117,6 @@ pub enum TraceErrorKind {
 }
 
 impl TraceErrorKind {
-    /// A stable kebab-case identifier, as in the compiler's diagnostics (`error[trace-bad-number]`).
-    pub fn code(&self) -> &'static str {
-        match self {
-            TraceErrorKind::Empty => "trace-empty",
-            TraceErrorKind::FirstColumnNotTime { .. } => "trace-first-column",
-            TraceErrorKind::UnknownDrone { .. } => "trace-unknown-drone",
-            TraceErrorKind::UnknownColumn { .. } => "trace-unknown-column",
-            TraceErrorKind::DuplicateColumn { .. } => "trace-duplicate-column",
-            TraceErrorKind::MissingColumn { .. } => "trace-missing-column",
-            TraceErrorKind::FieldCount { .. } => "trace-field-count",
-            TraceErrorKind::BadNumber { .. } => "trace-bad-number",
-            TraceErrorKind::NotFinite { .. } => "trace-not-finite",
-            TraceErrorKind::NonUniformTime { .. } => "trace-time-step",
-            TraceErrorKind::NoRows => "trace-no-rows",
-            TraceErrorKind::BadSamplePeriod(_) => "trace-sample-period",
-        }
-    }
     /// What to say under the underlined text.
     pub fn label(&self) -> &'static str {
         match self {
@@ -492,7 +475,7 @@ mod tests {
         // covers exactly the field.
         let text = format!("\u{feff}{HEADER}\r\n0, 1,2,3,4,5,6\r\n0.05,1, 2,3,4,5, x\u{e9}y\r\n");
         let err = parse_trace(&text, &n, 0.05).unwrap_err();
-        assert_eq!(err.kind.code(), "trace-bad-number");
+        assert!(matches!(err.kind, TraceErrorKind::BadNumber { .. }), "{err:?}");
         let at = err.at.unwrap();
         assert_eq!(&text[at.bytes.clone()], "x\u{e9}y");
         assert_eq!((at.line, at.column), (3, 18));
@@ -500,10 +483,13 @@ mod tests {
         let err = parse_trace("t,\u{e9}.x,\u{e9}.y,\u{e9}.z,q.x\n", &["\u{e9}".to_string()], 0.05).unwrap_err();
         assert_eq!(err.at.map(|a| (a.column, a.bytes)), Some((15, 17..18)));
         let err = parse_trace("t,drone[1].x\n", &n, 0.05).unwrap_err();
-        assert_eq!(err.kind.code(), "trace-unknown-drone");
+        assert!(matches!(err.kind, TraceErrorKind::UnknownDrone { .. }), "{err:?}");
         assert_eq!(err.at.unwrap().bytes, 2..10);
         let err = parse_trace("t", &n, f64::NAN).unwrap_err();
-        assert_eq!((err.kind.code(), err.at), ("trace-sample-period", None));
+        assert!(
+            matches!(err.kind, TraceErrorKind::BadSamplePeriod(_)) && err.at.is_none(),
+            "{err:?}"
+        );
     }
 
     #[test]

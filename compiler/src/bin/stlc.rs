@@ -13,7 +13,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use stlc::check::Override;
-use stlc::diag::Diagnostic;
+use stlc::diag::{Code, Diagnostic};
 use stlc::driver::{self, Frontend};
 use stlc::output::OutputFile;
 use stlc::source::{SourceMap, Span};
@@ -231,7 +231,7 @@ impl Reporter {
     }
 
     /// An error about no particular place in any file (flags, I/O).
-    fn fail_plain(&self, outcome: Outcome, code: &'static str, message: impl Into<String>) -> Outcome {
+    fn fail_plain(&self, outcome: Outcome, code: Code, message: impl Into<String>) -> Outcome {
         self.fail(outcome, Diagnostic::error(code, message), &SourceMap::new())
     }
 
@@ -270,7 +270,7 @@ impl Destination {
             Some(p) if p.as_os_str() == "-" => Ok(Destination::Stdout),
             Some(p) => OutputFile::check(p)
                 .map(Destination::File)
-                .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, "cannot-write", e.to_string())),
+                .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, Code::CannotWrite, e.to_string())),
         }
     }
 
@@ -282,7 +282,7 @@ impl Destination {
         match self {
             Destination::File(file) => match file.write(text.as_bytes()) {
                 Ok(()) => Outcome::Success,
-                Err(e) => reporter.fail_plain(Outcome::UsageOrIo, "cannot-write", e.to_string()),
+                Err(e) => reporter.fail_plain(Outcome::UsageOrIo, Code::CannotWrite, e.to_string()),
             },
             Destination::Stdout => {
                 let mut out = std::io::stdout().lock();
@@ -292,7 +292,7 @@ impl Destination {
                     Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Outcome::UsageOrIo,
                     Err(e) => reporter.fail_plain(
                         Outcome::UsageOrIo,
-                        "cannot-write",
+                        Code::CannotWrite,
                         format!("cannot write to stdout: {e}"),
                     ),
                 }
@@ -350,14 +350,14 @@ fn run() -> Outcome {
             let Some(file) = cli.file else {
                 return reporter.fail_plain(
                     Outcome::UsageOrIo,
-                    "invalid-usage",
+                    Code::InvalidUsage,
                     "no mission file given (try `stlc --help`)",
                 );
             };
             if cli.emit.emit.is_none() {
                 return reporter.fail_plain(
                     Outcome::UsageOrIo,
-                    "invalid-usage",
+                    Code::InvalidUsage,
                     format!(
                         "nothing to do: give `--emit ast`, or use a subcommand such as `stlc check {}`",
                         file.display()
@@ -380,7 +380,7 @@ fn usage_error(e: &clap::Error, args: &[OsString]) -> Outcome {
         let text = e.render().to_string();
         let mut lines = text.lines().filter(|l| !l.trim().is_empty());
         let message = lines.next().unwrap_or("invalid usage").trim_start_matches("error: ");
-        let mut d = Diagnostic::error("invalid-usage", message);
+        let mut d = Diagnostic::error(Code::InvalidUsage, message);
         for tip in lines.filter_map(|l| l.trim().strip_prefix("tip: ")) {
             d = d.help(tip);
         }
@@ -448,7 +448,7 @@ fn misspelt_subcommand(cmd: &clap::Command, args: &[OsString]) -> Option<clap::E
 /// Reads and checks the mission; an unreadable file is an I/O error (exit 2).
 fn load(file: &Path, common: &Common, reporter: &Reporter) -> Result<Frontend, Outcome> {
     driver::check_path(file, &common.set)
-        .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, "cannot-read", e.to_string()))
+        .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, Code::CannotRead, e.to_string()))
 }
 
 /// Reads an input file named on the command line (trace, starts) into the mission's source
@@ -463,7 +463,7 @@ fn read_input(path: &Path, sources: &mut SourceMap, reporter: &Reporter) -> Resu
         Ok(b) => Ok(sources.add(path.display().to_string(), String::from_utf8_lossy(&b).into_owned())),
         Err(e) => Err(reporter.fail_plain(
             Outcome::UsageOrIo,
-            "cannot-read",
+            Code::CannotRead,
             format!("cannot read `{}`: {e}", path.display()),
         )),
     }
@@ -500,7 +500,7 @@ fn cmd_check(file: &Path, common: &Common, reporter: &Reporter, emit: &EmitArgs,
             let Some(opts) = stlc::codegen::CodegenOptions::for_path(file) else {
                 return reporter.fail_plain(
                     Outcome::UsageOrIo,
-                    "invalid-usage",
+                    Code::InvalidUsage,
                     format!(
                         "`{}` has no file stem to name the generated module after",
                         file.display()
@@ -511,7 +511,7 @@ fn cmd_check(file: &Path, common: &Common, reporter: &Reporter, emit: &EmitArgs,
                 Ok(code) => dest.write(&code, reporter),
                 Err(e) => reporter.fail_plain(
                     Outcome::InvalidInput,
-                    "codegen-failed",
+                    Code::CodegenFailed,
                     format!("cannot generate Rust for `{}`: {e}", file.display()),
                 ),
             }
@@ -554,7 +554,7 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
     let trace = match stlc_runtime::trace::parse_trace(text, &names, compiled.info.sample_period) {
         Ok(t) => t,
         Err(e) => {
-            let mut d = Diagnostic::error(e.kind.code(), e.kind.to_string());
+            let mut d = Diagnostic::error(trace_code(&e.kind), e.kind.to_string());
             match &e.at {
                 Some(at) => {
                     d = d.primary(Span::new(trace_file, at.bytes.start, at.bytes.end), e.kind.label());
@@ -578,13 +578,32 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
         }
         Err(e) => {
             let code = match e {
-                EvalError::TooFewSamples { .. } => "trace-too-short",
-                EvalError::MissingVelocity => "trace-missing-velocity",
-                EvalError::WrongLength { .. } | EvalError::InvalidSharpness(_) => "eval-failed",
+                EvalError::TooFewSamples { .. } => Code::TraceTooShort,
+                EvalError::MissingVelocity => Code::TraceMissingVelocity,
+                EvalError::WrongLength { .. } | EvalError::InvalidSharpness(_) => Code::EvalFailed,
             };
             let d = Diagnostic::error(code, e.to_string()).note(format!("in `{}`", trace_path.display()));
             reporter.fail(Outcome::InvalidInput, d, &front.sources)
         }
+    }
+}
+
+/// The diagnostic code of each kind of trace error.
+fn trace_code(kind: &stlc_runtime::trace::TraceErrorKind) -> Code {
+    use stlc_runtime::trace::TraceErrorKind as K;
+    match kind {
+        K::Empty => Code::TraceEmpty,
+        K::FirstColumnNotTime { .. } => Code::TraceFirstColumn,
+        K::UnknownDrone { .. } => Code::TraceUnknownDrone,
+        K::UnknownColumn { .. } => Code::TraceUnknownColumn,
+        K::DuplicateColumn { .. } => Code::TraceDuplicateColumn,
+        K::MissingColumn { .. } => Code::TraceMissingColumn,
+        K::FieldCount { .. } => Code::TraceFieldCount,
+        K::BadNumber { .. } => Code::TraceBadNumber,
+        K::NotFinite { .. } => Code::TraceNotFinite,
+        K::NonUniformTime { .. } => Code::TraceTimeStep,
+        K::NoRows => Code::TraceNoRows,
+        K::BadSamplePeriod(_) => Code::TraceSamplePeriod,
     }
 }
 
@@ -632,7 +651,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     if args.threads > 1024 || args.multistart > 100_000 {
         return reporter.fail_plain(
             Outcome::UsageOrIo,
-            "invalid-usage",
+            Code::InvalidUsage,
             "--threads is at most 1024 and --multistart at most 100000",
         );
     }
@@ -641,7 +660,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     {
         return reporter.fail_plain(
             Outcome::UsageOrIo,
-            "invalid-usage",
+            Code::InvalidUsage,
             "--time-budget must be a positive number of seconds",
         );
     }
@@ -684,9 +703,9 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     };
     let planning_failed = |e: PlanningError| {
         let code = match &e {
-            PlanningError::NoDeclaredStart(_) => "no-start",
-            PlanningError::Planner(PlanError::StartOutsideWorld { .. }) => "start-outside-world",
-            PlanningError::Planner(_) => "planning-failed",
+            PlanningError::NoDeclaredStart(_) => Code::NoStart,
+            PlanningError::Planner(PlanError::StartOutsideWorld { .. }) => Code::StartOutsideWorld,
+            PlanningError::Planner(_) => Code::PlanningFailed,
         };
         reporter.fail_plain(Outcome::InvalidInput, code, e.to_string())
     };

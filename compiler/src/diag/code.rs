@@ -189,6 +189,62 @@ codes! {
     HorizonExceedsPlan = "horizon-exceeds-plan",
     /// An interval that strictification shrinks to nothing.
     EmptyAfterStrictification = "empty-after-strictification",
+
+    // ---- the command line: files, flags, and the inputs besides the mission
+    /// An input file (mission, trace, starts) that cannot be read. Exit code 2.
+    CannotRead = "cannot-read",
+    /// An output file that cannot be written, found before any work starts. Exit code 2.
+    CannotWrite = "cannot-write",
+    /// Bad or conflicting flags, or nothing to do. Exit code 2.
+    InvalidUsage = "invalid-usage",
+    /// An empty trace file.
+    TraceEmpty = "trace-empty",
+    /// A trace whose first column is not `t`.
+    TraceFirstColumn = "trace-first-column",
+    /// A trace column for a drone the mission does not have.
+    TraceUnknownDrone = "trace-unknown-drone",
+    /// A trace column other than `t`, `<drone>.x|y|z` and `<drone>.vx|vy|vz`.
+    TraceUnknownColumn = "trace-unknown-column",
+    /// A trace column given twice.
+    TraceDuplicateColumn = "trace-duplicate-column",
+    /// A trace without a position column of some drone, or with only some velocity columns.
+    TraceMissingColumn = "trace-missing-column",
+    /// A trace row with more or fewer fields than the header.
+    TraceFieldCount = "trace-field-count",
+    /// A trace field that is not a number.
+    TraceBadNumber = "trace-bad-number",
+    /// A trace field that is NaN or infinite.
+    TraceNotFinite = "trace-not-finite",
+    /// A trace row whose time is not its index times the mission's sample period.
+    TraceTimeStep = "trace-time-step",
+    /// A trace with a header and no rows.
+    TraceNoRows = "trace-no-rows",
+    /// A trace read with a sample period that is not positive (a bug: checked missions have one).
+    TraceSamplePeriod = "trace-sample-period",
+    /// A trace shorter than the formula's horizon.
+    TraceTooShort = "trace-too-short",
+    /// A trace without velocity columns for a mission that reads velocities.
+    TraceMissingVelocity = "trace-missing-velocity",
+    /// A starts file that is not valid JSON.
+    StartsInvalidJson = "starts-invalid-json",
+    /// A starts file that is not a JSON object.
+    StartsNotAnObject = "starts-not-an-object",
+    /// A start for a drone the mission does not have.
+    StartsUnknownDrone = "starts-unknown-drone",
+    /// A starts file without a start for some drone.
+    StartsMissingDrone = "starts-missing-drone",
+    /// A start that is not an array of three finite numbers.
+    StartsBadPoint = "starts-bad-point",
+    /// `stlc plan` with neither `--starts`, `--random-starts` nor a declared `start`.
+    NoStart = "no-start",
+    /// A start position outside the world box.
+    StartOutsideWorld = "start-outside-world",
+    /// The planner could not produce a plan at all (infeasible constraints, solver failure).
+    PlanningFailed = "planning-failed",
+    /// A checked mission the code generator cannot write (a bug in stlc).
+    CodegenFailed = "codegen-failed",
+    /// A checked mission and a parsed trace the evaluator cannot evaluate (a bug in stlc).
+    EvalFailed = "eval-failed",
 }
 
 impl fmt::Display for Code {

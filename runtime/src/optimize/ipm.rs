@@ -92,7 +92,7 @@ fn cholesky(a: &mut [f64], n: usize) -> bool {
         for k in 0..j {
             d -= a[j * n + k] * a[j * n + k];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if d.is_nan() || d <= 0.0 || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
@@ -169,10 +169,9 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
     let mut failure = Failure::MaxIterations;
     // G·v for the dense and bound rows together.
     let apply_g = |v: &[f64], out: &mut [f64]| {
-        for r in 0..mg {
-            let (lo, hi) = pr.spans[r];
+        for (r, (o, &(lo, hi))) in out.iter_mut().zip(pr.spans).enumerate() {
             let row = &pr.g[r * n + lo..r * n + hi];
-            out[r] = row.iter().zip(&v[lo..hi]).map(|(a, b)| a * b).sum();
+            *o = row.iter().zip(&v[lo..hi]).map(|(a, b)| a * b).sum();
         }
         for (i, b) in pr.bounds.iter().enumerate() {
             out[mg + i] = b.sign * v[b.index];
@@ -180,10 +179,8 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
     };
     // out += Gᵀ·w.
     let apply_gt = |w: &[f64], out: &mut [f64]| {
-        for r in 0..mg {
-            let wr = w[r];
+        for (r, (&wr, &(lo, hi))) in w.iter().zip(pr.spans).enumerate() {
             if wr != 0.0 {
-                let (lo, hi) = pr.spans[r];
                 let row = &pr.g[r * n + lo..r * n + hi];
                 for (o, a) in out[lo..hi].iter_mut().zip(row) {
                     *o += a * wr;
@@ -345,8 +342,8 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             corrector = true;
         }
         let a = step_to_boundary(&ws.s, &ws.ds).min(step_to_boundary(&ws.z, &ws.dz));
-        for i in 0..n {
-            d[i] += a * ws.dd[i];
+        for (di, dd) in d.iter_mut().zip(&ws.dd) {
+            *di += a * dd;
         }
         for i in 0..m {
             ws.s[i] += a * ws.ds[i];

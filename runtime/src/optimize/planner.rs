@@ -246,8 +246,8 @@ impl<S: Specification + Clone> Planner<S> {
         while !chosen.as_ref().is_some_and(|c| c.certified)
             && tried < n + retries
             && !control.is_cancelled()
-            && !deadline.is_some_and(|d| Instant::now() >= d)
-            && !retry_stop.is_some_and(|d| Instant::now() >= d)
+            && deadline.is_none_or(|d| Instant::now() < d)
+            && retry_stop.is_none_or(|d| Instant::now() < d)
         {
             chosen = pick(Ok(chosen), one(&mut ev, tried))?;
             tried += 1;

@@ -676,7 +676,7 @@ impl Router<'_> {
         // A stay that does not contain the start is entered first.
         let enter = ob.stays.iter().filter(|s| s.drone == drone).filter_map(|s| {
             let b = self.boxes[s.region]?;
-            (!b.contains(start)).then(|| Visit {
+            (!b.contains(start)).then_some(Visit {
                 id: 0,
                 drone,
                 region: s.region,

@@ -97,6 +97,19 @@ pub fn params_json(mission: &Mission) -> serde_json::Value {
     serde_json::Value::Object(map)
 }
 
+/// The plan's `mission_hash`: [`stlc_runtime::plan::mission_hash`] of the elaborated mission
+/// as `stlc check --emit ast` prints it, without the `// --set` markers, so that a parameter
+/// given on the command line and the same value written in the file hash alike.
+pub fn mission_hash(mission: &Mission) -> String {
+    let text = crate::check::print_mission(mission);
+    let unmarked: String = text
+        .lines()
+        .map(|l| l.strip_suffix("  // --set").unwrap_or(l))
+        .flat_map(|l| [l, "\n"])
+        .collect();
+    stlc_runtime::plan::mission_hash(&unmarked)
+}
+
 /// Resolves the start positions of every drone.
 pub fn start_positions(
     compiled: &Compiled,
@@ -126,6 +139,7 @@ pub fn plan(
     let init: Vec<InitialState> = starts.iter().map(|p| InitialState::at_rest(*p)).collect();
     let mut plan = planner.plan(&init)?;
     plan.params = params_json(mission);
+    plan.mission_hash = Some(mission_hash(mission));
     Ok(plan)
 }
 

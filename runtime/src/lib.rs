@@ -3,6 +3,7 @@
 //! - [`spec`]: the [`Specification`](spec::Specification) trait that generated code and the
 //!   compiler's reference evaluator implement;
 //! - [`mission`]: plain data about a mission (drones, bounds, grid, smoothing);
+//! - [`plan`]: the plan file format (`PLAN.json`), read back with validation;
 //! - [`trajectory`]: minimum-jerk splines, dynamic feasibility rows, and the linear map L from
 //!   waypoints to samples.
 
@@ -10,6 +11,7 @@ mod include;
 pub mod mission;
 #[cfg(feature = "planner")]
 pub mod optimize;
+pub mod plan;
 pub mod spec;
 pub mod trace;
 pub mod trajectory;

@@ -478,13 +478,14 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common) -> Outcome {
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
     let result = planning::plan(&compiled, mission, &positions, options);
     spinner.finish_and_clear();
-    let plan = match result {
+    let mut plan = match result {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: planning failed: {e}");
             return Outcome::Failed;
         }
     };
+    plan.mission_file = Some(file.display().to_string());
     let total = started.elapsed().as_secs_f64();
     let r = &plan.robustness;
     outln!(

@@ -62,59 +62,14 @@ mod starts;
 
 use std::time::Duration;
 
-use serde::Serialize;
 use thiserror::Error;
 
 use crate::trajectory::TrajectoryError;
 
+pub use crate::plan::{DronePlan, Mode, PiecePlan, Plan, Robustness, Status};
 pub use bfgs::BlockBfgs;
-pub use plan::{DronePlan, PiecePlan, Plan, Robustness};
 pub use planner::{Planner, ShrinkingHorizon};
 pub use starts::{SplitMix64, StartOptions, random_starts};
-
-/// What the optimisation aims for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Mode {
-    /// Maximise ρ̃ to convergence.
-    Robust,
-    /// Stop as soon as the continuous-time certificate holds.
-    Boolean,
-}
-
-/// Why a run ended.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    /// The predicted decrease (or the step) fell below tolerance at the final k: a KKT point.
-    Converged,
-    /// Boolean mode: the certificate holds.
-    Certified,
-    /// The line search failed with a trust region at its minimum: no progress possible.
-    Stalled,
-    MaxIterations,
-    TimeBudget,
-    /// A start with a lower index certified first (Boolean multi-start only).
-    Cancelled,
-    /// Clarabel failed twice in a row, even after a Hessian reset.
-    QpFailure {
-        solver_status: String,
-    },
-}
-
-impl std::fmt::Display for Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Status::Converged => write!(f, "converged"),
-            Status::Certified => write!(f, "certified"),
-            Status::Stalled => write!(f, "stalled"),
-            Status::MaxIterations => write!(f, "iteration limit"),
-            Status::TimeBudget => write!(f, "time budget"),
-            Status::Cancelled => write!(f, "cancelled"),
-            Status::QpFailure { solver_status } => write!(f, "QP failure ({solver_status})"),
-        }
-    }
-}
 
 /// Options of [`Planner`].
 #[derive(Clone, Debug, PartialEq)]

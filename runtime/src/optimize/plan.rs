@@ -1,88 +1,12 @@
-//! The result of planning: what the CLI writes as PLAN.json.
-
-use serde::Serialize;
+//! Building the result of planning, a [`Plan`] (the types and the file format are in
+//! [`crate::plan`]).
 
 use super::sqp::Evaluator;
 use super::{Mode, PlanError, Status};
-use crate::mission::Motion;
+pub(crate) use crate::plan::Plan;
+use crate::plan::{DronePlan, PiecePlan, PolynomialConvention, Robustness, SCHEMA, STLC_VERSION, Units};
 use crate::spec::Specification;
 use crate::trajectory::{LinearConstraints, RowKind};
-
-/// One quintic piece: per axis the coefficients c₀…c₅ of local time, ascending powers.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct PiecePlan {
-    pub duration: f64,
-    pub x: [f64; 6],
-    pub y: [f64; 6],
-    pub z: [f64; 6],
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct DronePlan {
-    pub name: String,
-    pub start: [f64; 3],
-    pub start_velocity: [f64; 3],
-    /// p₀ … p_N, the start included.
-    pub waypoints: Vec<[f64; 3]>,
-    /// v₀ … v_N (zero for stop-and-go).
-    pub velocities: Vec<[f64; 3]>,
-    pub pieces: Vec<PiecePlan>,
-    /// The smallest slack over this drone's inequality rows (module docs, "Per-drone margin").
-    pub min_slack: f64,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct Robustness {
-    /// ρ̃(φ_s) at the mission's final k.
-    pub smooth: f64,
-    /// Exact ρ(φ) on the dt' samples.
-    pub sampled: f64,
-    /// Exact ρ(φ_s).
-    pub strict: f64,
-    /// `sampled > 0`: φ holds at the samples.
-    pub satisfied: bool,
-    /// `smooth > threshold` (and, as a cross-check of the evaluator's bounds, `strict > 0`):
-    /// φ holds in continuous time.
-    pub certified: bool,
-    /// The certificate threshold at the final k (0 in sound mode).
-    pub threshold: f64,
-    /// The final sharpness.
-    pub k: f64,
-}
-
-/// A feasible plan, whatever its robustness: `status` and `robustness` say how good it is.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Plan {
-    pub mission: String,
-    /// Left for the caller (the CLI's command-line parameters); `null` from the planner.
-    pub params: serde_json::Value,
-    pub mode: Mode,
-    pub motion: Motion,
-    pub waypoint_period: f64,
-    pub sample_period: f64,
-    pub drones: Vec<DronePlan>,
-    pub robustness: Robustness,
-    /// Wall-clock time of the whole call (phase 1, all starts, evaluation).
-    pub solve_time_s: f64,
-    /// SQP iterations of the kept start.
-    pub iterations: usize,
-    pub status: Status,
-    /// Which start was kept, of how many.
-    pub start_index: usize,
-    pub starts: usize,
-    /// Why the plan is not certified, when it is not.
-    pub reason: Option<String>,
-    /// The decision vector (layout in [`crate::trajectory`]), for warm starts.
-    #[serde(skip)]
-    pub decision: Vec<f64>,
-}
-
-impl Plan {
-    /// Whether the plan carries the continuous-time certificate.
-    pub fn certified(&self) -> bool {
-        self.robustness.certified
-    }
-}
 
 /// Builds the plan for `x`, after the feasibility check that every returned plan passes.
 #[allow(clippy::too_many_arguments)]
@@ -126,20 +50,13 @@ pub(crate) fn build<S: Specification>(
         let w = ev.map.waypoints(x, &ev.init, d)?;
         drones.push(DronePlan {
             name: info.drones[d].name.clone(),
+            vmax: info.drones[d].vmax,
+            amax: info.drones[d].amax,
             start: w[0].pos,
             start_velocity: w[0].vel,
             waypoints: w.iter().map(|s| s.pos).collect(),
             velocities: w.iter().map(|s| s.vel).collect(),
-            pieces: traj
-                .pieces()
-                .iter()
-                .map(|p| PiecePlan {
-                    duration: p.duration,
-                    x: p.coeffs[0],
-                    y: p.coeffs[1],
-                    z: p.coeffs[2],
-                })
-                .collect(),
+            pieces: traj.pieces().iter().map(PiecePlan::from_piece).collect(),
             min_slack: slack[d],
         });
     }
@@ -155,12 +72,20 @@ pub(crate) fn build<S: Specification>(
         ))
     };
     Ok(Plan {
+        schema: SCHEMA,
+        stlc_version: STLC_VERSION.to_string(),
         mission: info.name.clone(),
+        mission_hash: None,
+        mission_file: None,
         params: serde_json::Value::Null,
         mode,
         motion: info.motion,
         waypoint_period: info.waypoint_period,
         sample_period: info.sample_period,
+        horizon: info.horizon(),
+        units: Units::default(),
+        polynomial: PolynomialConvention::default(),
+        world: info.world,
         drones,
         robustness: Robustness {
             smooth,

@@ -5,8 +5,14 @@
 //! - [`mission`]: plain data about a mission (drones, bounds, grid, smoothing);
 //! - [`plan`]: the plan file format (`PLAN.json`), read back with validation;
 //! - [`trajectory`]: minimum-jerk splines, dynamic feasibility rows, and the linear map L from
-//!   waypoints to samples.
+//!   waypoints to samples;
+//! - [`crazyflie`]: the Crazyflie command stream (byte-exact encoders and decoders, trajectory
+//!   memory images, flight scripts, Crazyswarm CSV);
+//! - `sim` (feature `sim`): a quadrotor flight simulator that flies plans through those
+//!   commands;
+//! - `live` (feature `crazyflie`): live flight through crazyflie-lib.
 
+pub mod crazyflie;
 mod include;
 pub mod mission;
 #[cfg(feature = "planner")]

@@ -15,6 +15,9 @@
 //! they do not know. Unknown keys are ignored, so files from a newer stlc with only additions
 //! still read.
 
+// Axis loops index several per-axis arrays at once; an index reads better than zips there.
+#![allow(clippy::needless_range_loop)]
+
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 

@@ -212,8 +212,8 @@ fn samples_are_the_pieces() {
     assert_eq!(trace.layout.samples, 61);
     let l = trace.layout;
     let end = p.drones[0].waypoints[3];
-    for a in 0..3 {
-        assert!((trace.pos[l.index(0, 60, a)] - end[a]).abs() < 1e-12);
+    for (a, e) in end.iter().enumerate() {
+        assert!((trace.pos[l.index(0, 60, a)] - e).abs() < 1e-12);
     }
     assert_eq!(trace.vel.len(), trace.pos.len());
 }

@@ -11,6 +11,9 @@ pub mod codegen;
 pub mod diag;
 pub mod driver;
 pub mod eval;
+/// `stlc export` and `stlc fly`: plans back to their missions, flown trajectories evaluated.
+#[cfg(feature = "cli")]
+pub mod flight;
 pub mod ir;
 pub mod passes;
 /// `stlc plan`: the reference evaluator driving the runtime planner.

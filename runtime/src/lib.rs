@@ -18,6 +18,8 @@ pub mod mission;
 #[cfg(feature = "planner")]
 pub mod optimize;
 pub mod plan;
+#[cfg(feature = "sim")]
+pub mod sim;
 pub mod spec;
 pub mod trace;
 pub mod trajectory;

@@ -17,6 +17,10 @@ macro_rules! outln {
         let _ = writeln!(std::io::stdout().lock(), $($arg)*);
     }};
 }
+// After the macros, which it uses.
+#[path = "stlc/flight.rs"]
+mod flight;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -111,6 +115,28 @@ enum Command {
         #[command(flatten)]
         args: PlanArgs,
     },
+    /// Export a plan for Crazyflies: Crazyswarm2 CSVs, command logs (hl, stream), or a trace.
+    ///
+    /// Files go into --out DIR, each written atomically, with a manifest.json listing them.
+    /// Command logs are JSON lines (t, drone, command, port, channel, payload hex; see
+    /// docs/flight.md). Exit 0 on success, 1 when the plan cannot be read or does not fit the
+    /// firmware's limits, 2 on usage or I/O errors.
+    Export {
+        #[command(flatten)]
+        args: flight::ExportArgs,
+    },
+    /// Fly a plan: in the simulator (--sim) or on Crazyflies (--uri DRONE=URI, needs the
+    /// `crazyflie` build feature).
+    ///
+    /// --sim flies every drone through the same commands a real flight sends and reports the
+    /// tracking error per drone and the robustness of the flown trajectories against the
+    /// mission (the plan's mission file, checked against the plan's hash). Exit 0 when the
+    /// flown trajectories satisfy the mission (or the live flight completed), 1 when they do
+    /// not or the plan or mission cannot be used, 2 on usage or I/O errors.
+    Fly {
+        #[command(flatten)]
+        args: flight::FlyArgs,
+    },
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -188,6 +214,8 @@ fn run() -> Outcome {
         Some(Command::Check { file, emit }) => cmd_check(&file, &common, &emit, true),
         Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common),
         Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common),
+        Some(Command::Export { args }) => flight::cmd_export(&args),
+        Some(Command::Fly { args }) => flight::cmd_fly(&args),
         None => {
             let Some(file) = cli.file else {
                 eprintln!("error: no mission file given (try `stlc --help`)");

@@ -1,0 +1,511 @@
+//! `stlc export` and `stlc fly`: what reads a PLAN.json and turns it into something a drone
+//! flies (or a simulated one).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, ValueEnum};
+use stlc::flight::{FlightError, flown_robustness, mission_for_plan};
+use stlc_runtime::crazyflie::script::{ScriptOptions, Via, script};
+use stlc_runtime::crazyflie::{Firmware, crazyswarm};
+use stlc_runtime::plan::Plan;
+use stlc_runtime::sim::{Noise, SimOptions, Wind};
+
+use super::Outcome;
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ExportFormat {
+    /// One uav_trajectories CSV per drone (33 columns) and starts.json, for Crazyswarm2.
+    Crazyswarm,
+    /// A command log per drone for upload-and-run with the high-level commander.
+    Hl,
+    /// A command log per drone of full-state setpoints at --rate Hz.
+    Stream,
+    /// The plan sampled at the mission's sample period, in the trace format `stlc eval` reads.
+    Csv,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FirmwareArg {
+    /// Firmware 2024.10 or later (31 trajectory ids).
+    Current,
+    /// Firmware before 2024.10 (10 trajectory ids).
+    #[value(name = "before-2024.10")]
+    Before2024_10,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ViaArg {
+    /// Upload the pieces and run them onboard with the high-level commander.
+    Hl,
+    /// Stream full-state setpoints.
+    Stream,
+}
+
+impl ViaArg {
+    fn via(self) -> Via {
+        match self {
+            ViaArg::Hl => Via::Hl,
+            ViaArg::Stream => Via::Stream,
+        }
+    }
+}
+
+/// The timeline and firmware options shared by `export` and `fly`.
+#[derive(Args, Debug, Clone)]
+pub struct ScriptArgs {
+    /// Setpoints per second when streaming (more than 2: the firmware's watchdog trips at 500 ms).
+    #[arg(long, value_name = "HZ", default_value_t = 20.0)]
+    rate: f64,
+    /// The drones' firmware (bounds the trajectory id).
+    #[arg(long, value_enum, default_value_t = FirmwareArg::Current)]
+    firmware: FirmwareArg,
+    /// Trajectory id of the upload (hl).
+    #[arg(long, value_name = "ID", default_value_t = 1)]
+    trajectory_id: u8,
+    /// Seconds for the take-off to the start's height.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    takeoff_duration: f64,
+    /// Seconds for the go-to from the take-off point to the start.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    goto_duration: f64,
+    /// Seconds of hover at the start before mission time 0.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1.0)]
+    hover: f64,
+    /// Seconds for the landing.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    land_duration: f64,
+}
+
+impl ScriptArgs {
+    fn options(&self) -> ScriptOptions {
+        ScriptOptions {
+            firmware: match self.firmware {
+                FirmwareArg::Current => Firmware::Current,
+                FirmwareArg::Before2024_10 => Firmware::Before2024_10,
+            },
+            trajectory_id: self.trajectory_id,
+            stream_rate: self.rate,
+            takeoff_duration: self.takeoff_duration,
+            goto_duration: self.goto_duration,
+            hover: self.hover,
+            land_duration: self.land_duration,
+            ..ScriptOptions::default()
+        }
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// The plan (`stlc plan -o PLAN.json`).
+    plan: PathBuf,
+    /// What to write.
+    #[arg(long, value_enum)]
+    format: ExportFormat,
+    /// Directory to write into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    #[command(flatten)]
+    script: ScriptArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct FlyArgs {
+    /// The plan (`stlc plan -o PLAN.json`).
+    plan: PathBuf,
+    /// Fly in the simulator and report tracking errors and the flown robustness.
+    #[arg(long, conflicts_with = "uri", required_unless_present = "uri")]
+    sim: bool,
+    /// Fly a real drone: `DRONE=URI`, once per drone of the plan, e.g.
+    /// `drones[0]=radio://0/80/2M/E7E7E7E7E7` (needs a build with `--features crazyflie`).
+    #[arg(long, value_name = "DRONE=URI")]
+    uri: Vec<String>,
+    /// How to fly: upload and run onboard (hl) or stream setpoints (stream).
+    #[arg(long, value_enum, default_value_t = ViaArg::Hl)]
+    via: ViaArg,
+    /// The mission file (default: the one the plan records).
+    #[arg(long, value_name = "FILE")]
+    mission: Option<PathBuf>,
+    /// Simulator: mean wind `VX,VY,VZ` in m/s (adds drag toward the air velocity).
+    #[arg(long, value_name = "VX,VY,VZ", value_parser = parse_vector)]
+    wind: Option<[f64; 3]>,
+    /// Simulator: standard deviation of wind gusts, m/s.
+    #[arg(long, value_name = "M/S", default_value_t = 0.0)]
+    gust: f64,
+    /// Simulator: sensor noise `POSITION[,VELOCITY]` standard deviations (m, m/s).
+    #[arg(long, value_name = "M[,M/S]", value_parser = parse_noise)]
+    noise: Option<[f64; 2]>,
+    /// Simulator: seed of wind gusts and sensor noise.
+    #[arg(long, value_name = "SEED", default_value_t = 0)]
+    seed: u64,
+    /// Simulator: write the flown trajectories (trace format, positions and velocities).
+    #[arg(long, value_name = "FLOWN.csv")]
+    flown: Option<PathBuf>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    script: ScriptArgs,
+}
+
+fn parse_vector(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|c| c.trim().parse::<f64>().map_err(|_| format!("`{c}` is not a number")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([x, y, z]),
+        _ => Err(format!("expected three finite numbers VX,VY,VZ, got `{s}`")),
+    }
+}
+
+fn parse_noise(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|c| c.trim().parse::<f64>().map_err(|_| format!("`{c}` is not a number")))
+        .collect::<Result<_, _>>()?;
+    let ok = |x: f64| x.is_finite() && x >= 0.0;
+    match v[..] {
+        [p] if ok(p) => Ok([p, 0.0]),
+        [p, v] if ok(p) && ok(v) => Ok([p, v]),
+        _ => Err(format!(
+            "expected POSITION[,VELOCITY] standard deviations ≥ 0, got `{s}`"
+        )),
+    }
+}
+
+/// Reads and validates a plan; errors are printed.
+fn read_plan(path: &Path) -> Result<Plan, Outcome> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        eprintln!("error: cannot read `{}`: {e}", path.display());
+        Outcome::Usage
+    })?;
+    Plan::from_json(&text).map_err(|e| {
+        eprintln!("error: {}: {e}", path.display());
+        Outcome::Failed
+    })
+}
+
+/// A file-name stem for a drone: `drones[0]` → `drones_0`.
+fn slug(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' })
+        .collect();
+    while s.contains("__") {
+        s = s.replace("__", "_");
+    }
+    s.trim_matches('_').to_string()
+}
+
+/// Unique file stems for the drones, in plan order.
+fn stems(plan: &Plan) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for (i, d) in plan.drones.iter().enumerate() {
+        let mut s = slug(&d.name);
+        if s.is_empty() || out.contains(&s) {
+            s = format!("{s}_{i}");
+        }
+        out.push(s);
+    }
+    out
+}
+
+/// Writes `bytes` to `dir/name` atomically: a temporary file in `dir`, then a rename.
+fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<()> {
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(dir.join(name)).map_err(|e| e.error)?;
+    Ok(())
+}
+
+/// Warns when a plan leaves its world box (the waypoints are bounded, the spline between them
+/// is not unless the mission says so): a simulated or real drone would hit the floor.
+fn warn_outside_world(plan: &Plan) {
+    let Ok(trajectories) = plan.trajectories() else {
+        return;
+    };
+    for (d, traj) in plan.drones.iter().zip(&trajectories) {
+        let steps = (plan.horizon * 100.0).ceil() as usize;
+        let worst = (0..=steps)
+            .filter_map(|i| {
+                let t = (i as f64 * 0.01).min(plan.horizon);
+                let p = traj.eval(t).ok()?.pos;
+                let out = (0..3)
+                    .map(|a| (plan.world.lo[a] - p[a]).max(p[a] - plan.world.hi[a]))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                Some((out, t, p))
+            })
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((out, t, p)) = worst
+            && out > 0.0
+        {
+            eprintln!(
+                "warning: {} leaves the world box by {:.3} m at t = {:.2} s (at ({:.3}, {:.3}, {:.3})){}",
+                d.name,
+                out,
+                t,
+                p[0],
+                p[1],
+                p[2],
+                if p[2] < 0.0 { ": below the floor" } else { "" }
+            );
+        }
+    }
+}
+
+pub fn cmd_export(args: &ExportArgs) -> Outcome {
+    let plan = match read_plan(&args.plan) {
+        Ok(p) => p,
+        Err(o) => return o,
+    };
+    let options = args.script.options();
+    let stems = stems(&plan);
+    // Everything is built before anything is written: an error leaves the directory as it was.
+    let mut files: Vec<(String, Vec<u8>, String)> = Vec::new();
+    match args.format {
+        ExportFormat::Crazyswarm => {
+            let mut starts = serde_json::Map::new();
+            for (d, stem) in plan.drones.iter().zip(&stems) {
+                let pieces: Vec<_> = d.pieces.iter().map(|p| p.to_piece()).collect();
+                files.push((
+                    format!("{stem}.csv"),
+                    crazyswarm::csv(&pieces).into_bytes(),
+                    format!("{} pieces", pieces.len()),
+                ));
+                starts.insert(d.name.clone(), serde_json::json!(d.start));
+            }
+            let json = serde_json::to_string_pretty(&starts).unwrap_or_default() + "\n";
+            files.push(("starts.json".into(), json.into_bytes(), "start positions".into()));
+        }
+        ExportFormat::Hl | ExportFormat::Stream => {
+            let via = if args.format == ExportFormat::Hl {
+                Via::Hl
+            } else {
+                Via::Stream
+            };
+            for (d, stem) in stems.iter().enumerate() {
+                let s = match script(&plan, d, via, &options) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        eprintln!("error: {}: {e}", args.plan.display());
+                        return Outcome::Failed;
+                    }
+                };
+                let what = match s.image() {
+                    Some(i) => format!(
+                        "{} image {} B of 4096 ({} pieces), {} packets",
+                        serde_json::to_value(i.kind)
+                            .ok()
+                            .and_then(|v| v.as_str().map(String::from))
+                            .unwrap_or_default(),
+                        i.bytes.len(),
+                        i.pieces,
+                        s.steps.iter().filter(|st| st.packet.is_some()).count()
+                    ),
+                    None => format!("{} packets over {:.2} s", s.steps.len(), s.end),
+                };
+                files.push((
+                    format!("{stem}.{}.jsonl", via.as_str()),
+                    s.to_jsonl(&plan).into_bytes(),
+                    what,
+                ));
+            }
+        }
+        ExportFormat::Csv => {
+            let trace = match plan.sample_trace(plan.sample_period, true) {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("error: {}: {e}", args.plan.display());
+                    return Outcome::Failed;
+                }
+            };
+            let text = stlc_runtime::trace::write_trace(&trace, &plan.drone_names());
+            files.push((
+                "trace.csv".into(),
+                text.into_bytes(),
+                format!("{} samples per drone at {} s", trace.layout.samples, plan.sample_period),
+            ));
+        }
+    }
+    if let Err(e) = std::fs::create_dir_all(&args.out) {
+        eprintln!("error: cannot create `{}`: {e}", args.out.display());
+        return Outcome::Usage;
+    }
+    let manifest = serde_json::json!({
+        "format": format!("{:?}", args.format).to_lowercase(),
+        "mission": plan.mission,
+        "mission_hash": plan.mission_hash,
+        "plan": args.plan.display().to_string(),
+        "files": files.iter().map(|(name, bytes, what)| serde_json::json!({"file": name, "bytes": bytes.len(), "content": what})).collect::<Vec<_>>(),
+    });
+    files.push((
+        "manifest.json".into(),
+        (serde_json::to_string_pretty(&manifest).unwrap_or_default() + "\n").into_bytes(),
+        "what was written".into(),
+    ));
+    for (name, bytes, what) in &files {
+        if let Err(e) = write_atomic(&args.out, name, bytes) {
+            eprintln!("error: cannot write `{}`: {e}", args.out.join(name).display());
+            return Outcome::Usage;
+        }
+        outln!(
+            "wrote {} ({} bytes: {what})",
+            args.out.join(name).display(),
+            bytes.len()
+        );
+    }
+    warn_outside_world(&plan);
+    Outcome::Ok
+}
+
+pub fn cmd_fly(args: &FlyArgs) -> Outcome {
+    let plan = match read_plan(&args.plan) {
+        Ok(p) => p,
+        Err(o) => return o,
+    };
+    if !(args.gust.is_finite() && args.gust >= 0.0) {
+        eprintln!("error: --gust must be a non-negative number of m/s");
+        return Outcome::Usage;
+    }
+    warn_outside_world(&plan);
+    if args.sim {
+        return fly_sim(&plan, args);
+    }
+    fly_live(&plan, args)
+}
+
+fn fly_sim(plan: &Plan, args: &FlyArgs) -> Outcome {
+    // The mission first: a wrong mission file is an error before minutes of simulation.
+    let (front, compiled) = match mission_for_plan(plan, args.mission.as_deref()) {
+        Ok(m) => m,
+        Err(FlightError::MissionErrors { diagnostics, .. }) => {
+            eprint!("{diagnostics}");
+            eprintln!("error: the plan's mission has errors with the plan's parameters");
+            return Outcome::Failed;
+        }
+        Err(e @ FlightError::Load(_)) => {
+            eprintln!("error: {e}");
+            return Outcome::Usage;
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Outcome::Failed;
+        }
+    };
+    let options = SimOptions {
+        via: args.via.via(),
+        script: args.script.options(),
+        wind: (args.wind.is_some() || args.gust > 0.0).then(|| Wind {
+            mean: args.wind.unwrap_or([0.0; 3]),
+            gust: args.gust,
+            ..Wind::default()
+        }),
+        noise: args.noise.map(|[position, velocity]| Noise { position, velocity }),
+        seed: args.seed,
+        ..SimOptions::default()
+    };
+    let flight = match stlc_runtime::sim::fly(plan, &options) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: simulation: {e}");
+            return Outcome::Failed;
+        }
+    };
+    let report = match flown_robustness(&compiled, &flight.flown, Some(&front)) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Outcome::Failed;
+        }
+    };
+    if let Some(path) = &args.flown {
+        let text = stlc_runtime::trace::write_trace(&flight.flown, &plan.drone_names());
+        let dir = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        if let Err(e) = write_atomic(dir, &name, text.as_bytes()) {
+            eprintln!("error: cannot write `{}`: {e}", path.display());
+            return Outcome::Usage;
+        }
+    }
+    if args.json {
+        let json = serde_json::json!({
+            "mission": plan.mission,
+            "via": options.via.as_str(),
+            "drones": flight.drones,
+            "flown": {
+                "robustness": report.robustness,
+                "strict_robustness": report.strict_robustness,
+                "satisfied": report.satisfied,
+            },
+            "plan": {
+                "robustness": plan.robustness.sampled,
+                "strict_robustness": plan.robustness.strict,
+            },
+        });
+        outln!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+    } else {
+        outln!(
+            "simulated {} ({} drones, via {}, {} Hz stream, {})",
+            plan.mission,
+            plan.drones.len(),
+            options.via.as_str(),
+            options.script.stream_rate,
+            match (&options.wind, &options.noise) {
+                (None, None) => "no wind, no sensor noise".to_string(),
+                (w, n) => format!(
+                    "wind {:?} m/s gust {} m/s, noise {:?}",
+                    w.as_ref().map(|w| w.mean).unwrap_or_default(),
+                    w.as_ref().map(|w| w.gust).unwrap_or_default(),
+                    n.as_ref().map(|n| (n.position, n.velocity))
+                ),
+            }
+        );
+        for d in &flight.drones {
+            let t = &d.tracking;
+            outln!(
+                "  {:<14} position error max {:.4} m (t = {:.2} s), RMS {:.4} m; velocity error max {:.4} m/s, RMS {:.4} m/s{}",
+                d.name,
+                t.position_max,
+                t.position_max_at,
+                t.position_rms,
+                t.velocity_max,
+                t.velocity_rms,
+                if d.landed { "" } else { "; did NOT land" }
+            );
+        }
+        outln!(
+            "flown: ρ(φ) = {:.4}, strict ρ(φ_s) = {:.4} (plan: {:.4}, {:.4}) — {}",
+            report.robustness,
+            report.strict_robustness,
+            plan.robustness.sampled,
+            plan.robustness.strict,
+            if report.satisfied {
+                "the flown trajectories satisfy the mission"
+            } else {
+                "the flown trajectories do NOT satisfy the mission"
+            }
+        );
+    }
+    if report.satisfied { Outcome::Ok } else { Outcome::Failed }
+}
+
+#[cfg(not(feature = "crazyflie"))]
+fn fly_live(_plan: &Plan, _args: &FlyArgs) -> Outcome {
+    eprintln!(
+        "error: this stlc was built without live flight; rebuild with `cargo build --release -p stlc --features crazyflie` (or use --sim)"
+    );
+    Outcome::Usage
+}
+
+#[cfg(feature = "crazyflie")]
+fn fly_live(plan: &Plan, args: &FlyArgs) -> Outcome {
+    super::live::fly(plan, args.via.via(), &args.script.options(), &args.uri, args.json)
+}

@@ -1,0 +1,99 @@
+//! `stlc export` and `stlc fly`: a plan file back to its mission, and the flown trajectories
+//! of the simulator evaluated against it.
+
+use std::path::{Path, PathBuf};
+
+use crate::check::Override;
+use crate::driver::{self, Frontend};
+use crate::eval::{EvalReport, eval_report};
+use crate::passes::Compiled;
+use crate::planning::mission_hash;
+use stlc_runtime::plan::Plan;
+use stlc_runtime::trace::Trace;
+
+#[derive(Debug, thiserror::Error)]
+pub enum FlightError {
+    #[error("the plan does not say which mission file it was made from: give --mission FILE")]
+    NoMissionFile,
+    #[error(transparent)]
+    Load(#[from] driver::LoadError),
+    #[error("`{}` has errors with the plan's parameters (run `stlc check` on it)", path.display())]
+    MissionErrors {
+        path: PathBuf,
+        /// The rendered diagnostics.
+        diagnostics: String,
+    },
+    #[error(
+        "the plan was made for another mission: it records {recorded}, `{}` elaborates to {found} (the file or its parameters changed; re-plan, or give the mission the plan was made from)",
+        path.display()
+    )]
+    HashMismatch {
+        path: PathBuf,
+        recorded: String,
+        found: String,
+    },
+    #[error("the plan is for mission `{plan}`, `{}` is mission `{found}`", path.display())]
+    NameMismatch { path: PathBuf, plan: String, found: String },
+    #[error("evaluating the flown trajectories: {0}")]
+    Eval(String),
+}
+
+/// The plan's parameters as `--set` overrides, so the mission elaborates as it did for the plan.
+pub fn plan_overrides(plan: &Plan) -> Vec<Override> {
+    let Some(map) = plan.params.as_object() else {
+        return Vec::new();
+    };
+    map.iter()
+        .map(|(name, v)| Override {
+            name: name.clone(),
+            value: v.to_string(),
+        })
+        .collect()
+}
+
+/// Checks and compiles the mission a plan was made for: `mission`, or the file the plan
+/// records, with the plan's parameters; the mission's name and hash must match the plan's.
+pub fn mission_for_plan(plan: &Plan, mission: Option<&Path>) -> Result<(Frontend, Compiled), FlightError> {
+    let path = match mission {
+        Some(p) => p.to_path_buf(),
+        None => PathBuf::from(plan.mission_file.as_deref().ok_or(FlightError::NoMissionFile)?),
+    };
+    let mut front = driver::check_path(&path, &plan_overrides(plan))?;
+    let compiled = front.compile();
+    let (Some(compiled), Some(m)) = (compiled, front.mission.as_ref()) else {
+        let diagnostics = front
+            .diagnostics
+            .iter()
+            .map(|d| d.render(&front.sources, false))
+            .collect();
+        return Err(FlightError::MissionErrors { path, diagnostics });
+    };
+    if m.name != plan.mission {
+        return Err(FlightError::NameMismatch {
+            path,
+            plan: plan.mission.clone(),
+            found: m.name.clone(),
+        });
+    }
+    if let Some(recorded) = &plan.mission_hash {
+        let found = mission_hash(m);
+        if &found != recorded {
+            return Err(FlightError::HashMismatch {
+                path,
+                recorded: recorded.clone(),
+                found,
+            });
+        }
+    }
+    Ok((front, compiled))
+}
+
+/// The robustness of flown trajectories (positions and velocities at the mission's sample
+/// period, mission time 0 first) against the mission.
+pub fn flown_robustness(
+    compiled: &Compiled,
+    flown: &Trace,
+    front: Option<&Frontend>,
+) -> Result<EvalReport, FlightError> {
+    eval_report(compiled, flown, front.map(|f| &f.sources)).map_err(|e| FlightError::Eval(e.to_string()))
+}

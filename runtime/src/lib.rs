@@ -14,6 +14,8 @@
 
 pub mod crazyflie;
 mod include;
+#[cfg(feature = "crazyflie")]
+pub mod live;
 pub mod mission;
 #[cfg(feature = "planner")]
 pub mod optimize;

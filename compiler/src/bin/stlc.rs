@@ -20,6 +20,9 @@ macro_rules! outln {
 // After the macros, which it uses.
 #[path = "stlc/flight.rs"]
 mod flight;
+#[cfg(feature = "crazyflie")]
+#[path = "stlc/live.rs"]
+mod live;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

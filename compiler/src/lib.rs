@@ -15,6 +15,7 @@ pub mod eval;
 #[cfg(feature = "cli")]
 pub mod flight;
 pub mod ir;
+pub mod output;
 pub mod passes;
 /// `stlc plan`: the reference evaluator driving the runtime planner.
 #[cfg(feature = "cli")]

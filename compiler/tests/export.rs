@@ -309,7 +309,7 @@ fn plan_output_reads_back() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.code().is_some_and(|c| c <= 1), "{}", text(&o.stderr));
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", text(&o.stderr));
     let p = Plan::from_json(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(p.mission_file.as_deref(), Some("examples/reach_avoid.fbl"));
     assert!(p.mission_hash.as_deref().unwrap().starts_with("fnv1a64:"));

@@ -11,7 +11,8 @@ use stlc_runtime::crazyflie::{Firmware, crazyswarm};
 use stlc_runtime::plan::Plan;
 use stlc_runtime::sim::{Noise, SimOptions, Wind};
 
-use super::Outcome;
+use super::{Outcome, Reporter};
+use stlc::diag::Code;
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ExportFormat {
@@ -174,15 +175,21 @@ fn parse_noise(s: &str) -> Result<[f64; 2], String> {
     }
 }
 
-/// Reads and validates a plan; errors are printed.
-fn read_plan(path: &Path) -> Result<Plan, Outcome> {
+/// Reads and validates a plan; errors are reported.
+fn read_plan(path: &Path, reporter: &Reporter) -> Result<Plan, Outcome> {
     let text = std::fs::read_to_string(path).map_err(|e| {
-        eprintln!("error: cannot read `{}`: {e}", path.display());
-        Outcome::Usage
+        reporter.fail_plain(
+            Outcome::UsageOrIo,
+            Code::CannotRead,
+            format!("cannot read `{}`: {e}", path.display()),
+        )
     })?;
     Plan::from_json(&text).map_err(|e| {
-        eprintln!("error: {}: {e}", path.display());
-        Outcome::Failed
+        reporter.fail_plain(
+            Outcome::InvalidInput,
+            Code::PlanFile,
+            format!("{}: {e}", path.display()),
+        )
     })
 }
 
@@ -209,15 +216,6 @@ fn stems(plan: &Plan) -> Vec<String> {
         out.push(s);
     }
     out
-}
-
-/// Writes `bytes` to `dir/name` atomically: a temporary file in `dir`, then a rename.
-fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(dir.join(name)).map_err(|e| e.error)?;
-    Ok(())
 }
 
 /// Warns when a plan leaves its world box (the waypoints are bounded, the spline between them
@@ -255,8 +253,8 @@ fn warn_outside_world(plan: &Plan) {
     }
 }
 
-pub fn cmd_export(args: &ExportArgs) -> Outcome {
-    let plan = match read_plan(&args.plan) {
+pub fn cmd_export(args: &ExportArgs, reporter: &Reporter) -> Outcome {
+    let plan = match read_plan(&args.plan, reporter) {
         Ok(p) => p,
         Err(o) => return o,
     };
@@ -289,8 +287,11 @@ pub fn cmd_export(args: &ExportArgs) -> Outcome {
                 let s = match script(&plan, d, via, &options) {
                     Ok(s) => s,
                     Err(e) => {
-                        eprintln!("error: {}: {e}", args.plan.display());
-                        return Outcome::Failed;
+                        return reporter.fail_plain(
+                            Outcome::InvalidInput,
+                            Code::ExportFailed,
+                            format!("{}: {e}", args.plan.display()),
+                        );
                     }
                 };
                 let what = match s.image() {
@@ -317,8 +318,11 @@ pub fn cmd_export(args: &ExportArgs) -> Outcome {
             let trace = match plan.sample_trace(plan.sample_period, true) {
                 Ok(t) => t,
                 Err(e) => {
-                    eprintln!("error: {}: {e}", args.plan.display());
-                    return Outcome::Failed;
+                    return reporter.fail_plain(
+                        Outcome::InvalidInput,
+                        Code::ExportFailed,
+                        format!("{}: {e}", args.plan.display()),
+                    );
                 }
             };
             let text = stlc_runtime::trace::write_trace(&trace, &plan.drone_names());
@@ -330,8 +334,11 @@ pub fn cmd_export(args: &ExportArgs) -> Outcome {
         }
     }
     if let Err(e) = std::fs::create_dir_all(&args.out) {
-        eprintln!("error: cannot create `{}`: {e}", args.out.display());
-        return Outcome::Usage;
+        return reporter.fail_plain(
+            Outcome::UsageOrIo,
+            Code::CannotWrite,
+            format!("cannot create `{}`: {e}", args.out.display()),
+        );
     }
     let manifest = serde_json::json!({
         "format": format!("{:?}", args.format).to_lowercase(),
@@ -346,9 +353,8 @@ pub fn cmd_export(args: &ExportArgs) -> Outcome {
         "what was written".into(),
     ));
     for (name, bytes, what) in &files {
-        if let Err(e) = write_atomic(&args.out, name, bytes) {
-            eprintln!("error: cannot write `{}`: {e}", args.out.join(name).display());
-            return Outcome::Usage;
+        if let Err(e) = stlc::output::write_atomic(&args.out.join(name), bytes) {
+            return reporter.fail_plain(Outcome::UsageOrIo, Code::CannotWrite, e.to_string());
         }
         outln!(
             "wrote {} ({} bytes: {what})",
@@ -357,42 +363,50 @@ pub fn cmd_export(args: &ExportArgs) -> Outcome {
         );
     }
     warn_outside_world(&plan);
-    Outcome::Ok
+    Outcome::Success
 }
 
-pub fn cmd_fly(args: &FlyArgs) -> Outcome {
-    let plan = match read_plan(&args.plan) {
+pub fn cmd_fly(args: &FlyArgs, reporter: &Reporter) -> Outcome {
+    if !(args.gust.is_finite() && args.gust >= 0.0) {
+        return reporter.fail_plain(
+            Outcome::UsageOrIo,
+            Code::InvalidUsage,
+            "--gust must be a non-negative number of m/s",
+        );
+    }
+    // An unwritable --flown file stops the command before the flight.
+    let flown = match args.flown.as_deref().map(stlc::output::OutputFile::check) {
+        None => None,
+        Some(Ok(f)) => Some(f),
+        Some(Err(e)) => return reporter.fail_plain(Outcome::UsageOrIo, Code::CannotWrite, e.to_string()),
+    };
+    let plan = match read_plan(&args.plan, reporter) {
         Ok(p) => p,
         Err(o) => return o,
     };
-    if !(args.gust.is_finite() && args.gust >= 0.0) {
-        eprintln!("error: --gust must be a non-negative number of m/s");
-        return Outcome::Usage;
-    }
     warn_outside_world(&plan);
     if args.sim {
-        return fly_sim(&plan, args);
+        return fly_sim(&plan, args, flown.as_ref(), reporter);
     }
-    fly_live(&plan, args)
+    fly_live(&plan, args, reporter)
 }
 
-fn fly_sim(plan: &Plan, args: &FlyArgs) -> Outcome {
+fn fly_sim(plan: &Plan, args: &FlyArgs, flown: Option<&stlc::output::OutputFile>, reporter: &Reporter) -> Outcome {
     // The mission first: a wrong mission file is an error before minutes of simulation.
     let (front, compiled) = match mission_for_plan(plan, args.mission.as_deref()) {
         Ok(m) => m,
-        Err(FlightError::MissionErrors { diagnostics, .. }) => {
+        Err(FlightError::MissionErrors { diagnostics, path }) => {
             eprint!("{diagnostics}");
-            eprintln!("error: the plan's mission has errors with the plan's parameters");
-            return Outcome::Failed;
+            return reporter.fail_plain(
+                Outcome::InvalidInput,
+                Code::PlanMissionMismatch,
+                format!("`{}` has errors with the plan's parameters", path.display()),
+            );
         }
         Err(e @ FlightError::Load(_)) => {
-            eprintln!("error: {e}");
-            return Outcome::Usage;
+            return reporter.fail_plain(Outcome::UsageOrIo, Code::CannotRead, e.to_string());
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Outcome::Failed;
-        }
+        Err(e) => return reporter.fail_plain(Outcome::InvalidInput, Code::PlanMissionMismatch, e.to_string()),
     };
     let options = SimOptions {
         via: args.via.via(),
@@ -409,30 +423,21 @@ fn fly_sim(plan: &Plan, args: &FlyArgs) -> Outcome {
     let flight = match stlc_runtime::sim::fly(plan, &options) {
         Ok(f) => f,
         Err(e) => {
-            eprintln!("error: simulation: {e}");
-            return Outcome::Failed;
+            return reporter.fail_plain(
+                Outcome::InvalidInput,
+                Code::SimulationFailed,
+                format!("simulation: {e}"),
+            );
         }
     };
     let report = match flown_robustness(&compiled, &flight.flown, Some(&front)) {
         Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Outcome::Failed;
-        }
+        Err(e) => return reporter.fail_plain(Outcome::InvalidInput, Code::SimulationFailed, e.to_string()),
     };
-    if let Some(path) = &args.flown {
+    if let Some(file) = flown {
         let text = stlc_runtime::trace::write_trace(&flight.flown, &plan.drone_names());
-        let dir = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        if let Err(e) = write_atomic(dir, &name, text.as_bytes()) {
-            eprintln!("error: cannot write `{}`: {e}", path.display());
-            return Outcome::Usage;
+        if let Err(e) = file.write(text.as_bytes()) {
+            return reporter.fail_plain(Outcome::UsageOrIo, Code::CannotWrite, e.to_string());
         }
     }
     if args.json {
@@ -494,18 +499,30 @@ fn fly_sim(plan: &Plan, args: &FlyArgs) -> Outcome {
             }
         );
     }
-    if report.satisfied { Outcome::Ok } else { Outcome::Failed }
+    if report.satisfied {
+        Outcome::Success
+    } else {
+        Outcome::NotCertified
+    }
 }
 
 #[cfg(not(feature = "crazyflie"))]
-fn fly_live(_plan: &Plan, _args: &FlyArgs) -> Outcome {
-    eprintln!(
-        "error: this stlc was built without live flight; rebuild with `cargo build --release -p stlc --features crazyflie` (or use --sim)"
-    );
-    Outcome::Usage
+fn fly_live(_plan: &Plan, _args: &FlyArgs, reporter: &Reporter) -> Outcome {
+    reporter.fail_plain(
+        Outcome::UsageOrIo,
+        Code::InvalidUsage,
+        "this stlc was built without live flight; rebuild with `cargo build --release -p stlc --features crazyflie` (or use --sim)",
+    )
 }
 
 #[cfg(feature = "crazyflie")]
-fn fly_live(plan: &Plan, args: &FlyArgs) -> Outcome {
-    super::live::fly(plan, args.via.via(), &args.script.options(), &args.uri, args.json)
+fn fly_live(plan: &Plan, args: &FlyArgs, reporter: &Reporter) -> Outcome {
+    super::live::fly(
+        plan,
+        args.via.via(),
+        &args.script.options(),
+        &args.uri,
+        args.json,
+        reporter,
+    )
 }

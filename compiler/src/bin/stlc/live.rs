@@ -8,7 +8,8 @@ use stlc_runtime::crazyflie::script::{ScriptOptions, Via};
 use stlc_runtime::live::{LinkContext, LiveDrone, LiveOptions, connect};
 use stlc_runtime::plan::Plan;
 
-use super::Outcome;
+use super::{Outcome, Reporter};
+use stlc::diag::Code;
 
 /// The longest any single await of the flight (connect, upload, send) may take.
 const TIMEOUT: Duration = Duration::from_secs(10);
@@ -50,26 +51,25 @@ fn targets(plan: &Plan, uris: &[String]) -> Result<Vec<(usize, String)>, String>
     Ok(out)
 }
 
-pub fn fly(plan: &Plan, via: Via, script: &ScriptOptions, uris: &[String], json: bool) -> Outcome {
+pub fn fly(plan: &Plan, via: Via, script: &ScriptOptions, uris: &[String], json: bool, reporter: &Reporter) -> Outcome {
     let targets = match targets(plan, uris) {
         Ok(t) => t,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Outcome::Usage;
-        }
+        Err(e) => return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e),
     };
     // Every script is built (and checked against the firmware's limits) before any radio work.
     for (index, _) in &targets {
         if let Err(e) = stlc_runtime::crazyflie::script::script(plan, *index, via, script) {
-            eprintln!("error: {e}");
-            return Outcome::Failed;
+            return reporter.fail_plain(Outcome::InvalidInput, Code::ExportFailed, e.to_string());
         }
     }
     let runtime = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: cannot start the async runtime: {e}");
-            return Outcome::Usage;
+            return reporter.fail_plain(
+                Outcome::UsageOrIo,
+                Code::FlightFailed,
+                format!("cannot start the async runtime: {e}"),
+            );
         }
     };
     let options = LiveOptions {
@@ -90,8 +90,11 @@ pub fn fly(plan: &Plan, via: Via, script: &ScriptOptions, uris: &[String], json:
     }));
     runtime.block_on(async {
         let Ok(context) = tokio::task::spawn_blocking(|| Arc::new(LinkContext::new())).await else {
-            eprintln!("error: cannot open the radio (is a Crazyradio plugged in, and is USB accessible?)");
-            return Outcome::Usage;
+            return reporter.fail_plain(
+                Outcome::UsageOrIo,
+                Code::FlightFailed,
+                "cannot open the radio (is a Crazyradio plugged in, and is USB accessible?)",
+            );
         };
         let mut drones = Vec::new();
         for (index, uri) in &targets {
@@ -105,14 +108,16 @@ pub fn fly(plan: &Plan, via: Via, script: &ScriptOptions, uris: &[String], json:
                     cf: Arc::new(cf),
                 }),
                 Ok(Err(e)) => {
-                    eprintln!("error: {e}; nothing was flown");
                     disconnect(&drones).await;
-                    return Outcome::Usage;
+                    return reporter.fail_plain(Outcome::UsageOrIo, Code::FlightFailed, format!("{e}; nothing was flown"));
                 }
                 Err(_) => {
-                    eprintln!("error: {name}: cannot open {uri} (is a Crazyradio plugged in, and is USB accessible?); nothing was flown");
                     disconnect(&drones).await;
-                    return Outcome::Usage;
+                    return reporter.fail_plain(
+                        Outcome::UsageOrIo,
+                        Code::FlightFailed,
+                        format!("{name}: cannot open {uri} (is a Crazyradio plugged in, and is USB accessible?); nothing was flown"),
+                    );
                 }
             }
         }
@@ -141,12 +146,9 @@ pub fn fly(plan: &Plan, via: Via, script: &ScriptOptions, uris: &[String], json:
                     }
                 }
                 outln!("flight complete: every drone landed and stopped");
-                Outcome::Ok
+                Outcome::Success
             }
-            Err(e) => {
-                eprintln!("error: {e}");
-                Outcome::Failed
-            }
+            Err(e) => reporter.fail_plain(Outcome::InvalidInput, Code::FlightFailed, e.to_string()),
         }
     })
 }

@@ -1,0 +1,255 @@
+//! The check of one mission file, from its items to the elaborated [`Mission`].
+//!
+//! Type checking and elaboration are one walk: every expression evaluates to a [`Val`] whose
+//! variant is its type. [`check`] drives it in a fixed order: modules and imports, the
+//! `--set` overrides, fleets (quantifiers need every drone), every declaration (so errors in
+//! unused ones are reported too), the world, regions, plan settings and finally the
+//! specification. This module owns the rules about the file as a whole: one `mission`,
+//! `world`, `plan` and `spec` each (`duplicate-item`), a world, a spec and drones present
+//! (`missing-item`), a box world, and a plan as long as the formula needs when no horizon is
+//! given. Each diagnostic is reported once, however many template expansions repeat it.
+
+use super::context::{Checker, Env};
+use super::formula::{Formula, FormulaKind, Mission, NamedRegion, Region, Shape};
+use super::params::Override;
+use super::value::Val;
+use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::source::{FileId, SourceMap, Span};
+use crate::syntax::ast::{self, ItemKind};
+use std::rc::Rc;
+
+/// Checks and elaborates the module in `file` (already parsed into `module`).
+pub fn check(
+    sources: &mut SourceMap,
+    file: FileId,
+    module: ast::Module,
+    overrides: &[Override],
+) -> (Option<Mission>, Diagnostics) {
+    let mut cx = Checker::new(sources, overrides);
+    let mission = cx.run(file, module);
+    let mut diags = Diagnostics::default();
+    // Template expansion repeats errors once per call site; report each once.
+    let mut seen = std::collections::HashSet::new();
+    for d in cx.diags.0 {
+        let key = (d.code, d.primary_span(), d.message.clone());
+        if seen.insert(key) {
+            diags.push(d);
+        }
+    }
+    let mission = if diags.has_errors() { None } else { mission };
+    (mission, diags)
+}
+
+impl Checker<'_> {
+    /// Checks the mission file in the fixed order described in the module docs.
+    fn run(&mut self, file: FileId, module: ast::Module) -> Option<Mission> {
+        let main = self.add_module(Rc::new(module));
+        let ast = self.modules[main].ast.clone();
+        let file_span = Span::new(file, 0, 0);
+        // A declaration lost to a syntax error must not be reported as missing too.
+        let had_syntax_errors = ast.items.iter().any(|i| matches!(i.kind, ItemKind::Error));
+        for item in ast.items.iter().filter(|i| matches!(i.kind, ItemKind::Error)) {
+            self.broken_items.push(self.sources.snippet(item.span).to_string());
+        }
+
+        // Single-occurrence items.
+        let mut mission_name: Option<(String, Span)> = None;
+        let mut world: Option<&ast::Item> = None;
+        let mut plan: Option<&ast::Item> = None;
+        let mut spec: Option<&ast::Item> = None;
+        for item in &ast.items {
+            let slot = match &item.kind {
+                ItemKind::Mission(name) => {
+                    if let Some((_, first)) = &mission_name {
+                        let first = *first;
+                        self.diags.push(
+                            Diagnostic::error(Code::DuplicateItem, "the mission is named twice")
+                                .primary(item.span, "second `mission`")
+                                .secondary(first, "first named here"),
+                        );
+                    } else {
+                        mission_name = Some((name.name.clone(), item.span));
+                    }
+                    continue;
+                }
+                ItemKind::World(_) => &mut world,
+                ItemKind::Plan(_) => &mut plan,
+                ItemKind::Spec(_) => &mut spec,
+                _ => continue,
+            };
+            if let Some(first) = slot {
+                let what = match &item.kind {
+                    ItemKind::World(_) => "world",
+                    ItemKind::Plan(_) => "plan",
+                    _ => "spec",
+                };
+                let first_span = first.span;
+                self.diags.push(
+                    Diagnostic::error(Code::DuplicateItem, format!("`{what}` is declared twice"))
+                        .primary(item.span, format!("second `{what}`"))
+                        .secondary(first_span, "first declared here")
+                        .help(format!("a mission has exactly one `{what}`")),
+                );
+            } else {
+                *slot = Some(item);
+            }
+        }
+        self.check_overrides(main);
+
+        // Fleets first: quantifiers and drone names need the full fleet list.
+        for (i, item) in ast.items.iter().enumerate() {
+            if let ItemKind::Fleet { .. } = item.kind {
+                self.declare_fleet(main, i);
+            }
+        }
+        // Evaluate every declaration, so errors in unused ones are reported too.
+        for (i, item) in ast.items.iter().enumerate() {
+            match &item.kind {
+                ItemKind::Param { .. } | ItemKind::Let { .. } | ItemKind::Region { .. } | ItemKind::Group { .. } => {
+                    self.global_value(main, i);
+                }
+                _ => {}
+            }
+        }
+
+        let name = mission_name.map(|(n, _)| n).unwrap_or_else(|| {
+            let n = self.sources.name(file);
+            std::path::Path::new(n)
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("mission")
+                .to_string()
+        });
+
+        let world_box = match world {
+            Some(item) => {
+                let ItemKind::World(e) = &item.kind else { unreachable!() };
+                match self.eval(
+                    &Env {
+                        module: main,
+                        locals: vec![],
+                    },
+                    e,
+                ) {
+                    Val::Region(Region {
+                        shape: Shape::Box(b), ..
+                    }) => Some((b, e.span)),
+                    Val::Error => None,
+                    other => {
+                        self.err(
+                            Diagnostic::error(
+                                Code::WrongType,
+                                format!("the world must be a box, found {}", other.type_name()),
+                            )
+                            .primary(e.span, "expected `box(...)`")
+                            .help("write `world box(x: [-2, 2], y: [-2, 2], z: [0, 2])`"),
+                        );
+                        None
+                    }
+                }
+            }
+            None if had_syntax_errors => None,
+            None => {
+                self.diags.push(
+                    Diagnostic::error(Code::MissingItem, "the mission has no `world`")
+                        .primary(file_span, "expected a `world box(...)` declaration")
+                        .help("add `world box(x: [-2, 2], y: [-2, 2], z: [0, 2])`"),
+                );
+                None
+            }
+        };
+
+        let mut regions = Vec::new();
+        for (i, item) in ast.items.iter().enumerate() {
+            if let ItemKind::Region { name, .. } = &item.kind
+                && let Val::Region(r) = self.global_value(main, i)
+            {
+                if let Some((w, wspan)) = world_box {
+                    self.check_region_in_world(&r.shape, &w, item.span, wspan);
+                }
+                regions.push(NamedRegion {
+                    name: name.name.clone(),
+                    shape: r.shape,
+                    span: item.span,
+                });
+            }
+        }
+
+        let plan_settings = self.plan_settings(main, plan, mission_name_span(&ast).unwrap_or(file_span));
+
+        let spec_formula = match spec {
+            Some(item) => {
+                let ItemKind::Spec(e) = &item.kind else { unreachable!() };
+                let v = self.eval(
+                    &Env {
+                        module: main,
+                        locals: vec![],
+                    },
+                    e,
+                );
+                self.as_formula(v, e.span, "the specification")
+            }
+            None if had_syntax_errors => None,
+            None => {
+                self.diags.push(
+                    Diagnostic::error(Code::MissingItem, "the mission has no `spec`")
+                        .primary(file_span, "expected a `spec = ...` declaration")
+                        .help("add e.g. `spec = forall d in drones: eventually[0, 5] (d in goal)`"),
+                );
+                None
+            }
+        };
+
+        if self.drones.is_empty() && !self.diags.has_errors() && !had_syntax_errors {
+            self.diags.push(
+                Diagnostic::error(Code::MissingItem, "the mission declares no drones")
+                    .primary(file_span, "expected a `fleet` declaration")
+                    .help("add `fleet drones[2] { vmax = 1 m/s  amax = 2 m/s^2 }`"),
+            );
+        }
+
+        if !had_syntax_errors && !self.diags.has_errors() {
+            self.warn_unused(main);
+        }
+        let params = self.param_values(main);
+        let (world, world_span) = world_box?;
+        let mut plan = plan_settings?;
+        let spec = spec_formula?;
+        if plan.horizon.is_nan() {
+            // No `horizon` setting: plan as long as the formula needs, in whole segments.
+            let segments = (formula_horizon(&spec) / plan.waypoint_period - 1e-9).ceil().max(1.0);
+            plan.horizon = segments * plan.waypoint_period;
+        }
+        Some(Mission {
+            name,
+            file,
+            params,
+            world,
+            world_span,
+            regions,
+            drones: self.drones.clone(),
+            fleets: self.fleets.clone(),
+            plan,
+            spec,
+        })
+    }
+}
+
+fn mission_name_span(m: &ast::Module) -> Option<Span> {
+    m.items
+        .iter()
+        .find(|i| matches!(i.kind, ItemKind::Mission(_)))
+        .map(|i| i.span)
+}
+
+/// hrz(φ) in seconds (`semantics.md` §4).
+fn formula_horizon(f: &Formula) -> f64 {
+    match &f.kind {
+        FormulaKind::True | FormulaKind::False | FormulaKind::Pred(_) => 0.0,
+        FormulaKind::Not(a) => formula_horizon(a),
+        FormulaKind::And(v) | FormulaKind::Or(v) => v.iter().map(formula_horizon).fold(0.0, f64::max),
+        FormulaKind::Implies(a, b) => formula_horizon(a).max(formula_horizon(b)),
+        FormulaKind::Always(i, a) | FormulaKind::Eventually(i, a) => i.hi + formula_horizon(a),
+        FormulaKind::Until(i, a, b) => i.hi + formula_horizon(a).max(formula_horizon(b)),
+    }
+}

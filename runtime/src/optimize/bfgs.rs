@@ -100,8 +100,8 @@ impl BlockBfgs {
     }
 
     /// Powell-damped BFGS update of each block with its slice of (s, y) (Nocedal and Wright,
-    /// Procedure 18.2): the damping keeps every block positive definite, which Clarabel needs,
-    /// even where the smooth robustness is locally concave.
+    /// Procedure 18.2): the damping keeps every block positive definite, which the
+    /// interior-point QP needs, even where the smooth robustness is locally concave.
     pub fn update(&mut self, s: &[f64], y: &[f64], options: &HessianOptions) {
         let m = self.block;
         for blk in 0..self.blocks {

@@ -9,45 +9,10 @@
 //! `always[a, b]` adds a (its first instant must hold). Balls are bounded by their boxes, so a
 //! proof is always sound; a mission the bound cannot refute may still be infeasible.
 
-use serde::Serialize;
-
 use crate::mission::{MissionInfo, Shape};
+use crate::plan::Unreachable;
 use crate::structure::Task;
 use crate::trajectory::InitialState;
-
-/// Why no plan can satisfy the mission.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Unreachable {
-    pub drone: String,
-    /// The region's name when the mission names it.
-    pub region: Option<String>,
-    /// The latest time by which the drone must be inside (s).
-    pub by: f64,
-    /// The axis (0 = x) and the distance to the region along it (m).
-    pub axis: usize,
-    pub distance: f64,
-    /// v̄_axis · by: the farthest the drone can fly along the axis (m).
-    pub reach: f64,
-}
-
-impl std::fmt::Display for Unreachable {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let region = self
-            .region
-            .as_deref()
-            .map(|r| format!("`{r}`"))
-            .unwrap_or("a region".into());
-        write!(
-            f,
-            "{} must be in {region} by t = {} s, but it starts {:.3} m from it along {} and can fly at most v̄·t = {:.3} m",
-            self.drone,
-            self.by,
-            self.distance,
-            ["x", "y", "z"][self.axis],
-            self.reach
-        )
-    }
-}
 
 /// A proof that the mission is infeasible from `starts`, if the bound finds one.
 pub fn unreachable(info: &MissionInfo, starts: &[InitialState]) -> Option<Unreachable> {

@@ -83,58 +83,20 @@ mod route;
 mod sqp;
 mod starts;
 
-use serde::Serialize;
 use thiserror::Error;
 
 use crate::trajectory::TrajectoryError;
 
+pub use crate::plan::{DronePlan, Mode, PiecePlan, Plan, Robustness, Status, Unreachable};
 pub use bfgs::BlockBfgs;
-pub use bound::{Unreachable, unreachable};
+pub use bound::unreachable;
 pub use control::Control;
 pub use options::{
-    ContinuationOptions, GuessOptions, HessianOptions, LineSearchOptions, MAX_STARTS, Mode, PlannerOptions, QpOptions,
+    ContinuationOptions, GuessOptions, HessianOptions, LineSearchOptions, MAX_STARTS, PlannerOptions, QpOptions,
     SearchSmoothing, TrustRegionOptions,
 };
-pub use plan::{DronePlan, PiecePlan, Plan, Robustness};
 pub use planner::{Planner, ShrinkingHorizon};
 pub use starts::{SplitMix64, StartOptions, random_starts};
-
-/// Why a run ended.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    /// The predicted decrease (or the step) fell below tolerance at the final k: a KKT point.
-    Converged,
-    /// Boolean mode: the certificate holds.
-    Certified,
-    /// The line search failed with a trust region at its minimum: no progress possible.
-    Stalled,
-    MaxIterations,
-    TimeBudget,
-    /// A start with a lower index certified first (Boolean multi-start only).
-    Cancelled,
-    /// The caller cancelled the run ([`Control::cancel`], e.g. on Ctrl-C).
-    Interrupted,
-    /// Clarabel failed twice in a row, even after a Hessian reset.
-    QpFailure {
-        solver_status: String,
-    },
-}
-
-impl std::fmt::Display for Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Status::Converged => write!(f, "converged"),
-            Status::Certified => write!(f, "certified"),
-            Status::Stalled => write!(f, "stalled"),
-            Status::MaxIterations => write!(f, "iteration limit"),
-            Status::TimeBudget => write!(f, "time budget"),
-            Status::Cancelled => write!(f, "cancelled"),
-            Status::Interrupted => write!(f, "interrupted"),
-            Status::QpFailure { solver_status } => write!(f, "QP failure ({solver_status})"),
-        }
-    }
-}
 
 /// Everything that stops the planner from producing a plan.
 #[derive(Debug, Error)]

@@ -5,23 +5,14 @@
 //! initial guess and the retry policy all read these fields. A JSON (or any serde) document
 //! may give any subset; missing fields keep their defaults, unknown ones are errors, and
 //! [`PlannerOptions::validate`] (run by [`Planner::new`](super::Planner::new)) rejects values
-//! that cannot work, naming the field, like Clarabel's own settings builder.
+//! that cannot work, naming the field.
 
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
 use super::PlanError;
-
-/// What the optimisation aims for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Mode {
-    /// Maximise ρ̃ to convergence.
-    Robust,
-    /// Stop at the first iterate whose exact ρ(φ_s) is positive: the continuous-time certificate.
-    Boolean,
-}
+use crate::plan::Mode;
 
 /// Which smooth robustness drives the search (the certificate is always exact ρ(φ_s) > 0).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

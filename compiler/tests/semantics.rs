@@ -28,7 +28,7 @@ fn rho(spec: Formula, h: f64, xs: &[f64], ys: &[f64]) -> f64 {
     let n = xs.len();
     let m = mission(1, spec, (n - 1) as f64 * h, h, h, SmoothingKind::Sound, Some(50.0));
     // φ only: strictification would reject the short existential windows of these cases.
-    let ir = match nnf::lower(&m, &m.spec, n - 1, SmoothingKind::Sound, None) {
+    let ir = match nnf::lower(&m, &m.spec) {
         Ok(nnf::Lowered::Ir(ir)) => ir,
         other => panic!("{other:?}"),
     };
@@ -194,7 +194,7 @@ fn horizon_of_the_papers_example_is_6_s() {
     assert!((c.horizon.seconds - 6.0).abs() < 1e-12);
     // φ_s: □ widened to [0, 2.05], ◇ narrowed to [2.05, 3.95]: 41 + 79 offsets.
     assert_eq!(c.strict_horizon.samples, 120);
-    assert_eq!(c.info.segments, 6);
+    assert_eq!(c.info.grid.segments(), 6);
     assert_eq!(c.info.samples(), 121);
     // Open ends: (10, 20) reads up to 399, (10, 20] up to 400.
     for (hi_open, want) in [(true, 399), (false, 400)] {
@@ -402,7 +402,7 @@ fn paper_mission_info_margins_and_summary() {
     let c = compile(&reach_avoid(4)).unwrap();
     let info = &c.info;
     assert_eq!(info.drones.len(), 4);
-    assert_eq!(info.segments, 6);
+    assert_eq!(info.grid.segments(), 6);
     assert_eq!(info.samples(), 121);
     assert_eq!(info.max_separation, 0.1);
     assert!(!info.uses_velocity);

@@ -5,6 +5,210 @@
 //! the world box and the sampling grid are defined for the runtime.
 
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// The interface version of the code `stlc` generates against this runtime: the names, the
+/// [`MissionInfo`] constructor and the [`crate::kernels`] it calls. Generated code asserts at
+/// compile time that the runtime it is built with has the version it was generated for, so a
+/// runtime and a generator that disagree fail with a message naming both versions instead of
+/// an unresolved name or a missing struct field. Bumped whenever any of these changes.
+pub const GENERATED_CODE_VERSION: u32 = 1;
+
+/// Relative tolerance for "this ratio is an integer": the sample period dividing the waypoint
+/// period, the horizon being whole waypoint periods, and (in the compiler) an interval end
+/// being a multiple of the sample period. 1e-9 absorbs decimal periods such as 0.3 / 0.1 =
+/// 2.9999999999999996, and is far below any ratio a mission author would mean.
+pub const GRID_TOLERANCE: f64 = 1e-9;
+
+/// At most this many samples per waypoint period H.
+pub const MAX_SAMPLES_PER_SEGMENT: usize = 10_000;
+/// At most this many segments N.
+pub const MAX_SEGMENTS: usize = 100_000;
+/// At most this many sample intervals N·H per drone.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// Why a sample grid cannot be built.
+#[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
+pub enum GridError {
+    /// A period or the horizon is zero, negative or not finite.
+    #[error("the {name} must be positive and finite, got {value} s")]
+    NonPositive { name: &'static str, value: f64 },
+    #[error(
+        "the sample period ({sample_period} s) does not divide the waypoint period ({waypoint_period} s): \
+         the ratio is {ratio}"
+    )]
+    SamplePeriodDoesNotDivide {
+        waypoint_period: f64,
+        sample_period: f64,
+        ratio: f64,
+    },
+    #[error("{per_segment} samples per waypoint period is too many (at most {MAX_SAMPLES_PER_SEGMENT})")]
+    TooManySamplesPerSegment { per_segment: f64 },
+    #[error("the horizon ({horizon} s) is not a whole number of waypoint periods ({waypoint_period} s)")]
+    HorizonNotMultiple {
+        horizon: f64,
+        waypoint_period: f64,
+        /// horizon / waypoint period.
+        ratio: f64,
+    },
+    #[error("the horizon ({horizon} s) is shorter than one waypoint period ({waypoint_period} s)")]
+    NoSegments { horizon: f64, waypoint_period: f64 },
+    #[error(
+        "a horizon of {horizon} s gives too many samples ({segments} segments of {per_segment}; \
+         at most {MAX_SEGMENTS} segments and {MAX_SAMPLES} samples)"
+    )]
+    TooManySamples {
+        horizon: f64,
+        segments: f64,
+        per_segment: usize,
+    },
+}
+
+/// The sampling grid of a plan: N segments of Tf seconds, each sampled H times at dt' = Tf/H,
+/// so N·H + 1 samples per drone at t_i = i·dt', t = 0 included.
+///
+/// Only [`SampleGrid::new`] builds one (deserialisation goes through it too), so a grid in
+/// hand is valid: every consumer (the checker's diagnostics, the trajectory
+/// [`Layout`](crate::trajectory::Layout), the mission data generated code carries) takes it as
+/// given.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GridFields", into = "GridFields")]
+pub struct SampleGrid {
+    waypoint_period: f64,
+    sample_period: f64,
+    per_segment: usize,
+    segments: usize,
+}
+
+/// The serialised form: the two periods and N.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+struct GridFields {
+    waypoint_period: f64,
+    sample_period: f64,
+    segments: usize,
+}
+
+impl TryFrom<GridFields> for SampleGrid {
+    type Error = GridError;
+    fn try_from(f: GridFields) -> Result<SampleGrid, GridError> {
+        SampleGrid::new(
+            f.waypoint_period,
+            f.sample_period,
+            f.segments as f64 * f.waypoint_period,
+        )
+    }
+}
+
+impl From<SampleGrid> for GridFields {
+    fn from(g: SampleGrid) -> GridFields {
+        GridFields {
+            waypoint_period: g.waypoint_period,
+            sample_period: g.sample_period,
+            segments: g.segments,
+        }
+    }
+}
+
+/// `x` as an integer if it is one within [`GRID_TOLERANCE`] (relative, at least absolute).
+fn whole(x: f64) -> Option<f64> {
+    let r = x.round();
+    (x.is_finite() && (x - r).abs() <= GRID_TOLERANCE * x.abs().max(1.0)).then_some(r)
+}
+
+impl SampleGrid {
+    /// The grid of a plan `horizon` seconds long with waypoints every `waypoint_period` = Tf
+    /// seconds and samples every `sample_period` = dt' seconds.
+    ///
+    /// The rules, in order: both periods and the horizon positive and finite; Tf/dt' a whole
+    /// number H ≥ 1 (within [`GRID_TOLERANCE`]), at most [`MAX_SAMPLES_PER_SEGMENT`]; the horizon a
+    /// whole number N ≥ 1 of waypoint periods, with N ≤ [`MAX_SEGMENTS`] and N·H ≤
+    /// [`MAX_SAMPLES`].
+    pub fn new(waypoint_period: f64, sample_period: f64, horizon: f64) -> Result<SampleGrid, GridError> {
+        for (name, value) in [("waypoint period", waypoint_period), ("sample period", sample_period)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(GridError::NonPositive { name, value });
+            }
+        }
+        let ratio = waypoint_period / sample_period;
+        let per_segment = match whole(ratio) {
+            Some(h) if h >= 1.0 => h,
+            _ => {
+                return Err(GridError::SamplePeriodDoesNotDivide {
+                    waypoint_period,
+                    sample_period,
+                    ratio,
+                });
+            }
+        };
+        if per_segment > MAX_SAMPLES_PER_SEGMENT as f64 {
+            return Err(GridError::TooManySamplesPerSegment { per_segment });
+        }
+        let per_segment = per_segment as usize;
+        if !(horizon.is_finite() && horizon >= 0.0) {
+            return Err(GridError::NonPositive {
+                name: "plan horizon",
+                value: horizon,
+            });
+        }
+        let n = horizon / waypoint_period;
+        let Some(segments) = whole(n) else {
+            return Err(GridError::HorizonNotMultiple {
+                horizon,
+                waypoint_period,
+                ratio: n,
+            });
+        };
+        if segments < 1.0 {
+            return Err(GridError::NoSegments {
+                horizon,
+                waypoint_period,
+            });
+        }
+        if segments > MAX_SEGMENTS as f64 || segments * per_segment as f64 > MAX_SAMPLES as f64 {
+            return Err(GridError::TooManySamples {
+                horizon,
+                segments,
+                per_segment,
+            });
+        }
+        Ok(SampleGrid {
+            waypoint_period,
+            sample_period,
+            per_segment,
+            segments: segments as usize,
+        })
+    }
+
+    /// Tf, seconds between waypoints.
+    pub fn waypoint_period(&self) -> f64 {
+        self.waypoint_period
+    }
+    /// dt', seconds between samples, as given.
+    pub fn sample_period(&self) -> f64 {
+        self.sample_period
+    }
+    /// H = Tf/dt', samples per segment.
+    pub fn samples_per_segment(&self) -> usize {
+        self.per_segment
+    }
+    /// N, the number of spline segments.
+    pub fn segments(&self) -> usize {
+        self.segments
+    }
+    /// N·H + 1: samples per drone, t = 0 included.
+    pub fn samples(&self) -> usize {
+        self.segments * self.per_segment + 1
+    }
+    /// N·H, the index of the last sample.
+    pub fn last_sample(&self) -> usize {
+        self.segments * self.per_segment
+    }
+    /// N·Tf, seconds.
+    pub fn horizon(&self) -> f64 {
+        self.segments as f64 * self.waypoint_period
+    }
+}
 
 /// How the minimum-jerk generator joins consecutive waypoints (paper §IV-A).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -126,17 +330,19 @@ pub struct RegionInfo {
 }
 
 /// Everything the runtime needs about a mission besides its formula.
+///
+/// Built with [`MissionInfo::new`] and the `with_*` setters (fields may grow; the struct is
+/// `#[non_exhaustive]` so that adding one breaks no caller). Generated code calls the same
+/// constructor, behind a compile-time check of [`GENERATED_CODE_VERSION`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct MissionInfo {
     pub name: String,
     pub drones: Vec<DroneInfo>,
     pub world: Aabb,
-    /// Tf, seconds between waypoints.
-    pub waypoint_period: f64,
-    /// dt', seconds between samples; divides Tf.
-    pub sample_period: f64,
-    /// N, the number of spline segments; the plan lasts N·Tf.
-    pub segments: usize,
+    /// Tf, dt' and N (serialised as `waypoint_period`, `sample_period`, `segments`).
+    #[serde(flatten)]
+    pub grid: SampleGrid,
     pub motion: Motion,
     /// Whether any predicate reads velocities (then samples carry them).
     pub uses_velocity: bool,
@@ -149,15 +355,146 @@ pub struct MissionInfo {
 }
 
 impl MissionInfo {
+    /// A mission with no velocity predicates, no named regions, no separation bound and a free
+    /// terminal velocity; the `with_*` setters change those.
+    pub fn new(
+        name: impl Into<String>,
+        drones: Vec<DroneInfo>,
+        world: Aabb,
+        grid: SampleGrid,
+        motion: Motion,
+        smoothing: SmoothingInfo,
+    ) -> MissionInfo {
+        MissionInfo {
+            name: name.into(),
+            drones,
+            world,
+            grid,
+            motion,
+            uses_velocity: false,
+            smoothing,
+            regions: Vec::new(),
+            max_separation: 0.0,
+            terminal_velocity_zero: false,
+        }
+    }
+    pub fn with_uses_velocity(mut self, uses_velocity: bool) -> MissionInfo {
+        self.uses_velocity = uses_velocity;
+        self
+    }
+    pub fn with_regions(mut self, regions: Vec<RegionInfo>) -> MissionInfo {
+        self.regions = regions;
+        self
+    }
+    pub fn with_max_separation(mut self, max_separation: f64) -> MissionInfo {
+        self.max_separation = max_separation;
+        self
+    }
+    pub fn with_terminal_velocity_zero(mut self, terminal_velocity_zero: bool) -> MissionInfo {
+        self.terminal_velocity_zero = terminal_velocity_zero;
+        self
+    }
     /// H = Tf/dt', samples per segment.
     pub fn samples_per_segment(&self) -> usize {
-        (self.waypoint_period / self.sample_period).round() as usize
+        self.grid.samples_per_segment()
     }
     /// N·H + 1: samples per drone, t = 0 included.
     pub fn samples(&self) -> usize {
-        self.segments * self.samples_per_segment() + 1
+        self.grid.samples()
     }
+    /// N·Tf, seconds.
     pub fn horizon(&self) -> f64 {
-        self.segments as f64 * self.waypoint_period
+        self.grid.horizon()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grids_follow_the_one_rule() {
+        let g = SampleGrid::new(1.0, 0.05, 6.0).unwrap();
+        assert_eq!((g.samples_per_segment(), g.segments(), g.samples()), (20, 6, 121));
+        // 0.3 / 0.1 = 2.9999999999999996 counts as 3; so does a period off by 1e-12.
+        assert_eq!(SampleGrid::new(0.3, 0.1, 0.9).unwrap().samples_per_segment(), 3);
+        assert_eq!(
+            SampleGrid::new(1.0, 0.05 * (1.0 + 1e-12), 1.0)
+                .unwrap()
+                .samples_per_segment(),
+            20
+        );
+        use GridError::*;
+        let err = |tf, dt, t| SampleGrid::new(tf, dt, t).unwrap_err();
+        assert!(matches!(
+            err(0.0, 0.1, 1.0),
+            NonPositive {
+                name: "waypoint period",
+                ..
+            }
+        ));
+        assert!(matches!(
+            err(1.0, f64::NAN, 1.0),
+            NonPositive {
+                name: "sample period",
+                ..
+            }
+        ));
+        assert!(matches!(
+            err(1.0, 0.1, -1.0),
+            NonPositive {
+                name: "plan horizon",
+                ..
+            }
+        ));
+        assert!(matches!(err(1.0, 0.03, 1.0), SamplePeriodDoesNotDivide { .. }));
+        assert!(matches!(err(1.0, 2.0, 1.0), SamplePeriodDoesNotDivide { .. }));
+        assert!(matches!(
+            err(1.0, 0.05 * (1.0 + 1e-7), 1.0),
+            SamplePeriodDoesNotDivide { .. }
+        ));
+        assert!(matches!(err(1.0, 1e-5, 1.0), TooManySamplesPerSegment { .. }));
+        assert!(matches!(err(1.0, 0.05, 5.5), HorizonNotMultiple { .. }));
+        assert!(matches!(err(1.0, 0.05, 0.0), NoSegments { .. }));
+        assert!(matches!(err(1.0, 0.05, 2e5), TooManySamples { .. }));
+        assert!(matches!(err(1.0, 1e-3, 2e4), TooManySamples { .. }));
+        assert_eq!(
+            SampleGrid::new(1.0, 1e-4, 1.0).unwrap().samples_per_segment(),
+            MAX_SAMPLES_PER_SEGMENT
+        );
+    }
+
+    #[test]
+    fn grids_deserialise_only_through_the_rule() {
+        let g = SampleGrid::new(0.5, 0.1, 3.0).unwrap();
+        let json = serde_json::to_value(g).unwrap();
+        assert_eq!(
+            json,
+            serde_json::json!({"waypoint_period": 0.5, "sample_period": 0.1, "segments": 6})
+        );
+        assert_eq!(serde_json::from_value::<SampleGrid>(json).unwrap(), g);
+        let bad = serde_json::json!({"waypoint_period": 1.0, "sample_period": 0.3, "segments": 6});
+        assert!(serde_json::from_value::<SampleGrid>(bad).is_err());
+    }
+
+    #[test]
+    fn mission_info_keeps_its_serialised_shape() {
+        let grid = SampleGrid::new(1.0, 0.05, 6.0).unwrap();
+        let smoothing = SmoothingInfo {
+            kind: SmoothingKind::Sound,
+            k: 100.0,
+            lower_path: 7.0,
+            upper_path: 0.0,
+        };
+        let world = Aabb {
+            lo: [0.0; 3],
+            hi: [1.0; 3],
+        };
+        let info = MissionInfo::new("m", vec![], world, grid, Motion::FreeVelocity, smoothing).with_max_separation(0.1);
+        let v = serde_json::to_value(&info).unwrap();
+        assert_eq!(v["sample_period"], 0.05);
+        assert_eq!(v["segments"], 6);
+        assert_eq!(v["max_separation"], 0.1);
+        assert_eq!(serde_json::from_value::<MissionInfo>(v).unwrap(), info);
     }
 }

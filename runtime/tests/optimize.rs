@@ -43,7 +43,7 @@ fn strict_from_pieces(spec: &mut ReachAvoid, plan: &stlc_runtime::optimize::Plan
             .collect();
         let t = Trajectory::new(pieces).unwrap();
         for i in 0..n {
-            let s = t.eval(i as f64 * spec.info.sample_period).unwrap();
+            let s = t.eval(i as f64 * spec.info.grid.sample_period()).unwrap();
             pos[(d * n + i) * 3..(d * n + i) * 3 + 3].copy_from_slice(&s.pos);
         }
     }
@@ -313,8 +313,9 @@ fn bad_inputs_are_errors() {
         Planner::new(wrong, PlannerOptions::default()),
         Err(PlanError::InvalidSharpness(_))
     ));
+    // A grid is valid by construction; a fleet without drones has no layout.
     let mut wrong = spec.clone();
-    wrong.info.sample_period = 0.3;
+    wrong.info.drones.clear();
     assert!(matches!(
         Planner::new(wrong, PlannerOptions::default()),
         Err(PlanError::Trajectory(_))

@@ -702,7 +702,7 @@ fn bad_layouts_are_errors() {
     ));
     assert!(matches!(
         Layout::new(1, 1, fv, 1.0, 1e-300),
-        Err(SamplePeriodDoesNotDivide { .. })
+        Err(Grid(stlc_runtime::mission::GridError::TooManySamplesPerSegment { .. }))
     ));
     assert!(matches!(
         Layout::new(1, 1, fv, 1.0, 0.05 * (1.0 + 1e-7)),

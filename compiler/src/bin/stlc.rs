@@ -347,7 +347,7 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common) -> Outc
         }
     };
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
-    let trace = match stlc_runtime::trace::parse_trace(&text, &names, compiled.info.sample_period) {
+    let trace = match stlc_runtime::trace::parse_trace(&text, &names, compiled.info.grid.sample_period()) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("error: {}: {e}", trace_path.display());

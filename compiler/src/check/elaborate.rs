@@ -6,6 +6,7 @@
 //! defines them, and quantifiers are unrolled over the members of their fleet or group.
 
 use super::formula::*;
+use super::grid::{GridSpans, grid_diagnostic};
 use super::stdlib;
 use super::units::{Dimension, KNOWN_UNITS, parse_unit};
 use super::value::{Lin, TemplateRef, Term, Val};
@@ -14,6 +15,7 @@ use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::ast::{self, BinOp, ExprKind, ItemKind, Quantifier, TemporalOp, UnOp};
 use std::collections::HashMap;
 use std::rc::Rc;
+use stlc_runtime::mission::SampleGrid;
 
 /// A parameter override from the command line or the library API: `--set NAME=VALUE`.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -1021,65 +1023,20 @@ impl Checker<'_> {
         if !ok {
             return None;
         }
-        let ratio = s.waypoint_period / s.sample_period;
-        if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
-            self.diags.push(
-                Diagnostic::error(
-                    "sample-period-mismatch",
-                    format!(
-                        "sample_period ({} s) does not divide waypoint_period ({} s)",
-                        s.sample_period, s.waypoint_period
-                    ),
-                )
-                .primary(dt_span, "must divide the waypoint period")
-                .secondary(tf_span, "waypoint period")
-                .help("choose e.g. 50 ms for a 1 s waypoint period"),
-            );
+        // Without a `horizon` the plan will be whole segments; check the periods on one.
+        let horizon = if s.horizon.is_nan() {
+            s.waypoint_period
+        } else {
+            s.horizon
+        };
+        if let Err(e) = SampleGrid::new(s.waypoint_period, s.sample_period, horizon) {
+            let at = GridSpans {
+                sample_period: dt_span,
+                waypoint_period: tf_span,
+                horizon: s.horizon_span,
+            };
+            self.diags.push(grid_diagnostic(&e, at));
             return None;
-        }
-        if ratio.round() > 10_000.0 {
-            self.diags.push(
-                Diagnostic::error(
-                    "sample-period-mismatch",
-                    format!("{} samples per waypoint period is too many", ratio.round()),
-                )
-                .primary(dt_span, "too small")
-                .help("use at most 10000 samples per segment"),
-            );
-            return None;
-        }
-        if !s.horizon.is_nan() {
-            let n = s.horizon / s.waypoint_period;
-            if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
-                self.diags.push(
-                    Diagnostic::error(
-                        "horizon-mismatch",
-                        format!(
-                            "the horizon ({} s) is not a whole number of waypoint periods ({} s)",
-                            s.horizon, s.waypoint_period
-                        ),
-                    )
-                    .primary(s.horizon_span, "not a multiple of the waypoint period")
-                    .secondary(tf_span, "waypoint period")
-                    .help(format!(
-                        "use {} s or {} s",
-                        n.floor().max(1.0) * s.waypoint_period,
-                        n.ceil() * s.waypoint_period
-                    )),
-                );
-                return None;
-            }
-            if n.round() > 100_000.0 || (n.round() * ratio.round()) > 1e7 {
-                self.diags.push(
-                    Diagnostic::error(
-                        "horizon-mismatch",
-                        format!("a horizon of {} s gives too many samples", s.horizon),
-                    )
-                    .primary(s.horizon_span, "too long")
-                    .help("shorten the horizon or lengthen the sample period"),
-                );
-                return None;
-            }
         }
         Some(s)
     }

@@ -6,6 +6,7 @@
 //! the user wrote them; the IR turns this into negation normal form. Spans point at the source
 //! that produced each node (inside a template body for expanded templates).
 
+pub use crate::ir::{Interval, Signal, SignalKind};
 use crate::source::{FileId, Span};
 pub use stlc_runtime::mission::{Aabb, Motion, Shape, SmoothingKind};
 
@@ -132,16 +133,6 @@ pub struct Smoothing {
     pub k: Option<f64>,
 }
 
-/// A bounded time interval in seconds, 0 ≤ lo < hi < ∞ (validated by the checker).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Interval {
-    pub lo: f64,
-    pub hi: f64,
-    pub lo_open: bool,
-    pub hi_open: bool,
-    pub span: Span,
-}
-
 #[derive(Clone, Debug, PartialEq)]
 pub struct Formula {
     pub kind: FormulaKind,
@@ -194,20 +185,6 @@ pub struct Affine {
     pub constant: f64,
     /// Dimension of the compared quantity (length or speed).
     pub dim: Dim,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Signal {
-    pub drone: usize,
-    pub kind: SignalKind,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum SignalKind {
-    /// Position on axis 0 = x, 1 = y, 2 = z.
-    Pos(u8),
-    /// Velocity on axis 0 = x, 1 = y, 2 = z.
-    Vel(u8),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -5,10 +5,12 @@
 
 mod elaborate;
 pub mod formula;
+mod grid;
 mod print;
 pub mod stdlib;
 pub mod units;
 mod value;
 
 pub use elaborate::{MAX_DRONES, Override, elaborate as check};
+pub use grid::{GridSpans, grid_diagnostic};
 pub use print::{FormulaStats, print_mission};

@@ -63,7 +63,7 @@ pub fn eval_report(compiled: &Compiled, trace: &Trace, sources: Option<&SourceMa
     Ok(EvalReport {
         mission: compiled.info.name.clone(),
         samples: n,
-        sample_period: compiled.info.sample_period,
+        sample_period: compiled.info.grid.sample_period(),
         robustness,
         strict_robustness,
         smooth_robustness,

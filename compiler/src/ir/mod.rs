@@ -9,21 +9,62 @@
 //!   the same window over the same child) are one node, evaluated once.
 //! - Nodes are stored in topological order: every child index is smaller than its parent's, and
 //!   the root is the last node. A code generator can walk `nodes` front to back.
+//!
+//! The IR is an artifact of its own: its types depend on no other stage (the checker's
+//! elaborated formula uses [`Signal`] and [`Interval`] from here), [`Ir::validate`] checks every
+//! invariant above, every pass validates its output in debug builds, and the IR round-trips
+//! through serde (`stlc FILE --emit ir --json`), validated again on the way in.
 
+mod validate;
 mod window;
 
+pub use validate::IrError;
 pub use window::{ALIGN_TOL, Offsets, Role, WindowError, contains_zero, exact_window, strict_window};
 
-use crate::check::formula::{Signal, SignalKind};
 use crate::source::{SourceMap, Span};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt;
 
 pub type NodeId = usize;
 
+/// A signal of one drone: a position or velocity coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct Signal {
+    pub drone: usize,
+    pub kind: SignalKind,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SignalKind {
+    /// Position on axis 0 = x, 1 = y, 2 = z.
+    Pos(u8),
+    /// Velocity on axis 0 = x, 1 = y, 2 = z.
+    Vel(u8),
+}
+
+impl SignalKind {
+    /// The axis, 0 = x, 1 = y, 2 = z.
+    pub fn axis(self) -> u8 {
+        match self {
+            SignalKind::Pos(a) | SignalKind::Vel(a) => a,
+        }
+    }
+}
+
+/// A bounded time interval in seconds, 0 ≤ lo < hi < ∞ (validated by the checker).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    pub lo: f64,
+    pub hi: f64,
+    pub lo_open: bool,
+    pub hi_open: bool,
+    pub span: Span,
+}
+
 /// What a predicate measures; strictification margins are reported per kind.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PredKind {
     /// One face of a box (inside), e.g. `p.x − 1.5 ≥ 0`.
@@ -71,14 +112,16 @@ impl PredKind {
 }
 
 /// The other end of a distance.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum NormTarget {
     Drone(usize),
     Point([f64; 3]),
 }
 
 /// A predicate's robustness function μ(x_t).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PredFn {
     /// Σ cᵢ·sᵢ + constant.
     Affine { terms: Vec<(Signal, f64)>, constant: f64 },
@@ -92,7 +135,7 @@ pub enum PredFn {
 }
 
 /// An atomic predicate: robustness μ(x_t) − margin.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Predicate {
     pub func: PredFn,
     pub kind: PredKind,
@@ -126,41 +169,41 @@ impl Predicate {
 }
 
 /// A window of sample offsets `lo ..= hi`, never empty.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Window {
     pub lo: usize,
     pub hi: usize,
     /// Refinement 3 (plan-end clipping): offsets that would read past this absolute sample
     /// index are dropped at evaluation time. Only widened universal windows of φ_s carry it.
     pub clip: Option<usize>,
-    /// The interval in the source.
-    pub span: Span,
+    /// The interval in seconds the offsets were computed from: strictification recomputes the
+    /// window from it (open ends and misaligned ends matter there), messages print it.
+    pub interval: Interval,
 }
 
 impl Window {
-    /// The offsets used at evaluation time `t`: `lo_eff ..= hi_eff`.
-    ///
-    /// When clipping would empty the window (only at sample times no continuous evaluation time
-    /// rounds to, see docs/semantics.md), the last plan sample stands in so that the value stays
-    /// finite; soundness does not depend on values at such times.
+    /// The offsets used at evaluation time `t`: `lo_eff ..= hi_eff`
+    /// ([`stlc_runtime::kernels::clipped_window`] when clipped).
     #[inline]
     pub fn at(&self, t: usize) -> (usize, usize) {
         match self.clip {
-            Some(last) if t + self.hi > last => {
-                let room = last.saturating_sub(t);
-                (self.lo.min(room), room)
-            }
-            _ => (self.lo, self.hi),
+            Some(last) => stlc_runtime::kernels::clipped_window(t, self.lo, self.hi, last),
+            None => (self.lo, self.hi),
         }
     }
     /// Number of offsets before clipping.
     pub fn count(&self) -> usize {
         self.hi - self.lo + 1
     }
+    /// The interval in the source.
+    pub fn span(&self) -> Span {
+        self.interval.span
+    }
 }
 
 /// Which φ₁ samples an Until or Release reads for outer offset j.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Inner {
     /// 0 ≤ l < j: the paper's [t, t').
     Open,
@@ -179,7 +222,8 @@ impl Inner {
     }
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum NodeKind {
     Pred(Predicate),
     /// n ≥ 2 children, sorted and distinct.
@@ -202,7 +246,7 @@ pub enum NodeKind {
     },
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Node {
     pub kind: NodeKind,
     /// The source of the (first) formula that produced the node.
@@ -241,15 +285,37 @@ impl Node {
     }
 }
 
-/// A formula in IR form.
-#[derive(Clone, Debug, PartialEq)]
+/// A formula in IR form. Deserialising validates it ([`Ir::validate`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "IrFields")]
 pub struct Ir {
     /// Topological order; the root is the last node.
     pub nodes: Vec<Node>,
     /// dt' in seconds, to print windows in seconds.
     pub sample_period: f64,
-    /// Drone names, indexed like [`crate::check::formula::Mission::drones`].
+    /// Drone names, indexed by the drone numbers of [`Signal`] and [`PredFn::Norm`].
     pub drone_names: Vec<String>,
+}
+
+/// What an IR deserialises from, before validation.
+#[derive(Deserialize)]
+struct IrFields {
+    nodes: Vec<Node>,
+    sample_period: f64,
+    drone_names: Vec<String>,
+}
+
+impl TryFrom<IrFields> for Ir {
+    type Error = IrError;
+    fn try_from(f: IrFields) -> Result<Ir, IrError> {
+        let ir = Ir {
+            nodes: f.nodes,
+            sample_period: f.sample_period,
+            drone_names: f.drone_names,
+        };
+        ir.validate()?;
+        Ok(ir)
+    }
 }
 
 impl Ir {
@@ -590,6 +656,16 @@ impl IrBuilder {
     }
     /// The IR of the nodes reachable from `root`, renumbered so that the root is last.
     pub fn finish(self, root: NodeId, sample_period: f64, drone_names: Vec<String>) -> Ir {
+        self.finish_mapped(root, sample_period, drone_names).0
+    }
+
+    /// [`IrBuilder::finish`], plus where each builder node went (`None`: unreachable, dropped).
+    pub fn finish_mapped(
+        self,
+        root: NodeId,
+        sample_period: f64,
+        drone_names: Vec<String>,
+    ) -> (Ir, Vec<Option<NodeId>>) {
         let mut reach = vec![false; self.nodes.len()];
         reach[root] = true;
         for id in (0..=root).rev() {
@@ -599,29 +675,32 @@ impl IrBuilder {
                 }
             }
         }
-        let mut map = vec![usize::MAX; self.nodes.len()];
+        let mut map = vec![None; self.nodes.len()];
         let mut nodes = Vec::new();
+        let renumber =
+            |map: &[Option<NodeId>], c: &mut NodeId| *c = map[*c].expect("children of reachable nodes are reachable");
         for (id, node) in self.nodes.into_iter().enumerate().take(root + 1) {
             if !reach[id] {
                 continue;
             }
-            map[id] = nodes.len();
+            map[id] = Some(nodes.len());
             let mut node = node;
             match &mut node.kind {
                 NodeKind::Pred(_) => {}
-                NodeKind::And(k) | NodeKind::Or(k) => k.iter_mut().for_each(|c| *c = map[*c]),
-                NodeKind::Always(_, c) | NodeKind::Eventually(_, c) => *c = map[*c],
+                NodeKind::And(k) | NodeKind::Or(k) => k.iter_mut().for_each(|c| renumber(&map, c)),
+                NodeKind::Always(_, c) | NodeKind::Eventually(_, c) => renumber(&map, c),
                 NodeKind::Until { pair, .. } | NodeKind::Release { pair, .. } => {
-                    pair.iter_mut().for_each(|c| *c = map[*c])
+                    pair.iter_mut().for_each(|c| renumber(&map, c))
                 }
             }
             nodes.push(node);
         }
-        Ir {
+        let ir = Ir {
             nodes,
             sample_period,
             drone_names,
-        }
+        };
+        (ir, map)
     }
 }
 
@@ -629,10 +708,15 @@ impl IrBuilder {
 /// so only bit-identical coefficients merge (exact, never approximate).
 fn node_key(kind: &NodeKind) -> Vec<u64> {
     let mut k = Vec::with_capacity(8);
+    // The source interval is part of a window's identity: two intervals with the same offsets
+    // at dt' (say (10, 20) and [10.001, 19.999]) strictify to different windows.
     let win = |k: &mut Vec<u64>, w: &Window| {
         k.push(w.lo as u64);
         k.push(w.hi as u64);
         k.push(w.clip.map_or(u64::MAX, |c| c as u64));
+        k.push(w.interval.lo.to_bits());
+        k.push(w.interval.hi.to_bits());
+        k.push(u64::from(w.interval.lo_open) | u64::from(w.interval.hi_open) << 1);
     };
     match kind {
         NodeKind::Pred(p) => {
@@ -700,6 +784,16 @@ fn node_key(kind: &NodeKind) -> Vec<u64> {
 mod tests {
     use super::*;
 
+    fn interval(lo: f64, hi: f64) -> Interval {
+        Interval {
+            lo,
+            hi,
+            lo_open: false,
+            hi_open: false,
+            span: Span::default(),
+        }
+    }
+
     fn face(c: f64) -> NodeKind {
         NodeKind::Pred(Predicate {
             func: PredFn::Affine {
@@ -745,7 +839,7 @@ mod tests {
             lo: 0,
             hi: 3,
             clip: None,
-            span: Span::default(),
+            interval: interval(0.0, 0.15),
         };
         let al = b.add(NodeKind::Always(w, a), Span::default());
         let root = b.add(NodeKind::And(vec![al, c]), Span::default());
@@ -766,7 +860,7 @@ mod tests {
             lo: 0,
             hi: 121,
             clip: Some(120),
-            span: Span::default(),
+            interval: interval(0.0, 6.0),
         };
         assert_eq!(w.at(0), (0, 120));
         assert_eq!(w.at(100), (0, 20));
@@ -775,7 +869,7 @@ mod tests {
             lo: 5,
             hi: 10,
             clip: Some(120),
-            span: Span::default(),
+            interval: interval(0.25, 0.5),
         };
         assert_eq!(w.at(118), (2, 2));
         assert_eq!(w.at(10), (5, 10));

@@ -5,10 +5,11 @@
 //! ends are honoured exactly; other endpoints round inward (ceiling for the lower end, floor for
 //! the upper end), which is exactly W(I) for a non-aligned end.
 
-use crate::check::formula::Interval;
+use super::Interval;
 
-/// Relative tolerance for "this endpoint is a multiple of dt'".
-pub const ALIGN_TOL: f64 = 1e-9;
+/// Relative tolerance for "this endpoint is a multiple of dt'": the sample grid's one
+/// tolerance for "this ratio is an integer".
+pub const ALIGN_TOL: f64 = stlc_runtime::mission::GRID_TOLERANCE;
 
 /// Windows longer than this many samples are rejected before any arithmetic can overflow.
 const MAX_OFFSET: f64 = 1e9;

@@ -1,17 +1,19 @@
 //! The compile entry point: elaborated mission → IR of φ and φ_s, horizons, margins, smoothing
 //! bounds and the runtime's [`MissionInfo`].
 
+use super::flatten::flatten;
 use super::horizon::{self, Horizon};
 use super::nnf::{self, Lowered};
 use super::smoothing::{self, PathBound};
 use super::strictify::{self, Strictness};
 use crate::check::formula::{DistOp, DistTarget, Formula, FormulaKind, Mission, Predicate as SrcPred};
+use crate::check::{GridSpans, grid_diagnostic};
 use crate::diag::{Diagnostic, Diagnostics};
-use crate::ir::{ALIGN_TOL, Ir, PredKind, fmt_secs};
+use crate::ir::{Ir, NodeId, PredKind, fmt_secs};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
-use stlc_runtime::mission::{DroneInfo, MissionInfo, RegionInfo, SmoothingInfo, SmoothingKind};
+use stlc_runtime::mission::{DroneInfo, MissionInfo, RegionInfo, SampleGrid, SmoothingInfo, SmoothingKind};
 
 /// Strictification margins of one predicate kind.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -50,6 +52,10 @@ pub struct Compiled {
     pub phi: Ir,
     /// φ_s, the strictified formula, in NNF.
     pub phi_s: Ir,
+    /// For each node of φ_s, the node of φ it strictifies; `None` where φ and φ_s were
+    /// flattened into different shapes (the φ_s junction merges nodes φ keeps apart or
+    /// the other way round).
+    pub strict_origin: Vec<Option<NodeId>>,
     pub horizon: Horizon,
     pub strict_horizon: Horizon,
     pub strictness: Strictness,
@@ -102,9 +108,9 @@ impl Compiled {
             horizon: self.horizon.clone(),
             strict_horizon: self.strict_horizon.clone(),
             plan_seconds: info.horizon(),
-            segments: info.segments,
+            segments: info.grid.segments(),
             samples: info.samples(),
-            sample_period: info.sample_period,
+            sample_period: info.grid.sample_period(),
             margins: self.margins.clone(),
             guarantee: "continuous-time guarantee: sampled ρ(φ_s) > 0 ⇒ spline ⊨ φ".into(),
             conditions,
@@ -211,11 +217,6 @@ fn plural(n: usize) -> &'static str {
     if n == 1 { "" } else { "s" }
 }
 
-fn near_integer(x: f64) -> Option<usize> {
-    let r = x.round();
-    ((x - r).abs() <= ALIGN_TOL * r.abs().max(1.0) && (1.0..1e9).contains(&r)).then_some(r as usize)
-}
-
 /// Compiles with the default strictification refinements ([`Strictness::DEFAULT`]).
 pub fn compile(mission: &Mission) -> Result<Compiled, Diagnostics> {
     compile_with(mission, Strictness::DEFAULT)
@@ -226,48 +227,24 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let mut diags = Diagnostics::default();
     let plan = &mission.plan;
     let (h, tf, t) = (plan.sample_period, plan.waypoint_period, plan.horizon);
-    if !(h.is_finite() && h > 0.0 && tf.is_finite() && tf > 0.0 && t.is_finite() && t > 0.0) {
-        diags.push(
-            Diagnostic::error(
-                "invalid-plan-timing",
-                "plan horizon, waypoint period and sample period must be positive",
-            )
-            .primary(plan.span, "in this plan"),
-        );
-        return Err(diags);
-    }
-    let Some(per_segment) = near_integer(tf / h) else {
-        diags.push(
-            Diagnostic::error(
-                "misaligned-sample-period",
-                format!(
-                    "the sample period {} s does not divide the waypoint period {} s",
-                    fmt_secs(h),
-                    fmt_secs(tf)
-                ),
-            )
-            .primary(plan.span, "in this plan")
-            .help("choose a sample period Tf/H for an integer H"),
-        );
-        return Err(diags);
+    // The checker built this grid already for a mission it elaborated; a mission built by other
+    // means (or a horizon derived from the formula) meets the same rule and diagnostic here.
+    let grid = match SampleGrid::new(tf, h, t) {
+        Ok(g) => g,
+        Err(e) => {
+            diags.push(grid_diagnostic(
+                &e,
+                GridSpans {
+                    sample_period: plan.span,
+                    waypoint_period: plan.span,
+                    horizon: plan.horizon_span,
+                },
+            ));
+            return Err(diags);
+        }
     };
-    let Some(segments) = near_integer(t / tf) else {
-        diags.push(
-            Diagnostic::error(
-                "misaligned-plan-horizon",
-                format!(
-                    "the plan horizon {} s is not a multiple of the waypoint period {} s",
-                    fmt_secs(t),
-                    fmt_secs(tf)
-                ),
-            )
-            .primary(plan.horizon_span, "plan horizon")
-            .help(format!("use N·{} s for an integer N", fmt_secs(tf))),
-        );
-        return Err(diags);
-    };
-    let plan_last = segments * per_segment;
-    let plan_seconds = segments as f64 * tf;
+    let plan_last = grid.last_sample();
+    let plan_seconds = grid.horizon();
     if let Some(k) = plan.smoothing.k
         && !(k.is_finite() && k > 0.0)
     {
@@ -287,19 +264,20 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         return Err(diags);
     }
     let kind = plan.smoothing.kind;
-    let phi = match nnf::lower(mission, &mission.spec, plan_last, kind, None) {
-        Ok(l) => constant_diagnostic(l, &mission.spec, false, &mut diags),
+    let nnf = match nnf::lower(mission, &mission.spec) {
+        Ok(l) => constant_diagnostic(l, &mission.spec, &mut diags),
         Err(e) => {
             diags.extend(e);
             None
         }
     };
-    let Some(phi) = phi else { return Err(diags) };
+    let Some(nnf) = nnf else { return Err(diags) };
+    let phi = flatten(&nnf, kind);
     let intervals = horizon::intervals(&mission.spec);
-    let hz = horizon::horizon(&phi);
+    let hz = horizon::horizon(&phi.ir);
     if hz.samples > plan_last {
         diags.push(horizon::exceeds_plan(
-            &phi,
+            &phi.ir,
             &hz,
             plan_seconds,
             plan.horizon_span,
@@ -308,14 +286,23 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         ));
         return Err(diags);
     }
-    let phi_s = match strictify::strictify(mission, plan_last, kind, strictness) {
-        Ok(l) => constant_diagnostic(l, &mission.spec, true, &mut diags),
+    let strict = match strictify::strictify(&nnf, plan_last, strictness) {
+        Ok(s) => s,
         Err(e) => {
             diags.extend(e);
-            None
+            return Err(diags);
         }
     };
-    let Some(phi_s) = phi_s else { return Err(diags) };
+    let phi_s = flatten(&strict.ir, kind);
+    // φ_s node → its unflattened node → the NNF node it strictifies → that node's place in φ.
+    let mut unflattened = vec![usize::MAX; phi_s.ir.len()];
+    for (from, to) in phi_s.image.iter().enumerate().rev() {
+        if let Some(to) = to {
+            unflattened[*to] = from;
+        }
+    }
+    let strict_origin: Vec<Option<NodeId>> = unflattened.iter().map(|&u| phi.image[strict.origin[u]]).collect();
+    let (phi, phi_s) = (phi.ir, phi_s.ir);
     let shz = horizon::horizon(&phi_s);
     if shz.samples > plan_last {
         let mut d = horizon::exceeds_plan(&phi_s, &shz, plan_seconds, plan.horizon_span, true, &intervals);
@@ -359,31 +346,33 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         e.margin = e.margin.max(p.margin);
     }
 
-    let info = MissionInfo {
-        name: mission.name.clone(),
-        drones: mission
-            .drones
-            .iter()
-            .map(|d| DroneInfo {
-                name: d.name.clone(),
-                vmax: d.vmax,
-                amax: d.amax,
-                start: d.start,
-            })
-            .collect(),
-        world: mission.world,
-        waypoint_period: tf,
-        sample_period: h,
-        segments,
-        motion: plan.motion,
-        uses_velocity: phi.uses_velocity() || phi_s.uses_velocity(),
-        smoothing: SmoothingInfo {
-            kind,
-            k,
-            lower_path: path.lower,
-            upper_path: path.upper,
-        },
-        regions: mission
+    let drones = mission
+        .drones
+        .iter()
+        .map(|d| DroneInfo {
+            name: d.name.clone(),
+            vmax: d.vmax,
+            amax: d.amax,
+            start: d.start,
+        })
+        .collect();
+    let smoothing_info = SmoothingInfo {
+        kind,
+        k,
+        lower_path: path.lower,
+        upper_path: path.upper,
+    };
+    let info = MissionInfo::new(
+        mission.name.clone(),
+        drones,
+        mission.world,
+        grid,
+        plan.motion,
+        smoothing_info,
+    )
+    .with_uses_velocity(phi.uses_velocity() || phi_s.uses_velocity())
+    .with_regions(
+        mission
             .regions
             .iter()
             .map(|r| RegionInfo {
@@ -391,13 +380,14 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
                 shape: r.shape.clone(),
             })
             .collect(),
-        max_separation: max_separation(&mission.spec, false),
-        terminal_velocity_zero: plan.terminal_velocity_zero,
-    };
+    )
+    .with_max_separation(max_separation(&mission.spec, false))
+    .with_terminal_velocity_zero(plan.terminal_velocity_zero);
     Ok(Compiled {
         info,
         phi,
         phi_s,
+        strict_origin,
         horizon: hz,
         strict_horizon: shz,
         strictness,
@@ -407,24 +397,22 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     })
 }
 
-fn constant_diagnostic(l: Lowered, spec: &Formula, strict: bool, diags: &mut Diagnostics) -> Option<Ir> {
-    let what = if strict {
-        "the strictified specification"
-    } else {
-        "the specification"
-    };
+fn constant_diagnostic(l: Lowered, spec: &Formula, diags: &mut Diagnostics) -> Option<Ir> {
     match l {
         Lowered::Ir(ir) => return Some(ir),
         Lowered::Vacuous => diags.push(
-            Diagnostic::error("vacuous-formula", format!("{what} is always true: it folds to `true`"))
-                .primary(spec.span, "every trajectory satisfies this")
-                .note("robustness would be +∞, which neither the planner nor generated code can use")
-                .help("check for a `true` operand or an implication whose premise is `false`"),
+            Diagnostic::error(
+                "vacuous-formula",
+                "the specification is always true: it folds to `true`",
+            )
+            .primary(spec.span, "every trajectory satisfies this")
+            .note("robustness would be +∞, which neither the planner nor generated code can use")
+            .help("check for a `true` operand or an implication whose premise is `false`"),
         ),
         Lowered::Unsatisfiable => diags.push(
             Diagnostic::error(
                 "unsatisfiable-formula",
-                format!("{what} is always false: it folds to `false`"),
+                "the specification is always false: it folds to `false`",
             )
             .primary(spec.span, "no trajectory satisfies this")
             .help("check for a `false` operand, or an `until` whose right side is `false`"),

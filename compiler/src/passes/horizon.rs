@@ -6,9 +6,8 @@
 //! window never reaches past its clip index. The seconds form (offset·dt') is for messages.
 
 use super::nnf::fmt_interval;
-use crate::check::formula::Interval;
 use crate::diag::Diagnostic;
-use crate::ir::{Ir, NodeId, fmt_secs};
+use crate::ir::{Interval, Ir, NodeId, fmt_secs};
 use crate::source::Span;
 use serde::Serialize;
 
@@ -39,10 +38,7 @@ pub fn horizon(ir: &Ir) -> Horizon {
         let t = latest[id];
         let t_child = match node.window() {
             None => t,
-            Some(w) => {
-                let end = t.saturating_add(w.hi);
-                w.clip.map_or(end, |c| end.min(c.max(t)))
-            }
+            Some(w) => t + w.at(t).1,
         };
         for &c in node.children() {
             if !reached[c] || t_child > latest[c] {
@@ -101,7 +97,7 @@ pub fn exceeds_plan(
     for (i, &id) in hz.chain.iter().enumerate() {
         let node = ir.node(id);
         let Some(w) = node.window() else { continue };
-        let src = intervals.iter().find(|iv| iv.span == w.span).map(fmt_interval);
+        let src = intervals.iter().find(|iv| iv.span == w.span()).map(fmt_interval);
         let msg = match src {
             Some(s) if strict => format!(
                 "{s} reads up to {} s after its start once widened",
@@ -110,7 +106,11 @@ pub fn exceeds_plan(
             Some(s) => format!("{s} reads up to {} s after its start", fmt_secs(w.hi as f64 * h)),
             None => format!("reads up to {} s after its start", fmt_secs(w.hi as f64 * h)),
         };
-        let span = if w.span == Span::default() { node.span } else { w.span };
+        let span = if w.span() == Span::default() {
+            node.span
+        } else {
+            w.span()
+        };
         d = if i == 0 {
             d.primary(span, msg)
         } else {

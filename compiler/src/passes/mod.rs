@@ -1,7 +1,9 @@
-//! Passes over the IR: lowering to NNF (with flattening and folding), horizon, strictification
-//! and smoothing bounds, and the [`compile`] entry point that runs them in order.
+//! Passes over the IR, in the order [`compile`] runs them: lowering to NNF (with folding),
+//! flattening, horizon, strictification (IR → IR, then flattened again), smoothing bounds; and
+//! the evaluation [`schedule`] the evaluator and the code generator share.
 
 pub mod compile;
+pub mod flatten;
 pub mod horizon;
 pub mod nnf;
 pub mod smoothing;

@@ -1,4 +1,4 @@
-//! Lowering the elaborated [`Formula`] to the IR: negation normal form, flattening, folding.
+//! Lowering the elaborated [`Formula`] to the IR: negation normal form, predicates, folding.
 //!
 //! - **NNF** (`semantics.md` §6.3): negations are pushed into predicates, ¬◇ = □¬, ¬(φ U ψ) =
 //!   (¬φ) R (¬ψ), φ → ψ = ¬φ ∨ ψ, and ¬(d in region) becomes the region's "outside" predicate.
@@ -10,25 +10,23 @@
 //!   that hold in both the sampled and the continuous semantics (so they are also valid inside
 //!   the strictified formula): ⊤ U_I ψ = ◇_I ψ; φ U_I ⊤ = □_{[0,a)} φ ([0,a] if I is open at a);
 //!   ⊥ U_I ψ = ψ if 0 ∈ I else ⊥; and their duals for Release.
-//! - **Flattening** (§6.5): a same-kind child of an n-ary ∧/∨ is merged into it only where that
-//!   lowers the node's worst-path error sum; merging is never blind.
+//! - **Windows** are the exact W(I) of each interval, and keep the interval itself, from which
+//!   [`super::strictify`] recomputes them.
 //!
-//! The same lowering builds the strictified formula φ_s when given a [`Strictness`]: it then
-//! applies S1–S4 of [`super::strictify`] to predicates and windows as it creates them.
+//! The result is the NNF formula as written: flattening and the removal of windows that hold
+//! only offset 0 are [`super::flatten`]'s, done separately on φ and on φ_s because the best shape
+//! depends on the windows.
 
-use super::smoothing::{PathBound, node_bound};
-use super::strictify::{self, Strictness};
 use crate::check::formula::{
     Affine, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate as SrcPred, Region, Shape, Signal,
     SignalKind,
 };
 use crate::diag::Diagnostic;
 use crate::ir::{
-    Inner, Ir, IrBuilder, NodeId, NodeKind, NormTarget, PredFn, PredKind, Predicate, Role, Window, WindowError,
-    contains_zero, exact_window, fmt_secs, render_affine, strict_window,
+    Inner, Ir, IrBuilder, NodeId, NodeKind, NormTarget, PredFn, PredKind, Predicate, Window, WindowError,
+    contains_zero, exact_window, fmt_secs, render_affine,
 };
 use crate::source::Span;
-use stlc_runtime::mission::SmoothingKind;
 
 /// A lowered subformula: folded to a constant, or a node.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -51,34 +49,19 @@ pub enum Lowered {
 pub(crate) struct Lowerer<'m> {
     mission: &'m Mission,
     h: f64,
-    /// N·H, the last plan sample (for plan-end clipping).
-    plan_last: usize,
-    smoothing: SmoothingKind,
-    strict: Option<Strictness>,
     b: IrBuilder,
-    bounds: Vec<PathBound>,
     pub diags: Vec<Diagnostic>,
     failed: bool,
 }
 
-/// Lowers `formula` of `mission` to the IR: the formula itself (`strict = None`) or its
-/// strictification. Errors are diagnostics; a formula that folds to a constant is reported as
-/// [`Lowered::Vacuous`] / [`Lowered::Unsatisfiable`] for the caller to diagnose.
-pub fn lower(
-    mission: &Mission,
-    formula: &Formula,
-    plan_last: usize,
-    smoothing: SmoothingKind,
-    strict: Option<Strictness>,
-) -> Result<Lowered, Vec<Diagnostic>> {
+/// Lowers `formula` of `mission` to the NNF IR. Errors are diagnostics; a formula that folds to
+/// a constant is reported as [`Lowered::Vacuous`] / [`Lowered::Unsatisfiable`] for the caller
+/// to diagnose.
+pub fn lower(mission: &Mission, formula: &Formula) -> Result<Lowered, Vec<Diagnostic>> {
     let mut l = Lowerer {
         mission,
         h: mission.plan.sample_period,
-        plan_last,
-        smoothing,
-        strict,
         b: IrBuilder::new(),
-        bounds: Vec::new(),
         diags: Vec::new(),
         failed: false,
     };
@@ -90,7 +73,11 @@ pub fn lower(
     Ok(match root {
         Low::Top => Lowered::Vacuous,
         Low::Bot => Lowered::Unsatisfiable,
-        Low::Node(id) => Lowered::Ir(l.b.finish(id, l.h, names)),
+        Low::Node(id) => {
+            let ir = l.b.finish(id, l.h, names);
+            ir.debug_validate("NNF lowering");
+            Lowered::Ir(ir)
+        }
     })
 }
 
@@ -200,12 +187,7 @@ pub fn fmt_interval(iv: &Interval) -> String {
 
 impl Lowerer<'_> {
     fn add(&mut self, kind: NodeKind, span: Span) -> NodeId {
-        let id = self.b.add(kind, span);
-        if id == self.bounds.len() {
-            let b = node_bound(&self.b.node(id).kind, |c| self.bounds[c], self.smoothing);
-            self.bounds.push(b);
-        }
-        id
+        self.b.add(kind, span)
     }
 
     fn push_unique(&mut self, d: Diagnostic) {
@@ -254,7 +236,7 @@ impl Lowerer<'_> {
         }
     }
 
-    /// ∧ (`is_and`) or ∨ of `parts`, folded and flattened.
+    /// ∧ (`is_and`) or ∨ of `parts`, folded.
     fn junction(&mut self, is_and: bool, parts: Vec<Low>, span: Span, label: Option<String>) -> Low {
         let (absorbing, neutral) = if is_and {
             (Low::Bot, Low::Top)
@@ -276,10 +258,6 @@ impl Lowerer<'_> {
             1 => return Low::Node(kids[0]),
             _ => {}
         }
-        self.flatten(is_and, &mut kids);
-        if kids.len() == 1 {
-            return Low::Node(kids[0]);
-        }
         let id = self.add(
             if is_and {
                 NodeKind::And(kids)
@@ -294,105 +272,23 @@ impl Lowerer<'_> {
         Low::Node(id)
     }
 
-    /// The path sum the junction's operator adds to: L for ∧ (both modes) and for ∨ in sound
-    /// mode, U for ∨ in paper mode. The other side is unchanged by merging a same-kind child.
-    fn junction_metric(&self, is_and: bool, kids: &[NodeId]) -> f64 {
-        let worst = kids
-            .iter()
-            .map(|&c| {
-                let b = self.bounds[c];
-                if is_and || self.smoothing == SmoothingKind::Sound {
-                    b.lower
-                } else {
-                    b.upper
-                }
-            })
-            .fold(0.0, f64::max);
-        worst + (kids.len() as f64).ln()
-    }
-
-    /// Merges same-kind children where that strictly lowers the junction's bound. Children are
-    /// tried in order of decreasing bound, as growing sets: merging one of several equally bad
-    /// siblings never helps on its own (the max is unchanged), merging all of them may.
-    fn flatten(&mut self, is_and: bool, kids: &mut Vec<NodeId>) {
-        let side = |b: PathBound| {
-            if is_and || self.smoothing == SmoothingKind::Sound {
-                b.lower
-            } else {
-                b.upper
-            }
-        };
-        loop {
-            let current = self.junction_metric(is_and, kids);
-            let mut same: Vec<NodeId> = kids
-                .iter()
-                .copied()
-                .filter(|&c| {
-                    matches!(
-                        (&self.b.node(c).kind, is_and),
-                        (NodeKind::And(_), true) | (NodeKind::Or(_), false)
-                    )
-                })
-                .collect();
-            if same.is_empty() {
-                return;
-            }
-            same.sort_by(|&x, &y| side(self.bounds[y]).total_cmp(&side(self.bounds[x])));
-            let mut best: Option<(f64, Vec<NodeId>)> = None;
-            for r in 1..=same.len() {
-                let merged_set = &same[..r];
-                let mut merged: Vec<NodeId> = kids.iter().copied().filter(|k| !merged_set.contains(k)).collect();
-                for &c in merged_set {
-                    merged.extend_from_slice(self.b.node(c).children());
-                }
-                merged.sort_unstable();
-                merged.dedup();
-                let m = self.junction_metric(is_and, &merged);
-                if m < current - 1e-12 && best.as_ref().is_none_or(|(bm, _)| m < *bm - 1e-12) {
-                    best = Some((m, merged));
-                }
-            }
-            match best {
-                Some((_, merged)) => *kids = merged,
-                None => return,
-            }
-        }
-    }
-
-    fn window(&mut self, iv: &Interval, role: Role) -> Option<Window> {
-        let h = self.h;
-        let result = match self.strict {
-            None => exact_window(iv, h),
-            Some(_) => strict_window(iv, h, role),
-        };
-        match result {
-            Ok(o) => {
-                let clip = match (self.strict, role) {
-                    (Some(s), Role::Universal) if s.clip_plan_end && o.hi > self.plan_last => Some(self.plan_last),
-                    _ => None,
-                };
-                Some(Window {
-                    lo: o.lo,
-                    hi: o.hi,
-                    clip,
-                    span: iv.span,
-                })
-            }
-            Err(WindowError::EmptyAfterStrictification) => {
-                self.push_unique(strictify::empty_window_diagnostic(iv, h));
-                self.failed = true;
-                None
-            }
+    fn window(&mut self, iv: &Interval) -> Option<Window> {
+        match exact_window(iv, self.h) {
+            Ok(o) => Some(Window {
+                lo: o.lo,
+                hi: o.hi,
+                clip: None,
+                interval: *iv,
+            }),
             Err(e) => {
-                // Reported by `check_intervals` (exact) or implied by it (a universal window only
-                // grows under strictification); keep a diagnostic in case the caller skipped it.
+                // Reported by `check_intervals`; keep a diagnostic in case the caller skipped it.
                 let (code, what) = match e {
                     WindowError::TooLong => ("interval-too-long", "is too long to sample"),
                     _ => ("interval-without-samples", "contains no sample time"),
                 };
                 self.push_unique(
                     Diagnostic::error(code, format!("interval {} {what}", fmt_interval(iv)))
-                        .primary(iv.span, format!("dt' = {} s", fmt_secs(h))),
+                        .primary(iv.span, format!("dt' = {} s", fmt_secs(self.h))),
                 );
                 self.failed = true;
                 None
@@ -402,12 +298,9 @@ impl Lowerer<'_> {
 
     fn temporal(&mut self, universal: bool, iv: &Interval, c: Low, span: Span) -> Low {
         let Low::Node(c) = c else { return c };
-        let Some(w) = self.window(iv, if universal { Role::Universal } else { Role::Existential }) else {
+        let Some(w) = self.window(iv) else {
             return Low::Node(c);
         };
-        if w.lo == 0 && w.hi == 0 {
-            return Low::Node(c);
-        }
         Low::Node(self.add(
             if universal {
                 NodeKind::Always(w, c)
@@ -444,18 +337,13 @@ impl Lowerer<'_> {
                 }
             }
             (Low::Node(a), Low::Node(b)) => {
-                let Some(window) = self.window(iv, Role::Existential) else {
+                let Some(window) = self.window(iv) else {
                     return Low::Node(b);
-                };
-                let inner = if self.strict.is_some() {
-                    Inner::Closed
-                } else {
-                    Inner::Open
                 };
                 Low::Node(self.add(
                     NodeKind::Until {
                         window,
-                        inner,
+                        inner: Inner::Open,
                         pair: [a, b],
                     },
                     span,
@@ -484,7 +372,7 @@ impl Lowerer<'_> {
                 }
             }
             (Low::Node(a), Low::Node(b)) => {
-                let Some(window) = self.window(iv, Role::Universal) else {
+                let Some(window) = self.window(iv) else {
                     return Low::Node(b);
                 };
                 Low::Node(self.add(
@@ -520,13 +408,12 @@ impl Lowerer<'_> {
     }
 
     fn leaf(&mut self, func: PredFn, kind: PredKind, rate: f64, description: String, span: Span) -> NodeId {
-        let margin = self.strict.map_or(0.0, |s| strictify::margin(rate, self.h, s));
         self.add(
             NodeKind::Pred(Predicate {
                 func,
                 kind,
                 rate,
-                margin,
+                margin: 0.0,
                 description,
             }),
             span,

@@ -98,8 +98,7 @@ pub fn choose_k(bound: PathBound, mode: SmoothingKind) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::check::formula::{Signal, SignalKind};
-    use crate::ir::{Inner, PredFn, PredKind, Predicate, Window};
+    use crate::ir::{Inner, Interval, PredFn, PredKind, Predicate, Signal, SignalKind, Window};
     use crate::source::Span;
 
     fn pred() -> NodeKind {
@@ -125,7 +124,13 @@ mod tests {
             lo,
             hi,
             clip: None,
-            span: Span::default(),
+            interval: Interval {
+                lo: lo as f64 * 0.05,
+                hi: hi as f64 * 0.05,
+                lo_open: false,
+                hi_open: false,
+                span: Span::default(),
+            },
         }
     }
 

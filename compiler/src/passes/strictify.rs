@@ -11,17 +11,18 @@
 //! - **S4** the Until's inner φ₁ window widened to 0 ≤ l ≤ j; the Release's stays 0 ≤ l < j.
 //! - **S5** ∧ and ∨ unchanged.
 //!
-//! The construction is applied while lowering (see [`super::nnf`]), so folding of constants
-//! uses the strict windows, and the resulting IR is already in NNF. The soundness argument,
-//! including why the two refinements are valid, is in `docs/semantics.md`; the property test
+//! An IR → IR pass over the NNF formula (before flattening, which [`super::flatten`] then does
+//! for φ_s's own windows): every node of φ_s strictifies exactly one node of the input, which
+//! [`Strictified::origin`] records, so a verifier can relate each φ_s node to the φ node it
+//! stands for. Windows are recomputed from the interval each one keeps (open and misaligned
+//! ends matter), never from the exact offsets. The soundness argument, including why the two
+//! refinements are valid, is in `docs/semantics.md`; the property test
 //! `compiler/tests/strictify.rs` checks it on random missions and splines.
 
-use super::nnf::{self, Lowered, fmt_interval};
-use crate::check::formula::{Interval, Mission};
+use super::nnf::fmt_interval;
 use crate::diag::Diagnostic;
-use crate::ir::fmt_secs;
+use crate::ir::{Inner, Interval, Ir, IrBuilder, NodeId, NodeKind, Role, Window, WindowError, fmt_secs, strict_window};
 use serde::Serialize;
-use stlc_runtime::mission::SmoothingKind;
 
 /// Which refinements of `semantics.md` §7.4 the construction uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -85,14 +86,105 @@ pub(crate) fn empty_window_diagnostic(iv: &Interval, h: f64) -> Diagnostic {
     .help("lengthen it or reduce sample_period")
 }
 
-/// φ_s of the mission's formula, in NNF.
-pub fn strictify(
-    mission: &Mission,
-    plan_last: usize,
-    smoothing: SmoothingKind,
-    strictness: Strictness,
-) -> Result<Lowered, Vec<Diagnostic>> {
-    nnf::lower(mission, &mission.spec, plan_last, smoothing, Some(strictness))
+/// φ_s and where each of its nodes came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Strictified {
+    pub ir: Ir,
+    /// For each node of `ir`, the input node it strictifies.
+    pub origin: Vec<NodeId>,
+}
+
+/// str(φ) of an NNF formula `phi` (before flattening) for a plan whose last sample is
+/// `plan_last` = N·H. Errors are diagnostics: an existential window that strictification
+/// empties.
+pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<Strictified, Vec<Diagnostic>> {
+    let h = phi.sample_period;
+    let mut b = IrBuilder::new();
+    let mut to: Vec<NodeId> = Vec::with_capacity(phi.len());
+    let mut diags: Vec<Diagnostic> = Vec::new();
+    let window = |w: &Window, role: Role, diags: &mut Vec<Diagnostic>| -> Option<Window> {
+        let iv = &w.interval;
+        match strict_window(iv, h, role) {
+            Ok(o) => Some(Window {
+                lo: o.lo,
+                hi: o.hi,
+                clip: (strictness.clip_plan_end && role == Role::Universal && o.hi > plan_last).then_some(plan_last),
+                interval: *iv,
+            }),
+            Err(e) => {
+                let d = match e {
+                    WindowError::EmptyAfterStrictification => empty_window_diagnostic(iv, h),
+                    // The exact window had samples and the formula was lowered; a universal window
+                    // only grows. Reaching here means an IR built elsewhere.
+                    WindowError::NoSamples | WindowError::TooLong => Diagnostic::error(
+                        "interval-without-samples",
+                        format!("interval {} has no strictified window", fmt_interval(iv)),
+                    )
+                    .primary(iv.span, format!("dt' = {} s", fmt_secs(h))),
+                };
+                if !diags
+                    .iter()
+                    .any(|e| e.code == d.code && e.primary_span() == d.primary_span())
+                {
+                    diags.push(d);
+                }
+                None
+            }
+        }
+    };
+    for node in &phi.nodes {
+        let kind = match &node.kind {
+            NodeKind::Pred(p) => {
+                let mut p = p.clone();
+                p.margin = margin(p.rate, h, strictness);
+                Some(NodeKind::Pred(p))
+            }
+            NodeKind::And(k) => Some(NodeKind::And(k.iter().map(|&c| to[c]).collect())),
+            NodeKind::Or(k) => Some(NodeKind::Or(k.iter().map(|&c| to[c]).collect())),
+            NodeKind::Always(w, c) => window(w, Role::Universal, &mut diags).map(|w| NodeKind::Always(w, to[*c])),
+            NodeKind::Eventually(w, c) => {
+                window(w, Role::Existential, &mut diags).map(|w| NodeKind::Eventually(w, to[*c]))
+            }
+            NodeKind::Until { window: w, pair, .. } => {
+                window(w, Role::Existential, &mut diags).map(|window| NodeKind::Until {
+                    window,
+                    inner: Inner::Closed,
+                    pair: pair.map(|c| to[c]),
+                })
+            }
+            NodeKind::Release { window: w, pair, .. } => {
+                window(w, Role::Universal, &mut diags).map(|window| NodeKind::Release {
+                    window,
+                    inner: Inner::Open,
+                    pair: pair.map(|c| to[c]),
+                })
+            }
+        };
+        let id = match kind {
+            Some(kind) => {
+                let id = b.add(kind, node.span);
+                if let Some(l) = &node.label {
+                    b.set_label(id, l.clone());
+                }
+                id
+            }
+            // Failed: stand in with the last child so the remaining nodes still map.
+            None => to[*node.children().last().expect("temporal nodes have children")],
+        };
+        to.push(id);
+    }
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    let (ir, map) = b.finish_mapped(to[phi.root()], h, phi.drone_names.clone());
+    ir.debug_validate("strictification");
+    let mut origin = vec![usize::MAX; ir.len()];
+    for (from, &built) in to.iter().enumerate().rev() {
+        if let Some(id) = map[built] {
+            origin[id] = from;
+        }
+    }
+    Ok(Strictified { ir, origin })
 }
 
 #[cfg(test)]

@@ -115,7 +115,7 @@ fn write_schedule(layout: &Layout, info: &MissionInfo, d: usize, legs: &[Leg], x
 /// per-axis speed, plus one speed-up time for the acceleration.
 fn leg_duration(info: &MissionInfo, d: usize, via: &[[f64; 3]], layout: &Layout) -> usize {
     let n = layout.segments();
-    let tf = info.waypoint_period;
+    let tf = info.grid.waypoint_period();
     let vmax = info.drones[d].vmax;
     let amax = info.drones[d].amax;
     let need = (0..3)

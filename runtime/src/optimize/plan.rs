@@ -159,8 +159,8 @@ pub(crate) fn build<S: Specification>(
         params: serde_json::Value::Null,
         mode,
         motion: info.motion,
-        waypoint_period: info.waypoint_period,
-        sample_period: info.sample_period,
+        waypoint_period: info.grid.waypoint_period(),
+        sample_period: info.grid.sample_period(),
         drones,
         robustness: Robustness {
             smooth,

@@ -83,7 +83,7 @@ pub fn random_starts(info: &MissionInfo, seed: u64, options: &StartOptions) -> R
             .iter()
             .map(|d| d.vmax.iter().map(|v| v * v).sum::<f64>().sqrt())
             .fold(0.0, f64::max);
-        fastest * info.sample_period
+        fastest * info.grid.sample_period()
     } else {
         0.0
     };

@@ -1,5 +1,6 @@
 //! The one error type of the trajectory module.
 
+use crate::mission::GridError;
 use thiserror::Error;
 
 /// Name of an axis index in messages.
@@ -9,6 +10,27 @@ pub(crate) fn axis_name(axis: usize) -> &'static str {
         1 => "y",
         2 => "z",
         _ => "?",
+    }
+}
+
+/// The grid's errors keep the variants layouts reported before [`crate::mission::SampleGrid`]
+/// existed where there is one.
+impl From<GridError> for TrajectoryError {
+    fn from(e: GridError) -> TrajectoryError {
+        match e {
+            GridError::NonPositive { name, value } => TrajectoryError::NonPositivePeriod { name, value },
+            GridError::SamplePeriodDoesNotDivide {
+                waypoint_period,
+                sample_period,
+                ratio,
+            } => TrajectoryError::SamplePeriodDoesNotDivide {
+                waypoint_period,
+                sample_period,
+                ratio,
+            },
+            GridError::NoSegments { .. } => TrajectoryError::NoSegments,
+            other => TrajectoryError::Grid(other),
+        }
     }
 }
 
@@ -32,6 +54,10 @@ pub enum TrajectoryError {
 
     #[error("a plan needs at least one segment (N = 0)")]
     NoSegments,
+
+    /// A sample grid rule other than the three above (too many samples).
+    #[error(transparent)]
+    Grid(GridError),
 
     #[error("a plan needs at least one drone")]
     NoDrones,

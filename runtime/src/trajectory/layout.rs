@@ -1,26 +1,21 @@
-//! Where each waypoint quantity lives in the decision vector, and the sampling grid.
+//! Where each waypoint quantity lives in the decision vector, on a given sampling grid.
 
 use super::error::TrajectoryError;
-use crate::mission::{MissionInfo, Motion};
+use crate::mission::{MissionInfo, Motion, SampleGrid};
 use crate::spec::SampleLayout;
-
-/// How far Tf/dt' may be from an integer, relative to it, for dt' to count as dividing Tf.
-pub const DIVISION_TOLERANCE: f64 = 1e-9;
 
 /// The decision layout and sampling grid of a plan (see the module docs for the ordering).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Layout {
     drones: usize,
-    segments: usize,
     motion: Motion,
-    tf: f64,
-    dt: f64,
-    h: usize,
+    grid: SampleGrid,
 }
 
 impl Layout {
     /// A layout for `drones` drones, `segments` = N segments of `waypoint_period` = Tf seconds,
-    /// sampled every `sample_period` = dt' seconds; dt' must divide Tf.
+    /// sampled every `sample_period` = dt' seconds; the grid must satisfy
+    /// [`SampleGrid::new`]'s rules (dt' divides Tf, …).
     pub fn new(
         drones: usize,
         segments: usize,
@@ -28,52 +23,21 @@ impl Layout {
         waypoint_period: f64,
         sample_period: f64,
     ) -> Result<Self, TrajectoryError> {
-        for (name, value) in [("waypoint period", waypoint_period), ("sample period", sample_period)] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(TrajectoryError::NonPositivePeriod { name, value });
-            }
-        }
+        let grid = SampleGrid::new(waypoint_period, sample_period, segments as f64 * waypoint_period)?;
+        Self::from_grid(drones, motion, grid)
+    }
+
+    /// A layout for `drones` drones on a grid that is valid by construction.
+    pub fn from_grid(drones: usize, motion: Motion, grid: SampleGrid) -> Result<Self, TrajectoryError> {
         if drones == 0 {
             return Err(TrajectoryError::NoDrones);
         }
-        if segments == 0 {
-            return Err(TrajectoryError::NoSegments);
-        }
-        let ratio = waypoint_period / sample_period;
-        let h = ratio.round();
-        if h < 1.0 || !ratio.is_finite() || (ratio - h).abs() > DIVISION_TOLERANCE * ratio {
-            return Err(TrajectoryError::SamplePeriodDoesNotDivide {
-                waypoint_period,
-                sample_period,
-                ratio,
-            });
-        }
-        if h > (u32::MAX as f64) {
-            return Err(TrajectoryError::SamplePeriodDoesNotDivide {
-                waypoint_period,
-                sample_period,
-                ratio,
-            });
-        }
-        Ok(Self {
-            drones,
-            segments,
-            motion,
-            tf: waypoint_period,
-            dt: sample_period,
-            h: h as usize,
-        })
+        Ok(Self { drones, motion, grid })
     }
 
     /// The layout of a mission's plan.
     pub fn from_mission(info: &MissionInfo) -> Result<Self, TrajectoryError> {
-        Self::new(
-            info.drones.len(),
-            info.segments,
-            info.motion,
-            info.waypoint_period,
-            info.sample_period,
-        )
+        Self::from_grid(info.drones.len(), info.motion, info.grid)
     }
 
     pub fn drones(&self) -> usize {
@@ -81,30 +45,34 @@ impl Layout {
     }
     /// N, segments per drone; waypoints are k = 1 … N.
     pub fn segments(&self) -> usize {
-        self.segments
+        self.grid.segments()
     }
     pub fn motion(&self) -> Motion {
         self.motion
     }
+    /// The sampling grid.
+    pub fn grid(&self) -> &SampleGrid {
+        &self.grid
+    }
     /// Tf, seconds.
     pub fn waypoint_period(&self) -> f64 {
-        self.tf
+        self.grid.waypoint_period()
     }
     /// dt', seconds, as given.
     pub fn sample_period(&self) -> f64 {
-        self.dt
+        self.grid.sample_period()
     }
     /// H = Tf/dt', samples per segment.
     pub fn samples_per_segment(&self) -> usize {
-        self.h
+        self.grid.samples_per_segment()
     }
     /// N·H + 1, samples per drone with t = 0 included.
     pub fn samples(&self) -> usize {
-        self.segments * self.h + 1
+        self.grid.samples()
     }
     /// N·Tf.
     pub fn horizon(&self) -> f64 {
-        self.segments as f64 * self.tf
+        self.grid.horizon()
     }
     /// The sample layout the specification reads.
     pub fn sample_layout(&self) -> SampleLayout {
@@ -123,7 +91,7 @@ impl Layout {
     }
     /// Variables per drone block.
     pub fn per_drone(&self) -> usize {
-        self.per_waypoint() * self.segments
+        self.per_waypoint() * self.segments()
     }
     /// Length of the decision vector.
     pub fn len(&self) -> usize {
@@ -154,17 +122,17 @@ impl Layout {
         self.check(drone, k, axis);
         match self.motion {
             Motion::StopAndGo => None,
-            Motion::FreeVelocity => Some(drone * self.per_drone() + (self.segments + k - 1) * 3 + axis),
+            Motion::FreeVelocity => Some(drone * self.per_drone() + (self.segments() + k - 1) * 3 + axis),
         }
     }
 
     #[inline]
     fn check(&self, drone: usize, k: usize, axis: usize) {
         assert!(
-            drone < self.drones && (1..=self.segments).contains(&k) && axis < 3,
+            drone < self.drones && (1..=self.segments()).contains(&k) && axis < 3,
             "waypoint index out of range: drone {drone} of {}, k = {k} of 1..={}, axis {axis}",
             self.drones,
-            self.segments
+            self.segments()
         );
     }
 

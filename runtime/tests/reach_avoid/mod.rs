@@ -7,7 +7,9 @@
 //! Smooth robustness is the sound kind (SMIN for min, LME for max) over one flat root min.
 #![allow(dead_code)]
 
-use stlc_runtime::mission::{Aabb, DroneInfo, MissionInfo, Motion, RegionInfo, Shape, SmoothingInfo, SmoothingKind};
+use stlc_runtime::mission::{
+    Aabb, DroneInfo, MissionInfo, Motion, RegionInfo, SampleGrid, Shape, SmoothingInfo, SmoothingKind,
+};
 use stlc_runtime::spec::{SampleGradient, Samples, Specification};
 
 pub const GOAL: Aabb = Aabb {
@@ -36,41 +38,40 @@ pub fn mission(drones: usize, sample_period: f64) -> ReachAvoid {
     let samples = (6.0 / sample_period).round() as usize + 1;
     let terms = 2 * drones + drones * (drones - 1) / 2;
     let path = (terms as f64).ln() + (samples as f64).ln() + 6f64.ln();
-    let info = MissionInfo {
-        name: format!("reach_avoid_{drones}"),
-        drones: (0..drones)
-            .map(|d| DroneInfo {
-                name: format!("drones[{d}]"),
-                vmax: [1.0; 3],
-                amax: [2.0; 3],
-                start: None,
-            })
-            .collect(),
-        world: WORLD,
-        waypoint_period: 1.0,
-        sample_period,
-        segments: 6,
-        motion: Motion::FreeVelocity,
-        uses_velocity: false,
-        smoothing: SmoothingInfo {
-            kind: SmoothingKind::Sound,
-            k: path / 0.05,
-            lower_path: path,
-            upper_path: 0.0,
-        },
-        regions: vec![
-            RegionInfo {
-                name: "Goal".into(),
-                shape: Shape::Box(GOAL),
-            },
-            RegionInfo {
-                name: "Unsafe".into(),
-                shape: Shape::Box(UNSAFE),
-            },
-        ],
-        max_separation: 0.1,
-        terminal_velocity_zero: false,
+    let grid = SampleGrid::new(1.0, sample_period, 6.0).expect("a valid grid");
+    let drone_infos = (0..drones)
+        .map(|d| DroneInfo {
+            name: format!("drones[{d}]"),
+            vmax: [1.0; 3],
+            amax: [2.0; 3],
+            start: None,
+        })
+        .collect();
+    let smoothing = SmoothingInfo {
+        kind: SmoothingKind::Sound,
+        k: path / 0.05,
+        lower_path: path,
+        upper_path: 0.0,
     };
+    let info = MissionInfo::new(
+        format!("reach_avoid_{drones}"),
+        drone_infos,
+        WORLD,
+        grid,
+        Motion::FreeVelocity,
+        smoothing,
+    )
+    .with_regions(vec![
+        RegionInfo {
+            name: "Goal".into(),
+            shape: Shape::Box(GOAL),
+        },
+        RegionInfo {
+            name: "Unsafe".into(),
+            shape: Shape::Box(UNSAFE),
+        },
+    ])
+    .with_max_separation(0.1);
     ReachAvoid {
         info,
         separation: 0.1,

@@ -3,48 +3,39 @@
 //! [`Specification`](stlc_runtime::spec::Specification).
 //!
 //! What the generated code looks like, and why:
-//! - One function per pass: exact forward of φ, a forward of φ_s generic over the semantics
-//!   (monomorphised for exact and smooth), and the reverse sweep of φ_s. Each IR node becomes one
-//!   loop over the sample times its parents need, computed here exactly as the reference
-//!   evaluator computes them ([`crate::eval`]), with every buffer offset, window, sample count,
-//!   margin, region coefficient and LME constant ln(m) folded into literals.
-//! - Predicate bodies are unrolled (one face, one line). A predicate whose only parent is an
-//!   ∧/∨ of such predicates (a box's faces) is fused: computed in registers in the parent's loop
-//!   and recomputed in its reverse step, with no buffer slot. Other ∧/∨ children are read into
-//!   a stack array; temporal windows are slices of the child's value buffer. The Until/Release inner
-//!   min is the reference's running prefix (linear time).
-//! - Runs of structurally identical `always`/`eventually`-over-distance pairs (the D² separation
-//!   constraints) become one loop over a constant table of drone offsets, predicate constants
-//!   and buffer bases (module `runs`), instead of one loop per node: a fraction of the code size.
-//! - Min/max folds run in four lanes without NaN handling (all values are finite).
+//! - One function per pass: exact forward of φ, a forward of φ_s generic over
+//!   [`Semantics`](stlc_runtime::kernels::Semantics) (monomorphised for exact and smooth), and
+//!   the reverse sweep of φ_s. Each IR node becomes one loop over the sample times of the shared
+//!   [`Schedule`] (the reference evaluator interprets the same schedule), with every buffer
+//!   offset, window, sample count, margin, region coefficient and LME constant ln(m) folded into
+//!   literals.
+//! - The arithmetic is not emitted: smooth min/max, softmax weights, the Until/Release running
+//!   prefix and its reverse, norms and window clipping are calls into
+//!   [`stlc_runtime::kernels`], the functions the reference evaluator calls. They are
+//!   `#[inline]`, so the generated crate inlines them with the literals around them.
+//! - Predicate bodies are unrolled (one face, one line). The predicates of a fused group (a
+//!   box's faces) are computed in registers in the parent's loop and recomputed in its reverse
+//!   step, with no buffer slot. Other ∧/∨ children are read into a stack array; temporal windows
+//!   are slices of the child's value buffer.
+//! - Runs of the schedule (the D² separation constraints) become one loop over a constant table
+//!   of drone offsets, predicate constants and buffer bases (module `runs`) instead of one loop
+//!   per node: a fraction of the code size.
 //! - All buffers are allocated once in `new()`; evaluation never allocates.
-//! - Smooth operators are max-shifted as in [`crate::eval::ops`], and additionally skip terms
-//!   whose shifted exponent is below −[`CUTOFF`]: e^−40 ≈ 4e−18 is under f64 resolution of the
-//!   sum they join (which is ≥ 1), so the value is unchanged to rounding, and skipping most
-//!   exponentials is where the speed-up over the evaluator comes from. Softmax weights below
-//!   that level come out as exactly 0 instead of ~1e−18 of their parent's adjoint.
-//! - The generated code names runtime items only through the configurable runtime path, has no
-//!   `unsafe`, and emits no non-finite literal (a non-finite constant is a [`CodegenError`]).
+//! - The generated code names runtime items only through the configurable runtime path, checks
+//!   at compile time that the runtime has the interface version it was generated for, builds
+//!   its [`MissionInfo`] through the constructor, has no `unsafe`, and emits no non-finite
+//!   literal (a non-finite constant is a [`CodegenError`]).
 //! - Output is deterministic: nodes are visited in IR order, no map is iterated.
 
-mod frame;
 mod runs;
 
-use crate::check::formula::SignalKind;
-use crate::ir::{Inner, Ir, NodeKind, NormTarget, PredFn, Predicate, Window};
+use crate::ir::{Inner, Ir, NodeKind, NormTarget, PredFn, Predicate, SignalKind, Window};
 use crate::passes::Compiled;
-use frame::Frame;
+use crate::passes::schedule::Schedule;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 use stlc_runtime::mission::{MissionInfo, Motion, Shape, SmoothingKind};
 use thiserror::Error;
-
-/// Terms with a shifted exponent beyond −CUTOFF are skipped (see the module docs).
-pub const CUTOFF: f64 = 40.0;
-
-/// Below this distance a norm's gradient is undefined; the zero subgradient is used (as in the
-/// reference evaluator).
-const NORM_GUARD: f64 = 1e-12;
 
 /// How to generate.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -183,10 +174,10 @@ fn lits(xs: &[f64], what: &str) -> Result<TokenStream, CodegenError> {
     Ok(quote!([#(#v),*]))
 }
 
-/// The formula-specific part: one IR, its frame, and how to read signals.
+/// The formula-specific part: one IR, its schedule, and how to read signals.
 struct Gen<'a> {
     ir: &'a Ir,
-    fr: Frame,
+    sched: Schedule,
     samples: usize,
     sound: bool,
 }
@@ -196,22 +187,27 @@ impl<'a> Gen<'a> {
         if ir.is_empty() {
             return Err(CodegenError::EmptyFormula(what));
         }
-        let fr = Frame::new(ir);
-        if fr.reads > samples {
+        let sched = Schedule::new(ir);
+        if sched.reads > samples {
             return Err(CodegenError::ReadsPastPlan {
                 formula: what,
-                need: fr.reads - 1,
+                need: sched.reads - 1,
                 have: samples,
             });
         }
-        Ok(Gen { ir, fr, samples, sound })
+        Ok(Gen {
+            ir,
+            sched,
+            samples,
+            sound,
+        })
     }
 
     /// Index expression of node `n`'s value at time `time + plus`, where `time` is a `usize`
     /// expression with `time + plus` inside the node's range (so nothing underflows).
     fn at(&self, n: usize, time: &TokenStream, plus: usize) -> TokenStream {
-        let (lo, _) = self.fr.range[n].unwrap_or((0, 0));
-        let off = (self.fr.base[n] + plus) as i64 - lo as i64;
+        let (lo, _) = self.sched.range[n].unwrap_or((0, 0));
+        let off = (self.sched.base[n] + plus) as i64 - lo as i64;
         match off {
             0 => quote!(#time),
             o if o > 0 => {
@@ -225,23 +221,15 @@ impl<'a> Gen<'a> {
         }
     }
 
-    /// `(jlo, jhi)` of a window at time `t`: constants, or the clipped form of [`Window::at`].
+    /// `(jlo, jhi)` of a window at time `t`: constants, or the kernel's clipped window.
     fn window_bounds(&self, w: &Window) -> (TokenStream, bool) {
         let (lo, hi) = (lit_us(w.lo), lit_us(w.hi));
         match w.clip {
             None => (quote!(let (jlo, jhi): (usize, usize) = (#lo, #hi);), false),
             Some(last) => {
                 let last = lit_us(last);
-                let lo_room = if w.lo == 0 { quote!(0) } else { quote!(#lo.min(room)) };
                 (
-                    quote! {
-                        let (jlo, jhi): (usize, usize) = if t + #hi > #last {
-                            let room = #last - t.min(#last);
-                            (#lo_room, room)
-                        } else {
-                            (#lo, #hi)
-                        };
-                    },
+                    quote!(let (jlo, jhi): (usize, usize) = kernels::clipped_window(t, #lo, #hi, #last);),
                     true,
                 )
             }
@@ -263,7 +251,7 @@ impl<'a> Gen<'a> {
 
     /// Wraps `body` (which uses `t`) in the loop over node `n`'s evaluation times.
     fn over_times(&self, n: usize, body: TokenStream) -> TokenStream {
-        let Some((lo, hi)) = self.fr.range[n] else {
+        let Some((lo, hi)) = self.sched.range[n] else {
             return TokenStream::new();
         };
         if lo == hi {
@@ -319,7 +307,7 @@ impl<'a> Gen<'a> {
             };
             lets.push(quote!(let #d: f64 = #rhs;));
         }
-        Ok(quote! { #(#lets)* let n = (d0 * d0 + d1 * d1 + d2 * d2).sqrt(); })
+        Ok(quote! { #(#lets)* let n = kernels::norm([d0, d1, d2]); })
     }
 
     fn pred_value(&self, p: &Predicate) -> Result<TokenStream, CodegenError> {
@@ -386,28 +374,27 @@ impl<'a> Gen<'a> {
             } => {
                 let parts = self.norm_parts(*drone, target)?;
                 let gs = if *sign < 0.0 { quote!(-g) } else { quote!(g) };
-                let guard = lit(NORM_GUARD, "the norm guard")?;
                 let mut upd = Vec::new();
                 for a in 0..3 {
-                    let d = format_ident!("d{a}");
                     let i = self.pos_index(*drone, a);
-                    upd.push(quote!(let ga = #gs * #d / n; gpos[#i] += ga;));
+                    let ga = lit_us(a);
+                    upd.push(quote!(gpos[#i] += ga[#ga];));
                     if let NormTarget::Drone(e) = target {
                         let j = self.pos_index(*e, a);
-                        upd.push(quote!(gpos[#j] -= ga;));
+                        upd.push(quote!(gpos[#j] -= ga[#ga];));
                     }
                 }
-                Ok(quote! { #parts if n >= #guard { #(#upd)* } })
+                Ok(quote! { #parts if let Some(ga) = kernels::norm_gradient([d0, d1, d2], n, #gs) { #(#upd)* } })
             }
         }
     }
 
-    fn chain_args(&self, until: bool, inner: Inner, pair: [usize; 2], w: &Window) -> TokenStream {
+    fn chain_args(&self, until: bool, inner: Inner, pair: [usize; 2]) -> TokenStream {
         let [lhs, rhs] = pair;
-        let side = |n: usize| match self.fr.range[n] {
+        let side = |n: usize| match self.sched.range[n] {
             Some((lo, _)) => {
                 let lo = lit_us(lo);
-                let b = match self.fr.base[n] {
+                let b = match self.sched.base[n] {
                     0 => quote!(t),
                     b => {
                         let b = lit_us(b);
@@ -422,9 +409,8 @@ impl<'a> Gen<'a> {
         let ((lb, llo), (rb, rlo)) = (side(lhs), side(rhs));
         let extra = lit_us(inner.extra());
         let sound = self.sound;
-        let _ = w;
         quote! {
-            &Chain { lhs: #lb, lhs_lo: #llo, rhs: #rb, rhs_lo: #rlo, jlo, jhi, extra: #extra, until: #until, sound: #sound }
+            &kernels::Chain { lhs: #lb, lhs_lo: #llo, rhs: #rb, rhs_lo: #rlo, jlo, jhi, extra: #extra, until: #until, sound: #sound }
         }
     }
 
@@ -448,22 +434,17 @@ impl<'a> Gen<'a> {
     fn forward(&self) -> Result<TokenStream, CodegenError> {
         let t = quote!(t);
         let mut out = Vec::new();
-        let runs = self.find_runs();
-        let mut in_run = vec![false; self.ir.len()];
-        for r in &runs {
-            in_run[r.start..r.start + 2 * r.len].fill(true);
-        }
         for (id, node) in self.ir.nodes.iter().enumerate() {
-            if let Some(r) = runs.iter().find(|r| r.start == id) {
+            if let Some(r) = self.sched.run_starting_at(id) {
                 out.push(self.run_forward(r)?);
                 continue;
             }
-            if self.fr.fused[id] || in_run[id] {
+            if self.sched.fused[id] || self.sched.in_run(id) {
                 continue;
             }
             let dst = self.at(id, &t, 0);
             let body = match &node.kind {
-                NodeKind::And(k) | NodeKind::Or(k) if self.fr.group[id] => {
+                NodeKind::And(k) | NodeKind::Or(k) if self.sched.group[id] => {
                     let (lets, args) = self.group_values(k)?;
                     let arr = quote!([#(#args),*]);
                     if matches!(node.kind, NodeKind::And(_)) {
@@ -513,7 +494,7 @@ impl<'a> Gen<'a> {
                 NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
                     let until = matches!(node.kind, NodeKind::Until { .. });
                     let (bounds, clipped) = self.window_bounds(window);
-                    let args = self.chain_args(until, *inner, *pair, window);
+                    let args = self.chain_args(until, *inner, *pair);
                     let ln = if clipped {
                         self.ln_m_dyn(quote!(m))
                     } else {
@@ -526,7 +507,7 @@ impl<'a> Gen<'a> {
                     };
                     quote! {
                         #bounds
-                        let m = chain(o, v, #args, sc);
+                        let m = kernels::chain(o, v, #args, sc);
                         v[#dst] = #fold;
                     }
                 }
@@ -540,24 +521,23 @@ impl<'a> Gen<'a> {
     fn backward(&self) -> Result<TokenStream, CodegenError> {
         let t = quote!(t);
         let mut out = Vec::new();
-        let runs = self.find_runs();
-        let mut in_run = vec![false; self.ir.len()];
-        for r in &runs {
-            in_run[r.start..r.start + 2 * r.len].fill(true);
-        }
         for (id, node) in self.ir.nodes.iter().enumerate().rev() {
-            if let Some(r) = runs.iter().find(|r| r.start + 2 * r.len - 1 == id) {
+            if let Some(r) = self.sched.run_ending_at(id) {
                 out.push(self.run_backward(r)?);
                 continue;
             }
-            if self.fr.fused[id] || in_run[id] {
+            if self.sched.fused[id] || self.sched.in_run(id) {
                 continue;
             }
             let me = self.at(id, &t, 0);
             let body = match &node.kind {
-                NodeKind::And(k) | NodeKind::Or(k) if self.fr.group[id] => {
+                NodeKind::And(k) | NodeKind::Or(k) if self.sched.group[id] => {
                     let and = matches!(node.kind, NodeKind::And(_));
-                    let w = if and { quote!(wmin) } else { quote!(wmax) };
+                    let w = if and {
+                        quote!(kernels::wmin)
+                    } else {
+                        quote!(kernels::wmax)
+                    };
                     let (lets, args) = self.group_values(k)?;
                     let mut upd = Vec::new();
                     for (&c, a) in k.iter().zip(&args) {
@@ -578,7 +558,11 @@ impl<'a> Gen<'a> {
                 NodeKind::Pred(p) => self.pred_grad(p)?,
                 NodeKind::And(k) | NodeKind::Or(k) => {
                     let and = matches!(node.kind, NodeKind::And(_));
-                    let w = if and { quote!(wmin) } else { quote!(wmax) };
+                    let w = if and {
+                        quote!(kernels::wmin)
+                    } else {
+                        quote!(kernels::wmax)
+                    };
                     let upd = k.iter().map(|&c| {
                         let i = self.at(c, &t, 0);
                         quote!(adj[#i] += g * #w(k, v[#i], val);)
@@ -604,7 +588,11 @@ impl<'a> Gen<'a> {
                         let ln = self.ln_m(w.count())?;
                         quote!(let val = val + #ln / k;)
                     };
-                    let w = if always { quote!(wmin) } else { quote!(wmax) };
+                    let w = if always {
+                        quote!(kernels::wmin)
+                    } else {
+                        quote!(kernels::wmax)
+                    };
                     quote! {
                         #bounds
                         let val = v[#me];
@@ -617,10 +605,10 @@ impl<'a> Gen<'a> {
                 NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
                     let until = matches!(node.kind, NodeKind::Until { .. });
                     let (bounds, _) = self.window_bounds(window);
-                    let args = self.chain_args(until, *inner, *pair, window);
+                    let args = self.chain_args(until, *inner, *pair);
                     quote! {
                         #bounds
-                        chain_back(k, v, adj, #args, g, v[#me], sc);
+                        kernels::chain_back(k, v, adj, #args, g, v[#me], sc);
                     }
                 }
             };
@@ -639,24 +627,8 @@ impl<'a> Gen<'a> {
             .iter()
             .any(|n| matches!(n.kind, NodeKind::Until { .. } | NodeKind::Release { .. }))
     }
-    fn uses_any_max(&self) -> bool {
-        self.ir.nodes.iter().any(|n| {
-            matches!(
-                n.kind,
-                NodeKind::Or(_) | NodeKind::Eventually(..) | NodeKind::Until { .. }
-            )
-        })
-    }
-    fn uses_any_min(&self) -> bool {
-        self.ir.nodes.iter().any(|n| {
-            matches!(
-                n.kind,
-                NodeKind::And(_) | NodeKind::Always(..) | NodeKind::Release { .. }
-            )
-        })
-    }
     fn root_index(&self) -> Literal {
-        lit_us(self.fr.base[self.ir.root()])
+        lit_us(self.sched.base[self.ir.root()])
     }
 }
 
@@ -789,28 +761,22 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
     let info_expr = info_tokens(info, &rt)?;
 
     let len = lit_us(info.drones.len() * samples * 3);
-    let vals_len = lit_us(phi.fr.total.max(phi_s.fr.total));
-    let adj_len = lit_us(phi_s.fr.total);
+    let vals_len = lit_us(phi.sched.total.max(phi_s.sched.total));
+    let adj_len = lit_us(phi_s.sched.total);
     let uses_vel = info.uses_velocity;
     let (root_phi, root_s) = (phi.root_index(), phi_s.root_index());
     let fwd_phi = phi.forward()?;
     let fwd_s = phi_s.forward()?;
     let back_s = phi_s.backward()?;
     let chains = phi.has_chain() || phi_s.has_chain();
-    let longest = lit_us(phi.fr.longest.max(phi_s.fr.longest) + 1);
-    let cutoff = lit(CUTOFF, "the cutoff")?;
+    let longest = lit_us(phi.sched.longest.max(phi_s.sched.longest) + 1);
 
-    let (sc_field, sc_init, sc_param, sc_arg, sc_ty) = if chains {
+    let (sc_field, sc_init, sc_param, sc_arg) = if chains {
         (
-            quote!(sc: Scratch,),
-            quote!(sc: Scratch { prefix: ::std::vec![0.0; #longest], prefix_adj: ::std::vec![0.0; #longest], inner: ::std::vec![0.0; #longest] },),
-            quote!(sc: &mut Scratch),
+            quote!(sc: kernels::ChainScratch,),
+            quote!(sc: kernels::ChainScratch::new(#longest),),
+            quote!(sc: &mut kernels::ChainScratch),
             quote!(&mut self.sc),
-            quote! {
-                /// Until/Release prefix buffers, sized for the longest window.
-                #[derive(Clone, Debug)]
-                struct Scratch { prefix: ::std::vec::Vec<f64>, prefix_adj: ::std::vec::Vec<f64>, inner: ::std::vec::Vec<f64> }
-            },
         )
     } else {
         (
@@ -818,146 +784,7 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
             TokenStream::new(),
             quote!(_sc: &mut ()),
             quote!(&mut ()),
-            TokenStream::new(),
         )
-    };
-    let chain_fns = if chains { chain_helpers() } else { TokenStream::new() };
-    // The binary operators only serve Until/Release (dead code otherwise).
-    let (chain_decls, exact_chain, smooth_chain) = if chains {
-        (
-            quote! {
-                fn min2(&self, a: f64, b: f64) -> f64;
-                fn max2(&self, a: f64, b: f64) -> f64;
-                fn off(&self, ln_m: f64) -> f64;
-            },
-            quote! {
-                #[inline]
-                fn min2(&self, a: f64, b: f64) -> f64 { a.min(b) }
-                #[inline]
-                fn max2(&self, a: f64, b: f64) -> f64 { a.max(b) }
-                #[inline]
-                fn off(&self, _ln_m: f64) -> f64 { 0.0 }
-            },
-            quote! {
-                #[inline]
-                fn min2(&self, a: f64, b: f64) -> f64 {
-                    a.min(b) - (-self.k * (a - b).abs()).exp().ln_1p() / self.k
-                }
-                #[inline]
-                fn max2(&self, a: f64, b: f64) -> f64 {
-                    a.max(b) + (-self.k * (a - b).abs()).exp().ln_1p() / self.k
-                }
-                #[inline]
-                fn off(&self, ln_m: f64) -> f64 { ln_m / self.k }
-            },
-        )
-    } else {
-        (TokenStream::new(), TokenStream::new(), TokenStream::new())
-    };
-    let any_max = phi.uses_any_max() || phi_s.uses_any_max();
-    let wmax_fn = if phi_s.uses_any_max() || chains {
-        quote! {
-            /// ∂LSE/∂a given the LSE value `v` (also LME's, with v = LME + ln(m)/k).
-            #[inline]
-            fn wmax(k: f64, a: f64, v: f64) -> f64 {
-                let e = k * (v - a);
-                if e > CUTOFF { 0.0 } else { (-e).exp() }
-            }
-        }
-    } else {
-        TokenStream::new()
-    };
-    let _ = any_max;
-    let uses_min = phi.uses_any_min() || phi_s.uses_any_min();
-    let uses_max = phi.uses_any_max() || phi_s.uses_any_max();
-    let none = TokenStream::new;
-    let (min_decl, exact_min, smooth_min) = if uses_min {
-        (
-            quote!(
-                fn min(&self, a: &[f64]) -> f64;
-            ),
-            quote! {
-                #[inline]
-                fn min(&self, a: &[f64]) -> f64 { min_of(a) }
-            },
-            SMOOTH_MIN
-                .parse::<TokenStream>()
-                .map_err(|e| CodegenError::Unparsable(e.to_string()))?,
-        )
-    } else {
-        (none(), none(), none())
-    };
-    let (lme_decl, exact_lme, smooth_lme) = if uses_max {
-        (
-            quote! {
-                /// Max (exact), or LSE − ln(m)/k (smooth; ln_m = 0 in paper mode).
-                fn lme(&self, a: &[f64], ln_m: f64) -> f64;
-            },
-            quote! {
-                #[inline]
-                fn lme(&self, a: &[f64], _ln_m: f64) -> f64 { max_of(a) }
-            },
-            SMOOTH_LME
-                .parse::<TokenStream>()
-                .map_err(|e| CodegenError::Unparsable(e.to_string()))?,
-        )
-    } else {
-        (none(), none(), none())
-    };
-    // Folds in four independent lanes, without NaN handling (every value is finite): the
-    // compiler keeps them in vector registers, and the result is the exact extremum.
-    let mut fold_fns = TokenStream::new();
-    for (used, name, op, what) in [
-        (uses_min, quote!(min_of), quote!(<), "minimum"),
-        (uses_max, quote!(max_of), quote!(>), "maximum"),
-    ] {
-        if used {
-            let doc = format!(" The {what} of a non-empty slice of finite values.");
-            fold_fns.extend(quote! {
-                #[doc = #doc]
-                #[inline]
-                fn #name(a: &[f64]) -> f64 {
-                    let mut m = [a[0]; 4];
-                    let mut chunks = a.chunks_exact(4);
-                    for c in &mut chunks {
-                        for l in 0..4 {
-                            m[l] = if c[l] #op m[l] { c[l] } else { m[l] };
-                        }
-                    }
-                    let x = if m[1] #op m[0] { m[1] } else { m[0] };
-                    let y = if m[3] #op m[2] { m[3] } else { m[2] };
-                    let mut r = if y #op x { y } else { x };
-                    for &x in chunks.remainder() {
-                        r = if x #op r { x } else { r };
-                    }
-                    r
-                }
-            });
-        }
-    }
-    let any_smooth_op = uses_min || uses_max || chains;
-    let cutoff_const = if any_smooth_op {
-        quote!(const CUTOFF: f64 = #cutoff;)
-    } else {
-        none()
-    };
-    // A formula that is one predicate has no smooth operator to read k.
-    let smooth_allow = if any_smooth_op {
-        none()
-    } else {
-        quote!(#[allow(dead_code)])
-    };
-    let wmin_fn = if phi_s.uses_any_min() || chains {
-        quote! {
-                /// ∂SMIN/∂a given the SMIN value `v`.
-                #[inline]
-                fn wmin(k: f64, a: f64, v: f64) -> f64 {
-                    let e = k * (a - v);
-                    if e > CUTOFF { 0.0 } else { (-e).exp() }
-                }
-        }
-    } else {
-        TokenStream::new()
     };
     let vel_check = if uses_vel {
         quote! {
@@ -1003,6 +830,7 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
         // equal well-known constants (ln 2). Loops index several buffers at constant offsets.
         #[allow(clippy::approx_constant, clippy::needless_range_loop, clippy::excessive_precision, clippy::unreadable_literal)]
         pub mod #module {
+            use #rt::kernels;
             use #rt::spec::{SampleGradient, Samples, Specification};
 
             // Generated for one runtime interface; another fails here, by name, at compile time.
@@ -1010,7 +838,6 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
 
             /// Values per position (and velocity) slice: drones × samples × 3.
             const LEN: usize = #len;
-            #cutoff_const
 
             #[doc = #ty_doc]
             #[derive(Clone, Debug)]
@@ -1041,18 +868,18 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
                 fn info(&self) -> &#rt::mission::MissionInfo { &self.info }
                 fn robustness(&mut self, s: Samples<'_>) -> f64 {
                     check(&s);
-                    phi(&Exact, &mut self.vals, s.pos, s.vel, #sc_arg);
+                    phi(&kernels::Exact, &mut self.vals, s.pos, s.vel, #sc_arg);
                     self.vals[#root_phi]
                 }
                 fn strict_robustness(&mut self, s: Samples<'_>) -> f64 {
                     check(&s);
-                    phi_s(&Exact, &mut self.vals, s.pos, s.vel, #sc_arg);
+                    phi_s(&kernels::Exact, &mut self.vals, s.pos, s.vel, #sc_arg);
                     self.vals[#root_s]
                 }
                 fn smooth_robustness(&mut self, s: Samples<'_>, k: f64) -> f64 {
                     check(&s);
                     check_k(k);
-                    phi_s(&Smooth { k }, &mut self.vals, s.pos, s.vel, #sc_arg);
+                    phi_s(&kernels::Smooth { k }, &mut self.vals, s.pos, s.vel, #sc_arg);
                     self.vals[#root_s]
                 }
                 fn smooth_gradient(&mut self, s: Samples<'_>, k: f64, grad: SampleGradient<'_>) -> f64 {
@@ -1060,7 +887,7 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
                     check_k(k);
                     assert_eq!(grad.pos.len(), LEN, "stlc: the position gradient has the wrong length");
                     #gvel_check
-                    phi_s(&Smooth { k }, &mut self.vals, s.pos, s.vel, #sc_arg);
+                    phi_s(&kernels::Smooth { k }, &mut self.vals, s.pos, s.vel, #sc_arg);
                     grad.pos.fill(0.0);
                     grad.vel.fill(0.0);
                     self.adj.fill(0.0);
@@ -1080,49 +907,14 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
                 assert!(k.is_finite() && k > 0.0, "stlc: the smoothing sharpness must be positive and finite, got {k}");
             }
 
-            #sc_ty
-
-            /// Exact or smooth min/max, so that one forward sweep serves both semantics.
-            trait Ops {
-                #min_decl
-                #lme_decl
-                #chain_decls
-            }
-
-            struct Exact;
-
-            impl Ops for Exact {
-                #exact_min
-                #exact_lme
-                #exact_chain
-            }
-
-            /// Max-shifted smooth operators at sharpness k (`semantics.md` §6.6).
-            #smooth_allow
-            struct Smooth { k: f64 }
-
-            impl Ops for Smooth {
-                #smooth_min
-                #smooth_lme
-                #smooth_chain
-            }
-
-            #fold_fns
-
-            #wmin_fn
-
-            #wmax_fn
-
-            #chain_fns
-
             /// Exact robustness of φ: every node at the times its parents need.
-            fn phi<O: Ops>(o: &O, v: &mut [f64], pos: &[f64], vel: &[f64], #sc_param) {
+            fn phi<O: kernels::Semantics>(o: &O, v: &mut [f64], pos: &[f64], vel: &[f64], #sc_param) {
                 let _ = (o, &vel);
                 #fwd_phi
             }
 
             /// φ_s, exact or smooth.
-            fn phi_s<O: Ops>(o: &O, v: &mut [f64], pos: &[f64], vel: &[f64], #sc_param) {
+            fn phi_s<O: kernels::Semantics>(o: &O, v: &mut [f64], pos: &[f64], vel: &[f64], #sc_param) {
                 let _ = (o, &vel);
                 #fwd_s
             }
@@ -1135,122 +927,6 @@ pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStrea
             }
         }
     })
-}
-
-/// Smooth min with the max shift and the CUTOFF skip (source text, so it reads like Rust).
-const SMOOTH_MIN: &str = r#"
-                #[inline]
-                fn min(&self, a: &[f64]) -> f64 {
-                    let k = self.k;
-                    let m = min_of(a);
-                    let mut s = 0.0;
-                    let mut skipped = false;
-                    // k·(x − m) < CUTOFF as one comparison on x (equal up to rounding at the
-                    // boundary, where the term is ~e^−40).
-                    let hi = m + CUTOFF / k;
-                    // m itself passes the skip test (CUTOFF/k > 0), so the common case, a
-                    // skipped term, is one comparison.
-                    for &x in a {
-                        if x < hi {
-                            if !skipped && x == m { skipped = true; continue; }
-                            s += (-(k * (x - m))).exp();
-                        }
-                    }
-                    // Every other term skipped: ln(1 + 0) = 0 exactly, without the libm call.
-                    if s == 0.0 { m } else { m - s.ln_1p() / k }
-                }
-"#;
-
-/// Smooth LME (LSE − ln(m)/k) with the max shift and the CUTOFF skip.
-const SMOOTH_LME: &str = r#"
-                #[inline]
-                fn lme(&self, a: &[f64], ln_m: f64) -> f64 {
-                    let k = self.k;
-                    let m = max_of(a);
-                    let mut s = 0.0;
-                    let mut skipped = false;
-                    let lo = m - CUTOFF / k;
-                    for &x in a {
-                        if x > lo {
-                            if !skipped && x == m { skipped = true; continue; }
-                            s += (-(k * (m - x))).exp();
-                        }
-                    }
-                    if s == 0.0 { m - ln_m / k } else { m + s.ln_1p() / k - ln_m / k }
-                }
-"#;
-
-/// The Until/Release running-prefix helpers, mirroring the reference evaluator's `chain`.
-fn chain_helpers() -> TokenStream {
-    quote! {
-        /// One Until/Release at one evaluation time: where its operands' values are
-        /// (`base + t` and the buffer's first time), the outer offsets and the inner shape.
-        struct Chain { lhs: usize, lhs_lo: usize, rhs: usize, rhs_lo: usize, jlo: usize, jhi: usize, extra: usize, until: bool, sound: bool }
-
-        /// Fills the running prefix (min for Until, offset-free max for Release) and the inner
-        /// value per outer offset; returns the number of outer offsets. Linear in the window.
-        fn chain<O: Ops>(o: &O, v: &[f64], c: &Chain, sc: &mut Scratch) -> usize {
-            let n_lhs = c.jhi + c.extra;
-            for n in 1..=n_lhs {
-                let x = v[c.lhs + n - 1 - c.lhs_lo];
-                sc.prefix[n] = if n == 1 { x } else if c.until { o.min2(sc.prefix[n - 1], x) } else { o.max2(sc.prefix[n - 1], x) };
-            }
-            for j in c.jlo..=c.jhi {
-                let cnt = j + c.extra;
-                let r = v[c.rhs + j - c.rhs_lo];
-                sc.inner[j - c.jlo] = if cnt == 0 {
-                    r
-                } else if c.until {
-                    o.min2(sc.prefix[cnt], r)
-                } else {
-                    let off = if c.sound { o.off(((cnt + 1) as f64).ln()) } else { 0.0 };
-                    o.max2(sc.prefix[cnt], r) - off
-                };
-            }
-            c.jhi - c.jlo + 1
-        }
-
-        /// The reverse of [`chain`] plus the outer fold, for adjoint `g` of value `val`.
-        fn chain_back(k: f64, v: &[f64], adj: &mut [f64], c: &Chain, g: f64, val: f64, sc: &mut Scratch) {
-            let m = chain(&Smooth { k }, v, c, sc);
-            let lme_off = |m: usize| if c.sound { (m as f64).ln() / k } else { 0.0 };
-            let outer = if c.until { val + lme_off(m) } else { val };
-            let n_lhs = c.jhi + c.extra;
-            sc.prefix_adj[..=n_lhs].fill(0.0);
-            for j in c.jlo..=c.jhi {
-                let cnt = j + c.extra;
-                let iv = sc.inner[j - c.jlo];
-                let gj = g * if c.until { wmax(k, iv, outer) } else { wmin(k, iv, outer) };
-                let ri = c.rhs + j - c.rhs_lo;
-                if cnt == 0 {
-                    adj[ri] += gj;
-                    continue;
-                }
-                let (r, p) = (v[ri], sc.prefix[cnt]);
-                if c.until {
-                    adj[ri] += gj * wmin(k, r, iv);
-                    sc.prefix_adj[cnt] += gj * wmin(k, p, iv);
-                } else {
-                    let free = iv + lme_off(cnt + 1);
-                    adj[ri] += gj * wmax(k, r, free);
-                    sc.prefix_adj[cnt] += gj * wmax(k, p, free);
-                }
-            }
-            for n in (1..=n_lhs).rev() {
-                let pa = sc.prefix_adj[n];
-                if pa == 0.0 { continue; }
-                let li = c.lhs + n - 1 - c.lhs_lo;
-                if n == 1 {
-                    adj[li] += pa;
-                    continue;
-                }
-                let (x, out, prev) = (v[li], sc.prefix[n], sc.prefix[n - 1]);
-                let (wx, wp) = if c.until { (wmin(k, x, out), wmin(k, prev, out)) } else { (wmax(k, x, out), wmax(k, prev, out)) };
-                adj[li] += pa * wx;
-                sc.prefix_adj[n - 1] += pa * wp;
-            }
-        }
-    }
 }
 
 #[cfg(test)]

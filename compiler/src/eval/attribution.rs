@@ -1,9 +1,14 @@
-//! Which predicate decides the exact robustness: the argmin/argmax chain from the root.
+//! Which predicate decides the exact robustness: the argmin/argmax chain from the root, read
+//! off the values an exact forward pass left, in linear time per step (an Until's inner values
+//! come from the evaluator's own running prefix).
 
-use super::{Buffers, Frame};
-use crate::ir::{Inner, Ir, NodeKind, PredKind};
+use super::{chain_at, leaf, pred_value};
+use crate::ir::{Ir, NodeKind, PredKind};
+use crate::passes::schedule::Schedule;
 use crate::source::{SourceMap, Span};
 use serde::Serialize;
+use stlc_runtime::kernels::{self, ChainScratch, Exact};
+use stlc_runtime::spec::{SampleLayout, Samples};
 
 /// A source span, with line and column once a [`SourceMap`] is at hand.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -77,12 +82,26 @@ fn first_extreme(vals: impl Iterator<Item = f64>, want_min: bool) -> usize {
     best.0
 }
 
-/// Follows the exact values left in `buf` by a forward sweep from the root at t = 0.
-pub(super) fn trace_back(ir: &Ir, fr: &Frame, buf: &mut Buffers) -> Attribution {
+/// Follows the exact values `vals` left by a forward sweep from the root at t = 0.
+pub(super) fn trace_back(
+    ir: &Ir,
+    sc: &Schedule,
+    vals: &[f64],
+    scratch: &mut ChainScratch,
+    s: &Samples<'_>,
+    layout: SampleLayout,
+) -> Attribution {
     let conjuncts = ir.conjuncts();
     let (mut id, mut t) = (ir.root(), 0usize);
     let mut conjunct = 0;
-    let at = |buf: &Buffers, n: usize, t: usize| buf.vals[fr.idx(n, t)];
+    // A fused predicate has no slot: its value is recomputed from the samples.
+    let at = |n: usize, t: usize| {
+        if sc.fused[n] {
+            pred_value(leaf(ir, n), s, layout, t)
+        } else {
+            vals[sc.index(n, t)]
+        }
+    };
     loop {
         let node = ir.node(id);
         let next = match &node.kind {
@@ -100,51 +119,40 @@ pub(super) fn trace_back(ir: &Ir, fr: &Frame, buf: &mut Buffers) -> Attribution 
                     drones: names,
                     time: t as f64 * ir.sample_period,
                     sample: t,
-                    value: at(buf, id, t),
+                    value: at(id, t),
                     span: SpanRef::new(node.span),
                 };
             }
             NodeKind::And(k) | NodeKind::Or(k) => {
-                let i = first_extreme(k.iter().map(|&c| at(buf, c, t)), matches!(node.kind, NodeKind::And(_)));
+                let i = first_extreme(k.iter().map(|&c| at(c, t)), matches!(node.kind, NodeKind::And(_)));
                 (k[i], t)
             }
             NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
                 let (jlo, jhi) = w.at(t);
                 let j = first_extreme(
-                    (jlo..=jhi).map(|j| at(buf, *c, t + j)),
+                    (jlo..=jhi).map(|j| at(*c, t + j)),
                     matches!(node.kind, NodeKind::Always(..)),
                 );
                 (*c, t + jlo + j)
             }
             NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
+                // inner(j) = min(rhs(t+j), min_{l < j+extra} lhs(t+l)) for Until, dual for Release:
+                // the evaluator's running prefix, in exact semantics.
                 let until = matches!(node.kind, NodeKind::Until { .. });
-                let (jlo, jhi) = window.at(t);
                 let [lhs, rhs] = *pair;
-                let extra = match inner {
-                    Inner::Open => 0,
-                    Inner::Closed => 1,
+                let (jlo, jhi) = window.at(t);
+                let ch = chain_at(sc, until, false, (jlo, jhi), inner.extra(), *pair, t);
+                let m = kernels::chain(&Exact, vals, &ch, scratch);
+                let j = jlo + first_extreme(scratch.inner[..m].iter().copied(), !until);
+                let cnt = j + inner.extra();
+                let rhs_decides = cnt == 0 || {
+                    let (r, p) = (at(rhs, t + j), scratch.prefix[cnt]);
+                    if until { r <= p } else { r >= p }
                 };
-                // inner(j) = min(rhs(t+j), min_{l < j+extra} lhs(t+l)) for Until, dual for Release.
-                let lhs_ext = |cnt: usize| {
-                    (0..cnt).map(|l| at(buf, lhs, t + l)).fold(
-                        if until { f64::INFINITY } else { f64::NEG_INFINITY },
-                        |a, b| {
-                            if until { a.min(b) } else { a.max(b) }
-                        },
-                    )
-                };
-                let innerv = |j: usize| {
-                    let (r, p) = (at(buf, rhs, t + j), lhs_ext(j + extra));
-                    if until { r.min(p) } else { r.max(p) }
-                };
-                let j = jlo + first_extreme((jlo..=jhi).map(innerv), !until);
-                let (r, p) = (at(buf, rhs, t + j), lhs_ext(j + extra));
-                let rhs_decides = if until { r <= p } else { r >= p };
                 if rhs_decides {
                     (rhs, t + j)
                 } else {
-                    let l = first_extreme((0..j + extra).map(|l| at(buf, lhs, t + l)), until);
-                    (lhs, t + l)
+                    (lhs, t + first_extreme((0..cnt).map(|l| at(lhs, t + l)), until))
                 }
             }
         };

@@ -341,47 +341,6 @@ impl Ir {
         self.predicates().any(|(_, p)| p.uses_velocity())
     }
     /// The top-level conjuncts: the root's children if the root is an ∧, else the root.
-    /// For every node, the range of sample times its parents read it at, starting from the
-    /// root at t = 0 (`None`: never read). The evaluator and generated code size their buffers
-    /// from it and evaluate each node only there.
-    pub fn needed_ranges(&self) -> Vec<Option<(usize, usize)>> {
-        let ir = self;
-        let n = ir.len();
-        let mut range: Vec<Option<(usize, usize)>> = vec![None; n];
-        if n > 0 {
-            range[ir.root()] = Some((0, 0));
-        }
-        for id in (0..n).rev() {
-            let Some((a, b)) = range[id] else { continue };
-            let mut need = |c: usize, lo: usize, hi: usize| {
-                range[c] = Some(match range[c] {
-                    None => (lo, hi),
-                    Some((l, h)) => (l.min(lo), h.max(hi)),
-                });
-            };
-            match &ir.node(id).kind {
-                NodeKind::Pred(_) => {}
-                NodeKind::And(k) | NodeKind::Or(k) => k.iter().for_each(|&c| need(c, a, b)),
-                NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => need(*c, a + w.at(a).0, b + w.at(b).1),
-                NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
-                    need(pair[1], a + window.at(a).0, b + window.at(b).1);
-                    let (mut lo, mut hi) = (usize::MAX, 0);
-                    for t in a..=b {
-                        let count = window.at(t).1 + inner.extra();
-                        if count > 0 {
-                            lo = lo.min(t);
-                            hi = hi.max(t + count - 1);
-                        }
-                    }
-                    if lo <= hi {
-                        need(pair[0], lo, hi);
-                    }
-                }
-            }
-        }
-        range
-    }
-
     pub fn conjuncts(&self) -> Vec<NodeId> {
         match &self.node(self.root()).kind {
             NodeKind::And(k) => k.clone(),

@@ -6,6 +6,7 @@ pub mod compile;
 pub mod flatten;
 pub mod horizon;
 pub mod nnf;
+pub mod schedule;
 pub mod smoothing;
 pub mod strictify;
 

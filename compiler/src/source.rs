@@ -77,6 +77,12 @@ impl SourceMap {
         let col = self.files.column_number(file, line, byte).unwrap_or(1);
         (line + 1, col)
     }
+    /// Every file's name, indexed by [`FileId`].
+    pub fn names(&self) -> Vec<&str> {
+        (0..)
+            .map_while(|id| self.files.get(id).ok().map(|f| f.name().as_str()))
+            .collect()
+    }
     pub(crate) fn files(&self) -> &SimpleFiles<String, String> {
         &self.files
     }

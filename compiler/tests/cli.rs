@@ -212,6 +212,39 @@ fn emit_ir_prints_both_formulas() {
 }
 
 #[test]
+fn emit_ir_json_round_trips_into_the_library_types() {
+    let out = stlc(&["examples/reach_avoid.fbl", "--emit", "ir", "--json", "--set", "D=2"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["version"], 1);
+    assert!(
+        doc["files"][0].as_str().unwrap().ends_with("reach_avoid.fbl"),
+        "{}",
+        doc["files"]
+    );
+    // Deserialising validates: both formulas are valid IRs.
+    let phi: stlc::ir::Ir = serde_json::from_value(doc["phi"].clone()).unwrap();
+    let phi_s: stlc::ir::Ir = serde_json::from_value(doc["phi_s"].clone()).unwrap();
+    let origin: Vec<Option<usize>> = serde_json::from_value(doc["strict_origin"].clone()).unwrap();
+    assert_eq!(origin.len(), phi_s.len());
+    assert!(origin.iter().flatten().all(|&o| o < phi.len()));
+    // The same IR the library compiles.
+    let mut front = stlc::driver::check_path(
+        &root().join("examples/reach_avoid.fbl"),
+        &[stlc::check::Override {
+            name: "D".into(),
+            value: "2".into(),
+        }],
+    )
+    .unwrap();
+    let c = front.compile().unwrap();
+    assert_eq!((phi, phi_s), (c.phi, c.phi_s));
+    // `--json` belongs to `--emit ir`.
+    let out = stlc(&["examples/reach_avoid.fbl", "--emit", "ast", "--json"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+}
+
+#[test]
 fn plan_writes_a_certified_plan_json() {
     let out_path = std::env::temp_dir().join(format!("stlc-cli-{}-plan.json", std::process::id()));
     let out = stlc(&[

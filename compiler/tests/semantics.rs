@@ -764,3 +764,54 @@ fn evaluator_is_clone_and_send_and_reuses_buffers() {
     assert_eq!(a.robustness(s), b.robustness(s));
     assert_eq!(a.smooth_robustness(s, 100.0), b.smooth_robustness(s, 100.0));
 }
+
+// ---------------------------------------------------------------------------------------------
+// The IR as an artifact: validation, serde, the φ_s → φ map, the one grid rule.
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn compiled_irs_validate_round_trip_and_map_phi_s_to_phi(spec in formula(), lse in any::<bool>()) {
+        let kind = if lse { SmoothingKind::LogSumExp } else { SmoothingKind::Sound };
+        let Some((_, c)) = compiled(spec, kind) else { return Ok(()) };
+        for ir in [&c.phi, &c.phi_s] {
+            prop_assert!(ir.validate().is_ok(), "{}", ir);
+            let back: stlc::ir::Ir = serde_json::from_str(&serde_json::to_string(ir).unwrap()).unwrap();
+            prop_assert_eq!(&back, ir);
+        }
+        prop_assert_eq!(c.strict_origin.len(), c.phi_s.len());
+        prop_assert_eq!(c.strict_origin[c.phi_s.root()], Some(c.phi.root()));
+        for (s, o) in c.strict_origin.iter().enumerate() {
+            let Some(o) = *o else { continue };
+            let (ns, no) = (&c.phi_s.nodes[s].kind, &c.phi.nodes[o].kind);
+            match (ns, no) {
+                // The same predicate, tightened by its margin.
+                (NodeKind::Pred(ps), NodeKind::Pred(po)) => {
+                    prop_assert_eq!(&ps.func, &po.func);
+                    prop_assert_eq!(po.margin, 0.0);
+                    prop_assert_eq!(ps.margin, stlc::passes::strictify::margin(po.rate, H, Strictness::DEFAULT));
+                }
+                // The same operator over the same interval...
+                _ if c.phi_s.nodes[s].kind_name() == c.phi.nodes[o].kind_name() => {
+                    prop_assert_eq!(c.phi_s.nodes[s].window().map(|w| w.interval), c.phi.nodes[o].window().map(|w| w.interval));
+                }
+                // ...or one whose exact window holds only offset 0, which φ drops for its operand.
+                _ => {
+                    let w = c.phi_s.nodes[s].window().expect("a temporal node");
+                    let exact = stlc::ir::exact_window(&w.interval, H).unwrap();
+                    prop_assert_eq!((exact.lo, exact.hi), (0, 0));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn hand_built_missions_meet_the_checkers_grid_rule() {
+    for (tf, h, t) in [(1.0, 0.03, 6.0), (1.0, 0.05, 5.5), (1.0, 1e-5, 6.0), (0.0, 0.05, 6.0)] {
+        let m = mission(1, p(), t, tf, h, SmoothingKind::Sound, None);
+        let codes: Vec<_> = diag_codes(&m, Strictness::DEFAULT).into_iter().map(|d| d.0).collect();
+        assert_eq!(codes, ["invalid-sample-grid"], "Tf = {tf}, dt' = {h}, T = {t}");
+    }
+}

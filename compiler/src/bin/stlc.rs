@@ -68,6 +68,10 @@ struct EmitArgs {
     /// Write the emitted output to this file instead of stdout.
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     output: Option<PathBuf>,
+    /// With `--emit ir`: print the IR as JSON (keys `version`, `files`, `phi`, `phi_s`,
+    /// `strict_origin`), the form tools and `serde` read back.
+    #[arg(long, requires = "emit")]
+    json: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -278,6 +282,10 @@ fn cmd_check(file: &Path, common: &Common, emit: &EmitArgs, summary: bool) -> Ou
         Ok(f) => f,
         Err(o) => return o,
     };
+    if emit.json && emit.emit != Some(Emit::Ir) {
+        eprintln!("error: `--json` applies to `--emit ir` only");
+        return Outcome::Usage;
+    }
     if emit.emit == Some(Emit::Ast) {
         if report(&front, common) {
             return Outcome::Failed;
@@ -307,6 +315,16 @@ fn cmd_check(file: &Path, common: &Common, emit: &EmitArgs, summary: bool) -> Ou
             Ok(code) => write_output(&code, emit.output.as_deref()),
             Err(e) => {
                 eprintln!("error: cannot generate Rust for `{}`: {e}", file.display());
+                Outcome::Failed
+            }
+        };
+    }
+    if emit.emit == Some(Emit::Ir) && emit.json {
+        let doc = compiled.ir_document(&front.sources);
+        return match serde_json::to_string_pretty(&doc) {
+            Ok(text) => write_output(&(text + "\n"), emit.output.as_deref()),
+            Err(e) => {
+                eprintln!("error: cannot serialise the IR: {e}");
                 Outcome::Failed
             }
         };

@@ -432,6 +432,17 @@ pub fn fmt_secs(s: f64) -> String {
     format!("{r}")
 }
 
+/// An interval as written: `[0, 6]`, `(10, 20)`.
+pub fn fmt_interval(iv: &Interval) -> String {
+    format!(
+        "{}{}, {}{}",
+        if iv.lo_open { "(" } else { "[" },
+        fmt_secs(iv.lo),
+        fmt_secs(iv.hi),
+        if iv.hi_open { ")" } else { "]" }
+    )
+}
+
 fn fmt_num(x: f64) -> String {
     let r = (x * 1e9).round() / 1e9;
     format!("{r}")

@@ -10,6 +10,7 @@ use crate::check::formula::{DistOp, DistTarget, Formula, FormulaKind, Mission, P
 use crate::check::{GridSpans, grid_diagnostic};
 use crate::diag::{Diagnostic, Diagnostics};
 use crate::ir::{Ir, NodeId, PredKind, fmt_secs};
+use crate::source::SourceMap;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -52,9 +53,10 @@ pub struct Compiled {
     pub phi: Ir,
     /// φ_s, the strictified formula, in NNF.
     pub phi_s: Ir,
-    /// For each node of φ_s, the node of φ it strictifies; `None` where φ and φ_s were
-    /// flattened into different shapes (the φ_s junction merges nodes φ keeps apart or
-    /// the other way round).
+    /// For each node of φ_s, the node of φ whose value is the unstrictified value of the
+    /// subformula the φ_s node stands for: the node it strictifies, or, for a temporal operator
+    /// whose exact window holds only offset 0 (φ keeps just its operand), that operand. `None`
+    /// where φ and φ_s were flattened into different shapes and φ has no such node.
     pub strict_origin: Vec<Option<NodeId>>,
     pub horizon: Horizon,
     pub strict_horizon: Horizon,
@@ -115,6 +117,34 @@ impl Compiled {
             guarantee: "continuous-time guarantee: sampled ρ(φ_s) > 0 ⇒ spline ⊨ φ".into(),
             conditions,
             smoothing: self.smoothing.clone(),
+        }
+    }
+}
+
+/// What `stlc FILE --emit ir --json` prints: both formulas, the φ_s → φ map, and the files
+/// that spans (`file`, byte `start`..`end`) refer to.
+#[derive(Clone, Debug, Serialize)]
+pub struct IrDocument<'a> {
+    /// The document's format version; bumped when the IR's serialised form changes.
+    pub version: u32,
+    pub files: Vec<&'a str>,
+    pub phi: &'a Ir,
+    pub phi_s: &'a Ir,
+    pub strict_origin: &'a [Option<NodeId>],
+}
+
+/// The version [`IrDocument::version`] carries.
+pub const IR_DOCUMENT_VERSION: u32 = 1;
+
+impl Compiled {
+    /// The IR as a document for tools; `sources` names the files spans refer to.
+    pub fn ir_document<'a>(&'a self, sources: &'a SourceMap) -> IrDocument<'a> {
+        IrDocument {
+            version: IR_DOCUMENT_VERSION,
+            files: sources.names(),
+            phi: &self.phi,
+            phi_s: &self.phi_s,
+            strict_origin: &self.strict_origin,
         }
     }
 }

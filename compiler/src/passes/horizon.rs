@@ -5,9 +5,8 @@
 //! operands (for the Until's φ₁ this is a safe upper bound). With plan-end clipping a clipped
 //! window never reaches past its clip index. The seconds form (offset·dt') is for messages.
 
-use super::nnf::fmt_interval;
 use crate::diag::Diagnostic;
-use crate::ir::{Interval, Ir, NodeId, fmt_secs};
+use crate::ir::{Interval, Ir, NodeId, fmt_interval, fmt_secs};
 use crate::source::Span;
 use serde::Serialize;
 

@@ -10,5 +10,5 @@ pub mod schedule;
 pub mod smoothing;
 pub mod strictify;
 
-pub use compile::{Compiled, KindMargin, SmoothingReport, Summary, compile, compile_with};
+pub use compile::{Compiled, IrDocument, KindMargin, SmoothingReport, Summary, compile, compile_with};
 pub use strictify::Strictness;

@@ -24,7 +24,7 @@ use crate::check::formula::{
 use crate::diag::Diagnostic;
 use crate::ir::{
     Inner, Ir, IrBuilder, NodeId, NodeKind, NormTarget, PredFn, PredKind, Predicate, Window, WindowError,
-    contains_zero, exact_window, fmt_secs, render_affine,
+    contains_zero, exact_window, fmt_interval, fmt_secs, render_affine,
 };
 use crate::source::Span;
 
@@ -173,16 +173,6 @@ fn visit_intervals(f: &Formula, g: &mut impl FnMut(&Interval)) {
             visit_intervals(b, g);
         }
     }
-}
-
-pub fn fmt_interval(iv: &Interval) -> String {
-    format!(
-        "{}{}, {}{}",
-        if iv.lo_open { "(" } else { "[" },
-        fmt_secs(iv.lo),
-        fmt_secs(iv.hi),
-        if iv.hi_open { ")" } else { "]" }
-    )
 }
 
 impl Lowerer<'_> {

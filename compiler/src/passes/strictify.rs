@@ -19,9 +19,10 @@
 //! refinements are valid, is in `docs/semantics.md`; the property test
 //! `compiler/tests/strictify.rs` checks it on random missions and splines.
 
-use super::nnf::fmt_interval;
 use crate::diag::Diagnostic;
-use crate::ir::{Inner, Interval, Ir, IrBuilder, NodeId, NodeKind, Role, Window, WindowError, fmt_secs, strict_window};
+use crate::ir::{
+    Inner, Interval, Ir, IrBuilder, NodeId, NodeKind, Role, Window, WindowError, fmt_interval, fmt_secs, strict_window,
+};
 use serde::Serialize;
 
 /// Which refinements of `semantics.md` §7.4 the construction uses.

@@ -4,8 +4,8 @@
 //!
 //! Agreement: exact robustness of φ and φ_s, smooth robustness of φ_s and every gradient entry
 //! to a relative 1e-9. The absolute floor is 1e-12 m for values and 1e-12 × the largest
-//! gradient entry for gradients: generated code drops softmax weights below e^−40 of their
-//! parent's (`stlc::codegen::CUTOFF`), which the evaluator keeps as ~1e−18.
+//! gradient entry for gradients. Both sides call the same kernels (`stlc_runtime::kernels`), so
+//! what this checks is the code generator: schedule, buffer offsets, windows, folded constants.
 
 use std::path::Path;
 use stlc::check::Override;

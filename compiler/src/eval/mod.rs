@@ -404,19 +404,23 @@ fn norm_parts(target: &NormTarget, s: &Samples<'_>, layout: SampleLayout, drone:
     (d, kernels::norm(d))
 }
 
+/// μ(x_t) − margin, with the operations of generated code in its order (the terms left to
+/// right, then the constant with the margin folded in), so that both compute the same bits.
 pub(crate) fn pred_value(p: &Predicate, s: &Samples<'_>, layout: SampleLayout, t: usize) -> f64 {
     match &p.func {
-        PredFn::Affine { terms, constant } => match terms.as_slice() {
-            [(sig, c)] => c * signal(s, layout, sig.drone, t, sig.kind) + (constant - p.margin),
-            _ => {
-                terms
-                    .iter()
-                    .map(|(sig, c)| c * signal(s, layout, sig.drone, t, sig.kind))
-                    .sum::<f64>()
-                    + constant
-                    - p.margin
+        PredFn::Affine { terms, constant } => {
+            let k = constant - p.margin;
+            match terms.as_slice() {
+                [(sig, c)] => c * signal(s, layout, sig.drone, t, sig.kind) + k,
+                _ => {
+                    terms
+                        .iter()
+                        .map(|(sig, c)| c * signal(s, layout, sig.drone, t, sig.kind))
+                        .sum::<f64>()
+                        + k
+                }
             }
-        },
+        }
         PredFn::Norm {
             drone,
             target,
@@ -424,7 +428,7 @@ pub(crate) fn pred_value(p: &Predicate, s: &Samples<'_>, layout: SampleLayout, t
             offset,
         } => {
             let (_, n) = norm_parts(target, s, layout, *drone, t);
-            sign * n + offset - p.margin
+            sign * n + (offset - p.margin)
         }
     }
 }

@@ -191,6 +191,121 @@ pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<S
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ir::{PredFn, PredKind, Predicate, Signal, SignalKind, exact_window};
+    use crate::source::Span;
+
+    fn iv(lo: f64, hi: f64, lo_open: bool, hi_open: bool) -> Interval {
+        Interval {
+            lo,
+            hi,
+            lo_open,
+            hi_open,
+            span: Span::default(),
+        }
+    }
+
+    fn exact(interval: Interval) -> Window {
+        let o = exact_window(&interval, 0.05).unwrap();
+        Window {
+            lo: o.lo,
+            hi: o.hi,
+            clip: None,
+            interval,
+        }
+    }
+
+    /// ◇(10,20) p ∧ ◇[10.001,19.999] p ∧ (p U[0,6] q) ∧ □[0,0.04] q, over one drone.
+    fn phi() -> Ir {
+        let mut b = IrBuilder::new();
+        let pred = |axis: u8, rate: f64| {
+            NodeKind::Pred(Predicate {
+                func: PredFn::Affine {
+                    terms: vec![(
+                        Signal {
+                            drone: 0,
+                            kind: SignalKind::Pos(axis),
+                        },
+                        1.0,
+                    )],
+                    constant: 0.0,
+                },
+                kind: PredKind::Affine,
+                rate,
+                margin: 0.0,
+                description: format!("axis {axis}"),
+            })
+        };
+        let p = b.add(pred(0, 1.0), Span::default());
+        let q = b.add(pred(1, 2.0), Span::default());
+        let w1 = exact(iv(10.0, 20.0, true, true));
+        let w2 = exact(iv(10.001, 19.999, false, false));
+        assert_eq!((w1.lo, w1.hi), (w2.lo, w2.hi));
+        let e1 = b.add(NodeKind::Eventually(w1, p), Span::default());
+        let e2 = b.add(NodeKind::Eventually(w2, p), Span::default());
+        assert_ne!(e1, e2, "windows from different intervals are different nodes");
+        let window = exact(iv(0.0, 6.0, false, false));
+        let u = b.add(
+            NodeKind::Until {
+                window,
+                inner: Inner::Open,
+                pair: [p, q],
+            },
+            Span::default(),
+        );
+        let short = exact(iv(0.0, 0.04, false, false));
+        let a = b.add(NodeKind::Always(short, q), Span::default());
+        let root = b.add(NodeKind::And(vec![e1, e2, u, a]), Span::default());
+        b.finish(root, 0.05, vec!["d".into()])
+    }
+
+    #[test]
+    fn windows_are_recomputed_from_their_intervals_and_every_node_has_an_origin() {
+        let phi = phi();
+        let s = strictify(&phi, 120, Strictness::DEFAULT).unwrap();
+        assert_eq!(s.ir.len(), phi.len());
+        for (id, node) in s.ir.nodes.iter().enumerate() {
+            let from = &phi.nodes[s.origin[id]];
+            assert_eq!(node.kind_name(), from.kind_name());
+            match (&node.kind, &from.kind) {
+                (NodeKind::Pred(a), NodeKind::Pred(b)) => {
+                    assert_eq!(a.func, b.func);
+                    assert_eq!(a.margin, margin(b.rate, 0.05, Strictness::DEFAULT));
+                }
+                (NodeKind::Eventually(w, _), NodeKind::Eventually(v, _)) => {
+                    assert_eq!(w.interval, v.interval);
+                    // (10, 20) and [10.001, 19.999] share offsets 201..399 but strictify apart.
+                    let want = if v.interval.lo_open { (201, 399) } else { (202, 398) };
+                    assert_eq!((w.lo, w.hi), want);
+                }
+                (NodeKind::Until { window, inner, .. }, NodeKind::Until { .. }) => {
+                    assert_eq!((window.lo, window.hi, *inner), (1, 119, Inner::Closed));
+                }
+                // [0, 0.04] holds offset 0 only; strictified it must cover offset 1 too.
+                (NodeKind::Always(w, _), _) => assert_eq!((w.lo, w.hi, w.clip), (0, 1, None)),
+                _ => {}
+            }
+        }
+    }
+
+    #[test]
+    fn clipping_and_emptied_windows() {
+        let phi = phi();
+        // A plan ending at sample 100: the widened □[0, 0.04] is far inside, nothing clips; the
+        // Until's existential window is never clipped.
+        let s = strictify(&phi, 100, Strictness::DEFAULT).unwrap();
+        assert!(s.ir.nodes.iter().all(|n| n.window().is_none_or(|w| w.clip.is_none())));
+        // A plan ending at sample 0 clips the widened universal window at 0.
+        let s = strictify(&phi, 0, Strictness::DEFAULT).unwrap();
+        assert!(s.ir.nodes.iter().any(|n| n.window().is_some_and(|w| w.clip == Some(0))));
+        // An existential window shorter than two periods is an error with the interval's span.
+        let mut b = IrBuilder::new();
+        let p = b.add(phi.nodes[0].kind.clone(), Span::default());
+        let w = exact(iv(1.0, 1.09, false, false));
+        let root = b.add(NodeKind::Eventually(w, p), Span::default());
+        let err = strictify(&b.finish(root, 0.05, vec!["d".into()]), 120, Strictness::DEFAULT).unwrap_err();
+        assert_eq!(err.len(), 1);
+        assert_eq!(err[0].code, "empty-after-strictification");
+    }
 
     #[test]
     fn margins_follow_the_rate_bound() {

@@ -235,3 +235,86 @@ fn random_missions_agree_with_the_reference_evaluator() {
     // The seed list exercises both smoothing modes.
     assert_eq!(kinds.len(), 2, "{kinds:?}");
 }
+
+/// Bit for bit: generated code and the evaluator run the same kernels on the same schedule,
+/// with the same operations in the same order (predicate constants folded the same way), so
+/// they agree exactly, not just to 1e-9. This is what makes planning with the reference
+/// evaluator a faithful stand-in for planning with generated code.
+fn same_bits(name: &str, generated: &mut dyn Specification, reference: &mut Evaluator, seed: u64) {
+    let mut rng = Rng(seed);
+    let k = generated.info().smoothing.k;
+    for trial in 0..3 {
+        let (pos, vel) = trajectory(generated, &mut rng, trial != 2);
+        let s = Samples { pos: &pos, vel: &vel };
+        let pairs = [
+            (generated.robustness(s), reference.robustness(s)),
+            (generated.strict_robustness(s), reference.strict_robustness(s)),
+            (generated.smooth_robustness(s, k), reference.smooth_robustness(s, k)),
+        ];
+        for (what, (g, r)) in ["ρ(φ)", "ρ(φ_s)", "ρ̃"].iter().zip(pairs) {
+            assert_eq!(
+                g.to_bits(),
+                r.to_bits(),
+                "{name} trial {trial}: {what} generated {g} vs reference {r}"
+            );
+        }
+        let (mut gp, mut gv) = (vec![0.0; pos.len()], vec![0.0; vel.len()]);
+        let (mut rp, mut rv) = (gp.clone(), gv.clone());
+        let g = generated.smooth_gradient(
+            s,
+            k,
+            SampleGradient {
+                pos: &mut gp,
+                vel: &mut gv,
+            },
+        );
+        let r = reference.smooth_gradient(
+            s,
+            k,
+            SampleGradient {
+                pos: &mut rp,
+                vel: &mut rv,
+            },
+        );
+        assert_eq!(g.to_bits(), r.to_bits(), "{name} trial {trial}: ρ̃ (gradient call)");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert!(
+            bits(&gp) == bits(&rp) && bits(&gv) == bits(&rv),
+            "{name} trial {trial}: gradients differ"
+        );
+    }
+}
+
+#[test]
+fn generated_code_and_the_evaluator_compute_the_same_bits() {
+    let cases: Vec<(&str, Box<dyn Specification>, Evaluator)> = vec![
+        (
+            "corridor",
+            Box::new(generated::corridor::Mission::new()),
+            reference("../corridor.fbl", &[("n", "1")]),
+        ),
+        (
+            "package_delivery",
+            Box::new(generated::package_delivery::Mission::new()),
+            reference("../package_delivery.fbl", &[("couriers_n", "1")]),
+        ),
+        (
+            "ra_d16",
+            Box::new(generated::ra_d16::Mission::new()),
+            reference("../reach_avoid.fbl", &[("D", "16")]),
+        ),
+        (
+            "mm_d8",
+            Box::new(generated::mm_d8::Mission::new()),
+            reference("../multi_mission.fbl", &[("D", "8")]),
+        ),
+    ];
+    for (i, (name, mut g, mut r)) in cases.into_iter().enumerate() {
+        same_bits(name, g.as_mut(), &mut r, 77 + i as u64);
+    }
+    for (i, (text, mut g)) in generated::random_missions().into_iter().enumerate() {
+        let name = format!("rand_{i}");
+        let mut r = reference_from(&name, text.as_bytes(), &[]);
+        same_bits(&format!("{name}:\n{text}"), g.as_mut(), &mut r, 2000 + i as u64);
+    }
+}

@@ -3,7 +3,7 @@
 //! the checker, the compiler and the planner's layout cannot disagree) reports as
 //! `invalid-sample-grid`, with the message and labels of the rule that failed.
 
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
 #[cfg(test)]
 use stlc_runtime::mission::SampleGrid;
@@ -19,7 +19,7 @@ pub struct GridSpans {
 
 /// The diagnostic for a plan whose grid [`SampleGrid::new`] rejects.
 pub fn grid_diagnostic(e: &GridError, at: GridSpans) -> Diagnostic {
-    let code = "invalid-sample-grid";
+    let code = Code::InvalidSampleGrid;
     match e {
         GridError::NonPositive { name, value } => {
             let span = match *name {
@@ -106,7 +106,7 @@ mod tests {
             (0.0, 0.05, 6.0, 3),
         ] {
             let d = build(tf, dt, t).unwrap_err();
-            assert_eq!(d.code, "invalid-sample-grid", "{tf} {dt} {t}");
+            assert_eq!(d.code, Code::InvalidSampleGrid, "{tf} {dt} {t}");
             assert_eq!(
                 d.primary_span().map(|s| s.start),
                 Some(primary),

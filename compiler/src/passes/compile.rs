@@ -8,7 +8,7 @@ use super::smoothing::{self, PathBound};
 use super::strictify::{self, Strictness};
 use crate::check::formula::{DistOp, DistTarget, Formula, FormulaKind, Mission, Predicate as SrcPred};
 use crate::check::{GridSpans, grid_diagnostic};
-use crate::diag::{Diagnostic, Diagnostics};
+use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::ir::{Ir, NodeId, PredKind, fmt_secs};
 use crate::source::SourceMap;
 use serde::Serialize;
@@ -280,7 +280,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     {
         diags.push(
             Diagnostic::error(
-                "invalid-sharpness",
+                Code::InvalidSetting,
                 format!("smoothing sharpness k = {k} must be positive"),
             )
             .primary(plan.span, "in this plan"),
@@ -432,7 +432,7 @@ fn constant_diagnostic(l: Lowered, spec: &Formula, diags: &mut Diagnostics) -> O
         Lowered::Ir(ir) => return Some(ir),
         Lowered::Vacuous => diags.push(
             Diagnostic::error(
-                "vacuous-formula",
+                Code::VacuousFormula,
                 "the specification is always true: it folds to `true`",
             )
             .primary(spec.span, "every trajectory satisfies this")
@@ -441,7 +441,7 @@ fn constant_diagnostic(l: Lowered, spec: &Formula, diags: &mut Diagnostics) -> O
         ),
         Lowered::Unsatisfiable => diags.push(
             Diagnostic::error(
-                "unsatisfiable-formula",
+                Code::UnsatisfiableFormula,
                 "the specification is always false: it folds to `false`",
             )
             .primary(spec.span, "no trajectory satisfies this")

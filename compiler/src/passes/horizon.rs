@@ -5,7 +5,7 @@
 //! operands (for the Until's φ₁ this is a safe upper bound). With plan-end clipping a clipped
 //! window never reaches past its clip index. The seconds form (offset·dt') is for messages.
 
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::ir::{Interval, Ir, NodeId, fmt_interval, fmt_secs};
 use crate::source::Span;
 use serde::Serialize;
@@ -85,7 +85,7 @@ pub fn exceeds_plan(
         "the formula"
     };
     let mut d = Diagnostic::error(
-        "horizon-exceeds-plan",
+        Code::HorizonExceedsPlan,
         format!(
             "horizon of {what} ({} s) exceeds the plan ({} s)",
             fmt_secs(hz.seconds),

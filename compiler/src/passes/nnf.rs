@@ -21,7 +21,7 @@ use crate::check::formula::{
     Affine, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate as SrcPred, Region, Shape, Signal,
     SignalKind,
 };
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::ir::{
     Inner, Ir, IrBuilder, NodeId, NodeKind, NormTarget, PredFn, PredKind, Predicate, Window, WindowError,
     contains_zero, exact_window, fmt_interval, fmt_secs, render_affine,
@@ -93,7 +93,7 @@ pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
         match exact_window(iv, h) {
             Err(WindowError::NoSamples) => out.push(
                 Diagnostic::error(
-                    "interval-without-samples",
+                    Code::IntervalWithoutSamples,
                     format!(
                         "interval {} contains no sample time (dt' = {} s)",
                         fmt_interval(iv),
@@ -108,7 +108,7 @@ pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
             ),
             Err(WindowError::TooLong | WindowError::EmptyAfterStrictification) => out.push(
                 Diagnostic::error(
-                    "interval-too-long",
+                    Code::IntervalTooLong,
                     format!("interval {} is too long to sample", fmt_interval(iv)),
                 )
                 .primary(iv.span, format!("more than 10^9 samples at dt' = {} s", fmt_secs(h))),
@@ -134,7 +134,7 @@ pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
                 if !parts.is_empty() {
                     out.push(
                         Diagnostic::warning(
-                            "misaligned-interval",
+                            Code::MisalignedInterval,
                             format!(
                                 "interval {} is not aligned with the sample period ({} s)",
                                 fmt_interval(iv),
@@ -273,8 +273,8 @@ impl Lowerer<'_> {
             Err(e) => {
                 // Reported by `check_intervals`; keep a diagnostic in case the caller skipped it.
                 let (code, what) = match e {
-                    WindowError::TooLong => ("interval-too-long", "is too long to sample"),
-                    _ => ("interval-without-samples", "contains no sample time"),
+                    WindowError::TooLong => (Code::IntervalTooLong, "is too long to sample"),
+                    _ => (Code::IntervalWithoutSamples, "contains no sample time"),
                 };
                 self.push_unique(
                     Diagnostic::error(code, format!("interval {} {what}", fmt_interval(iv)))
@@ -383,7 +383,7 @@ impl Lowerer<'_> {
         }
         self.push_unique(
             Diagnostic::error(
-                "unknown-drone-index",
+                Code::UnknownDroneIndex,
                 format!("predicate refers to drone #{d}, which does not exist"),
             )
             .primary(span, "here")
@@ -538,7 +538,7 @@ impl Lowerer<'_> {
                     if !(len > 0.0 && len.is_finite() && off.is_finite()) {
                         self.push_unique(
                             Diagnostic::error(
-                                "degenerate-polytope",
+                                Code::DegeneratePolytope,
                                 format!("row {j} of region {rname} has a zero or non-finite normal"),
                             )
                             .primary(span, "used here"),

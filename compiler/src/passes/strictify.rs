@@ -19,7 +19,7 @@
 //! refinements are valid, is in `docs/semantics.md`; the property test
 //! `compiler/tests/strictify.rs` checks it on random missions and splines.
 
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::ir::{
     Inner, Interval, Ir, IrBuilder, NodeId, NodeKind, Role, Window, WindowError, fmt_interval, fmt_secs, strict_window,
 };
@@ -75,7 +75,7 @@ pub fn margin(rate: f64, h: f64, s: Strictness) -> f64 {
 
 pub(crate) fn empty_window_diagnostic(iv: &Interval, h: f64) -> Diagnostic {
     Diagnostic::error(
-        "empty-after-strictification",
+        Code::EmptyAfterStrictification,
         format!(
             "interval {} is shorter than two sampling periods (2·dt' = {} s): strictification leaves no sample",
             fmt_interval(iv),
@@ -118,7 +118,7 @@ pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<S
                     // The exact window had samples and the formula was lowered; a universal window
                     // only grows. Reaching here means an IR built elsewhere.
                     WindowError::NoSamples | WindowError::TooLong => Diagnostic::error(
-                        "interval-without-samples",
+                        Code::IntervalWithoutSamples,
                         format!("interval {} has no strictified window", fmt_interval(iv)),
                     )
                     .primary(iv.span, format!("dt' = {} s", fmt_secs(h))),
@@ -304,7 +304,7 @@ mod tests {
         let root = b.add(NodeKind::Eventually(w, p), Span::default());
         let err = strictify(&b.finish(root, 0.05, vec!["d".into()]), 120, Strictness::DEFAULT).unwrap_err();
         assert_eq!(err.len(), 1);
-        assert_eq!(err[0].code, "empty-after-strictification");
+        assert_eq!(err[0].code, Code::EmptyAfterStrictification);
     }
 
     #[test]

@@ -21,7 +21,7 @@ mod tests;
 pub use actions::{MAX_EXPR_DEPTH, expr_depth};
 pub use lexer::MAX_BRACKET_DEPTH;
 
-use crate::diag::Diagnostic;
+use crate::diag::{Code, Diagnostic};
 use crate::source::{FileId, Span};
 use actions::Ctx;
 use lalrpop_util::ParseError;
@@ -72,6 +72,35 @@ impl Converter<'_> {
         }
     }
 
+    /// `eventually (a in goal)`: the bracket after the keyword was read as the start of an
+    /// interval, so the parser wants a `,` at its close. Say so, and show the fix.
+    fn missing_interval(&self, d: Diagnostic, at: usize, expected: &[String]) -> Diagnostic {
+        if !expected.iter().any(|e| e == "\",\"") {
+            return d;
+        }
+        let Some((_, b)) = self.report.temporal_groups.iter().find(|(close, _)| *close == at) else {
+            return d;
+        };
+        let keyword = b.after_temporal.as_deref().unwrap_or("eventually");
+        let operand = lexer::truncate(self.text.get(b.start + 1..at).unwrap_or("").trim(), 32);
+        d.secondary(
+            self.span(b.start, b.start + 1),
+            format!("read as the start of the interval of `{keyword}`"),
+        )
+        .help(format!(
+            "`{keyword}` needs an interval before its operand, e.g. `{keyword}[0, 5] ({operand})`"
+        ))
+    }
+
+    /// Points at the bracket that is still open where the parse went wrong.
+    fn unclosed(&self, d: Diagnostic, b: &lexer::OpenBracket) -> Diagnostic {
+        d.secondary(
+            self.span(b.start, b.start + 1),
+            format!("this `{}` is never closed", b.open),
+        )
+        .help(format!("add the missing `{}`", b.close()))
+    }
+
     /// The diagnostic for one parse error, or `None` when the lexer already reported its cause.
     fn convert(&self, e: ParseError<usize, Tok, LexError>) -> Option<Diagnostic> {
         match e {
@@ -89,25 +118,34 @@ impl Converter<'_> {
                     Tok::Number(_) | Tok::BadNumber => "unexpected number",
                     _ => "unexpected token",
                 };
-                let mut d = Diagnostic::error("unexpected-token", format!("unexpected `{shown}`"))
+                let mut d = Diagnostic::error(Code::UnexpectedToken, format!("unexpected `{shown}`"))
                     .primary(self.span(l, r), label);
                 if let Some(note) = expected_note(&expected) {
                     d = d.note(note);
                 }
                 let after_temporal = self.report.after_temporal.binary_search(&l).is_ok();
-                Some(self.temporal_help(d, after_temporal))
+                let d = self.temporal_help(d, after_temporal);
+                let d = self.missing_interval(d, l, &expected);
+                Some(match self.report.open_at_item.iter().find(|(at, _)| *at == l) {
+                    Some((_, b)) => self.unclosed(d, b),
+                    None => d,
+                })
             }
             ParseError::UnrecognizedEof { expected, .. } => {
                 if self.report.truncated {
                     return None;
                 }
                 let end = self.text.len();
-                let mut d = Diagnostic::error("unexpected-eof", "unexpected end of file")
+                let mut d = Diagnostic::error(Code::UnexpectedEof, "unexpected end of file")
                     .primary(self.span(end, end), "the file ends here");
                 if let Some(note) = expected_note(&expected) {
                     d = d.note(note);
                 }
-                Some(self.temporal_help(d, self.report.eof_after_temporal))
+                let d = self.temporal_help(d, self.report.eof_after_temporal);
+                Some(match &self.report.open_at_eof {
+                    Some(b) => self.unclosed(d, b),
+                    None => d,
+                })
             }
             ParseError::ExtraToken {
                 token: (_, Tok::Error, _),
@@ -115,21 +153,21 @@ impl Converter<'_> {
             ParseError::ExtraToken { token: (l, _, r) } => {
                 let shown = lexer::truncate(self.text.get(l..r).unwrap_or(""), 32);
                 Some(
-                    Diagnostic::error("extra-token", format!("extra token `{shown}`"))
+                    Diagnostic::error(Code::ExtraToken, format!("extra token `{shown}`"))
                         .primary(self.span(l, r), "expected the end of the file"),
                 )
             }
             ParseError::User { error } => Some(
                 match error.kind {
-                    LexErrorKind::InvalidCharacter => Diagnostic::error("invalid-character", "invalid character"),
+                    LexErrorKind::InvalidCharacter => Diagnostic::error(Code::InvalidCharacter, "invalid character"),
                     LexErrorKind::UnterminatedComment => {
-                        Diagnostic::error("unterminated-comment", "unterminated block comment")
+                        Diagnostic::error(Code::UnterminatedComment, "unterminated block comment")
                     }
                 }
                 .primary(self.span(error.start, error.end), "here"),
             ),
             ParseError::InvalidToken { location } => Some(
-                Diagnostic::error("internal-error", "the parser rejected a token the lexer produced")
+                Diagnostic::error(Code::InternalError, "the parser rejected a token the lexer produced")
                     .primary(self.span(location, location), "here")
                     .note("this is a bug in stlc"),
             ),

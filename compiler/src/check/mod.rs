@@ -14,14 +14,15 @@
 //! | `modules` | modules, `use` imports, declared names and name lookup |
 //! | `params` | parameters, their types and `--set` overrides |
 //! | `declarations` | `let`, `region`, `fleet`, `group`, `def`: on-demand evaluation, cycles, fleet bounds, unused declarations |
-//! | `plan` | the `plan` block: settings, choices, sampling rules |
+//! | `plan` | the `plan` block: settings, choices, the sampling grid (the runtime's rule) |
 //! | `expr` | literals and units, names, signals, indexing, intervals, temporal operators |
 //! | `operators` | `&&`/`\|\|`/`->`, arithmetic and comparisons: affine predicates and their units |
 //! | `builtins` | calls: `box`, `ball`, `polytope`, `dist`, `sound`, `lse` |
 //! | `templates` | `def` expansion: arguments, recursion and depth |
 //! | `quantifiers` | `forall`/`exists` over fleets and groups, unrolled |
 //!
-//! Beside them: [`formula`] (the output), [`units`] (dimensions and unit parsing), `value`
+//! Beside them: [`formula`] (the output), `grid` (the one diagnostic for the sample grid's
+//! rule, shared with the compile pass), [`units`] (dimensions and unit parsing), `value`
 //! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
 //! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
 
@@ -30,6 +31,7 @@ mod context;
 mod declarations;
 mod expr;
 pub mod formula;
+mod grid;
 mod mission;
 mod modules;
 mod operators;
@@ -43,6 +45,7 @@ pub mod units;
 mod value;
 
 pub use declarations::MAX_DRONES;
+pub use grid::{GridSpans, grid_diagnostic};
 pub use mission::check;
 pub use params::Override;
 pub use print::{FormulaStats, print_mission};

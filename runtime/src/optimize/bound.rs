@@ -59,7 +59,7 @@ fn proof(info: &MissionInfo, starts: &[InitialState], task: &Task, by: f64) -> O
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::{Aabb, DroneInfo, Motion, RegionInfo, SmoothingInfo, SmoothingKind};
+    use crate::mission::{Aabb, DroneInfo, Motion, RegionInfo, SampleGrid, SmoothingInfo, SmoothingKind};
     use crate::structure::MissionStructure;
 
     fn info(task: Task) -> MissionInfo {
@@ -67,40 +67,32 @@ mod tests {
             lo: [13.0, 1.5, 0.5],
             hi: [14.0, 2.5, 1.5],
         });
-        MissionInfo {
-            name: "t".into(),
-            drones: vec![DroneInfo {
-                name: "drone".into(),
-                vmax: [1.0; 3],
-                amax: [2.0; 3],
-                start: None,
-            }],
-            world: Aabb {
-                lo: [0.0; 3],
-                hi: [14.0, 4.0, 2.0],
-            },
-            waypoint_period: 1.0,
-            sample_period: 0.05,
-            segments: 6,
-            motion: Motion::FreeVelocity,
-            uses_velocity: false,
-            smoothing: SmoothingInfo {
-                kind: SmoothingKind::Sound,
-                k: 100.0,
-                lower_path: 1.0,
-                upper_path: 0.0,
-            },
-            regions: vec![RegionInfo {
+        let drones = vec![DroneInfo {
+            name: "drone".into(),
+            vmax: [1.0; 3],
+            amax: [2.0; 3],
+            start: None,
+        }];
+        let world = Aabb {
+            lo: [0.0; 3],
+            hi: [14.0, 4.0, 2.0],
+        };
+        let smoothing = SmoothingInfo {
+            kind: SmoothingKind::Sound,
+            k: 100.0,
+            lower_path: 1.0,
+            upper_path: 0.0,
+        };
+        let grid = SampleGrid::new(1.0, 0.05, 6.0).unwrap();
+        MissionInfo::new("t", drones, world, grid, Motion::FreeVelocity, smoothing)
+            .with_regions(vec![RegionInfo {
                 name: "goal".into(),
                 shape: goal.clone(),
-            }],
-            max_separation: 0.0,
-            terminal_velocity_zero: false,
-            structure: MissionStructure {
+            }])
+            .with_structure(MissionStructure {
                 regions: vec![goal],
                 task: Some(task),
-            },
-        }
+            })
     }
 
     fn reach(hi: f64) -> Task {

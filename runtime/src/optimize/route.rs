@@ -656,7 +656,7 @@ impl Router<'_> {
         if pending.is_empty() && !has_space {
             return None;
         }
-        let tf = self.info.waypoint_period;
+        let tf = self.info.grid.waypoint_period();
         let margin = 0.5 * tf;
         let horizon = self.info.horizon();
         let mut route = Route {
@@ -846,7 +846,7 @@ fn deconflict(routes: &[Vec<Option<Route>>], clearance: f64, horizon: f64) -> Ve
 
 /// Writes drone `d`'s waypoints from its route.
 fn write(layout: &Layout, info: &MissionInfo, d: usize, route: &Route, x: &mut [f64]) {
-    let tf = info.waypoint_period;
+    let tf = info.grid.waypoint_period();
     for k in 1..=layout.segments() {
         let p = route.position(k as f64 * tf);
         for (a, &v) in p.iter().enumerate() {

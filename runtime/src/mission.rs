@@ -12,7 +12,7 @@ use thiserror::Error;
 /// compile time that the runtime it is built with has the version it was generated for, so a
 /// runtime and a generator that disagree fail with a message naming both versions instead of
 /// an unresolved name or a missing struct field. Bumped whenever any of these changes.
-pub const GENERATED_CODE_VERSION: u32 = 2;
+pub const GENERATED_CODE_VERSION: u32 = 3;
 
 /// Relative tolerance for "this ratio is an integer": the sample period dividing the waypoint
 /// period, the horizon being whole waypoint periods, and (in the compiler) an interval end
@@ -242,8 +242,13 @@ impl Aabb {
     }
 }
 
-/// One drone of the fleet, with the per-axis bounds its splines must respect.
+/// One drone of the fleet, with the bounds its splines must respect.
+///
+/// Built with [`DroneInfo::new`] and the `with_*` setters (`#[non_exhaustive]`: fields may
+/// grow). Every bound holds on the whole continuous trajectory, not only at waypoints or
+/// samples.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct DroneInfo {
     /// The name the checker prints, e.g. `drones[3]`.
     pub name: String,
@@ -253,6 +258,91 @@ pub struct DroneInfo {
     pub amax: [f64; 3],
     /// Optional start position declared in the mission (examples only).
     pub start: Option<[f64; 3]>,
+    /// Euclidean speed bound (m/s): ‖v(t)‖₂ ≤ speed for all t, besides the per-axis `vmax`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f64>,
+    /// Euclidean acceleration bound (m/s²): ‖a(t)‖₂ ≤ accel for all t.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel: Option<f64>,
+    /// A planar drone: z(t) = altitude (m) for all t, and z is no decision variable.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub altitude: Option<f64>,
+}
+
+impl DroneInfo {
+    /// A drone with per-axis bounds only, no declared start, free in 3-D.
+    pub fn new(name: impl Into<String>, vmax: [f64; 3], amax: [f64; 3]) -> DroneInfo {
+        DroneInfo {
+            name: name.into(),
+            vmax,
+            amax,
+            start: None,
+            speed: None,
+            accel: None,
+            altitude: None,
+        }
+    }
+    pub fn with_start(mut self, start: Option<[f64; 3]>) -> DroneInfo {
+        self.start = start;
+        self
+    }
+    pub fn with_speed(mut self, speed: Option<f64>) -> DroneInfo {
+        self.speed = speed;
+        self
+    }
+    pub fn with_accel(mut self, accel: Option<f64>) -> DroneInfo {
+        self.accel = accel;
+        self
+    }
+    pub fn with_altitude(mut self, altitude: Option<f64>) -> DroneInfo {
+        self.altitude = altitude;
+        self
+    }
+    /// Whether the drone flies at a fixed altitude.
+    pub fn is_planar(&self) -> bool {
+        self.altitude.is_some()
+    }
+    /// The axes that are decision variables: x, y and (unless planar) z.
+    pub fn free_axes(&self) -> &'static [usize] {
+        if self.is_planar() { &[0, 1] } else { &[0, 1, 2] }
+    }
+    /// Whether a bound couples the drone's axes (a Euclidean speed or acceleration bound).
+    pub fn couples_axes(&self) -> bool {
+        self.speed.is_some() || self.accel.is_some()
+    }
+    /// A bound on |w·v(t)| for weights `w` over the axes: min(Σ |w_a|·v̄_a, ‖w‖₂·speed), with
+    /// the z axis of a planar drone contributing nothing (v_z = 0). The rate bound of every
+    /// predicate on positions is built from it (`semantics.md` §4).
+    pub fn velocity_rate(&self, w: [f64; 3]) -> f64 {
+        Self::rate(w, self.vmax, self.speed, self.is_planar())
+    }
+    /// The same for accelerations: a bound on |w·a(t)|.
+    pub fn acceleration_rate(&self, w: [f64; 3]) -> f64 {
+        Self::rate(w, self.amax, self.accel, self.is_planar())
+    }
+    fn rate(w: [f64; 3], per_axis: [f64; 3], norm: Option<f64>, planar: bool) -> f64 {
+        let w = if planar { [w[0], w[1], 0.0] } else { w };
+        let axes: f64 = (0..3).map(|a| w[a].abs() * per_axis[a]).sum();
+        let len = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        match norm {
+            Some(s) => axes.min(len * s),
+            None => axes,
+        }
+    }
+    /// A bound on ‖v(t)‖₂: min(‖v̄‖₂, speed), without z for a planar drone.
+    pub fn speed_bound(&self) -> f64 {
+        let v = self.vmax;
+        let z = if self.is_planar() { 0.0 } else { v[2] * v[2] };
+        let axes = (v[0] * v[0] + v[1] * v[1] + z).sqrt();
+        self.speed.map_or(axes, |s| axes.min(s))
+    }
+    /// The largest speed along one axis: min(v̄_a, speed), 0 on z for a planar drone.
+    pub fn axis_speed(&self, axis: usize) -> f64 {
+        if axis == 2 && self.is_planar() {
+            return 0.0;
+        }
+        self.speed.map_or(self.vmax[axis], |s| self.vmax[axis].min(s))
+    }
 }
 
 /// Which smooth max/min the smooth robustness uses (`semantics.md` §6).
@@ -294,6 +384,44 @@ impl SmoothingInfo {
             SmoothingKind::LogSumExp => self.upper_bound(k),
         }
     }
+}
+
+/// A cost the planner minimises besides maximising robustness (`minimize` in the mission),
+/// quadratic in the waypoints (`trajectory::cost`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cost {
+    /// ∫‖jerk‖² dt over the plan, summed over the drones (m²/s⁵).
+    Effort,
+    /// ∫‖v‖² dt over the plan, summed over the drones (m²/s): the quadratic surrogate of path
+    /// length (length² ≤ T·∫‖v‖², equal at constant speed).
+    Distance,
+}
+
+impl Cost {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Cost::Effort => "effort",
+            Cost::Distance => "distance",
+        }
+    }
+    /// The cost's unit, for messages.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Cost::Effort => "m^2/s^5",
+            Cost::Distance => "m^2/s",
+        }
+    }
+}
+
+/// The mission's secondary objective.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Objective {
+    pub cost: Cost,
+    /// `None`: a tie-breaker, applied once the search has ended (the robustness it reached is
+    /// kept up to the planner's `objective.slack`); `Some(w)`: the search maximises
+    /// ρ̃ − w·cost throughout (w in metres of robustness per unit of cost).
+    pub weight: Option<f64>,
 }
 
 /// A region of space. Polytope rows are as written (not normalised): `normal · p ≤ offset`.
@@ -356,6 +484,9 @@ pub struct MissionInfo {
     /// producer predates it: the planner then guesses from the region list alone).
     #[serde(default)]
     pub structure: crate::structure::MissionStructure,
+    /// The secondary objective (`minimize`), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<Objective>,
 }
 
 impl MissionInfo {
@@ -381,6 +512,7 @@ impl MissionInfo {
             max_separation: 0.0,
             terminal_velocity_zero: false,
             structure: crate::structure::MissionStructure::default(),
+            objective: None,
         }
     }
     pub fn with_uses_velocity(mut self, uses_velocity: bool) -> MissionInfo {
@@ -401,6 +533,10 @@ impl MissionInfo {
     }
     pub fn with_structure(mut self, structure: crate::structure::MissionStructure) -> MissionInfo {
         self.structure = structure;
+        self
+    }
+    pub fn with_objective(mut self, objective: Option<Objective>) -> MissionInfo {
+        self.objective = objective;
         self
     }
     /// H = Tf/dt', samples per segment.

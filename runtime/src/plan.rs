@@ -175,6 +175,15 @@ pub struct DronePlan {
     pub vmax: [f64; 3],
     /// Per-axis acceleration bound ā (m/s²).
     pub amax: [f64; 3],
+    /// Euclidean speed bound ‖v(t)‖₂ ≤ speed the plan respects (m/s), if the mission has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f64>,
+    /// Euclidean acceleration bound ‖a(t)‖₂ ≤ accel (m/s²), if the mission has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel: Option<f64>,
+    /// The fixed altitude of a planar drone (m): z(t) = altitude on the whole plan.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub altitude: Option<f64>,
     pub start: [f64; 3],
     pub start_velocity: [f64; 3],
     /// p₀ … p_N, the start included.
@@ -182,8 +191,8 @@ pub struct DronePlan {
     /// v₀ … v_N (zero for stop-and-go).
     pub velocities: Vec<[f64; 3]>,
     pub pieces: Vec<PiecePlan>,
-    /// The smallest slack over this drone's inequality rows, in the row's own unit: how close
-    /// the plan comes to its dynamic limits.
+    /// The smallest slack over this drone's inequality rows and cones, in the row's own unit:
+    /// how close the plan comes to its dynamic limits.
     pub min_slack: f64,
 }
 

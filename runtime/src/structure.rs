@@ -22,6 +22,22 @@ pub struct MissionStructure {
     pub regions: Vec<Shape>,
     /// The whole formula; `None` when the mission was compiled without the pass.
     pub task: Option<Task>,
+    /// The mission's `via` hints: tasks the initialiser plans for as if they were part of the
+    /// formula, although they are not (they shape the initial guess, never the certificate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hints: Option<Task>,
+}
+
+impl MissionStructure {
+    /// What the initialiser routes for: the formula's task and the hints together.
+    pub fn routed(&self) -> Option<Task> {
+        match (&self.task, &self.hints) {
+            (Some(t), Some(h)) => Some(Task::All(vec![t.clone(), h.clone()])),
+            (Some(t), None) => Some(t.clone()),
+            (None, Some(h)) => Some(h.clone()),
+            (None, None) => None,
+        }
+    }
 }
 
 /// One node of the task tree. Windows are in seconds, relative to the time the node is

@@ -31,12 +31,7 @@ impl Rng {
 }
 
 fn drone(vmax: [f64; 3], amax: [f64; 3]) -> DroneInfo {
-    DroneInfo {
-        name: "d".into(),
-        vmax,
-        amax,
-        start: None,
-    }
+    DroneInfo::new("d", vmax, amax)
 }
 
 /// The feasible interval of the step p_k − p_{k−1} on one axis, given v_{k−1}: the rows of
@@ -887,13 +882,11 @@ fn bad_feasibility_data_is_named() {
             vel: [0.0, 0.0, -1.5],
         },
     ];
-    let drones = vec![
-        ok.clone(),
-        DroneInfo {
-            name: "drones[1]".into(),
-            ..ok.clone()
-        },
-    ];
+    let drones = vec![ok.clone(), {
+        let mut d = ok.clone();
+        d.name = "drones[1]".into();
+        d
+    }];
     match LinearConstraints::feasibility(&layout, &drones, &fast, &opts) {
         Err(e @ InitialVelocityExceedsBound { drone: 1, axis: 2, .. }) => {
             let msg = e.to_string();

@@ -1,7 +1,7 @@
 //! The planning benchmark: user-style missions (`examples/bench/*.fbl`), not the paper's.
 //!
 //! `cargo run --release -p stlc --bin plan-bench -- [--runs R] [--mode boolean|robust|both]
-//! [--multistart N] [--search mission|lse-stages] [--only NAME]...`
+//! [--multistart N] [--search mission|lse-stages] [--qp clarabel|dense-ipm|both] [--only NAME]...`
 //!
 //! Every mission is planned R times with the default planner settings (plus the flags given),
 //! single-threaded. Run r starts from: the mission's `NAME.starts.json` or the drones' declared
@@ -10,11 +10,17 @@
 //! per mission and mode: certified runs (exact ρ(φ_s) > 0, the continuous-time certificate),
 //! median and largest in-process time (compile + plan), mean exact sampled ρ(φ) (ρ*), and how
 //! many plans stay inside the world box on a 1 ms grid.
+//!
+//! `--qp both` plans every run once per QP solver, alternating within the run so that both see
+//! the same load, and ends with the ratio of the solvers' median times per mission and mode
+//! (Clarabel / dense IPM). A mission the dense IPM refuses (Euclidean bounds) is skipped for it.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use stlc_runtime::mission::MissionInfo;
-use stlc_runtime::optimize::{Mode, Plan, PlannerOptions, SearchSmoothing, SplitMix64, StartOptions, random_starts};
+use stlc_runtime::optimize::{
+    Mode, Plan, PlannerOptions, QpSolver, SearchSmoothing, SplitMix64, StartOptions, random_starts,
+};
 use stlc_runtime::trajectory::{Piece, Trajectory};
 
 struct Run {
@@ -123,6 +129,7 @@ fn main() {
     let mut modes = vec![Mode::Boolean, Mode::Robust];
     let mut only: Vec<String> = Vec::new();
     let mut options = PlannerOptions::default();
+    let mut solvers = vec![options.qp.solver];
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut value = || args.next().unwrap_or_default();
@@ -142,6 +149,17 @@ fn main() {
                     _ => SearchSmoothing::Mission,
                 }
             }
+            "--qp" => {
+                solvers = match value().as_str() {
+                    "clarabel" => vec![QpSolver::Clarabel],
+                    "dense-ipm" => vec![QpSolver::DenseIpm],
+                    "both" => vec![QpSolver::Clarabel, QpSolver::DenseIpm],
+                    other => {
+                        eprintln!("--qp takes clarabel, dense-ipm or both, not {other}");
+                        std::process::exit(2);
+                    }
+                }
+            }
             "--only" => only.push(value()),
             other => {
                 eprintln!("unknown argument {other}");
@@ -159,8 +177,9 @@ fn main() {
         "runs {runs}, multistart {}, search {:?}, retries {} (defaults otherwise)\n",
         options.starts, options.search, options.retries
     );
-    println!("| mission | mode | certified | median time (s) | max time (s) | mean ρ* | inside world at 1 ms |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| mission | mode | QP | certified | median time (s) | max time (s) | mean ρ* | inside world at 1 ms |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut ratios = Vec::new();
     for path in &files {
         let stem = path
             .file_stem()
@@ -171,26 +190,52 @@ fn main() {
             continue;
         }
         for &mode in &modes {
-            let mut results = Vec::new();
+            let mut results: Vec<Vec<Run>> = solvers.iter().map(|_| Vec::new()).collect();
             for r in 0..runs {
-                match run_one(path, mode, r, &options) {
-                    Ok(x) => results.push(x),
-                    Err(e) => eprintln!("{stem} run {r}: {e}"),
+                for (i, &solver) in solvers.iter().enumerate() {
+                    let mut o = options.clone();
+                    o.qp.solver = solver;
+                    match run_one(path, mode, r, &o) {
+                        Ok(x) => results[i].push(x),
+                        Err(e) => eprintln!("{stem} {solver:?} run {r}: {e}"),
+                    }
                 }
             }
-            let ok = results.iter().filter(|r| r.certified).count();
-            let inside = results.iter().filter(|r| r.inside).count();
-            let times: Vec<f64> = results.iter().map(|r| r.seconds).collect();
-            let max = times.iter().copied().fold(0.0, f64::max);
-            let rho = results.iter().map(|r| r.rho).sum::<f64>() / results.len().max(1) as f64;
-            println!(
-                "| {stem} | {} | {ok}/{} | {:.4} | {:.4} | {rho:.3} | {inside}/{} |",
-                if mode == Mode::Boolean { "boolean" } else { "robust" },
-                results.len(),
-                median(times),
-                max,
-                results.len()
-            );
+            let mut medians = Vec::new();
+            for (results, solver) in results.iter().zip(&solvers) {
+                let ok = results.iter().filter(|r| r.certified).count();
+                let inside = results.iter().filter(|r| r.inside).count();
+                let times: Vec<f64> = results.iter().map(|r| r.seconds).collect();
+                let max = times.iter().copied().fold(0.0, f64::max);
+                let rho = results.iter().map(|r| r.rho).sum::<f64>() / results.len().max(1) as f64;
+                let med = median(times);
+                medians.push(med);
+                println!(
+                    "| {stem} | {} | {} | {ok}/{} | {med:.4} | {max:.4} | {rho:.3} | {inside}/{} |",
+                    if mode == Mode::Boolean { "boolean" } else { "robust" },
+                    solver_name(*solver),
+                    results.len(),
+                    results.len()
+                );
+            }
+            if let [clarabel, ipm] = medians.as_slice() {
+                ratios.push((stem.clone(), mode, clarabel / ipm));
+            }
         }
+    }
+    if !ratios.is_empty() {
+        println!("\n| mission | mode | median Clarabel / median dense IPM |\n|---|---|---|");
+        for (stem, mode, r) in &ratios {
+            println!("| {stem} | {mode:?} | {r:.2} |");
+        }
+        let finite: Vec<f64> = ratios.iter().map(|r| r.2).filter(|r| r.is_finite()).collect();
+        println!("\nmedian ratio over missions and modes: {:.2}", median(finite));
+    }
+}
+
+fn solver_name(s: QpSolver) -> &'static str {
+    match s {
+        QpSolver::Clarabel => "clarabel",
+        QpSolver::DenseIpm => "dense-ipm",
     }
 }

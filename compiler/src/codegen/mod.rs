@@ -662,6 +662,16 @@ fn opt3(x: Option<[f64; 3]>, what: &str) -> Result<TokenStream, CodegenError> {
     })
 }
 
+fn opt1(x: Option<f64>, what: &str) -> Result<TokenStream, CodegenError> {
+    Ok(match x {
+        Some(v) => {
+            let v = lit(v, what)?;
+            quote!(::core::option::Option::Some(#v))
+        }
+        None => quote!(::core::option::Option::None),
+    })
+}
+
 /// A literal expression constructing `info`.
 fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, CodegenError> {
     let name = &info.name;
@@ -671,8 +681,15 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
         let vmax = lits(&d.vmax, "a speed bound")?;
         let amax = lits(&d.amax, "an acceleration bound")?;
         let start = opt3(d.start, "a start position")?;
+        let speed = opt1(d.speed, "a speed bound")?;
+        let accel = opt1(d.accel, "an acceleration bound")?;
+        let altitude = opt1(d.altitude, "an altitude")?;
         drones.push(quote! {
-            #rt::mission::DroneInfo { name: ::std::string::String::from(#n), vmax: #vmax, amax: #amax, start: #start }
+            #rt::mission::DroneInfo::new(#n, #vmax, #amax)
+                .with_start(#start)
+                .with_speed(#speed)
+                .with_accel(#accel)
+                .with_altitude(#altitude)
         });
     }
     let aabb = |b: &stlc_runtime::mission::Aabb, what: &str| -> Result<TokenStream, CodegenError> {
@@ -758,14 +775,17 @@ fn structure_tokens(st: &MissionStructure, rt: &TokenStream) -> Result<TokenStre
         .iter()
         .map(|s| shape_tokens(s, rt))
         .collect::<Result<Vec<_>, _>>()?;
-    let task = match &st.task {
-        Some(t) => {
-            let t = task_tokens(t, rt)?;
-            quote!(::core::option::Option::Some(#t))
-        }
-        None => quote!(::core::option::Option::None),
+    let opt_task = |t: &Option<Task>| -> Result<TokenStream, CodegenError> {
+        Ok(match t {
+            Some(t) => {
+                let t = task_tokens(t, rt)?;
+                quote!(::core::option::Option::Some(#t))
+            }
+            None => quote!(::core::option::Option::None),
+        })
     };
-    Ok(quote!(#rt::structure::MissionStructure { regions: ::std::vec![#(#regions),*], task: #task }))
+    let (task, hints) = (opt_task(&st.task)?, opt_task(&st.hints)?);
+    Ok(quote!(#rt::structure::MissionStructure { regions: ::std::vec![#(#regions),*], task: #task, hints: #hints }))
 }
 
 fn task_tokens(t: &Task, rt: &TokenStream) -> Result<TokenStream, CodegenError> {

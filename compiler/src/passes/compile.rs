@@ -379,12 +379,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let drones = mission
         .drones
         .iter()
-        .map(|d| DroneInfo {
-            name: d.name.clone(),
-            vmax: d.vmax,
-            amax: d.amax,
-            start: d.start,
-        })
+        .map(|d| DroneInfo::new(d.name.clone(), d.vmax, d.amax).with_start(d.start))
         .collect();
     let smoothing_info = SmoothingInfo {
         kind,

@@ -26,6 +26,7 @@ pub fn extract(mission: &Mission) -> MissionStructure {
     MissionStructure {
         regions: x.regions,
         task: Some(task),
+        hints: None,
     }
 }
 

@@ -67,12 +67,7 @@ mod tests {
             lo: [13.0, 1.5, 0.5],
             hi: [14.0, 2.5, 1.5],
         });
-        let drones = vec![DroneInfo {
-            name: "drone".into(),
-            vmax: [1.0; 3],
-            amax: [2.0; 3],
-            start: None,
-        }];
+        let drones = vec![DroneInfo::new("drone", [1.0; 3], [2.0; 3])];
         let world = Aabb {
             lo: [0.0; 3],
             hi: [14.0, 4.0, 2.0],
@@ -92,6 +87,7 @@ mod tests {
             .with_structure(MissionStructure {
                 regions: vec![goal],
                 task: Some(task),
+                hints: None,
             })
     }
 

@@ -78,6 +78,7 @@ mod options;
 mod plan;
 mod planner;
 mod qp;
+mod qp_ipm;
 mod reduce;
 mod route;
 mod sqp;
@@ -93,7 +94,7 @@ pub use bound::unreachable;
 pub use control::Control;
 pub use options::{
     ContinuationOptions, GuessOptions, HessianOptions, LineSearchOptions, MAX_STARTS, PlannerOptions, QpOptions,
-    SearchSmoothing, TrustRegionOptions,
+    QpSolver, SearchSmoothing, TrustRegionOptions,
 };
 pub use planner::{Planner, ShrinkingHorizon};
 pub use starts::{SplitMix64, StartOptions, random_starts};

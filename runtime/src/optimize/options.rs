@@ -133,8 +133,8 @@ impl Default for HessianOptions {
     }
 }
 
-/// The interior-point QP solver of every SQP step and of the phase-1 projection (one small
-/// dense problem per drone and axis).
+/// Clarabel, the interior-point solver of every SQP step and of the phase-1 projection (one
+/// small problem per drone and axis, or per drone with a Euclidean bound).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct QpOptions {
@@ -142,10 +142,27 @@ pub struct QpOptions {
     pub max_iterations: u32,
     /// Interior-point iterations of one block of the phase-1 projection.
     pub projection_max_iterations: u32,
-    /// Relative tolerance on the residuals and the duality gap.
+    /// Clarabel's duality-gap (absolute and relative) and feasibility tolerance.
     pub tolerance: f64,
     /// A guess satisfying every row to this (absolute) skips phase 1.
     pub guess_tolerance: f64,
+    /// Clarabel's Ruiz equilibration of each block's data, computed once per SQP run.
+    pub equilibrate: bool,
+    /// Clarabel's iterative refinement of every KKT solve.
+    pub iterative_refinement: bool,
+    /// Which solver the QPs go to.
+    pub solver: QpSolver,
+}
+
+/// The QP solver of the SQP steps and the phase-1 projection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpSolver {
+    /// Clarabel, per (drone, axis) block or per drone with a Euclidean bound.
+    Clarabel,
+    /// The dense interior-point method per (drone, axis) block, for linear rows only: a
+    /// mission with Euclidean bounds is refused.
+    DenseIpm,
 }
 
 impl Default for QpOptions {
@@ -153,8 +170,11 @@ impl Default for QpOptions {
         Self {
             max_iterations: 60,
             projection_max_iterations: 200,
-            tolerance: 1e-9,
+            tolerance: 1e-8,
             guess_tolerance: 1e-9,
+            equilibrate: true,
+            iterative_refinement: false,
+            solver: QpSolver::Clarabel,
         }
     }
 }

@@ -6,13 +6,14 @@ use super::{Mode, PlanError, Status};
 pub(crate) use crate::plan::Plan;
 use crate::plan::{DronePlan, PiecePlan, PolynomialConvention, Robustness, SCHEMA, STLC_VERSION, Units};
 use crate::spec::Specification;
-use crate::trajectory::{LinearConstraints, RowKind};
+use crate::trajectory::{ConeConstraints, LinearConstraints, RowKind};
 
 /// Builds the plan for `x`, after the feasibility check that every returned plan passes.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn build<S: Specification>(
     ev: &mut Evaluator<S>,
     cons: &LinearConstraints,
+    cones: &ConeConstraints,
     x: &[f64],
     mode: Mode,
     status: Status,
@@ -26,6 +27,13 @@ pub(crate) fn build<S: Specification>(
         return Err(PlanError::InfeasiblePlan {
             count: violations.len(),
             first: first.to_string(),
+        });
+    }
+    let over = cones.check(x, feasibility_tolerance);
+    if let Some(&(i, amount)) = over.first() {
+        return Err(PlanError::InfeasiblePlan {
+            count: over.len(),
+            first: format!("{} violated by {amount:.3e}", cones.cones()[i]),
         });
     }
     let info = ev.spec.info().clone();
@@ -45,6 +53,9 @@ pub(crate) fn build<S: Specification>(
         let s = (row.upper - v).min(v - row.lower);
         slack[row.info.drone] = slack[row.info.drone].min(s);
     }
+    for c in cones.cones() {
+        slack[c.drone] = slack[c.drone].min(c.bound - c.norm(x));
+    }
     let mut drones = Vec::with_capacity(layout.drones());
     for (d, traj) in trajectories.iter().enumerate() {
         let w = ev.map.waypoints(x, &ev.init, d)?;
@@ -52,6 +63,9 @@ pub(crate) fn build<S: Specification>(
             name: info.drones[d].name.clone(),
             vmax: info.drones[d].vmax,
             amax: info.drones[d].amax,
+            speed: info.drones[d].speed,
+            accel: info.drones[d].accel,
+            altitude: info.drones[d].altitude,
             start: w[0].pos,
             start_velocity: w[0].vel,
             waypoints: w.iter().map(|s| s.pos).collect(),

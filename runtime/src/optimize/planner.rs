@@ -9,15 +9,18 @@ use super::bfgs::BlockBfgs;
 use super::bound;
 use super::guess::{directed, sequenced};
 use super::plan::{Plan, build};
+use super::qp::Constraints;
 use super::qp::project;
 use super::reduce::{ReducedRows, Reduction};
 use super::route;
 use super::sqp::{Evaluator, RunOutcome, Stops, run, stages};
 use super::starts::SplitMix64;
-use super::{Control, PlanError, PlannerOptions, Status};
+use super::{Control, PlanError, PlannerOptions, QpSolver, Status};
 use crate::mission::{MissionInfo, Motion};
 use crate::spec::Specification;
-use crate::trajectory::{InitialState, Layout, LinearConstraints, RowKind, SplineMap, TrajectoryError};
+use crate::trajectory::{
+    ConeConstraints, InitialState, Layout, LinearConstraints, RowKind, SplineMap, TrajectoryError,
+};
 
 /// Plans missions of one specification. Clone-per-thread: every start gets its own copy of
 /// `S`, whose `&mut self` methods keep scratch space.
@@ -112,8 +115,8 @@ impl<S: Specification + Clone> Planner<S> {
         Ok(x)
     }
 
-    /// Validates the starts and builds the mission's feasibility rows for them.
-    fn constraints(&self, starts: &[InitialState]) -> Result<LinearConstraints, PlanError> {
+    /// Validates the starts and builds the mission's feasibility rows and cones for them.
+    fn constraints(&self, starts: &[InitialState]) -> Result<(LinearConstraints, ConeConstraints), PlanError> {
         self.layout.check_init(starts)?;
         let info = self.info();
         for (d, s) in starts.iter().enumerate() {
@@ -125,7 +128,10 @@ impl<S: Specification + Clone> Planner<S> {
                 });
             }
         }
-        Ok(LinearConstraints::from_mission(info, starts)?)
+        Ok((
+            LinearConstraints::from_mission(info, starts)?,
+            ConeConstraints::from_mission(info, starts)?,
+        ))
     }
 
     /// One-shot plan from the hover guess.
@@ -158,7 +164,7 @@ impl<S: Specification + Clone> Planner<S> {
         let t0 = Instant::now();
         let options = &self.options;
         let deadline = options.time_budget.map(|b| t0 + b);
-        let cons = self.constraints(starts)?;
+        let (cons, cones) = self.constraints(starts)?;
         let guesses: Vec<Vec<f64>> = match guess {
             Some(g) => {
                 if g.len() != self.layout.len() || g.iter().any(|v| !v.is_finite()) {
@@ -176,9 +182,14 @@ impl<S: Specification + Clone> Planner<S> {
         let best = AtomicUsize::new(usize::MAX);
         let n = options.starts;
         let (layout, map, spec) = (&self.layout, &self.map, &self.spec);
-        let red = Reduction::new(self.layout, starts, 0, None);
-        let zcons = red.constrain(&cons)?;
-        let (red, zcons, guesses, stages) = (&red, &zcons, &guesses, &stages);
+        let red = Reduction::new(self.layout, &self.info().drones, starts, 0, None);
+        let zset = dense_ipm_set(options, &red, &cons, &cones)?;
+        let set = Constraints {
+            rows: cons.clone(),
+            cones: cones.clone(),
+        };
+        let (red, zcons, guesses, stages) = (&red, &set, &guesses, &stages);
+        let zset = zset.as_ref();
         // Start i flies guess i (distinct routes first), perturbed once the routes are used up.
         let one = |ev: &mut Evaluator<S>, i: usize| -> Result<Option<Candidate>, PlanError> {
             // Starts after the first are skipped outright once the run is over for them (a
@@ -198,9 +209,9 @@ impl<S: Specification + Clone> Planner<S> {
             if i >= guesses.len() {
                 perturb(layout, options, &mut x, i);
             }
-            let z = feasible(zcons, red, red.reduce(&x, starts), options)?;
-            let hessian = BlockBfgs::new(3 * layout.drones(), red.per_axis(), options.hessian.initial_scale);
-            let mut outcome = run(ev, red, zcons, z, hessian, stages, options, &stops)?;
+            let z = feasible(zcons, zset, red, red.reduce(&x), options)?;
+            let hessian = BlockBfgs::new(red.hessian_blocks(), red.per_axis(), options.hessian.initial_scale);
+            let mut outcome = run(ev, red, zcons, zset, z, hessian, stages, options, &stops)?;
             let mut x = vec![0.0; layout.len()];
             red.expand(&outcome.x, &mut x);
             outcome.x = x;
@@ -256,6 +267,7 @@ impl<S: Specification + Clone> Planner<S> {
         let mut plan = build(
             &mut ev,
             &cons,
+            &cones,
             &c.outcome.x,
             options.mode,
             c.outcome.status,
@@ -342,12 +354,39 @@ fn perturb(layout: &Layout, options: &PlannerOptions, x: &mut [f64], index: usiz
     }
 }
 
+/// The rows in z for the dense IPM when the options choose it (`None` for Clarabel, which
+/// reads the rows and cones directly). The dense IPM has no cones.
+fn dense_ipm_set(
+    options: &PlannerOptions,
+    red: &Reduction,
+    cons: &LinearConstraints,
+    cones: &ConeConstraints,
+) -> Result<Option<ReducedRows>, PlanError> {
+    match options.qp.solver {
+        QpSolver::Clarabel => Ok(None),
+        QpSolver::DenseIpm if !cones.is_empty() => Err(PlanError::Solver(
+            "the dense IPM solves linear rows only: plan missions with Euclidean bounds with Clarabel".into(),
+        )),
+        QpSolver::DenseIpm => Ok(Some(red.constrain(cons)?)),
+    }
+}
+
 /// `z` itself when it satisfies `cons`, otherwise its phase-1 projection.
-fn feasible(cons: &ReducedRows, red: &Reduction, z: Vec<f64>, options: &PlannerOptions) -> Result<Vec<f64>, PlanError> {
-    if cons.holds(&z, options.qp.guess_tolerance) {
+fn feasible(
+    cons: &Constraints,
+    zset: Option<&ReducedRows>,
+    red: &Reduction,
+    z: Vec<f64>,
+    options: &PlannerOptions,
+) -> Result<Vec<f64>, PlanError> {
+    let mut x = vec![0.0; cons.rows.ncols()];
+    red.expand(&z, &mut x);
+    if cons.holds(&x, options.qp.guess_tolerance)? {
         Ok(z)
+    } else if let Some(zs) = zset {
+        super::qp_ipm::project(zs, &z, red.per_axis(), &options.qp)
     } else {
-        project(cons, &z, red.per_axis(), &options.qp)
+        project(cons, red, &z, &options.qp)
     }
 }
 
@@ -407,6 +446,18 @@ impl<S: Specification + Clone> ShrinkingHorizon<S> {
         let free = layout.motion() == Motion::FreeVelocity;
         if free {
             for (d, (s, drone)) in measured.iter().zip(&info.drones).enumerate() {
+                if let Some(bound) = drone.speed {
+                    let value = s.vel.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    if value > bound {
+                        return Err(TrajectoryError::InitialSpeedExceedsBound {
+                            drone: d,
+                            name: drone.name.clone(),
+                            value,
+                            bound,
+                        }
+                        .into());
+                    }
+                }
                 for axis in 0..3 {
                     if s.vel[axis].abs() > drone.vmax[axis] {
                         return Err(TrajectoryError::InitialVelocityExceedsBound {
@@ -448,10 +499,16 @@ impl<S: Specification + Clone> ShrinkingHorizon<S> {
                 }
             }
         }
-        let red = Reduction::new(layout, &self.init, k, Some(&x));
-        let zcons = red.constrain(&cons)?;
+        // The cones of the segments still ahead.
+        let cones = ConeConstraints::from_mission(&info, &self.init)?.after(k);
+        let red = Reduction::new(layout, &info.drones, &self.init, k, Some(&x));
         let planner = &self.planner;
-        let z = feasible(&zcons, &red, red.reduce(&x, &self.init), &planner.options)?;
+        let zset = dense_ipm_set(&planner.options, &red, &cons, &cones)?;
+        let zcons = Constraints {
+            rows: cons.clone(),
+            cones: cones.clone(),
+        };
+        let z = feasible(&zcons, zset.as_ref(), &red, red.reduce(&x), &planner.options)?;
         let k_final = info.smoothing.k;
         let mut ev = Evaluator::new(planner.spec.clone(), planner.map.clone(), self.init.clone());
         let deadline = planner.options.time_budget.map(|b| t0 + b);
@@ -463,13 +520,24 @@ impl<S: Specification + Clone> ShrinkingHorizon<S> {
             best: None,
             index: 0,
         };
-        let mut outcome = run(&mut ev, &red, &zcons, z, hessian, &[k_final], &planner.options, &stops)?;
+        let mut outcome = run(
+            &mut ev,
+            &red,
+            &zcons,
+            zset.as_ref(),
+            z,
+            hessian,
+            &[k_final],
+            &planner.options,
+            &stops,
+        )?;
         let mut x = vec![0.0; layout.len()];
         red.expand(&outcome.x, &mut x);
         outcome.x = x;
         let mut plan = build(
             &mut ev,
             &cons,
+            &cones,
             &outcome.x,
             planner.options.mode,
             outcome.status,

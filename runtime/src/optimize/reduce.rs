@@ -16,15 +16,21 @@
 //! - **stop-and-go:** z is the free positions themselves.
 //!
 //! Within a drone, z is axis-major (all free x, then y, then z): every feasibility row lies on
-//! one axis of one drone, so the QPs split into independent (drone, axis) blocks.
+//! one axis of one drone, so the QPs split into independent (drone, axis) blocks, or one block
+//! per drone when a Euclidean cone couples its axes ([`Reduction::blocks`]).
 //!
-//! Every row of the mission's [`LinearConstraints`] is rewritten exactly in z
-//! ([`Reduction::constrain`]); rows that become constant (consistency, pins) are checked and
-//! dropped, so every QP still keeps every constraint, and x₀ + M·z satisfies the original rows
-//! whenever z satisfies the reduced ones.
+//! **Planar drones** (a fixed altitude) have no z variables at all: their z stays at the
+//! altitude in x₀ (the start's z, which the feasibility checks tie to the altitude) with zero
+//! vertical velocity, and z rows become constants.
+//!
+//! Clarabel's QPs read the mission's rows and cones over x directly (`qp`); for the dense IPM
+//! every row of the mission's [`LinearConstraints`] is rewritten exactly in z
+//! ([`Reduction::constrain`]); rows that become constant (consistency, pins, a planar drone's
+//! z) are checked and dropped, so every QP still keeps every constraint, and x₀ + M·z
+//! satisfies the original rows whenever z satisfies the reduced ones.
 
 use super::PlanError;
-use crate::mission::Motion;
+use crate::mission::{DroneInfo, Motion};
 use crate::trajectory::{FeasibilityConstants, InitialState, Layout, LinearConstraints};
 
 /// Coefficients below this (relative to the row's largest) are rounding of exact zeros.
@@ -32,24 +38,36 @@ const ZERO: f64 = 1e-12;
 /// A constant row must hold to this at x₀ (absolute, in the row's unit).
 const CONSTANT_ROW_TOLERANCE: f64 = 1e-9;
 
+/// One drone's share of z: its free axes, stored from `offset` on, `n` values per axis.
+#[derive(Clone, Debug)]
+struct DroneVars {
+    axes: Vec<usize>,
+    offset: usize,
+    /// Whether a cone couples its axes (one QP block for the drone).
+    coupled: bool,
+}
+
 /// The affine map z ↦ x.
 #[derive(Clone, Debug)]
 pub(crate) struct Reduction {
     layout: Layout,
     /// Waypoints 1 … `fixed` are fixed.
     fixed: usize,
-    /// Reduced variables per drone.
-    nz: usize,
+    /// Free waypoints per axis.
+    n: usize,
+    drones: Vec<DroneVars>,
+    len: usize,
     /// x at z = 0.
     x0: Vec<f64>,
-    /// The per-drone block, per_drone × nz, row-major (the same for every drone).
-    m: Vec<f64>,
+    /// Free velocity: the response of waypoint j's velocity on one axis to that axis's free
+    /// positions, N × n row-major (the same for every drone and axis); positions are z itself.
+    m_vel: Vec<f64>,
 }
 
 /// Rows `lower ≤ a·z ≤ upper` in compressed-row form.
 #[derive(Clone, Debug)]
 pub(crate) struct ReducedRows {
-    ncols: usize,
+    pub(crate) ncols: usize,
     row_start: Vec<usize>,
     cols: Vec<usize>,
     vals: Vec<f64>,
@@ -67,18 +85,20 @@ pub(crate) struct ReducedRow<'a> {
 }
 
 impl ReducedRow<'_> {
-    pub(crate) fn dot(&self, z: &[f64]) -> f64 {
-        self.cols.iter().zip(self.vals).map(|(&c, &v)| v * z[c]).sum()
-    }
     pub(crate) fn is_equality(&self) -> bool {
         self.lower == self.upper
     }
 }
 
+/// An affine function a·z + c.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Affine {
+    pub(crate) cols: Vec<usize>,
+    pub(crate) vals: Vec<f64>,
+    pub(crate) constant: f64,
+}
+
 impl ReducedRows {
-    pub(crate) fn ncols(&self) -> usize {
-        self.ncols
-    }
     pub(crate) fn len(&self) -> usize {
         self.lower.len()
     }
@@ -94,22 +114,63 @@ impl ReducedRows {
     pub(crate) fn rows(&self) -> impl Iterator<Item = ReducedRow<'_>> {
         (0..self.len()).map(|r| self.row(r))
     }
-    /// Whether z satisfies every row to `tol`.
-    pub(crate) fn holds(&self, z: &[f64], tol: f64) -> bool {
-        self.rows().all(|r| {
-            let v = r.dot(z);
-            v >= r.lower - tol && v <= r.upper + tol
-        })
-    }
+}
+
+/// Accumulators of [`Reduction::affine`], reused across rows.
+struct Scratch {
+    values: Vec<f64>,
+    mark: Vec<bool>,
+    touched: Vec<usize>,
+}
+
+/// A QP block: drone `drone`'s free `axes`, whose positions are the `len` consecutive
+/// variables of z from `offset` (axis-major), with the `axes.len()` consecutive (drone, axis)
+/// Hessian blocks from `first_hessian_block` on.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Block {
+    pub(crate) drone: usize,
+    pub(crate) axes: Vec<usize>,
+    pub(crate) offset: usize,
+    pub(crate) len: usize,
+    pub(crate) first_hessian_block: usize,
+}
+
+/// Where an entry of x lies: drone, axis, waypoint, and whether it is a velocity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Entry {
+    pub(crate) drone: usize,
+    pub(crate) axis: usize,
+    pub(crate) k: usize,
+    pub(crate) velocity: bool,
 }
 
 impl Reduction {
     /// Waypoints 1 … `fixed` keep their values in `x` (ignored when `fixed` = 0); the rest
-    /// start from waypoint `fixed`'s state (the initial state when `fixed` = 0).
-    pub(crate) fn new(layout: Layout, init: &[InitialState], fixed: usize, x: Option<&[f64]>) -> Self {
-        let n = layout.segments();
-        let per = layout.per_drone();
-        let nz = 3 * (n - fixed);
+    /// start from waypoint `fixed`'s state (the initial state when `fixed` = 0). Planar drones
+    /// keep their z at the fixed state's.
+    pub(crate) fn new(
+        layout: Layout,
+        drones: &[DroneInfo],
+        init: &[InitialState],
+        fixed: usize,
+        x: Option<&[f64]>,
+    ) -> Self {
+        let segments = layout.segments();
+        let n = segments - fixed;
+        let mut offset = 0;
+        let vars = drones
+            .iter()
+            .map(|d| {
+                let axes = d.free_axes().to_vec();
+                let v = DroneVars {
+                    offset,
+                    coupled: d.couples_axes() && axes.len() > 1,
+                    axes,
+                };
+                offset += v.axes.len() * n;
+                v
+            })
+            .collect();
         let mut x0 = vec![0.0; layout.len()];
         if fixed > 0 {
             let x = x.expect("fixed waypoints need values");
@@ -128,46 +189,119 @@ impl Reduction {
         let mut red = Self {
             layout,
             fixed,
-            nz,
+            n,
+            drones: vars,
+            len: offset,
             x0,
-            m: vec![0.0; per * nz],
+            m_vel: vec![0.0; segments * n],
         };
-        // x₀: the free waypoints from the fixed state with z = 0.
-        let zero = vec![0.0; nz];
+        // x₀: free axes from the fixed state with zero positions, held axes at the fixed state.
         let mut x0 = std::mem::take(&mut red.x0);
         for d in 0..layout.drones() {
             let (p, v) = red.state(&x0, init, d, fixed);
-            red.propagate(&mut x0, d, p, v, &zero);
+            for a in 0..3 {
+                let free = red.drones[d].axes.contains(&a);
+                red.propagate(&mut x0, d, a, p[a], v[a], |_| if free { 0.0 } else { p[a] });
+            }
         }
         red.x0 = x0;
-        // M: the response of one drone's block to each unit z, from a zero state.
-        let mut col = vec![0.0; layout.len()];
-        let mut e = vec![0.0; nz];
-        for jz in 0..nz {
-            e.fill(0.0);
-            e[jz] = 1.0;
-            col.fill(0.0);
-            red.propagate(&mut col, 0, [0.0; 3], [0.0; 3], &e);
-            for (i, &c) in col[..per].iter().enumerate() {
-                red.m[i * nz + jz] = c;
+        // M: one axis's velocity response to each unit position, from a zero state.
+        if layout.motion() == Motion::FreeVelocity {
+            let c = FeasibilityConstants::new(layout.waypoint_period());
+            for col in 0..n {
+                let mut v = 0.0;
+                let mut p = 0.0;
+                for j in fixed + 1..=segments {
+                    let pn = if j - fixed - 1 == col { 1.0 } else { 0.0 };
+                    v = c.k3_end * (pn - p) + c.v0_end_gain * v;
+                    p = pn;
+                    red.m_vel[(j - 1) * n + col] = v;
+                }
             }
         }
         red
     }
 
     pub(crate) fn len(&self) -> usize {
-        self.nz * self.layout.drones()
+        self.len
     }
 
-    /// Free waypoints per drone and axis: the size of one QP block.
+    /// Free waypoints per drone and axis: the size of one Hessian block.
     pub(crate) fn per_axis(&self) -> usize {
-        self.nz / 3
+        self.n
     }
 
-    /// Index within a drone's block of waypoint j's coordinate on `axis`: axis-major, so every
-    /// (drone, axis) is one contiguous block (the rows never couple axes).
-    fn local(&self, j: usize, axis: usize) -> usize {
-        axis * self.per_axis() + (j - self.fixed - 1)
+    /// The number of (drone, free axis) Hessian blocks.
+    pub(crate) fn hessian_blocks(&self) -> usize {
+        self.drones.iter().map(|d| d.axes.len()).sum()
+    }
+
+    /// The QP blocks: one per drone whose axes a cone couples, one per (drone, axis) otherwise.
+    pub(crate) fn blocks(&self) -> Vec<Block> {
+        let mut out = Vec::new();
+        let mut hb = 0;
+        for (drone, d) in self.drones.iter().enumerate() {
+            let groups: Vec<Vec<usize>> = if d.coupled {
+                vec![d.axes.clone()]
+            } else {
+                d.axes.iter().map(|&a| vec![a]).collect()
+            };
+            let mut offset = d.offset;
+            for axes in groups {
+                let len = axes.len() * self.n;
+                let count = axes.len();
+                out.push(Block {
+                    drone,
+                    axes,
+                    offset,
+                    len,
+                    first_hessian_block: hb,
+                });
+                offset += len;
+                hb += count;
+            }
+        }
+        out.retain(|b| b.len > 0);
+        out
+    }
+
+    /// Waypoints 1 … `fixed` are fixed.
+    pub(crate) fn fixed(&self) -> usize {
+        self.fixed
+    }
+
+    /// x at z = 0: the fixed waypoints, and the planar drones' held z.
+    pub(crate) fn x0(&self) -> &[f64] {
+        &self.x0
+    }
+
+    /// What entry `c` of x is.
+    pub(crate) fn entry(&self, c: usize) -> Entry {
+        let l = &self.layout;
+        let (per, segs) = (l.per_drone(), l.segments());
+        let (drone, i) = (c / per, c % per);
+        if i < 3 * segs {
+            Entry {
+                drone,
+                axis: i % 3,
+                k: i / 3 + 1,
+                velocity: false,
+            }
+        } else {
+            Entry {
+                drone,
+                axis: i % 3,
+                k: (i - 3 * segs) / 3 + 1,
+                velocity: true,
+            }
+        }
+    }
+
+    /// z index of waypoint j's free coordinate on `axis` of drone `d`, if it is one.
+    fn zindex(&self, d: usize, j: usize, axis: usize) -> Option<usize> {
+        let dv = &self.drones[d];
+        let rank = dv.axes.iter().position(|&a| a == axis)?;
+        (j > self.fixed).then(|| dv.offset + rank * self.n + (j - self.fixed - 1))
     }
 
     /// (p, v) of drone `d` at waypoint `j` in `x` (the initial state at j = 0).
@@ -184,137 +318,160 @@ impl Reduction {
         }
     }
 
-    /// Writes the free waypoints of drone `d` into `x` from state (p, v) at waypoint `fixed`
-    /// and the drone's reduced values `z` (length nz).
-    fn propagate(&self, x: &mut [f64], d: usize, mut p: [f64; 3], mut v: [f64; 3], z: &[f64]) {
+    /// Writes the free waypoints of drone `d` on `axis` into `x` from state (p, v) at waypoint
+    /// `fixed`, with position `pos(j)` at waypoint j.
+    fn propagate(&self, x: &mut [f64], d: usize, axis: usize, mut p: f64, mut v: f64, pos: impl Fn(usize) -> f64) {
         let l = &self.layout;
         let c = FeasibilityConstants::new(l.waypoint_period());
         for j in self.fixed + 1..=l.segments() {
-            for a in 0..3 {
-                let zi = z[self.local(j, a)];
-                match l.motion() {
-                    Motion::FreeVelocity => {
-                        let pn = zi;
-                        let vn = c.k3_end * (pn - p[a]) + c.v0_end_gain * v[a];
-                        p[a] = pn;
-                        v[a] = vn;
-                        x[l.pos(d, j, a)] = pn;
-                        x[l.vel(d, j, a).expect("free velocity")] = vn;
-                    }
-                    Motion::StopAndGo => {
-                        p[a] = zi;
-                        x[l.pos(d, j, a)] = zi;
-                    }
-                }
+            let pn = pos(j);
+            x[l.pos(d, j, axis)] = pn;
+            if let Some(i) = l.vel(d, j, axis) {
+                v = c.k3_end * (pn - p) + c.v0_end_gain * v;
+                x[i] = v;
             }
+            p = pn;
         }
     }
 
     /// x = x₀ + M·z.
     pub(crate) fn expand(&self, z: &[f64], x: &mut [f64]) {
-        let (per, nz) = (self.layout.per_drone(), self.nz);
+        let l = &self.layout;
+        let (n, f) = (self.n, self.fixed);
         x.copy_from_slice(&self.x0);
-        for d in 0..self.layout.drones() {
-            let zd = &z[d * nz..(d + 1) * nz];
-            let xd = &mut x[d * per..(d + 1) * per];
-            for (i, xi) in xd.iter_mut().enumerate() {
-                let row = &self.m[i * nz..(i + 1) * nz];
-                *xi += row.iter().zip(zd).map(|(a, b)| a * b).sum::<f64>();
+        for (d, dv) in self.drones.iter().enumerate() {
+            for (rank, &a) in dv.axes.iter().enumerate() {
+                let za = &z[dv.offset + rank * n..dv.offset + (rank + 1) * n];
+                for j in f + 1..=l.segments() {
+                    x[l.pos(d, j, a)] += za[j - f - 1];
+                }
+                for j in f + 1..=l.segments() {
+                    if let Some(i) = l.vel(d, j, a) {
+                        // Waypoint j's velocity depends on positions up to j only.
+                        let row = &self.m_vel[(j - 1) * n..(j - 1) * n + (j - f)];
+                        x[i] += row.iter().zip(za).map(|(m, zi)| m * zi).sum::<f64>();
+                    }
+                }
             }
         }
     }
 
     /// g_z = Mᵀ·g_x.
     pub(crate) fn pull_back(&self, gx: &[f64], gz: &mut [f64]) {
-        let (per, nz) = (self.layout.per_drone(), self.nz);
+        let l = &self.layout;
+        let (n, f) = (self.n, self.fixed);
         gz.fill(0.0);
-        for d in 0..self.layout.drones() {
-            let gzd = &mut gz[d * nz..(d + 1) * nz];
-            for i in 0..per {
-                let g = gx[d * per + i];
-                if g == 0.0 {
-                    continue;
-                }
-                let row = &self.m[i * nz..(i + 1) * nz];
-                for (o, &mij) in gzd.iter_mut().zip(row) {
-                    *o += mij * g;
+        for (d, dv) in self.drones.iter().enumerate() {
+            for (rank, &a) in dv.axes.iter().enumerate() {
+                let ga = &mut gz[dv.offset + rank * n..dv.offset + (rank + 1) * n];
+                for j in f + 1..=l.segments() {
+                    ga[j - f - 1] += gx[l.pos(d, j, a)];
+                    if let Some(i) = l.vel(d, j, a) {
+                        let g = gx[i];
+                        if g != 0.0 {
+                            let row = &self.m_vel[(j - 1) * n..(j - 1) * n + (j - f)];
+                            for (o, m) in ga.iter_mut().zip(row) {
+                                *o += m * g;
+                            }
+                        }
+                    }
                 }
             }
         }
     }
 
     /// The z whose expansion has the free waypoint positions of `x` (velocities are recomputed
-    /// from the consistency recursion).
-    pub(crate) fn reduce(&self, x: &[f64], init: &[InitialState]) -> Vec<f64> {
+    /// from the consistency recursion; planar drones' z comes from x₀).
+    pub(crate) fn reduce(&self, x: &[f64]) -> Vec<f64> {
         let l = &self.layout;
-        let tf = l.waypoint_period();
-        let c = FeasibilityConstants::new(tf);
-        let mut z = vec![0.0; self.len()];
+        let mut z = vec![0.0; self.len];
         for d in 0..l.drones() {
-            let (mut p, mut v) = self.state(&self.x0, init, d, self.fixed);
             for j in self.fixed + 1..=l.segments() {
                 for a in 0..3 {
-                    let zi = &mut z[d * self.nz + self.local(j, a)];
-                    let pn = x[l.pos(d, j, a)];
-                    match l.motion() {
-                        Motion::FreeVelocity => {
-                            *zi = pn;
-                            v[a] = c.k3_end * (pn - p[a]) + c.v0_end_gain * v[a];
-                        }
-                        Motion::StopAndGo => *zi = pn,
+                    if let Some(i) = self.zindex(d, j, a) {
+                        z[i] = x[l.pos(d, j, a)];
                     }
-                    p[a] = pn;
                 }
             }
         }
         z
     }
 
-    /// The rows of `cons` in z. A row that becomes constant must hold at x₀ and is dropped.
+    /// The row a·x + c (columns of x) in z: (columns, values, constant at z = 0).
+    fn affine(&self, cols: &[usize], vals: &[f64], constant: f64, acc: &mut Scratch) -> Affine {
+        let l = &self.layout;
+        let (per, segs, f) = (l.per_drone(), l.segments(), self.fixed);
+        let mut out = Affine {
+            constant: constant + cols.iter().zip(vals).map(|(&c, &v)| v * self.x0[c]).sum::<f64>(),
+            ..Affine::default()
+        };
+        let mut scale = 0.0f64;
+        let add = |col: usize, v: f64, acc: &mut Scratch| {
+            if !acc.mark[col] {
+                acc.mark[col] = true;
+                acc.touched.push(col);
+            }
+            acc.values[col] += v;
+        };
+        for (&c, &v) in cols.iter().zip(vals) {
+            scale = scale.max(v.abs());
+            let (d, i) = (c / per, c % per);
+            let (is_vel, j, a) = if i < 3 * segs {
+                (false, i / 3 + 1, i % 3)
+            } else {
+                (true, (i - 3 * segs) / 3 + 1, i % 3)
+            };
+            let Some(first) = self.zindex(d, f + 1, a) else {
+                continue;
+            };
+            if j <= f {
+                continue;
+            }
+            if is_vel {
+                let row = &self.m_vel[(j - 1) * self.n..(j - 1) * self.n + (j - f)];
+                for (col, &m) in row.iter().enumerate() {
+                    if m != 0.0 {
+                        add(first + col, v * m, acc);
+                    }
+                }
+            } else {
+                add(first + j - f - 1, v, acc);
+            }
+        }
+        acc.touched.sort_unstable();
+        for &col in &acc.touched {
+            let a = acc.values[col];
+            if a.abs() > ZERO * scale.max(1.0) {
+                out.cols.push(col);
+                out.vals.push(a);
+            }
+            acc.values[col] = 0.0;
+            acc.mark[col] = false;
+        }
+        acc.touched.clear();
+        out
+    }
+
+    /// The rows of `cons` in z, for the dense IPM. A row that becomes constant must hold at x₀
+    /// and is dropped.
     pub(crate) fn constrain(&self, cons: &LinearConstraints) -> Result<ReducedRows, PlanError> {
-        let (per, nz) = (self.layout.per_drone(), self.nz);
-        let mut out = ReducedRows {
-            ncols: self.len(),
+        let mut rows = ReducedRows {
+            ncols: self.len,
             row_start: vec![0],
             cols: Vec::new(),
             vals: Vec::new(),
             lower: Vec::new(),
             upper: Vec::new(),
         };
-        let mut acc = vec![0.0; self.len()];
-        let mut mark = vec![false; self.len()];
-        let mut touched: Vec<usize> = Vec::new();
+        let mut acc = Scratch {
+            values: vec![0.0; self.len],
+            mark: vec![false; self.len],
+            touched: Vec::new(),
+        };
         for row in cons.rows() {
-            let constant = row.dot(&self.x0);
-            let mut scale = 0.0f64;
-            for (&c, &v) in row.cols.iter().zip(row.vals) {
-                let (d, i) = (c / per, c % per);
-                let mrow = &self.m[i * nz..(i + 1) * nz];
-                for (jz, &mij) in mrow.iter().enumerate() {
-                    if mij != 0.0 {
-                        let col = d * nz + jz;
-                        if !mark[col] {
-                            mark[col] = true;
-                            touched.push(col);
-                        }
-                        acc[col] += v * mij;
-                    }
-                }
-                scale = scale.max(v.abs());
-            }
-            touched.sort_unstable();
-            let before = out.cols.len();
-            for &col in &touched {
-                let a = acc[col];
-                if a.abs() > ZERO * scale.max(1.0) {
-                    out.cols.push(col);
-                    out.vals.push(a);
-                }
-                acc[col] = 0.0;
-                mark[col] = false;
-            }
-            touched.clear();
-            if out.cols.len() == before {
+            let a = self.affine(row.cols, row.vals, 0.0, &mut acc);
+            let constant = a.constant;
+            if a.cols.is_empty() {
                 let ok =
                     constant >= row.lower - CONSTANT_ROW_TOLERANCE && constant <= row.upper + CONSTANT_ROW_TOLERANCE;
                 if !ok {
@@ -327,10 +484,12 @@ impl Reduction {
                 }
                 continue;
             }
-            out.row_start.push(out.cols.len());
-            out.lower.push(row.lower - constant);
-            out.upper.push(row.upper - constant);
+            rows.cols.extend_from_slice(&a.cols);
+            rows.vals.extend_from_slice(&a.vals);
+            rows.row_start.push(rows.cols.len());
+            rows.lower.push(row.lower - constant);
+            rows.upper.push(row.upper - constant);
         }
-        Ok(out)
+        Ok(rows)
     }
 }

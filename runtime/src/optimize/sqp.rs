@@ -4,6 +4,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use super::bfgs::BlockBfgs;
+use super::qp::Constraints;
 use super::qp::{QpResult, StepQp};
 use super::reduce::{ReducedRows, Reduction};
 use super::{Control, Mode, PlanError, PlannerOptions, SearchSmoothing, Status};
@@ -196,6 +197,27 @@ impl Stops<'_> {
     }
 }
 
+/// The step QP on the solver `QpOptions::solver` names.
+enum Step {
+    Clarabel(Box<StepQp>),
+    Ipm(super::qp_ipm::StepQp),
+}
+
+impl Step {
+    fn solve(&mut self, z: &[f64], g: &[f64], hessian: &BlockBfgs, radius: f64) -> Result<QpResult, PlanError> {
+        match self {
+            Step::Clarabel(qp) => qp.solve(z, g, hessian, radius),
+            Step::Ipm(qp) => qp.solve(z, g, hessian, radius),
+        }
+    }
+    fn step(&self) -> &[f64] {
+        match self {
+            Step::Clarabel(qp) => &qp.d,
+            Step::Ipm(qp) => &qp.d,
+        }
+    }
+}
+
 pub(crate) struct RunOutcome {
     pub(crate) x: Vec<f64>,
     pub(crate) hessian: BlockBfgs,
@@ -213,7 +235,8 @@ pub(crate) struct RunOutcome {
 pub(crate) fn run<S: Specification>(
     ev: &mut Evaluator<S>,
     red: &Reduction,
-    cons: &ReducedRows,
+    cons: &Constraints,
+    zset: Option<&ReducedRows>,
     mut x: Vec<f64>,
     mut hessian: BlockBfgs,
     stages: &[f64],
@@ -239,7 +262,10 @@ pub(crate) fn run<S: Specification>(
     if boolean && certified(ev, &x)? {
         return done(x, hessian, Status::Certified, 0);
     }
-    let mut qp = StepQp::new(cons, &hessian, &options.qp)?;
+    let mut qp = match zset {
+        Some(z) => Step::Ipm(super::qp_ipm::StepQp::new(z, &hessian, &options.qp)?),
+        None => Step::Clarabel(Box::new(StepQp::new(cons, red, &hessian, &options.qp)?)),
+    };
     let (mut g, mut g_new, mut x_new, mut s, mut y) =
         (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut radius = tr.initial;
@@ -277,7 +303,7 @@ pub(crate) fn run<S: Specification>(
                     continue;
                 }
             }
-            let d = &qp.d;
+            let d = qp.step();
             let dnorm = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let gd: f64 = g.iter().zip(d).map(|(a, b)| a * b).sum();
             let pred = -(gd + 0.5 * hessian.quad(d));

@@ -96,6 +96,34 @@ pub enum TrajectoryError {
         bound: f64,
     },
 
+    #[error("drone {drone} ({name}): the Euclidean {what} bound must be positive and finite, got {value}")]
+    InvalidNormBound {
+        drone: usize,
+        name: String,
+        what: &'static str,
+        value: f64,
+    },
+
+    #[error("drone {drone} ({name}): initial speed {value} m/s exceeds the Euclidean speed bound {bound} m/s")]
+    InitialSpeedExceedsBound {
+        drone: usize,
+        name: String,
+        value: f64,
+        bound: f64,
+    },
+
+    #[error(
+        "drone {drone} ({name}) flies at altitude {altitude} m, but its start is at z = {z} m \
+         (or it starts with a vertical velocity of {vz} m/s)"
+    )]
+    StartOffAltitude {
+        drone: usize,
+        name: String,
+        altitude: f64,
+        z: f64,
+        vz: f64,
+    },
+
     #[error("drone {drone}: stop-and-go motion starts at rest, but the initial velocity on axis \
              {} is {value} m/s", axis_name(*axis))]
     NonZeroInitialVelocity { drone: usize, axis: usize, value: f64 },

@@ -5,6 +5,7 @@
 //! `a·x + c ∈ [l, u]` is stored as `a·x ∈ [l − c, u − c]`. Rebuild the rows when the initial
 //! state changes.
 
+use super::cones;
 use super::constants::FeasibilityConstants;
 use super::error::{TrajectoryError, axis_name};
 use super::layout::{Layout, expect_len};
@@ -239,14 +240,18 @@ impl LinearConstraints {
                     };
                     let (vmax, amax) = (drone.vmax[a], drone.amax[a]);
                     if free {
-                        let mut t = Terms::default();
-                        end_velocity(&mut t, k, a);
-                        out.push_terms(info(RowKind::Velocity), &t, -vmax, vmax);
-
-                        let mut t = Terms::default();
-                        t.term(p(k, a), 1.0).term(p(k - 1, a), -1.0).term(v(k - 1, a), -tf);
-                        let dev = c.free_velocity_deviation(amax);
-                        out.push_terms(info(RowKind::Acceleration), &t, -dev, dev);
+                        // A per-axis bound the drone's Euclidean cone implies is left to the cone.
+                        if !cones::implied(vmax, drone.speed) {
+                            let mut t = Terms::default();
+                            end_velocity(&mut t, k, a);
+                            out.push_terms(info(RowKind::Velocity), &t, -vmax, vmax);
+                        }
+                        if !cones::implied(amax, drone.accel) {
+                            let mut t = Terms::default();
+                            t.term(p(k, a), 1.0).term(p(k - 1, a), -1.0).term(v(k - 1, a), -tf);
+                            let dev = c.free_velocity_deviation(amax);
+                            out.push_terms(info(RowKind::Acceleration), &t, -dev, dev);
+                        }
 
                         // v_k minus the end velocity of segment k.
                         let mut t = Terms::default();
@@ -262,10 +267,12 @@ impl LinearConstraints {
                             out.push_terms(info(RowKind::TerminalVelocity), &t, 0.0, 0.0);
                         }
                     } else {
-                        let mut t = Terms::default();
-                        t.term(p(k, a), 1.0).term(p(k - 1, a), -1.0);
                         let sigma = c.stop_and_go_step(vmax, amax);
-                        out.push_terms(info(RowKind::StepBound), &t, -sigma, sigma);
+                        if !cones::step_implied(&c, drone, sigma) {
+                            let mut t = Terms::default();
+                            t.term(p(k, a), 1.0).term(p(k - 1, a), -1.0);
+                            out.push_terms(info(RowKind::StepBound), &t, -sigma, sigma);
+                        }
                     }
                     if let Some(w) = &options.world {
                         let mut t = Terms::default();
@@ -485,9 +492,20 @@ impl LinearConstraints {
 }
 
 /// Bounds positive and finite; the start within the velocity bound (Theorem 4.2 needs it) or,
-/// for stop-and-go, at rest.
+/// for stop-and-go, at rest; a planar drone starting at its altitude without vertical velocity.
 fn validate_drones(motion: Motion, drones: &[DroneInfo], init: &[InitialState]) -> Result<(), TrajectoryError> {
     for (d, (drone, s)) in drones.iter().zip(init).enumerate() {
+        if let Some(h) = drone.altitude
+            && (!h.is_finite() || (s.pos[2] - h).abs() > 1e-9 * h.abs().max(1.0) || s.vel[2] != 0.0)
+        {
+            return Err(TrajectoryError::StartOffAltitude {
+                drone: d,
+                name: drone.name.clone(),
+                altitude: h,
+                z: s.pos[2],
+                vz: s.vel[2],
+            });
+        }
         for axis in 0..3 {
             for (what, value) in [("vmax", drone.vmax[axis]), ("amax", drone.amax[axis])] {
                 if !(value.is_finite() && value > 0.0) {

@@ -29,13 +29,16 @@
 //! Segment k of a drone is one quintic [`Piece`] in local time, the form the Crazyflie
 //! exporter uploads. [`SplineMap::trajectories`] builds them from the same `x` that L reads.
 
+mod cones;
 mod constants;
+pub mod cost;
 mod error;
 mod feasibility;
 mod layout;
 mod map;
 mod spline;
 
+pub use cones::{Cone, ConeConstraints, ConeKind, ConeRow};
 pub use constants::{FREE_VELOCITY_BASIS, FeasibilityConstants, Poly, STOP_AND_GO_BASIS};
 pub use error::TrajectoryError;
 pub use feasibility::{FeasibilityOptions, LinearConstraints, Row, RowInfo, RowKind, Violation};

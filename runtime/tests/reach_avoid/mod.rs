@@ -40,12 +40,7 @@ pub fn mission(drones: usize, sample_period: f64) -> ReachAvoid {
     let path = (terms as f64).ln() + (samples as f64).ln() + 6f64.ln();
     let grid = SampleGrid::new(1.0, sample_period, 6.0).expect("a valid grid");
     let drone_infos = (0..drones)
-        .map(|d| DroneInfo {
-            name: format!("drones[{d}]"),
-            vmax: [1.0; 3],
-            amax: [2.0; 3],
-            start: None,
-        })
+        .map(|d| DroneInfo::new(format!("drones[{d}]"), [1.0; 3], [2.0; 3]))
         .collect();
     let smoothing = SmoothingInfo {
         kind: SmoothingKind::Sound,

@@ -3,7 +3,7 @@
 //! The CLI, the build-script API and the tests all go through these functions, so a mission
 //! checks the same way everywhere.
 
-use crate::check::{self, Override, formula::Mission};
+use crate::check::{self, ModuleSearch, Override, formula::Mission};
 use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::source::{FileId, SourceMap, Span};
 use std::path::{Path, PathBuf};
@@ -24,6 +24,9 @@ pub struct Frontend {
     pub diagnostics: Diagnostics,
     /// The elaborated mission, when there were no errors.
     pub mission: Option<Mission>,
+    /// Every local module file the mission imports (directly or not), as found on the search
+    /// path; read even when the check failed, so a build script can rerun when one changes.
+    pub imported_files: Vec<PathBuf>,
 }
 
 /// The overrides that take effect: for a parameter set more than once, the last value wins
@@ -40,10 +43,16 @@ pub fn last_wins(overrides: &[Override]) -> Vec<Override> {
 }
 
 /// Parses and checks a mission given as bytes; `name` is how diagnostics refer to it.
-/// Repeated overrides of one parameter are [last-wins](last_wins).
+/// Repeated overrides of one parameter are [last-wins](last_wins). Local modules (`use
+/// arena`) cannot be found: the text has no folder (see [`check_bytes_with`]).
 ///
 /// Never panics: invalid UTF-8 is a located diagnostic, like any other error.
 pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend {
+    check_bytes_with(name, bytes, overrides, &ModuleSearch::default())
+}
+
+/// [`check_bytes`], with local modules looked up as `search` says.
+pub fn check_bytes_with(name: &str, bytes: &[u8], overrides: &[Override], search: &ModuleSearch) -> Frontend {
     let overrides = &last_wins(overrides)[..];
     let mut sources = SourceMap::new();
     match std::str::from_utf8(bytes) {
@@ -53,14 +62,19 @@ pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend
                 let (m, d) = crate::syntax::parse_module(file, text);
                 (m, Diagnostics(d))
             };
-            let (mission, check_diags) = check::check(&mut sources, file, module, overrides);
-            diagnostics.extend(check_diags.0);
-            let mission = if diagnostics.has_errors() { None } else { mission };
+            let checked = check::check(&mut sources, file, module, overrides, search);
+            diagnostics.extend(checked.diagnostics.0);
+            let mission = if diagnostics.has_errors() {
+                None
+            } else {
+                checked.mission
+            };
             Frontend {
                 sources,
                 file,
                 diagnostics,
                 mission,
+                imported_files: checked.imported_files,
             }
         }
         Err(e) => {
@@ -76,6 +90,7 @@ pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend
                 file,
                 diagnostics: Diagnostics(vec![d]),
                 mission: None,
+                imported_files: Vec::new(),
             }
         }
     }
@@ -101,8 +116,14 @@ impl Frontend {
     }
 }
 
-/// Reads and checks a mission file.
+/// Reads and checks a mission file; local modules are looked up next to it.
 pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadError> {
+    check_path_with(path, overrides, &[])
+}
+
+/// Reads and checks a mission file; local modules are looked up next to it, then in each
+/// `include` folder in order (`-I DIR` on the command line).
+pub fn check_path_with(path: &Path, overrides: &[Override], include: &[PathBuf]) -> Result<Frontend, LoadError> {
     if path.is_dir() {
         return Err(LoadError::IsDirectory {
             path: path.to_path_buf(),
@@ -112,5 +133,7 @@ pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadE
         path: path.to_path_buf(),
         source,
     })?;
-    Ok(check_bytes(&path.display().to_string(), &bytes, overrides))
+    let name = path.display().to_string();
+    let search = ModuleSearch::for_mission(path, &name, include);
+    Ok(check_bytes_with(&name, &bytes, overrides, &search))
 }

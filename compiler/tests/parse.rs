@@ -143,6 +143,7 @@ fn item_exprs(kind: &ItemKind) -> Vec<&Expr> {
         | ItemKind::Let { value: e, .. }
         | ItemKind::World(e)
         | ItemKind::Region { shape: e, .. }
+        | ItemKind::Regions { members: e, .. }
         | ItemKind::Group { members: e, .. }
         | ItemKind::Def { body: e, .. }
         | ItemKind::Spec(e) => vec![e],

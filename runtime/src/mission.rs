@@ -12,7 +12,7 @@ use thiserror::Error;
 /// compile time that the runtime it is built with has the version it was generated for, so a
 /// runtime and a generator that disagree fail with a message naming both versions instead of
 /// an unresolved name or a missing struct field. Bumped whenever any of these changes.
-pub const GENERATED_CODE_VERSION: u32 = 1;
+pub const GENERATED_CODE_VERSION: u32 = 2;
 
 /// Relative tolerance for "this ratio is an integer": the sample period dividing the waypoint
 /// period, the horizon being whole waypoint periods, and (in the compiler) an interval end
@@ -297,12 +297,57 @@ impl SmoothingInfo {
 }
 
 /// A region of space. Polytope rows are as written (not normalised): `normal · p ≤ offset`.
+///
+/// The vertical shapes (`PlanarBox`, `Cylinder`, `Prism`) are bounded in x and y; their `z`
+/// is a range `[lo, hi]`, or `None` for no bound in z (a planar region: only x and y enter
+/// its robustness).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Shape {
     Box(Aabb),
-    Ball { center: [f64; 3], radius: f64 },
-    Polytope { normals: Vec<[f64; 3]>, offsets: Vec<f64> },
+    /// An axis-aligned rectangle in x and y, unbounded in z.
+    PlanarBox {
+        lo: [f64; 2],
+        hi: [f64; 2],
+    },
+    Ball {
+        center: [f64; 3],
+        radius: f64,
+    },
+    /// A vertical cylinder: the disk of `radius` around `center` in x and y, over `z`.
+    Cylinder {
+        center: [f64; 2],
+        radius: f64,
+        z: Option<[f64; 2]>,
+    },
+    /// A vertical prism: a convex polygon in x and y (vertices counter-clockwise), over `z`.
+    Prism {
+        points: Vec<[f64; 2]>,
+        z: Option<[f64; 2]>,
+    },
+    Polytope {
+        normals: Vec<[f64; 3]>,
+        offsets: Vec<f64>,
+    },
+}
+
+/// Whether `z` lies in the optional vertical range (always, without one).
+fn in_z(z: Option<[f64; 2]>, p: f64) -> bool {
+    z.is_none_or(|[lo, hi]| lo <= p && p <= hi)
+}
+
+/// The outward edge rows of a counter-clockwise convex polygon: for each edge from vertex i
+/// to vertex i + 1, the normal n = (dy, −dx) and offset n · vertex_i, so that the polygon is
+/// { q : n · q ≤ offset for every edge }. Rows are not normalised.
+pub fn polygon_edges(points: &[[f64; 2]]) -> Vec<([f64; 2], f64)> {
+    let n = points.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (points[i], points[(i + 1) % n]);
+            let normal = [b[1] - a[1], a[0] - b[0]];
+            (normal, normal[0] * a[0] + normal[1] * a[1])
+        })
+        .collect()
 }
 
 impl Shape {
@@ -310,14 +355,114 @@ impl Shape {
     pub fn contains(&self, p: [f64; 3]) -> bool {
         match self {
             Shape::Box(b) => b.contains(p),
+            Shape::PlanarBox { lo, hi } => (0..2).all(|a| lo[a] <= p[a] && p[a] <= hi[a]),
             Shape::Ball { center, radius } => {
                 let d2: f64 = (0..3).map(|a| (p[a] - center[a]).powi(2)).sum();
                 d2 <= radius * radius
+            }
+            Shape::Cylinder { center, radius, z } => {
+                let d2 = (p[0] - center[0]).powi(2) + (p[1] - center[1]).powi(2);
+                d2 <= radius * radius && in_z(*z, p[2])
+            }
+            Shape::Prism { points, z } => {
+                in_z(*z, p[2])
+                    && polygon_edges(points)
+                        .iter()
+                        .all(|(n, b)| n[0] * p[0] + n[1] * p[1] <= *b)
             }
             Shape::Polytope { normals, offsets } => normals
                 .iter()
                 .zip(offsets)
                 .all(|(n, b)| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] <= *b),
+        }
+    }
+
+    /// The axis-aligned bounding box of the shape's part inside `world` (an unbounded z
+    /// takes the world's z range), or `None` for a polytope, whose extent is not computed
+    /// here. The box may be empty (hi < lo) when the shape misses the world.
+    pub fn bounds_within(&self, world: &Aabb) -> Option<Aabb> {
+        let z = |z: &Option<[f64; 2]>| z.unwrap_or([world.lo[2], world.hi[2]]);
+        let b = match self {
+            Shape::Box(b) => *b,
+            Shape::PlanarBox { lo, hi } => Aabb {
+                lo: [lo[0], lo[1], world.lo[2]],
+                hi: [hi[0], hi[1], world.hi[2]],
+            },
+            Shape::Ball { center, radius } => Aabb {
+                lo: center.map(|c| c - radius),
+                hi: center.map(|c| c + radius),
+            },
+            Shape::Cylinder { center, radius, z: zr } => {
+                let [zl, zh] = z(zr);
+                Aabb {
+                    lo: [center[0] - radius, center[1] - radius, zl],
+                    hi: [center[0] + radius, center[1] + radius, zh],
+                }
+            }
+            Shape::Prism { points, z: zr } => {
+                let [zl, zh] = z(zr);
+                let lo = [0, 1].map(|a| points.iter().map(|p| p[a]).fold(f64::INFINITY, f64::min));
+                let hi = [0, 1].map(|a| points.iter().map(|p| p[a]).fold(f64::NEG_INFINITY, f64::max));
+                Aabb {
+                    lo: [lo[0], lo[1], zl],
+                    hi: [hi[0], hi[1], zh],
+                }
+            }
+            Shape::Polytope { .. } => return None,
+        };
+        Some(Aabb {
+            lo: std::array::from_fn(|a| b.lo[a].max(world.lo[a])),
+            hi: std::array::from_fn(|a| b.hi[a].min(world.hi[a])),
+        })
+    }
+
+    /// A point inside the shape's part within `world` (its centre, or the centroid of its
+    /// polygon), for initial guesses; `None` for a polytope.
+    pub fn center_within(&self, world: &Aabb) -> Option<[f64; 3]> {
+        let b = self.bounds_within(world)?;
+        let mid = |a: usize| 0.5 * (b.lo[a] + b.hi[a]);
+        Some(match self {
+            Shape::Ball { center, .. } => *center,
+            Shape::Cylinder { center, .. } => [center[0], center[1], mid(2)],
+            Shape::Prism { points, .. } => {
+                // The vertex mean is inside a convex polygon.
+                let n = points.len() as f64;
+                let sx: f64 = points.iter().map(|p| p[0]).sum();
+                let sy: f64 = points.iter().map(|p| p[1]).sum();
+                [sx / n, sy / n, mid(2)]
+            }
+            _ => [mid(0), mid(1), mid(2)],
+        })
+    }
+}
+
+/// What a certified plan guarantees (`plan { guarantee = ... }`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Guarantee {
+    /// ρ(φ_s) > 0 on the samples of a feasible spline ⇒ the spline satisfies φ in continuous
+    /// time (strictification).
+    #[default]
+    Continuous,
+    /// No strictification (φ_s = φ): ρ(φ) > 0 means φ holds at the samples t_i = i·dt' only,
+    /// and nothing is claimed between them.
+    Samples,
+}
+
+impl Guarantee {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Guarantee::Continuous => "continuous",
+            Guarantee::Samples => "samples",
+        }
+    }
+    /// The warning every output carries for a sampled-only mission; `None` for `continuous`.
+    pub fn warning(self) -> Option<&'static str> {
+        match self {
+            Guarantee::Continuous => None,
+            Guarantee::Samples => Some(
+                "NO CONTINUOUS-TIME GUARANTEE: guarantee = samples, so φ is checked at the samples only and the trajectory may violate it between them",
+            ),
         }
     }
 }
@@ -352,11 +497,14 @@ pub struct MissionInfo {
     pub max_separation: f64,
     /// Whether the plan must end at rest (v_N = 0).
     pub terminal_velocity_zero: bool,
+    /// What a positive ρ(φ_s) certifies: continuous time, or the samples only.
+    #[serde(default)]
+    pub guarantee: Guarantee,
 }
 
 impl MissionInfo {
-    /// A mission with no velocity predicates, no named regions, no separation bound and a free
-    /// terminal velocity; the `with_*` setters change those.
+    /// A mission with no velocity predicates, no named regions, no separation bound, a free
+    /// terminal velocity and the continuous-time guarantee; the `with_*` setters change those.
     pub fn new(
         name: impl Into<String>,
         drones: Vec<DroneInfo>,
@@ -376,6 +524,7 @@ impl MissionInfo {
             regions: Vec::new(),
             max_separation: 0.0,
             terminal_velocity_zero: false,
+            guarantee: Guarantee::Continuous,
         }
     }
     pub fn with_uses_velocity(mut self, uses_velocity: bool) -> MissionInfo {
@@ -392,6 +541,10 @@ impl MissionInfo {
     }
     pub fn with_terminal_velocity_zero(mut self, terminal_velocity_zero: bool) -> MissionInfo {
         self.terminal_velocity_zero = terminal_velocity_zero;
+        self
+    }
+    pub fn with_guarantee(mut self, guarantee: Guarantee) -> MissionInfo {
+        self.guarantee = guarantee;
         self
     }
     /// H = Tf/dt', samples per segment.

@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::mission::{Aabb, Motion};
+use crate::mission::{Aabb, Guarantee, Motion};
 use crate::trace::Trace;
 use crate::trajectory::{Piece, State, Trajectory, TrajectoryError};
 
@@ -200,7 +200,8 @@ pub struct Robustness {
     /// `sampled > 0`: φ holds at the samples.
     pub satisfied: bool,
     /// `smooth > threshold` (and, as a cross-check of the evaluator's bounds, `strict > 0`):
-    /// φ holds in continuous time.
+    /// φ holds in continuous time (with the plan's `guarantee` `samples`: at the samples only,
+    /// since φ_s = φ there).
     pub certified: bool,
     /// The certificate threshold at the final k (0 in sound mode).
     pub threshold: f64,
@@ -236,6 +237,11 @@ pub struct Plan {
     /// The mission's world box.
     pub world: Aabb,
     pub drones: Vec<DronePlan>,
+    /// What `robustness.certified` means: `continuous` (φ holds in continuous time) or
+    /// `samples` (the mission's `guarantee = samples`: φ holds at the samples only, nothing is
+    /// claimed between them). Absent in files from before the key: `continuous`.
+    #[serde(default)]
+    pub guarantee: Guarantee,
     pub robustness: Robustness,
     /// Wall-clock time of the whole planner call (phase 1, all starts, evaluation).
     pub solve_time_s: f64,

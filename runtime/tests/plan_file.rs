@@ -60,6 +60,7 @@ fn plan() -> Plan {
             hi: [2.0, 2.0, 2.0],
         },
         drones,
+        guarantee: Default::default(),
         robustness: Robustness {
             smooth: 0.1,
             sampled: 0.12,

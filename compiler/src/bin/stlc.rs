@@ -842,11 +842,14 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
         "robustness: sampled ρ(φ) = {:.4}, strict ρ(φ_s) = {:.4}, smooth ρ̃(φ_s) = {:.4} (k = {:.1})",
         r.sampled, r.strict, r.smooth, r.k
     );
+    let sampled_only = plan.guarantee == stlc_runtime::mission::Guarantee::Samples;
     let _ = writeln!(
         s,
         "result: {} — {}",
         plan.status,
-        if r.certified {
+        if r.certified && sampled_only {
+            "certified at the samples only (guarantee = samples)"
+        } else if r.certified {
             "certified: the spline satisfies φ in continuous time"
         } else if r.satisfied {
             "satisfied at the samples only, not certified"
@@ -854,6 +857,9 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
             "NOT satisfied"
         }
     );
+    if let Some(w) = plan.guarantee.warning() {
+        let _ = writeln!(s, "{w}");
+    }
     let _ = writeln!(
         s,
         "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations (start {} of {})",

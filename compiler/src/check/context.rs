@@ -7,11 +7,13 @@
 
 use super::formula::{Drone, Fleet, Formula, FormulaKind};
 use super::params::Override;
+use super::search::ModuleSearch;
 use super::value::{TemplateRef, Val};
 use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::source::{SourceMap, Span};
 use crate::syntax::ast;
 use std::collections::{HashMap, HashSet};
+use std::path::PathBuf;
 use std::rc::Rc;
 
 /// Upper bound on elaborated formula nodes.
@@ -26,6 +28,8 @@ pub(super) enum GlobalKind {
     Fleet,
     Group,
     Def,
+    /// `regions NAME = ...`
+    Regions,
 }
 
 /// A module-level declaration: its kind, its item index in the module and where it is named.
@@ -36,12 +40,26 @@ pub(super) struct Global {
     pub(super) name_span: Span,
 }
 
+/// A declaration imported by `use`: the module that declares it and its item index there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Import {
+    pub(super) module: usize,
+    pub(super) item: usize,
+    pub(super) kind: GlobalKind,
+}
+
 /// One loaded module (the mission file is module 0) and the names it declares and imports.
 pub(super) struct ModuleScope {
     pub(super) ast: Rc<ast::Module>,
     pub(super) globals: HashMap<String, Global>,
-    /// `use` imports: name → template defined elsewhere.
-    pub(super) imports: HashMap<String, TemplateRef>,
+    /// `use` imports: name → declaration of another module.
+    pub(super) imports: HashMap<String, Import>,
+    /// The imported names in the order their `use` items bring them in.
+    pub(super) import_order: Vec<String>,
+    /// `world` items of the modules this module imports whole: (module, item).
+    pub(super) imported_worlds: Vec<(usize, usize)>,
+    /// A local module (read from a file), as opposed to the mission or a standard module.
+    pub(super) local: bool,
 }
 
 /// The lexical environment of an expression: its module and the local bindings (template
@@ -88,6 +106,15 @@ pub(super) struct Checker<'s> {
     pub(super) broken_items: Vec<String>,
     /// Declarations of the mission file that some expression referred to.
     pub(super) used: HashSet<usize>,
+    /// Where local modules are looked up.
+    pub(super) search: ModuleSearch,
+    /// Local module file (links resolved) → its index in `modules`.
+    pub(super) local_loaded: HashMap<PathBuf, usize>,
+    /// Local modules being loaded, outermost first (the mission file first when it has a
+    /// path): reaching one of them again is a cycle. (file, as displayed)
+    pub(super) loading: Vec<(PathBuf, String)>,
+    /// Every local module file read, in the order first read.
+    pub(super) imported_files: Vec<PathBuf>,
 }
 
 /// A formula node with its source span.
@@ -97,7 +124,7 @@ pub(super) fn formula(kind: FormulaKind, span: Span) -> Formula {
 
 impl<'s> Checker<'s> {
     /// A fresh check of a mission with the given `--set` overrides.
-    pub(super) fn new(sources: &'s mut SourceMap, overrides: &[Override]) -> Checker<'s> {
+    pub(super) fn new(sources: &'s mut SourceMap, overrides: &[Override], search: &ModuleSearch) -> Checker<'s> {
         Checker {
             sources,
             modules: Vec::new(),
@@ -114,6 +141,10 @@ impl<'s> Checker<'s> {
             stdlib_loaded: HashMap::new(),
             broken_items: Vec::new(),
             used: HashSet::new(),
+            search: search.clone(),
+            local_loaded: HashMap::new(),
+            loading: Vec::new(),
+            imported_files: Vec::new(),
         }
     }
 

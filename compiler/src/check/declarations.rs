@@ -9,7 +9,7 @@
 use super::context::{Checker, Env};
 use super::formula::{Aabb, Drone, Fleet, Shape};
 use super::units::Dimension;
-use super::value::{TemplateRef, Val, describe};
+use super::value::{RegionSet, TemplateRef, Val, describe};
 use crate::diag::{Code, Diagnostic, closest_name};
 use crate::source::Span;
 use crate::syntax::ast::{self, ItemKind};
@@ -23,6 +23,7 @@ fn item_name(it: &ast::Item) -> Option<&str> {
         ItemKind::Param { name, .. }
         | ItemKind::Let { name, .. }
         | ItemKind::Region { name, .. }
+        | ItemKind::Regions { name, .. }
         | ItemKind::Fleet { name, .. }
         | ItemKind::Group { name, .. }
         | ItemKind::Def { name, .. } => Some(&name.name),
@@ -30,15 +31,13 @@ fn item_name(it: &ast::Item) -> Option<&str> {
     }
 }
 
+/// The shape's bounding box, infinite in z for a shape unbounded in z; `None` for a polytope.
 fn bounding_box(shape: &Shape) -> Option<Aabb> {
-    match shape {
-        Shape::Box(b) => Some(*b),
-        Shape::Ball { center, radius } => Some(Aabb {
-            lo: center.map(|c| c - radius),
-            hi: center.map(|c| c + radius),
-        }),
-        Shape::Polytope { .. } => None,
-    }
+    let everywhere = Aabb {
+        lo: [f64::NEG_INFINITY; 3],
+        hi: [f64::INFINITY; 3],
+    };
+    shape.bounds_within(&everywhere)
 }
 
 impl Checker<'_> {
@@ -70,15 +69,44 @@ impl Checker<'_> {
                     r.name = Some(name.name.clone());
                     Val::Region(r)
                 }
+                Val::Regions(set) => self.declared_set(&name.name, set, shape.span),
+                Val::List(items) if items.is_empty() => self.declared_set(
+                    &name.name,
+                    RegionSet {
+                        members: vec![],
+                        set: false,
+                    },
+                    shape.span,
+                ),
                 Val::Error => Val::Error,
                 other => self.err(
                     Diagnostic::error(
                         Code::WrongType,
                         format!("a region must be a shape, found {}", other.type_name()),
                     )
-                    .primary(shape.span, "expected `box(...)`, `ball(...)` or `polytope(...)`"),
+                    .primary(
+                        shape.span,
+                        "expected `box(...)`, `ball(...)`, `cylinder(...)`, `prism(...)`, `polytope(...)` or an array `[...]` of them",
+                    ),
                 ),
             },
+            ItemKind::Regions { name, members } => {
+                let v = self.eval(&env, members);
+                match v {
+                    Val::Region(_) => self.err(
+                        Diagnostic::error(Code::WrongType, format!("`regions {}` is one region", name.name))
+                            .primary(members.span, "a single region")
+                            .help(format!(
+                                "declare one region with `region {} = ...`, or list several: `{{a, b}}`",
+                                name.name
+                            )),
+                    ),
+                    v => match self.as_region_set(v, members.span, "`regions`") {
+                        Some(set) => self.declared_set(&name.name, set, members.span),
+                        None => Val::Error,
+                    },
+                }
+            }
             ItemKind::Fleet { .. } => match self.fleet_of_item.get(&item) {
                 Some(&f) if module == 0 => {
                     let fl = &self.fleets[f];
@@ -278,7 +306,8 @@ impl Checker<'_> {
         Some(out)
     }
 
-    /// A box or ball region must overlap the world box.
+    /// A region (other than a polytope) must overlap the world box; one unbounded in z must
+    /// overlap it in x and y.
     pub(super) fn check_region_in_world(&mut self, shape: &Shape, world: &Aabb, span: Span, world_span: Span) {
         let Some(bb) = bounding_box(shape) else { return };
         let disjoint = (0..3).any(|a| bb.hi[a] <= world.lo[a] || bb.lo[a] >= world.hi[a]);
@@ -304,6 +333,7 @@ impl Checker<'_> {
                 ItemKind::Param { name, .. } => ("parameter", name),
                 ItemKind::Let { name, .. } => ("constant", name),
                 ItemKind::Region { name, .. } => ("region", name),
+                ItemKind::Regions { name, .. } => ("region set", name),
                 ItemKind::Group { name, .. } => ("group", name),
                 ItemKind::Def { name, .. } => ("template", name),
                 ItemKind::Fleet { name, .. } => {

@@ -7,7 +7,7 @@
 //! `templates`, quantifiers in `quantifiers`.
 
 use super::context::{Checker, Env, formula};
-use super::formula::{Formula, FormulaKind, Interval, Predicate, Signal, SignalKind};
+use super::formula::{Formula, FormulaKind, Interval, Signal, SignalKind};
 use super::units::{Dimension, KNOWN_UNITS, parse_unit, unify_dim};
 use super::value::{Lin, Term, Val, describe, fmt_num};
 use crate::diag::{Code, Diagnostic, closest_name};
@@ -60,7 +60,7 @@ impl Checker<'_> {
                         Err(()) => self.err(self.mismatch(e.span, da, db)),
                     },
                     (Val::Error, _) | (_, Val::Error) => Val::Error,
-                    (a, b) => self.err(
+                    (a @ Val::Num { .. }, b) | (a, b @ Val::Num { .. }) => self.err(
                         Diagnostic::error(
                             Code::WrongType,
                             format!(
@@ -71,8 +71,15 @@ impl Checker<'_> {
                         )
                         .primary(e.span, "expected `[lo, hi]` of numbers"),
                     ),
+                    // `[goal, base]`, `[(0, 0), (1, 1)]`: a two-element array.
+                    (a, b) => self.list_value(vec![a, b]),
                 }
             }
+            ExprKind::List(items) => {
+                let vals = items.iter().map(|i| self.eval(env, i)).collect();
+                self.list_value(vals)
+            }
+            ExprKind::Set(items) => self.set_value(env, items),
             ExprKind::Unary(op, inner) => {
                 let v = self.eval(env, inner);
                 match (op, v) {
@@ -97,32 +104,7 @@ impl Checker<'_> {
             ExprKind::In(l, r) => {
                 let lv = self.eval(env, l);
                 let rv = self.eval(env, r);
-                match (lv, rv) {
-                    (Val::Error, _) | (_, Val::Error) => Val::Error,
-                    (Val::Drone(d), Val::Region(region)) => {
-                        if !self.count_node(e.span) {
-                            return Val::Error;
-                        }
-                        Val::Formula(formula(FormulaKind::Pred(Predicate::In { drone: d, region }), e.span))
-                    }
-                    (Val::Drone(d), Val::Group(g)) => Val::Bool(g.contains(&d)),
-                    (Val::Drone(_), other) => self.err(
-                        Diagnostic::error(
-                            Code::WrongType,
-                            format!("expected a region after `in`, found {}", other.type_name()),
-                        )
-                        .primary(r.span, "not a region")
-                        .help("declare one with `region goal = box(...)`"),
-                    ),
-                    (other, _) => self.err(
-                        Diagnostic::error(
-                            Code::WrongType,
-                            format!("expected a drone before `in`, found {}", other.type_name()),
-                        )
-                        .primary(l.span, "not a drone")
-                        .help("quantify over a fleet: `forall d in drones: d in goal`"),
-                    ),
-                }
+                self.membership(e, l, lv, r, rv)
             }
             ExprKind::Field(base, field) => {
                 let b = self.eval(env, base);
@@ -156,19 +138,30 @@ impl Checker<'_> {
                             )
                         }
                     }
-                    (Val::Group(_), other) => self.err(
+                    (
+                        Val::Regions(set),
+                        Val::Num {
+                            v,
+                            dim: None,
+                            int: true,
+                        },
+                    ) => self.region_index(set, v, idx.span),
+                    (Val::Group(_) | Val::Regions(_), other) => self.err(
                         Diagnostic::error(
                             Code::WrongType,
-                            format!("a drone index must be an integer, found {}", describe(&other)),
+                            format!("an index must be an integer, found {}", describe(&other)),
                         )
                         .primary(idx.span, "expected an integer"),
                     ),
                     (other, _) => self.err(
                         Diagnostic::error(
                             Code::WrongType,
-                            format!("only fleets and groups can be indexed, found {}", other.type_name()),
+                            format!(
+                                "only fleets, groups and region arrays can be indexed, found {}",
+                                other.type_name()
+                            ),
                         )
-                        .primary(base.span, "not a fleet or group"),
+                        .primary(base.span, "not a fleet, group or region array"),
                     ),
                 }
             }

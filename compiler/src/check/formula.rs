@@ -8,7 +8,7 @@
 
 pub use crate::ir::{Interval, Signal, SignalKind};
 use crate::source::{FileId, Span};
-pub use stlc_runtime::mission::{Aabb, Motion, Shape, SmoothingKind};
+pub use stlc_runtime::mission::{Aabb, Guarantee, Motion, Shape, SmoothingKind};
 
 /// A fully elaborated mission.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,8 +20,11 @@ pub struct Mission {
     pub params: Vec<ParamValue>,
     pub world: Aabb,
     pub world_span: Span,
-    /// Named regions in declaration order.
+    /// Named regions in declaration order (the mission's, then imported ones); the members
+    /// of region arrays and sets are here too, named `stones[0]`, … unless named already.
     pub regions: Vec<NamedRegion>,
+    /// Declared region arrays and sets, by the names of their members.
+    pub region_sets: Vec<NamedRegionSet>,
     /// Every drone, fleets in declaration order, members in index order.
     pub drones: Vec<Drone>,
     pub fleets: Vec<Fleet>,
@@ -85,6 +88,16 @@ pub struct NamedRegion {
     pub span: Span,
 }
 
+/// `region stones = [...]` or `regions targets = {a, b}`: its members' names, in order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedRegionSet {
+    pub name: String,
+    pub members: Vec<String>,
+    /// Declared as a set `{..}` (printing only).
+    pub set: bool,
+    pub span: Span,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drone {
     /// The printed name: `drones[3]`, or the fleet name for a fleet declared without a size.
@@ -122,6 +135,8 @@ pub struct PlanSettings {
     pub smoothing: Smoothing,
     /// `terminal_velocity = zero`: the plan ends at rest.
     pub terminal_velocity_zero: bool,
+    /// `guarantee = samples`: plan and certify at the samples only, without strictification.
+    pub guarantee: Guarantee,
     /// Span of the `plan { }` block (or of the mission name when there is none).
     pub span: Span,
 }

@@ -9,23 +9,36 @@
 //! (`missing-item`), a box world, and a plan as long as the formula needs when no horizon is
 //! given. Each diagnostic is reported once, however many template expansions repeat it.
 
-use super::context::{Checker, Env};
-use super::formula::{Formula, FormulaKind, Mission, NamedRegion, Region, Shape};
+use super::context::{Checker, Env, GlobalKind};
+use super::formula::{Formula, FormulaKind, Mission, NamedRegion, NamedRegionSet, Region, Shape};
 use super::params::Override;
+use super::search::ModuleSearch;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::ast::{self, ItemKind};
+use std::path::PathBuf;
 use std::rc::Rc;
 
-/// Checks and elaborates the module in `file` (already parsed into `module`).
+/// What [`check`] returns: the mission (when there are no errors), the diagnostics, and every
+/// local module file it read (for build scripts' rerun directives, also when there are errors).
+#[derive(Debug)]
+pub struct Checked {
+    pub mission: Option<Mission>,
+    pub diagnostics: Diagnostics,
+    pub imported_files: Vec<PathBuf>,
+}
+
+/// Checks and elaborates the module in `file` (already parsed into `module`); local modules
+/// are looked up as `search` says.
 pub fn check(
     sources: &mut SourceMap,
     file: FileId,
     module: ast::Module,
     overrides: &[Override],
-) -> (Option<Mission>, Diagnostics) {
-    let mut cx = Checker::new(sources, overrides);
+    search: &ModuleSearch,
+) -> Checked {
+    let mut cx = Checker::new(sources, overrides, search);
     let mission = cx.run(file, module);
     let mut diags = Diagnostics::default();
     // Template expansion repeats errors once per call site; report each once.
@@ -37,13 +50,24 @@ pub fn check(
         }
     }
     let mission = if diags.has_errors() { None } else { mission };
-    (mission, diags)
+    Checked {
+        mission,
+        diagnostics: diags,
+        imported_files: cx.imported_files,
+    }
 }
 
 impl Checker<'_> {
     /// Checks the mission file in the fixed order described in the module docs.
     fn run(&mut self, file: FileId, module: ast::Module) -> Option<Mission> {
-        let main = self.add_module(Rc::new(module));
+        if let Some(path) = self.search.mission.clone() {
+            // A module importing the mission file is a cycle through it.
+            let canonical = std::fs::canonicalize(&path).unwrap_or(path);
+            let shown = self.sources.name(file).to_string();
+            self.loading.push((canonical, shown));
+        }
+        let main = self.add_module(Rc::new(module), false);
+        self.loading.clear();
         let ast = self.modules[main].ast.clone();
         let file_span = Span::new(file, 0, 0);
         // A declaration lost to a syntax error must not be reported as missing too.
@@ -102,13 +126,42 @@ impl Checker<'_> {
                 self.declare_fleet(main, i);
             }
         }
-        // Evaluate every declaration, so errors in unused ones are reported too.
-        for (i, item) in ast.items.iter().enumerate() {
-            match &item.kind {
-                ItemKind::Param { .. } | ItemKind::Let { .. } | ItemKind::Region { .. } | ItemKind::Group { .. } => {
-                    self.global_value(main, i);
+        // Evaluate every declaration, so errors in unused ones are reported too; also those
+        // of local modules, whose authors see their mistakes through any mission.
+        for m in 0..self.modules.len() {
+            if m != main && !self.modules[m].local {
+                continue;
+            }
+            let items = self.modules[m].ast.clone();
+            for (i, item) in items.items.iter().enumerate() {
+                match &item.kind {
+                    ItemKind::Param { .. }
+                    | ItemKind::Let { .. }
+                    | ItemKind::Region { .. }
+                    | ItemKind::Regions { .. }
+                    | ItemKind::Group { .. } => {
+                        self.global_value(m, i);
+                    }
+                    ItemKind::Fleet { .. } if m != main => {
+                        self.global_value(m, i);
+                    }
+                    ItemKind::Mission(_) | ItemKind::Plan(_) | ItemKind::Spec(_) if m != main => {
+                        let what = match &item.kind {
+                            ItemKind::Mission(_) => "mission",
+                            ItemKind::Plan(_) => "plan",
+                            _ => "spec",
+                        };
+                        self.diags.push(
+                            Diagnostic::error(
+                                Code::MisplacedItem,
+                                format!("`{what}` belongs in the mission file, not in a module"),
+                            )
+                            .primary(item.span, "not allowed in a module")
+                            .help("modules hold the world, regions, constants, parameters and templates"),
+                        );
+                    }
+                    _ => {}
                 }
-                _ => {}
             }
         }
 
@@ -121,12 +174,45 @@ impl Checker<'_> {
                 .to_string()
         });
 
-        let world_box = match world {
-            Some(item) => {
-                let ItemKind::World(e) = &item.kind else { unreachable!() };
+        let imported_worlds = self.modules[main].imported_worlds.clone();
+        if let (Some(own), Some(&(m, i))) = (world, imported_worlds.first()) {
+            let other = self.modules[m].ast.items[i].span;
+            self.diags.push(
+                Diagnostic::error(Code::DuplicateItem, "`world` is declared twice")
+                    .primary(own.span, "declared in the mission")
+                    .secondary(other, "and in an imported module")
+                    .help("a mission has exactly one `world`: remove one, or import the module's other declarations by name (`use arena::NAME`)"),
+            );
+        } else if imported_worlds.len() > 1 {
+            let (m0, i0) = imported_worlds[0];
+            let (m1, i1) = imported_worlds[1];
+            let (first, second) = (self.modules[m0].ast.items[i0].span, self.modules[m1].ast.items[i1].span);
+            self.diags.push(
+                Diagnostic::error(Code::DuplicateItem, "`world` is declared twice")
+                    .primary(second, "imported from this module")
+                    .secondary(first, "and from this one")
+                    .help("a mission has exactly one `world`: import the second module's declarations by name (`use lib::NAME`)"),
+            );
+        }
+        // Where the world comes from: the mission's own item, or the first imported one.
+        let world_src: Option<(usize, Rc<ast::Module>, usize)> = match world {
+            Some(own) => ast
+                .items
+                .iter()
+                .position(|i| std::ptr::eq(i, own))
+                .map(|i| (main, ast.clone(), i)),
+            None => imported_worlds
+                .first()
+                .map(|&(m, i)| (m, self.modules[m].ast.clone(), i)),
+        };
+        let world_box = match &world_src {
+            Some((m, module_ast, i)) => {
+                let ItemKind::World(e) = &module_ast.items[*i].kind else {
+                    unreachable!()
+                };
                 match self.eval(
                     &Env {
-                        module: main,
+                        module: *m,
                         locals: vec![],
                     },
                     e,
@@ -134,6 +220,17 @@ impl Checker<'_> {
                     Val::Region(Region {
                         shape: Shape::Box(b), ..
                     }) => Some((b, e.span)),
+                    Val::Region(Region {
+                        shape: Shape::PlanarBox { .. },
+                        ..
+                    }) => {
+                        self.err(
+                            Diagnostic::error(Code::WrongType, "the world must be bounded in z")
+                                .primary(e.span, "this box has no z range")
+                                .help("give the world a z range: `world box(x: [-2, 2], y: [-2, 2], z: [0, 2])`"),
+                        );
+                        None
+                    }
                     Val::Error => None,
                     other => {
                         self.err(
@@ -159,16 +256,51 @@ impl Checker<'_> {
             }
         };
 
-        let mut regions = Vec::new();
+        // Named regions: the mission's own, then those it imports, each array and set
+        // member once; every one must overlap the world.
+        let mut sources: Vec<(usize, usize)> = Vec::new();
         for (i, item) in ast.items.iter().enumerate() {
-            if let ItemKind::Region { name, .. } = &item.kind
-                && let Val::Region(r) = self.global_value(main, i)
-            {
+            if matches!(item.kind, ItemKind::Region { .. } | ItemKind::Regions { .. }) {
+                sources.push((main, i));
+            }
+        }
+        for name in self.modules[main].import_order.clone() {
+            let imp = self.modules[main].imports[&name];
+            if matches!(imp.kind, GlobalKind::Region | GlobalKind::Regions) {
+                sources.push((imp.module, imp.item));
+            }
+        }
+        let mut regions: Vec<NamedRegion> = Vec::new();
+        let mut region_sets = Vec::new();
+        for (m, i) in sources {
+            let item_ast = self.modules[m].ast.clone();
+            let item = &item_ast.items[i];
+            let (ItemKind::Region { name, .. } | ItemKind::Regions { name, .. }) = &item.kind else {
+                continue;
+            };
+            let members = match self.global_value(m, i) {
+                Val::Region(r) => vec![r],
+                Val::Regions(set) => {
+                    region_sets.push(NamedRegionSet {
+                        name: name.name.clone(),
+                        members: set.members.iter().filter_map(|r| r.name.clone()).collect(),
+                        set: set.set,
+                        span: item.span,
+                    });
+                    set.members
+                }
+                _ => continue,
+            };
+            for r in members {
+                let Some(rname) = r.name.clone() else { continue };
+                if regions.iter().any(|n| n.name == rname) {
+                    continue;
+                }
                 if let Some((w, wspan)) = world_box {
                     self.check_region_in_world(&r.shape, &w, item.span, wspan);
                 }
                 regions.push(NamedRegion {
-                    name: name.name.clone(),
+                    name: rname,
                     shape: r.shape,
                     span: item.span,
                 });
@@ -227,6 +359,7 @@ impl Checker<'_> {
             world,
             world_span,
             regions,
+            region_sets,
             drones: self.drones.clone(),
             fleets: self.fleets.clone(),
             plan,

@@ -17,11 +17,13 @@
 //! | `plan` | the `plan` block: settings, choices, the sampling grid (the runtime's rule) |
 //! | `expr` | literals and units, names, signals, indexing, intervals, temporal operators |
 //! | `operators` | `&&`/`\|\|`/`->`, arithmetic and comparisons: affine predicates and their units |
-//! | `builtins` | calls: `box`, `ball`, `polytope`, `dist`, `sound`, `lse` |
+//! | `builtins` | calls: `dist`, `sound`, `lse`, named arguments, points; dispatch to the other built-ins |
+//! | `shapes` | the region built-ins `box`, `ball`, `polytope`, `cylinder`, `prism`: forms, volume, convexity |
+//! | `regions` | region arrays `[..]` and sets `{..}`, `any`, indexing, union/difference, `in` |
 //! | `templates` | `def` expansion: arguments, recursion and depth |
-//! | `quantifiers` | `forall`/`exists` over fleets and groups, unrolled |
+//! | `quantifiers` | `forall`/`exists` over fleets, groups and region sets, unrolled |
 //!
-//! Beside them: [`formula`] (the output), `grid` (the one diagnostic for the sample grid's
+//! Beside them: [`search`] (where local modules' files are found), [`formula`] (the output), `grid` (the one diagnostic for the sample grid's
 //! rule, shared with the compile pass), [`units`] (dimensions and unit parsing), `value`
 //! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
 //! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
@@ -39,6 +41,9 @@ mod params;
 mod plan;
 mod print;
 mod quantifiers;
+mod regions;
+pub mod search;
+mod shapes;
 pub mod stdlib;
 mod templates;
 pub mod units;
@@ -46,6 +51,7 @@ mod value;
 
 pub use declarations::MAX_DRONES;
 pub use grid::{GridSpans, grid_diagnostic};
-pub use mission::check;
+pub use mission::{Checked, check};
 pub use params::Override;
 pub use print::{FormulaStats, print_mission};
+pub use search::ModuleSearch;

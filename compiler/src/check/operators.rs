@@ -8,6 +8,7 @@
 
 use super::context::{Checker, Env, formula};
 use super::formula::{Affine, DistOp, FormulaKind, Predicate};
+use super::regions::region_arith;
 use super::units::{Dimension, mul_dim, unify_dim};
 use super::value::{Lin, Term, Val};
 use crate::diag::{Code, Diagnostic};
@@ -221,6 +222,9 @@ impl Checker<'_> {
             (BinOp::Add, Drone(a), Drone(b)) => Group(if a == b { vec![a] } else { vec![a, b] }),
             (BinOp::Sub, Group(a), Group(b)) => Group(a.into_iter().filter(|d| !b.contains(d)).collect()),
             (BinOp::Sub, Group(a), Drone(d)) => Group(a.into_iter().filter(|x| *x != d).collect()),
+            (BinOp::Add | BinOp::Sub, a @ (Region(_) | Regions(_)), b @ (Region(_) | Regions(_))) => {
+                region_arith(op == BinOp::Add, a, b)
+            }
             (BinOp::Add | BinOp::Sub, Tuple(a), Tuple(b)) if a.len() == b.len() => {
                 let mut out = Vec::new();
                 for (x, y) in a.into_iter().zip(b) {
@@ -249,6 +253,9 @@ impl Checker<'_> {
         use Val::*;
         let ge = matches!(op, BinOp::Gt | BinOp::Ge);
         let le = matches!(op, BinOp::Lt | BinOp::Le);
+        if let Some(v) = self.region_compare(e, op, &lv, &rv) {
+            return v;
+        }
         match (lv, rv) {
             (Num { v: a, dim: da, .. }, Num { v: b, dim: db, .. }) => {
                 if unify_dim(da, db).is_err() {

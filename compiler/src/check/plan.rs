@@ -1,13 +1,15 @@
 //! Plan settings: the `plan { ... }` block.
 //!
 //! Owns the defaults (1 s waypoint period, 50 ms sample period, free velocity, sound
-//! smoothing) and the choices each setting accepts. The sampling rules the settings must meet
-//! before any formula is lowered (the sample period divides the waypoint period, an explicit
-//! horizon is a whole number of waypoint periods, the sample-count limits) are the runtime's
-//! [`SampleGrid::new`], reported through [`super::grid`] as one code.
+//! smoothing, the continuous-time guarantee) and the choices each setting accepts, and the
+//! warning that `guarantee = samples` gives up the continuous-time guarantee. The sampling
+//! rules the settings must meet before any formula is lowered (the sample period divides the
+//! waypoint period, an explicit horizon is a whole number of waypoint periods, the
+//! sample-count limits) are the runtime's [`SampleGrid::new`], reported through
+//! [`super::grid`] as one code.
 
 use super::context::{Checker, Env};
-use super::formula::{Motion, PlanSettings, Smoothing, SmoothingKind};
+use super::formula::{Guarantee, Motion, PlanSettings, Smoothing, SmoothingKind};
 use super::grid::{GridSpans, grid_diagnostic};
 use super::units::Dimension;
 use super::value::Val;
@@ -24,6 +26,7 @@ const PLAN_SETTINGS: &[&str] = &[
     "motion",
     "smoothing",
     "terminal_velocity",
+    "guarantee",
 ];
 
 impl Checker<'_> {
@@ -49,6 +52,7 @@ impl Checker<'_> {
                 k: None,
             },
             terminal_velocity_zero: false,
+            guarantee: Guarantee::Continuous,
             span: plan.map_or(fallback_span, |p| p.span),
         };
         let mut ok = true;
@@ -130,6 +134,26 @@ impl Checker<'_> {
                         other => {
                             ok = false;
                             self.bad_choice(&other, p.value.span, "terminal_velocity", &["zero", "free"]);
+                        }
+                    },
+                    "guarantee" => match v {
+                        Val::Symbol(m) if m == "continuous" => s.guarantee = Guarantee::Continuous,
+                        Val::Symbol(m) if m == "samples" => {
+                            s.guarantee = Guarantee::Samples;
+                            self.diags.push(
+                                Diagnostic::warning(
+                                    Code::SampledGuarantee,
+                                    "no continuous-time guarantee: this mission is planned and certified at the samples only",
+                                )
+                                .primary(p.span, "strictification is off (φ_s = φ)")
+                                .note("a plan can satisfy φ at every sample t_i = i·dt' and still violate it between samples")
+                                .help("remove `guarantee = samples` for plans that hold in continuous time"),
+                            );
+                        }
+                        Val::Error => ok = false,
+                        other => {
+                            ok = false;
+                            self.bad_choice(&other, p.value.span, "guarantee", &["continuous", "samples"]);
                         }
                     },
                     other => {

@@ -64,6 +64,13 @@ fn axes(p: [f64; 3]) -> String {
     }
 }
 
+fn z_text(z: Option<[f64; 2]>) -> String {
+    match z {
+        Some([lo, hi]) => format!("[{}, {}]", num(lo), num(hi)),
+        None => "any".into(),
+    }
+}
+
 pub fn shape_text(s: &Shape) -> String {
     match s {
         Shape::Box(b) => format!(
@@ -75,7 +82,28 @@ pub fn shape_text(s: &Shape) -> String {
             num(b.lo[2]),
             num(b.hi[2])
         ),
+        Shape::PlanarBox { lo, hi } => format!(
+            "box(x: [{}, {}], y: [{}, {}], z: any)",
+            num(lo[0]),
+            num(hi[0]),
+            num(lo[1]),
+            num(hi[1])
+        ),
         Shape::Ball { center, radius } => format!("ball(center: {}, radius: {})", point(*center), num(*radius)),
+        Shape::Cylinder { center, radius, z } => format!(
+            "cylinder(center: ({}, {}), radius: {}, z: {})",
+            num(center[0]),
+            num(center[1]),
+            num(*radius),
+            z_text(*z)
+        ),
+        Shape::Prism { points, z } => {
+            let pts: Vec<String> = points
+                .iter()
+                .map(|p| format!("({}, {})", num(p[0]), num(p[1])))
+                .collect();
+            format!("prism(points: [{}], z: {})", pts.join(", "), z_text(*z))
+        }
         Shape::Polytope { normals, offsets } => {
             let rows: Vec<String> = normals
                 .iter()
@@ -286,6 +314,14 @@ pub fn print_mission(m: &Mission) -> String {
     for r in &m.regions {
         let _ = writeln!(out, "region {} = {}", r.name, shape_text(&r.shape));
     }
+    for set in &m.region_sets {
+        let (kw, open, close) = if set.set {
+            ("regions", '{', '}')
+        } else {
+            ("region", '[', ']')
+        };
+        let _ = writeln!(out, "{kw} {} = {open}{}{close}", set.name, set.members.join(", "));
+    }
     for f in &m.fleets {
         let d = &m.drones[f.first];
         let members: Vec<&str> = m.drones[f.first..f.first + f.count]
@@ -305,7 +341,7 @@ pub fn print_mission(m: &Mission) -> String {
     let k = pl.smoothing.k.map_or("auto".to_string(), num);
     let _ = writeln!(
         out,
-        "plan {{ horizon = {}  waypoint_period = {} s  sample_period = {} s  motion = {}  smoothing = {}(k: {k}){} }}",
+        "plan {{ horizon = {}  waypoint_period = {} s  sample_period = {} s  motion = {}  smoothing = {}(k: {k}){}{} }}",
         if pl.horizon.is_nan() {
             "auto".to_string()
         } else {
@@ -322,6 +358,10 @@ pub fn print_mission(m: &Mission) -> String {
             "  terminal_velocity = zero"
         } else {
             ""
+        },
+        match pl.guarantee {
+            Guarantee::Continuous => "",
+            Guarantee::Samples => "  guarantee = samples",
         }
     );
     out.push_str("spec =\n  ");

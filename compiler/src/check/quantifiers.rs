@@ -1,7 +1,8 @@
-//! Quantifiers: `forall` and `exists` over fleets and groups, unrolled at compile time.
+//! Quantifiers: `forall` and `exists` over fleets, groups and region arrays and sets,
+//! unrolled at compile time.
 //!
 //! Several variables range over distinct members, in lexicographic order; a filter must be
-//! decidable at compile time. This module owns the rules for binding (`duplicate-name`), the
+//! decidable at compile time (`d < e`, `d in couriers`, `r != door`, `r in lit`). This module owns the rules for binding (`duplicate-name`), the
 //! case limit, and how an empty quantifier folds (`forall` to true, `exists` to false).
 
 use super::context::{Checker, Env, MAX_FORMULA_NODES, formula};
@@ -24,18 +25,24 @@ impl Checker<'_> {
         filter: Option<&ast::Expr>,
         body: &ast::Expr,
     ) -> Val {
-        let members = match self.eval(env, domain) {
-            Val::Group(g) => g,
-            Val::Drone(d) => vec![d],
+        let members: Vec<Val> = match self.eval(env, domain) {
+            Val::Group(g) => g.into_iter().map(Val::Drone).collect(),
+            Val::Drone(d) => vec![Val::Drone(d)],
+            Val::Regions(s) => s.members.into_iter().map(Val::Region).collect(),
             Val::Error => return Val::Error,
             other => {
-                return self.err(
-                    Diagnostic::error(
-                        Code::WrongType,
-                        format!("quantifiers range over fleets and groups, found {}", other.type_name()),
-                    )
-                    .primary(domain.span, "not a fleet or group"),
-                );
+                let mut d = Diagnostic::error(
+                    Code::WrongType,
+                    format!(
+                        "quantifiers range over fleets, groups and region sets, found {}",
+                        other.type_name()
+                    ),
+                )
+                .primary(domain.span, "not a fleet, group or region set");
+                if matches!(other, Val::Region(_) | Val::AnyOf(_)) {
+                    d = d.help("quantify over an array or set of regions: `exists r in stones: ...`");
+                }
+                return self.err(d);
             }
         };
         for (i, v) in vars.iter().enumerate() {
@@ -68,7 +75,7 @@ impl Checker<'_> {
             if distinct && k > 0 && n > 0 {
                 let mut inner = env.clone();
                 for (v, &i) in vars.iter().zip(&idx) {
-                    inner = inner.with(&v.name, Val::Drone(members[i]));
+                    inner = inner.with(&v.name, members[i].clone());
                 }
                 let keep = match filter {
                     None => true,
@@ -82,7 +89,7 @@ impl Checker<'_> {
                             self.err(
                                 Diagnostic::error(Code::WrongType, format!("a quantifier filter must be decidable at compile time, found {}", other.type_name()))
                                     .primary(f.span, "not a compile-time condition")
-                                    .help("filters compare drones (`d < e`, `d != e`) or test group membership (`d in couriers`)"),
+                                    .help("filters compare drones (`d < e`, `d != e`) or regions (`r != door`), or test membership (`d in couriers`, `r in targets`)"),
                             );
                             failed = true;
                             break 'outer;

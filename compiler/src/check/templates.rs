@@ -7,7 +7,7 @@
 
 use super::context::{Checker, Env};
 use super::units::Dimension;
-use super::value::{TemplateRef, Val};
+use super::value::{RegionSet, TemplateRef, Val};
 use crate::diag::{Code, Diagnostic};
 use crate::syntax::ast::{self, ItemKind};
 
@@ -32,6 +32,14 @@ fn coerce_arg(v: &Val, ty: &str) -> Result<Val, Option<&'static str>> {
             _ => Err(Some("a fleet or group")),
         },
         "region" => matches!(v, Val::Region(_)).then(|| v.clone()).ok_or(Some("a region")),
+        "regions" => match v {
+            Val::Regions(_) => Ok(v.clone()),
+            Val::Region(r) => Ok(Val::Regions(RegionSet {
+                members: vec![r.clone()],
+                set: true,
+            })),
+            _ => Err(Some("a region array or set")),
+        },
         "time" => dimmed(Dimension::TIME, "a time"),
         "length" => dimmed(Dimension::LENGTH, "a length"),
         "speed" => dimmed(Dimension::SPEED, "a speed"),
@@ -163,7 +171,7 @@ impl Checker<'_> {
                     return self.err(
                         Diagnostic::error(Code::UnknownType, format!("unknown parameter type `{}`", p.ty.name))
                             .primary(p.ty.span, "not a type")
-                            .note("template parameter types are: drone, group, region, time, length, speed, acceleration, int, real, formula, point"),
+                            .note("template parameter types are: drone, group, region, regions, time, length, speed, acceleration, int, real, formula, point"),
                     );
                 }
                 Err(Some(expected)) => {

@@ -48,6 +48,31 @@ impl Lin {
     }
 }
 
+/// The members of a region array or set. Arrays keep what they are given, in order; sets
+/// (`{..}`) drop repeated members. Both are indexed from 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RegionSet {
+    pub members: Vec<Region>,
+    /// Written as a set `{..}` rather than an array `[..]` (printing only).
+    pub set: bool,
+}
+
+impl RegionSet {
+    /// A set of `members` with repeats removed (first occurrence kept).
+    pub fn set_of(members: impl IntoIterator<Item = Region>) -> RegionSet {
+        let mut out: Vec<Region> = Vec::new();
+        for m in members {
+            if !out.contains(&m) {
+                out.push(m);
+            }
+        }
+        RegionSet {
+            members: out,
+            set: true,
+        }
+    }
+}
+
 /// A template (`def`): the module it was defined in and its item index there.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TemplateRef {
@@ -71,7 +96,14 @@ pub enum Val {
         dim: Option<Dimension>,
     },
     Tuple(Vec<Val>),
+    /// `[a, b, c]` whose elements are not all regions (a prism's points); region arrays are
+    /// [`Val::Regions`].
+    List(Vec<Val>),
     Region(Region),
+    /// A region array `[a, b]` or set `{a, b}`: distinct regions, in order.
+    Regions(RegionSet),
+    /// `any(S)`: the union of a set of regions, as the right side of `in`.
+    AnyOf(Vec<Region>),
     Drone(usize),
     /// A fleet or group: drone indices in order.
     Group(Vec<usize>),
@@ -105,7 +137,11 @@ impl Val {
             Val::Bool(_) => "bool".into(),
             Val::Range { .. } => "range".into(),
             Val::Tuple(v) => format!("{}-tuple", v.len()),
+            Val::List(_) => "list".into(),
             Val::Region(_) => "region".into(),
+            Val::Regions(s) if s.set => "region set".into(),
+            Val::Regions(_) => "region array".into(),
+            Val::AnyOf(_) => "union of regions (`any`)".into(),
             Val::Drone(_) => "drone".into(),
             Val::Group(_) => "group of drones".into(),
             Val::Lin(l) => format!("signal ({})", l.dim),

@@ -34,7 +34,7 @@ use crate::passes::Compiled;
 use crate::passes::schedule::Schedule;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
-use stlc_runtime::mission::{MissionInfo, Motion, Shape, SmoothingKind};
+use stlc_runtime::mission::{Guarantee, MissionInfo, Motion, Shape, SmoothingKind};
 use thiserror::Error;
 
 /// How to generate.
@@ -174,6 +174,17 @@ fn lits(xs: &[f64], what: &str) -> Result<TokenStream, CodegenError> {
     Ok(quote!([#(#v),*]))
 }
 
+/// `Some([lo, hi])` or `None`: a vertical range.
+fn z_range(z: &Option<[f64; 2]>) -> Result<TokenStream, CodegenError> {
+    Ok(match z {
+        Some(z) => {
+            let z = lits(z, "a z range")?;
+            quote!(::core::option::Option::Some(#z))
+        }
+        None => quote!(::core::option::Option::None),
+    })
+}
+
 /// The formula-specific part: one IR, its schedule, and how to read signals.
 struct Gen<'a> {
     ir: &'a Ir,
@@ -288,10 +299,15 @@ impl<'a> Gen<'a> {
         }
     }
 
-    /// `let d0 = ..; let d1 = ..; let d2 = ..; let n = ‖d‖;` for a norm predicate.
-    fn norm_parts(&self, drone: usize, target: &NormTarget) -> Result<TokenStream, CodegenError> {
+    /// `let d0 = ..; let d1 = ..; let d2 = ..; let n = ‖d‖;` for a norm predicate (`d2 = 0`
+    /// for a planar one).
+    fn norm_parts(&self, drone: usize, target: &NormTarget, planar: bool) -> Result<TokenStream, CodegenError> {
         let mut lets = Vec::new();
         for a in 0..3 {
+            if planar && a == 2 {
+                lets.push(quote!(let d2: f64 = 0.0;));
+                continue;
+            }
             let p = self.signal(drone, SignalKind::Pos(a as u8));
             let d = format_ident!("d{a}");
             let rhs = match target {
@@ -339,8 +355,9 @@ impl<'a> Gen<'a> {
                 target,
                 sign,
                 offset,
+                planar,
             } => {
-                let parts = self.norm_parts(*drone, target)?;
+                let parts = self.norm_parts(*drone, target, *planar)?;
                 let n = if *sign < 0.0 { quote!(-n) } else { quote!(n) };
                 let v = add_const(n, offset - p.margin, "a predicate offset")?;
                 Ok(quote!({ #parts #v }))
@@ -370,12 +387,17 @@ impl<'a> Gen<'a> {
                 Ok(quote!(#(#out)*))
             }
             PredFn::Norm {
-                drone, target, sign, ..
+                drone,
+                target,
+                sign,
+                planar,
+                ..
             } => {
-                let parts = self.norm_parts(*drone, target)?;
+                let parts = self.norm_parts(*drone, target, *planar)?;
                 let gs = if *sign < 0.0 { quote!(-g) } else { quote!(g) };
                 let mut upd = Vec::new();
-                for a in 0..3 {
+                // A planar norm's z gradient is 0 · g / n: nothing to add.
+                for a in 0..if *planar { 2 } else { 3 } {
                     let i = self.pos_index(*drone, a);
                     let ga = lit_us(a);
                     upd.push(quote!(gpos[#i] += ga[#ga];));
@@ -699,6 +721,23 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
                 let os = lits(offsets, "a polytope offset")?;
                 quote!(#rt::mission::Shape::Polytope { normals: ::std::vec![#(#ns),*], offsets: ::std::vec::Vec::from(#os) })
             }
+            Shape::PlanarBox { lo, hi } => {
+                let (lo, hi) = (lits(lo, "a region corner")?, lits(hi, "a region corner")?);
+                quote!(#rt::mission::Shape::PlanarBox { lo: #lo, hi: #hi })
+            }
+            Shape::Cylinder { center, radius, z } => {
+                let (c, r) = (lits(center, "a cylinder centre")?, lit(*radius, "a cylinder radius")?);
+                let z = z_range(z)?;
+                quote!(#rt::mission::Shape::Cylinder { center: #c, radius: #r, z: #z })
+            }
+            Shape::Prism { points, z } => {
+                let ps = points
+                    .iter()
+                    .map(|p| lits(p, "a prism vertex"))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let z = z_range(z)?;
+                quote!(#rt::mission::Shape::Prism { points: ::std::vec![#(#ps),*], z: #z })
+            }
         };
         regions.push(quote!(#rt::mission::RegionInfo { name: ::std::string::String::from(#n), shape: #shape }));
     }
@@ -722,6 +761,10 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
     );
     let max_sep = lit(info.max_separation, "the separation bound")?;
     let tvz = info.terminal_velocity_zero;
+    let guarantee = match info.guarantee {
+        Guarantee::Continuous => quote!(),
+        Guarantee::Samples => quote!(.with_guarantee(#rt::mission::Guarantee::Samples)),
+    };
     // The grid passed the runtime's rule when this module was generated; the same runtime
     // interface (checked at compile time) accepts it again.
     Ok(quote! {
@@ -740,6 +783,7 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
         .with_regions(::std::vec![#(#regions),*])
         .with_max_separation(#max_sep)
         .with_terminal_velocity_zero(#tvz)
+        #guarantee
     })
 }
 

@@ -62,8 +62,16 @@ codes! {
     UnknownModule = "unknown-module",
     /// A name not in scope, or `use std::M::T` where `M` has no template `T`.
     UnknownName = "unknown-name",
-    /// An item where it is not allowed: a `fleet` in a library module.
+    /// An item where it is not allowed: a `fleet`, `plan`, `spec` or `mission` in a module.
     MisplacedItem = "misplaced-item",
+    /// A `use` path written like a file path: `..`, `.`, a leading `/` or `::`, or `/` between
+    /// segments.
+    InvalidModulePath = "invalid-module-path",
+    /// A local module whose file resolves (through a symbolic link) outside the folder it was
+    /// found in.
+    ModuleOutsideSearchPath = "module-outside-search-path",
+    /// Local modules that import each other in a cycle.
+    ModuleCycle = "module-cycle",
     /// A second `mission`, `world`, `plan` or `spec`.
     DuplicateItem = "duplicate-item",
     /// No `world`, no `spec`, or no drones.
@@ -96,8 +104,10 @@ codes! {
     UnknownProperty = "unknown-property",
     /// A `vmax` or `amax` that is not positive, or a negative `dist` bound.
     InvalidBound = "invalid-bound",
-    /// A box or ball region that does not overlap the world box.
+    /// A region that does not overlap the world box.
     RegionOutsideWorld = "region-outside-world",
+    /// A region array or set declared with no regions.
+    EmptyRegionSet = "empty-region-set",
 
     // ---- check::plan: plan settings
     /// A plan setting given twice.
@@ -109,6 +119,9 @@ codes! {
     /// is not a whole number of waypoint periods or too many of them. Also reported by the
     /// compile pass for a mission built through the library API.
     InvalidSampleGrid = "invalid-sample-grid",
+    /// (warning) `guarantee = samples`: the mission is planned and certified at the samples
+    /// only, without strictification; no continuous-time guarantee holds.
+    SampledGuarantee = "sampled-guarantee",
 
     // ---- check::expr: expressions, units, intervals and predicates
     /// A unit the compiler cannot read (`m/s^5`).
@@ -139,7 +152,7 @@ codes! {
     /// A singleton interval `[a, a]`.
     EmptyInterval = "empty-interval",
 
-    // ---- check::builtins: `box`, `ball`, `polytope`, `dist`, `sound`, `lse`
+    // ---- check::builtins, check::shapes: calls and the region built-ins
     /// Calling something that is not a template or a built-in.
     NotCallable = "not-callable",
     /// An argument name a built-in or a template does not have.
@@ -152,8 +165,13 @@ codes! {
     WrongArity = "wrong-arity",
     /// A `[lo, hi]` range with `hi < lo`, a negative half-width, or a box corner `hi` below `lo`.
     InvertedRange = "inverted-range",
-    /// A box with zero extent on an axis, or a ball with a radius that is not positive.
+    /// A region with no volume (no area, for one unbounded in z): a box with zero extent on an
+    /// axis, a ball or cylinder whose radius is not positive, a zero height, a prism with
+    /// fewer than 3 distinct points or all of them on a line.
     EmptyRegion = "empty-region",
+    /// A prism whose points are not a convex polygon (a reflex vertex, or an outline that
+    /// crosses itself).
+    NonConvexPolygon = "non-convex-polygon",
     /// `dist(d, d)`: a drone's distance to itself.
     SelfDistance = "self-distance",
 

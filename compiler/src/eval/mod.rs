@@ -393,14 +393,24 @@ fn position(s: &Samples<'_>, layout: SampleLayout, drone: usize, t: usize) -> [f
     [s.pos[i], s.pos[i + 1], s.pos[i + 2]]
 }
 
+/// The difference vector of a norm predicate and its length; a planar norm's z component is
+/// 0, as generated code writes it.
 #[inline]
-fn norm_parts(target: &NormTarget, s: &Samples<'_>, layout: SampleLayout, drone: usize, t: usize) -> ([f64; 3], f64) {
+fn norm_parts(
+    target: &NormTarget,
+    planar: bool,
+    s: &Samples<'_>,
+    layout: SampleLayout,
+    drone: usize,
+    t: usize,
+) -> ([f64; 3], f64) {
     let p = position(s, layout, drone, t);
     let q = match target {
         NormTarget::Drone(e) => position(s, layout, *e, t),
         NormTarget::Point(q) => *q,
     };
-    let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+    let dz = if planar { 0.0 } else { p[2] - q[2] };
+    let d = [p[0] - q[0], p[1] - q[1], dz];
     (d, kernels::norm(d))
 }
 
@@ -426,8 +436,9 @@ pub(crate) fn pred_value(p: &Predicate, s: &Samples<'_>, layout: SampleLayout, t
             target,
             sign,
             offset,
+            planar,
         } => {
-            let (_, n) = norm_parts(target, s, layout, *drone, t);
+            let (_, n) = norm_parts(target, *planar, s, layout, *drone, t);
             sign * n + (offset - p.margin)
         }
     }
@@ -444,9 +455,13 @@ fn pred_grad(p: &Predicate, s: &Samples<'_>, layout: SampleLayout, t: usize, g: 
             }
         }
         PredFn::Norm {
-            drone, target, sign, ..
+            drone,
+            target,
+            sign,
+            planar,
+            ..
         } => {
-            let (d, n) = norm_parts(target, s, layout, *drone, t);
+            let (d, n) = norm_parts(target, *planar, s, layout, *drone, t);
             let Some(ga) = kernels::norm_gradient(d, n, g * sign) else {
                 return;
             };
@@ -455,7 +470,9 @@ fn pred_grad(p: &Predicate, s: &Samples<'_>, layout: SampleLayout, t: usize, g: 
                 NormTarget::Drone(e) => Some(layout.index(*e, t, 0)),
                 NormTarget::Point(_) => None,
             };
-            for (a, da) in ga.into_iter().enumerate() {
+            // A planar norm has no z gradient (generated code adds nothing there either).
+            let axes = if *planar { 2 } else { 3 };
+            for (a, da) in ga.into_iter().enumerate().take(axes) {
                 grad.pos[i + a] += da;
                 if let Some(j) = j {
                     grad.pos[j + a] -= da;

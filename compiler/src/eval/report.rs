@@ -6,7 +6,7 @@ use crate::passes::Compiled;
 use crate::source::SourceMap;
 use serde::Serialize;
 use std::fmt;
-use stlc_runtime::mission::SmoothingKind;
+use stlc_runtime::mission::{Guarantee, SmoothingKind};
 use stlc_runtime::trace::Trace;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -34,8 +34,11 @@ pub struct EvalReport {
     /// ρ(φ) > 0: φ holds at the samples.
     pub satisfied: bool,
     /// ρ(φ_s) > 0: φ holds in continuous time, provided the trace samples a spline that keeps
-    /// the velocity (and, for velocity predicates, acceleration) bounds.
+    /// the velocity (and, for velocity predicates, acceleration) bounds; with `guarantee`
+    /// `samples` (φ_s = φ) only that φ holds at the samples.
     pub certified: bool,
+    /// What `certified` means: `continuous`, or `samples` (no continuous-time guarantee).
+    pub guarantee: Guarantee,
     /// ρ̃ above the certificate threshold (0 in sound mode, U in paper mode).
     pub smooth_certified: bool,
     /// Where ρ(φ) is decided.
@@ -75,6 +78,7 @@ pub fn eval_report(compiled: &Compiled, trace: &Trace, sources: Option<&SourceMa
         },
         satisfied: robustness > 0.0,
         certified: strict_robustness > 0.0,
+        guarantee: compiled.info.guarantee,
         smooth_certified: smooth_robustness > info.certificate_threshold(k),
         critical,
         strict_critical,
@@ -95,11 +99,15 @@ impl fmt::Display for EvalReport {
             self.samples,
             fmt_secs(self.sample_period)
         )?;
+        if let Some(w) = self.guarantee.warning() {
+            writeln!(f, "{w}")?;
+        }
         writeln!(f, "robustness ρ(φ)        = {:+.6} m  ({verdict})", self.robustness)?;
-        let cert = if self.certified {
-            "certified: the spline satisfies φ in continuous time"
-        } else {
-            "not certified in continuous time"
+        let cert = match (self.guarantee, self.certified) {
+            (Guarantee::Continuous, true) => "certified: the spline satisfies φ in continuous time",
+            (Guarantee::Continuous, false) => "not certified in continuous time",
+            (Guarantee::Samples, true) => "= ρ(φ): guarantee = samples, satisfied at the samples only",
+            (Guarantee::Samples, false) => "= ρ(φ): guarantee = samples",
         };
         writeln!(f, "strict ρ(φ_s)          = {:+.6} m  ({cert})", self.strict_robustness)?;
         let kind = match self.smoothing {

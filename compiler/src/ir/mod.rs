@@ -73,6 +73,18 @@ pub enum PredKind {
     OutsideBoxFace,
     Ball,
     OutsideBall,
+    /// The side of a vertical cylinder (inside): r − ‖p_xy − c‖₂.
+    Cylinder,
+    /// The side of a vertical cylinder (outside): ‖p_xy − c‖₂ − r.
+    OutsideCylinder,
+    /// One normalised edge row of a prism's polygon (inside), in x and y only.
+    PrismEdge,
+    /// One negated normalised edge row of a prism's polygon (outside).
+    OutsidePrismEdge,
+    /// A z face (cap) of a cylinder or prism with a z range (inside).
+    CapFace,
+    /// A negated z face of a cylinder or prism (outside).
+    OutsideCapFace,
     /// One normalised row of a polytope (inside).
     PolytopeRow,
     /// One negated normalised row (outside).
@@ -94,6 +106,12 @@ impl PredKind {
             PredKind::OutsideBoxFace => "outside-box face",
             PredKind::Ball => "ball",
             PredKind::OutsideBall => "outside ball",
+            PredKind::Cylinder => "cylinder side",
+            PredKind::OutsideCylinder => "outside-cylinder side",
+            PredKind::PrismEdge => "prism edge",
+            PredKind::OutsidePrismEdge => "outside-prism edge",
+            PredKind::CapFace => "cap (z face)",
+            PredKind::OutsideCapFace => "outside cap (z face)",
             PredKind::PolytopeRow => "polytope row",
             PredKind::OutsidePolytopeRow => "outside-polytope row",
             PredKind::PointDistance => "point distance",
@@ -125,12 +143,15 @@ pub enum NormTarget {
 pub enum PredFn {
     /// Σ cᵢ·sᵢ + constant.
     Affine { terms: Vec<(Signal, f64)>, constant: f64 },
-    /// sign·‖p_drone − target‖₂ + offset, with sign = ±1.
+    /// sign·‖p_drone − target‖₂ + offset, with sign = ±1; with `planar`, the distance in x
+    /// and y only (the z components are left out: a vertical cylinder's side).
     Norm {
         drone: usize,
         target: NormTarget,
         sign: f64,
         offset: f64,
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        planar: bool,
     },
 }
 
@@ -557,6 +578,7 @@ fn render_fn(f: &PredFn, names: &[String]) -> String {
             target,
             sign,
             offset,
+            planar,
         } => {
             let d = names.get(*drone).map(String::as_str).unwrap_or("?");
             let t = match target {
@@ -569,7 +591,8 @@ fn render_fn(f: &PredFn, names: &[String]) -> String {
             } else {
                 format!(" + {}", fmt_num(*offset))
             };
-            format!("{sgn}|{d} - {t}|{off}")
+            let xy = if *planar { "_xy" } else { "" };
+            format!("{sgn}|{d} - {t}|{xy}{off}")
         }
     }
 }
@@ -713,8 +736,9 @@ fn node_key(kind: &NodeKind) -> Vec<u64> {
                     target,
                     sign,
                     offset,
+                    planar,
                 } => {
-                    k.push(1);
+                    k.push(if *planar { 2 } else { 1 });
                     k.push(*drone as u64);
                     match target {
                         NormTarget::Drone(e) => {

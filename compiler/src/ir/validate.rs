@@ -104,6 +104,7 @@ impl Ir {
                             target,
                             sign,
                             offset,
+                            ..
                         } => {
                             drone(*d)?;
                             match target {
@@ -304,6 +305,7 @@ mod tests {
                     target: NormTarget::Drone(1),
                     sign: 0.5,
                     offset: 0.0,
+                    planar: false,
                 }
             }),
             IrError::NormSign { .. }

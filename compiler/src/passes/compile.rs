@@ -14,7 +14,7 @@ use crate::source::SourceMap;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
-use stlc_runtime::mission::{DroneInfo, MissionInfo, RegionInfo, SampleGrid, SmoothingInfo, SmoothingKind};
+use stlc_runtime::mission::{DroneInfo, Guarantee, MissionInfo, RegionInfo, SampleGrid, SmoothingInfo, SmoothingKind};
 
 /// Strictification margins of one predicate kind.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -74,24 +74,33 @@ impl Compiled {
     }
     pub fn summary(&self) -> Summary {
         let info = &self.info;
-        let mut conditions = vec![
-            "every axis velocity stays within the drone's vmax on the whole spline (the planner's feasibility rows)"
-                .to_string(),
-            format!(
+        let sampled = info.guarantee == Guarantee::Samples;
+        let mut conditions = Vec::new();
+        if sampled {
+            conditions.push(
+                "the samples are the spline at t_i = i·dt' (nothing is claimed between them: φ_s = φ, no margins, no window changes)"
+                    .to_string(),
+            );
+        } else {
+            conditions.push(
+                "every axis velocity stays within the drone's vmax on the whole spline (the planner's feasibility rows)"
+                    .to_string(),
+            );
+            conditions.push(format!(
                 "hrz(φ) = {} s ≤ plan {} s, and samples are the spline at t_i = i·dt'",
                 fmt_secs(self.horizon.seconds),
                 fmt_secs(info.horizon())
-            ),
-        ];
-        if info.uses_velocity {
-            conditions.push("every axis acceleration stays within the drone's amax (velocity predicates)".into());
+            ));
+            if info.uses_velocity {
+                conditions.push("every axis acceleration stays within the drone's amax (velocity predicates)".into());
+            }
+            let refinements = self.strictness.describe();
+            conditions.push(if refinements.is_empty() {
+                "strictification: baseline S1–S5".into()
+            } else {
+                format!("strictification: S1–S5 with {}", refinements.join(", "))
+            });
         }
-        let refinements = self.strictness.describe();
-        conditions.push(if refinements.is_empty() {
-            "strictification: baseline S1–S5".into()
-        } else {
-            format!("strictification: S1–S5 with {}", refinements.join(", "))
-        });
         conditions.push(match self.smoothing.kind {
             SmoothingKind::Sound => "smooth certificate: ρ̃_k(φ_s) > 0 ⇒ ρ(φ_s) > 0".into(),
             SmoothingKind::LogSumExp => {
@@ -101,6 +110,10 @@ impl Compiled {
                 )
             }
         });
+        let guarantee = match info.guarantee.warning() {
+            Some(w) => format!("{w}\nsampled-only guarantee: sampled ρ(φ) > 0 ⇒ φ holds at the samples t_i"),
+            None => "continuous-time guarantee: sampled ρ(φ_s) > 0 ⇒ spline ⊨ φ".into(),
+        };
         Summary {
             mission: info.name.clone(),
             drones: info.drones.iter().map(|d| d.name.clone()).collect(),
@@ -114,7 +127,8 @@ impl Compiled {
             samples: info.samples(),
             sample_period: info.grid.sample_period(),
             margins: self.margins.clone(),
-            guarantee: "continuous-time guarantee: sampled ρ(φ_s) > 0 ⇒ spline ⊨ φ".into(),
+            guarantee_kind: info.guarantee,
+            guarantee,
             conditions,
             smoothing: self.smoothing.clone(),
         }
@@ -166,6 +180,8 @@ pub struct Summary {
     pub samples: usize,
     pub sample_period: f64,
     pub margins: Vec<KindMargin>,
+    /// `continuous` or `samples` (the plan setting).
+    pub guarantee_kind: Guarantee,
     pub guarantee: String,
     pub conditions: Vec<String>,
     pub smoothing: SmoothingReport,
@@ -210,7 +226,11 @@ impl fmt::Display for Summary {
             self.samples,
             fmt_secs(self.sample_period)
         )?;
-        writeln!(f, "strictification margins:")?;
+        if self.guarantee_kind == Guarantee::Samples {
+            writeln!(f, "strictification: none (guarantee = samples, φ_s = φ)")?;
+        } else {
+            writeln!(f, "strictification margins:")?;
+        }
         for m in &self.margins {
             writeln!(
                 f,
@@ -316,23 +336,29 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
         ));
         return Err(diags);
     }
-    let strict = match strictify::strictify(&nnf, plan_last, strictness) {
-        Ok(s) => s,
-        Err(e) => {
-            diags.extend(e);
-            return Err(diags);
+    // φ_s: the strictified formula, or, under `guarantee = samples`, φ itself.
+    let (phi, phi_s, strict_origin) = if plan.guarantee == Guarantee::Samples {
+        let origin = (0..phi.ir.len()).map(Some).collect();
+        (phi.ir.clone(), phi.ir, origin)
+    } else {
+        let strict = match strictify::strictify(&nnf, plan_last, strictness) {
+            Ok(s) => s,
+            Err(e) => {
+                diags.extend(e);
+                return Err(diags);
+            }
+        };
+        let phi_s = flatten(&strict.ir, kind);
+        // φ_s node → its unflattened node → the NNF node it strictifies → that node's place in φ.
+        let mut unflattened = vec![usize::MAX; phi_s.ir.len()];
+        for (from, to) in phi_s.image.iter().enumerate().rev() {
+            if let Some(to) = to {
+                unflattened[*to] = from;
+            }
         }
+        let strict_origin: Vec<Option<NodeId>> = unflattened.iter().map(|&u| phi.image[strict.origin[u]]).collect();
+        (phi.ir, phi_s.ir, strict_origin)
     };
-    let phi_s = flatten(&strict.ir, kind);
-    // φ_s node → its unflattened node → the NNF node it strictifies → that node's place in φ.
-    let mut unflattened = vec![usize::MAX; phi_s.ir.len()];
-    for (from, to) in phi_s.image.iter().enumerate().rev() {
-        if let Some(to) = to {
-            unflattened[*to] = from;
-        }
-    }
-    let strict_origin: Vec<Option<NodeId>> = unflattened.iter().map(|&u| phi.image[strict.origin[u]]).collect();
-    let (phi, phi_s) = (phi.ir, phi_s.ir);
     let shz = horizon::horizon(&phi_s);
     if shz.samples > plan_last {
         let mut d = horizon::exceeds_plan(&phi_s, &shz, plan_seconds, plan.horizon_span, true, &intervals);
@@ -362,7 +388,8 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     };
 
     let mut by_kind: BTreeMap<PredKind, KindMargin> = BTreeMap::new();
-    for (_, p) in phi_s.predicates() {
+    let strictified = plan.guarantee == Guarantee::Continuous;
+    for (_, p) in phi_s.predicates().filter(|_| strictified) {
         let e = by_kind.entry(p.kind).or_insert(KindMargin {
             kind: p.kind,
             name: p.kind.name(),
@@ -412,7 +439,8 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
             .collect(),
     )
     .with_max_separation(max_separation(&mission.spec, false))
-    .with_terminal_velocity_zero(plan.terminal_velocity_zero);
+    .with_terminal_velocity_zero(plan.terminal_velocity_zero)
+    .with_guarantee(plan.guarantee);
     Ok(Compiled {
         info,
         phi,

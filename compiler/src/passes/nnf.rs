@@ -4,8 +4,11 @@
 //!   (¬φ) R (¬ψ), φ → ψ = ¬φ ∨ ψ, and ¬(d in region) becomes the region's "outside" predicate.
 //!   Exact robustness is unchanged; smooth robustness in sound mode needs it.
 //! - **Predicates** become their robustness functions: a box is an ∧ of six face margins
-//!   (signed L∞ depth), outside a box an ∨ of six negated faces, a polytope an ∧ of normalised
-//!   rows, balls/points/separations a Euclidean norm (not squared).
+//!   (signed L∞ depth), outside a box an ∨ of six negated faces, a box unbounded in z the same
+//!   with its four x and y faces, a polytope an ∧ of normalised rows, a prism an ∧ of its
+//!   normalised edge rows (in x and y) and its two z faces if it has a z range, a cylinder its
+//!   side r − ‖p_xy − c‖₂ (∧ the z faces), balls/points/separations a Euclidean norm (not
+//!   squared). Outside, every ∧ becomes an ∨ of the negated parts.
 //! - **Folding**: ⊤ and ⊥ disappear. Folds with a constant operand of Until/Release use identities
 //!   that hold in both the sampled and the continuous semantics (so they are also valid inside
 //!   the strictified formula): ⊤ U_I ψ = ◇_I ψ; φ U_I ⊤ = □_{[0,a)} φ ([0,a] if I is open at a);
@@ -27,6 +30,7 @@ use crate::ir::{
     contains_zero, exact_window, fmt_interval, fmt_secs, render_affine,
 };
 use crate::source::Span;
+use stlc_runtime::mission::polygon_edges;
 
 /// A lowered subformula: folded to a constant, or a node.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -473,6 +477,7 @@ impl Lowerer<'_> {
                         target: target_ir,
                         sign,
                         offset,
+                        planar: false,
                     },
                     kind,
                     rate,
@@ -494,28 +499,85 @@ impl Lowerer<'_> {
         };
         match &region.shape {
             Shape::Box(b) => {
-                let mut faces = Vec::with_capacity(6);
-                for a in 0..3 {
-                    let axis = ["x", "y", "z"][a];
-                    // Inside: p_a − lo_a ≥ 0 and hi_a − p_a ≥ 0; outside negates each.
-                    for (coef, constant, bound, inside_cmp, outside_cmp) in [
-                        (1.0, -b.lo[a], b.lo[a], ">=", "<="),
-                        (-1.0, b.hi[a], b.hi[a], "<=", ">="),
-                    ] {
-                        let (c, k, cmp, kind) = if neg {
-                            (-coef, -constant, outside_cmp, PredKind::OutsideBoxFace)
-                        } else {
-                            (coef, constant, inside_cmp, PredKind::BoxFace)
-                        };
-                        let desc = format!("{group} (face {axis} {cmp} {})", fmt_num(bound));
-                        let func = PredFn::Affine {
-                            terms: vec![(sig(a), c)],
-                            constant: k,
-                        };
-                        faces.push(Low::Node(self.leaf(func, kind, vmax[a], desc, span)));
-                    }
-                }
+                let axes: Vec<(usize, f64, f64)> = (0..3).map(|a| (a, b.lo[a], b.hi[a])).collect();
+                let kinds = (PredKind::BoxFace, PredKind::OutsideBoxFace);
+                let faces = self.faces(drone, &axes, neg, &group, kinds, span);
                 self.junction(!neg, faces, span, Some(group))
+            }
+            // Only the x and y faces: a planar box has no z face to enter its robustness.
+            Shape::PlanarBox { lo, hi } => {
+                let axes = [(0, lo[0], hi[0]), (1, lo[1], hi[1])];
+                let kinds = (PredKind::BoxFace, PredKind::OutsideBoxFace);
+                let faces = self.faces(drone, &axes, neg, &group, kinds, span);
+                self.junction(!neg, faces, span, Some(group))
+            }
+            Shape::Cylinder { center, radius, z } => {
+                let (sign, kind) = if neg {
+                    (1.0, PredKind::OutsideCylinder)
+                } else {
+                    (-1.0, PredKind::Cylinder)
+                };
+                // The side: ±(‖p_xy − c‖₂ − r), changing at most at ‖(v̄_x, v̄_y)‖₂.
+                let func = PredFn::Norm {
+                    drone,
+                    target: NormTarget::Point([center[0], center[1], 0.0]),
+                    sign,
+                    offset: -sign * radius,
+                    planar: true,
+                };
+                let rate = vmax[0].hypot(vmax[1]);
+                let side = self.leaf(func, kind, rate, format!("{group} (side)"), span);
+                let mut parts = vec![Low::Node(side)];
+                if let Some([lo, hi]) = z {
+                    let kinds = (PredKind::CapFace, PredKind::OutsideCapFace);
+                    parts.extend(self.faces(drone, &[(2, *lo, *hi)], neg, &group, kinds, span));
+                }
+                self.junction(!neg, parts, span, Some(group))
+            }
+            Shape::Prism { points, z } => {
+                let mut parts = Vec::with_capacity(points.len() + 2);
+                for (j, (n, off)) in polygon_edges(points).into_iter().enumerate() {
+                    let len = n[0].hypot(n[1]);
+                    if !(len > 0.0 && len.is_finite() && off.is_finite()) {
+                        self.push_unique(
+                            Diagnostic::error(
+                                Code::DegeneratePolytope,
+                                format!("edge {j} of region {rname} has zero or non-finite length"),
+                            )
+                            .primary(span, "used here"),
+                        );
+                        self.failed = true;
+                        return Low::Top;
+                    }
+                    // (b − n·p_xy)/‖n‖: the signed distance to the edge's line, inside positive.
+                    let s = if neg { -1.0 } else { 1.0 };
+                    let terms = (0..2)
+                        .filter(|&a| n[a] != 0.0)
+                        .map(|a| (sig(a), -s * n[a] / len))
+                        .collect();
+                    let rate = (n[0].abs() * vmax[0] + n[1].abs() * vmax[1]) / len;
+                    let kind = if neg {
+                        PredKind::OutsidePrismEdge
+                    } else {
+                        PredKind::PrismEdge
+                    };
+                    let func = PredFn::Affine {
+                        terms,
+                        constant: s * off / len,
+                    };
+                    parts.push(Low::Node(self.leaf(
+                        func,
+                        kind,
+                        rate,
+                        format!("{group} (edge {j})"),
+                        span,
+                    )));
+                }
+                if let Some([lo, hi]) = z {
+                    let kinds = (PredKind::CapFace, PredKind::OutsideCapFace);
+                    parts.extend(self.faces(drone, &[(2, *lo, *hi)], neg, &group, kinds, span));
+                }
+                self.junction(!neg, parts, span, Some(group))
             }
             Shape::Ball { center, radius } => {
                 let (sign, kind) = if neg {
@@ -528,6 +590,7 @@ impl Lowerer<'_> {
                     target: NormTarget::Point(*center),
                     sign,
                     offset: -sign * radius,
+                    planar: false,
                 };
                 Low::Node(self.leaf(func, kind, norm3(vmax), group, span))
             }
@@ -573,6 +636,48 @@ impl Lowerer<'_> {
                 self.junction(!neg, rows, span, Some(group))
             }
         }
+    }
+
+    /// The faces `lo_a ≤ p_a ≤ hi_a` of the given axes, as predicates p_a − lo_a and
+    /// hi_a − p_a (inside, `kinds.0`) or their negations (outside, `kinds.1`); the rate bound
+    /// of a face on axis a is v̄_a.
+    fn faces(
+        &mut self,
+        drone: usize,
+        axes: &[(usize, f64, f64)],
+        neg: bool,
+        group: &str,
+        kinds: (PredKind, PredKind),
+        span: Span,
+    ) -> Vec<Low> {
+        let vmax = self.mission.drones[drone].vmax;
+        let mut faces = Vec::with_capacity(2 * axes.len());
+        for &(a, lo, hi) in axes {
+            let axis = ["x", "y", "z"][a];
+            // Inside: p_a − lo_a ≥ 0 and hi_a − p_a ≥ 0; outside negates each.
+            for (coef, constant, bound, inside_cmp, outside_cmp) in
+                [(1.0, -lo, lo, ">=", "<="), (-1.0, hi, hi, "<=", ">=")]
+            {
+                let (c, k, cmp, kind) = if neg {
+                    (-coef, -constant, outside_cmp, kinds.1)
+                } else {
+                    (coef, constant, inside_cmp, kinds.0)
+                };
+                let desc = format!("{group} (face {axis} {cmp} {})", fmt_num(bound));
+                let func = PredFn::Affine {
+                    terms: vec![(
+                        Signal {
+                            drone,
+                            kind: SignalKind::Pos(a as u8),
+                        },
+                        c,
+                    )],
+                    constant: k,
+                };
+                faces.push(Low::Node(self.leaf(func, kind, vmax[a], desc, span)));
+            }
+        }
+        faces
     }
 
     fn affine(&mut self, a: &Affine, neg: bool, span: Span) -> Low {
@@ -647,7 +752,21 @@ fn region_name(r: &Region) -> String {
     }
     match &r.shape {
         Shape::Box(b) => format!("box({}, {})", fmt_point(&b.lo), fmt_point(&b.hi)),
+        Shape::PlanarBox { lo, hi } => format!(
+            "box(x: [{}, {}], y: [{}, {}])",
+            fmt_num(lo[0]),
+            fmt_num(hi[0]),
+            fmt_num(lo[1]),
+            fmt_num(hi[1])
+        ),
         Shape::Ball { center, radius } => format!("ball({}, {})", fmt_point(center), fmt_num(*radius)),
+        Shape::Cylinder { center, radius, .. } => format!(
+            "cylinder(({}, {}), {})",
+            fmt_num(center[0]),
+            fmt_num(center[1]),
+            fmt_num(*radius)
+        ),
+        Shape::Prism { points, .. } => format!("prism({} points)", points.len()),
         Shape::Polytope { normals, .. } => format!("polytope({} rows)", normals.len()),
     }
 }

@@ -169,6 +169,7 @@ impl Schedule {
         let PredFn::Norm {
             target: NormTarget::Drone(_),
             sign,
+            planar: false,
             ..
         } = &p.func
         else {

@@ -142,6 +142,22 @@ impl Ctx {
         )
     }
 
+    /// `[..]` with other than exactly two elements (or a trailing comma), or `{..}`.
+    pub fn list(&mut self, l: usize, r: usize, elems: Vec<DExpr>, set: bool) -> DExpr {
+        let below = elems.iter().map(|e| e.depth).max().unwrap_or(0);
+        let elems = elems.into_iter().map(|e| e.expr).collect();
+        self.node(
+            l,
+            r,
+            below,
+            if set {
+                ExprKind::Set(elems)
+            } else {
+                ExprKind::List(elems)
+            },
+        )
+    }
+
     pub fn index(&mut self, l: usize, r: usize, a: DExpr, i: DExpr) -> DExpr {
         self.node(
             l,
@@ -254,7 +270,7 @@ pub fn expr_depth(e: &Expr) -> usize {
 fn visit_children<'e>(e: &'e Expr, f: &mut impl FnMut(&'e Expr)) {
     match &e.kind {
         ExprKind::Number { .. } | ExprKind::Bool(_) | ExprKind::Name(_) | ExprKind::Error => {}
-        ExprKind::Tuple(es) => es.iter().for_each(f),
+        ExprKind::Tuple(es) | ExprKind::List(es) | ExprKind::Set(es) => es.iter().for_each(f),
         ExprKind::Range(a, b) | ExprKind::Binary(_, a, b) | ExprKind::In(a, b) | ExprKind::Index(a, b) => {
             f(a);
             f(b);

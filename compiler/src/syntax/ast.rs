@@ -28,8 +28,8 @@ pub struct Item {
 pub enum ItemKind {
     /// `mission NAME`
     Mission(Ident),
-    /// `use std::a::b` — the path segments after `use`.
-    Use(Vec<Ident>),
+    /// `use std::a::b`, `use arena`, `use lib::arena` — the path after `use`.
+    Use(UsePath),
     /// `param NAME: TYPE = DEFAULT` (the type is optional).
     Param {
         name: Ident,
@@ -40,8 +40,10 @@ pub enum ItemKind {
     Let { name: Ident, value: Expr },
     /// `world EXPR`
     World(Expr),
-    /// `region NAME = EXPR`
+    /// `region NAME = EXPR` (a shape, or an array or set of regions)
     Region { name: Ident, shape: Expr },
+    /// `regions NAME = EXPR` (an array `[a, b]` or a set `{a, b}` of regions)
+    Regions { name: Ident, members: Expr },
     /// `fleet NAME[SIZE] { PROPS }`; without `[SIZE]` the fleet is one drone named NAME.
     Fleet {
         name: Ident,
@@ -62,6 +64,19 @@ pub enum ItemKind {
     Spec(Expr),
     /// A declaration the parser could not read; already reported.
     Error,
+}
+
+/// The path of a `use`, as written. Module paths are names separated by `::`; the parser also
+/// reads the file-system spellings people try (`..`, `.`, a leading `/` or `::`, `/` between
+/// segments) so that the checker can reject them with a located message.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UsePath {
+    /// The segments; a segment written `..` or `.` keeps that text as its name.
+    pub segments: Vec<Ident>,
+    /// A leading `/` or `::` (an absolute path).
+    pub rooted: Option<Span>,
+    /// Every `/` written between segments.
+    pub slashes: Vec<Span>,
 }
 
 /// `NAME = EXPR` inside `fleet { }` or `plan { }`.
@@ -184,8 +199,13 @@ pub enum ExprKind {
     Name(Ident),
     /// `( a, b, c )` with two or more elements: a point or vector.
     Tuple(Vec<Expr>),
-    /// `[a, b]` outside a temporal operator: a closed range, as in `box(x: [-2, 2], ...)`.
+    /// `[a, b]` outside a temporal operator: a closed range, as in `box(x: [-2, 2], ...)`, or
+    /// an array of two elements (`[goal, base]`); the checker decides by the elements.
     Range(Box<Expr>, Box<Expr>),
+    /// `[a]`, `[a, b, c, ...]`, `[]` or `[a, b,]`: an array (of regions, or of a prism's points).
+    List(Vec<Expr>),
+    /// `{a, b, c}`: a set of regions.
+    Set(Vec<Expr>),
     /// `( e )`, kept so that spans and pretty-printing follow the source.
     Paren(Box<Expr>),
     Unary(UnOp, Box<Expr>),

@@ -90,6 +90,8 @@ enum Raw {
     World,
     #[token("region")]
     Region,
+    #[token("regions")]
+    Regions,
     #[token("fleet")]
     Fleet,
     #[token("group")]
@@ -203,6 +205,7 @@ pub enum Tok {
     Let,
     World,
     Region,
+    Regions,
     Fleet,
     Group,
     Plan,
@@ -260,6 +263,7 @@ impl fmt::Display for Tok {
             Tok::Let => "let",
             Tok::World => "world",
             Tok::Region => "region",
+            Tok::Regions => "regions",
             Tok::Fleet => "fleet",
             Tok::Group => "group",
             Tok::Plan => "plan",
@@ -600,6 +604,7 @@ impl<'a, 'r> Lexer<'a, 'r> {
                 Raw::Let => Tok::Let,
                 Raw::World => Tok::World,
                 Raw::Region => Tok::Region,
+                Raw::Regions => Tok::Regions,
                 Raw::Fleet => Tok::Fleet,
                 Raw::Group => Tok::Group,
                 Raw::Plan => Tok::Plan,
@@ -694,7 +699,7 @@ impl Lexer<'_, '_> {
                 self.open.clear();
             }
             // Also type names inside brackets (`def f(r: region)`), so they leave the stack.
-            Tok::Region | Tok::Fleet | Tok::Group => {
+            Tok::Region | Tok::Regions | Tok::Fleet | Tok::Group => {
                 if let Some(b) = self.open.last() {
                     self.report.open_at_item.push((start, b.clone()));
                 }

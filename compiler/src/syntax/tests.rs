@@ -66,6 +66,8 @@ fn sexp(e: &Expr) -> String {
         ExprKind::Name(n) => n.name.clone(),
         ExprKind::Tuple(es) => format!("(tuple {})", list(&mut es.iter())),
         ExprKind::Range(a, b) => format!("(range {} {})", sexp(a), sexp(b)),
+        ExprKind::List(es) => format!("(list {})", list(&mut es.iter())),
+        ExprKind::Set(es) => format!("(set {})", list(&mut es.iter())),
         ExprKind::Paren(a) => format!("(paren {})", sexp(a)),
         ExprKind::Unary(UnOp::Not, a) => format!("(! {})", sexp(a)),
         ExprKind::Unary(UnOp::Neg, a) => format!("(neg {})", sexp(a)),
@@ -160,6 +162,7 @@ fn example_parses_with_expected_structure() {
             ItemKind::Let { .. } => "let",
             ItemKind::World(_) => "world",
             ItemKind::Region { .. } => "region",
+            ItemKind::Regions { .. } => "regions",
             ItemKind::Fleet { .. } => "fleet",
             ItemKind::Group { .. } => "group",
             ItemKind::Plan(_) => "plan",
@@ -180,7 +183,7 @@ fn example_parses_with_expected_structure() {
         unreachable!()
     };
     assert_eq!(
-        path.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(),
+        path.segments.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(),
         ["std", "reach_avoid"]
     );
     let ItemKind::Param { name, ty, default } = &m.items[2].kind else {
@@ -662,7 +665,7 @@ fn depth_limit_is_exact() {
 
 #[test]
 fn deep_brackets_stop_the_lexer() {
-    for open in ["(", "[", "f(", "!("] {
+    for open in ["(", "[", "{", "f(", "!("] {
         let (_, ds) = parse_module(0, &format!("spec = {}", open.repeat(100_000)));
         assert_eq!(
             ds.iter().map(|d| d.code).collect::<Vec<_>>(),
@@ -670,8 +673,8 @@ fn deep_brackets_stop_the_lexer() {
             "{open}"
         );
     }
-    // `{` cannot start an expression: the syntax error comes first, the lexer still stops.
-    let (_, ds) = parse_module(0, &format!("spec = {}", "{".repeat(100_000)));
+    // `}` cannot start an expression: the syntax error comes first, the lexer still stops.
+    let (_, ds) = parse_module(0, &format!("spec = }}{}", "(".repeat(100_000)));
     assert_eq!(
         ds.iter().map(|d| d.code).collect::<Vec<_>>(),
         ["unexpected-token", "nesting-too-deep"]

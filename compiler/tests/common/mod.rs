@@ -86,6 +86,12 @@ pub fn in_ball(drone: usize, center: [f64; 3], radius: f64) -> Formula {
         },
     })
 }
+pub fn in_shape(drone: usize, shape: Shape) -> Formula {
+    pred(Predicate::In {
+        drone,
+        region: Region { name: None, shape },
+    })
+}
 pub fn separation(d: usize, e: usize, bound: f64) -> Formula {
     pred(Predicate::Dist {
         drone: d,
@@ -124,6 +130,7 @@ pub fn mission(
         },
         world_span: Span::default(),
         regions: vec![],
+        region_sets: vec![],
         drones: (0..drones).map(|i| drone(i, 1.0, 2.0)).collect(),
         fleets: vec![Fleet {
             name: "drones".into(),
@@ -140,6 +147,7 @@ pub fn mission(
             motion: Motion::StopAndGo,
             smoothing: Smoothing { kind, k },
             terminal_velocity_zero: false,
+            guarantee: Guarantee::Continuous,
             span: Span::default(),
         },
         spec,
@@ -262,7 +270,22 @@ pub fn oracle_pred(p: &Predicate, s: &Signal2, t: usize) -> f64 {
                 Shape::Box(b) => (0..3)
                     .map(|a| (q[a] - b.lo[a]).min(b.hi[a] - q[a]))
                     .fold(f64::INFINITY, f64::min),
+                Shape::PlanarBox { lo, hi } => (0..2)
+                    .map(|a| (q[a] - lo[a]).min(hi[a] - q[a]))
+                    .fold(f64::INFINITY, f64::min),
                 Shape::Ball { center, radius } => radius - dist(q, *center),
+                Shape::Cylinder { center, radius, z } => {
+                    let side = radius - ((q[0] - center[0]).powi(2) + (q[1] - center[1]).powi(2)).sqrt();
+                    side.min(z_depth(*z, q[2]))
+                }
+                // Counter-clockwise vertices: the depth behind edge (a, b) is cross(b − a, q − a)/|b − a|.
+                Shape::Prism { points, z } => (0..points.len())
+                    .map(|i| {
+                        let (a, b) = (points[i], points[(i + 1) % points.len()]);
+                        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+                        (ex * (q[1] - a[1]) - ey * (q[0] - a[0])) / (ex * ex + ey * ey).sqrt()
+                    })
+                    .fold(z_depth(*z, q[2]), f64::min),
                 Shape::Polytope { normals, offsets } => normals
                     .iter()
                     .zip(offsets)
@@ -299,6 +322,11 @@ pub fn oracle_pred(p: &Predicate, s: &Signal2, t: usize) -> f64 {
             }
         }
     }
+}
+
+/// min(z − lo, hi − z), or +∞ without a vertical range.
+fn z_depth(z: Option<[f64; 2]>, q: f64) -> f64 {
+    z.map_or(f64::INFINITY, |[lo, hi]| (q - lo).min(hi - q))
 }
 
 pub fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {

@@ -17,15 +17,17 @@
 //! hold), grown greedily at a soft k from the best few first legs.
 
 use super::sqp::Evaluator;
-use crate::mission::{MissionInfo, Shape};
+use crate::mission::{Aabb, MissionInfo, Shape};
 use crate::spec::Specification;
 use crate::trajectory::{InitialState, Layout};
 
-/// A point of `shape` for drone `d` of `drones`: the centre plus a lattice offset of at most
-/// 30 % of the half-size per axis (balls and polytopes: the centre / vertex mean only).
-fn target(shape: &Shape, d: usize, drones: usize) -> Option<[f64; 3]> {
+/// A point of `shape` (its part inside `world`) for drone `d` of `drones`: for boxes the
+/// centre plus a lattice offset of at most 30 % of the half-size per axis; balls, cylinders
+/// and prisms: the centre (the vertex mean of a prism's polygon); polytopes: none.
+fn target(shape: &Shape, world: &Aabb, d: usize, drones: usize) -> Option<[f64; 3]> {
     match shape {
-        Shape::Box(b) => {
+        Shape::Box(_) | Shape::PlanarBox { .. } => {
+            let b = shape.bounds_within(world)?;
             let c: [f64; 3] = std::array::from_fn(|a| 0.5 * (b.lo[a] + b.hi[a]));
             if drones == 1 {
                 return Some(c);
@@ -37,7 +39,7 @@ fn target(shape: &Shape, d: usize, drones: usize) -> Option<[f64; 3]> {
                 c[a] + 0.3 * 0.5 * (b.hi[a] - b.lo[a]) * f64::from(o[a])
             }))
         }
-        Shape::Ball { center, .. } => Some(*center),
+        Shape::Ball { .. } | Shape::Cylinder { .. } | Shape::Prism { .. } => shape.center_within(world),
         Shape::Polytope { .. } => None,
     }
 }
@@ -138,9 +140,12 @@ fn candidates(info: &MissionInfo, d: usize, start: [f64; 3]) -> Vec<Vec<[f64; 3]
         .regions
         .iter()
         .filter_map(|r| match &r.shape {
-            Shape::Box(b) => Some(b.hi[2]),
-            Shape::Ball { center, radius } => Some(center[2] + radius),
-            Shape::Polytope { .. } => None,
+            // A region unbounded in z reaches the world's top: no cruise altitude clears it.
+            Shape::PlanarBox { .. }
+            | Shape::Cylinder { z: None, .. }
+            | Shape::Prism { z: None, .. }
+            | Shape::Polytope { .. } => None,
+            shape => shape.bounds_within(&info.world).map(|b| b.hi[2]),
         })
         .fold(wlo, f64::max);
     let cruise = if top < whi {
@@ -149,7 +154,9 @@ fn candidates(info: &MissionInfo, d: usize, start: [f64; 3]) -> Vec<Vec<[f64; 3]
         wlo + 0.75 * (whi - wlo)
     };
     for r in &info.regions {
-        let Some(t) = target(&r.shape, d, drones) else { continue };
+        let Some(t) = target(&r.shape, &info.world, d, drones) else {
+            continue;
+        };
         out.push(vec![start, t]);
         if cruise > start[2] && cruise > t[2] {
             out.push(vec![start, [start[0], start[1], cruise], [t[0], t[1], cruise], t]);
@@ -227,7 +234,7 @@ pub(crate) fn sequenced<S: Specification>(
         let targets: Vec<[f64; 3]> = info
             .regions
             .iter()
-            .filter_map(|r| target(&r.shape, d, drones))
+            .filter_map(|r| target(&r.shape, &info.world, d, drones))
             .collect();
         // First legs: every target, scored alone; the best few are extended greedily.
         let mut firsts: Vec<(f64, Vec<Leg>, usize)> = Vec::new();

@@ -87,6 +87,7 @@ pub(crate) fn build<S: Specification>(
         polynomial: PolynomialConvention::default(),
         world: info.world,
         drones,
+        guarantee: info.guarantee,
         robustness: Robustness {
             smooth,
             sampled,

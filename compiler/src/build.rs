@@ -23,9 +23,11 @@
 //!   other parameters) replaces its module.
 //! - Parameter overrides are last-wins, as on the command line: `set_param("D", "3")` then
 //!   `set_param("D", "5")` compiles with D = 5.
-//! - `cargo::rerun-if-changed=` is printed for every mission file. Imports (`use std::…`) come
-//!   from the standard library embedded in the compiler, so they change only with the compiler
-//!   itself, which Cargo already tracks; there are no user-file imports to list.
+//! - `cargo::rerun-if-changed=` is printed for every mission file and for every local module it
+//!   imports, directly or through other modules (`use arena`, found next to the mission or in
+//!   a folder given with [`Config::include`]), also when the mission has errors, so that fixing
+//!   a module reruns the build script. The standard library (`use std::…`) is embedded in the
+//!   compiler, so it changes only with the compiler itself, which Cargo already tracks.
 //! - Warnings are printed as `cargo::warning=FILE:LINE:COLUMN: warning[code]: message` lines,
 //!   one per diagnostic.
 //! - The output is exactly what `stlc FILE --emit rust` prints: both go through
@@ -64,6 +66,8 @@ pub enum Error {
     Codegen { path: PathBuf, source: CodegenError },
     #[error("`{0}` is not a valid parameter override (expected NAME=VALUE)")]
     BadParam(String),
+    #[error("`{}` (given to `Config::include`) is not a folder", .0.display())]
+    Include(PathBuf),
     #[error("no output directory: set `Config::out_dir` or run from a build script (OUT_DIR)")]
     NoOutDir,
     #[error("`{}` has no file stem to name the generated module after", .0.display())]
@@ -130,6 +134,7 @@ pub struct Generated {
 #[derive(Clone, Debug)]
 pub struct Config {
     params: Vec<Override>,
+    include: Vec<PathBuf>,
     smoothing: Option<Smoothing>,
     out_dir: Option<PathBuf>,
     runtime_path: String,
@@ -147,6 +152,7 @@ impl Config {
     pub fn new() -> Config {
         Config {
             params: Vec::new(),
+            include: Vec::new(),
             smoothing: None,
             out_dir: None,
             runtime_path: CodegenOptions::default().runtime_path,
@@ -164,6 +170,13 @@ impl Config {
         };
         self.params.retain(|p| p.name != o.name);
         self.params.push(o);
+        self
+    }
+    /// Adds a folder of local modules (`use arena`), searched after the mission file's own
+    /// folder and the folders added before it, as `stlc -I DIR` does. Relative folders are
+    /// relative to the build script's working directory (the crate's root).
+    pub fn include(&mut self, dir: impl Into<PathBuf>) -> &mut Self {
+        self.include.push(dir.into());
         self
     }
     /// Overrides the mission's `smoothing` setting (kind and final sharpness k).
@@ -202,7 +215,7 @@ impl Config {
         opts.runtime_path = self.runtime_path.clone();
         opts.format = self.format;
         let module = opts.module_name.clone().unwrap_or_default();
-        let code = generate_path(mission, &self.params, self.smoothing, &opts, self.rerun)?;
+        let code = generate_path_with(mission, &self.params, &self.include, self.smoothing, &opts, self.rerun)?;
         Ok((module, code))
     }
 
@@ -251,17 +264,40 @@ pub fn generate_path(
     opts: &CodegenOptions,
     cargo_warnings: bool,
 ) -> Result<String, Error> {
+    generate_path_with(mission, params, &[], smoothing, opts, cargo_warnings)
+}
+
+/// [`generate_path`] with local modules also looked up in `include`. With `cargo_directives`,
+/// prints the rerun directive of every local module the mission imports and its warnings.
+pub fn generate_path_with(
+    mission: &Path,
+    params: &[Override],
+    include: &[PathBuf],
+    smoothing: Option<Smoothing>,
+    opts: &CodegenOptions,
+    cargo_directives: bool,
+) -> Result<String, Error> {
     for p in params {
         if p.name.trim().is_empty() {
             return Err(Error::BadParam(format!("{}={}", p.name, p.value)));
         }
     }
-    let mut front = driver::check_path(mission, params)?;
+    for dir in include {
+        if !dir.is_dir() {
+            return Err(Error::Include(dir.clone()));
+        }
+    }
+    let mut front = driver::check_path_with(mission, params, include)?;
+    if cargo_directives {
+        for f in &front.imported_files {
+            println!("cargo::rerun-if-changed={}", f.display());
+        }
+    }
     if let (Some(s), Some(m)) = (smoothing, front.mission.as_mut()) {
         m.plan.smoothing = s;
     }
     let compiled = front.compile();
-    if cargo_warnings {
+    if cargo_directives {
         for d in front.diagnostics.iter().filter(|d| !d.is_error()) {
             println!("cargo::warning={}", cargo_warning(&front, d, mission));
         }

@@ -52,13 +52,18 @@ pub fn plan_overrides(plan: &Plan) -> Vec<Override> {
 }
 
 /// Checks and compiles the mission a plan was made for: `mission`, or the file the plan
-/// records, with the plan's parameters; the mission's name and hash must match the plan's.
-pub fn mission_for_plan(plan: &Plan, mission: Option<&Path>) -> Result<(Frontend, Compiled), FlightError> {
+/// records, with the plan's parameters and local modules also looked up in `include`; the
+/// mission's name and hash must match the plan's.
+pub fn mission_for_plan(
+    plan: &Plan,
+    mission: Option<&Path>,
+    include: &[PathBuf],
+) -> Result<(Frontend, Compiled), FlightError> {
     let path = match mission {
         Some(p) => p.to_path_buf(),
         None => PathBuf::from(plan.mission_file.as_deref().ok_or(FlightError::NoMissionFile)?),
     };
-    let mut front = driver::check_path(&path, &plan_overrides(plan))?;
+    let mut front = driver::check_path_with(&path, &plan_overrides(plan), include)?;
     let compiled = front.compile();
     let (Some(compiled), Some(m)) = (compiled, front.mission.as_ref()) else {
         let diagnostics = front

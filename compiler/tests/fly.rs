@@ -22,7 +22,7 @@ fn flies(file: &str, via: Via) {
     let plan = plan(file);
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let mission = root.join(plan.mission_file.as_deref().unwrap());
-    let (front, compiled) = mission_for_plan(&plan, Some(&mission)).unwrap();
+    let (front, compiled) = mission_for_plan(&plan, Some(&mission), &[]).unwrap();
     let flight = fly(
         &plan,
         &SimOptions {

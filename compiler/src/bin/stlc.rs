@@ -60,6 +60,11 @@ struct Common {
     /// a parameter is set twice, the last value wins).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_override, global = true)]
     set: Vec<Override>,
+    /// A folder of local modules (`use arena`, `use lib::arena`), searched after the mission
+    /// file's own folder (repeatable, searched in order). Modules never resolve outside these
+    /// folders.
+    #[arg(short = 'I', long = "include", value_name = "DIR", global = true)]
+    include: Vec<PathBuf>,
     /// How to print diagnostics and errors: rustc-style text on stderr, or one JSON object per
     /// line on stderr.
     #[arg(long, value_enum, default_value_t = MessageFormat::Human, global = true)]
@@ -386,7 +391,10 @@ fn run() -> Outcome {
         Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common, &reporter),
         Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common, &reporter),
         Some(Command::Export { args }) => flight::cmd_export(&args, &reporter),
-        Some(Command::Fly { args }) => flight::cmd_fly(&args, &reporter),
+        Some(Command::Fly { args }) => match check_include(&common.include, &reporter) {
+            Ok(()) => flight::cmd_fly(&args, &common.include, &reporter),
+            Err(o) => o,
+        },
         None => {
             let Some(file) = cli.file else {
                 return reporter.fail_plain(
@@ -486,10 +494,26 @@ fn misspelt_subcommand(cmd: &clap::Command, args: &[OsString]) -> Option<clap::E
 
 // ------------------------------------------------------------------------------ subcommands
 
-/// Reads and checks the mission; an unreadable file is an I/O error (exit 2).
+/// Reads and checks the mission; an unreadable file or a missing `-I` folder is an I/O error
+/// (exit 2).
 fn load(file: &Path, common: &Common, reporter: &Reporter) -> Result<Frontend, Outcome> {
-    driver::check_path(file, &common.set)
+    check_include(&common.include, reporter)?;
+    driver::check_path_with(file, &common.set, &common.include)
         .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, Code::CannotRead, e.to_string()))
+}
+
+/// Every `-I` folder must be a readable folder.
+fn check_include(include: &[PathBuf], reporter: &Reporter) -> Result<(), Outcome> {
+    for dir in include {
+        if std::fs::read_dir(dir).is_err() {
+            return Err(reporter.fail_plain(
+                Outcome::UsageOrIo,
+                Code::CannotRead,
+                format!("cannot read the module folder `{}` given with -I", dir.display()),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Reads an input file named on the command line (trace, starts) into the mission's source

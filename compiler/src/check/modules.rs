@@ -203,7 +203,10 @@ impl Checker<'_> {
                         Code::ModuleOutsideSearchPath,
                         format!("module `{written}` resolves outside the search path"),
                     )
-                    .primary(path_span, format!("`{display}` is a link to `{}`", resolved.display()))
+                    .primary(
+                        path_span,
+                        format!("`{display}` resolves to `{}` through a link", resolved.display()),
+                    )
                     .note(format!(
                         "modules found in `{root}` must lie inside it once links are resolved"
                     ))

@@ -116,7 +116,11 @@ pub fn resolve(search: &ModuleSearch, segments: &[&str]) -> Result<Found, Search
         for (file_segments, item) in forms {
             let rel: PathBuf = file_segments.iter().collect::<PathBuf>().with_extension("fbl");
             let path = root.dir.join(&rel);
-            let display = format!("{}/{}", root.display, rel.display());
+            let display = if root.display == "." {
+                rel.display().to_string()
+            } else {
+                format!("{}/{}", root.display.trim_end_matches('/'), rel.display())
+            };
             tried.push(display.clone());
             if !path.is_file() {
                 if suggestion.is_none() {

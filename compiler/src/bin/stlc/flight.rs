@@ -366,7 +366,7 @@ pub fn cmd_export(args: &ExportArgs, reporter: &Reporter) -> Outcome {
     Outcome::Success
 }
 
-pub fn cmd_fly(args: &FlyArgs, reporter: &Reporter) -> Outcome {
+pub fn cmd_fly(args: &FlyArgs, include: &[PathBuf], reporter: &Reporter) -> Outcome {
     if !(args.gust.is_finite() && args.gust >= 0.0) {
         return reporter.fail_plain(
             Outcome::UsageOrIo,
@@ -386,14 +386,20 @@ pub fn cmd_fly(args: &FlyArgs, reporter: &Reporter) -> Outcome {
     };
     warn_outside_world(&plan);
     if args.sim {
-        return fly_sim(&plan, args, flown.as_ref(), reporter);
+        return fly_sim(&plan, args, include, flown.as_ref(), reporter);
     }
     fly_live(&plan, args, reporter)
 }
 
-fn fly_sim(plan: &Plan, args: &FlyArgs, flown: Option<&stlc::output::OutputFile>, reporter: &Reporter) -> Outcome {
+fn fly_sim(
+    plan: &Plan,
+    args: &FlyArgs,
+    include: &[PathBuf],
+    flown: Option<&stlc::output::OutputFile>,
+    reporter: &Reporter,
+) -> Outcome {
     // The mission first: a wrong mission file is an error before minutes of simulation.
-    let (front, compiled) = match mission_for_plan(plan, args.mission.as_deref()) {
+    let (front, compiled) = match mission_for_plan(plan, args.mission.as_deref(), include) {
         Ok(m) => m,
         Err(FlightError::MissionErrors { diagnostics, path }) => {
             eprint!("{diagnostics}");

@@ -12,7 +12,7 @@ use thiserror::Error;
 /// compile time that the runtime it is built with has the version it was generated for, so a
 /// runtime and a generator that disagree fail with a message naming both versions instead of
 /// an unresolved name or a missing struct field. Bumped whenever any of these changes.
-pub const GENERATED_CODE_VERSION: u32 = 2;
+pub const GENERATED_CODE_VERSION: u32 = 3;
 
 /// Relative tolerance for "this ratio is an integer": the sample period dividing the waypoint
 /// period, the horizon being whole waypoint periods, and (in the compiler) an interval end
@@ -416,6 +416,42 @@ impl Shape {
         })
     }
 
+    /// An axis-aligned box inside the shape (its part within `world`): the box itself, a cube
+    /// inscribed in a ball, a square inscribed in a cylinder's disk, a square inscribed in the
+    /// largest disk around a prism's vertex mean; `None` for a polytope. Every point of it is
+    /// in the shape, so planners aim there and stay there.
+    pub fn inner_box_within(&self, world: &Aabb) -> Option<Aabb> {
+        let outer = self.bounds_within(world)?;
+        let square = |c: [f64; 2], half: f64| Aabb {
+            lo: [c[0] - half, c[1] - half, outer.lo[2]],
+            hi: [c[0] + half, c[1] + half, outer.hi[2]],
+        };
+        let b = match self {
+            Shape::Box(_) | Shape::PlanarBox { .. } => return Some(outer),
+            Shape::Ball { center, radius } => {
+                let h = radius / 3f64.sqrt();
+                Aabb {
+                    lo: center.map(|c| c - h),
+                    hi: center.map(|c| c + h),
+                }
+            }
+            Shape::Cylinder { center, radius, .. } => square(*center, radius / 2f64.sqrt()),
+            Shape::Prism { points, .. } => {
+                let c = self.center_within(world)?;
+                let depth = polygon_edges(points)
+                    .iter()
+                    .map(|(n, b)| (b - n[0] * c[0] - n[1] * c[1]) / n[0].hypot(n[1]))
+                    .fold(f64::INFINITY, f64::min);
+                square([c[0], c[1]], depth.max(0.0) / 2f64.sqrt())
+            }
+            Shape::Polytope { .. } => return None,
+        };
+        Some(Aabb {
+            lo: std::array::from_fn(|a| b.lo[a].max(world.lo[a])),
+            hi: std::array::from_fn(|a| b.hi[a].min(world.hi[a])),
+        })
+    }
+
     /// A point inside the shape's part within `world` (its centre, or the centroid of its
     /// polygon), for initial guesses; `None` for a polytope.
     pub fn center_within(&self, world: &Aabb) -> Option<[f64; 3]> {
@@ -497,6 +533,10 @@ pub struct MissionInfo {
     pub max_separation: f64,
     /// Whether the plan must end at rest (v_N = 0).
     pub terminal_velocity_zero: bool,
+    /// What the formula asks of each drone, for the planner's initialiser (empty when the
+    /// producer predates it: the planner then guesses from the region list alone).
+    #[serde(default)]
+    pub structure: crate::structure::MissionStructure,
     /// What a positive ρ(φ_s) certifies: continuous time, or the samples only.
     #[serde(default)]
     pub guarantee: Guarantee,
@@ -504,7 +544,8 @@ pub struct MissionInfo {
 
 impl MissionInfo {
     /// A mission with no velocity predicates, no named regions, no separation bound, a free
-    /// terminal velocity and the continuous-time guarantee; the `with_*` setters change those.
+    /// terminal velocity, no formula structure and the continuous-time guarantee; the `with_*`
+    /// setters change those.
     pub fn new(
         name: impl Into<String>,
         drones: Vec<DroneInfo>,
@@ -524,6 +565,7 @@ impl MissionInfo {
             regions: Vec::new(),
             max_separation: 0.0,
             terminal_velocity_zero: false,
+            structure: crate::structure::MissionStructure::default(),
             guarantee: Guarantee::Continuous,
         }
     }
@@ -541,6 +583,10 @@ impl MissionInfo {
     }
     pub fn with_terminal_velocity_zero(mut self, terminal_velocity_zero: bool) -> MissionInfo {
         self.terminal_velocity_zero = terminal_velocity_zero;
+        self
+    }
+    pub fn with_structure(mut self, structure: crate::structure::MissionStructure) -> MissionInfo {
+        self.structure = structure;
         self
     }
     pub fn with_guarantee(mut self, guarantee: Guarantee) -> MissionInfo {

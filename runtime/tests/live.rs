@@ -183,7 +183,9 @@ fn plan() -> Plan {
         status: Status::Converged,
         start_index: 0,
         starts: 1,
+        retries: 0,
         reason: None,
+        unreachable: None,
         decision: Vec::new(),
     }
 }

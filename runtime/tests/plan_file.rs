@@ -3,7 +3,7 @@
 use stlc_runtime::mission::{Aabb, Motion};
 use stlc_runtime::plan::{
     DronePlan, Mode, PiecePlan, Plan, PlanFileError, PolynomialConvention, Robustness, SCHEMA, STLC_VERSION, Status,
-    Units, mission_hash,
+    Units, Unreachable, mission_hash,
 };
 use stlc_runtime::trajectory::{InitialState, Piece};
 
@@ -75,7 +75,9 @@ fn plan() -> Plan {
         status: Status::Converged,
         start_index: 0,
         starts: 1,
+        retries: 0,
         reason: None,
+        unreachable: None,
         decision: Vec::new(),
     }
 }
@@ -118,7 +120,9 @@ fn round_trips_and_keeps_every_key() {
         "status",
         "start_index",
         "starts",
+        "retries",
         "reason",
+        "unreachable",
     ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
@@ -200,6 +204,69 @@ fn errors_are_located() {
     // serde_json writes NaN as null: reading it back is a located error, not a NaN.
     let e = message(edited(|v| v["robustness"]["smooth"] = serde_json::Value::Null));
     assert!(e.contains("robustness.smooth"), "{e}");
+}
+
+/// An uncertified plan whose mission the reachability bound refuted.
+fn refuted() -> Plan {
+    let mut p = plan();
+    p.robustness.strict = -0.4;
+    p.robustness.certified = false;
+    p.status = Status::Interrupted;
+    p.starts = 3;
+    p.retries = 2;
+    p.reason = Some("exact strict robustness ρ(φ_s) = -0.4000 ≤ 0 (interrupted)".into());
+    p.unreachable = Some(Unreachable {
+        drone: "drones[1]".into(),
+        region: Some("goal".into()),
+        by: 3.0,
+        axis: 0,
+        distance: 5.0,
+        reach: 3.0,
+    });
+    p
+}
+
+#[test]
+fn retries_and_unreachable_round_trip_and_are_checked() {
+    let p = refuted();
+    let json = p.to_json();
+    assert!(
+        json.contains("\"interrupted\"") && json.contains("\"retries\": 2"),
+        "{json}"
+    );
+    assert_eq!(Plan::from_json(&json).unwrap(), p);
+    // Files written before the keys existed read with their defaults.
+    let mut v = serde_json::to_value(plan()).unwrap();
+    let o = v.as_object_mut().unwrap();
+    o.remove("retries").unwrap();
+    o.remove("unreachable").unwrap();
+    let old = Plan::from_json(&serde_json::to_string(&v).unwrap()).unwrap();
+    assert_eq!((old.retries, old.unreachable), (0, None));
+
+    let bad = |f: fn(&mut Plan)| {
+        let mut q = refuted();
+        f(&mut q);
+        message(Plan::from_json(&q.to_json()))
+    };
+    let e = bad(|q| q.retries = 4);
+    assert!(e.contains("`retries`") && e.contains("3 starts"), "{e}");
+    let e = bad(|q| q.robustness.certified = true);
+    assert!(e.contains("`unreachable`") && e.contains("certified"), "{e}");
+    let e = bad(|q| q.unreachable.as_mut().unwrap().drone = "drones[7]".into());
+    assert!(e.contains("unreachable.drone") && e.contains("drones[7]"), "{e}");
+    let e = bad(|q| q.unreachable.as_mut().unwrap().axis = 3);
+    assert!(e.contains("unreachable.axis"), "{e}");
+    let e = bad(|q| q.unreachable.as_mut().unwrap().by = -1.0);
+    assert!(e.contains("unreachable.by"), "{e}");
+    let e = bad(|q| q.unreachable.as_mut().unwrap().reach = 5.0);
+    assert!(e.contains("unreachable.distance") && e.contains("not a proof"), "{e}");
+    assert!(
+        p.unreachable
+            .unwrap()
+            .to_string()
+            .contains("drones[1] must be in `goal` by t = 3 s"),
+        "the proof reads as a sentence"
+    );
 }
 
 #[test]

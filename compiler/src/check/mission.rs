@@ -181,7 +181,7 @@ impl Checker<'_> {
                 Diagnostic::error(Code::DuplicateItem, "`world` is declared twice")
                     .primary(own.span, "declared in the mission")
                     .secondary(other, "and in an imported module")
-                    .help("a mission has exactly one `world`: remove one, or import the module's other declarations by name (`use arena::NAME`)"),
+                    .help("a mission has exactly one `world`: remove one, or import the module's other declarations by name (`use MODULE::NAME`)"),
             );
         } else if imported_worlds.len() > 1 {
             let (m0, i0) = imported_worlds[0];

@@ -275,7 +275,8 @@ impl Checker<'_> {
             let q = points[i % points.len()];
             format!("vertex {i} ({}, {})", fmt_num(q[0]), fmt_num(q[1]))
         };
-        let union_help = "split the outline into convex parts that overlap, declare them as an array                           (`region wall = [prism(...), prism(...)]`) and use `d in any(wall)` or                           `forall r in wall: !(d in r)`";
+        let union_help = "split the outline into convex parts that overlap, declare them as an array \
+            (`region wall = [prism(...), prism(...)]`) and use `d in any(wall)` or `forall r in wall: !(d in r)`";
         let d = match err {
             PolygonError::TooFew => Diagnostic::error(
                 Code::EmptyRegion,

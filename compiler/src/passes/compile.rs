@@ -440,6 +440,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     )
     .with_max_separation(max_separation(&mission.spec, false))
     .with_terminal_velocity_zero(plan.terminal_velocity_zero)
+    .with_structure(super::structure::extract(mission))
     .with_guarantee(plan.guarantee);
     Ok(Compiled {
         info,

@@ -575,6 +575,200 @@ fn longer_traces_than_the_plan_are_accepted_and_read_only_up_to_the_horizon() {
     assert_eq!(ev.required_samples(), 21);
 }
 
+/// ρ of `f` over one drone at the positions `ps` (period 0.05, φ only).
+fn rho_at(f: Formula, ps: &[[f64; 3]]) -> f64 {
+    let n = ps.len();
+    let m = mission(
+        1,
+        f,
+        (n - 1) as f64 * 0.05,
+        0.05,
+        0.05,
+        SmoothingKind::Sound,
+        Some(50.0),
+    );
+    let Ok(nnf::Lowered::Ir(ir)) = nnf::lower(&m, &m.spec) else {
+        panic!("constant")
+    };
+    let pos: Vec<f64> = ps.iter().flatten().copied().collect();
+    let r = IrEvaluator::new(ir, 1)
+        .exact(Samples { pos: &pos, vel: &[] }, n)
+        .unwrap();
+    let o = oracle(&m.spec, &Signal2::from_flat(1, n, &pos, &[]), 0.05, 0);
+    assert!((r - o).abs() < 1e-12, "evaluator {r} vs oracle {o}");
+    r
+}
+
+#[test]
+fn planar_box_robustness_has_no_z_face() {
+    let planar = Shape::PlanarBox {
+        lo: [0.0, 0.0],
+        hi: [2.0, 1.0],
+    };
+    let inside = |p| rho_at(in_shape(0, planar.clone()), &[p]);
+    // The depth is the distance to the nearest x or y face, at any height.
+    assert!((inside([0.5, 0.5, 0.0]) - 0.5).abs() < 1e-12);
+    assert!((inside([1.8, 0.5, 100.0]) - 0.2).abs() < 1e-12);
+    assert!((inside([1.8, 0.5, -3.0]) - 0.2).abs() < 1e-12);
+    // Outside: the signed L∞ distance in x and y.
+    assert!((inside([3.0, 0.5, 1.0]) + 1.0).abs() < 1e-12);
+    assert!((rho_at(not(in_shape(0, planar)), &[[2.5, 1.25, 7.0]]) - 0.5).abs() < 1e-12);
+    // The elaborated box with `z: any` and the planar box lower to the same four faces.
+    let m = mission(
+        1,
+        in_shape(
+            0,
+            Shape::PlanarBox {
+                lo: [0.0; 2],
+                hi: [1.0; 2],
+            },
+        ),
+        1.0,
+        1.0,
+        0.05,
+        SmoothingKind::Sound,
+        None,
+    );
+    let c = compile(&m).unwrap();
+    assert_eq!(c.phi.predicates().count(), 4);
+    assert!(c.phi.predicates().all(|(_, p)| p.kind == stlc::ir::PredKind::BoxFace));
+}
+
+#[test]
+fn cylinder_robustness_is_the_signed_distance_to_the_side_and_caps() {
+    let side = Shape::Cylinder {
+        center: [1.0, 1.0],
+        radius: 0.5,
+        z: None,
+    };
+    // Unbounded in z: r − ‖p_xy − c‖, whatever the height.
+    assert!((rho_at(in_shape(0, side.clone()), &[[1.0, 1.0, 9.0]]) - 0.5).abs() < 1e-12);
+    assert!((rho_at(in_shape(0, side.clone()), &[[1.3, 1.4, 0.0]]) - 0.0).abs() < 1e-12);
+    assert!((rho_at(not(in_shape(0, side)), &[[4.0, 5.0, 0.0]]) - 4.5).abs() < 1e-12);
+    // With a z range, the caps count too: min(side, z − lo, hi − z) inside.
+    let can = Shape::Cylinder {
+        center: [0.0, 0.0],
+        radius: 1.0,
+        z: Some([0.0, 2.0]),
+    };
+    assert!((rho_at(in_shape(0, can.clone()), &[[0.0, 0.0, 1.8]]) - 0.2).abs() < 1e-12);
+    assert!((rho_at(in_shape(0, can.clone()), &[[0.6, 0.0, 1.0]]) - 0.4).abs() < 1e-12);
+    // Outside: the largest violation, exact in sign.
+    assert!((rho_at(not(in_shape(0, can)), &[[0.0, 0.0, 2.5]]) - 0.5).abs() < 1e-12);
+    // The side's rate bound is ‖(v̄_x, v̄_y)‖₂, the caps' v̄_z.
+    let m = mission(
+        1,
+        in_shape(
+            0,
+            Shape::Cylinder {
+                center: [0.0; 2],
+                radius: 1.0,
+                z: Some([0.0, 1.0]),
+            },
+        ),
+        1.0,
+        1.0,
+        0.05,
+        SmoothingKind::Sound,
+        None,
+    );
+    let c = compile(&m).unwrap();
+    let rate = |k| {
+        c.phi_s
+            .predicates()
+            .find(|(_, p)| p.kind == k)
+            .map(|(_, p)| (p.rate, p.margin))
+            .unwrap()
+    };
+    let (r, margin) = rate(stlc::ir::PredKind::Cylinder);
+    assert!((r - 2f64.sqrt()).abs() < 1e-12 && (margin - 2f64.sqrt() * 0.025).abs() < 1e-12);
+    assert_eq!(rate(stlc::ir::PredKind::CapFace), (1.0, 0.025));
+}
+
+#[test]
+fn prism_robustness_is_the_depth_behind_the_nearest_edge() {
+    // The right triangle (0, 0), (4, 0), (0, 3), counter-clockwise as the checker stores it.
+    let tri = Shape::Prism {
+        points: vec![[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]],
+        z: None,
+    };
+    // At (1, 1): 1 from both legs, (12 − 3 − 4)/5 = 1 from the hypotenuse 3x + 4y = 12.
+    assert!((rho_at(in_shape(0, tri.clone()), &[[1.0, 1.0, 5.0]]) - 1.0).abs() < 1e-12);
+    assert!((rho_at(in_shape(0, tri.clone()), &[[0.5, 0.25, 0.0]]) - 0.25).abs() < 1e-12);
+    // Outside, beyond the hypotenuse: (3·4 + 4·3 − 12)/5 = 2.4.
+    assert!((rho_at(not(in_shape(0, tri.clone())), &[[4.0, 3.0, 0.0]]) - 2.4).abs() < 1e-12);
+    let m = mission(
+        1,
+        in_shape(
+            0,
+            Shape::Prism {
+                points: vec![[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]],
+                z: Some([0.0, 1.0]),
+            },
+        ),
+        1.0,
+        1.0,
+        0.05,
+        SmoothingKind::Sound,
+        None,
+    );
+    let c = compile(&m).unwrap();
+    let edges: Vec<f64> = c
+        .phi
+        .predicates()
+        .filter(|(_, p)| p.kind == stlc::ir::PredKind::PrismEdge)
+        .map(|(_, p)| p.rate)
+        .collect();
+    // Rate of an edge row: (|n_x| v̄_x + |n_y| v̄_y)/‖n‖, here 1, 1 and 7/5.
+    let mut sorted = edges.clone();
+    sorted.sort_by(f64::total_cmp);
+    assert_eq!(sorted.len(), 3);
+    assert!((sorted[0] - 1.0).abs() < 1e-12 && (sorted[1] - 1.0).abs() < 1e-12 && (sorted[2] - 1.4).abs() < 1e-12);
+    assert_eq!(
+        c.phi
+            .predicates()
+            .filter(|(_, p)| p.kind == stlc::ir::PredKind::CapFace)
+            .count(),
+        2
+    );
+}
+
+#[test]
+fn sampled_only_guarantee_plans_for_phi_itself() {
+    let goal = in_box(0, "goal", [1.0, 1.0, 0.0], [2.0, 2.0, 1.0]);
+    let mut m = mission(
+        1,
+        eventually(closed(0.0, 1.0), goal),
+        1.0,
+        1.0,
+        0.05,
+        SmoothingKind::Sound,
+        None,
+    );
+    m.plan.guarantee = Guarantee::Samples;
+    let c = compile(&m).unwrap();
+    assert_eq!(c.phi, c.phi_s, "φ_s = φ: no margins, no window changes");
+    assert!(c.phi_s.predicates().all(|(_, p)| p.margin == 0.0));
+    assert!(c.margins.is_empty());
+    assert_eq!(c.strict_origin, (0..c.phi.len()).map(Some).collect::<Vec<_>>());
+    assert_eq!(c.info.guarantee, Guarantee::Samples);
+    let summary = c.summary().to_string();
+    assert!(summary.contains("NO CONTINUOUS-TIME GUARANTEE"), "{summary}");
+    // A [0, 1 s] window with the goal reached at the last sample only: satisfied at the
+    // samples, and with guarantee = samples that is what `certified` means.
+    let mut ev = Evaluator::new(&c);
+    let ps: Vec<f64> = (0..=20)
+        .flat_map(|i| if i == 20 { [1.5, 1.5, 0.5] } else { [0.0, 0.0, 0.5] })
+        .collect();
+    let s = Samples { pos: &ps, vel: &[] };
+    assert_eq!(ev.robustness(s), ev.strict_robustness(s));
+    assert!(ev.strict_robustness(s) > 0.0);
+    // The continuous guarantee rejects the same trace: its window ends a sample earlier.
+    m.plan.guarantee = Guarantee::Continuous;
+    let strict = compile(&m).unwrap();
+    assert!(Evaluator::new(&strict).strict_robustness(s) < 0.0);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Property tests.
 
@@ -601,6 +795,19 @@ fn leaf() -> impl Strategy<Value = Formula> {
         2 => (0.1..1.5f64).prop_map(|b| separation(0, 1, b)),
         1 => (0..2usize, c.clone(), 0.1..1.0f64).prop_map(|(d, x, b)| pred(Predicate::Dist { drone: d, target: DistTarget::Point([x, 0.0, 0.0]), op: DistOp::AtMost, bound: b })),
         1 => (0..2usize, c.clone()).prop_map(|(d, b)| pred(Predicate::In { drone: d, region: Region { name: None, shape: Shape::Polytope { normals: vec![[1.0, 1.0, 0.0], [-2.0, 0.5, 0.0], [0.0, 0.0, 3.0]], offsets: vec![b, 1.0, 2.0] } } })),
+        2 => (0..2usize, c.clone(), c.clone(), 0.2..1.5f64, any::<bool>()).prop_map(|(d, x, y, s, out)| {
+            let f = in_shape(d, Shape::PlanarBox { lo: [x, y], hi: [x + s, y + 0.5 * s] });
+            if out { not(f) } else { f }
+        }),
+        2 => (0..2usize, c.clone(), c.clone(), 0.2..1.5f64, prop::option::of(-1.0..0.5f64)).prop_map(|(d, x, y, r, z)| {
+            in_shape(d, Shape::Cylinder { center: [x, y], radius: r, z: z.map(|z| [z, z + 0.8]) })
+        }),
+        2 => (0..2usize, c.clone(), c.clone(), 0.3..1.5f64, prop::option::of(-1.0..0.5f64), any::<bool>()).prop_map(|(d, x, y, s, z, out)| {
+            // A counter-clockwise pentagon.
+            let points = vec![[x, y], [x + s, y], [x + 1.3 * s, y + 0.6 * s], [x + 0.5 * s, y + s], [x - 0.2 * s, y + 0.5 * s]];
+            let f = in_shape(d, Shape::Prism { points, z: z.map(|z| [z, z + 0.8]) });
+            if out { not(f) } else { f }
+        }),
         1 => (0..2usize, c.clone()).prop_map(|(d, b)| pred(Predicate::Affine(Affine { terms: vec![(Signal { drone: d, kind: SignalKind::Vel(0) }, 1.0), (Signal { drone: 1 - d, kind: SignalKind::Pos(1) }, -0.5)], constant: b, dim: Dim::Speed }))),
         1 => Just(tt()),
         1 => Just(ff()),

@@ -1,8 +1,9 @@
 //! The strictification property test (`semantics.md` §7.7 item 7), the backbone of the
 //! continuous-time guarantee.
 //!
-//! Random missions (formulas over boxes, balls, separations, point distances and velocity
-//! comparisons, with aligned and non-aligned windows, open and closed ends, nesting depth up to
+//! Random missions (formulas over boxes, boxes unbounded in z, vertical cylinders with and
+//! without a z range, convex prisms with and without one, balls, separations, point distances
+//! and velocity comparisons, with aligned and non-aligned windows, open and closed ends, nesting depth up to
 //! 3) and random quintic splines from the runtime's trajectory module (stop-and-go and
 //! free-velocity, including overshoot between waypoints). Each drone's speed and acceleration
 //! bounds are set to the tightest values its spline actually respects, which makes the margins
@@ -71,7 +72,62 @@ fn point_on(rng: &mut Rng, fine: &[Vec<State>], d: usize) -> [f64; 3] {
 fn leaf(rng: &mut Rng, fine: &[Vec<State>]) -> Formula {
     let drones = fine.len();
     let d = rng.below(drones);
-    match rng.below(10) {
+    match rng.below(15) {
+        10 | 11 => {
+            // A box unbounded in z around a trajectory point: only its four x and y faces.
+            let c = point_on(rng, fine, d);
+            let (lo, hi) = (
+                [c[0] - rng.range(0.02, 0.6), c[1] - rng.range(0.02, 0.6)],
+                [c[0] + rng.range(0.02, 0.6), c[1] + rng.range(0.02, 0.6)],
+            );
+            let f = in_shape(d, Shape::PlanarBox { lo, hi });
+            if rng.chance(0.4) { not(f) } else { f }
+        }
+        12 | 13 => {
+            // A vertical cylinder near a trajectory point, with or without a z range.
+            let c = point_on(rng, fine, d);
+            let center = [c[0] + rng.range(-0.3, 0.3), c[1] + rng.range(-0.3, 0.3)];
+            let z = rng
+                .chance(0.5)
+                .then(|| [c[2] - rng.range(0.02, 0.5), c[2] + rng.range(0.02, 0.5)]);
+            let f = in_shape(
+                d,
+                Shape::Cylinder {
+                    center,
+                    radius: rng.range(0.05, 0.8),
+                    z,
+                },
+            );
+            if rng.chance(0.4) { not(f) } else { f }
+        }
+        14 => {
+            // A convex prism: a regular polygon around a trajectory point, stretched and
+            // rotated (an affine image of a convex polygon is convex), counter-clockwise.
+            let c = point_on(rng, fine, d);
+            let n = 3 + rng.below(4);
+            let (sx, sy, rot, r) = (
+                rng.range(0.5, 1.5),
+                rng.range(0.5, 1.5),
+                rng.range(0.0, 6.3),
+                rng.range(0.1, 0.7),
+            );
+            let (off_x, off_y) = (rng.range(-0.2, 0.2), rng.range(-0.2, 0.2));
+            let points = (0..n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    let (x, y) = (r * sx * a.cos(), r * sy * a.sin());
+                    [
+                        c[0] + off_x + x * rot.cos() - y * rot.sin(),
+                        c[1] + off_y + x * rot.sin() + y * rot.cos(),
+                    ]
+                })
+                .collect();
+            let z = rng
+                .chance(0.5)
+                .then(|| [c[2] - rng.range(0.02, 0.5), c[2] + rng.range(0.02, 0.5)]);
+            let f = in_shape(d, Shape::Prism { points, z });
+            if rng.chance(0.4) { not(f) } else { f }
+        }
         0..=2 => {
             // A box around a trajectory point; sometimes a face exactly through it.
             let c = point_on(rng, fine, d);

@@ -10,6 +10,14 @@ fn main() {
     if let Err(e) = stlc::build::compile_missions(&["missions/reach_avoid_small.fbl", "missions/patrol_pair.fbl"]) {
         fail(e);
     }
+    // A mission importing the lab's own modules from an include folder: Cargo reruns this
+    // script when the mission or any module it reaches changes (`tests/rerun.rs` checks).
+    if let Err(e) = stlc::build::Config::new()
+        .include("modules")
+        .compile(&["missions/arena_visit.fbl"])
+    {
+        fail(e);
+    }
     // The repository's examples at small fleet sizes (tests only).
     let examples: &[(&str, &[(&str, &str)])] = &[
         ("reach_avoid", &[("D", "2")]),
@@ -17,6 +25,8 @@ fn main() {
         ("corridor", &[("n", "1")]),
         ("package_delivery", &[("couriers_n", "1")]),
         ("surveillance_loop", &[]),
+        ("keys_doors_2d", &[]),
+        ("stepping_stones", &[]),
     ];
     for (name, params) in examples {
         let mut c = stlc::build::Config::new();
@@ -136,7 +146,13 @@ fn random_mission(name: &str, seed: u64) -> String {
          world box(x: [-3, 3], y: [-3, 3], z: [0, 3])\n\
          region r0 = box(x: [-1, 1], y: [0.5, 2], z: [0.5, 1.5])\n\
          region r1 = ball(center: (1, -1, 1), radius: 0.8 m)\n\
-         region r2 = polytope(x >= -2, x <= 0.5, y - 0.5 * x <= 0.6, y >= -1.5, z <= 2)\n\n\
+         region r2 = polytope(x >= -2, x <= 0.5, y - 0.5 * x <= 0.6, y >= -1.5, z <= 2)\n\
+         region r3 = box(x: [-2, 0], y: [-2, -0.5])\n\
+         region r4 = cylinder(center: (0.5, 1), radius: 0.7 m, z: [0.5, 2])\n\
+         region r5 = prism(points: [(-1, -1), (1, -1.5), (2, 0), (0, 1)])\n\
+         region r6 = cylinder(center: (-1.5, 1.5), radius: 0.5 m)\n\
+         region pads = [r0, r3, r4]\n\
+         regions others = {{r1, r5, r6}}\n\n\
          fleet drones[{drones}] {{ vmax = 1 m/s  amax = 2 m/s^2 }}\n\n\
          plan {{\n  horizon = 8 s\n  waypoint_period = 1 s\n  sample_period = 100 ms\n  motion = free_velocity{smoothing}\n}}\n\n\
          spec = {f}\n"
@@ -157,7 +173,7 @@ fn interval(r: &mut Rng) -> String {
 fn formula(r: &mut Rng, drones: u64, depth: u32, out: &mut String) {
     let d = |r: &mut Rng| format!("drones[{}]", r.below(drones));
     if depth == 0 || r.below(5) == 0 {
-        let s = match r.below(8) {
+        let s = match r.below(16) {
             0 => format!("({} in r0)", d(r)),
             1 => format!("!({} in r1)", d(r)),
             2 => format!("({} in r2)", d(r)),
@@ -169,6 +185,16 @@ fn formula(r: &mut Rng, drones: u64, depth: u32, out: &mut String) {
             4 => format!("dist({}, (0.5, -0.5, 1)) >= 0.7 m", d(r)),
             5 => format!("{}.vx <= 0.5 m/s", d(r)),
             6 => format!("{}.z >= 0.8 m", d(r)),
+            // Planar box, cylinder with and without a z range, prism.
+            8 => format!("({} in r3)", d(r)),
+            9 => format!("!({} in r4)", d(r)),
+            10 => format!("({} in r5)", d(r)),
+            11 => format!("!({} in r6)", d(r)),
+            // Region sets: any(), quantifiers over an array and a set, with a filter.
+            12 => format!("({} in any(pads))", d(r)),
+            13 => format!("(exists r in pads: ({} in r))", d(r)),
+            14 => format!("(forall r in others: !({} in r))", d(r)),
+            15 => format!("(exists r in others, r != r1: ({} in r))", d(r)),
             _ => format!("({} in r1)", d(r)),
         };
         out.push_str(&s);

@@ -1,6 +1,8 @@
 //! Differential tests: the code `stlc::build` generated (compiled into this test) against the
 //! reference evaluator `stlc::eval::Evaluator`, on random trajectories, for the repository's
-//! example missions (small fleets), this crate's two missions and 24 random missions.
+//! example missions (small fleets), this crate's three missions (one importing local modules)
+//! and 24 random missions, which draw planar boxes, cylinders, prisms, region arrays and sets
+//! with `any()` and quantifiers over regions.
 //!
 //! Agreement: exact robustness of φ and φ_s, smooth robustness of φ_s and every gradient entry
 //! to a relative 1e-9. The absolute floor is 1e-12 m for values and 1e-12 × the largest
@@ -18,6 +20,8 @@ mod generated {
     stlc_runtime::include_mission!("corridor");
     stlc_runtime::include_mission!("package_delivery");
     stlc_runtime::include_mission!("surveillance_loop");
+    stlc_runtime::include_mission!("keys_doors_2d");
+    stlc_runtime::include_mission!("stepping_stones");
     include!(concat!(env!("OUT_DIR"), "/random.rs"));
     // The benchmark sizes: runs of separation pairs (table loops) only appear with D >= 3.
     stlc_runtime::include_mission!("ra_d4");
@@ -49,6 +53,19 @@ fn reference_from(name: &str, bytes: &[u8], params: &[(&str, &str)]) -> Evaluato
 fn reference(path: &str, params: &[(&str, &str)]) -> Evaluator {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
     reference_from(path, &std::fs::read(&p).unwrap(), params)
+}
+
+/// The reference for a mission importing local modules from `include` (relative to the crate).
+fn reference_with_modules(path: &str, include: &str) -> Evaluator {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut front = stlc::driver::check_path_with(&dir.join(path), &[], &[dir.join(include)]).unwrap();
+    let compiled = front.compile();
+    assert!(
+        !front.diagnostics.has_errors(),
+        "{path}: {}",
+        front.diagnostics.render(&front.sources, false)
+    );
+    Evaluator::new(&compiled.unwrap())
 }
 
 struct Rng(u64);
@@ -182,6 +199,21 @@ fn examples_agree_with_the_reference_evaluator() {
             reference("../surveillance_loop.fbl", &[]),
         ),
         (
+            "keys_doors_2d",
+            Box::new(generated::keys_doors_2d::Mission::new()),
+            reference("../keys_doors_2d.fbl", &[]),
+        ),
+        (
+            "stepping_stones",
+            Box::new(generated::stepping_stones::Mission::new()),
+            reference("../stepping_stones.fbl", &[]),
+        ),
+        (
+            "arena_visit",
+            Box::new(stlc_downstream::ArenaVisit::new()),
+            reference_with_modules("missions/arena_visit.fbl", "modules"),
+        ),
+        (
             "reach_avoid_small",
             Box::new(stlc_downstream::ReachAvoid::new()),
             reference("missions/reach_avoid_small.fbl", &[]),
@@ -226,6 +258,25 @@ fn random_missions_agree_with_the_reference_evaluator() {
     let missions = generated::random_missions();
     assert_eq!(missions.len(), 24);
     let mut kinds = std::collections::BTreeSet::new();
+    // The seed list draws every region construct at least once (see `build.rs`).
+    let texts: Vec<&str> = missions.iter().map(|(t, _)| *t).collect();
+    for construct in [
+        "in r3)",
+        "in r4)",
+        "in r5)",
+        "in r6)",
+        "in any(pads)",
+        "exists r in pads:",
+        "forall r in others:",
+        "exists r in others, r != r1:",
+    ] {
+        assert!(
+            texts
+                .iter()
+                .any(|t| t.split("spec = ").nth(1).is_some_and(|f| f.contains(construct))),
+            "no random mission uses `{construct}`"
+        );
+    }
     for (i, (text, mut g)) in missions.into_iter().enumerate() {
         let name = format!("rand_{i}");
         let mut r = reference_from(&name, text.as_bytes(), &[]);

@@ -1,7 +1,8 @@
 //! Each example elaborates to the formula the paper (or its own comment) writes.
 
 use stlc::check::Override;
-use stlc::check::formula::{DistOp, DistTarget, Formula, FormulaKind, Mission, Predicate};
+use stlc::check::formula::{DistOp, DistTarget, Formula, FormulaKind, Guarantee, Mission, Predicate, Shape};
+
 use stlc::driver;
 
 fn example(name: &str, set: &[&str]) -> Mission {
@@ -223,5 +224,163 @@ fn single_drone_fleets_are_drones() {
     assert!(
         text.contains("eventually[0, 5] (solo in goal)") && text.contains("dist(d[1], solo) >= 0.3"),
         "{text}"
+    );
+}
+
+/// Every `in` predicate of a formula: (drone, region name).
+fn memberships(f: &Formula) -> Vec<(usize, String)> {
+    match &f.kind {
+        FormulaKind::Pred(Predicate::In { drone, region }) => {
+            vec![(*drone, region.name.clone().unwrap_or_default())]
+        }
+        FormulaKind::Pred(_) | FormulaKind::True | FormulaKind::False => vec![],
+        FormulaKind::Not(a) | FormulaKind::Always(_, a) | FormulaKind::Eventually(_, a) => memberships(a),
+        FormulaKind::And(v) | FormulaKind::Or(v) => v.iter().flat_map(memberships).collect(),
+        FormulaKind::Until(_, a, b) | FormulaKind::Implies(a, b) => {
+            memberships(a).into_iter().chain(memberships(b)).collect()
+        }
+    }
+}
+
+fn checks(src: &str) -> Mission {
+    let front = driver::check_bytes("t.fbl", src.as_bytes(), &[]);
+    assert!(
+        !front.diagnostics.has_errors(),
+        "{}",
+        front.diagnostics.render(&front.sources, false)
+    );
+    front.mission.unwrap()
+}
+
+#[test]
+fn planar_and_prism_shapes_elaborate_to_their_own_kinds() {
+    let m = checks(
+        "world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\n\
+         region a = box(x: [0, 1], y: [0, 1])\n\
+         region b = box(x: [0, 1], y: [0, 1], z: any)\n\
+         region c = box(x: [0, 1], y: [0, 1], z: [0, 1])\n\
+         region d = cylinder(center: (0.5, -1), radius: 40 cm)\n\
+         region e = cylinder(center: (0.5, -1), radius: 0.4, z: [0.5, 1.5])\n\
+         region f = prism(points: [(0, 0), (0, 1), (1, 0)], z: [0, 1])\n\
+         fleet q { vmax = 1 m/s  amax = 2 m/s^2 }\n\
+         spec = always[0, 2] (q in a || q in b || q in c || q in d || q in e || q in f)\n",
+    );
+    let shape = |n: &str| &m.regions.iter().find(|r| r.name == n).unwrap().shape;
+    assert_eq!(
+        *shape("a"),
+        Shape::PlanarBox {
+            lo: [0.0, 0.0],
+            hi: [1.0, 1.0]
+        }
+    );
+    // `z: any` is the planar box spelled out.
+    assert_eq!(shape("a"), shape("b"));
+    assert!(matches!(shape("c"), Shape::Box(_)));
+    assert_eq!(
+        *shape("d"),
+        Shape::Cylinder {
+            center: [0.5, -1.0],
+            radius: 0.4,
+            z: None
+        }
+    );
+    assert_eq!(
+        *shape("e"),
+        Shape::Cylinder {
+            center: [0.5, -1.0],
+            radius: 0.4,
+            z: Some([0.5, 1.5])
+        }
+    );
+    // Written clockwise, stored counter-clockwise (the edge rows point outward).
+    let Shape::Prism { points, z } = shape("f") else {
+        panic!("{:?}", shape("f"))
+    };
+    assert_eq!(*z, Some([0.0, 1.0]));
+    let area2: f64 = (0..points.len())
+        .map(|i| {
+            let (p, q) = (points[i], points[(i + 1) % points.len()]);
+            p[0] * q[1] - q[0] * p[1]
+        })
+        .sum();
+    assert!((area2 - 1.0).abs() < 1e-12, "{points:?}");
+}
+
+#[test]
+fn exists_over_stones_expands_to_one_membership_per_stone() {
+    let m = example("stepping_stones.fbl", &[]);
+    assert_eq!(m.plan.guarantee, Guarantee::Samples);
+    let stones = m.region_sets.iter().find(|s| s.name == "stones").unwrap();
+    assert_eq!(stones.members.len(), 15);
+    assert!(!stones.set);
+    let FormulaKind::Always(_, body) = &conjuncts(&m.spec)[0].kind else {
+        panic!("{:?}", m.spec)
+    };
+    let FormulaKind::Implies(_, on_a_stone) = &body.kind else {
+        panic!("{body:?}")
+    };
+    let FormulaKind::Or(alternatives) = &on_a_stone.kind else {
+        panic!("{on_a_stone:?}")
+    };
+    let names: Vec<String> = alternatives.iter().flat_map(memberships).map(|(_, n)| n).collect();
+    let expected: Vec<String> = (0..15).map(|i| format!("stones[{i}]")).collect();
+    assert_eq!(names, expected);
+}
+
+#[test]
+fn any_of_an_array_is_the_disjunction_of_its_members() {
+    let m = example("keys_doors_2d.fbl", &[]);
+    let FormulaKind::Always(_, body) = &conjuncts(&m.spec)[0].kind else {
+        panic!("{:?}", m.spec)
+    };
+    let FormulaKind::Not(walls) = &body.kind else {
+        panic!("{body:?}")
+    };
+    assert!(
+        matches!(walls.kind, FormulaKind::Or(ref v) if v.len() == 2),
+        "{walls:?}"
+    );
+    assert_eq!(
+        memberships(walls),
+        [(0, "walls[0]".to_string()), (0, "walls[1]".to_string())]
+    );
+    for r in m.regions.iter().filter(|r| r.name.starts_with("walls")) {
+        assert!(matches!(r.shape, Shape::PlanarBox { .. }), "{r:?}");
+    }
+    // Writing the disjunction out by hand elaborates to the same formula.
+    let by_hand = checks(
+        &std::fs::read_to_string(format!("{}/../examples/keys_doors_2d.fbl", env!("CARGO_MANIFEST_DIR")))
+            .unwrap()
+            .replace("!(drone in any(walls))", "!(drone in walls[0] || drone in walls[1])"),
+    );
+    assert_eq!(stlc::check::print_mission(&by_hand), stlc::check::print_mission(&m));
+}
+
+#[test]
+fn quantifiers_over_regions_take_filters_unions_and_differences() {
+    let m = checks(
+        "world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\n\
+         region stones = [box(x: [-1.5, -1], y: [0, 0.5]), box(x: [0, 0.5], y: [0, 0.5]), cylinder(center: (1.2, 0.2), radius: 0.3)]\n\
+         region door = prism(points: [(-0.5, -1.5), (0.5, -1.5), (0, -1)], z: [0, 1.5])\n\
+         regions obstacles = {door}\n\
+         fleet drones[2] { vmax = 1 m/s  amax = 2 m/s^2 }\n\
+         spec = (forall d in drones: exists r in stones, r != stones[1]: eventually[0, 5] (d in r))\n\
+           && (forall r in obstacles + stones[2]: always[0, 5] !(drones[0] in r))\n\
+           && eventually[0, 5] (drones[1] in any(stones - {stones[2]}))\n",
+    );
+    let parts = conjuncts(&m.spec);
+    assert_eq!(parts.len(), 2 + 2 + 1, "{parts:?}");
+    // exists with a filter: stones[0] or stones[2], for each drone.
+    for (d, part) in parts[..2].iter().enumerate() {
+        assert!(matches!(part.kind, FormulaKind::Or(ref v) if v.len() == 2), "{part:?}");
+        assert_eq!(memberships(part), [(d, "stones[0]".into()), (d, "stones[2]".into())]);
+    }
+    // forall over a union: one conjunct per member, in order.
+    assert_eq!(memberships(parts[2]), [(0, "door".to_string())]);
+    assert_eq!(memberships(parts[3]), [(0, "stones[2]".to_string())]);
+    // any() over a difference.
+    assert_eq!(
+        memberships(parts[4]),
+        [(1, "stones[0]".into()), (1, "stones[1]".into())]
     );
 }

@@ -3,9 +3,11 @@
 //! Every `tests/diagnostics/*.fbl` is checked and compiled through the library. Level 1 snapshots the
 //! rendered text (colour off). Level 2 reads the `┌─ file:line:col` headers back out of the
 //! rendering and matches them against `//~ ERROR <substring>` markers at the end of the
-//! offending line (`//~? ERROR …` for a diagnostic without a location): every marker needs a
-//! matching error on its line, and every error needs a marker. A first line
-//! `// set: NAME=VALUE, ...` passes parameter overrides.
+//! offending line (`//~? ERROR …` for a diagnostic without a location, or one located in an
+//! imported module): every marker needs a matching error on its line, and every error needs a
+//! marker. A first line `// set: NAME=VALUE, ...` passes parameter overrides. Local modules
+//! (`use modules::x`) are looked up next to the file, as for any mission read from disk, and
+//! named relative to it (`diagnostics/modules/x.fbl`).
 
 use stlc::check::Override;
 
@@ -84,7 +86,8 @@ fn diagnostics_match_snapshots_and_markers() {
     insta::glob!("../diagnostics", "*.fbl", |path| {
         let source = std::fs::read_to_string(path).unwrap();
         let name = format!("diagnostics/{}", path.file_name().unwrap().to_string_lossy());
-        let mut front = stlc::driver::check_bytes(&name, source.as_bytes(), &overrides(&source));
+        let search = stlc::check::ModuleSearch::for_mission(path, &name, &[]);
+        let mut front = stlc::driver::check_bytes_with(&name, source.as_bytes(), &overrides(&source), &search);
         // The passes (horizon, strictification, smoothing) report too.
         let compiled = front.compile();
         let rendered = front.diagnostics.render(&front.sources, false);

@@ -6,10 +6,10 @@
 //! The bound reads the formula's structure ([`crate::structure`]): a requirement under an
 //! `all` proves infeasibility alone, one under an `any` only if every alternative is proved
 //! infeasible; `eventually[a, b]` and `until[a, b]` add b to the latest evaluation time,
-//! `always[a, b]` adds a (its first instant must hold). Balls are bounded by their boxes, so a
-//! proof is always sound; a mission the bound cannot refute may still be infeasible.
+//! `always[a, b]` adds a (its first instant must hold). Shapes are bounded by their bounding
+//! boxes within the world, so a proof is always sound; a mission the bound cannot refute may still be infeasible.
 
-use crate::mission::{MissionInfo, Shape};
+use crate::mission::MissionInfo;
 use crate::plan::Unreachable;
 use crate::structure::Task;
 use crate::trajectory::InitialState;
@@ -25,11 +25,10 @@ fn proof(info: &MissionInfo, starts: &[InitialState], task: &Task, by: f64) -> O
         Task::In { drone, region } => {
             let start = starts.get(*drone)?.pos;
             let shape = info.structure.regions.get(*region)?;
-            let (lo, hi) = match shape {
-                Shape::Box(b) => (b.lo, b.hi),
-                Shape::Ball { center, radius } => (center.map(|c| c - radius), center.map(|c| c + radius)),
-                Shape::Polytope { .. } => return None,
-            };
+            // Every point of the shape is in its bounding box (within the world, where every
+            // feasible trajectory stays), so the box's distance bounds the shape's.
+            let b = shape.bounds_within(&info.world)?;
+            let (lo, hi) = (b.lo, b.hi);
             let d = info.drones.get(*drone)?;
             (0..3).find_map(|a| {
                 let distance = (lo[a] - start[a]).max(start[a] - hi[a]).max(0.0);
@@ -59,7 +58,7 @@ fn proof(info: &MissionInfo, starts: &[InitialState], task: &Task, by: f64) -> O
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::{Aabb, DroneInfo, Motion, RegionInfo, SampleGrid, SmoothingInfo, SmoothingKind};
+    use crate::mission::{Aabb, DroneInfo, Motion, RegionInfo, SampleGrid, Shape, SmoothingInfo, SmoothingKind};
     use crate::structure::MissionStructure;
 
     fn info(task: Task) -> MissionInfo {

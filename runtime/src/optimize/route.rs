@@ -28,8 +28,10 @@
 //! an obstacle-free corridor between two points; string pulling shortens it to a few straight
 //! legs. We chose this over sampling-based planners (RRT*, PRM) because the missions' regions
 //! are boxes: the decomposition is exact for them, deterministic, and small (a few hundred
-//! cells), so a search costs microseconds and needs no seed; balls are planned around through
-//! their bounding boxes, which is conservative. Alternative routes in other homotopy classes
+//! cells), so a search costs microseconds and needs no seed; other shapes (balls, cylinders,
+//! prisms, regions unbounded in z) are planned around through their bounding boxes within the
+//! world, which is conservative, and visited or stayed in through a box inside them
+//! ([`crate::mission::Shape::inner_box_within`]). Alternative routes in other homotopy classes
 //! (left, right or over an obstacle) come from re-running the search with the cells of the
 //! routes found so far penalised.
 //!
@@ -52,7 +54,7 @@ use std::time::Instant;
 
 use super::GuessOptions;
 use super::sqp::Evaluator;
-use crate::mission::{Aabb, MissionInfo, Shape};
+use crate::mission::{Aabb, MissionInfo};
 use crate::spec::Specification;
 use crate::structure::Task;
 use crate::trajectory::{InitialState, Layout};
@@ -265,18 +267,6 @@ impl Instantiate {
             hold,
             period: None,
         }
-    }
-}
-
-/// The bounding box of a shape (polytopes: none).
-fn bounds(shape: &Shape) -> Option<Aabb> {
-    match shape {
-        Shape::Box(b) => Some(*b),
-        Shape::Ball { center, radius } => Some(Aabb {
-            lo: std::array::from_fn(|a| center[a] - radius),
-            hi: std::array::from_fn(|a| center[a] + radius),
-        }),
-        Shape::Polytope { .. } => None,
     }
 }
 
@@ -591,7 +581,10 @@ impl Route {
 struct Router<'a> {
     info: &'a MissionInfo,
     grid: &'a Grid,
-    boxes: &'a [Option<Aabb>],
+    /// Per region, a box inside it (visits aim there, stays keep to it).
+    inner: &'a [Option<Aabb>],
+    /// Per region, its bounding box (avoids keep out of it).
+    outer: &'a [Option<Aabb>],
     options: &'a GuessOptions,
 }
 
@@ -600,7 +593,7 @@ impl Router<'_> {
         let c = self.options.clearance;
         let mut inside = self.info.world;
         for s in ob.stays.iter().filter(|s| s.drone == drone && s.lo < t1 && s.hi > t0) {
-            if let Some(b) = self.boxes[s.region] {
+            if let Some(b) = self.inner[s.region] {
                 inside = intersect(&inside, &b);
             }
         }
@@ -612,7 +605,7 @@ impl Router<'_> {
             };
             if av.lo < t1
                 && end > t0
-                && let Some(b) = self.boxes[av.region]
+                && let Some(b) = self.outer[av.region]
             {
                 obstacles.push((inflate(&b, c), b));
             }
@@ -667,7 +660,7 @@ impl Router<'_> {
         let mut done: Vec<(usize, f64)> = Vec::new();
         let (mut t, mut p) = (0.0, start);
         // Entering a stay (id 0) aims at the centre of the stay inside the world.
-        let goal_of = |v: &Visit| match (v.id, self.boxes[v.region]) {
+        let goal_of = |v: &Visit| match (v.id, self.inner[v.region]) {
             (0, Some(b)) => spread(&intersect(&b, &self.info.world), 0, 1, 0.0),
             _ => targets.get(&(v.drone, v.region)).copied().unwrap_or([f64::NAN; 3]),
         };
@@ -675,7 +668,7 @@ impl Router<'_> {
         let mut next_id = usize::MAX / 2;
         // A stay that does not contain the start is entered first.
         let enter = ob.stays.iter().filter(|s| s.drone == drone).filter_map(|s| {
-            let b = self.boxes[s.region]?;
+            let b = self.inner[s.region]?;
             (!b.contains(start)).then_some(Visit {
                 id: 0,
                 drone,
@@ -876,27 +869,25 @@ pub(crate) fn guesses<S: Specification>(
     if sets.is_empty() {
         return Vec::new();
     }
-    let boxes: Vec<Option<Aabb>> = info.structure.regions.iter().map(bounds).collect();
+    let regions = &info.structure.regions;
+    let inner: Vec<Option<Aabb>> = regions.iter().map(|s| s.inner_box_within(&info.world)).collect();
+    let outer: Vec<Option<Aabb>> = regions.iter().map(|s| s.bounds_within(&info.world)).collect();
     let c = options.clearance;
     let mut grid_boxes: Vec<Aabb> = Vec::new();
     for o in &sets {
-        for r in o
-            .avoids
-            .iter()
-            .map(|a| a.region)
-            .chain(o.stays.iter().map(|s| s.region))
-        {
-            if let Some(b) = boxes[r] {
-                grid_boxes.push(inflate(&b, c));
-                grid_boxes.push(b);
-            }
+        let avoided = o.avoids.iter().map(|a| outer[a.region]);
+        let stayed = o.stays.iter().map(|s| inner[s.region]);
+        for b in avoided.chain(stayed).flatten() {
+            grid_boxes.push(inflate(&b, c));
+            grid_boxes.push(b);
         }
     }
     let grid = Grid::new(&info.world, &grid_boxes);
     let router = Router {
         info: &info,
         grid: &grid,
-        boxes: &boxes,
+        inner: &inner,
+        outer: &outer,
         options,
     };
     let hover: Vec<f64> = {
@@ -918,7 +909,7 @@ pub(crate) fn guesses<S: Specification>(
         if deadline.is_some_and(|d| Instant::now() >= d) {
             break;
         }
-        let tg = targets(&info, ob, &boxes, c);
+        let tg = targets(&info, ob, &inner, c);
         // routes[d][j]: drone d's route variant j (None: nothing to plan, or no finite target).
         let routes: Vec<Vec<Option<Route>>> = starts
             .iter()

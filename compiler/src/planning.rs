@@ -206,10 +206,25 @@ pub fn plan_with(
     options: PlannerOptions,
     control: &Control,
 ) -> Result<Plan, PlanningError> {
+    plan_guided(compiled, mission, starts, None, options, control)
+}
+
+/// [`plan_with`] warm-started from `guess`, a plan of any mission with the same drone names
+/// (`stlc plan --guess`): its trajectories, sampled at this mission's waypoint times, are the
+/// first start's initial guess.
+pub fn plan_guided(
+    compiled: &Compiled,
+    mission: &Mission,
+    starts: &[[f64; 3]],
+    guess: Option<&Plan>,
+    options: PlannerOptions,
+    control: &Control,
+) -> Result<Plan, PlanningError> {
     let spec = Evaluator::new(compiled);
     let planner = Planner::new(spec, options)?;
     let init: Vec<InitialState> = starts.iter().map(|p| InitialState::at_rest(*p)).collect();
-    let mut plan = planner.plan_with(&init, None, control)?;
+    let x = guess.map(|g| planner.guess_from_plan(g)).transpose()?;
+    let mut plan = planner.plan_with(&init, x.as_deref(), control)?;
     plan.params = params_json(mission);
     plan.mission_hash = Some(mission_hash(mission));
     Ok(plan)

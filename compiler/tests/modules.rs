@@ -205,7 +205,7 @@ fn symbolic_links_leaving_the_root_are_rejected_and_links_inside_it_are_followed
         &format!("{WORLD}{FLEET}use lab::secret\nspec = eventually[0, 5] (q in s)\n"),
     );
     assert_eq!(
-        located_error(&check(&elsewhere, &[root.clone()]), "m.fbl").0,
+        located_error(&check(&elsewhere, std::slice::from_ref(&root)), "m.fbl").0,
         Code::ModuleOutsideSearchPath
     );
     write(

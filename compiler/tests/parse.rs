@@ -146,7 +146,9 @@ fn item_exprs(kind: &ItemKind) -> Vec<&Expr> {
         | ItemKind::Regions { members: e, .. }
         | ItemKind::Group { members: e, .. }
         | ItemKind::Def { body: e, .. }
-        | ItemKind::Spec(e) => vec![e],
+        | ItemKind::Spec(e)
+        | ItemKind::Minimize(e)
+        | ItemKind::Via(e) => vec![e],
         ItemKind::Fleet { size, props, .. } => size.iter().chain(props.iter().map(|p| &p.value)).collect(),
         ItemKind::Plan(props) => props.iter().map(|p| &p.value).collect(),
         ItemKind::Mission(_) | ItemKind::Use(_) | ItemKind::Error => vec![],

@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::mission::{Aabb, Guarantee, Motion};
+use crate::mission::{Aabb, Cost, Guarantee, Motion};
 use crate::trace::Trace;
 use crate::trajectory::{Piece, State, Trajectory, TrajectoryError};
 
@@ -257,6 +257,9 @@ pub struct Plan {
     #[serde(default)]
     pub guarantee: Guarantee,
     pub robustness: Robustness,
+    /// The mission's secondary objective (`minimize`) and its value on this plan.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<PlanObjective>,
     /// Wall-clock time of the whole planner call (phase 1, all starts, evaluation).
     pub solve_time_s: f64,
     /// SQP iterations of the kept start.
@@ -279,6 +282,16 @@ pub struct Plan {
     /// The decision vector (layout in [`crate::trajectory`]), for warm starts; not written.
     #[serde(skip)]
     pub decision: Vec<f64>,
+}
+
+/// The value of the mission's secondary objective on a plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlanObjective {
+    pub cost: Cost,
+    /// `None`: a tie-breaker among certified plans; otherwise the weight against robustness.
+    pub weight: Option<f64>,
+    /// The cost of this plan's pieces, integrated exactly (unit: [`Cost::unit`]).
+    pub value: f64,
 }
 
 /// Why no plan can satisfy the mission: a region the formula requires a drone to be in by

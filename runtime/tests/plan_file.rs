@@ -73,6 +73,7 @@ fn plan() -> Plan {
             threshold: 0.0,
             k: 50.0,
         },
+        objective: None,
         solve_time_s: 0.01,
         iterations: 12,
         status: Status::Converged,

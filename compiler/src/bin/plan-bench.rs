@@ -1,7 +1,7 @@
 //! The planning benchmark: user-style missions (`examples/bench/*.fbl`), not the paper's.
 //!
 //! `cargo run --release -p stlc --bin plan-bench -- [--runs R] [--mode boolean|robust|both]
-//! [--multistart N] [--search mission|lse-stages] [--qp clarabel|dense-ipm|both] [--only NAME]...`
+//! [--multistart N] [--search mission|lse-stages] [--qp auto|clarabel|dense-ipm|both] [--only NAME]...`
 //!
 //! Every mission is planned R times with the default planner settings (plus the flags given),
 //! single-threaded. Run r starts from: the mission's `NAME.starts.json` or the drones' declared
@@ -151,11 +151,12 @@ fn main() {
             }
             "--qp" => {
                 solvers = match value().as_str() {
+                    "auto" => vec![QpSolver::Auto],
                     "clarabel" => vec![QpSolver::Clarabel],
                     "dense-ipm" => vec![QpSolver::DenseIpm],
                     "both" => vec![QpSolver::Clarabel, QpSolver::DenseIpm],
                     other => {
-                        eprintln!("--qp takes clarabel, dense-ipm or both, not {other}");
+                        eprintln!("--qp takes auto, clarabel, dense-ipm or both, not {other}");
                         std::process::exit(2);
                     }
                 }
@@ -235,6 +236,7 @@ fn main() {
 
 fn solver_name(s: QpSolver) -> &'static str {
     match s {
+        QpSolver::Auto => "auto",
         QpSolver::Clarabel => "clarabel",
         QpSolver::DenseIpm => "dense-ipm",
     }

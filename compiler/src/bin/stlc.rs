@@ -704,6 +704,11 @@ struct PlanArgs {
     /// Draw start positions at random with this seed.
     #[arg(long, value_name = "SEED")]
     random_starts: Option<u64>,
+    /// Warm start: a plan (of this mission or another with the same drone names), sampled at
+    /// this mission's waypoint times, is the first start's initial guess. Without --starts or
+    /// --random-starts (and without declared starts), the drones start where it starts.
+    #[arg(long, value_name = "PLAN.json")]
+    guess: Option<PathBuf>,
     /// Optimiser starts run in parallel; the best plan is kept. Start i flies the i-th route
     /// of the initialiser (distinct homotopy classes, orders and either-or choices, best
     /// first), perturbed once the routes are used up. At most 100000.
@@ -776,6 +781,17 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
         return Outcome::InvalidInput;
     };
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
+    let guess = match &args.guess {
+        Some(path) => match flight::read_plan(path, reporter) {
+            Ok(p) => Some(p),
+            Err(o) => return o,
+        },
+        None => None,
+    };
+    let Some(mission) = front.mission.as_ref() else {
+        return Outcome::InvalidInput;
+    };
+    let declared = mission.drones.iter().all(|d| d.start.is_some());
     let starts = match (&args.starts, args.random_starts) {
         (Some(path), _) => {
             let id = match read_input(path, &mut front.sources, reporter) {
@@ -796,10 +812,19 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
             }
         }
         (None, Some(seed)) => Starts::Random(seed),
-        (None, None) => Starts::Declared,
-    };
-    let Some(mission) = front.mission.as_ref() else {
-        return Outcome::InvalidInput;
+        (None, None) => match &guess {
+            Some(g) if !declared => {
+                let by_name = names
+                    .iter()
+                    .map(|n| g.drones.iter().find(|d| &d.name == n).map(|d| d.start))
+                    .collect::<Option<Vec<_>>>();
+                match by_name {
+                    Some(s) => Starts::Given(s),
+                    None => Starts::Declared,
+                }
+            }
+            _ => Starts::Declared,
+        },
     };
     let planning_failed = |e: PlanningError| {
         let code = match &e {
@@ -861,7 +886,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     let done = std::sync::atomic::AtomicBool::new(false);
     let result = std::thread::scope(|scope| {
         let shown = scope.spawn(|| progress(&control, &done, &mission.name, names.len()));
-        let r = planning::plan_with(&compiled, mission, &positions, options, &control);
+        let r = planning::plan_guided(&compiled, mission, &positions, guess.as_ref(), options, &control);
         done.store(true, std::sync::atomic::Ordering::Relaxed);
         // Wake it from its wait so that a fast plan does not wait for a progress tick.
         shown.thread().unpark();

@@ -115,6 +115,8 @@ pub(super) struct Checker<'s> {
     pub(super) loading: Vec<(PathBuf, String)>,
     /// Every local module file read, in the order first read.
     pub(super) imported_files: Vec<PathBuf>,
+    /// Planar fleets: (fleet index, altitude, its span), checked against the world once known.
+    pub(super) altitudes: Vec<(usize, f64, Span)>,
 }
 
 /// A formula node with its source span.
@@ -143,6 +145,7 @@ impl<'s> Checker<'s> {
             used: HashSet::new(),
             search: search.clone(),
             local_loaded: HashMap::new(),
+            altitudes: Vec::new(),
             loading: Vec::new(),
             imported_files: Vec::new(),
         }

@@ -195,10 +195,54 @@ impl Checker<'_> {
         let mut vmax = None;
         let mut amax = None;
         let mut start = None;
+        let mut speed = None;
+        let mut accel = None;
+        let mut altitude: Option<(f64, Span)> = None;
+        const PROPS: [&str; 6] = ["vmax", "amax", "start", "speed", "accel", "altitude"];
         for p in props {
-            match p.name.name.as_str() {
+            let name = p.name.name.as_str();
+            let is_bound = matches!(name, "speed" | "accel");
+            if PROPS.contains(&name) && p.at_most != is_bound {
+                let (written, wanted) = if p.at_most { ("<=", "=") } else { ("=", "<=") };
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::PropertyRelation,
+                        format!("`{name}` is written with `{wanted}`, not `{written}`"),
+                    )
+                    .primary(p.span, format!("expected `{name} {wanted} ...`"))
+                    .help(if is_bound {
+                        "`speed` and `accel` are Euclidean bounds: `speed <= 1 m/s`, `accel <= 2 m/s^2`"
+                    } else {
+                        "only the Euclidean bounds `speed` and `accel` take `<=`; other properties are set with `=`"
+                    }),
+                );
+                continue;
+            }
+            match name {
                 "vmax" => vmax = self.per_axis(&env, &p.value, Dimension::SPEED, "vmax"),
                 "amax" => amax = self.per_axis(&env, &p.value, Dimension::ACCELERATION, "amax"),
+                "speed" => speed = self.norm_bound(&env, &p.value, Dimension::SPEED, "speed"),
+                "accel" => accel = self.norm_bound(&env, &p.value, Dimension::ACCELERATION, "accel"),
+                "altitude" => {
+                    let v = self.eval(&env, &p.value);
+                    altitude = match v {
+                        Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => {
+                            Some((v, p.value.span))
+                        }
+                        Val::Error => None,
+                        other => {
+                            self.diags.push(
+                                Diagnostic::error(
+                                    Code::UnitMismatch,
+                                    format!("`altitude` must be a length, found {}", other.type_name()),
+                                )
+                                .primary(p.value.span, "expected a length")
+                                .help("write e.g. `altitude = 1 m`"),
+                            );
+                            None
+                        }
+                    };
+                }
                 "start" => {
                     let v = self.eval(&env, &p.value);
                     start = self.as_point(v, p.value.span, "a start position");
@@ -213,12 +257,26 @@ impl Checker<'_> {
                 other => {
                     let mut d = Diagnostic::error(Code::UnknownProperty, format!("fleets have no property `{other}`"))
                         .primary(p.name.span, "unknown property");
-                    if let Some(c) = closest_name(other, ["vmax", "amax", "start"]) {
+                    if let Some(c) = closest_name(other, PROPS) {
                         d = d.help(format!("did you mean `{c}`?"));
                     }
-                    self.diags.push(d.note("fleet properties are: vmax, amax, start"));
+                    self.diags
+                        .push(d.note("fleet properties are: vmax, amax, start, speed, accel, altitude"));
                 }
             }
+        }
+        if let (Some((h, span)), Some(s)) = (altitude, start)
+            && (s[2] - h).abs() > 1e-9 * h.abs().max(1.0)
+        {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::InvalidAltitude,
+                    format!("the start is at z = {} m, off the fleet's altitude {h} m", s[2]),
+                )
+                .primary(span, "the fleet flies at this altitude")
+                .help("start a planar drone at its altitude"),
+            );
+            altitude = None;
         }
         for (prop, val, example) in [("vmax", &vmax, "vmax = 1 m/s"), ("amax", &amax, "amax = 2 m/s^2")] {
             if val.is_none() && !props.iter().any(|p| p.name.name == prop) {
@@ -239,6 +297,9 @@ impl Checker<'_> {
         };
         let fleet = self.fleets.len();
         let first = self.drones.len();
+        if let Some((h, span)) = altitude {
+            self.altitudes.push((fleet, h, span));
+        }
         for i in 0..count {
             let dname = if size.is_some() {
                 format!("{}[{i}]", name.name)
@@ -251,6 +312,9 @@ impl Checker<'_> {
                 vmax,
                 amax,
                 start,
+                speed,
+                accel,
+                altitude: altitude.map(|a| a.0),
             });
         }
         self.fleets.push(Fleet {
@@ -261,6 +325,40 @@ impl Checker<'_> {
             span: it.span,
         });
         self.fleet_of_item.insert(item, fleet);
+    }
+
+    /// A Euclidean bound: one positive scalar in `dim`.
+    fn norm_bound(&mut self, env: &Env, e: &ast::Expr, dim: Dimension, what: &str) -> Option<f64> {
+        match self.eval(env, e) {
+            Val::Num { v, dim: d, .. } if d.is_none() || d == Some(dim) => {
+                if v > 0.0 && v.is_finite() {
+                    Some(v)
+                } else {
+                    self.diags.push(
+                        Diagnostic::error(Code::InvalidBound, format!("`{what}` must be positive, found {v}"))
+                            .primary(e.span, "not a positive bound")
+                            .help("a Euclidean bound limits the norm of the vector: one positive number"),
+                    );
+                    None
+                }
+            }
+            Val::Error => None,
+            other => {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::UnitMismatch,
+                        format!("`{what}` must be {dim}, found {}", other.type_name()),
+                    )
+                    .primary(e.span, format!("expected {dim}"))
+                    .help(if dim == Dimension::SPEED {
+                        "write e.g. `speed <= 1 m/s` (one number: the bound on the norm of the velocity)"
+                    } else {
+                        "write e.g. `accel <= 2 m/s^2` (one number: the bound on the norm of the acceleration)"
+                    }),
+                );
+                None
+            }
+        }
     }
 
     /// A per-axis bound: a positive scalar for all axes or a 3-tuple.

@@ -30,6 +30,11 @@ pub struct Mission {
     pub fleets: Vec<Fleet>,
     pub plan: PlanSettings,
     pub spec: Formula,
+    /// `minimize`: the secondary objective, if any.
+    pub objective: Option<stlc_runtime::mission::Objective>,
+    /// `via` hints, in declaration order: formulas the planner's initial guess is routed for,
+    /// which are not part of φ.
+    pub hints: Vec<Formula>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -109,6 +114,12 @@ pub struct Drone {
     /// Per-axis acceleration bound ā (m/s²).
     pub amax: [f64; 3],
     pub start: Option<[f64; 3]>,
+    /// Euclidean speed bound ‖v‖ ≤ speed (m/s), `speed <= ...` on the fleet.
+    pub speed: Option<f64>,
+    /// Euclidean acceleration bound ‖a‖ ≤ accel (m/s²).
+    pub accel: Option<f64>,
+    /// A planar drone's fixed altitude (m): z is no decision variable.
+    pub altitude: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq)]

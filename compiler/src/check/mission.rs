@@ -13,12 +13,13 @@ use super::context::{Checker, Env, GlobalKind};
 use super::formula::{Formula, FormulaKind, Mission, NamedRegion, NamedRegionSet, Region, Shape};
 use super::params::Override;
 use super::search::ModuleSearch;
-use super::value::Val;
-use crate::diag::{Code, Diagnostic, Diagnostics};
+use super::value::{Val, describe};
+use crate::diag::{Code, Diagnostic, Diagnostics, closest_name};
 use crate::source::{FileId, SourceMap, Span};
-use crate::syntax::ast::{self, ItemKind};
+use crate::syntax::ast::{self, ExprKind, ItemKind};
 use std::path::PathBuf;
 use std::rc::Rc;
+use stlc_runtime::mission::{Cost, Objective};
 
 /// What [`check`] returns: the mission (when there are no errors), the diagnostics, and every
 /// local module file it read (for build scripts' rerun directives, also when there are errors).
@@ -256,6 +257,25 @@ impl Checker<'_> {
             }
         };
 
+        if let Some((w, wspan)) = world_box {
+            for &(_, h, span) in &self.altitudes.clone() {
+                if !(h > w.lo[2] && h < w.hi[2]) {
+                    self.diags.push(
+                        Diagnostic::error(
+                            Code::InvalidAltitude,
+                            format!(
+                                "altitude {h} m is outside the world's z range ({}, {})",
+                                w.lo[2], w.hi[2]
+                            ),
+                        )
+                        .primary(span, "not strictly inside the world")
+                        .secondary(wspan, "the world")
+                        .help("a planar fleet flies inside the world box: pick an altitude within its z range"),
+                    );
+                }
+            }
+        }
+
         // Named regions: the mission's own, then those it imports, each array and set
         // member once; every one must overlap the world.
         let mut sources: Vec<(usize, usize)> = Vec::new();
@@ -308,6 +328,8 @@ impl Checker<'_> {
         }
 
         let plan_settings = self.plan_settings(main, plan, mission_name_span(&ast).unwrap_or(file_span));
+        let objective = self.objective(main, &ast);
+        let hints = self.hints(main, &ast);
 
         let spec_formula = match spec {
             Some(item) => {
@@ -364,7 +386,103 @@ impl Checker<'_> {
             fleets: self.fleets.clone(),
             plan,
             spec,
+            objective,
+            hints,
         })
+    }
+
+    /// The `minimize` item: `minimize COST` (a tie-breaker among certified plans) or
+    /// `minimize WEIGHT * COST` (weighted against robustness throughout the search).
+    fn objective(&mut self, main: usize, ast: &ast::Module) -> Option<Objective> {
+        let mut items = ast.items.iter().filter(|i| matches!(i.kind, ItemKind::Minimize(_)));
+        let first = items.next()?;
+        if let Some(second) = items.next() {
+            self.diags.push(
+                Diagnostic::error(Code::DuplicateItem, "`minimize` is declared twice")
+                    .primary(second.span, "second `minimize`")
+                    .secondary(first.span, "first declared here")
+                    .help("a mission has at most one secondary objective"),
+            );
+        }
+        let ItemKind::Minimize(e) = &first.kind else {
+            unreachable!()
+        };
+        let mut e = e;
+        while let ExprKind::Paren(inner) = &e.kind {
+            e = inner;
+        }
+        let (weight, cost) = match &e.kind {
+            ExprKind::Binary(ast::BinOp::Mul, w, c) => (Some(&**w), &**c),
+            _ => (None, e),
+        };
+        let cost = match &cost.kind {
+            ExprKind::Name(id) => match id.name.as_str() {
+                "effort" => Some(Cost::Effort),
+                "distance" => Some(Cost::Distance),
+                other => {
+                    let mut d = Diagnostic::error(Code::UnknownCost, format!("there is no cost `{other}`"))
+                        .primary(id.span, "unknown cost");
+                    if let Some(c) = closest_name(other, ["effort", "distance"]) {
+                        d = d.help(format!("did you mean `{c}`?"));
+                    }
+                    self.diags
+                        .push(d.note("costs are: effort (∫‖jerk‖² dt), distance (∫‖v‖² dt)"));
+                    None
+                }
+            },
+            _ => {
+                self.diags.push(
+                    Diagnostic::error(Code::UnknownCost, "`minimize` takes a cost, optionally weighted")
+                        .primary(cost.span, "expected `effort` or `distance`")
+                        .help("write `minimize effort`, or `minimize 0.01 * effort` to weigh it against robustness"),
+                );
+                None
+            }
+        }?;
+        let weight = match weight {
+            None => None,
+            Some(w) => {
+                let env = Env {
+                    module: main,
+                    locals: vec![],
+                };
+                match self.eval(&env, w) {
+                    Val::Num { v, dim: None, .. } if v > 0.0 && v.is_finite() => Some(v),
+                    Val::Error => return None,
+                    other => {
+                        self.diags.push(
+                            Diagnostic::error(
+                                Code::InvalidBound,
+                                format!("a cost weight is a positive plain number, found {}", describe(&other)),
+                            )
+                            .primary(w.span, "expected a positive number")
+                            .help("the weight is metres of robustness per unit of cost, written without a unit"),
+                        );
+                        return None;
+                    }
+                }
+            }
+        };
+        Some(Objective { cost, weight })
+    }
+
+    /// The `via` items, each a formula.
+    fn hints(&mut self, main: usize, ast: &ast::Module) -> Vec<Formula> {
+        let mut out = Vec::new();
+        for item in &ast.items {
+            let ItemKind::Via(e) = &item.kind else { continue };
+            let v = self.eval(
+                &Env {
+                    module: main,
+                    locals: vec![],
+                },
+                e,
+            );
+            if let Some(f) = self.as_formula(v, e.span, "a `via` hint") {
+                out.push(f);
+            }
+        }
+        out
     }
 }
 

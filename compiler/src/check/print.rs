@@ -328,14 +328,34 @@ pub fn print_mission(m: &Mission) -> String {
             .iter()
             .map(|d| d.name.as_str())
             .collect();
+        let mut extra = String::new();
+        if let Some(s) = d.speed {
+            let _ = write!(extra, "  speed <= {} m/s", num(s));
+        }
+        if let Some(a) = d.accel {
+            let _ = write!(extra, "  accel <= {} m/s^2", num(a));
+        }
+        if let Some(h) = d.altitude {
+            let _ = write!(extra, "  altitude = {} m", num(h));
+        }
         let _ = writeln!(
             out,
-            "fleet {} = {{{}}}  vmax = {} m/s  amax = {} m/s^2",
+            "fleet {} = {{{}}}  vmax = {} m/s  amax = {} m/s^2{extra}",
             f.name,
             members.join(", "),
             axes(d.vmax),
             axes(d.amax)
         );
+    }
+    if let Some(o) = &m.objective {
+        match o.weight {
+            Some(w) => {
+                let _ = writeln!(out, "minimize {} * {}", num(w), o.cost.as_str());
+            }
+            None => {
+                let _ = writeln!(out, "minimize {}", o.cost.as_str());
+            }
+        }
     }
     let pl = &m.plan;
     let k = pl.smoothing.k.map_or("auto".to_string(), num);
@@ -364,6 +384,11 @@ pub fn print_mission(m: &Mission) -> String {
             Guarantee::Samples => "  guarantee = samples",
         }
     );
+    for h in &m.hints {
+        out.push_str("via ");
+        p.block(h, 2, &mut out);
+        out.push('\n');
+    }
     out.push_str("spec =\n  ");
     p.block(&m.spec, 2, &mut out);
     out.push('\n');

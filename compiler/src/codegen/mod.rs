@@ -34,7 +34,7 @@ use crate::passes::Compiled;
 use crate::passes::schedule::Schedule;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
-use stlc_runtime::mission::{Guarantee, MissionInfo, Motion, Shape, SmoothingKind};
+use stlc_runtime::mission::{Cost, Guarantee, MissionInfo, Motion, Shape, SmoothingKind};
 use stlc_runtime::structure::{MissionStructure, Task};
 use thiserror::Error;
 
@@ -750,6 +750,17 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
         Guarantee::Continuous => quote!(),
         Guarantee::Samples => quote!(.with_guarantee(#rt::mission::Guarantee::Samples)),
     };
+    let objective = match &info.objective {
+        None => quote!(),
+        Some(o) => {
+            let cost = match o.cost {
+                Cost::Effort => quote!(#rt::mission::Cost::Effort),
+                Cost::Distance => quote!(#rt::mission::Cost::Distance),
+            };
+            let weight = opt1(o.weight, "a cost weight")?;
+            quote!(.with_objective(::core::option::Option::Some(#rt::mission::Objective { cost: #cost, weight: #weight })))
+        }
+    };
     // The grid passed the runtime's rule when this module was generated; the same runtime
     // interface (checked at compile time) accepts it again.
     Ok(quote! {
@@ -770,6 +781,7 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
         .with_terminal_velocity_zero(#tvz)
         .with_structure(#structure)
         #guarantee
+        #objective
     })
 }
 

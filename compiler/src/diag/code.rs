@@ -104,6 +104,12 @@ codes! {
     UnknownProperty = "unknown-property",
     /// A `vmax` or `amax` that is not positive, or a negative `dist` bound.
     InvalidBound = "invalid-bound",
+    /// `speed`/`accel` written with `=` instead of `<=`, or another fleet property with `<=`.
+    PropertyRelation = "property-relation",
+    /// A fleet `altitude` outside the world's z range, or a declared start off it.
+    InvalidAltitude = "invalid-altitude",
+    /// `minimize` with something other than `effort` or `distance` (optionally `W * ...`).
+    UnknownCost = "unknown-cost",
     /// A region that does not overlap the world box.
     RegionOutsideWorld = "region-outside-world",
     /// A region array or set declared with no regions.

@@ -406,7 +406,13 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let drones = mission
         .drones
         .iter()
-        .map(|d| DroneInfo::new(d.name.clone(), d.vmax, d.amax).with_start(d.start))
+        .map(|d| {
+            DroneInfo::new(d.name.clone(), d.vmax, d.amax)
+                .with_start(d.start)
+                .with_speed(d.speed)
+                .with_accel(d.accel)
+                .with_altitude(d.altitude)
+        })
         .collect();
     let smoothing_info = SmoothingInfo {
         kind,
@@ -436,7 +442,8 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     .with_max_separation(max_separation(&mission.spec, false))
     .with_terminal_velocity_zero(plan.terminal_velocity_zero)
     .with_structure(super::structure::extract(mission))
-    .with_guarantee(plan.guarantee);
+    .with_guarantee(plan.guarantee)
+    .with_objective(mission.objective);
     Ok(Compiled {
         info,
         phi,

@@ -9,6 +9,8 @@
 //! - everything else (separation between drones, velocities, affine terms over several signals,
 //!   a negated `until`) is [`Task::Other`].
 //!
+//! `via` hints are extracted the same way into [`MissionStructure::hints`].
+//!
 //! The result is plain data in [`MissionInfo`](stlc_runtime::mission::MissionInfo); the
 //! initialiser reads it as a *guide*: the certificate is still the exact robustness of φ_s.
 
@@ -23,10 +25,11 @@ pub fn extract(mission: &Mission) -> MissionStructure {
         regions: Vec::new(),
     };
     let task = x.task(&mission.spec, false);
+    let hints: Vec<Task> = mission.hints.iter().map(|h| x.task(h, false)).collect();
     MissionStructure {
         regions: x.regions,
         task: Some(task),
-        hints: None,
+        hints: (!hints.is_empty()).then_some(Task::All(hints)),
     }
 }
 

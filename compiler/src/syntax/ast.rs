@@ -62,6 +62,10 @@ pub enum ItemKind {
     },
     /// `spec = FORMULA`
     Spec(Expr),
+    /// `minimize COST` or `minimize WEIGHT * COST` (a secondary objective).
+    Minimize(Expr),
+    /// `via FORMULA`: a hint that shapes the planner's initial guess, not part of φ.
+    Via(Expr),
     /// A declaration the parser could not read; already reported.
     Error,
 }
@@ -83,6 +87,8 @@ pub struct UsePath {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Prop {
     pub name: Ident,
+    /// Written `name <= value` (a bound: `speed <= 1 m/s`) rather than `name = value`.
+    pub at_most: bool,
     pub value: Expr,
     pub span: Span,
 }

@@ -102,6 +102,10 @@ enum Raw {
     Def,
     #[token("spec")]
     Spec,
+    #[token("minimize")]
+    Minimize,
+    #[token("via")]
+    Via,
     #[token("forall")]
     Forall,
     #[token("exists")]
@@ -211,6 +215,8 @@ pub enum Tok {
     Plan,
     Def,
     Spec,
+    Minimize,
+    Via,
     Forall,
     Exists,
     In,
@@ -269,6 +275,8 @@ impl fmt::Display for Tok {
             Tok::Plan => "plan",
             Tok::Def => "def",
             Tok::Spec => "spec",
+            Tok::Minimize => "minimize",
+            Tok::Via => "via",
             Tok::Forall => "forall",
             Tok::Exists => "exists",
             Tok::In => "in",
@@ -610,6 +618,8 @@ impl<'a, 'r> Lexer<'a, 'r> {
                 Raw::Plan => Tok::Plan,
                 Raw::Def => Tok::Def,
                 Raw::Spec => Tok::Spec,
+                Raw::Minimize => Tok::Minimize,
+                Raw::Via => Tok::Via,
                 Raw::Forall => Tok::Forall,
                 Raw::Exists => Tok::Exists,
                 Raw::In => Tok::In,
@@ -691,7 +701,16 @@ impl Lexer<'_, '_> {
                     self.report.temporal_groups.push((start, b));
                 }
             }
-            Tok::Mission | Tok::Use | Tok::Param | Tok::Let | Tok::World | Tok::Plan | Tok::Def | Tok::Spec => {
+            Tok::Mission
+            | Tok::Use
+            | Tok::Param
+            | Tok::Let
+            | Tok::World
+            | Tok::Plan
+            | Tok::Def
+            | Tok::Spec
+            | Tok::Minimize
+            | Tok::Via => {
                 if let Some(b) = self.open.last() {
                     self.report.open_at_item.push((start, b.clone()));
                 }

@@ -168,6 +168,8 @@ fn example_parses_with_expected_structure() {
             ItemKind::Plan(_) => "plan",
             ItemKind::Def { .. } => "def",
             ItemKind::Spec(_) => "spec",
+            ItemKind::Minimize(_) => "minimize",
+            ItemKind::Via(_) => "via",
             ItemKind::Error => "error",
         })
         .collect();
@@ -691,4 +693,32 @@ fn unbalanced_garbage_after_deep_stack_is_fast() {
     let (_, ds) = parse_module(0, &text);
     assert_eq!(ds.len(), 1);
     assert!(t.elapsed().as_secs() < 10);
+}
+
+#[test]
+fn bounds_objectives_and_hints_parse() {
+    let src = "fleet d { vmax = 2 m/s  amax = 3 m/s^2  speed <= 1 m/s  accel <= 2 m/s^2  altitude = 1 m }\n\
+               minimize 0.01 * effort\n\
+               via eventually[0, 2] (d in gate)\n";
+    let m = parse_ok(src);
+    assert_eq!(m.items.len(), 3);
+    let ItemKind::Fleet { props, .. } = &m.items[0].kind else {
+        panic!("{:?}", m.items[0].kind)
+    };
+    let rel: Vec<(&str, bool)> = props.iter().map(|p| (p.name.name.as_str(), p.at_most)).collect();
+    assert_eq!(
+        rel,
+        [
+            ("vmax", false),
+            ("amax", false),
+            ("speed", true),
+            ("accel", true),
+            ("altitude", false)
+        ]
+    );
+    let ItemKind::Minimize(e) = &m.items[1].kind else {
+        panic!("{:?}", m.items[1].kind)
+    };
+    assert!(matches!(e.kind, ExprKind::Binary(BinOp::Mul, ..)));
+    assert_eq!(&src[m.items[2].span.range()], "via eventually[0, 2] (d in gate)");
 }

@@ -108,6 +108,9 @@ pub fn drone(i: usize, vmax: f64, amax: f64) -> Drone {
         vmax: [vmax; 3],
         amax: [amax; 3],
         start: None,
+        speed: None,
+        accel: None,
+        altitude: None,
     }
 }
 
@@ -151,6 +154,8 @@ pub fn mission(
             span: Span::default(),
         },
         spec,
+        objective: None,
+        hints: vec![],
     }
 }
 

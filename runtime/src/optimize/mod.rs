@@ -93,8 +93,8 @@ pub use bfgs::BlockBfgs;
 pub use bound::unreachable;
 pub use control::Control;
 pub use options::{
-    ContinuationOptions, GuessOptions, HessianOptions, LineSearchOptions, MAX_STARTS, PlannerOptions, QpOptions,
-    QpSolver, SearchSmoothing, TrustRegionOptions,
+    ContinuationOptions, GuessOptions, HessianOptions, LineSearchOptions, MAX_STARTS, ObjectiveOptions, PlannerOptions,
+    QpOptions, QpSolver, SearchSmoothing, TrustRegionOptions,
 };
 pub use planner::{Planner, ShrinkingHorizon};
 pub use starts::{SplitMix64, StartOptions, random_starts};
@@ -135,6 +135,9 @@ pub enum PlanError {
 
     #[error("initial guess: expected {expected} finite values, got {found} (or a non-finite one)")]
     BadGuess { expected: usize, found: usize },
+
+    #[error("the guess plan does not fit this mission's fleet: {0}")]
+    GuessFleet(String),
 
     #[error("the feasibility constraints admit no plan (phase 1 ended with {status})")]
     Infeasible { status: String },

@@ -133,7 +133,7 @@ impl Default for HessianOptions {
     }
 }
 
-/// Clarabel, the interior-point solver of every SQP step and of the phase-1 projection (one
+/// The interior-point solvers of every SQP step and of the phase-1 projection (one
 /// small problem per drone and axis, or per drone with a Euclidean bound).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -142,7 +142,8 @@ pub struct QpOptions {
     pub max_iterations: u32,
     /// Interior-point iterations of one block of the phase-1 projection.
     pub projection_max_iterations: u32,
-    /// Clarabel's duality-gap (absolute and relative) and feasibility tolerance.
+    /// Relative tolerance on the residuals and the duality gap (both solvers; Clarabel's gap
+    /// and feasibility tolerances).
     pub tolerance: f64,
     /// A guess satisfying every row to this (absolute) skips phase 1.
     pub guess_tolerance: f64,
@@ -158,6 +159,9 @@ pub struct QpOptions {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum QpSolver {
+    /// The dense IPM for missions with linear rows only, Clarabel for those with Euclidean
+    /// bounds (the dense IPM was measured faster on linear rows: docs/benchmarks.md).
+    Auto,
     /// Clarabel, per (drone, axis) block or per drone with a Euclidean bound.
     Clarabel,
     /// The dense interior-point method per (drone, axis) block, for linear rows only: a
@@ -174,7 +178,7 @@ impl Default for QpOptions {
             guess_tolerance: 1e-9,
             equilibrate: true,
             iterative_refinement: false,
-            solver: QpSolver::Clarabel,
+            solver: QpSolver::Auto,
         }
     }
 }
@@ -245,6 +249,31 @@ pub struct PlannerOptions {
     pub hessian: HessianOptions,
     pub qp: QpOptions,
     pub guess: GuessOptions,
+    pub objective: ObjectiveOptions,
+}
+
+/// The tie-breaker phase of `minimize COST` (unweighted): after the search, the cost is
+/// descended from the certified plan while exact ρ(φ_s) stays at or above
+/// (1 − `slack`)·(its value at the certified plan).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObjectiveOptions {
+    /// The fraction of the certified plan's ρ(φ_s) the tie-breaker may give up, in [0, 1).
+    pub slack: f64,
+    /// QP iterations of the tie-breaker.
+    pub max_iterations: usize,
+    /// Stop when a step's predicted decrease is below this fraction of the cost.
+    pub tolerance: f64,
+}
+
+impl Default for ObjectiveOptions {
+    fn default() -> Self {
+        Self {
+            slack: 0.5,
+            max_iterations: 100,
+            tolerance: 1e-6,
+        }
+    }
 }
 
 impl Default for PlannerOptions {
@@ -269,6 +298,7 @@ impl Default for PlannerOptions {
             hessian: HessianOptions::default(),
             qp: QpOptions::default(),
             guess: GuessOptions::default(),
+            objective: ObjectiveOptions::default(),
         }
     }
 }
@@ -313,6 +343,11 @@ impl PlannerOptions {
             return bad("max_memory_mb", "must be positive".into());
         }
         positive("tolerance", self.tolerance)?;
+        let ob = &self.objective;
+        if !(ob.slack >= 0.0 && ob.slack < 1.0) {
+            return bad("objective.slack", format!("must lie in [0, 1), got {}", ob.slack));
+        }
+        positive("objective.tolerance", ob.tolerance)?;
         positive("step_tolerance", self.step_tolerance)?;
         positive("feasibility_tolerance", self.feasibility_tolerance)?;
         let c = &self.continuation;

@@ -4,9 +4,9 @@
 use super::sqp::Evaluator;
 use super::{Mode, PlanError, Status};
 pub(crate) use crate::plan::Plan;
-use crate::plan::{DronePlan, PiecePlan, PolynomialConvention, Robustness, SCHEMA, STLC_VERSION, Units};
+use crate::plan::{DronePlan, PiecePlan, PlanObjective, PolynomialConvention, Robustness, SCHEMA, STLC_VERSION, Units};
 use crate::spec::Specification;
-use crate::trajectory::{ConeConstraints, LinearConstraints, RowKind};
+use crate::trajectory::{ConeConstraints, LinearConstraints, RowKind, cost};
 
 /// Builds the plan for `x`, after the feasibility check that every returned plan passes.
 #[allow(clippy::too_many_arguments)]
@@ -109,6 +109,11 @@ pub(crate) fn build<S: Specification>(
             threshold,
             k,
         },
+        objective: info.objective.map(|o| PlanObjective {
+            cost: o.cost,
+            weight: o.weight,
+            value: trajectories.iter().map(|t| cost::of_pieces(o.cost, t.pieces())).sum(),
+        }),
         solve_time_s: 0.0,
         iterations,
         status,

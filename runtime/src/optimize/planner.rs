@@ -13,7 +13,7 @@ use super::qp::Constraints;
 use super::qp::project;
 use super::reduce::{ReducedRows, Reduction};
 use super::route;
-use super::sqp::{Evaluator, RunOutcome, Stops, run, stages};
+use super::sqp::{Evaluator, RunOutcome, Stops, polish, run, stages};
 use super::starts::SplitMix64;
 use super::{Control, PlanError, PlannerOptions, QpSolver, Status};
 use crate::mission::{MissionInfo, Motion};
@@ -115,6 +115,35 @@ impl<S: Specification + Clone> Planner<S> {
         Ok(x)
     }
 
+    /// A decision vector from `plan`, any plan of a fleet with the same drone names (another
+    /// mission's too): each drone's trajectory sampled at this mission's waypoint times, held
+    /// at its end past its horizon. Only positions are read: the planner derives velocities
+    /// from them, and projects the guess onto the mission's feasible set before the search.
+    pub fn guess_from_plan(&self, plan: &Plan) -> Result<Vec<f64>, PlanError> {
+        let info = self.info();
+        let layout = &self.layout;
+        let mut x = vec![0.0; layout.len()];
+        for (d, drone) in info.drones.iter().enumerate() {
+            let Some(dp) = plan.drones.iter().find(|p| p.name == drone.name) else {
+                return Err(PlanError::GuessFleet(format!(
+                    "it has no drone `{}` (it plans {})",
+                    drone.name,
+                    plan.drone_names().join(", ")
+                )));
+            };
+            let traj = dp.trajectory()?;
+            let end = traj.duration();
+            for k in 1..=layout.segments() {
+                let t = (k as f64 * layout.waypoint_period()).min(end);
+                let s = traj.eval(t)?;
+                for a in 0..3 {
+                    x[layout.pos(d, k, a)] = s.pos[a].clamp(info.world.lo[a], info.world.hi[a]);
+                }
+            }
+        }
+        Ok(x)
+    }
+
     /// Validates the starts and builds the mission's feasibility rows and cones for them.
     fn constraints(&self, starts: &[InitialState]) -> Result<(LinearConstraints, ConeConstraints), PlanError> {
         self.layout.check_init(starts)?;
@@ -139,7 +168,8 @@ impl<S: Specification + Clone> Planner<S> {
         self.plan_from(starts, None)
     }
 
-    /// One-shot plan from `guess` (a decision vector; `None` for the hover guess).
+    /// One-shot plan from `guess` (a decision vector, tried by the first start; the starts after
+    /// it fly the initialiser's routes) or, with `None`, from the initialiser's routes alone.
     pub fn plan_from(&self, starts: &[InitialState], guess: Option<&[f64]>) -> Result<Plan, PlanError> {
         self.plan_with(starts, guess, &Control::new())
     }
@@ -173,7 +203,10 @@ impl<S: Specification + Clone> Planner<S> {
                         found: g.len(),
                     });
                 }
-                vec![g.to_vec()]
+                // The caller's guess first; the initialiser's routes for the starts after it.
+                let mut v = vec![g.to_vec()];
+                v.extend(self.initial_guesses(starts, deadline)?);
+                v
             }
             None => self.initial_guesses(starts, deadline)?,
         };
@@ -263,7 +296,24 @@ impl<S: Specification + Clone> Planner<S> {
             chosen = pick(Ok(chosen), one(&mut ev, tried))?;
             tried += 1;
         }
-        let c = chosen.expect("start 0 is never cancelled");
+        let mut c = chosen.expect("start 0 is never cancelled");
+        // `minimize COST` without a weight: break the tie among certified plans.
+        let mut polish_iterations = 0;
+        if let Some(o) = self.info().objective
+            && o.weight.is_none()
+            && c.certified
+        {
+            let stops = Stops {
+                control,
+                deadline,
+                best: None,
+                index: 0,
+            };
+            let z = red.reduce(&c.outcome.x);
+            let (z, its) = polish(&mut ev, red, zcons, zset, z, o.cost, options, &stops)?;
+            red.expand(&z, &mut c.outcome.x);
+            polish_iterations = its;
+        }
         let mut plan = build(
             &mut ev,
             &cons,
@@ -271,7 +321,7 @@ impl<S: Specification + Clone> Planner<S> {
             &c.outcome.x,
             options.mode,
             c.outcome.status,
-            c.outcome.iterations,
+            c.outcome.iterations + polish_iterations,
             c.index,
             tried,
             options.feasibility_tolerance,
@@ -364,6 +414,8 @@ fn dense_ipm_set(
 ) -> Result<Option<ReducedRows>, PlanError> {
     match options.qp.solver {
         QpSolver::Clarabel => Ok(None),
+        QpSolver::Auto if !cones.is_empty() => Ok(None),
+        QpSolver::Auto => Ok(Some(red.constrain(cons)?)),
         QpSolver::DenseIpm if !cones.is_empty() => Err(PlanError::Solver(
             "the dense IPM solves linear rows only: plan missions with Euclidean bounds with Clarabel".into(),
         )),

@@ -858,11 +858,12 @@ pub(crate) fn guesses<S: Specification>(
     deadline: Option<Instant>,
 ) -> Vec<Vec<f64>> {
     let info = ev.spec.info().clone();
-    let Some(task) = &info.structure.task else {
+    // The formula's task with the mission's `via` hints: routes pass the hinted regions too.
+    let Some(task) = info.structure.routed() else {
         return Vec::new();
     };
     let sets: Vec<Obligations> = Instantiate { next_id: 0 }
-        .task(task, 0.0, 0.0, false)
+        .task(&task, 0.0, 0.0, false)
         .into_iter()
         .filter(|o| !o.is_empty())
         .collect();

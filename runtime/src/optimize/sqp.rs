@@ -8,9 +8,9 @@ use super::qp::Constraints;
 use super::qp::{QpResult, StepQp};
 use super::reduce::{ReducedRows, Reduction};
 use super::{Control, Mode, PlanError, PlannerOptions, SearchSmoothing, Status};
-use crate::mission::SmoothingKind;
+use crate::mission::{Cost, SmoothingKind};
 use crate::spec::{SampleGradient, Samples, Specification};
-use crate::trajectory::{InitialState, SplineMap};
+use crate::trajectory::{InitialState, SplineMap, cost};
 
 /// A specification with the spline map and sample buffers it is evaluated through.
 pub(crate) struct Evaluator<S> {
@@ -138,6 +138,32 @@ impl<S: Specification> Evaluator<S> {
         r
     }
 
+    /// The cost `cost` at the reduced point z, and its gradient with respect to z in `gz`.
+    pub(crate) fn cost_z(
+        &mut self,
+        red: &Reduction,
+        z: &[f64],
+        cost: Cost,
+        gz: Option<&mut [f64]>,
+    ) -> Result<f64, PlanError> {
+        let x = self.expand(red, z);
+        let layout = *self.map.layout();
+        let value = match gz {
+            None => cost::value(cost, &layout, &self.init, &x, None),
+            Some(gz) => {
+                let mut gx = std::mem::take(&mut self.gxbuf);
+                gx.clear();
+                gx.resize(x.len(), 0.0);
+                let v = cost::value(cost, &layout, &self.init, &x, Some(&mut gx));
+                red.pull_back(&gx, gz);
+                self.gxbuf = gx;
+                v
+            }
+        };
+        self.xbuf = x;
+        Ok(value?)
+    }
+
     /// Exact (ρ(φ), ρ(φ_s)) on the samples.
     pub(crate) fn exact(&mut self, x: &[f64]) -> Result<(f64, f64), PlanError> {
         self.sample(x)?;
@@ -204,6 +230,18 @@ enum Step {
 }
 
 impl Step {
+    fn new(
+        cons: &Constraints,
+        red: &Reduction,
+        zset: Option<&ReducedRows>,
+        hessian: &BlockBfgs,
+        options: &PlannerOptions,
+    ) -> Result<Self, PlanError> {
+        Ok(match zset {
+            Some(z) => Step::Ipm(super::qp_ipm::StepQp::new(z, hessian, &options.qp)?),
+            None => Step::Clarabel(Box::new(StepQp::new(cons, red, hessian, &options.qp)?)),
+        })
+    }
     fn solve(&mut self, z: &[f64], g: &[f64], hessian: &BlockBfgs, radius: f64) -> Result<QpResult, PlanError> {
         match self {
             Step::Clarabel(qp) => qp.solve(z, g, hessian, radius),
@@ -262,21 +300,20 @@ pub(crate) fn run<S: Specification>(
     if boolean && certified(ev, &x)? {
         return done(x, hessian, Status::Certified, 0);
     }
-    let mut qp = match zset {
-        Some(z) => Step::Ipm(super::qp_ipm::StepQp::new(z, &hessian, &options.qp)?),
-        None => Step::Clarabel(Box::new(StepQp::new(cons, red, &hessian, &options.qp)?)),
-    };
+    let mut qp = Step::new(cons, red, zset, &hessian, options)?;
     let (mut g, mut g_new, mut x_new, mut s, mut y) =
         (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    // `minimize W * COST`: f = −ρ̃ + W·cost throughout.
+    let weighted = ev.spec.info().objective.and_then(|o| o.weight.map(|w| (o.cost, w)));
+    let mut cost_g = vec![0.0; if weighted.is_some() { n } else { 0 }];
     let mut radius = tr.initial;
     let mut iterations = 0;
     let mut status = Status::Converged;
     'stages: for (stage, &k) in stages.iter().enumerate() {
         let last = stage + 1 == stages.len();
         let smoothing = search_smoothing(ev, options.search, last);
-        // f = −ρ̃, minimised; g = ∇f.
-        let mut f = -ev.gradient_z(red, &x, k, smoothing, &mut g)?;
-        g.iter_mut().for_each(|v| *v = -*v);
+        // f = −ρ̃ (+ W·cost), minimised; g = ∇f.
+        let mut f = objective_gradient(ev, red, &x, k, smoothing, weighted, &mut g, &mut cost_g)?;
         let mut reset_once = false;
         loop {
             if let Some(st) = stops.check() {
@@ -327,7 +364,7 @@ pub(crate) fn run<S: Specification>(
                 for i in 0..n {
                     x_new[i] = x[i] + alpha * d[i];
                 }
-                let f_try = -ev.smooth_z(red, &x_new, k, smoothing)?;
+                let f_try = objective(ev, red, &x_new, k, smoothing, weighted)?;
                 if f_try <= f + ls.armijo * alpha * gd {
                     accepted = Some(f_try);
                     break;
@@ -353,8 +390,7 @@ pub(crate) fn run<S: Specification>(
             } else if alpha < 1.0 {
                 radius = (alpha * dnorm).max(tr.min);
             }
-            let f_new = -ev.gradient_z(red, &x_new, k, smoothing, &mut g_new)?;
-            g_new.iter_mut().for_each(|v| *v = -*v);
+            let f_new = objective_gradient(ev, red, &x_new, k, smoothing, weighted, &mut g_new, &mut cost_g)?;
             for i in 0..n {
                 s[i] = x_new[i] - x[i];
                 y[i] = g_new[i] - g[i];
@@ -379,6 +415,122 @@ pub(crate) fn run<S: Specification>(
         stops.control.record_strict(strict);
     }
     done(x, hessian, status, iterations)
+}
+
+/// `minimize COST` as a tie-breaker: from the certified reduced point `z`, descends the cost
+/// by QP steps (a BFGS model of the cost, the same rows and cones, a trust region), accepting
+/// a step only when it lowers the cost (Armijo) and keeps exact ρ(φ_s) at or above
+/// (1 − slack)·ρ(φ_s)(z) > 0, so the plan stays certified. Returns the point and the
+/// iterations spent; `z` itself when it is not certified.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn polish<S: Specification>(
+    ev: &mut Evaluator<S>,
+    red: &Reduction,
+    cons: &Constraints,
+    zset: Option<&ReducedRows>,
+    mut z: Vec<f64>,
+    cost: Cost,
+    options: &PlannerOptions,
+    stops: &Stops<'_>,
+) -> Result<(Vec<f64>, usize), PlanError> {
+    let (o, tr, ls) = (&options.objective, &options.trust_region, &options.line_search);
+    let start = ev.strict_z(red, &z)?;
+    if start.is_nan() || start <= 0.0 {
+        return Ok((z, 0));
+    }
+    let floor = (1.0 - o.slack) * start;
+    let n = z.len();
+    let mut hessian = BlockBfgs::new(red.hessian_blocks(), red.per_axis(), options.hessian.initial_scale);
+    let mut qp = Step::new(cons, red, zset, &hessian, options)?;
+    let (mut g, mut g_new, mut z_new, mut s, mut y) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut f = ev.cost_z(red, &z, cost, Some(&mut g))?;
+    let mut radius = tr.initial;
+    let mut iterations = 0;
+    while iterations < o.max_iterations && stops.check().is_none() {
+        iterations += 1;
+        if let QpResult::Failed(_) = qp.solve(&z, &g, &hessian, radius)? {
+            break;
+        }
+        let d = qp.step();
+        let dnorm = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let gd: f64 = g.iter().zip(d).map(|(a, b)| a * b).sum();
+        let pred = -(gd + 0.5 * hessian.quad(d));
+        if pred <= o.tolerance * f.abs() || dnorm <= options.step_tolerance {
+            break;
+        }
+        let mut alpha = 1.0;
+        let mut accepted = false;
+        for _ in 0..ls.backtracks {
+            for i in 0..n {
+                z_new[i] = z[i] + alpha * d[i];
+            }
+            if ev.cost_z(red, &z_new, cost, None)? <= f + ls.armijo * alpha * gd && ev.strict_z(red, &z_new)? >= floor {
+                accepted = true;
+                break;
+            }
+            alpha *= ls.factor;
+        }
+        if !accepted {
+            radius = (tr.shrink * dnorm).max(tr.min);
+            if radius <= tr.min {
+                break;
+            }
+            continue;
+        }
+        if alpha == 1.0 && dnorm >= tr.boundary_fraction * radius {
+            radius = (tr.grow * radius).min(tr.max);
+        } else if alpha < 1.0 {
+            radius = (alpha * dnorm).max(tr.min);
+        }
+        let f_new = ev.cost_z(red, &z_new, cost, Some(&mut g_new))?;
+        for i in 0..n {
+            s[i] = z_new[i] - z[i];
+            y[i] = g_new[i] - g[i];
+        }
+        hessian.update(&s, &y, &options.hessian);
+        std::mem::swap(&mut z, &mut z_new);
+        std::mem::swap(&mut g, &mut g_new);
+        f = f_new;
+    }
+    Ok((z, iterations))
+}
+
+/// f = −ρ̃_k(z), plus W·cost(z) for a weighted secondary objective.
+fn objective<S: Specification>(
+    ev: &mut Evaluator<S>,
+    red: &Reduction,
+    z: &[f64],
+    k: f64,
+    kind: SmoothingKind,
+    weighted: Option<(Cost, f64)>,
+) -> Result<f64, PlanError> {
+    let mut f = -ev.smooth_z(red, z, k, kind)?;
+    if let Some((cost, w)) = weighted {
+        f += w * ev.cost_z(red, z, cost, None)?;
+    }
+    Ok(f)
+}
+
+/// f as in [`objective`] and its gradient g (`cost_g`: scratch of z's length when weighted).
+#[allow(clippy::too_many_arguments)]
+fn objective_gradient<S: Specification>(
+    ev: &mut Evaluator<S>,
+    red: &Reduction,
+    z: &[f64],
+    k: f64,
+    kind: SmoothingKind,
+    weighted: Option<(Cost, f64)>,
+    g: &mut [f64],
+    cost_g: &mut [f64],
+) -> Result<f64, PlanError> {
+    let mut f = -ev.gradient_z(red, z, k, kind, g)?;
+    g.iter_mut().for_each(|v| *v = -*v);
+    if let Some((cost, w)) = weighted {
+        f += w * ev.cost_z(red, z, cost, Some(cost_g))?;
+        g.iter_mut().zip(cost_g.iter()).for_each(|(a, b)| *a += w * b);
+    }
+    Ok(f)
 }
 
 /// The smoothing of a stage: the mission's own in the final stage, and in the others the one

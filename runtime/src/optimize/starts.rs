@@ -3,7 +3,7 @@
 //! # Random start rule
 //!
 //! [`random_starts`] draws each drone's position uniformly in the world box shrunk by
-//! `margin` on every side, and rejects a draw when
+//! `margin` on every side (a planar drone's z is its altitude), and rejects a draw when
 //! - any region of the mission contains one of the 27 points p + margin·{−1, 0, 1}³ (a grid
 //!   test of "within `margin` of the region", exact for boxes whose sides are longer than
 //!   `margin`), or
@@ -117,7 +117,11 @@ pub fn random_starts(info: &MissionInfo, seed: u64, options: &StartOptions) -> R
         while placed.len() < drones {
             let mut ok = None;
             for _ in 0..options.tries_per_drone {
-                let p: [f64; 3] = std::array::from_fn(|a| rng.uniform(lo[a], hi[a]));
+                let mut p: [f64; 3] = std::array::from_fn(|a| rng.uniform(lo[a], hi[a]));
+                // A planar drone starts at its altitude.
+                if let Some(h) = info.drones[placed.len()].altitude {
+                    p[2] = h;
+                }
                 let far = placed
                     .iter()
                     .all(|q| (0..3).map(|a| (p[a] - q[a]).powi(2)).sum::<f64>().sqrt() >= sep);

@@ -176,7 +176,7 @@ fn parse_noise(s: &str) -> Result<[f64; 2], String> {
 }
 
 /// Reads and validates a plan; errors are reported.
-fn read_plan(path: &Path, reporter: &Reporter) -> Result<Plan, Outcome> {
+pub(crate) fn read_plan(path: &Path, reporter: &Reporter) -> Result<Plan, Outcome> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         reporter.fail_plain(
             Outcome::UsageOrIo,

@@ -1,7 +1,8 @@
-//! The planning benchmark: user-style missions (`examples/bench/*.fbl`), not the paper's.
+//! The planning benchmark: user-style missions (`examples/bench/*.fbl`, or `DIR/*.fbl` with
+//! `--dir`), not the paper's.
 //!
 //! `cargo run --release -p stlc --bin plan-bench -- [--runs R] [--mode boolean|robust|both]
-//! [--multistart N] [--search mission|lse-stages] [--qp auto|clarabel|dense-ipm|both] [--only NAME]...`
+//! [--multistart N] [--search mission|lse-stages] [--qp auto|clarabel|dense-ipm|both] [--dir DIR] [--only NAME]...`
 //!
 //! Every mission is planned R times with the default planner settings (plus the flags given),
 //! single-threaded. Run r starts from: the mission's `NAME.starts.json` or the drones' declared
@@ -130,6 +131,7 @@ fn main() {
     let mut only: Vec<String> = Vec::new();
     let mut options = PlannerOptions::default();
     let mut solvers = vec![options.qp.solver];
+    let mut dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/bench");
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut value = || args.next().unwrap_or_default();
@@ -162,13 +164,13 @@ fn main() {
                 }
             }
             "--only" => only.push(value()),
+            "--dir" => dir = PathBuf::from(value()),
             other => {
                 eprintln!("unknown argument {other}");
                 std::process::exit(2);
             }
         }
     }
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/bench");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
         .unwrap_or_default();

@@ -972,6 +972,19 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
     if let Some(w) = plan.guarantee.warning() {
         let _ = writeln!(s, "{w}");
     }
+    if let Some(o) = &plan.objective {
+        let _ = writeln!(
+            s,
+            "objective: {} = {:.4} {} ({})",
+            o.cost.as_str(),
+            o.value,
+            o.cost.unit(),
+            match o.weight {
+                Some(w) => format!("weighted {w} against robustness"),
+                None => "tie-breaker among certified plans".to_string(),
+            }
+        );
+    }
     let parallel = plan.starts - plan.retries;
     let kept = if plan.start_index < parallel {
         format!("start {}", plan.start_index + 1)

@@ -122,6 +122,27 @@ pub struct Drone {
     pub altitude: Option<f64>,
 }
 
+impl Drone {
+    /// The bound on |v_a| the rate bounds use (`semantics.md` §4): min(v̄_a, speed), and 0 on z
+    /// for a planar drone (its z is constant).
+    pub fn rate_vmax(&self) -> [f64; 3] {
+        self.limited(self.vmax, self.speed)
+    }
+    /// The same for |a_a|: min(ā_a, accel), 0 on z when planar.
+    pub fn rate_amax(&self) -> [f64; 3] {
+        self.limited(self.amax, self.accel)
+    }
+    fn limited(&self, per_axis: [f64; 3], norm: Option<f64>) -> [f64; 3] {
+        std::array::from_fn(|a| {
+            if a == 2 && self.altitude.is_some() {
+                0.0
+            } else {
+                norm.map_or(per_axis[a], |n| per_axis[a].min(n))
+            }
+        })
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fleet {
     pub name: String,

@@ -394,9 +394,12 @@ impl Checker<'_> {
     /// The `minimize` item: `minimize COST` (a tie-breaker among certified plans) or
     /// `minimize WEIGHT * COST` (weighted against robustness throughout the search).
     fn objective(&mut self, main: usize, ast: &ast::Module) -> Option<Objective> {
-        let mut items = ast.items.iter().filter(|i| matches!(i.kind, ItemKind::Minimize(_)));
-        let first = items.next()?;
-        if let Some(second) = items.next() {
+        let items: Vec<&ast::Item> = ast
+            .items
+            .iter()
+            .filter(|i| matches!(i.kind, ItemKind::Minimize(_)))
+            .collect();
+        if let [first, second, ..] = items.as_slice() {
             self.diags.push(
                 Diagnostic::error(Code::DuplicateItem, "`minimize` is declared twice")
                     .primary(second.span, "second `minimize`")
@@ -404,9 +407,19 @@ impl Checker<'_> {
                     .help("a mission has at most one secondary objective"),
             );
         }
-        let ItemKind::Minimize(e) = &first.kind else {
-            unreachable!()
-        };
+        // Every one is checked, so that its own mistakes are reported too.
+        let objectives: Vec<Option<Objective>> = items
+            .iter()
+            .map(|it| match &it.kind {
+                ItemKind::Minimize(e) => self.one_objective(main, e),
+                _ => None,
+            })
+            .collect();
+        objectives.into_iter().next().flatten()
+    }
+
+    /// `COST` or `WEIGHT * COST`.
+    fn one_objective(&mut self, main: usize, e: &ast::Expr) -> Option<Objective> {
         let mut e = e;
         while let ExprKind::Paren(inner) = &e.kind {
             e = inner;

@@ -441,12 +441,12 @@ impl Lowerer<'_> {
                 let at_least = (*op == DistOp::AtLeast) != neg;
                 let sign = if at_least { 1.0 } else { -1.0 };
                 let offset = -sign * bound;
-                let vd = self.mission.drones[*drone].vmax;
+                let vd = self.mission.drones[*drone].rate_vmax();
                 let (first, target_ir, kind, rate, other) = match target {
                     DistTarget::Drone(e) => {
                         // Unordered pair: dist(d, e) and dist(e, d) are one node.
                         let (a, b) = if drone <= e { (*drone, *e) } else { (*e, *drone) };
-                        let ve = self.mission.drones[*e].vmax;
+                        let ve = self.mission.drones[*e].rate_vmax();
                         let rate = norm3([vd[0] + ve[0], vd[1] + ve[1], vd[2] + ve[2]]);
                         (
                             a,
@@ -492,7 +492,7 @@ impl Lowerer<'_> {
         let rname = region_name(region);
         let dname = self.name(drone).to_string();
         let group = format!("{dname} {} {rname}", if neg { "outside" } else { "in" });
-        let vmax = self.mission.drones[drone].vmax;
+        let vmax = self.mission.drones[drone].rate_vmax();
         let sig = |a: usize| Signal {
             drone,
             kind: SignalKind::Pos(a as u8),
@@ -650,7 +650,7 @@ impl Lowerer<'_> {
         kinds: (PredKind, PredKind),
         span: Span,
     ) -> Vec<Low> {
-        let vmax = self.mission.drones[drone].vmax;
+        let vmax = self.mission.drones[drone].rate_vmax();
         let mut faces = Vec::with_capacity(2 * axes.len());
         for &(a, lo, hi) in axes {
             let axis = ["x", "y", "z"][a];
@@ -701,10 +701,10 @@ impl Lowerer<'_> {
             let d = &self.mission.drones[sig.drone];
             rate += c.abs()
                 * match sig.kind {
-                    SignalKind::Pos(ax) => d.vmax[(ax as usize).min(2)],
+                    SignalKind::Pos(ax) => d.rate_vmax()[(ax as usize).min(2)],
                     SignalKind::Vel(ax) => {
                         velocity = true;
-                        d.amax[(ax as usize).min(2)]
+                        d.rate_amax()[(ax as usize).min(2)]
                     }
                 };
         }

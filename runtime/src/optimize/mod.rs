@@ -15,11 +15,16 @@
 //!   piece lies in the hull of its control points. This is conservative: a piece whose
 //!   control points stick out may itself stay inside (a drone flying fast toward a wall just
 //!   before braking), so plans keep a little more room from the walls than they strictly need.
-//! - **Blocks.** No row couples two drones or two axes, so the Hessian model is damped BFGS in
-//!   one dense block per (drone, axis) ([`BlockBfgs`]) and every QP splits into 3·D problems
-//!   of N variables, each solved by a dense Mehrotra interior-point method ([`ipm`], [`qp`]).
-//!   Rows no step inside the trust region can reach are screened out exactly. Curvature across
-//!   axes and drones (separation) is seen by the gradient only.
+//! - **Blocks.** No row couples two drones, and only a Euclidean cone couples the axes of one,
+//!   so the Hessian model is damped BFGS in one dense block per (drone, axis) ([`BlockBfgs`])
+//!   and every QP splits into one problem per (drone, axis), or per drone with a cone. With
+//!   cones the blocks go to Clarabel ([`qp`]); without, by default ([`QpSolver::Auto`]), to a
+//!   dense Mehrotra interior-point method ([`ipm`], [`qp_ipm`]) measured 1.8× faster on the
+//!   planning benchmark (docs/benchmarks.md). Curvature across axes and drones (separation)
+//!   is seen by the gradient only.
+//! - **Secondary objective.** `minimize W * COST` adds W·cost (quadratic, `trajectory::cost`)
+//!   to the SQP's objective; `minimize COST` descends the cost after the search from the
+//!   certified plan while exact ρ(φ_s) stays above a floor ([`ObjectiveOptions`]).
 //! - **Trust region.** An ℓ∞ box on d that grows after good full steps and shrinks after
 //!   backtracking, so a poor model never throws an iterate far.
 //! - **Continuation on k.** Stages k₀, k₀·r, …, ending at the mission's k; each stage starts from

@@ -149,7 +149,12 @@ fn language_reference_blocks_check_as_marked() {
 fn worked_examples_are_verbatim_copies() {
     let doc = read("docs/language.md");
     let blocks = fbl_blocks(&doc);
-    for file in ["examples/reach_avoid.fbl", "examples/multi_mission.fbl"] {
+    for file in [
+        "examples/reach_avoid.fbl",
+        "examples/multi_mission.fbl",
+        "examples/keys_doors_2d.fbl",
+        "examples/stepping_stones.fbl",
+    ] {
         let text = read(file);
         assert!(
             blocks.iter().any(|b| b.kind == "fbl" && b.text == text),

@@ -18,3 +18,4 @@ pub mod passes;
 pub mod planning;
 pub mod source;
 pub mod syntax;
+pub mod verify;

@@ -125,11 +125,45 @@ impl Predicate {
     }
 }
 
+/// A time interval in seconds with open or closed ends, as the mission wrote it (parameters
+/// substituted): the window of the continuous-time semantics, which the dense-time verifier
+/// reads. The sample offsets of a [`Window`] are derived from it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Seconds {
+    pub lo: f64,
+    pub hi: f64,
+    pub lo_open: bool,
+    pub hi_open: bool,
+}
+
+impl Seconds {
+    /// Whether 0 lies in the interval.
+    pub fn contains_zero(&self) -> bool {
+        self.lo == 0.0 && !self.lo_open
+    }
+}
+
+impl fmt::Display for Seconds {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}{}, {}{}",
+            if self.lo_open { "(" } else { "[" },
+            fmt_secs(self.lo),
+            fmt_secs(self.hi),
+            if self.hi_open { ")" } else { "]" }
+        )
+    }
+}
+
 /// A window of sample offsets `lo ..= hi`, never empty.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Window {
     pub lo: usize,
     pub hi: usize,
+    /// The interval in seconds the offsets were derived from (for φ_s: the user's interval
+    /// before strictification). Sampled evaluation never reads it.
+    pub seconds: Seconds,
     /// Refinement 3 (plan-end clipping): offsets that would read past this absolute sample
     /// index are dropped at evaluation time. Only widened universal windows of φ_s carry it.
     pub clip: Option<usize>,
@@ -633,6 +667,12 @@ fn node_key(kind: &NodeKind) -> Vec<u64> {
         k.push(w.lo as u64);
         k.push(w.hi as u64);
         k.push(w.clip.map_or(u64::MAX, |c| c as u64));
+        let s = &w.seconds;
+        k.extend([
+            s.lo.to_bits(),
+            s.hi.to_bits(),
+            u64::from(s.lo_open) | u64::from(s.hi_open) << 1,
+        ]);
     };
     match kind {
         NodeKind::Pred(p) => {
@@ -745,6 +785,7 @@ mod tests {
             lo: 0,
             hi: 3,
             clip: None,
+            seconds: Seconds::default(),
             span: Span::default(),
         };
         let al = b.add(NodeKind::Always(w, a), Span::default());
@@ -766,6 +807,7 @@ mod tests {
             lo: 0,
             hi: 121,
             clip: Some(120),
+            seconds: Seconds::default(),
             span: Span::default(),
         };
         assert_eq!(w.at(0), (0, 120));
@@ -775,6 +817,7 @@ mod tests {
             lo: 5,
             hi: 10,
             clip: Some(120),
+            seconds: Seconds::default(),
             span: Span::default(),
         };
         assert_eq!(w.at(118), (2, 2));

@@ -24,8 +24,8 @@ use crate::check::formula::{
 };
 use crate::diag::Diagnostic;
 use crate::ir::{
-    Inner, Ir, IrBuilder, NodeId, NodeKind, NormTarget, PredFn, PredKind, Predicate, Role, Window, WindowError,
-    contains_zero, exact_window, fmt_secs, render_affine, strict_window,
+    Inner, Ir, IrBuilder, NodeId, NodeKind, NormTarget, PredFn, PredKind, Predicate, Role, Seconds, Window,
+    WindowError, contains_zero, exact_window, fmt_secs, render_affine, strict_window,
 };
 use crate::source::Span;
 use stlc_runtime::mission::SmoothingKind;
@@ -375,6 +375,12 @@ impl Lowerer<'_> {
                     lo: o.lo,
                     hi: o.hi,
                     clip,
+                    seconds: Seconds {
+                        lo: iv.lo,
+                        hi: iv.hi,
+                        lo_open: iv.lo_open,
+                        hi_open: iv.hi_open,
+                    },
                     span: iv.span,
                 })
             }

@@ -125,6 +125,7 @@ mod tests {
             lo,
             hi,
             clip: None,
+            seconds: Default::default(),
             span: Span::default(),
         }
     }

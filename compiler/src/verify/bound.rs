@@ -1,0 +1,499 @@
+//! A certified lower bound on the continuous-time robustness ρ^c(φ, 0) of a plan.
+//!
+//! Time [0, T_plan] is cut into a uniform grid of cells, δ = T_f / M, and the grid's
+//! *elements* are its points {m·δ} and its open cells (m·δ, (m+1)·δ), ordered along time
+//! (even index 2m: the point, odd index 2m + 1: the cell after it). For every node and every
+//! element E the bound b(E) satisfies ρ^c(node, t) ≥ b(E) for all t ∈ E:
+//!
+//! - a predicate takes the lower end of a certified enclosure of μ over E (interval Horner at
+//!   a point, Bernstein coefficients on a cell);
+//! - ∧ / ∨ take min / max;
+//! - ◇_I takes the max over the elements F contained in t + I for *every* t ∈ E (for a point
+//!   that is t + I itself; for a cell (m, m+1) it is [m + 1 + a, m + b]);
+//! - □_I takes the min over the elements F meeting t + I for *some* t ∈ E;
+//! - U_I takes, for each witness F as for ◇, min(b_ψ(F), min of b_φ over the elements that
+//!   meet some [t, t') with t ∈ E, t' ∈ F), then the max; R_I is its dual, with the inner sup
+//!   taken only over elements inside every such [t, t').
+//!
+//! Each step follows from the continuous semantics by monotonicity, so the root's b at the
+//! point 0 is a lower bound of ρ^c(φ, 0). Window ends within a relative 1e-9 of the grid count
+//! as on it, as in the sampled semantics.
+
+use super::interval::Iv;
+use super::signal::{Fleet, PredPoly};
+use super::{Options, VerifyError};
+use crate::ir::{ALIGN_TOL, Ir, NodeId, NodeKind, Seconds};
+use std::collections::VecDeque;
+
+/// The grid: `m_per_segment` cells per segment of `tf` seconds, `segments` segments.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    pub tf: f64,
+    pub m_per_segment: usize,
+    pub segments: usize,
+}
+
+impl Grid {
+    /// Number of elements: K + 1 points and K cells.
+    pub fn elements(&self) -> usize {
+        2 * self.segments * self.m_per_segment + 1
+    }
+    pub fn delta(&self) -> f64 {
+        self.tf / self.m_per_segment as f64
+    }
+    /// The element's time span [lo, hi] (lo = hi for a point).
+    pub fn span(&self, e: usize) -> (f64, f64) {
+        let d = self.delta();
+        let m = e / 2;
+        if e % 2 == 0 {
+            (m as f64 * d, m as f64 * d)
+        } else {
+            (m as f64 * d, (m + 1) as f64 * d)
+        }
+    }
+}
+
+/// A value of δ-units: an integer when the window end is on the grid.
+#[derive(Clone, Copy, Debug)]
+enum Units {
+    On(i64),
+    Off(f64),
+}
+
+fn units(x: f64, delta: f64) -> Units {
+    let u = x / delta;
+    let r = u.round();
+    if (u - r).abs() <= ALIGN_TOL * r.abs().max(1.0) {
+        Units::On(r as i64)
+    } else {
+        Units::Off(u)
+    }
+}
+
+/// One end of a target interval in δ-units, offset from a grid point.
+#[derive(Clone, Copy, Debug)]
+struct End {
+    at: Units,
+    closed: bool,
+}
+
+impl End {
+    fn plus(self, m: i64) -> End {
+        End {
+            at: match self.at {
+                Units::On(n) => Units::On(n + m),
+                Units::Off(x) => Units::Off(x + m as f64),
+            },
+            closed: self.closed,
+        }
+    }
+}
+
+/// Elements contained in ⟨lo, hi⟩ (`inside`) or meeting it (`!inside`), as an inclusive index
+/// range; `None` when there are none. Indices may be negative or past the grid; the caller
+/// clips and checks.
+fn element_range(lo: End, hi: End, inside: bool) -> Option<(i64, i64)> {
+    let first = match (lo.at, lo.closed, inside) {
+        (Units::On(n), true, _) => 2 * n,
+        (Units::On(n), false, _) => 2 * n + 1,
+        (Units::Off(x), _, true) => 2 * x.ceil() as i64,
+        (Units::Off(x), _, false) => 2 * x.floor() as i64 + 1,
+    };
+    let last = match (hi.at, hi.closed, inside) {
+        (Units::On(n), true, _) => 2 * n,
+        (Units::On(n), false, _) => 2 * n - 1,
+        (Units::Off(x), _, true) => 2 * x.floor() as i64,
+        (Units::Off(x), _, false) => 2 * x.floor() as i64 + 1,
+    };
+    (first <= last).then_some((first, last))
+}
+
+/// The window of one temporal node in δ-units.
+#[derive(Clone, Copy, Debug)]
+struct Win {
+    a: End,
+    b: End,
+}
+
+impl Win {
+    fn new(s: &Seconds, delta: f64) -> Win {
+        Win {
+            a: End {
+                at: units(s.lo, delta),
+                closed: !s.lo_open,
+            },
+            b: End {
+                at: units(s.hi, delta),
+                closed: !s.hi_open,
+            },
+        }
+    }
+    /// Witness elements: inside t + I for every t in element e.
+    fn sup_range(&self, e: usize) -> Option<(i64, i64)> {
+        let m = (e / 2) as i64;
+        if e % 2 == 0 {
+            element_range(self.a.plus(m), self.b.plus(m), true)
+        } else {
+            let lo = End {
+                closed: true,
+                ..self.a.plus(m + 1)
+            };
+            let hi = End {
+                closed: true,
+                ..self.b.plus(m)
+            };
+            element_range(lo, hi, true)
+        }
+    }
+    /// Elements meeting t + I for some t in element e.
+    fn inf_range(&self, e: usize) -> Option<(i64, i64)> {
+        let m = (e / 2) as i64;
+        if e % 2 == 0 {
+            element_range(self.a.plus(m), self.b.plus(m), false)
+        } else {
+            let lo = End {
+                closed: false,
+                ..self.a.plus(m)
+            };
+            let hi = End {
+                closed: false,
+                ..self.b.plus(m + 1)
+            };
+            element_range(lo, hi, false)
+        }
+    }
+}
+
+/// Per node: the needed element range and the bounds there.
+#[derive(Clone, Debug)]
+pub struct Bounds {
+    pub grid: Grid,
+    range: Vec<Option<(usize, usize)>>,
+    vals: Vec<Vec<f64>>,
+    wins: Vec<Option<Win>>,
+}
+
+/// Where the root's bound comes from: a predicate on an element.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoundWitness {
+    pub node: NodeId,
+    pub element: usize,
+    /// The element's time span (a point when lo = hi).
+    pub time: (f64, f64),
+    pub value: f64,
+}
+
+fn clip(r: Option<(i64, i64)>, last: usize) -> Result<Option<(usize, usize)>, ()> {
+    match r {
+        None => Ok(None),
+        Some((lo, hi)) => {
+            if hi > last as i64 {
+                return Err(());
+            }
+            let lo = lo.max(0) as usize;
+            Ok((lo as i64 <= hi).then_some((lo, hi as usize)))
+        }
+    }
+}
+
+fn merge(a: Option<(usize, usize)>, b: (usize, usize)) -> Option<(usize, usize)> {
+    Some(match a {
+        None => b,
+        Some((l, h)) => (l.min(b.0), h.max(b.1)),
+    })
+}
+
+/// Sliding min or max over monotone windows, O(1) amortised per output.
+fn sliding(vals: &[f64], base: usize, windows: impl Iterator<Item = Option<(usize, usize)>>, max: bool) -> Vec<f64> {
+    let better = |a: f64, b: f64| if max { a >= b } else { a <= b };
+    let mut dq: VecDeque<usize> = VecDeque::new();
+    let mut next = base;
+    let mut out = Vec::new();
+    for w in windows {
+        let Some((lo, hi)) = w else {
+            out.push(if max { f64::NEG_INFINITY } else { f64::INFINITY });
+            continue;
+        };
+        while next <= hi {
+            let v = vals[next - base];
+            while dq.back().is_some_and(|&j| better(v, vals[j - base])) {
+                dq.pop_back();
+            }
+            dq.push_back(next);
+            next += 1;
+        }
+        while dq.front().is_some_and(|&j| j < lo) {
+            dq.pop_front();
+        }
+        out.push(
+            dq.front()
+                .map_or(if max { f64::NEG_INFINITY } else { f64::INFINITY }, |&j| vals[j - base]),
+        );
+    }
+    out
+}
+
+impl Bounds {
+    pub fn of(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Bounds, VerifyError> {
+        let tf = fleet.segment_duration(0);
+        for k in 1..fleet.segments() {
+            if fleet.segment_duration(k) != tf {
+                return Err(VerifyError::UnequalSegments);
+            }
+        }
+        let h = ir.sample_period;
+        let per_segment = ((tf / h) - ALIGN_TOL).ceil().max(1.0) as usize;
+        let grid = Grid {
+            tf,
+            m_per_segment: per_segment * opts.cells_per_sample.max(1),
+            segments: fleet.segments(),
+        };
+        let delta = grid.delta();
+        let last = grid.elements() - 1;
+        let n = ir.len();
+        let wins: Vec<Option<Win>> = ir
+            .nodes
+            .iter()
+            .map(|nd| nd.window().map(|w| Win::new(&w.seconds, delta)))
+            .collect();
+        // Needed ranges, from the root at the point 0 down.
+        let mut range: Vec<Option<(usize, usize)>> = vec![None; n];
+        range[ir.root()] = Some((0, 0));
+        let past = |id: NodeId| VerifyError::ReadsPastPlan {
+            node: ir.render(id, 80),
+            plan: fleet.duration(),
+        };
+        for id in (0..n).rev() {
+            let Some((lo, hi)) = range[id] else { continue };
+            let node = ir.node(id);
+            match &node.kind {
+                NodeKind::Pred(_) => {}
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    for &c in k {
+                        range[c] = merge(range[c], (lo, hi));
+                    }
+                }
+                kind => {
+                    let w = wins[id].expect("temporal nodes have windows");
+                    let (c, sup) = match kind {
+                        NodeKind::Eventually(_, c) => (*c, true),
+                        NodeKind::Always(_, c) => (*c, false),
+                        NodeKind::Until { pair, .. } => (pair[1], true),
+                        NodeKind::Release { pair, .. } => (pair[1], false),
+                        _ => unreachable!("handled above"),
+                    };
+                    let r = |e| if sup { w.sup_range(e) } else { w.inf_range(e) };
+                    let (mut clo, mut chi) = (usize::MAX, 0usize);
+                    for e in [lo, hi] {
+                        if let Some((a, b)) = clip(r(e), last).map_err(|_| past(id))? {
+                            clo = clo.min(a);
+                            chi = chi.max(b);
+                        }
+                    }
+                    if clo <= chi {
+                        range[c] = merge(range[c], (clo, chi));
+                        if let NodeKind::Until { pair, .. } | NodeKind::Release { pair, .. } = kind {
+                            range[pair[0]] = merge(range[pair[0]], (lo, chi));
+                        }
+                    }
+                }
+            }
+        }
+        let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
+        for (id, node) in ir.nodes.iter().enumerate() {
+            let Some((lo, hi)) = range[id] else { continue };
+            let get = |vals: &Vec<Vec<f64>>, c: NodeId, e: usize| vals[c][e - range[c].map_or(0, |r| r.0)];
+            let out: Vec<f64> = match &node.kind {
+                NodeKind::Pred(p) => {
+                    let polys = (0..fleet.segments())
+                        .map(|k| PredPoly::of(p, fleet, k))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    (lo..=hi).map(|e| pred_bound(&polys, &grid, e)).collect()
+                }
+                NodeKind::And(k) | NodeKind::Or(k) => (lo..=hi)
+                    .map(|e| {
+                        let it = k.iter().map(|&c| get(&vals, c, e));
+                        if matches!(node.kind, NodeKind::And(_)) {
+                            it.fold(f64::INFINITY, f64::min)
+                        } else {
+                            it.fold(f64::NEG_INFINITY, f64::max)
+                        }
+                    })
+                    .collect(),
+                NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
+                    let w = wins[id].expect("temporal nodes have windows");
+                    let sup = matches!(node.kind, NodeKind::Eventually(..));
+                    let base = range[*c].map_or(0, |r| r.0);
+                    let windows = (lo..=hi).map(|e| {
+                        let r = if sup { w.sup_range(e) } else { w.inf_range(e) };
+                        clip(r, last).ok().flatten()
+                    });
+                    sliding(&vals[*c], base, windows, sup)
+                }
+                NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
+                    let w = wins[id].expect("temporal nodes have windows");
+                    let until = matches!(node.kind, NodeKind::Until { .. });
+                    (lo..=hi)
+                        .map(|e| {
+                            let r = if until { w.sup_range(e) } else { w.inf_range(e) };
+                            let Some((flo, fhi)) = clip(r, last).ok().flatten() else {
+                                return if until { f64::NEG_INFINITY } else { f64::INFINITY };
+                            };
+                            until_value(until, e, flo, fhi, |g| get(&vals, *a, g), |f| get(&vals, *b, f)).0
+                        })
+                        .collect()
+                }
+            };
+            vals[id] = out;
+        }
+        Ok(Bounds {
+            grid,
+            range,
+            vals,
+            wins,
+        })
+    }
+
+    /// The bound at the root, at t = 0.
+    pub fn root(&self, ir: &Ir) -> f64 {
+        self.vals[ir.root()][0]
+    }
+
+    fn at(&self, id: NodeId, e: usize) -> f64 {
+        self.vals[id][e - self.range[id].map_or(0, |r| r.0)]
+    }
+
+    /// The predicate and element that set the root's bound (argmin/argmax chain).
+    pub fn witness(&self, ir: &Ir) -> BoundWitness {
+        let last = self.grid.elements() - 1;
+        let (mut id, mut e) = (ir.root(), 0usize);
+        loop {
+            let node = ir.node(id);
+            let pick = |it: &mut dyn Iterator<Item = (NodeId, usize)>, max: bool| {
+                let mut best: Option<(NodeId, usize, f64)> = None;
+                for (c, f) in it {
+                    let v = self.at(c, f);
+                    if best.is_none_or(|(_, _, b)| if max { v > b } else { v < b }) {
+                        best = Some((c, f, v));
+                    }
+                }
+                best.map(|(c, f, _)| (c, f))
+            };
+            let next = match &node.kind {
+                NodeKind::Pred(_) => None,
+                NodeKind::And(k) => pick(&mut k.iter().map(|&c| (c, e)), false),
+                NodeKind::Or(k) => pick(&mut k.iter().map(|&c| (c, e)), true),
+                NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
+                    let sup = matches!(node.kind, NodeKind::Eventually(..));
+                    let w = self.wins[id].expect("temporal nodes have windows");
+                    let r = if sup { w.sup_range(e) } else { w.inf_range(e) };
+                    clip(r, last)
+                        .ok()
+                        .flatten()
+                        .and_then(|(lo, hi)| pick(&mut (lo..=hi).map(|f| (*c, f)), sup))
+                }
+                NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
+                    let until = matches!(node.kind, NodeKind::Until { .. });
+                    let w = self.wins[id].expect("temporal nodes have windows");
+                    let r = if until { w.sup_range(e) } else { w.inf_range(e) };
+                    clip(r, last).ok().flatten().map(|(flo, fhi)| {
+                        let (_, choice) = until_value(until, e, flo, fhi, |g| self.at(*a, g), |f| self.at(*b, f));
+                        match choice {
+                            Choice::Rhs(f) => (*b, f),
+                            Choice::Lhs(g) => (*a, g),
+                        }
+                    })
+                }
+            };
+            match next {
+                Some((c, f)) => (id, e) = (c, f),
+                None => {
+                    return BoundWitness {
+                        node: id,
+                        element: e,
+                        time: self.grid.span(e),
+                        value: self.at(id, e),
+                    };
+                }
+            }
+        }
+    }
+}
+
+enum Choice {
+    Rhs(usize),
+    Lhs(usize),
+}
+
+/// The Until (or Release) bound at element e over witnesses flo..=fhi, and which operand
+/// element decides it.
+fn until_value(
+    until: bool,
+    e: usize,
+    flo: usize,
+    fhi: usize,
+    lhs: impl Fn(usize) -> f64,
+    rhs: impl Fn(usize) -> f64,
+) -> (f64, Choice) {
+    // Until: inner elements e ..= f − 1 (F a point) or e ..= f (F a cell).
+    // Release: inner elements from e (+1 for a cell E) to f − 1.
+    let first = if until { e } else { e + e % 2 };
+    let worst = if until { f64::NEG_INFINITY } else { f64::INFINITY };
+    let mut best = (worst, Choice::Rhs(flo));
+    // Running extreme of lhs over first ..= g, and where it is.
+    let mut run: Option<(f64, usize)> = None;
+    let mut upto = first;
+    for f in flo..=fhi {
+        let inner_last = if until && f % 2 == 1 { Some(f) } else { f.checked_sub(1) };
+        if let Some(il) = inner_last {
+            while upto <= il {
+                let v = lhs(upto);
+                if run.is_none_or(|(r, _)| if until { v < r } else { v > r }) {
+                    run = Some((v, upto));
+                }
+                upto += 1;
+            }
+        }
+        let r = rhs(f);
+        let (v, c) = match run {
+            Some((p, g)) if (until && p < r) || (!until && p > r) => (p, Choice::Lhs(g)),
+            _ => (r, Choice::Rhs(f)),
+        };
+        if (until && v > best.0) || (!until && v < best.0) {
+            best = (v, c);
+        }
+    }
+    best
+}
+
+/// The predicate's bound on element e: the lower end of an enclosure of μ there. A point at a
+/// segment joint belongs to both segments; both are enclosed.
+fn pred_bound(polys: &[PredPoly], grid: &Grid, e: usize) -> f64 {
+    let m = e / 2;
+    let mps = grid.m_per_segment;
+    let delta = cell_width(grid.tf, mps);
+    let local = |j: usize| Iv::point(j as f64) * delta;
+    if e % 2 == 0 {
+        let (k, j) = (m / mps, m % mps);
+        let mut lb = f64::INFINITY;
+        if k < polys.len() {
+            lb = lb.min(polys[k].value_at(local(j)).lo);
+        }
+        if j == 0 && k > 0 {
+            lb = lb.min(polys[k - 1].value_at(local(mps)).lo);
+        }
+        lb
+    } else {
+        let (k, j) = (m / mps, m % mps);
+        polys[k].range_on(local(j), delta).lo
+    }
+}
+
+/// δ = tf / M as a certified interval (the division rounds to within half an ulp).
+fn cell_width(tf: f64, m: usize) -> Iv {
+    let d = tf / m as f64;
+    Iv {
+        lo: d.next_down(),
+        hi: d.next_up(),
+    }
+}

@@ -1,0 +1,221 @@
+//! Exact dense-time satisfaction: the satisfaction set of every IR node over [0, T_plan].
+//!
+//! Predicates get their sets from certified sign cells of their polynomials (one isolation
+//! per segment); ∧/∨ intersect and unite; □, ◇, U and R apply the interval-set operators of
+//! [`super::timeset`], which read each window's interval in seconds with its open and closed
+//! ends (never the sample offsets). Each node carries an inner and an outer set; φ holds at 0
+//! when 0 is in the root's inner set, and fails when 0 is outside its outer set. Between the
+//! two lies only what the arithmetic cannot resolve: robustness within rounding of zero.
+
+use super::roots::{Sign, sign_cells};
+use super::signal::{Fleet, PredPoly, SignSource};
+use super::timeset::{Dir, Span, TimeSet};
+use super::{Options, VerifyError};
+use crate::ir::{Ir, NodeId, NodeKind, Predicate};
+use serde::Serialize;
+
+/// The satisfaction sets of every node of one IR.
+#[derive(Clone, Debug)]
+pub struct Satisfaction {
+    pub inner: Vec<TimeSet>,
+    pub outer: Vec<TimeSet>,
+    pub domain: Span,
+}
+
+/// Whether φ holds at t = 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    Satisfied,
+    Violated,
+    /// Robustness is zero up to rounding: the satisfaction set's boundary passes through 0.
+    Undecided,
+}
+
+impl Verdict {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Satisfied => "satisfied",
+            Verdict::Violated => "violated",
+            Verdict::Undecided => "undecided",
+        }
+    }
+}
+
+/// Where the plan first breaks φ: the earliest violating instant of the deepest universal
+/// operator, and the subformula that fails there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Violation {
+    pub node: NodeId,
+    pub time: f64,
+    pub drones: Vec<usize>,
+}
+
+fn global(s0: f64, x: f64) -> f64 {
+    s0 + x
+}
+
+fn pred_sets(p: &Predicate, fleet: &Fleet, opts: &Options, domain: Span) -> Result<(TimeSet, TimeSet), VerifyError> {
+    let (mut pos, mut neg, mut unknown) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..fleet.segments() {
+        let (s0, s1) = (fleet.start(k), fleet.start(k + 1));
+        let whole = Span::closed(s0, s1);
+        match PredPoly::of(p, fleet, k)?.sign_poly() {
+            SignSource::Positive => pos.push(whole),
+            SignSource::Negative => neg.push(whole),
+            SignSource::Poly(q) => {
+                let dur = fleet.segment_duration(k);
+                for c in sign_cells(&q, dur, opts.root_tolerance, opts.flat) {
+                    // Local → global time rounds: signed cells shrink by an ulp, unknown ones
+                    // grow, except at the segment's own ends, which are exact.
+                    let signed = c.sign != Sign::Unknown;
+                    let lo = if c.lo == 0.0 {
+                        s0
+                    } else if signed {
+                        global(s0, c.lo).next_up()
+                    } else {
+                        global(s0, c.lo).next_down()
+                    };
+                    let hi = if c.hi == dur {
+                        s1
+                    } else if signed {
+                        global(s0, c.hi).next_down()
+                    } else {
+                        global(s0, c.hi).next_up()
+                    };
+                    let span = Span::closed(lo, hi);
+                    match c.sign {
+                        Sign::Pos => pos.push(span),
+                        Sign::Neg => neg.push(span),
+                        Sign::Unknown => unknown.push(span),
+                    }
+                }
+            }
+        }
+    }
+    let not_pos: Vec<Span> = unknown.iter().chain(&neg).copied().collect();
+    let inner = TimeSet::from_spans(pos).intersect(&TimeSet::from_spans(not_pos).complement(domain));
+    let outer = TimeSet::from_spans(neg).complement(domain);
+    Ok((inner, outer))
+}
+
+impl Satisfaction {
+    pub fn of(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Satisfaction, VerifyError> {
+        let domain = Span::closed(0.0, fleet.duration());
+        let (mut inner, mut outer): (Vec<TimeSet>, Vec<TimeSet>) = (Vec::new(), Vec::new());
+        for node in &ir.nodes {
+            let (i, o) = match &node.kind {
+                NodeKind::Pred(p) => pred_sets(p, fleet, opts, domain)?,
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    let and = matches!(node.kind, NodeKind::And(_));
+                    let fold = |sets: &[TimeSet]| {
+                        let mut acc = sets[k[0]].clone();
+                        for &c in &k[1..] {
+                            acc = if and {
+                                acc.intersect(&sets[c])
+                            } else {
+                                acc.union(&sets[c])
+                            };
+                        }
+                        acc
+                    };
+                    (fold(&inner), fold(&outer))
+                }
+                NodeKind::Always(w, c) => (
+                    inner[*c].always(&w.seconds, Dir::Inner, domain),
+                    outer[*c].always(&w.seconds, Dir::Outer, domain),
+                ),
+                NodeKind::Eventually(w, c) => (
+                    inner[*c].eventually(&w.seconds, Dir::Inner),
+                    outer[*c].eventually(&w.seconds, Dir::Outer),
+                ),
+                NodeKind::Until {
+                    window, pair: [a, b], ..
+                } => (
+                    inner[*a].until(&inner[*b], &window.seconds, Dir::Inner),
+                    outer[*a].until(&outer[*b], &window.seconds, Dir::Outer),
+                ),
+                NodeKind::Release {
+                    window, pair: [a, b], ..
+                } => (
+                    inner[*a].release(&inner[*b], &window.seconds, Dir::Inner, domain),
+                    outer[*a].release(&outer[*b], &window.seconds, Dir::Outer, domain),
+                ),
+            };
+            inner.push(i);
+            outer.push(o);
+        }
+        Ok(Satisfaction { inner, outer, domain })
+    }
+
+    pub fn verdict(&self, ir: &Ir) -> Verdict {
+        let r = ir.root();
+        if self.inner[r].contains(0.0) {
+            Verdict::Satisfied
+        } else if !self.outer[r].contains(0.0) {
+            Verdict::Violated
+        } else {
+            Verdict::Undecided
+        }
+    }
+
+    /// Why node `id` fails at `t` (which must lie outside its outer set).
+    pub fn diagnose(&self, ir: &Ir, id: NodeId, t: f64) -> Violation {
+        let leaf = || Violation {
+            node: id,
+            time: t,
+            drones: drones_under(ir, id),
+        };
+        match &ir.node(id).kind {
+            NodeKind::And(k) => k
+                .iter()
+                .filter(|&&c| !self.outer[c].contains(t))
+                .map(|&c| self.diagnose(ir, c, t))
+                .min_by(|a, b| a.time.total_cmp(&b.time))
+                .unwrap_or_else(leaf),
+            NodeKind::Always(w, c) => {
+                let s = &w.seconds;
+                let window = TimeSet::from_spans(vec![Span {
+                    lo: t + s.lo,
+                    hi: t + s.hi,
+                    lo_closed: !s.lo_open,
+                    hi_closed: !s.hi_open,
+                }]);
+                let bad = window.intersect(&self.outer[*c].complement(self.domain));
+                let Some(first) = bad.spans().first().copied() else {
+                    return leaf();
+                };
+                let probe = if first.lo_closed {
+                    first.lo
+                } else {
+                    first.lo + ((first.hi - first.lo) / 2.0).min(1e-9)
+                };
+                let mut v = self.diagnose(ir, *c, probe);
+                if v.time == probe {
+                    v.time = first.lo;
+                }
+                v
+            }
+            _ => leaf(),
+        }
+    }
+}
+
+/// The drones whose signals the subformula reads, in increasing order.
+pub fn drones_under(ir: &Ir, id: NodeId) -> Vec<usize> {
+    let mut seen = vec![false; ir.len()];
+    let mut stack = vec![id];
+    let mut out = Vec::new();
+    while let Some(n) = stack.pop() {
+        if std::mem::replace(&mut seen[n], true) {
+            continue;
+        }
+        if let NodeKind::Pred(p) = &ir.node(n).kind {
+            out.extend(p.drones());
+        }
+        stack.extend_from_slice(ir.node(n).children());
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}

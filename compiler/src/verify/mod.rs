@@ -1,0 +1,101 @@
+//! Independent continuous-time verification of a plan against the user's formula φ.
+//!
+//! The planner's certificate is an argument about samples (strictification plus sound
+//! smoothing). This module checks the plan itself, on its quintic pieces, without sampling:
+//!
+//! - [`dense`]: the exact dense-time Boolean semantics. Each predicate's satisfaction set is
+//!   read off a certified root isolation of its polynomial on every piece ([`roots`]), and the
+//!   Boolean and temporal operators act on unions of intervals with open and closed ends
+//!   ([`timeset`], Maler–Ničković, with the project's Until convention: φ₁ on [t, t')).
+//!   Result: satisfied / violated / undecided, and for a violation the first violating
+//!   instant, the subformula and its drones.
+//! - [`bound`]: a certified lower bound on the continuous-time robustness ρ^c(φ, 0), from
+//!   Bernstein enclosures of every predicate on a fine grid of cells, propagated through
+//!   min/max and the windows.
+//!
+//! All arithmetic on coefficients is interval arithmetic ([`interval`], [`poly`]), so both
+//! results are statements about the real polynomials of the plan, not about their floating-
+//! point evaluation.
+
+pub mod bound;
+pub mod dense;
+pub mod interval;
+pub mod poly;
+pub mod roots;
+pub mod signal;
+pub mod timeset;
+
+pub use bound::{BoundWitness, Bounds, Grid};
+pub use dense::{Satisfaction, Verdict, Violation};
+pub use signal::Fleet;
+
+use crate::ir::Ir;
+use thiserror::Error;
+
+/// Tuning of the verifier; the defaults are what `stlc verify` uses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// Root enclosures are narrower than this many seconds.
+    pub root_tolerance: f64,
+    /// A predicate whose enclosure lies within ±`flat` of zero on a cell is not refined
+    /// further there (its robustness is zero for every practical purpose).
+    pub flat: f64,
+    /// Cells of the lower-bound grid per sample period dt' (δ = dt' / this).
+    pub cells_per_sample: usize,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            root_tolerance: 1e-12,
+            flat: 1e-13,
+            cells_per_sample: 5,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum VerifyError {
+    #[error("the plan has no drones")]
+    NoDrones,
+    #[error("the plan has {plan} drones, the mission {mission}")]
+    DroneCount { plan: usize, mission: usize },
+    #[error("drone {drone}'s pieces do not line up with drone 0's: {detail}")]
+    UnalignedPieces { drone: usize, detail: String },
+    #[error("drone {drone}, piece {piece}: a coefficient is not finite")]
+    NonFinite { drone: usize, piece: usize },
+    #[error("a predicate reads drone {drone}, but the plan has {drones} drones")]
+    MissingDrone { drone: usize, drones: usize },
+    #[error("the robustness bound needs pieces of equal duration")]
+    UnequalSegments,
+    #[error("`{node}` reads past the end of the plan ({plan} s): the formula's horizon is longer than the plan")]
+    ReadsPastPlan { node: String, plan: f64 },
+}
+
+/// The result of verifying one formula on one fleet.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Verification {
+    pub verdict: Verdict,
+    /// A certified lower bound on ρ^c(φ, 0) (−∞ when the grid cannot see a witness).
+    pub lower_bound: f64,
+    pub bound_witness: BoundWitness,
+    /// For a violated formula: where it first fails.
+    pub violation: Option<Violation>,
+    /// The grid of the bound.
+    pub grid: Grid,
+}
+
+/// Verifies `ir` (the user's φ, in NNF) on `fleet`.
+pub fn verify(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Verification, VerifyError> {
+    let bounds = Bounds::of(ir, fleet, opts)?;
+    let sat = Satisfaction::of(ir, fleet, opts)?;
+    let verdict = sat.verdict(ir);
+    let violation = (verdict == Verdict::Violated).then(|| sat.diagnose(ir, ir.root(), 0.0));
+    Ok(Verification {
+        verdict,
+        lower_bound: bounds.root(ir),
+        bound_witness: bounds.witness(ir),
+        violation,
+        grid: bounds.grid,
+    })
+}

@@ -1,0 +1,198 @@
+//! The fleet as polynomial pieces, and each IR predicate as a polynomial per piece.
+//!
+//! Along one piece every predicate the IR has is polynomial in local time, or the square root
+//! of one: an affine predicate is a combination of position (degree 5) or velocity (degree 4)
+//! polynomials; a ball, a point distance or a separation compares ‖p_d − q‖ with a bound, whose
+//! sign is that of the squared distance (degree 10) minus the squared bound.
+
+use super::VerifyError;
+use super::interval::Iv;
+use super::poly::IPoly;
+use crate::check::formula::SignalKind;
+use crate::ir::{NormTarget, PredFn, Predicate};
+use stlc_runtime::trajectory::{Piece, Trajectory};
+
+/// Relative tolerance for "the drones' pieces start and end together".
+const JOINT_TOLERANCE: f64 = 1e-9;
+
+/// Every drone's pieces, on one common sequence of segments.
+#[derive(Clone, Debug)]
+pub struct Fleet {
+    pieces: Vec<Vec<Piece>>,
+    /// Global start time of each segment, and the end of the last one.
+    starts: Vec<f64>,
+}
+
+impl Fleet {
+    /// The fleet of `trajectories` (one per drone, in the mission's drone order). All drones
+    /// must have the same number of pieces with the same durations.
+    pub fn new(trajectories: &[Trajectory]) -> Result<Fleet, VerifyError> {
+        let first = trajectories.first().ok_or(VerifyError::NoDrones)?;
+        let mut starts = vec![0.0];
+        for p in first.pieces() {
+            let t = starts.last().copied().unwrap_or(0.0) + p.duration;
+            starts.push(t);
+        }
+        for (d, t) in trajectories.iter().enumerate() {
+            if t.pieces().len() != first.pieces().len() {
+                return Err(VerifyError::UnalignedPieces {
+                    drone: d,
+                    detail: format!("{} pieces, drone 0 has {}", t.pieces().len(), first.pieces().len()),
+                });
+            }
+            for (k, (p, q)) in t.pieces().iter().zip(first.pieces()).enumerate() {
+                if (p.duration - q.duration).abs() > JOINT_TOLERANCE * q.duration.max(1.0) {
+                    return Err(VerifyError::UnalignedPieces {
+                        drone: d,
+                        detail: format!("piece {k} lasts {} s, drone 0's lasts {} s", p.duration, q.duration),
+                    });
+                }
+                if p.coeffs.iter().flatten().any(|c| !c.is_finite()) {
+                    return Err(VerifyError::NonFinite { drone: d, piece: k });
+                }
+            }
+        }
+        Ok(Fleet {
+            pieces: trajectories.iter().map(|t| t.pieces().to_vec()).collect(),
+            starts,
+        })
+    }
+    pub fn drones(&self) -> usize {
+        self.pieces.len()
+    }
+    pub fn segments(&self) -> usize {
+        self.starts.len() - 1
+    }
+    /// Global start of segment `k` (k = segments() gives the end of the plan).
+    pub fn start(&self, k: usize) -> f64 {
+        self.starts[k]
+    }
+    pub fn duration(&self) -> f64 {
+        self.starts[self.segments()]
+    }
+    pub fn segment_duration(&self, k: usize) -> f64 {
+        self.pieces[0][k].duration
+    }
+    /// The segment containing global time t (the later one at a joint).
+    pub fn segment_at(&self, t: f64) -> usize {
+        self.starts[1..self.segments()].partition_point(|&s| s <= t)
+    }
+    fn axis(&self, drone: usize, k: usize, kind: SignalKind) -> IPoly {
+        let c = &self.pieces[drone][k].coeffs;
+        match kind {
+            SignalKind::Pos(a) => IPoly::from_f64(&c[a as usize]),
+            SignalKind::Vel(a) => IPoly::from_f64(&c[a as usize]).derivative(),
+        }
+    }
+    fn position(&self, drone: usize, k: usize) -> [IPoly; 3] {
+        std::array::from_fn(|a| IPoly::from_f64(&self.pieces[drone][k].coeffs[a]))
+    }
+}
+
+/// A predicate along one segment, in local time.
+#[derive(Clone, Debug)]
+pub enum PredPoly {
+    /// μ(τ) is this polynomial (margin included).
+    Affine(IPoly),
+    /// μ(τ) = sign·√sq(τ) + offset (margin included in the offset).
+    Norm { sq: IPoly, sign: f64, offset: Iv },
+}
+
+impl PredPoly {
+    pub fn of(p: &Predicate, fleet: &Fleet, k: usize) -> Result<PredPoly, VerifyError> {
+        for d in p.drones() {
+            if d >= fleet.drones() {
+                return Err(VerifyError::MissingDrone {
+                    drone: d,
+                    drones: fleet.drones(),
+                });
+            }
+        }
+        Ok(match &p.func {
+            PredFn::Affine { terms, constant } => {
+                let mut acc = IPoly::constant(Iv::point(*constant) - Iv::point(p.margin));
+                for (sig, c) in terms {
+                    acc = acc.add(&fleet.axis(sig.drone, k, sig.kind).scale(Iv::point(*c)));
+                }
+                PredPoly::Affine(acc)
+            }
+            PredFn::Norm {
+                drone,
+                target,
+                sign,
+                offset,
+            } => {
+                let p_d = fleet.position(*drone, k);
+                let diff: [IPoly; 3] = match target {
+                    NormTarget::Drone(e) => {
+                        let p_e = fleet.position(*e, k);
+                        std::array::from_fn(|a| p_d[a].add(&p_e[a].scale(Iv::point(-1.0))))
+                    }
+                    NormTarget::Point(q) => std::array::from_fn(|a| p_d[a].add(&IPoly::constant(Iv::point(-q[a])))),
+                };
+                let sq = diff.iter().fold(IPoly::constant(Iv::ZERO), |acc, d| acc.add(&d.mul(d)));
+                PredPoly::Norm {
+                    sq,
+                    sign: *sign,
+                    offset: Iv::point(*offset) - Iv::point(p.margin),
+                }
+            }
+        })
+    }
+
+    /// A polynomial with the sign of μ, or the constant sign of μ on the whole segment.
+    pub fn sign_poly(&self) -> SignSource {
+        match self {
+            PredPoly::Affine(p) => SignSource::Poly(p.clone()),
+            // μ = √sq + r ≥ 0 ⇔ √sq ≥ −r: always when −r < 0, else sq − r² ≥ 0.
+            PredPoly::Norm { sq, sign, offset } if *sign > 0.0 => {
+                if offset.is_pos() {
+                    SignSource::Positive
+                } else {
+                    // An r straddling 0 gives r² ∋ 0 with a negative lower end: sq − r² can then
+                    // be certified negative only where sq < 0, which never happens.
+                    SignSource::Poly(sq.add(&IPoly::constant(-(*offset * *offset))))
+                }
+            }
+            // μ = r − √sq ≥ 0 ⇔ √sq ≤ r: never when r < 0, else r² − sq ≥ 0.
+            PredPoly::Norm { sq, offset, .. } => {
+                if offset.is_neg() {
+                    SignSource::Negative
+                } else {
+                    SignSource::Poly(IPoly::constant(*offset * *offset).add(&sq.scale(Iv::point(-1.0))))
+                }
+            }
+        }
+    }
+
+    /// An enclosure of μ at every local time in `x`.
+    pub fn value_at(&self, x: Iv) -> Iv {
+        match self {
+            PredPoly::Affine(p) => p.eval(x),
+            PredPoly::Norm { sq, sign, offset } => {
+                let n = sq.eval(x).sqrt();
+                (if *sign > 0.0 { n } else { -n }) + *offset
+            }
+        }
+    }
+
+    /// An enclosure of μ over local times `x0 + w·u`, u ∈ [0, 1].
+    pub fn range_on(&self, x0: Iv, w: Iv) -> Iv {
+        match self {
+            PredPoly::Affine(p) => p.range_on(x0, w),
+            PredPoly::Norm { sq, sign, offset } => {
+                let n = sq.range_on(x0, w).sqrt();
+                let signed = if *sign > 0.0 { n } else { -n };
+                signed + *offset
+            }
+        }
+    }
+}
+
+/// Where the sign of a predicate on a segment comes from.
+#[derive(Clone, Debug)]
+pub enum SignSource {
+    Poly(IPoly),
+    Positive,
+    Negative,
+}

@@ -485,7 +485,7 @@ fn pred_bound(polys: &[PredPoly], grid: &Grid, e: usize) -> f64 {
         lb
     } else {
         let (k, j) = (m / mps, m % mps);
-        polys[k].range_on(local(j), delta).lo
+        polys[k].lower_on(local(j), delta)
     }
 }
 

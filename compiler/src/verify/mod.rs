@@ -85,6 +85,18 @@ pub struct Verification {
     pub grid: Grid,
 }
 
+/// hrz(φ) in continuous time, from the windows' intervals in seconds: how long a plan must
+/// be for the dense-time semantics at t = 0 (it can exceed the sampled horizon, which rounds
+/// non-aligned ends inward).
+pub fn horizon(ir: &Ir) -> f64 {
+    let mut h = vec![0.0f64; ir.len()];
+    for (id, node) in ir.nodes.iter().enumerate() {
+        let below = node.children().iter().map(|&c| h[c]).fold(0.0, f64::max);
+        h[id] = below + node.window().map_or(0.0, |w| w.seconds.hi);
+    }
+    h[ir.root()]
+}
+
 /// Verifies `ir` (the user's φ, in NNF) on `fleet`.
 pub fn verify(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Verification, VerifyError> {
     let bounds = Bounds::of(ir, fleet, opts)?;

@@ -7,7 +7,7 @@
 
 use super::VerifyError;
 use super::interval::Iv;
-use super::poly::IPoly;
+use super::poly::{IPoly, split_half};
 use crate::check::formula::SignalKind;
 use crate::ir::{NormTarget, PredFn, Predicate};
 use stlc_runtime::trajectory::{Piece, Trajectory};
@@ -176,17 +176,43 @@ impl PredPoly {
         }
     }
 
-    /// An enclosure of μ over local times `x0 + w·u`, u ∈ [0, 1].
-    pub fn range_on(&self, x0: Iv, w: Iv) -> Iv {
+    /// A lower bound of μ over local times `x0 + w·u`, u ∈ [0, 1].
+    pub fn lower_on(&self, x0: Iv, w: Iv) -> f64 {
         match self {
-            PredPoly::Affine(p) => p.range_on(x0, w),
+            PredPoly::Affine(p) => refined(&p.reparam(x0, w).bernstein(), true, REFINE),
             PredPoly::Norm { sq, sign, offset } => {
-                let n = sq.range_on(x0, w).sqrt();
-                let signed = if *sign > 0.0 { n } else { -n };
-                signed + *offset
+                let b = sq.reparam(x0, w).bernstein();
+                if *sign > 0.0 {
+                    (Iv::point(refined(&b, true, REFINE)).sqrt() + *offset).lo
+                } else {
+                    (-Iv::point(refined(&b, false, REFINE)).sqrt() + *offset).lo
+                }
             }
         }
     }
+}
+
+/// Bisections spent on a cell whose Bernstein bound is not attained at an end.
+const REFINE: u32 = 3;
+
+/// The lowest (`lower`) or highest Bernstein coefficient end, refined by de Casteljau where
+/// the extreme coefficient is interior: the end coefficients are the polynomial's values, so
+/// a bound set by them is already tight, and each halving cuts the rest by about four.
+fn refined(b: &[Iv], lower: bool, depth: u32) -> f64 {
+    let key = |c: &Iv| if lower { c.lo } else { -c.hi };
+    let m = min_key(b, &key, depth);
+    if lower { m } else { -m }
+}
+
+fn min_key(b: &[Iv], key: &impl Fn(&Iv) -> f64, depth: u32) -> f64 {
+    let n = b.len() - 1;
+    let ends = key(&b[0]).min(key(&b[n]));
+    let inner = b.iter().map(key).fold(f64::INFINITY, f64::min);
+    if inner >= ends || depth == 0 {
+        return inner;
+    }
+    let (l, r) = split_half(b);
+    min_key(&l, key, depth - 1).min(min_key(&r, key, depth - 1))
 }
 
 /// Where the sign of a predicate on a segment comes from.

@@ -3,6 +3,8 @@
 //! plain loops over the `semantics.md` §3 table, independent of the IR.
 #![allow(dead_code)]
 
+pub mod random;
+
 use stlc::check::formula::*;
 use stlc::source::Span;
 

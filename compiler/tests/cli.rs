@@ -176,6 +176,72 @@ fn eval_reports_robustness_as_json() {
 }
 
 #[test]
+fn eval_makes_no_continuous_claim_for_a_trace_that_breaks_the_speed_bound() {
+    // Parked west of the obstacle for 1 s, then 3.5 m further east at once (70 m/s against
+    // vmax 1): every sample is outside `unsafe`, the straight path between two of them is not.
+    let mut s = String::from("t,drones[0].x,drones[0].y,drones[0].z\n");
+    for i in 0..121 {
+        let p = if i <= 20 { [-1.75, 0.0, 0.5] } else { [1.75, 1.75, 0.75] };
+        s += &format!("{},{},{},{}\n", i as f64 * 0.05, p[0], p[1], p[2]);
+    }
+    let trace = temp_file("jump.csv", s.as_bytes());
+    let args = [
+        "eval",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--trace",
+        trace.to_str().unwrap(),
+    ];
+    let out = stlc(&[&args[..], &["--json"]].concat());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The samples satisfy φ and even φ_s ...
+    assert_eq!(v["satisfied"], true);
+    assert!(v["strict_robustness"].as_f64().unwrap() > 0.0, "{v}");
+    // ... but nothing follows for continuous time.
+    assert_eq!(v["certified"], false, "{v}");
+    assert_eq!(v["continuous_time"]["claimed"], false);
+    assert_eq!(v["motion"]["within_bounds"], false);
+    assert_eq!(v["motion"]["worst"]["drone"], "drones[0]");
+    assert!(
+        (v["motion"]["worst"]["value"].as_f64().unwrap() - 70.0).abs() < 1e-6,
+        "{v}"
+    );
+    let human = text(&stlc(&args).stdout);
+    assert!(human.contains("no continuous-time statement follows"), "{human}");
+    assert!(human.contains("moves at 70.000 m/s along x"), "{human}");
+    assert!(!human.contains("certified: the spline"), "{human}");
+    // Hovering in the goal respects the bounds: the claim is made, with its assumption.
+    let hover = temp_file("hover2.csv", hover_trace(121, [1.75, 1.75, 0.75]).as_bytes());
+    let out = stlc(&[
+        "eval",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--trace",
+        hover.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["certified"], true);
+    assert_eq!(v["continuous_time"]["claimed"], true);
+    assert!(v["continuous_time"]["assumption"].as_str().unwrap().contains("vmax"));
+    // Margins: per conjunct (□¬unsafe, ◇goal) and per drone, in JSON and on stdout.
+    assert_eq!(v["margins"]["conjuncts"].as_array().unwrap().len(), 2, "{v}");
+    assert_eq!(v["margins"]["drones"][0]["drone"], "drones[0]");
+    let row = &v["margins"]["conjuncts"][1];
+    assert!(
+        row["call"]
+            .as_str()
+            .unwrap()
+            .starts_with("reach_avoid(drones[0], goal, unsafe, T)"),
+        "{row}"
+    );
+    assert!(row["call_site"]["line"].as_u64().is_some(), "{row}");
+}
+
+#[test]
 fn eval_rejects_bad_traces_with_line_and_column() {
     let mut bad = hover_trace(121, [1.75, 1.75, 0.75]);
     bad = bad.replacen("0.1,1.75,1.75,0.75", "0.1,1.75,NaN,0.75", 1);

@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use proptest::prelude::*;
 use stlc::check::formula::*;
-use stlc::eval::{EvalError, Evaluator, IrEvaluator, eval_report};
+use stlc::eval::{EvalError, Evaluator, IrEvaluator, ReportError, eval_report};
 use stlc::ir::NodeKind;
 use stlc::passes::{Strictness, compile, compile_with, nnf, smoothing};
 use stlc_runtime::spec::{SampleGradient, Samples, Specification};
@@ -499,7 +499,7 @@ fn eval_report_from_a_csv_trace() {
     };
     let text = write_trace(&t, &names);
     let trace = parse_trace(&text, &names, 0.05).unwrap();
-    let r = eval_report(&c, &trace, None).unwrap();
+    let r = eval_report(&c, &m, &trace, None).unwrap();
     let v = serde_json::to_value(&r).unwrap();
     for key in [
         "robustness",
@@ -509,9 +509,25 @@ fn eval_report_from_a_csv_trace() {
         "satisfied",
         "certified",
         "critical",
+        "motion",
+        "continuous_time",
+        "margins",
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
+    // Parked drones: the samples respect the bounds, so the claim is made on that assumption.
+    assert!(r.motion.within_bounds && r.continuous_time.claimed);
+    assert!(r.continuous_time.assumption.contains("vmax"));
+    // One conjunct per drone and task, plus the pair: □¬unsafe, ◇goal for each, separation.
+    assert_eq!(r.margins.conjuncts.len(), 5, "{:#?}", r.margins.conjuncts);
+    let lowest = r
+        .margins
+        .conjuncts
+        .iter()
+        .map(|c| c.robustness)
+        .fold(f64::INFINITY, f64::min);
+    assert!((lowest - r.robustness).abs() < 1e-12);
+    assert_eq!(r.margins.drones.len(), 2);
     assert!(v["smooth_bound"].get("lower").is_some() && v["smooth_bound"].get("upper").is_some());
     assert!(r.satisfied && r.robustness > 0.0);
     assert!(r.strict_robustness <= r.robustness);
@@ -520,15 +536,15 @@ fn eval_report_from_a_csv_trace() {
     // Too few rows: a clear error naming the count.
     let short: String = text.lines().take(100).map(|l| format!("{l}\n")).collect();
     let trace = parse_trace(&short, &names, 0.05).unwrap();
-    let e = eval_report(&c, &trace, None).unwrap_err();
+    let e = eval_report(&c, &m, &trace, None).unwrap_err();
     assert!(
         matches!(
             e,
-            EvalError::TooFewSamples {
+            ReportError::Eval(EvalError::TooFewSamples {
                 have: 99,
                 need: 121,
                 ..
-            }
+            })
         ),
         "{e}"
     );

@@ -354,12 +354,15 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common) -> Outc
             return Outcome::Failed;
         }
     };
-    match stlc::eval::eval_report(&compiled, &trace, Some(&front.sources)) {
+    let Some(mission) = front.mission.as_ref() else {
+        return Outcome::Failed;
+    };
+    match stlc::eval::eval_report(&compiled, mission, &trace, Some(&front.sources)) {
         Ok(r) => {
             let out = if json {
                 serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"
             } else {
-                r.to_string()
+                format!("{r}{}", r.margins.table(usize::MAX, Some(&front.sources)))
             };
             write_output(&out, None)
         }

@@ -146,7 +146,7 @@ struct Checker<'s> {
 }
 
 fn formula(kind: FormulaKind, span: Span) -> Formula {
-    Formula { kind, span }
+    Formula { kind, span, call: None }
 }
 
 impl Checker<'_> {
@@ -2395,6 +2395,7 @@ impl Checker<'_> {
             locals: vec![],
         };
         let mut bound: Vec<Option<Val>> = vec![None; params.len()];
+        let mut shown: Vec<String> = Vec::with_capacity(args.len());
         for (i, a) in args.iter().enumerate() {
             let slot = match &a.name {
                 None => i,
@@ -2416,6 +2417,15 @@ impl Checker<'_> {
             if matches!(v, Val::Error) {
                 return Val::Error;
             }
+            let text = match &v {
+                Val::Drone(d) => self.drones.get(*d).map(|d| d.name.clone()),
+                _ => None,
+            };
+            let text = text.unwrap_or_else(|| self.sources.snippet(a.value.span).to_string());
+            shown.push(match &a.name {
+                Some(n) => format!("{}: {text}", n.name),
+                None => text,
+            });
             let p = &params[slot];
             match coerce_arg(&v, &p.ty.name) {
                 Ok(v) => bound[slot] = Some(v),
@@ -2459,8 +2469,16 @@ impl Checker<'_> {
         }
         self.template_stack.push(t);
         let before = self.diags.len();
-        let v = self.eval(&inner, body);
+        let mut v = self.eval(&inner, body);
         self.template_stack.pop();
+        // Formulas remember the outermost call they came from (margins name conjuncts by it).
+        if let (true, Val::Formula(f)) = (self.template_stack.is_empty(), &mut v) {
+            f.set_call(&std::sync::Arc::new(TemplateCall {
+                template: dname.name.clone(),
+                text: format!("{}({})", name.name, shown.join(", ")),
+                span: e.span,
+            }));
+        }
         // Errors inside a template body point into the template; say where it was used.
         for d in &mut self.diags.0[before..] {
             if !d.labels.iter().any(|l| l.span == name.span) {

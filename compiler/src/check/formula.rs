@@ -7,6 +7,7 @@
 //! that produced each node (inside a template body for expanded templates).
 
 use crate::source::{FileId, Span};
+use std::sync::Arc;
 pub use stlc_runtime::mission::{Aabb, Motion, Shape, SmoothingKind};
 
 /// A fully elaborated mission.
@@ -146,6 +147,36 @@ pub struct Interval {
 pub struct Formula {
     pub kind: FormulaKind,
     pub span: Span,
+    /// The outermost template call this formula was expanded from (`None` outside templates).
+    pub call: Option<Arc<TemplateCall>>,
+}
+
+/// A template call, as margins and reports name the formulas it produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TemplateCall {
+    pub template: String,
+    /// The call with drone arguments resolved, e.g. `reach_avoid(drones[2], goal, unsafe, T)`.
+    pub text: String,
+    /// The call expression.
+    pub span: Span,
+}
+
+impl Formula {
+    /// Marks this formula and every subformula without a call as expanded from `call`.
+    pub fn set_call(&mut self, call: &Arc<TemplateCall>) {
+        if self.call.is_none() {
+            self.call = Some(call.clone());
+        }
+        match &mut self.kind {
+            FormulaKind::True | FormulaKind::False | FormulaKind::Pred(_) => {}
+            FormulaKind::Not(a) | FormulaKind::Always(_, a) | FormulaKind::Eventually(_, a) => a.set_call(call),
+            FormulaKind::And(v) | FormulaKind::Or(v) => v.iter_mut().for_each(|a| a.set_call(call)),
+            FormulaKind::Implies(a, b) | FormulaKind::Until(_, a, b) => {
+                a.set_call(call);
+                b.set_call(call);
+            }
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]

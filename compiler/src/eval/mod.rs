@@ -12,11 +12,13 @@
 //! - Smooth operators are max-shifted ([`ops`]), so any k up to 1e4 and any magnitude is safe.
 
 mod attribution;
+pub mod motion;
 pub mod ops;
 pub mod report;
 
 pub use attribution::{Attribution, SpanRef};
-pub use report::{EvalReport, eval_report};
+pub use motion::MotionCheck;
+pub use report::{EvalReport, ReportError, eval_report};
 
 use crate::check::formula::SignalKind;
 use crate::ir::{Inner, Ir, NodeKind, NormTarget, PredFn, Predicate};

@@ -1,13 +1,36 @@
 //! The report of `stlc eval FILE --trace T.csv [--json]`.
 
+use super::motion::MotionCheck;
 use super::{Attribution, EvalError, Evaluator};
+use crate::check::formula::Mission;
 use crate::ir::fmt_secs;
+use crate::margins::{self, Margins, MarginsError};
 use crate::passes::Compiled;
 use crate::source::SourceMap;
 use serde::Serialize;
 use std::fmt;
 use stlc_runtime::mission::SmoothingKind;
 use stlc_runtime::trace::Trace;
+use thiserror::Error;
+
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Eval(#[from] EvalError),
+    #[error(transparent)]
+    Margins(#[from] MarginsError),
+}
+
+/// What may be concluded about continuous time, and on which assumption.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContinuousClaim {
+    /// Whether a continuous-time statement is made at all.
+    pub claimed: bool,
+    /// The assumption the statement rests on.
+    pub assumption: String,
+    /// The statement (or why none follows).
+    pub statement: String,
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Bound {
@@ -33,19 +56,30 @@ pub struct EvalReport {
     pub smooth_bound: Bound,
     /// ρ(φ) > 0: φ holds at the samples.
     pub satisfied: bool,
-    /// ρ(φ_s) > 0: φ holds in continuous time, provided the trace samples a spline that keeps
-    /// the velocity (and, for velocity predicates, acceleration) bounds.
+    /// ρ(φ_s) > 0 and the samples are consistent with the fleet's bounds (`motion`): φ holds in
+    /// continuous time under the assumption stated in `continuous_time`.
     pub certified: bool,
+    /// The sample-to-sample motion against the fleet's bounds.
+    pub motion: MotionCheck,
+    pub continuous_time: ContinuousClaim,
     /// ρ̃ above the certificate threshold (0 in sound mode, U in paper mode).
     pub smooth_certified: bool,
     /// Where ρ(φ) is decided.
     pub critical: Attribution,
     /// Where ρ(φ_s) is decided.
     pub strict_critical: Attribution,
+    /// Robustness per top-level conjunct and per drone, on the samples.
+    pub margins: Margins,
 }
 
-/// Evaluates `trace` against `compiled`. With `sources`, spans carry line and column.
-pub fn eval_report(compiled: &Compiled, trace: &Trace, sources: Option<&SourceMap>) -> Result<EvalReport, EvalError> {
+/// Evaluates `trace` against `compiled` (the compilation of `mission`). With `sources`, spans
+/// carry line and column.
+pub fn eval_report(
+    compiled: &Compiled,
+    mission: &Mission,
+    trace: &Trace,
+    sources: Option<&SourceMap>,
+) -> Result<EvalReport, ReportError> {
     let mut ev = Evaluator::new(compiled);
     let n = trace.len();
     let s = trace.samples();
@@ -59,6 +93,11 @@ pub fn eval_report(compiled: &Compiled, trace: &Trace, sources: Option<&SourceMa
         critical.resolve(src);
         strict_critical.resolve(src);
     }
+    let motion = MotionCheck::of(trace, &compiled.info);
+    let continuous_time = claim(&motion, strict_robustness, compiled.info.uses_velocity);
+    let conjuncts = margins::conjuncts(mission, compiled, sources)?;
+    let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
+    let margins = margins::trace_margins(&conjuncts, &names, s, n)?;
     let info = &compiled.info.smoothing;
     Ok(EvalReport {
         mission: compiled.info.name.clone(),
@@ -74,11 +113,46 @@ pub fn eval_report(compiled: &Compiled, trace: &Trace, sources: Option<&SourceMa
             upper: info.upper_bound(k),
         },
         satisfied: robustness > 0.0,
-        certified: strict_robustness > 0.0,
+        certified: continuous_time.claimed && strict_robustness > 0.0,
+        motion,
+        continuous_time,
         smooth_certified: smooth_robustness > info.certificate_threshold(k),
         critical,
         strict_critical,
+        margins,
     })
+}
+
+fn claim(motion: &MotionCheck, strict: f64, velocity: bool) -> ContinuousClaim {
+    let assumption = if velocity {
+        "between samples every axis velocity stays within vmax and every axis acceleration within amax (A1 of the strictification argument)"
+    } else {
+        "between samples every axis velocity stays within vmax (A1 of the strictification argument)"
+    }
+    .to_string();
+    if !motion.within_bounds {
+        return ContinuousClaim {
+            claimed: false,
+            assumption,
+            statement: format!(
+                "no continuous-time statement follows: the samples contradict the assumption ({}); only the sampled and strict robustness above hold, at the samples",
+                motion.describe().unwrap_or_default()
+            ),
+        };
+    }
+    let consistent = format!(
+        "the samples are consistent with it: the fastest sample-to-sample motion is {:.0}% of its bound",
+        100.0 * motion.worst_ratio
+    );
+    ContinuousClaim {
+        claimed: true,
+        statement: if strict > 0.0 {
+            format!("ρ(φ_s) > 0, so φ holds in continuous time if {assumption}; {consistent}")
+        } else {
+            format!("ρ(φ_s) ≤ 0: no continuous-time certificate (the assumption would be: {assumption}; {consistent})")
+        },
+        assumption,
+    }
 }
 
 impl fmt::Display for EvalReport {
@@ -96,12 +170,8 @@ impl fmt::Display for EvalReport {
             fmt_secs(self.sample_period)
         )?;
         writeln!(f, "robustness ρ(φ)        = {:+.6} m  ({verdict})", self.robustness)?;
-        let cert = if self.certified {
-            "certified: the spline satisfies φ in continuous time"
-        } else {
-            "not certified in continuous time"
-        };
-        writeln!(f, "strict ρ(φ_s)          = {:+.6} m  ({cert})", self.strict_robustness)?;
+        writeln!(f, "strict ρ(φ_s)          = {:+.6} m", self.strict_robustness)?;
+        writeln!(f, "continuous time: {}", self.continuous_time.statement)?;
         let kind = match self.smoothing {
             SmoothingKind::Sound => "sound",
             SmoothingKind::LogSumExp => "lse",
@@ -132,7 +202,7 @@ impl fmt::Display for EvalReport {
                 c.conjunct_text
             )?;
         }
-        if !self.certified && self.satisfied {
+        if self.strict_robustness <= 0.0 && self.satisfied {
             let s = &self.strict_critical;
             writeln!(
                 f,

@@ -24,6 +24,7 @@ pub fn f(kind: FormulaKind) -> Formula {
     Formula {
         kind,
         span: Span::default(),
+        call: None,
     }
 }
 pub fn tt() -> Formula {

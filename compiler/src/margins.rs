@@ -1,0 +1,340 @@
+//! Margins: the robustness of each top-level conjunct and each drone, where it is decided and
+//! which predicate decides it — what limits a plan's robustness, or why it fails.
+//!
+//! The conjuncts are those of the elaborated formula after quantifier and template expansion
+//! (nested ∧ flattened), each named by its source location and, when a template produced it,
+//! by the call (`reach_avoid(drones[2], goal, unsafe, T)` at the mission's line). Each conjunct is
+//! lowered on its own, so its figures do not depend on how the whole formula's IR was
+//! flattened; φ's robustness is the minimum over the rows, because min is associative.
+
+use crate::check::formula::{Formula, FormulaKind, Mission};
+use crate::eval::{IrEvaluator, SpanRef};
+use crate::ir::{Ir, fmt_secs};
+use crate::passes::Compiled;
+use crate::passes::nnf::{self, Lowered};
+use crate::source::SourceMap;
+use crate::verify::{self, Fleet, Options, Verdict, VerifyError};
+use serde::Serialize;
+use std::fmt::Write as _;
+use stlc_runtime::spec::Samples;
+use thiserror::Error;
+
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum MarginsError {
+    #[error("conjunct {index} does not lower on its own: {message}")]
+    Lowering { index: usize, message: String },
+    #[error(transparent)]
+    Eval(#[from] crate::eval::EvalError),
+    #[error(transparent)]
+    Verify(#[from] VerifyError),
+}
+
+/// One top-level conjunct of φ, lowered on its own.
+#[derive(Clone, Debug)]
+pub struct Conjunct {
+    /// The conjunct rendered from its IR, e.g. `always[0, 6] drones[1] outside unsafe`.
+    pub text: String,
+    /// The template call it was expanded from.
+    pub call: Option<String>,
+    /// Where the conjunct is written (inside the template for an expansion).
+    pub site: SpanRef,
+    /// Where the template was called.
+    pub call_site: Option<SpanRef>,
+    pub drones: Vec<usize>,
+    pub phi: Ir,
+    pub phi_s: Ir,
+}
+
+fn flatten(f: &Formula, out: &mut Vec<Formula>) {
+    match &f.kind {
+        FormulaKind::And(v) => v.iter().for_each(|a| flatten(a, out)),
+        _ => out.push(f.clone()),
+    }
+}
+
+/// The top-level conjuncts of the mission's formula (those that fold to ⊤ are left out).
+pub fn conjuncts(
+    mission: &Mission,
+    compiled: &Compiled,
+    sources: Option<&SourceMap>,
+) -> Result<Vec<Conjunct>, MarginsError> {
+    let mut parts = Vec::new();
+    flatten(&mission.spec, &mut parts);
+    let kind = compiled.info.smoothing.kind;
+    let last = compiled.plan_last();
+    let mut out = Vec::with_capacity(parts.len());
+    for (index, f) in parts.iter().enumerate() {
+        let lower = |strict| match nnf::lower(mission, f, last, kind, strict) {
+            Ok(Lowered::Ir(ir)) => Ok(Some(ir)),
+            Ok(Lowered::Vacuous) => Ok(None),
+            Ok(Lowered::Unsatisfiable) => Err(MarginsError::Lowering {
+                index,
+                message: "it folds to `false`".into(),
+            }),
+            Err(d) => Err(MarginsError::Lowering {
+                index,
+                message: d.first().map(|d| d.message.clone()).unwrap_or_default(),
+            }),
+        };
+        let (Some(phi), Some(phi_s)) = (lower(None)?, lower(Some(compiled.strictness))?) else {
+            continue;
+        };
+        let resolve = |span| {
+            let mut r = SpanRef::new(span);
+            if let Some(s) = sources {
+                r.resolve(s);
+            }
+            r
+        };
+        out.push(Conjunct {
+            text: phi.render(phi.root(), 100),
+            call: f.call.as_ref().map(|c| c.text.clone()),
+            site: resolve(f.span),
+            call_site: f.call.as_ref().map(|c| resolve(c.span)),
+            drones: verify::dense::drones_under(&phi, phi.root()),
+            phi,
+            phi_s,
+        });
+    }
+    Ok(out)
+}
+
+/// The margin of one conjunct.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ConjunctMargin {
+    /// 1-based number of the conjunct.
+    pub conjunct: usize,
+    pub text: String,
+    pub call: Option<String>,
+    pub site: SpanRef,
+    pub call_site: Option<SpanRef>,
+    pub drones: Vec<String>,
+    /// The row's figure (see [`Margins::measure`]); `null` in JSON when unbounded below.
+    pub robustness: f64,
+    /// Exact ρ of the conjunct on the samples.
+    pub sampled: f64,
+    /// Exact ρ of its strictification on the samples.
+    pub strict: f64,
+    /// Where the figure is decided: [t, t] for an instant, [lo, hi] for a grid cell.
+    pub decided_at: [f64; 2],
+    /// The predicate that decides it.
+    pub predicate: String,
+    /// Dense-time verdict (plans only).
+    pub verdict: Option<Verdict>,
+    /// First violating instant (plans only, when violated).
+    pub violation_time: Option<f64>,
+}
+
+/// The margin of one drone: its lowest conjunct.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DroneMargin {
+    pub drone: String,
+    pub robustness: f64,
+    /// The 1-based conjunct that sets it.
+    pub conjunct: usize,
+}
+
+/// Margins of a trace or a plan.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Margins {
+    /// What `robustness` measures: `sampled` (ρ(φ) on the samples of a trace) or
+    /// `continuous_lower_bound` (the certified bound on the plan's continuous robustness).
+    pub measure: &'static str,
+    /// In conjunct order.
+    pub conjuncts: Vec<ConjunctMargin>,
+    /// In drone order.
+    pub drones: Vec<DroneMargin>,
+}
+
+fn drone_rows(rows: &[ConjunctMargin], names: &[String]) -> Vec<DroneMargin> {
+    names
+        .iter()
+        .filter_map(|n| {
+            rows.iter()
+                .filter(|r| r.drones.contains(n))
+                .min_by(|a, b| a.robustness.total_cmp(&b.robustness))
+                .map(|r| DroneMargin {
+                    drone: n.clone(),
+                    robustness: r.robustness,
+                    conjunct: r.conjunct,
+                })
+        })
+        .collect()
+}
+
+fn names(c: &Conjunct, all: &[String]) -> Vec<String> {
+    c.drones.iter().map(|&d| all[d].clone()).collect()
+}
+
+/// Margins of a sampled trace (`samples` per drone at the mission's dt').
+pub fn trace_margins(
+    conjuncts: &[Conjunct],
+    drone_names: &[String],
+    s: Samples<'_>,
+    samples: usize,
+) -> Result<Margins, MarginsError> {
+    let h = conjuncts.first().map_or(0.0, |c| c.phi.sample_period);
+    let mut rows = Vec::with_capacity(conjuncts.len());
+    for (i, c) in conjuncts.iter().enumerate() {
+        let mut ev = IrEvaluator::new(c.phi.clone(), drone_names.len());
+        let sampled = ev.exact(s, samples)?;
+        let at = ev.attribution(s, samples)?;
+        let strict = IrEvaluator::new(c.phi_s.clone(), drone_names.len()).exact(s, samples)?;
+        rows.push(ConjunctMargin {
+            conjunct: i + 1,
+            text: c.text.clone(),
+            call: c.call.clone(),
+            site: c.site.clone(),
+            call_site: c.call_site.clone(),
+            drones: names(c, drone_names),
+            robustness: sampled,
+            sampled,
+            strict,
+            decided_at: [at.sample as f64 * h, at.sample as f64 * h],
+            predicate: at.predicate,
+            verdict: None,
+            violation_time: None,
+        });
+    }
+    Ok(Margins {
+        measure: "sampled",
+        drones: drone_rows(&rows, drone_names),
+        conjuncts: rows,
+    })
+}
+
+/// Margins of a plan: each conjunct verified on the pieces (verdict, certified bound and its
+/// witness), with sampled figures on the plan's samples for comparison.
+pub fn plan_margins(
+    conjuncts: &[Conjunct],
+    drone_names: &[String],
+    fleet: &Fleet,
+    s: Samples<'_>,
+    samples: usize,
+    opts: &Options,
+) -> Result<(Margins, Vec<verify::Verification>), MarginsError> {
+    let mut rows = Vec::with_capacity(conjuncts.len());
+    let mut checks = Vec::with_capacity(conjuncts.len());
+    for (i, c) in conjuncts.iter().enumerate() {
+        let v = verify::verify(&c.phi, fleet, opts)?;
+        let sampled = IrEvaluator::new(c.phi.clone(), drone_names.len()).exact(s, samples)?;
+        let strict = IrEvaluator::new(c.phi_s.clone(), drone_names.len()).exact(s, samples)?;
+        let w = &v.bound_witness;
+        let predicate = match &c.phi.node(w.node).kind {
+            crate::ir::NodeKind::Pred(p) => p.description.clone(),
+            _ => c.phi.render(w.node, 80),
+        };
+        rows.push(ConjunctMargin {
+            conjunct: i + 1,
+            text: c.text.clone(),
+            call: c.call.clone(),
+            site: c.site.clone(),
+            call_site: c.call_site.clone(),
+            drones: names(c, drone_names),
+            robustness: v.lower_bound,
+            sampled,
+            strict,
+            decided_at: [w.time.0, w.time.1],
+            predicate,
+            verdict: Some(v.verdict),
+            violation_time: v.violation.as_ref().map(|x| x.time),
+        });
+        checks.push(v);
+    }
+    Ok((
+        Margins {
+            measure: "continuous_lower_bound",
+            drones: drone_rows(&rows, drone_names),
+            conjuncts: rows,
+        },
+        checks,
+    ))
+}
+
+fn fmt_rho(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:+.4}")
+    } else if x < 0.0 {
+        "-inf".into()
+    } else {
+        "+inf".into()
+    }
+}
+
+fn fmt_site(s: &SpanRef, sources: Option<&SourceMap>) -> String {
+    match (sources, s.line, s.column) {
+        (Some(src), Some(l), Some(c)) => format!("{}:{l}:{c}", src.name(s.file)),
+        (None, Some(l), Some(c)) => format!("line {l}:{c}"),
+        _ => format!("bytes {}..{}", s.start, s.end),
+    }
+}
+
+impl Margins {
+    /// The conjunct rows, lowest robustness first, at most `limit` of them.
+    pub fn lowest(&self, limit: usize) -> Vec<&ConjunctMargin> {
+        let mut v: Vec<&ConjunctMargin> = self.conjuncts.iter().collect();
+        v.sort_by(|a, b| a.robustness.total_cmp(&b.robustness));
+        v.truncate(limit);
+        v
+    }
+
+    /// The two tables as text, conjuncts lowest first (at most `limit` rows each).
+    pub fn table(&self, limit: usize, sources: Option<&SourceMap>) -> String {
+        let what = if self.measure == "sampled" {
+            "ρ on the samples"
+        } else {
+            "certified lower bound on continuous-time ρ"
+        };
+        let mut out = String::new();
+        let mut drones: Vec<&DroneMargin> = self.drones.iter().collect();
+        drones.sort_by(|a, b| a.robustness.total_cmp(&b.robustness));
+        let _ = writeln!(out, "margins per drone ({what}), lowest first:");
+        for d in drones.iter().take(limit) {
+            let _ = writeln!(
+                out,
+                "  {:<16} {:>9}  conjunct #{}",
+                d.drone,
+                fmt_rho(d.robustness),
+                d.conjunct
+            );
+        }
+        if drones.len() > limit {
+            let _ = writeln!(out, "  … {} more", drones.len() - limit);
+        }
+        let _ = writeln!(out, "margins per conjunct ({what}), lowest first:");
+        let rows = self.lowest(limit);
+        for r in &rows {
+            let at = if r.decided_at[0] == r.decided_at[1] {
+                format!("t = {} s", fmt_secs(r.decided_at[0]))
+            } else {
+                format!("t ∈ [{}, {}] s", fmt_secs(r.decided_at[0]), fmt_secs(r.decided_at[1]))
+            };
+            let verdict = match (r.verdict, r.violation_time) {
+                (Some(Verdict::Violated), Some(t)) => format!("  VIOLATED from t = {:.9} s", t),
+                (Some(Verdict::Undecided), _) => "  undecided (ρ ≈ 0)".into(),
+                _ => String::new(),
+            };
+            let _ = writeln!(
+                out,
+                "  #{:<3} {:>9}  {}{verdict}",
+                r.conjunct,
+                fmt_rho(r.robustness),
+                r.text
+            );
+            let _ = writeln!(out, "        decided at {at} by {}", r.predicate);
+            let origin = match (&r.call, &r.call_site) {
+                (Some(call), Some(cs)) => format!(
+                    "{call} at {} (body at {})",
+                    fmt_site(cs, sources),
+                    fmt_site(&r.site, sources)
+                ),
+                _ => fmt_site(&r.site, sources),
+            };
+            let _ = writeln!(out, "        from {origin}");
+        }
+        if self.conjuncts.len() > rows.len() {
+            let _ = writeln!(out, "  … {} more", self.conjuncts.len() - rows.len());
+        }
+        out
+    }
+}

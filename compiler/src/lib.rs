@@ -17,6 +17,9 @@ pub mod passes;
 /// `stlc plan`: the reference evaluator driving the runtime planner.
 #[cfg(feature = "cli")]
 pub mod planning;
+/// Pictures of a plan (`stlc render`): SVG, PNG and an interactive HTML page.
+#[cfg(feature = "cli")]
+pub mod render;
 pub mod source;
 pub mod syntax;
 pub mod verify;

@@ -359,6 +359,22 @@ impl Bounds {
         self.vals[ir.root()][0]
     }
 
+    /// The bound of node `id` on every element it was evaluated on, in time order:
+    /// (element start, element end, bound); start = end for a grid point.
+    pub fn series(&self, id: NodeId) -> Vec<(f64, f64, f64)> {
+        let Some((lo, _)) = self.range[id] else {
+            return Vec::new();
+        };
+        self.vals[id]
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                let (a, b) = self.grid.span(lo + i);
+                (a, b, v)
+            })
+            .collect()
+    }
+
     fn at(&self, id: NodeId, e: usize) -> f64 {
         self.vals[id][e - self.range[id].map_or(0, |r| r.0)]
     }

@@ -13,6 +13,7 @@ pub mod driver;
 pub mod eval;
 pub mod ir;
 pub mod margins;
+pub mod output;
 pub mod passes;
 /// `stlc plan`: the reference evaluator driving the runtime planner.
 #[cfg(feature = "cli")]

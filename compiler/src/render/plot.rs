@@ -111,7 +111,10 @@ fn draw_view<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scene: &Scene, v
         let mut closed = outline.clone();
         closed.push(outline[0]);
         chart
-            .draw_series(std::iter::once(PathElement::new(closed, ShapeStyle::from(&c).stroke_width(1))))
+            .draw_series(std::iter::once(PathElement::new(
+                closed,
+                ShapeStyle::from(&c).stroke_width(1),
+            )))
             .map_err(err)?;
         let (lx, ly) = outline
             .iter()
@@ -128,13 +131,25 @@ fn draw_view<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scene: &Scene, v
     for (i, d) in scene.drones.iter().enumerate() {
         let c = rgb(DRONE_COLORS[i % DRONE_COLORS.len()]);
         chart
-            .draw_series(LineSeries::new(d.path.iter().map(|p| (p[a], p[b])), ShapeStyle::from(&c).stroke_width(2)))
+            .draw_series(LineSeries::new(
+                d.path.iter().map(|p| (p[a], p[b])),
+                ShapeStyle::from(&c).stroke_width(2),
+            ))
             .map_err(err)?;
         chart
-            .draw_series(d.waypoints.iter().skip(1).map(|p| Circle::new((p[a], p[b]), 3, c.filled())))
+            .draw_series(
+                d.waypoints
+                    .iter()
+                    .skip(1)
+                    .map(|p| Circle::new((p[a], p[b]), 3, c.filled())),
+            )
             .map_err(err)?;
         chart
-            .draw_series(std::iter::once(TriangleMarker::new((d.start[a], d.start[b]), 7, c.filled())))
+            .draw_series(std::iter::once(TriangleMarker::new(
+                (d.start[a], d.start[b]),
+                7,
+                c.filled(),
+            )))
             .map_err(err)?;
         chart
             .draw_series(std::iter::once(Text::new(
@@ -185,7 +200,10 @@ fn draw_robustness<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scene: &Sc
     for (i, s) in scene.series.iter().enumerate() {
         let c = rgb(DRONE_COLORS[(i + 3) % DRONE_COLORS.len()]);
         chart
-            .draw_series(LineSeries::new(s.points.iter().map(|p| (p[0], p[1])), ShapeStyle::from(&c).stroke_width(2)))
+            .draw_series(LineSeries::new(
+                s.points.iter().map(|p| (p[0], p[1])),
+                ShapeStyle::from(&c).stroke_width(2),
+            ))
             .map_err(err)?
             .label(s.label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], ShapeStyle::from(&c).stroke_width(2)));
@@ -239,7 +257,10 @@ pub fn png(scene: &Scene) -> Result<Vec<u8>, RenderError> {
 }
 
 /// One panel as a standalone SVG document of `size`.
-fn panel_svg(size: (u32, u32), draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), RenderError>) -> Result<String, RenderError> {
+fn panel_svg(
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), RenderError>,
+) -> Result<String, RenderError> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, size).into_drawing_area();
@@ -250,7 +271,10 @@ fn panel_svg(size: (u32, u32), draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Sh
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// The picture as one SVG document: `<g id="title">`, `<g id="top-view">`,
@@ -262,7 +286,11 @@ pub fn svg(scene: &Scene) -> Result<String, RenderError> {
     let top = panel_svg((half, VIEWS), |a| draw_view(a, scene, View::Top))?;
     let side = panel_svg((half, VIEWS), |a| draw_view(a, scene, View::Side))?;
     let rob = panel_svg((WIDTH, panel_h), |a| draw_robustness(a, scene))?;
-    let strip = |doc: &str| doc.trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>").trim().to_string();
+    let strip = |doc: &str| {
+        doc.trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>")
+            .trim()
+            .to_string()
+    };
     let mut out = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH}\" height=\"{HEIGHT}\" viewBox=\"0 0 {WIDTH} {HEIGHT}\">\n\
          <rect width=\"{WIDTH}\" height=\"{HEIGHT}\" fill=\"#ffffff\"/>\n"
@@ -271,8 +299,14 @@ pub fn svg(scene: &Scene) -> Result<String, RenderError> {
         "<g id=\"title\"><text x=\"14\" y=\"30\" font-family=\"sans-serif\" font-size=\"20\">{}</text></g>\n",
         escape(&format!("{} — {}", scene.mission, scene.headline))
     );
-    out += &format!("<g id=\"top-view\" transform=\"translate(0,{TITLE})\">{}</g>\n", strip(&top));
-    out += &format!("<g id=\"side-view\" transform=\"translate({half},{TITLE})\">{}</g>\n", strip(&side));
+    out += &format!(
+        "<g id=\"top-view\" transform=\"translate(0,{TITLE})\">{}</g>\n",
+        strip(&top)
+    );
+    out += &format!(
+        "<g id=\"side-view\" transform=\"translate({half},{TITLE})\">{}</g>\n",
+        strip(&side)
+    );
     out += &format!(
         "<g id=\"robustness\" transform=\"translate(0,{})\">{}</g>\n</svg>\n",
         TITLE + VIEWS,

@@ -21,12 +21,14 @@ pub mod bound;
 pub mod dense;
 pub mod interval;
 pub mod poly;
+pub mod report;
 pub mod roots;
 pub mod signal;
 pub mod timeset;
 
 pub use bound::{BoundWitness, Bounds, Grid};
 pub use dense::{Satisfaction, Verdict, Violation};
+pub use report::{FirstViolation, PlanVerification, verify_plan};
 pub use signal::Fleet;
 
 use crate::ir::Ir;

@@ -8,6 +8,9 @@
 
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
+#[path = "stlc/verification.rs"]
+mod verification;
+
 use std::ffi::OsString;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -640,6 +643,9 @@ struct PlanArgs {
     /// With `-`, the JSON alone goes to stdout and the summary to stderr.
     #[arg(short = 'o', long = "output", value_name = "PLAN.json")]
     output: Option<PathBuf>,
+    /// Skip the dense-time verification of the plan's pieces (`verified` is then `null`).
+    #[arg(long)]
+    no_verify: bool,
 }
 
 fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) -> Outcome {
@@ -746,9 +752,27 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
         Ok(p) => p,
         Err(e) => return planning_failed(e),
     };
+    let check = if args.no_verify {
+        None
+    } else {
+        match verification::check_plan(&compiled, mission, &plan, &front.sources) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                return reporter.fail_plain(
+                    Outcome::InvalidInput,
+                    Code::PlanningFailed,
+                    format!("verifying the plan failed: {e}"),
+                );
+            }
+        }
+    };
     // With `-o -` stdout carries the JSON alone, so the summary goes to stderr.
     let json_on_stdout = dest.as_ref().is_some_and(Destination::is_stdout);
-    let summary = plan_summary(&plan, args.mode, started.elapsed().as_secs_f64());
+    let mut summary = plan_summary(&plan, args.mode, started.elapsed().as_secs_f64());
+    if let Some(v) = &check {
+        summary += &v.to_string();
+        summary += &v.margins.table(verification::PLAN_MARGIN_ROWS, Some(&front.sources));
+    }
     let summary_written = if json_on_stdout {
         let _ = std::io::stderr().lock().write_all(summary.as_bytes());
         Outcome::Success
@@ -756,7 +780,8 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
         Destination::Stdout.write(&summary, reporter)
     };
     if let Some(dest) = &dest {
-        let json = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
+        let value = verification::record(serde_json::to_value(&plan).unwrap_or_default(), check.as_ref());
+        let json = serde_json::to_string_pretty(&value).unwrap_or_default() + "\n";
         let written = dest.write(&json, reporter);
         if written != Outcome::Success {
             return written;
@@ -766,7 +791,11 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     if dest.is_none() && summary_written != Outcome::Success {
         return summary_written;
     }
-    if plan.certified() {
+    // A plan the dense-time check finds violated is not certified, whatever the samples say.
+    let violated = check
+        .as_ref()
+        .is_some_and(|v| v.verdict == stlc::verify::Verdict::Violated);
+    if plan.certified() && !violated {
         Outcome::Success
     } else {
         Outcome::NotCertified

@@ -45,8 +45,8 @@ pub fn html(scene: &Scene) -> String {
   html, body {{ margin: 0; height: 100%; font-family: sans-serif; background: #fafafa; color: #222; }}
   header {{ padding: 8px 14px; font-size: 16px; }}
   main {{ display: flex; height: calc(100% - 96px); }}
-  #view {{ flex: 1; width: 100%; height: 100%; background: #fff; cursor: grab; touch-action: none; }}
-  aside {{ width: 240px; padding: 8px 12px; overflow: auto; font-size: 13px; }}
+  #view {{ flex: 1; min-width: 0; height: 100%; background: #fff; cursor: grab; touch-action: none; }}
+  aside {{ flex: 0 0 220px; padding: 8px 12px; overflow: auto; font-size: 13px; }}
   aside ul {{ list-style: none; padding: 0; margin: 0; }}
   .swatch {{ display: inline-block; width: 12px; height: 12px; margin-right: 6px; border-radius: 6px; vertical-align: -1px; }}
   .swatch.region {{ border-radius: 2px; }}

@@ -120,11 +120,10 @@ fn draw_view<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scene: &Scene, v
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(x, y), p| (x.min(p.0), y.max(p.1)));
         chart
-            .draw_series(std::iter::once(Text::new(
-                r.name.clone(),
-                (lx, ly),
-                ("sans-serif", 12).into_font().color(&c),
-            )))
+            .draw_series(std::iter::once(
+                EmptyElement::at((lx, ly))
+                    + Text::new(r.name.clone(), (4, 4), ("sans-serif", 12).into_font().color(&c)),
+            ))
             .map_err(err)?;
     }
     // Drones: trajectory, waypoints, start.
@@ -152,11 +151,10 @@ fn draw_view<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, scene: &Scene, v
             )))
             .map_err(err)?;
         chart
-            .draw_series(std::iter::once(Text::new(
-                d.name.clone(),
-                (d.start[a], d.start[b]),
-                ("sans-serif", 11).into_font().color(&c),
-            )))
+            .draw_series(std::iter::once(
+                EmptyElement::at((d.start[a], d.start[b]))
+                    + Text::new(d.name.clone(), (8, -16), ("sans-serif", 11).into_font().color(&c)),
+            ))
             .map_err(err)?;
     }
     Ok(())

@@ -15,7 +15,7 @@
   const w = scene.world;
   const centre = [0, 1, 2].map((a) => (w.lo[a] + w.hi[a]) / 2);
   const size = Math.max(...[0, 1, 2].map((a) => w.hi[a] - w.lo[a]));
-  const cam = { azimuth: -0.9, elevation: 0.55, distance: 2.2 * size };
+  const cam = { azimuth: -0.9, elevation: 0.55, distance: 2.0 * size };
   const last = scene.drones.length ? scene.drones[0].path.length - 1 : 0;
   let index = 0;
   let playing = false;
@@ -43,7 +43,7 @@
     const z = -se * y0 + ce * d[2];
     const depth = cam.distance - y;
     const r = canvas.getBoundingClientRect();
-    const f = Math.min(r.width, r.height) * 0.9;
+    const f = Math.min(r.width, r.height) * 1.0;
     const s = f / Math.max(depth, 1e-3);
     return [r.width / 2 + x * s, r.height / 2 - z * s, depth];
   }
@@ -212,7 +212,7 @@
     draw();
   }, { passive: false });
   document.getElementById("reset").addEventListener("click", () => {
-    Object.assign(cam, { azimuth: -0.9, elevation: 0.55, distance: 2.2 * size });
+    Object.assign(cam, { azimuth: -0.9, elevation: 0.55, distance: 2.0 * size });
     draw();
   });
   window.addEventListener("resize", () => {

@@ -308,7 +308,7 @@ impl Bounds {
                     let polys = (0..fleet.segments())
                         .map(|k| PredPoly::of(p, fleet, k))
                         .collect::<Result<Vec<_>, _>>()?;
-                    (lo..=hi).map(|e| pred_bound(&polys, &grid, e)).collect()
+                    pred_bounds(&polys, &grid, lo, hi)
                 }
                 NodeKind::And(k) | NodeKind::Or(k) => (lo..=hi)
                     .map(|e| {
@@ -482,14 +482,15 @@ fn until_value(
     best
 }
 
-/// The predicate's bound on element e: the lower end of an enclosure of μ there. A point at a
-/// segment joint belongs to both segments; both are enclosed.
-fn pred_bound(polys: &[PredPoly], grid: &Grid, e: usize) -> f64 {
-    let m = e / 2;
+/// The predicate's bounds on elements lo..=hi: the lower end of an enclosure of μ there. A
+/// point at a segment joint belongs to both segments; both are enclosed. A cell on which μ is
+/// certainly monotone takes the lower of its two end points (its minimum is there); other
+/// cells take the refined Bernstein bound.
+fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> Vec<f64> {
     let mps = grid.m_per_segment;
     let delta = cell_width(grid.tf, mps);
     let local = |j: usize| Iv::point(j as f64) * delta;
-    if e % 2 == 0 {
+    let point = |m: usize| {
         let (k, j) = (m / mps, m % mps);
         let mut lb = f64::INFINITY;
         if k < polys.len() {
@@ -499,10 +500,24 @@ fn pred_bound(polys: &[PredPoly], grid: &Grid, e: usize) -> f64 {
             lb = lb.min(polys[k - 1].value_at(local(mps)).lo);
         }
         lb
-    } else {
-        let (k, j) = (m / mps, m % mps);
-        polys[k].lower_on(local(j), delta)
-    }
+    };
+    // Every grid point that bounds a needed element.
+    let (m0, m1) = (lo / 2, hi.div_ceil(2));
+    let points: Vec<f64> = (m0..=m1).map(point).collect();
+    (lo..=hi)
+        .map(|e| {
+            let m = e / 2;
+            if e % 2 == 0 {
+                return points[m - m0];
+            }
+            let (k, j) = (m / mps, m % mps);
+            if polys[k].monotone_on(local(j), delta) {
+                points[m - m0].min(points[m + 1 - m0])
+            } else {
+                polys[k].lower_on(local(j), delta)
+            }
+        })
+        .collect()
 }
 
 /// δ = tf / M as a certified interval (the division rounds to within half an ulp).

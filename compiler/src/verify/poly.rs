@@ -111,11 +111,12 @@ impl IPoly {
     /// Bernstein coefficients on u ∈ [0, 1]: b_k = Σ_{i ≤ k} C(k, i)/C(n, i)·a_i.
     pub fn bernstein(&self) -> Vec<Iv> {
         let n = self.degree();
+        let table = ratios(n);
         (0..=n)
             .map(|k| {
                 let mut b = self.c[0];
                 for i in 1..=k {
-                    b = b + ratio(binom(k, i), binom(n, i)) * self.c[i];
+                    b = b + table[k * (n + 1) + i] * self.c[i];
                 }
                 b
             })
@@ -124,6 +125,30 @@ impl IPoly {
     /// An enclosure of the range of p on [x₀, x₀ + w].
     pub fn range_on(&self, x0: Iv, w: Iv) -> Iv {
         bernstein_hull(&self.reparam(x0, w).bernstein())
+    }
+}
+
+/// Degrees up to this have a cached conversion table (pieces are quintics, squared distances
+/// of degree 10).
+const TABLED: usize = 12;
+
+/// C(k, i)/C(n, i) for k, i ≤ n, row-major with stride n + 1.
+fn ratios(n: usize) -> std::borrow::Cow<'static, [Iv]> {
+    static TABLES: std::sync::OnceLock<Vec<Vec<Iv>>> = std::sync::OnceLock::new();
+    let build = |n: usize| {
+        let mut t = vec![Iv::ZERO; (n + 1) * (n + 1)];
+        for k in 0..=n {
+            for i in 0..=k {
+                t[k * (n + 1) + i] = ratio(binom(k, i), binom(n, i));
+            }
+        }
+        t
+    };
+    if n <= TABLED {
+        let all = TABLES.get_or_init(|| (0..=TABLED).map(build).collect());
+        std::borrow::Cow::Borrowed(&all[n])
+    } else {
+        std::borrow::Cow::Owned(build(n))
     }
 }
 

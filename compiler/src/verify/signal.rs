@@ -91,7 +91,17 @@ impl Fleet {
 
 /// A predicate along one segment, in local time.
 #[derive(Clone, Debug)]
-pub enum PredPoly {
+pub struct PredPoly {
+    pub form: PredForm,
+    /// The derivative of the polynomial whose monotonicity is μ's (the affine polynomial, or
+    /// the squared distance), and a bound on its own derivative over the segment.
+    slope: IPoly,
+    curvature: f64,
+}
+
+/// The shape of μ along a segment.
+#[derive(Clone, Debug)]
+pub enum PredForm {
     /// μ(τ) is this polynomial (margin included).
     Affine(IPoly),
     /// μ(τ) = sign·√sq(τ) + offset (margin included in the offset).
@@ -108,13 +118,13 @@ impl PredPoly {
                 });
             }
         }
-        Ok(match &p.func {
+        let form = match &p.func {
             PredFn::Affine { terms, constant } => {
                 let mut acc = IPoly::constant(Iv::point(*constant) - Iv::point(p.margin));
                 for (sig, c) in terms {
                     acc = acc.add(&fleet.axis(sig.drone, k, sig.kind).scale(Iv::point(*c)));
                 }
-                PredPoly::Affine(acc)
+                PredForm::Affine(acc)
             }
             PredFn::Norm {
                 drone,
@@ -131,21 +141,44 @@ impl PredPoly {
                     NormTarget::Point(q) => std::array::from_fn(|a| p_d[a].add(&IPoly::constant(Iv::point(-q[a])))),
                 };
                 let sq = diff.iter().fold(IPoly::constant(Iv::ZERO), |acc, d| acc.add(&d.mul(d)));
-                PredPoly::Norm {
+                PredForm::Norm {
                     sq,
                     sign: *sign,
                     offset: Iv::point(*offset) - Iv::point(p.margin),
                 }
             }
+        };
+        let base = match &form {
+            PredForm::Affine(p) => p,
+            PredForm::Norm { sq, .. } => sq,
+        };
+        let slope = base.derivative();
+        let bend = slope
+            .derivative()
+            .range_on(Iv::ZERO, Iv::point(fleet.segment_duration(k)));
+        Ok(PredPoly {
+            curvature: bend.lo.abs().max(bend.hi.abs()),
+            slope,
+            form,
         })
+    }
+
+    /// Whether μ is certainly monotone on local times `x0 + w·u`, u ∈ [0, 1]: its (base
+    /// polynomial's) slope at the middle exceeds what the curvature bound lets it change over
+    /// half the cell. Then μ's minimum over the closed cell is at one of its ends.
+    pub fn monotone_on(&self, x0: Iv, w: Iv) -> bool {
+        let mid = x0 + w.scale(0.5);
+        let s = self.slope.eval(mid);
+        let change = (Iv::point(self.curvature) * w.scale(0.5)).hi;
+        s.lo > change || s.hi < -change
     }
 
     /// A polynomial with the sign of μ, or the constant sign of μ on the whole segment.
     pub fn sign_poly(&self) -> SignSource {
-        match self {
-            PredPoly::Affine(p) => SignSource::Poly(p.clone()),
+        match &self.form {
+            PredForm::Affine(p) => SignSource::Poly(p.clone()),
             // μ = √sq + r ≥ 0 ⇔ √sq ≥ −r: always when −r < 0, else sq − r² ≥ 0.
-            PredPoly::Norm { sq, sign, offset } if *sign > 0.0 => {
+            PredForm::Norm { sq, sign, offset } if *sign > 0.0 => {
                 if offset.is_pos() {
                     SignSource::Positive
                 } else {
@@ -155,7 +188,7 @@ impl PredPoly {
                 }
             }
             // μ = r − √sq ≥ 0 ⇔ √sq ≤ r: never when r < 0, else r² − sq ≥ 0.
-            PredPoly::Norm { sq, offset, .. } => {
+            PredForm::Norm { sq, offset, .. } => {
                 if offset.is_neg() {
                     SignSource::Negative
                 } else {
@@ -167,9 +200,9 @@ impl PredPoly {
 
     /// An enclosure of μ at every local time in `x`.
     pub fn value_at(&self, x: Iv) -> Iv {
-        match self {
-            PredPoly::Affine(p) => p.eval(x),
-            PredPoly::Norm { sq, sign, offset } => {
+        match &self.form {
+            PredForm::Affine(p) => p.eval(x),
+            PredForm::Norm { sq, sign, offset } => {
                 let n = sq.eval(x).sqrt();
                 (if *sign > 0.0 { n } else { -n }) + *offset
             }
@@ -178,9 +211,9 @@ impl PredPoly {
 
     /// A lower bound of μ over local times `x0 + w·u`, u ∈ [0, 1].
     pub fn lower_on(&self, x0: Iv, w: Iv) -> f64 {
-        match self {
-            PredPoly::Affine(p) => refined(&p.reparam(x0, w).bernstein(), true, REFINE),
-            PredPoly::Norm { sq, sign, offset } => {
+        match &self.form {
+            PredForm::Affine(p) => refined(&p.reparam(x0, w).bernstein(), true, REFINE),
+            PredForm::Norm { sq, sign, offset } => {
                 let b = sq.reparam(x0, w).bernstein();
                 if *sign > 0.0 {
                     (Iv::point(refined(&b, true, REFINE)).sqrt() + *offset).lo

@@ -234,7 +234,8 @@ fn sliding(vals: &[f64], base: usize, windows: impl Iterator<Item = Option<(usiz
 }
 
 impl Bounds {
-    pub fn of(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Bounds, VerifyError> {
+    /// The bounds of every node of `ir`; `polys` from [`super::signal::pred_polys`].
+    pub fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
         let tf = fleet.segment_duration(0);
         for k in 1..fleet.segments() {
             if fleet.segment_duration(k) != tf {
@@ -304,12 +305,7 @@ impl Bounds {
             let Some((lo, hi)) = range[id] else { continue };
             let get = |vals: &Vec<Vec<f64>>, c: NodeId, e: usize| vals[c][e - range[c].map_or(0, |r| r.0)];
             let out: Vec<f64> = match &node.kind {
-                NodeKind::Pred(p) => {
-                    let polys = (0..fleet.segments())
-                        .map(|k| PredPoly::of(p, fleet, k))
-                        .collect::<Result<Vec<_>, _>>()?;
-                    pred_bounds(&polys, &grid, lo, hi)
-                }
+                NodeKind::Pred(_) => pred_bounds(&polys[id], &grid, lo, hi),
                 NodeKind::And(k) | NodeKind::Or(k) => (lo..=hi)
                     .map(|e| {
                         let it = k.iter().map(|&c| get(&vals, c, e));

@@ -10,8 +10,8 @@
 use super::roots::{Sign, sign_cells};
 use super::signal::{Fleet, PredPoly, SignSource};
 use super::timeset::{Dir, Span, TimeSet};
-use super::{Options, VerifyError};
-use crate::ir::{Ir, NodeId, NodeKind, Predicate};
+use super::Options;
+use crate::ir::{Ir, NodeId, NodeKind};
 use serde::Serialize;
 
 /// The satisfaction sets of every node of one IR.
@@ -55,12 +55,12 @@ fn global(s0: f64, x: f64) -> f64 {
     s0 + x
 }
 
-fn pred_sets(p: &Predicate, fleet: &Fleet, opts: &Options, domain: Span) -> Result<(TimeSet, TimeSet), VerifyError> {
+fn pred_sets(polys: &[PredPoly], fleet: &Fleet, opts: &Options, domain: Span) -> (TimeSet, TimeSet) {
     let (mut pos, mut neg, mut unknown) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..fleet.segments() {
         let (s0, s1) = (fleet.start(k), fleet.start(k + 1));
         let whole = Span::closed(s0, s1);
-        match PredPoly::of(p, fleet, k)?.sign_poly() {
+        match polys[k].sign_poly() {
             SignSource::Positive => pos.push(whole),
             SignSource::Negative => neg.push(whole),
             SignSource::Poly(q) => {
@@ -96,16 +96,17 @@ fn pred_sets(p: &Predicate, fleet: &Fleet, opts: &Options, domain: Span) -> Resu
     let not_pos: Vec<Span> = unknown.iter().chain(&neg).copied().collect();
     let inner = TimeSet::from_spans(pos).intersect(&TimeSet::from_spans(not_pos).complement(domain));
     let outer = TimeSet::from_spans(neg).complement(domain);
-    Ok((inner, outer))
+    (inner, outer)
 }
 
 impl Satisfaction {
-    pub fn of(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Satisfaction, VerifyError> {
+    /// The sets of every node of `ir`; `polys` from [`super::signal::pred_polys`].
+    pub fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Satisfaction {
         let domain = Span::closed(0.0, fleet.duration());
         let (mut inner, mut outer): (Vec<TimeSet>, Vec<TimeSet>) = (Vec::new(), Vec::new());
-        for node in &ir.nodes {
+        for (id, node) in ir.nodes.iter().enumerate() {
             let (i, o) = match &node.kind {
-                NodeKind::Pred(p) => pred_sets(p, fleet, opts, domain)?,
+                NodeKind::Pred(_) => pred_sets(&polys[id], fleet, opts, domain),
                 NodeKind::And(k) | NodeKind::Or(k) => {
                     let and = matches!(node.kind, NodeKind::And(_));
                     let fold = |sets: &[TimeSet]| {
@@ -145,7 +146,7 @@ impl Satisfaction {
             inner.push(i);
             outer.push(o);
         }
-        Ok(Satisfaction { inner, outer, domain })
+        Satisfaction { inner, outer, domain }
     }
 
     pub fn verdict(&self, ir: &Ir) -> Verdict {

@@ -68,6 +68,14 @@ impl Iv {
             hi: hi.next_up(),
         }
     }
+    /// self·x for x ≥ 0 (local times are never negative): two products instead of four.
+    #[inline]
+    pub fn mul_nonneg(self, x: Iv) -> Iv {
+        debug_assert!(x.lo >= 0.0);
+        let lo = if self.lo >= 0.0 { self.lo * x.lo } else { self.lo * x.hi };
+        let hi = if self.hi >= 0.0 { self.hi * x.hi } else { self.hi * x.lo };
+        widen(lo, hi)
+    }
     /// The union hull of two intervals.
     pub fn join(self, o: Iv) -> Iv {
         Iv {
@@ -135,5 +143,10 @@ mod tests {
         assert_eq!(r.lo, 0.0);
         assert!(r.hi >= 2.0);
         assert!(Iv::point(1e-300).is_pos() && !Iv { lo: -1.0, hi: 1.0 }.is_pos());
+        // The non-negative product agrees with the general one.
+        for a in [Iv { lo: -2.0, hi: -1.0 }, Iv { lo: -1.0, hi: 3.0 }, Iv { lo: 0.5, hi: 4.0 }] {
+            let x = Iv { lo: 0.25, hi: 2.0 };
+            assert_eq!(a.mul_nonneg(x), a * x);
+        }
     }
 }

@@ -101,8 +101,9 @@ pub fn horizon(ir: &Ir) -> f64 {
 
 /// Verifies `ir` (the user's φ, in NNF) on `fleet`.
 pub fn verify(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Verification, VerifyError> {
-    let bounds = Bounds::of(ir, fleet, opts)?;
-    let sat = Satisfaction::of(ir, fleet, opts)?;
+    let polys = signal::pred_polys(ir, fleet)?;
+    let bounds = Bounds::of(ir, fleet, &polys, opts)?;
+    let sat = Satisfaction::of(ir, fleet, &polys, opts);
     let verdict = sat.verdict(ir);
     let violation = (verdict == Verdict::Violated).then(|| sat.diagnose(ir, ir.root(), 0.0));
     Ok(Verification {

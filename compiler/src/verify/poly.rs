@@ -83,8 +83,14 @@ impl IPoly {
     /// An enclosure of p(x) for every x in `x` (Horner's rule in interval arithmetic).
     pub fn eval(&self, x: Iv) -> Iv {
         let mut acc = *self.c.last().expect("a polynomial has a coefficient");
-        for &c in self.c.iter().rev().skip(1) {
-            acc = acc * x + c;
+        if x.lo >= 0.0 {
+            for &c in self.c.iter().rev().skip(1) {
+                acc = acc.mul_nonneg(x) + c;
+            }
+        } else {
+            for &c in self.c.iter().rev().skip(1) {
+                acc = acc * x + c;
+            }
         }
         acc
     }

@@ -248,6 +248,18 @@ fn min_key(b: &[Iv], key: &impl Fn(&Iv) -> f64, depth: u32) -> f64 {
     min_key(&l, key, depth - 1).min(min_key(&r, key, depth - 1))
 }
 
+/// Every predicate node of `ir` as polynomials, one per segment (empty for other nodes):
+/// computed once, read by both the exact satisfaction sets and the robustness bound.
+pub fn pred_polys(ir: &crate::ir::Ir, fleet: &Fleet) -> Result<Vec<Vec<PredPoly>>, VerifyError> {
+    ir.nodes
+        .iter()
+        .map(|n| match &n.kind {
+            crate::ir::NodeKind::Pred(p) => (0..fleet.segments()).map(|k| PredPoly::of(p, fleet, k)).collect(),
+            _ => Ok(Vec::new()),
+        })
+        .collect()
+}
+
 /// Where the sign of a predicate on a segment comes from.
 #[derive(Clone, Debug)]
 pub enum SignSource {

@@ -45,7 +45,7 @@ impl Grid {
     pub fn span(&self, e: usize) -> (f64, f64) {
         let d = self.delta();
         let m = e / 2;
-        if e % 2 == 0 {
+        if e.is_multiple_of(2) {
             (m as f64 * d, m as f64 * d)
         } else {
             (m as f64 * d, (m + 1) as f64 * d)
@@ -131,7 +131,7 @@ impl Win {
     /// Witness elements: inside t + I for every t in element e.
     fn sup_range(&self, e: usize) -> Option<(i64, i64)> {
         let m = (e / 2) as i64;
-        if e % 2 == 0 {
+        if e.is_multiple_of(2) {
             element_range(self.a.plus(m), self.b.plus(m), true)
         } else {
             let lo = End {
@@ -148,7 +148,7 @@ impl Win {
     /// Elements meeting t + I for some t in element e.
     fn inf_range(&self, e: usize) -> Option<(i64, i64)> {
         let m = (e / 2) as i64;
-        if e % 2 == 0 {
+        if e.is_multiple_of(2) {
             element_range(self.a.plus(m), self.b.plus(m), false)
         } else {
             let lo = End {
@@ -456,7 +456,11 @@ fn until_value(
     let mut run: Option<(f64, usize)> = None;
     let mut upto = first;
     for f in flo..=fhi {
-        let inner_last = if until && f % 2 == 1 { Some(f) } else { f.checked_sub(1) };
+        let inner_last = if until && !f.is_multiple_of(2) {
+            Some(f)
+        } else {
+            f.checked_sub(1)
+        };
         if let Some(il) = inner_last {
             while upto <= il {
                 let v = lhs(upto);
@@ -503,7 +507,7 @@ fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> Vec<f64
     (lo..=hi)
         .map(|e| {
             let m = e / 2;
-            if e % 2 == 0 {
+            if e.is_multiple_of(2) {
                 return points[m - m0];
             }
             let (k, j) = (m / mps, m % mps);

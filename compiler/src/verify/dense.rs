@@ -7,10 +7,10 @@
 //! when 0 is in the root's inner set, and fails when 0 is outside its outer set. Between the
 //! two lies only what the arithmetic cannot resolve: robustness within rounding of zero.
 
+use super::Options;
 use super::roots::{Sign, sign_cells};
 use super::signal::{Fleet, PredPoly, SignSource};
 use super::timeset::{Dir, Span, TimeSet};
-use super::Options;
 use crate::ir::{Ir, NodeId, NodeKind};
 use serde::Serialize;
 
@@ -57,10 +57,10 @@ fn global(s0: f64, x: f64) -> f64 {
 
 fn pred_sets(polys: &[PredPoly], fleet: &Fleet, opts: &Options, domain: Span) -> (TimeSet, TimeSet) {
     let (mut pos, mut neg, mut unknown) = (Vec::new(), Vec::new(), Vec::new());
-    for k in 0..fleet.segments() {
+    for (k, poly) in polys.iter().enumerate() {
         let (s0, s1) = (fleet.start(k), fleet.start(k + 1));
         let whole = Span::closed(s0, s1);
-        match polys[k].sign_poly() {
+        match poly.sign_poly() {
             SignSource::Positive => pos.push(whole),
             SignSource::Negative => neg.push(whole),
             SignSource::Poly(q) => {

@@ -144,7 +144,11 @@ mod tests {
         assert!(r.hi >= 2.0);
         assert!(Iv::point(1e-300).is_pos() && !Iv { lo: -1.0, hi: 1.0 }.is_pos());
         // The non-negative product agrees with the general one.
-        for a in [Iv { lo: -2.0, hi: -1.0 }, Iv { lo: -1.0, hi: 3.0 }, Iv { lo: 0.5, hi: 4.0 }] {
+        for a in [
+            Iv { lo: -2.0, hi: -1.0 },
+            Iv { lo: -1.0, hi: 3.0 },
+            Iv { lo: 0.5, hi: 4.0 },
+        ] {
             let x = Iv { lo: 0.25, hi: 2.0 };
             assert_eq!(a.mul_nonneg(x), a * x);
         }

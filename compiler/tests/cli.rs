@@ -323,13 +323,37 @@ fn plan_writes_a_certified_plan_json() {
     let piece = &drone["pieces"][0];
     assert_eq!(piece["x"].as_array().unwrap().len(), 6);
     assert_eq!(piece["duration"], 1.0);
-    for key in ["smooth", "sampled", "strict"] {
+    for key in ["smooth", "sampled", "strict", "continuous_lower_bound"] {
         assert!(
             plan["robustness"][key].as_f64().unwrap() > 0.0,
             "{key}: {}",
             plan["robustness"]
         );
     }
+    // The dense-time check ran by default and agrees.
+    assert_eq!(plan["verified"], true, "{}", plan["verification"]);
+    assert_eq!(plan["verification"]["verdict"], "satisfied");
+    let summary = text(&out.stdout);
+    assert!(summary.contains("verification (dense time, on the pieces): SATISFIED"), "{summary}");
+    assert!(summary.contains("margins per conjunct"), "{summary}");
+    // --no-verify skips it and says so in the file.
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--random-starts",
+        "3",
+        "--mode",
+        "boolean",
+        "--no-verify",
+        "-o",
+        out_path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let plan: serde_json::Value = serde_json::from_slice(&std::fs::read(&out_path).unwrap()).unwrap();
+    assert!(plan["verified"].is_null() && plan["robustness"]["continuous_lower_bound"].is_null());
+    assert!(!text(&out.stdout).contains("verification"));
 }
 
 #[test]

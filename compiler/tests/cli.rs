@@ -334,7 +334,10 @@ fn plan_writes_a_certified_plan_json() {
     assert_eq!(plan["verified"], true, "{}", plan["verification"]);
     assert_eq!(plan["verification"]["verdict"], "satisfied");
     let summary = text(&out.stdout);
-    assert!(summary.contains("verification (dense time, on the pieces): SATISFIED"), "{summary}");
+    assert!(
+        summary.contains("verification (dense time, on the pieces): SATISFIED"),
+        "{summary}"
+    );
     assert!(summary.contains("margins per conjunct"), "{summary}");
     // --no-verify skips it and says so in the file.
     let out = stlc(&[
@@ -753,4 +756,88 @@ fn trace_and_starts_errors_are_located_with_codes() {
     let e = text(&out.stderr);
     assert!(e.contains("error[starts-invalid-json]"), "{e}");
     assert!(e.contains(&format!("{}:3:", starts.display())), "{e}");
+}
+
+#[test]
+fn verify_and_render_read_a_plan_back() {
+    let dir = std::env::temp_dir().join(format!("stlc-cli-{}-verify", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let plan = dir.join("plan.json");
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=2",
+        "--random-starts",
+        "3",
+        "--mode",
+        "boolean",
+        "--no-verify",
+        "-o",
+        plan.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let p = plan.to_str().unwrap();
+    // The mission and its parameters come from the plan.
+    let out = stlc(&["verify", p]);
+    assert_eq!(out.status.code(), Some(0), "{}{}", text(&out.stdout), text(&out.stderr));
+    let human = text(&out.stdout);
+    assert!(human.contains("SATISFIED"), "{human}");
+    assert!(
+        human.contains("margins per drone") && human.contains("margins per conjunct"),
+        "{human}"
+    );
+    let out = stlc(&["verify", p, "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "satisfied");
+    assert_eq!(v["verified"], true);
+    assert!(v["continuous_lower_bound"].as_f64().unwrap() > 0.0);
+    // □¬unsafe and ◇goal per drone, and the pair.
+    assert_eq!(v["margins"]["conjuncts"].as_array().unwrap().len(), 5, "{v}");
+    // The same plan against a mission it was not made for: 2 m apart is impossible in the 0.5 m
+    // goal, so the pair conjunct fails, and the report says where and who.
+    let out = stlc(&["verify", p, "--set", "delta=2", "--json"]);
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("another version"), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "violated");
+    let first = &v["first_violation"];
+    assert_eq!(first["drones"], serde_json::json!(["drones[0]", "drones[1]"]), "{v}");
+    assert!(
+        first["subformula"]
+            .as_str()
+            .unwrap()
+            .contains("dist(drones[0], drones[1])"),
+        "{first}"
+    );
+    assert!(first["time"].as_f64().unwrap() >= 0.0);
+    // Pictures: every requested file is written.
+    let (svg, png, html) = (dir.join("p.svg"), dir.join("p.png"), dir.join("p.html"));
+    let out = stlc(&[
+        "render",
+        p,
+        "--svg",
+        svg.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+        "--html",
+        html.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<g id=\"top-view\""));
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    assert!(std::fs::read_to_string(&html).unwrap().contains("<canvas id=\"view\">"));
+    // Usage errors come before any work.
+    let out = stlc(&["render", p]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("nothing to draw"), "{}", text(&out.stderr));
+    let out = stlc(&["render", p, "--png", "/nonexistent-folder/x.png"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let out = stlc(&["verify", "/nonexistent-plan.json"]);
+    assert_eq!(out.status.code(), Some(2));
+    let bad = temp_file("bad-plan.json", b"{\"schema\": 1}");
+    let out = stlc(&["verify", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("plan-file"), "{}", text(&out.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -12,6 +12,20 @@ use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 mod verification;
 
 use std::ffi::OsString;
+
+/// `println!` that ignores a closed stdout (for `export` and `fly`).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+// `stlc export` and `stlc fly`, after the macro they use.
+#[path = "stlc/flight.rs"]
+mod flight;
+#[cfg(feature = "crazyflie")]
+#[path = "stlc/live.rs"]
+mod live;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -110,6 +124,45 @@ enum Command {
         file: PathBuf,
         #[command(flatten)]
         args: PlanArgs,
+    },
+    /// Export a plan for Crazyflies: Crazyswarm2 CSVs, command logs (hl, stream), or a trace.
+    ///
+    /// Files go into --out DIR, each written atomically, with a manifest.json listing them.
+    /// Command logs are JSON lines (t, drone, command, port, channel, payload hex; see
+    /// docs/flight.md). Exit 1 when the plan is invalid or does not fit the firmware's limits.
+    Export {
+        #[command(flatten)]
+        args: flight::ExportArgs,
+    },
+    /// Fly a plan: in the simulator (--sim) or on Crazyflies (--uri DRONE=URI, needs the
+    /// `crazyflie` build feature).
+    ///
+    /// --sim flies every drone through the same commands a real flight sends and reports the
+    /// tracking error per drone and the robustness of the flown trajectories against the
+    /// mission (the plan's mission file, checked against the plan's hash). Exit 3 when the
+    /// flown trajectories violate the mission; 1 when the plan or its mission cannot be used
+    /// or a live flight did not complete (every drone was landed).
+    /// Verify a plan on its pieces in dense time, independently of the planner's certificate.
+    ///
+    /// Exact satisfaction of φ by certified root isolation on every quintic piece (the first
+    /// violating instant, the subformula and its drones when violated), a certified lower
+    /// bound on the continuous-time robustness, and the margins per drone and conjunct. The
+    /// mission is the file the plan records, with its parameters, unless --mission or --set
+    /// say otherwise. Exit 0 when the plan satisfies the mission, 3 when it is violated or
+    /// undecided, 1 when the plan or its mission cannot be used.
+    Verify {
+        #[command(flatten)]
+        args: verification::VerifyArgs,
+    },
+    /// Draw a plan: --svg / --png (top and side views, robustness over time of the critical
+    /// conjuncts) and --html (one offline page with an interactive 3-D view).
+    Render {
+        #[command(flatten)]
+        args: verification::RenderArgs,
+    },
+    Fly {
+        #[command(flatten)]
+        args: flight::FlyArgs,
     },
 }
 
@@ -349,6 +402,10 @@ fn run() -> Outcome {
         Some(Command::Check { file, emit }) => cmd_check(&file, &common, &reporter, &emit, true),
         Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common, &reporter),
         Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common, &reporter),
+        Some(Command::Export { args }) => flight::cmd_export(&args, &reporter),
+        Some(Command::Fly { args }) => flight::cmd_fly(&args, &reporter),
+        Some(Command::Verify { args }) => verification::cmd_verify(&args, &common, &reporter),
+        Some(Command::Render { args }) => verification::cmd_render(&args, &common, &reporter),
         None => {
             let Some(file) = cli.file else {
                 return reporter.fail_plain(
@@ -748,10 +805,11 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
     let result = planning::plan(&compiled, mission, &positions, options);
     spinner.finish_and_clear();
-    let plan = match result {
+    let mut plan = match result {
         Ok(p) => p,
         Err(e) => return planning_failed(e),
     };
+    plan.mission_file = Some(file.display().to_string());
     let check = if args.no_verify {
         None
     } else {
@@ -760,7 +818,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
             Err(e) => {
                 return reporter.fail_plain(
                     Outcome::InvalidInput,
-                    Code::PlanningFailed,
+                    Code::VerifyFailed,
                     format!("verifying the plan failed: {e}"),
                 );
             }
@@ -779,9 +837,9 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     } else {
         Destination::Stdout.write(&summary, reporter)
     };
+    verification::record(&mut plan, check.as_ref());
     if let Some(dest) = &dest {
-        let value = verification::record(serde_json::to_value(&plan).unwrap_or_default(), check.as_ref());
-        let json = serde_json::to_string_pretty(&value).unwrap_or_default() + "\n";
+        let json = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
         let written = dest.write(&json, reporter);
         if written != Outcome::Success {
             return written;

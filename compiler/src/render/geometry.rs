@@ -56,8 +56,12 @@ pub fn polyhedron(rows: &[([f64; 3], f64)], world: &Aabb) -> Polyhedron {
                 }
                 // Cramer's rule in vector form.
                 let (bc, ca, ab) = (cross(b, c), cross(c, a), cross(a, b));
-                let p: [f64; 3] =
-                    std::array::from_fn(|x| (all[i].1 * bc[x] + all[j].1 * ca[x] + all[k].1 * ab[x]) / det);
+                // Rounded to a nanometre: Cramer's rule leaves last-bit noise that would make one
+                // corner of a drawing two nearly equal points.
+                let p: [f64; 3] = std::array::from_fn(|x| {
+                    let v = (all[i].1 * bc[x] + all[j].1 * ca[x] + all[k].1 * ab[x]) / det;
+                    (v * 1e9).round() / 1e9 + 0.0
+                });
                 if all.iter().all(|(m, o)| dot(*m, p) <= o + eps)
                     && !vertices.iter().any(|v| sub(*v, p).iter().all(|d| d.abs() <= eps))
                 {
@@ -142,7 +146,9 @@ pub fn shape_polyhedron(shape: &Shape, world: &Aabb) -> Polyhedron {
 }
 
 /// The convex hull (counter-clockwise) of 2-D points: the outline of a projection.
-pub fn hull(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+pub fn hull(pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    // + 0.0 turns −0.0 into 0.0, which `total_cmp` would otherwise order apart.
+    let mut pts: Vec<(f64, f64)> = pts.into_iter().map(|(x, y)| (x + 0.0, y + 0.0)).collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     pts.dedup();
     if pts.len() < 3 {

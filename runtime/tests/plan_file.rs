@@ -121,6 +121,8 @@ fn round_trips_and_keeps_every_key() {
         "start_index",
         "starts",
         "reason",
+        "verified",
+        "verification",
     ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
@@ -145,12 +147,13 @@ fn round_trips_and_keeps_every_key() {
         "certified",
         "threshold",
         "k",
+        "continuous_lower_bound",
     ] {
         assert!(v["robustness"].get(key).is_some(), "missing robustness key {key}");
     }
     assert_eq!(v["drones"][0]["pieces"][0]["x"].as_array().unwrap().len(), 6);
     // Unknown keys (a newer stlc's additions) are ignored.
-    let more = edited(|v| v["verified"] = serde_json::json!(true)).unwrap();
+    let more = edited(|v| v["added_by_a_newer_stlc"] = serde_json::json!(true)).unwrap();
     assert_eq!(more, p);
 }
 

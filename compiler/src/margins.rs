@@ -11,7 +11,9 @@ use crate::check::formula::{Formula, FormulaKind, Mission};
 use crate::eval::{IrEvaluator, SpanRef};
 use crate::ir::{Ir, fmt_secs};
 use crate::passes::Compiled;
+use crate::passes::flatten::flatten;
 use crate::passes::nnf::{self, Lowered};
+use crate::passes::strictify;
 use crate::source::SourceMap;
 use crate::verify::{self, Fleet, Options, Verdict, VerifyError};
 use serde::Serialize;
@@ -45,9 +47,10 @@ pub struct Conjunct {
     pub phi_s: Ir,
 }
 
-fn flatten(f: &Formula, out: &mut Vec<Formula>) {
+/// The members of nested top-level ∧s.
+fn top_level(f: &Formula, out: &mut Vec<Formula>) {
     match &f.kind {
-        FormulaKind::And(v) => v.iter().for_each(|a| flatten(a, out)),
+        FormulaKind::And(v) => v.iter().for_each(|a| top_level(a, out)),
         _ => out.push(f.clone()),
     }
 }
@@ -59,26 +62,22 @@ pub fn conjuncts(
     sources: Option<&SourceMap>,
 ) -> Result<Vec<Conjunct>, MarginsError> {
     let mut parts = Vec::new();
-    flatten(&mission.spec, &mut parts);
+    top_level(&mission.spec, &mut parts);
     let kind = compiled.info.smoothing.kind;
     let last = compiled.plan_last();
     let mut out = Vec::with_capacity(parts.len());
     for (index, f) in parts.iter().enumerate() {
-        let lower = |strict| match nnf::lower(mission, f, last, kind, strict) {
-            Ok(Lowered::Ir(ir)) => Ok(Some(ir)),
-            Ok(Lowered::Vacuous) => Ok(None),
-            Ok(Lowered::Unsatisfiable) => Err(MarginsError::Lowering {
-                index,
-                message: "it folds to `false`".into(),
-            }),
-            Err(d) => Err(MarginsError::Lowering {
-                index,
-                message: d.first().map(|d| d.message.clone()).unwrap_or_default(),
-            }),
+        let failed = |message: String| MarginsError::Lowering { index, message };
+        let first = |d: Vec<crate::diag::Diagnostic>| failed(d.first().map(|d| d.message.clone()).unwrap_or_default());
+        // The same passes as the whole formula's: NNF, then flattening; str(φ) of the NNF.
+        let nnf = match nnf::lower(mission, f).map_err(first)? {
+            Lowered::Ir(ir) => ir,
+            Lowered::Vacuous => continue,
+            Lowered::Unsatisfiable => return Err(failed("it folds to `false`".into())),
         };
-        let (Some(phi), Some(phi_s)) = (lower(None)?, lower(Some(compiled.strictness))?) else {
-            continue;
-        };
+        let phi = flatten(&nnf, kind).ir;
+        let strict = strictify::strictify(&nnf, last, compiled.strictness).map_err(first)?;
+        let phi_s = flatten(&strict.ir, kind).ir;
         let resolve = |span| {
             let mut r = SpanRef::new(span);
             if let Some(s) = sources {

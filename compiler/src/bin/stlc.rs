@@ -82,6 +82,10 @@ struct EmitArgs {
     /// stdout (`-` for stdout). Checked before any work; written atomically.
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     output: Option<PathBuf>,
+    /// With `--emit ir`: print the IR as JSON (keys `version`, `files`, `phi`, `phi_s`,
+    /// `strict_origin`), the form tools and `serde` read back.
+    #[arg(long, requires = "emit")]
+    json: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -534,6 +538,13 @@ fn cmd_check(file: &Path, common: &Common, reporter: &Reporter, emit: &EmitArgs,
         Ok(d) => d,
         Err(o) => return o,
     };
+    if emit.json && emit.emit != Some(Emit::Ir) {
+        return reporter.fail_plain(
+            Outcome::UsageOrIo,
+            Code::InvalidUsage,
+            "`--json` applies to `--emit ir` only",
+        );
+    }
     let mut front = match load(file, common, reporter) {
         Ok(f) => f,
         Err(o) => return o,
@@ -576,6 +587,11 @@ fn cmd_check(file: &Path, common: &Common, reporter: &Reporter, emit: &EmitArgs,
                 ),
             }
         }
+        Some(Emit::Ir) if emit.json => {
+            // Plain data with string keys: serialising cannot fail.
+            let doc = serde_json::to_string_pretty(&compiled.ir_document(&front.sources)).unwrap_or_default();
+            dest.write(&(doc + "\n"), reporter)
+        }
         Some(Emit::Ir) => {
             let text = format!(
                 "// φ ({} nodes)\n{}\n// φ_s, strictified ({} nodes)\n{}",
@@ -611,7 +627,7 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
     };
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
     let text = front.sources.text(trace_file);
-    let trace = match stlc_runtime::trace::parse_trace(text, &names, compiled.info.sample_period) {
+    let trace = match stlc_runtime::trace::parse_trace(text, &names, compiled.info.grid.sample_period()) {
         Ok(t) => t,
         Err(e) => {
             let mut d = Diagnostic::error(trace_code(&e.kind), e.kind.to_string());

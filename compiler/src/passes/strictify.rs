@@ -11,17 +11,19 @@
 //! - **S4** the Until's inner φ₁ window widened to 0 ≤ l ≤ j; the Release's stays 0 ≤ l < j.
 //! - **S5** ∧ and ∨ unchanged.
 //!
-//! The construction is applied while lowering (see [`super::nnf`]), so folding of constants
-//! uses the strict windows, and the resulting IR is already in NNF. The soundness argument,
-//! including why the two refinements are valid, is in `docs/semantics.md`; the property test
+//! An IR → IR pass over the NNF formula (before flattening, which [`super::flatten`] then does
+//! for φ_s's own windows): every node of φ_s strictifies exactly one node of the input, which
+//! [`Strictified::origin`] records, so a verifier can relate each φ_s node to the φ node it
+//! stands for. Windows are recomputed from the interval each one keeps (open and misaligned
+//! ends matter), never from the exact offsets. The soundness argument, including why the two
+//! refinements are valid, is in `docs/semantics.md`; the property test
 //! `compiler/tests/strictify.rs` checks it on random missions and splines.
 
-use super::nnf::{self, Lowered, fmt_interval};
-use crate::check::formula::{Interval, Mission};
 use crate::diag::{Code, Diagnostic};
-use crate::ir::fmt_secs;
+use crate::ir::{
+    Inner, Interval, Ir, IrBuilder, NodeId, NodeKind, Role, Window, WindowError, fmt_interval, fmt_secs, strict_window,
+};
 use serde::Serialize;
-use stlc_runtime::mission::SmoothingKind;
 
 /// Which refinements of `semantics.md` §7.4 the construction uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -85,19 +87,225 @@ pub(crate) fn empty_window_diagnostic(iv: &Interval, h: f64) -> Diagnostic {
     .help("lengthen it or reduce sample_period")
 }
 
-/// φ_s of the mission's formula, in NNF.
-pub fn strictify(
-    mission: &Mission,
-    plan_last: usize,
-    smoothing: SmoothingKind,
-    strictness: Strictness,
-) -> Result<Lowered, Vec<Diagnostic>> {
-    nnf::lower(mission, &mission.spec, plan_last, smoothing, Some(strictness))
+/// φ_s and where each of its nodes came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Strictified {
+    pub ir: Ir,
+    /// For each node of `ir`, the input node it strictifies.
+    pub origin: Vec<NodeId>,
+}
+
+/// str(φ) of an NNF formula `phi` (before flattening) for a plan whose last sample is
+/// `plan_last` = N·H. Errors are diagnostics: an existential window that strictification
+/// empties.
+pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<Strictified, Vec<Diagnostic>> {
+    let h = phi.sample_period;
+    let mut b = IrBuilder::new();
+    let mut to: Vec<NodeId> = Vec::with_capacity(phi.len());
+    let mut diags: Vec<Diagnostic> = Vec::new();
+    let window = |w: &Window, role: Role, diags: &mut Vec<Diagnostic>| -> Option<Window> {
+        let iv = &w.interval;
+        match strict_window(iv, h, role) {
+            Ok(o) => Some(Window {
+                lo: o.lo,
+                hi: o.hi,
+                clip: (strictness.clip_plan_end && role == Role::Universal && o.hi > plan_last).then_some(plan_last),
+                interval: *iv,
+            }),
+            Err(e) => {
+                let d = match e {
+                    WindowError::EmptyAfterStrictification => empty_window_diagnostic(iv, h),
+                    // The exact window had samples and the formula was lowered; a universal window
+                    // only grows. Reaching here means an IR built elsewhere.
+                    WindowError::NoSamples | WindowError::TooLong => Diagnostic::error(
+                        Code::IntervalWithoutSamples,
+                        format!("interval {} has no strictified window", fmt_interval(iv)),
+                    )
+                    .primary(iv.span, format!("dt' = {} s", fmt_secs(h))),
+                };
+                if !diags
+                    .iter()
+                    .any(|e| e.code == d.code && e.primary_span() == d.primary_span())
+                {
+                    diags.push(d);
+                }
+                None
+            }
+        }
+    };
+    for node in &phi.nodes {
+        let kind = match &node.kind {
+            NodeKind::Pred(p) => {
+                let mut p = p.clone();
+                p.margin = margin(p.rate, h, strictness);
+                Some(NodeKind::Pred(p))
+            }
+            NodeKind::And(k) => Some(NodeKind::And(k.iter().map(|&c| to[c]).collect())),
+            NodeKind::Or(k) => Some(NodeKind::Or(k.iter().map(|&c| to[c]).collect())),
+            NodeKind::Always(w, c) => window(w, Role::Universal, &mut diags).map(|w| NodeKind::Always(w, to[*c])),
+            NodeKind::Eventually(w, c) => {
+                window(w, Role::Existential, &mut diags).map(|w| NodeKind::Eventually(w, to[*c]))
+            }
+            NodeKind::Until { window: w, pair, .. } => {
+                window(w, Role::Existential, &mut diags).map(|window| NodeKind::Until {
+                    window,
+                    inner: Inner::Closed,
+                    pair: pair.map(|c| to[c]),
+                })
+            }
+            NodeKind::Release { window: w, pair, .. } => {
+                window(w, Role::Universal, &mut diags).map(|window| NodeKind::Release {
+                    window,
+                    inner: Inner::Open,
+                    pair: pair.map(|c| to[c]),
+                })
+            }
+        };
+        let id = match kind {
+            Some(kind) => {
+                let id = b.add(kind, node.span);
+                if let Some(l) = &node.label {
+                    b.set_label(id, l.clone());
+                }
+                id
+            }
+            // Failed: stand in with the last child so the remaining nodes still map.
+            None => to[*node.children().last().expect("temporal nodes have children")],
+        };
+        to.push(id);
+    }
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    let (ir, map) = b.finish_mapped(to[phi.root()], h, phi.drone_names.clone());
+    ir.debug_validate("strictification");
+    let mut origin = vec![usize::MAX; ir.len()];
+    for (from, &built) in to.iter().enumerate().rev() {
+        if let Some(id) = map[built] {
+            origin[id] = from;
+        }
+    }
+    Ok(Strictified { ir, origin })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ir::{PredFn, PredKind, Predicate, Signal, SignalKind, exact_window};
+    use crate::source::Span;
+
+    fn iv(lo: f64, hi: f64, lo_open: bool, hi_open: bool) -> Interval {
+        Interval {
+            lo,
+            hi,
+            lo_open,
+            hi_open,
+            span: Span::default(),
+        }
+    }
+
+    fn exact(interval: Interval) -> Window {
+        let o = exact_window(&interval, 0.05).unwrap();
+        Window {
+            lo: o.lo,
+            hi: o.hi,
+            clip: None,
+            interval,
+        }
+    }
+
+    /// ◇(10,20) p ∧ ◇[10.001,19.999] p ∧ (p U[0,6] q) ∧ □[0,0.04] q, over one drone.
+    fn phi() -> Ir {
+        let mut b = IrBuilder::new();
+        let pred = |axis: u8, rate: f64| {
+            NodeKind::Pred(Predicate {
+                func: PredFn::Affine {
+                    terms: vec![(
+                        Signal {
+                            drone: 0,
+                            kind: SignalKind::Pos(axis),
+                        },
+                        1.0,
+                    )],
+                    constant: 0.0,
+                },
+                kind: PredKind::Affine,
+                rate,
+                margin: 0.0,
+                description: format!("axis {axis}"),
+            })
+        };
+        let p = b.add(pred(0, 1.0), Span::default());
+        let q = b.add(pred(1, 2.0), Span::default());
+        let w1 = exact(iv(10.0, 20.0, true, true));
+        let w2 = exact(iv(10.001, 19.999, false, false));
+        assert_eq!((w1.lo, w1.hi), (w2.lo, w2.hi));
+        let e1 = b.add(NodeKind::Eventually(w1, p), Span::default());
+        let e2 = b.add(NodeKind::Eventually(w2, p), Span::default());
+        assert_ne!(e1, e2, "windows from different intervals are different nodes");
+        let window = exact(iv(0.0, 6.0, false, false));
+        let u = b.add(
+            NodeKind::Until {
+                window,
+                inner: Inner::Open,
+                pair: [p, q],
+            },
+            Span::default(),
+        );
+        let short = exact(iv(0.0, 0.04, false, false));
+        let a = b.add(NodeKind::Always(short, q), Span::default());
+        let root = b.add(NodeKind::And(vec![e1, e2, u, a]), Span::default());
+        b.finish(root, 0.05, vec!["d".into()])
+    }
+
+    #[test]
+    fn windows_are_recomputed_from_their_intervals_and_every_node_has_an_origin() {
+        let phi = phi();
+        let s = strictify(&phi, 120, Strictness::DEFAULT).unwrap();
+        assert_eq!(s.ir.len(), phi.len());
+        for (id, node) in s.ir.nodes.iter().enumerate() {
+            let from = &phi.nodes[s.origin[id]];
+            assert_eq!(node.kind_name(), from.kind_name());
+            match (&node.kind, &from.kind) {
+                (NodeKind::Pred(a), NodeKind::Pred(b)) => {
+                    assert_eq!(a.func, b.func);
+                    assert_eq!(a.margin, margin(b.rate, 0.05, Strictness::DEFAULT));
+                }
+                (NodeKind::Eventually(w, _), NodeKind::Eventually(v, _)) => {
+                    assert_eq!(w.interval, v.interval);
+                    // (10, 20) and [10.001, 19.999] share offsets 201..399 but strictify apart.
+                    let want = if v.interval.lo_open { (201, 399) } else { (202, 398) };
+                    assert_eq!((w.lo, w.hi), want);
+                }
+                (NodeKind::Until { window, inner, .. }, NodeKind::Until { .. }) => {
+                    assert_eq!((window.lo, window.hi, *inner), (1, 119, Inner::Closed));
+                }
+                // [0, 0.04] holds offset 0 only; strictified it must cover offset 1 too.
+                (NodeKind::Always(w, _), _) => assert_eq!((w.lo, w.hi, w.clip), (0, 1, None)),
+                _ => {}
+            }
+        }
+    }
+
+    #[test]
+    fn clipping_and_emptied_windows() {
+        let phi = phi();
+        // A plan ending at sample 100: the widened □[0, 0.04] is far inside, nothing clips; the
+        // Until's existential window is never clipped.
+        let s = strictify(&phi, 100, Strictness::DEFAULT).unwrap();
+        assert!(s.ir.nodes.iter().all(|n| n.window().is_none_or(|w| w.clip.is_none())));
+        // A plan ending at sample 0 clips the widened universal window at 0.
+        let s = strictify(&phi, 0, Strictness::DEFAULT).unwrap();
+        assert!(s.ir.nodes.iter().any(|n| n.window().is_some_and(|w| w.clip == Some(0))));
+        // An existential window shorter than two periods is an error with the interval's span.
+        let mut b = IrBuilder::new();
+        let p = b.add(phi.nodes[0].kind.clone(), Span::default());
+        let w = exact(iv(1.0, 1.09, false, false));
+        let root = b.add(NodeKind::Eventually(w, p), Span::default());
+        let err = strictify(&b.finish(root, 0.05, vec!["d".into()]), 120, Strictness::DEFAULT).unwrap_err();
+        assert_eq!(err.len(), 1);
+        assert_eq!(err[0].code, Code::EmptyAfterStrictification);
+    }
 
     #[test]
     fn margins_follow_the_rate_bound() {

@@ -22,7 +22,7 @@
 use super::interval::Iv;
 use super::signal::{Fleet, PredPoly};
 use super::{Options, VerifyError};
-use crate::ir::{ALIGN_TOL, Ir, NodeId, NodeKind, Seconds};
+use crate::ir::{ALIGN_TOL, Interval, Ir, NodeId, NodeKind};
 use std::collections::VecDeque;
 
 /// The grid: `m_per_segment` cells per segment of `tf` seconds, `segments` segments.
@@ -116,7 +116,7 @@ struct Win {
 }
 
 impl Win {
-    fn new(s: &Seconds, delta: f64) -> Win {
+    fn new(s: &Interval, delta: f64) -> Win {
         Win {
             a: End {
                 at: units(s.lo, delta),
@@ -255,7 +255,7 @@ impl Bounds {
         let wins: Vec<Option<Win>> = ir
             .nodes
             .iter()
-            .map(|nd| nd.window().map(|w| Win::new(&w.seconds, delta)))
+            .map(|nd| nd.window().map(|w| Win::new(&w.interval, delta)))
             .collect();
         // Needed ranges, from the root at the point 0 down.
         let mut range: Vec<Option<(usize, usize)>> = vec![None; n];

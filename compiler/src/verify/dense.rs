@@ -123,24 +123,24 @@ impl Satisfaction {
                     (fold(&inner), fold(&outer))
                 }
                 NodeKind::Always(w, c) => (
-                    inner[*c].always(&w.seconds, Dir::Inner, domain),
-                    outer[*c].always(&w.seconds, Dir::Outer, domain),
+                    inner[*c].always(&w.interval, Dir::Inner, domain),
+                    outer[*c].always(&w.interval, Dir::Outer, domain),
                 ),
                 NodeKind::Eventually(w, c) => (
-                    inner[*c].eventually(&w.seconds, Dir::Inner),
-                    outer[*c].eventually(&w.seconds, Dir::Outer),
+                    inner[*c].eventually(&w.interval, Dir::Inner),
+                    outer[*c].eventually(&w.interval, Dir::Outer),
                 ),
                 NodeKind::Until {
                     window, pair: [a, b], ..
                 } => (
-                    inner[*a].until(&inner[*b], &window.seconds, Dir::Inner),
-                    outer[*a].until(&outer[*b], &window.seconds, Dir::Outer),
+                    inner[*a].until(&inner[*b], &window.interval, Dir::Inner),
+                    outer[*a].until(&outer[*b], &window.interval, Dir::Outer),
                 ),
                 NodeKind::Release {
                     window, pair: [a, b], ..
                 } => (
-                    inner[*a].release(&inner[*b], &window.seconds, Dir::Inner, domain),
-                    outer[*a].release(&outer[*b], &window.seconds, Dir::Outer, domain),
+                    inner[*a].release(&inner[*b], &window.interval, Dir::Inner, domain),
+                    outer[*a].release(&outer[*b], &window.interval, Dir::Outer, domain),
                 ),
             };
             inner.push(i);
@@ -175,7 +175,7 @@ impl Satisfaction {
                 .min_by(|a, b| a.time.total_cmp(&b.time))
                 .unwrap_or_else(leaf),
             NodeKind::Always(w, c) => {
-                let s = &w.seconds;
+                let s = &w.interval;
                 let window = TimeSet::from_spans(vec![Span {
                     lo: t + s.lo,
                     hi: t + s.hi,

@@ -94,7 +94,7 @@ pub fn horizon(ir: &Ir) -> f64 {
     let mut h = vec![0.0f64; ir.len()];
     for (id, node) in ir.nodes.iter().enumerate() {
         let below = node.children().iter().map(|&c| h[c]).fold(0.0, f64::max);
-        h[id] = below + node.window().map_or(0.0, |w| w.seconds.hi);
+        h[id] = below + node.window().map_or(0.0, |w| w.interval.hi);
     }
     h[ir.root()]
 }

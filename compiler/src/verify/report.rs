@@ -92,7 +92,7 @@ pub fn verify_plan(
     let n = compiled.info.samples();
     let (pos, vel) = sample(
         trajectories,
-        compiled.info.sample_period,
+        compiled.info.grid.sample_period(),
         n,
         compiled.info.uses_velocity,
     )?;

@@ -7,7 +7,7 @@
 //! computed endpoint is rounded the right way: inward for inner sets, outward for outer ones
 //! ([`Dir`]). Complement swaps the two.
 
-use crate::ir::Seconds;
+use crate::ir::Interval;
 
 /// An interval of time, possibly a single instant; empty ones never appear in a [`TimeSet`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -178,7 +178,7 @@ impl TimeSet {
     }
     /// { t : (t + I) ∩ self ≠ ∅ }, the satisfaction set of ◇_I: each interval J becomes the
     /// Minkowski difference J − I, closed at an end only where both J and I are.
-    pub fn eventually(&self, iv: &Seconds, dir: Dir) -> TimeSet {
+    pub fn eventually(&self, iv: &Interval, dir: Dir) -> TimeSet {
         let spans = self
             .spans
             .iter()
@@ -207,7 +207,7 @@ impl TimeSet {
     }
     /// { t : t + I ⊆ self } within `domain` (instants whose window leaves the domain count
     /// as satisfied; the horizon check keeps them out of every evaluation from t = 0).
-    pub fn always(&self, iv: &Seconds, dir: Dir, domain: Span) -> TimeSet {
+    pub fn always(&self, iv: &Interval, dir: Dir, domain: Span) -> TimeSet {
         self.complement(domain).eventually(iv, dir.flip()).complement(domain)
     }
     /// The satisfaction set of `self U_I rhs` with the Until convention of the paper's
@@ -217,20 +217,20 @@ impl TimeSet {
     /// t' ≤ sup J, so the instants of J that satisfy the Until are J ∩ ◇_I(rhs ∩ J̄), with J̄ the
     /// interval J closed at its right end. Outside `self` only t' = t can work, which needs
     /// 0 ∈ I and rhs at t.
-    pub fn until(&self, rhs: &TimeSet, iv: &Seconds, dir: Dir) -> TimeSet {
+    pub fn until(&self, rhs: &TimeSet, iv: &Interval, dir: Dir) -> TimeSet {
         let mut out = Vec::new();
         for j in &self.spans {
             let jbar = TimeSet::from_spans(vec![Span { hi_closed: true, ..*j }]);
             let reach = rhs.intersect(&jbar).eventually(iv, dir);
             out.extend(reach.intersect(&TimeSet::from_spans(vec![*j])).spans);
         }
-        if iv.contains_zero() {
+        if iv.lo == 0.0 && !iv.lo_open {
             out.extend_from_slice(&rhs.spans);
         }
         TimeSet::from_spans(out)
     }
     /// `self R_I rhs` = ¬(¬self U_I ¬rhs), within `domain`.
-    pub fn release(&self, rhs: &TimeSet, iv: &Seconds, dir: Dir, domain: Span) -> TimeSet {
+    pub fn release(&self, rhs: &TimeSet, iv: &Interval, dir: Dir, domain: Span) -> TimeSet {
         let (a, b) = (self.complement(domain), rhs.complement(domain));
         a.until(&b, iv, dir.flip()).complement(domain)
     }
@@ -244,12 +244,13 @@ impl TimeSet {
 mod tests {
     use super::*;
 
-    fn sec(lo: f64, hi: f64, lo_open: bool, hi_open: bool) -> Seconds {
-        Seconds {
+    fn sec(lo: f64, hi: f64, lo_open: bool, hi_open: bool) -> Interval {
+        Interval {
             lo,
             hi,
             lo_open,
             hi_open,
+            span: crate::source::Span::default(),
         }
     }
     fn sp(lo: f64, hi: f64, lo_closed: bool, hi_closed: bool) -> Span {

@@ -12,7 +12,7 @@ use thiserror::Error;
 /// compile time that the runtime it is built with has the version it was generated for, so a
 /// runtime and a generator that disagree fail with a message naming both versions instead of
 /// an unresolved name or a missing struct field. Bumped whenever any of these changes.
-pub const GENERATED_CODE_VERSION: u32 = 1;
+pub const GENERATED_CODE_VERSION: u32 = 2;
 
 /// Relative tolerance for "this ratio is an integer": the sample period dividing the waypoint
 /// period, the horizon being whole waypoint periods, and (in the compiler) an interval end
@@ -352,11 +352,15 @@ pub struct MissionInfo {
     pub max_separation: f64,
     /// Whether the plan must end at rest (v_N = 0).
     pub terminal_velocity_zero: bool,
+    /// What the formula asks of each drone, for the planner's initialiser (empty when the
+    /// producer predates it: the planner then guesses from the region list alone).
+    #[serde(default)]
+    pub structure: crate::structure::MissionStructure,
 }
 
 impl MissionInfo {
-    /// A mission with no velocity predicates, no named regions, no separation bound and a free
-    /// terminal velocity; the `with_*` setters change those.
+    /// A mission with no velocity predicates, no named regions, no separation bound, a free
+    /// terminal velocity and no formula structure; the `with_*` setters change those.
     pub fn new(
         name: impl Into<String>,
         drones: Vec<DroneInfo>,
@@ -376,6 +380,7 @@ impl MissionInfo {
             regions: Vec::new(),
             max_separation: 0.0,
             terminal_velocity_zero: false,
+            structure: crate::structure::MissionStructure::default(),
         }
     }
     pub fn with_uses_velocity(mut self, uses_velocity: bool) -> MissionInfo {
@@ -392,6 +397,10 @@ impl MissionInfo {
     }
     pub fn with_terminal_velocity_zero(mut self, terminal_velocity_zero: bool) -> MissionInfo {
         self.terminal_velocity_zero = terminal_velocity_zero;
+        self
+    }
+    pub fn with_structure(mut self, structure: crate::structure::MissionStructure) -> MissionInfo {
+        self.structure = structure;
         self
     }
     /// H = Tf/dt', samples per segment.

@@ -55,7 +55,7 @@ pub fn mission_hash(elaborated: &str) -> String {
 pub enum Mode {
     /// Maximise ρ̃ to convergence.
     Robust,
-    /// Stop as soon as the continuous-time certificate holds.
+    /// Stop at the first iterate whose exact ρ(φ_s) is positive: the continuous-time certificate.
     Boolean,
 }
 
@@ -73,7 +73,11 @@ pub enum Status {
     TimeBudget,
     /// A start with a lower index certified first (Boolean multi-start only).
     Cancelled,
-    /// Clarabel failed twice in a row, even after a Hessian reset.
+    /// The caller cancelled the run (the planner's `Control::cancel`, e.g. on Ctrl-C): the
+    /// plan is the best feasible iterate reached so far.
+    Interrupted,
+    /// The QP (the planner's interior-point blocks) failed twice in a row, even after a
+    /// Hessian reset.
     QpFailure {
         solver_status: String,
     },
@@ -88,6 +92,7 @@ impl std::fmt::Display for Status {
             Status::MaxIterations => write!(f, "iteration limit"),
             Status::TimeBudget => write!(f, "time budget"),
             Status::Cancelled => write!(f, "cancelled"),
+            Status::Interrupted => write!(f, "interrupted"),
             Status::QpFailure { solver_status } => write!(f, "QP failure ({solver_status})"),
         }
     }
@@ -199,8 +204,8 @@ pub struct Robustness {
     pub strict: f64,
     /// `sampled > 0`: φ holds at the samples.
     pub satisfied: bool,
-    /// `smooth > threshold` (and, as a cross-check of the evaluator's bounds, `strict > 0`):
-    /// φ holds in continuous time.
+    /// `strict > 0`: the sampled strictified formula holds, so φ holds in continuous time; the
+    /// smooth value only steers the search.
     pub certified: bool,
     /// The certificate threshold at the final k (0 in sound mode).
     pub threshold: f64,
@@ -269,9 +274,13 @@ pub struct Plan {
     /// SQP iterations of the kept start.
     pub iterations: usize,
     pub status: Status,
-    /// Which start was kept, of how many.
+    /// Which start was kept, of how many (retries included).
     pub start_index: usize,
     pub starts: usize,
+    /// How many of `starts` were retries, run one after another once the parallel starts had
+    /// not certified (0 in plans from before the key existed).
+    #[serde(default)]
+    pub retries: usize,
     /// Why the plan is not certified, when it is not.
     pub reason: Option<String>,
     /// Whether the dense-time verification found the pieces to satisfy φ; `null` when it did
@@ -281,9 +290,50 @@ pub struct Plan {
     /// The verification's verdict and first violation, when it ran.
     #[serde(default)]
     pub verification: Option<Verification>,
+    /// When not certified: a proof that no plan exists from these starts (a required region
+    /// beyond the speed bound's reach), if the planner's cheap bound finds one. `None` then
+    /// means the search gave up, not that the mission is infeasible.
+    #[serde(default)]
+    pub unreachable: Option<Unreachable>,
     /// The decision vector (layout in [`crate::trajectory`]), for warm starts; not written.
     #[serde(skip)]
     pub decision: Vec<f64>,
+}
+
+/// Why no plan can satisfy the mission: a region the formula requires a drone to be in by
+/// time `by` lies farther from its start, along `axis`, than the drone's speed bound lets it
+/// fly in that time (the planner's reachability bound computes it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Unreachable {
+    pub drone: String,
+    /// The region's name when the mission names it.
+    pub region: Option<String>,
+    /// The latest time by which the drone must be inside (s).
+    pub by: f64,
+    /// The axis (0 = x) and the distance to the region along it (m).
+    pub axis: usize,
+    pub distance: f64,
+    /// v̄_axis · by: the farthest the drone can fly along the axis (m).
+    pub reach: f64,
+}
+
+impl std::fmt::Display for Unreachable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let region = self
+            .region
+            .as_deref()
+            .map(|r| format!("`{r}`"))
+            .unwrap_or("a region".into());
+        write!(
+            f,
+            "{} must be in {region} by t = {} s, but it starts {:.3} m from it along {} and can fly at most v̄·t = {:.3} m",
+            self.drone,
+            self.by,
+            self.distance,
+            AXES.get(self.axis).unwrap_or(&"?"),
+            self.reach
+        )
+    }
 }
 
 /// A plan file that cannot be used. Every variant names where: a JSON line and column, or the
@@ -441,6 +491,59 @@ impl Plan {
         }
         for (d, drone) in self.drones.iter().enumerate() {
             self.validate_drone(d, drone)?;
+        }
+        if self.retries > self.starts {
+            return Err(invalid(
+                "retries",
+                format!(
+                    "{} retries, but the plan counts {} starts in all",
+                    self.retries, self.starts
+                ),
+            ));
+        }
+        if let Some(proof) = &self.unreachable {
+            self.validate_unreachable(proof)?;
+        }
+        Ok(())
+    }
+
+    /// A proof of infeasibility must be one: about a drone of the plan, on a real axis, with a
+    /// distance beyond the reach, and only on a plan that is not certified.
+    fn validate_unreachable(&self, proof: &Unreachable) -> Result<(), PlanFileError> {
+        if self.robustness.certified {
+            return Err(invalid(
+                "unreachable",
+                "a certified plan cannot carry a proof that the mission is infeasible",
+            ));
+        }
+        if !self.drones.iter().any(|d| d.name == proof.drone) {
+            return Err(invalid(
+                "unreachable.drone",
+                format!("`{}` is not a drone of the plan", proof.drone),
+            ));
+        }
+        if proof.axis >= 3 {
+            return Err(invalid(
+                "unreachable.axis",
+                format!("must be 0, 1 or 2 (x, y, z), got {}", proof.axis),
+            ));
+        }
+        for (name, v) in [("by", proof.by), ("distance", proof.distance), ("reach", proof.reach)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(
+                    format!("unreachable.{name}"),
+                    format!("must be non-negative and finite, got {v}"),
+                ));
+            }
+        }
+        if proof.distance <= proof.reach {
+            return Err(invalid(
+                "unreachable.distance",
+                format!(
+                    "{} m is within the reach of {} m: not a proof of infeasibility",
+                    proof.distance, proof.reach
+                ),
+            ));
         }
         Ok(())
     }

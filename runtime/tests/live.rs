@@ -183,9 +183,11 @@ fn plan() -> Plan {
         status: Status::Converged,
         start_index: 0,
         starts: 1,
+        retries: 0,
         reason: None,
         verified: None,
         verification: None,
+        unreachable: None,
         decision: Vec::new(),
     }
 }

@@ -115,7 +115,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Plan trajectories that satisfy the mission (SQP on Clarabel QPs).
+    /// Plan trajectories that satisfy the mission.
+    ///
+    /// The search: every drone is first routed from the formula (regions to reach, hold and
+    /// avoid, their windows, `until` orderings and either-or choices; A* around the avoided
+    /// boxes), then SQP maximises the smooth robustness of the strictified formula. A plan is
+    /// certified when its exact strict robustness ρ(φ_s) is positive: then it satisfies the
+    /// mission in continuous time. --multistart runs distinct routes in parallel, --retries
+    /// more starts after them, --time-budget bounds it all; Ctrl-C stops the search and keeps
+    /// the best plan so far.
     ///
     /// Starts come from --starts (a JSON object mapping drone names to [x, y, z], at rest),
     /// --random-starts SEED (uniform in the world, outside every region the mission names,
@@ -688,7 +696,8 @@ fn trace_code(kind: &stlc_runtime::trace::TraceErrorKind) -> Code {
 
 #[derive(Args, Debug)]
 struct PlanArgs {
-    /// Robust: maximise robustness to convergence; boolean: stop once the certificate holds.
+    /// Robust: maximise robustness to convergence; boolean: stop at the first iterate whose
+    /// exact strict robustness ρ(φ_s) is positive (the continuous-time certificate).
     #[arg(long, value_enum, default_value_t = PlanMode::Robust)]
     mode: PlanMode,
     /// Start positions: a JSON object mapping drone names to [x, y, z].
@@ -697,9 +706,16 @@ struct PlanArgs {
     /// Draw start positions at random with this seed.
     #[arg(long, value_name = "SEED")]
     random_starts: Option<u64>,
-    /// Number of optimiser starts run in parallel (perturbed initial guesses); the best is kept.
+    /// Optimiser starts run in parallel; the best plan is kept. Start i flies the i-th route
+    /// of the initialiser (distinct homotopy classes, orders and either-or choices, best
+    /// first), perturbed once the routes are used up. At most 100000.
     #[arg(long, value_name = "N", default_value_t = 1)]
     multistart: usize,
+    /// When no parallel start certifies, up to N further starts run one after another until
+    /// one does; none start after 30 s of planning, nor when a reachability bound proves the
+    /// mission infeasible.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    retries: usize,
     /// Worker threads for multi-start (0: one per core).
     #[arg(long, value_name = "N", default_value_t = 0)]
     threads: usize,
@@ -709,9 +725,16 @@ struct PlanArgs {
     /// SQP iteration limit per start.
     #[arg(long, value_name = "N")]
     max_iterations: Option<usize>,
-    /// Wall-clock budget in seconds.
+    /// Wall-clock budget in seconds, from the start of the command (reading and compiling the
+    /// mission included). When it runs out, or on Ctrl-C, the best plan so far is reported and
+    /// written with -o, marked by its status and certificate.
     #[arg(long, value_name = "SECONDS")]
     time_budget: Option<f64>,
+    /// Planner options as JSON: any subset of the fields of `PlannerOptions` (trust region,
+    /// line search, QP tolerances, continuation, initial guess, ...); the flags above override
+    /// the file.
+    #[arg(long, value_name = "OPTIONS.json")]
+    planner_options: Option<PathBuf>,
     /// Write the plan as JSON to this file, checked before planning and written atomically.
     /// With `-`, the JSON alone goes to stdout and the summary to stderr.
     #[arg(short = 'o', long = "output", value_name = "PLAN.json")]
@@ -723,14 +746,14 @@ struct PlanArgs {
 
 fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) -> Outcome {
     use stlc::planning::{self, PlanningError, Starts};
-    use stlc_runtime::optimize::{Mode, PlanError, PlannerOptions};
+    use stlc_runtime::optimize::{Control, Mode, PlanError, PlannerOptions, Status};
     let started = std::time::Instant::now();
     let dest = match args.output.as_deref().map(|p| Destination::check(Some(p), reporter)) {
         None => None,
         Some(Ok(d)) => Some(d),
         Some(Err(o)) => return o,
     };
-    if args.threads > 1024 || args.multistart > 100_000 {
+    if args.threads > 1024 || args.multistart > stlc_runtime::optimize::MAX_STARTS {
         return reporter.fail_plain(
             Outcome::UsageOrIo,
             Code::InvalidUsage,
@@ -795,37 +818,74 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
         Ok(p) => p,
         Err(e) => return planning_failed(e),
     };
-    let mut options = PlannerOptions {
-        mode: match args.mode {
-            PlanMode::Robust => Mode::Robust,
-            PlanMode::Boolean => Mode::Boolean,
-        },
-        starts: args.multistart.max(1),
-        seed: args.seed,
-        threads: args.threads,
-        ..PlannerOptions::default()
+    let mut options = match &args.planner_options {
+        Some(path) => {
+            let parsed = std::fs::read_to_string(path)
+                .map_err(|e| format!("cannot read `{}`: {e}", path.display()))
+                .and_then(|t| {
+                    serde_json::from_str::<PlannerOptions>(&t).map_err(|e| format!("{}: {e}", path.display()))
+                });
+            match parsed {
+                Ok(o) => o,
+                Err(e) => return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e),
+            }
+        }
+        None => PlannerOptions::default(),
     };
+    options.mode = match args.mode {
+        PlanMode::Robust => Mode::Robust,
+        PlanMode::Boolean => Mode::Boolean,
+    };
+    options.starts = args.multistart.max(1);
+    options.seed = args.seed;
+    options.threads = args.threads;
+    options.retries = args.retries;
     if let Some(n) = args.max_iterations {
         options.max_iterations = n;
     }
     if let Some(t) = args.time_budget {
-        options.time_budget = Some(std::time::Duration::from_secs_f64(t));
+        // The budget runs from the command's start: what reading and compiling took is spent.
+        let left = (t - started.elapsed().as_secs_f64()).max(1e-3);
+        options.time_budget = Some(std::time::Duration::from_secs_f64(left));
     }
-    let spinner = indicatif::ProgressBar::new_spinner();
-    spinner.set_message(format!(
-        "planning {} ({} drones, {} start(s))",
-        mission.name,
-        names.len(),
-        options.starts
-    ));
-    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-    let result = planning::plan(&compiled, mission, &positions, options);
-    spinner.finish_and_clear();
+    if let Err(e) = options.validate() {
+        return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e.to_string());
+    }
+    let control = std::sync::Arc::new(Control::new());
+    {
+        // Ctrl-C (or SIGTERM) stops the search; the best plan so far is still reported and
+        // written. A second one exits at once.
+        let control = control.clone();
+        let _ = ctrlc::set_handler(move || {
+            if control.is_cancelled() {
+                std::process::exit(130);
+            }
+            control.cancel();
+        });
+    }
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let result = std::thread::scope(|scope| {
+        let shown = scope.spawn(|| progress(&control, &done, &mission.name, names.len()));
+        let r = planning::plan_with(&compiled, mission, &positions, options, &control);
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        // Wake it from its wait so that a fast plan does not wait for a progress tick.
+        shown.thread().unpark();
+        r
+    });
     let mut plan = match result {
         Ok(p) => p,
         Err(e) => return planning_failed(e),
     };
     plan.mission_file = Some(file.display().to_string());
+    match plan.status {
+        Status::Interrupted => {
+            eprintln!("interrupted: reporting the best plan found so far (status `interrupted`)")
+        }
+        Status::TimeBudget => {
+            eprintln!("time budget exhausted: reporting the best plan found so far (status `time_budget`)")
+        }
+        _ => {}
+    }
     let check = if args.no_verify {
         None
     } else {
@@ -843,6 +903,9 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     // With `-o -` stdout carries the JSON alone, so the summary goes to stderr.
     let json_on_stdout = dest.as_ref().is_some_and(Destination::is_stdout);
     let mut summary = plan_summary(&plan, args.mode, started.elapsed().as_secs_f64());
+    if !plan.certified() {
+        summary.push_str(&plan_failure(&compiled, &plan, &front.sources));
+    }
     if let Some(v) = &check {
         summary += &v.to_string();
         summary += &v.margins.table(verification::PLAN_MARGIN_ROWS, Some(&front.sources));
@@ -906,14 +969,27 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
             "NOT satisfied"
         }
     );
+    let parallel = plan.starts - plan.retries;
+    let kept = if plan.start_index < parallel {
+        format!("start {}", plan.start_index + 1)
+    } else {
+        format!("retry {}", plan.start_index - parallel + 1)
+    };
+    let retries = if plan.retries > 0 {
+        format!(
+            " (+{} retr{})",
+            plan.retries,
+            if plan.retries == 1 { "y" } else { "ies" }
+        )
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         s,
-        "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations (start {} of {})",
+        "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations ({kept} of {parallel}{retries})",
         plan.solve_time_s * 1e3,
         total_s * 1e3,
         plan.iterations,
-        plan.start_index + 1,
-        plan.starts
     );
     for d in &plan.drones {
         let last = d.waypoints.last().copied().unwrap_or(d.start);
@@ -927,6 +1003,97 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
         let _ = writeln!(s, "note: {reason}");
     }
     s
+}
+
+/// Why a plan is not certified: the conjunct, predicate, drones and time that decide its exact
+/// ρ(φ_s), and either a reachability proof that no plan exists or the note that the search gave
+/// up.
+fn plan_failure(
+    compiled: &stlc::passes::Compiled,
+    plan: &stlc_runtime::optimize::Plan,
+    sources: &stlc::source::SourceMap,
+) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    if let Some(a) = stlc::planning::failure(compiled, plan, Some(sources)) {
+        let at = match (a.span.line, a.span.column) {
+            (Some(l), Some(c)) => format!(" ({}:{l}:{c})", sources.name(a.span.span().file)),
+            _ => String::new(),
+        };
+        let _ = writeln!(
+            s,
+            "fails: conjunct {} of {}, `{}`: {} ({}) = {:+.4} at t = {} s{at}",
+            a.conjunct + 1,
+            a.conjuncts,
+            a.conjunct_text,
+            a.predicate,
+            a.drones.join(", "),
+            a.value,
+            stlc::ir::fmt_secs(a.time)
+        );
+    }
+    let parallel = plan.starts - plan.retries;
+    let _ = match &plan.unreachable {
+        Some(u) => writeln!(s, "infeasible: {u}; no plan exists from these starts"),
+        None => writeln!(
+            s,
+            "the search gave up ({parallel} start{} + {} retr{}); the reachability bound does not prove the mission \
+             infeasible: try --multistart N, --retries N or a longer --time-budget",
+            if parallel == 1 { "" } else { "s" },
+            plan.retries,
+            if plan.retries == 1 { "y" } else { "ies" }
+        ),
+    };
+    s
+}
+
+/// Progress on stderr while the planner runs longer than a second: a spinner on a terminal,
+/// otherwise a line every 5 s. Shows the best exact strict robustness ρ(φ_s) so far.
+fn progress(
+    control: &stlc_runtime::optimize::Control,
+    done: &std::sync::atomic::AtomicBool,
+    mission: &str,
+    drones: usize,
+) {
+    use std::sync::atomic::Ordering;
+    use std::time::{Duration, Instant};
+    let t0 = Instant::now();
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut spinner: Option<indicatif::ProgressBar> = None;
+    let mut last_line = t0;
+    while !done.load(Ordering::Relaxed) {
+        std::thread::park_timeout(Duration::from_millis(50));
+        if done.load(Ordering::Relaxed) {
+            break;
+        }
+        let elapsed = t0.elapsed();
+        if elapsed < Duration::from_secs(1) {
+            continue;
+        }
+        let (finished, begun) = control.starts();
+        let best = control
+            .best_strict()
+            .map_or("none yet".to_string(), |v| format!("{v:+.4}"));
+        let msg = format!(
+            "planning {mission} ({drones} drones): {:.1} s, {finished}/{begun} starts done, {} SQP iterations, best exact ρ(φ_s) {best}",
+            elapsed.as_secs_f64(),
+            control.iterations()
+        );
+        if tty {
+            let s = spinner.get_or_insert_with(|| {
+                let s = indicatif::ProgressBar::new_spinner();
+                s.enable_steady_tick(Duration::from_millis(120));
+                s
+            });
+            s.set_message(msg);
+        } else if last_line == t0 || last_line.elapsed() >= Duration::from_secs(5) {
+            eprintln!("{msg}");
+            last_line = Instant::now();
+        }
+    }
+    if let Some(s) = spinner {
+        s.finish_and_clear();
+    }
 }
 
 impl PlanMode {

@@ -15,10 +15,15 @@ pub mod eval;
 #[cfg(feature = "cli")]
 pub mod flight;
 pub mod ir;
+pub mod margins;
 pub mod output;
 pub mod passes;
 /// `stlc plan`: the reference evaluator driving the runtime planner.
 #[cfg(feature = "cli")]
 pub mod planning;
+/// Pictures of a plan (`stlc render`): SVG, PNG and an interactive HTML page.
+#[cfg(feature = "cli")]
+pub mod render;
 pub mod source;
 pub mod syntax;
+pub mod verify;

@@ -183,6 +183,72 @@ fn eval_reports_robustness_as_json() {
 }
 
 #[test]
+fn eval_makes_no_continuous_claim_for_a_trace_that_breaks_the_speed_bound() {
+    // Parked west of the obstacle for 1 s, then 3.5 m further east at once (70 m/s against
+    // vmax 1): every sample is outside `unsafe`, the straight path between two of them is not.
+    let mut s = String::from("t,drones[0].x,drones[0].y,drones[0].z\n");
+    for i in 0..121 {
+        let p = if i <= 20 { [-1.75, 0.0, 0.5] } else { [1.75, 1.75, 0.75] };
+        s += &format!("{},{},{},{}\n", i as f64 * 0.05, p[0], p[1], p[2]);
+    }
+    let trace = temp_file("jump.csv", s.as_bytes());
+    let args = [
+        "eval",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--trace",
+        trace.to_str().unwrap(),
+    ];
+    let out = stlc(&[&args[..], &["--json"]].concat());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The samples satisfy φ and even φ_s ...
+    assert_eq!(v["satisfied"], true);
+    assert!(v["strict_robustness"].as_f64().unwrap() > 0.0, "{v}");
+    // ... but nothing follows for continuous time.
+    assert_eq!(v["certified"], false, "{v}");
+    assert_eq!(v["continuous_time"]["claimed"], false);
+    assert_eq!(v["motion"]["within_bounds"], false);
+    assert_eq!(v["motion"]["worst"]["drone"], "drones[0]");
+    assert!(
+        (v["motion"]["worst"]["value"].as_f64().unwrap() - 70.0).abs() < 1e-6,
+        "{v}"
+    );
+    let human = text(&stlc(&args).stdout);
+    assert!(human.contains("no continuous-time statement follows"), "{human}");
+    assert!(human.contains("moves at 70.000 m/s along x"), "{human}");
+    assert!(!human.contains("certified: the spline"), "{human}");
+    // Hovering in the goal respects the bounds: the claim is made, with its assumption.
+    let hover = temp_file("hover2.csv", hover_trace(121, [1.75, 1.75, 0.75]).as_bytes());
+    let out = stlc(&[
+        "eval",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--trace",
+        hover.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["certified"], true);
+    assert_eq!(v["continuous_time"]["claimed"], true);
+    assert!(v["continuous_time"]["assumption"].as_str().unwrap().contains("vmax"));
+    // Margins: per conjunct (□¬unsafe, ◇goal) and per drone, in JSON and on stdout.
+    assert_eq!(v["margins"]["conjuncts"].as_array().unwrap().len(), 2, "{v}");
+    assert_eq!(v["margins"]["drones"][0]["drone"], "drones[0]");
+    let row = &v["margins"]["conjuncts"][1];
+    assert!(
+        row["call"]
+            .as_str()
+            .unwrap()
+            .starts_with("reach_avoid(drones[0], goal, unsafe, T)"),
+        "{row}"
+    );
+    assert!(row["call_site"]["line"].as_u64().is_some(), "{row}");
+}
+
+#[test]
 fn eval_rejects_bad_traces_with_line_and_column() {
     let mut bad = hover_trace(121, [1.75, 1.75, 0.75]);
     bad = bad.replacen("0.1,1.75,1.75,0.75", "0.1,1.75,NaN,0.75", 1);
@@ -290,13 +356,40 @@ fn plan_writes_a_certified_plan_json() {
     let piece = &drone["pieces"][0];
     assert_eq!(piece["x"].as_array().unwrap().len(), 6);
     assert_eq!(piece["duration"], 1.0);
-    for key in ["smooth", "sampled", "strict"] {
+    for key in ["smooth", "sampled", "strict", "continuous_lower_bound"] {
         assert!(
             plan["robustness"][key].as_f64().unwrap() > 0.0,
             "{key}: {}",
             plan["robustness"]
         );
     }
+    // The dense-time check ran by default and agrees.
+    assert_eq!(plan["verified"], true, "{}", plan["verification"]);
+    assert_eq!(plan["verification"]["verdict"], "satisfied");
+    let summary = text(&out.stdout);
+    assert!(
+        summary.contains("verification (dense time, on the pieces): SATISFIED"),
+        "{summary}"
+    );
+    assert!(summary.contains("margins per conjunct"), "{summary}");
+    // --no-verify skips it and says so in the file.
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=1",
+        "--random-starts",
+        "3",
+        "--mode",
+        "boolean",
+        "--no-verify",
+        "-o",
+        out_path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let plan: serde_json::Value = serde_json::from_slice(&std::fs::read(&out_path).unwrap()).unwrap();
+    assert!(plan["verified"].is_null() && plan["robustness"]["continuous_lower_bound"].is_null());
+    assert!(!text(&out.stdout).contains("verification"));
 }
 
 #[test]
@@ -696,4 +789,88 @@ fn trace_and_starts_errors_are_located_with_codes() {
     let e = text(&out.stderr);
     assert!(e.contains("error[starts-invalid-json]"), "{e}");
     assert!(e.contains(&format!("{}:3:", starts.display())), "{e}");
+}
+
+#[test]
+fn verify_and_render_read_a_plan_back() {
+    let dir = std::env::temp_dir().join(format!("stlc-cli-{}-verify", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let plan = dir.join("plan.json");
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--set",
+        "D=2",
+        "--random-starts",
+        "3",
+        "--mode",
+        "boolean",
+        "--no-verify",
+        "-o",
+        plan.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let p = plan.to_str().unwrap();
+    // The mission and its parameters come from the plan.
+    let out = stlc(&["verify", p]);
+    assert_eq!(out.status.code(), Some(0), "{}{}", text(&out.stdout), text(&out.stderr));
+    let human = text(&out.stdout);
+    assert!(human.contains("SATISFIED"), "{human}");
+    assert!(
+        human.contains("margins per drone") && human.contains("margins per conjunct"),
+        "{human}"
+    );
+    let out = stlc(&["verify", p, "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "satisfied");
+    assert_eq!(v["verified"], true);
+    assert!(v["continuous_lower_bound"].as_f64().unwrap() > 0.0);
+    // □¬unsafe and ◇goal per drone, and the pair.
+    assert_eq!(v["margins"]["conjuncts"].as_array().unwrap().len(), 5, "{v}");
+    // The same plan against a mission it was not made for: 2 m apart is impossible in the 0.5 m
+    // goal, so the pair conjunct fails, and the report says where and who.
+    let out = stlc(&["verify", p, "--set", "delta=2", "--json"]);
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("another version"), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "violated");
+    let first = &v["first_violation"];
+    assert_eq!(first["drones"], serde_json::json!(["drones[0]", "drones[1]"]), "{v}");
+    assert!(
+        first["subformula"]
+            .as_str()
+            .unwrap()
+            .contains("dist(drones[0], drones[1])"),
+        "{first}"
+    );
+    assert!(first["time"].as_f64().unwrap() >= 0.0);
+    // Pictures: every requested file is written.
+    let (svg, png, html) = (dir.join("p.svg"), dir.join("p.png"), dir.join("p.html"));
+    let out = stlc(&[
+        "render",
+        p,
+        "--svg",
+        svg.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+        "--html",
+        html.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<g id=\"top-view\""));
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    assert!(std::fs::read_to_string(&html).unwrap().contains("<canvas id=\"view\">"));
+    // Usage errors come before any work.
+    let out = stlc(&["render", p]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("nothing to draw"), "{}", text(&out.stderr));
+    let out = stlc(&["render", p, "--png", "/nonexistent-folder/x.png"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let out = stlc(&["verify", "/nonexistent-plan.json"]);
+    assert_eq!(out.status.code(), Some(2));
+    let bad = temp_file("bad-plan.json", b"{\"schema\": 1}");
+    let out = stlc(&["verify", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("plan-file"), "{}", text(&out.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
 }

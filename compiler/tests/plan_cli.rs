@@ -148,9 +148,16 @@ fn stepping_stones_are_certified_at_the_samples_only_and_every_output_says_so() 
     );
     assert!(out.contains("NO CONTINUOUS-TIME GUARANTEE"), "{out}");
     assert!(err.contains("warning[sampled-guarantee]"), "{err}");
+    // The dense-time verification of the pieces finds the violation between samples, and says
+    // why that does not revoke the sampled-only certificate (exit 0 above).
+    assert!(
+        out.contains("VIOLATED") && out.contains("guarantee = samples: the plan is certified at the samples only"),
+        "{out}"
+    );
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
     assert_eq!(json["guarantee"], "samples");
     assert_eq!(json["robustness"]["certified"], true);
+    assert_eq!(json["verified"], false);
     // The samples are on stones while over the river, and the continuous path is not: it
     // crosses the gaps between them.
     let on_stone = |x: f64| {

@@ -212,6 +212,33 @@ pub struct Robustness {
     pub threshold: f64,
     /// The final sharpness.
     pub k: f64,
+    /// A certified lower bound on the continuous-time robustness ρ^c(φ) of the pieces, from
+    /// the dense-time verification (`stlc plan` runs it unless `--no-verify`); `null` when it
+    /// did not run or could not bound anything.
+    #[serde(default)]
+    pub continuous_lower_bound: Option<f64>,
+}
+
+/// The outcome of the dense-time verification of a plan's pieces against φ.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Verification {
+    /// `satisfied`, `violated` or `undecided` (robustness zero up to rounding).
+    pub verdict: String,
+    /// The cell of the robustness bound's grid, s.
+    pub grid_cell: f64,
+    /// Where the pieces first break φ, when they do.
+    #[serde(default)]
+    pub first_violation: Option<FirstViolation>,
+}
+
+/// The first violating instant of a plan, the subformula failing there and its drones.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FirstViolation {
+    pub time: f64,
+    pub subformula: String,
+    pub drones: Vec<String>,
+    /// The 1-based top-level conjunct of the mission's formula.
+    pub conjunct: usize,
 }
 
 /// A feasible plan, whatever its robustness: `status` and `robustness` say how good it is.
@@ -262,6 +289,13 @@ pub struct Plan {
     pub retries: usize,
     /// Why the plan is not certified, when it is not.
     pub reason: Option<String>,
+    /// Whether the dense-time verification found the pieces to satisfy φ; `null` when it did
+    /// not run.
+    #[serde(default)]
+    pub verified: Option<bool>,
+    /// The verification's verdict and first violation, when it ran.
+    #[serde(default)]
+    pub verification: Option<Verification>,
     /// When not certified: a proof that no plan exists from these starts (a required region
     /// beyond the speed bound's reach), if the planner's cheap bound finds one. `None` then
     /// means the search gave up, not that the mission is infeasible.

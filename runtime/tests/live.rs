@@ -177,6 +177,7 @@ fn plan() -> Plan {
             certified: true,
             threshold: 0.0,
             k: 10.0,
+            continuous_lower_bound: None,
         },
         solve_time_s: 0.0,
         iterations: 0,
@@ -185,6 +186,8 @@ fn plan() -> Plan {
         starts: 1,
         retries: 0,
         reason: None,
+        verified: None,
+        verification: None,
         unreachable: None,
         decision: Vec::new(),
     }

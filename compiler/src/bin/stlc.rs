@@ -8,6 +8,9 @@
 
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
+#[path = "stlc/verification.rs"]
+mod verification;
+
 use std::ffi::OsString;
 
 /// `println!` that ignores a closed stdout (for `export` and `fly`).
@@ -156,6 +159,24 @@ enum Command {
     /// mission (the plan's mission file, checked against the plan's hash). Exit 3 when the
     /// flown trajectories violate the mission; 1 when the plan or its mission cannot be used
     /// or a live flight did not complete (every drone was landed).
+    /// Verify a plan on its pieces in dense time, independently of the planner's certificate.
+    ///
+    /// Exact satisfaction of φ by certified root isolation on every quintic piece (the first
+    /// violating instant, the subformula and its drones when violated), a certified lower
+    /// bound on the continuous-time robustness, and the margins per drone and conjunct. The
+    /// mission is the file the plan records, with its parameters, unless --mission or --set
+    /// say otherwise. Exit 0 when the plan satisfies the mission, 3 when it is violated or
+    /// undecided, 1 when the plan or its mission cannot be used.
+    Verify {
+        #[command(flatten)]
+        args: verification::VerifyArgs,
+    },
+    /// Draw a plan: --svg / --png (top and side views, robustness over time of the critical
+    /// conjuncts) and --html (one offline page with an interactive 3-D view).
+    Render {
+        #[command(flatten)]
+        args: verification::RenderArgs,
+    },
     Fly {
         #[command(flatten)]
         args: flight::FlyArgs,
@@ -403,6 +424,14 @@ fn run() -> Outcome {
             Ok(()) => flight::cmd_fly(&args, &common.include, &reporter),
             Err(o) => o,
         },
+        Some(Command::Verify { args }) => match check_include(&common.include, &reporter) {
+            Ok(()) => verification::cmd_verify(&args, &common, &reporter),
+            Err(o) => o,
+        },
+        Some(Command::Render { args }) => match check_include(&common.include, &reporter) {
+            Ok(()) => verification::cmd_render(&args, &common, &reporter),
+            Err(o) => o,
+        },
         None => {
             let Some(file) = cli.file else {
                 return reporter.fail_plain(
@@ -618,7 +647,7 @@ fn cmd_check(file: &Path, common: &Common, reporter: &Reporter, emit: &EmitArgs,
 }
 
 fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporter: &Reporter) -> Outcome {
-    use stlc::eval::EvalError;
+    use stlc::eval::{EvalError, ReportError};
     let mut front = match load(file, common, reporter) {
         Ok(f) => f,
         Err(o) => return o,
@@ -649,12 +678,15 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
             return reporter.fail(Outcome::InvalidInput, d, &front.sources);
         }
     };
-    match stlc::eval::eval_report(&compiled, &trace, Some(&front.sources)) {
+    let Some(mission) = front.mission.as_ref() else {
+        return Outcome::InvalidInput;
+    };
+    match stlc::eval::eval_report(&compiled, mission, &trace, Some(&front.sources)) {
         Ok(r) => {
             let out = if json {
                 serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"
             } else {
-                r.to_string()
+                format!("{r}{}", r.margins.table(usize::MAX, Some(&front.sources)))
             };
             match Destination::Stdout.write(&out, reporter) {
                 Outcome::Success if !r.satisfied => Outcome::NotCertified,
@@ -663,9 +695,9 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
         }
         Err(e) => {
             let code = match e {
-                EvalError::TooFewSamples { .. } => Code::TraceTooShort,
-                EvalError::MissingVelocity => Code::TraceMissingVelocity,
-                EvalError::WrongLength { .. } | EvalError::InvalidSharpness(_) => Code::EvalFailed,
+                ReportError::Eval(EvalError::TooFewSamples { .. }) => Code::TraceTooShort,
+                ReportError::Eval(EvalError::MissingVelocity) => Code::TraceMissingVelocity,
+                _ => Code::EvalFailed,
             };
             let d = Diagnostic::error(code, e.to_string()).note(format!("in `{}`", trace_path.display()));
             reporter.fail(Outcome::InvalidInput, d, &front.sources)
@@ -737,6 +769,9 @@ struct PlanArgs {
     /// With `-`, the JSON alone goes to stdout and the summary to stderr.
     #[arg(short = 'o', long = "output", value_name = "PLAN.json")]
     output: Option<PathBuf>,
+    /// Skip the dense-time verification of the plan's pieces (`verified` is then `null`).
+    #[arg(long)]
+    no_verify: bool,
 }
 
 fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) -> Outcome {
@@ -881,11 +916,34 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
         }
         _ => {}
     }
+    let check = if args.no_verify {
+        None
+    } else {
+        match verification::check_plan(&compiled, mission, &plan, &front.sources) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                return reporter.fail_plain(
+                    Outcome::InvalidInput,
+                    Code::VerifyFailed,
+                    format!("verifying the plan failed: {e}"),
+                );
+            }
+        }
+    };
     // With `-o -` stdout carries the JSON alone, so the summary goes to stderr.
     let json_on_stdout = dest.as_ref().is_some_and(Destination::is_stdout);
     let mut summary = plan_summary(&plan, args.mode, started.elapsed().as_secs_f64());
     if !plan.certified() {
         summary.push_str(&plan_failure(&compiled, &plan, &front.sources));
+    }
+    if let Some(v) = &check {
+        summary += &v.to_string();
+        if v.verdict == stlc::verify::Verdict::Violated
+            && compiled.info.guarantee == stlc_runtime::mission::Guarantee::Samples
+        {
+            summary += "  (guarantee = samples: the plan is certified at the samples only, and the pieces violate φ between them)\n";
+        }
+        summary += &v.margins.table(verification::PLAN_MARGIN_ROWS, Some(&front.sources));
     }
     let summary_written = if json_on_stdout {
         let _ = std::io::stderr().lock().write_all(summary.as_bytes());
@@ -893,6 +951,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     } else {
         Destination::Stdout.write(&summary, reporter)
     };
+    verification::record(&mut plan, check.as_ref());
     if let Some(dest) = &dest {
         let json = serde_json::to_string_pretty(&plan).unwrap_or_default() + "\n";
         let written = dest.write(&json, reporter);
@@ -904,7 +963,14 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     if dest.is_none() && summary_written != Outcome::Success {
         return summary_written;
     }
-    if plan.certified() {
+    // A plan the dense-time check finds violated is not certified, whatever the samples say;
+    // except when the mission asks for the samples only (`guarantee = samples`): then the
+    // certificate never covered the time between samples, as the summary says.
+    let violated = check
+        .as_ref()
+        .is_some_and(|v| v.verdict == stlc::verify::Verdict::Violated);
+    let sampled_only = compiled.info.guarantee == stlc_runtime::mission::Guarantee::Samples;
+    if plan.certified() && (!violated || sampled_only) {
         Outcome::Success
     } else {
         Outcome::NotCertified

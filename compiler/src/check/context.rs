@@ -119,7 +119,7 @@ pub(super) struct Checker<'s> {
 
 /// A formula node with its source span.
 pub(super) fn formula(kind: FormulaKind, span: Span) -> Formula {
-    Formula { kind, span }
+    Formula { kind, span, call: None }
 }
 
 impl<'s> Checker<'s> {

@@ -263,6 +263,11 @@ codes! {
     /// The mission file does not match the plan (another name or hash, or errors with the
     /// plan's parameters).
     PlanMissionMismatch = "plan-mission-mismatch",
+    /// A plan the dense-time verifier cannot check against its mission (pieces that do not line
+    /// up, a plan shorter than the formula's continuous-time horizon, another fleet).
+    VerifyFailed = "verify-failed",
+    /// `stlc render` could not draw a plan.
+    RenderFailed = "render-failed",
     /// The flight simulator could not fly a plan.
     SimulationFailed = "simulation-failed",
     /// A live flight that could not start or did not complete (every drone was landed).

@@ -14,10 +14,12 @@
 //!   adding softmax-weighted adjoints into children, weights recomputed from stored values.
 
 mod attribution;
+pub mod motion;
 pub mod report;
 
 pub use attribution::{Attribution, SpanRef};
-pub use report::{EvalReport, eval_report};
+pub use motion::MotionCheck;
+pub use report::{EvalReport, ReportError, eval_report};
 
 use crate::ir::{Ir, NodeKind, NormTarget, PredFn, Predicate, SignalKind};
 use crate::passes::Compiled;

@@ -94,6 +94,7 @@ pub(crate) fn build<S: Specification>(
             certified,
             threshold,
             k,
+            continuous_lower_bound: None,
         },
         solve_time_s: 0.0,
         iterations,
@@ -102,6 +103,8 @@ pub(crate) fn build<S: Specification>(
         starts,
         retries: 0,
         reason,
+        verified: None,
+        verification: None,
         unreachable: None,
         decision: x.to_vec(),
     })

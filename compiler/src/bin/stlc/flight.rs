@@ -436,7 +436,7 @@ fn fly_sim(
             );
         }
     };
-    let report = match flown_robustness(&compiled, &flight.flown, Some(&front)) {
+    let report = match flown_robustness(&compiled, &flight.flown, &front) {
         Ok(r) => r,
         Err(e) => return reporter.fail_plain(Outcome::InvalidInput, Code::SimulationFailed, e.to_string()),
     };

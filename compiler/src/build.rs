@@ -35,6 +35,7 @@ use crate::check::Override;
 use crate::check::formula::Smoothing;
 use crate::codegen::{self, CodegenError, CodegenOptions};
 use crate::driver::{self, LoadError};
+use crate::limits::Limits;
 use crate::output::{self, OutputError};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -131,6 +132,7 @@ pub struct Generated {
 pub struct Config {
     params: Vec<Override>,
     smoothing: Option<Smoothing>,
+    limits: Limits,
     out_dir: Option<PathBuf>,
     runtime_path: String,
     rerun: bool,
@@ -148,6 +150,7 @@ impl Config {
         Config {
             params: Vec::new(),
             smoothing: None,
+            limits: Limits::default(),
             out_dir: None,
             runtime_path: CodegenOptions::default().runtime_path,
             rerun: true,
@@ -169,6 +172,12 @@ impl Config {
     /// Overrides the mission's `smoothing` setting (kind and final sharpness k).
     pub fn smoothing(&mut self, smoothing: Smoothing) -> &mut Self {
         self.smoothing = Some(smoothing);
+        self
+    }
+    /// The resource limits (formula nodes, plan segments and samples), as `--limit` sets them
+    /// on the command line; [`Limits::default`] unless set.
+    pub fn limits(&mut self, limits: Limits) -> &mut Self {
+        self.limits = limits;
         self
     }
     /// Where `stlc/<stem>.rs` goes; defaults to `OUT_DIR`.
@@ -202,7 +211,7 @@ impl Config {
         opts.runtime_path = self.runtime_path.clone();
         opts.format = self.format;
         let module = opts.module_name.clone().unwrap_or_default();
-        let code = generate_path(mission, &self.params, self.smoothing, &opts, self.rerun)?;
+        let code = generate_path(mission, &self.params, self.smoothing, &self.limits, &opts, self.rerun)?;
         Ok((module, code))
     }
 
@@ -248,6 +257,7 @@ pub fn generate_path(
     mission: &Path,
     params: &[Override],
     smoothing: Option<Smoothing>,
+    limits: &Limits,
     opts: &CodegenOptions,
     cargo_warnings: bool,
 ) -> Result<String, Error> {
@@ -256,7 +266,7 @@ pub fn generate_path(
             return Err(Error::BadParam(format!("{}={}", p.name, p.value)));
         }
     }
-    let mut front = driver::check_path(mission, params)?;
+    let mut front = driver::check_path_limited(mission, params, limits)?;
     if let (Some(s), Some(m)) = (smoothing, front.mission.as_mut()) {
         m.plan.smoothing = s;
     }

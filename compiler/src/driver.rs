@@ -5,6 +5,7 @@
 
 use crate::check::{self, Override, formula::Mission};
 use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::limits::Limits;
 use crate::source::{FileId, SourceMap, Span};
 use std::path::{Path, PathBuf};
 
@@ -40,10 +41,16 @@ pub fn last_wins(overrides: &[Override]) -> Vec<Override> {
 }
 
 /// Parses and checks a mission given as bytes; `name` is how diagnostics refer to it.
-/// Repeated overrides of one parameter are [last-wins](last_wins).
+/// Repeated overrides of one parameter are [last-wins](last_wins). The default [`Limits`]
+/// apply; [`check_bytes_limited`] takes others.
 ///
 /// Never panics: invalid UTF-8 is a located diagnostic, like any other error.
 pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend {
+    check_bytes_limited(name, bytes, overrides, &Limits::default())
+}
+
+/// [`check_bytes`] under the given limits (formula nodes, plan segments and samples).
+pub fn check_bytes_limited(name: &str, bytes: &[u8], overrides: &[Override], limits: &Limits) -> Frontend {
     let overrides = &last_wins(overrides)[..];
     let mut sources = SourceMap::new();
     match std::str::from_utf8(bytes) {
@@ -53,7 +60,7 @@ pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend
                 let (m, d) = crate::syntax::parse_module(file, text);
                 (m, Diagnostics(d))
             };
-            let (mission, check_diags) = check::check(&mut sources, file, module, overrides);
+            let (mission, check_diags) = check::check(&mut sources, file, module, overrides, limits);
             diagnostics.extend(check_diags.0);
             let mission = if diagnostics.has_errors() { None } else { mission };
             Frontend {
@@ -101,8 +108,13 @@ impl Frontend {
     }
 }
 
-/// Reads and checks a mission file.
+/// Reads and checks a mission file under the default [`Limits`].
 pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadError> {
+    check_path_limited(path, overrides, &Limits::default())
+}
+
+/// Reads and checks a mission file under the given limits.
+pub fn check_path_limited(path: &Path, overrides: &[Override], limits: &Limits) -> Result<Frontend, LoadError> {
     if path.is_dir() {
         return Err(LoadError::IsDirectory {
             path: path.to_path_buf(),
@@ -112,5 +124,10 @@ pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadE
         path: path.to_path_buf(),
         source,
     })?;
-    Ok(check_bytes(&path.display().to_string(), &bytes, overrides))
+    Ok(check_bytes_limited(
+        &path.display().to_string(),
+        &bytes,
+        overrides,
+        limits,
+    ))
 }

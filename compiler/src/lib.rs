@@ -12,6 +12,7 @@ pub mod diag;
 pub mod driver;
 pub mod eval;
 pub mod ir;
+pub mod limits;
 pub mod output;
 pub mod passes;
 /// `stlc plan`: the reference evaluator driving the runtime planner.

@@ -1,11 +1,13 @@
 //! `stlc plan`: planning a compiled mission with the runtime's SQP planner and the reference
 //! evaluator, from start positions given in a file, drawn at random, or declared in the mission.
 
+use crate::check::InitialConditions;
 use crate::check::formula::{Mission, Value};
 use crate::diag::{Code, closest_name};
 use crate::eval::Evaluator;
 use crate::passes::Compiled;
-use stlc_runtime::optimize::{Plan, PlanError, Planner, PlannerOptions, StartOptions, random_starts};
+use crate::source::Span;
+use stlc_runtime::optimize::{Plan, PlanError, Planner, PlannerOptions, StartOptions, random_starts_where};
 use stlc_runtime::trajectory::InitialState;
 
 /// A starts file that cannot be used.
@@ -139,6 +141,15 @@ pub enum PlanningError {
     Planner(#[from] PlanError),
     #[error("drone `{0}` has no declared `start`: give --starts FILE or --random-starts SEED")]
     NoDeclaredStart(String),
+    #[error("the start{} of {} violate{} what the specification requires at t = 0", if drones.len() > 1 { "s" } else { "" }, drones.join(" and "), if drones.len() > 1 { "" } else { "s" })]
+    StartViolatesSpec {
+        /// The drones the violated predicate reads, by name.
+        drones: Vec<String>,
+        /// The predicate.
+        span: Span,
+        /// Its robustness at the starts (≤ 0).
+        value: f64,
+    },
 }
 
 /// The mission's parameters as JSON (`PLAN.json`'s `params`).
@@ -155,21 +166,43 @@ pub fn params_json(mission: &Mission) -> serde_json::Value {
     serde_json::Value::Object(map)
 }
 
-/// Resolves the start positions of every drone.
+/// Resolves the start positions of every drone and checks them against what the specification
+/// requires at t = 0 (drones start at rest). Random starts are drawn to meet it: inside the
+/// boxes its single-axis position predicates allow, and passing the rest.
 pub fn start_positions(
     compiled: &Compiled,
     mission: &Mission,
     starts: &Starts,
 ) -> Result<Vec<[f64; 3]>, PlanningError> {
-    match starts {
-        Starts::Given(v) => Ok(v.clone()),
-        Starts::Random(seed) => Ok(random_starts(&compiled.info, *seed, &StartOptions::default())?),
+    let init = InitialConditions::of(mission);
+    let positions = match starts {
+        Starts::Given(v) => v.clone(),
+        Starts::Random(seed) => {
+            let options = StartOptions {
+                within: init.start_boxes(mission),
+                ..StartOptions::default()
+            };
+            random_starts_where(&compiled.info, *seed, &options, |placed, p| init.admits(placed, p))?
+        }
         Starts::Declared => mission
             .drones
             .iter()
             .map(|d| d.start.ok_or_else(|| PlanningError::NoDeclaredStart(d.name.clone())))
-            .collect(),
+            .collect::<Result<_, _>>()?,
+    };
+    if let Some(v) = init.violation(&positions) {
+        return Err(PlanningError::StartViolatesSpec {
+            drones: v
+                .literal
+                .drones()
+                .iter()
+                .map(|&d| mission.drones[d].name.clone())
+                .collect(),
+            span: v.literal.span,
+            value: v.value,
+        });
     }
+    Ok(positions)
 }
 
 /// Plans the mission with the reference evaluator; the plan carries the mission's parameters.

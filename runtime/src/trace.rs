@@ -114,6 +114,8 @@ pub enum TraceErrorKind {
     NoRows,
     #[error("the sample period must be positive and finite, got {0}")]
     BadSamplePeriod(f64),
+    #[error("the trace has {rows} data rows, more than the limit of {limit}")]
+    TooManyRows { rows: usize, limit: usize },
 }
 
 impl TraceErrorKind {
@@ -131,6 +133,7 @@ impl TraceErrorKind {
             TraceErrorKind::NotFinite { .. } => "not a finite number",
             TraceErrorKind::NonUniformTime { .. } => "unexpected time",
             TraceErrorKind::NoRows => "no rows follow this header",
+            TraceErrorKind::TooManyRows { .. } => "the first row beyond the limit",
         }
     }
 }
@@ -204,35 +207,60 @@ impl<'a> Line<'a> {
     }
 }
 
-/// The lines of `text` with their offsets (`\n` and `\r\n` breaks).
-fn lines(text: &str) -> Vec<Line<'_>> {
-    let mut out = Vec::new();
+/// The lines of `text` with their offsets (`\n` and `\r\n` breaks), lazily: a trace is read
+/// without a per-line allocation.
+fn lines(text: &str) -> impl Iterator<Item = Line<'_>> {
     let mut start = 0;
-    for (i, chunk) in text.split_inclusive('\n').enumerate() {
+    text.split_inclusive('\n').enumerate().map(move |(i, chunk)| {
         let body = chunk.strip_suffix('\n').unwrap_or(chunk);
         let body = body.strip_suffix('\r').unwrap_or(body);
-        out.push(Line {
+        let line = Line {
             number: i + 1,
             start,
             text: body,
-        });
+        };
         start += chunk.len();
-    }
-    out
+        line
+    })
 }
 
 /// Parses a CSV trace of the drones `drone_names` (in declaration order) sampled every
-/// `sample_period` seconds.
+/// `sample_period` seconds, of any length.
 pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Result<Trace, TraceError> {
+    parse_trace_limited(text, drone_names, sample_period, usize::MAX)
+}
+
+/// [`parse_trace`] of a trace with at most `max_rows` data rows: a longer one is
+/// [`TraceErrorKind::TooManyRows`], found by counting line breaks before anything is allocated.
+pub fn parse_trace_limited(
+    text: &str,
+    drone_names: &[String],
+    sample_period: f64,
+    max_rows: usize,
+) -> Result<Trace, TraceError> {
     let fail = |kind, at| Err(TraceError { kind, at });
     if !(sample_period.is_finite() && sample_period > 0.0) {
         return fail(TraceErrorKind::BadSamplePeriod(sample_period), None);
     }
-    let mut lines = lines(text);
-    while lines.last().is_some_and(|l| l.text.trim().is_empty()) {
-        lines.pop();
+    // Blank lines (and spaces) at the end are ignored.
+    let text_end = text.trim_end().len();
+    let body = &text[..text_end];
+    if body.is_empty() {
+        return fail(TraceErrorKind::Empty, None);
     }
-    let Some(mut header) = lines.first().copied() else {
+    let row_count = body.bytes().filter(|&b| b == b'\n').count();
+    if row_count > max_rows {
+        let first_extra = lines(body).nth(max_rows.saturating_add(1)).map(|l| l.whole());
+        return fail(
+            TraceErrorKind::TooManyRows {
+                rows: row_count,
+                limit: max_rows,
+            },
+            first_extra,
+        );
+    }
+    let mut lines = lines(body);
+    let Some(mut header) = lines.next() else {
         return fail(TraceErrorKind::Empty, None);
     };
     if let Some(rest) = header.text.strip_prefix('\u{feff}') {
@@ -325,17 +353,16 @@ pub fn parse_trace(text: &str, drone_names: &[String], sample_period: f64) -> Re
             Some(header.whole()),
         );
     }
-    let rows = &lines[1..];
-    if rows.is_empty() {
+    if row_count == 0 {
         return fail(TraceErrorKind::NoRows, Some(header.whole()));
     }
     let layout = SampleLayout {
         drones: d,
-        samples: rows.len(),
+        samples: row_count,
     };
     let mut pos = vec![0.0; layout.len()];
     let mut vel = if has_vel { vec![0.0; layout.len()] } else { Vec::new() };
-    for (row, line) in rows.iter().enumerate() {
+    for (row, line) in lines.enumerate() {
         let fields = line.fields();
         if fields.len() != cols.len() {
             return fail(
@@ -490,6 +517,18 @@ mod tests {
             matches!(err.kind, TraceErrorKind::BadSamplePeriod(_)) && err.at.is_none(),
             "{err:?}"
         );
+    }
+
+    #[test]
+    fn rows_beyond_the_limit_are_counted_before_anything_is_read() {
+        let text = format!("{HEADER}\n0,1,2,3,4,5,6\n0.05,1,2,3,4,5,6\nnot even a row\n\n");
+        let err = parse_trace_limited(&text, &names(), 0.05, 2).unwrap_err();
+        assert_eq!(err.kind, TraceErrorKind::TooManyRows { rows: 3, limit: 2 });
+        let at = err.at.unwrap();
+        assert_eq!((at.line, &text[at.bytes]), (4, "not even a row"));
+        // Trailing blank lines are not rows.
+        let text = format!("{HEADER}\n0,1,2,3,4,5,6\n0.05,1,2,3,4,5,6\n\n  \n");
+        assert_eq!(parse_trace_limited(&text, &names(), 0.05, 2).unwrap().len(), 2);
     }
 
     #[test]

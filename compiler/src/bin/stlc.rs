@@ -15,6 +15,7 @@ use std::process::ExitCode;
 use stlc::check::Override;
 use stlc::diag::{Code, Diagnostic};
 use stlc::driver::{self, Frontend};
+use stlc::limits::{self, Bytes, Limits};
 use stlc::output::OutputFile;
 use stlc::source::{SourceMap, Span};
 
@@ -53,6 +54,22 @@ struct Common {
     /// When to colour human-readable diagnostics.
     #[arg(long, value_enum, default_value_t = ColorChoice::Auto, global = true)]
     color: ColorChoice,
+    /// Change a resource limit: `samples`, `segments`, `nodes`, `trace-rows` or `memory`, e.g.
+    /// `--limit samples=2e7` or `--limit memory=16GiB` (repeatable; the README's "Limits"
+    /// lists the defaults).
+    #[arg(long = "limit", value_name = "NAME=VALUE", value_parser = parse_limit, global = true)]
+    limit: Vec<String>,
+}
+
+impl Common {
+    /// The limits after every `--limit`, in order (each was validated when parsed).
+    fn limits(&self) -> Limits {
+        let mut limits = Limits::default();
+        for l in &self.limit {
+            let _ = limits.set(l);
+        }
+        limits
+    }
 }
 
 #[derive(Args, Debug, Clone, Default)]
@@ -142,6 +159,13 @@ enum ColorChoice {
 
 fn parse_override(s: &str) -> Result<Override, String> {
     Override::parse(s)
+}
+
+fn parse_limit(s: &str) -> Result<String, String> {
+    Limits::default()
+        .set(s)
+        .map(|()| s.to_string())
+        .map_err(|e| e.to_string())
 }
 
 // ------------------------------------------------------------------------------- exit codes
@@ -447,7 +471,7 @@ fn misspelt_subcommand(cmd: &clap::Command, args: &[OsString]) -> Option<clap::E
 
 /// Reads and checks the mission; an unreadable file is an I/O error (exit 2).
 fn load(file: &Path, common: &Common, reporter: &Reporter) -> Result<Frontend, Outcome> {
-    driver::check_path(file, &common.set)
+    driver::check_path_limited(file, &common.set, &common.limits())
         .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, Code::CannotRead, e.to_string()))
 }
 
@@ -551,7 +575,21 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
     };
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
     let text = front.sources.text(trace_file);
-    let trace = match stlc_runtime::trace::parse_trace(text, &names, compiled.info.sample_period) {
+    let limits = common.limits();
+    // Rows are counted before the trace is read, so the memory it needs is known first.
+    let rows = text.trim_end().bytes().filter(|&b| b == b'\n').count();
+    let needed = limits::eval_bytes(&compiled, rows.min(limits.trace_rows), true);
+    if needed > limits.memory {
+        let d = memory_diagnostic(needed, limits.memory, &front, "evaluating this trace")
+            .note(format!("the trace `{}` has {rows} rows", trace_path.display()));
+        return reporter.fail(Outcome::InvalidInput, d, &front.sources);
+    }
+    let trace = match stlc_runtime::trace::parse_trace_limited(
+        text,
+        &names,
+        compiled.info.sample_period,
+        limits.trace_rows,
+    ) {
         Ok(t) => t,
         Err(e) => {
             let mut d = Diagnostic::error(trace_code(&e.kind), e.kind.to_string());
@@ -560,6 +598,11 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
                     d = d.primary(Span::new(trace_file, at.bytes.start, at.bytes.end), e.kind.label());
                 }
                 None => d = d.note(format!("in `{}`", trace_path.display())),
+            }
+            if let stlc_runtime::trace::TraceErrorKind::TooManyRows { rows, .. } = e.kind {
+                d = d.help(format!(
+                    "a trace is read up to the formula's horizon only; trim it, or raise the limit with `--limit trace-rows={rows}`"
+                ));
             }
             return reporter.fail(Outcome::InvalidInput, d, &front.sources);
         }
@@ -588,6 +631,29 @@ fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporte
     }
 }
 
+/// `memory-limit`: `what` would hold `needed` bytes, more than `limit`; labelled on the
+/// specification and the plan, whose sizes make up the estimate.
+fn memory_diagnostic(needed: u64, limit: u64, front: &Frontend, what: &str) -> Diagnostic {
+    let mut d = Diagnostic::error(
+        Code::MemoryLimit,
+        format!(
+            "{what} needs about {} of memory, more than the limit of {}",
+            Bytes(needed),
+            Bytes(limit)
+        ),
+    );
+    if let Some(m) = &front.mission {
+        d = d.primary(m.spec.span, "this formula is evaluated at every sample of the plan");
+        if m.plan.horizon_span != m.plan.span {
+            d = d.secondary(m.plan.horizon_span, "the plan's length sets the number of samples");
+        }
+    }
+    d.help(format!(
+        "use fewer starts, a shorter plan or a longer sample period, or raise the limit with `--limit memory={}`",
+        limits::memory_setting(needed)
+    ))
+}
+
 /// The diagnostic code of each kind of trace error.
 fn trace_code(kind: &stlc_runtime::trace::TraceErrorKind) -> Code {
     use stlc_runtime::trace::TraceErrorKind as K;
@@ -604,6 +670,7 @@ fn trace_code(kind: &stlc_runtime::trace::TraceErrorKind) -> Code {
         K::NonUniformTime { .. } => Code::TraceTimeStep,
         K::NoRows => Code::TraceNoRows,
         K::BadSamplePeriod(_) => Code::TraceSamplePeriod,
+        K::TooManyRows { .. } => Code::TraceTooLong,
     }
 }
 
@@ -675,13 +742,26 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     let Some(compiled) = compiled else {
         return Outcome::InvalidInput;
     };
+    let limits = common.limits();
+    let needed = limits::plan_bytes(&compiled, args.multistart.max(1));
+    if needed > limits.memory {
+        let d = memory_diagnostic(needed, limits.memory, &front, "planning this mission").note(format!(
+            "{} for each of {} evaluators held at once: one per start (--multistart {}) and the planner's own",
+            Bytes(limits::start_bytes(&compiled)),
+            args.multistart.max(1) + 1,
+            args.multistart.max(1)
+        ));
+        return reporter.fail(Outcome::InvalidInput, d, &front.sources);
+    }
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
+    let mut starts_file = None;
     let starts = match (&args.starts, args.random_starts) {
         (Some(path), _) => {
             let id = match read_input(path, &mut front.sources, reporter) {
                 Ok(id) => id,
                 Err(o) => return o,
             };
+            starts_file = Some(id);
             let text = front.sources.text(id);
             match planning::parse_starts(text, &names) {
                 Ok(s) => Starts::Given(s),
@@ -705,6 +785,29 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
         let code = match &e {
             PlanningError::NoDeclaredStart(_) => Code::NoStart,
             PlanningError::Planner(PlanError::StartOutsideWorld { .. }) => Code::StartOutsideWorld,
+            PlanningError::StartViolatesSpec { drones, span, value } => {
+                let how = match &starts {
+                    Starts::Given(_) => "given in the starts file",
+                    Starts::Random(_) => "drawn at random",
+                    Starts::Declared => "declared",
+                };
+                let mut d = Diagnostic::error(Code::StartViolatesSpec, e.to_string()).primary(
+                    *span,
+                    format!("required at t = 0; robustness {value:.4} at the start ({how})"),
+                );
+                // Point at the drones' entries in the starts file.
+                if let Some(id) = starts_file {
+                    let text = front.sources.text(id);
+                    for name in drones {
+                        let quoted = format!("\"{name}\"");
+                        if let Some(at) = text.find(&quoted) {
+                            d = d.secondary(Span::new(id, at, at + quoted.len()), format!("the start of {name}"));
+                        }
+                    }
+                }
+                let d = d.help("move the start, or start the window later than 0");
+                return reporter.fail(Outcome::InvalidInput, d, &front.sources);
+            }
             PlanningError::Planner(_) => Code::PlanningFailed,
         };
         reporter.fail_plain(Outcome::InvalidInput, code, e.to_string())

@@ -9,13 +9,11 @@ use super::formula::{Drone, Fleet, Formula, FormulaKind};
 use super::params::Override;
 use super::value::{TemplateRef, Val};
 use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::limits::Limits;
 use crate::source::{SourceMap, Span};
 use crate::syntax::ast;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::rc::Rc;
-
-/// Upper bound on elaborated formula nodes.
-pub const MAX_FORMULA_NODES: usize = 2_000_000;
 
 /// What a module-level name declares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,7 +76,9 @@ pub(super) struct Checker<'s> {
     pub(super) overrides: Vec<Override>,
     /// Templates being expanded, outermost first.
     pub(super) template_stack: Vec<TemplateRef>,
-    /// Formula nodes built so far, against [`MAX_FORMULA_NODES`].
+    /// The limits of this run: formula nodes, samples and segments are checked here.
+    pub(super) limits: Limits,
+    /// Formula nodes built so far, against `limits.formula_nodes`.
     pub(super) nodes: usize,
     pub(super) too_large_reported: bool,
     /// Standard-library module name → its index in `modules`.
@@ -88,6 +88,8 @@ pub(super) struct Checker<'s> {
     pub(super) broken_items: Vec<String>,
     /// Declarations of the mission file that some expression referred to.
     pub(super) used: HashSet<usize>,
+    /// Where each drone declared with a `start` got it.
+    pub(super) start_spans: BTreeMap<usize, Span>,
 }
 
 /// A formula node with its source span.
@@ -96,8 +98,8 @@ pub(super) fn formula(kind: FormulaKind, span: Span) -> Formula {
 }
 
 impl<'s> Checker<'s> {
-    /// A fresh check of a mission with the given `--set` overrides.
-    pub(super) fn new(sources: &'s mut SourceMap, overrides: &[Override]) -> Checker<'s> {
+    /// A fresh check of a mission with the given `--set` overrides and limits.
+    pub(super) fn new(sources: &'s mut SourceMap, overrides: &[Override], limits: Limits) -> Checker<'s> {
         Checker {
             sources,
             modules: Vec::new(),
@@ -109,11 +111,13 @@ impl<'s> Checker<'s> {
             fleet_of_item: HashMap::new(),
             overrides: overrides.to_vec(),
             template_stack: Vec::new(),
+            limits,
             nodes: 0,
             too_large_reported: false,
             stdlib_loaded: HashMap::new(),
             broken_items: Vec::new(),
             used: HashSet::new(),
+            start_spans: BTreeMap::new(),
         }
     }
 
@@ -126,16 +130,20 @@ impl<'s> Checker<'s> {
     /// Counts one formula node against the budget; false (reported once) when it is spent.
     pub(super) fn count_node(&mut self, span: Span) -> bool {
         self.nodes += 1;
-        if self.nodes > MAX_FORMULA_NODES {
+        let limit = self.limits.formula_nodes;
+        if self.nodes > limit {
             if !self.too_large_reported {
                 self.too_large_reported = true;
                 self.diags.push(
                     Diagnostic::error(
                         Code::FormulaTooLarge,
-                        format!("the elaborated formula has more than {MAX_FORMULA_NODES} nodes"),
+                        format!("the elaborated formula has more than {limit} nodes"),
                     )
                     .primary(span, "expanding this exceeds the limit")
-                    .help("reduce the fleet sizes or the number of quantified pairs"),
+                    .help("reduce the fleet sizes or the number of quantified pairs")
+                    .note(format!(
+                        "the limit is `--limit nodes={limit}`; raise it if the mission really is this large"
+                    )),
                 );
             }
             return false;

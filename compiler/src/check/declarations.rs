@@ -8,6 +8,7 @@
 
 use super::context::{Checker, Env};
 use super::formula::{Aabb, Drone, Fleet, Shape};
+use super::geometry::{Room, room};
 use super::units::Dimension;
 use super::value::{TemplateRef, Val, describe};
 use crate::diag::{Code, Diagnostic, closest_name};
@@ -27,17 +28,6 @@ fn item_name(it: &ast::Item) -> Option<&str> {
         | ItemKind::Group { name, .. }
         | ItemKind::Def { name, .. } => Some(&name.name),
         _ => None,
-    }
-}
-
-fn bounding_box(shape: &Shape) -> Option<Aabb> {
-    match shape {
-        Shape::Box(b) => Some(*b),
-        Shape::Ball { center, radius } => Some(Aabb {
-            lo: center.map(|c| c - radius),
-            hi: center.map(|c| c + radius),
-        }),
-        Shape::Polytope { .. } => None,
     }
 }
 
@@ -167,6 +157,7 @@ impl Checker<'_> {
         let mut vmax = None;
         let mut amax = None;
         let mut start = None;
+        let mut start_span = None;
         for p in props {
             match p.name.name.as_str() {
                 "vmax" => vmax = self.per_axis(&env, &p.value, Dimension::SPEED, "vmax"),
@@ -174,6 +165,7 @@ impl Checker<'_> {
                 "start" => {
                     let v = self.eval(&env, &p.value);
                     start = self.as_point(v, p.value.span, "a start position");
+                    start_span = Some(p.value.span);
                     if start.is_some() && count != Some(1) {
                         self.diags.push(
                             Diagnostic::error(Code::WrongType, "`start` is only allowed on a fleet of one drone")
@@ -211,6 +203,9 @@ impl Checker<'_> {
         };
         let fleet = self.fleets.len();
         let first = self.drones.len();
+        if let (Some(span), Some(_)) = (start_span, start) {
+            self.start_spans.insert(first, span);
+        }
         for i in 0..count {
             let dname = if size.is_some() {
                 format!("{}[{i}]", name.name)
@@ -278,17 +273,23 @@ impl Checker<'_> {
         Some(out)
     }
 
-    /// A box or ball region must overlap the world box.
+    /// A region must have an interior point inside the world box: polytopes whose
+    /// half-spaces exclude each other are `empty-region`, regions that only touch the world or
+    /// miss it are `region-outside-world`.
     pub(super) fn check_region_in_world(&mut self, shape: &Shape, world: &Aabb, span: Span, world_span: Span) {
-        let Some(bb) = bounding_box(shape) else { return };
-        let disjoint = (0..3).any(|a| bb.hi[a] <= world.lo[a] || bb.lo[a] >= world.hi[a]);
-        if disjoint {
-            self.diags.push(
+        match room(shape, world) {
+            Room::Inside => {}
+            Room::Empty => self.diags.push(
+                Diagnostic::error(Code::EmptyRegion, "this polytope is empty")
+                    .primary(span, "its half-spaces have no interior point in common")
+                    .help("check the directions of the inequalities"),
+            ),
+            Room::Outside => self.diags.push(
                 Diagnostic::error(Code::RegionOutsideWorld, "this region lies outside the world")
                     .primary(span, "no point of it is inside the world box")
                     .secondary(world_span, "the world")
                     .help("move the region, or enlarge the world"),
-            );
+            ),
         }
     }
 

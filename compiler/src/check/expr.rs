@@ -32,11 +32,14 @@ impl Checker<'_> {
                     int: *is_int,
                 },
                 Some(u) => match parse_unit(&u.text) {
-                    Some((scale, dim)) => Val::Num {
-                        v: value * scale,
-                        dim: Some(dim),
-                        int: false,
-                    },
+                    Some((scale, dim)) => {
+                        let v = Val::Num {
+                            v: value * scale,
+                            dim: Some(dim),
+                            int: false,
+                        };
+                        self.finite(v, e.span)
+                    }
                     None => self.err(
                         Diagnostic::error(Code::UnknownUnit, format!("unknown unit `{}`", u.text))
                             .primary(u.span, "not a unit stlc knows")

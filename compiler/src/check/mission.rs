@@ -10,10 +10,12 @@
 //! given. Each diagnostic is reported once, however many template expansions repeat it.
 
 use super::context::{Checker, Env};
-use super::formula::{Formula, FormulaKind, Mission, NamedRegion, Region, Shape};
+use super::formula::{Formula, FormulaKind, Interval, Mission, NamedRegion, Region, Shape};
 use super::params::Override;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::ir::fmt_secs;
+use crate::limits::Limits;
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::ast::{self, ItemKind};
 use std::rc::Rc;
@@ -24,8 +26,9 @@ pub fn check(
     file: FileId,
     module: ast::Module,
     overrides: &[Override],
+    limits: &Limits,
 ) -> (Option<Mission>, Diagnostics) {
-    let mut cx = Checker::new(sources, overrides);
+    let mut cx = Checker::new(sources, overrides, *limits);
     let mission = cx.run(file, module);
     let mut diags = Diagnostics::default();
     // Template expansion repeats errors once per call site; report each once.
@@ -217,10 +220,28 @@ impl Checker<'_> {
         let spec = spec_formula?;
         if plan.horizon.is_nan() {
             // No `horizon` setting: plan as long as the formula needs, in whole segments.
-            let segments = (formula_horizon(&spec) / plan.waypoint_period - 1e-9).ceil().max(1.0);
+            let (needed, chain) = formula_horizon(&spec);
+            let segments = (needed / plan.waypoint_period - 1e-9).ceil().max(1.0);
+            let mut labels: Vec<(Span, String)> = chain
+                .iter()
+                .map(|iv| (iv.span, format!("reads up to {} s after its start", fmt_secs(iv.hi))))
+                .collect();
+            if labels.is_empty() {
+                labels.push((spec.span, "the specification".into()));
+            }
+            labels[0].1 = format!("makes the plan {} s long", fmt_secs(segments * plan.waypoint_period));
+            let note = format!(
+                "without a `horizon` setting the plan is as long as the formula needs: {} s, {segments:.0} segments of {} s sampled every {} s",
+                fmt_secs(needed),
+                fmt_secs(plan.waypoint_period),
+                fmt_secs(plan.sample_period)
+            );
+            if !self.plan_within_limits(&plan, segments, labels, Some(note)) {
+                return None;
+            }
             plan.horizon = segments * plan.waypoint_period;
         }
-        Some(Mission {
+        let mission = Mission {
             name,
             file,
             params,
@@ -231,7 +252,12 @@ impl Checker<'_> {
             fleets: self.fleets.clone(),
             plan,
             spec,
-        })
+        };
+        if !self.diags.has_errors() {
+            let starts = std::mem::take(&mut self.start_spans);
+            self.check_feasibility(&mission, &starts);
+        }
+        Some(mission)
     }
 }
 
@@ -242,14 +268,21 @@ fn mission_name_span(m: &ast::Module) -> Option<Span> {
         .map(|i| i.span)
 }
 
-/// hrz(φ) in seconds (`semantics.md` §4).
-fn formula_horizon(f: &Formula) -> f64 {
-    match &f.kind {
-        FormulaKind::True | FormulaKind::False | FormulaKind::Pred(_) => 0.0,
-        FormulaKind::Not(a) => formula_horizon(a),
-        FormulaKind::And(v) | FormulaKind::Or(v) => v.iter().map(formula_horizon).fold(0.0, f64::max),
-        FormulaKind::Implies(a, b) => formula_horizon(a).max(formula_horizon(b)),
-        FormulaKind::Always(i, a) | FormulaKind::Eventually(i, a) => i.hi + formula_horizon(a),
-        FormulaKind::Until(i, a, b) => i.hi + formula_horizon(a).max(formula_horizon(b)),
-    }
+/// hrz(φ) in seconds (`semantics.md` §6), with the intervals of the chain of temporal
+/// operators that reaches it, outermost first.
+fn formula_horizon(f: &Formula) -> (f64, Vec<Interval>) {
+    let longest = |fs: &mut dyn Iterator<Item = &Formula>| {
+        fs.map(formula_horizon)
+            .fold((0.0, Vec::new()), |best, h| if h.0 > best.0 { h } else { best })
+    };
+    let (own, (hz, mut chain)) = match &f.kind {
+        FormulaKind::True | FormulaKind::False | FormulaKind::Pred(_) => return (0.0, Vec::new()),
+        FormulaKind::Not(a) => return formula_horizon(a),
+        FormulaKind::And(v) | FormulaKind::Or(v) => return longest(&mut v.iter()),
+        FormulaKind::Implies(a, b) => return longest(&mut [a.as_ref(), b.as_ref()].into_iter()),
+        FormulaKind::Always(i, a) | FormulaKind::Eventually(i, a) => (i, formula_horizon(a)),
+        FormulaKind::Until(i, a, b) => (i, longest(&mut [a.as_ref(), b.as_ref()].into_iter())),
+    };
+    chain.insert(0, *own);
+    (own.hi + hz, chain)
 }

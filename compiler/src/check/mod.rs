@@ -20,8 +20,10 @@
 //! | `builtins` | calls: `box`, `ball`, `polytope`, `dist`, `sound`, `lse` |
 //! | `templates` | `def` expansion: arguments, recursion and depth |
 //! | `quantifiers` | `forall`/`exists` over fleets and groups, unrolled |
+//! | `feasibility` | after elaboration: predicates that can never or always hold in the world and within the fleet's bounds, starts outside the world or violating the specification at t = 0 |
 //!
-//! Beside them: [`formula`] (the output), [`units`] (dimensions and unit parsing), `value`
+//! Beside them: [`formula`] (the output), [`units`] (dimensions and unit parsing), `geometry`
+//! (exact region tests: room in the world, emptiness of polytopes), `value`
 //! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
 //! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
 
@@ -29,7 +31,9 @@ mod builtins;
 mod context;
 mod declarations;
 mod expr;
+mod feasibility;
 pub mod formula;
+mod geometry;
 mod mission;
 mod modules;
 mod operators;
@@ -43,6 +47,7 @@ pub mod units;
 mod value;
 
 pub use declarations::MAX_DRONES;
+pub use feasibility::{InitialConditions, Literal, Violation};
 pub use mission::check;
 pub use params::Override;
 pub use print::{FormulaStats, print_mission};

@@ -117,12 +117,37 @@ impl Checker<'_> {
                     Val::Formula(formula(FormulaKind::Implies(Box::new(af), Box::new(bf)), e.span))
                 }
             },
-            BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => self.arith(e, op, lv, l.span, rv, r.span),
+            BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div => {
+                let v = self.arith(e, op, lv, l.span, rv, r.span);
+                self.finite(v, e.span)
+            }
             BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => {
                 self.compare(e, op, lv, l.span, rv, r.span)
             }
             BinOp::And | BinOp::Or => unreachable!("handled above"),
         }
+    }
+
+    /// Constant arithmetic must stay finite: an overflow to ±∞ (or ∞ − ∞) would reach the
+    /// formula as a bound or coefficient no robustness can be computed with.
+    pub(super) fn finite(&mut self, v: Val, span: Span) -> Val {
+        let bad = match &v {
+            Val::Num { v, .. } => Some(*v).filter(|x| !x.is_finite()),
+            Val::Lin(l) => std::iter::once(l.constant)
+                .chain(l.terms.iter().map(|(_, c)| *c))
+                .find(|x| !x.is_finite()),
+            _ => None,
+        };
+        let Some(bad) = bad else { return v };
+        self.err(
+            Diagnostic::error(
+                Code::NonFiniteValue,
+                format!("this value overflows to {bad}: it is not a finite number"),
+            )
+            .primary(span, "not finite")
+            .note("numbers are 64-bit floats: magnitudes above about 1.8e308 overflow")
+            .help("check the magnitudes and units of the operands"),
+        )
     }
 
     fn arith(&mut self, e: &ast::Expr, op: BinOp, lv: Val, ls: Span, rv: Val, rs: Span) -> Val {

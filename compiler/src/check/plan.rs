@@ -195,19 +195,56 @@ impl Checker<'_> {
                 );
                 return None;
             }
-            if n.round() > 100_000.0 || (n.round() * ratio.round()) > 1e7 {
-                self.diags.push(
-                    Diagnostic::error(
-                        Code::HorizonMismatch,
-                        format!("a horizon of {} s gives too many samples", s.horizon),
-                    )
-                    .primary(s.horizon_span, "too long")
-                    .help("shorten the horizon or lengthen the sample period"),
-                );
+            let labels = vec![(s.horizon_span, "the plan's horizon".to_string())];
+            if !self.plan_within_limits(&s, n.round(), labels, None) {
                 return None;
             }
         }
         Some(s)
+    }
+
+    /// Whether a plan of `segments` segments fits the segment and sample limits; if not,
+    /// reports `plan-too-long` with `labels` (the first is primary) and the `note`.
+    pub(super) fn plan_within_limits(
+        &mut self,
+        s: &PlanSettings,
+        segments: f64,
+        labels: Vec<(Span, String)>,
+        note: Option<String>,
+    ) -> bool {
+        let per_segment = (s.waypoint_period / s.sample_period).round();
+        let samples = segments * per_segment + 1.0;
+        let (max_segments, max_samples) = (self.limits.segments as f64, self.limits.samples as f64);
+        let message = if segments > max_segments {
+            format!(
+                "the plan has {segments:.0} segments of {} s, more than the limit of {max_segments:.0}",
+                s.waypoint_period
+            )
+        } else if samples > max_samples {
+            format!("the plan has {samples:.0} samples per drone, more than the limit of {max_samples:.0}")
+        } else {
+            return true;
+        };
+        let mut d = Diagnostic::error(Code::PlanTooLong, message);
+        for (i, (span, label)) in labels.into_iter().enumerate() {
+            d = if i == 0 {
+                d.primary(span, label)
+            } else {
+                d.secondary(span, label)
+            };
+        }
+        if let Some(n) = note {
+            d = d.note(n);
+        }
+        let raise = if segments > max_segments {
+            format!("--limit segments={segments:.0}")
+        } else {
+            format!("--limit samples={samples:.0}")
+        };
+        self.diags.push(d.help(format!(
+            "shorten the plan, lengthen the sample period, or raise the limit with `{raise}`"
+        )));
+        false
     }
 
     fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {

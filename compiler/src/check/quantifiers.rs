@@ -4,7 +4,7 @@
 //! decidable at compile time. This module owns the rules for binding (`duplicate-name`), the
 //! case limit, and how an empty quantifier folds (`forall` to true, `exists` to false).
 
-use super::context::{Checker, Env, MAX_FORMULA_NODES, formula};
+use super::context::{Checker, Env, formula};
 use super::formula::FormulaKind;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic};
@@ -50,14 +50,16 @@ impl Checker<'_> {
         let k = vars.len();
         let n = members.len();
         let count = (0..k).fold(1f64, |acc, i| acc * (n.saturating_sub(i)) as f64);
-        if count > MAX_FORMULA_NODES as f64 {
+        let limit = self.limits.formula_nodes;
+        if count > limit as f64 {
             return self.err(
                 Diagnostic::error(
                     Code::FormulaTooLarge,
                     format!("this quantifier expands to {count:.0} cases"),
                 )
                 .primary(e.span, "too many cases")
-                .help("reduce the fleet sizes or the number of quantified variables"),
+                .help("reduce the fleet sizes or the number of quantified variables")
+                .note(format!("the limit is `--limit nodes={limit}`")),
             );
         }
         let mut parts = Vec::new();

@@ -106,8 +106,11 @@ codes! {
     InvalidSetting = "invalid-setting",
     /// A `sample_period` that does not divide `waypoint_period`, or too many samples per period.
     SamplePeriodMismatch = "sample-period-mismatch",
-    /// A `horizon` that is not a whole number of waypoint periods, or too many of them.
+    /// A `horizon` that is not a whole number of waypoint periods.
     HorizonMismatch = "horizon-mismatch",
+    /// A plan (given, or as long as the formula needs) with more segments or samples per
+    /// drone than the limits allow (`--limit segments=…`, `--limit samples=…`).
+    PlanTooLong = "plan-too-long",
 
     // ---- check::expr: expressions, units, intervals and predicates
     /// A unit the compiler cannot read (`m/s^5`).
@@ -119,6 +122,8 @@ codes! {
     WrongType = "wrong-type",
     /// Dividing by a literal or computed zero.
     DivisionByZero = "division-by-zero",
+    /// Arithmetic on constants whose result is not a finite number (`1e308 * 10`).
+    NonFiniteValue = "non-finite-value",
     /// A product or quotient of signals, or a constant divided by a signal.
     NonlinearSignal = "nonlinear-signal",
     /// `==` or `!=` on a signal or distance.
@@ -155,6 +160,19 @@ codes! {
     EmptyRegion = "empty-region",
     /// `dist(d, d)`: a drone's distance to itself.
     SelfDistance = "self-distance",
+
+    // ---- check::feasibility: what the world, the fleet's bounds and the starts allow
+    /// A predicate no trajectory in the world and within the fleet's bounds can satisfy
+    /// (`dist(d, p) <= 0`, `d.vx >= 2` with `vmax = 1 m/s`): an error when the specification
+    /// needs it, a warning when an alternative remains.
+    NeverHolds = "never-holds",
+    /// (warning) A predicate every trajectory in the world and within the fleet's bounds
+    /// satisfies (`d.z >= -1` in a world from z = 0).
+    AlwaysHolds = "always-holds",
+    /// A start (declared, from a starts file, or drawn at random) that violates what the
+    /// specification requires at t = 0; a warning for velocity predicates at t = 0, where
+    /// planned drones are at rest.
+    StartViolatesSpec = "start-violates-spec",
 
     // ---- check::templates: `def` expansion
     /// A template that expands into itself, or expansions nested too deeply.
@@ -223,6 +241,8 @@ codes! {
     TraceSamplePeriod = "trace-sample-period",
     /// A trace shorter than the formula's horizon.
     TraceTooShort = "trace-too-short",
+    /// A trace with more data rows than `--limit trace-rows` allows.
+    TraceTooLong = "trace-too-long",
     /// A trace without velocity columns for a mission that reads velocities.
     TraceMissingVelocity = "trace-missing-velocity",
     /// A starts file that is not valid JSON.
@@ -237,10 +257,14 @@ codes! {
     StartsBadPoint = "starts-bad-point",
     /// `stlc plan` with neither `--starts`, `--random-starts` nor a declared `start`.
     NoStart = "no-start",
-    /// A start position outside the world box.
+    /// A start position outside the world box (a fleet's `start`, or a start given to
+    /// `stlc plan`).
     StartOutsideWorld = "start-outside-world",
     /// The planner could not produce a plan at all (infeasible constraints, solver failure).
     PlanningFailed = "planning-failed",
+    /// Planning or evaluating would hold more memory than `--limit memory` allows (estimated
+    /// from the formula, the plan, the trace and the number of starts, before allocating).
+    MemoryLimit = "memory-limit",
     /// A checked mission the code generator cannot write (a bug in stlc).
     CodegenFailed = "codegen-failed",
     /// A checked mission and a parsed trace the evaluator cannot evaluate (a bug in stlc).

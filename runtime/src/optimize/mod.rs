@@ -70,7 +70,7 @@ use crate::trajectory::TrajectoryError;
 pub use bfgs::BlockBfgs;
 pub use plan::{DronePlan, PiecePlan, Plan, Robustness};
 pub use planner::{Planner, ShrinkingHorizon};
-pub use starts::{SplitMix64, StartOptions, random_starts};
+pub use starts::{SplitMix64, StartOptions, random_starts, random_starts_where};
 
 /// What the optimisation aims for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]

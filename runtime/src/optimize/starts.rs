@@ -13,13 +13,18 @@
 //!   two drones placed closer than that could never certify, whatever the plan (0 when the
 //!   mission has no separation).
 //!
+//! A mission that constrains the starts (what its specification requires at t = 0, such as an
+//! altitude band) gives each drone a box to draw in ([`StartOptions::within`]) and, to
+//! [`random_starts_where`], a test every placed drone must pass; a region containing a drone's
+//! whole box is one it must start in, and is not avoided.
+//!
 //! Drones are placed in order. A drone that cannot be placed within `tries_per_drone` draws
 //! restarts the whole placement; after `restarts` restarts the call fails with
 //! [`PlanError::NoPlacement`]. The generator is SplitMix64 (no dependency), so a seed gives
 //! the same starts on every platform.
 
 use super::PlanError;
-use crate::mission::MissionInfo;
+use crate::mission::{Aabb, MissionInfo};
 
 /// SplitMix64 (Steele, Lea and Flood 2014): tiny, fast, and good enough for sampling starts.
 #[derive(Clone, Debug)]
@@ -53,7 +58,7 @@ impl SplitMix64 {
 }
 
 /// Parameters of [`random_starts`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct StartOptions {
     /// Clearance from every region and from the world box's faces (m).
     pub margin: f64,
@@ -61,6 +66,9 @@ pub struct StartOptions {
     pub separation_margin: f64,
     pub tries_per_drone: usize,
     pub restarts: usize,
+    /// Per drone (by index), a box its start must lie in besides the world; missing or `None`
+    /// entries leave the drone anywhere in the world.
+    pub within: Vec<Option<Aabb>>,
 }
 
 impl Default for StartOptions {
@@ -70,12 +78,24 @@ impl Default for StartOptions {
             separation_margin: 0.05,
             tries_per_drone: 2000,
             restarts: 50,
+            within: Vec::new(),
         }
     }
 }
 
 /// Random start positions for every drone of `info`, by the rule in the module docs.
 pub fn random_starts(info: &MissionInfo, seed: u64, options: &StartOptions) -> Result<Vec<[f64; 3]>, PlanError> {
+    random_starts_where(info, seed, options, |_, _| true)
+}
+
+/// [`random_starts`] where drone `placed.len()` may start at `p` only if
+/// `admits(placed, p)`, given the starts `placed` of the drones before it.
+pub fn random_starts_where(
+    info: &MissionInfo,
+    seed: u64,
+    options: &StartOptions,
+    admits: impl Fn(&[[f64; 3]], [f64; 3]) -> bool,
+) -> Result<Vec<[f64; 3]>, PlanError> {
     let m = options.margin;
     let strict = if info.max_separation > 0.0 {
         let fastest = info
@@ -99,8 +119,41 @@ pub fn random_starts(info: &MissionInfo, seed: u64, options: &StartOptions) -> R
             reason: format!("the world box leaves no room inside a margin of {m} m"),
         });
     }
-    let near_region = |p: [f64; 3]| {
-        info.regions.iter().any(|r| {
+    // Where each drone draws, and the regions it avoids (not those it must start in).
+    let mut draw = Vec::with_capacity(drones);
+    for d in 0..drones {
+        let (mut dlo, mut dhi) = (lo, hi);
+        let within = options.within.get(d).copied().flatten();
+        if let Some(b) = within {
+            for a in 0..3 {
+                dlo[a] = dlo[a].max(b.lo[a]);
+                dhi[a] = dhi[a].min(b.hi[a]);
+            }
+        }
+        if (0..3).any(|a| dlo[a].partial_cmp(&dhi[a]).is_none_or(|o| o.is_gt())) {
+            return Err(PlanError::NoPlacement {
+                drones,
+                reason: format!(
+                    "what the mission requires of {} at t = 0 leaves no room inside the world (margin {m} m)",
+                    info.drones[d].name
+                ),
+            });
+        }
+        let must_start_in = |r: &crate::mission::RegionInfo| {
+            within.is_some_and(|b| {
+                (0..8).all(|c| {
+                    r.shape
+                        .contains(std::array::from_fn(|a| if c >> a & 1 == 1 { b.hi[a] } else { b.lo[a] }))
+                })
+            })
+        };
+        let avoided: Vec<usize> = (0..info.regions.len())
+            .filter(|&i| !must_start_in(&info.regions[i]))
+            .collect();
+        draw.push((dlo, dhi, avoided));
+    }
+    let near_region = |p: [f64; 3], avoided: &[usize]| {
+        avoided.iter().map(|&i| &info.regions[i]).any(|r| {
             (0..27).any(|c| {
                 let q = [
                     p[0] + m * ((c % 3) as f64 - 1.0),
@@ -116,12 +169,13 @@ pub fn random_starts(info: &MissionInfo, seed: u64, options: &StartOptions) -> R
         let mut placed: Vec<[f64; 3]> = Vec::with_capacity(drones);
         while placed.len() < drones {
             let mut ok = None;
+            let (dlo, dhi, avoided) = &draw[placed.len()];
             for _ in 0..options.tries_per_drone {
-                let p: [f64; 3] = std::array::from_fn(|a| rng.uniform(lo[a], hi[a]));
+                let p: [f64; 3] = std::array::from_fn(|a| rng.uniform(dlo[a], dhi[a]));
                 let far = placed
                     .iter()
                     .all(|q| (0..3).map(|a| (p[a] - q[a]).powi(2)).sum::<f64>().sqrt() >= sep);
-                if far && !near_region(p) {
+                if far && !near_region(p, avoided) && admits(&placed, p) {
                     ok = Some(p);
                     break;
                 }
@@ -136,7 +190,7 @@ pub fn random_starts(info: &MissionInfo, seed: u64, options: &StartOptions) -> R
     Err(PlanError::NoPlacement {
         drones,
         reason: format!(
-            "no placement outside every region (margin {m} m) with pairwise distance ≥ {sep} m after {} restarts",
+            "no placement outside every region (margin {m} m) with pairwise distance ≥ {sep} m that meets the mission's constraints at t = 0, after {} restarts",
             options.restarts
         ),
     })

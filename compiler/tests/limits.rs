@@ -1,0 +1,248 @@
+//! Resource limits and the check-time feasibility analysis, through the command line and the
+//! library: `--limit`, `plan-too-long`, `memory-limit`, `trace-too-long`, what t = 0 requires
+//! of the starts (declared, given, random), and the feasibility analysis's robustness at a
+//! start against the reference evaluator.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+use stlc::check::InitialConditions;
+use stlc::planning::{PlanningError, Starts, start_positions};
+use stlc_runtime::optimize::SplitMix64;
+use stlc_runtime::spec::Samples;
+
+fn stlc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stlc"))
+        .args(args)
+        .current_dir(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .output()
+        .expect("cannot run stlc")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("stlc-limits-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+const LONG: &str = "world box(x: [-2, 2], y: [-2, 2], z: [0, 2])
+region goal = box(x: [1.5, 2], y: [1.5, 2], z: [0.5, 1])
+fleet drones[1] { vmax = 1 m/s  amax = 2 m/s^2 }
+spec = eventually[0, 1e6] (drones[0] in goal)
+";
+
+#[test]
+fn a_plan_beyond_the_limits_is_a_located_error_and_the_limits_can_be_raised() {
+    let p = temp_file("long.fbl", LONG.as_bytes());
+    let out = stlc(&["check", p.to_str().unwrap(), "--color", "never"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stdout));
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("error[plan-too-long]") && e.contains("long.fbl:4:18") && e.contains("--limit segments=1000000"),
+        "{e}"
+    );
+    // Raised, the check passes (20,000,001 samples per drone) …
+    let raised = ["--limit", "segments=1e6", "--limit", "samples=2.1e7"];
+    let out = stlc(&[&["check", p.to_str().unwrap()][..], &raised].concat());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("20000001 samples per drone"),
+        "{}",
+        text(&out.stdout)
+    );
+    // … and planning stops at the memory estimate instead of allocating it.
+    let out = stlc(
+        &[
+            &["plan", p.to_str().unwrap(), "--random-starts", "1", "--color", "never"][..],
+            &raised,
+        ]
+        .concat(),
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stdout));
+    let e = text(&out.stderr);
+    assert!(e.contains("error[memory-limit]") && e.contains("long.fbl:4:8"), "{e}");
+}
+
+#[test]
+fn bad_limit_flags_are_usage_errors() {
+    for (flag, says) in [
+        ("sample=5", "did you mean `samples`"),
+        ("samples=lots", "cannot read `lots`"),
+        ("memory=0", "between 1 and"),
+        ("samples", "expected NAME=VALUE"),
+    ] {
+        let out = stlc(&["check", "examples/reach_avoid.fbl", "--limit", flag]);
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        assert!(text(&out.stderr).contains(says), "{flag}: {}", text(&out.stderr));
+    }
+}
+
+#[test]
+fn many_starts_are_stopped_by_the_memory_limit_before_planning() {
+    let started = std::time::Instant::now();
+    let out = stlc(&[
+        "plan",
+        "examples/reach_avoid.fbl",
+        "--random-starts",
+        "1",
+        "--multistart",
+        "100000",
+        "--message-format",
+        "json",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stdout));
+    let line = text(&out.stderr);
+    let d: serde_json::Value = serde_json::from_str(line.lines().next().unwrap()).unwrap();
+    assert_eq!(d["code"], "memory-limit", "{line}");
+    assert!(d["help"][0].as_str().unwrap().contains("--limit memory="), "{line}");
+    // Nothing was planned: the answer comes at once, not after 100000 starts.
+    assert!(started.elapsed().as_secs() < 60);
+}
+
+fn hover_trace(rows: usize) -> String {
+    let mut s = String::from("t,drones[0].x,drones[0].y,drones[0].z\n");
+    for i in 0..rows {
+        s += &format!("{},1.75,1.75,0.75\n", i as f64 * 0.05);
+    }
+    s
+}
+
+#[test]
+fn traces_beyond_the_row_limit_are_rejected_at_the_first_extra_row() {
+    let m = temp_file(
+        "hover.fbl",
+        b"world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nregion goal = box(x: [1.5, 2], y: [1.5, 2], z: [0.5, 1])\nfleet drones[1] { vmax = 1 m/s  amax = 2 m/s^2 }\nspec = always[0, 1] (drones[0] in goal)\n",
+    );
+    let t = temp_file("hover.csv", hover_trace(30).as_bytes());
+    let (m, t) = (m.to_str().unwrap(), t.to_str().unwrap());
+    let out = stlc(&["eval", m, "--trace", t, "--limit", "trace-rows=25", "--color", "never"]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("error[trace-too-long]") && e.contains("hover.csv:27:1"),
+        "{e}"
+    );
+    assert!(e.contains("--limit trace-rows=30"), "{e}");
+    let out = stlc(&["eval", m, "--trace", t, "--limit", "memory=1KiB", "--color", "never"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out.stderr).contains("error[memory-limit]"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = stlc(&["eval", m, "--trace", t]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}
+
+#[test]
+fn starts_that_violate_the_mission_at_t0_are_located_errors() {
+    // The surveillance loop keeps every scout in 0.5 m ≤ z ≤ 2.5 m from t = 0.
+    let starts = temp_file(
+        "high.json",
+        br#"{"scouts[0]": [-3, -3, 1.0],
+  "scouts[1]": [3, 3, 2.8]}"#,
+    );
+    let out = stlc(&[
+        "plan",
+        "examples/surveillance_loop.fbl",
+        "--starts",
+        starts.to_str().unwrap(),
+        "--color",
+        "never",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stdout));
+    let e = text(&out.stderr);
+    assert!(e.contains("error[start-violates-spec]"), "{e}");
+    assert!(e.contains("the start of scouts[1] violates"), "{e}");
+    assert!(e.contains("stay_in.fbl") || e.contains("surveillance_loop.fbl"), "{e}");
+    assert!(e.contains("high.json:2:3"), "the starts file entry is labelled: {e}");
+}
+
+fn front(path: &str) -> (stlc::passes::Compiled, stlc::check::formula::Mission) {
+    let mut f =
+        stlc::driver::check_path(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(path), &[]).unwrap();
+    let c = f.compile().expect("the example compiles");
+    (c, f.mission.unwrap())
+}
+
+#[test]
+fn random_starts_respect_what_the_mission_requires_at_t0() {
+    let (c, m) = front("examples/surveillance_loop.fbl");
+    let init = InitialConditions::of(&m);
+    assert!(!init.literals.is_empty());
+    // The band, shrunk by the strictification margin v̄·dt'/2 = 1.5·0.05/2.
+    let boxes = init.start_boxes(&m);
+    let b = boxes[0].expect("the altitude band bounds the start");
+    assert!(
+        (b.lo[2] - 0.5375).abs() < 1e-12 && (b.hi[2] - 2.4625).abs() < 1e-12,
+        "{b:?}"
+    );
+    // Seeds 1 and 4 used to start above the band; no seed may now.
+    for seed in 0..20 {
+        let p = start_positions(&c, &m, &Starts::Random(seed)).unwrap();
+        for s in &p {
+            assert!((0.5375..=2.4625).contains(&s[2]), "seed {seed}: {p:?}");
+        }
+        assert!(init.violation(&p).is_none());
+    }
+    // Given starts are checked too.
+    let high = vec![[-3.0, -3.0, 1.0], [3.0, 3.0, 2.8]];
+    match start_positions(&c, &m, &Starts::Given(high)) {
+        Err(PlanningError::StartViolatesSpec { drones, value, .. }) => {
+            assert_eq!(drones, ["scouts[1]"]);
+            assert!(value < 0.0);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// The feasibility analysis computes a literal's robustness at a start by itself; it must
+/// agree with the reference evaluator on a one-sample trace, for every kind of predicate, both
+/// polarities, at random points.
+#[test]
+fn robustness_at_rest_agrees_with_the_evaluator() {
+    let preds = [
+        "d[0] in box(x: [-1, 1.5], y: [0, 1], z: [0.5, 1.5])",
+        "d[0] in ball(center: (0.5, -0.5, 1), radius: 0.8)",
+        "d[0] in polytope(x + y <= 1, z >= 0.3, x - 2 * z >= -2)",
+        "dist(d[0], d[1]) >= 0.7",
+        "dist(d[0], (1, 1, 1)) <= 1.2",
+        "d[0].x - 0.5 * d[1].z >= 0.1",
+    ];
+    let mut rng = SplitMix64::new(7);
+    for pred in preds {
+        for negated in [false, true] {
+            let spec = if negated {
+                format!("!({pred})")
+            } else {
+                pred.to_string()
+            };
+            let src = format!(
+                "world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nfleet d[2] {{ vmax = 1 m/s  amax = 2 m/s^2 }}\nspec = {spec}\n"
+            );
+            let mut f = stlc::driver::check_bytes("p.fbl", src.as_bytes(), &[]);
+            let c = f.compile().unwrap_or_else(|| panic!("{spec}: {:?}", f.diagnostics));
+            let m = f.mission.unwrap();
+            let init = InitialConditions::of(&m);
+            assert_eq!(init.literals.len(), 1, "{spec}");
+            let mut ev = stlc::eval::Evaluator::new(&c);
+            for _ in 0..50 {
+                let p: Vec<[f64; 3]> = (0..2)
+                    .map(|_| [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0), rng.uniform(0.0, 2.0)])
+                    .collect();
+                let pos: Vec<f64> = p.iter().flatten().copied().collect();
+                let rho = ev.robustness_on(Samples { pos: &pos, vel: &[] }, 1).unwrap();
+                let ours = init.literals[0].value_at_rest(&p);
+                assert!(
+                    (rho - ours).abs() < 1e-9,
+                    "{spec} at {p:?}: evaluator {rho}, analysis {ours}"
+                );
+            }
+        }
+    }
+}

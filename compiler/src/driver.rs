@@ -72,11 +72,13 @@ pub fn check_bytes_limited(name: &str, bytes: &[u8], overrides: &[Override], lim
         }
         Err(e) => {
             let text = String::from_utf8_lossy(bytes).into_owned();
-            // The lossy text keeps the valid prefix byte-for-byte, so the offset is right.
+            // The lossy text keeps the valid prefix byte-for-byte, so the offset is right; the
+            // invalid bytes became one U+FFFD, which the label covers whole.
             let at = e.valid_up_to();
+            let len = text[at..].chars().next().map_or(0, char::len_utf8);
             let file = sources.add(name, text);
             let d = Diagnostic::error(Code::InvalidUtf8, "the mission file is not valid UTF-8")
-                .primary(Span::new(file, at, at + 1), "invalid byte sequence here")
+                .primary(Span::new(file, at, at + len), "invalid byte sequence here")
                 .help("save the file as UTF-8");
             Frontend {
                 sources,

@@ -12,9 +12,9 @@
 use super::context::{Checker, Env};
 use super::formula::{Formula, FormulaKind, Interval, Mission, NamedRegion, Region, Shape};
 use super::params::Override;
+use super::plan::{count, seconds};
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, Diagnostics};
-use crate::ir::fmt_secs;
 use crate::limits::Limits;
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::ast::{self, ItemKind};
@@ -224,17 +224,18 @@ impl Checker<'_> {
             let segments = (needed / plan.waypoint_period - 1e-9).ceil().max(1.0);
             let mut labels: Vec<(Span, String)> = chain
                 .iter()
-                .map(|iv| (iv.span, format!("reads up to {} s after its start", fmt_secs(iv.hi))))
+                .map(|iv| (iv.span, format!("reads up to {} s after its start", seconds(iv.hi))))
                 .collect();
             if labels.is_empty() {
                 labels.push((spec.span, "the specification".into()));
             }
-            labels[0].1 = format!("makes the plan {} s long", fmt_secs(segments * plan.waypoint_period));
+            labels[0].1 = format!("makes the plan {} s long", seconds(segments * plan.waypoint_period));
             let note = format!(
-                "without a `horizon` setting the plan is as long as the formula needs: {} s, {segments:.0} segments of {} s sampled every {} s",
-                fmt_secs(needed),
-                fmt_secs(plan.waypoint_period),
-                fmt_secs(plan.sample_period)
+                "without a `horizon` setting the plan is as long as the formula needs: {} s, {} segments of {} s sampled every {} s",
+                seconds(needed),
+                count(segments),
+                seconds(plan.waypoint_period),
+                seconds(plan.sample_period)
             );
             if !self.plan_within_limits(&plan, segments, labels, Some(note)) {
                 return None;

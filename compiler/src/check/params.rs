@@ -159,7 +159,27 @@ impl Checker<'_> {
                     Code::UnknownParameter,
                     format!("`--set {}={}` names no parameter of this mission", o.name, o.value),
                 );
-                if let Some(c) = closest_name(&o.name, params.iter().map(String::as_str)) {
+                // A declaration of another kind under that name is what the user meant.
+                let other = self.modules[main].globals.get(&o.name).map(|g| (g.kind, g.name_span));
+                if let Some((kind, span)) = other {
+                    let what = match kind {
+                        GlobalKind::Let => "a `let` constant",
+                        GlobalKind::Region => "a region",
+                        GlobalKind::Fleet => "a fleet",
+                        GlobalKind::Group => "a group",
+                        GlobalKind::Def => "a template",
+                        GlobalKind::Param => unreachable!("parameters are accepted"),
+                    };
+                    d = d
+                        .primary(span, format!("`{}` is {what}, not a `param`", o.name))
+                        .note("only parameters can be set from the command line");
+                    if kind == GlobalKind::Let {
+                        d = d.help(format!(
+                            "to make it settable, declare it `param {} = …` instead of `let`",
+                            o.name
+                        ));
+                    }
+                } else if let Some(c) = closest_name(&o.name, params.iter().map(String::as_str)) {
                     d = d.help(format!("did you mean `{c}`?"));
                 }
                 if params.is_empty() {

@@ -11,6 +11,8 @@ use super::formula::{Motion, PlanSettings, Smoothing, SmoothingKind};
 use super::units::Dimension;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, closest_name};
+use crate::ir::fmt_secs;
+use crate::limits::LIMITS;
 use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind, ItemKind};
 use std::collections::HashMap;
@@ -215,13 +217,25 @@ impl Checker<'_> {
         let per_segment = (s.waypoint_period / s.sample_period).round();
         let samples = segments * per_segment + 1.0;
         let (max_segments, max_samples) = (self.limits.segments as f64, self.limits.samples as f64);
-        let message = if segments > max_segments {
-            format!(
-                "the plan has {segments:.0} segments of {} s, more than the limit of {max_segments:.0}",
-                s.waypoint_period
+        let (message, limit, needed) = if segments > max_segments {
+            (
+                format!(
+                    "the plan has {} segments of {} s, more than the limit of {max_segments}",
+                    count(segments),
+                    s.waypoint_period
+                ),
+                &LIMITS[1],
+                segments,
             )
         } else if samples > max_samples {
-            format!("the plan has {samples:.0} samples per drone, more than the limit of {max_samples:.0}")
+            (
+                format!(
+                    "the plan has {} samples per drone, more than the limit of {max_samples}",
+                    count(samples)
+                ),
+                &LIMITS[0],
+                samples,
+            )
         } else {
             return true;
         };
@@ -236,14 +250,19 @@ impl Checker<'_> {
         if let Some(n) = note {
             d = d.note(n);
         }
-        let raise = if segments > max_segments {
-            format!("--limit segments={segments:.0}")
+        let help = if needed <= limit.ceiling as f64 {
+            format!(
+                "shorten the plan, lengthen the sample period, or raise the limit with `--limit {}={}`",
+                limit.name,
+                count(needed)
+            )
         } else {
-            format!("--limit samples={samples:.0}")
+            format!(
+                "shorten the plan or lengthen the sample period: `--limit {}` goes up to {} at most",
+                limit.name, limit.ceiling
+            )
         };
-        self.diags.push(d.help(format!(
-            "shorten the plan, lengthen the sample period, or raise the limit with `{raise}`"
-        )));
+        self.diags.push(d.help(help));
         false
     }
 
@@ -296,4 +315,18 @@ impl Checker<'_> {
         }
         self.eval(env, e)
     }
+}
+
+/// A count for messages: digits while they are readable, then the float form (`1e300`).
+pub(super) fn count(x: f64) -> String {
+    if x.abs() < 1e15 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Seconds for messages, in the float form when they are too large for [`fmt_secs`].
+pub(super) fn seconds(x: f64) -> String {
+    if x.abs() < 1e9 { fmt_secs(x) } else { format!("{x:e}") }
 }

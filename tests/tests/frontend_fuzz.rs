@@ -1,4 +1,5 @@
-//! The front end never panics: random token soup and random mutations of the examples.
+//! The front end never panics: random token soup and random mutations of the examples, through
+//! the mission fuzz target's entry point (`stlc_tests::entry::mission`).
 
 use proptest::prelude::*;
 
@@ -103,23 +104,21 @@ fn examples() -> Vec<Vec<u8>> {
     out
 }
 
+/// The mission fuzz target's entry point: front end, passes, printing and evaluation.
 fn check(bytes: &[u8]) {
-    let front = stlc::driver::check_bytes("fuzz.fbl", bytes, &[]);
-    for d in front.diagnostics.iter() {
-        // Rendering must not panic either, and every label must lie inside its file.
-        let _ = d.render(&front.sources, false);
-        for l in &d.labels {
-            assert!(l.span.start <= l.span.end);
-            assert!(l.span.end as usize <= front.sources.text(l.span.file).len());
-        }
-    }
-    if let Some(m) = &front.mission {
-        let _ = stlc::check::print_mission(m);
-    }
+    stlc_tests::entry::mission(bytes);
+}
+
+/// 300 cases per property, or `PROPTEST_CASES`.
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300)
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(), .. ProptestConfig::default() })]
 
     #[test]
     fn token_soup_never_panics(picks in prop::collection::vec(0..TOKENS.len(), 0..120)) {

@@ -115,8 +115,9 @@ enum Command {
     ///
     /// Starts come from --starts (a JSON object mapping drone names to [x, y, z], at rest),
     /// --random-starts SEED (uniform in the world, outside every region the mission names,
-    /// pairwise at least the largest separation bound + 5 cm apart), or, when neither is given,
-    /// the `start` each drone declares. Exit 0 when the plan carries the continuous-time
+    /// pairwise at least the largest separation bound + 5 cm apart, and meeting what the
+    /// specification requires at t = 0), or, when neither is given, the `start` each drone
+    /// declares. Every start must satisfy what the specification requires at t = 0. Exit 0 when the plan carries the continuous-time
     /// certificate, 3 when it does not (the plan found is still written with -o), 1 when the
     /// mission or the starts have errors or no plan could be computed.
     Plan {

@@ -26,7 +26,7 @@ use super::formula::{Aabb, DistOp, DistTarget, Formula, FormulaKind, Interval, M
 use super::geometry::{self, Room};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 /// A predicate in the polarity the specification uses it: the predicate (or, when `negated`,
 /// its negation) must be positive.
@@ -385,6 +385,28 @@ struct Verdicts<'m> {
     truths: Vec<Truth>,
     /// Every literal with a verdict other than maybe, with its reason.
     judged: Vec<(Literal, Truth, String)>,
+    /// Verdicts on region literals by polarity, name and shape: a polytope's test enumerates
+    /// vertices, and a quantifier repeats the same region for every drone.
+    regions: HashMap<(bool, Option<String>, Vec<u64>), (Truth, String)>,
+}
+
+/// The bits of a shape, to recognise it again.
+fn shape_key(shape: &Shape) -> Vec<u64> {
+    let mut k = Vec::new();
+    match shape {
+        Shape::Box(b) => k.extend(b.lo.iter().chain(&b.hi).map(|x| x.to_bits())),
+        Shape::Ball { center, radius } => {
+            k.push(1);
+            k.extend(center.iter().chain([radius]).map(|x| x.to_bits()));
+        }
+        Shape::Polytope { normals, offsets } => {
+            k.push(2);
+            for (n, b) in normals.iter().zip(offsets) {
+                k.extend(n.iter().chain([b]).map(|x| x.to_bits()));
+            }
+        }
+    }
+    k
 }
 
 impl Verdicts<'_> {
@@ -400,7 +422,20 @@ impl Verdicts<'_> {
                     negated: neg,
                     span: f.span,
                 };
-                let (t, why) = judge(self.mission, &lit);
+                let (t, why) = match &lit.pred {
+                    Predicate::In { region, .. } => {
+                        let key = (neg, region.name.clone(), shape_key(&region.shape));
+                        match self.regions.get(&key) {
+                            Some(v) => v.clone(),
+                            None => {
+                                let v = judge(self.mission, &lit);
+                                self.regions.insert(key, v.clone());
+                                v
+                            }
+                        }
+                    }
+                    _ => judge(self.mission, &lit),
+                };
                 if t != Truth::Maybe {
                     self.judged.push((lit, t, why));
                 }
@@ -493,6 +528,7 @@ impl Checker<'_> {
             mission: m,
             truths: Vec::new(),
             judged: Vec::new(),
+            regions: HashMap::new(),
         };
         let root = v.walk(&m.spec, false);
         let mut blamed = Vec::new();

@@ -155,3 +155,133 @@ pub fn starts(data: &[u8]) {
         }
     }
 }
+
+/// The plan-file reader (`stlc export`, `stlc fly`): an accepted plan writes back to a plan
+/// that reads the same, samples within the limit the command line enforces, and builds the
+/// flight scripts of every drone without panicking.
+pub fn plan(data: &[u8]) {
+    use stlc_runtime::crazyflie::script::{ScriptOptions, Via, script};
+    use stlc_runtime::plan::Plan;
+    let text = String::from_utf8_lossy(data);
+    let p = match Plan::from_json(&text) {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = e.to_string();
+            return;
+        }
+    };
+    let again = Plan::from_json(&p.to_json()).expect("a written plan reads back");
+    assert_eq!(again, p, "the plan changes through a write and a read");
+    let options = ScriptOptions::default();
+    // What `read_plan` lets through: sampling at dt' and at the stream rate within the limit.
+    let budget = LIMITS.samples as f64 / p.drones.len() as f64;
+    let at_period = p.horizon / p.sample_period + 1.0;
+    let streamed = (p.horizon + 60.0) * options.stream_rate + 1.0;
+    if at_period <= budget
+        && let Ok(t) = p.sample_trace(p.sample_period, true)
+    {
+        assert_eq!(t.pos.len(), p.drones.len() * t.len() * 3);
+    }
+    for d in 0..p.drones.len() {
+        let _ = script(&p, d, Via::Hl, &options);
+        if streamed <= budget {
+            let _ = script(&p, d, Via::Stream, &options);
+        }
+    }
+}
+
+/// The Crazyflie decoders: the first byte picks one (high-level commander, setpoint, meta,
+/// memory write on a packet with the decoder's own header, or, with the top bit set, the
+/// header from the input; raw and compressed trajectory images). Whatever decodes and
+/// encodes again must decode to the same command: the encoders are what flies.
+pub fn crazyflie(data: &[u8]) {
+    use stlc_runtime::crazyflie::crtp::port;
+    use stlc_runtime::crazyflie::generic::{Meta, Setpoint};
+    use stlc_runtime::crazyflie::hl::HlCommand;
+    use stlc_runtime::crazyflie::memory::{MemoryWrite, decode_compressed, decode_raw};
+    use stlc_runtime::crazyflie::{Firmware, Packet};
+    let Some((&which, rest)) = data.split_first() else {
+        return;
+    };
+    match which % 6 {
+        kind @ 0..=3 => {
+            let (own_port, own_channel) = [
+                (port::HIGH_LEVEL_COMMANDER, 0),
+                (port::GENERIC_COMMANDER, 0),
+                (port::GENERIC_COMMANDER, 1),
+                (port::MEMORY, 2),
+            ][usize::from(kind)];
+            let packet = if which & 0x80 != 0 {
+                Packet::from_bytes(rest)
+            } else {
+                Packet::new(own_port, own_channel, rest.to_vec())
+            };
+            let Ok(p) = packet else { return };
+            assert_eq!(Packet::from_bytes(&p.to_bytes()).as_ref(), Ok(&p), "header round trip");
+            match kind {
+                0 => {
+                    if let Ok(c) = HlCommand::decode(&p) {
+                        for fw in [Firmware::Current, Firmware::Before2024_10] {
+                            if let Ok(e) = c.encode(fw) {
+                                assert_eq!(HlCommand::decode(&e), Ok(c.clone()), "{c:?}");
+                            }
+                        }
+                    }
+                }
+                1 => {
+                    if let Ok(s) = Setpoint::decode(&p)
+                        && let Ok(e) = s.encode()
+                    {
+                        let back = Setpoint::decode(&e).expect("an encoded setpoint decodes");
+                        match (&s, &back) {
+                            (
+                                Setpoint::FullState {
+                                    pos,
+                                    vel,
+                                    acc,
+                                    quat,
+                                    rates,
+                                },
+                                Setpoint::FullState {
+                                    pos: p2,
+                                    vel: v2,
+                                    acc: a2,
+                                    quat: q2,
+                                    rates: r2,
+                                },
+                            ) => {
+                                // Millimetre-quantised fields come back exactly; the compressed
+                                // quaternion within its 9-bit resolution.
+                                assert_eq!((pos, vel, acc, rates), (p2, v2, a2, r2), "{s:?}");
+                                let dot: f64 = quat.iter().zip(q2).map(|(a, b)| a * b).sum();
+                                assert!(dot.abs() > 1.0 - 1e-4, "{quat:?} → {q2:?}");
+                            }
+                            _ => assert_eq!(back, s),
+                        }
+                    }
+                }
+                2 => {
+                    if let Ok(m) = Meta::decode(&p) {
+                        let e = m.encode().expect("a decoded meta-command encodes");
+                        assert_eq!(e, p, "{m:?}");
+                    }
+                }
+                _ => {
+                    if let Ok(w) = MemoryWrite::decode(&p)
+                        && let Ok(e) = w.encode()
+                    {
+                        assert_eq!(e, p, "{w:?}");
+                    }
+                }
+            }
+        }
+        4 => {
+            if let Ok(pieces) = decode_raw(rest) {
+                assert_eq!(pieces.len() * 132, rest.len());
+            }
+        }
+        _ => {
+            let _ = decode_compressed(rest);
+        }
+    }
+}

@@ -243,6 +243,26 @@ impl fmt::Display for Bytes {
     }
 }
 
+/// A count for messages: digits while they are readable, then the float form (`1e300`).
+pub fn count(x: f64) -> String {
+    if x.abs() < 1e15 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// How to get past limit `name` for something that needs `needed` of it: the `--limit` to
+/// give, or, beyond the limit's ceiling, that it cannot be raised that far.
+pub fn raise(name: &str, needed: f64) -> String {
+    let ceiling = LIMITS.iter().find(|l| l.name == name).map_or(0, |l| l.ceiling);
+    if needed <= ceiling as f64 {
+        format!("raise the limit with `--limit {name}={}`", count(needed.ceil()))
+    } else {
+        format!("`--limit {name}` goes up to {ceiling} at most")
+    }
+}
+
 /// A `--limit memory=` value of at least `bytes`: the next power of two, as `8GiB`.
 pub fn memory_setting(bytes: u64) -> String {
     let p = bytes.max(1).next_power_of_two();

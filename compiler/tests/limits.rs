@@ -246,3 +246,58 @@ fn robustness_at_rest_agrees_with_the_evaluator() {
         }
     }
 }
+
+/// A valid plan file whose horizon is 10¹² s: sampling it for `export --format csv` used to ask
+/// for 24 PB (an abort), and `fly --sim` and `export --format stream` for as many steps (a
+/// hang). Each is now `plan-too-long` before anything is sampled.
+#[test]
+fn plan_files_that_would_sample_beyond_the_limit_are_rejected_first() {
+    let mission = temp_file(
+        "one.fbl",
+        b"world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nregion goal = box(x: [0.5, 1], y: [-0.25, 0.25], z: [0.5, 1])\nfleet drones[1] { vmax = 1 m/s  amax = 2 m/s^2 }\nspec = eventually[0, 2] (drones[0] in goal)\n",
+    );
+    let planned = mission.with_extension("plan.json");
+    let out = stlc(&[
+        "plan",
+        mission.to_str().unwrap(),
+        "--random-starts",
+        "1",
+        "-o",
+        planned.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.code().is_some_and(|c| c == 0 || c == 3),
+        "{}",
+        text(&out.stderr)
+    );
+    let mut p: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&planned).unwrap()).unwrap();
+    // One piece holding the start for 10^12 s, at the plan's 1 kHz sample period.
+    let start = p["drones"][0]["start"].clone();
+    let hold = |c: &serde_json::Value| serde_json::json!([c, 0, 0, 0, 0, 0]);
+    p["horizon"] = 1e12.into();
+    p["waypoint_period"] = 1e12.into();
+    p["sample_period"] = 1e-3.into();
+    let d = &mut p["drones"][0];
+    d["pieces"] = serde_json::json!([{
+        "duration": 1e12, "x": hold(&start[0]), "y": hold(&start[1]), "z": hold(&start[2])
+    }]);
+    d["waypoints"] = serde_json::json!([start, start]);
+    d["velocities"] = serde_json::json!([[0, 0, 0], [0, 0, 0]]);
+    let huge = temp_file("huge.plan.json", p.to_string().as_bytes());
+    let dir = huge.with_extension("out");
+    let (h, o) = (huge.to_str().unwrap(), dir.to_str().unwrap());
+    for args in [
+        &["export", h, "--format", "csv", "--out", o][..],
+        &["export", h, "--format", "stream", "--out", o],
+        &["fly", h, "--sim"],
+    ] {
+        let out = stlc(&[args, &["--color", "never"]].concat());
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {}", text(&out.stderr));
+        let e = text(&out.stderr);
+        assert!(
+            e.contains("error[plan-too-long]") && e.contains("samples per drone"),
+            "{args:?}: {e}"
+        );
+    }
+    assert!(!dir.exists(), "nothing was written");
+}

@@ -9,10 +9,15 @@ use proptest::prelude::*;
 use std::path::PathBuf;
 use stlc_tests::entry;
 
-const TARGETS: &[(&str, fn(&[u8]))] = &[
+/// A fuzz target's entry point.
+type Entry = fn(&[u8]);
+
+const TARGETS: &[(&str, Entry)] = &[
     ("mission", entry::mission),
     ("trace", entry::trace),
     ("starts", entry::starts),
+    ("plan", entry::plan),
+    ("crazyflie", entry::crazyflie),
 ];
 
 fn files(dir: &str) -> Vec<(PathBuf, Vec<u8>)> {
@@ -107,6 +112,18 @@ proptest! {
     fn mutated_trace_seeds_are_handled(which in any::<prop::sample::Index>(), edits in edits()) {
         let s = seeds("trace");
         entry::trace(&mutate(which.get(&s).clone(), &edits));
+    }
+
+    #[test]
+    fn mutated_plan_seeds_are_handled(which in any::<prop::sample::Index>(), edits in edits()) {
+        let s = seeds("plan");
+        entry::plan(&mutate(which.get(&s).clone(), &edits));
+    }
+
+    #[test]
+    fn mutated_crazyflie_seeds_are_handled(which in any::<prop::sample::Index>(), edits in edits()) {
+        let s = seeds("crazyflie");
+        entry::crazyflie(&mutate(which.get(&s).clone(), &edits));
     }
 
     #[test]

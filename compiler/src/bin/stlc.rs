@@ -9,6 +9,20 @@
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use std::ffi::OsString;
+
+/// `println!` that ignores a closed stdout (for `export` and `fly`).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+// `stlc export` and `stlc fly`, after the macro they use.
+#[path = "stlc/flight.rs"]
+mod flight;
+#[cfg(feature = "crazyflie")]
+#[path = "stlc/live.rs"]
+mod live;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -125,6 +139,27 @@ enum Command {
         file: PathBuf,
         #[command(flatten)]
         args: PlanArgs,
+    },
+    /// Export a plan for Crazyflies: Crazyswarm2 CSVs, command logs (hl, stream), or a trace.
+    ///
+    /// Files go into --out DIR, each written atomically, with a manifest.json listing them.
+    /// Command logs are JSON lines (t, drone, command, port, channel, payload hex; see
+    /// docs/flight.md). Exit 1 when the plan is invalid or does not fit the firmware's limits.
+    Export {
+        #[command(flatten)]
+        args: flight::ExportArgs,
+    },
+    /// Fly a plan: in the simulator (--sim) or on Crazyflies (--uri DRONE=URI, needs the
+    /// `crazyflie` build feature).
+    ///
+    /// --sim flies every drone through the same commands a real flight sends and reports the
+    /// tracking error per drone and the robustness of the flown trajectories against the
+    /// mission (the plan's mission file, checked against the plan's hash). Exit 3 when the
+    /// flown trajectories violate the mission; 1 when the plan or its mission cannot be used
+    /// or a live flight did not complete (every drone was landed).
+    Fly {
+        #[command(flatten)]
+        args: flight::FlyArgs,
     },
 }
 
@@ -371,6 +406,8 @@ fn run() -> Outcome {
         Some(Command::Check { file, emit }) => cmd_check(&file, &common, &reporter, &emit, true),
         Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common, &reporter),
         Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common, &reporter),
+        Some(Command::Export { args }) => flight::cmd_export(&args, &common.limits(), &reporter),
+        Some(Command::Fly { args }) => flight::cmd_fly(&args, &common.limits(), &reporter),
         None => {
             let Some(file) = cli.file else {
                 return reporter.fail_plain(
@@ -843,10 +880,11 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
     let result = planning::plan(&compiled, mission, &positions, options);
     spinner.finish_and_clear();
-    let plan = match result {
+    let mut plan = match result {
         Ok(p) => p,
         Err(e) => return planning_failed(e),
     };
+    plan.mission_file = Some(file.display().to_string());
     // With `-o -` stdout carries the JSON alone, so the summary goes to stderr.
     let json_on_stdout = dest.as_ref().is_some_and(Destination::is_stdout);
     let summary = plan_summary(&plan, args.mode, started.elapsed().as_secs_f64());

@@ -387,8 +387,11 @@ struct Verdicts<'m> {
     judged: Vec<(Literal, Truth, String)>,
     /// Verdicts on region literals by polarity, name and shape: a polytope's test enumerates
     /// vertices, and a quantifier repeats the same region for every drone.
-    regions: HashMap<(bool, Option<String>, Vec<u64>), (Truth, String)>,
+    regions: HashMap<RegionKey, (Truth, String)>,
 }
+
+/// A region literal's polarity, the region's name and its shape's bits.
+type RegionKey = (bool, Option<String>, Vec<u64>);
 
 /// The bits of a shape, to recognise it again.
 fn shape_key(shape: &Shape) -> Vec<u64> {

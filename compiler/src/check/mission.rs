@@ -12,10 +12,11 @@
 use super::context::{Checker, Env};
 use super::formula::{Formula, FormulaKind, Interval, Mission, NamedRegion, Region, Shape};
 use super::params::Override;
-use super::plan::{count, seconds};
+use super::plan::seconds;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::limits::Limits;
+use crate::limits::count;
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::ast::{self, ItemKind};
 use std::rc::Rc;

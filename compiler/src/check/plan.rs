@@ -12,7 +12,7 @@ use super::units::Dimension;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, closest_name};
 use crate::ir::fmt_secs;
-use crate::limits::LIMITS;
+use crate::limits::{LIMITS, count, raise};
 use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind, ItemKind};
 use std::collections::HashMap;
@@ -252,14 +252,13 @@ impl Checker<'_> {
         }
         let help = if needed <= limit.ceiling as f64 {
             format!(
-                "shorten the plan, lengthen the sample period, or raise the limit with `--limit {}={}`",
-                limit.name,
-                count(needed)
+                "shorten the plan, lengthen the sample period, or {}",
+                raise(limit.name, needed)
             )
         } else {
             format!(
-                "shorten the plan or lengthen the sample period: `--limit {}` goes up to {} at most",
-                limit.name, limit.ceiling
+                "shorten the plan or lengthen the sample period: {}",
+                raise(limit.name, needed)
             )
         };
         self.diags.push(d.help(help));
@@ -314,15 +313,6 @@ impl Checker<'_> {
             return Val::Symbol(id.name.clone());
         }
         self.eval(env, e)
-    }
-}
-
-/// A count for messages: digits while they are readable, then the float form (`1e300`).
-pub(super) fn count(x: f64) -> String {
-    if x.abs() < 1e15 {
-        format!("{x:.0}")
-    } else {
-        format!("{x:e}")
     }
 }
 

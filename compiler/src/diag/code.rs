@@ -269,6 +269,18 @@ codes! {
     CodegenFailed = "codegen-failed",
     /// A checked mission and a parsed trace the evaluator cannot evaluate (a bug in stlc).
     EvalFailed = "eval-failed",
+    /// A plan file that is not a valid plan (syntax, schema, shape, or a failed check).
+    PlanFile = "plan-file",
+    /// A plan that cannot be exported or flown as asked (it does not fit the trajectory
+    /// memory, a timeline option is out of range).
+    ExportFailed = "export-failed",
+    /// The mission file does not match the plan (another name or hash, or errors with the
+    /// plan's parameters).
+    PlanMissionMismatch = "plan-mission-mismatch",
+    /// The flight simulator could not fly a plan.
+    SimulationFailed = "simulation-failed",
+    /// A live flight that could not start or did not complete (every drone was landed).
+    FlightFailed = "flight-failed",
 }
 
 impl fmt::Display for Code {

@@ -5,11 +5,14 @@
 //!
 //! The defaults suit missions of a lab fleet; `--limit NAME=VALUE` on the command line and
 //! [`crate::build::Config::limits`] change them (README, "Limits"). Each value is itself
-//! bounded by a ceiling the tool's arithmetic needs (sample offsets stay below 10⁹).
+//! bounded by a ceiling the tool's arithmetic needs (sample offsets stay below 10⁹; the sample
+//! grid's own caps, [`MAX_SEGMENTS`] and [`MAX_SAMPLES`], are those ceilings).
 
-use crate::ir::{Ir, NodeKind};
+use crate::ir::Ir;
 use crate::passes::Compiled;
+use crate::passes::schedule::Schedule;
 use std::fmt;
+use stlc_runtime::mission::{MAX_SAMPLES, MAX_SEGMENTS};
 
 /// The limits one run of the front end, the passes, the evaluator and the planner obey.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -51,13 +54,14 @@ pub const LIMITS: &[LimitSpec] = &[
         name: "samples",
         counts: "samples per drone (N·H + 1)",
         default: 10_000_000,
-        ceiling: 1_000_000_000,
+        // N·H + 1 samples within the sample grid's ceiling of N·H intervals.
+        ceiling: MAX_SAMPLES as u64,
     },
     LimitSpec {
         name: "segments",
         counts: "spline segments N (plan horizon / waypoint period)",
         default: 100_000,
-        ceiling: 1_000_000_000,
+        ceiling: MAX_SEGMENTS as u64,
     },
     LimitSpec {
         name: "nodes",
@@ -178,28 +182,14 @@ fn parse_bytes(text: &str) -> Option<u64> {
 }
 
 /// Bytes one reference evaluator of `ir` holds (`crate::eval`): a value and an adjoint for
-/// every (node, time) pair it evaluates, the cached smooth weights (skipped by the evaluator
-/// above its cap of 2²⁴) and the scratch of the widest node and the longest window. Computed
-/// from the IR alone, before any of it is allocated.
+/// every (node, time) pair its [`Schedule`] evaluates, the argument array of the widest ∧/∨
+/// and the three Until/Release prefix buffers of the longest window, plus the schedule
+/// itself. Computed from the schedule, before the buffers are allocated.
 pub fn evaluator_bytes(ir: &Ir) -> u64 {
-    const WEIGHT_CAP: u64 = 1 << 24;
-    let (mut cells, mut weights, mut scratch) = (0u64, 0u64, 0u64);
-    for (node, range) in ir.nodes.iter().zip(ir.needed_ranges()) {
-        let Some((lo, hi)) = range else { continue };
-        let len = (hi - lo + 1) as u64;
-        cells += len;
-        let row = match &node.kind {
-            NodeKind::And(k) | NodeKind::Or(k) => k.len(),
-            NodeKind::Always(w, _) | NodeKind::Eventually(w, _) => w.count(),
-            _ => 0,
-        } as u64;
-        weights = weights.saturating_add(row.saturating_mul(len));
-        scratch = scratch.max(row).max(node.window().map_or(0, |w| 3 * (w.hi as u64 + 3)));
-    }
-    if weights > WEIGHT_CAP {
-        weights = 0;
-    }
-    8 * (2 * cells + weights + scratch)
+    let sched = Schedule::new(ir);
+    let floats = 2 * sched.total as u64 + sched.fan as u64 + 3 * (sched.longest as u64 + 1);
+    // Per node: its range, base offset and two flags.
+    8 * floats + 26 * ir.len() as u64
 }
 
 /// Bytes of the evaluation state of one planner start: an evaluator of φ and φ_s, and the

@@ -54,8 +54,13 @@ impl StartsError {
 
     /// The bytes of `text` (the file [`parse_starts`] read) that the error is about, if any.
     pub fn locate(&self, text: &str) -> Option<std::ops::Range<usize>> {
+        // The character at byte `start`, or the one it falls inside: serde_json's column can
+        // point into a multi-byte character (a string cut off after `é`).
         let at = |start: usize| {
-            let start = start.min(text.len());
+            let mut start = start.min(text.len());
+            while !text.is_char_boundary(start) {
+                start -= 1;
+            }
             let len = text[start..].chars().next().map_or(0, char::len_utf8);
             start..start + len
         };
@@ -255,6 +260,10 @@ mod tests {
         assert!(matches!(err, StartsError::Json { line: 3, .. }), "{err:?}");
         assert!(!err.to_string().contains("at line"), "{err}");
         assert_eq!(err.locate(text), Some(text.len()..text.len()));
+        // A string cut off after a multi-byte character: the error's column is inside it.
+        let text = "{\"\u{e9}";
+        let err = parse_starts(text, &names()).unwrap_err();
+        assert_eq!(err.locate(text).map(|r| &text[r]), Some("\u{e9}"));
         let text = "{\"drones[0]\": [1, 2, x]}";
         let err = parse_starts(text, &names()).unwrap_err();
         assert_eq!(err.code(), "starts-invalid-json");

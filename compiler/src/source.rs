@@ -10,7 +10,7 @@ use codespan_reporting::files::{Files, SimpleFiles};
 pub type FileId = usize;
 
 /// A byte range `start..end` in one file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub struct Span {
     pub file: FileId,
     pub start: u32,
@@ -76,6 +76,12 @@ impl SourceMap {
         };
         let col = self.files.column_number(file, line, byte).unwrap_or(1);
         (line + 1, col)
+    }
+    /// Every file's name, indexed by [`FileId`].
+    pub fn names(&self) -> Vec<&str> {
+        (0..)
+            .map_while(|id| self.files.get(id).ok().map(|f| f.name().as_str()))
+            .collect()
     }
     pub(crate) fn files(&self) -> &SimpleFiles<String, String> {
         &self.files

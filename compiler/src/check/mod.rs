@@ -14,7 +14,7 @@
 //! | `modules` | modules, `use` imports, declared names and name lookup |
 //! | `params` | parameters, their types and `--set` overrides |
 //! | `declarations` | `let`, `region`, `fleet`, `group`, `def`: on-demand evaluation, cycles, fleet bounds, unused declarations |
-//! | `plan` | the `plan` block: settings, choices, sampling rules |
+//! | `plan` | the `plan` block: settings, choices, the sampling grid (the runtime's rule) |
 //! | `expr` | literals and units, names, signals, indexing, intervals, temporal operators |
 //! | `operators` | `&&`/`\|\|`/`->`, arithmetic and comparisons: affine predicates and their units |
 //! | `builtins` | calls: `box`, `ball`, `polytope`, `dist`, `sound`, `lse` |
@@ -22,8 +22,9 @@
 //! | `quantifiers` | `forall`/`exists` over fleets and groups, unrolled |
 //! | `feasibility` | after elaboration: predicates that can never or always hold in the world and within the fleet's bounds, starts outside the world or violating the specification at t = 0 |
 //!
-//! Beside them: [`formula`] (the output), [`units`] (dimensions and unit parsing), `geometry`
-//! (exact region tests: room in the world, emptiness of polytopes), `value`
+//! Beside them: [`formula`] (the output), `grid` (the one diagnostic for the sample grid's
+//! rule, shared with the compile pass), `geometry` (exact region tests: room in the world,
+//! emptiness of polytopes), [`units`] (dimensions and unit parsing), `value`
 //! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
 //! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
 
@@ -34,6 +35,7 @@ mod expr;
 mod feasibility;
 pub mod formula;
 mod geometry;
+mod grid;
 mod mission;
 mod modules;
 mod operators;
@@ -48,6 +50,7 @@ mod value;
 
 pub use declarations::MAX_DRONES;
 pub use feasibility::{InitialConditions, Literal, Violation};
+pub use grid::{GridSpans, grid_diagnostic};
 pub use mission::check;
 pub use params::Override;
 pub use print::{FormulaStats, print_mission};

@@ -104,12 +104,14 @@ codes! {
     DuplicateProperty = "duplicate-property",
     /// A plan setting outside its choices, a non-positive time, or a sharpness k outside (0, 10000].
     InvalidSetting = "invalid-setting",
-    /// A `sample_period` that does not divide `waypoint_period`, or too many samples per period.
-    SamplePeriodMismatch = "sample-period-mismatch",
-    /// A `horizon` that is not a whole number of waypoint periods.
-    HorizonMismatch = "horizon-mismatch",
+    /// The plan's sample grid breaks the runtime's rule (`SampleGrid::new`): a `sample_period`
+    /// that does not divide `waypoint_period` or too many samples per period, a `horizon` that
+    /// is not a whole number of waypoint periods or too many of them. Also reported by the
+    /// compile pass for a mission built through the library API.
+    InvalidSampleGrid = "invalid-sample-grid",
     /// A plan (given, or as long as the formula needs) with more segments or samples per
-    /// drone than the limits allow (`--limit segments=…`, `--limit samples=…`).
+    /// drone than the limits allow (`--limit segments=…`, `--limit samples=…`), or a plan file
+    /// that `stlc export` or `stlc fly` would sample to more than `--limit samples`.
     PlanTooLong = "plan-too-long",
 
     // ---- check::expr: expressions, units, intervals and predicates
@@ -178,16 +180,7 @@ codes! {
     /// A template that expands into itself, or expansions nested too deeply.
     RecursiveTemplate = "recursive-template",
 
-    // ---- passes: timing, intervals on the sample grid, lowering, horizon, strictification
-    /// Plan horizon, waypoint period or sample period not positive (a mission built through
-    /// the library API; `stlc check` reports `invalid-setting` first).
-    InvalidPlanTiming = "invalid-plan-timing",
-    /// The sample period does not divide the waypoint period (a mission built through the
-    /// library API; `stlc check` reports `sample-period-mismatch` first).
-    MisalignedSamplePeriod = "misaligned-sample-period",
-    /// The plan horizon is not a multiple of the waypoint period (a mission built through the
-    /// library API; `stlc check` reports `horizon-mismatch` first).
-    MisalignedPlanHorizon = "misaligned-plan-horizon",
+    // ---- passes: intervals on the sample grid, lowering, horizon, strictification
     /// An interval that contains no sample time.
     IntervalWithoutSamples = "interval-without-samples",
     /// An interval too long to sample (more than 10^9 samples).

@@ -301,3 +301,56 @@ fn plan_files_that_would_sample_beyond_the_limit_are_rejected_first() {
     }
     assert!(!dir.exists(), "nothing was written");
 }
+
+/// `stlc eval` needs max(hrz(φ), hrz(φ_s)) + 1 rows, as its help and `semantics.md` §6 say:
+/// `always[0, 1]` reads 21 samples, its strictified window 22.
+#[test]
+fn eval_needs_the_strictified_horizon_plus_one_rows() {
+    let m = temp_file(
+        "rows.fbl",
+        b"world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nregion goal = box(x: [1.5, 2], y: [1.5, 2], z: [0.5, 1])\nfleet drones[1] { vmax = 1 m/s  amax = 2 m/s^2 }\nplan { horizon = 2 s }\nspec = always[0, 1] (drones[0] in goal)\n",
+    );
+    let check = stlc(&["check", m.to_str().unwrap()]);
+    assert!(
+        text(&check.stdout).contains("horizon: φ 1 s (20 samples), φ_s 1.05 s (21 samples)"),
+        "{}",
+        text(&check.stdout)
+    );
+    let short = temp_file("rows21.csv", hover_trace(21).as_bytes());
+    let out = stlc(&[
+        "eval",
+        m.to_str().unwrap(),
+        "--trace",
+        short.to_str().unwrap(),
+        "--color",
+        "never",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.contains("error[trace-too-short]") && e.contains("22"), "{e}");
+    let enough = temp_file("rows22.csv", hover_trace(22).as_bytes());
+    let out = stlc(&["eval", m.to_str().unwrap(), "--trace", enough.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}
+
+/// Plan-end clipping at every depth: `always[0, 1] always[0, 1] p` without a `plan` block gets
+/// the 2 s plan it needs, like `always[0, 2] p`, instead of `horizon-exceeds-plan` at 2.1 s.
+#[test]
+fn nested_always_windows_fit_the_plan_they_need() {
+    for spec in [
+        "always[0, 1] always[0, 1] (drones[0].x >= 0.5)",
+        "always[0, 2] (drones[0].x >= 0.5)",
+    ] {
+        let m = temp_file(
+            "nested.fbl",
+            format!("world box(x: [-2, 2], y: [-2, 2], z: [0, 2])\nfleet drones[1] {{ vmax = 1 m/s  amax = 2 m/s^2 }}\nspec = {spec}\n").as_bytes(),
+        );
+        let out = stlc(&["check", m.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(0), "{spec}: {}", text(&out.stderr));
+        assert!(
+            text(&out.stdout).contains("plan: 2 s = N 2 segments"),
+            "{spec}: {}",
+            text(&out.stdout)
+        );
+    }
+}

@@ -237,6 +237,14 @@ fn trajectories(rng: &mut Rng, drones: usize, segments: usize, tf: f64, fine_dt:
 }
 
 fn make_case(seed: u64) -> Option<Case> {
+    make_case_with(seed, |rng, fine, h| {
+        let depth = 1 + rng.below(3);
+        formula(rng, fine, h, depth)
+    })
+}
+
+/// A case whose formula `spec` draws, on random splines, with the plan as long as hrz(φ).
+fn make_case_with(seed: u64, spec: impl Fn(&mut Rng, &[Vec<State>], f64) -> Formula) -> Option<Case> {
     let mut rng = Rng(seed);
     // Coarse periods make the sampling gap large against the splines' curvature, which is
     // where a too-small margin or window shift would show.
@@ -247,8 +255,7 @@ fn make_case(seed: u64) -> Option<Case> {
     // Generate splines long enough for any depth-3 formula, then size the plan to the horizon.
     let max_segments = 8;
     let (fine, bounds) = trajectories(&mut rng, drones, max_segments, tf, h / fine_per_sample as f64);
-    let depth = 1 + rng.below(3);
-    let spec = formula(&mut rng, &fine, h, depth);
+    let spec = spec(&mut rng, &fine, h);
     let mut m = mission(
         drones,
         spec,
@@ -381,58 +388,14 @@ fn run(cases: u64, seed0: u64) -> Vec<Tally> {
         let seed = seed0.wrapping_add(c.wrapping_mul(0x9E37_79B9));
         let Some(case) = make_case(seed) else { continue };
         made += 1;
-        let dt = case.h / case.fine_per_sample as f64;
-        let drones = case.fine.len();
-        let fine_sig = Signal2 {
-            pos: case.fine.iter().map(|s| s.iter().map(|x| x.pos).collect()).collect(),
-            vel: case.fine.iter().map(|s| s.iter().map(|x| x.vel).collect()).collect(),
-        };
-        let rho_fine = fine_eval(&case.mission.spec, &fine_sig, dt)[0];
-        // Plan samples: every fine_per_sample-th fine state.
-        let samples = (case.fine[0].len() - 1) / case.fine_per_sample + 1;
-        let mut pos = vec![0.0; drones * samples * 3];
-        let mut vel = vec![0.0; drones * samples * 3];
-        for d in 0..drones {
-            for i in 0..samples {
-                let st = &case.fine[d][i * case.fine_per_sample];
-                pos[(d * samples + i) * 3..][..3].copy_from_slice(&st.pos);
-                vel[(d * samples + i) * 3..][..3].copy_from_slice(&st.vel);
-            }
-        }
         for (v, (strictness, name)) in VARIANTS.iter().enumerate() {
-            let Ok(compiled) = compile_with(&case.mission, *strictness) else {
+            let Some((gap, positive)) = check_case(&case, *strictness, name, seed) else {
                 continue;
             };
-            assert_eq!(compiled.info.samples(), samples);
-            let mut ev = Evaluator::new(&compiled);
-            let s = Samples {
-                pos: &pos,
-                vel: if compiled.info.uses_velocity { &vel } else { &[] },
-            };
-            let rho_s = ev.strict_robustness_on(s, samples).unwrap();
-            let r_max = compiled.phi_s.predicates().map(|(_, p)| p.rate).fold(0.0, f64::max);
             let t = &mut tallies[v];
             t.checked += 1;
-            let gap = rho_fine - rho_s;
-            t.min_gap = t.min_gap.min(gap + r_max * dt);
-            let fail = |what: &str| {
-                panic!(
-                    "{what} [{name}] seed {seed}: ρ_fine(φ) = {rho_fine}, ρ_d(φ_s) = {rho_s}, R_max·h_f = {}\n\
-                     formula: {:#?}\nφ_s:\n{}",
-                    r_max * dt,
-                    case.mission.spec,
-                    compiled.phi_s
-                )
-            };
-            if rho_fine < rho_s - r_max * dt - 1e-9 {
-                fail("inequality violated");
-            }
-            if rho_s > 0.0 {
-                t.positive += 1;
-                if rho_fine <= 0.0 {
-                    fail("certificate violated");
-                }
-            }
+            t.min_gap = t.min_gap.min(gap);
+            t.positive += usize::from(positive);
         }
     }
     assert!(made as u64 * 10 >= cases * 7, "only {made} of {cases} cases generated");
@@ -443,6 +406,81 @@ fn run(cases: u64, seed0: u64) -> Vec<Tally> {
         );
     }
     tallies
+}
+
+/// Checks one case under one variant: `None` when the variant does not compile it, else
+/// ρ_fine(φ) − ρ_d(φ_s) + R_max·h_f and whether ρ_d(φ_s) > 0. Panics on a counterexample.
+fn check_case(case: &Case, strictness: Strictness, name: &str, seed: u64) -> Option<(f64, bool)> {
+    let compiled = compile_with(&case.mission, strictness).ok()?;
+    let dt = case.h / case.fine_per_sample as f64;
+    let drones = case.fine.len();
+    let fine_sig = Signal2 {
+        pos: case.fine.iter().map(|s| s.iter().map(|x| x.pos).collect()).collect(),
+        vel: case.fine.iter().map(|s| s.iter().map(|x| x.vel).collect()).collect(),
+    };
+    let rho_fine = fine_eval(&case.mission.spec, &fine_sig, dt)[0];
+    // Plan samples: every fine_per_sample-th fine state.
+    let samples = (case.fine[0].len() - 1) / case.fine_per_sample + 1;
+    let mut pos = vec![0.0; drones * samples * 3];
+    let mut vel = vec![0.0; drones * samples * 3];
+    for d in 0..drones {
+        for i in 0..samples {
+            let st = &case.fine[d][i * case.fine_per_sample];
+            pos[(d * samples + i) * 3..][..3].copy_from_slice(&st.pos);
+            vel[(d * samples + i) * 3..][..3].copy_from_slice(&st.vel);
+        }
+    }
+    assert_eq!(compiled.info.samples(), samples);
+    let mut ev = Evaluator::new(&compiled);
+    let s = Samples {
+        pos: &pos,
+        vel: if compiled.info.uses_velocity { &vel } else { &[] },
+    };
+    let rho_s = ev.strict_robustness_on(s, samples).unwrap();
+    let r_max = compiled.phi_s.predicates().map(|(_, p)| p.rate).fold(0.0, f64::max);
+    let fail = |what: &str| {
+        panic!(
+            "{what} [{name}] seed {seed}: ρ_fine(φ) = {rho_fine}, ρ_d(φ_s) = {rho_s}, R_max·h_f = {}\n\
+             formula: {:#?}\nφ_s:\n{}",
+            r_max * dt,
+            case.mission.spec,
+            compiled.phi_s
+        )
+    };
+    if rho_fine < rho_s - r_max * dt - 1e-9 {
+        fail("inequality violated");
+    }
+    if rho_s > 0.0 && rho_fine <= 0.0 {
+        fail("certificate violated");
+    }
+    Some((rho_fine - rho_s + r_max * dt, rho_s > 0.0))
+}
+
+/// Nested universal windows under other operators, with the outer window's end on the plan
+/// end: `□ □ ψ`, `□ ◇ □ ψ`, `□ ¬◇ ψ` (a universal window under a negation), `(□ ψ) U ψ′`,
+/// `□ (ψ R ψ′)`, where ψ may itself be temporal.
+fn nested_universal(rng: &mut Rng, fine: &[Vec<State>], h: f64) -> Formula {
+    let inner = |rng: &mut Rng| {
+        if rng.chance(0.5) {
+            leaf(rng, fine)
+        } else {
+            always(interval(rng, h), leaf(rng, fine))
+        }
+    };
+    let body = match rng.below(5) {
+        0 => always(interval(rng, h), inner(rng)),
+        1 => eventually(interval(rng, h), always(interval(rng, h), inner(rng))),
+        2 => not(eventually(interval(rng, h), not(inner(rng)))),
+        3 => {
+            let a = always(interval(rng, h), inner(rng));
+            until(interval(rng, h), a, inner(rng))
+        }
+        _ => {
+            let (a, b) = (inner(rng), inner(rng));
+            not(until(interval(rng, h), not(a), not(b)))
+        }
+    };
+    always(interval(rng, h), body)
 }
 
 fn case_count(default: u64) -> u64 {
@@ -497,4 +535,45 @@ fn fine_evaluator_agrees_with_the_oracle_on_a_coarse_grid() {
         }
     }
     assert!(compared >= 50, "{compared}");
+}
+
+/// Plan-end clipping at every depth: with the plan exactly as long as hrz(φ), nested universal
+/// windows reach past the plan end once widened. Every such case must compile with the default
+/// construction (no `horizon-exceeds-plan` for φ_s) and satisfy the bound; without clipping
+/// they do not compile at all.
+#[test]
+fn nested_universal_windows_at_the_plan_end_compile_and_are_sound() {
+    let (mut made, mut certified, mut unclipped) = (0, 0, 0);
+    for c in 0..case_count(400) {
+        let seed = 0xC11F_u64.wrapping_add(c.wrapping_mul(0x9E37_79B9));
+        let Some(case) = make_case_with(seed, nested_universal) else {
+            continue;
+        };
+        made += 1;
+        let Some((_, positive)) = check_case(&case, Strictness::DEFAULT, "default", seed) else {
+            panic!(
+                "seed {seed}: the default construction rejects {:#?}: {:?}",
+                case.mission.spec,
+                compile_with(&case.mission, Strictness::DEFAULT).err()
+            );
+        };
+        certified += usize::from(positive);
+        let unclipped_variant = Strictness {
+            half_period_margins: true,
+            clip_plan_end: false,
+        };
+        unclipped += usize::from(compile_with(&case.mission, unclipped_variant).is_err());
+    }
+    eprintln!("nested universal windows: {made} cases, {certified} certified, {unclipped} rejected without clipping");
+    assert!(made >= 300, "{made}");
+    assert!(
+        certified * 20 >= made,
+        "too few certified cases to mean anything: {certified} of {made}"
+    );
+    // About a third of the family reaches past the plan end at some depth (the rest ends
+    // earlier inside it): those are the cases this test is for.
+    assert!(
+        unclipped * 5 >= made,
+        "the family should need clipping: {unclipped} of {made}"
+    );
 }

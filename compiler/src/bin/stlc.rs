@@ -115,7 +115,8 @@ enum Command {
     ///
     /// Trace format: header `t,<drone>.x,<drone>.y,<drone>.z,...` with every drone as the
     /// checker names it (e.g. `drones[0].x`), optional `<drone>.vx,.vy,.vz` columns, one row per
-    /// sample at exactly the mission's sample period from t = 0, at least hrz(φ) long.
+    /// sample at exactly the mission's sample period from t = 0, at least max(hrz(φ), hrz(φ_s)) + 1
+    /// samples (`stlc check` prints both horizons; a trace as long as the plan always suffices).
     /// Exit 0 when the trace satisfies the mission (ρ(φ) > 0), 3 when it was evaluated and
     /// violates it, 1 on errors in the mission or the trace.
     Eval {

@@ -71,7 +71,7 @@ pub struct IrEvaluator {
     ir: Ir,
     sched: Schedule,
     buf: Buffers,
-    /// Samples a trace must have: hrz + 1 (table form, `semantics.md` §4).
+    /// Samples a trace must have: hrz + 1 of this formula (table form, `semantics.md` §6).
     required: usize,
     horizon_seconds: f64,
     what: &'static str,
@@ -485,8 +485,8 @@ impl Evaluator {
     pub fn info(&self) -> &MissionInfo {
         &self.info
     }
-    /// Samples per drone a trace needs for every method: hrz(φ_s) + 1 (φ_s reads at least as
-    /// far as φ only up to the plan end).
+    /// Samples per drone a trace needs for every method: max(hrz(φ), hrz(φ_s)) + 1, since the
+    /// certificate reads φ_s's widened windows (`semantics.md` §6).
     pub fn required_samples(&self) -> usize {
         self.phi.required_samples().max(self.phi_s.required_samples())
     }

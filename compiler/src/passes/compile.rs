@@ -310,6 +310,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
             &phi.ir,
             &hz,
             plan_seconds,
+            tf,
             plan.horizon_span,
             false,
             &intervals,
@@ -335,7 +336,7 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let (phi, phi_s) = (phi.ir, phi_s.ir);
     let shz = horizon::horizon(&phi_s);
     if shz.samples > plan_last {
-        let mut d = horizon::exceeds_plan(&phi_s, &shz, plan_seconds, plan.horizon_span, true, &intervals);
+        let mut d = horizon::exceeds_plan(&phi_s, &shz, plan_seconds, tf, plan.horizon_span, true, &intervals);
         if !strictness.clip_plan_end {
             d = d.help("or enable plan-end clipping of universal windows");
         }

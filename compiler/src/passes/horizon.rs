@@ -75,6 +75,7 @@ pub fn exceeds_plan(
     ir: &Ir,
     hz: &Horizon,
     plan_seconds: f64,
+    waypoint_period: f64,
     plan_span: Span,
     strict: bool,
     intervals: &[Interval],
@@ -117,10 +118,12 @@ pub fn exceeds_plan(
         };
     }
     d = d.secondary(plan_span, format!("the plan lasts {} s", fmt_secs(plan_seconds)));
-    let needed = hz.seconds;
+    // A plan is whole waypoint periods: suggest the shortest one that covers the horizon.
+    let periods = (hz.seconds / waypoint_period - 1e-9).ceil().max(1.0);
     d = d.help(format!(
-        "lengthen the plan to at least {} s, or shorten the windows on this chain",
-        fmt_secs(needed)
+        "lengthen the plan to {} s ({periods} waypoint periods of {} s), or shorten the windows on this chain",
+        fmt_secs(periods * waypoint_period),
+        fmt_secs(waypoint_period)
     ));
     if strict {
         d = d.note(

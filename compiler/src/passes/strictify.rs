@@ -103,13 +103,18 @@ pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<S
     let mut b = IrBuilder::new();
     let mut to: Vec<NodeId> = Vec::with_capacity(phi.len());
     let mut diags: Vec<Diagnostic> = Vec::new();
-    let window = |w: &Window, role: Role, diags: &mut Vec<Diagnostic>| -> Option<Window> {
+    let clips = if strictness.clip_plan_end {
+        plan_end_clips(phi, plan_last)
+    } else {
+        vec![None; phi.len()]
+    };
+    let window = |w: &Window, role: Role, clip: Option<usize>, diags: &mut Vec<Diagnostic>| -> Option<Window> {
         let iv = &w.interval;
         match strict_window(iv, h, role) {
             Ok(o) => Some(Window {
                 lo: o.lo,
                 hi: o.hi,
-                clip: (strictness.clip_plan_end && role == Role::Universal && o.hi > plan_last).then_some(plan_last),
+                clip,
                 interval: *iv,
             }),
             Err(e) => {
@@ -133,7 +138,8 @@ pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<S
             }
         }
     };
-    for node in &phi.nodes {
+    for (n, node) in phi.nodes.iter().enumerate() {
+        let clip = clips[n];
         let kind = match &node.kind {
             NodeKind::Pred(p) => {
                 let mut p = p.clone();
@@ -142,19 +148,19 @@ pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<S
             }
             NodeKind::And(k) => Some(NodeKind::And(k.iter().map(|&c| to[c]).collect())),
             NodeKind::Or(k) => Some(NodeKind::Or(k.iter().map(|&c| to[c]).collect())),
-            NodeKind::Always(w, c) => window(w, Role::Universal, &mut diags).map(|w| NodeKind::Always(w, to[*c])),
+            NodeKind::Always(w, c) => window(w, Role::Universal, clip, &mut diags).map(|w| NodeKind::Always(w, to[*c])),
             NodeKind::Eventually(w, c) => {
-                window(w, Role::Existential, &mut diags).map(|w| NodeKind::Eventually(w, to[*c]))
+                window(w, Role::Existential, None, &mut diags).map(|w| NodeKind::Eventually(w, to[*c]))
             }
             NodeKind::Until { window: w, pair, .. } => {
-                window(w, Role::Existential, &mut diags).map(|window| NodeKind::Until {
+                window(w, Role::Existential, None, &mut diags).map(|window| NodeKind::Until {
                     window,
                     inner: Inner::Closed,
                     pair: pair.map(|c| to[c]),
                 })
             }
             NodeKind::Release { window: w, pair, .. } => {
-                window(w, Role::Universal, &mut diags).map(|window| NodeKind::Release {
+                window(w, Role::Universal, clip, &mut diags).map(|window| NodeKind::Release {
                     window,
                     inner: Inner::Open,
                     pair: pair.map(|c| to[c]),
@@ -186,6 +192,69 @@ pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<S
         }
     }
     Ok(Strictified { ir, origin })
+}
+
+/// Refinement 3 at every depth (`semantics.md` §8): the clip index of each universal window of
+/// the NNF formula `phi`, where it can matter.
+///
+/// The continuous semantics evaluates the operand ψ of a □ (or the operands of an R) only at
+/// times t′ with t′ + hrz(ψ) ≤ hrz(φ) ≤ T_plan, and the sample a widened window rounds t′ to
+/// is within h/2 of it; so no sample past ⌊N·H + ½ − hrz(ψ)/h⌋ is the rounding of such a time,
+/// and the window may drop the offsets that read past it. hrz is the continuous horizon (the
+/// intervals' upper ends, in seconds), so misaligned ends are accounted exactly. A window gets
+/// the clip only where its latest evaluation time (propagated from the root through the
+/// strictified windows, themselves clipped) can reach past it.
+fn plan_end_clips(phi: &Ir, plan_last: usize) -> Vec<Option<usize>> {
+    let h = phi.sample_period;
+    let n = phi.len();
+    // Continuous horizons, children first.
+    let mut reach = vec![0.0f64; n];
+    for (id, node) in phi.nodes.iter().enumerate() {
+        let below = node.children().iter().map(|&c| reach[c]).fold(0.0, f64::max);
+        reach[id] = below + node.window().map_or(0.0, |w| w.interval.hi);
+    }
+    let mut clip = vec![None; n];
+    let mut reads = vec![(0usize, 0usize); n];
+    for (id, node) in phi.nodes.iter().enumerate() {
+        let (role, operand) = match &node.kind {
+            NodeKind::Always(_, c) => (Role::Universal, reach[*c]),
+            NodeKind::Release { pair, .. } => (Role::Universal, reach[pair[0]].max(reach[pair[1]])),
+            NodeKind::Eventually(..) | NodeKind::Until { .. } => (Role::Existential, 0.0),
+            _ => continue,
+        };
+        let Some(w) = node.window() else { continue };
+        let Ok(o) = strict_window(&w.interval, h, role) else {
+            continue;
+        };
+        reads[id] = (o.lo, o.hi);
+        if role == Role::Universal {
+            // Rounded up by a hair: a larger clip keeps more samples, which is always sound.
+            let c = plan_last as f64 + 0.5 - operand / h;
+            clip[id] = Some((c + 1e-9 * c.abs().max(1.0)).floor().max(0.0) as usize);
+        }
+    }
+    // Latest evaluation times, from the root down (parents come after their children).
+    let mut latest: Vec<Option<usize>> = vec![None; n];
+    if n > 0 {
+        latest[phi.root()] = Some(0);
+    }
+    let mut needed = vec![None; n];
+    for id in (0..n).rev() {
+        let Some(t) = latest[id] else { continue };
+        let node = phi.node(id);
+        let (_, hi) = reads[id];
+        let end = match clip[id] {
+            Some(c) if t + hi > c => {
+                needed[id] = clip[id];
+                (t + hi).min(c.max(t))
+            }
+            _ => t + hi,
+        };
+        for &c in node.children() {
+            latest[c] = Some(latest[c].map_or(end, |l| l.max(end)));
+        }
+    }
+    needed
 }
 
 #[cfg(test)]

@@ -199,10 +199,22 @@ pub fn start_bytes(c: &Compiled) -> u64 {
     evaluator_bytes(&c.phi) + evaluator_bytes(&c.phi_s) + 4 * 3 * 8 * samples
 }
 
-/// What `stlc plan` holds at once with `starts` optimiser starts: the planner keeps one
-/// evaluator for each start (and its own) alive for the whole multi-start.
-pub fn plan_bytes(c: &Compiled, starts: usize) -> u64 {
-    start_bytes(c).saturating_mul(starts as u64 + 1)
+/// The evaluation memory `stlc plan` holds at once with `workers` planner workers: one
+/// evaluator per worker and the planner's own (the planner's QP and feasibility rows are its
+/// own estimate, `PlannerOptions::max_memory_mb`, which the command line bounds by what is left
+/// of `--limit memory`).
+pub fn plan_bytes(c: &Compiled, workers: usize) -> u64 {
+    start_bytes(c).saturating_mul(workers as u64 + 1)
+}
+
+/// The planner's workers for `starts` starts on `threads` threads (0: one per core), as the
+/// planner counts them.
+pub fn planner_workers(starts: usize, threads: usize) -> usize {
+    let threads = match threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    };
+    threads.min(starts.max(1))
 }
 
 /// What `stlc eval` holds for a trace of `rows` rows: one evaluator of φ and φ_s and the

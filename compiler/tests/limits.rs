@@ -82,26 +82,50 @@ fn bad_limit_flags_are_usage_errors() {
     }
 }
 
+/// The memory limit covers the evaluators (one per planner worker) and the planner's own rows,
+/// whose estimate grows with the square of the segments: both are stopped before planning.
 #[test]
-fn many_starts_are_stopped_by_the_memory_limit_before_planning() {
+fn plans_beyond_the_memory_limit_are_stopped_before_planning() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let reach_avoid = std::fs::read_to_string(root.join("examples/reach_avoid.fbl")).unwrap();
+    assert!(reach_avoid.contains("let T = 6 s"));
+    let long = temp_file(
+        "long_reach_avoid.fbl",
+        reach_avoid.replace("let T = 6 s", "let T = 2000 s").as_bytes(),
+    );
     let started = std::time::Instant::now();
+    for (mission, extra) in [
+        (long.to_str().unwrap(), &[][..]),
+        ("examples/reach_avoid.fbl", &["--limit", "memory=128KiB"][..]),
+    ] {
+        let args = [
+            &["plan", mission, "--random-starts", "1", "--message-format", "json"][..],
+            extra,
+        ]
+        .concat();
+        let out = stlc(&args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {}", text(&out.stdout));
+        let line = text(&out.stderr);
+        let d: serde_json::Value = serde_json::from_str(line.lines().next().unwrap()).unwrap();
+        assert_eq!(d["code"], "memory-limit", "{line}");
+        assert!(d["help"][0].as_str().unwrap().contains("--limit memory="), "{line}");
+    }
+    // Nothing was planned: the answers come at once.
+    assert!(started.elapsed().as_secs() < 60);
+    // Raised, the same limit lets the small mission plan.
     let out = stlc(&[
         "plan",
         "examples/reach_avoid.fbl",
         "--random-starts",
         "1",
-        "--multistart",
-        "100000",
-        "--message-format",
-        "json",
+        "--limit",
+        "memory=64MiB",
     ]);
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stdout));
-    let line = text(&out.stderr);
-    let d: serde_json::Value = serde_json::from_str(line.lines().next().unwrap()).unwrap();
-    assert_eq!(d["code"], "memory-limit", "{line}");
-    assert!(d["help"][0].as_str().unwrap().contains("--limit memory="), "{line}");
-    // Nothing was planned: the answer comes at once, not after 100000 starts.
-    assert!(started.elapsed().as_secs() < 60);
+    assert!(
+        out.status.code().is_some_and(|c| c == 0 || c == 3),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 fn hover_trace(rows: usize) -> String {

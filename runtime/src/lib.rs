@@ -6,6 +6,8 @@
 //! - [`spec`]: the [`Specification`](spec::Specification) trait that generated code and the
 //!   compiler's reference evaluator implement;
 //! - [`mission`]: plain data about a mission (drones, bounds, grid, smoothing);
+//! - [`structure`]: the formula's task tree (reach, hold, avoid, order, alternatives) for the
+//!   planner's initialiser;
 //! - [`plan`]: the plan file format (`PLAN.json`), read back with validation;
 //! - [`trajectory`]: minimum-jerk splines, dynamic feasibility rows, and the linear map L from
 //!   waypoints to samples;
@@ -27,5 +29,6 @@ pub mod plan;
 #[cfg(feature = "sim")]
 pub mod sim;
 pub mod spec;
+pub mod structure;
 pub mod trace;
 pub mod trajectory;

@@ -413,7 +413,8 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
             .collect(),
     )
     .with_max_separation(max_separation(&mission.spec, false))
-    .with_terminal_velocity_zero(plan.terminal_velocity_zero);
+    .with_terminal_velocity_zero(plan.terminal_velocity_zero)
+    .with_structure(super::structure::extract(mission));
     Ok(Compiled {
         info,
         phi,

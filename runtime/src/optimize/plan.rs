@@ -33,7 +33,7 @@ pub(crate) fn build<S: Specification>(
     let threshold = info.smoothing.certificate_threshold(k);
     let smooth = ev.smooth(x, k)?;
     let (sampled, strict) = ev.exact(x)?;
-    let certified = smooth > threshold && strict > 0.0;
+    let certified = strict > 0.0;
     let trajectories = ev.map.trajectories(x, &ev.init)?;
     let layout = *ev.map.layout();
     let mut slack = vec![f64::INFINITY; layout.drones()];
@@ -67,9 +67,7 @@ pub(crate) fn build<S: Specification>(
             "smooth robustness {smooth:.4} clears the threshold but exact ρ(φ_s) = {strict:.4} ≤ 0: the evaluator's error bound is wrong"
         ))
     } else {
-        Some(format!(
-            "smooth robustness {smooth:.4} ≤ certificate threshold {threshold:.4} at k = {k} ({status})"
-        ))
+        Some(format!("exact strict robustness ρ(φ_s) = {strict:.4} ≤ 0 ({status})"))
     };
     Ok(Plan {
         schema: SCHEMA,
@@ -101,7 +99,9 @@ pub(crate) fn build<S: Specification>(
         status,
         start_index,
         starts,
+        retries: 0,
         reason,
+        unreachable: None,
         decision: x.to_vec(),
     })
 }

@@ -15,6 +15,7 @@ pub mod eval;
 #[cfg(feature = "cli")]
 pub mod flight;
 pub mod ir;
+pub mod limits;
 pub mod margins;
 pub mod output;
 pub mod passes;

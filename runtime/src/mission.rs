@@ -22,10 +22,12 @@ pub const GRID_TOLERANCE: f64 = 1e-9;
 
 /// At most this many samples per waypoint period H.
 pub const MAX_SAMPLES_PER_SEGMENT: usize = 10_000;
-/// At most this many segments N.
-pub const MAX_SEGMENTS: usize = 100_000;
-/// At most this many sample intervals N·H per drone.
-pub const MAX_SAMPLES: usize = 10_000_000;
+/// At most this many segments N: the ceiling the arithmetic supports (sample offsets stay below
+/// 10⁹). The compiler's configurable limits (`--limit segments`, 100,000 by default) come first.
+pub const MAX_SEGMENTS: usize = 1_000_000_000;
+/// At most this many sample intervals N·H per drone, the same ceiling (`--limit samples`,
+/// 10⁷ by default, comes first in the compiler).
+pub const MAX_SAMPLES: usize = 1_000_000_000;
 
 /// Why a sample grid cannot be built.
 #[derive(Clone, Debug, PartialEq, Error)]
@@ -465,8 +467,8 @@ mod tests {
         assert!(matches!(err(1.0, 1e-5, 1.0), TooManySamplesPerSegment { .. }));
         assert!(matches!(err(1.0, 0.05, 5.5), HorizonNotMultiple { .. }));
         assert!(matches!(err(1.0, 0.05, 0.0), NoSegments { .. }));
-        assert!(matches!(err(1.0, 0.05, 2e5), TooManySamples { .. }));
-        assert!(matches!(err(1.0, 1e-3, 2e4), TooManySamples { .. }));
+        assert!(matches!(err(1.0, 0.05, 2e9), TooManySamples { .. }));
+        assert!(matches!(err(1.0, 1e-3, 2e6), TooManySamples { .. }));
         assert_eq!(
             SampleGrid::new(1.0, 1e-4, 1.0).unwrap().samples_per_segment(),
             MAX_SAMPLES_PER_SEGMENT

@@ -20,9 +20,11 @@
 //! | `builtins` | calls: `box`, `ball`, `polytope`, `dist`, `sound`, `lse` |
 //! | `templates` | `def` expansion: arguments, recursion and depth |
 //! | `quantifiers` | `forall`/`exists` over fleets and groups, unrolled |
+//! | `feasibility` | after elaboration: predicates that can never or always hold in the world and within the fleet's bounds, starts outside the world or violating the specification at t = 0 |
 //!
 //! Beside them: [`formula`] (the output), `grid` (the one diagnostic for the sample grid's
-//! rule, shared with the compile pass), [`units`] (dimensions and unit parsing), `value`
+//! rule, shared with the compile pass), `geometry` (exact region tests: room in the world,
+//! emptiness of polytopes), [`units`] (dimensions and unit parsing), `value`
 //! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
 //! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
 
@@ -30,7 +32,9 @@ mod builtins;
 mod context;
 mod declarations;
 mod expr;
+mod feasibility;
 pub mod formula;
+mod geometry;
 mod grid;
 mod mission;
 mod modules;
@@ -45,6 +49,7 @@ pub mod units;
 mod value;
 
 pub use declarations::MAX_DRONES;
+pub use feasibility::{InitialConditions, Literal, Violation};
 pub use grid::{GridSpans, grid_diagnostic};
 pub use mission::check;
 pub use params::Override;

@@ -12,6 +12,8 @@ use super::grid::{GridSpans, grid_diagnostic};
 use super::units::Dimension;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, closest_name};
+use crate::ir::fmt_secs;
+use crate::limits::{LIMITS, count, raise};
 use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind, ItemKind};
 use std::collections::HashMap;
@@ -149,6 +151,15 @@ impl Checker<'_> {
         if !ok {
             return None;
         }
+        // The configurable limits come before the grid's own rules (whose sample-count caps
+        // are only the ceilings the arithmetic needs), so a long plan names `--limit`.
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !s.horizon.is_nan() && positive(s.waypoint_period) && positive(s.sample_period) {
+            let labels = vec![(s.horizon_span, "the plan's horizon".to_string())];
+            if !self.plan_within_limits(&s, (s.horizon / s.waypoint_period).round(), labels, None) {
+                return None;
+            }
+        }
         // Without a `horizon` the plan will be whole segments; check the periods on one.
         let horizon = if s.horizon.is_nan() {
             s.waypoint_period
@@ -165,6 +176,66 @@ impl Checker<'_> {
             return None;
         }
         Some(s)
+    }
+
+    /// Whether a plan of `segments` segments fits the segment and sample limits; if not,
+    /// reports `plan-too-long` with `labels` (the first is primary) and the `note`.
+    pub(super) fn plan_within_limits(
+        &mut self,
+        s: &PlanSettings,
+        segments: f64,
+        labels: Vec<(Span, String)>,
+        note: Option<String>,
+    ) -> bool {
+        let per_segment = (s.waypoint_period / s.sample_period).round();
+        let samples = segments * per_segment + 1.0;
+        let (max_segments, max_samples) = (self.limits.segments as f64, self.limits.samples as f64);
+        let (message, limit, needed) = if segments > max_segments {
+            (
+                format!(
+                    "the plan has {} segments of {} s, more than the limit of {max_segments}",
+                    count(segments),
+                    s.waypoint_period
+                ),
+                &LIMITS[1],
+                segments,
+            )
+        } else if samples > max_samples {
+            (
+                format!(
+                    "the plan has {} samples per drone, more than the limit of {max_samples}",
+                    count(samples)
+                ),
+                &LIMITS[0],
+                samples,
+            )
+        } else {
+            return true;
+        };
+        let mut d = Diagnostic::error(Code::PlanTooLong, message);
+        for (i, (span, label)) in labels.into_iter().enumerate() {
+            d = if i == 0 {
+                d.primary(span, label)
+            } else {
+                d.secondary(span, label)
+            };
+        }
+        if let Some(n) = note {
+            d = d.note(n);
+        }
+        let help = if needed <= limit.ceiling as f64 {
+            format!(
+                "shorten the plan, lengthen the sample period, or {}",
+                raise(limit.name, needed)
+            )
+        } else {
+            format!(
+                "shorten the plan or lengthen the sample period: {}",
+                raise(limit.name, needed)
+            )
+        };
+        self.diags.push(d.help(help));
+        false
     }
 
     fn bad_choice(&mut self, v: &Val, span: Span, what: &str, choices: &[&str]) {
@@ -216,4 +287,9 @@ impl Checker<'_> {
         }
         self.eval(env, e)
     }
+}
+
+/// Seconds for messages, in the float form when they are too large for [`fmt_secs`].
+pub(super) fn seconds(x: f64) -> String {
+    if x.abs() < 1e9 { fmt_secs(x) } else { format!("{x:e}") }
 }

@@ -1,12 +1,13 @@
 //! `stlc plan`: planning a compiled mission with the runtime's SQP planner and the reference
 //! evaluator, from start positions given in a file, drawn at random, or declared in the mission.
 
+use crate::check::InitialConditions;
 use crate::check::formula::{Mission, Value};
 use crate::diag::{Code, closest_name};
 use crate::eval::{Attribution, Evaluator};
 use crate::passes::Compiled;
-use crate::source::SourceMap;
-use stlc_runtime::optimize::{Control, Plan, PlanError, Planner, PlannerOptions, StartOptions, random_starts};
+use crate::source::{SourceMap, Span};
+use stlc_runtime::optimize::{Control, Plan, PlanError, Planner, PlannerOptions, StartOptions, random_starts_where};
 use stlc_runtime::spec::Samples;
 use stlc_runtime::trajectory::{InitialState, Layout, SplineMap};
 
@@ -54,8 +55,13 @@ impl StartsError {
 
     /// The bytes of `text` (the file [`parse_starts`] read) that the error is about, if any.
     pub fn locate(&self, text: &str) -> Option<std::ops::Range<usize>> {
+        // The character at byte `start`, or the one it falls inside: serde_json's column can
+        // point into a multi-byte character (a string cut off after `é`).
         let at = |start: usize| {
-            let start = start.min(text.len());
+            let mut start = start.min(text.len());
+            while !text.is_char_boundary(start) {
+                start -= 1;
+            }
             let len = text[start..].chars().next().map_or(0, char::len_utf8);
             start..start + len
         };
@@ -141,6 +147,15 @@ pub enum PlanningError {
     Planner(#[from] PlanError),
     #[error("drone `{0}` has no declared `start`: give --starts FILE or --random-starts SEED")]
     NoDeclaredStart(String),
+    #[error("the start{} of {} violate{} what the specification requires at t = 0", if drones.len() > 1 { "s" } else { "" }, drones.join(" and "), if drones.len() > 1 { "" } else { "s" })]
+    StartViolatesSpec {
+        /// The drones the violated predicate reads, by name.
+        drones: Vec<String>,
+        /// The predicate.
+        span: Span,
+        /// Its robustness at the starts (≤ 0).
+        value: f64,
+    },
 }
 
 /// The mission's parameters as JSON (`PLAN.json`'s `params`).
@@ -170,21 +185,43 @@ pub fn mission_hash(mission: &Mission) -> String {
     stlc_runtime::plan::mission_hash(&unmarked)
 }
 
-/// Resolves the start positions of every drone.
+/// Resolves the start positions of every drone and checks them against what the specification
+/// requires at t = 0 (drones start at rest). Random starts are drawn to meet it: inside the
+/// boxes its single-axis position predicates allow, and passing the rest.
 pub fn start_positions(
     compiled: &Compiled,
     mission: &Mission,
     starts: &Starts,
 ) -> Result<Vec<[f64; 3]>, PlanningError> {
-    match starts {
-        Starts::Given(v) => Ok(v.clone()),
-        Starts::Random(seed) => Ok(random_starts(&compiled.info, *seed, &StartOptions::default())?),
+    let init = InitialConditions::of(mission);
+    let positions = match starts {
+        Starts::Given(v) => v.clone(),
+        Starts::Random(seed) => {
+            let options = StartOptions {
+                within: init.start_boxes(mission),
+                ..StartOptions::default()
+            };
+            random_starts_where(&compiled.info, *seed, &options, |placed, p| init.admits(placed, p))?
+        }
         Starts::Declared => mission
             .drones
             .iter()
             .map(|d| d.start.ok_or_else(|| PlanningError::NoDeclaredStart(d.name.clone())))
-            .collect(),
+            .collect::<Result<_, _>>()?,
+    };
+    if let Some(v) = init.violation(&positions) {
+        return Err(PlanningError::StartViolatesSpec {
+            drones: v
+                .literal
+                .drones()
+                .iter()
+                .map(|&d| mission.drones[d].name.clone())
+                .collect(),
+            span: v.literal.span,
+            value: v.value,
+        });
     }
+    Ok(positions)
 }
 
 /// Plans the mission with the reference evaluator; the plan carries the mission's parameters.
@@ -264,6 +301,10 @@ mod tests {
         assert!(matches!(err, StartsError::Json { line: 3, .. }), "{err:?}");
         assert!(!err.to_string().contains("at line"), "{err}");
         assert_eq!(err.locate(text), Some(text.len()..text.len()));
+        // A string cut off after a multi-byte character: the error's column is inside it.
+        let text = "{\"\u{e9}";
+        let err = parse_starts(text, &names()).unwrap_err();
+        assert_eq!(err.locate(text).map(|r| &text[r]), Some("\u{e9}"));
         let text = "{\"drones[0]\": [1, 2, x]}";
         let err = parse_starts(text, &names()).unwrap_err();
         assert_eq!(err.code(), "starts-invalid-json");

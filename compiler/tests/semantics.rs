@@ -192,8 +192,9 @@ fn horizon_of_the_papers_example_is_6_s() {
     let c = compile(&m).unwrap();
     assert_eq!(c.horizon.samples, 120);
     assert!((c.horizon.seconds - 6.0).abs() < 1e-12);
-    // φ_s: □ widened to [0, 2.05], ◇ narrowed to [2.05, 3.95]: 41 + 79 offsets.
-    assert_eq!(c.strict_horizon.samples, 120);
+    // φ_s: □ widened to [0, 2.05], ◇ narrowed to [2.05, 3.95]; the ◇ needs 4 s after its time
+    // in a 6 s plan, so the □ clips at offset ⌊120 + ½ − 80⌋ = 40: 40 + 79 offsets.
+    assert_eq!(c.strict_horizon.samples, 119);
     assert_eq!(c.info.grid.segments(), 6);
     assert_eq!(c.info.samples(), 121);
     // Open ends: (10, 20) reads up to 399, (10, 20] up to 400.
@@ -239,7 +240,11 @@ fn horizon_beyond_the_plan_is_a_diagnostic_naming_the_chain() {
     assert_eq!(d.labels.len(), 3, "{:?}", d.labels);
     assert!(d.labels[0].primary && d.labels[0].span == closed(0.0, 4.0).span);
     assert_eq!(d.labels[1].span, closed(1.0, 3.0).span);
-    assert!(d.help[0].contains("at least 7 s"));
+    assert!(
+        d.help[0].contains("lengthen the plan to 7 s (7 waypoint periods of 1 s)"),
+        "{:?}",
+        d.help
+    );
 }
 
 #[test]

@@ -10,14 +10,12 @@ use super::params::Override;
 use super::search::ModuleSearch;
 use super::value::{TemplateRef, Val};
 use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::limits::Limits;
 use crate::source::{SourceMap, Span};
 use crate::syntax::ast;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::PathBuf;
 use std::rc::Rc;
-
-/// Upper bound on elaborated formula nodes.
-pub const MAX_FORMULA_NODES: usize = 2_000_000;
 
 /// What a module-level name declares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -96,7 +94,9 @@ pub(super) struct Checker<'s> {
     pub(super) overrides: Vec<Override>,
     /// Templates being expanded, outermost first.
     pub(super) template_stack: Vec<TemplateRef>,
-    /// Formula nodes built so far, against [`MAX_FORMULA_NODES`].
+    /// The limits of this run: formula nodes, samples and segments are checked here.
+    pub(super) limits: Limits,
+    /// Formula nodes built so far, against `limits.formula_nodes`.
     pub(super) nodes: usize,
     pub(super) too_large_reported: bool,
     /// Standard-library module name → its index in `modules`.
@@ -115,6 +115,8 @@ pub(super) struct Checker<'s> {
     pub(super) loading: Vec<(PathBuf, String)>,
     /// Every local module file read, in the order first read.
     pub(super) imported_files: Vec<PathBuf>,
+    /// Where each drone declared with a `start` got it.
+    pub(super) start_spans: BTreeMap<usize, Span>,
 }
 
 /// A formula node with its source span.
@@ -123,8 +125,13 @@ pub(super) fn formula(kind: FormulaKind, span: Span) -> Formula {
 }
 
 impl<'s> Checker<'s> {
-    /// A fresh check of a mission with the given `--set` overrides.
-    pub(super) fn new(sources: &'s mut SourceMap, overrides: &[Override], search: &ModuleSearch) -> Checker<'s> {
+    /// A fresh check of a mission with the given `--set` overrides, module search and limits.
+    pub(super) fn new(
+        sources: &'s mut SourceMap,
+        overrides: &[Override],
+        search: &ModuleSearch,
+        limits: Limits,
+    ) -> Checker<'s> {
         Checker {
             sources,
             modules: Vec::new(),
@@ -136,6 +143,7 @@ impl<'s> Checker<'s> {
             fleet_of_item: HashMap::new(),
             overrides: overrides.to_vec(),
             template_stack: Vec::new(),
+            limits,
             nodes: 0,
             too_large_reported: false,
             stdlib_loaded: HashMap::new(),
@@ -145,6 +153,7 @@ impl<'s> Checker<'s> {
             local_loaded: HashMap::new(),
             loading: Vec::new(),
             imported_files: Vec::new(),
+            start_spans: BTreeMap::new(),
         }
     }
 
@@ -157,16 +166,20 @@ impl<'s> Checker<'s> {
     /// Counts one formula node against the budget; false (reported once) when it is spent.
     pub(super) fn count_node(&mut self, span: Span) -> bool {
         self.nodes += 1;
-        if self.nodes > MAX_FORMULA_NODES {
+        let limit = self.limits.formula_nodes;
+        if self.nodes > limit {
             if !self.too_large_reported {
                 self.too_large_reported = true;
                 self.diags.push(
                     Diagnostic::error(
                         Code::FormulaTooLarge,
-                        format!("the elaborated formula has more than {MAX_FORMULA_NODES} nodes"),
+                        format!("the elaborated formula has more than {limit} nodes"),
                     )
                     .primary(span, "expanding this exceeds the limit")
-                    .help("reduce the fleet sizes or the number of quantified pairs"),
+                    .help("reduce the fleet sizes or the number of quantified pairs")
+                    .note(format!(
+                        "the limit is `--limit nodes={limit}`; raise it if the mission really is this large"
+                    )),
                 );
             }
             return false;

@@ -96,20 +96,7 @@ struct Loaded {
 /// the plan was made for (name and hash); with them a different hash is a warning, since a
 /// plan may be checked against a changed mission on purpose.
 fn load_plan(path: &Path, mission: Option<&Path>, common: &Common, reporter: &Reporter) -> Result<Loaded, Outcome> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        reporter.fail_plain(
-            Outcome::UsageOrIo,
-            Code::CannotRead,
-            format!("cannot read `{}`: {e}", path.display()),
-        )
-    })?;
-    let plan = Plan::from_json(&text).map_err(|e| {
-        reporter.fail_plain(
-            Outcome::InvalidInput,
-            Code::PlanFile,
-            format!("{}: {e}", path.display()),
-        )
-    })?;
+    let plan = super::flight::read_plan(path, &common.limits(), &[], reporter)?;
     let file = match (mission, &plan.mission_file) {
         (Some(m), _) => m.to_path_buf(),
         (None, Some(f)) => PathBuf::from(f),

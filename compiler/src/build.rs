@@ -37,6 +37,7 @@ use crate::check::Override;
 use crate::check::formula::Smoothing;
 use crate::codegen::{self, CodegenError, CodegenOptions};
 use crate::driver::{self, LoadError};
+use crate::limits::Limits;
 use crate::output::{self, OutputError};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -136,6 +137,7 @@ pub struct Config {
     params: Vec<Override>,
     include: Vec<PathBuf>,
     smoothing: Option<Smoothing>,
+    limits: Limits,
     out_dir: Option<PathBuf>,
     runtime_path: String,
     rerun: bool,
@@ -154,6 +156,7 @@ impl Config {
             params: Vec::new(),
             include: Vec::new(),
             smoothing: None,
+            limits: Limits::default(),
             out_dir: None,
             runtime_path: CodegenOptions::default().runtime_path,
             rerun: true,
@@ -182,6 +185,12 @@ impl Config {
     /// Overrides the mission's `smoothing` setting (kind and final sharpness k).
     pub fn smoothing(&mut self, smoothing: Smoothing) -> &mut Self {
         self.smoothing = Some(smoothing);
+        self
+    }
+    /// The resource limits (formula nodes, plan segments and samples), as `--limit` sets them
+    /// on the command line; [`Limits::default`] unless set.
+    pub fn limits(&mut self, limits: Limits) -> &mut Self {
+        self.limits = limits;
         self
     }
     /// Where `stlc/<stem>.rs` goes; defaults to `OUT_DIR`.
@@ -215,7 +224,15 @@ impl Config {
         opts.runtime_path = self.runtime_path.clone();
         opts.format = self.format;
         let module = opts.module_name.clone().unwrap_or_default();
-        let code = generate_path_with(mission, &self.params, &self.include, self.smoothing, &opts, self.rerun)?;
+        let code = generate_path_with(
+            mission,
+            &self.params,
+            &self.include,
+            self.smoothing,
+            &self.limits,
+            &opts,
+            self.rerun,
+        )?;
         Ok((module, code))
     }
 
@@ -261,10 +278,11 @@ pub fn generate_path(
     mission: &Path,
     params: &[Override],
     smoothing: Option<Smoothing>,
+    limits: &Limits,
     opts: &CodegenOptions,
     cargo_warnings: bool,
 ) -> Result<String, Error> {
-    generate_path_with(mission, params, &[], smoothing, opts, cargo_warnings)
+    generate_path_with(mission, params, &[], smoothing, limits, opts, cargo_warnings)
 }
 
 /// [`generate_path`] with local modules also looked up in `include`. With `cargo_directives`,
@@ -274,6 +292,7 @@ pub fn generate_path_with(
     params: &[Override],
     include: &[PathBuf],
     smoothing: Option<Smoothing>,
+    limits: &Limits,
     opts: &CodegenOptions,
     cargo_directives: bool,
 ) -> Result<String, Error> {
@@ -287,7 +306,7 @@ pub fn generate_path_with(
             return Err(Error::Include(dir.clone()));
         }
     }
-    let mut front = driver::check_path_with(mission, params, include)?;
+    let mut front = driver::check_path_in(mission, params, include, limits)?;
     if cargo_directives {
         for f in &front.imported_files {
             println!("cargo::rerun-if-changed={}", f.display());

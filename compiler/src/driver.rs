@@ -5,6 +5,7 @@
 
 use crate::check::{self, ModuleSearch, Override, formula::Mission};
 use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::limits::Limits;
 use crate::source::{FileId, SourceMap, Span};
 use std::path::{Path, PathBuf};
 
@@ -43,16 +44,33 @@ pub fn last_wins(overrides: &[Override]) -> Vec<Override> {
 }
 
 /// Parses and checks a mission given as bytes; `name` is how diagnostics refer to it.
-/// Repeated overrides of one parameter are [last-wins](last_wins). Local modules (`use
-/// arena`) cannot be found: the text has no folder (see [`check_bytes_with`]).
+/// Repeated overrides of one parameter are [last-wins](last_wins). The default [`Limits`]
+/// apply, and local modules (`use arena`) cannot be found: the text has no folder (see
+/// [`check_bytes_in`] for both).
 ///
 /// Never panics: invalid UTF-8 is a located diagnostic, like any other error.
 pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend {
-    check_bytes_with(name, bytes, overrides, &ModuleSearch::default())
+    check_bytes_in(name, bytes, overrides, &ModuleSearch::default(), &Limits::default())
+}
+
+/// [`check_bytes`] under the given limits (formula nodes, plan segments and samples).
+pub fn check_bytes_limited(name: &str, bytes: &[u8], overrides: &[Override], limits: &Limits) -> Frontend {
+    check_bytes_in(name, bytes, overrides, &ModuleSearch::default(), limits)
 }
 
 /// [`check_bytes`], with local modules looked up as `search` says.
 pub fn check_bytes_with(name: &str, bytes: &[u8], overrides: &[Override], search: &ModuleSearch) -> Frontend {
+    check_bytes_in(name, bytes, overrides, search, &Limits::default())
+}
+
+/// [`check_bytes`] with local modules looked up as `search` says, under the given limits.
+pub fn check_bytes_in(
+    name: &str,
+    bytes: &[u8],
+    overrides: &[Override],
+    search: &ModuleSearch,
+    limits: &Limits,
+) -> Frontend {
     let overrides = &last_wins(overrides)[..];
     let mut sources = SourceMap::new();
     match std::str::from_utf8(bytes) {
@@ -62,7 +80,7 @@ pub fn check_bytes_with(name: &str, bytes: &[u8], overrides: &[Override], search
                 let (m, d) = crate::syntax::parse_module(file, text);
                 (m, Diagnostics(d))
             };
-            let checked = check::check(&mut sources, file, module, overrides, search);
+            let checked = check::check(&mut sources, file, module, overrides, search, limits);
             diagnostics.extend(checked.diagnostics.0);
             let mission = if diagnostics.has_errors() {
                 None
@@ -79,11 +97,13 @@ pub fn check_bytes_with(name: &str, bytes: &[u8], overrides: &[Override], search
         }
         Err(e) => {
             let text = String::from_utf8_lossy(bytes).into_owned();
-            // The lossy text keeps the valid prefix byte-for-byte, so the offset is right.
+            // The lossy text keeps the valid prefix byte-for-byte, so the offset is right; the
+            // invalid bytes became one U+FFFD, which the label covers whole.
             let at = e.valid_up_to();
+            let len = text[at..].chars().next().map_or(0, char::len_utf8);
             let file = sources.add(name, text);
             let d = Diagnostic::error(Code::InvalidUtf8, "the mission file is not valid UTF-8")
-                .primary(Span::new(file, at, at + 1), "invalid byte sequence here")
+                .primary(Span::new(file, at, at + len), "invalid byte sequence here")
                 .help("save the file as UTF-8");
             Frontend {
                 sources,
@@ -116,14 +136,30 @@ impl Frontend {
     }
 }
 
-/// Reads and checks a mission file; local modules are looked up next to it.
+/// Reads and checks a mission file under the default [`Limits`]; local modules are looked up
+/// next to it.
 pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadError> {
-    check_path_with(path, overrides, &[])
+    check_path_in(path, overrides, &[], &Limits::default())
+}
+
+/// Reads and checks a mission file under the given limits.
+pub fn check_path_limited(path: &Path, overrides: &[Override], limits: &Limits) -> Result<Frontend, LoadError> {
+    check_path_in(path, overrides, &[], limits)
 }
 
 /// Reads and checks a mission file; local modules are looked up next to it, then in each
 /// `include` folder in order (`-I DIR` on the command line).
 pub fn check_path_with(path: &Path, overrides: &[Override], include: &[PathBuf]) -> Result<Frontend, LoadError> {
+    check_path_in(path, overrides, include, &Limits::default())
+}
+
+/// [`check_path_with`] under the given limits.
+pub fn check_path_in(
+    path: &Path,
+    overrides: &[Override],
+    include: &[PathBuf],
+    limits: &Limits,
+) -> Result<Frontend, LoadError> {
     if path.is_dir() {
         return Err(LoadError::IsDirectory {
             path: path.to_path_buf(),
@@ -135,5 +171,5 @@ pub fn check_path_with(path: &Path, overrides: &[Override], include: &[PathBuf])
     })?;
     let name = path.display().to_string();
     let search = ModuleSearch::for_mission(path, &name, include);
-    Ok(check_bytes_with(&name, &bytes, overrides, &search))
+    Ok(check_bytes_in(&name, &bytes, overrides, &search, limits))
 }

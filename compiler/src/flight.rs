@@ -94,11 +94,11 @@ pub fn mission_for_plan(
 }
 
 /// The robustness of flown trajectories (positions and velocities at the mission's sample
-/// period, mission time 0 first) against the mission.
-pub fn flown_robustness(
-    compiled: &Compiled,
-    flown: &Trace,
-    front: Option<&Frontend>,
-) -> Result<EvalReport, FlightError> {
-    eval_report(compiled, flown, front.map(|f| &f.sources)).map_err(|e| FlightError::Eval(e.to_string()))
+/// period, mission time 0 first) against the mission `front` checked and `compiled` compiled.
+pub fn flown_robustness(compiled: &Compiled, flown: &Trace, front: &Frontend) -> Result<EvalReport, FlightError> {
+    let mission = front
+        .mission
+        .as_ref()
+        .ok_or_else(|| FlightError::Eval("the mission has errors".into()))?;
+    eval_report(compiled, mission, flown, Some(&front.sources)).map_err(|e| FlightError::Eval(e.to_string()))
 }

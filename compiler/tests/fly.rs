@@ -36,7 +36,7 @@ fn flies(file: &str, via: Via) {
         assert!(d.tracking.position_max < 0.05, "{}: {:?}", d.name, d.tracking);
         assert!(d.landed, "{} did not land", d.name);
     }
-    let report = flown_robustness(&compiled, &flight.flown, Some(&front)).unwrap();
+    let report = flown_robustness(&compiled, &flight.flown, &front).unwrap();
     println!(
         "{file} {via:?}: flown ρ(φ) = {}, plan ρ(φ) = {}",
         report.robustness, plan.robustness.sampled

@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use proptest::prelude::*;
 use stlc::check::formula::*;
-use stlc::eval::{EvalError, Evaluator, IrEvaluator, eval_report};
+use stlc::eval::{EvalError, Evaluator, IrEvaluator, ReportError, eval_report};
 use stlc::ir::NodeKind;
 use stlc::passes::{Strictness, compile, compile_with, nnf, smoothing};
 use stlc_runtime::spec::{SampleGradient, Samples, Specification};
@@ -192,8 +192,9 @@ fn horizon_of_the_papers_example_is_6_s() {
     let c = compile(&m).unwrap();
     assert_eq!(c.horizon.samples, 120);
     assert!((c.horizon.seconds - 6.0).abs() < 1e-12);
-    // φ_s: □ widened to [0, 2.05], ◇ narrowed to [2.05, 3.95]: 41 + 79 offsets.
-    assert_eq!(c.strict_horizon.samples, 120);
+    // φ_s: □ widened to [0, 2.05], ◇ narrowed to [2.05, 3.95]; the ◇ needs 4 s after its time
+    // in a 6 s plan, so the □ clips at offset ⌊120 + ½ − 80⌋ = 40: 40 + 79 offsets.
+    assert_eq!(c.strict_horizon.samples, 119);
     assert_eq!(c.info.grid.segments(), 6);
     assert_eq!(c.info.samples(), 121);
     // Open ends: (10, 20) reads up to 399, (10, 20] up to 400.
@@ -239,7 +240,11 @@ fn horizon_beyond_the_plan_is_a_diagnostic_naming_the_chain() {
     assert_eq!(d.labels.len(), 3, "{:?}", d.labels);
     assert!(d.labels[0].primary && d.labels[0].span == closed(0.0, 4.0).span);
     assert_eq!(d.labels[1].span, closed(1.0, 3.0).span);
-    assert!(d.help[0].contains("at least 7 s"));
+    assert!(
+        d.help[0].contains("lengthen the plan to 7 s (7 waypoint periods of 1 s)"),
+        "{:?}",
+        d.help
+    );
 }
 
 #[test]
@@ -502,7 +507,7 @@ fn eval_report_from_a_csv_trace() {
     };
     let text = write_trace(&t, &names);
     let trace = parse_trace(&text, &names, 0.05).unwrap();
-    let r = eval_report(&c, &trace, None).unwrap();
+    let r = eval_report(&c, &m, &trace, None).unwrap();
     let v = serde_json::to_value(&r).unwrap();
     for key in [
         "robustness",
@@ -512,9 +517,25 @@ fn eval_report_from_a_csv_trace() {
         "satisfied",
         "certified",
         "critical",
+        "motion",
+        "continuous_time",
+        "margins",
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
+    // Parked drones: the samples respect the bounds, so the claim is made on that assumption.
+    assert!(r.motion.within_bounds && r.continuous_time.claimed);
+    assert!(r.continuous_time.assumption.contains("vmax"));
+    // One conjunct per drone and task, plus the pair: □¬unsafe, ◇goal for each, separation.
+    assert_eq!(r.margins.conjuncts.len(), 5, "{:#?}", r.margins.conjuncts);
+    let lowest = r
+        .margins
+        .conjuncts
+        .iter()
+        .map(|c| c.robustness)
+        .fold(f64::INFINITY, f64::min);
+    assert!((lowest - r.robustness).abs() < 1e-12);
+    assert_eq!(r.margins.drones.len(), 2);
     assert!(v["smooth_bound"].get("lower").is_some() && v["smooth_bound"].get("upper").is_some());
     assert!(r.satisfied && r.robustness > 0.0);
     assert!(r.strict_robustness <= r.robustness);
@@ -523,15 +544,15 @@ fn eval_report_from_a_csv_trace() {
     // Too few rows: a clear error naming the count.
     let short: String = text.lines().take(100).map(|l| format!("{l}\n")).collect();
     let trace = parse_trace(&short, &names, 0.05).unwrap();
-    let e = eval_report(&c, &trace, None).unwrap_err();
+    let e = eval_report(&c, &m, &trace, None).unwrap_err();
     assert!(
         matches!(
             e,
-            EvalError::TooFewSamples {
+            ReportError::Eval(EvalError::TooFewSamples {
                 have: 99,
                 need: 121,
                 ..
-            }
+            })
         ),
         "{e}"
     );

@@ -72,6 +72,7 @@ fn plan() -> Plan {
             certified: true,
             threshold: 0.0,
             k: 50.0,
+            continuous_lower_bound: None,
         },
         objective: None,
         solve_time_s: 0.01,
@@ -81,6 +82,8 @@ fn plan() -> Plan {
         starts: 1,
         retries: 0,
         reason: None,
+        verified: None,
+        verification: None,
         unreachable: None,
         decision: Vec::new(),
     }
@@ -126,6 +129,8 @@ fn round_trips_and_keeps_every_key() {
         "starts",
         "retries",
         "reason",
+        "verified",
+        "verification",
         "unreachable",
     ] {
         assert!(v.get(key).is_some(), "missing key {key}");
@@ -151,12 +156,13 @@ fn round_trips_and_keeps_every_key() {
         "certified",
         "threshold",
         "k",
+        "continuous_lower_bound",
     ] {
         assert!(v["robustness"].get(key).is_some(), "missing robustness key {key}");
     }
     assert_eq!(v["drones"][0]["pieces"][0]["x"].as_array().unwrap().len(), 6);
     // Unknown keys (a newer stlc's additions) are ignored.
-    let more = edited(|v| v["verified"] = serde_json::json!(true)).unwrap();
+    let more = edited(|v| v["added_by_a_newer_stlc"] = serde_json::json!(true)).unwrap();
     assert_eq!(more, p);
 }
 

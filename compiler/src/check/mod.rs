@@ -22,9 +22,12 @@
 //! | `regions` | region arrays `[..]` and sets `{..}`, `any`, indexing, union/difference, `in` |
 //! | `templates` | `def` expansion: arguments, recursion and depth |
 //! | `quantifiers` | `forall`/`exists` over fleets, groups and region sets, unrolled |
+//! | `feasibility` | after elaboration: predicates that can never or always hold in the world and within the fleet's bounds, starts outside the world or violating the specification at t = 0 |
 //!
-//! Beside them: [`search`] (where local modules' files are found), [`formula`] (the output), `grid` (the one diagnostic for the sample grid's
-//! rule, shared with the compile pass), [`units`] (dimensions and unit parsing), `value`
+//! Beside them: [`search`] (where local modules' files are found), [`formula`] (the output),
+//! `grid` (the one diagnostic for the sample grid's rule, shared with the compile pass),
+//! `geometry` (exact region tests: room in the world, emptiness of polytopes), [`units`]
+//! (dimensions and unit parsing), `value`
 //! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
 //! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
 
@@ -32,7 +35,9 @@ mod builtins;
 mod context;
 mod declarations;
 mod expr;
+mod feasibility;
 pub mod formula;
+mod geometry;
 mod grid;
 mod mission;
 mod modules;
@@ -50,6 +55,7 @@ pub mod units;
 mod value;
 
 pub use declarations::MAX_DRONES;
+pub use feasibility::{InitialConditions, Literal, Violation};
 pub use grid::{GridSpans, grid_diagnostic};
 pub use mission::{Checked, check};
 pub use params::Override;

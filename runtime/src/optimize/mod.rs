@@ -102,7 +102,7 @@ pub use options::{
     QpOptions, QpSolver, SearchSmoothing, TrustRegionOptions,
 };
 pub use planner::{Planner, ShrinkingHorizon};
-pub use starts::{SplitMix64, StartOptions, random_starts};
+pub use starts::{SplitMix64, StartOptions, random_starts, random_starts_where};
 
 /// Everything that stops the planner from producing a plan.
 #[derive(Debug, Error)]

@@ -108,6 +108,7 @@ pub(crate) fn build<S: Specification>(
             certified,
             threshold,
             k,
+            continuous_lower_bound: None,
         },
         objective: info.objective.map(|o| PlanObjective {
             cost: o.cost,
@@ -121,6 +122,8 @@ pub(crate) fn build<S: Specification>(
         starts,
         retries: 0,
         reason,
+        verified: None,
+        verification: None,
         unreachable: None,
         decision: x.to_vec(),
     })

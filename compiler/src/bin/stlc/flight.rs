@@ -13,6 +13,7 @@ use stlc_runtime::sim::{Noise, SimOptions, Wind};
 
 use super::{Outcome, Reporter};
 use stlc::diag::Code;
+use stlc::limits::Limits;
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ExportFormat {
@@ -175,8 +176,16 @@ fn parse_noise(s: &str) -> Result<[f64; 2], String> {
     }
 }
 
-/// Reads and validates a plan; errors are reported.
-pub(crate) fn read_plan(path: &Path, reporter: &Reporter) -> Result<Plan, Outcome> {
+/// Reads and validates a plan file, and checks that sampling it stays within `--limit samples`:
+/// at its sample period (the CSV export, the flown trace of `fly --sim`, the margins of `verify`
+/// and `render`) and at each of `rates`
+/// (setpoints streamed, simulator steps), before anything is sampled.
+pub(super) fn read_plan(
+    path: &Path,
+    limits: &Limits,
+    rates: &[(&str, f64)],
+    reporter: &Reporter,
+) -> Result<Plan, Outcome> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         reporter.fail_plain(
             Outcome::UsageOrIo,
@@ -184,13 +193,34 @@ pub(crate) fn read_plan(path: &Path, reporter: &Reporter) -> Result<Plan, Outcom
             format!("cannot read `{}`: {e}", path.display()),
         )
     })?;
-    Plan::from_json(&text).map_err(|e| {
+    let plan = Plan::from_json(&text).map_err(|e| {
         reporter.fail_plain(
             Outcome::InvalidInput,
             Code::PlanFile,
             format!("{}: {e}", path.display()),
         )
-    })
+    })?;
+    let at_period = [("at its sample period", 1.0 / plan.sample_period, 0.0)];
+    // A script adds take-off, go-to, hover and landing: well under a minute.
+    let scripts = rates.iter().map(|&(what, hz)| (what, hz, 60.0));
+    for (what, hz, extra) in at_period.into_iter().chain(scripts) {
+        let samples = (plan.horizon + extra) * hz + 1.0;
+        if samples > limits.samples as f64 {
+            let d = stlc::diag::Diagnostic::error(
+                Code::PlanTooLong,
+                format!(
+                    "{}: sampling this {} s plan {what} gives {} samples per drone, more than the limit of {}",
+                    path.display(),
+                    plan.horizon,
+                    stlc::limits::count(samples),
+                    limits.samples
+                ),
+            )
+            .help(stlc::limits::raise("samples", samples));
+            return Err(reporter.fail(Outcome::InvalidInput, d, &stlc::source::SourceMap::new()));
+        }
+    }
+    Ok(plan)
 }
 
 /// A file-name stem for a drone: `drones[0]` → `drones_0`.
@@ -253,8 +283,12 @@ fn warn_outside_world(plan: &Plan) {
     }
 }
 
-pub fn cmd_export(args: &ExportArgs, reporter: &Reporter) -> Outcome {
-    let plan = match read_plan(&args.plan, reporter) {
+pub fn cmd_export(args: &ExportArgs, limits: &Limits, reporter: &Reporter) -> Outcome {
+    let rates = match args.format {
+        ExportFormat::Stream => vec![("at the stream rate", args.script.rate)],
+        _ => vec![],
+    };
+    let plan = match read_plan(&args.plan, limits, &rates, reporter) {
         Ok(p) => p,
         Err(o) => return o,
     };
@@ -366,7 +400,7 @@ pub fn cmd_export(args: &ExportArgs, reporter: &Reporter) -> Outcome {
     Outcome::Success
 }
 
-pub fn cmd_fly(args: &FlyArgs, include: &[PathBuf], reporter: &Reporter) -> Outcome {
+pub fn cmd_fly(args: &FlyArgs, include: &[PathBuf], limits: &Limits, reporter: &Reporter) -> Outcome {
     if !(args.gust.is_finite() && args.gust >= 0.0) {
         return reporter.fail_plain(
             Outcome::UsageOrIo,
@@ -380,7 +414,14 @@ pub fn cmd_fly(args: &FlyArgs, include: &[PathBuf], reporter: &Reporter) -> Outc
         Some(Ok(f)) => Some(f),
         Some(Err(e)) => return reporter.fail_plain(Outcome::UsageOrIo, Code::CannotWrite, e.to_string()),
     };
-    let plan = match read_plan(&args.plan, reporter) {
+    let mut rates = vec![];
+    if args.via == ViaArg::Stream {
+        rates.push(("at the stream rate", args.script.rate));
+    }
+    if args.sim {
+        rates.push(("at the simulator's physics rate", SimOptions::default().physics_rate));
+    }
+    let plan = match read_plan(&args.plan, limits, &rates, reporter) {
         Ok(p) => p,
         Err(o) => return o,
     };
@@ -436,7 +477,7 @@ fn fly_sim(
             );
         }
     };
-    let report = match flown_robustness(&compiled, &flight.flown, Some(&front)) {
+    let report = match flown_robustness(&compiled, &flight.flown, &front) {
         Ok(r) => r,
         Err(e) => return reporter.fail_plain(Outcome::InvalidInput, Code::SimulationFailed, e.to_string()),
     };

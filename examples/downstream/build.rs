@@ -7,7 +7,11 @@ use std::path::{Path, PathBuf};
 fn main() {
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     // The crate's own missions: the common case.
-    if let Err(e) = stlc::build::compile_missions(&["missions/reach_avoid_small.fbl", "missions/patrol_pair.fbl"]) {
+    if let Err(e) = stlc::build::compile_missions(&[
+        "missions/reach_avoid_small.fbl",
+        "missions/patrol_pair.fbl",
+        "missions/planar_pair.fbl",
+    ]) {
         fail(e);
     }
     // A mission importing the lab's own modules from an include folder: Cargo reruns this
@@ -27,6 +31,7 @@ fn main() {
         ("surveillance_loop", &[]),
         ("keys_doors_2d", &[]),
         ("stepping_stones", &[]),
+        ("planar_fleet", &[]),
     ];
     for (name, params) in examples {
         let mut c = stlc::build::Config::new();

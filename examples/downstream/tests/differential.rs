@@ -1,6 +1,7 @@
 //! Differential tests: the code `stlc::build` generated (compiled into this test) against the
 //! reference evaluator `stlc::eval::Evaluator`, on random trajectories, for the repository's
-//! example missions (small fleets), this crate's three missions (one importing local modules)
+//! example missions (small fleets), this crate's four missions (one importing local modules, one with a planar fleet under
+//! Euclidean bounds, `minimize` and `via`)
 //! and 24 random missions, which draw planar boxes, cylinders, prisms, region arrays and sets
 //! with `any()` and quantifiers over regions.
 //!
@@ -22,6 +23,7 @@ mod generated {
     stlc_runtime::include_mission!("surveillance_loop");
     stlc_runtime::include_mission!("keys_doors_2d");
     stlc_runtime::include_mission!("stepping_stones");
+    stlc_runtime::include_mission!("planar_fleet");
     include!(concat!(env!("OUT_DIR"), "/random.rs"));
     // The benchmark sizes: runs of separation pairs (table loops) only appear with D >= 3.
     stlc_runtime::include_mission!("ra_d4");
@@ -207,6 +209,16 @@ fn examples_agree_with_the_reference_evaluator() {
             "stepping_stones",
             Box::new(generated::stepping_stones::Mission::new()),
             reference("../stepping_stones.fbl", &[]),
+        ),
+        (
+            "planar_fleet",
+            Box::new(generated::planar_fleet::Mission::new()),
+            reference("../planar_fleet.fbl", &[]),
+        ),
+        (
+            "planar_pair",
+            Box::new(stlc_downstream::PlanarPair::new()),
+            reference("missions/planar_pair.fbl", &[]),
         ),
         (
             "arena_visit",

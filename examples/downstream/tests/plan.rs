@@ -29,3 +29,29 @@ fn plans_reach_avoid_with_generated_code() {
     let s = Samples { pos: &hover, vel: &[] };
     assert!((generated.strict_robustness(s) - reference.strict_robustness(s)).abs() < 1e-12);
 }
+
+#[test]
+fn plans_a_planar_fleet_with_euclidean_bounds_a_cost_and_a_hint_from_generated_code() {
+    let spec = stlc_downstream::PlanarPair::new();
+    let starts = [
+        InitialState::at_rest([1.0, 2.0, 1.0]),
+        InitialState::at_rest([5.0, 2.0, 1.0]),
+    ];
+    let options = PlannerOptions {
+        mode: Mode::Boolean,
+        ..PlannerOptions::default()
+    };
+    let planner = Planner::new(spec, options).expect("the generated spec matches the planner's layout");
+    let plan = planner.plan(&starts).expect("planning runs");
+    assert!(plan.certified(), "{:?} {:?}", plan.status, plan.reason);
+    for d in &plan.drones {
+        assert_eq!((d.speed, d.accel, d.altitude), (Some(0.8), Some(1.5), Some(1.0)));
+        assert!(
+            d.waypoints.iter().all(|w| w[2] == 1.0),
+            "{} leaves its altitude",
+            d.name
+        );
+    }
+    let objective = plan.objective.as_ref().expect("the generated info carries `minimize`");
+    assert_eq!(objective.weight, Some(0.01));
+}

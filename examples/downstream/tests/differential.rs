@@ -1,8 +1,9 @@
 //! Differential tests: the code `stlc::build` generated (compiled into this test) against the
 //! reference evaluator `stlc::eval::Evaluator`, on random trajectories, for the repository's
 //! example missions (small fleets), this crate's four missions (one importing local modules,
-//! one with a planar fleet under Euclidean bounds, `minimize` and `via`) and 24 random missions, which draw planar boxes, cylinders, prisms, region arrays and sets
-//! with `any()` and quantifiers over regions.
+//! one with a planar fleet under Euclidean bounds, `minimize` and `via`) and 24 random
+//! missions, which draw planar boxes, cylinders, prisms, region arrays and sets with `any()`
+//! and quantifiers over regions.
 //!
 //! Agreement: exact robustness of φ and φ_s, smooth robustness of φ_s and every gradient entry
 //! to a relative 1e-9. The absolute floor is 1e-12 m for values and 1e-12 × the largest

@@ -433,3 +433,50 @@ fn plan_json_has_the_documented_keys() {
     assert_eq!(d["pieces"][0]["x"].as_array().unwrap().len(), 6);
     assert!(v.get("decision").is_none());
 }
+
+/// The fastest ‖v‖ and ‖a‖ of a plan's drones on a 1 ms grid.
+fn peak_norms(plan: &stlc_runtime::optimize::Plan) -> (f64, f64) {
+    let norm = |v: [f64; 3]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let (mut v, mut a) = (0.0f64, 0.0f64);
+    for d in &plan.drones {
+        let t = d.trajectory().unwrap();
+        for i in 0..=(plan.horizon / 1e-3).round() as usize {
+            let s = t.eval(i as f64 * 1e-3).unwrap();
+            v = v.max(norm(s.vel));
+            a = a.max(norm(s.acc));
+        }
+    }
+    (v, a)
+}
+
+#[test]
+fn euclidean_bounds_hold_at_1_ms_through_a_shrinking_horizon_re_plan() {
+    let mut spec = mission(2, 0.1);
+    for d in &mut spec.info.drones {
+        d.speed = Some(0.9);
+        d.accel = Some(1.5);
+    }
+    let init = at_rest(2);
+    let mut sh = ShrinkingHorizon::new(spec, opts(Mode::Robust), &init).unwrap();
+    let first = sh.plan().clone();
+    assert!(first.certified(), "{:?}", first.reason);
+    let (v, a) = peak_norms(&first);
+    assert!(v <= 0.9 + 1e-6 && a <= 1.5 + 1e-6, "‖v‖ {v}, ‖a‖ {a}");
+    // The per-axis bounds alone (1 m/s, 2 m/s²) would let a diagonal run faster.
+    assert!(v > 0.85, "the plan uses the speed it may: {v}");
+    let measured: Vec<InitialState> = first
+        .drones
+        .iter()
+        .map(|d| InitialState {
+            pos: d.waypoints[2],
+            vel: d.velocities[2],
+        })
+        .collect();
+    let p2 = sh.step(2, &measured).unwrap();
+    assert!(p2.certified(), "{:?}", p2.reason);
+    let (v, a) = peak_norms(&p2);
+    assert!(
+        v <= 0.9 + 1e-6 && a <= 1.5 + 1e-6,
+        "after the re-plan: ‖v‖ {v}, ‖a‖ {a}"
+    );
+}

@@ -446,15 +446,20 @@ impl Checker<'_> {
         objectives.into_iter().next().flatten()
     }
 
-    /// `COST` or `WEIGHT * COST`.
+    /// `COST`, `WEIGHT * COST` or `COST * WEIGHT`.
     fn one_objective(&mut self, main: usize, e: &ast::Expr) -> Option<Objective> {
-        let mut e = e;
-        while let ExprKind::Paren(inner) = &e.kind {
-            e = inner;
+        fn bare(mut e: &ast::Expr) -> &ast::Expr {
+            while let ExprKind::Paren(inner) = &e.kind {
+                e = inner;
+            }
+            e
         }
-        let (weight, cost) = match &e.kind {
-            ExprKind::Binary(ast::BinOp::Mul, w, c) => (Some(&**w), &**c),
-            _ => (None, e),
+        let is_name = |e: &ast::Expr| matches!(bare(e).kind, ExprKind::Name(_));
+        // `W * COST` or `COST * W`.
+        let (weight, cost) = match &bare(e).kind {
+            ExprKind::Binary(ast::BinOp::Mul, a, b) if is_name(a) && !is_name(b) => (Some(&**b), bare(a)),
+            ExprKind::Binary(ast::BinOp::Mul, w, c) => (Some(&**w), bare(c)),
+            _ => (None, bare(e)),
         };
         let cost = match &cost.kind {
             ExprKind::Name(id) => match id.name.as_str() {

@@ -6,8 +6,8 @@
 //! and velocity comparisons, with aligned and non-aligned windows, open and closed ends,
 //! nesting depth up to 3; generated in `common/random.rs`) and random quintic splines from the runtime's trajectory module (stop-and-go and
 //! free-velocity, including overshoot between waypoints). Each drone's speed and acceleration
-//! bounds are set to the tightest values its spline actually respects, which makes the margins
-//! as small as the construction allows. The plan is made exactly as long as the formula's
+//! bounds are set to the tightest values its spline actually respects, per axis and (for half
+//! the drones) Euclidean, which makes the margins as small as the construction allows. The plan is made exactly as long as the formula's
 //! horizon, so windows reach the plan end and plan-end clipping is exercised.
 //!
 //! For every case and every strictification variant that compiles, with h_f = 1 ms:
@@ -84,6 +84,19 @@ fn make_case_with(seed: u64, spec: impl Fn(&mut Rng, &[Vec<State>], f64) -> Form
     for (d, (v, a)) in m.drones.iter_mut().zip(&bounds) {
         d.vmax = *v;
         d.amax = *a;
+    }
+    // Half the drones also get the tightest Euclidean speed and acceleration bounds their
+    // splines respect (grid maxima widened as for the per-axis ones): the rates then use
+    // min(v̄_a, speed) and min(ā_a, accel) per axis.
+    for (d, states) in m.drones.iter_mut().zip(&fine) {
+        if rng.chance(0.5) {
+            let dt = h / fine_per_sample as f64;
+            let norm = |v: [f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let peak = |f: &dyn Fn(&State) -> [f64; 3]| states.iter().map(|s| norm(f(s))).fold(0.0, f64::max);
+            let (v, a, j) = (peak(&|s| s.vel), peak(&|s| s.acc), peak(&|s| s.jerk));
+            d.speed = Some(1.01 * (v + (a + j * dt) * dt) + 1e-6);
+            d.accel = Some(1.01 * (a + 2.0 * j * dt) + 1e-6);
+        }
     }
     // The shortest plan that holds hrz(φ): windows then reach the plan end.
     let hz = compile_with(&m, Strictness::DEFAULT).ok()?.horizon.seconds;

@@ -86,6 +86,12 @@ impl Compiled {
                 "every axis velocity stays within the drone's vmax on the whole spline (the planner's feasibility rows)"
                     .to_string(),
             );
+            if info.drones.iter().any(|d| d.couples_axes() || d.is_planar()) {
+                conditions.push(
+                    "‖v‖ and ‖a‖ stay within `speed` and `accel`, and a planar drone's z at its altitude, on the whole spline (the planner's cones and its fixed z)"
+                        .to_string(),
+                );
+            }
             conditions.push(format!(
                 "hrz(φ) = {} s ≤ plan {} s, and samples are the spline at t_i = i·dt'",
                 fmt_secs(self.horizon.seconds),

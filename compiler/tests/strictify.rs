@@ -88,8 +88,10 @@ fn make_case_with(seed: u64, spec: impl Fn(&mut Rng, &[Vec<State>], f64) -> Form
     // Half the drones also get the tightest Euclidean speed and acceleration bounds their
     // splines respect (grid maxima widened as for the per-axis ones): the rates then use
     // min(v̄_a, speed) and min(ā_a, accel) per axis.
+    // Drawn from their own stream, so that the cases stay those of the per-axis test.
+    let mut euclidean = Rng(seed ^ 0x9e37_79b9_7f4a_7c15);
     for (d, states) in m.drones.iter_mut().zip(&fine) {
-        if rng.chance(0.5) {
+        if euclidean.chance(0.5) {
             let dt = h / fine_per_sample as f64;
             let norm = |v: [f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
             let peak = |f: &dyn Fn(&State) -> [f64; 3]| states.iter().map(|s| norm(f(s))).fold(0.0, f64::max);

@@ -118,7 +118,7 @@ fn claim(output: &Path, mission: &Path) -> Result<(), Error> {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Generated {
     /// The mission file.
-    pub mission: PathBuf,
+    pub(crate) mission: PathBuf,
     /// The generated module's name (the mission file's stem, sanitised).
     pub module: String,
     /// `OUT_DIR/stlc/<stem>.rs`.
@@ -203,7 +203,7 @@ impl Config {
     }
 
     /// Generates the Rust source of one mission, without writing it.
-    pub fn generate(&self, mission: &Path) -> Result<(String, String), Error> {
+    pub(crate) fn generate(&self, mission: &Path) -> Result<(String, String), Error> {
         if self.rerun {
             println!("cargo::rerun-if-changed={}", mission.display());
         }
@@ -253,7 +253,7 @@ pub fn compile_missions(missions: &[impl AsRef<Path>]) -> Result<(), Error> {
 
 /// Front end, passes and code generation for one mission file: the path shared by the CLI's
 /// `--emit rust` (through [`codegen::generate`] on the same options) and the build API.
-pub fn generate_path(
+pub(crate) fn generate_path(
     mission: &Path,
     params: &[Override],
     smoothing: Option<Smoothing>,

@@ -5,7 +5,7 @@
 //! notes and help lines. Rendering goes through codespan-reporting for humans and through
 //! serde for `--message-format json`.
 
-pub mod code;
+pub(crate) mod code;
 
 pub use code::Code;
 
@@ -16,7 +16,7 @@ use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, PartialOrd, Ord)]
 #[serde(rename_all = "lowercase")]
-pub enum Severity {
+pub(crate) enum Severity {
     Error,
     Warning,
     Note,
@@ -32,12 +32,12 @@ pub struct Label {
 #[derive(Clone, Debug, PartialEq)]
 #[must_use]
 pub struct Diagnostic {
-    pub severity: Severity,
+    pub(crate) severity: Severity,
     /// The kind of problem; displays as its stable kebab-case name, e.g. `unknown-name`.
     pub code: Code,
     pub message: String,
     pub labels: Vec<Label>,
-    pub notes: Vec<String>,
+    pub(crate) notes: Vec<String>,
     pub help: Vec<String>,
 }
 
@@ -45,7 +45,7 @@ impl Diagnostic {
     pub fn error(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic::new(Severity::Error, code, message)
     }
-    pub fn warning(code: Code, message: impl Into<String>) -> Diagnostic {
+    pub(crate) fn warning(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic::new(Severity::Warning, code, message)
     }
     fn new(severity: Severity, code: Code, message: impl Into<String>) -> Diagnostic {
@@ -165,26 +165,26 @@ impl Diagnostic {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct JsonDiagnostic {
-    pub severity: Severity,
-    pub code: Code,
+    pub(crate) severity: Severity,
+    pub(crate) code: Code,
     pub message: String,
-    pub spans: Vec<JsonSpan>,
-    pub notes: Vec<String>,
+    pub(crate) spans: Vec<JsonSpan>,
+    pub(crate) notes: Vec<String>,
     pub help: Vec<String>,
-    pub rendered: String,
+    pub(crate) rendered: String,
 }
 
 #[derive(Clone, Debug, Serialize)]
-pub struct JsonSpan {
-    pub file: String,
-    pub byte_start: u32,
-    pub byte_end: u32,
-    pub line_start: usize,
-    pub column_start: usize,
-    pub line_end: usize,
-    pub column_end: usize,
-    pub label: String,
-    pub primary: bool,
+pub(crate) struct JsonSpan {
+    pub(crate) file: String,
+    pub(crate) byte_start: u32,
+    pub(crate) byte_end: u32,
+    pub(crate) line_start: usize,
+    pub(crate) column_start: usize,
+    pub(crate) line_end: usize,
+    pub(crate) column_end: usize,
+    pub(crate) label: String,
+    pub(crate) primary: bool,
 }
 
 /// The diagnostics of one compilation, in the order they were found.
@@ -195,7 +195,7 @@ impl Diagnostics {
     pub fn push(&mut self, d: Diagnostic) {
         self.0.push(d);
     }
-    pub fn extend(&mut self, ds: impl IntoIterator<Item = Diagnostic>) {
+    pub(crate) fn extend(&mut self, ds: impl IntoIterator<Item = Diagnostic>) {
         self.0.extend(ds);
     }
     pub fn has_errors(&self) -> bool {
@@ -207,10 +207,10 @@ impl Diagnostics {
     pub fn iter(&self) -> impl Iterator<Item = &Diagnostic> {
         self.0.iter()
     }
-    pub fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.0.is_empty()
     }
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.0.len()
     }
     /// All diagnostics rendered one after another.

@@ -29,7 +29,7 @@ pub struct Frontend {
 
 /// The overrides that take effect: for a parameter set more than once, the last value wins
 /// (`--set D=3 --set D=5` is D = 5, as `Config::set_param` twice is), in first-mention order.
-pub fn last_wins(overrides: &[Override]) -> Vec<Override> {
+pub(crate) fn last_wins(overrides: &[Override]) -> Vec<Override> {
     let mut out: Vec<Override> = Vec::with_capacity(overrides.len());
     for o in overrides {
         match out.iter_mut().find(|p| p.name == o.name) {

@@ -39,17 +39,17 @@ impl Default for Limits {
 
 /// One limit: its name on the command line, what it counts, its default and its ceiling.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct LimitSpec {
-    pub name: &'static str,
-    pub counts: &'static str,
-    pub default: u64,
-    pub ceiling: u64,
+pub(crate) struct LimitSpec {
+    pub(crate) name: &'static str,
+    pub(crate) counts: &'static str,
+    pub(crate) default: u64,
+    pub(crate) ceiling: u64,
 }
 
 const GIB: u64 = 1 << 30;
 
 /// Every limit, in the order the README's table lists them.
-pub const LIMITS: &[LimitSpec] = &[
+pub(crate) const LIMITS: &[LimitSpec] = &[
     LimitSpec {
         name: "samples",
         counts: "samples per drone (N·H + 1)",
@@ -98,7 +98,7 @@ pub enum LimitError {
 
 impl Limits {
     /// The documented defaults ([`LIMITS`]).
-    pub const DEFAULT: Limits = Limits {
+    pub(crate) const DEFAULT: Limits = Limits {
         samples: LIMITS[0].default as usize,
         segments: LIMITS[1].default as usize,
         formula_nodes: LIMITS[2].default as usize,
@@ -185,7 +185,7 @@ fn parse_bytes(text: &str) -> Option<u64> {
 /// every (node, time) pair its [`Schedule`] evaluates, the argument array of the widest ∧/∨
 /// and the three Until/Release prefix buffers of the longest window, plus the schedule
 /// itself. Computed from the schedule, before the buffers are allocated.
-pub fn evaluator_bytes(ir: &Ir) -> u64 {
+pub(crate) fn evaluator_bytes(ir: &Ir) -> u64 {
     let sched = Schedule::new(ir);
     let floats = 2 * sched.total as u64 + sched.fan as u64 + 3 * (sched.longest as u64 + 1);
     // Per node: its range, base offset and two flags.

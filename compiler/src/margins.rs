@@ -35,16 +35,16 @@ pub enum MarginsError {
 #[derive(Clone, Debug)]
 pub struct Conjunct {
     /// The conjunct rendered from its IR, e.g. `always[0, 6] drones[1] outside unsafe`.
-    pub text: String,
+    pub(crate) text: String,
     /// The template call it was expanded from.
-    pub call: Option<String>,
+    pub(crate) call: Option<String>,
     /// Where the conjunct is written (inside the template for an expansion).
-    pub site: SpanRef,
+    pub(crate) site: SpanRef,
     /// Where the template was called.
-    pub call_site: Option<SpanRef>,
-    pub drones: Vec<usize>,
-    pub phi: Ir,
-    pub phi_s: Ir,
+    pub(crate) call_site: Option<SpanRef>,
+    pub(crate) drones: Vec<usize>,
+    pub(crate) phi: Ir,
+    pub(crate) phi_s: Ir,
 }
 
 /// The members of nested top-level ∧s.
@@ -102,35 +102,35 @@ pub fn conjuncts(
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ConjunctMargin {
     /// 1-based number of the conjunct.
-    pub conjunct: usize,
-    pub text: String,
-    pub call: Option<String>,
-    pub site: SpanRef,
-    pub call_site: Option<SpanRef>,
-    pub drones: Vec<String>,
+    pub(crate) conjunct: usize,
+    pub(crate) text: String,
+    pub(crate) call: Option<String>,
+    pub(crate) site: SpanRef,
+    pub(crate) call_site: Option<SpanRef>,
+    pub(crate) drones: Vec<String>,
     /// The row's figure (see [`Margins::measure`]); `null` in JSON when unbounded below.
     pub robustness: f64,
     /// Exact ρ of the conjunct on the samples.
-    pub sampled: f64,
+    pub(crate) sampled: f64,
     /// Exact ρ of its strictification on the samples.
-    pub strict: f64,
+    pub(crate) strict: f64,
     /// Where the figure is decided: [t, t] for an instant, [lo, hi] for a grid cell.
-    pub decided_at: [f64; 2],
+    pub(crate) decided_at: [f64; 2],
     /// The predicate that decides it.
-    pub predicate: String,
+    pub(crate) predicate: String,
     /// Dense-time verdict (plans only).
-    pub verdict: Option<Verdict>,
+    pub(crate) verdict: Option<Verdict>,
     /// First violating instant (plans only, when violated).
-    pub violation_time: Option<f64>,
+    pub(crate) violation_time: Option<f64>,
 }
 
 /// The margin of one drone: its lowest conjunct.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DroneMargin {
-    pub drone: String,
-    pub robustness: f64,
+    pub(crate) drone: String,
+    pub(crate) robustness: f64,
     /// The 1-based conjunct that sets it.
-    pub conjunct: usize,
+    pub(crate) conjunct: usize,
 }
 
 /// Margins of a trace or a plan.
@@ -138,7 +138,7 @@ pub struct DroneMargin {
 pub struct Margins {
     /// What `robustness` measures: `sampled` (ρ(φ) on the samples of a trace) or
     /// `continuous_lower_bound` (the certified bound on the plan's continuous robustness).
-    pub measure: &'static str,
+    pub(crate) measure: &'static str,
     /// In conjunct order.
     pub conjuncts: Vec<ConjunctMargin>,
     /// In drone order.
@@ -166,7 +166,7 @@ fn names(c: &Conjunct, all: &[String]) -> Vec<String> {
 }
 
 /// Margins of a sampled trace (`samples` per drone at the mission's dt').
-pub fn trace_margins(
+pub(crate) fn trace_margins(
     conjuncts: &[Conjunct],
     drone_names: &[String],
     s: Samples<'_>,
@@ -204,7 +204,7 @@ pub fn trace_margins(
 
 /// Margins of a plan: each conjunct verified on the pieces (verdict, certified bound and its
 /// witness), with sampled figures on the plan's samples for comparison.
-pub fn plan_margins(
+pub(crate) fn plan_margins(
     conjuncts: &[Conjunct],
     drone_names: &[String],
     fleet: &Fleet,
@@ -270,7 +270,7 @@ fn fmt_site(s: &SpanRef, sources: Option<&SourceMap>) -> String {
 
 impl Margins {
     /// The conjunct rows, lowest robustness first, at most `limit` of them.
-    pub fn lowest(&self, limit: usize) -> Vec<&ConjunctMargin> {
+    pub(crate) fn lowest(&self, limit: usize) -> Vec<&ConjunctMargin> {
         let mut v: Vec<&ConjunctMargin> = self.conjuncts.iter().collect();
         v.sort_by(|a, b| a.robustness.total_cmp(&b.robustness));
         v.truncate(limit);

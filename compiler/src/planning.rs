@@ -159,7 +159,7 @@ pub enum PlanningError {
 }
 
 /// The mission's parameters as JSON (`PLAN.json`'s `params`).
-pub fn params_json(mission: &Mission) -> serde_json::Value {
+pub(crate) fn params_json(mission: &Mission) -> serde_json::Value {
     let mut map = serde_json::Map::new();
     for p in &mission.params {
         let v = match p.value {

@@ -26,7 +26,7 @@ impl Span {
         }
     }
     /// The smallest span covering both (same file assumed; falls back to `self` otherwise).
-    pub fn to(self, other: Span) -> Span {
+    pub(crate) fn to(self, other: Span) -> Span {
         if self.file != other.file {
             return self;
         }
@@ -66,7 +66,7 @@ impl SourceMap {
         self.files.get(id).map(|f| f.name().as_str()).unwrap_or("<unknown>")
     }
     /// The source text a span covers (empty if the span is out of range).
-    pub fn snippet(&self, span: Span) -> &str {
+    pub(crate) fn snippet(&self, span: Span) -> &str {
         self.text(span.file).get(span.range()).unwrap_or("")
     }
     /// 1-based (line, column) of a byte offset.
@@ -78,7 +78,7 @@ impl SourceMap {
         (line + 1, col)
     }
     /// Every file's name, indexed by [`FileId`].
-    pub fn names(&self) -> Vec<&str> {
+    pub(crate) fn names(&self) -> Vec<&str> {
         (0..)
             .map_while(|id| self.files.get(id).ok().map(|f| f.name().as_str()))
             .collect()

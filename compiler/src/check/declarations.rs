@@ -17,7 +17,7 @@ use crate::syntax::ast::{self, ItemKind};
 
 /// The largest fleet (and fleet total) the compiler accepts; larger missions are rejected
 /// before any expansion so that `--set D=100000` cannot hang the compiler.
-pub const MAX_DRONES: usize = 1024;
+pub(crate) const MAX_DRONES: usize = 1024;
 
 fn item_name(it: &ast::Item) -> Option<&str> {
     match &it.kind {

@@ -32,14 +32,14 @@ use std::collections::{BTreeMap, HashMap};
 /// its negation) must be positive.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Literal {
-    pub pred: Predicate,
-    pub negated: bool,
-    pub span: Span,
+    pub(crate) pred: Predicate,
+    pub(crate) negated: bool,
+    pub(crate) span: Span,
 }
 
 impl Literal {
     /// The drones the literal reads.
-    pub fn drones(&self) -> Vec<usize> {
+    pub(crate) fn drones(&self) -> Vec<usize> {
         match &self.pred {
             Predicate::In { drone, .. } => vec![*drone],
             Predicate::Dist {
@@ -139,9 +139,9 @@ pub struct InitialConditions {
 /// A start that violates a literal required at t = 0.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Violation<'a> {
-    pub literal: &'a Literal,
+    pub(crate) literal: &'a Literal,
     /// The literal's robustness at the starts (≤ 0).
-    pub value: f64,
+    pub(crate) value: f64,
 }
 
 impl InitialConditions {
@@ -162,7 +162,8 @@ impl InitialConditions {
 
     /// Whether drone `next` may start at `p` given the starts `placed` of the drones before it
     /// (drones are placed in order): every literal on these drones holds.
-    pub fn admits(&self, placed: &[[f64; 3]], p: [f64; 3]) -> bool {
+    #[cfg(feature = "cli")]
+    pub(crate) fn admits(&self, placed: &[[f64; 3]], p: [f64; 3]) -> bool {
         let next = placed.len();
         let mut all = placed.to_vec();
         all.push(p);

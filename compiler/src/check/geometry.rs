@@ -10,11 +10,11 @@
 use super::formula::{Aabb, Shape};
 
 /// Polytopes with more half-spaces than this are not tested.
-pub const MAX_POLYTOPE_ROWS: usize = 60;
+pub(crate) const MAX_POLYTOPE_ROWS: usize = 60;
 
 /// How a region sits in a box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Room {
+pub(crate) enum Room {
     /// Some interior point of the region is an interior point of the box.
     Inside,
     /// The region and the box share no interior point (they may touch).
@@ -25,7 +25,7 @@ pub enum Room {
 }
 
 /// Whether `shape` has room in `world`.
-pub fn room(shape: &Shape, world: &Aabb) -> Room {
+pub(crate) fn room(shape: &Shape, world: &Aabb) -> Room {
     match shape {
         Shape::Box(b) => {
             if (0..3).any(|a| b.hi[a] <= world.lo[a] || b.lo[a] >= world.hi[a]) {
@@ -64,7 +64,7 @@ pub fn room(shape: &Shape, world: &Aabb) -> Room {
 }
 
 /// Whether every point of `world` is strictly inside `shape` (then `d in shape` always holds).
-pub fn covers_strictly(shape: &Shape, world: &Aabb) -> bool {
+pub(crate) fn covers_strictly(shape: &Shape, world: &Aabb) -> bool {
     match shape {
         Shape::Box(b) => (0..3).all(|a| b.lo[a] < world.lo[a] && world.hi[a] < b.hi[a]),
         Shape::Ball { center, radius } => farthest_in_box(*center, world) < *radius,
@@ -75,7 +75,7 @@ pub fn covers_strictly(shape: &Shape, world: &Aabb) -> bool {
 }
 
 /// Whether every point of `world` is in the closed `shape` (then `!(d in shape)` never holds).
-pub fn covers(shape: &Shape, world: &Aabb) -> bool {
+pub(crate) fn covers(shape: &Shape, world: &Aabb) -> bool {
     match shape {
         Shape::Box(b) => (0..3).all(|a| b.lo[a] <= world.lo[a] && world.hi[a] <= b.hi[a]),
         Shape::Ball { center, radius } => farthest_in_box(*center, world) <= *radius,
@@ -87,7 +87,7 @@ pub fn covers(shape: &Shape, world: &Aabb) -> bool {
 
 /// Whether the closed `shape` and the closed `world` share no point (then `!(d in shape)` always
 /// holds).
-pub fn disjoint(shape: &Shape, world: &Aabb) -> bool {
+pub(crate) fn disjoint(shape: &Shape, world: &Aabb) -> bool {
     match shape {
         Shape::Box(b) => (0..3).any(|a| b.hi[a] < world.lo[a] || b.lo[a] > world.hi[a]),
         Shape::Ball { center, radius } => distance_to_box(*center, world) > *radius,
@@ -99,7 +99,7 @@ pub fn disjoint(shape: &Shape, world: &Aabb) -> bool {
 }
 
 /// Euclidean distance from `p` to the closed box (0 inside).
-pub fn distance_to_box(p: [f64; 3], b: &Aabb) -> f64 {
+pub(crate) fn distance_to_box(p: [f64; 3], b: &Aabb) -> f64 {
     (0..3)
         .map(|a| (b.lo[a] - p[a]).max(p[a] - b.hi[a]).max(0.0).powi(2))
         .sum::<f64>()
@@ -107,7 +107,7 @@ pub fn distance_to_box(p: [f64; 3], b: &Aabb) -> f64 {
 }
 
 /// The largest distance from `p` to a point of the box (at a corner).
-pub fn farthest_in_box(p: [f64; 3], b: &Aabb) -> f64 {
+pub(crate) fn farthest_in_box(p: [f64; 3], b: &Aabb) -> f64 {
     (0..3)
         .map(|a| (p[a] - b.lo[a]).abs().max((b.hi[a] - p[a]).abs()).powi(2))
         .sum::<f64>()
@@ -115,7 +115,7 @@ pub fn farthest_in_box(p: [f64; 3], b: &Aabb) -> f64 {
 }
 
 /// The length of the box's diagonal: the largest distance between two of its points.
-pub fn diagonal(b: &Aabb) -> f64 {
+pub(crate) fn diagonal(b: &Aabb) -> f64 {
     (0..3).map(|a| (b.hi[a] - b.lo[a]).powi(2)).sum::<f64>().sqrt()
 }
 

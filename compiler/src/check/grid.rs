@@ -11,14 +11,14 @@ use stlc_runtime::mission::{GridError, MAX_SAMPLES_PER_SEGMENT};
 
 /// Where the plan settings were written, to label the diagnostic.
 #[derive(Clone, Copy, Debug)]
-pub struct GridSpans {
-    pub sample_period: Span,
-    pub waypoint_period: Span,
-    pub horizon: Span,
+pub(crate) struct GridSpans {
+    pub(crate) sample_period: Span,
+    pub(crate) waypoint_period: Span,
+    pub(crate) horizon: Span,
 }
 
 /// The diagnostic for a plan whose grid [`SampleGrid::new`] rejects.
-pub fn grid_diagnostic(e: &GridError, at: GridSpans) -> Diagnostic {
+pub(crate) fn grid_diagnostic(e: &GridError, at: GridSpans) -> Diagnostic {
     let code = Code::InvalidSampleGrid;
     match e {
         GridError::NonPositive { name, value } => {

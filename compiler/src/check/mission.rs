@@ -22,7 +22,7 @@ use crate::syntax::ast::{self, ItemKind};
 use std::rc::Rc;
 
 /// Checks and elaborates the module in `file` (already parsed into `module`).
-pub fn check(
+pub(crate) fn check(
     sources: &mut SourceMap,
     file: FileId,
     module: ast::Module,

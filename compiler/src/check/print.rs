@@ -3,51 +3,6 @@
 use super::formula::*;
 use std::fmt::Write;
 
-/// Size figures of an elaborated formula, for `stlc check`'s summary.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct FormulaStats {
-    /// Atomic predicates (region tests count once).
-    pub predicates: usize,
-    /// All nodes.
-    pub nodes: usize,
-    /// Temporal operators.
-    pub temporal: usize,
-    /// Top-level conjuncts.
-    pub conjuncts: usize,
-}
-
-impl FormulaStats {
-    pub fn of(f: &Formula) -> FormulaStats {
-        let mut s = FormulaStats {
-            conjuncts: match &f.kind {
-                FormulaKind::And(v) => v.len(),
-                _ => 1,
-            },
-            ..Default::default()
-        };
-        let mut stack = vec![f];
-        while let Some(f) = stack.pop() {
-            s.nodes += 1;
-            match &f.kind {
-                FormulaKind::True | FormulaKind::False => {}
-                FormulaKind::Pred(_) => s.predicates += 1,
-                FormulaKind::Not(a) => stack.push(a),
-                FormulaKind::And(v) | FormulaKind::Or(v) => stack.extend(v),
-                FormulaKind::Implies(a, b) => stack.extend([a.as_ref(), b.as_ref()]),
-                FormulaKind::Always(_, a) | FormulaKind::Eventually(_, a) => {
-                    s.temporal += 1;
-                    stack.push(a);
-                }
-                FormulaKind::Until(_, a, b) => {
-                    s.temporal += 1;
-                    stack.extend([a.as_ref(), b.as_ref()]);
-                }
-            }
-        }
-        s
-    }
-}
-
 fn num(v: f64) -> String {
     if v == 0.0 { "0".into() } else { format!("{v}") }
 }
@@ -64,7 +19,7 @@ fn axes(p: [f64; 3]) -> String {
     }
 }
 
-pub fn shape_text(s: &Shape) -> String {
+pub(crate) fn shape_text(s: &Shape) -> String {
     match s {
         Shape::Box(b) => format!(
             "box(x: [{}, {}], y: [{}, {}], z: [{}, {}])",

@@ -9,16 +9,16 @@ const MODULES: &[(&str, &str)] = &[
 ];
 
 /// The source of `std::<name>`.
-pub fn source(name: &str) -> Option<&'static str> {
+pub(crate) fn source(name: &str) -> Option<&'static str> {
     MODULES.iter().find(|(n, _)| *n == name).map(|(_, s)| *s)
 }
 
-pub fn module_names() -> Vec<&'static str> {
+pub(crate) fn module_names() -> Vec<&'static str> {
     MODULES.iter().map(|(n, _)| *n).collect()
 }
 
 /// The module that defines a template of this name, for "add `use std::…`" hints.
-pub fn defines(template: &str) -> Option<&'static str> {
+pub(crate) fn defines(template: &str) -> Option<&'static str> {
     let needle = format!("def {template}(");
     MODULES.iter().find(|(_, src)| src.contains(&needle)).map(|(n, _)| *n)
 }

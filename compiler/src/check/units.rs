@@ -10,32 +10,32 @@ use std::fmt;
 
 /// Length and time exponents: m^length · s^time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Dimension {
-    pub length: i8,
-    pub time: i8,
+pub(crate) struct Dimension {
+    pub(crate) length: i8,
+    pub(crate) time: i8,
 }
 
 impl Dimension {
-    pub const NONE: Dimension = Dimension { length: 0, time: 0 };
-    pub const TIME: Dimension = Dimension { length: 0, time: 1 };
-    pub const LENGTH: Dimension = Dimension { length: 1, time: 0 };
-    pub const SPEED: Dimension = Dimension { length: 1, time: -1 };
-    pub const ACCELERATION: Dimension = Dimension { length: 1, time: -2 };
+    pub(crate) const NONE: Dimension = Dimension { length: 0, time: 0 };
+    pub(crate) const TIME: Dimension = Dimension { length: 0, time: 1 };
+    pub(crate) const LENGTH: Dimension = Dimension { length: 1, time: 0 };
+    pub(crate) const SPEED: Dimension = Dimension { length: 1, time: -1 };
+    pub(crate) const ACCELERATION: Dimension = Dimension { length: 1, time: -2 };
 
-    pub fn times(self, o: Dimension) -> Dimension {
+    pub(crate) fn times(self, o: Dimension) -> Dimension {
         Dimension {
             length: self.length.saturating_add(o.length),
             time: self.time.saturating_add(o.time),
         }
     }
-    pub fn per(self, o: Dimension) -> Dimension {
+    pub(crate) fn per(self, o: Dimension) -> Dimension {
         Dimension {
             length: self.length.saturating_sub(o.length),
             time: self.time.saturating_sub(o.time),
         }
     }
     /// The named dimension, if this is one the language knows.
-    pub fn known(self) -> Option<Dim> {
+    pub(crate) fn known(self) -> Option<Dim> {
         Some(match self {
             Dimension::NONE => Dim::Dimensionless,
             Dimension::TIME => Dim::Time,
@@ -44,15 +44,6 @@ impl Dimension {
             Dimension::ACCELERATION => Dim::Acceleration,
             _ => return None,
         })
-    }
-    pub fn of(dim: Dim) -> Dimension {
-        match dim {
-            Dim::Dimensionless => Dimension::NONE,
-            Dim::Time => Dimension::TIME,
-            Dim::Length => Dimension::LENGTH,
-            Dim::Speed => Dimension::SPEED,
-            Dim::Acceleration => Dimension::ACCELERATION,
-        }
     }
 }
 
@@ -88,10 +79,10 @@ fn simple_unit(name: &str) -> Option<(f64, Dimension)> {
 }
 
 /// The units a number may carry, for messages.
-pub const KNOWN_UNITS: &str = "s, ms, min, m, cm, mm, km, and quotients such as m/s and m/s^2";
+pub(crate) const KNOWN_UNITS: &str = "s, ms, min, m, cm, mm, km, and quotients such as m/s and m/s^2";
 
 /// Parses a unit as the lexer merged it (`m`, `m/s`, `m/s^2`): its SI scale and dimension.
-pub fn parse_unit(text: &str) -> Option<(f64, Dimension)> {
+pub(crate) fn parse_unit(text: &str) -> Option<(f64, Dimension)> {
     let (num, den) = match text.split_once('/') {
         Some((n, d)) => (n, Some(d)),
         None => (text, None),

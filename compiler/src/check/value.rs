@@ -5,28 +5,28 @@ use super::units::Dimension;
 
 /// A variable of an affine expression: a drone signal, or a coordinate inside `polytope(...)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Term {
+pub(crate) enum Term {
     Signal(Signal),
     Coord(u8),
 }
 
 /// Σ cᵢ·termᵢ + constant, with the dimension of the whole expression.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Lin {
-    pub terms: Vec<(Term, f64)>,
-    pub constant: f64,
-    pub dim: Dimension,
+pub(crate) struct Lin {
+    pub(crate) terms: Vec<(Term, f64)>,
+    pub(crate) constant: f64,
+    pub(crate) dim: Dimension,
 }
 
 impl Lin {
-    pub fn term(t: Term, dim: Dimension) -> Lin {
+    pub(crate) fn term(t: Term, dim: Dimension) -> Lin {
         Lin {
             terms: vec![(t, 1.0)],
             constant: 0.0,
             dim,
         }
     }
-    pub fn scale(mut self, c: f64) -> Lin {
+    pub(crate) fn scale(mut self, c: f64) -> Lin {
         for t in &mut self.terms {
             t.1 *= c;
         }
@@ -34,7 +34,7 @@ impl Lin {
         self
     }
     /// self + c·other (dimensions already checked).
-    pub fn add_scaled(mut self, other: &Lin, c: f64) -> Lin {
+    pub(crate) fn add_scaled(mut self, other: &Lin, c: f64) -> Lin {
         for (t, v) in &other.terms {
             match self.terms.iter_mut().find(|(u, _)| u == t) {
                 Some(slot) => slot.1 += c * v,
@@ -50,13 +50,13 @@ impl Lin {
 
 /// A template (`def`): the module it was defined in and its item index there.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct TemplateRef {
-    pub module: usize,
-    pub item: usize,
+pub(crate) struct TemplateRef {
+    pub(crate) module: usize,
+    pub(crate) item: usize,
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub enum Val {
+pub(crate) enum Val {
     /// A number in SI units; `dim: None` is a unit-less literal that adopts the expected unit.
     Num {
         v: f64,
@@ -95,7 +95,7 @@ pub enum Val {
 
 impl Val {
     /// The type name used in messages.
-    pub fn type_name(&self) -> String {
+    pub(crate) fn type_name(&self) -> String {
         match self {
             Val::Num {
                 dim: None, int: true, ..

@@ -130,7 +130,7 @@ fn header(c: &Compiled, opts: &CodegenOptions) -> String {
 }
 
 /// A valid identifier from a mission name: non-identifier characters become `_`.
-pub fn sanitize_ident(name: &str) -> String {
+pub(crate) fn sanitize_ident(name: &str) -> String {
     let mut s: String = name
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
@@ -809,7 +809,7 @@ fn task_tokens(t: &Task, rt: &TokenStream) -> Result<TokenStream, CodegenError> 
 }
 
 /// The generated module as tokens (unformatted).
-pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStream, CodegenError> {
+pub(crate) fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStream, CodegenError> {
     let rt: TokenStream = syn::parse_str::<syn::Path>(&opts.runtime_path)
         .map_err(|_| CodegenError::InvalidRuntimePath(opts.runtime_path.clone()))
         .map(|p| quote!(#p))?;

@@ -13,15 +13,15 @@ use stlc_runtime::spec::{SampleLayout, Samples};
 /// A source span, with line and column once a [`SourceMap`] is at hand.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SpanRef {
-    pub file: usize,
-    pub start: u32,
-    pub end: u32,
+    pub(crate) file: usize,
+    pub(crate) start: u32,
+    pub(crate) end: u32,
     pub line: Option<usize>,
     pub column: Option<usize>,
 }
 
 impl SpanRef {
-    pub fn new(span: Span) -> SpanRef {
+    pub(crate) fn new(span: Span) -> SpanRef {
         SpanRef {
             file: span.file,
             start: span.start,
@@ -30,7 +30,7 @@ impl SpanRef {
             column: None,
         }
     }
-    pub fn resolve(&mut self, sources: &SourceMap) {
+    pub(crate) fn resolve(&mut self, sources: &SourceMap) {
         let (l, c) = sources.line_col(self.file, self.start as usize);
         self.line = Some(l);
         self.column = Some(c);
@@ -52,21 +52,21 @@ pub struct Attribution {
     pub conjuncts: usize,
     /// The conjunct, rendered compactly.
     pub conjunct_text: String,
-    pub conjunct_span: SpanRef,
+    pub(crate) conjunct_span: SpanRef,
     /// E.g. `drones[2] in goal (face x <= 2)`.
     pub predicate: String,
-    pub kind: PredKind,
+    pub(crate) kind: PredKind,
     pub drones: Vec<String>,
     /// The sample time at which the predicate decides, in seconds.
     pub time: f64,
-    pub sample: usize,
+    pub(crate) sample: usize,
     /// The predicate's value there (margin included for φ_s): equal to the robustness.
     pub value: f64,
     pub span: SpanRef,
 }
 
 impl Attribution {
-    pub fn resolve(&mut self, sources: &SourceMap) {
+    pub(crate) fn resolve(&mut self, sources: &SourceMap) {
         self.conjunct_span.resolve(sources);
         self.span.resolve(sources);
     }

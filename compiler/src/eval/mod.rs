@@ -14,11 +14,10 @@
 //!   adding softmax-weighted adjoints into children, weights recomputed from stored values.
 
 mod attribution;
-pub mod motion;
-pub mod report;
+pub(crate) mod motion;
+pub(crate) mod report;
 
-pub use attribution::{Attribution, SpanRef};
-pub use motion::MotionCheck;
+pub(crate) use attribution::{Attribution, SpanRef};
 pub use report::{EvalReport, ReportError, eval_report};
 
 use crate::ir::{Ir, NodeKind, NormTarget, PredFn, Predicate, SignalKind};
@@ -111,7 +110,7 @@ impl IrEvaluator {
     }
 
     /// Samples per drone a trace needs: hrz + 1.
-    pub fn required_samples(&self) -> usize {
+    pub(crate) fn required_samples(&self) -> usize {
         self.required.max(self.sched.reads)
     }
 
@@ -202,7 +201,7 @@ impl IrEvaluator {
     }
 
     /// The exact value's critical predicate (the argmin/argmax chain from the root).
-    pub fn attribution(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
+    pub(crate) fn attribution(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
         let layout = self.check(&s, samples)?;
         self.forward(&Exact, false, &s, layout);
         Ok(attribution::trace_back(
@@ -504,7 +503,7 @@ impl Evaluator {
     pub fn smooth_on(&mut self, s: Samples<'_>, samples: usize, k: f64) -> Result<f64, EvalError> {
         self.phi_s.smooth(s, samples, k, self.info.smoothing.kind)
     }
-    pub fn smooth_gradient_on(
+    pub(crate) fn smooth_gradient_on(
         &mut self,
         s: Samples<'_>,
         samples: usize,
@@ -519,7 +518,7 @@ impl Evaluator {
         self.phi.attribution(s, samples)
     }
     /// Where ρ(φ_s) is decided.
-    pub fn strict_attribution_on(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
+    pub(crate) fn strict_attribution_on(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
         self.phi_s.attribution(s, samples)
     }
 }

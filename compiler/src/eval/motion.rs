@@ -15,7 +15,7 @@ use stlc_runtime::trace::Trace;
 /// The quantity that broke a bound.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Quantity {
+pub(crate) enum Quantity {
     /// Mean per-axis speed between two samples, |Δp|/dt'.
     SampleSpeed,
     /// A velocity column's value.
@@ -36,16 +36,16 @@ impl Quantity {
 
 /// The largest excess over a bound.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Excess {
-    pub drone: String,
-    pub axis: char,
-    pub quantity: Quantity,
+pub(crate) struct Excess {
+    pub(crate) drone: String,
+    pub(crate) axis: char,
+    pub(crate) quantity: Quantity,
     /// Between these sample times (equal for a velocity value).
-    pub from: f64,
-    pub to: f64,
+    pub(crate) from: f64,
+    pub(crate) to: f64,
     /// Speed (m/s) or acceleration (m/s²).
-    pub value: f64,
-    pub bound: f64,
+    pub(crate) value: f64,
+    pub(crate) bound: f64,
 }
 
 /// The motion check of one trace.
@@ -53,13 +53,13 @@ pub struct Excess {
 pub struct MotionCheck {
     pub within_bounds: bool,
     /// max over drones, axes and sample pairs of value / bound (≤ 1 within bounds).
-    pub worst_ratio: f64,
+    pub(crate) worst_ratio: f64,
     /// Where the ratio is largest.
-    pub worst: Option<Excess>,
+    pub(crate) worst: Option<Excess>,
 }
 
 impl MotionCheck {
-    pub fn of(trace: &Trace, info: &MissionInfo) -> MotionCheck {
+    pub(crate) fn of(trace: &Trace, info: &MissionInfo) -> MotionCheck {
         let l = trace.layout;
         let h = trace.sample_period;
         let mut worst: Option<(f64, Excess)> = None;
@@ -115,7 +115,7 @@ impl MotionCheck {
 
     /// One sentence on the worst excess, e.g. `drones[0] moves 3.5 m/s along x between
     /// t = 1 s and t = 1.05 s (bound 1 m/s)`.
-    pub fn describe(&self) -> Option<String> {
+    pub(crate) fn describe(&self) -> Option<String> {
         let e = self.worst.as_ref()?;
         let unit = match e.quantity {
             Quantity::SampleAcceleration => "m/s²",

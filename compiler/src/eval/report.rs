@@ -29,45 +29,45 @@ pub struct ContinuousClaim {
     /// The assumption the statement rests on.
     pub assumption: String,
     /// The statement (or why none follows).
-    pub statement: String,
+    pub(crate) statement: String,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct Bound {
-    pub lower: f64,
-    pub upper: f64,
+pub(crate) struct Bound {
+    pub(crate) lower: f64,
+    pub(crate) upper: f64,
 }
 
 /// Robustness of a trace against a compiled mission.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EvalReport {
-    pub mission: String,
-    pub samples: usize,
-    pub sample_period: f64,
+    pub(crate) mission: String,
+    pub(crate) samples: usize,
+    pub(crate) sample_period: f64,
     /// Exact ρ(φ) at t = 0 on the samples.
     pub robustness: f64,
     /// Exact ρ(φ_s).
     pub strict_robustness: f64,
     /// ρ̃_k(φ_s) at the mission's k.
     pub smooth_robustness: f64,
-    pub smoothing: SmoothingKind,
-    pub k: f64,
+    pub(crate) smoothing: SmoothingKind,
+    pub(crate) k: f64,
     /// ρ − lower ≤ ρ̃ ≤ ρ + upper at k (for φ_s).
-    pub smooth_bound: Bound,
+    pub(crate) smooth_bound: Bound,
     /// ρ(φ) > 0: φ holds at the samples.
     pub satisfied: bool,
     /// ρ(φ_s) > 0 and the samples are consistent with the fleet's bounds (`motion`): φ holds in
     /// continuous time under the assumption stated in `continuous_time`.
-    pub certified: bool,
+    pub(crate) certified: bool,
     /// The sample-to-sample motion against the fleet's bounds.
     pub motion: MotionCheck,
     pub continuous_time: ContinuousClaim,
     /// ρ̃ above the certificate threshold (0 in sound mode, U in paper mode).
-    pub smooth_certified: bool,
+    pub(crate) smooth_certified: bool,
     /// Where ρ(φ) is decided.
-    pub critical: Attribution,
+    pub(crate) critical: Attribution,
     /// Where ρ(φ_s) is decided.
-    pub strict_critical: Attribution,
+    pub(crate) strict_critical: Attribution,
     /// Robustness per top-level conjunct and per drone, on the samples.
     pub margins: Margins,
 }

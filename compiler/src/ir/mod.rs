@@ -18,7 +18,7 @@
 mod validate;
 mod window;
 
-pub use validate::IrError;
+pub(crate) use validate::IrError;
 pub use window::{ALIGN_TOL, Offsets, Role, WindowError, contains_zero, exact_window, strict_window};
 
 use crate::source::{SourceMap, Span};
@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt;
 
-pub type NodeId = usize;
+pub(crate) type NodeId = usize;
 
 /// A signal of one drone: a position or velocity coordinate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -46,7 +46,7 @@ pub enum SignalKind {
 
 impl SignalKind {
     /// The axis, 0 = x, 1 = y, 2 = z.
-    pub fn axis(self) -> u8 {
+    pub(crate) fn axis(self) -> u8 {
         match self {
             SignalKind::Pos(a) | SignalKind::Vel(a) => a,
         }
@@ -88,7 +88,7 @@ pub enum PredKind {
 }
 
 impl PredKind {
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             PredKind::BoxFace => "box face",
             PredKind::OutsideBoxFace => "outside-box face",
@@ -103,7 +103,7 @@ impl PredKind {
         }
     }
     /// The unit of the robustness value.
-    pub fn unit(self) -> &'static str {
+    pub(crate) fn unit(self) -> &'static str {
         match self {
             PredKind::AffineVelocity => "m/s",
             _ => "m",
@@ -138,18 +138,18 @@ pub enum PredFn {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Predicate {
     pub func: PredFn,
-    pub kind: PredKind,
+    pub(crate) kind: PredKind,
     /// R_μ: a bound on |dμ/dt| along any feasible trajectory (`semantics.md` §5).
     pub rate: f64,
     /// The strictification margin c_μ subtracted from μ (0 in the unstrictified formula).
     pub margin: f64,
     /// E.g. `drones[2] in goal (face x <= 2)` or `dist(drones[0], drones[3]) >= 0.1`.
-    pub description: String,
+    pub(crate) description: String,
 }
 
 impl Predicate {
     /// The drones whose signals the predicate reads, in increasing order.
-    pub fn drones(&self) -> Vec<usize> {
+    pub(crate) fn drones(&self) -> Vec<usize> {
         let mut ds = match &self.func {
             PredFn::Affine { terms, .. } => terms.iter().map(|(s, _)| s.drone).collect(),
             PredFn::Norm {
@@ -163,7 +163,7 @@ impl Predicate {
         ds.dedup();
         ds
     }
-    pub fn uses_velocity(&self) -> bool {
+    pub(crate) fn uses_velocity(&self) -> bool {
         matches!(&self.func, PredFn::Affine { terms, .. } if terms.iter().any(|(s, _)| matches!(s.kind, SignalKind::Vel(_))))
     }
 }
@@ -175,7 +175,7 @@ pub struct Window {
     pub hi: usize,
     /// Refinement 3 (plan-end clipping): offsets that would read past this absolute sample
     /// index are dropped at evaluation time. Only widened universal windows of φ_s carry it.
-    pub clip: Option<usize>,
+    pub(crate) clip: Option<usize>,
     /// The interval in seconds the offsets were computed from: strictification recomputes the
     /// window from it (open ends and misaligned ends matter there), messages print it.
     pub interval: Interval,
@@ -185,18 +185,18 @@ impl Window {
     /// The offsets used at evaluation time `t`: `lo_eff ..= hi_eff`
     /// ([`stlc_runtime::kernels::clipped_window`] when clipped).
     #[inline]
-    pub fn at(&self, t: usize) -> (usize, usize) {
+    pub(crate) fn at(&self, t: usize) -> (usize, usize) {
         match self.clip {
             Some(last) => stlc_runtime::kernels::clipped_window(t, self.lo, self.hi, last),
             None => (self.lo, self.hi),
         }
     }
     /// Number of offsets before clipping.
-    pub fn count(&self) -> usize {
+    pub(crate) fn count(&self) -> usize {
         self.hi - self.lo + 1
     }
     /// The interval in the source.
-    pub fn span(&self) -> Span {
+    pub(crate) fn span(&self) -> Span {
         self.interval.span
     }
 }
@@ -214,7 +214,7 @@ pub enum Inner {
 impl Inner {
     /// How many φ₁ samples follow offset j: j (open) or j + 1 (closed).
     #[inline]
-    pub fn extra(self) -> usize {
+    pub(crate) fn extra(self) -> usize {
         match self {
             Inner::Open => 0,
             Inner::Closed => 1,
@@ -250,7 +250,7 @@ pub enum NodeKind {
 pub struct Node {
     pub kind: NodeKind,
     /// The source of the (first) formula that produced the node.
-    pub span: Span,
+    pub(crate) span: Span,
     /// A short name for composite nodes built from one source predicate (a box membership is
     /// an ∧ of faces), e.g. `drones[0] in goal`.
     pub label: Option<String>,
@@ -292,9 +292,9 @@ pub struct Ir {
     /// Topological order; the root is the last node.
     pub nodes: Vec<Node>,
     /// dt' in seconds, to print windows in seconds.
-    pub sample_period: f64,
+    pub(crate) sample_period: f64,
     /// Drone names, indexed by the drone numbers of [`Signal`] and [`PredFn::Norm`].
-    pub drone_names: Vec<String>,
+    pub(crate) drone_names: Vec<String>,
 }
 
 /// What an IR deserialises from, before validation.
@@ -328,7 +328,7 @@ impl Ir {
     pub fn len(&self) -> usize {
         self.nodes.len()
     }
-    pub fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.nodes.is_empty()
     }
     pub fn predicates(&self) -> impl Iterator<Item = (NodeId, &Predicate)> {
@@ -337,18 +337,18 @@ impl Ir {
             _ => None,
         })
     }
-    pub fn uses_velocity(&self) -> bool {
+    pub(crate) fn uses_velocity(&self) -> bool {
         self.predicates().any(|(_, p)| p.uses_velocity())
     }
     /// The top-level conjuncts: the root's children if the root is an ∧, else the root.
-    pub fn conjuncts(&self) -> Vec<NodeId> {
+    pub(crate) fn conjuncts(&self) -> Vec<NodeId> {
         match &self.node(self.root()).kind {
             NodeKind::And(k) => k.clone(),
             _ => vec![self.root()],
         }
     }
     /// A compact, human-readable rendering of a subformula, cut at `max_len` characters.
-    pub fn render(&self, id: NodeId, max_len: usize) -> String {
+    pub(crate) fn render(&self, id: NodeId, max_len: usize) -> String {
         let mut out = String::new();
         self.render_into(id, &mut out, max_len);
         if out.chars().count() > max_len {
@@ -433,7 +433,7 @@ pub fn fmt_secs(s: f64) -> String {
 }
 
 /// An interval as written: `[0, 6]`, `(10, 20)`.
-pub fn fmt_interval(iv: &Interval) -> String {
+pub(crate) fn fmt_interval(iv: &Interval) -> String {
     format!(
         "{}{}, {}{}",
         if iv.lo_open { "(" } else { "[" },
@@ -519,7 +519,7 @@ fn signal_name(s: &Signal, names: &[String]) -> String {
 }
 
 /// `2·drones[0].x − drones[1].vz + 0.5`.
-pub fn render_affine(terms: &[(Signal, f64)], constant: f64, names: &[String]) -> String {
+pub(crate) fn render_affine(terms: &[(Signal, f64)], constant: f64, names: &[String]) -> String {
     let mut s = String::new();
     for (i, (sig, c)) in terms.iter().enumerate() {
         let (neg, mag) = (*c < 0.0, c.abs());
@@ -577,7 +577,7 @@ fn render_fn(f: &PredFn, names: &[String]) -> String {
 /// Builds an [`Ir`] with hash-consing. Nodes are appended in creation order, which is
 /// topological because children exist before their parents.
 #[derive(Debug)]
-pub struct IrBuilder {
+pub(crate) struct IrBuilder {
     nodes: Vec<Node>,
     index: HashMap<Vec<u64>, NodeId>,
 }
@@ -589,7 +589,7 @@ impl Default for IrBuilder {
 }
 
 impl IrBuilder {
-    pub fn new() -> IrBuilder {
+    pub(crate) fn new() -> IrBuilder {
         IrBuilder {
             nodes: Vec::new(),
             index: HashMap::new(),
@@ -597,7 +597,7 @@ impl IrBuilder {
     }
     /// Adds a node, or returns the existing structurally equal one (keeping its span).
     /// Children of ∧/∨ are sorted and deduplicated here.
-    pub fn add(&mut self, mut kind: NodeKind, span: Span) -> NodeId {
+    pub(crate) fn add(&mut self, mut kind: NodeKind, span: Span) -> NodeId {
         if let NodeKind::And(k) | NodeKind::Or(k) = &mut kind {
             k.sort_unstable();
             k.dedup();
@@ -615,22 +615,22 @@ impl IrBuilder {
         self.index.insert(key, id);
         id
     }
-    pub fn node(&self, id: NodeId) -> &Node {
+    pub(crate) fn node(&self, id: NodeId) -> &Node {
         &self.nodes[id]
     }
-    pub fn set_label(&mut self, id: NodeId, label: String) {
+    pub(crate) fn set_label(&mut self, id: NodeId, label: String) {
         let n = &mut self.nodes[id];
         if n.label.is_none() {
             n.label = Some(label);
         }
     }
     /// The IR of the nodes reachable from `root`, renumbered so that the root is last.
-    pub fn finish(self, root: NodeId, sample_period: f64, drone_names: Vec<String>) -> Ir {
+    pub(crate) fn finish(self, root: NodeId, sample_period: f64, drone_names: Vec<String>) -> Ir {
         self.finish_mapped(root, sample_period, drone_names).0
     }
 
     /// [`IrBuilder::finish`], plus where each builder node went (`None`: unreachable, dropped).
-    pub fn finish_mapped(
+    pub(crate) fn finish_mapped(
         self,
         root: NodeId,
         sample_period: f64,

@@ -141,7 +141,7 @@ impl Ir {
     /// [`Ir::validate`] in debug builds, after `pass` built this IR: a failure is a bug in the
     /// pass, reported with its name. Nothing in release builds.
     #[inline]
-    pub fn debug_validate(&self, pass: &str) {
+    pub(crate) fn debug_validate(&self, pass: &str) {
         if cfg!(debug_assertions)
             && let Err(e) = self.validate()
         {

@@ -37,8 +37,8 @@ pub enum WindowError {
 pub struct Offsets {
     pub lo: usize,
     pub hi: usize,
-    pub lo_aligned: bool,
-    pub hi_aligned: bool,
+    pub(crate) lo_aligned: bool,
+    pub(crate) hi_aligned: bool,
 }
 
 fn snap(x: f64) -> Option<f64> {

@@ -20,14 +20,14 @@ use stlc_runtime::mission::{DroneInfo, MissionInfo, RegionInfo, SampleGrid, Smoo
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct KindMargin {
     pub kind: PredKind,
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// Predicate nodes of this kind in φ_s.
-    pub count: usize,
+    pub(crate) count: usize,
     /// Largest rate bound R_μ (unit/s).
     pub rate: f64,
     /// Largest margin c_μ.
     pub margin: f64,
-    pub unit: &'static str,
+    pub(crate) unit: &'static str,
 }
 
 /// The smoothing of φ_s and its error bounds at the mission's k.
@@ -40,9 +40,9 @@ pub struct SmoothingReport {
     /// Path sums: ρ − lower_path/k ≤ ρ̃ ≤ ρ + upper_path/k.
     pub path: PathBound,
     /// L at k, metres.
-    pub lower: f64,
+    pub(crate) lower: f64,
     /// U at k, metres (0 in sound mode).
-    pub upper: f64,
+    pub(crate) upper: f64,
 }
 
 /// Everything later stages need about a compiled mission.
@@ -60,7 +60,7 @@ pub struct Compiled {
     pub strict_origin: Vec<Option<NodeId>>,
     pub horizon: Horizon,
     pub strict_horizon: Horizon,
-    pub strictness: Strictness,
+    pub(crate) strictness: Strictness,
     pub margins: Vec<KindMargin>,
     pub smoothing: SmoothingReport,
     /// Warnings (e.g. misaligned intervals); compilation succeeded despite them.
@@ -69,7 +69,7 @@ pub struct Compiled {
 
 impl Compiled {
     /// N·H, the index of the last plan sample.
-    pub fn plan_last(&self) -> usize {
+    pub(crate) fn plan_last(&self) -> usize {
         self.info.samples() - 1
     }
     pub fn summary(&self) -> Summary {
@@ -126,15 +126,15 @@ impl Compiled {
 #[derive(Clone, Debug, Serialize)]
 pub struct IrDocument<'a> {
     /// The document's format version; bumped when the IR's serialised form changes.
-    pub version: u32,
-    pub files: Vec<&'a str>,
-    pub phi: &'a Ir,
-    pub phi_s: &'a Ir,
+    pub(crate) version: u32,
+    pub(crate) files: Vec<&'a str>,
+    pub(crate) phi: &'a Ir,
+    pub(crate) phi_s: &'a Ir,
     pub strict_origin: &'a [Option<NodeId>],
 }
 
 /// The version [`IrDocument::version`] carries.
-pub const IR_DOCUMENT_VERSION: u32 = 1;
+pub(crate) const IR_DOCUMENT_VERSION: u32 = 1;
 
 impl Compiled {
     /// The IR as a document for tools; `sources` names the files spans refer to.
@@ -152,22 +152,22 @@ impl Compiled {
 /// What `stlc check` prints.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
-    pub mission: String,
-    pub drones: Vec<String>,
+    pub(crate) mission: String,
+    pub(crate) drones: Vec<String>,
     /// Predicate nodes of φ (after hash-consing; a box counts its six faces).
-    pub predicates: usize,
+    pub(crate) predicates: usize,
     /// IR nodes of φ and φ_s.
-    pub formula_size: usize,
-    pub strict_formula_size: usize,
+    pub(crate) formula_size: usize,
+    pub(crate) strict_formula_size: usize,
     pub horizon: Horizon,
     pub strict_horizon: Horizon,
-    pub plan_seconds: f64,
-    pub segments: usize,
-    pub samples: usize,
-    pub sample_period: f64,
+    pub(crate) plan_seconds: f64,
+    pub(crate) segments: usize,
+    pub(crate) samples: usize,
+    pub(crate) sample_period: f64,
     pub margins: Vec<KindMargin>,
-    pub guarantee: String,
-    pub conditions: Vec<String>,
+    pub(crate) guarantee: String,
+    pub(crate) conditions: Vec<String>,
     pub smoothing: SmoothingReport,
 }
 

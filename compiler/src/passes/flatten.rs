@@ -15,11 +15,11 @@ use stlc_runtime::mission::SmoothingKind;
 
 /// A flattened IR and where each input node went.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Flattened {
-    pub ir: Ir,
+pub(crate) struct Flattened {
+    pub(crate) ir: Ir,
     /// For each input node, the output node that computes its value (`None`: it was merged
     /// into its parents and exists on its own nowhere).
-    pub image: Vec<Option<NodeId>>,
+    pub(crate) image: Vec<Option<NodeId>>,
 }
 
 struct Flattener {
@@ -29,7 +29,7 @@ struct Flattener {
 }
 
 /// Flattens `ir` for smoothing mode `smoothing`.
-pub fn flatten(ir: &Ir, smoothing: SmoothingKind) -> Flattened {
+pub(crate) fn flatten(ir: &Ir, smoothing: SmoothingKind) -> Flattened {
     let mut f = Flattener {
         smoothing,
         b: IrBuilder::new(),

@@ -18,11 +18,11 @@ pub struct Horizon {
     pub seconds: f64,
     /// The temporal operators along the path that reaches the horizon, outermost first.
     #[serde(skip)]
-    pub chain: Vec<NodeId>,
+    pub(crate) chain: Vec<NodeId>,
 }
 
 /// The horizon of `ir`.
-pub fn horizon(ir: &Ir) -> Horizon {
+pub(crate) fn horizon(ir: &Ir) -> Horizon {
     let n = ir.len();
     // Latest evaluation time of each node and the parent that set it.
     let mut latest = vec![0usize; n];
@@ -71,7 +71,7 @@ pub fn horizon(ir: &Ir) -> Horizon {
 }
 
 /// The diagnostic for a horizon beyond the plan's last sample, labelled on the operator chain.
-pub fn exceeds_plan(
+pub(crate) fn exceeds_plan(
     ir: &Ir,
     hz: &Horizon,
     plan_seconds: f64,
@@ -135,7 +135,7 @@ pub fn exceeds_plan(
 }
 
 /// Every interval of a formula, to name them in messages.
-pub fn intervals(f: &crate::check::formula::Formula) -> Vec<Interval> {
+pub(crate) fn intervals(f: &crate::check::formula::Formula) -> Vec<Interval> {
     use crate::check::formula::FormulaKind as K;
     let mut out = Vec::new();
     let mut stack = vec![f];

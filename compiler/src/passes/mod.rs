@@ -3,14 +3,14 @@
 //! formula's task [`structure`] for the planner; and the evaluation [`schedule`] the evaluator
 //! and the code generator share.
 
-pub mod compile;
-pub mod flatten;
-pub mod horizon;
+pub(crate) mod compile;
+pub(crate) mod flatten;
+pub(crate) mod horizon;
 pub mod nnf;
-pub mod schedule;
+pub(crate) mod schedule;
 pub mod smoothing;
 pub mod strictify;
-pub mod structure;
+pub(crate) mod structure;
 
 pub use compile::{Compiled, IrDocument, KindMargin, SmoothingReport, Summary, compile, compile_with};
 pub use strictify::Strictness;

@@ -50,7 +50,7 @@ pub(crate) struct Lowerer<'m> {
     mission: &'m Mission,
     h: f64,
     b: IrBuilder,
-    pub diags: Vec<Diagnostic>,
+    pub(crate) diags: Vec<Diagnostic>,
     failed: bool,
 }
 
@@ -83,7 +83,7 @@ pub fn lower(mission: &Mission, formula: &Formula) -> Result<Lowered, Vec<Diagno
 
 /// Checks every interval of `formula` against the sample grid: intervals without a sample are
 /// errors, endpoints off the grid get a warning saying how they were rounded.
-pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
+pub(crate) fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
     let mut seen = Vec::new();
     visit_intervals(formula, &mut |iv| {
         if seen.contains(&(iv.span, iv.lo.to_bits(), iv.hi.to_bits())) {

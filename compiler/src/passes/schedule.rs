@@ -16,50 +16,50 @@ use crate::ir::{Ir, NodeId, NodeKind, NormTarget, PredFn};
 /// `start + 2i` is a drone–drone distance read only by node `start + 2i + 1`, an `always` or
 /// `eventually` with the same window, evaluation times and predicate sign as every other member.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Run {
-    pub start: NodeId,
-    pub len: usize,
+pub(crate) struct Run {
+    pub(crate) start: NodeId,
+    pub(crate) len: usize,
 }
 
 impl Run {
     /// Whether node `id` belongs to the run.
-    pub fn contains(&self, id: NodeId) -> bool {
+    pub(crate) fn contains(&self, id: NodeId) -> bool {
         (self.start..self.start + 2 * self.len).contains(&id)
     }
     /// The predicate nodes of the members, in IR order.
-    pub fn predicates(&self) -> impl DoubleEndedIterator<Item = NodeId> {
+    pub(crate) fn predicates(&self) -> impl DoubleEndedIterator<Item = NodeId> {
         (0..self.len).map(|i| self.start + 2 * i)
     }
 }
 
 /// Shorter runs keep the per-node code.
-pub const MIN_RUN: usize = 2;
+pub(crate) const MIN_RUN: usize = 2;
 
 /// Where and when each node of one IR is evaluated.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Schedule {
+pub(crate) struct Schedule {
     /// Needed evaluation times `lo ..= hi` per node (`None`: never evaluated).
-    pub range: Vec<Option<(usize, usize)>>,
+    pub(crate) range: Vec<Option<(usize, usize)>>,
     /// Offset of each node's first value in the value buffer (meaningless for fused nodes).
-    pub base: Vec<usize>,
+    pub(crate) base: Vec<usize>,
     /// Length of the value buffer.
-    pub total: usize,
+    pub(crate) total: usize,
     /// Samples read: the largest predicate time + 1.
-    pub reads: usize,
+    pub(crate) reads: usize,
     /// Length of the Until/Release prefix buffers: the largest window end + 2.
-    pub longest: usize,
+    pub(crate) longest: usize,
     /// The largest number of ∧/∨ children.
-    pub fan: usize,
+    pub(crate) fan: usize,
     /// Predicates computed inside their only parent (see the module docs).
-    pub fused: Vec<bool>,
+    pub(crate) fused: Vec<bool>,
     /// ∧/∨ nodes whose children are all fused.
-    pub group: Vec<bool>,
+    pub(crate) group: Vec<bool>,
     /// The runs, in IR order.
-    pub runs: Vec<Run>,
+    pub(crate) runs: Vec<Run>,
 }
 
 impl Schedule {
-    pub fn new(ir: &Ir) -> Schedule {
+    pub(crate) fn new(ir: &Ir) -> Schedule {
         let n = ir.len();
         let range = needed_ranges(ir);
         let mut refs = vec![0usize; n];
@@ -116,7 +116,7 @@ impl Schedule {
 
     /// The buffer index of node `n`'s value at time `t`.
     #[inline]
-    pub fn index(&self, n: NodeId, t: usize) -> usize {
+    pub(crate) fn index(&self, n: NodeId, t: usize) -> usize {
         debug_assert!(
             !self.fused[n] && self.range[n].is_some_and(|(l, h)| l <= t && t <= h),
             "node {n} read at {t} outside {:?} (fused: {})",
@@ -130,7 +130,7 @@ impl Schedule {
     /// (the operands of [`stlc_runtime::kernels::Chain`]); `(t, 0)` for a node never evaluated,
     /// which such a kernel then never reads.
     #[inline]
-    pub fn origin(&self, n: NodeId, t: usize) -> (usize, usize) {
+    pub(crate) fn origin(&self, n: NodeId, t: usize) -> (usize, usize) {
         match self.range[n] {
             Some((lo, _)) => (self.base[n] + t, lo),
             None => (t, 0),
@@ -138,17 +138,17 @@ impl Schedule {
     }
 
     /// The run starting at node `id`.
-    pub fn run_starting_at(&self, id: NodeId) -> Option<&Run> {
+    pub(crate) fn run_starting_at(&self, id: NodeId) -> Option<&Run> {
         self.runs.iter().find(|r| r.start == id)
     }
 
     /// The run ending at node `id` (its last temporal node).
-    pub fn run_ending_at(&self, id: NodeId) -> Option<&Run> {
+    pub(crate) fn run_ending_at(&self, id: NodeId) -> Option<&Run> {
         self.runs.iter().find(|r| r.start + 2 * r.len - 1 == id)
     }
 
     /// Whether node `id` is a member of a run.
-    pub fn in_run(&self, id: NodeId) -> bool {
+    pub(crate) fn in_run(&self, id: NodeId) -> bool {
         self.runs.iter().any(|r| r.contains(id))
     }
 

@@ -32,16 +32,16 @@ impl PathBound {
 }
 
 /// The error target when the mission leaves k open: the under-approximation L stays below 2 cm.
-pub const ERROR_TARGET: f64 = 0.02;
-pub const K_MIN: f64 = 10.0;
-pub const K_MAX: f64 = 1e4;
+pub(crate) const ERROR_TARGET: f64 = 0.02;
+pub(crate) const K_MIN: f64 = 10.0;
+pub(crate) const K_MAX: f64 = 1e4;
 
 fn ln(m: usize) -> f64 {
     (m.max(1) as f64).ln()
 }
 
 /// The bound of one node from its children's (§6.4 table, generalised to n-ary nodes).
-pub fn node_bound(kind: &NodeKind, child: impl Fn(NodeId) -> PathBound, mode: SmoothingKind) -> PathBound {
+pub(crate) fn node_bound(kind: &NodeKind, child: impl Fn(NodeId) -> PathBound, mode: SmoothingKind) -> PathBound {
     let worst = |ids: &[NodeId]| ids.iter().fold(PathBound::default(), |acc, &c| acc.max(child(c)));
     let min_node = |b: PathBound, m: usize| PathBound {
         lower: b.lower + ln(m),
@@ -87,7 +87,7 @@ pub fn path_bounds(ir: &Ir, mode: SmoothingKind) -> Vec<PathBound> {
 
 /// k = clamp(path / 2 cm, 10, 1e4), with path the lower sum (sound) or the larger of the two
 /// sums (lse, so that both sides meet the target).
-pub fn choose_k(bound: PathBound, mode: SmoothingKind) -> f64 {
+pub(crate) fn choose_k(bound: PathBound, mode: SmoothingKind) -> f64 {
     let path = match mode {
         SmoothingKind::Sound => bound.lower,
         SmoothingKind::LogSumExp => bound.lower.max(bound.upper),

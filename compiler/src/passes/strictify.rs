@@ -46,7 +46,7 @@ impl Strictness {
         clip_plan_end: false,
     };
 
-    pub fn describe(&self) -> Vec<&'static str> {
+    pub(crate) fn describe(&self) -> Vec<&'static str> {
         let mut v = Vec::new();
         if self.half_period_margins {
             v.push("half-period margins (c = R·dt'/2)");
@@ -89,16 +89,16 @@ pub(crate) fn empty_window_diagnostic(iv: &Interval, h: f64) -> Diagnostic {
 
 /// φ_s and where each of its nodes came from.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Strictified {
-    pub ir: Ir,
+pub(crate) struct Strictified {
+    pub(crate) ir: Ir,
     /// For each node of `ir`, the input node it strictifies.
-    pub origin: Vec<NodeId>,
+    pub(crate) origin: Vec<NodeId>,
 }
 
 /// str(φ) of an NNF formula `phi` (before flattening) for a plan whose last sample is
 /// `plan_last` = N·H. Errors are diagnostics: an existential window that strictification
 /// empties.
-pub fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<Strictified, Vec<Diagnostic>> {
+pub(crate) fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<Strictified, Vec<Diagnostic>> {
     let h = phi.sample_period;
     let mut b = IrBuilder::new();
     let mut to: Vec<NodeId> = Vec::with_capacity(phi.len());

@@ -17,7 +17,7 @@ use stlc_runtime::mission::{Aabb, Shape};
 use stlc_runtime::structure::{MissionStructure, Task};
 
 /// The structure of `mission`'s formula.
-pub fn extract(mission: &Mission) -> MissionStructure {
+pub(crate) fn extract(mission: &Mission) -> MissionStructure {
     let mut x = Extractor {
         world: mission.world,
         regions: Vec::new(),

@@ -5,9 +5,9 @@ use stlc_runtime::mission::{Aabb, Shape};
 
 /// A convex polyhedron: vertices and faces (each a vertex loop in order around the face).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Polyhedron {
-    pub vertices: Vec<[f64; 3]>,
-    pub faces: Vec<Vec<usize>>,
+pub(crate) struct Polyhedron {
+    pub(crate) vertices: Vec<[f64; 3]>,
+    pub(crate) faces: Vec<Vec<usize>>,
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -39,7 +39,7 @@ fn box_rows(b: &Aabb) -> Vec<([f64; 3], f64)> {
 
 /// The polyhedron {p : n_j·p ≤ b_j} ∩ world, by vertex enumeration (fine for the handful of
 /// rows a region has).
-pub fn polyhedron(rows: &[([f64; 3], f64)], world: &Aabb) -> Polyhedron {
+pub(crate) fn polyhedron(rows: &[([f64; 3], f64)], world: &Aabb) -> Polyhedron {
     let mut all: Vec<([f64; 3], f64)> = rows.to_vec();
     all.extend(box_rows(world));
     let scale = world.hi.iter().zip(&world.lo).map(|(h, l)| h - l).fold(1.0, f64::max);
@@ -105,7 +105,7 @@ pub fn polyhedron(rows: &[([f64; 3], f64)], world: &Aabb) -> Polyhedron {
 }
 
 /// The shape as a polyhedron (balls are approximated by a 3-D grid of latitude bands).
-pub fn shape_polyhedron(shape: &Shape, world: &Aabb) -> Polyhedron {
+pub(crate) fn shape_polyhedron(shape: &Shape, world: &Aabb) -> Polyhedron {
     match shape {
         Shape::Box(b) => polyhedron(&box_rows(b), world),
         Shape::Polytope { normals, offsets } => {
@@ -146,7 +146,7 @@ pub fn shape_polyhedron(shape: &Shape, world: &Aabb) -> Polyhedron {
 }
 
 /// The convex hull (counter-clockwise) of 2-D points: the outline of a projection.
-pub fn hull(pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+pub(crate) fn hull(pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     // + 0.0 turns −0.0 into 0.0, which `total_cmp` would otherwise order apart.
     let mut pts: Vec<(f64, f64)> = pts.into_iter().map(|(x, y)| (x + 0.0, y + 0.0)).collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));

@@ -7,7 +7,7 @@
 //! robustness panel, as SVG or PNG); [`html`] writes one self-contained page with an
 //! interactive 3-D view (all script and data inline, no network access).
 
-pub mod geometry;
+pub(crate) mod geometry;
 pub mod html;
 pub mod plot;
 pub mod roles;
@@ -23,28 +23,28 @@ use stlc_runtime::mission::{Aabb, Shape};
 use stlc_runtime::trajectory::Trajectory;
 
 /// Seconds between the path points a scene stores per drone.
-pub const PATH_STEP: f64 = 0.02;
+pub(crate) const PATH_STEP: f64 = 0.02;
 
 /// How many critical conjuncts the robustness panel shows.
-pub const CRITICAL: usize = 4;
+pub(crate) const CRITICAL: usize = 4;
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SceneRegion {
     pub name: String,
     pub role: Role,
-    pub shape: Shape,
+    pub(crate) shape: Shape,
     /// The region clipped to the world, as a polyhedron (for the 3-D view).
-    pub vertices: Vec<[f64; 3]>,
-    pub faces: Vec<Vec<usize>>,
+    pub(crate) vertices: Vec<[f64; 3]>,
+    pub(crate) faces: Vec<Vec<usize>>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SceneDrone {
-    pub name: String,
-    pub start: [f64; 3],
+    pub(crate) name: String,
+    pub(crate) start: [f64; 3],
     pub waypoints: Vec<[f64; 3]>,
     /// The trajectory every [`PATH_STEP`] seconds, from 0 to the horizon.
-    pub path: Vec<[f64; 3]>,
+    pub(crate) path: Vec<[f64; 3]>,
 }
 
 /// One curve of the robustness panel.
@@ -52,17 +52,17 @@ pub struct SceneDrone {
 pub struct Series {
     pub label: String,
     /// (t, certified lower bound of ρ at t).
-    pub points: Vec<[f64; 2]>,
+    pub(crate) points: Vec<[f64; 2]>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Scene {
-    pub mission: String,
+    pub(crate) mission: String,
     /// One line on the plan's standing, e.g. `verified: satisfied, ρ^c ≥ 0.0412 m`.
-    pub headline: String,
-    pub world: Aabb,
-    pub horizon: f64,
-    pub path_step: f64,
+    pub(crate) headline: String,
+    pub(crate) world: Aabb,
+    pub(crate) horizon: f64,
+    pub(crate) path_step: f64,
     pub regions: Vec<SceneRegion>,
     pub drones: Vec<SceneDrone>,
     pub series: Vec<Series>,
@@ -153,7 +153,7 @@ pub fn scene(
 }
 
 /// Distinct colours for drones (RGB), cycled.
-pub const DRONE_COLORS: [(u8, u8, u8); 10] = [
+pub(crate) const DRONE_COLORS: [(u8, u8, u8); 10] = [
     (31, 119, 180),
     (255, 127, 14),
     (44, 160, 44),
@@ -167,7 +167,7 @@ pub const DRONE_COLORS: [(u8, u8, u8); 10] = [
 ];
 
 /// Fill colour of a region by role (RGB).
-pub fn role_color(role: Role) -> (u8, u8, u8) {
+pub(crate) fn role_color(role: Role) -> (u8, u8, u8) {
     match role {
         Role::Avoided => (220, 60, 60),
         Role::Reached => (60, 170, 90),

@@ -20,23 +20,23 @@ pub const MAX_EXPR_DEPTH: u32 = 200;
 /// reported only once).
 const TOO_DEEP: u32 = u32::MAX;
 
-pub type Recovery = ErrorRecovery<usize, Tok, LexError>;
+pub(crate) type Recovery = ErrorRecovery<usize, Tok, LexError>;
 
 /// The grammar's parameter: the file being parsed and what the actions report.
-pub struct Ctx {
-    pub file: FileId,
-    pub errors: Vec<Recovery>,
-    pub diags: Vec<Diagnostic>,
+pub(crate) struct Ctx {
+    pub(crate) file: FileId,
+    pub(crate) errors: Vec<Recovery>,
+    pub(crate) diags: Vec<Diagnostic>,
 }
 
 /// An expression and its depth (a leaf has depth 1).
-pub struct DExpr {
-    pub expr: Expr,
-    pub depth: u32,
+pub(crate) struct DExpr {
+    pub(crate) expr: Expr,
+    pub(crate) depth: u32,
 }
 
 impl Ctx {
-    pub fn new(file: FileId) -> Ctx {
+    pub(crate) fn new(file: FileId) -> Ctx {
         Ctx {
             file,
             errors: Vec::new(),
@@ -44,11 +44,11 @@ impl Ctx {
         }
     }
 
-    pub fn span(&self, l: usize, r: usize) -> Span {
+    pub(crate) fn span(&self, l: usize, r: usize) -> Span {
         Span::new(self.file, l, r)
     }
 
-    pub fn ident(&self, l: usize, name: String, r: usize) -> Ident {
+    pub(crate) fn ident(&self, l: usize, name: String, r: usize) -> Ident {
         Ident {
             name,
             span: self.span(l, r),
@@ -88,18 +88,18 @@ impl Ctx {
         }
     }
 
-    pub fn leaf(&mut self, l: usize, r: usize, kind: ExprKind) -> DExpr {
+    pub(crate) fn leaf(&mut self, l: usize, r: usize, kind: ExprKind) -> DExpr {
         self.node(l, r, 0, kind)
     }
 
     /// The error node left where recovery skipped input; the recovery record is kept for the
     /// diagnostic.
-    pub fn error(&mut self, l: usize, r: usize, recovery: Recovery) -> DExpr {
+    pub(crate) fn error(&mut self, l: usize, r: usize, recovery: Recovery) -> DExpr {
         self.errors.push(recovery);
         self.leaf(l, r, ExprKind::Error)
     }
 
-    pub fn number(&mut self, l: usize, r: usize, n: NumberLit) -> DExpr {
+    pub(crate) fn number(&mut self, l: usize, r: usize, n: NumberLit) -> DExpr {
         let unit = n.unit.map(|u| UnitExpr {
             text: u.text,
             span: self.span(u.start, u.end),
@@ -115,7 +115,7 @@ impl Ctx {
         )
     }
 
-    pub fn binary(&mut self, l: usize, r: usize, op: BinOp, a: DExpr, b: DExpr) -> DExpr {
+    pub(crate) fn binary(&mut self, l: usize, r: usize, op: BinOp, a: DExpr, b: DExpr) -> DExpr {
         self.node(
             l,
             r,
@@ -124,7 +124,7 @@ impl Ctx {
         )
     }
 
-    pub fn is_in(&mut self, l: usize, r: usize, a: DExpr, b: DExpr) -> DExpr {
+    pub(crate) fn is_in(&mut self, l: usize, r: usize, a: DExpr, b: DExpr) -> DExpr {
         self.node(
             l,
             r,
@@ -133,7 +133,7 @@ impl Ctx {
         )
     }
 
-    pub fn range(&mut self, l: usize, r: usize, a: DExpr, b: DExpr) -> DExpr {
+    pub(crate) fn range(&mut self, l: usize, r: usize, a: DExpr, b: DExpr) -> DExpr {
         self.node(
             l,
             r,
@@ -142,7 +142,7 @@ impl Ctx {
         )
     }
 
-    pub fn index(&mut self, l: usize, r: usize, a: DExpr, i: DExpr) -> DExpr {
+    pub(crate) fn index(&mut self, l: usize, r: usize, a: DExpr, i: DExpr) -> DExpr {
         self.node(
             l,
             r,
@@ -151,19 +151,19 @@ impl Ctx {
         )
     }
 
-    pub fn unary(&mut self, l: usize, r: usize, op: UnOp, e: DExpr) -> DExpr {
+    pub(crate) fn unary(&mut self, l: usize, r: usize, op: UnOp, e: DExpr) -> DExpr {
         self.node(l, r, e.depth, ExprKind::Unary(op, Box::new(e.expr)))
     }
 
-    pub fn paren(&mut self, l: usize, r: usize, e: DExpr) -> DExpr {
+    pub(crate) fn paren(&mut self, l: usize, r: usize, e: DExpr) -> DExpr {
         self.node(l, r, e.depth, ExprKind::Paren(Box::new(e.expr)))
     }
 
-    pub fn field(&mut self, l: usize, r: usize, e: DExpr, name: Ident) -> DExpr {
+    pub(crate) fn field(&mut self, l: usize, r: usize, e: DExpr, name: Ident) -> DExpr {
         self.node(l, r, e.depth, ExprKind::Field(Box::new(e.expr), name))
     }
 
-    pub fn tuple(&mut self, l: usize, r: usize, elems: Vec<DExpr>) -> DExpr {
+    pub(crate) fn tuple(&mut self, l: usize, r: usize, elems: Vec<DExpr>) -> DExpr {
         let below = elems.iter().map(|e| e.depth).max().unwrap_or(0);
         self.node(
             l,
@@ -173,12 +173,12 @@ impl Ctx {
         )
     }
 
-    pub fn call(&mut self, l: usize, r: usize, f: Ident, args: Vec<(Arg, u32)>) -> DExpr {
+    pub(crate) fn call(&mut self, l: usize, r: usize, f: Ident, args: Vec<(Arg, u32)>) -> DExpr {
         let below = args.iter().map(|a| a.1).max().unwrap_or(0);
         self.node(l, r, below, ExprKind::Call(f, args.into_iter().map(|a| a.0).collect()))
     }
 
-    pub fn arg(&self, l: usize, r: usize, name: Option<Ident>, value: DExpr) -> (Arg, u32) {
+    pub(crate) fn arg(&self, l: usize, r: usize, name: Option<Ident>, value: DExpr) -> (Arg, u32) {
         (
             Arg {
                 name,
@@ -189,7 +189,7 @@ impl Ctx {
         )
     }
 
-    pub fn interval(&self, l: usize, r: usize, lo_open: bool, lo: DExpr, hi: DExpr, hi_open: bool) -> (Interval, u32) {
+    pub(crate) fn interval(&self, l: usize, r: usize, lo_open: bool, lo: DExpr, hi: DExpr, hi_open: bool) -> (Interval, u32) {
         let depth = lo.depth.max(hi.depth);
         (
             Interval {
@@ -203,11 +203,11 @@ impl Ctx {
         )
     }
 
-    pub fn temporal(&mut self, l: usize, r: usize, op: TemporalOp, i: (Interval, u32), e: DExpr) -> DExpr {
+    pub(crate) fn temporal(&mut self, l: usize, r: usize, op: TemporalOp, i: (Interval, u32), e: DExpr) -> DExpr {
         self.node(l, r, i.1.max(e.depth), ExprKind::Temporal(op, i.0, Box::new(e.expr)))
     }
 
-    pub fn until(&mut self, l: usize, r: usize, a: DExpr, i: (Interval, u32), b: DExpr) -> DExpr {
+    pub(crate) fn until(&mut self, l: usize, r: usize, a: DExpr, i: (Interval, u32), b: DExpr) -> DExpr {
         self.node(
             l,
             r,
@@ -217,7 +217,7 @@ impl Ctx {
     }
 
     #[allow(clippy::too_many_arguments)]
-    pub fn quant(
+    pub(crate) fn quant(
         &mut self,
         l: usize,
         r: usize,

@@ -8,8 +8,8 @@ use crate::source::Span;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
-    pub name: String,
-    pub span: Span,
+    pub(crate) name: String,
+    pub(crate) span: Span,
 }
 
 /// A whole source file.
@@ -67,7 +67,7 @@ pub enum ItemKind {
 /// `NAME = EXPR` inside `fleet { }` or `plan { }`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Prop {
-    pub name: Ident,
+    pub(crate) name: Ident,
     pub value: Expr,
     pub span: Span,
 }
@@ -75,27 +75,27 @@ pub struct Prop {
 /// `NAME: TYPE` in a `def` parameter list.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DefParam {
-    pub name: Ident,
-    pub ty: Ident,
+    pub(crate) name: Ident,
+    pub(crate) ty: Ident,
     pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expr {
-    pub kind: ExprKind,
+    pub(crate) kind: ExprKind,
     pub span: Span,
 }
 
 /// A unit written after a number: `s`, `ms`, `m/s`, `m/s^2`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct UnitExpr {
+pub(crate) struct UnitExpr {
     /// The unit as written, e.g. `m/s^2` (whitespace removed).
-    pub text: String,
+    pub(crate) text: String,
     pub span: Span,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum BinOp {
+pub(crate) enum BinOp {
     Add,
     Sub,
     Mul,
@@ -112,7 +112,7 @@ pub enum BinOp {
 }
 
 impl BinOp {
-    pub fn as_str(self) -> &'static str {
+    pub(crate) fn as_str(self) -> &'static str {
         match self {
             BinOp::Add => "+",
             BinOp::Sub => "-",
@@ -132,7 +132,7 @@ impl BinOp {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum UnOp {
+pub(crate) enum UnOp {
     /// `!`
     Not,
     /// unary `-`
@@ -140,7 +140,7 @@ pub enum UnOp {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum TemporalOp {
+pub(crate) enum TemporalOp {
     /// `always` / `G`
     Always,
     /// `eventually` / `F`
@@ -148,14 +148,14 @@ pub enum TemporalOp {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Quantifier {
+pub(crate) enum Quantifier {
     Forall,
     Exists,
 }
 
 /// `[a, b]`, `(a, b]`, `[a, b)` or `(a, b)` after a temporal operator.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Interval {
+pub(crate) struct Interval {
     pub lo: Box<Expr>,
     pub hi: Box<Expr>,
     pub lo_open: bool,
@@ -165,14 +165,14 @@ pub struct Interval {
 
 /// One argument of a call; `name` is set for `name: value`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Arg {
-    pub name: Option<Ident>,
+pub(crate) struct Arg {
+    pub(crate) name: Option<Ident>,
     pub value: Expr,
     pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub enum ExprKind {
+pub(crate) enum ExprKind {
     /// A numeric literal as written, with its optional unit: `4`, `0.1 m`, `2 m/s^2`.
     Number {
         value: f64,

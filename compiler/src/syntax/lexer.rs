@@ -16,13 +16,13 @@ use std::ops::Range;
 
 /// More open brackets than this stop the lexer: the parser's stack and every later recursive
 /// pass stay bounded.
-pub const MAX_BRACKET_DEPTH: u32 = 200;
+pub(crate) const MAX_BRACKET_DEPTH: u32 = 200;
 
 /// Unit names that a number absorbs; any other identifier after a number stays a name.
-pub const UNIT_NAMES: &[&str] = &["s", "ms", "min", "m", "cm", "mm", "km"];
+pub(crate) const UNIT_NAMES: &[&str] = &["s", "ms", "min", "m", "cm", "mm", "km"];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum LexErrorKind {
+pub(crate) enum LexErrorKind {
     #[default]
     InvalidCharacter,
     UnterminatedComment,
@@ -31,10 +31,10 @@ pub enum LexErrorKind {
 /// A lexical error with its byte range; also lalrpop's `Error` type, though the adapter never
 /// hands one to the parser.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
-pub struct LexError {
-    pub kind: LexErrorKind,
-    pub start: usize,
-    pub end: usize,
+pub(crate) struct LexError {
+    pub(crate) kind: LexErrorKind,
+    pub(crate) start: usize,
+    pub(crate) end: usize,
 }
 
 impl LexError {
@@ -180,23 +180,23 @@ enum Raw {
 
 /// A unit written after a number, with its byte range.
 #[derive(Clone, Debug, PartialEq)]
-pub struct UnitLit {
-    pub text: String,
-    pub start: usize,
-    pub end: usize,
+pub(crate) struct UnitLit {
+    pub(crate) text: String,
+    pub(crate) start: usize,
+    pub(crate) end: usize,
 }
 
 /// A numeric literal; `unit` is set when the adapter merged a unit into it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct NumberLit {
-    pub value: f64,
-    pub is_int: bool,
-    pub unit: Option<UnitLit>,
+pub(crate) struct NumberLit {
+    pub(crate) value: f64,
+    pub(crate) is_int: bool,
+    pub(crate) unit: Option<UnitLit>,
 }
 
 /// The parser's terminals (see the `extern` block of `grammar.lalrpop` for their names).
 #[derive(Clone, Debug, PartialEq)]
-pub enum Tok {
+pub(crate) enum Tok {
     Mission,
     Use,
     Param,
@@ -311,39 +311,39 @@ impl fmt::Display for Tok {
 
 /// What the adapter learned besides the tokens; read after parsing.
 #[derive(Debug, Default)]
-pub struct LexReport {
-    pub diags: Vec<Diagnostic>,
+pub(crate) struct LexReport {
+    pub(crate) diags: Vec<Diagnostic>,
     /// The lexer stopped before the end of the text (nesting too deep, unterminated comment):
     /// the parser's "unexpected end of file" is a consequence and is not reported.
-    pub truncated: bool,
+    pub(crate) truncated: bool,
     /// Start offsets of tokens that directly follow a temporal keyword and are not an interval
     /// bracket, in increasing order; a syntax error there gets a help line.
-    pub after_temporal: Vec<usize>,
+    pub(crate) after_temporal: Vec<usize>,
     /// The text ends right after a temporal keyword.
-    pub eof_after_temporal: bool,
+    pub(crate) eof_after_temporal: bool,
     /// Declaration keywords met while a bracket was open: (keyword start, the innermost open
     /// bracket). A syntax error at such a keyword is most likely that bracket's missing close.
-    pub open_at_item: Vec<(usize, OpenBracket)>,
+    pub(crate) open_at_item: Vec<(usize, OpenBracket)>,
     /// The innermost bracket still open at the end of the text.
-    pub open_at_eof: Option<OpenBracket>,
+    pub(crate) open_at_eof: Option<OpenBracket>,
     /// Brackets right after a temporal keyword, as in `eventually (a in goal)`: (start of the
     /// closing bracket, the opening one). The parser reads such a bracket as the start of an
     /// interval, so an error at its close means the interval is missing.
-    pub temporal_groups: Vec<(usize, OpenBracket)>,
+    pub(crate) temporal_groups: Vec<(usize, OpenBracket)>,
 }
 
 /// A bracket seen opening (and perhaps never closed).
 #[derive(Clone, Debug, PartialEq)]
-pub struct OpenBracket {
-    pub start: usize,
-    pub open: char,
+pub(crate) struct OpenBracket {
+    pub(crate) start: usize,
+    pub(crate) open: char,
     /// The temporal keyword right before it, as written (`eventually`, `F`, ...).
-    pub after_temporal: Option<String>,
+    pub(crate) after_temporal: Option<String>,
 }
 
 impl OpenBracket {
     /// The bracket that closes this one.
-    pub fn close(&self) -> char {
+    pub(crate) fn close(&self) -> char {
         match self.open {
             '(' => ')',
             '[' => ']',
@@ -354,10 +354,10 @@ impl OpenBracket {
 
 type RawItem = (Result<Raw, LexError>, Range<usize>);
 
-pub type Spanned = Result<(usize, Tok, usize), LexError>;
+pub(crate) type Spanned = Result<(usize, Tok, usize), LexError>;
 
 /// The adapter from logos to lalrpop triples (byte offsets as locations).
-pub struct Lexer<'a, 'r> {
+pub(crate) struct Lexer<'a, 'r> {
     text: &'a str,
     file: FileId,
     raw: logos::SpannedIter<'a, Raw>,
@@ -373,7 +373,7 @@ pub struct Lexer<'a, 'r> {
 }
 
 impl<'a, 'r> Lexer<'a, 'r> {
-    pub fn new(file: FileId, text: &'a str, report: &'r mut LexReport) -> Lexer<'a, 'r> {
+    pub(crate) fn new(file: FileId, text: &'a str, report: &'r mut LexReport) -> Lexer<'a, 'r> {
         Lexer {
             text,
             file,

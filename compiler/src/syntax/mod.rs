@@ -7,7 +7,7 @@
 
 mod actions;
 pub mod ast;
-pub mod lexer;
+pub(crate) mod lexer;
 
 lalrpop_util::lalrpop_mod!(
     #[allow(clippy::all, clippy::pedantic, unused_qualifications, dead_code)]
@@ -19,7 +19,6 @@ lalrpop_util::lalrpop_mod!(
 mod tests;
 
 pub use actions::{MAX_EXPR_DEPTH, expr_depth};
-pub use lexer::MAX_BRACKET_DEPTH;
 
 use crate::diag::{Code, Diagnostic};
 use crate::source::{FileId, Span};

@@ -27,22 +27,22 @@ use std::collections::VecDeque;
 
 /// The grid: `m_per_segment` cells per segment of `tf` seconds, `segments` segments.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Grid {
-    pub tf: f64,
-    pub m_per_segment: usize,
-    pub segments: usize,
+pub(crate) struct Grid {
+    pub(crate) tf: f64,
+    pub(crate) m_per_segment: usize,
+    pub(crate) segments: usize,
 }
 
 impl Grid {
     /// Number of elements: K + 1 points and K cells.
-    pub fn elements(&self) -> usize {
+    pub(crate) fn elements(&self) -> usize {
         2 * self.segments * self.m_per_segment + 1
     }
-    pub fn delta(&self) -> f64 {
+    pub(crate) fn delta(&self) -> f64 {
         self.tf / self.m_per_segment as f64
     }
     /// The element's time span [lo, hi] (lo = hi for a point).
-    pub fn span(&self, e: usize) -> (f64, f64) {
+    pub(crate) fn span(&self, e: usize) -> (f64, f64) {
         let d = self.delta();
         let m = e / 2;
         if e.is_multiple_of(2) {
@@ -166,8 +166,8 @@ impl Win {
 
 /// Per node: the needed element range and the bounds there.
 #[derive(Clone, Debug)]
-pub struct Bounds {
-    pub grid: Grid,
+pub(crate) struct Bounds {
+    pub(crate) grid: Grid,
     range: Vec<Option<(usize, usize)>>,
     vals: Vec<Vec<f64>>,
     wins: Vec<Option<Win>>,
@@ -175,12 +175,12 @@ pub struct Bounds {
 
 /// Where the root's bound comes from: a predicate on an element.
 #[derive(Clone, Debug, PartialEq)]
-pub struct BoundWitness {
-    pub node: NodeId,
-    pub element: usize,
+pub(crate) struct BoundWitness {
+    pub(crate) node: NodeId,
+    pub(crate) element: usize,
     /// The element's time span (a point when lo = hi).
-    pub time: (f64, f64),
-    pub value: f64,
+    pub(crate) time: (f64, f64),
+    pub(crate) value: f64,
 }
 
 fn clip(r: Option<(i64, i64)>, last: usize) -> Result<Option<(usize, usize)>, ()> {
@@ -235,7 +235,7 @@ fn sliding(vals: &[f64], base: usize, windows: impl Iterator<Item = Option<(usiz
 
 impl Bounds {
     /// The bounds of every node of `ir`; `polys` from [`super::signal::pred_polys`].
-    pub fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
+    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
         let tf = fleet.segment_duration(0);
         for k in 1..fleet.segments() {
             if fleet.segment_duration(k) != tf {
@@ -351,13 +351,14 @@ impl Bounds {
     }
 
     /// The bound at the root, at t = 0.
-    pub fn root(&self, ir: &Ir) -> f64 {
+    pub(crate) fn root(&self, ir: &Ir) -> f64 {
         self.vals[ir.root()][0]
     }
 
     /// The bound of node `id` on every element it was evaluated on, in time order:
     /// (element start, element end, bound); start = end for a grid point.
-    pub fn series(&self, id: NodeId) -> Vec<(f64, f64, f64)> {
+    #[cfg(feature = "cli")]
+    pub(crate) fn series(&self, id: NodeId) -> Vec<(f64, f64, f64)> {
         let Some((lo, _)) = self.range[id] else {
             return Vec::new();
         };
@@ -376,7 +377,7 @@ impl Bounds {
     }
 
     /// The predicate and element that set the root's bound (argmin/argmax chain).
-    pub fn witness(&self, ir: &Ir) -> BoundWitness {
+    pub(crate) fn witness(&self, ir: &Ir) -> BoundWitness {
         let last = self.grid.elements() - 1;
         let (mut id, mut e) = (ir.root(), 0usize);
         loop {

@@ -17,9 +17,9 @@ use serde::Serialize;
 /// The satisfaction sets of every node of one IR.
 #[derive(Clone, Debug)]
 pub struct Satisfaction {
-    pub inner: Vec<TimeSet>,
-    pub outer: Vec<TimeSet>,
-    pub domain: Span,
+    pub(crate) inner: Vec<TimeSet>,
+    pub(crate) outer: Vec<TimeSet>,
+    pub(crate) domain: Span,
 }
 
 /// Whether φ holds at t = 0.
@@ -101,7 +101,7 @@ fn pred_sets(polys: &[PredPoly], fleet: &Fleet, opts: &Options, domain: Span) ->
 
 impl Satisfaction {
     /// The sets of every node of `ir`; `polys` from [`super::signal::pred_polys`].
-    pub fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Satisfaction {
+    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Satisfaction {
         let domain = Span::closed(0.0, fleet.duration());
         let (mut inner, mut outer): (Vec<TimeSet>, Vec<TimeSet>) = (Vec::new(), Vec::new());
         for (id, node) in ir.nodes.iter().enumerate() {
@@ -149,7 +149,7 @@ impl Satisfaction {
         Satisfaction { inner, outer, domain }
     }
 
-    pub fn verdict(&self, ir: &Ir) -> Verdict {
+    pub(crate) fn verdict(&self, ir: &Ir) -> Verdict {
         let r = ir.root();
         if self.inner[r].contains(0.0) {
             Verdict::Satisfied
@@ -161,7 +161,7 @@ impl Satisfaction {
     }
 
     /// Why node `id` fails at `t` (which must lie outside its outer set).
-    pub fn diagnose(&self, ir: &Ir, id: NodeId, t: f64) -> Violation {
+    pub(crate) fn diagnose(&self, ir: &Ir, id: NodeId, t: f64) -> Violation {
         let leaf = || Violation {
             node: id,
             time: t,
@@ -203,7 +203,7 @@ impl Satisfaction {
 }
 
 /// The drones whose signals the subformula reads, in increasing order.
-pub fn drones_under(ir: &Ir, id: NodeId) -> Vec<usize> {
+pub(crate) fn drones_under(ir: &Ir, id: NodeId) -> Vec<usize> {
     let mut seen = vec![false; ir.len()];
     let mut stack = vec![id];
     let mut out = Vec::new();

@@ -10,9 +10,9 @@ use std::ops::{Add, Mul, Neg, Sub};
 
 /// A closed interval `[lo, hi]` of reals, `lo ≤ hi`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Iv {
-    pub lo: f64,
-    pub hi: f64,
+pub(crate) struct Iv {
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
 }
 
 #[inline]
@@ -24,43 +24,35 @@ fn widen(lo: f64, hi: f64) -> Iv {
 }
 
 impl Iv {
-    pub const ZERO: Iv = Iv { lo: 0.0, hi: 0.0 };
+    pub(crate) const ZERO: Iv = Iv { lo: 0.0, hi: 0.0 };
 
     /// The exact point `x` (an `f64` is a real number; nothing to widen).
     #[inline]
-    pub fn point(x: f64) -> Iv {
+    pub(crate) fn point(x: f64) -> Iv {
         Iv { lo: x, hi: x }
-    }
-    /// The smallest interval holding both `a` and `b`.
-    #[inline]
-    pub fn hull(a: f64, b: f64) -> Iv {
-        Iv {
-            lo: a.min(b),
-            hi: a.max(b),
-        }
     }
     /// Certainly positive.
     #[inline]
-    pub fn is_pos(self) -> bool {
+    pub(crate) fn is_pos(self) -> bool {
         self.lo > 0.0
     }
     /// Certainly negative.
     #[inline]
-    pub fn is_neg(self) -> bool {
+    pub(crate) fn is_neg(self) -> bool {
         self.hi < 0.0
     }
-    pub fn is_finite(self) -> bool {
+    pub(crate) fn is_finite(self) -> bool {
         self.lo.is_finite() && self.hi.is_finite()
     }
     /// Multiplication by an exact power of two is exact (barring overflow and underflow,
     /// which the widening then covers).
     #[inline]
-    pub fn scale(self, c: f64) -> Iv {
+    pub(crate) fn scale(self, c: f64) -> Iv {
         let (a, b) = (self.lo * c, self.hi * c);
         widen(a.min(b), a.max(b))
     }
     /// √ of the non-negative part (a squared distance's enclosure may dip below zero).
-    pub fn sqrt(self) -> Iv {
+    pub(crate) fn sqrt(self) -> Iv {
         let lo = self.lo.max(0.0).sqrt();
         let hi = self.hi.max(0.0).sqrt();
         Iv {
@@ -70,14 +62,14 @@ impl Iv {
     }
     /// self·x for x ≥ 0 (local times are never negative): two products instead of four.
     #[inline]
-    pub fn mul_nonneg(self, x: Iv) -> Iv {
+    pub(crate) fn mul_nonneg(self, x: Iv) -> Iv {
         debug_assert!(x.lo >= 0.0);
         let lo = if self.lo >= 0.0 { self.lo * x.lo } else { self.lo * x.hi };
         let hi = if self.hi >= 0.0 { self.hi * x.hi } else { self.hi * x.lo };
         widen(lo, hi)
     }
     /// The union hull of two intervals.
-    pub fn join(self, o: Iv) -> Iv {
+    pub(crate) fn join(self, o: Iv) -> Iv {
         Iv {
             lo: self.lo.min(o.lo),
             hi: self.hi.max(o.hi),

@@ -17,16 +17,16 @@
 //! results are statements about the real polynomials of the plan, not about their floating-
 //! point evaluation.
 
-pub mod bound;
-pub mod dense;
-pub mod interval;
-pub mod poly;
-pub mod report;
-pub mod roots;
-pub mod signal;
-pub mod timeset;
+pub(crate) mod bound;
+pub(crate) mod dense;
+pub(crate) mod interval;
+pub(crate) mod poly;
+pub(crate) mod report;
+pub(crate) mod roots;
+pub(crate) mod signal;
+pub(crate) mod timeset;
 
-pub use bound::{BoundWitness, Bounds, Grid};
+pub(crate) use bound::{BoundWitness, Bounds, Grid};
 pub use dense::{Satisfaction, Verdict, Violation};
 pub use report::{FirstViolation, PlanVerification, verify_plan};
 pub use signal::Fleet;
@@ -38,12 +38,12 @@ use thiserror::Error;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Options {
     /// Root enclosures are narrower than this many seconds.
-    pub root_tolerance: f64,
+    pub(crate) root_tolerance: f64,
     /// A predicate whose enclosure lies within ±`flat` of zero on a cell is not refined
     /// further there (its robustness is zero for every practical purpose).
-    pub flat: f64,
+    pub(crate) flat: f64,
     /// Cells of the lower-bound grid per sample period dt' (δ = dt' / this).
-    pub cells_per_sample: usize,
+    pub(crate) cells_per_sample: usize,
 }
 
 impl Default for Options {
@@ -80,11 +80,11 @@ pub struct Verification {
     pub verdict: Verdict,
     /// A certified lower bound on ρ^c(φ, 0) (−∞ when the grid cannot see a witness).
     pub lower_bound: f64,
-    pub bound_witness: BoundWitness,
+    pub(crate) bound_witness: BoundWitness,
     /// For a violated formula: where it first fails.
     pub violation: Option<Violation>,
     /// The grid of the bound.
-    pub grid: Grid,
+    pub(crate) grid: Grid,
 }
 
 /// hrz(φ) in continuous time, from the windows' intervals in seconds: how long a plan must

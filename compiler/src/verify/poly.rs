@@ -12,19 +12,19 @@ use super::interval::Iv;
 
 /// Σ cᵢ xⁱ with interval coefficients.
 #[derive(Clone, Debug, PartialEq)]
-pub struct IPoly {
-    pub c: Vec<Iv>,
+pub(crate) struct IPoly {
+    pub(crate) c: Vec<Iv>,
 }
 
 impl IPoly {
-    pub fn from_f64(c: &[f64]) -> IPoly {
+    pub(crate) fn from_f64(c: &[f64]) -> IPoly {
         let mut p = IPoly {
             c: c.iter().copied().map(Iv::point).collect(),
         };
         p.trim();
         p
     }
-    pub fn constant(c: Iv) -> IPoly {
+    pub(crate) fn constant(c: Iv) -> IPoly {
         IPoly { c: vec![c] }
     }
     /// Drops exactly-zero leading coefficients (keeps at least one).
@@ -36,10 +36,10 @@ impl IPoly {
             self.c.push(Iv::ZERO);
         }
     }
-    pub fn degree(&self) -> usize {
+    pub(crate) fn degree(&self) -> usize {
         self.c.len() - 1
     }
-    pub fn add(&self, o: &IPoly) -> IPoly {
+    pub(crate) fn add(&self, o: &IPoly) -> IPoly {
         let n = self.c.len().max(o.c.len());
         let get = |p: &IPoly, i: usize| p.c.get(i).copied().unwrap_or(Iv::ZERO);
         let mut p = IPoly {
@@ -48,14 +48,14 @@ impl IPoly {
         p.trim();
         p
     }
-    pub fn scale(&self, k: Iv) -> IPoly {
+    pub(crate) fn scale(&self, k: Iv) -> IPoly {
         let mut p = IPoly {
             c: self.c.iter().map(|&c| c * k).collect(),
         };
         p.trim();
         p
     }
-    pub fn mul(&self, o: &IPoly) -> IPoly {
+    pub(crate) fn mul(&self, o: &IPoly) -> IPoly {
         let mut c = vec![Iv::ZERO; self.c.len() + o.c.len() - 1];
         for (i, &a) in self.c.iter().enumerate() {
             for (j, &b) in o.c.iter().enumerate() {
@@ -66,7 +66,7 @@ impl IPoly {
         p.trim();
         p
     }
-    pub fn derivative(&self) -> IPoly {
+    pub(crate) fn derivative(&self) -> IPoly {
         if self.c.len() == 1 {
             return IPoly::constant(Iv::ZERO);
         }
@@ -81,7 +81,7 @@ impl IPoly {
         p
     }
     /// An enclosure of p(x) for every x in `x` (Horner's rule in interval arithmetic).
-    pub fn eval(&self, x: Iv) -> Iv {
+    pub(crate) fn eval(&self, x: Iv) -> Iv {
         let mut acc = *self.c.last().expect("a polynomial has a coefficient");
         if x.lo >= 0.0 {
             for &c in self.c.iter().rev().skip(1) {
@@ -97,7 +97,7 @@ impl IPoly {
     /// q(u) = p(x₀ + w·u): a Taylor shift by x₀, then scaling by w. With interval x₀ and w the
     /// result encloses every such reparametrisation, so a bound of q on [0, 1] bounds p on
     /// [x₀, x₀ + w] even when x₀ and w are rounded.
-    pub fn reparam(&self, x0: Iv, w: Iv) -> IPoly {
+    pub(crate) fn reparam(&self, x0: Iv, w: Iv) -> IPoly {
         let mut a = self.c.clone();
         let n = a.len() - 1;
         if x0 != Iv::ZERO {
@@ -115,7 +115,7 @@ impl IPoly {
         IPoly { c: a }
     }
     /// Bernstein coefficients on u ∈ [0, 1]: b_k = Σ_{i ≤ k} C(k, i)/C(n, i)·a_i.
-    pub fn bernstein(&self) -> Vec<Iv> {
+    pub(crate) fn bernstein(&self) -> Vec<Iv> {
         let n = self.degree();
         let table = ratios(n);
         (0..=n)
@@ -129,7 +129,7 @@ impl IPoly {
             .collect()
     }
     /// An enclosure of the range of p on [x₀, x₀ + w].
-    pub fn range_on(&self, x0: Iv, w: Iv) -> Iv {
+    pub(crate) fn range_on(&self, x0: Iv, w: Iv) -> Iv {
         bernstein_hull(&self.reparam(x0, w).bernstein())
     }
 }
@@ -180,12 +180,12 @@ fn ratio(a: f64, b: f64) -> Iv {
 }
 
 /// The hull of Bernstein coefficients: an enclosure of the polynomial on their interval.
-pub fn bernstein_hull(b: &[Iv]) -> Iv {
+pub(crate) fn bernstein_hull(b: &[Iv]) -> Iv {
     b.iter().skip(1).fold(b[0], |acc, &x| acc.join(x))
 }
 
 /// De Casteljau subdivision at u = 1/2: the Bernstein coefficients of both halves.
-pub fn split_half(b: &[Iv]) -> (Vec<Iv>, Vec<Iv>) {
+pub(crate) fn split_half(b: &[Iv]) -> (Vec<Iv>, Vec<Iv>) {
     let n = b.len();
     let mut w = b.to_vec();
     let mut left = vec![Iv::ZERO; n];

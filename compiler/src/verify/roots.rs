@@ -12,7 +12,7 @@ use super::interval::Iv;
 use super::poly::{IPoly, split_half};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Sign {
+pub(crate) enum Sign {
     Pos,
     Neg,
     Unknown,
@@ -20,10 +20,10 @@ pub enum Sign {
 
 /// A closed interval of local time on which the polynomial has a certified sign.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SignCell {
-    pub lo: f64,
-    pub hi: f64,
-    pub sign: Sign,
+pub(crate) struct SignCell {
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
+    pub(crate) sign: Sign,
 }
 
 /// Subdivision never goes deeper than this (2⁻⁶⁰ of the interval).
@@ -32,7 +32,7 @@ const MAX_DEPTH: u32 = 60;
 /// Sign cells covering [0, duration] of `p` (in local time), adjacent cells of one sign
 /// merged. Cell ends are dyadic fractions of `duration` rounded outward for unknown cells and
 /// inward for signed ones, so each statement holds on the real interval it names.
-pub fn sign_cells(p: &IPoly, duration: f64, tolerance: f64, flat: f64) -> Vec<SignCell> {
+pub(crate) fn sign_cells(p: &IPoly, duration: f64, tolerance: f64, flat: f64) -> Vec<SignCell> {
     let b = p.reparam(Iv::ZERO, Iv::point(duration)).bernstein();
     let depth_limit = ((duration / tolerance).log2().ceil().max(1.0) as u32).min(MAX_DEPTH);
     let mut raw: Vec<(f64, f64, Sign)> = Vec::new();

@@ -57,25 +57,21 @@ impl Fleet {
             starts,
         })
     }
-    pub fn drones(&self) -> usize {
+    pub(crate) fn drones(&self) -> usize {
         self.pieces.len()
     }
-    pub fn segments(&self) -> usize {
+    pub(crate) fn segments(&self) -> usize {
         self.starts.len() - 1
     }
     /// Global start of segment `k` (k = segments() gives the end of the plan).
-    pub fn start(&self, k: usize) -> f64 {
+    pub(crate) fn start(&self, k: usize) -> f64 {
         self.starts[k]
     }
-    pub fn duration(&self) -> f64 {
+    pub(crate) fn duration(&self) -> f64 {
         self.starts[self.segments()]
     }
-    pub fn segment_duration(&self, k: usize) -> f64 {
+    pub(crate) fn segment_duration(&self, k: usize) -> f64 {
         self.pieces[0][k].duration
-    }
-    /// The segment containing global time t (the later one at a joint).
-    pub fn segment_at(&self, t: f64) -> usize {
-        self.starts[1..self.segments()].partition_point(|&s| s <= t)
     }
     fn axis(&self, drone: usize, k: usize, kind: SignalKind) -> IPoly {
         let c = &self.pieces[drone][k].coeffs;
@@ -91,8 +87,8 @@ impl Fleet {
 
 /// A predicate along one segment, in local time.
 #[derive(Clone, Debug)]
-pub struct PredPoly {
-    pub form: PredForm,
+pub(crate) struct PredPoly {
+    pub(crate) form: PredForm,
     /// The derivative of the polynomial whose monotonicity is μ's (the affine polynomial, or
     /// the squared distance), and a bound on its own derivative over the segment.
     slope: IPoly,
@@ -101,7 +97,7 @@ pub struct PredPoly {
 
 /// The shape of μ along a segment.
 #[derive(Clone, Debug)]
-pub enum PredForm {
+pub(crate) enum PredForm {
     /// μ(τ) is this polynomial (margin included).
     Affine(IPoly),
     /// μ(τ) = sign·√sq(τ) + offset (margin included in the offset).
@@ -109,7 +105,7 @@ pub enum PredForm {
 }
 
 impl PredPoly {
-    pub fn of(p: &Predicate, fleet: &Fleet, k: usize) -> Result<PredPoly, VerifyError> {
+    pub(crate) fn of(p: &Predicate, fleet: &Fleet, k: usize) -> Result<PredPoly, VerifyError> {
         for d in p.drones() {
             if d >= fleet.drones() {
                 return Err(VerifyError::MissingDrone {
@@ -166,7 +162,7 @@ impl PredPoly {
     /// Whether μ is certainly monotone on local times `x0 + w·u`, u ∈ [0, 1]: its (base
     /// polynomial's) slope at the middle exceeds what the curvature bound lets it change over
     /// half the cell. Then μ's minimum over the closed cell is at one of its ends.
-    pub fn monotone_on(&self, x0: Iv, w: Iv) -> bool {
+    pub(crate) fn monotone_on(&self, x0: Iv, w: Iv) -> bool {
         let mid = x0 + w.scale(0.5);
         let s = self.slope.eval(mid);
         let change = (Iv::point(self.curvature) * w.scale(0.5)).hi;
@@ -174,7 +170,7 @@ impl PredPoly {
     }
 
     /// A polynomial with the sign of μ, or the constant sign of μ on the whole segment.
-    pub fn sign_poly(&self) -> SignSource {
+    pub(crate) fn sign_poly(&self) -> SignSource {
         match &self.form {
             PredForm::Affine(p) => SignSource::Poly(p.clone()),
             // μ = √sq + r ≥ 0 ⇔ √sq ≥ −r: always when −r < 0, else sq − r² ≥ 0.
@@ -199,7 +195,7 @@ impl PredPoly {
     }
 
     /// An enclosure of μ at every local time in `x`.
-    pub fn value_at(&self, x: Iv) -> Iv {
+    pub(crate) fn value_at(&self, x: Iv) -> Iv {
         match &self.form {
             PredForm::Affine(p) => p.eval(x),
             PredForm::Norm { sq, sign, offset } => {
@@ -210,7 +206,7 @@ impl PredPoly {
     }
 
     /// A lower bound of μ over local times `x0 + w·u`, u ∈ [0, 1].
-    pub fn lower_on(&self, x0: Iv, w: Iv) -> f64 {
+    pub(crate) fn lower_on(&self, x0: Iv, w: Iv) -> f64 {
         match &self.form {
             PredForm::Affine(p) => refined(&p.reparam(x0, w).bernstein(), true, REFINE),
             PredForm::Norm { sq, sign, offset } => {
@@ -250,7 +246,7 @@ fn min_key(b: &[Iv], key: &impl Fn(&Iv) -> f64, depth: u32) -> f64 {
 
 /// Every predicate node of `ir` as polynomials, one per segment (empty for other nodes):
 /// computed once, read by both the exact satisfaction sets and the robustness bound.
-pub fn pred_polys(ir: &crate::ir::Ir, fleet: &Fleet) -> Result<Vec<Vec<PredPoly>>, VerifyError> {
+pub(crate) fn pred_polys(ir: &crate::ir::Ir, fleet: &Fleet) -> Result<Vec<Vec<PredPoly>>, VerifyError> {
     ir.nodes
         .iter()
         .map(|n| match &n.kind {
@@ -262,7 +258,7 @@ pub fn pred_polys(ir: &crate::ir::Ir, fleet: &Fleet) -> Result<Vec<Vec<PredPoly>
 
 /// Where the sign of a predicate on a segment comes from.
 #[derive(Clone, Debug)]
-pub enum SignSource {
+pub(crate) enum SignSource {
     Poly(IPoly),
     Positive,
     Negative,

@@ -11,15 +11,15 @@ use crate::ir::Interval;
 
 /// An interval of time, possibly a single instant; empty ones never appear in a [`TimeSet`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Span {
-    pub lo: f64,
-    pub hi: f64,
-    pub lo_closed: bool,
-    pub hi_closed: bool,
+pub(crate) struct Span {
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
+    pub(crate) lo_closed: bool,
+    pub(crate) hi_closed: bool,
 }
 
 impl Span {
-    pub fn closed(lo: f64, hi: f64) -> Span {
+    pub(crate) fn closed(lo: f64, hi: f64) -> Span {
         Span {
             lo,
             hi,
@@ -27,17 +27,17 @@ impl Span {
             hi_closed: true,
         }
     }
-    pub fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         !(self.lo < self.hi || (self.lo == self.hi && self.lo_closed && self.hi_closed))
     }
-    pub fn contains(&self, t: f64) -> bool {
+    pub(crate) fn contains(&self, t: f64) -> bool {
         (self.lo < t || (self.lo == t && self.lo_closed)) && (t < self.hi || (t == self.hi && self.hi_closed))
     }
 }
 
 /// Which side an approximation errs on, and so which way its endpoints round.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Dir {
+pub(crate) enum Dir {
     /// Contained in the true set: endpoints round inward.
     Inner,
     /// Contains the true set: endpoints round outward.
@@ -45,7 +45,7 @@ pub enum Dir {
 }
 
 impl Dir {
-    pub fn flip(self) -> Dir {
+    pub(crate) fn flip(self) -> Dir {
         match self {
             Dir::Inner => Dir::Outer,
             Dir::Outer => Dir::Inner,
@@ -70,15 +70,16 @@ fn sub_bounds(a: f64, b: f64) -> (f64, f64) {
 
 /// A finite union of disjoint, non-touching intervals in increasing order.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct TimeSet {
+pub(crate) struct TimeSet {
     spans: Vec<Span>,
 }
 
 impl TimeSet {
-    pub fn empty() -> TimeSet {
+    #[cfg(test)]
+    pub(crate) fn empty() -> TimeSet {
         TimeSet::default()
     }
-    pub fn from_spans(mut spans: Vec<Span>) -> TimeSet {
+    pub(crate) fn from_spans(mut spans: Vec<Span>) -> TimeSet {
         spans.retain(|s| !s.is_empty());
         spans.sort_by(|a, b| a.lo.total_cmp(&b.lo).then(b.lo_closed.cmp(&a.lo_closed)));
         let mut out: Vec<Span> = Vec::with_capacity(spans.len());
@@ -97,22 +98,23 @@ impl TimeSet {
         }
         TimeSet { spans: out }
     }
-    pub fn spans(&self) -> &[Span] {
+    pub(crate) fn spans(&self) -> &[Span] {
         &self.spans
     }
-    pub fn is_empty(&self) -> bool {
+    #[cfg(test)]
+    pub(crate) fn is_empty(&self) -> bool {
         self.spans.is_empty()
     }
-    pub fn contains(&self, t: f64) -> bool {
+    pub(crate) fn contains(&self, t: f64) -> bool {
         let i = self.spans.partition_point(|s| s.hi < t);
         self.spans.get(i).is_some_and(|s| s.contains(t))
     }
-    pub fn union(&self, o: &TimeSet) -> TimeSet {
+    pub(crate) fn union(&self, o: &TimeSet) -> TimeSet {
         let mut v = self.spans.clone();
         v.extend_from_slice(&o.spans);
         TimeSet::from_spans(v)
     }
-    pub fn intersect(&self, o: &TimeSet) -> TimeSet {
+    pub(crate) fn intersect(&self, o: &TimeSet) -> TimeSet {
         let (mut i, mut j) = (0, 0);
         let mut out = Vec::new();
         while i < self.spans.len() && j < o.spans.len() {
@@ -154,7 +156,7 @@ impl TimeSet {
         TimeSet::from_spans(out)
     }
     /// The complement within `domain`.
-    pub fn complement(&self, domain: Span) -> TimeSet {
+    pub(crate) fn complement(&self, domain: Span) -> TimeSet {
         let inside = self.intersect(&TimeSet::from_spans(vec![domain]));
         let mut out = Vec::with_capacity(inside.spans.len() + 1);
         let (mut lo, mut lo_closed) = (domain.lo, domain.lo_closed);
@@ -178,7 +180,7 @@ impl TimeSet {
     }
     /// { t : (t + I) ∩ self ≠ ∅ }, the satisfaction set of ◇_I: each interval J becomes the
     /// Minkowski difference J − I, closed at an end only where both J and I are.
-    pub fn eventually(&self, iv: &Interval, dir: Dir) -> TimeSet {
+    pub(crate) fn eventually(&self, iv: &Interval, dir: Dir) -> TimeSet {
         let spans = self
             .spans
             .iter()
@@ -207,7 +209,7 @@ impl TimeSet {
     }
     /// { t : t + I ⊆ self } within `domain` (instants whose window leaves the domain count
     /// as satisfied; the horizon check keeps them out of every evaluation from t = 0).
-    pub fn always(&self, iv: &Interval, dir: Dir, domain: Span) -> TimeSet {
+    pub(crate) fn always(&self, iv: &Interval, dir: Dir, domain: Span) -> TimeSet {
         self.complement(domain).eventually(iv, dir.flip()).complement(domain)
     }
     /// The satisfaction set of `self U_I rhs` with the Until convention of the paper's
@@ -217,7 +219,7 @@ impl TimeSet {
     /// t' ≤ sup J, so the instants of J that satisfy the Until are J ∩ ◇_I(rhs ∩ J̄), with J̄ the
     /// interval J closed at its right end. Outside `self` only t' = t can work, which needs
     /// 0 ∈ I and rhs at t.
-    pub fn until(&self, rhs: &TimeSet, iv: &Interval, dir: Dir) -> TimeSet {
+    pub(crate) fn until(&self, rhs: &TimeSet, iv: &Interval, dir: Dir) -> TimeSet {
         let mut out = Vec::new();
         for j in &self.spans {
             let jbar = TimeSet::from_spans(vec![Span { hi_closed: true, ..*j }]);
@@ -230,13 +232,9 @@ impl TimeSet {
         TimeSet::from_spans(out)
     }
     /// `self R_I rhs` = ¬(¬self U_I ¬rhs), within `domain`.
-    pub fn release(&self, rhs: &TimeSet, iv: &Interval, dir: Dir, domain: Span) -> TimeSet {
+    pub(crate) fn release(&self, rhs: &TimeSet, iv: &Interval, dir: Dir, domain: Span) -> TimeSet {
         let (a, b) = (self.complement(domain), rhs.complement(domain));
         a.until(&b, iv, dir.flip()).complement(domain)
-    }
-    /// The infimum of the set (`None` when empty) and whether it belongs to the set.
-    pub fn first(&self) -> Option<(f64, bool)> {
-        self.spans.first().map(|s| (s.lo, s.lo_closed))
     }
 }
 

@@ -34,7 +34,7 @@ pub const STLC_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Relative tolerance of the joint and waypoint checks: a piece must end where the next one
 /// starts, in position, velocity and acceleration, to this fraction of the values (plus the
 /// same absolute amount).
-pub const JOINT_TOLERANCE: f64 = 1e-6;
+pub(crate) const JOINT_TOLERANCE: f64 = 1e-6;
 
 /// The identity of a mission's elaborated text (the formula over named drones that
 /// `stlc check --emit ast` prints): 64-bit FNV-1a of its UTF-8 bytes, as `fnv1a64:` and 16
@@ -101,10 +101,10 @@ impl std::fmt::Display for Status {
 /// The units of every number in a plan. Fixed: the key is there so a reader never guesses.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Units {
-    pub length: String,
-    pub time: String,
-    pub velocity: String,
-    pub acceleration: String,
+    pub(crate) length: String,
+    pub(crate) time: String,
+    pub(crate) velocity: String,
+    pub(crate) acceleration: String,
 }
 
 impl Default for Units {
@@ -122,13 +122,13 @@ impl Default for Units {
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PolynomialConvention {
     /// `monomial`: p(τ) = Σᵢ cᵢ τⁱ.
-    pub basis: String,
+    pub(crate) basis: String,
     /// `ascending`: c₀ (the constant term) first.
-    pub order: String,
+    pub(crate) order: String,
     /// `local`: τ runs from 0 to the piece's duration; pieces play back to back from t = 0.
-    pub time: String,
+    pub(crate) time: String,
     /// Coefficients per axis (degree + 1).
-    pub coefficients: usize,
+    pub(crate) coefficients: usize,
 }
 
 impl Default for PolynomialConvention {
@@ -427,7 +427,7 @@ impl Plan {
     /// Checks what consumers rely on: known conventions, finite numbers, a sampling grid,
     /// positive durations, pieces that start at the start, join with C² continuity, pass
     /// through the waypoints and cover `[0, horizon]` for every drone.
-    pub fn validate(&self) -> Result<(), PlanFileError> {
+    pub(crate) fn validate(&self) -> Result<(), PlanFileError> {
         if self.schema != SCHEMA {
             return Err(PlanFileError::Schema { found: self.schema });
         }
@@ -700,7 +700,7 @@ impl Plan {
     }
 
     /// The number of samples at `period` over the horizon, t = 0 and t = horizon included.
-    pub fn sample_count(&self, period: f64) -> Result<usize, TrajectoryError> {
+    pub(crate) fn sample_count(&self, period: f64) -> Result<usize, TrajectoryError> {
         if !(period.is_finite() && period > 0.0) {
             return Err(TrajectoryError::NonPositivePeriod {
                 name: "sample period",

@@ -27,7 +27,7 @@ use std::ops::Range;
 use thiserror::Error;
 
 /// Tolerance on each row's time stamp, seconds.
-pub const TIME_TOLERANCE: f64 = 1e-6;
+pub(crate) const TIME_TOLERANCE: f64 = 1e-6;
 
 /// A parsed trace in the [`SampleLayout`] flat layout.
 #[derive(Clone, Debug, PartialEq)]

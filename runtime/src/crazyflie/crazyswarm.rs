@@ -7,7 +7,7 @@
 use crate::trajectory::Piece;
 
 /// The header row (Crazyswarm2's `figure8.csv` spelling, without its trailing comma).
-pub fn header() -> String {
+pub(crate) fn header() -> String {
     let mut h = String::from("duration");
     for axis in ["x", "y", "z", "yaw"] {
         for j in 0..8 {

@@ -3,7 +3,7 @@
 use super::WireError;
 
 /// The largest payload of one packet.
-pub const MAX_PAYLOAD: usize = 30;
+pub(crate) const MAX_PAYLOAD: usize = 30;
 
 /// The ports this module speaks.
 pub mod port {

@@ -97,7 +97,7 @@ pub fn decompress_quaternion(packed: u32) -> [f64; 4] {
 }
 
 impl Setpoint {
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Setpoint::Stop => "setpoint_stop",
             Setpoint::FullState { .. } => "full_state",
@@ -200,7 +200,7 @@ fn expect_channel(packet: &Packet, channel: u8) -> Result<(), WireError> {
 }
 
 impl Meta {
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         "notify_setpoint_stop"
     }
 

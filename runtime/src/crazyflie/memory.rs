@@ -31,13 +31,13 @@ use super::{WireError, quantise_i16};
 use crate::trajectory::Piece;
 
 /// `TRAJECTORY_MEMORY_SIZE`, the same on every platform.
-pub const TRAJECTORY_MEMORY_SIZE: usize = 4096;
+pub(crate) const TRAJECTORY_MEMORY_SIZE: usize = 4096;
 /// `sizeof(struct poly4d)`.
-pub const RAW_PIECE_BYTES: usize = 132;
+pub(crate) const RAW_PIECE_BYTES: usize = 132;
 /// Data bytes per memory-write packet, as both client libraries send them.
-pub const WRITE_CHUNK: usize = 24;
+pub(crate) const WRITE_CHUNK: usize = 24;
 /// The most data bytes the firmware accepts in one memory write.
-pub const MAX_WRITE_DATA: usize = 25;
+pub(crate) const MAX_WRITE_DATA: usize = 25;
 /// Bytes of the compressed start block.
 const COMPRESSED_START_BYTES: usize = 8;
 /// The zero-duration piece that ends a compressed image.
@@ -144,7 +144,7 @@ pub(crate) fn check_definition(kind: TrajectoryKind, offset: u32, pieces: u8) ->
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TrajectoryImage {
     pub kind: TrajectoryKind,
-    pub offset: u32,
+    pub(crate) offset: u32,
     /// Pieces of the trajectory (the compressed terminator not counted).
     pub pieces: usize,
     #[serde(with = "super::hex_bytes")]
@@ -237,7 +237,7 @@ impl TrajectoryImage {
     }
 
     /// The define-trajectory command for this image under `id`.
-    pub fn definition(&self, id: u8) -> Result<HlCommand, WireError> {
+    pub(crate) fn definition(&self, id: u8) -> Result<HlCommand, WireError> {
         let pieces = match self.kind {
             TrajectoryKind::Raw => {
                 u8::try_from(self.pieces).map_err(|_| WireError::Memory("too many pieces".into()))?

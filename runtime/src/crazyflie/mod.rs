@@ -46,7 +46,7 @@ pub enum Firmware {
 
 impl Firmware {
     /// The number of trajectory definitions (`NUM_TRAJECTORY_DEFINITIONS`).
-    pub fn trajectory_ids(self) -> u8 {
+    pub(crate) fn trajectory_ids(self) -> u8 {
         match self {
             Firmware::Current => 31,
             Firmware::Before2024_10 => 10,
@@ -153,10 +153,10 @@ pub fn from_hex(text: &str) -> Result<Vec<u8>, WireError> {
 
 /// Serde helper: bytes as a hex string.
 pub(crate) mod hex_bytes {
-    pub fn serialize<S: serde::Serializer>(bytes: &[u8], s: S) -> Result<S::Ok, S::Error> {
+    pub(crate) fn serialize<S: serde::Serializer>(bytes: &[u8], s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(&super::to_hex(bytes))
     }
-    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<u8>, D::Error> {
+    pub(crate) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<u8>, D::Error> {
         let text = <String as serde::Deserialize>::deserialize(d)?;
         super::from_hex(&text).map_err(serde::de::Error::custom)
     }

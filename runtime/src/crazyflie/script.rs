@@ -30,10 +30,10 @@ use crate::plan::Plan;
 use crate::trajectory::{Piece, Trajectory, TrajectoryError};
 
 /// Standard gravity, m/s².
-pub const GRAVITY: f64 = 9.81;
+pub(crate) const GRAVITY: f64 = 9.81;
 
 /// The longest gap between streamed setpoints: the firmware levels the drone at 500 ms.
-pub const MAX_STREAM_GAP: f64 = 0.5;
+pub(crate) const MAX_STREAM_GAP: f64 = 0.5;
 
 /// How a plan is flown.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -94,7 +94,7 @@ impl Default for ScriptOptions {
 
 impl ScriptOptions {
     /// Script time of mission time 0.
-    pub fn mission_start(&self) -> f64 {
+    pub(crate) fn mission_start(&self) -> f64 {
         self.takeoff_duration + self.goto_duration + self.hover
     }
 
@@ -155,7 +155,7 @@ pub enum ScriptError {
 
 /// What one step does.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Action {
+pub(crate) enum Action {
     /// Write the image into trajectory memory (the memory id is found at run time).
     Upload(TrajectoryImage),
     Hl(HlCommand),
@@ -168,7 +168,7 @@ pub enum Action {
 }
 
 impl Action {
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Action::Upload(_) => "upload",
             Action::Hl(c) => c.name(),
@@ -182,18 +182,18 @@ impl Action {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Step {
     /// Seconds from the start of the script.
-    pub t: f64,
-    pub action: Action,
+    pub(crate) t: f64,
+    pub(crate) action: Action,
     pub packet: Option<Packet>,
 }
 
 /// Everything one drone is sent.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Script {
-    pub drone: String,
-    pub via: Via,
+    pub(crate) drone: String,
+    pub(crate) via: Via,
     /// Script time of mission time 0.
-    pub mission_start: f64,
+    pub(crate) mission_start: f64,
     /// Script time of the last step (the motors are off).
     pub end: f64,
     pub steps: Vec<Step>,
@@ -202,7 +202,7 @@ pub struct Script {
 /// Body rates (rad/s) that differential flatness gives for flying acceleration `acc` and jerk
 /// `jerk` (world frame, gravity excluded) at yaw 0: with thrust axis z_b = (a + g e₃)/‖a + g e₃‖,
 /// h = (j − (z_b·j) z_b)/‖a + g e₃‖, ω = (−h·y_b, h·x_b, 0) (Mellinger & Kumar 2011).
-pub fn flatness_rates(acc: [f64; 3], jerk: [f64; 3]) -> [f64; 3] {
+pub(crate) fn flatness_rates(acc: [f64; 3], jerk: [f64; 3]) -> [f64; 3] {
     let t = [acc[0], acc[1], acc[2] + GRAVITY];
     let norm = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
     if norm.is_nan() || norm <= 1e-6 {
@@ -225,7 +225,7 @@ pub fn flatness_rates(acc: [f64; 3], jerk: [f64; 3]) -> [f64; 3] {
 }
 
 /// The full-state setpoint of a trajectory at mission time `t`.
-pub fn full_state_at(trajectory: &Trajectory, t: f64) -> Result<Setpoint, TrajectoryError> {
+pub(crate) fn full_state_at(trajectory: &Trajectory, t: f64) -> Result<Setpoint, TrajectoryError> {
     let s = trajectory.eval(t)?;
     Ok(Setpoint::FullState {
         pos: s.pos,

@@ -395,4 +395,4 @@ pub async fn fly(
 }
 
 /// How long the library's uplink queue is given to drain after the last command.
-pub const UPLINK_DRAIN: Duration = Duration::from_millis(300);
+pub(crate) const UPLINK_DRAIN: Duration = Duration::from_millis(300);

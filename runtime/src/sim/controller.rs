@@ -25,15 +25,15 @@ use crate::crazyflie::script::GRAVITY;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gains {
     /// Position gain, s⁻².
-    pub kp: [f64; 3],
+    pub(crate) kp: [f64; 3],
     /// Velocity gain, s⁻¹.
-    pub kv: [f64; 3],
+    pub(crate) kv: [f64; 3],
     /// Integral gain, s⁻³ (0: off).
-    pub ki: [f64; 3],
+    pub(crate) ki: [f64; 3],
     /// Bound of each integral state, m·s.
-    pub integral_limit: f64,
+    pub(crate) integral_limit: f64,
     /// Attitude gain, 1/s (rad/s of rate per rad of error).
-    pub kr: [f64; 3],
+    pub(crate) kr: [f64; 3],
 }
 
 impl Default for Gains {
@@ -50,18 +50,18 @@ impl Default for Gains {
 
 /// What the controller tracks: the commander's setpoint.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Reference {
-    pub pos: Vector3<f64>,
-    pub vel: Vector3<f64>,
+pub(crate) struct Reference {
+    pub(crate) pos: Vector3<f64>,
+    pub(crate) vel: Vector3<f64>,
     /// Gravity excluded.
-    pub acc: Vector3<f64>,
+    pub(crate) acc: Vector3<f64>,
     /// Body-rate feed-forward, rad/s.
-    pub rates: Vector3<f64>,
+    pub(crate) rates: Vector3<f64>,
 }
 
 /// The controller's state (its integral).
 #[derive(Clone, Debug, Default)]
-pub struct Controller {
+pub(crate) struct Controller {
     integral: Vector3<f64>,
 }
 
@@ -71,7 +71,7 @@ fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
 
 impl Controller {
     /// Thrust per unit mass and body-rate command for the estimated state, every `dt` seconds.
-    pub fn update(
+    pub(crate) fn update(
         &mut self,
         gains: &Gains,
         reference: &Reference,

@@ -16,13 +16,13 @@ use crate::crazyflie::script::GRAVITY;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Airframe {
     /// Time constant of the body-rate response, s.
-    pub rate_lag: f64,
+    pub(crate) rate_lag: f64,
     /// Time constant of the thrust response, s.
-    pub thrust_lag: f64,
+    pub(crate) thrust_lag: f64,
     /// Largest thrust per unit mass, m/s² (a Crazyflie 2.1 lifts about twice its weight).
-    pub max_thrust: f64,
+    pub(crate) max_thrust: f64,
     /// Largest body rate the rate loop follows, rad/s.
-    pub max_rate: f64,
+    pub(crate) max_rate: f64,
 }
 
 impl Default for Airframe {
@@ -38,20 +38,20 @@ impl Default for Airframe {
 
 /// The full state of one quadrotor.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Body {
-    pub pos: Vector3<f64>,
-    pub vel: Vector3<f64>,
+pub(crate) struct Body {
+    pub(crate) pos: Vector3<f64>,
+    pub(crate) vel: Vector3<f64>,
     /// Body to world.
-    pub attitude: UnitQuaternion<f64>,
+    pub(crate) attitude: UnitQuaternion<f64>,
     /// Body rates, rad/s.
-    pub rates: Vector3<f64>,
+    pub(crate) rates: Vector3<f64>,
     /// Thrust per unit mass, m/s².
-    pub thrust: f64,
+    pub(crate) thrust: f64,
 }
 
 impl Body {
     /// Sitting level on the ground at `pos`, motors off.
-    pub fn landed(pos: Vector3<f64>) -> Self {
+    pub(crate) fn landed(pos: Vector3<f64>) -> Self {
         Self {
             pos,
             vel: Vector3::zeros(),
@@ -63,7 +63,7 @@ impl Body {
 
     /// One step of `dt` seconds toward the commanded thrust and rates; `air` is the drag
     /// (1/s) and the air velocity (m/s) of the wind, if any.
-    pub fn step(
+    pub(crate) fn step(
         &mut self,
         airframe: &Airframe,
         thrust_cmd: f64,

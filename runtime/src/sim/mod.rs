@@ -15,9 +15,9 @@
 //! mean plus an Ornstein–Uhlenbeck gust) and white sensor noise on the position and velocity
 //! estimates are optional and seeded.
 
-pub mod controller;
-pub mod dynamics;
-pub mod onboard;
+pub(crate) mod controller;
+pub(crate) mod dynamics;
+pub(crate) mod onboard;
 
 use nalgebra::Vector3;
 use thiserror::Error;
@@ -28,9 +28,9 @@ use crate::plan::Plan;
 use crate::spec::SampleLayout;
 use crate::trace::Trace;
 use crate::trajectory::TrajectoryError;
-pub use controller::{Controller, Gains, Reference};
-pub use dynamics::{Airframe, Body};
-pub use onboard::Onboard;
+pub(crate) use controller::{Controller, Gains};
+pub(crate) use dynamics::{Airframe, Body};
+pub(crate) use onboard::Onboard;
 
 #[derive(Debug, Error)]
 pub enum SimError {

@@ -26,7 +26,7 @@ use crate::mission::Motion;
 use crate::trajectory::{InitialState, Piece};
 
 /// The high-level commander's rate, Hz.
-pub const HL_RATE: f64 = 100.0;
+pub(crate) const HL_RATE: f64 = 100.0;
 
 /// One polynomial piece as the drone evaluates it: per axis ascending coefficients.
 #[derive(Clone, Debug)]
@@ -112,7 +112,7 @@ enum Mode {
 
 /// The commander of one drone.
 #[derive(Clone, Debug)]
-pub struct Onboard {
+pub(crate) struct Onboard {
     mode: Mode,
     memory: Vec<u8>,
     definitions: Vec<Option<(TrajectoryKind, u32, u8)>>,
@@ -154,7 +154,7 @@ impl Onboard {
     }
 
     /// Receives one step of the script at time `t`.
-    pub fn receive(&mut self, step: &Step, t: f64, estimate: Vector3<f64>) -> Result<(), SimError> {
+    pub(crate) fn receive(&mut self, step: &Step, t: f64, estimate: Vector3<f64>) -> Result<(), SimError> {
         if let Action::Upload(image) = &step.action {
             // As the live sender does: the image in 24-byte memory writes.
             for w in MemoryWrite::chunks(0, image.offset, &image.bytes)? {
@@ -290,7 +290,7 @@ impl Onboard {
     }
 
     /// The controller's setpoint at time `t`; `None` when the motors are off.
-    pub fn setpoint(&mut self, t: f64) -> Option<Reference> {
+    pub(crate) fn setpoint(&mut self, t: f64) -> Option<Reference> {
         let r = match &self.mode {
             Mode::Idle | Mode::Off => None,
             Mode::Stream(r) => Some(*r),

@@ -17,13 +17,13 @@ pub const STOP_AND_GO_BASIS: Poly = [0.0, 0.0, 0.0, 10.0, -15.0, 6.0];
 pub const FREE_VELOCITY_BASIS: Poly = [0.0, 0.0, 0.0, 2.5, -1.875, 0.375];
 
 /// The derivative of `p` with respect to s.
-pub const fn derivative(p: &Poly) -> Poly {
+pub(crate) const fn derivative(p: &Poly) -> Poly {
     [p[1], 2.0 * p[2], 3.0 * p[3], 4.0 * p[4], 5.0 * p[5], 0.0]
 }
 
 /// `p(s)` by Horner's rule.
 #[inline]
-pub fn eval(p: &Poly, s: f64) -> f64 {
+pub(crate) fn eval(p: &Poly, s: f64) -> f64 {
     p.iter().rev().fold(0.0, |acc, &c| acc * s + c)
 }
 

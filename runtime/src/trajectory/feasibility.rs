@@ -72,7 +72,7 @@ impl std::fmt::Display for RowInfo {
 #[derive(Clone, Copy, Debug)]
 pub struct Row<'a> {
     pub cols: &'a [usize],
-    pub vals: &'a [f64],
+    pub(crate) vals: &'a [f64],
     pub lower: f64,
     pub upper: f64,
     pub info: RowInfo,
@@ -80,7 +80,7 @@ pub struct Row<'a> {
 
 impl Row<'_> {
     /// a·x.
-    pub fn dot(&self, x: &[f64]) -> f64 {
+    pub(crate) fn dot(&self, x: &[f64]) -> f64 {
         self.cols.iter().zip(self.vals).map(|(&c, &v)| v * x[c]).sum()
     }
     pub fn is_equality(&self) -> bool {
@@ -91,12 +91,12 @@ impl Row<'_> {
 /// A violated row: `value` = a·x lies `amount` outside [lower, upper].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Violation {
-    pub row: usize,
+    pub(crate) row: usize,
     pub info: RowInfo,
-    pub value: f64,
-    pub lower: f64,
-    pub upper: f64,
-    pub amount: f64,
+    pub(crate) value: f64,
+    pub(crate) lower: f64,
+    pub(crate) upper: f64,
+    pub(crate) amount: f64,
 }
 
 impl std::fmt::Display for Violation {
@@ -117,7 +117,7 @@ impl std::fmt::Display for Violation {
 /// piece lies in the convex hull of its control points, so control points inside the box keep
 /// it inside for every t. (A stop-and-go piece has b₀ = b₁ = b₂ and b₃ = b₄ = b₅: its
 /// waypoints suffice.)
-pub const BERNSTEIN_WORLD_POINTS: [(f64, f64, f64); 3] = [(1.0, 0.0, 0.4), (0.75, 0.25, 0.35), (0.375, 0.625, 0.175)];
+pub(crate) const BERNSTEIN_WORLD_POINTS: [(f64, f64, f64); 3] = [(1.0, 0.0, 0.4), (0.75, 0.25, 0.35), (0.375, 0.625, 0.175)];
 
 /// What besides dynamics the rows include.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -173,7 +173,7 @@ enum Quantity {
 
 impl LinearConstraints {
     /// No rows yet.
-    pub fn empty(layout: Layout) -> Self {
+    pub(crate) fn empty(layout: Layout) -> Self {
         Self {
             layout,
             row_start: vec![0],
@@ -405,7 +405,7 @@ impl LinearConstraints {
     ///
     /// # Panics
     /// If `i >= len()`, like slice indexing.
-    pub fn row(&self, i: usize) -> Row<'_> {
+    pub(crate) fn row(&self, i: usize) -> Row<'_> {
         let (s, e) = (self.row_start[i], self.row_start[i + 1]);
         Row {
             cols: &self.cols[s..e],

@@ -28,7 +28,7 @@ impl Layout {
     }
 
     /// A layout for `drones` drones on a grid that is valid by construction.
-    pub fn from_grid(drones: usize, motion: Motion, grid: SampleGrid) -> Result<Self, TrajectoryError> {
+    pub(crate) fn from_grid(drones: usize, motion: Motion, grid: SampleGrid) -> Result<Self, TrajectoryError> {
         if drones == 0 {
             return Err(TrajectoryError::NoDrones);
         }
@@ -83,14 +83,14 @@ impl Layout {
     }
 
     /// Variables per waypoint: 3 (positions) or 6 (positions and velocities).
-    pub fn per_waypoint(&self) -> usize {
+    pub(crate) fn per_waypoint(&self) -> usize {
         match self.motion {
             Motion::StopAndGo => 3,
             Motion::FreeVelocity => 6,
         }
     }
     /// Variables per drone block.
-    pub fn per_drone(&self) -> usize {
+    pub(crate) fn per_drone(&self) -> usize {
         self.per_waypoint() * self.segments()
     }
     /// Length of the decision vector.

@@ -47,36 +47,60 @@ use thiserror::Error;
 /// `Debug` shows the same text as `Display` (the rendered diagnostics), so a build script's
 /// `fn main() -> Result<(), Error>`, `?` or `.unwrap()` prints them readably.
 #[derive(Error)]
+#[non_exhaustive]
 pub enum Error {
     /// The mission has errors; the message is the rendered diagnostics, without colour.
     #[error("{rendered}error: could not compile mission `{}` due to {count} previous error{}", path.display(), if *count == 1 { "" } else { "s" })]
     Mission {
+        /// The mission file.
         path: PathBuf,
+        /// Its diagnostics, rendered.
         rendered: String,
+        /// How many of them are errors.
         count: usize,
     },
+    /// The mission file could not be read.
     #[error(transparent)]
     Load(#[from] LoadError),
+    /// The output directory could not be created.
     #[error("cannot create `{}`: {source}", path.display())]
-    CreateDir { path: PathBuf, source: std::io::Error },
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// Why creating it failed.
+        source: std::io::Error,
+    },
+    /// The generated file could not be written.
     #[error(transparent)]
     Write(#[from] OutputError),
+    /// The mission checked but its Rust could not be generated.
     #[error("cannot generate Rust for `{}`: {source}", path.display())]
-    Codegen { path: PathBuf, source: CodegenError },
+    Codegen {
+        /// The mission file.
+        path: PathBuf,
+        /// The generator's error.
+        source: CodegenError,
+    },
+    /// A `set_param` string that is not `NAME=VALUE`.
     #[error("`{0}` is not a valid parameter override (expected NAME=VALUE)")]
     BadParam(String),
+    /// Neither `Config::out_dir` nor `OUT_DIR` is set.
     #[error("no output directory: set `Config::out_dir` or run from a build script (OUT_DIR)")]
     NoOutDir,
+    /// A mission path without a file name.
     #[error("`{}` has no file stem to name the generated module after", .0.display())]
     NoStem(PathBuf),
     #[error(
         "`{}` and `{}` would both be generated as `{}`: `include_mission!` finds a mission by its file stem, so rename one of the files",
         mission.display(), other.display(), output.display()
     )]
+    /// Two missions with one file stem in one build script.
     StemCollision {
+        /// The mission being compiled.
         mission: PathBuf,
         /// The mission compiled earlier to the same output.
         other: PathBuf,
+        /// The generated file both would write.
         output: PathBuf,
     },
 }
@@ -146,6 +170,8 @@ impl Default for Config {
 }
 
 impl Config {
+    /// The defaults: no overrides, default limits, output under `OUT_DIR`, runtime path
+    /// `::stlc_runtime`, formatted output, Cargo directives printed.
     pub fn new() -> Config {
         Config {
             params: Vec::new(),

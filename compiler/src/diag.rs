@@ -14,38 +14,55 @@ use codespan_reporting::diagnostic as cs;
 use codespan_reporting::term;
 use serde::Serialize;
 
+/// How serious a diagnostic is; any error fails the compilation.
+#[non_exhaustive]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, PartialOrd, Ord)]
 #[serde(rename_all = "lowercase")]
-pub(crate) enum Severity {
+pub enum Severity {
+    /// The input is rejected.
     Error,
+    /// Suspicious but accepted (e.g. an unused parameter).
     Warning,
+    /// Information only.
     Note,
 }
 
+/// A span of source code with a message, underlined when rendered.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Label {
+    /// The code the label points at.
     pub span: Span,
+    /// What the label says about it.
     pub message: String,
+    /// Primary labels mark the problem; secondary ones give context.
     pub primary: bool,
 }
 
+/// A problem found in a mission, with a stable code and source labels.
 #[derive(Clone, Debug, PartialEq)]
 #[must_use]
 pub struct Diagnostic {
-    pub(crate) severity: Severity,
+    /// Error, warning or note.
+    pub severity: Severity,
     /// The kind of problem; displays as its stable kebab-case name, e.g. `unknown-name`.
     pub code: Code,
+    /// The one-line summary.
     pub message: String,
+    /// Labelled spans, primary first as added.
     pub labels: Vec<Label>,
-    pub(crate) notes: Vec<String>,
+    /// `note:` lines: facts that explain the problem.
+    pub notes: Vec<String>,
+    /// `help:` lines: what to change.
     pub help: Vec<String>,
 }
 
 impl Diagnostic {
+    /// An error diagnostic without labels yet.
     pub fn error(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic::new(Severity::Error, code, message)
     }
-    pub(crate) fn warning(code: Code, message: impl Into<String>) -> Diagnostic {
+    /// A warning diagnostic without labels yet.
+    pub fn warning(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic::new(Severity::Warning, code, message)
     }
     fn new(severity: Severity, code: Code, message: impl Into<String>) -> Diagnostic {
@@ -58,6 +75,7 @@ impl Diagnostic {
             help: vec![],
         }
     }
+    /// Adds a primary label: the place of the problem.
     pub fn primary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
         self.labels.push(Label {
             span,
@@ -66,6 +84,7 @@ impl Diagnostic {
         });
         self
     }
+    /// Adds a secondary label: related source.
     pub fn secondary(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
         self.labels.push(Label {
             span,
@@ -74,14 +93,17 @@ impl Diagnostic {
         });
         self
     }
+    /// Adds a `note:` line.
     pub fn note(mut self, note: impl Into<String>) -> Diagnostic {
         self.notes.push(note.into());
         self
     }
+    /// Adds a `help:` line.
     pub fn help(mut self, help: impl Into<String>) -> Diagnostic {
         self.help.push(help.into());
         self
     }
+    /// Whether this is an error (rather than a warning or note).
     pub fn is_error(&self) -> bool {
         self.severity == Severity::Error
     }
@@ -163,28 +185,46 @@ impl Diagnostic {
     }
 }
 
+/// One diagnostic as `--message-format json` prints it (one JSON object per line).
 #[derive(Clone, Debug, Serialize)]
 pub struct JsonDiagnostic {
-    pub(crate) severity: Severity,
-    pub(crate) code: Code,
+    /// `error`, `warning` or `note`.
+    pub severity: Severity,
+    /// The stable kebab-case code, e.g. `unknown-name`.
+    pub code: Code,
+    /// The one-line summary.
     pub message: String,
-    pub(crate) spans: Vec<JsonSpan>,
-    pub(crate) notes: Vec<String>,
+    /// The labels with resolved positions.
+    pub spans: Vec<JsonSpan>,
+    /// `note:` lines.
+    pub notes: Vec<String>,
+    /// `help:` lines.
     pub help: Vec<String>,
-    pub(crate) rendered: String,
+    /// The same diagnostic rendered as text, without colour.
+    pub rendered: String,
 }
 
+/// A label with its position resolved to file, bytes, lines and columns.
 #[derive(Clone, Debug, Serialize)]
-pub(crate) struct JsonSpan {
-    pub(crate) file: String,
-    pub(crate) byte_start: u32,
-    pub(crate) byte_end: u32,
-    pub(crate) line_start: usize,
-    pub(crate) column_start: usize,
-    pub(crate) line_end: usize,
-    pub(crate) column_end: usize,
-    pub(crate) label: String,
-    pub(crate) primary: bool,
+pub struct JsonSpan {
+    /// The file's name as given to the [`SourceMap`].
+    pub file: String,
+    /// Start byte offset.
+    pub byte_start: u32,
+    /// End byte offset (exclusive).
+    pub byte_end: u32,
+    /// 1-based line of the start.
+    pub line_start: usize,
+    /// 1-based column of the start.
+    pub column_start: usize,
+    /// 1-based line of the end.
+    pub line_end: usize,
+    /// 1-based column of the end.
+    pub column_end: usize,
+    /// The label's message.
+    pub label: String,
+    /// Whether it is a primary label.
+    pub primary: bool,
 }
 
 /// The diagnostics of one compilation, in the order they were found.
@@ -192,25 +232,32 @@ pub(crate) struct JsonSpan {
 pub struct Diagnostics(pub Vec<Diagnostic>);
 
 impl Diagnostics {
+    /// Appends a diagnostic.
     pub fn push(&mut self, d: Diagnostic) {
         self.0.push(d);
     }
-    pub(crate) fn extend(&mut self, ds: impl IntoIterator<Item = Diagnostic>) {
+    /// Appends several diagnostics.
+    pub fn extend(&mut self, ds: impl IntoIterator<Item = Diagnostic>) {
         self.0.extend(ds);
     }
+    /// Whether any diagnostic is an error.
     pub fn has_errors(&self) -> bool {
         self.0.iter().any(Diagnostic::is_error)
     }
+    /// Number of errors (warnings and notes not counted).
     pub fn error_count(&self) -> usize {
         self.0.iter().filter(|d| d.is_error()).count()
     }
+    /// The diagnostics in the order they were found.
     pub fn iter(&self) -> impl Iterator<Item = &Diagnostic> {
         self.0.iter()
     }
-    pub(crate) fn is_empty(&self) -> bool {
+    /// Whether there are no diagnostics at all.
+    pub fn is_empty(&self) -> bool {
         self.0.is_empty()
     }
-    pub(crate) fn len(&self) -> usize {
+    /// Number of diagnostics of every severity.
+    pub fn len(&self) -> usize {
         self.0.len()
     }
     /// All diagnostics rendered one after another.

@@ -11,17 +11,31 @@ use std::path::{Path, PathBuf};
 
 /// A mission file that could not be read at all (as opposed to one with errors in it).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum LoadError {
+    /// The file could not be opened or read.
     #[error("cannot read `{}`: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The mission file.
+        path: PathBuf,
+        /// Why reading failed.
+        source: std::io::Error,
+    },
+    /// The path names a directory, not a mission file.
     #[error("cannot read `{}`: it is a directory", path.display())]
-    IsDirectory { path: PathBuf },
+    IsDirectory {
+        /// The directory.
+        path: PathBuf,
+    },
 }
 
 /// The front end's result for one mission file.
 pub struct Frontend {
+    /// The mission and every module it imported, for rendering diagnostics.
     pub sources: SourceMap,
+    /// The mission file in `sources`.
     pub file: FileId,
+    /// Everything the front end reported, errors and warnings.
     pub diagnostics: Diagnostics,
     /// The elaborated mission, when there were no errors.
     pub mission: Option<Mission>,

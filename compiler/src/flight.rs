@@ -11,14 +11,20 @@ use crate::planning::mission_hash;
 use stlc_runtime::plan::Plan;
 use stlc_runtime::trace::Trace;
 
+/// Why a flown or exported plan could not be matched to its mission and evaluated.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum FlightError {
+    /// The plan records no mission path and none was given.
     #[error("the plan does not say which mission file it was made from: give --mission FILE")]
     NoMissionFile,
+    /// The mission file could not be read.
     #[error(transparent)]
     Load(#[from] driver::LoadError),
+    /// The mission has errors with the plan's parameters.
     #[error("`{}` has errors with the plan's parameters (run `stlc check` on it)", path.display())]
     MissionErrors {
+        /// The mission file.
         path: PathBuf,
         /// The rendered diagnostics.
         diagnostics: String,
@@ -27,13 +33,26 @@ pub enum FlightError {
         "the plan was made for another mission: it records {recorded}, `{}` elaborates to {found} (the file or its parameters changed; re-plan, or give the mission the plan was made from)",
         path.display()
     )]
+    /// The mission elaborates to a different hash than the plan records.
     HashMismatch {
+        /// The mission file.
         path: PathBuf,
+        /// The hash in the plan.
         recorded: String,
+        /// The mission's hash now.
         found: String,
     },
+    /// The plan names another mission.
     #[error("the plan is for mission `{plan}`, `{}` is mission `{found}`", path.display())]
-    NameMismatch { path: PathBuf, plan: String, found: String },
+    NameMismatch {
+        /// The mission file.
+        path: PathBuf,
+        /// The mission name in the plan.
+        plan: String,
+        /// The mission name in the file.
+        found: String,
+    },
+    /// The flown trajectories could not be evaluated (the message says why).
     #[error("evaluating the flown trajectories: {0}")]
     Eval(String),
 }

@@ -1,3 +1,4 @@
+#![deny(missing_docs)]
 //! `stlc`: the compiler for Fly-by-Logic missions.
 //!
 //! Data flows one way: [`syntax`] (lexer, grammar, AST) → [`check`] (names, types, units,

@@ -85,15 +85,37 @@ pub(crate) const LIMITS: &[LimitSpec] = &[
 
 /// A `--limit NAME=VALUE` that cannot be used.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
 pub enum LimitError {
+    /// Not of the form `NAME=VALUE`.
     #[error("expected NAME=VALUE, found `{0}`")]
     Syntax(String),
+    /// A name that is not one of [`LIMITS`].
     #[error("unknown limit `{name}`{}; the limits are: {}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default(), LIMITS.iter().map(|l| l.name).collect::<Vec<_>>().join(", "))]
-    Unknown { name: String, hint: Option<String> },
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The closest known limit name, if one is close.
+        hint: Option<String>,
+    },
+    /// A value that is not a whole number (or a byte size for `memory`).
     #[error("cannot read `{value}` as a value for limit `{name}` (expected a whole number{})", if *name == "memory" { " of bytes, optionally with a unit: 512MiB, 8GiB, 2GB" } else { ", e.g. 20000000 or 2e7" })]
-    Value { name: String, value: String },
+    Value {
+        /// The limit.
+        name: String,
+        /// The text that is not a number.
+        value: String,
+    },
+    /// A value of 0 or above the limit's ceiling.
     #[error("limit `{name}` must be between 1 and {ceiling}, found {value}")]
-    Range { name: String, value: u64, ceiling: u64 },
+    Range {
+        /// The limit.
+        name: String,
+        /// The value given.
+        value: u64,
+        /// The largest value it accepts.
+        ceiling: u64,
+    },
 }
 
 impl Limits {

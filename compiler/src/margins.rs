@@ -21,12 +21,22 @@ use std::fmt::Write as _;
 use stlc_runtime::spec::Samples;
 use thiserror::Error;
 
+/// Why the per-conjunct margins table could not be computed.
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum MarginsError {
+    /// A top-level conjunct folds to `false` or fails to lower when taken alone.
     #[error("conjunct {index} does not lower on its own: {message}")]
-    Lowering { index: usize, message: String },
+    Lowering {
+        /// 0-based index of the conjunct.
+        index: usize,
+        /// Why (the first lowering diagnostic's message).
+        message: String,
+    },
+    /// Evaluating a conjunct on the plan's samples failed.
     #[error(transparent)]
     Eval(#[from] crate::eval::EvalError),
+    /// The dense-time verification of a conjunct failed.
     #[error(transparent)]
     Verify(#[from] VerifyError),
 }

@@ -18,21 +18,46 @@ use thiserror::Error;
 
 /// Why an output file cannot be written.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum OutputError {
+    /// The destination is a folder.
     #[error("cannot write `{}`: it is a folder", path.display())]
-    IsDirectory { path: PathBuf },
+    IsDirectory {
+        /// The destination.
+        path: PathBuf,
+    },
+    /// The destination's folder does not exist.
     #[error("cannot write `{}`: the folder `{}` does not exist", path.display(), folder.display())]
-    NoFolder { path: PathBuf, folder: PathBuf },
+    NoFolder {
+        /// The destination.
+        path: PathBuf,
+        /// Its parent folder.
+        folder: PathBuf,
+    },
+    /// The destination exists and is read-only.
     #[error("cannot write `{}`: the file is read-only", path.display())]
-    ReadOnly { path: PathBuf },
+    ReadOnly {
+        /// The destination.
+        path: PathBuf,
+    },
+    /// The folder exists but the temporary file next to the destination could not be created.
     #[error("cannot write `{}`: no file can be created in `{}` ({source})", path.display(), folder.display())]
     FolderNotWritable {
+        /// The destination.
         path: PathBuf,
+        /// Its folder.
         folder: PathBuf,
+        /// The I/O error creating the temporary file.
         source: std::io::Error,
     },
+    /// Writing, syncing or renaming failed.
     #[error("cannot write `{}`: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The destination.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
 }
 
 /// A destination checked to be writable (see the module documentation).

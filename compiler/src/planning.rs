@@ -13,21 +13,41 @@ use stlc_runtime::trajectory::{InitialState, Layout, SplineMap};
 
 /// A starts file that cannot be used.
 #[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
 pub enum StartsError {
+    /// The file is not valid JSON.
     #[error("{message}")]
     Json {
+        /// 1-based line of the error.
         line: usize,
+        /// 1-based column of the error.
         column: usize,
+        /// serde_json's message.
         message: String,
     },
+    /// The JSON is not an object.
     #[error("the starts file must be a JSON object mapping drone names to [x, y, z]")]
     NotAnObject,
+    /// A key that is not a drone of the mission.
     #[error("unknown drone `{name}`{}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default())]
-    UnknownDrone { name: String, hint: Option<String> },
+    UnknownDrone {
+        /// The key.
+        name: String,
+        /// The closest drone name, if one is close.
+        hint: Option<String>,
+    },
+    /// A drone without a start in the file.
     #[error("no start for drone `{name}`")]
-    Missing { name: String },
+    Missing {
+        /// The drone.
+        name: String,
+    },
+    /// A start that is not three finite numbers.
     #[error("the start of `{name}` must be an array of three finite numbers [x, y, z]")]
-    BadPoint { name: String },
+    BadPoint {
+        /// The drone.
+        name: String,
+    },
 }
 
 impl StartsError {
@@ -142,11 +162,15 @@ pub enum Starts {
 
 /// Why `stlc plan` could not produce a plan at all.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PlanningError {
+    /// The planner failed (infeasible limits, solver errors, budgets).
     #[error(transparent)]
     Planner(#[from] PlanError),
+    /// A drone (by name) without a declared start, and no starts file or seed.
     #[error("drone `{0}` has no declared `start`: give --starts FILE or --random-starts SEED")]
     NoDeclaredStart(String),
+    /// Given starts break a predicate the specification requires at t = 0.
     #[error("the start{} of {} violate{} what the specification requires at t = 0", if drones.len() > 1 { "s" } else { "" }, drones.join(" and "), if drones.len() > 1 { "" } else { "s" })]
     StartViolatesSpec {
         /// The drones the violated predicate reads, by name.

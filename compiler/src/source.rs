@@ -12,12 +12,16 @@ pub type FileId = usize;
 /// A byte range `start..end` in one file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub struct Span {
+    /// The file the bytes belong to.
     pub file: FileId,
+    /// First byte.
     pub start: u32,
+    /// One past the last byte.
     pub end: u32,
 }
 
 impl Span {
+    /// A span of `start..end` in `file`; offsets beyond `u32::MAX` saturate.
     pub fn new(file: FileId, start: usize, end: usize) -> Span {
         Span {
             file,
@@ -36,6 +40,7 @@ impl Span {
             end: self.end.max(other.end),
         }
     }
+    /// The byte range, for slicing the file's text.
     pub fn range(self) -> std::ops::Range<usize> {
         self.start as usize..self.end as usize
     }
@@ -52,6 +57,7 @@ pub struct SourceMap {
 }
 
 impl SourceMap {
+    /// An empty map.
     pub fn new() -> SourceMap {
         SourceMap::default()
     }
@@ -59,9 +65,11 @@ impl SourceMap {
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
         self.files.add(name.into(), text.into())
     }
+    /// The text of a file (empty for an unknown id).
     pub fn text(&self, id: FileId) -> &str {
         self.files.get(id).map(|f| f.source().as_str()).unwrap_or("")
     }
+    /// The name a file was registered under (`<unknown>` for an unknown id).
     pub fn name(&self, id: FileId) -> &str {
         self.files.get(id).map(|f| f.name().as_str()).unwrap_or("<unknown>")
     }

@@ -925,7 +925,8 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
                 let d = d.help("move the start, or start the window later than 0");
                 return reporter.fail(Outcome::InvalidInput, d, &front.sources);
             }
-            PlanningError::Planner(_) => Code::PlanningFailed,
+            // Planner failures, and any failure added later, are reported by their message.
+            _ => Code::PlanningFailed,
         };
         reporter.fail_plain(Outcome::InvalidInput, code, e.to_string())
     };

@@ -133,6 +133,7 @@ fn depth(shape: &Shape, p: [f64; 3]) -> f64 {
 /// The literals the specification requires at t = 0, with what they allow of the starts.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct InitialConditions {
+    /// Every literal that must hold at t = 0.
     pub literals: Vec<Literal>,
 }
 

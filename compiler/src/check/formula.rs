@@ -14,25 +14,34 @@ pub use stlc_runtime::mission::{Aabb, Motion, Shape, SmoothingKind};
 /// A fully elaborated mission.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mission {
+    /// The mission's name, as declared after `mission`.
     pub name: String,
     /// The file the mission was read from.
     pub file: FileId,
     /// Parameter values after defaults and overrides, in declaration order.
     pub params: Vec<ParamValue>,
+    /// The world box every drone must stay inside.
     pub world: Aabb,
+    /// The `world` declaration, for diagnostics about the world box.
     pub world_span: Span,
     /// Named regions in declaration order.
     pub regions: Vec<NamedRegion>,
     /// Every drone, fleets in declaration order, members in index order.
     pub drones: Vec<Drone>,
+    /// Every fleet in declaration order; [`Drone::fleet`] indexes this.
     pub fleets: Vec<Fleet>,
+    /// The `plan { }` settings: horizon, waypoint and sample periods, motion model, smoothing.
     pub plan: PlanSettings,
+    /// The specification φ: the conjunction of the mission's `spec` blocks.
     pub spec: Formula,
 }
 
+/// A parameter after defaults and `--set` overrides, as `stlc check` reports it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamValue {
+    /// The parameter's name.
     pub name: String,
+    /// Its value in SI units.
     pub value: Value,
     /// Set by `--set` (or the library API) rather than the default.
     pub overridden: bool,
@@ -41,23 +50,31 @@ pub struct ParamValue {
 /// A compile-time value (parameters and `let` constants).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Value {
+    /// An integer (counts, indices, fleet sizes).
     Int(i64),
     /// A real number in SI units with its dimension.
     Real(f64, Dim),
+    /// A boolean flag.
     Bool(bool),
 }
 
 /// Physical dimension of a real value, for unit checking.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Dim {
+    /// A pure number.
     Dimensionless,
+    /// Seconds.
     Time,
+    /// Metres.
     Length,
+    /// Metres per second.
     Speed,
+    /// Metres per second squared.
     Acceleration,
 }
 
 impl Dim {
+    /// The dimension's name as messages print it, e.g. `length`.
     pub fn name(self) -> &'static str {
         match self {
             Dim::Dimensionless => "dimensionless",
@@ -79,13 +96,18 @@ impl Dim {
     }
 }
 
+/// A region declared with `region NAME = ...`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NamedRegion {
+    /// The declared name.
     pub name: String,
+    /// The shape in world coordinates.
     pub shape: Shape,
+    /// The declaration, for diagnostics.
     pub span: Span,
 }
 
+/// One drone of the fleet, with its dynamic limits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drone {
     /// The printed name: `drones[3]`, or the fleet name for a fleet declared without a size.
@@ -96,30 +118,39 @@ pub struct Drone {
     pub vmax: [f64; 3],
     /// Per-axis acceleration bound ā (m/s²).
     pub amax: [f64; 3],
+    /// The fixed start position from the mission, or `None` when the planner chooses it.
     pub start: Option<[f64; 3]>,
 }
 
+/// A `drone` declaration: one drone or an indexed group of them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fleet {
+    /// The declared name.
     pub name: String,
     /// Index of the first member in [`Mission::drones`]; members are contiguous.
     pub first: usize,
+    /// How many drones it has (1 for a fleet declared without a size).
     pub count: usize,
     /// Whether it was declared with `[SIZE]` (members print as `name[i]`).
     pub indexed: bool,
+    /// The declaration, for diagnostics.
     pub span: Span,
 }
 
+/// The planning grid and options of the `plan { }` block.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlanSettings {
     /// T_plan in seconds (N·Tf).
     pub horizon: f64,
+    /// The `horizon` setting (or the block), for diagnostics about the grid.
     pub horizon_span: Span,
     /// Tf in seconds.
     pub waypoint_period: f64,
     /// dt' in seconds.
     pub sample_period: f64,
+    /// How the trajectory moves between waypoints (stop-and-go or free velocity).
     pub motion: Motion,
+    /// The smoothing of min/max used by the planner's robustness.
     pub smoothing: Smoothing,
     /// `terminal_velocity = zero`: the plan ends at rest.
     pub terminal_velocity_zero: bool,
@@ -127,16 +158,21 @@ pub struct PlanSettings {
     pub span: Span,
 }
 
+/// The smoothed robustness the planner maximises: which smooth min/max and how sharp.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Smoothing {
+    /// Sound (under-approximating) or log-sum-exp smoothing.
     pub kind: SmoothingKind,
     /// Sharpness; `None` lets the compiler choose it from the error target.
     pub k: Option<f64>,
 }
 
+/// One node of the elaborated formula, with the source it came from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Formula {
+    /// The operator or predicate.
     pub kind: FormulaKind,
+    /// The source that produced this node.
     pub span: Span,
     /// The outermost template call this formula was expanded from (`None` outside templates).
     pub call: Option<Arc<TemplateCall>>,
@@ -145,6 +181,7 @@ pub struct Formula {
 /// A template call, as margins and reports name the formulas it produced.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TemplateCall {
+    /// The template's name.
     pub template: String,
     /// The call with drone arguments resolved, e.g. `reach_avoid(drones[2], goal, unsafe, T)`.
     pub text: String,
@@ -170,18 +207,26 @@ impl Formula {
     }
 }
 
+/// The operators of the elaborated formula, before negation normal form.
 #[derive(Clone, Debug, PartialEq)]
 pub enum FormulaKind {
+    /// The constant true formula.
     True,
+    /// The constant false formula.
     False,
+    /// An atomic predicate.
     Pred(Predicate),
+    /// Negation.
     Not(Box<Formula>),
     /// n-ary, as written or expanded from a `forall` (never empty: an empty `forall` is `True`).
     And(Vec<Formula>),
     /// n-ary (never empty: an empty `exists` is `False`).
     Or(Vec<Formula>),
+    /// `lhs implies rhs`, kept until negation normal form rewrites it.
     Implies(Box<Formula>, Box<Formula>),
+    /// `always[I] φ`: φ at every t' ∈ t+I.
     Always(Interval, Box<Formula>),
+    /// `eventually[I] φ`: φ at some t' ∈ t+I.
     Eventually(Interval, Box<Formula>),
     /// `lhs until[I] rhs`: rhs at some t' ∈ t+I, lhs on [t, t').
     Until(Interval, Box<Formula>, Box<Formula>),
@@ -191,14 +236,23 @@ pub enum FormulaKind {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Predicate {
     /// Drone position inside a region; robustness is the signed depth (L∞ for boxes).
-    In { drone: usize, region: Region },
+    In {
+        /// The drone, by index into [`Mission::drones`].
+        drone: usize,
+        /// The region it must be in.
+        region: Region,
+    },
     /// Σ cᵢ·sᵢ + constant ≥ 0; `<=`/`<` comparisons are flipped into this form.
     Affine(Affine),
     /// Distance between a drone and another drone or a point compared with a bound.
     Dist {
+        /// The drone whose position is measured.
         drone: usize,
+        /// What the distance is measured to.
         target: DistTarget,
+        /// Whether the distance must be at least or at most the bound.
         op: DistOp,
+        /// The bound in metres.
         bound: f64,
     },
 }
@@ -206,24 +260,33 @@ pub enum Predicate {
 /// A region as used in a predicate: its name (if it was named) and its shape.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Region {
+    /// The region's declared name; `None` for a shape written inline.
     pub name: Option<String>,
+    /// The shape in world coordinates.
     pub shape: Shape,
 }
 
+/// A linear predicate over signals: Σ cᵢ·sᵢ + constant ≥ 0.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Affine {
+    /// The signals sᵢ with their coefficients cᵢ.
     pub terms: Vec<(Signal, f64)>,
+    /// The constant term.
     pub constant: f64,
     /// Dimension of the compared quantity (length or speed).
     pub dim: Dim,
 }
 
+/// What a `dist` predicate measures to.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DistTarget {
+    /// Another drone, by index into [`Mission::drones`].
     Drone(usize),
+    /// A fixed point in world coordinates.
     Point([f64; 3]),
 }
 
+/// The comparison of a `dist` predicate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DistOp {
     /// `dist(..) >= bound`: robustness ‖·‖ − bound.

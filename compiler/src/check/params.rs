@@ -16,7 +16,9 @@ use crate::syntax::ast::{self, ItemKind};
 /// A parameter override from the command line or the library API: `--set NAME=VALUE`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Override {
+    /// The parameter's name.
     pub name: String,
+    /// The value as written, parsed like source text (`16`, `0.2 m`, `true`).
     pub value: String,
 }
 

@@ -80,21 +80,36 @@ impl CodegenOptions {
 
 /// Why a mission could not be turned into Rust.
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum CodegenError {
+    /// A module or type name (argument 0) that is not an identifier; argument 1 says which.
     #[error("`{0}` is not a valid Rust identifier for the generated {1}")]
     InvalidIdent(String, &'static str),
+    /// A runtime path that is not a Rust path.
     #[error("`{0}` is not a valid runtime path (expected e.g. `::stlc_runtime`)")]
     InvalidRuntimePath(String),
+    /// A non-finite constant (a bound, coordinate or sharpness) in the compiled mission.
     #[error("{what} is {value}, which cannot be written as a Rust literal")]
-    NonFinite { what: String, value: f64 },
+    NonFinite {
+        /// Which constant.
+        what: String,
+        /// Its value.
+        value: f64,
+    },
+    /// A formula whose horizon is longer than the plan.
     #[error("{formula} reads sample {need} but the plan has only {have} samples per drone")]
     ReadsPastPlan {
+        /// Which formula (φ or φ_s).
         formula: &'static str,
+        /// The last sample it reads.
         need: usize,
+        /// Samples per drone in the plan.
         have: usize,
     },
+    /// φ or φ_s has no nodes.
     #[error("{0} is empty")]
     EmptyFormula(&'static str),
+    /// A bug: the tokens generated do not parse as Rust.
     #[error("internal error: the generated code does not parse: {0}")]
     Unparsable(String),
 }

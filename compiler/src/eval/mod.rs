@@ -31,27 +31,42 @@ use thiserror::Error;
 
 /// Why an evaluation could not run.
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum EvalError {
     #[error(
         "the trace has {have} samples per drone, but {what} needs at least {need} (its horizon is {horizon_seconds} s at dt' = {sample_period} s, plus t = 0)"
     )]
+    /// The trace is shorter than the formula's horizon needs.
     TooFewSamples {
+        /// Which formula (φ or φ_s) needed the samples.
         what: &'static str,
+        /// Samples per drone in the trace.
         have: usize,
+        /// Samples per drone the formula reads.
         need: usize,
+        /// The formula's horizon, seconds.
         horizon_seconds: f64,
+        /// dt', seconds.
         sample_period: f64,
     },
+    /// A position or velocity array does not match the layout.
     #[error("{what} has {got} values, expected {expected} ({drones} drones × {samples} samples × 3 axes)")]
     WrongLength {
+        /// Which array (`positions`, `velocities`, `gradient`).
         what: &'static str,
+        /// Values the layout needs.
         expected: usize,
+        /// Values given.
         got: usize,
+        /// Drones in the layout.
         drones: usize,
+        /// Samples per drone in the layout.
         samples: usize,
     },
+    /// A formula over velocities was evaluated on positions only.
     #[error("the mission reads velocities, but the trace has none")]
     MissingVelocity,
+    /// A smoothed evaluation with k ≤ 0 or a non-finite k.
     #[error("the smoothing sharpness must be positive and finite, got {0}")]
     InvalidSharpness(f64),
 }
@@ -105,6 +120,7 @@ impl IrEvaluator {
         self
     }
 
+    /// The formula this evaluator runs.
     pub fn ir(&self) -> &Ir {
         &self.ir
     }
@@ -475,6 +491,7 @@ pub struct Evaluator {
 }
 
 impl Evaluator {
+    /// Evaluators for φ and φ_s of a compiled mission.
     pub fn new(c: &Compiled) -> Evaluator {
         let d = c.info.drones.len();
         Evaluator {
@@ -483,6 +500,7 @@ impl Evaluator {
             phi_s: IrEvaluator::new(c.phi_s.clone(), d).named("the strictified formula"),
         }
     }
+    /// The mission data the evaluator reports through [`Specification::info`].
     pub fn info(&self) -> &MissionInfo {
         &self.info
     }

@@ -13,10 +13,14 @@ use stlc_runtime::mission::SmoothingKind;
 use stlc_runtime::trace::Trace;
 use thiserror::Error;
 
+/// Why `stlc eval`'s report could not be built.
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ReportError {
+    /// The trace could not be evaluated.
     #[error(transparent)]
     Eval(#[from] EvalError),
+    /// The per-conjunct margins could not be computed.
     #[error(transparent)]
     Margins(#[from] MarginsError),
 }
@@ -61,6 +65,7 @@ pub struct EvalReport {
     pub(crate) certified: bool,
     /// The sample-to-sample motion against the fleet's bounds.
     pub motion: MotionCheck,
+    /// What follows for continuous time, and on which assumption.
     pub continuous_time: ContinuousClaim,
     /// ρ̃ above the certificate threshold (0 in sound mode, U in paper mode).
     pub(crate) smooth_certified: bool,

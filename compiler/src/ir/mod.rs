@@ -26,15 +26,19 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt;
 
-pub(crate) type NodeId = usize;
+/// Index of a node in [`Ir::nodes`].
+pub type NodeId = usize;
 
 /// A signal of one drone: a position or velocity coordinate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct Signal {
+    /// The drone, by index into the mission's drones.
     pub drone: usize,
+    /// Which coordinate of the drone.
     pub kind: SignalKind,
 }
 
+/// Which coordinate of a drone a [`Signal`] reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SignalKind {
@@ -56,10 +60,15 @@ impl SignalKind {
 /// A bounded time interval in seconds, 0 ≤ lo < hi < ∞ (validated by the checker).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Interval {
+    /// Lower end in seconds.
     pub lo: f64,
+    /// Upper end in seconds.
     pub hi: f64,
+    /// Whether `lo` is excluded.
     pub lo_open: bool,
+    /// Whether `hi` is excluded.
     pub hi_open: bool,
+    /// The interval in the source.
     pub span: Span,
 }
 
@@ -71,7 +80,9 @@ pub enum PredKind {
     BoxFace,
     /// One negated face of a box (outside).
     OutsideBoxFace,
+    /// Inside a ball: radius − distance to the centre.
     Ball,
+    /// Outside a ball: distance to the centre − radius.
     OutsideBall,
     /// One normalised row of a polytope (inside).
     PolytopeRow,
@@ -115,7 +126,9 @@ impl PredKind {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NormTarget {
+    /// Another drone, by index.
     Drone(usize),
+    /// A fixed point in world coordinates.
     Point([f64; 3]),
 }
 
@@ -124,12 +137,21 @@ pub enum NormTarget {
 #[serde(rename_all = "snake_case")]
 pub enum PredFn {
     /// Σ cᵢ·sᵢ + constant.
-    Affine { terms: Vec<(Signal, f64)>, constant: f64 },
+    Affine {
+        /// The signals sᵢ with their coefficients cᵢ.
+        terms: Vec<(Signal, f64)>,
+        /// The constant term.
+        constant: f64,
+    },
     /// sign·‖p_drone − target‖₂ + offset, with sign = ±1.
     Norm {
+        /// The drone whose position is measured.
         drone: usize,
+        /// What the distance is measured to.
         target: NormTarget,
+        /// +1 for "at least" (distance − bound), −1 for "at most" (bound − distance).
         sign: f64,
+        /// The constant added after the signed norm.
         offset: f64,
     },
 }
@@ -137,6 +159,7 @@ pub enum PredFn {
 /// An atomic predicate: robustness μ(x_t) − margin.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Predicate {
+    /// The robustness function μ before the margin.
     pub func: PredFn,
     pub(crate) kind: PredKind,
     /// R_μ: a bound on |dμ/dt| along any feasible trajectory (`semantics.md` §5).
@@ -171,7 +194,9 @@ impl Predicate {
 /// A window of sample offsets `lo ..= hi`, never empty.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Window {
+    /// First offset, in samples after t.
     pub lo: usize,
+    /// Last offset (inclusive).
     pub hi: usize,
     /// Refinement 3 (plan-end clipping): offsets that would read past this absolute sample
     /// index are dropped at evaluation time. Only widened universal windows of φ_s carry it.
@@ -222,32 +247,44 @@ impl Inner {
     }
 }
 
+/// The operators of the IR; children are [`NodeId`]s of earlier nodes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NodeKind {
+    /// An atomic predicate, the only leaf.
     Pred(Predicate),
     /// n ≥ 2 children, sorted and distinct.
     And(Vec<NodeId>),
     /// n ≥ 2 children, sorted and distinct.
     Or(Vec<NodeId>),
+    /// `□_w φ`: the minimum of φ over the window.
     Always(Window, NodeId),
+    /// `◇_w φ`: the maximum of φ over the window.
     Eventually(Window, NodeId),
     /// `pair = [lhs, rhs]`: max over j of min(rhs(t+j), min over the inner l of lhs(t+l)).
     Until {
+        /// The outer offsets j.
         window: Window,
+        /// Which φ₁ samples are read for each j.
         inner: Inner,
+        /// `[lhs, rhs]`.
         pair: [NodeId; 2],
     },
     /// `pair = [lhs, rhs]`: min over j of max(rhs(t+j), max over the inner l of lhs(t+l)).
     Release {
+        /// The outer offsets j.
         window: Window,
+        /// Which φ₁ samples are read for each j.
         inner: Inner,
+        /// `[lhs, rhs]`.
         pair: [NodeId; 2],
     },
 }
 
+/// One node of the DAG with its provenance.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Node {
+    /// The operator and its operands.
     pub kind: NodeKind,
     /// The source of the (first) formula that produced the node.
     pub(crate) span: Span,
@@ -257,6 +294,7 @@ pub struct Node {
 }
 
 impl Node {
+    /// The children in operand order (`[lhs, rhs]` for Until and Release).
     pub fn children(&self) -> &[NodeId] {
         match &self.kind {
             NodeKind::Pred(_) => &[],
@@ -265,6 +303,7 @@ impl Node {
             NodeKind::Until { pair, .. } | NodeKind::Release { pair, .. } => pair,
         }
     }
+    /// The time window of a temporal node; `None` for predicates, ∧ and ∨.
     pub fn window(&self) -> Option<&Window> {
         match &self.kind {
             NodeKind::Always(w, _) | NodeKind::Eventually(w, _) => Some(w),
@@ -272,6 +311,7 @@ impl Node {
             _ => None,
         }
     }
+    /// The operator's lowercase name (`pred`, `and`, `until`, ...), as printed by `--emit ir`.
     pub fn kind_name(&self) -> &'static str {
         match &self.kind {
             NodeKind::Pred(_) => "pred",
@@ -319,18 +359,23 @@ impl TryFrom<IrFields> for Ir {
 }
 
 impl Ir {
+    /// The root node: the last one.
     pub fn root(&self) -> NodeId {
         self.nodes.len() - 1
     }
+    /// The node with index `id`.
     pub fn node(&self, id: NodeId) -> &Node {
         &self.nodes[id]
     }
+    /// Number of nodes.
     pub fn len(&self) -> usize {
         self.nodes.len()
     }
-    pub(crate) fn is_empty(&self) -> bool {
+    /// Whether the IR has no nodes (never true of a validated IR).
+    pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
     }
+    /// Every predicate node with its index, in topological order.
     pub fn predicates(&self) -> impl Iterator<Item = (NodeId, &Predicate)> {
         self.nodes.iter().enumerate().filter_map(|(i, n)| match &n.kind {
             NodeKind::Pred(p) => Some((i, p)),
@@ -421,6 +466,7 @@ impl fmt::Display for Ir {
     }
 }
 
+/// The `--emit ir` rendering of an [`Ir`], from [`Ir::display`].
 pub struct IrDisplay<'a> {
     ir: &'a Ir,
     sources: Option<&'a SourceMap>,

@@ -18,10 +18,13 @@ const MAX_OFFSET: f64 = 1e9;
 /// outer window of U); strictification treats the two differently (`semantics.md` §7.3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
+    /// ◇, or the outer window of an Until: some sample must satisfy.
     Existential,
+    /// □, or the outer window of a Release: every sample must satisfy.
     Universal,
 }
 
+/// Why an interval has no usable sample window.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WindowError {
     /// No sample time lies in the interval.
@@ -35,7 +38,9 @@ pub enum WindowError {
 /// A window in offsets, with whether each end fell on a sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Offsets {
+    /// First offset.
     pub lo: usize,
+    /// Last offset (inclusive).
     pub hi: usize,
     pub(crate) lo_aligned: bool,
     pub(crate) hi_aligned: bool,

@@ -19,6 +19,7 @@ use stlc_runtime::mission::{DroneInfo, MissionInfo, RegionInfo, SampleGrid, Smoo
 /// Strictification margins of one predicate kind.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct KindMargin {
+    /// The predicate kind.
     pub kind: PredKind,
     pub(crate) name: &'static str,
     /// Predicate nodes of this kind in φ_s.
@@ -33,7 +34,9 @@ pub struct KindMargin {
 /// The smoothing of φ_s and its error bounds at the mission's k.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SmoothingReport {
+    /// Sound or log-sum-exp.
     pub kind: SmoothingKind,
+    /// The sharpness k the planner uses.
     pub k: f64,
     /// Whether stlc chose k (the mission left it open).
     pub k_chosen: bool,
@@ -48,6 +51,7 @@ pub struct SmoothingReport {
 /// Everything later stages need about a compiled mission.
 #[derive(Clone, Debug)]
 pub struct Compiled {
+    /// The mission data generated code and the planner read (drones, grid, regions, smoothing).
     pub info: MissionInfo,
     /// φ in NNF.
     pub phi: Ir,
@@ -58,10 +62,14 @@ pub struct Compiled {
     /// whose exact window holds only offset 0 (φ keeps just its operand), that operand. `None`
     /// where φ and φ_s were flattened into different shapes and φ has no such node.
     pub strict_origin: Vec<Option<NodeId>>,
+    /// The horizon of φ: how many samples past t it reads.
     pub horizon: Horizon,
+    /// The horizon of φ_s (at least φ's: strictification widens windows).
     pub strict_horizon: Horizon,
     pub(crate) strictness: Strictness,
+    /// The margins per predicate kind, in [`PredKind`] order.
     pub margins: Vec<KindMargin>,
+    /// The smoothing of φ_s and its error bounds.
     pub smoothing: SmoothingReport,
     /// Warnings (e.g. misaligned intervals); compilation succeeded despite them.
     pub warnings: Diagnostics,
@@ -72,6 +80,7 @@ impl Compiled {
     pub(crate) fn plan_last(&self) -> usize {
         self.info.samples() - 1
     }
+    /// The figures `stlc check` prints.
     pub fn summary(&self) -> Summary {
         let info = &self.info;
         let mut conditions = vec![
@@ -130,6 +139,7 @@ pub struct IrDocument<'a> {
     pub(crate) files: Vec<&'a str>,
     pub(crate) phi: &'a Ir,
     pub(crate) phi_s: &'a Ir,
+    /// For each φ_s node, the φ node it stands for ([`Compiled::strict_origin`]).
     pub strict_origin: &'a [Option<NodeId>],
 }
 
@@ -159,15 +169,19 @@ pub struct Summary {
     /// IR nodes of φ and φ_s.
     pub(crate) formula_size: usize,
     pub(crate) strict_formula_size: usize,
+    /// The horizon of φ.
     pub horizon: Horizon,
+    /// The horizon of φ_s.
     pub strict_horizon: Horizon,
     pub(crate) plan_seconds: f64,
     pub(crate) segments: usize,
     pub(crate) samples: usize,
     pub(crate) sample_period: f64,
+    /// The margins per predicate kind.
     pub margins: Vec<KindMargin>,
     pub(crate) guarantee: String,
     pub(crate) conditions: Vec<String>,
+    /// The smoothing of φ_s and its error bounds.
     pub smoothing: SmoothingReport,
 }
 

@@ -39,6 +39,7 @@ enum Low {
 /// The outcome of lowering a whole formula.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Lowered {
+    /// The formula in negation normal form.
     Ir(Ir),
     /// The formula folded to ⊤ (every trajectory satisfies it).
     Vacuous,

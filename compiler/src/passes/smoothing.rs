@@ -18,7 +18,9 @@ use stlc_runtime::mission::SmoothingKind;
 /// Path sums: with sharpness k, ρ − lower/k ≤ ρ̃ ≤ ρ + upper/k.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct PathBound {
+    /// Σ over the path of the lower errors: how far below ρ the smoothed value can be, times k.
     pub lower: f64,
+    /// Σ over the path of the upper errors: how far above ρ it can be, times k.
     pub upper: f64,
 }
 

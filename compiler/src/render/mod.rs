@@ -28,9 +28,12 @@ pub(crate) const PATH_STEP: f64 = 0.02;
 /// How many critical conjuncts the robustness panel shows.
 pub(crate) const CRITICAL: usize = 4;
 
+/// A named region as drawn, coloured by its role.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SceneRegion {
+    /// The region's name.
     pub name: String,
+    /// Whether the mission reaches it, avoids it, or neither.
     pub role: Role,
     pub(crate) shape: Shape,
     /// The region clipped to the world, as a polyhedron (for the 3-D view).
@@ -38,10 +41,12 @@ pub struct SceneRegion {
     pub(crate) faces: Vec<Vec<usize>>,
 }
 
+/// A drone as drawn: start, waypoints and sampled path.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SceneDrone {
     pub(crate) name: String,
     pub(crate) start: [f64; 3],
+    /// The plan's waypoints.
     pub waypoints: Vec<[f64; 3]>,
     /// The trajectory every [`PATH_STEP`] seconds, from 0 to the horizon.
     pub(crate) path: Vec<[f64; 3]>,
@@ -50,11 +55,13 @@ pub struct SceneDrone {
 /// One curve of the robustness panel.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Series {
+    /// The conjunct the curve belongs to.
     pub label: String,
     /// (t, certified lower bound of ρ at t).
     pub(crate) points: Vec<[f64; 2]>,
 }
 
+/// Everything a picture of a plan shows, and the JSON the HTML page embeds.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Scene {
     pub(crate) mission: String,
@@ -63,16 +70,22 @@ pub struct Scene {
     pub(crate) world: Aabb,
     pub(crate) horizon: f64,
     pub(crate) path_step: f64,
+    /// The named regions.
     pub regions: Vec<SceneRegion>,
+    /// The drones.
     pub drones: Vec<SceneDrone>,
+    /// The robustness curves of the most critical conjuncts.
     pub series: Vec<Series>,
 }
 
 /// One drone of the plan to draw.
 #[derive(Clone, Debug)]
 pub struct PlanDrone {
+    /// The drone's name.
     pub name: String,
+    /// The plan's waypoints.
     pub waypoints: Vec<[f64; 3]>,
+    /// The plan's trajectory through them.
     pub trajectory: Trajectory,
 }
 

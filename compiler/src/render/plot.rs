@@ -8,16 +8,21 @@ use plotters::style::FontStyle;
 use std::sync::Once;
 use thiserror::Error;
 
+/// Why a picture could not be drawn.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum RenderError {
+    /// plotters failed to draw.
     #[error("drawing failed: {0}")]
     Draw(String),
+    /// The PNG encoder failed.
     #[error("PNG encoding failed: {0}")]
     Png(String),
 }
 
 /// Picture size, pixels.
 pub const WIDTH: u32 = 1200;
+/// Picture height, pixels.
 pub const HEIGHT: u32 = 900;
 const TITLE: u32 = 44;
 const VIEWS: u32 = 500;

@@ -8,11 +8,15 @@
 use crate::check::formula::{Formula, FormulaKind, Mission, Predicate};
 use serde::Serialize;
 
+/// What a region is for in the mission.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
+    /// Some occurrence of `d in region` must hold.
     Reached,
+    /// Every occurrence must fail.
     Avoided,
+    /// Conditions, alternatives, or unused.
     Other,
 }
 

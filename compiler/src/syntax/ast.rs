@@ -6,6 +6,7 @@
 
 use crate::source::Span;
 
+/// A name as written, with its span.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
     pub(crate) name: String,
@@ -15,15 +16,20 @@ pub struct Ident {
 /// A whole source file.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Module {
+    /// The declarations in source order.
     pub items: Vec<Item>,
 }
 
+/// One top-level declaration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Item {
+    /// Which declaration it is.
     pub kind: ItemKind,
+    /// The whole declaration.
     pub span: Span,
 }
 
+/// The top-level declarations of the language.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ItemKind {
     /// `mission NAME`
@@ -32,30 +38,54 @@ pub enum ItemKind {
     Use(Vec<Ident>),
     /// `param NAME: TYPE = DEFAULT` (the type is optional).
     Param {
+        /// The parameter's name.
         name: Ident,
+        /// The declared type, if written.
         ty: Option<Ident>,
+        /// The default value.
         default: Expr,
     },
     /// `let NAME = EXPR`
-    Let { name: Ident, value: Expr },
+    Let {
+        /// The constant's name.
+        name: Ident,
+        /// Its value.
+        value: Expr,
+    },
     /// `world EXPR`
     World(Expr),
     /// `region NAME = EXPR`
-    Region { name: Ident, shape: Expr },
+    Region {
+        /// The region's name.
+        name: Ident,
+        /// The shape expression (`box(..)`, `ball(..)`, ...).
+        shape: Expr,
+    },
     /// `fleet NAME[SIZE] { PROPS }`; without `[SIZE]` the fleet is one drone named NAME.
     Fleet {
+        /// The fleet's name.
         name: Ident,
+        /// The `[SIZE]` expression, if written.
         size: Option<Expr>,
+        /// The `{ }` properties (speed and acceleration bounds, start).
         props: Vec<Prop>,
     },
     /// `group NAME = EXPR` (e.g. `couriers + scouts`).
-    Group { name: Ident, members: Expr },
+    Group {
+        /// The group's name.
+        name: Ident,
+        /// The fleets and groups it joins.
+        members: Expr,
+    },
     /// `plan { PROPS }`
     Plan(Vec<Prop>),
     /// `def NAME(PARAMS) = BODY`
     Def {
+        /// The template's name.
         name: Ident,
+        /// The declared parameters.
         params: Vec<DefParam>,
+        /// The formula the template expands to.
         body: Expr,
     },
     /// `spec = FORMULA`
@@ -68,7 +98,9 @@ pub enum ItemKind {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Prop {
     pub(crate) name: Ident,
+    /// The value.
     pub value: Expr,
+    /// The whole property.
     pub span: Span,
 }
 
@@ -77,12 +109,15 @@ pub struct Prop {
 pub struct DefParam {
     pub(crate) name: Ident,
     pub(crate) ty: Ident,
+    /// The whole parameter.
     pub span: Span,
 }
 
+/// An expression (numbers, names, calls, formulas: the grammar does not tell them apart).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expr {
     pub(crate) kind: ExprKind,
+    /// The whole expression.
     pub span: Span,
 }
 

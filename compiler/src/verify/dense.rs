@@ -26,13 +26,16 @@ pub struct Satisfaction {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Verdict {
+    /// φ provably holds at t = 0 in continuous time.
     Satisfied,
+    /// φ provably fails at t = 0 in continuous time.
     Violated,
     /// Robustness is zero up to rounding: the satisfaction set's boundary passes through 0.
     Undecided,
 }
 
 impl Verdict {
+    /// `satisfied`, `violated` or `undecided`, as reports print it.
     pub fn as_str(self) -> &'static str {
         match self {
             Verdict::Satisfied => "satisfied",
@@ -46,8 +49,11 @@ impl Verdict {
 /// operator, and the subformula that fails there.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Violation {
+    /// The universal operator (or predicate) that fails.
     pub node: NodeId,
+    /// The earliest violating instant, seconds.
     pub time: f64,
+    /// The drones the failing subformula reads.
     pub drones: Vec<usize>,
 }
 

@@ -56,27 +56,62 @@ impl Default for Options {
     }
 }
 
+/// Why a plan could not be verified (as opposed to failing verification).
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum VerifyError {
+    /// The plan has no drones.
     #[error("the plan has no drones")]
     NoDrones,
+    /// Plan and mission disagree on the number of drones.
     #[error("the plan has {plan} drones, the mission {mission}")]
-    DroneCount { plan: usize, mission: usize },
+    DroneCount {
+        /// Drones in the plan.
+        plan: usize,
+        /// Drones in the mission.
+        mission: usize,
+    },
+    /// A drone's pieces start or end at other times than drone 0's.
     #[error("drone {drone}'s pieces do not line up with drone 0's: {detail}")]
-    UnalignedPieces { drone: usize, detail: String },
+    UnalignedPieces {
+        /// The drone.
+        drone: usize,
+        /// Which piece differs and how.
+        detail: String,
+    },
+    /// A trajectory piece with a NaN or infinite coefficient.
     #[error("drone {drone}, piece {piece}: a coefficient is not finite")]
-    NonFinite { drone: usize, piece: usize },
+    NonFinite {
+        /// The drone.
+        drone: usize,
+        /// The piece.
+        piece: usize,
+    },
+    /// A predicate reads a drone the plan does not have.
     #[error("a predicate reads drone {drone}, but the plan has {drones} drones")]
-    MissingDrone { drone: usize, drones: usize },
+    MissingDrone {
+        /// The drone the predicate reads.
+        drone: usize,
+        /// Drones in the plan.
+        drones: usize,
+    },
+    /// The bound's grid needs every piece to be equally long.
     #[error("the robustness bound needs pieces of equal duration")]
     UnequalSegments,
+    /// The formula reads past the plan's end.
     #[error("`{node}` reads past the end of the plan ({plan} s): the formula's horizon is longer than the plan")]
-    ReadsPastPlan { node: String, plan: f64 },
+    ReadsPastPlan {
+        /// The subformula, rendered.
+        node: String,
+        /// The plan's length, seconds.
+        plan: f64,
+    },
 }
 
 /// The result of verifying one formula on one fleet.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Verification {
+    /// Satisfied, violated, or undecided at t = 0.
     pub verdict: Verdict,
     /// A certified lower bound on ρ^c(φ, 0) (−∞ when the grid cannot see a witness).
     pub lower_bound: f64,

@@ -23,6 +23,7 @@ pub struct FirstViolation {
     pub time: f64,
     /// The subformula that fails there.
     pub subformula: String,
+    /// The drones the failing subformula reads, by name.
     pub drones: Vec<String>,
     /// 1-based conjunct of the margins table.
     pub conjunct: usize,
@@ -31,6 +32,7 @@ pub struct FirstViolation {
 /// The verification of one plan.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PlanVerification {
+    /// Satisfied, violated or undecided at t = 0.
     pub verdict: Verdict,
     /// `verdict == satisfied`: φ holds in continuous time on the plan's pieces.
     pub verified: bool,
@@ -38,7 +40,9 @@ pub struct PlanVerification {
     pub continuous_lower_bound: f64,
     /// The grid cell of the bound, seconds.
     pub grid_cell: f64,
+    /// Where the plan first breaks the mission, when it does.
     pub first_violation: Option<FirstViolation>,
+    /// The per-conjunct margins on the plan.
     pub margins: Margins,
 }
 

@@ -225,6 +225,7 @@ pub struct Exact;
 /// The smooth semantics at sharpness `k` (> 0, finite).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Smooth {
+    /// The sharpness: larger is closer to exact min/max.
     pub k: f64,
 }
 
@@ -284,12 +285,17 @@ impl Semantics for Smooth {
 /// Keeping the two apart avoids underflow when an operand's first stored time is after t.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Chain {
+    /// Buffer index of the lhs value at time t (see above).
     pub lhs: usize,
+    /// First time whose lhs value is stored.
     pub lhs_lo: usize,
+    /// Buffer index of the rhs value at time t.
     pub rhs: usize,
+    /// First time whose rhs value is stored.
     pub rhs_lo: usize,
-    /// The outer offsets at t (after clipping).
+    /// First outer offset at t (after clipping).
     pub jlo: usize,
+    /// Last outer offset at t (after clipping).
     pub jhi: usize,
     /// 0 for the inner window 0 ≤ l < j (the paper's [t, t')), 1 for 0 ≤ l ≤ j (strictified).
     pub extra: usize,
@@ -304,6 +310,7 @@ pub struct Chain {
 pub struct ChainScratch {
     /// prefix[n]: running min (Until) or offset-free max (Release) of the first n lhs samples.
     pub prefix: Vec<f64>,
+    /// The adjoint of `prefix`, for [`chain_back`].
     pub prefix_adj: Vec<f64>,
     /// inner[j − jlo]: the inner value at outer offset j.
     pub inner: Vec<f64>,

@@ -1,3 +1,4 @@
+#![deny(missing_docs)]
 //! `stlc-runtime`: what generated mission code and planners link against.
 //!
 //! - [`kernels`]: the one copy of evaluation arithmetic (smooth min/max, weights, the
@@ -24,6 +25,9 @@ pub mod kernels;
 pub mod live;
 pub mod mission;
 #[cfg(feature = "planner")]
+// The planner's QP layer is being rewritten (its constants move into `PlannerOptions`); its
+// public items get their docs with that rewrite, until then they are exempt.
+#[allow(missing_docs, rustdoc::private_intra_doc_links, rustdoc::broken_intra_doc_links)]
 pub mod optimize;
 pub mod plan;
 #[cfg(feature = "sim")]

@@ -35,34 +35,60 @@ pub const MAX_SAMPLES: usize = 1_000_000_000;
 pub enum GridError {
     /// A period or the horizon is zero, negative or not finite.
     #[error("the {name} must be positive and finite, got {value} s")]
-    NonPositive { name: &'static str, value: f64 },
+    NonPositive {
+        /// Which value.
+        name: &'static str,
+        /// Its value, seconds.
+        value: f64,
+    },
     #[error(
         "the sample period ({sample_period} s) does not divide the waypoint period ({waypoint_period} s): \
          the ratio is {ratio}"
     )]
+    /// The sample period is not an integer fraction of the waypoint period.
     SamplePeriodDoesNotDivide {
+        /// Tf, seconds.
         waypoint_period: f64,
+        /// dt', seconds.
         sample_period: f64,
+        /// Tf / dt'.
         ratio: f64,
     },
+    /// H = Tf/dt' is above [`MAX_SAMPLES_PER_SEGMENT`].
     #[error("{per_segment} samples per waypoint period is too many (at most {MAX_SAMPLES_PER_SEGMENT})")]
-    TooManySamplesPerSegment { per_segment: f64 },
+    TooManySamplesPerSegment {
+        /// Tf / dt'.
+        per_segment: f64,
+    },
+    /// The horizon is not N·Tf for a whole N.
     #[error("the horizon ({horizon} s) is not a whole number of waypoint periods ({waypoint_period} s)")]
     HorizonNotMultiple {
+        /// The horizon, seconds.
         horizon: f64,
+        /// Tf, seconds.
         waypoint_period: f64,
         /// horizon / waypoint period.
         ratio: f64,
     },
+    /// The horizon is shorter than Tf.
     #[error("the horizon ({horizon} s) is shorter than one waypoint period ({waypoint_period} s)")]
-    NoSegments { horizon: f64, waypoint_period: f64 },
+    NoSegments {
+        /// The horizon, seconds.
+        horizon: f64,
+        /// Tf, seconds.
+        waypoint_period: f64,
+    },
     #[error(
         "a horizon of {horizon} s gives too many samples ({segments} segments of {per_segment}; \
          at most {MAX_SEGMENTS} segments and {MAX_SAMPLES} samples)"
     )]
+    /// N or N·H is above [`MAX_SEGMENTS`] or [`MAX_SAMPLES`].
     TooManySamples {
+        /// The horizon, seconds.
         horizon: f64,
+        /// N = horizon / Tf.
         segments: f64,
+        /// H, samples per segment.
         per_segment: usize,
     },
 }
@@ -223,6 +249,7 @@ pub enum Motion {
 }
 
 impl Motion {
+    /// `stop_and_go` or `free_velocity`, as missions and plan files spell it.
     pub fn as_str(self) -> &'static str {
         match self {
             Motion::StopAndGo => "stop_and_go",
@@ -234,11 +261,14 @@ impl Motion {
 /// An axis-aligned box `[lo, hi]` in metres.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
+    /// Lower corner.
     pub lo: [f64; 3],
+    /// Upper corner.
     pub hi: [f64; 3],
 }
 
 impl Aabb {
+    /// Closed membership test.
     pub fn contains(&self, p: [f64; 3]) -> bool {
         (0..3).all(|a| self.lo[a] <= p[a] && p[a] <= self.hi[a])
     }
@@ -273,10 +303,13 @@ pub enum SmoothingKind {
 /// ρ − lower_path/k ≤ ρ̃ ≤ ρ + upper_path/k.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SmoothingInfo {
+    /// Sound or log-sum-exp.
     pub kind: SmoothingKind,
     /// The sharpness the mission asks for (the last stage of continuation).
     pub k: f64,
+    /// Σ over the formula's paths of the lower error terms (L·k).
     pub lower_path: f64,
+    /// Σ over the paths of the upper error terms (U·k; 0 in sound mode).
     pub upper_path: f64,
 }
 
@@ -302,9 +335,22 @@ impl SmoothingInfo {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Shape {
+    /// An axis-aligned box.
     Box(Aabb),
-    Ball { center: [f64; 3], radius: f64 },
-    Polytope { normals: Vec<[f64; 3]>, offsets: Vec<f64> },
+    /// A closed ball.
+    Ball {
+        /// Centre, metres.
+        center: [f64; 3],
+        /// Radius, metres.
+        radius: f64,
+    },
+    /// The intersection of half-spaces `normals[i] · p ≤ offsets[i]`.
+    Polytope {
+        /// Row normals.
+        normals: Vec<[f64; 3]>,
+        /// Row offsets.
+        offsets: Vec<f64>,
+    },
 }
 
 impl Shape {
@@ -327,7 +373,9 @@ impl Shape {
 /// A region the mission names (random starts are drawn outside all of them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RegionInfo {
+    /// The region's name.
     pub name: String,
+    /// Its shape.
     pub shape: Shape,
 }
 
@@ -339,16 +387,22 @@ pub struct RegionInfo {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub struct MissionInfo {
+    /// The mission's name.
     pub name: String,
+    /// Every drone with its limits and start, in mission order.
     pub drones: Vec<DroneInfo>,
+    /// The world box the drones must stay inside.
     pub world: Aabb,
     /// Tf, dt' and N (serialised as `waypoint_period`, `sample_period`, `segments`).
     #[serde(flatten)]
     pub grid: SampleGrid,
+    /// Stop-and-go or free-velocity waypoints.
     pub motion: Motion,
     /// Whether any predicate reads velocities (then samples carry them).
     pub uses_velocity: bool,
+    /// The smoothing and its error bounds.
     pub smoothing: SmoothingInfo,
+    /// The named regions.
     pub regions: Vec<RegionInfo>,
     /// The largest separation bound between two drones in the formula (0 if none).
     pub max_separation: f64,
@@ -385,22 +439,27 @@ impl MissionInfo {
             structure: crate::structure::MissionStructure::default(),
         }
     }
+    /// Sets whether any predicate reads velocities.
     pub fn with_uses_velocity(mut self, uses_velocity: bool) -> MissionInfo {
         self.uses_velocity = uses_velocity;
         self
     }
+    /// Sets the named regions.
     pub fn with_regions(mut self, regions: Vec<RegionInfo>) -> MissionInfo {
         self.regions = regions;
         self
     }
+    /// Sets the largest separation bound between two drones.
     pub fn with_max_separation(mut self, max_separation: f64) -> MissionInfo {
         self.max_separation = max_separation;
         self
     }
+    /// Sets whether the plan must end at rest.
     pub fn with_terminal_velocity_zero(mut self, terminal_velocity_zero: bool) -> MissionInfo {
         self.terminal_velocity_zero = terminal_velocity_zero;
         self
     }
+    /// Sets the formula's task structure for the planner's initialiser.
     pub fn with_structure(mut self, structure: crate::structure::MissionStructure) -> MissionInfo {
         self.structure = structure;
         self

@@ -62,6 +62,7 @@ pub enum Mode {
 /// Why a planner run ended.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Status {
     /// The predicted decrease (or the step) fell below tolerance at the final k: a KKT point.
     Converged,
@@ -69,7 +70,9 @@ pub enum Status {
     Certified,
     /// The line search failed with a trust region at its minimum: no progress possible.
     Stalled,
+    /// The iteration budget ran out.
     MaxIterations,
+    /// The time budget ran out.
     TimeBudget,
     /// A start with a lower index certified first (Boolean multi-start only).
     Cancelled,
@@ -79,6 +82,7 @@ pub enum Status {
     /// The QP (the planner's interior-point blocks) failed twice in a row, even after a
     /// Hessian reset.
     QpFailure {
+        /// The QP solver's failure, as its message.
         solver_status: String,
     },
 }
@@ -145,13 +149,18 @@ impl Default for PolynomialConvention {
 /// One quintic piece: per axis the coefficients c₀…c₅ of local time, ascending powers.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PiecePlan {
+    /// Length of the piece in seconds.
     pub duration: f64,
+    /// x(τ) coefficients c₀…c₅.
     pub x: [f64; 6],
+    /// y(τ) coefficients.
     pub y: [f64; 6],
+    /// z(τ) coefficients.
     pub z: [f64; 6],
 }
 
 impl PiecePlan {
+    /// The piece's coefficients as written to the file.
     pub fn from_piece(p: &Piece) -> Self {
         Self {
             duration: p.duration,
@@ -160,6 +169,7 @@ impl PiecePlan {
             z: p.coeffs[2],
         }
     }
+    /// The runtime piece these coefficients describe.
     pub fn to_piece(&self) -> Piece {
         Piece {
             duration: self.duration,
@@ -168,19 +178,24 @@ impl PiecePlan {
     }
 }
 
+/// One drone's part of a plan: limits, waypoints, velocities and polynomial pieces.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DronePlan {
+    /// The drone's name in the mission.
     pub name: String,
     /// Per-axis speed bound v̄ the plan respects (m/s).
     pub vmax: [f64; 3],
     /// Per-axis acceleration bound ā (m/s²).
     pub amax: [f64; 3],
+    /// p₀, the start position.
     pub start: [f64; 3],
+    /// v₀, the start velocity.
     pub start_velocity: [f64; 3],
     /// p₀ … p_N, the start included.
     pub waypoints: Vec<[f64; 3]>,
     /// v₀ … v_N (zero for stop-and-go).
     pub velocities: Vec<[f64; 3]>,
+    /// The trajectory as N quintic pieces, one per segment.
     pub pieces: Vec<PiecePlan>,
     /// The smallest slack over this drone's inequality rows, in the row's own unit: how close
     /// the plan comes to its dynamic limits.
@@ -194,6 +209,7 @@ impl DronePlan {
     }
 }
 
+/// The robustness figures of a plan, smooth and exact.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Robustness {
     /// ρ̃(φ_s) at the mission's final k.
@@ -233,8 +249,11 @@ pub struct Verification {
 /// The first violating instant of a plan, the subformula failing there and its drones.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FirstViolation {
+    /// The first violating instant, seconds.
     pub time: f64,
+    /// The subformula that fails there.
     pub subformula: String,
+    /// The drones it reads, by name.
     pub drones: Vec<String>,
     /// The 1-based top-level conjunct of the mission's formula.
     pub conjunct: usize,
@@ -247,6 +266,7 @@ pub struct Plan {
     pub schema: u32,
     /// The stlc release that wrote the plan.
     pub stlc_version: String,
+    /// The mission's name.
     pub mission: String,
     /// [`mission_hash`] of the elaborated mission; `null` when the planner ran without the
     /// mission text (generated code called directly).
@@ -257,25 +277,35 @@ pub struct Plan {
     pub mission_file: Option<String>,
     /// The mission's parameters (after `--set`); `null` when the caller set none.
     pub params: serde_json::Value,
+    /// Robust or Boolean planning.
     pub mode: Mode,
+    /// Stop-and-go or free-velocity waypoints.
     pub motion: Motion,
+    /// Tf, seconds.
     pub waypoint_period: f64,
+    /// dt', seconds.
     pub sample_period: f64,
     /// The plan's duration N·Tf, s: every drone's pieces cover [0, horizon].
     pub horizon: f64,
+    /// The units of every number in the file.
     pub units: Units,
+    /// How the piece coefficients are to be read.
     pub polynomial: PolynomialConvention,
     /// The mission's world box.
     pub world: Aabb,
+    /// Every drone's plan, in mission order.
     pub drones: Vec<DronePlan>,
+    /// The robustness of the plan at the end of the run.
     pub robustness: Robustness,
     /// Wall-clock time of the whole planner call (phase 1, all starts, evaluation).
     pub solve_time_s: f64,
     /// SQP iterations of the kept start.
     pub iterations: usize,
+    /// Why the planner stopped.
     pub status: Status,
     /// Which start was kept, of how many (retries included).
     pub start_index: usize,
+    /// How many starts were tried.
     pub starts: usize,
     /// How many of `starts` were retries, run one after another once the parallel starts had
     /// not certified (0 in plans from before the key existed).
@@ -305,6 +335,7 @@ pub struct Plan {
 /// fly in that time (the planner's reachability bound computes it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Unreachable {
+    /// The drone's name.
     pub drone: String,
     /// The region's name when the mission names it.
     pub region: Option<String>,
@@ -312,6 +343,7 @@ pub struct Unreachable {
     pub by: f64,
     /// The axis (0 = x) and the distance to the region along it (m).
     pub axis: usize,
+    /// The distance to the region along `axis`, m.
     pub distance: f64,
     /// v̄_axis · by: the farthest the drone can fly along the axis (m).
     pub reach: f64,
@@ -339,24 +371,44 @@ impl std::fmt::Display for Unreachable {
 /// A plan file that cannot be used. Every variant names where: a JSON line and column, or the
 /// key path (`drones[1].pieces[3].duration`).
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum PlanFileError {
+    /// The file is not valid JSON.
     #[error("line {line}, column {column}: {message}")]
     Syntax {
+        /// 1-based line.
         line: usize,
+        /// 1-based column.
         column: usize,
+        /// serde_json's message.
         message: String,
     },
+    /// A JSON value of the wrong type or shape at a key path.
     #[error("`{path}`: {message} (line {line}, column {column})")]
     Shape {
+        /// The key path, e.g. `drones[1].pieces[3]`.
         path: String,
+        /// 1-based line.
         line: usize,
+        /// 1-based column.
         column: usize,
+        /// What was expected.
         message: String,
     },
+    /// A schema version this stlc does not read.
     #[error("`schema`: this stlc reads plan schema {SCHEMA}, the file has {found}{}", if *found > SCHEMA { " (written by a newer stlc)" } else { "" })]
-    Schema { found: u32 },
+    Schema {
+        /// The file's `schema`.
+        found: u32,
+    },
+    /// A value that parses but breaks a rule (lengths, finiteness, continuity).
     #[error("`{path}`: {message}")]
-    Invalid { path: String, message: String },
+    Invalid {
+        /// The key path.
+        path: String,
+        /// Which rule and how.
+        message: String,
+    },
 }
 
 fn invalid(path: impl Into<String>, message: impl Into<String>) -> PlanFileError {

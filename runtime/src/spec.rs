@@ -10,6 +10,7 @@ use crate::mission::{MissionInfo, SmoothingKind};
 /// Shape of the sampled signal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SampleLayout {
+    /// Number of drones.
     pub drones: usize,
     /// Samples per drone, t = 0 included.
     pub samples: usize,
@@ -20,6 +21,7 @@ impl SampleLayout {
     pub fn len(&self) -> usize {
         self.drones * self.samples * 3
     }
+    /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -33,7 +35,9 @@ impl SampleLayout {
 /// A sampled fleet trajectory. `vel` is empty when the mission reads no velocity.
 #[derive(Clone, Copy, Debug)]
 pub struct Samples<'a> {
+    /// Positions, `(drone·samples + i)·3 + axis`.
     pub pos: &'a [f64],
+    /// Velocities in the same layout, or empty.
     pub vel: &'a [f64],
 }
 
@@ -41,7 +45,9 @@ pub struct Samples<'a> {
 /// as [`Samples`]. `vel` is empty when the mission reads no velocity.
 #[derive(Debug)]
 pub struct SampleGradient<'a> {
+    /// ∂ρ/∂positions, in the layout of [`Samples::pos`].
     pub pos: &'a mut [f64],
+    /// ∂ρ/∂velocities, or empty.
     pub vel: &'a mut [f64],
 }
 

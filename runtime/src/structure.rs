@@ -34,18 +34,46 @@ pub enum Task {
     /// At least one of these (an empty list is `false`).
     Any(Vec<Task>),
     /// Drone `drone` is inside region `region` at the evaluation time.
-    In { drone: usize, region: usize },
+    In {
+        /// Drone index.
+        drone: usize,
+        /// Index into [`MissionInfo::regions`](crate::mission::MissionInfo::regions).
+        region: usize,
+    },
     /// Drone `drone` is outside region `region` at the evaluation time.
-    Out { drone: usize, region: usize },
+    Out {
+        /// Drone index.
+        drone: usize,
+        /// Index into [`MissionInfo::regions`](crate::mission::MissionInfo::regions).
+        region: usize,
+    },
     /// `task` holds at every t in [t₀ + lo, t₀ + hi].
-    Always { lo: f64, hi: f64, task: Box<Task> },
+    Always {
+        /// Window start after t₀, seconds.
+        lo: f64,
+        /// Window end after t₀, seconds.
+        hi: f64,
+        /// What must hold.
+        task: Box<Task>,
+    },
     /// `task` holds at some t in [t₀ + lo, t₀ + hi].
-    Eventually { lo: f64, hi: f64, task: Box<Task> },
+    Eventually {
+        /// Window start after t₀, seconds.
+        lo: f64,
+        /// Window end after t₀, seconds.
+        hi: f64,
+        /// What must hold.
+        task: Box<Task>,
+    },
     /// `reach` holds at some t' in [t₀ + lo, t₀ + hi], and `hold` on [t₀, t').
     Until {
+        /// Window start after t₀, seconds.
         lo: f64,
+        /// Window end after t₀, seconds.
         hi: f64,
+        /// What must hold until then.
         hold: Box<Task>,
+        /// What must be reached.
         reach: Box<Task>,
     },
     /// A condition the initialiser does not plan for (separation, velocity bounds, …).

@@ -32,7 +32,9 @@ pub(crate) const TIME_TOLERANCE: f64 = 1e-6;
 /// A parsed trace in the [`SampleLayout`] flat layout.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trace {
+    /// Drones and samples per drone.
     pub layout: SampleLayout,
+    /// dt', seconds.
     pub sample_period: f64,
     /// Positions, `(drone·samples + i)·3 + axis`.
     pub pos: Vec<f64>,
@@ -41,12 +43,14 @@ pub struct Trace {
 }
 
 impl Trace {
+    /// The positions and velocities as the evaluator reads them.
     pub fn samples(&self) -> Samples<'_> {
         Samples {
             pos: &self.pos,
             vel: &self.vel,
         }
     }
+    /// Whether the trace has velocity columns.
     pub fn has_velocity(&self) -> bool {
         !self.vel.is_empty()
     }
@@ -54,6 +58,7 @@ impl Trace {
     pub fn len(&self) -> usize {
         self.layout.samples
     }
+    /// Whether the trace has no samples.
     pub fn is_empty(&self) -> bool {
         self.layout.samples == 0
     }
@@ -74,48 +79,100 @@ pub struct Location {
 #[derive(Clone, Debug, PartialEq, Error)]
 #[error("{}{kind}", .at.as_ref().map(|a| format!("{}:{}: ", a.line, a.column)).unwrap_or_default())]
 pub struct TraceError {
+    /// What is wrong.
     pub kind: TraceErrorKind,
     /// `None` for errors about the whole trace (empty input, invalid sample period).
     pub at: Option<Location>,
 }
 
+/// What is wrong with a trace file.
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum TraceErrorKind {
+    /// No header line.
     #[error("the trace is empty (expected a header line `t,<drone>.x,...`)")]
     Empty,
+    /// The first column is not `t`.
     #[error("the first column must be `t`, found `{found}`")]
-    FirstColumnNotTime { found: String },
+    FirstColumnNotTime {
+        /// The first header.
+        found: String,
+    },
+    /// A column names a drone the mission does not have.
     #[error("unknown drone `{drone}` in column `{name}`{}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default())]
     UnknownDrone {
+        /// The column's header.
         name: String,
+        /// The drone part of it.
         drone: String,
+        /// The closest drone name, if one is close.
         hint: Option<String>,
     },
+    /// A header that is not `<drone>.<axis>`.
     #[error("unknown column `{name}` (expected `<drone>.x|y|z` or `<drone>.vx|vy|vz`)")]
-    UnknownColumn { name: String },
+    UnknownColumn {
+        /// The header.
+        name: String,
+    },
+    /// A column that appears twice.
     #[error("duplicate column `{name}` (first at column {first})")]
-    DuplicateColumn { name: String, first: usize },
+    DuplicateColumn {
+        /// The header.
+        name: String,
+        /// 1-based column of its first occurrence.
+        first: usize,
+    },
+    /// A position column a drone needs is absent.
     #[error("missing column `{name}`")]
-    MissingColumn { name: String },
+    MissingColumn {
+        /// The missing header.
+        name: String,
+    },
+    /// A row with another number of fields than the header.
     #[error("expected {expected} fields like the header, found {found}")]
-    FieldCount { expected: usize, found: usize },
+    FieldCount {
+        /// Fields in the header.
+        expected: usize,
+        /// Fields in the row.
+        found: usize,
+    },
+    /// A field that is not a number.
     #[error("cannot parse `{text}` as a number")]
-    BadNumber { text: String },
+    BadNumber {
+        /// The field.
+        text: String,
+    },
+    /// A field that is NaN or infinite.
     #[error("`{text}` is not finite")]
-    NotFinite { text: String },
+    NotFinite {
+        /// The field.
+        text: String,
+    },
+    /// The time column is not 0, dt', 2·dt', ... .
     #[error("time {found} s, expected {expected} s (row {row} at dt' = {sample_period} s)")]
     NonUniformTime {
+        /// 1-based data row.
         row: usize,
+        /// The time in the row, seconds.
         found: f64,
+        /// The time the row should have, seconds.
         expected: f64,
+        /// dt', seconds.
         sample_period: f64,
     },
+    /// A header without data rows.
     #[error("the header has no data rows")]
     NoRows,
+    /// A sample period (given by the caller) that is not positive and finite.
     #[error("the sample period must be positive and finite, got {0}")]
     BadSamplePeriod(f64),
+    /// More rows than the reader's limit.
     #[error("the trace has {rows} data rows, more than the limit of {limit}")]
-    TooManyRows { rows: usize, limit: usize },
+    TooManyRows {
+        /// Rows in the file.
+        rows: usize,
+        /// The limit.
+        limit: usize,
+    },
 }
 
 impl TraceErrorKind {

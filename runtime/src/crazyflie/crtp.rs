@@ -24,8 +24,11 @@ pub mod port {
 /// One CRTP packet.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Packet {
+    /// The port (0–15), e.g. [`port::HIGH_LEVEL_COMMANDER`].
     pub port: u8,
+    /// The channel (0–3).
     pub channel: u8,
+    /// At most 30 payload bytes.
     pub payload: Vec<u8>,
 }
 

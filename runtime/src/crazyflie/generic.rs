@@ -29,21 +29,34 @@ pub enum Setpoint {
     /// Position (m), velocity (m/s), acceleration (m/s², gravity excluded), attitude quaternion
     /// `[x, y, z, w]` and body rates (rad/s).
     FullState {
+        /// Position, m.
         pos: [f64; 3],
+        /// Velocity, m/s.
         vel: [f64; 3],
+        /// Acceleration, m/s² (gravity excluded).
         acc: [f64; 3],
+        /// Attitude quaternion `[x, y, z, w]`.
         quat: [f64; 4],
+        /// Body rates, rad/s.
         rates: [f64; 3],
     },
     /// Absolute position (m) and yaw (degrees).
-    Position { pos: [f32; 3], yaw_deg: f32 },
+    Position {
+        /// Position, m.
+        pos: [f32; 3],
+        /// Yaw, degrees.
+        yaw_deg: f32,
+    },
 }
 
 /// A meta-command of channel 1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Meta {
     /// Lower the streaming priority so the high-level commander takes over again.
-    NotifySetpointStop { remain_valid_ms: u32 },
+    NotifySetpointStop {
+        /// How long the last streamed setpoint stays valid, milliseconds.
+        remain_valid_ms: u32,
+    },
 }
 
 /// "Smallest three" compression of a unit quaternion `[x, y, z, w]` (the firmware's
@@ -105,6 +118,7 @@ impl Setpoint {
         }
     }
 
+    /// The setpoint as a CRTP packet.
     pub fn encode(&self) -> Result<Packet, WireError> {
         let mut p = Vec::with_capacity(29);
         match self {
@@ -204,6 +218,7 @@ impl Meta {
         "notify_setpoint_stop"
     }
 
+    /// The meta-command as a CRTP packet.
     pub fn encode(&self) -> Result<Packet, WireError> {
         let Meta::NotifySetpointStop { remain_valid_ms } = *self;
         let mut p = vec![NOTIFY_SETPOINT_STOP];
@@ -211,6 +226,7 @@ impl Meta {
         Packet::new(port::GENERIC_COMMANDER, 1, p)
     }
 
+    /// Reads a meta-command back from its packet.
     pub fn decode(packet: &Packet) -> Result<Self, WireError> {
         expect_channel(packet, 1)?;
         let b = &packet.payload;

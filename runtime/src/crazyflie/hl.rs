@@ -38,45 +38,72 @@ pub enum TrajectoryKind {
 #[derive(Clone, Debug, PartialEq)]
 pub enum HlCommand {
     /// Motors off.
-    Stop { group_mask: u8 },
+    Stop {
+        /// Bit mask of the groups that execute it (0 = every drone).
+        group_mask: u8,
+    },
     /// Points trajectory `id` at `offset` of trajectory memory (`pieces` is ignored by the
     /// firmware for compressed trajectories, which end at a zero-duration piece).
     DefineTrajectory {
+        /// Trajectory id, below the firmware's number of definitions.
         id: u8,
+        /// Raw or compressed layout.
         kind: TrajectoryKind,
+        /// Byte offset in trajectory memory.
         offset: u32,
+        /// Number of pieces (raw trajectories).
         pieces: u8,
     },
     /// Take off to the absolute `height`; `yaw: None` keeps the current yaw.
     Takeoff {
+        /// Bit mask of the groups that execute it (0 = every drone).
         group_mask: u8,
+        /// Target height, metres.
         height: f32,
+        /// Target yaw, radians.
         yaw: Option<f32>,
+        /// Seconds to reach it.
         duration: f32,
     },
     /// Land to the absolute `height`; `yaw: None` keeps the current yaw.
     Land {
+        /// Bit mask of the groups that execute it (0 = every drone).
         group_mask: u8,
+        /// Target height, metres.
         height: f32,
+        /// Target yaw, radians.
         yaw: Option<f32>,
+        /// Seconds to reach it.
         duration: f32,
     },
     /// Fly to `pos` with `yaw` in `duration` seconds (smooth unless `linear`).
     GoTo {
+        /// Bit mask of the groups that execute it (0 = every drone).
         group_mask: u8,
+        /// Whether `pos` and `yaw` are relative to the current setpoint.
         relative: bool,
+        /// Linear rather than smooth interpolation.
         linear: bool,
+        /// Target position, metres.
         pos: [f32; 3],
+        /// Target yaw, radians.
         yaw: f32,
+        /// Seconds to reach it.
         duration: f32,
     },
     /// Play trajectory `id`; `timescale` > 1 slows playback.
     StartTrajectory {
+        /// Bit mask of the groups that execute it (0 = every drone).
         group_mask: u8,
+        /// Whether positions are offsets from the current position.
         relative_position: bool,
+        /// Whether yaw is an offset from the current yaw.
         relative_yaw: bool,
+        /// Play the trajectory backwards.
         reversed: bool,
+        /// Trajectory id.
         id: u8,
+        /// Playback time scale (1 = as planned).
         timescale: f32,
     },
 }

@@ -48,12 +48,16 @@ const YAW_SCALE: f64 = 1800.0 / std::f64::consts::PI;
 /// One memory write: `[mem_id, addr u32, data…]` on port 4 channel 2.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct MemoryWrite {
+    /// Memory id, as the drone's memory table numbers its memories.
     pub mem_id: u8,
+    /// Byte address in that memory.
     pub addr: u32,
+    /// The bytes to write.
     pub data: Vec<u8>,
 }
 
 impl MemoryWrite {
+    /// The write as a CRTP packet.
     pub fn encode(&self) -> Result<Packet, WireError> {
         if self.data.is_empty() || self.data.len() > MAX_WRITE_DATA {
             return Err(WireError::Length {
@@ -68,6 +72,7 @@ impl MemoryWrite {
         Packet::new(port::MEMORY, 2, p)
     }
 
+    /// Reads a write back from its packet.
     pub fn decode(packet: &Packet) -> Result<Self, WireError> {
         if packet.port != port::MEMORY || packet.channel != 2 {
             return Err(WireError::WrongPort {
@@ -143,10 +148,12 @@ pub(crate) fn check_definition(kind: TrajectoryKind, offset: u32, pieces: u8) ->
 /// A trajectory as it sits in the drone's trajectory memory: bytes to upload at `offset`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TrajectoryImage {
+    /// Raw or compressed layout.
     pub kind: TrajectoryKind,
     pub(crate) offset: u32,
     /// Pieces of the trajectory (the compressed terminator not counted).
     pub pieces: usize,
+    /// The bytes, hex in JSON.
     #[serde(with = "super::hex_bytes")]
     pub bytes: Vec<u8>,
 }
@@ -309,6 +316,7 @@ const COEFF_FIELDS: [&str; 6] = [
 pub struct RawPiece {
     /// x, y, z, yaw; c₀…c₇ each.
     pub coeffs: [[f32; 8]; 4],
+    /// Seconds.
     pub duration: f32,
 }
 
@@ -338,7 +346,9 @@ pub fn decode_raw(bytes: &[u8]) -> Result<Vec<RawPiece>, WireError> {
 /// and rad (0, 1, 3 or 7 of them).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompressedPiece {
+    /// Duration, milliseconds.
     pub duration_ms: u16,
+    /// The control points per axis (x, y, z, yaw).
     pub points: [Vec<f64>; 4],
 }
 
@@ -347,6 +357,7 @@ pub struct CompressedPiece {
 pub struct CompressedTrajectory {
     /// Start x, y, z (m) and yaw (rad).
     pub start: [f64; 4],
+    /// The pieces in order.
     pub pieces: Vec<CompressedPiece>,
 }
 

@@ -56,45 +56,85 @@ impl Firmware {
 
 /// Why a command cannot be encoded or a payload cannot be decoded.
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum WireError {
+    /// A value outside what its wire field can encode.
     #[error("{field} = {value} is out of range {range}")]
     Range {
+        /// The field.
         field: &'static str,
+        /// The value.
         value: f64,
+        /// The range the field accepts, as text.
         range: &'static str,
     },
+    /// A NaN or infinite value for a wire field.
     #[error("{field} is not finite")]
-    NotFinite { field: &'static str },
+    NotFinite {
+        /// The field.
+        field: &'static str,
+    },
+    /// A payload longer than CRTP allows.
     #[error("a CRTP payload holds at most 30 bytes, got {len}")]
-    PayloadTooLong { len: usize },
+    PayloadTooLong {
+        /// The payload's length.
+        len: usize,
+    },
+    /// A packet or memory image of the wrong length for its kind.
     #[error("{what}: expected {expected} bytes, found {found}")]
     Length {
+        /// What was being decoded.
         what: &'static str,
+        /// Bytes it needs.
         expected: usize,
+        /// Bytes given.
         found: usize,
     },
     #[error(
         "expected a packet on port {expected_port} channel {expected_channel}, found port {port} channel {channel}"
     )]
+    /// A packet on another port or channel than the decoder reads.
     WrongPort {
+        /// Port the decoder reads.
         expected_port: u8,
+        /// Channel the decoder reads.
         expected_channel: u8,
+        /// Port of the packet.
         port: u8,
+        /// Channel of the packet.
         channel: u8,
     },
+    /// An unknown command byte or enum value.
     #[error("unknown {what} {value}")]
-    Unknown { what: &'static str, value: u8 },
+    Unknown {
+        /// Which kind of value.
+        what: &'static str,
+        /// The byte.
+        value: u8,
+    },
+    /// A trajectory id the firmware has no slot for.
     #[error("trajectory id {id} is not below {limit} (the firmware's number of trajectory definitions)")]
-    TrajectoryId { id: u8, limit: u8 },
+    TrajectoryId {
+        /// The id.
+        id: u8,
+        /// The number of trajectory definitions.
+        limit: u8,
+    },
+    /// The trajectory memory image is inconsistent (the message says how).
     #[error("trajectory memory: {0}")]
     Memory(String),
     #[error(
         "{pieces} pieces do not fit in the 4096-byte trajectory memory at offset {offset}: raw needs {raw_bytes} bytes, compressed {compressed_bytes}"
     )]
+    /// A trajectory too large for the trajectory memory in both encodings.
     DoesNotFit {
+        /// Pieces in the trajectory.
         pieces: usize,
+        /// Where the upload would start, bytes.
         offset: u32,
+        /// Bytes the raw (uncompressed) encoding needs.
         raw_bytes: usize,
+        /// Bytes the compressed encoding needs.
         compressed_bytes: usize,
     },
 }

@@ -46,6 +46,7 @@ pub enum Via {
 }
 
 impl Via {
+    /// `hl` or `stream`, as `--via` spells it.
     pub fn as_str(self) -> &'static str {
         match self {
             Via::Hl => "hl",
@@ -57,6 +58,7 @@ impl Via {
 /// The timeline and firmware options of a script.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScriptOptions {
+    /// The firmware the packets are encoded for.
     pub firmware: Firmware,
     /// Trajectory id of the upload (`hl`).
     pub trajectory_id: u8,
@@ -132,23 +134,40 @@ impl ScriptOptions {
     }
 }
 
+/// Why a flight script cannot be built.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum ScriptError {
+    /// An option out of range.
     #[error("invalid script option {name}: {reason}")]
-    Option { name: &'static str, reason: String },
+    Option {
+        /// The option.
+        name: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// A command of one drone cannot be encoded.
     #[error("{drone}: {source}")]
     Wire {
+        /// The drone.
         drone: String,
+        /// The encoder's error.
         #[source]
         source: WireError,
     },
+    /// A plan piece is not a valid trajectory.
     #[error(transparent)]
     Trajectory(#[from] TrajectoryError),
+    /// Streamed setpoints further apart than the firmware's watchdog allows.
     #[error("{drone}: streamed packets at {from} s and {to} s are {gap} s apart (the watchdog needs < 0.5 s)")]
     Gap {
+        /// The drone.
         drone: String,
+        /// Time of the earlier packet, seconds.
         from: f64,
+        /// Time of the later packet, seconds.
         to: f64,
+        /// Their distance, seconds.
         gap: f64,
     },
 }
@@ -184,6 +203,7 @@ pub struct Step {
     /// Seconds from the start of the script.
     pub(crate) t: f64,
     pub(crate) action: Action,
+    /// The encoded packet, `None` for a memory upload.
     pub packet: Option<Packet>,
 }
 
@@ -196,6 +216,7 @@ pub struct Script {
     pub(crate) mission_start: f64,
     /// Script time of the last step (the motors are off).
     pub end: f64,
+    /// The steps in time order.
     pub steps: Vec<Step>,
 }
 

@@ -32,22 +32,43 @@ use crate::trajectory::Trajectory;
 
 pub use crazyflie_lib::crazyflie_link::{Connection, LinkContext};
 
+/// Why a live flight failed or stopped.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum LiveError {
+    /// The flight script could not be built.
     #[error(transparent)]
     Script(#[from] ScriptError),
+    /// An await took longer than the timeout.
     #[error("{drone}: {what} timed out after {seconds} s")]
-    Timeout { drone: String, what: String, seconds: f64 },
+    Timeout {
+        /// The drone.
+        drone: String,
+        /// What was awaited.
+        what: String,
+        /// The timeout, seconds.
+        seconds: f64,
+    },
+    /// The radio link or the drone reported an error.
     #[error("{drone}: {what}: {message}")]
     Link {
+        /// The drone.
         drone: String,
+        /// What was being done.
         what: String,
+        /// The link's message.
         message: String,
     },
+    /// The drone has no trajectory memory to upload to.
     #[error("{drone}: the drone reports no trajectory memory")]
-    NoTrajectoryMemory { drone: String },
+    NoTrajectoryMemory {
+        /// The drone.
+        drone: String,
+    },
+    /// Ctrl-C (or the caller) stopped the flight.
     #[error("aborted (every drone was sent LAND then STOP)")]
     Aborted,
+    /// A failure after which every drone was landed.
     #[error("{0} (every drone was sent LAND then STOP)")]
     Landed(Box<LiveError>),
 }
@@ -55,7 +76,9 @@ pub enum LiveError {
 /// Options of a live flight.
 #[derive(Clone, Debug)]
 pub struct LiveOptions {
+    /// High-level commander or streamed setpoints.
     pub via: Via,
+    /// The flight script's timeline and firmware.
     pub script: ScriptOptions,
     /// The longest any single await (connect, upload, send) may take.
     pub timeout: Duration,
@@ -75,6 +98,7 @@ impl Default for LiveOptions {
 pub struct LiveDrone {
     /// Index in the plan.
     pub index: usize,
+    /// The connected drone.
     pub cf: Arc<Crazyflie>,
 }
 

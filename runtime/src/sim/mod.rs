@@ -32,18 +32,30 @@ pub(crate) use controller::{Controller, Gains};
 pub(crate) use dynamics::{Airframe, Body};
 pub(crate) use onboard::Onboard;
 
+/// Why a plan could not be flown in the simulator.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum SimError {
+    /// The flight script could not be built.
     #[error(transparent)]
     Script(#[from] ScriptError),
+    /// A command could not be encoded or decoded.
     #[error(transparent)]
     Wire(#[from] WireError),
+    /// A plan piece is not a valid trajectory.
     #[error(transparent)]
     Trajectory(#[from] TrajectoryError),
+    /// The simulated firmware rejected a command (the message says why).
     #[error("firmware model: {0}")]
     Firmware(String),
+    /// A simulator option out of range.
     #[error("invalid simulator option {name}: {reason}")]
-    Option { name: &'static str, reason: String },
+    Option {
+        /// The option.
+        name: &'static str,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// Wind: a mean velocity plus gusts.
@@ -79,18 +91,26 @@ pub struct Noise {
     pub velocity: f64,
 }
 
+/// How the simulator flies a plan: command path, rates, airframe, controller, disturbances.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimOptions {
+    /// High-level commander or streamed setpoints.
     pub via: Via,
+    /// The flight script's timeline and firmware.
     pub script: ScriptOptions,
     /// Physics steps per second.
     pub physics_rate: f64,
     /// Controller updates per second; divides the physics rate.
     pub control_rate: f64,
+    /// Mass, inertia and motor model of the simulated quadrotor.
     pub airframe: Airframe,
+    /// The onboard controller's gains.
     pub gains: Gains,
+    /// A constant or gusting wind, if any.
     pub wind: Option<Wind>,
+    /// Sensor noise on the state estimate, if any.
     pub noise: Option<Noise>,
+    /// Seed of the noise and gusts.
     pub seed: u64,
 }
 
@@ -117,15 +137,20 @@ pub struct TrackingError {
     pub position_max: f64,
     /// Mission time of the largest position error, s.
     pub position_max_at: f64,
+    /// RMS position error, m.
     pub position_rms: f64,
     /// m/s.
     pub velocity_max: f64,
+    /// RMS velocity error, m/s.
     pub velocity_rms: f64,
 }
 
+/// One drone's flight: its tracking error and flown trace.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct DroneFlight {
+    /// The drone's name.
     pub name: String,
+    /// How far it flew from the plan.
     pub tracking: TrackingError,
     /// Whether the drone ended on the ground with its motors off.
     pub landed: bool,
@@ -134,6 +159,7 @@ pub struct DroneFlight {
 /// The result of flying a plan.
 #[derive(Clone, Debug)]
 pub struct Flight {
+    /// Every drone's flight, in plan order.
     pub drones: Vec<DroneFlight>,
     /// The flown positions and velocities at the plan's sample period, mission time 0 first:
     /// the trace to evaluate against the mission.

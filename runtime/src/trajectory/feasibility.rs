@@ -39,10 +39,13 @@ pub enum RowKind {
 /// Which quantity a row is about, for messages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct RowInfo {
+    /// The constraint family.
     pub kind: RowKind,
+    /// Drone index.
     pub drone: usize,
     /// Segment (or, for World and Pinned, waypoint) k, 1 … N.
     pub k: usize,
+    /// Axis, 0 = x.
     pub axis: usize,
 }
 
@@ -71,10 +74,14 @@ impl std::fmt::Display for RowInfo {
 /// One row, borrowed.
 #[derive(Clone, Copy, Debug)]
 pub struct Row<'a> {
+    /// Column indices of the row's non-zeros.
     pub cols: &'a [usize],
     pub(crate) vals: &'a [f64],
+    /// Lower bound (−∞ when absent).
     pub lower: f64,
+    /// Upper bound (+∞ when absent).
     pub upper: f64,
+    /// What the row is about.
     pub info: RowInfo,
 }
 
@@ -83,6 +90,7 @@ impl Row<'_> {
     pub(crate) fn dot(&self, x: &[f64]) -> f64 {
         self.cols.iter().zip(self.vals).map(|(&c, &v)| v * x[c]).sum()
     }
+    /// Whether lower = upper.
     pub fn is_equality(&self) -> bool {
         self.lower == self.upper
     }
@@ -92,6 +100,7 @@ impl Row<'_> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Violation {
     pub(crate) row: usize,
+    /// What the violated row is about.
     pub info: RowInfo,
     pub(crate) value: f64,
     pub(crate) lower: f64,
@@ -387,6 +396,7 @@ impl LinearConstraints {
         Ok(())
     }
 
+    /// The decision-vector layout the rows index.
     pub fn layout(&self) -> &Layout {
         &self.layout
     }
@@ -394,6 +404,7 @@ impl LinearConstraints {
     pub fn len(&self) -> usize {
         self.info.len()
     }
+    /// Whether there are no rows.
     pub fn is_empty(&self) -> bool {
         self.info.is_empty()
     }
@@ -415,6 +426,7 @@ impl LinearConstraints {
             info: self.info[i],
         }
     }
+    /// Every row in order.
     pub fn rows(&self) -> impl Iterator<Item = Row<'_>> {
         (0..self.len()).map(|i| self.row(i))
     }
@@ -429,18 +441,23 @@ impl LinearConstraints {
     pub fn row_start(&self) -> &[usize] {
         &self.row_start
     }
+    /// Column indices of every stored entry, row by row (see [`Self::row_start`]).
     pub fn cols(&self) -> &[usize] {
         &self.cols
     }
+    /// Values of every stored entry, aligned with [`Self::cols`].
     pub fn vals(&self) -> &[f64] {
         &self.vals
     }
+    /// Lower bound of every row.
     pub fn lower(&self) -> &[f64] {
         &self.lower
     }
+    /// Upper bound of every row.
     pub fn upper(&self) -> &[f64] {
         &self.upper
     }
+    /// What every row is about.
     pub fn infos(&self) -> &[RowInfo] {
         &self.info
     }

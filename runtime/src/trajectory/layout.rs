@@ -40,6 +40,7 @@ impl Layout {
         Self::from_grid(info.drones.len(), info.motion, info.grid)
     }
 
+    /// Number of drones.
     pub fn drones(&self) -> usize {
         self.drones
     }
@@ -47,6 +48,7 @@ impl Layout {
     pub fn segments(&self) -> usize {
         self.grid.segments()
     }
+    /// Stop-and-go or free velocity.
     pub fn motion(&self) -> Motion {
         self.motion
     }

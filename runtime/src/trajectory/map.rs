@@ -52,6 +52,7 @@ pub struct SplineMap {
 }
 
 impl SplineMap {
+    /// Tabulates the basis at every sample offset of a segment, once, for `layout`.
     pub fn new(layout: Layout) -> Self {
         let h = layout.samples_per_segment();
         let tf = layout.waypoint_period();
@@ -85,6 +86,7 @@ impl SplineMap {
         Self { layout, pos, vel, acc }
     }
 
+    /// The layout of the decision vector it maps.
     pub fn layout(&self) -> &Layout {
         &self.layout
     }

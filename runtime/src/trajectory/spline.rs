@@ -8,16 +8,22 @@ use crate::mission::Motion;
 /// Position, velocity, acceleration and jerk at one instant, per axis.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct State {
+    /// Position, m.
     pub pos: [f64; 3],
+    /// Velocity, m/s.
     pub vel: [f64; 3],
+    /// Acceleration, m/s².
     pub acc: [f64; 3],
+    /// Jerk, m/s³.
     pub jerk: [f64; 3],
 }
 
 /// The start of a segment: position and velocity (acceleration is always zero at waypoints).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct InitialState {
+    /// Position, m.
     pub pos: [f64; 3],
+    /// Velocity, m/s.
     pub vel: [f64; 3],
 }
 
@@ -32,7 +38,9 @@ impl InitialState {
 /// p(τ) = Σ cᵢ τⁱ. With c₆ = c₇ = 0 this is one Crazyflie `poly4d` piece.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Piece {
+    /// Length of the piece, seconds.
     pub duration: f64,
+    /// Per axis, the coefficients c₀…c₅ of local time τ.
     pub coeffs: [[f64; 6]; 3],
 }
 
@@ -138,6 +146,7 @@ impl Trajectory {
         Ok(Self { pieces, starts })
     }
 
+    /// The pieces in time order.
     pub fn pieces(&self) -> &[Piece] {
         &self.pieces
     }

@@ -3,7 +3,7 @@
 //! The CLI, the build-script API and the tests all go through these functions, so a mission
 //! checks the same way everywhere.
 
-use crate::check::{self, Override, formula::Mission};
+use crate::check::{self, ModuleSearch, Override, formula::Mission};
 use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::limits::Limits;
 use crate::source::{FileId, SourceMap, Span};
@@ -39,6 +39,9 @@ pub struct Frontend {
     pub diagnostics: Diagnostics,
     /// The elaborated mission, when there were no errors.
     pub mission: Option<Mission>,
+    /// Every local module file the mission imports (directly or not), as found on the search
+    /// path; read even when the check failed, so a build script can rerun when one changes.
+    pub imported_files: Vec<PathBuf>,
 }
 
 /// The overrides that take effect: for a parameter set more than once, the last value wins
@@ -56,15 +59,32 @@ pub(crate) fn last_wins(overrides: &[Override]) -> Vec<Override> {
 
 /// Parses and checks a mission given as bytes; `name` is how diagnostics refer to it.
 /// Repeated overrides of one parameter are [last-wins](last_wins). The default [`Limits`]
-/// apply; [`check_bytes_limited`] takes others.
+/// apply, and local modules (`use arena`) cannot be found: the text has no folder (see
+/// [`check_bytes_in`] for both).
 ///
 /// Never panics: invalid UTF-8 is a located diagnostic, like any other error.
 pub fn check_bytes(name: &str, bytes: &[u8], overrides: &[Override]) -> Frontend {
-    check_bytes_limited(name, bytes, overrides, &Limits::default())
+    check_bytes_in(name, bytes, overrides, &ModuleSearch::default(), &Limits::default())
 }
 
 /// [`check_bytes`] under the given limits (formula nodes, plan segments and samples).
 pub fn check_bytes_limited(name: &str, bytes: &[u8], overrides: &[Override], limits: &Limits) -> Frontend {
+    check_bytes_in(name, bytes, overrides, &ModuleSearch::default(), limits)
+}
+
+/// [`check_bytes`], with local modules looked up as `search` says.
+pub fn check_bytes_with(name: &str, bytes: &[u8], overrides: &[Override], search: &ModuleSearch) -> Frontend {
+    check_bytes_in(name, bytes, overrides, search, &Limits::default())
+}
+
+/// [`check_bytes`] with local modules looked up as `search` says, under the given limits.
+pub(crate) fn check_bytes_in(
+    name: &str,
+    bytes: &[u8],
+    overrides: &[Override],
+    search: &ModuleSearch,
+    limits: &Limits,
+) -> Frontend {
     let overrides = &last_wins(overrides)[..];
     let mut sources = SourceMap::new();
     match std::str::from_utf8(bytes) {
@@ -74,14 +94,19 @@ pub fn check_bytes_limited(name: &str, bytes: &[u8], overrides: &[Override], lim
                 let (m, d) = crate::syntax::parse_module(file, text);
                 (m, Diagnostics(d))
             };
-            let (mission, check_diags) = check::check(&mut sources, file, module, overrides, limits);
-            diagnostics.extend(check_diags.0);
-            let mission = if diagnostics.has_errors() { None } else { mission };
+            let checked = check::check(&mut sources, file, module, overrides, search, limits);
+            diagnostics.extend(checked.diagnostics.0);
+            let mission = if diagnostics.has_errors() {
+                None
+            } else {
+                checked.mission
+            };
             Frontend {
                 sources,
                 file,
                 diagnostics,
                 mission,
+                imported_files: checked.imported_files,
             }
         }
         Err(e) => {
@@ -99,6 +124,7 @@ pub fn check_bytes_limited(name: &str, bytes: &[u8], overrides: &[Override], lim
                 file,
                 diagnostics: Diagnostics(vec![d]),
                 mission: None,
+                imported_files: Vec::new(),
             }
         }
     }
@@ -124,13 +150,30 @@ impl Frontend {
     }
 }
 
-/// Reads and checks a mission file under the default [`Limits`].
+/// Reads and checks a mission file under the default [`Limits`]; local modules are looked up
+/// next to it.
 pub fn check_path(path: &Path, overrides: &[Override]) -> Result<Frontend, LoadError> {
-    check_path_limited(path, overrides, &Limits::default())
+    check_path_in(path, overrides, &[], &Limits::default())
 }
 
 /// Reads and checks a mission file under the given limits.
 pub fn check_path_limited(path: &Path, overrides: &[Override], limits: &Limits) -> Result<Frontend, LoadError> {
+    check_path_in(path, overrides, &[], limits)
+}
+
+/// Reads and checks a mission file; local modules are looked up next to it, then in each
+/// `include` folder in order (`-I DIR` on the command line).
+pub fn check_path_with(path: &Path, overrides: &[Override], include: &[PathBuf]) -> Result<Frontend, LoadError> {
+    check_path_in(path, overrides, include, &Limits::default())
+}
+
+/// [`check_path_with`] under the given limits.
+pub fn check_path_in(
+    path: &Path,
+    overrides: &[Override],
+    include: &[PathBuf],
+    limits: &Limits,
+) -> Result<Frontend, LoadError> {
     if path.is_dir() {
         return Err(LoadError::IsDirectory {
             path: path.to_path_buf(),
@@ -140,10 +183,7 @@ pub fn check_path_limited(path: &Path, overrides: &[Override], limits: &Limits) 
         path: path.to_path_buf(),
         source,
     })?;
-    Ok(check_bytes_limited(
-        &path.display().to_string(),
-        &bytes,
-        overrides,
-        limits,
-    ))
+    let name = path.display().to_string();
+    let search = ModuleSearch::for_mission(path, &name, include);
+    Ok(check_bytes_in(&name, &bytes, overrides, &search, limits))
 }

@@ -18,6 +18,7 @@ use crate::source::SourceMap;
 use crate::verify::{self, Fleet, Options, Verdict, VerifyError};
 use serde::Serialize;
 use std::fmt::Write as _;
+use stlc_runtime::mission::Guarantee;
 use stlc_runtime::spec::Samples;
 use thiserror::Error;
 
@@ -86,8 +87,15 @@ pub fn conjuncts(
             Lowered::Unsatisfiable => return Err(failed("it folds to `false`".into())),
         };
         let phi = flatten(&nnf, kind).ir;
-        let strict = strictify::strictify(&nnf, last, compiled.strictness).map_err(first)?;
-        let phi_s = flatten(&strict.ir, kind).ir;
+        // With `guarantee = samples` the whole formula is not strictified (φ_s = φ), and
+        // neither are its conjuncts.
+        let phi_s = match compiled.info.guarantee {
+            Guarantee::Continuous => {
+                let strict = strictify::strictify(&nnf, last, compiled.strictness).map_err(first)?;
+                flatten(&strict.ir, kind).ir
+            }
+            Guarantee::Samples => phi.clone(),
+        };
         let resolve = |span| {
             let mut r = SpanRef::new(span);
             if let Some(s) = sources {

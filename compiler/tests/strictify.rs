@@ -1,9 +1,10 @@
 //! The strictification property test (`semantics.md` §7.7 item 7), the backbone of the
 //! continuous-time guarantee.
 //!
-//! Random missions (formulas over boxes, balls, separations, point distances and velocity
-//! comparisons, with aligned and non-aligned windows, open and closed ends, nesting depth up to
-//! 3) and random quintic splines from the runtime's trajectory module (stop-and-go and
+//! Random missions (formulas over boxes, boxes unbounded in z, vertical cylinders with and
+//! without a z range, convex prisms with and without one, balls, separations, point distances
+//! and velocity comparisons, with aligned and non-aligned windows, open and closed ends,
+//! nesting depth up to 3; generated in `common/random.rs`) and random quintic splines from the runtime's trajectory module (stop-and-go and
 //! free-velocity, including overshoot between waypoints). Each drone's speed and acceleration
 //! bounds are set to the tightest values its spline actually respects, which makes the margins
 //! as small as the construction allows. The plan is made exactly as long as the formula's

@@ -151,3 +151,9 @@ fn corridor_plan_verifies() {
         Starts::Given(planning::parse_starts(&text, &names).unwrap()),
     );
 }
+
+#[test]
+fn keys_doors_2d_plan_verifies() {
+    // Planar walls and doors: the verifier sees only their x and y faces.
+    check("examples/keys_doors_2d.fbl", Starts::Declared);
+}

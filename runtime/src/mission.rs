@@ -12,7 +12,7 @@ use thiserror::Error;
 /// compile time that the runtime it is built with has the version it was generated for, so a
 /// runtime and a generator that disagree fail with a message naming both versions instead of
 /// an unresolved name or a missing struct field. Bumped whenever any of these changes.
-pub const GENERATED_CODE_VERSION: u32 = 2;
+pub const GENERATED_CODE_VERSION: u32 = 3;
 
 /// Relative tolerance for "this ratio is an integer": the sample period dividing the waypoint
 /// period, the horizon being whole waypoint periods, and (in the compiler) an interval end
@@ -332,17 +332,44 @@ impl SmoothingInfo {
 }
 
 /// A region of space. Polytope rows are as written (not normalised): `normal · p ≤ offset`.
+///
+/// The vertical shapes (`PlanarBox`, `Cylinder`, `Prism`) are bounded in x and y; their `z`
+/// is a range `[lo, hi]`, or `None` for no bound in z (a planar region: only x and y enter
+/// its robustness).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Shape {
     /// An axis-aligned box.
     Box(Aabb),
+    /// An axis-aligned rectangle in x and y, unbounded in z.
+    PlanarBox {
+        /// Lower corner (x, y).
+        lo: [f64; 2],
+        /// Upper corner (x, y).
+        hi: [f64; 2],
+    },
     /// A closed ball.
     Ball {
         /// Centre, metres.
         center: [f64; 3],
         /// Radius, metres.
         radius: f64,
+    },
+    /// A vertical cylinder: the disk of `radius` around `center` in x and y, over `z`.
+    Cylinder {
+        /// Axis position (x, y).
+        center: [f64; 2],
+        /// Radius, metres.
+        radius: f64,
+        /// The z range, or `None` for no bound in z.
+        z: Option<[f64; 2]>,
+    },
+    /// A vertical prism: a convex polygon in x and y (vertices counter-clockwise), over `z`.
+    Prism {
+        /// The polygon's vertices (x, y), counter-clockwise.
+        points: Vec<[f64; 2]>,
+        /// The z range, or `None` for no bound in z.
+        z: Option<[f64; 2]>,
     },
     /// The intersection of half-spaces `normals[i] · p ≤ offsets[i]`.
     Polytope {
@@ -353,19 +380,175 @@ pub enum Shape {
     },
 }
 
+/// Whether `z` lies in the optional vertical range (always, without one).
+fn in_z(z: Option<[f64; 2]>, p: f64) -> bool {
+    z.is_none_or(|[lo, hi]| lo <= p && p <= hi)
+}
+
+/// The outward edge rows of a counter-clockwise convex polygon: for each edge from vertex i
+/// to vertex i + 1, the normal n = (dy, −dx) and offset n · vertex_i, so that the polygon is
+/// { q : n · q ≤ offset for every edge }. Rows are not normalised.
+pub fn polygon_edges(points: &[[f64; 2]]) -> Vec<([f64; 2], f64)> {
+    let n = points.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (points[i], points[(i + 1) % n]);
+            let normal = [b[1] - a[1], a[0] - b[0]];
+            (normal, normal[0] * a[0] + normal[1] * a[1])
+        })
+        .collect()
+}
+
 impl Shape {
     /// Closed membership test.
     pub fn contains(&self, p: [f64; 3]) -> bool {
         match self {
             Shape::Box(b) => b.contains(p),
+            Shape::PlanarBox { lo, hi } => (0..2).all(|a| lo[a] <= p[a] && p[a] <= hi[a]),
             Shape::Ball { center, radius } => {
                 let d2: f64 = (0..3).map(|a| (p[a] - center[a]).powi(2)).sum();
                 d2 <= radius * radius
+            }
+            Shape::Cylinder { center, radius, z } => {
+                let d2 = (p[0] - center[0]).powi(2) + (p[1] - center[1]).powi(2);
+                d2 <= radius * radius && in_z(*z, p[2])
+            }
+            Shape::Prism { points, z } => {
+                in_z(*z, p[2])
+                    && polygon_edges(points)
+                        .iter()
+                        .all(|(n, b)| n[0] * p[0] + n[1] * p[1] <= *b)
             }
             Shape::Polytope { normals, offsets } => normals
                 .iter()
                 .zip(offsets)
                 .all(|(n, b)| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] <= *b),
+        }
+    }
+
+    /// The axis-aligned bounding box of the shape's part inside `world` (an unbounded z
+    /// takes the world's z range), or `None` for a polytope, whose extent is not computed
+    /// here. The box may be empty (hi < lo) when the shape misses the world.
+    pub fn bounds_within(&self, world: &Aabb) -> Option<Aabb> {
+        let z = |z: &Option<[f64; 2]>| z.unwrap_or([world.lo[2], world.hi[2]]);
+        let b = match self {
+            Shape::Box(b) => *b,
+            Shape::PlanarBox { lo, hi } => Aabb {
+                lo: [lo[0], lo[1], world.lo[2]],
+                hi: [hi[0], hi[1], world.hi[2]],
+            },
+            Shape::Ball { center, radius } => Aabb {
+                lo: center.map(|c| c - radius),
+                hi: center.map(|c| c + radius),
+            },
+            Shape::Cylinder { center, radius, z: zr } => {
+                let [zl, zh] = z(zr);
+                Aabb {
+                    lo: [center[0] - radius, center[1] - radius, zl],
+                    hi: [center[0] + radius, center[1] + radius, zh],
+                }
+            }
+            Shape::Prism { points, z: zr } => {
+                let [zl, zh] = z(zr);
+                let lo = [0, 1].map(|a| points.iter().map(|p| p[a]).fold(f64::INFINITY, f64::min));
+                let hi = [0, 1].map(|a| points.iter().map(|p| p[a]).fold(f64::NEG_INFINITY, f64::max));
+                Aabb {
+                    lo: [lo[0], lo[1], zl],
+                    hi: [hi[0], hi[1], zh],
+                }
+            }
+            Shape::Polytope { .. } => return None,
+        };
+        Some(Aabb {
+            lo: std::array::from_fn(|a| b.lo[a].max(world.lo[a])),
+            hi: std::array::from_fn(|a| b.hi[a].min(world.hi[a])),
+        })
+    }
+
+    /// An axis-aligned box inside the shape (its part within `world`): the box itself, a cube
+    /// inscribed in a ball, a square inscribed in a cylinder's disk, a square inscribed in the
+    /// largest disk around a prism's vertex mean; `None` for a polytope. Every point of it is
+    /// in the shape, so planners aim there and stay there.
+    pub fn inner_box_within(&self, world: &Aabb) -> Option<Aabb> {
+        let outer = self.bounds_within(world)?;
+        let square = |c: [f64; 2], half: f64| Aabb {
+            lo: [c[0] - half, c[1] - half, outer.lo[2]],
+            hi: [c[0] + half, c[1] + half, outer.hi[2]],
+        };
+        let b = match self {
+            Shape::Box(_) | Shape::PlanarBox { .. } => return Some(outer),
+            Shape::Ball { center, radius } => {
+                let h = radius / 3f64.sqrt();
+                Aabb {
+                    lo: center.map(|c| c - h),
+                    hi: center.map(|c| c + h),
+                }
+            }
+            Shape::Cylinder { center, radius, .. } => square(*center, radius / 2f64.sqrt()),
+            Shape::Prism { points, .. } => {
+                let c = self.center_within(world)?;
+                let depth = polygon_edges(points)
+                    .iter()
+                    .map(|(n, b)| (b - n[0] * c[0] - n[1] * c[1]) / n[0].hypot(n[1]))
+                    .fold(f64::INFINITY, f64::min);
+                square([c[0], c[1]], depth.max(0.0) / 2f64.sqrt())
+            }
+            Shape::Polytope { .. } => return None,
+        };
+        Some(Aabb {
+            lo: std::array::from_fn(|a| b.lo[a].max(world.lo[a])),
+            hi: std::array::from_fn(|a| b.hi[a].min(world.hi[a])),
+        })
+    }
+
+    /// A point inside the shape's part within `world` (its centre, or the centroid of its
+    /// polygon), for initial guesses; `None` for a polytope.
+    pub fn center_within(&self, world: &Aabb) -> Option<[f64; 3]> {
+        let b = self.bounds_within(world)?;
+        let mid = |a: usize| 0.5 * (b.lo[a] + b.hi[a]);
+        Some(match self {
+            Shape::Ball { center, .. } => *center,
+            Shape::Cylinder { center, .. } => [center[0], center[1], mid(2)],
+            Shape::Prism { points, .. } => {
+                // The vertex mean is inside a convex polygon.
+                let n = points.len() as f64;
+                let sx: f64 = points.iter().map(|p| p[0]).sum();
+                let sy: f64 = points.iter().map(|p| p[1]).sum();
+                [sx / n, sy / n, mid(2)]
+            }
+            _ => [mid(0), mid(1), mid(2)],
+        })
+    }
+}
+
+/// What a certified plan guarantees (`plan { guarantee = ... }`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Guarantee {
+    /// ρ(φ_s) > 0 on the samples of a feasible spline ⇒ the spline satisfies φ in continuous
+    /// time (strictification).
+    #[default]
+    Continuous,
+    /// No strictification (φ_s = φ): ρ(φ) > 0 means φ holds at the samples t_i = i·dt' only,
+    /// and nothing is claimed between them.
+    Samples,
+}
+
+impl Guarantee {
+    /// `continuous` or `samples`, as missions and plan files spell it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Guarantee::Continuous => "continuous",
+            Guarantee::Samples => "samples",
+        }
+    }
+    /// The warning every output carries for a sampled-only mission; `None` for `continuous`.
+    pub fn warning(self) -> Option<&'static str> {
+        match self {
+            Guarantee::Continuous => None,
+            Guarantee::Samples => Some(
+                "NO CONTINUOUS-TIME GUARANTEE: guarantee = samples, so φ is checked at the samples only and the trajectory may violate it between them",
+            ),
         }
     }
 }
@@ -412,11 +595,15 @@ pub struct MissionInfo {
     /// producer predates it: the planner then guesses from the region list alone).
     #[serde(default)]
     pub structure: crate::structure::MissionStructure,
+    /// What a positive ρ(φ_s) certifies: continuous time, or the samples only.
+    #[serde(default)]
+    pub guarantee: Guarantee,
 }
 
 impl MissionInfo {
     /// A mission with no velocity predicates, no named regions, no separation bound, a free
-    /// terminal velocity and no formula structure; the `with_*` setters change those.
+    /// terminal velocity, no formula structure and the continuous-time guarantee; the `with_*`
+    /// setters change those.
     pub fn new(
         name: impl Into<String>,
         drones: Vec<DroneInfo>,
@@ -437,6 +624,7 @@ impl MissionInfo {
             max_separation: 0.0,
             terminal_velocity_zero: false,
             structure: crate::structure::MissionStructure::default(),
+            guarantee: Guarantee::Continuous,
         }
     }
     /// Sets whether any predicate reads velocities.
@@ -462,6 +650,11 @@ impl MissionInfo {
     /// Sets the formula's task structure for the planner's initialiser.
     pub fn with_structure(mut self, structure: crate::structure::MissionStructure) -> MissionInfo {
         self.structure = structure;
+        self
+    }
+    /// Sets what a positive certified robustness guarantees.
+    pub fn with_guarantee(mut self, guarantee: Guarantee) -> MissionInfo {
+        self.guarantee = guarantee;
         self
     }
     /// H = Tf/dt', samples per segment.

@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::mission::{Aabb, Motion};
+use crate::mission::{Aabb, Guarantee, Motion};
 use crate::trace::Trace;
 use crate::trajectory::{Piece, State, Trajectory, TrajectoryError};
 
@@ -220,8 +220,9 @@ pub struct Robustness {
     pub strict: f64,
     /// `sampled > 0`: φ holds at the samples.
     pub satisfied: bool,
-    /// `strict > 0`: the sampled strictified formula holds, so φ holds in continuous time; the
-    /// smooth value only steers the search.
+    /// `strict > 0`: the sampled strictified formula holds, so φ holds in continuous time (with
+    /// the plan's `guarantee` `samples`, φ_s = φ: at the samples only); the smooth value only
+    /// steers the search.
     pub certified: bool,
     /// The certificate threshold at the final k (0 in sound mode).
     pub threshold: f64,
@@ -295,6 +296,11 @@ pub struct Plan {
     pub world: Aabb,
     /// Every drone's plan, in mission order.
     pub drones: Vec<DronePlan>,
+    /// What `robustness.certified` means: `continuous` (φ holds in continuous time) or
+    /// `samples` (the mission's `guarantee = samples`: φ holds at the samples only, nothing is
+    /// claimed between them). Absent in files from before the key: `continuous`.
+    #[serde(default)]
+    pub guarantee: Guarantee,
     /// The robustness of the plan at the end of the run.
     pub robustness: Robustness,
     /// Wall-clock time of the whole planner call (phase 1, all starts, evaluation).

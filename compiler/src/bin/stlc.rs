@@ -64,6 +64,11 @@ struct Common {
     /// a parameter is set twice, the last value wins).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_override, global = true)]
     set: Vec<Override>,
+    /// A folder of local modules (`use arena`, `use lib::arena`), searched after the mission
+    /// file's own folder (repeatable, searched in order). Modules never resolve outside these
+    /// folders.
+    #[arg(short = 'I', long = "include", value_name = "DIR", global = true)]
+    include: Vec<PathBuf>,
     /// How to print diagnostics and errors: rustc-style text on stderr, or one JSON object per
     /// line on stderr.
     #[arg(long, value_enum, default_value_t = MessageFormat::Human, global = true)]
@@ -441,9 +446,18 @@ fn run() -> Outcome {
         Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common, &reporter),
         Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common, &reporter),
         Some(Command::Export { args }) => flight::cmd_export(&args, &common.limits(), &reporter),
-        Some(Command::Fly { args }) => flight::cmd_fly(&args, &common.limits(), &reporter),
-        Some(Command::Verify { args }) => verification::cmd_verify(&args, &common, &reporter),
-        Some(Command::Render { args }) => verification::cmd_render(&args, &common, &reporter),
+        Some(Command::Fly { args }) => match check_include(&common.include, &reporter) {
+            Ok(()) => flight::cmd_fly(&args, &common.include, &common.limits(), &reporter),
+            Err(o) => o,
+        },
+        Some(Command::Verify { args }) => match check_include(&common.include, &reporter) {
+            Ok(()) => verification::cmd_verify(&args, &common, &reporter),
+            Err(o) => o,
+        },
+        Some(Command::Render { args }) => match check_include(&common.include, &reporter) {
+            Ok(()) => verification::cmd_render(&args, &common, &reporter),
+            Err(o) => o,
+        },
         None => {
             let Some(file) = cli.file else {
                 return reporter.fail_plain(
@@ -543,10 +557,26 @@ fn misspelt_subcommand(cmd: &clap::Command, args: &[OsString]) -> Option<clap::E
 
 // ------------------------------------------------------------------------------ subcommands
 
-/// Reads and checks the mission; an unreadable file is an I/O error (exit 2).
+/// Reads and checks the mission; an unreadable file or a missing `-I` folder is an I/O error
+/// (exit 2).
 fn load(file: &Path, common: &Common, reporter: &Reporter) -> Result<Frontend, Outcome> {
-    driver::check_path_limited(file, &common.set, &common.limits())
+    check_include(&common.include, reporter)?;
+    driver::check_path_in(file, &common.set, &common.include, &common.limits())
         .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, Code::CannotRead, e.to_string()))
+}
+
+/// Every `-I` folder must be a readable folder.
+fn check_include(include: &[PathBuf], reporter: &Reporter) -> Result<(), Outcome> {
+    for dir in include {
+        if std::fs::read_dir(dir).is_err() {
+            return Err(reporter.fail_plain(
+                Outcome::UsageOrIo,
+                Code::CannotRead,
+                format!("cannot read the module folder `{}` given with -I", dir.display()),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Reads an input file named on the command line (trace, starts) into the mission's source
@@ -1032,6 +1062,11 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     }
     if let Some(v) = &check {
         summary += &v.to_string();
+        if v.verdict == stlc::verify::Verdict::Violated
+            && compiled.info.guarantee == stlc_runtime::mission::Guarantee::Samples
+        {
+            summary += "  (guarantee = samples: the plan is certified at the samples only, and the pieces violate φ between them)\n";
+        }
         summary += &v.margins.table(verification::PLAN_MARGIN_ROWS, Some(&front.sources));
     }
     let summary_written = if json_on_stdout {
@@ -1052,11 +1087,14 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     if dest.is_none() && summary_written != Outcome::Success {
         return summary_written;
     }
-    // A plan the dense-time check finds violated is not certified, whatever the samples say.
+    // A plan the dense-time check finds violated is not certified, whatever the samples say;
+    // except when the mission asks for the samples only (`guarantee = samples`): then the
+    // certificate never covered the time between samples, as the summary says.
     let violated = check
         .as_ref()
         .is_some_and(|v| v.verdict == stlc::verify::Verdict::Violated);
-    if plan.certified() && !violated {
+    let sampled_only = compiled.info.guarantee == stlc_runtime::mission::Guarantee::Samples;
+    if plan.certified() && (!violated || sampled_only) {
         Outcome::Success
     } else {
         Outcome::NotCertified
@@ -1081,11 +1119,14 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
         "robustness: sampled ρ(φ) = {:.4}, strict ρ(φ_s) = {:.4}, smooth ρ̃(φ_s) = {:.4} (k = {:.1})",
         r.sampled, r.strict, r.smooth, r.k
     );
+    let sampled_only = plan.guarantee == stlc_runtime::mission::Guarantee::Samples;
     let _ = writeln!(
         s,
         "result: {} — {}",
         plan.status,
-        if r.certified {
+        if r.certified && sampled_only {
+            "certified at the samples only (guarantee = samples)"
+        } else if r.certified {
             "certified: the spline satisfies φ in continuous time"
         } else if r.satisfied {
             "satisfied at the samples only, not certified"
@@ -1093,6 +1134,9 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
             "NOT satisfied"
         }
     );
+    if let Some(w) = plan.guarantee.warning() {
+        let _ = writeln!(s, "{w}");
+    }
     let parallel = plan.starts - plan.retries;
     let kept = if plan.start_index < parallel {
         format!("start {}", plan.start_index + 1)

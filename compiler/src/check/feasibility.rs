@@ -27,6 +27,7 @@ use super::geometry::{self, Room};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
 use std::collections::{BTreeMap, HashMap};
+use stlc_runtime::mission::polygon_edges;
 
 /// A predicate in the polarity the specification uses it: the predicate (or, when `negated`,
 /// its negation) must be positive.
@@ -127,7 +128,23 @@ fn depth(shape: &Shape, p: [f64; 3]) -> f64 {
                 (b - (n[0] * p[0] + n[1] * p[1] + n[2] * p[2])) / l
             })
             .fold(f64::INFINITY, f64::min),
+        Shape::PlanarBox { lo, hi } => (0..2)
+            .map(|a| (p[a] - lo[a]).min(hi[a] - p[a]))
+            .fold(f64::INFINITY, f64::min),
+        Shape::Cylinder { center, radius, z } => {
+            let side = radius - (p[0] - center[0]).hypot(p[1] - center[1]);
+            side.min(z_depth(*z, p[2]))
+        }
+        Shape::Prism { points, z } => polygon_edges(points)
+            .into_iter()
+            .map(|(n, b)| (b - n[0] * p[0] - n[1] * p[1]) / n[0].hypot(n[1]))
+            .fold(z_depth(*z, p[2]), f64::min),
     }
+}
+
+/// min(z − lo, hi − z) for a vertical range, +∞ without one.
+fn z_depth(z: Option<[f64; 2]>, pz: f64) -> f64 {
+    z.map_or(f64::INFINITY, |[lo, hi]| (pz - lo).min(hi - pz))
 }
 
 /// The literals the specification requires at t = 0, with what they allow of the starts.
@@ -192,13 +209,19 @@ impl InitialConditions {
         };
         for l in &self.literals {
             match (&l.pred, l.negated) {
-                (Predicate::In { drone, region }, false) => {
-                    if let Shape::Box(b) = &region.shape {
+                (Predicate::In { drone, region }, false) => match &region.shape {
+                    Shape::Box(b) => {
                         for a in 0..3 {
                             tighten(*drone, a, b.lo[a], b.hi[a]);
                         }
                     }
-                }
+                    Shape::PlanarBox { lo, hi } => {
+                        for a in 0..2 {
+                            tighten(*drone, a, lo[a], hi[a]);
+                        }
+                    }
+                    _ => {}
+                },
                 (Predicate::Affine(f), neg) if f.terms.len() == 1 => {
                     let (s, c) = f.terms[0];
                     let SignalKind::Pos(axis) = s.kind else { continue };
@@ -409,6 +432,24 @@ fn shape_key(shape: &Shape) -> Vec<u64> {
             for (n, b) in normals.iter().zip(offsets) {
                 k.extend(n.iter().chain([b]).map(|x| x.to_bits()));
             }
+        }
+        Shape::PlanarBox { lo, hi } => {
+            k.push(3);
+            k.extend(lo.iter().chain(hi).map(|x| x.to_bits()));
+        }
+        Shape::Cylinder { center, radius, z } => {
+            k.push(4);
+            k.extend(
+                center
+                    .iter()
+                    .chain([radius])
+                    .chain(z.iter().flatten())
+                    .map(|x| x.to_bits()),
+            );
+        }
+        Shape::Prism { points, z } => {
+            k.push(5);
+            k.extend(points.iter().flatten().chain(z.iter().flatten()).map(|x| x.to_bits()));
         }
     }
     k

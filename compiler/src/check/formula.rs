@@ -9,7 +9,7 @@
 pub use crate::ir::{Interval, Signal, SignalKind};
 use crate::source::{FileId, Span};
 use std::sync::Arc;
-pub use stlc_runtime::mission::{Aabb, Motion, Shape, SmoothingKind};
+pub use stlc_runtime::mission::{Aabb, Guarantee, Motion, Shape, SmoothingKind};
 
 /// A fully elaborated mission.
 #[derive(Clone, Debug, PartialEq)]
@@ -24,8 +24,11 @@ pub struct Mission {
     pub world: Aabb,
     /// The `world` declaration, for diagnostics about the world box.
     pub world_span: Span,
-    /// Named regions in declaration order.
+    /// Named regions in declaration order (the mission's, then imported ones); the members
+    /// of region arrays and sets are here too, named `stones[0]`, … unless named already.
     pub regions: Vec<NamedRegion>,
+    /// Declared region arrays and sets, by the names of their members.
+    pub region_sets: Vec<NamedRegionSet>,
     /// Every drone, fleets in declaration order, members in index order.
     pub drones: Vec<Drone>,
     /// Every fleet in declaration order; [`Drone::fleet`] indexes this.
@@ -107,6 +110,19 @@ pub struct NamedRegion {
     pub span: Span,
 }
 
+/// `region stones = [...]` or `regions targets = {a, b}`: its members' names, in order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedRegionSet {
+    /// The declared name.
+    pub name: String,
+    /// The member regions' names, in order.
+    pub members: Vec<String>,
+    /// Declared as a set `{..}` (printing only).
+    pub set: bool,
+    /// The declaration, for diagnostics.
+    pub span: Span,
+}
+
 /// One drone of the fleet, with its dynamic limits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drone {
@@ -154,6 +170,8 @@ pub struct PlanSettings {
     pub smoothing: Smoothing,
     /// `terminal_velocity = zero`: the plan ends at rest.
     pub terminal_velocity_zero: bool,
+    /// `guarantee = samples`: plan and certify at the samples only, without strictification.
+    pub guarantee: Guarantee,
     /// Span of the `plan { }` block (or of the mission name when there is none).
     pub span: Span,
 }

@@ -1,13 +1,15 @@
 //! Exact questions about regions and the world box, for the checks that a region has room in
 //! the world and that a predicate on it can hold (`feasibility`).
 //!
-//! Boxes and balls are answered in closed form. A polytope is intersected with a box by
+//! Boxes, balls and cylinders are answered in closed form; planar boxes and prisms as the
+//! polytopes they are. A polytope is intersected with a box by
 //! vertex enumeration: every vertex of {aᵢᵀp ≤ bᵢ} ∩ box is the solution of three of its planes
 //! that satisfies all the others, and the intersection has an interior point exactly when its
 //! vertices span three dimensions. That is O(m⁴) in the m half-spaces, so polytopes of more than
 //! [`MAX_POLYTOPE_ROWS`] half-spaces are not tested (treated as overlapping the world).
 
 use super::formula::{Aabb, Shape};
+use stlc_runtime::mission::polygon_edges;
 
 /// Polytopes with more half-spaces than this are not tested.
 pub(crate) const MAX_POLYTOPE_ROWS: usize = 60;
@@ -24,9 +26,53 @@ pub(crate) enum Room {
     Empty,
 }
 
+/// The four edge rows of a planar box's rectangle.
+fn rectangle_edges(lo: &[f64; 2], hi: &[f64; 2]) -> Vec<([f64; 2], f64)> {
+    vec![
+        ([-1.0, 0.0], -lo[0]),
+        ([1.0, 0.0], hi[0]),
+        ([0.0, -1.0], -lo[1]),
+        ([0.0, 1.0], hi[1]),
+    ]
+}
+
+/// A vertical shape with straight sides (a planar box, a prism) as the polytope it is: its edge
+/// rows in x and y, and its z range.
+fn vertical_polytope(edges: Vec<([f64; 2], f64)>, z: Option<[f64; 2]>) -> Shape {
+    let mut normals: Vec<[f64; 3]> = edges.iter().map(|(n, _)| [n[0], n[1], 0.0]).collect();
+    let mut offsets: Vec<f64> = edges.iter().map(|(_, b)| *b).collect();
+    if let Some([lo, hi]) = z {
+        normals.extend([[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]);
+        offsets.extend([-lo, hi]);
+    }
+    Shape::Polytope { normals, offsets }
+}
+
+/// The distance in x and y from a point of the plane to the box's rectangle (0 over it), and
+/// the largest such distance to a point of the rectangle.
+fn plane_distances(c: [f64; 2], b: &Aabb) -> (f64, f64) {
+    let near = (0..2)
+        .map(|a| (b.lo[a] - c[a]).max(c[a] - b.hi[a]).max(0.0).powi(2))
+        .sum::<f64>();
+    let far = (0..2)
+        .map(|a| (c[a] - b.lo[a]).abs().max((b.hi[a] - c[a]).abs()).powi(2))
+        .sum::<f64>();
+    (near.sqrt(), far.sqrt())
+}
+
 /// Whether `shape` has room in `world`.
 pub(crate) fn room(shape: &Shape, world: &Aabb) -> Room {
     match shape {
+        Shape::PlanarBox { lo, hi } => room(&vertical_polytope(rectangle_edges(lo, hi), None), world),
+        Shape::Prism { points, z } => room(&vertical_polytope(polygon_edges(points), *z), world),
+        Shape::Cylinder { center, radius, z } => {
+            let z_apart = z.is_some_and(|[lo, hi]| hi <= world.lo[2] || lo >= world.hi[2]);
+            if z_apart || plane_distances(*center, world).0 >= *radius {
+                Room::Outside
+            } else {
+                Room::Inside
+            }
+        }
         Shape::Box(b) => {
             if (0..3).any(|a| b.hi[a] <= world.lo[a] || b.lo[a] >= world.hi[a]) {
                 Room::Outside
@@ -66,6 +112,11 @@ pub(crate) fn room(shape: &Shape, world: &Aabb) -> Room {
 /// Whether every point of `world` is strictly inside `shape` (then `d in shape` always holds).
 pub(crate) fn covers_strictly(shape: &Shape, world: &Aabb) -> bool {
     match shape {
+        Shape::PlanarBox { lo, hi } => covers_strictly(&vertical_polytope(rectangle_edges(lo, hi), None), world),
+        Shape::Prism { points, z } => covers_strictly(&vertical_polytope(polygon_edges(points), *z), world),
+        Shape::Cylinder { center, radius, z } => {
+            plane_distances(*center, world).1 < *radius && z.is_none_or(|[lo, hi]| lo < world.lo[2] && world.hi[2] < hi)
+        }
         Shape::Box(b) => (0..3).all(|a| b.lo[a] < world.lo[a] && world.hi[a] < b.hi[a]),
         Shape::Ball { center, radius } => farthest_in_box(*center, world) < *radius,
         Shape::Polytope { normals, offsets } => {
@@ -77,6 +128,12 @@ pub(crate) fn covers_strictly(shape: &Shape, world: &Aabb) -> bool {
 /// Whether every point of `world` is in the closed `shape` (then `!(d in shape)` never holds).
 pub(crate) fn covers(shape: &Shape, world: &Aabb) -> bool {
     match shape {
+        Shape::PlanarBox { lo, hi } => covers(&vertical_polytope(rectangle_edges(lo, hi), None), world),
+        Shape::Prism { points, z } => covers(&vertical_polytope(polygon_edges(points), *z), world),
+        Shape::Cylinder { center, radius, z } => {
+            plane_distances(*center, world).1 <= *radius
+                && z.is_none_or(|[lo, hi]| lo <= world.lo[2] && world.hi[2] <= hi)
+        }
         Shape::Box(b) => (0..3).all(|a| b.lo[a] <= world.lo[a] && world.hi[a] <= b.hi[a]),
         Shape::Ball { center, radius } => farthest_in_box(*center, world) <= *radius,
         Shape::Polytope { normals, offsets } => {
@@ -89,6 +146,12 @@ pub(crate) fn covers(shape: &Shape, world: &Aabb) -> bool {
 /// holds).
 pub(crate) fn disjoint(shape: &Shape, world: &Aabb) -> bool {
     match shape {
+        Shape::PlanarBox { lo, hi } => disjoint(&vertical_polytope(rectangle_edges(lo, hi), None), world),
+        Shape::Prism { points, z } => disjoint(&vertical_polytope(polygon_edges(points), *z), world),
+        Shape::Cylinder { center, radius, z } => {
+            plane_distances(*center, world).0 > *radius
+                || z.is_some_and(|[lo, hi]| hi < world.lo[2] || lo > world.hi[2])
+        }
         Shape::Box(b) => (0..3).any(|a| b.hi[a] < world.lo[a] || b.lo[a] > world.hi[a]),
         Shape::Ball { center, radius } => distance_to_box(*center, world) > *radius,
         Shape::Polytope { normals, offsets } => match unit_rows(normals, offsets) {

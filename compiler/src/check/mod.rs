@@ -17,14 +17,17 @@
 //! | `plan` | the `plan` block: settings, choices, the sampling grid (the runtime's rule) |
 //! | `expr` | literals and units, names, signals, indexing, intervals, temporal operators |
 //! | `operators` | `&&`/`\|\|`/`->`, arithmetic and comparisons: affine predicates and their units |
-//! | `builtins` | calls: `box`, `ball`, `polytope`, `dist`, `sound`, `lse` |
+//! | `builtins` | calls: `dist`, `sound`, `lse`, named arguments, points; dispatch to the other built-ins |
+//! | `shapes` | the region built-ins `box`, `ball`, `polytope`, `cylinder`, `prism`: forms, volume, convexity |
+//! | `regions` | region arrays `[..]` and sets `{..}`, `any`, indexing, union/difference, `in` |
 //! | `templates` | `def` expansion: arguments, recursion and depth |
-//! | `quantifiers` | `forall`/`exists` over fleets and groups, unrolled |
+//! | `quantifiers` | `forall`/`exists` over fleets, groups and region sets, unrolled |
 //! | `feasibility` | after elaboration: predicates that can never or always hold in the world and within the fleet's bounds, starts outside the world or violating the specification at t = 0 |
 //!
-//! Beside them: [`formula`] (the output), `grid` (the one diagnostic for the sample grid's
-//! rule, shared with the compile pass), `geometry` (exact region tests: room in the world,
-//! emptiness of polytopes), [`units`] (dimensions and unit parsing), `value`
+//! Beside them: [`search`] (where local modules' files are found), [`formula`] (the output),
+//! `grid` (the one diagnostic for the sample grid's rule, shared with the compile pass),
+//! `geometry` (exact region tests: room in the world, emptiness of polytopes), [`units`]
+//! (dimensions and unit parsing), `value`
 //! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
 //! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
 
@@ -43,6 +46,9 @@ mod params;
 mod plan;
 mod print;
 mod quantifiers;
+mod regions;
+pub(crate) mod search;
+mod shapes;
 pub(crate) mod stdlib;
 mod templates;
 pub(crate) mod units;
@@ -53,3 +59,4 @@ pub(crate) use grid::{GridSpans, grid_diagnostic};
 pub(crate) use mission::check;
 pub use params::Override;
 pub use print::print_mission;
+pub use search::ModuleSearch;

@@ -167,6 +167,7 @@ impl Checker<'_> {
                     let what = match kind {
                         GlobalKind::Let => "a `let` constant",
                         GlobalKind::Region => "a region",
+                        GlobalKind::Regions => "a region set",
                         GlobalKind::Fleet => "a fleet",
                         GlobalKind::Group => "a group",
                         GlobalKind::Def => "a template",

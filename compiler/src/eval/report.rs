@@ -9,7 +9,7 @@ use crate::passes::Compiled;
 use crate::source::SourceMap;
 use serde::Serialize;
 use std::fmt;
-use stlc_runtime::mission::SmoothingKind;
+use stlc_runtime::mission::{Guarantee, SmoothingKind};
 use stlc_runtime::trace::Trace;
 use thiserror::Error;
 
@@ -61,8 +61,11 @@ pub struct EvalReport {
     /// ρ(φ) > 0: φ holds at the samples.
     pub satisfied: bool,
     /// ρ(φ_s) > 0 and the samples are consistent with the fleet's bounds (`motion`): φ holds in
-    /// continuous time under the assumption stated in `continuous_time`.
-    pub(crate) certified: bool,
+    /// continuous time under the assumption stated in `continuous_time`. With `guarantee`
+    /// `samples` (φ_s = φ): ρ(φ) > 0, φ holds at the samples only.
+    pub certified: bool,
+    /// What `certified` means: `continuous`, or `samples` (no continuous-time guarantee).
+    pub(crate) guarantee: Guarantee,
     /// The sample-to-sample motion against the fleet's bounds.
     pub motion: MotionCheck,
     /// What follows for continuous time, and on which assumption.
@@ -99,7 +102,14 @@ pub fn eval_report(
         strict_critical.resolve(src);
     }
     let motion = MotionCheck::of(trace, &compiled.info);
-    let continuous_time = claim(&motion, strict_robustness, compiled.info.uses_velocity);
+    let continuous_time = match compiled.info.guarantee {
+        Guarantee::Continuous => claim(&motion, strict_robustness, compiled.info.uses_velocity),
+        Guarantee::Samples => ContinuousClaim {
+            claimed: false,
+            assumption: "none: guarantee = samples".to_string(),
+            statement: "none: the mission sets guarantee = samples (φ_s = φ), so φ is checked at the samples only and the trajectory may violate it between them".to_string(),
+        },
+    };
     let conjuncts = margins::conjuncts(mission, compiled, sources)?;
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
     let margins = margins::trace_margins(&conjuncts, &names, s, n)?;
@@ -118,7 +128,11 @@ pub fn eval_report(
             upper: info.upper_bound(k),
         },
         satisfied: robustness > 0.0,
-        certified: continuous_time.claimed && strict_robustness > 0.0,
+        certified: match compiled.info.guarantee {
+            Guarantee::Continuous => continuous_time.claimed && strict_robustness > 0.0,
+            Guarantee::Samples => strict_robustness > 0.0,
+        },
+        guarantee: compiled.info.guarantee,
         motion,
         continuous_time,
         smooth_certified: smooth_robustness > info.certificate_threshold(k),
@@ -174,8 +188,23 @@ impl fmt::Display for EvalReport {
             self.samples,
             fmt_secs(self.sample_period)
         )?;
+        if let Some(w) = self.guarantee.warning() {
+            writeln!(f, "{w}")?;
+        }
         writeln!(f, "robustness ρ(φ)        = {:+.6} m  ({verdict})", self.robustness)?;
-        writeln!(f, "strict ρ(φ_s)          = {:+.6} m", self.strict_robustness)?;
+        match (self.guarantee, self.certified) {
+            (Guarantee::Continuous, _) => writeln!(f, "strict ρ(φ_s)          = {:+.6} m", self.strict_robustness)?,
+            (Guarantee::Samples, true) => writeln!(
+                f,
+                "strict ρ(φ_s)          = {:+.6} m  (= ρ(φ): guarantee = samples, satisfied at the samples only)",
+                self.strict_robustness
+            )?,
+            (Guarantee::Samples, false) => writeln!(
+                f,
+                "strict ρ(φ_s)          = {:+.6} m  (= ρ(φ): guarantee = samples)",
+                self.strict_robustness
+            )?,
+        }
         writeln!(f, "continuous time: {}", self.continuous_time.statement)?;
         let kind = match self.smoothing {
             SmoothingKind::Sound => "sound",

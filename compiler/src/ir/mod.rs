@@ -84,6 +84,18 @@ pub enum PredKind {
     Ball,
     /// Outside a ball: distance to the centre − radius.
     OutsideBall,
+    /// The side of a vertical cylinder (inside): r − ‖p_xy − c‖₂.
+    Cylinder,
+    /// The side of a vertical cylinder (outside): ‖p_xy − c‖₂ − r.
+    OutsideCylinder,
+    /// One normalised edge row of a prism's polygon (inside), in x and y only.
+    PrismEdge,
+    /// One negated normalised edge row of a prism's polygon (outside).
+    OutsidePrismEdge,
+    /// A z face (cap) of a cylinder or prism with a z range (inside).
+    CapFace,
+    /// A negated z face of a cylinder or prism (outside).
+    OutsideCapFace,
     /// One normalised row of a polytope (inside).
     PolytopeRow,
     /// One negated normalised row (outside).
@@ -105,6 +117,12 @@ impl PredKind {
             PredKind::OutsideBoxFace => "outside-box face",
             PredKind::Ball => "ball",
             PredKind::OutsideBall => "outside ball",
+            PredKind::Cylinder => "cylinder side",
+            PredKind::OutsideCylinder => "outside-cylinder side",
+            PredKind::PrismEdge => "prism edge",
+            PredKind::OutsidePrismEdge => "outside-prism edge",
+            PredKind::CapFace => "cap (z face)",
+            PredKind::OutsideCapFace => "outside cap (z face)",
             PredKind::PolytopeRow => "polytope row",
             PredKind::OutsidePolytopeRow => "outside-polytope row",
             PredKind::PointDistance => "point distance",
@@ -143,7 +161,8 @@ pub enum PredFn {
         /// The constant term.
         constant: f64,
     },
-    /// sign·‖p_drone − target‖₂ + offset, with sign = ±1.
+    /// sign·‖p_drone − target‖₂ + offset, with sign = ±1; with `planar`, the distance in x
+    /// and y only (the z components are left out: a vertical cylinder's side).
     Norm {
         /// The drone whose position is measured.
         drone: usize,
@@ -153,6 +172,9 @@ pub enum PredFn {
         sign: f64,
         /// The constant added after the signed norm.
         offset: f64,
+        /// Whether the norm is over x and y only.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        planar: bool,
     },
 }
 
@@ -161,7 +183,8 @@ pub enum PredFn {
 pub struct Predicate {
     /// The robustness function μ before the margin.
     pub func: PredFn,
-    pub(crate) kind: PredKind,
+    /// What the predicate measures (its strictification margins are reported per kind).
+    pub kind: PredKind,
     /// R_μ: a bound on |dμ/dt| along any feasible trajectory (`semantics.md` §5).
     pub rate: f64,
     /// The strictification margin c_μ subtracted from μ (0 in the unstrictified formula).
@@ -603,6 +626,7 @@ fn render_fn(f: &PredFn, names: &[String]) -> String {
             target,
             sign,
             offset,
+            planar,
         } => {
             let d = names.get(*drone).map(String::as_str).unwrap_or("?");
             let t = match target {
@@ -615,7 +639,8 @@ fn render_fn(f: &PredFn, names: &[String]) -> String {
             } else {
                 format!(" + {}", fmt_num(*offset))
             };
-            format!("{sgn}|{d} - {t}|{off}")
+            let xy = if *planar { "_xy" } else { "" };
+            format!("{sgn}|{d} - {t}|{xy}{off}")
         }
     }
 }
@@ -759,8 +784,9 @@ fn node_key(kind: &NodeKind) -> Vec<u64> {
                     target,
                     sign,
                     offset,
+                    planar,
                 } => {
-                    k.push(1);
+                    k.push(if *planar { 2 } else { 1 });
                     k.push(*drone as u64);
                     match target {
                         NormTarget::Drone(e) => {

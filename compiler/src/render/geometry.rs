@@ -1,7 +1,7 @@
 //! Region shapes as drawable geometry: polytopes (and boxes) as convex polyhedra clipped to the
 //! world box, with their vertices and faces; 2-D outlines of their projections.
 
-use stlc_runtime::mission::{Aabb, Shape};
+use stlc_runtime::mission::{Aabb, Shape, polygon_edges};
 
 /// A convex polyhedron: vertices and faces (each a vertex loop in order around the face).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -104,10 +104,42 @@ pub(crate) fn polyhedron(rows: &[([f64; 3], f64)], world: &Aabb) -> Polyhedron {
     Polyhedron { vertices, faces }
 }
 
-/// The shape as a polyhedron (balls are approximated by a 3-D grid of latitude bands).
-pub(crate) fn shape_polyhedron(shape: &Shape, world: &Aabb) -> Polyhedron {
+/// The half-spaces of a vertical shape: its outline's edges in x and y, and its z range if it
+/// has one (without, the world box clips it).
+fn vertical_rows(outline: &[([f64; 2], f64)], z: &Option<[f64; 2]>) -> Vec<([f64; 3], f64)> {
+    let mut rows: Vec<([f64; 3], f64)> = outline.iter().map(|(n, b)| ([n[0], n[1], 0.0], *b)).collect();
+    if let Some([lo, hi]) = z {
+        rows.push(([0.0, 0.0, -1.0], -lo));
+        rows.push(([0.0, 0.0, 1.0], *hi));
+    }
+    rows
+}
+
+/// The shape as a polyhedron (balls are approximated by a 3-D grid of latitude bands,
+/// cylinders by the prism on their inscribed 32-gon).
+pub fn shape_polyhedron(shape: &Shape, world: &Aabb) -> Polyhedron {
     match shape {
         Shape::Box(b) => polyhedron(&box_rows(b), world),
+        Shape::PlanarBox { lo, hi } => {
+            let outline = [
+                ([-1.0, 0.0], -lo[0]),
+                ([1.0, 0.0], hi[0]),
+                ([0.0, -1.0], -lo[1]),
+                ([0.0, 1.0], hi[1]),
+            ];
+            polyhedron(&vertical_rows(&outline, &None), world)
+        }
+        Shape::Prism { points, z } => polyhedron(&vertical_rows(&polygon_edges(points), z), world),
+        Shape::Cylinder { center, radius, z } => {
+            let sides = 32;
+            let points: Vec<[f64; 2]> = (0..sides)
+                .map(|j| {
+                    let a = std::f64::consts::TAU * j as f64 / sides as f64;
+                    [center[0] + radius * a.cos(), center[1] + radius * a.sin()]
+                })
+                .collect();
+            polyhedron(&vertical_rows(&polygon_edges(&points), z), world)
+        }
         Shape::Polytope { normals, offsets } => {
             let rows: Vec<([f64; 3], f64)> = normals.iter().copied().zip(offsets.iter().copied()).collect();
             polyhedron(&rows, world)
@@ -178,6 +210,42 @@ pub(crate) fn hull(pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn vertical_shapes_are_clipped_to_the_world_in_z() {
+        let world = Aabb {
+            lo: [-5.0, -5.0, 0.0],
+            hi: [5.0, 5.0, 2.0],
+        };
+        let planar = shape_polyhedron(
+            &Shape::PlanarBox {
+                lo: [0.0, 0.0],
+                hi: [1.0, 1.0],
+            },
+            &world,
+        );
+        assert_eq!((planar.vertices.len(), planar.faces.len()), (8, 6));
+        assert!(planar.vertices.iter().all(|v| v[2] == 0.0 || v[2] == 2.0));
+        let prism = Shape::Prism {
+            points: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            z: Some([0.5, 1.0]),
+        };
+        let p = shape_polyhedron(&prism, &world);
+        assert_eq!((p.vertices.len(), p.faces.len()), (6, 5));
+        assert!(p.vertices.iter().all(|v| v[2] == 0.5 || v[2] == 1.0));
+        let can = Shape::Cylinder {
+            center: [1.0, 1.0],
+            radius: 0.5,
+            z: None,
+        };
+        let c = shape_polyhedron(&can, &world);
+        assert_eq!((c.vertices.len(), c.faces.len()), (64, 34));
+        assert!(
+            c.vertices
+                .iter()
+                .all(|v| ((v[0] - 1.0).hypot(v[1] - 1.0) - 0.5).abs() < 1e-8)
+        );
+    }
 
     #[test]
     fn a_box_is_a_cube_with_six_square_faces() {

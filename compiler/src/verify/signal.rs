@@ -127,6 +127,7 @@ impl PredPoly {
                 target,
                 sign,
                 offset,
+                planar,
             } => {
                 let p_d = fleet.position(*drone, k);
                 let diff: [IPoly; 3] = match target {
@@ -136,7 +137,9 @@ impl PredPoly {
                     }
                     NormTarget::Point(q) => std::array::from_fn(|a| p_d[a].add(&IPoly::constant(Iv::point(-q[a])))),
                 };
-                let sq = diff.iter().fold(IPoly::constant(Iv::ZERO), |acc, d| acc.add(&d.mul(d)));
+                // A cylinder's side is the distance in the plane: z left out.
+                let axes = if *planar { &diff[..2] } else { &diff[..] };
+                let sq = axes.iter().fold(IPoly::constant(Iv::ZERO), |acc, d| acc.add(&d.mul(d)));
                 PredForm::Norm {
                     sq,
                     sign: *sign,

@@ -1,5 +1,7 @@
 //! Random missions and feasible splines shared by the property tests (strictification and
 //! dense-time verification), and an evaluator of the un-normalised formula on a fine grid.
+//! Leaves draw boxes, planar boxes, vertical cylinders and convex prisms (with and without a z
+//! range), balls, separations, point distances and axis and velocity comparisons.
 
 use super::*;
 use stlc::check::formula::*;
@@ -26,7 +28,62 @@ pub fn point_on(rng: &mut Rng, fine: &[Vec<State>], d: usize) -> [f64; 3] {
 pub fn leaf(rng: &mut Rng, fine: &[Vec<State>]) -> Formula {
     let drones = fine.len();
     let d = rng.below(drones);
-    match rng.below(10) {
+    match rng.below(15) {
+        10 | 11 => {
+            // A box unbounded in z around a trajectory point: only its four x and y faces.
+            let c = point_on(rng, fine, d);
+            let (lo, hi) = (
+                [c[0] - rng.range(0.02, 0.6), c[1] - rng.range(0.02, 0.6)],
+                [c[0] + rng.range(0.02, 0.6), c[1] + rng.range(0.02, 0.6)],
+            );
+            let f = in_shape(d, Shape::PlanarBox { lo, hi });
+            if rng.chance(0.4) { not(f) } else { f }
+        }
+        12 | 13 => {
+            // A vertical cylinder near a trajectory point, with or without a z range.
+            let c = point_on(rng, fine, d);
+            let center = [c[0] + rng.range(-0.3, 0.3), c[1] + rng.range(-0.3, 0.3)];
+            let z = rng
+                .chance(0.5)
+                .then(|| [c[2] - rng.range(0.02, 0.5), c[2] + rng.range(0.02, 0.5)]);
+            let f = in_shape(
+                d,
+                Shape::Cylinder {
+                    center,
+                    radius: rng.range(0.05, 0.8),
+                    z,
+                },
+            );
+            if rng.chance(0.4) { not(f) } else { f }
+        }
+        14 => {
+            // A convex prism: a regular polygon around a trajectory point, stretched and
+            // rotated (an affine image of a convex polygon is convex), counter-clockwise.
+            let c = point_on(rng, fine, d);
+            let n = 3 + rng.below(4);
+            let (sx, sy, rot, r) = (
+                rng.range(0.5, 1.5),
+                rng.range(0.5, 1.5),
+                rng.range(0.0, 6.3),
+                rng.range(0.1, 0.7),
+            );
+            let (off_x, off_y) = (rng.range(-0.2, 0.2), rng.range(-0.2, 0.2));
+            let points = (0..n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    let (x, y) = (r * sx * a.cos(), r * sy * a.sin());
+                    [
+                        c[0] + off_x + x * rot.cos() - y * rot.sin(),
+                        c[1] + off_y + x * rot.sin() + y * rot.cos(),
+                    ]
+                })
+                .collect();
+            let z = rng
+                .chance(0.5)
+                .then(|| [c[2] - rng.range(0.02, 0.5), c[2] + rng.range(0.02, 0.5)]);
+            let f = in_shape(d, Shape::Prism { points, z });
+            if rng.chance(0.4) { not(f) } else { f }
+        }
         0..=2 => {
             // A box around a trajectory point; sometimes a face exactly through it.
             let c = point_on(rng, fine, d);

@@ -113,7 +113,7 @@ fn load_plan(path: &Path, mission: Option<&Path>, common: &Common, reporter: &Re
     };
     let mut overrides = stlc::flight::plan_overrides(&plan);
     overrides.extend(common.set.iter().cloned());
-    let mut front = driver::check_path(&file, &overrides)
+    let mut front = driver::check_path_with(&file, &overrides, &common.include)
         .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, Code::CannotRead, e.to_string()))?;
     let compiled = front.compile();
     if reporter.frontend(&front) {

@@ -1,7 +1,7 @@
 //! The one diagnostic type of the compiler, and its rendering.
 //!
 //! Every pass reports through [`Diagnostic`]: a severity, a stable [`Code`] (for tools and
-//! tests; [`code`] is the registry of all of them), a message, primary and secondary labels,
+//! tests; `code` is the registry of all of them), a message, primary and secondary labels,
 //! notes and help lines. Rendering goes through codespan-reporting for humans and through
 //! serde for `--message-format json`.
 

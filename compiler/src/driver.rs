@@ -58,7 +58,7 @@ pub(crate) fn last_wins(overrides: &[Override]) -> Vec<Override> {
 }
 
 /// Parses and checks a mission given as bytes; `name` is how diagnostics refer to it.
-/// Repeated overrides of one parameter are [last-wins](last_wins). The default [`Limits`]
+/// Repeated overrides of one parameter are last-wins. The default [`Limits`]
 /// apply, and local modules (`use arena`) cannot be found: the text has no folder (see
 /// [`check_bytes_in`] for both).
 ///
@@ -78,7 +78,7 @@ pub fn check_bytes_with(name: &str, bytes: &[u8], overrides: &[Override], search
 }
 
 /// [`check_bytes`] with local modules looked up as `search` says, under the given limits.
-pub(crate) fn check_bytes_in(
+pub fn check_bytes_in(
     name: &str,
     bytes: &[u8],
     overrides: &[Override],

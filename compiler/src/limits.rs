@@ -90,7 +90,7 @@ pub enum LimitError {
     /// Not of the form `NAME=VALUE`.
     #[error("expected NAME=VALUE, found `{0}`")]
     Syntax(String),
-    /// A name that is not one of [`LIMITS`].
+    /// A name that is not one of `LIMITS`.
     #[error("unknown limit `{name}`{}; the limits are: {}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default(), LIMITS.iter().map(|l| l.name).collect::<Vec<_>>().join(", "))]
     Unknown {
         /// The name given.

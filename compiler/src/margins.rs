@@ -126,7 +126,7 @@ pub struct ConjunctMargin {
     pub(crate) site: SpanRef,
     pub(crate) call_site: Option<SpanRef>,
     pub(crate) drones: Vec<String>,
-    /// The row's figure (see [`Margins::measure`]); `null` in JSON when unbounded below.
+    /// The row's figure (see `Margins::measure`); `null` in JSON when unbounded below.
     pub robustness: f64,
     /// Exact ρ of the conjunct on the samples.
     pub(crate) sampled: f64,

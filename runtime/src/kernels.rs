@@ -308,7 +308,7 @@ pub struct Chain {
 /// The running-prefix buffers of [`chain`] and [`chain_back`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ChainScratch {
-    /// prefix[n]: running min (Until) or offset-free max (Release) of the first n lhs samples.
+    /// `prefix[n]`: running min (Until) or offset-free max (Release) of the first n lhs samples.
     pub prefix: Vec<f64>,
     /// The adjoint of `prefix`, for [`chain_back`].
     pub prefix_adj: Vec<f64>,

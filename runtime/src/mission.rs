@@ -279,7 +279,7 @@ impl Aabb {
 pub struct DroneInfo {
     /// The name the checker prints, e.g. `drones[3]`.
     pub name: String,
-    /// Per-axis speed bound v̄ (m/s): |v_a(t)| ≤ vmax[a] for all t.
+    /// Per-axis speed bound v̄ (m/s): `|v_a(t)| ≤ vmax[a]` for all t.
     pub vmax: [f64; 3],
     /// Per-axis acceleration bound ā (m/s²).
     pub amax: [f64; 3],

@@ -436,7 +436,7 @@ impl Plan {
         self.robustness.certified
     }
 
-    /// Reads and validates a plan ([`Plan::validate`]).
+    /// Reads and validates a plan (`Plan::validate`).
     pub fn from_json(text: &str) -> Result<Self, PlanFileError> {
         // The schema first, so a future format gets the schema message rather than a shape error.
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| PlanFileError::Syntax {

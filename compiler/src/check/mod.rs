@@ -1,6 +1,6 @@
 //! Name resolution, types and units, and elaboration into an explicit formula.
 //!
-//! [`check`] is the pass's entry point: it takes a parsed module and returns the elaborated
+//! `check` is the pass's entry point: it takes a parsed module and returns the elaborated
 //! [`formula::Mission`] (the IR's input) or the diagnostics that stop it.
 //!
 //! Type checking and elaboration are one walk over the AST: every expression evaluates to a
@@ -24,11 +24,11 @@
 //! | `quantifiers` | `forall`/`exists` over fleets, groups and region sets, unrolled |
 //! | `feasibility` | after elaboration: predicates that can never or always hold in the world and within the fleet's bounds, starts outside the world or violating the specification at t = 0 |
 //!
-//! Beside them: [`search`] (where local modules' files are found), [`formula`] (the output),
+//! Beside them: `search` (where local modules' files are found), [`formula`] (the output),
 //! `grid` (the one diagnostic for the sample grid's rule, shared with the compile pass),
-//! `geometry` (exact region tests: room in the world, emptiness of polytopes), [`units`]
+//! `geometry` (exact region tests: room in the world, emptiness of polytopes), `units`
 //! (dimensions and unit parsing), `value`
-//! (compile-time values), `print` (`--emit ast`) and [`stdlib`] (the embedded standard
+//! (compile-time values), `print` (`--emit ast`) and `stdlib` (the embedded standard
 //! library). Every diagnostic code a part reports is a [`crate::diag::Code`].
 
 mod builtins;

@@ -6,7 +6,7 @@
 //! - One function per pass: exact forward of φ, a forward of φ_s generic over
 //!   [`Semantics`](stlc_runtime::kernels::Semantics) (monomorphised for exact and smooth), and
 //!   the reverse sweep of φ_s. Each IR node becomes one loop over the sample times of the shared
-//!   [`Schedule`] (the reference evaluator interprets the same schedule), with every buffer
+//!   `Schedule` (the reference evaluator interprets the same schedule), with every buffer
 //!   offset, window, sample count, margin, region coefficient and LME constant ln(m) folded into
 //!   literals.
 //! - The arithmetic is not emitted: smooth min/max, softmax weights, the Until/Release running

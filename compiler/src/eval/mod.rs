@@ -1,7 +1,7 @@
 //! The reference evaluator: exact robustness of φ and φ_s, smooth robustness of φ_s and its
 //! gradient, on sampled fleet signals.
 //!
-//! - It interprets the IR on the shared [`Schedule`]: every node at the sample times its
+//! - It interprets the IR on the shared `Schedule`: every node at the sample times its
 //!   parents need, values in one flat buffer reused across calls (no allocation per
 //!   evaluation), the predicates of a fused group computed inside their parent. The code
 //!   generator emits specialised code for the same schedule.
@@ -9,7 +9,7 @@
 //!   weights, the Until/Release running prefix and its reverse, the norm and its guard. Generated
 //!   code calls the same functions, so the two differ only in what is specialised around them.
 //! - ◇/□ cost O(w) per evaluation time, Until/Release O(w + j_max) (a running prefix, never a
-//!   nested loop), and so does [`Attribution`], which reuses the forward pass's prefix.
+//!   nested loop), and so does `Attribution`, which reuses the forward pass's prefix.
 //! - The gradient is reverse mode: one forward sweep storing node values, one backward sweep
 //!   adding softmax-weighted adjoints into children, weights recomputed from stored values.
 

@@ -1,6 +1,6 @@
 //! Passes over the IR, in the order [`compile`] runs them: lowering to NNF (with folding),
 //! flattening, horizon, strictification (IR → IR, then flattened again), smoothing bounds, the
-//! formula's task [`structure`] for the planner; and the evaluation [`schedule`] the evaluator
+//! formula's task `structure` for the planner; and the evaluation `schedule` the evaluator
 //! and the code generator share.
 
 pub(crate) mod compile;

@@ -11,13 +11,13 @@
 //!   squared). Outside, every ∧ becomes an ∨ of the negated parts.
 //! - **Folding**: ⊤ and ⊥ disappear. Folds with a constant operand of Until/Release use identities
 //!   that hold in both the sampled and the continuous semantics (so they are also valid inside
-//!   the strictified formula): ⊤ U_I ψ = ◇_I ψ; φ U_I ⊤ = □_{[0,a)} φ ([0,a] if I is open at a);
+//!   the strictified formula): ⊤ U_I ψ = ◇_I ψ; φ U_I ⊤ = `□_{[0,a)} φ` (`[0,a]` if I is open at a);
 //!   ⊥ U_I ψ = ψ if 0 ∈ I else ⊥; and their duals for Release.
 //! - **Windows** are the exact W(I) of each interval, and keep the interval itself, from which
 //!   [`super::strictify`] recomputes them.
 //!
 //! The result is the NNF formula as written: flattening and the removal of windows that hold
-//! only offset 0 are [`super::flatten`]'s, done separately on φ and on φ_s because the best shape
+//! only offset 0 are `super::flatten`'s, done separately on φ and on φ_s because the best shape
 //! depends on the windows.
 
 use crate::check::formula::{

@@ -11,9 +11,9 @@
 //! - **S4** the Until's inner φ₁ window widened to 0 ≤ l ≤ j; the Release's stays 0 ≤ l < j.
 //! - **S5** ∧ and ∨ unchanged.
 //!
-//! An IR → IR pass over the NNF formula (before flattening, which [`super::flatten`] then does
+//! An IR → IR pass over the NNF formula (before flattening, which `super::flatten` then does
 //! for φ_s's own windows): every node of φ_s strictifies exactly one node of the input, which
-//! [`Strictified::origin`] records, so a verifier can relate each φ_s node to the φ node it
+//! `Strictified::origin` records, so a verifier can relate each φ_s node to the φ node it
 //! stands for. Windows are recomputed from the interval each one keeps (open and misaligned
 //! ends matter), never from the exact offsets. The soundness argument, including why the two
 //! refinements are valid, is in `docs/semantics.md`; the property test

@@ -1,10 +1,10 @@
 //! Pictures of a plan: `stlc render PLAN.json --svg/--png/--html`.
 //!
-//! A [`Scene`] gathers what every picture shows — the world, the regions coloured by their role
-//! in the mission ([`roles`]), each drone's trajectory with its waypoints and start, and the
+//! A [`Scene`](crate::render::Scene) gathers what every picture shows — the world, the regions coloured by their role
+//! in the mission ([`roles`](crate::render::roles)), each drone's trajectory with its waypoints and start, and the
 //! robustness over time of the critical conjuncts (the verifier's certified lower bound of each
-//! conjunct's body, on its grid). [`plot`] draws it with plotters (top and side views and the
-//! robustness panel, as SVG or PNG); [`html`] writes one self-contained page with an
+//! conjunct's body, on its grid). [`plot`](crate::render::plot) draws it with plotters (top and side views and the
+//! robustness panel, as SVG or PNG); [`html`](crate::render::html) writes one self-contained page with an
 //! interactive 3-D view (all script and data inline, no network access).
 
 pub(crate) mod geometry;
@@ -90,7 +90,7 @@ pub struct PlanDrone {
 }
 
 /// The scene of a plan for `mission`. `conjuncts` and `margins` are the plan's margins (the
-/// lowest [`CRITICAL`] rows get a curve).
+/// lowest `CRITICAL` rows get a curve).
 pub fn scene(
     mission: &Mission,
     drones: &[PlanDrone],

@@ -205,7 +205,15 @@ impl Ctx {
         )
     }
 
-    pub(crate) fn interval(&self, l: usize, r: usize, lo_open: bool, lo: DExpr, hi: DExpr, hi_open: bool) -> (Interval, u32) {
+    pub(crate) fn interval(
+        &self,
+        l: usize,
+        r: usize,
+        lo_open: bool,
+        lo: DExpr,
+        hi: DExpr,
+        hi_open: bool,
+    ) -> (Interval, u32) {
         let depth = lo.depth.max(hi.depth);
         (
             Interval {

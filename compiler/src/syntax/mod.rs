@@ -3,7 +3,7 @@
 //! [`parse_module`] is the one entry point. It always returns a module: items the parser could
 //! not read become `ItemKind::Error` / `ExprKind::Error` after their diagnostic is recorded.
 //! It is meant to be safe on any text: the lexer caps bracket nesting, the grammar actions cap
-//! expression depth (see [`actions`]), and recovery never scans the input more than once.
+//! expression depth (see `actions`), and recovery never scans the input more than once.
 
 mod actions;
 pub mod ast;

@@ -3,17 +3,17 @@
 //! The planner's certificate is an argument about samples (strictification plus sound
 //! smoothing). This module checks the plan itself, on its quintic pieces, without sampling:
 //!
-//! - [`dense`]: the exact dense-time Boolean semantics. Each predicate's satisfaction set is
-//!   read off a certified root isolation of its polynomial on every piece ([`roots`]), and the
+//! - `dense`: the exact dense-time Boolean semantics. Each predicate's satisfaction set is
+//!   read off a certified root isolation of its polynomial on every piece (`roots`), and the
 //!   Boolean and temporal operators act on unions of intervals with open and closed ends
-//!   ([`timeset`], Maler–Ničković, with the project's Until convention: φ₁ on [t, t')).
+//!   (`timeset`, Maler–Ničković, with the project's Until convention: φ₁ on [t, t')).
 //!   Result: satisfied / violated / undecided, and for a violation the first violating
 //!   instant, the subformula and its drones.
-//! - [`bound`]: a certified lower bound on the continuous-time robustness ρ^c(φ, 0), from
+//! - `bound`: a certified lower bound on the continuous-time robustness ρ^c(φ, 0), from
 //!   Bernstein enclosures of every predicate on a fine grid of cells, propagated through
 //!   min/max and the windows.
 //!
-//! All arithmetic on coefficients is interval arithmetic ([`interval`], [`poly`]), so both
+//! All arithmetic on coefficients is interval arithmetic (`interval`, `poly`), so both
 //! results are statements about the real polynomials of the plan, not about their floating-
 //! point evaluation.
 

@@ -5,9 +5,9 @@
 //! dynamically feasible plans are tracked almost perfectly) and returns the flown trajectories
 //! so that their robustness can be computed against the mission.
 //!
-//! - [`dynamics`]: eq. (17) with rate and thrust lags, drag toward the wind, the ground;
-//! - [`controller`]: Lee et al. (2010) / Mellinger & Kumar (2011) geometric control;
-//! - [`onboard`]: the commander model (high-level commander at 100 Hz playing the uploaded
+//! - `dynamics`: eq. (17) with rate and thrust lags, drag toward the wind, the ground;
+//! - `controller`: Lee et al. (2010) / Mellinger & Kumar (2011) geometric control;
+//! - `onboard`: the commander model (high-level commander at 100 Hz playing the uploaded
 //!   memory image, held streamed setpoints, notify-stop, stop).
 //!
 //! Rates: physics at 1 kHz, controller at 500 Hz (the firmware's attitude rate), high-level

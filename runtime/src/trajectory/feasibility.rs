@@ -126,7 +126,8 @@ impl std::fmt::Display for Violation {
 /// piece lies in the convex hull of its control points, so control points inside the box keep
 /// it inside for every t. (A stop-and-go piece has b₀ = b₁ = b₂ and b₃ = b₄ = b₅: its
 /// waypoints suffice.)
-pub(crate) const BERNSTEIN_WORLD_POINTS: [(f64, f64, f64); 3] = [(1.0, 0.0, 0.4), (0.75, 0.25, 0.35), (0.375, 0.625, 0.175)];
+pub(crate) const BERNSTEIN_WORLD_POINTS: [(f64, f64, f64); 3] =
+    [(1.0, 0.0, 0.4), (0.75, 0.25, 0.35), (0.375, 0.625, 0.175)];
 
 /// What besides dynamics the rows include.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

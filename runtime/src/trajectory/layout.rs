@@ -104,7 +104,7 @@ impl Layout {
         self.len() == 0
     }
 
-    /// Index of p_k[axis] of `drone`, k = 1 … N.
+    /// Index of `p_k[axis]` of `drone`, k = 1 … N.
     ///
     /// # Panics
     /// If an index is out of range, like slice indexing.
@@ -114,7 +114,7 @@ impl Layout {
         drone * self.per_drone() + (k - 1) * 3 + axis
     }
 
-    /// Index of v_k[axis] of `drone`, k = 1 … N; `None` for stop-and-go, whose waypoint
+    /// Index of `v_k[axis]` of `drone`, k = 1 … N; `None` for stop-and-go, whose waypoint
     /// velocities are zero and not variables.
     ///
     /// # Panics

@@ -21,7 +21,7 @@ use serde::Serialize;
 pub enum Severity {
     /// The input is rejected.
     Error,
-    /// Suspicious but accepted (e.g. an unused parameter).
+    /// Suspicious but accepted (e.g. an unused declaration).
     Warning,
     /// Information only.
     Note,

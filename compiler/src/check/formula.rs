@@ -35,7 +35,7 @@ pub struct Mission {
     pub fleets: Vec<Fleet>,
     /// The `plan { }` settings: horizon, waypoint and sample periods, motion model, smoothing.
     pub plan: PlanSettings,
-    /// The specification φ: the conjunction of the mission's `spec` blocks.
+    /// The specification φ (`spec = ...`).
     pub spec: Formula,
 }
 

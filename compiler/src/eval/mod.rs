@@ -52,7 +52,7 @@ pub enum EvalError {
     /// A position or velocity array does not match the layout.
     #[error("{what} has {got} values, expected {expected} ({drones} drones × {samples} samples × 3 axes)")]
     WrongLength {
-        /// Which array (`positions`, `velocities`, `gradient`).
+        /// Which slice, e.g. `the position slice`.
         what: &'static str,
         /// Values the layout needs.
         expected: usize,

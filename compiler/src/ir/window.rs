@@ -26,6 +26,7 @@ pub enum Role {
 
 /// Why an interval has no usable sample window.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum WindowError {
     /// No sample time lies in the interval.
     NoSamples,

@@ -1,4 +1,5 @@
-#![deny(missing_docs)]
+// Public items say what they are, and every type a public signature mentions can be named.
+#![deny(missing_docs, unnameable_types)]
 //! `stlc`: the compiler for Fly-by-Logic missions.
 //!
 //! Data flows one way: [`syntax`] (lexer, grammar, AST) → [`check`] (names, types, units,

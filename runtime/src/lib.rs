@@ -1,4 +1,5 @@
-#![deny(missing_docs)]
+// Public items say what they are, and every type a public signature mentions can be named.
+#![deny(missing_docs, unnameable_types)]
 //! `stlc-runtime`: what generated mission code and planners link against.
 //!
 //! - [`kernels`]: the one copy of evaluation arithmetic (smooth min/max, weights, the
@@ -27,7 +28,12 @@ pub mod mission;
 #[cfg(feature = "planner")]
 // The planner's QP layer is being rewritten (its constants move into `PlannerOptions`); its
 // public items get their docs with that rewrite, until then they are exempt.
-#[allow(missing_docs, rustdoc::private_intra_doc_links, rustdoc::broken_intra_doc_links)]
+#[allow(
+    missing_docs,
+    unnameable_types,
+    rustdoc::private_intra_doc_links,
+    rustdoc::broken_intra_doc_links
+)]
 pub mod optimize;
 pub mod plan;
 #[cfg(feature = "sim")]

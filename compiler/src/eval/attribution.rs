@@ -16,7 +16,9 @@ pub struct SpanRef {
     pub(crate) file: usize,
     pub(crate) start: u32,
     pub(crate) end: u32,
+    /// 1-based line, once resolved against the sources.
     pub line: Option<usize>,
+    /// 1-based column, once resolved.
     pub column: Option<usize>,
 }
 
@@ -35,6 +37,7 @@ impl SpanRef {
         self.line = Some(l);
         self.column = Some(c);
     }
+    /// The span itself.
     pub fn span(&self) -> Span {
         Span {
             file: self.file,
@@ -47,8 +50,9 @@ impl SpanRef {
 /// The predicate, drones and time that set the exact robustness.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Attribution {
-    /// Index of the deciding top-level conjunct among [`Ir::conjuncts`].
+    /// Index of the deciding top-level conjunct (the root's children if it is an ∧).
     pub conjunct: usize,
+    /// How many top-level conjuncts there are.
     pub conjuncts: usize,
     /// The conjunct, rendered compactly.
     pub conjunct_text: String,
@@ -56,12 +60,14 @@ pub struct Attribution {
     /// E.g. `drones[2] in goal (face x <= 2)`.
     pub predicate: String,
     pub(crate) kind: PredKind,
+    /// The drones the predicate reads, by name.
     pub drones: Vec<String>,
     /// The sample time at which the predicate decides, in seconds.
     pub time: f64,
     pub(crate) sample: usize,
     /// The predicate's value there (margin included for φ_s): equal to the robustness.
     pub value: f64,
+    /// The predicate in the source.
     pub span: SpanRef,
 }
 

@@ -17,8 +17,9 @@ mod attribution;
 pub(crate) mod motion;
 pub(crate) mod report;
 
-pub(crate) use attribution::{Attribution, SpanRef};
-pub use report::{EvalReport, ReportError, eval_report};
+pub use attribution::{Attribution, SpanRef};
+pub use motion::MotionCheck;
+pub use report::{ContinuousClaim, EvalReport, ReportError, eval_report};
 
 use crate::ir::{Ir, NodeKind, NormTarget, PredFn, Predicate, SignalKind};
 use crate::passes::Compiled;

@@ -51,6 +51,8 @@ pub(crate) struct Excess {
 /// The motion check of one trace.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MotionCheck {
+    /// The sample-to-sample speeds (and, with velocity columns, the velocities and their
+    /// differences) stay within the fleet's bounds.
     pub within_bounds: bool,
     /// max over drones, axes and sample pairs of value / bound (≤ 1 within bounds).
     pub(crate) worst_ratio: f64,

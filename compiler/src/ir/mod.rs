@@ -18,8 +18,9 @@
 mod validate;
 mod window;
 
-pub(crate) use validate::IrError;
-pub use window::{ALIGN_TOL, Offsets, Role, WindowError, contains_zero, exact_window, strict_window};
+pub use validate::IrError;
+pub(crate) use window::{ALIGN_TOL, contains_zero, strict_window};
+pub use window::{Offsets, Role, WindowError, exact_window};
 
 use crate::source::{SourceMap, Span};
 use serde::{Deserialize, Serialize};

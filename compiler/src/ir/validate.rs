@@ -8,42 +8,102 @@ use thiserror::Error;
 #[derive(Clone, Debug, PartialEq, Error)]
 #[non_exhaustive]
 pub enum IrError {
+    /// No nodes.
     #[error("the IR has no nodes")]
     Empty,
+    /// dt' is zero, negative or not finite.
     #[error("the sample period must be positive and finite, got {0}")]
     SamplePeriod(f64),
+    /// A node reads a child that does not come before it.
     #[error("node %{node} reads %{child}, which does not come before it")]
-    NotTopological { node: NodeId, child: NodeId },
+    NotTopological {
+        /// The node that breaks it.
+        node: NodeId,
+        /// The child it reads.
+        child: NodeId,
+    },
+    /// An ∧ or ∨ with fewer than two children.
     #[error("node %{node} ({kind}) has {found} children; an n-ary ∧/∨ needs at least 2")]
     Arity {
+        /// The node that breaks it.
         node: NodeId,
+        /// `and` or `or`.
         kind: &'static str,
+        /// How many children it has.
         found: usize,
     },
+    /// The children of an ∧ or ∨ are not sorted and distinct.
     #[error("the children of node %{node} are not sorted and distinct")]
-    UnsortedChildren { node: NodeId },
+    UnsortedChildren {
+        /// The node that breaks it.
+        node: NodeId,
+    },
+    /// A window with lo > hi.
     #[error("node %{node} has an empty window {lo}..{hi}")]
-    EmptyWindow { node: NodeId, lo: usize, hi: usize },
+    EmptyWindow {
+        /// The node that breaks it.
+        node: NodeId,
+        /// First offset.
+        lo: usize,
+        /// Last offset.
+        hi: usize,
+    },
+    /// A window whose interval in seconds is not finite.
     #[error("node %{node}: the window's interval [{lo}, {hi}] s is not a finite interval")]
-    BadInterval { node: NodeId, lo: f64, hi: f64 },
+    BadInterval {
+        /// The node that breaks it.
+        node: NodeId,
+        /// Lower end, seconds.
+        lo: f64,
+        /// Upper end, seconds.
+        hi: f64,
+    },
+    /// A drone index past the IR's drone names.
     #[error("node %{node} refers to drone {drone}, but the IR names {drones} drones")]
-    DroneOutOfRange { node: NodeId, drone: usize, drones: usize },
+    DroneOutOfRange {
+        /// The node that breaks it.
+        node: NodeId,
+        /// The drone index.
+        drone: usize,
+        /// How many drones the IR names.
+        drones: usize,
+    },
+    /// An axis index other than 0, 1 or 2.
     #[error("node %{node} reads axis {axis}, which is not x, y or z")]
-    AxisOutOfRange { node: NodeId, axis: u8 },
+    AxisOutOfRange {
+        /// The node that breaks it.
+        node: NodeId,
+        /// The axis index.
+        axis: u8,
+    },
+    /// A coefficient, constant, rate or margin that is NaN or infinite.
     #[error("node %{node}: {what} is {value}, which is not finite")]
     NonFinite {
+        /// The node that breaks it.
         node: NodeId,
+        /// Which number.
         what: &'static str,
+        /// Its value.
         value: f64,
     },
+    /// A rate or margin below zero.
     #[error("node %{node}: {what} is {value}, which is negative")]
     Negative {
+        /// The node that breaks it.
         node: NodeId,
+        /// Which number.
         what: &'static str,
+        /// Its value.
         value: f64,
     },
+    /// A norm predicate whose sign is not ±1.
     #[error("node %{node}: a norm's sign is {sign}, not 1 or -1")]
-    NormSign { node: NodeId, sign: f64 },
+    NormSign {
+        /// The node that breaks it.
+        node: NodeId,
+        /// The sign.
+        sign: f64,
+    },
 }
 
 impl Ir {

@@ -9,7 +9,7 @@ use super::Interval;
 
 /// Relative tolerance for "this endpoint is a multiple of dt'": the sample grid's one
 /// tolerance for "this ratio is an integer".
-pub const ALIGN_TOL: f64 = stlc_runtime::mission::GRID_TOLERANCE;
+pub(crate) const ALIGN_TOL: f64 = stlc_runtime::mission::GRID_TOLERANCE;
 
 /// Windows longer than this many samples are rejected before any arithmetic can overflow.
 const MAX_OFFSET: f64 = 1e9;
@@ -100,7 +100,7 @@ pub fn exact_window(iv: &Interval, h: f64) -> Result<Offsets, WindowError> {
 
 /// Whether offset 0 is in W(I), i.e. t itself is in t + I (used to fold Until/Release with a
 /// constant operand, an equivalence that holds in both sampled and continuous time).
-pub fn contains_zero(iv: &Interval, h: f64) -> bool {
+pub(crate) fn contains_zero(iv: &Interval, h: f64) -> bool {
     first_index(iv.lo / h, iv.lo_open) <= 0.0
 }
 
@@ -109,7 +109,7 @@ pub fn contains_zero(iv: &Interval, h: f64) -> bool {
 ///
 /// - existential: { j : a + h ≤ j·h ≤ b − h };
 /// - universal: { j ≥ 0 : a − h ≤ j·h ≤ b + h }.
-pub fn strict_window(iv: &Interval, h: f64, role: Role) -> Result<Offsets, WindowError> {
+pub(crate) fn strict_window(iv: &Interval, h: f64, role: Role) -> Result<Offsets, WindowError> {
     let (a, b) = (iv.lo / h, iv.hi / h);
     match role {
         Role::Existential => to_offsets(

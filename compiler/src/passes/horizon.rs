@@ -10,6 +10,7 @@ use crate::ir::{Interval, Ir, NodeId, fmt_interval, fmt_secs};
 use crate::source::Span;
 use serde::Serialize;
 
+/// hrz(φ): how far past t a formula reads, in samples and seconds.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Horizon {
     /// hrz in sample offsets: the formula reads samples 0 ..= `samples`.

@@ -6,6 +6,7 @@
 pub(crate) mod compile;
 pub(crate) mod flatten;
 pub(crate) mod horizon;
+pub use horizon::Horizon;
 pub mod nnf;
 pub(crate) mod schedule;
 pub mod smoothing;

@@ -28,8 +28,10 @@ use crate::plan::Plan;
 use crate::spec::SampleLayout;
 use crate::trace::Trace;
 use crate::trajectory::TrajectoryError;
-pub(crate) use controller::{Controller, Gains};
-pub(crate) use dynamics::{Airframe, Body};
+pub(crate) use controller::Controller;
+pub use controller::Gains;
+pub use dynamics::Airframe;
+pub(crate) use dynamics::Body;
 pub(crate) use onboard::Onboard;
 
 /// Why a plan could not be flown in the simulator.

@@ -10,11 +10,11 @@
 pub type Poly = [f64; 6];
 
 /// Stop-and-go position basis S(s) = 10s³ − 15s⁴ + 6s⁵: p = p₀ + Δ·S(s), Δ = p_f − p₀.
-pub const STOP_AND_GO_BASIS: Poly = [0.0, 0.0, 0.0, 10.0, -15.0, 6.0];
+pub(crate) const STOP_AND_GO_BASIS: Poly = [0.0, 0.0, 0.0, 10.0, -15.0, 6.0];
 
 /// Free-velocity position basis P(s) = 2.5s³ − 1.875s⁴ + 0.375s⁵:
 /// p = p₀ + v₀t + Δ·P(s), Δ = p_f − p₀ − v₀Tf.
-pub const FREE_VELOCITY_BASIS: Poly = [0.0, 0.0, 0.0, 2.5, -1.875, 0.375];
+pub(crate) const FREE_VELOCITY_BASIS: Poly = [0.0, 0.0, 0.0, 2.5, -1.875, 0.375];
 
 /// The derivative of `p` with respect to s.
 pub(crate) const fn derivative(p: &Poly) -> Poly {

@@ -36,9 +36,9 @@ mod layout;
 mod map;
 mod spline;
 
-pub use constants::{FREE_VELOCITY_BASIS, FeasibilityConstants, Poly, STOP_AND_GO_BASIS};
+pub use constants::{FeasibilityConstants, Poly};
 pub use error::TrajectoryError;
 pub use feasibility::{FeasibilityOptions, LinearConstraints, Row, RowInfo, RowKind, Violation};
 pub use layout::Layout;
 pub use map::SplineMap;
-pub use spline::{InitialState, Piece, State, TIME_CLAMP_TOLERANCE, Trajectory, segment_coeffs};
+pub use spline::{InitialState, Piece, State, Trajectory};

@@ -47,7 +47,7 @@ pub struct Piece {
 /// Coefficients c₀…c₅ of one axis of one segment (trajectories.md §10).
 ///
 /// Stop-and-go ignores `v0`: the segment starts and ends at rest by definition.
-pub fn segment_coeffs(motion: Motion, p0: f64, v0: f64, pf: f64, tf: f64) -> [f64; 6] {
+pub(crate) fn segment_coeffs(motion: Motion, p0: f64, v0: f64, pf: f64, tf: f64) -> [f64; 6] {
     let (t2, t3) = (tf * tf, tf * tf * tf);
     let (t4, t5) = (t2 * t2, t2 * t3);
     match motion {
@@ -90,7 +90,7 @@ impl Piece {
 
 /// How far outside [0, T] (relative to T) a time may be and still be clamped onto it: sample
 /// times computed as i·dt' land one rounding error past T, and that must not be an error.
-pub const TIME_CLAMP_TOLERANCE: f64 = 1e-9;
+pub(crate) const TIME_CLAMP_TOLERANCE: f64 = 1e-9;
 
 #[derive(Serialize, Deserialize)]
 struct TrajectoryRepr {

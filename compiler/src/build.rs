@@ -49,38 +49,63 @@ use thiserror::Error;
 /// `Debug` shows the same text as `Display` (the rendered diagnostics), so a build script's
 /// `fn main() -> Result<(), Error>`, `?` or `.unwrap()` prints them readably.
 #[derive(Error)]
+#[non_exhaustive]
 pub enum Error {
     /// The mission has errors; the message is the rendered diagnostics, without colour.
     #[error("{rendered}error: could not compile mission `{}` due to {count} previous error{}", path.display(), if *count == 1 { "" } else { "s" })]
     Mission {
+        /// The mission file.
         path: PathBuf,
+        /// Its diagnostics, rendered.
         rendered: String,
+        /// How many of them are errors.
         count: usize,
     },
+    /// The mission file could not be read.
     #[error(transparent)]
     Load(#[from] LoadError),
+    /// The output directory could not be created.
     #[error("cannot create `{}`: {source}", path.display())]
-    CreateDir { path: PathBuf, source: std::io::Error },
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// Why creating it failed.
+        source: std::io::Error,
+    },
+    /// The generated file could not be written.
     #[error(transparent)]
     Write(#[from] OutputError),
+    /// The mission checked but its Rust could not be generated.
     #[error("cannot generate Rust for `{}`: {source}", path.display())]
-    Codegen { path: PathBuf, source: CodegenError },
+    Codegen {
+        /// The mission file.
+        path: PathBuf,
+        /// The generator's error.
+        source: CodegenError,
+    },
+    /// A `set_param` string that is not `NAME=VALUE`.
     #[error("`{0}` is not a valid parameter override (expected NAME=VALUE)")]
     BadParam(String),
+    /// A folder given to `Config::include` that is not a folder.
     #[error("`{}` (given to `Config::include`) is not a folder", .0.display())]
     Include(PathBuf),
+    /// Neither `Config::out_dir` nor `OUT_DIR` is set.
     #[error("no output directory: set `Config::out_dir` or run from a build script (OUT_DIR)")]
     NoOutDir,
+    /// A mission path without a file name.
     #[error("`{}` has no file stem to name the generated module after", .0.display())]
     NoStem(PathBuf),
     #[error(
         "`{}` and `{}` would both be generated as `{}`: `include_mission!` finds a mission by its file stem, so rename one of the files",
         mission.display(), other.display(), output.display()
     )]
+    /// Two missions with one file stem in one build script.
     StemCollision {
+        /// The mission being compiled.
         mission: PathBuf,
         /// The mission compiled earlier to the same output.
         other: PathBuf,
+        /// The generated file both would write.
         output: PathBuf,
     },
 }
@@ -122,7 +147,7 @@ fn claim(output: &Path, mission: &Path) -> Result<(), Error> {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Generated {
     /// The mission file.
-    pub mission: PathBuf,
+    pub(crate) mission: PathBuf,
     /// The generated module's name (the mission file's stem, sanitised).
     pub module: String,
     /// `OUT_DIR/stlc/<stem>.rs`.
@@ -151,6 +176,8 @@ impl Default for Config {
 }
 
 impl Config {
+    /// The defaults: no overrides, default limits, output under `OUT_DIR`, runtime path
+    /// `::stlc_runtime`, formatted output, Cargo directives printed.
     pub fn new() -> Config {
         Config {
             params: Vec::new(),
@@ -216,7 +243,7 @@ impl Config {
     }
 
     /// Generates the Rust source of one mission, without writing it.
-    pub fn generate(&self, mission: &Path) -> Result<(String, String), Error> {
+    pub(crate) fn generate(&self, mission: &Path) -> Result<(String, String), Error> {
         if self.rerun {
             println!("cargo::rerun-if-changed={}", mission.display());
         }
@@ -273,21 +300,10 @@ pub fn compile_missions(missions: &[impl AsRef<Path>]) -> Result<(), Error> {
 }
 
 /// Front end, passes and code generation for one mission file: the path shared by the CLI's
-/// `--emit rust` (through [`codegen::generate`] on the same options) and the build API.
-pub fn generate_path(
-    mission: &Path,
-    params: &[Override],
-    smoothing: Option<Smoothing>,
-    limits: &Limits,
-    opts: &CodegenOptions,
-    cargo_warnings: bool,
-) -> Result<String, Error> {
-    generate_path_with(mission, params, &[], smoothing, limits, opts, cargo_warnings)
-}
-
-/// [`generate_path`] with local modules also looked up in `include`. With `cargo_directives`,
-/// prints the rerun directive of every local module the mission imports and its warnings.
-pub fn generate_path_with(
+/// `--emit rust` (through [`codegen::generate`] on the same options) and the build API. Local
+/// modules are also looked up in `include`. With `cargo_directives`, prints the rerun
+/// directive of every local module the mission imports and its warnings.
+pub(crate) fn generate_path_with(
     mission: &Path,
     params: &[Override],
     include: &[PathBuf],

@@ -11,17 +11,31 @@ use std::path::{Path, PathBuf};
 
 /// A mission file that could not be read at all (as opposed to one with errors in it).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum LoadError {
+    /// The file could not be opened or read.
     #[error("cannot read `{}`: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The mission file.
+        path: PathBuf,
+        /// Why reading failed.
+        source: std::io::Error,
+    },
+    /// The path names a directory, not a mission file.
     #[error("cannot read `{}`: it is a directory", path.display())]
-    IsDirectory { path: PathBuf },
+    IsDirectory {
+        /// The directory.
+        path: PathBuf,
+    },
 }
 
 /// The front end's result for one mission file.
 pub struct Frontend {
+    /// The mission and every module it imported, for rendering diagnostics.
     pub sources: SourceMap,
+    /// The mission file in `sources`.
     pub file: FileId,
+    /// Everything the front end reported, errors and warnings.
     pub diagnostics: Diagnostics,
     /// The elaborated mission, when there were no errors.
     pub mission: Option<Mission>,
@@ -32,7 +46,7 @@ pub struct Frontend {
 
 /// The overrides that take effect: for a parameter set more than once, the last value wins
 /// (`--set D=3 --set D=5` is D = 5, as `Config::set_param` twice is), in first-mention order.
-pub fn last_wins(overrides: &[Override]) -> Vec<Override> {
+pub(crate) fn last_wins(overrides: &[Override]) -> Vec<Override> {
     let mut out: Vec<Override> = Vec::with_capacity(overrides.len());
     for o in overrides {
         match out.iter_mut().find(|p| p.name == o.name) {
@@ -44,7 +58,7 @@ pub fn last_wins(overrides: &[Override]) -> Vec<Override> {
 }
 
 /// Parses and checks a mission given as bytes; `name` is how diagnostics refer to it.
-/// Repeated overrides of one parameter are [last-wins](last_wins). The default [`Limits`]
+/// Repeated overrides of one parameter are last-wins. The default [`Limits`]
 /// apply, and local modules (`use arena`) cannot be found: the text has no folder (see
 /// [`check_bytes_in`] for both).
 ///

@@ -39,17 +39,17 @@ impl Default for Limits {
 
 /// One limit: its name on the command line, what it counts, its default and its ceiling.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct LimitSpec {
-    pub name: &'static str,
-    pub counts: &'static str,
-    pub default: u64,
-    pub ceiling: u64,
+pub(crate) struct LimitSpec {
+    pub(crate) name: &'static str,
+    pub(crate) counts: &'static str,
+    pub(crate) default: u64,
+    pub(crate) ceiling: u64,
 }
 
 const GIB: u64 = 1 << 30;
 
 /// Every limit, in the order the README's table lists them.
-pub const LIMITS: &[LimitSpec] = &[
+pub(crate) const LIMITS: &[LimitSpec] = &[
     LimitSpec {
         name: "samples",
         counts: "samples per drone (N·H + 1)",
@@ -85,20 +85,42 @@ pub const LIMITS: &[LimitSpec] = &[
 
 /// A `--limit NAME=VALUE` that cannot be used.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
 pub enum LimitError {
+    /// Not of the form `NAME=VALUE`.
     #[error("expected NAME=VALUE, found `{0}`")]
     Syntax(String),
+    /// A name that is not one of `LIMITS`.
     #[error("unknown limit `{name}`{}; the limits are: {}", hint.as_ref().map(|h| format!(" (did you mean `{h}`?)")).unwrap_or_default(), LIMITS.iter().map(|l| l.name).collect::<Vec<_>>().join(", "))]
-    Unknown { name: String, hint: Option<String> },
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The closest known limit name, if one is close.
+        hint: Option<String>,
+    },
+    /// A value that is not a whole number (or a byte size for `memory`).
     #[error("cannot read `{value}` as a value for limit `{name}` (expected a whole number{})", if *name == "memory" { " of bytes, optionally with a unit: 512MiB, 8GiB, 2GB" } else { ", e.g. 20000000 or 2e7" })]
-    Value { name: String, value: String },
+    Value {
+        /// The limit.
+        name: String,
+        /// The text that is not a number.
+        value: String,
+    },
+    /// A value of 0 or above the limit's ceiling.
     #[error("limit `{name}` must be between 1 and {ceiling}, found {value}")]
-    Range { name: String, value: u64, ceiling: u64 },
+    Range {
+        /// The limit.
+        name: String,
+        /// The value given.
+        value: u64,
+        /// The largest value it accepts.
+        ceiling: u64,
+    },
 }
 
 impl Limits {
     /// The documented defaults ([`LIMITS`]).
-    pub const DEFAULT: Limits = Limits {
+    pub(crate) const DEFAULT: Limits = Limits {
         samples: LIMITS[0].default as usize,
         segments: LIMITS[1].default as usize,
         formula_nodes: LIMITS[2].default as usize,
@@ -185,7 +207,7 @@ fn parse_bytes(text: &str) -> Option<u64> {
 /// every (node, time) pair its [`Schedule`] evaluates, the argument array of the widest ∧/∨
 /// and the three Until/Release prefix buffers of the longest window, plus the schedule
 /// itself. Computed from the schedule, before the buffers are allocated.
-pub fn evaluator_bytes(ir: &Ir) -> u64 {
+pub(crate) fn evaluator_bytes(ir: &Ir) -> u64 {
     let sched = Schedule::new(ir);
     let floats = 2 * sched.total as u64 + sched.fan as u64 + 3 * (sched.longest as u64 + 1);
     // Per node: its range, base offset and two flags.

@@ -12,12 +12,16 @@ pub type FileId = usize;
 /// A byte range `start..end` in one file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub struct Span {
+    /// The file the bytes belong to.
     pub file: FileId,
+    /// First byte.
     pub start: u32,
+    /// One past the last byte.
     pub end: u32,
 }
 
 impl Span {
+    /// A span of `start..end` in `file`; offsets beyond `u32::MAX` saturate.
     pub fn new(file: FileId, start: usize, end: usize) -> Span {
         Span {
             file,
@@ -26,7 +30,7 @@ impl Span {
         }
     }
     /// The smallest span covering both (same file assumed; falls back to `self` otherwise).
-    pub fn to(self, other: Span) -> Span {
+    pub(crate) fn to(self, other: Span) -> Span {
         if self.file != other.file {
             return self;
         }
@@ -36,6 +40,7 @@ impl Span {
             end: self.end.max(other.end),
         }
     }
+    /// The byte range, for slicing the file's text.
     pub fn range(self) -> std::ops::Range<usize> {
         self.start as usize..self.end as usize
     }
@@ -52,6 +57,7 @@ pub struct SourceMap {
 }
 
 impl SourceMap {
+    /// An empty map.
     pub fn new() -> SourceMap {
         SourceMap::default()
     }
@@ -59,14 +65,16 @@ impl SourceMap {
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
         self.files.add(name.into(), text.into())
     }
+    /// The text of a file (empty for an unknown id).
     pub fn text(&self, id: FileId) -> &str {
         self.files.get(id).map(|f| f.source().as_str()).unwrap_or("")
     }
+    /// The name a file was registered under (`<unknown>` for an unknown id).
     pub fn name(&self, id: FileId) -> &str {
         self.files.get(id).map(|f| f.name().as_str()).unwrap_or("<unknown>")
     }
     /// The source text a span covers (empty if the span is out of range).
-    pub fn snippet(&self, span: Span) -> &str {
+    pub(crate) fn snippet(&self, span: Span) -> &str {
         self.text(span.file).get(span.range()).unwrap_or("")
     }
     /// 1-based (line, column) of a byte offset.
@@ -78,7 +86,7 @@ impl SourceMap {
         (line + 1, col)
     }
     /// Every file's name, indexed by [`FileId`].
-    pub fn names(&self) -> Vec<&str> {
+    pub(crate) fn names(&self) -> Vec<&str> {
         (0..)
             .map_while(|id| self.files.get(id).ok().map(|f| f.name().as_str()))
             .collect()

@@ -1,3 +1,5 @@
+// Public items say what they are, and every type a public signature mentions can be named.
+#![deny(missing_docs, unnameable_types)]
 //! `stlc-runtime`: what generated mission code and planners link against.
 //!
 //! - [`kernels`]: the one copy of evaluation arithmetic (smooth min/max, weights, the
@@ -24,6 +26,14 @@ pub mod kernels;
 pub mod live;
 pub mod mission;
 #[cfg(feature = "planner")]
+// The planner's QP layer is being rewritten (its constants move into `PlannerOptions`); its
+// public items get their docs with that rewrite, until then they are exempt.
+#[allow(
+    missing_docs,
+    unnameable_types,
+    rustdoc::private_intra_doc_links,
+    rustdoc::broken_intra_doc_links
+)]
 pub mod optimize;
 pub mod plan;
 #[cfg(feature = "sim")]

@@ -34,7 +34,7 @@ pub const STLC_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Relative tolerance of the joint and waypoint checks: a piece must end where the next one
 /// starts, in position, velocity and acceleration, to this fraction of the values (plus the
 /// same absolute amount).
-pub const JOINT_TOLERANCE: f64 = 1e-6;
+pub(crate) const JOINT_TOLERANCE: f64 = 1e-6;
 
 /// The identity of a mission's elaborated text (the formula over named drones that
 /// `stlc check --emit ast` prints): 64-bit FNV-1a of its UTF-8 bytes, as `fnv1a64:` and 16
@@ -62,6 +62,7 @@ pub enum Mode {
 /// Why a planner run ended.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Status {
     /// The predicted decrease (or the step) fell below tolerance at the final k: a KKT point.
     Converged,
@@ -69,7 +70,9 @@ pub enum Status {
     Certified,
     /// The line search failed with a trust region at its minimum: no progress possible.
     Stalled,
+    /// The iteration budget ran out.
     MaxIterations,
+    /// The time budget ran out.
     TimeBudget,
     /// A start with a lower index certified first (Boolean multi-start only).
     Cancelled,
@@ -79,6 +82,7 @@ pub enum Status {
     /// The QP (the planner's interior-point blocks) failed twice in a row, even after a
     /// Hessian reset.
     QpFailure {
+        /// The QP solver's failure, as its message.
         solver_status: String,
     },
 }
@@ -101,10 +105,10 @@ impl std::fmt::Display for Status {
 /// The units of every number in a plan. Fixed: the key is there so a reader never guesses.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Units {
-    pub length: String,
-    pub time: String,
-    pub velocity: String,
-    pub acceleration: String,
+    pub(crate) length: String,
+    pub(crate) time: String,
+    pub(crate) velocity: String,
+    pub(crate) acceleration: String,
 }
 
 impl Default for Units {
@@ -122,13 +126,13 @@ impl Default for Units {
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PolynomialConvention {
     /// `monomial`: p(τ) = Σᵢ cᵢ τⁱ.
-    pub basis: String,
+    pub(crate) basis: String,
     /// `ascending`: c₀ (the constant term) first.
-    pub order: String,
+    pub(crate) order: String,
     /// `local`: τ runs from 0 to the piece's duration; pieces play back to back from t = 0.
-    pub time: String,
+    pub(crate) time: String,
     /// Coefficients per axis (degree + 1).
-    pub coefficients: usize,
+    pub(crate) coefficients: usize,
 }
 
 impl Default for PolynomialConvention {
@@ -145,13 +149,18 @@ impl Default for PolynomialConvention {
 /// One quintic piece: per axis the coefficients c₀…c₅ of local time, ascending powers.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PiecePlan {
+    /// Length of the piece in seconds.
     pub duration: f64,
+    /// x(τ) coefficients c₀…c₅.
     pub x: [f64; 6],
+    /// y(τ) coefficients.
     pub y: [f64; 6],
+    /// z(τ) coefficients.
     pub z: [f64; 6],
 }
 
 impl PiecePlan {
+    /// The piece's coefficients as written to the file.
     pub fn from_piece(p: &Piece) -> Self {
         Self {
             duration: p.duration,
@@ -160,6 +169,7 @@ impl PiecePlan {
             z: p.coeffs[2],
         }
     }
+    /// The runtime piece these coefficients describe.
     pub fn to_piece(&self) -> Piece {
         Piece {
             duration: self.duration,
@@ -168,8 +178,10 @@ impl PiecePlan {
     }
 }
 
+/// One drone's part of a plan: limits, waypoints, velocities and polynomial pieces.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DronePlan {
+    /// The drone's name in the mission.
     pub name: String,
     /// Per-axis speed bound v̄ the plan respects (m/s).
     pub vmax: [f64; 3],
@@ -184,12 +196,15 @@ pub struct DronePlan {
     /// The fixed altitude of a planar drone (m): z(t) = altitude on the whole plan.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub altitude: Option<f64>,
+    /// p₀, the start position.
     pub start: [f64; 3],
+    /// v₀, the start velocity.
     pub start_velocity: [f64; 3],
     /// p₀ … p_N, the start included.
     pub waypoints: Vec<[f64; 3]>,
     /// v₀ … v_N (zero for stop-and-go).
     pub velocities: Vec<[f64; 3]>,
+    /// The trajectory as N quintic pieces, one per segment.
     pub pieces: Vec<PiecePlan>,
     /// The smallest slack over this drone's inequality rows and cones, in the row's own unit:
     /// how close the plan comes to its dynamic limits.
@@ -203,6 +218,7 @@ impl DronePlan {
     }
 }
 
+/// The robustness figures of a plan, smooth and exact.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Robustness {
     /// ρ̃(φ_s) at the mission's final k.
@@ -243,8 +259,11 @@ pub struct Verification {
 /// The first violating instant of a plan, the subformula failing there and its drones.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FirstViolation {
+    /// The first violating instant, seconds.
     pub time: f64,
+    /// The subformula that fails there.
     pub subformula: String,
+    /// The drones it reads, by name.
     pub drones: Vec<String>,
     /// The 1-based top-level conjunct of the mission's formula.
     pub conjunct: usize,
@@ -257,6 +276,7 @@ pub struct Plan {
     pub schema: u32,
     /// The stlc release that wrote the plan.
     pub stlc_version: String,
+    /// The mission's name.
     pub mission: String,
     /// [`mission_hash`] of the elaborated mission; `null` when the planner ran without the
     /// mission text (generated code called directly).
@@ -267,22 +287,30 @@ pub struct Plan {
     pub mission_file: Option<String>,
     /// The mission's parameters (after `--set`); `null` when the caller set none.
     pub params: serde_json::Value,
+    /// Robust or Boolean planning.
     pub mode: Mode,
+    /// Stop-and-go or free-velocity waypoints.
     pub motion: Motion,
+    /// Tf, seconds.
     pub waypoint_period: f64,
+    /// dt', seconds.
     pub sample_period: f64,
     /// The plan's duration N·Tf, s: every drone's pieces cover [0, horizon].
     pub horizon: f64,
+    /// The units of every number in the file.
     pub units: Units,
+    /// How the piece coefficients are to be read.
     pub polynomial: PolynomialConvention,
     /// The mission's world box.
     pub world: Aabb,
+    /// Every drone's plan, in mission order.
     pub drones: Vec<DronePlan>,
     /// What `robustness.certified` means: `continuous` (φ holds in continuous time) or
     /// `samples` (the mission's `guarantee = samples`: φ holds at the samples only, nothing is
     /// claimed between them). Absent in files from before the key: `continuous`.
     #[serde(default)]
     pub guarantee: Guarantee,
+    /// The robustness of the plan at the end of the run.
     pub robustness: Robustness,
     /// The mission's secondary objective (`minimize`) and its value on this plan.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -291,9 +319,11 @@ pub struct Plan {
     pub solve_time_s: f64,
     /// SQP iterations of the kept start.
     pub iterations: usize,
+    /// Why the planner stopped.
     pub status: Status,
     /// Which start was kept, of how many (retries included).
     pub start_index: usize,
+    /// How many starts were tried.
     pub starts: usize,
     /// How many of `starts` were retries, run one after another once the parallel starts had
     /// not certified (0 in plans from before the key existed).
@@ -321,6 +351,7 @@ pub struct Plan {
 /// The value of the mission's secondary objective on a plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlanObjective {
+    /// What is minimised.
     pub cost: Cost,
     /// `None`: a tie-breaker among certified plans; otherwise the weight against robustness.
     pub weight: Option<f64>,
@@ -333,6 +364,7 @@ pub struct PlanObjective {
 /// fly in that time (the planner's reachability bound computes it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Unreachable {
+    /// The drone's name.
     pub drone: String,
     /// The region's name when the mission names it.
     pub region: Option<String>,
@@ -340,6 +372,7 @@ pub struct Unreachable {
     pub by: f64,
     /// The axis (0 = x) and the distance to the region along it (m).
     pub axis: usize,
+    /// The distance to the region along `axis`, m.
     pub distance: f64,
     /// v̄_axis · by: the farthest the drone can fly along the axis (m).
     pub reach: f64,
@@ -367,24 +400,44 @@ impl std::fmt::Display for Unreachable {
 /// A plan file that cannot be used. Every variant names where: a JSON line and column, or the
 /// key path (`drones[1].pieces[3].duration`).
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum PlanFileError {
+    /// The file is not valid JSON.
     #[error("line {line}, column {column}: {message}")]
     Syntax {
+        /// 1-based line.
         line: usize,
+        /// 1-based column.
         column: usize,
+        /// serde_json's message.
         message: String,
     },
+    /// A JSON value of the wrong type or shape at a key path.
     #[error("`{path}`: {message} (line {line}, column {column})")]
     Shape {
+        /// The key path, e.g. `drones[1].pieces[3]`.
         path: String,
+        /// 1-based line.
         line: usize,
+        /// 1-based column.
         column: usize,
+        /// What was expected.
         message: String,
     },
+    /// A schema version this stlc does not read.
     #[error("`schema`: this stlc reads plan schema {SCHEMA}, the file has {found}{}", if *found > SCHEMA { " (written by a newer stlc)" } else { "" })]
-    Schema { found: u32 },
+    Schema {
+        /// The file's `schema`.
+        found: u32,
+    },
+    /// A value that parses but breaks a rule (lengths, finiteness, continuity).
     #[error("`{path}`: {message}")]
-    Invalid { path: String, message: String },
+    Invalid {
+        /// The key path.
+        path: String,
+        /// Which rule and how.
+        message: String,
+    },
 }
 
 fn invalid(path: impl Into<String>, message: impl Into<String>) -> PlanFileError {
@@ -406,7 +459,7 @@ impl Plan {
         self.robustness.certified
     }
 
-    /// Reads and validates a plan ([`Plan::validate`]).
+    /// Reads and validates a plan (`Plan::validate`).
     pub fn from_json(text: &str) -> Result<Self, PlanFileError> {
         // The schema first, so a future format gets the schema message rather than a shape error.
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| PlanFileError::Syntax {
@@ -455,7 +508,7 @@ impl Plan {
     /// Checks what consumers rely on: known conventions, finite numbers, a sampling grid,
     /// positive durations, pieces that start at the start, join with C² continuity, pass
     /// through the waypoints and cover `[0, horizon]` for every drone.
-    pub fn validate(&self) -> Result<(), PlanFileError> {
+    pub(crate) fn validate(&self) -> Result<(), PlanFileError> {
         if self.schema != SCHEMA {
             return Err(PlanFileError::Schema { found: self.schema });
         }
@@ -728,7 +781,7 @@ impl Plan {
     }
 
     /// The number of samples at `period` over the horizon, t = 0 and t = horizon included.
-    pub fn sample_count(&self, period: f64) -> Result<usize, TrajectoryError> {
+    pub(crate) fn sample_count(&self, period: f64) -> Result<usize, TrajectoryError> {
         if !(period.is_finite() && period > 0.0) {
             return Err(TrajectoryError::NonPositivePeriod {
                 name: "sample period",

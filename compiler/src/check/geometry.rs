@@ -12,11 +12,11 @@ use super::formula::{Aabb, Shape};
 use stlc_runtime::mission::polygon_edges;
 
 /// Polytopes with more half-spaces than this are not tested.
-pub const MAX_POLYTOPE_ROWS: usize = 60;
+pub(crate) const MAX_POLYTOPE_ROWS: usize = 60;
 
 /// How a region sits in a box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Room {
+pub(crate) enum Room {
     /// Some interior point of the region is an interior point of the box.
     Inside,
     /// The region and the box share no interior point (they may touch).
@@ -61,7 +61,7 @@ fn plane_distances(c: [f64; 2], b: &Aabb) -> (f64, f64) {
 }
 
 /// Whether `shape` has room in `world`.
-pub fn room(shape: &Shape, world: &Aabb) -> Room {
+pub(crate) fn room(shape: &Shape, world: &Aabb) -> Room {
     match shape {
         Shape::PlanarBox { lo, hi } => room(&vertical_polytope(rectangle_edges(lo, hi), None), world),
         Shape::Prism { points, z } => room(&vertical_polytope(polygon_edges(points), *z), world),
@@ -110,7 +110,7 @@ pub fn room(shape: &Shape, world: &Aabb) -> Room {
 }
 
 /// Whether every point of `world` is strictly inside `shape` (then `d in shape` always holds).
-pub fn covers_strictly(shape: &Shape, world: &Aabb) -> bool {
+pub(crate) fn covers_strictly(shape: &Shape, world: &Aabb) -> bool {
     match shape {
         Shape::PlanarBox { lo, hi } => covers_strictly(&vertical_polytope(rectangle_edges(lo, hi), None), world),
         Shape::Prism { points, z } => covers_strictly(&vertical_polytope(polygon_edges(points), *z), world),
@@ -126,7 +126,7 @@ pub fn covers_strictly(shape: &Shape, world: &Aabb) -> bool {
 }
 
 /// Whether every point of `world` is in the closed `shape` (then `!(d in shape)` never holds).
-pub fn covers(shape: &Shape, world: &Aabb) -> bool {
+pub(crate) fn covers(shape: &Shape, world: &Aabb) -> bool {
     match shape {
         Shape::PlanarBox { lo, hi } => covers(&vertical_polytope(rectangle_edges(lo, hi), None), world),
         Shape::Prism { points, z } => covers(&vertical_polytope(polygon_edges(points), *z), world),
@@ -144,7 +144,7 @@ pub fn covers(shape: &Shape, world: &Aabb) -> bool {
 
 /// Whether the closed `shape` and the closed `world` share no point (then `!(d in shape)` always
 /// holds).
-pub fn disjoint(shape: &Shape, world: &Aabb) -> bool {
+pub(crate) fn disjoint(shape: &Shape, world: &Aabb) -> bool {
     match shape {
         Shape::PlanarBox { lo, hi } => disjoint(&vertical_polytope(rectangle_edges(lo, hi), None), world),
         Shape::Prism { points, z } => disjoint(&vertical_polytope(polygon_edges(points), *z), world),
@@ -162,7 +162,7 @@ pub fn disjoint(shape: &Shape, world: &Aabb) -> bool {
 }
 
 /// Euclidean distance from `p` to the closed box (0 inside).
-pub fn distance_to_box(p: [f64; 3], b: &Aabb) -> f64 {
+pub(crate) fn distance_to_box(p: [f64; 3], b: &Aabb) -> f64 {
     (0..3)
         .map(|a| (b.lo[a] - p[a]).max(p[a] - b.hi[a]).max(0.0).powi(2))
         .sum::<f64>()
@@ -170,7 +170,7 @@ pub fn distance_to_box(p: [f64; 3], b: &Aabb) -> f64 {
 }
 
 /// The largest distance from `p` to a point of the box (at a corner).
-pub fn farthest_in_box(p: [f64; 3], b: &Aabb) -> f64 {
+pub(crate) fn farthest_in_box(p: [f64; 3], b: &Aabb) -> f64 {
     (0..3)
         .map(|a| (p[a] - b.lo[a]).abs().max((b.hi[a] - p[a]).abs()).powi(2))
         .sum::<f64>()
@@ -178,7 +178,7 @@ pub fn farthest_in_box(p: [f64; 3], b: &Aabb) -> f64 {
 }
 
 /// The length of the box's diagonal: the largest distance between two of its points.
-pub fn diagonal(b: &Aabb) -> f64 {
+pub(crate) fn diagonal(b: &Aabb) -> f64 {
     (0..3).map(|a| (b.hi[a] - b.lo[a]).powi(2)).sum::<f64>().sqrt()
 }
 

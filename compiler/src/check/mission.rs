@@ -27,10 +27,10 @@ use stlc_runtime::mission::{Cost, Objective};
 /// What [`check`] returns: the mission (when there are no errors), the diagnostics, and every
 /// local module file it read (for build scripts' rerun directives, also when there are errors).
 #[derive(Debug)]
-pub struct Checked {
-    pub mission: Option<Mission>,
-    pub diagnostics: Diagnostics,
-    pub imported_files: Vec<PathBuf>,
+pub(crate) struct Checked {
+    pub(crate) mission: Option<Mission>,
+    pub(crate) diagnostics: Diagnostics,
+    pub(crate) imported_files: Vec<PathBuf>,
 }
 
 /// Checks and elaborates the module in `file` (already parsed into `module`); local modules

@@ -13,21 +13,21 @@ use std::path::{Path, PathBuf};
 
 /// One folder modules are looked up in.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct SearchRoot {
+pub(crate) struct SearchRoot {
     /// The folder, as given.
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
     /// How files under it are named in diagnostics (the folder as the user wrote it, so that
     /// messages and snapshots do not depend on the working directory).
-    pub display: String,
+    pub(crate) display: String,
 }
 
 /// The search roots of one check, and the mission file itself (so that a module importing
 /// the mission is reported as a cycle).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ModuleSearch {
-    pub roots: Vec<SearchRoot>,
+    pub(crate) roots: Vec<SearchRoot>,
     /// The mission file on disk, when it was read from one.
-    pub mission: Option<PathBuf>,
+    pub(crate) mission: Option<PathBuf>,
 }
 
 impl ModuleSearch {
@@ -55,38 +55,24 @@ impl ModuleSearch {
             mission: Some(path.to_path_buf()),
         }
     }
-
-    /// Only include folders (a mission given as text, with no folder of its own).
-    pub fn include_only(include: &[PathBuf]) -> ModuleSearch {
-        ModuleSearch {
-            roots: include
-                .iter()
-                .map(|d| SearchRoot {
-                    dir: d.clone(),
-                    display: d.display().to_string(),
-                })
-                .collect(),
-            mission: None,
-        }
-    }
 }
 
 /// A module file found for a `use` path.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Found {
+pub(crate) struct Found {
     /// The file as reached from its root (`root/a/b.fbl`), for reading and rerun directives.
-    pub path: PathBuf,
+    pub(crate) path: PathBuf,
     /// The file with every link resolved: the module's identity.
-    pub canonical: PathBuf,
+    pub(crate) canonical: PathBuf,
     /// How diagnostics name the file.
-    pub display: String,
+    pub(crate) display: String,
     /// The declaration the path names in that module, when it names one (`use a::goal`).
-    pub item: Option<String>,
+    pub(crate) item: Option<String>,
 }
 
 /// Why a `use` path resolves to no module.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum SearchError {
+pub(crate) enum SearchError {
     /// No root holds a matching file; the candidates tried, as displayed.
     NotFound {
         tried: Vec<String>,
@@ -101,7 +87,7 @@ pub enum SearchError {
 }
 
 /// Resolves `segments` (identifiers) against the roots, as the module docs describe.
-pub fn resolve(search: &ModuleSearch, segments: &[&str]) -> Result<Found, SearchError> {
+pub(crate) fn resolve(search: &ModuleSearch, segments: &[&str]) -> Result<Found, SearchError> {
     let mut tried = Vec::new();
     let mut suggestion = None;
     for root in &search.roots {

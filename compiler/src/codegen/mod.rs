@@ -6,7 +6,7 @@
 //! - One function per pass: exact forward of φ, a forward of φ_s generic over
 //!   [`Semantics`](stlc_runtime::kernels::Semantics) (monomorphised for exact and smooth), and
 //!   the reverse sweep of φ_s. Each IR node becomes one loop over the sample times of the shared
-//!   [`Schedule`] (the reference evaluator interprets the same schedule), with every buffer
+//!   `Schedule` (the reference evaluator interprets the same schedule), with every buffer
 //!   offset, window, sample count, margin, region coefficient and LME constant ln(m) folded into
 //!   literals.
 //! - The arithmetic is not emitted: smooth min/max, softmax weights, the Until/Release running
@@ -80,21 +80,36 @@ impl CodegenOptions {
 
 /// Why a mission could not be turned into Rust.
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum CodegenError {
+    /// A module or type name (argument 0) that is not an identifier; argument 1 says which.
     #[error("`{0}` is not a valid Rust identifier for the generated {1}")]
     InvalidIdent(String, &'static str),
+    /// A runtime path that is not a Rust path.
     #[error("`{0}` is not a valid runtime path (expected e.g. `::stlc_runtime`)")]
     InvalidRuntimePath(String),
+    /// A non-finite constant (a bound, coordinate or sharpness) in the compiled mission.
     #[error("{what} is {value}, which cannot be written as a Rust literal")]
-    NonFinite { what: String, value: f64 },
+    NonFinite {
+        /// Which constant.
+        what: String,
+        /// Its value.
+        value: f64,
+    },
+    /// A formula whose horizon is longer than the plan.
     #[error("{formula} reads sample {need} but the plan has only {have} samples per drone")]
     ReadsPastPlan {
+        /// Which formula (φ or φ_s).
         formula: &'static str,
+        /// The last sample it reads.
         need: usize,
+        /// Samples per drone in the plan.
         have: usize,
     },
+    /// φ or φ_s has no nodes.
     #[error("{0} is empty")]
     EmptyFormula(&'static str),
+    /// A bug: the tokens generated do not parse as Rust.
     #[error("internal error: the generated code does not parse: {0}")]
     Unparsable(String),
 }
@@ -130,7 +145,7 @@ fn header(c: &Compiled, opts: &CodegenOptions) -> String {
 }
 
 /// A valid identifier from a mission name: non-identifier characters become `_`.
-pub fn sanitize_ident(name: &str) -> String {
+pub(crate) fn sanitize_ident(name: &str) -> String {
     let mut s: String = name
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
@@ -885,7 +900,7 @@ fn task_tokens(t: &Task, rt: &TokenStream) -> Result<TokenStream, CodegenError> 
 }
 
 /// The generated module as tokens (unformatted).
-pub fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStream, CodegenError> {
+pub(crate) fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<TokenStream, CodegenError> {
     let rt: TokenStream = syn::parse_str::<syn::Path>(&opts.runtime_path)
         .map_err(|_| CodegenError::InvalidRuntimePath(opts.runtime_path.clone()))
         .map(|p| quote!(#p))?;

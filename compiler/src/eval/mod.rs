@@ -1,7 +1,7 @@
 //! The reference evaluator: exact robustness of φ and φ_s, smooth robustness of φ_s and its
 //! gradient, on sampled fleet signals.
 //!
-//! - It interprets the IR on the shared [`Schedule`]: every node at the sample times its
+//! - It interprets the IR on the shared `Schedule`: every node at the sample times its
 //!   parents need, values in one flat buffer reused across calls (no allocation per
 //!   evaluation), the predicates of a fused group computed inside their parent. The code
 //!   generator emits specialised code for the same schedule.
@@ -9,17 +9,17 @@
 //!   weights, the Until/Release running prefix and its reverse, the norm and its guard. Generated
 //!   code calls the same functions, so the two differ only in what is specialised around them.
 //! - ◇/□ cost O(w) per evaluation time, Until/Release O(w + j_max) (a running prefix, never a
-//!   nested loop), and so does [`Attribution`], which reuses the forward pass's prefix.
+//!   nested loop), and so does `Attribution`, which reuses the forward pass's prefix.
 //! - The gradient is reverse mode: one forward sweep storing node values, one backward sweep
 //!   adding softmax-weighted adjoints into children, weights recomputed from stored values.
 
 mod attribution;
-pub mod motion;
-pub mod report;
+pub(crate) mod motion;
+pub(crate) mod report;
 
 pub use attribution::{Attribution, SpanRef};
 pub use motion::MotionCheck;
-pub use report::{EvalReport, ReportError, eval_report};
+pub use report::{ContinuousClaim, EvalReport, ReportError, eval_report};
 
 use crate::ir::{Ir, NodeKind, NormTarget, PredFn, Predicate, SignalKind};
 use crate::passes::Compiled;
@@ -32,27 +32,42 @@ use thiserror::Error;
 
 /// Why an evaluation could not run.
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum EvalError {
     #[error(
         "the trace has {have} samples per drone, but {what} needs at least {need} (its horizon is {horizon_seconds} s at dt' = {sample_period} s, plus t = 0)"
     )]
+    /// The trace is shorter than the formula's horizon needs.
     TooFewSamples {
+        /// Which formula (φ or φ_s) needed the samples.
         what: &'static str,
+        /// Samples per drone in the trace.
         have: usize,
+        /// Samples per drone the formula reads.
         need: usize,
+        /// The formula's horizon, seconds.
         horizon_seconds: f64,
+        /// dt', seconds.
         sample_period: f64,
     },
+    /// A position or velocity array does not match the layout.
     #[error("{what} has {got} values, expected {expected} ({drones} drones × {samples} samples × 3 axes)")]
     WrongLength {
+        /// Which slice, e.g. `the position slice`.
         what: &'static str,
+        /// Values the layout needs.
         expected: usize,
+        /// Values given.
         got: usize,
+        /// Drones in the layout.
         drones: usize,
+        /// Samples per drone in the layout.
         samples: usize,
     },
+    /// A formula over velocities was evaluated on positions only.
     #[error("the mission reads velocities, but the trace has none")]
     MissingVelocity,
+    /// A smoothed evaluation with k ≤ 0 or a non-finite k.
     #[error("the smoothing sharpness must be positive and finite, got {0}")]
     InvalidSharpness(f64),
 }
@@ -106,12 +121,13 @@ impl IrEvaluator {
         self
     }
 
+    /// The formula this evaluator runs.
     pub fn ir(&self) -> &Ir {
         &self.ir
     }
 
     /// Samples per drone a trace needs: hrz + 1.
-    pub fn required_samples(&self) -> usize {
+    pub(crate) fn required_samples(&self) -> usize {
         self.required.max(self.sched.reads)
     }
 
@@ -202,7 +218,7 @@ impl IrEvaluator {
     }
 
     /// The exact value's critical predicate (the argmin/argmax chain from the root).
-    pub fn attribution(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
+    pub(crate) fn attribution(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
         let layout = self.check(&s, samples)?;
         self.forward(&Exact, false, &s, layout);
         Ok(attribution::trace_back(
@@ -493,6 +509,7 @@ pub struct Evaluator {
 }
 
 impl Evaluator {
+    /// Evaluators for φ and φ_s of a compiled mission.
     pub fn new(c: &Compiled) -> Evaluator {
         let d = c.info.drones.len();
         Evaluator {
@@ -501,6 +518,7 @@ impl Evaluator {
             phi_s: IrEvaluator::new(c.phi_s.clone(), d).named("the strictified formula"),
         }
     }
+    /// The mission data the evaluator reports through [`Specification::info`].
     pub fn info(&self) -> &MissionInfo {
         &self.info
     }
@@ -521,7 +539,7 @@ impl Evaluator {
     pub fn smooth_on(&mut self, s: Samples<'_>, samples: usize, k: f64) -> Result<f64, EvalError> {
         self.phi_s.smooth(s, samples, k, self.info.smoothing.kind)
     }
-    pub fn smooth_gradient_on(
+    pub(crate) fn smooth_gradient_on(
         &mut self,
         s: Samples<'_>,
         samples: usize,
@@ -536,7 +554,7 @@ impl Evaluator {
         self.phi.attribution(s, samples)
     }
     /// Where ρ(φ_s) is decided.
-    pub fn strict_attribution_on(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
+    pub(crate) fn strict_attribution_on(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
         self.phi_s.attribution(s, samples)
     }
 }

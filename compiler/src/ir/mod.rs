@@ -19,22 +19,27 @@ mod validate;
 mod window;
 
 pub use validate::IrError;
-pub use window::{ALIGN_TOL, Offsets, Role, WindowError, contains_zero, exact_window, strict_window};
+pub(crate) use window::{ALIGN_TOL, contains_zero, strict_window};
+pub use window::{Offsets, Role, WindowError, exact_window};
 
 use crate::source::{SourceMap, Span};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt;
 
+/// Index of a node in [`Ir::nodes`].
 pub type NodeId = usize;
 
 /// A signal of one drone: a position or velocity coordinate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct Signal {
+    /// The drone, by index into the mission's drones.
     pub drone: usize,
+    /// Which coordinate of the drone.
     pub kind: SignalKind,
 }
 
+/// Which coordinate of a drone a [`Signal`] reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SignalKind {
@@ -46,7 +51,7 @@ pub enum SignalKind {
 
 impl SignalKind {
     /// The axis, 0 = x, 1 = y, 2 = z.
-    pub fn axis(self) -> u8 {
+    pub(crate) fn axis(self) -> u8 {
         match self {
             SignalKind::Pos(a) | SignalKind::Vel(a) => a,
         }
@@ -56,10 +61,15 @@ impl SignalKind {
 /// A bounded time interval in seconds, 0 ≤ lo < hi < ∞ (validated by the checker).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Interval {
+    /// Lower end in seconds.
     pub lo: f64,
+    /// Upper end in seconds.
     pub hi: f64,
+    /// Whether `lo` is excluded.
     pub lo_open: bool,
+    /// Whether `hi` is excluded.
     pub hi_open: bool,
+    /// The interval in the source.
     pub span: Span,
 }
 
@@ -71,7 +81,9 @@ pub enum PredKind {
     BoxFace,
     /// One negated face of a box (outside).
     OutsideBoxFace,
+    /// Inside a ball: radius − distance to the centre.
     Ball,
+    /// Outside a ball: distance to the centre − radius.
     OutsideBall,
     /// The side of a vertical cylinder (inside): r − ‖p_xy − c‖₂.
     Cylinder,
@@ -100,7 +112,7 @@ pub enum PredKind {
 }
 
 impl PredKind {
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             PredKind::BoxFace => "box face",
             PredKind::OutsideBoxFace => "outside-box face",
@@ -121,7 +133,7 @@ impl PredKind {
         }
     }
     /// The unit of the robustness value.
-    pub fn unit(self) -> &'static str {
+    pub(crate) fn unit(self) -> &'static str {
         match self {
             PredKind::AffineVelocity => "m/s",
             _ => "m",
@@ -133,7 +145,9 @@ impl PredKind {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NormTarget {
+    /// Another drone, by index.
     Drone(usize),
+    /// A fixed point in world coordinates.
     Point([f64; 3]),
 }
 
@@ -142,14 +156,24 @@ pub enum NormTarget {
 #[serde(rename_all = "snake_case")]
 pub enum PredFn {
     /// Σ cᵢ·sᵢ + constant.
-    Affine { terms: Vec<(Signal, f64)>, constant: f64 },
+    Affine {
+        /// The signals sᵢ with their coefficients cᵢ.
+        terms: Vec<(Signal, f64)>,
+        /// The constant term.
+        constant: f64,
+    },
     /// sign·‖p_drone − target‖₂ + offset, with sign = ±1; with `planar`, the distance in x
     /// and y only (the z components are left out: a vertical cylinder's side).
     Norm {
+        /// The drone whose position is measured.
         drone: usize,
+        /// What the distance is measured to.
         target: NormTarget,
+        /// +1 for "at least" (distance − bound), −1 for "at most" (bound − distance).
         sign: f64,
+        /// The constant added after the signed norm.
         offset: f64,
+        /// Whether the norm is over x and y only.
         #[serde(default, skip_serializing_if = "std::ops::Not::not")]
         planar: bool,
     },
@@ -158,19 +182,21 @@ pub enum PredFn {
 /// An atomic predicate: robustness μ(x_t) − margin.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Predicate {
+    /// The robustness function μ before the margin.
     pub func: PredFn,
+    /// What the predicate measures (its strictification margins are reported per kind).
     pub kind: PredKind,
     /// R_μ: a bound on |dμ/dt| along any feasible trajectory (`semantics.md` §5).
     pub rate: f64,
     /// The strictification margin c_μ subtracted from μ (0 in the unstrictified formula).
     pub margin: f64,
     /// E.g. `drones[2] in goal (face x <= 2)` or `dist(drones[0], drones[3]) >= 0.1`.
-    pub description: String,
+    pub(crate) description: String,
 }
 
 impl Predicate {
     /// The drones whose signals the predicate reads, in increasing order.
-    pub fn drones(&self) -> Vec<usize> {
+    pub(crate) fn drones(&self) -> Vec<usize> {
         let mut ds = match &self.func {
             PredFn::Affine { terms, .. } => terms.iter().map(|(s, _)| s.drone).collect(),
             PredFn::Norm {
@@ -184,7 +210,7 @@ impl Predicate {
         ds.dedup();
         ds
     }
-    pub fn uses_velocity(&self) -> bool {
+    pub(crate) fn uses_velocity(&self) -> bool {
         matches!(&self.func, PredFn::Affine { terms, .. } if terms.iter().any(|(s, _)| matches!(s.kind, SignalKind::Vel(_))))
     }
 }
@@ -192,11 +218,13 @@ impl Predicate {
 /// A window of sample offsets `lo ..= hi`, never empty.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Window {
+    /// First offset, in samples after t.
     pub lo: usize,
+    /// Last offset (inclusive).
     pub hi: usize,
     /// Refinement 3 (plan-end clipping): offsets that would read past this absolute sample
     /// index are dropped at evaluation time. Only widened universal windows of φ_s carry it.
-    pub clip: Option<usize>,
+    pub(crate) clip: Option<usize>,
     /// The interval in seconds the offsets were computed from: strictification recomputes the
     /// window from it (open ends and misaligned ends matter there), messages print it.
     pub interval: Interval,
@@ -206,18 +234,18 @@ impl Window {
     /// The offsets used at evaluation time `t`: `lo_eff ..= hi_eff`
     /// ([`stlc_runtime::kernels::clipped_window`] when clipped).
     #[inline]
-    pub fn at(&self, t: usize) -> (usize, usize) {
+    pub(crate) fn at(&self, t: usize) -> (usize, usize) {
         match self.clip {
             Some(last) => stlc_runtime::kernels::clipped_window(t, self.lo, self.hi, last),
             None => (self.lo, self.hi),
         }
     }
     /// Number of offsets before clipping.
-    pub fn count(&self) -> usize {
+    pub(crate) fn count(&self) -> usize {
         self.hi - self.lo + 1
     }
     /// The interval in the source.
-    pub fn span(&self) -> Span {
+    pub(crate) fn span(&self) -> Span {
         self.interval.span
     }
 }
@@ -235,7 +263,7 @@ pub enum Inner {
 impl Inner {
     /// How many φ₁ samples follow offset j: j (open) or j + 1 (closed).
     #[inline]
-    pub fn extra(self) -> usize {
+    pub(crate) fn extra(self) -> usize {
         match self {
             Inner::Open => 0,
             Inner::Closed => 1,
@@ -243,41 +271,54 @@ impl Inner {
     }
 }
 
+/// The operators of the IR; children are [`NodeId`]s of earlier nodes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NodeKind {
+    /// An atomic predicate, the only leaf.
     Pred(Predicate),
     /// n ≥ 2 children, sorted and distinct.
     And(Vec<NodeId>),
     /// n ≥ 2 children, sorted and distinct.
     Or(Vec<NodeId>),
+    /// `□_w φ`: the minimum of φ over the window.
     Always(Window, NodeId),
+    /// `◇_w φ`: the maximum of φ over the window.
     Eventually(Window, NodeId),
     /// `pair = [lhs, rhs]`: max over j of min(rhs(t+j), min over the inner l of lhs(t+l)).
     Until {
+        /// The outer offsets j.
         window: Window,
+        /// Which φ₁ samples are read for each j.
         inner: Inner,
+        /// `[lhs, rhs]`.
         pair: [NodeId; 2],
     },
     /// `pair = [lhs, rhs]`: min over j of max(rhs(t+j), max over the inner l of lhs(t+l)).
     Release {
+        /// The outer offsets j.
         window: Window,
+        /// Which φ₁ samples are read for each j.
         inner: Inner,
+        /// `[lhs, rhs]`.
         pair: [NodeId; 2],
     },
 }
 
+/// One node of the DAG with its provenance.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Node {
+    /// The operator and its operands.
     pub kind: NodeKind,
     /// The source of the (first) formula that produced the node.
-    pub span: Span,
+    pub(crate) span: Span,
     /// A short name for composite nodes built from one source predicate (a box membership is
     /// an ∧ of faces), e.g. `drones[0] in goal`.
     pub label: Option<String>,
 }
 
 impl Node {
+    /// The children in operand order (`[lhs, rhs]` for Until and Release).
     pub fn children(&self) -> &[NodeId] {
         match &self.kind {
             NodeKind::Pred(_) => &[],
@@ -286,6 +327,7 @@ impl Node {
             NodeKind::Until { pair, .. } | NodeKind::Release { pair, .. } => pair,
         }
     }
+    /// The time window of a temporal node; `None` for predicates, ∧ and ∨.
     pub fn window(&self) -> Option<&Window> {
         match &self.kind {
             NodeKind::Always(w, _) | NodeKind::Eventually(w, _) => Some(w),
@@ -293,6 +335,7 @@ impl Node {
             _ => None,
         }
     }
+    /// The operator's lowercase name (`pred`, `and`, `until`, ...), as printed by `--emit ir`.
     pub fn kind_name(&self) -> &'static str {
         match &self.kind {
             NodeKind::Pred(_) => "pred",
@@ -313,9 +356,9 @@ pub struct Ir {
     /// Topological order; the root is the last node.
     pub nodes: Vec<Node>,
     /// dt' in seconds, to print windows in seconds.
-    pub sample_period: f64,
+    pub(crate) sample_period: f64,
     /// Drone names, indexed by the drone numbers of [`Signal`] and [`PredFn::Norm`].
-    pub drone_names: Vec<String>,
+    pub(crate) drone_names: Vec<String>,
 }
 
 /// What an IR deserialises from, before validation.
@@ -340,36 +383,41 @@ impl TryFrom<IrFields> for Ir {
 }
 
 impl Ir {
+    /// The root node: the last one.
     pub fn root(&self) -> NodeId {
         self.nodes.len() - 1
     }
+    /// The node with index `id`.
     pub fn node(&self, id: NodeId) -> &Node {
         &self.nodes[id]
     }
+    /// Number of nodes.
     pub fn len(&self) -> usize {
         self.nodes.len()
     }
+    /// Whether the IR has no nodes (never true of a validated IR).
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
     }
+    /// Every predicate node with its index, in topological order.
     pub fn predicates(&self) -> impl Iterator<Item = (NodeId, &Predicate)> {
         self.nodes.iter().enumerate().filter_map(|(i, n)| match &n.kind {
             NodeKind::Pred(p) => Some((i, p)),
             _ => None,
         })
     }
-    pub fn uses_velocity(&self) -> bool {
+    pub(crate) fn uses_velocity(&self) -> bool {
         self.predicates().any(|(_, p)| p.uses_velocity())
     }
     /// The top-level conjuncts: the root's children if the root is an ∧, else the root.
-    pub fn conjuncts(&self) -> Vec<NodeId> {
+    pub(crate) fn conjuncts(&self) -> Vec<NodeId> {
         match &self.node(self.root()).kind {
             NodeKind::And(k) => k.clone(),
             _ => vec![self.root()],
         }
     }
     /// A compact, human-readable rendering of a subformula, cut at `max_len` characters.
-    pub fn render(&self, id: NodeId, max_len: usize) -> String {
+    pub(crate) fn render(&self, id: NodeId, max_len: usize) -> String {
         let mut out = String::new();
         self.render_into(id, &mut out, max_len);
         if out.chars().count() > max_len {
@@ -442,6 +490,7 @@ impl fmt::Display for Ir {
     }
 }
 
+/// The `--emit ir` rendering of an [`Ir`], from [`Ir::display`].
 pub struct IrDisplay<'a> {
     ir: &'a Ir,
     sources: Option<&'a SourceMap>,
@@ -454,7 +503,7 @@ pub fn fmt_secs(s: f64) -> String {
 }
 
 /// An interval as written: `[0, 6]`, `(10, 20)`.
-pub fn fmt_interval(iv: &Interval) -> String {
+pub(crate) fn fmt_interval(iv: &Interval) -> String {
     format!(
         "{}{}, {}{}",
         if iv.lo_open { "(" } else { "[" },
@@ -540,7 +589,7 @@ fn signal_name(s: &Signal, names: &[String]) -> String {
 }
 
 /// `2·drones[0].x − drones[1].vz + 0.5`.
-pub fn render_affine(terms: &[(Signal, f64)], constant: f64, names: &[String]) -> String {
+pub(crate) fn render_affine(terms: &[(Signal, f64)], constant: f64, names: &[String]) -> String {
     let mut s = String::new();
     for (i, (sig, c)) in terms.iter().enumerate() {
         let (neg, mag) = (*c < 0.0, c.abs());
@@ -600,7 +649,7 @@ fn render_fn(f: &PredFn, names: &[String]) -> String {
 /// Builds an [`Ir`] with hash-consing. Nodes are appended in creation order, which is
 /// topological because children exist before their parents.
 #[derive(Debug)]
-pub struct IrBuilder {
+pub(crate) struct IrBuilder {
     nodes: Vec<Node>,
     index: HashMap<Vec<u64>, NodeId>,
 }
@@ -612,7 +661,7 @@ impl Default for IrBuilder {
 }
 
 impl IrBuilder {
-    pub fn new() -> IrBuilder {
+    pub(crate) fn new() -> IrBuilder {
         IrBuilder {
             nodes: Vec::new(),
             index: HashMap::new(),
@@ -620,7 +669,7 @@ impl IrBuilder {
     }
     /// Adds a node, or returns the existing structurally equal one (keeping its span).
     /// Children of ∧/∨ are sorted and deduplicated here.
-    pub fn add(&mut self, mut kind: NodeKind, span: Span) -> NodeId {
+    pub(crate) fn add(&mut self, mut kind: NodeKind, span: Span) -> NodeId {
         if let NodeKind::And(k) | NodeKind::Or(k) = &mut kind {
             k.sort_unstable();
             k.dedup();
@@ -638,22 +687,22 @@ impl IrBuilder {
         self.index.insert(key, id);
         id
     }
-    pub fn node(&self, id: NodeId) -> &Node {
+    pub(crate) fn node(&self, id: NodeId) -> &Node {
         &self.nodes[id]
     }
-    pub fn set_label(&mut self, id: NodeId, label: String) {
+    pub(crate) fn set_label(&mut self, id: NodeId, label: String) {
         let n = &mut self.nodes[id];
         if n.label.is_none() {
             n.label = Some(label);
         }
     }
     /// The IR of the nodes reachable from `root`, renumbered so that the root is last.
-    pub fn finish(self, root: NodeId, sample_period: f64, drone_names: Vec<String>) -> Ir {
+    pub(crate) fn finish(self, root: NodeId, sample_period: f64, drone_names: Vec<String>) -> Ir {
         self.finish_mapped(root, sample_period, drone_names).0
     }
 
     /// [`IrBuilder::finish`], plus where each builder node went (`None`: unreachable, dropped).
-    pub fn finish_mapped(
+    pub(crate) fn finish_mapped(
         self,
         root: NodeId,
         sample_period: f64,

@@ -9,7 +9,7 @@ use super::Interval;
 
 /// Relative tolerance for "this endpoint is a multiple of dt'": the sample grid's one
 /// tolerance for "this ratio is an integer".
-pub const ALIGN_TOL: f64 = stlc_runtime::mission::GRID_TOLERANCE;
+pub(crate) const ALIGN_TOL: f64 = stlc_runtime::mission::GRID_TOLERANCE;
 
 /// Windows longer than this many samples are rejected before any arithmetic can overflow.
 const MAX_OFFSET: f64 = 1e9;
@@ -18,11 +18,15 @@ const MAX_OFFSET: f64 = 1e9;
 /// outer window of U); strictification treats the two differently (`semantics.md` §7.3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
+    /// ◇, or the outer window of an Until: some sample must satisfy.
     Existential,
+    /// □, or the outer window of a Release: every sample must satisfy.
     Universal,
 }
 
+/// Why an interval has no usable sample window.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum WindowError {
     /// No sample time lies in the interval.
     NoSamples,
@@ -35,10 +39,12 @@ pub enum WindowError {
 /// A window in offsets, with whether each end fell on a sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Offsets {
+    /// First offset.
     pub lo: usize,
+    /// Last offset (inclusive).
     pub hi: usize,
-    pub lo_aligned: bool,
-    pub hi_aligned: bool,
+    pub(crate) lo_aligned: bool,
+    pub(crate) hi_aligned: bool,
 }
 
 fn snap(x: f64) -> Option<f64> {
@@ -94,7 +100,7 @@ pub fn exact_window(iv: &Interval, h: f64) -> Result<Offsets, WindowError> {
 
 /// Whether offset 0 is in W(I), i.e. t itself is in t + I (used to fold Until/Release with a
 /// constant operand, an equivalence that holds in both sampled and continuous time).
-pub fn contains_zero(iv: &Interval, h: f64) -> bool {
+pub(crate) fn contains_zero(iv: &Interval, h: f64) -> bool {
     first_index(iv.lo / h, iv.lo_open) <= 0.0
 }
 
@@ -103,7 +109,7 @@ pub fn contains_zero(iv: &Interval, h: f64) -> bool {
 ///
 /// - existential: { j : a + h ≤ j·h ≤ b − h };
 /// - universal: { j ≥ 0 : a − h ≤ j·h ≤ b + h }.
-pub fn strict_window(iv: &Interval, h: f64, role: Role) -> Result<Offsets, WindowError> {
+pub(crate) fn strict_window(iv: &Interval, h: f64, role: Role) -> Result<Offsets, WindowError> {
     let (a, b) = (iv.lo / h, iv.hi / h);
     match role {
         Role::Existential => to_offsets(

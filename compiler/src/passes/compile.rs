@@ -19,35 +19,39 @@ use stlc_runtime::mission::{DroneInfo, Guarantee, MissionInfo, RegionInfo, Sampl
 /// Strictification margins of one predicate kind.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct KindMargin {
+    /// The predicate kind.
     pub kind: PredKind,
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// Predicate nodes of this kind in φ_s.
-    pub count: usize,
+    pub(crate) count: usize,
     /// Largest rate bound R_μ (unit/s).
     pub rate: f64,
     /// Largest margin c_μ.
     pub margin: f64,
-    pub unit: &'static str,
+    pub(crate) unit: &'static str,
 }
 
 /// The smoothing of φ_s and its error bounds at the mission's k.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SmoothingReport {
+    /// Sound or log-sum-exp.
     pub kind: SmoothingKind,
+    /// The sharpness k the planner uses.
     pub k: f64,
     /// Whether stlc chose k (the mission left it open).
     pub k_chosen: bool,
     /// Path sums: ρ − lower_path/k ≤ ρ̃ ≤ ρ + upper_path/k.
     pub path: PathBound,
     /// L at k, metres.
-    pub lower: f64,
+    pub(crate) lower: f64,
     /// U at k, metres (0 in sound mode).
-    pub upper: f64,
+    pub(crate) upper: f64,
 }
 
 /// Everything later stages need about a compiled mission.
 #[derive(Clone, Debug)]
 pub struct Compiled {
+    /// The mission data generated code and the planner read (drones, grid, regions, smoothing).
     pub info: MissionInfo,
     /// φ in NNF.
     pub phi: Ir,
@@ -58,10 +62,14 @@ pub struct Compiled {
     /// whose exact window holds only offset 0 (φ keeps just its operand), that operand. `None`
     /// where φ and φ_s were flattened into different shapes and φ has no such node.
     pub strict_origin: Vec<Option<NodeId>>,
+    /// The horizon of φ: how many samples past t it reads.
     pub horizon: Horizon,
+    /// The horizon of φ_s (at least φ's: strictification widens windows).
     pub strict_horizon: Horizon,
-    pub strictness: Strictness,
+    pub(crate) strictness: Strictness,
+    /// The margins per predicate kind, in [`PredKind`] order.
     pub margins: Vec<KindMargin>,
+    /// The smoothing of φ_s and its error bounds.
     pub smoothing: SmoothingReport,
     /// Warnings (e.g. misaligned intervals); compilation succeeded despite them.
     pub warnings: Diagnostics,
@@ -69,9 +77,10 @@ pub struct Compiled {
 
 impl Compiled {
     /// N·H, the index of the last plan sample.
-    pub fn plan_last(&self) -> usize {
+    pub(crate) fn plan_last(&self) -> usize {
         self.info.samples() - 1
     }
+    /// The figures `stlc check` prints.
     pub fn summary(&self) -> Summary {
         let info = &self.info;
         let sampled = info.guarantee == Guarantee::Samples;
@@ -146,15 +155,16 @@ impl Compiled {
 #[derive(Clone, Debug, Serialize)]
 pub struct IrDocument<'a> {
     /// The document's format version; bumped when the IR's serialised form changes.
-    pub version: u32,
-    pub files: Vec<&'a str>,
-    pub phi: &'a Ir,
-    pub phi_s: &'a Ir,
+    pub(crate) version: u32,
+    pub(crate) files: Vec<&'a str>,
+    pub(crate) phi: &'a Ir,
+    pub(crate) phi_s: &'a Ir,
+    /// For each φ_s node, the φ node it stands for ([`Compiled::strict_origin`]).
     pub strict_origin: &'a [Option<NodeId>],
 }
 
 /// The version [`IrDocument::version`] carries.
-pub const IR_DOCUMENT_VERSION: u32 = 1;
+pub(crate) const IR_DOCUMENT_VERSION: u32 = 1;
 
 impl Compiled {
     /// The IR as a document for tools; `sources` names the files spans refer to.
@@ -172,24 +182,28 @@ impl Compiled {
 /// What `stlc check` prints.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
-    pub mission: String,
-    pub drones: Vec<String>,
+    pub(crate) mission: String,
+    pub(crate) drones: Vec<String>,
     /// Predicate nodes of φ (after hash-consing; a box counts its six faces).
-    pub predicates: usize,
+    pub(crate) predicates: usize,
     /// IR nodes of φ and φ_s.
-    pub formula_size: usize,
-    pub strict_formula_size: usize,
+    pub(crate) formula_size: usize,
+    pub(crate) strict_formula_size: usize,
+    /// The horizon of φ.
     pub horizon: Horizon,
+    /// The horizon of φ_s.
     pub strict_horizon: Horizon,
-    pub plan_seconds: f64,
-    pub segments: usize,
-    pub samples: usize,
-    pub sample_period: f64,
+    pub(crate) plan_seconds: f64,
+    pub(crate) segments: usize,
+    pub(crate) samples: usize,
+    pub(crate) sample_period: f64,
+    /// The margins per predicate kind.
     pub margins: Vec<KindMargin>,
     /// `continuous` or `samples` (the plan setting).
-    pub guarantee_kind: Guarantee,
-    pub guarantee: String,
-    pub conditions: Vec<String>,
+    pub(crate) guarantee_kind: Guarantee,
+    pub(crate) guarantee: String,
+    pub(crate) conditions: Vec<String>,
+    /// The smoothing of φ_s and its error bounds.
     pub smoothing: SmoothingReport,
 }
 

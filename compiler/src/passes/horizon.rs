@@ -10,6 +10,7 @@ use crate::ir::{Interval, Ir, NodeId, fmt_interval, fmt_secs};
 use crate::source::Span;
 use serde::Serialize;
 
+/// hrz(φ): how far past t a formula reads, in samples and seconds.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Horizon {
     /// hrz in sample offsets: the formula reads samples 0 ..= `samples`.
@@ -18,11 +19,11 @@ pub struct Horizon {
     pub seconds: f64,
     /// The temporal operators along the path that reaches the horizon, outermost first.
     #[serde(skip)]
-    pub chain: Vec<NodeId>,
+    pub(crate) chain: Vec<NodeId>,
 }
 
 /// The horizon of `ir`.
-pub fn horizon(ir: &Ir) -> Horizon {
+pub(crate) fn horizon(ir: &Ir) -> Horizon {
     let n = ir.len();
     // Latest evaluation time of each node and the parent that set it.
     let mut latest = vec![0usize; n];
@@ -71,7 +72,7 @@ pub fn horizon(ir: &Ir) -> Horizon {
 }
 
 /// The diagnostic for a horizon beyond the plan's last sample, labelled on the operator chain.
-pub fn exceeds_plan(
+pub(crate) fn exceeds_plan(
     ir: &Ir,
     hz: &Horizon,
     plan_seconds: f64,
@@ -135,7 +136,7 @@ pub fn exceeds_plan(
 }
 
 /// Every interval of a formula, to name them in messages.
-pub fn intervals(f: &crate::check::formula::Formula) -> Vec<Interval> {
+pub(crate) fn intervals(f: &crate::check::formula::Formula) -> Vec<Interval> {
     use crate::check::formula::FormulaKind as K;
     let mut out = Vec::new();
     let mut stack = vec![f];

@@ -11,13 +11,13 @@
 //!   squared). Outside, every ∧ becomes an ∨ of the negated parts.
 //! - **Folding**: ⊤ and ⊥ disappear. Folds with a constant operand of Until/Release use identities
 //!   that hold in both the sampled and the continuous semantics (so they are also valid inside
-//!   the strictified formula): ⊤ U_I ψ = ◇_I ψ; φ U_I ⊤ = □_{[0,a)} φ ([0,a] if I is open at a);
+//!   the strictified formula): ⊤ U_I ψ = ◇_I ψ; φ U_I ⊤ = `□_{[0,a)} φ` (`[0,a]` if I is open at a);
 //!   ⊥ U_I ψ = ψ if 0 ∈ I else ⊥; and their duals for Release.
 //! - **Windows** are the exact W(I) of each interval, and keep the interval itself, from which
 //!   [`super::strictify`] recomputes them.
 //!
 //! The result is the NNF formula as written: flattening and the removal of windows that hold
-//! only offset 0 are [`super::flatten`]'s, done separately on φ and on φ_s because the best shape
+//! only offset 0 are `super::flatten`'s, done separately on φ and on φ_s because the best shape
 //! depends on the windows.
 
 use crate::check::formula::{
@@ -43,6 +43,7 @@ enum Low {
 /// The outcome of lowering a whole formula.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Lowered {
+    /// The formula in negation normal form.
     Ir(Ir),
     /// The formula folded to ⊤ (every trajectory satisfies it).
     Vacuous,
@@ -54,7 +55,7 @@ pub(crate) struct Lowerer<'m> {
     mission: &'m Mission,
     h: f64,
     b: IrBuilder,
-    pub diags: Vec<Diagnostic>,
+    pub(crate) diags: Vec<Diagnostic>,
     failed: bool,
 }
 
@@ -87,7 +88,7 @@ pub fn lower(mission: &Mission, formula: &Formula) -> Result<Lowered, Vec<Diagno
 
 /// Checks every interval of `formula` against the sample grid: intervals without a sample are
 /// errors, endpoints off the grid get a warning saying how they were rounded.
-pub fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
+pub(crate) fn check_intervals(formula: &Formula, h: f64, out: &mut Vec<Diagnostic>) {
     let mut seen = Vec::new();
     visit_intervals(formula, &mut |iv| {
         if seen.contains(&(iv.span, iv.lo.to_bits(), iv.hi.to_bits())) {

@@ -6,24 +6,30 @@
 
 use crate::source::Span;
 
+/// A name as written, with its span.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
-    pub name: String,
-    pub span: Span,
+    pub(crate) name: String,
+    pub(crate) span: Span,
 }
 
 /// A whole source file.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Module {
+    /// The declarations in source order.
     pub items: Vec<Item>,
 }
 
+/// One top-level declaration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Item {
+    /// Which declaration it is.
     pub kind: ItemKind,
+    /// The whole declaration.
     pub span: Span,
 }
 
+/// The top-level declarations of the language.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ItemKind {
     /// `mission NAME`
@@ -32,32 +38,61 @@ pub enum ItemKind {
     Use(UsePath),
     /// `param NAME: TYPE = DEFAULT` (the type is optional).
     Param {
+        /// The parameter's name.
         name: Ident,
+        /// The declared type, if written.
         ty: Option<Ident>,
+        /// The default value.
         default: Expr,
     },
     /// `let NAME = EXPR`
-    Let { name: Ident, value: Expr },
+    Let {
+        /// The constant's name.
+        name: Ident,
+        /// Its value.
+        value: Expr,
+    },
     /// `world EXPR`
     World(Expr),
     /// `region NAME = EXPR` (a shape, or an array or set of regions)
-    Region { name: Ident, shape: Expr },
+    Region {
+        /// The region's name.
+        name: Ident,
+        /// The shape (or array or set) expression.
+        shape: Expr,
+    },
     /// `regions NAME = EXPR` (an array `[a, b]` or a set `{a, b}` of regions)
-    Regions { name: Ident, members: Expr },
+    Regions {
+        /// The name of the array or set.
+        name: Ident,
+        /// The array or set expression.
+        members: Expr,
+    },
     /// `fleet NAME[SIZE] { PROPS }`; without `[SIZE]` the fleet is one drone named NAME.
     Fleet {
+        /// The fleet's name.
         name: Ident,
+        /// The `[SIZE]` expression, if written.
         size: Option<Expr>,
+        /// The `{ }` properties (speed and acceleration bounds, start).
         props: Vec<Prop>,
     },
     /// `group NAME = EXPR` (e.g. `couriers + scouts`).
-    Group { name: Ident, members: Expr },
+    Group {
+        /// The group's name.
+        name: Ident,
+        /// The fleets and groups it joins.
+        members: Expr,
+    },
     /// `plan { PROPS }`
     Plan(Vec<Prop>),
     /// `def NAME(PARAMS) = BODY`
     Def {
+        /// The template's name.
         name: Ident,
+        /// The declared parameters.
         params: Vec<DefParam>,
+        /// The formula the template expands to.
         body: Expr,
     },
     /// `spec = FORMULA`
@@ -76,47 +111,52 @@ pub enum ItemKind {
 #[derive(Clone, Debug, PartialEq)]
 pub struct UsePath {
     /// The segments; a segment written `..` or `.` keeps that text as its name.
-    pub segments: Vec<Ident>,
+    pub(crate) segments: Vec<Ident>,
     /// A leading `/` or `::` (an absolute path).
-    pub rooted: Option<Span>,
+    pub(crate) rooted: Option<Span>,
     /// Every `/` written between segments.
-    pub slashes: Vec<Span>,
+    pub(crate) slashes: Vec<Span>,
 }
 
 /// `NAME = EXPR` inside `fleet { }` or `plan { }`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Prop {
-    pub name: Ident,
+    pub(crate) name: Ident,
     /// Written `name <= value` (a bound: `speed <= 1 m/s`) rather than `name = value`.
-    pub at_most: bool,
+    pub(crate) at_most: bool,
+    /// The value.
     pub value: Expr,
+    /// The whole property.
     pub span: Span,
 }
 
 /// `NAME: TYPE` in a `def` parameter list.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DefParam {
-    pub name: Ident,
-    pub ty: Ident,
+    pub(crate) name: Ident,
+    pub(crate) ty: Ident,
+    /// The whole parameter.
     pub span: Span,
 }
 
+/// An expression (numbers, names, calls, formulas: the grammar does not tell them apart).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expr {
-    pub kind: ExprKind,
+    pub(crate) kind: ExprKind,
+    /// The whole expression.
     pub span: Span,
 }
 
 /// A unit written after a number: `s`, `ms`, `m/s`, `m/s^2`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct UnitExpr {
+pub(crate) struct UnitExpr {
     /// The unit as written, e.g. `m/s^2` (whitespace removed).
-    pub text: String,
+    pub(crate) text: String,
     pub span: Span,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum BinOp {
+pub(crate) enum BinOp {
     Add,
     Sub,
     Mul,
@@ -133,7 +173,7 @@ pub enum BinOp {
 }
 
 impl BinOp {
-    pub fn as_str(self) -> &'static str {
+    pub(crate) fn as_str(self) -> &'static str {
         match self {
             BinOp::Add => "+",
             BinOp::Sub => "-",
@@ -153,7 +193,7 @@ impl BinOp {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum UnOp {
+pub(crate) enum UnOp {
     /// `!`
     Not,
     /// unary `-`
@@ -161,7 +201,7 @@ pub enum UnOp {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum TemporalOp {
+pub(crate) enum TemporalOp {
     /// `always` / `G`
     Always,
     /// `eventually` / `F`
@@ -169,14 +209,14 @@ pub enum TemporalOp {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Quantifier {
+pub(crate) enum Quantifier {
     Forall,
     Exists,
 }
 
 /// `[a, b]`, `(a, b]`, `[a, b)` or `(a, b)` after a temporal operator.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Interval {
+pub(crate) struct Interval {
     pub lo: Box<Expr>,
     pub hi: Box<Expr>,
     pub lo_open: bool,
@@ -186,14 +226,14 @@ pub struct Interval {
 
 /// One argument of a call; `name` is set for `name: value`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Arg {
-    pub name: Option<Ident>,
+pub(crate) struct Arg {
+    pub(crate) name: Option<Ident>,
     pub value: Expr,
     pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub enum ExprKind {
+pub(crate) enum ExprKind {
     /// A numeric literal as written, with its optional unit: `4`, `0.1 m`, `2 m/s^2`.
     Number {
         value: f64,

@@ -3,11 +3,11 @@
 //! [`parse_module`] is the one entry point. It always returns a module: items the parser could
 //! not read become `ItemKind::Error` / `ExprKind::Error` after their diagnostic is recorded.
 //! It is meant to be safe on any text: the lexer caps bracket nesting, the grammar actions cap
-//! expression depth (see [`actions`]), and recovery never scans the input more than once.
+//! expression depth (see `actions`), and recovery never scans the input more than once.
 
 mod actions;
 pub mod ast;
-pub mod lexer;
+pub(crate) mod lexer;
 
 lalrpop_util::lalrpop_mod!(
     #[allow(clippy::all, clippy::pedantic, unused_qualifications, dead_code)]
@@ -19,7 +19,6 @@ lalrpop_util::lalrpop_mod!(
 mod tests;
 
 pub use actions::{MAX_EXPR_DEPTH, expr_depth};
-pub use lexer::MAX_BRACKET_DEPTH;
 
 use crate::diag::{Code, Diagnostic};
 use crate::source::{FileId, Span};

@@ -3,30 +3,30 @@
 //! The planner's certificate is an argument about samples (strictification plus sound
 //! smoothing). This module checks the plan itself, on its quintic pieces, without sampling:
 //!
-//! - [`dense`]: the exact dense-time Boolean semantics. Each predicate's satisfaction set is
-//!   read off a certified root isolation of its polynomial on every piece ([`roots`]), and the
+//! - `dense`: the exact dense-time Boolean semantics. Each predicate's satisfaction set is
+//!   read off a certified root isolation of its polynomial on every piece (`roots`), and the
 //!   Boolean and temporal operators act on unions of intervals with open and closed ends
-//!   ([`timeset`], Maler–Ničković, with the project's Until convention: φ₁ on [t, t')).
+//!   (`timeset`, Maler–Ničković, with the project's Until convention: φ₁ on [t, t')).
 //!   Result: satisfied / violated / undecided, and for a violation the first violating
 //!   instant, the subformula and its drones.
-//! - [`bound`]: a certified lower bound on the continuous-time robustness ρ^c(φ, 0), from
+//! - `bound`: a certified lower bound on the continuous-time robustness ρ^c(φ, 0), from
 //!   Bernstein enclosures of every predicate on a fine grid of cells, propagated through
 //!   min/max and the windows.
 //!
-//! All arithmetic on coefficients is interval arithmetic ([`interval`], [`poly`]), so both
+//! All arithmetic on coefficients is interval arithmetic (`interval`, `poly`), so both
 //! results are statements about the real polynomials of the plan, not about their floating-
 //! point evaluation.
 
-pub mod bound;
-pub mod dense;
-pub mod interval;
-pub mod poly;
-pub mod report;
-pub mod roots;
-pub mod signal;
-pub mod timeset;
+pub(crate) mod bound;
+pub(crate) mod dense;
+pub(crate) mod interval;
+pub(crate) mod poly;
+pub(crate) mod report;
+pub(crate) mod roots;
+pub(crate) mod signal;
+pub(crate) mod timeset;
 
-pub use bound::{BoundWitness, Bounds, Grid};
+pub(crate) use bound::{BoundWitness, Bounds, Grid};
 pub use dense::{Satisfaction, Verdict, Violation};
 pub use report::{FirstViolation, PlanVerification, verify_plan};
 pub use signal::Fleet;
@@ -38,12 +38,12 @@ use thiserror::Error;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Options {
     /// Root enclosures are narrower than this many seconds.
-    pub root_tolerance: f64,
+    pub(crate) root_tolerance: f64,
     /// A predicate whose enclosure lies within ±`flat` of zero on a cell is not refined
     /// further there (its robustness is zero for every practical purpose).
-    pub flat: f64,
+    pub(crate) flat: f64,
     /// Cells of the lower-bound grid per sample period dt' (δ = dt' / this).
-    pub cells_per_sample: usize,
+    pub(crate) cells_per_sample: usize,
 }
 
 impl Default for Options {
@@ -56,35 +56,70 @@ impl Default for Options {
     }
 }
 
+/// Why a plan could not be verified (as opposed to failing verification).
 #[derive(Clone, Debug, PartialEq, Error)]
+#[non_exhaustive]
 pub enum VerifyError {
+    /// The plan has no drones.
     #[error("the plan has no drones")]
     NoDrones,
+    /// Plan and mission disagree on the number of drones.
     #[error("the plan has {plan} drones, the mission {mission}")]
-    DroneCount { plan: usize, mission: usize },
+    DroneCount {
+        /// Drones in the plan.
+        plan: usize,
+        /// Drones in the mission.
+        mission: usize,
+    },
+    /// A drone's pieces start or end at other times than drone 0's.
     #[error("drone {drone}'s pieces do not line up with drone 0's: {detail}")]
-    UnalignedPieces { drone: usize, detail: String },
+    UnalignedPieces {
+        /// The drone.
+        drone: usize,
+        /// Which piece differs and how.
+        detail: String,
+    },
+    /// A trajectory piece with a NaN or infinite coefficient.
     #[error("drone {drone}, piece {piece}: a coefficient is not finite")]
-    NonFinite { drone: usize, piece: usize },
+    NonFinite {
+        /// The drone.
+        drone: usize,
+        /// The piece.
+        piece: usize,
+    },
+    /// A predicate reads a drone the plan does not have.
     #[error("a predicate reads drone {drone}, but the plan has {drones} drones")]
-    MissingDrone { drone: usize, drones: usize },
+    MissingDrone {
+        /// The drone the predicate reads.
+        drone: usize,
+        /// Drones in the plan.
+        drones: usize,
+    },
+    /// The bound's grid needs every piece to be equally long.
     #[error("the robustness bound needs pieces of equal duration")]
     UnequalSegments,
+    /// The formula reads past the plan's end.
     #[error("`{node}` reads past the end of the plan ({plan} s): the formula's horizon is longer than the plan")]
-    ReadsPastPlan { node: String, plan: f64 },
+    ReadsPastPlan {
+        /// The subformula, rendered.
+        node: String,
+        /// The plan's length, seconds.
+        plan: f64,
+    },
 }
 
 /// The result of verifying one formula on one fleet.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Verification {
+    /// Satisfied, violated, or undecided at t = 0.
     pub verdict: Verdict,
     /// A certified lower bound on ρ^c(φ, 0) (−∞ when the grid cannot see a witness).
     pub lower_bound: f64,
-    pub bound_witness: BoundWitness,
+    pub(crate) bound_witness: BoundWitness,
     /// For a violated formula: where it first fails.
     pub violation: Option<Violation>,
     /// The grid of the bound.
-    pub grid: Grid,
+    pub(crate) grid: Grid,
 }
 
 /// hrz(φ) in continuous time, from the windows' intervals in seconds: how long a plan must

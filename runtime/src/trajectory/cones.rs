@@ -38,6 +38,7 @@ pub enum ConeKind {
 }
 
 impl ConeKind {
+    /// The bound's name, for messages.
     pub fn name(self) -> &'static str {
         match self {
             ConeKind::Speed => "Euclidean speed bound",
@@ -50,12 +51,16 @@ impl ConeKind {
 /// One affine component a·x + c of a cone's vector.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ConeRow {
+    /// Columns of x.
     pub cols: Vec<usize>,
+    /// Their coefficients.
     pub vals: Vec<f64>,
+    /// The constant term (from the initial state).
     pub constant: f64,
 }
 
 impl ConeRow {
+    /// a·x + c.
     pub fn eval(&self, x: &[f64]) -> f64 {
         self.constant + self.cols.iter().zip(&self.vals).map(|(&c, &v)| v * x[c]).sum::<f64>()
     }
@@ -70,14 +75,19 @@ impl ConeRow {
     }
 }
 
-/// ‖(rows[0]·x, rows[1]·x, rows[2]·x)‖₂ ≤ bound: the x, y and z components of one vector.
+/// ‖(r₀·x, r₁·x, r₂·x)‖₂ ≤ bound for the rows r₀, r₁, r₂: the x, y and z components of one
+/// vector.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cone {
+    /// Which bound it enforces.
     pub kind: ConeKind,
+    /// The drone's index.
     pub drone: usize,
     /// Segment k, 1 … N.
     pub k: usize,
+    /// The radius of the ball the vector stays in.
     pub bound: f64,
+    /// The vector's x, y and z components.
     pub rows: [ConeRow; 3],
 }
 
@@ -198,12 +208,15 @@ impl ConeConstraints {
         }
     }
 
+    /// Every cone, by drone and segment.
     pub fn cones(&self) -> &[Cone] {
         &self.cones
     }
+    /// How many cones there are.
     pub fn len(&self) -> usize {
         self.cones.len()
     }
+    /// Whether no drone has a Euclidean bound.
     pub fn is_empty(&self) -> bool {
         self.cones.is_empty()
     }

@@ -40,10 +40,13 @@ pub enum RowKind {
 /// Which quantity a row is about, for messages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct RowInfo {
+    /// The constraint family.
     pub kind: RowKind,
+    /// Drone index.
     pub drone: usize,
     /// Segment (or, for World and Pinned, waypoint) k, 1 … N.
     pub k: usize,
+    /// Axis, 0 = x.
     pub axis: usize,
 }
 
@@ -72,18 +75,23 @@ impl std::fmt::Display for RowInfo {
 /// One row, borrowed.
 #[derive(Clone, Copy, Debug)]
 pub struct Row<'a> {
+    /// Column indices of the row's non-zeros.
     pub cols: &'a [usize],
-    pub vals: &'a [f64],
+    pub(crate) vals: &'a [f64],
+    /// Lower bound (−∞ when absent).
     pub lower: f64,
+    /// Upper bound (+∞ when absent).
     pub upper: f64,
+    /// What the row is about.
     pub info: RowInfo,
 }
 
 impl Row<'_> {
     /// a·x.
-    pub fn dot(&self, x: &[f64]) -> f64 {
+    pub(crate) fn dot(&self, x: &[f64]) -> f64 {
         self.cols.iter().zip(self.vals).map(|(&c, &v)| v * x[c]).sum()
     }
+    /// Whether lower = upper.
     pub fn is_equality(&self) -> bool {
         self.lower == self.upper
     }
@@ -92,12 +100,13 @@ impl Row<'_> {
 /// A violated row: `value` = a·x lies `amount` outside [lower, upper].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Violation {
-    pub row: usize,
+    pub(crate) row: usize,
+    /// What the violated row is about.
     pub info: RowInfo,
-    pub value: f64,
-    pub lower: f64,
-    pub upper: f64,
-    pub amount: f64,
+    pub(crate) value: f64,
+    pub(crate) lower: f64,
+    pub(crate) upper: f64,
+    pub(crate) amount: f64,
 }
 
 impl std::fmt::Display for Violation {
@@ -118,7 +127,8 @@ impl std::fmt::Display for Violation {
 /// piece lies in the convex hull of its control points, so control points inside the box keep
 /// it inside for every t. (A stop-and-go piece has b₀ = b₁ = b₂ and b₃ = b₄ = b₅: its
 /// waypoints suffice.)
-pub const BERNSTEIN_WORLD_POINTS: [(f64, f64, f64); 3] = [(1.0, 0.0, 0.4), (0.75, 0.25, 0.35), (0.375, 0.625, 0.175)];
+pub(crate) const BERNSTEIN_WORLD_POINTS: [(f64, f64, f64); 3] =
+    [(1.0, 0.0, 0.4), (0.75, 0.25, 0.35), (0.375, 0.625, 0.175)];
 
 /// What besides dynamics the rows include.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -174,7 +184,7 @@ enum Quantity {
 
 impl LinearConstraints {
     /// No rows yet.
-    pub fn empty(layout: Layout) -> Self {
+    pub(crate) fn empty(layout: Layout) -> Self {
         Self {
             layout,
             row_start: vec![0],
@@ -394,6 +404,7 @@ impl LinearConstraints {
         Ok(())
     }
 
+    /// The decision-vector layout the rows index.
     pub fn layout(&self) -> &Layout {
         &self.layout
     }
@@ -401,6 +412,7 @@ impl LinearConstraints {
     pub fn len(&self) -> usize {
         self.info.len()
     }
+    /// Whether there are no rows.
     pub fn is_empty(&self) -> bool {
         self.info.is_empty()
     }
@@ -412,7 +424,7 @@ impl LinearConstraints {
     ///
     /// # Panics
     /// If `i >= len()`, like slice indexing.
-    pub fn row(&self, i: usize) -> Row<'_> {
+    pub(crate) fn row(&self, i: usize) -> Row<'_> {
         let (s, e) = (self.row_start[i], self.row_start[i + 1]);
         Row {
             cols: &self.cols[s..e],
@@ -422,6 +434,7 @@ impl LinearConstraints {
             info: self.info[i],
         }
     }
+    /// Every row in order.
     pub fn rows(&self) -> impl Iterator<Item = Row<'_>> {
         (0..self.len()).map(|i| self.row(i))
     }
@@ -436,18 +449,23 @@ impl LinearConstraints {
     pub fn row_start(&self) -> &[usize] {
         &self.row_start
     }
+    /// Column indices of every stored entry, row by row (see [`Self::row_start`]).
     pub fn cols(&self) -> &[usize] {
         &self.cols
     }
+    /// Values of every stored entry, aligned with [`Self::cols`].
     pub fn vals(&self) -> &[f64] {
         &self.vals
     }
+    /// Lower bound of every row.
     pub fn lower(&self) -> &[f64] {
         &self.lower
     }
+    /// Upper bound of every row.
     pub fn upper(&self) -> &[f64] {
         &self.upper
     }
+    /// What every row is about.
     pub fn infos(&self) -> &[RowInfo] {
         &self.info
     }

@@ -28,7 +28,7 @@ impl Layout {
     }
 
     /// A layout for `drones` drones on a grid that is valid by construction.
-    pub fn from_grid(drones: usize, motion: Motion, grid: SampleGrid) -> Result<Self, TrajectoryError> {
+    pub(crate) fn from_grid(drones: usize, motion: Motion, grid: SampleGrid) -> Result<Self, TrajectoryError> {
         if drones == 0 {
             return Err(TrajectoryError::NoDrones);
         }
@@ -40,6 +40,7 @@ impl Layout {
         Self::from_grid(info.drones.len(), info.motion, info.grid)
     }
 
+    /// Number of drones.
     pub fn drones(&self) -> usize {
         self.drones
     }
@@ -47,6 +48,7 @@ impl Layout {
     pub fn segments(&self) -> usize {
         self.grid.segments()
     }
+    /// Stop-and-go or free velocity.
     pub fn motion(&self) -> Motion {
         self.motion
     }
@@ -83,14 +85,14 @@ impl Layout {
     }
 
     /// Variables per waypoint: 3 (positions) or 6 (positions and velocities).
-    pub fn per_waypoint(&self) -> usize {
+    pub(crate) fn per_waypoint(&self) -> usize {
         match self.motion {
             Motion::StopAndGo => 3,
             Motion::FreeVelocity => 6,
         }
     }
     /// Variables per drone block.
-    pub fn per_drone(&self) -> usize {
+    pub(crate) fn per_drone(&self) -> usize {
         self.per_waypoint() * self.segments()
     }
     /// Length of the decision vector.
@@ -102,7 +104,7 @@ impl Layout {
         self.len() == 0
     }
 
-    /// Index of p_k[axis] of `drone`, k = 1 … N.
+    /// Index of `p_k[axis]` of `drone`, k = 1 … N.
     ///
     /// # Panics
     /// If an index is out of range, like slice indexing.
@@ -112,7 +114,7 @@ impl Layout {
         drone * self.per_drone() + (k - 1) * 3 + axis
     }
 
-    /// Index of v_k[axis] of `drone`, k = 1 … N; `None` for stop-and-go, whose waypoint
+    /// Index of `v_k[axis]` of `drone`, k = 1 … N; `None` for stop-and-go, whose waypoint
     /// velocities are zero and not variables.
     ///
     /// # Panics

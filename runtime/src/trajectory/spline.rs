@@ -8,16 +8,22 @@ use crate::mission::Motion;
 /// Position, velocity, acceleration and jerk at one instant, per axis.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct State {
+    /// Position, m.
     pub pos: [f64; 3],
+    /// Velocity, m/s.
     pub vel: [f64; 3],
+    /// Acceleration, m/s².
     pub acc: [f64; 3],
+    /// Jerk, m/s³.
     pub jerk: [f64; 3],
 }
 
 /// The start of a segment: position and velocity (acceleration is always zero at waypoints).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct InitialState {
+    /// Position, m.
     pub pos: [f64; 3],
+    /// Velocity, m/s.
     pub vel: [f64; 3],
 }
 
@@ -32,14 +38,16 @@ impl InitialState {
 /// p(τ) = Σ cᵢ τⁱ. With c₆ = c₇ = 0 this is one Crazyflie `poly4d` piece.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Piece {
+    /// Length of the piece, seconds.
     pub duration: f64,
+    /// Per axis, the coefficients c₀…c₅ of local time τ.
     pub coeffs: [[f64; 6]; 3],
 }
 
 /// Coefficients c₀…c₅ of one axis of one segment (trajectories.md §10).
 ///
 /// Stop-and-go ignores `v0`: the segment starts and ends at rest by definition.
-pub fn segment_coeffs(motion: Motion, p0: f64, v0: f64, pf: f64, tf: f64) -> [f64; 6] {
+pub(crate) fn segment_coeffs(motion: Motion, p0: f64, v0: f64, pf: f64, tf: f64) -> [f64; 6] {
     let (t2, t3) = (tf * tf, tf * tf * tf);
     let (t4, t5) = (t2 * t2, t2 * t3);
     match motion {
@@ -82,7 +90,7 @@ impl Piece {
 
 /// How far outside [0, T] (relative to T) a time may be and still be clamped onto it: sample
 /// times computed as i·dt' land one rounding error past T, and that must not be an error.
-pub const TIME_CLAMP_TOLERANCE: f64 = 1e-9;
+pub(crate) const TIME_CLAMP_TOLERANCE: f64 = 1e-9;
 
 #[derive(Serialize, Deserialize)]
 struct TrajectoryRepr {
@@ -138,6 +146,7 @@ impl Trajectory {
         Ok(Self { pieces, starts })
     }
 
+    /// The pieces in time order.
     pub fn pieces(&self) -> &[Piece] {
         &self.pieces
     }

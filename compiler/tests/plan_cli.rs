@@ -49,7 +49,11 @@ fn retries_are_counted_in_the_summary_and_a_gave_up_search_says_so() {
         plan.to_str().unwrap(),
     ]);
     assert_eq!(code, 3, "{out}");
-    assert!(out.contains("of 1 (+2 retries)"), "{out}");
+    // The kept plan is one of the starts or of the retries, named with the counts of both.
+    assert!(
+        out.contains("of 1 (+2 retries)") || out.contains("of 2, after 1 start)"),
+        "{out}"
+    );
     assert!(out.contains("the search gave up (1 start + 2 retries)"), "{out}");
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
     assert_eq!(json["retries"], 2);

@@ -1137,24 +1137,27 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
     if let Some(w) = plan.guarantee.warning() {
         let _ = writeln!(s, "{w}");
     }
+    // Name the attempt whose plan was kept: one of the parallel starts, or a later retry.
     let parallel = plan.starts - plan.retries;
+    let plural = |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
     let kept = if plan.start_index < parallel {
-        format!("start {}", plan.start_index + 1)
+        let retries = if plan.retries > 0 {
+            format!(" (+{})", plural(plan.retries, "retry", "retries"))
+        } else {
+            String::new()
+        };
+        format!("start {} of {parallel}{retries}", plan.start_index + 1)
     } else {
-        format!("retry {}", plan.start_index - parallel + 1)
-    };
-    let retries = if plan.retries > 0 {
         format!(
-            " (+{} retr{})",
+            "retry {} of {}, after {}",
+            plan.start_index - parallel + 1,
             plan.retries,
-            if plan.retries == 1 { "y" } else { "ies" }
+            plural(parallel, "start", "starts")
         )
-    } else {
-        String::new()
     };
     let _ = writeln!(
         s,
-        "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations ({kept} of {parallel}{retries})",
+        "time: {:.1} ms solving, {:.1} ms in all; {} SQP iterations ({kept})",
         plan.solve_time_s * 1e3,
         total_s * 1e3,
         plan.iterations,

@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::mission::{Aabb, Guarantee, Motion};
+use crate::mission::{Aabb, Cost, Guarantee, Motion};
 use crate::trace::Trace;
 use crate::trajectory::{Piece, State, Trajectory, TrajectoryError};
 
@@ -187,6 +187,15 @@ pub struct DronePlan {
     pub vmax: [f64; 3],
     /// Per-axis acceleration bound ā (m/s²).
     pub amax: [f64; 3],
+    /// Euclidean speed bound ‖v(t)‖₂ ≤ speed the plan respects (m/s), if the mission has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f64>,
+    /// Euclidean acceleration bound ‖a(t)‖₂ ≤ accel (m/s²), if the mission has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel: Option<f64>,
+    /// The fixed altitude of a planar drone (m): z(t) = altitude on the whole plan.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub altitude: Option<f64>,
     /// p₀, the start position.
     pub start: [f64; 3],
     /// v₀, the start velocity.
@@ -197,8 +206,8 @@ pub struct DronePlan {
     pub velocities: Vec<[f64; 3]>,
     /// The trajectory as N quintic pieces, one per segment.
     pub pieces: Vec<PiecePlan>,
-    /// The smallest slack over this drone's inequality rows, in the row's own unit: how close
-    /// the plan comes to its dynamic limits.
+    /// The smallest slack over this drone's inequality rows and cones, in the row's own unit:
+    /// how close the plan comes to its dynamic limits.
     pub min_slack: f64,
 }
 
@@ -303,6 +312,9 @@ pub struct Plan {
     pub guarantee: Guarantee,
     /// The robustness of the plan at the end of the run.
     pub robustness: Robustness,
+    /// The mission's secondary objective (`minimize`) and its value on this plan.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<PlanObjective>,
     /// Wall-clock time of the whole planner call (phase 1, all starts, evaluation).
     pub solve_time_s: f64,
     /// SQP iterations of the kept start.
@@ -334,6 +346,17 @@ pub struct Plan {
     /// The decision vector (layout in [`crate::trajectory`]), for warm starts; not written.
     #[serde(skip)]
     pub decision: Vec<f64>,
+}
+
+/// The value of the mission's secondary objective on a plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlanObjective {
+    /// What is minimised.
+    pub cost: Cost,
+    /// `None`: a tie-breaker among certified plans; otherwise the weight against robustness.
+    pub weight: Option<f64>,
+    /// The cost of this plan's pieces, integrated exactly (unit: [`Cost::unit`]).
+    pub value: f64,
 }
 
 /// Why no plan can satisfy the mission: a region the formula requires a drone to be in by

@@ -805,6 +805,11 @@ struct PlanArgs {
     /// Draw start positions at random with this seed.
     #[arg(long, value_name = "SEED")]
     random_starts: Option<u64>,
+    /// Warm start: a plan (of this mission or another with the same drone names), sampled at
+    /// this mission's waypoint times, is the first start's initial guess. Without --starts or
+    /// --random-starts (and without declared starts), the drones start where it starts.
+    #[arg(long, value_name = "PLAN.json")]
+    guess: Option<PathBuf>,
     /// Optimiser starts run in parallel; the best plan is kept. Start i flies the i-th route
     /// of the initialiser (distinct homotopy classes, orders and either-or choices, best
     /// first), perturbed once the routes are used up. At most 100000.
@@ -891,6 +896,17 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
         return reporter.fail(Outcome::InvalidInput, d, &front.sources);
     }
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
+    let guess = match &args.guess {
+        Some(path) => match flight::read_plan(path, &limits, &[], reporter) {
+            Ok(p) => Some(p),
+            Err(o) => return o,
+        },
+        None => None,
+    };
+    let declared = front
+        .mission
+        .as_ref()
+        .is_some_and(|m| m.drones.iter().all(|d| d.start.is_some()));
     let mut starts_file = None;
     let starts = match (&args.starts, args.random_starts) {
         (Some(path), _) => {
@@ -913,7 +929,19 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
             }
         }
         (None, Some(seed)) => Starts::Random(seed),
-        (None, None) => Starts::Declared,
+        (None, None) => match &guess {
+            Some(g) if !declared => {
+                let by_name = names
+                    .iter()
+                    .map(|n| g.drones.iter().find(|d| &d.name == n).map(|d| d.start))
+                    .collect::<Option<Vec<_>>>();
+                match by_name {
+                    Some(s) => Starts::Given(s),
+                    None => Starts::Declared,
+                }
+            }
+            _ => Starts::Declared,
+        },
     };
     let Some(mission) = front.mission.as_ref() else {
         return Outcome::InvalidInput;
@@ -1020,7 +1048,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     let done = std::sync::atomic::AtomicBool::new(false);
     let result = std::thread::scope(|scope| {
         let shown = scope.spawn(|| progress(&control, &done, &mission.name, names.len()));
-        let r = planning::plan_with(&compiled, mission, &positions, options, &control);
+        let r = planning::plan_guided(&compiled, mission, &positions, guess.as_ref(), options, &control);
         done.store(true, std::sync::atomic::Ordering::Relaxed);
         // Wake it from its wait so that a fast plan does not wait for a progress tick.
         shown.thread().unpark();
@@ -1136,6 +1164,19 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
     );
     if let Some(w) = plan.guarantee.warning() {
         let _ = writeln!(s, "{w}");
+    }
+    if let Some(o) = &plan.objective {
+        let _ = writeln!(
+            s,
+            "objective: {} = {:.4} {} ({})",
+            o.cost.as_str(),
+            o.value,
+            o.cost.unit(),
+            match o.weight {
+                Some(w) => format!("weighted {w} against robustness"),
+                None => "tie-breaker among certified plans".to_string(),
+            }
+        );
     }
     // Name the attempt whose plan was kept: one of the parallel starts, or a later retry.
     let parallel = plan.starts - plan.retries;

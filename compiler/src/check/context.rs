@@ -115,6 +115,8 @@ pub(super) struct Checker<'s> {
     pub(super) loading: Vec<(PathBuf, String)>,
     /// Every local module file read, in the order first read.
     pub(super) imported_files: Vec<PathBuf>,
+    /// Planar fleets: (fleet index, altitude, its span), checked against the world once known.
+    pub(super) altitudes: Vec<(usize, f64, Span)>,
     /// Where each drone declared with a `start` got it.
     pub(super) start_spans: BTreeMap<usize, Span>,
 }
@@ -151,6 +153,7 @@ impl<'s> Checker<'s> {
             used: HashSet::new(),
             search: search.clone(),
             local_loaded: HashMap::new(),
+            altitudes: Vec::new(),
             loading: Vec::new(),
             imported_files: Vec::new(),
             start_spans: BTreeMap::new(),

@@ -37,6 +37,11 @@ pub struct Mission {
     pub plan: PlanSettings,
     /// The specification φ (`spec = ...`).
     pub spec: Formula,
+    /// `minimize`: the secondary objective, if any.
+    pub objective: Option<stlc_runtime::mission::Objective>,
+    /// `via` hints, in declaration order: formulas the planner's initial guess is routed for,
+    /// which are not part of φ.
+    pub hints: Vec<Formula>,
 }
 
 /// A parameter after defaults and `--set` overrides, as `stlc check` reports it.
@@ -136,6 +141,33 @@ pub struct Drone {
     pub amax: [f64; 3],
     /// The fixed start position from the mission, or `None` when the planner chooses it.
     pub start: Option<[f64; 3]>,
+    /// Euclidean speed bound ‖v‖ ≤ speed (m/s), `speed <= ...` on the fleet.
+    pub speed: Option<f64>,
+    /// Euclidean acceleration bound ‖a‖ ≤ accel (m/s²).
+    pub accel: Option<f64>,
+    /// A planar drone's fixed altitude (m): z is no decision variable.
+    pub altitude: Option<f64>,
+}
+
+impl Drone {
+    /// The bound on |v_a| the rate bounds use (`semantics.md` §4): min(v̄_a, speed), and 0 on z
+    /// for a planar drone (its z is constant).
+    pub fn rate_vmax(&self) -> [f64; 3] {
+        self.limited(self.vmax, self.speed)
+    }
+    /// The same for |a_a|: min(ā_a, accel), 0 on z when planar.
+    pub fn rate_amax(&self) -> [f64; 3] {
+        self.limited(self.amax, self.accel)
+    }
+    fn limited(&self, per_axis: [f64; 3], norm: Option<f64>) -> [f64; 3] {
+        std::array::from_fn(|a| {
+            if a == 2 && self.altitude.is_some() {
+                0.0
+            } else {
+                norm.map_or(per_axis[a], |n| per_axis[a].min(n))
+            }
+        })
+    }
 }
 
 /// A `drone` declaration: one drone or an indexed group of them.

@@ -34,7 +34,7 @@ use crate::passes::Compiled;
 use crate::passes::schedule::Schedule;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
-use stlc_runtime::mission::{Guarantee, MissionInfo, Motion, Shape, SmoothingKind};
+use stlc_runtime::mission::{Cost, Guarantee, MissionInfo, Motion, Shape, SmoothingKind};
 use stlc_runtime::structure::{MissionStructure, Task};
 use thiserror::Error;
 
@@ -699,6 +699,16 @@ fn opt3(x: Option<[f64; 3]>, what: &str) -> Result<TokenStream, CodegenError> {
     })
 }
 
+fn opt1(x: Option<f64>, what: &str) -> Result<TokenStream, CodegenError> {
+    Ok(match x {
+        Some(v) => {
+            let v = lit(v, what)?;
+            quote!(::core::option::Option::Some(#v))
+        }
+        None => quote!(::core::option::Option::None),
+    })
+}
+
 /// A literal expression constructing `info`.
 fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, CodegenError> {
     let name = &info.name;
@@ -708,8 +718,15 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
         let vmax = lits(&d.vmax, "a speed bound")?;
         let amax = lits(&d.amax, "an acceleration bound")?;
         let start = opt3(d.start, "a start position")?;
+        let speed = opt1(d.speed, "a speed bound")?;
+        let accel = opt1(d.accel, "an acceleration bound")?;
+        let altitude = opt1(d.altitude, "an altitude")?;
         drones.push(quote! {
-            #rt::mission::DroneInfo { name: ::std::string::String::from(#n), vmax: #vmax, amax: #amax, start: #start }
+            #rt::mission::DroneInfo::new(#n, #vmax, #amax)
+                .with_start(#start)
+                .with_speed(#speed)
+                .with_accel(#accel)
+                .with_altitude(#altitude)
         });
     }
     let aabb = |b: &stlc_runtime::mission::Aabb, what: &str| -> Result<TokenStream, CodegenError> {
@@ -748,6 +765,17 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
         Guarantee::Continuous => quote!(),
         Guarantee::Samples => quote!(.with_guarantee(#rt::mission::Guarantee::Samples)),
     };
+    let objective = match &info.objective {
+        None => quote!(),
+        Some(o) => {
+            let cost = match o.cost {
+                Cost::Effort => quote!(#rt::mission::Cost::Effort),
+                Cost::Distance => quote!(#rt::mission::Cost::Distance),
+            };
+            let weight = opt1(o.weight, "a cost weight")?;
+            quote!(.with_objective(::core::option::Option::Some(#rt::mission::Objective { cost: #cost, weight: #weight })))
+        }
+    };
     // The grid passed the runtime's rule when this module was generated; the same runtime
     // interface (checked at compile time) accepts it again.
     Ok(quote! {
@@ -768,6 +796,7 @@ fn info_tokens(info: &MissionInfo, rt: &TokenStream) -> Result<TokenStream, Code
         .with_terminal_velocity_zero(#tvz)
         .with_structure(#structure)
         #guarantee
+        #objective
     })
 }
 
@@ -817,14 +846,17 @@ fn structure_tokens(st: &MissionStructure, rt: &TokenStream) -> Result<TokenStre
         .iter()
         .map(|s| shape_tokens(s, rt))
         .collect::<Result<Vec<_>, _>>()?;
-    let task = match &st.task {
-        Some(t) => {
-            let t = task_tokens(t, rt)?;
-            quote!(::core::option::Option::Some(#t))
-        }
-        None => quote!(::core::option::Option::None),
+    let opt_task = |t: &Option<Task>| -> Result<TokenStream, CodegenError> {
+        Ok(match t {
+            Some(t) => {
+                let t = task_tokens(t, rt)?;
+                quote!(::core::option::Option::Some(#t))
+            }
+            None => quote!(::core::option::Option::None),
+        })
     };
-    Ok(quote!(#rt::structure::MissionStructure { regions: ::std::vec![#(#regions),*], task: #task }))
+    let (task, hints) = (opt_task(&st.task)?, opt_task(&st.hints)?);
+    Ok(quote!(#rt::structure::MissionStructure { regions: ::std::vec![#(#regions),*], task: #task, hints: #hints }))
 }
 
 fn task_tokens(t: &Task, rt: &TokenStream) -> Result<TokenStream, CodegenError> {

@@ -95,6 +95,12 @@ impl Compiled {
                 "every axis velocity stays within the drone's vmax on the whole spline (the planner's feasibility rows)"
                     .to_string(),
             );
+            if info.drones.iter().any(|d| d.couples_axes() || d.is_planar()) {
+                conditions.push(
+                    "‖v‖ and ‖a‖ stay within `speed` and `accel`, and a planar drone's z at its altitude, on the whole spline (the planner's cones and its fixed z)"
+                        .to_string(),
+                );
+            }
             conditions.push(format!(
                 "hrz(φ) = {} s ≤ plan {} s, and samples are the spline at t_i = i·dt'",
                 fmt_secs(self.horizon.seconds),
@@ -421,11 +427,12 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     let drones = mission
         .drones
         .iter()
-        .map(|d| DroneInfo {
-            name: d.name.clone(),
-            vmax: d.vmax,
-            amax: d.amax,
-            start: d.start,
+        .map(|d| {
+            DroneInfo::new(d.name.clone(), d.vmax, d.amax)
+                .with_start(d.start)
+                .with_speed(d.speed)
+                .with_accel(d.accel)
+                .with_altitude(d.altitude)
         })
         .collect();
     let smoothing_info = SmoothingInfo {
@@ -456,7 +463,8 @@ pub fn compile_with(mission: &Mission, strictness: Strictness) -> Result<Compile
     .with_max_separation(max_separation(&mission.spec, false))
     .with_terminal_velocity_zero(plan.terminal_velocity_zero)
     .with_structure(super::structure::extract(mission))
-    .with_guarantee(plan.guarantee);
+    .with_guarantee(plan.guarantee)
+    .with_objective(mission.objective);
     Ok(Compiled {
         info,
         phi,

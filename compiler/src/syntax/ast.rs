@@ -97,6 +97,10 @@ pub enum ItemKind {
     },
     /// `spec = FORMULA`
     Spec(Expr),
+    /// `minimize COST` or `minimize WEIGHT * COST` (a secondary objective).
+    Minimize(Expr),
+    /// `via FORMULA`: a hint that shapes the planner's initial guess, not part of φ.
+    Via(Expr),
     /// A declaration the parser could not read; already reported.
     Error,
 }
@@ -118,6 +122,8 @@ pub struct UsePath {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Prop {
     pub(crate) name: Ident,
+    /// Written `name <= value` (a bound: `speed <= 1 m/s`) rather than `name = value`.
+    pub(crate) at_most: bool,
     /// The value.
     pub value: Expr,
     /// The whole property.

@@ -129,6 +129,50 @@ pub enum TrajectoryError {
         bound: f64,
     },
 
+    #[error("drone {drone} ({name}): the Euclidean {what} bound must be positive and finite, got {value}")]
+    /// A Euclidean `speed` or `accel` bound that is not positive and finite.
+    InvalidNormBound {
+        /// Drone index.
+        drone: usize,
+        /// Drone name.
+        name: String,
+        /// Which bound (`speed` or `accel`).
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+
+    #[error("drone {drone} ({name}): initial speed {value} m/s exceeds the Euclidean speed bound {bound} m/s")]
+    /// The norm of the initial velocity is above the drone's Euclidean speed bound.
+    InitialSpeedExceedsBound {
+        /// Drone index.
+        drone: usize,
+        /// Drone name.
+        name: String,
+        /// ‖v₀‖, m/s.
+        value: f64,
+        /// Speed bound, m/s.
+        bound: f64,
+    },
+
+    #[error(
+        "drone {drone} ({name}) flies at altitude {altitude} m, but its start is at z = {z} m \
+         (or it starts with a vertical velocity of {vz} m/s)"
+    )]
+    /// A planar drone whose initial state is off its altitude or moves vertically.
+    StartOffAltitude {
+        /// Drone index.
+        drone: usize,
+        /// Drone name.
+        name: String,
+        /// The drone's altitude, m.
+        altitude: f64,
+        /// The start's z, m.
+        z: f64,
+        /// The start's vertical velocity, m/s.
+        vz: f64,
+    },
+
     #[error("drone {drone}: stop-and-go motion starts at rest, but the initial velocity on axis \
              {} is {value} m/s", axis_name(*axis))]
     /// Stop-and-go motion with a non-zero initial velocity.

@@ -103,9 +103,10 @@ fn split_trace_input(data: &[u8]) -> (Vec<String>, f64, String) {
     (names, dt, String::from_utf8_lossy(rest).into_owned())
 }
 
-/// The CSV trace reader (`stlc eval --trace`) on the bytes after the first (see
-/// [`split_trace_input`]): an accepted trace has one value per drone, sample and axis and
-/// survives a write/read round trip; an error points inside the text.
+/// The CSV trace reader (`stlc eval --trace`) on the bytes after the first, which chooses the
+/// fleet size (1 to 3) and the sample period (50 ms or 0.1 s): an accepted trace has one value
+/// per drone, sample and axis and survives a write/read round trip; an error points inside the
+/// text.
 pub fn trace(data: &[u8]) {
     use stlc_runtime::trace::{parse_trace_limited, write_trace};
     let (names, dt, text) = split_trace_input(data);

@@ -26,14 +26,6 @@ pub mod kernels;
 pub mod live;
 pub mod mission;
 #[cfg(feature = "planner")]
-// The planner's QP layer is being rewritten (its constants move into `PlannerOptions`); its
-// public items get their docs with that rewrite, until then they are exempt.
-#[allow(
-    missing_docs,
-    unnameable_types,
-    rustdoc::private_intra_doc_links,
-    rustdoc::broken_intra_doc_links
-)]
 pub mod optimize;
 pub mod plan;
 #[cfg(feature = "sim")]

@@ -182,6 +182,7 @@ fn plan() -> Plan {
             k: 10.0,
             continuous_lower_bound: None,
         },
+        objective: None,
         solve_time_s: 0.0,
         iterations: 0,
         status: Status::Converged,

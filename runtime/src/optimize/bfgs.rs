@@ -7,7 +7,7 @@
 
 /// B = blockdiag(B₀, …, B_{D−1}), each symmetric positive definite, stored full row-major.
 #[derive(Clone, Debug, PartialEq)]
-pub struct BlockBfgs {
+pub(crate) struct BlockBfgs {
     block: usize,
     blocks: usize,
     mats: Vec<f64>,
@@ -21,7 +21,7 @@ use super::HessianOptions;
 
 impl BlockBfgs {
     /// `blocks` identity blocks of size `block`, scaled by `scale`.
-    pub fn new(blocks: usize, block: usize, scale: f64) -> Self {
+    pub(crate) fn new(blocks: usize, block: usize, scale: f64) -> Self {
         let mut b = Self {
             block,
             blocks,
@@ -34,18 +34,12 @@ impl BlockBfgs {
         b
     }
 
-    pub fn dim(&self) -> usize {
-        self.block * self.blocks
-    }
-    pub fn block(&self) -> usize {
+    pub(crate) fn block(&self) -> usize {
         self.block
-    }
-    pub fn blocks(&self) -> usize {
-        self.blocks
     }
 
     /// Back to `scale`·I, as after a QP failure.
-    pub fn reset(&mut self, scale: f64) {
+    pub(crate) fn reset(&mut self, scale: f64) {
         let m = self.block;
         self.mats.fill(0.0);
         for blk in 0..self.blocks {
@@ -73,11 +67,6 @@ impl BlockBfgs {
         out
     }
 
-    /// Multiplies every block by `factor` > 0.
-    pub fn scale(&mut self, factor: f64) {
-        self.mats.iter_mut().for_each(|v| *v *= factor);
-    }
-
     /// Block `b`, full and row-major.
     pub(crate) fn matrix(&self, b: usize) -> &[f64] {
         let m = self.block;
@@ -85,7 +74,7 @@ impl BlockBfgs {
     }
 
     /// dᵀBd.
-    pub fn quad(&self, d: &[f64]) -> f64 {
+    pub(crate) fn quad(&self, d: &[f64]) -> f64 {
         let m = self.block;
         let mut total = 0.0;
         for (blk, db) in d.chunks_exact(m).enumerate() {
@@ -102,7 +91,7 @@ impl BlockBfgs {
     /// Powell-damped BFGS update of each block with its slice of (s, y) (Nocedal and Wright,
     /// Procedure 18.2): the damping keeps every block positive definite, which the
     /// interior-point QP needs, even where the smooth robustness is locally concave.
-    pub fn update(&mut self, s: &[f64], y: &[f64], options: &HessianOptions) {
+    pub(crate) fn update(&mut self, s: &[f64], y: &[f64], options: &HessianOptions) {
         let m = self.block;
         for blk in 0..self.blocks {
             let (sb, yb) = (&s[blk * m..(blk + 1) * m], &y[blk * m..(blk + 1) * m]);
@@ -149,42 +138,6 @@ impl BlockBfgs {
             }
         }
     }
-
-    /// The upper triangle in the column-major order of [`upper_pattern`](Self::upper_pattern).
-    pub fn write_upper(&self, out: &mut [f64]) {
-        let m = self.block;
-        let mut n = 0;
-        for blk in 0..self.blocks {
-            let a = &self.mats[blk * m * m..(blk + 1) * m * m];
-            for j in 0..m {
-                for i in 0..=j {
-                    // Symmetrised so that rounding in the rank-two update never leaks asymmetry.
-                    out[n] = 0.5 * (a[i * m + j] + a[j * m + i]);
-                    n += 1;
-                }
-            }
-        }
-    }
-
-    /// CSC (colptr, rowval) of the block-diagonal upper triangle.
-    pub fn upper_pattern(&self) -> (Vec<usize>, Vec<usize>) {
-        let m = self.block;
-        let mut colptr = vec![0];
-        let mut rowval = Vec::with_capacity(self.blocks * m * (m + 1) / 2);
-        for blk in 0..self.blocks {
-            for j in 0..m {
-                for i in 0..=j {
-                    rowval.push(blk * m + i);
-                }
-                colptr.push(rowval.len());
-            }
-        }
-        (colptr, rowval)
-    }
-
-    pub fn upper_len(&self) -> usize {
-        self.blocks * self.block * (self.block + 1) / 2
-    }
 }
 
 #[cfg(test)]
@@ -218,8 +171,6 @@ mod tests {
         b.update(&[0.0; 3], &[0.0; 3], &o);
         b.updated[0] = true;
         b.update(&s, &y, &o);
-        let mut full = vec![0.0; 6];
-        b.write_upper(&mut full);
         let bs: Vec<f64> = (0..3).map(|i| (0..3).map(|j| b.mats[i * 3 + j] * s[j]).sum()).collect();
         for i in 0..3 {
             assert!((bs[i] - y[i]).abs() < 1e-12, "{bs:?} vs {y:?}");

@@ -15,7 +15,7 @@ use crate::structure::Task;
 use crate::trajectory::InitialState;
 
 /// A proof that the mission is infeasible from `starts`, if the bound finds one.
-pub fn unreachable(info: &MissionInfo, starts: &[InitialState]) -> Option<Unreachable> {
+pub(crate) fn unreachable(info: &MissionInfo, starts: &[InitialState]) -> Option<Unreachable> {
     let task = info.structure.task.as_ref()?;
     proof(info, starts, task, 0.0)
 }

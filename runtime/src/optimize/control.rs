@@ -30,6 +30,7 @@ impl Default for Control {
 }
 
 impl Control {
+    /// Not cancelled, no progress yet (the same as `Default`).
     pub fn new() -> Self {
         Self::default()
     }
@@ -39,6 +40,7 @@ impl Control {
     pub fn cancel(&self) {
         self.cancelled.store(true, Ordering::Relaxed);
     }
+    /// Whether [`cancel`](Self::cancel) was called.
     pub fn is_cancelled(&self) -> bool {
         self.cancelled.load(Ordering::Relaxed)
     }

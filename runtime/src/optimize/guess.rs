@@ -16,6 +16,7 @@
 //! schedule of legs (depart at waypoint j from the last target, fly to a region target,
 //! hold), grown greedily at a soft k from the best few first legs.
 
+use super::GuessOptions;
 use super::sqp::Evaluator;
 use crate::mission::{Aabb, MissionInfo, Shape};
 use crate::spec::Specification;
@@ -165,12 +166,6 @@ fn candidates(info: &MissionInfo, d: usize, start: [f64; 3]) -> Vec<Vec<[f64; 3]
     out
 }
 
-/// At most this many region legs per drone in [`sequenced`].
-const MAX_LEGS: usize = 5;
-
-/// How many of the best first legs [`sequenced`] extends.
-const FIRST_LEGS: usize = 3;
-
 /// The directed guess from `hover` (every drone hovering), chosen at sharpness `k`.
 pub(crate) fn directed<S: Specification>(
     ev: &mut Evaluator<S>,
@@ -206,25 +201,23 @@ pub(crate) fn directed<S: Specification>(
     x
 }
 
-/// Sharpness at which [`sequenced`] scores schedules: soft enough that every conjunct, not
-/// only the worst, moves the score.
-const SEQUENCE_K: f64 = 1.0;
-
 /// Sequenced missions (visit A, then B, then A again in given windows): per drone, a schedule
-/// built greedily from hover, each round appending the leg to a region target, departing at
-/// any waypoint after the last arrival, that most improves ρ̃ at [`SEQUENCE_K`]. Replaces `x`
-/// only if the result scores better there.
+/// of at most `options.sequence_legs` legs built greedily from hover (from the
+/// `options.sequence_first_legs` best first legs), each round appending the leg to a region
+/// target, departing at any waypoint after the last arrival, that most improves ρ̃ at
+/// `options.sequence_k`. Replaces `x` only if the result scores better there.
 pub(crate) fn sequenced<S: Specification>(
     ev: &mut Evaluator<S>,
     layout: &Layout,
     starts: &[InitialState],
     x: Vec<f64>,
+    options: &GuessOptions,
 ) -> Vec<f64> {
     let info = &ev.spec.info().clone();
     if info.regions.is_empty() {
         return x;
     }
-    let k = SEQUENCE_K;
+    let k = options.sequence_k;
     let Ok(base) = ev.smooth(&x, k) else { return x };
     let drones = info.drones.len();
     let mut y = x.clone();
@@ -250,10 +243,10 @@ pub(crate) fn sequenced<S: Specification>(
         }
         // Stable sort, best first: ties keep the earlier candidate.
         firsts.sort_by(|a, b| b.0.total_cmp(&a.0));
-        firsts.truncate(FIRST_LEGS);
+        firsts.truncate(options.sequence_first_legs);
         let mut overall: Option<(f64, Vec<Leg>)> = None;
         for (mut best, mut legs, mut arrival) in firsts {
-            for _ in 1..MAX_LEGS {
+            for _ in 1..options.sequence_legs {
                 let from = *legs.last().and_then(|l| l.1.last()).expect("a leg has a target");
                 let mut pick: Option<(usize, [f64; 3], usize)> = None;
                 for &t in &targets {

@@ -38,7 +38,14 @@ pub(crate) struct Settings {
     pub(crate) max_iterations: u32,
     /// Relative tolerance on the residuals and the duality gap.
     pub(crate) tolerance: f64,
+    /// Fraction to the boundary τ of every step (`QpOptions::step_fraction`).
+    pub(crate) step_fraction: f64,
 }
+
+/// Relative nudge of the normal matrix's diagonal before its Cholesky factorisation: keeps
+/// pivots that rounding drove to zero positive. A numerical guard of the factorisation, not a
+/// tuning of the method, so not an option.
+const DIAGONAL_NUDGE: f64 = 1e-13;
 
 /// Why a solve failed.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,12 +133,12 @@ fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
     }
 }
 
-/// The largest α ≤ 1 with v + α·dv ≥ (1 − τ)·v componentwise (τ = 0.99 of the way to 0).
-fn step_to_boundary(v: &[f64], dv: &[f64]) -> f64 {
+/// The largest α ≤ 1 with v + α·dv ≥ (1 − τ)·v componentwise (τ of the way to 0).
+fn step_to_boundary(v: &[f64], dv: &[f64], tau: f64) -> f64 {
     let mut a = 1.0f64;
     for (x, dx) in v.iter().zip(dv) {
         if *dx < 0.0 {
-            a = a.min(-0.99 * x / dx);
+            a = a.min(-tau * x / dx);
         }
     }
     a
@@ -144,6 +151,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
     let mb = pr.bounds.len();
     let m = mg + mb;
     let me = pr.e.len();
+    let tau = settings.step_fraction;
     for v in [&mut ws.s, &mut ws.z, &mut ws.rp, &mut ws.ds, &mut ws.dz, &mut ws.gd] {
         resize(v, m);
     }
@@ -259,7 +267,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         // A relative nudge of the diagonal only: an absolute one scaled by the largest entry
         // would swamp the small pivots once W grows near the solution.
         for i in 0..n {
-            ws.k[i * n + i] *= 1.0 + 1e-13;
+            ws.k[i * n + i] *= 1.0 + DIAGONAL_NUDGE;
         }
         if !cholesky(&mut ws.k, n) {
             failure = Failure::Numerical;
@@ -328,7 +336,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             if corrector {
                 break;
             }
-            let a = step_to_boundary(&ws.s, &ws.ds).min(step_to_boundary(&ws.z, &ws.dz));
+            let a = step_to_boundary(&ws.s, &ws.ds, tau).min(step_to_boundary(&ws.z, &ws.dz, tau));
             let mu_aff = if m > 0 {
                 (0..m)
                     .map(|i| (ws.s[i] + a * ws.ds[i]) * (ws.z[i] + a * ws.dz[i]))
@@ -341,7 +349,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             sigma_mu = sigma * mu;
             corrector = true;
         }
-        let a = step_to_boundary(&ws.s, &ws.ds).min(step_to_boundary(&ws.z, &ws.dz));
+        let a = step_to_boundary(&ws.s, &ws.ds, tau).min(step_to_boundary(&ws.z, &ws.dz, tau));
         for (di, dd) in d.iter_mut().zip(&ws.dd) {
             *di += a * dd;
         }
@@ -394,6 +402,7 @@ mod tests {
         let settings = Settings {
             max_iterations: 50,
             tolerance: 1e-10,
+            step_fraction: 0.99,
         };
         solve(&pr, settings, &mut Workspace::default(), &mut d).unwrap();
         // d₀ = 1 (bound), d₁ = −1 (bound; the row d₀ + d₁ ≤ 0.5 is inactive), d₂ = 0.2.
@@ -439,6 +448,7 @@ mod tests {
         let settings = Settings {
             max_iterations: 60,
             tolerance: 1e-9,
+            step_fraction: 0.99,
         };
         assert!(solve(&pr, settings, &mut Workspace::default(), &mut [0.0]).is_err());
     }

@@ -117,6 +117,7 @@ pub struct HessianOptions {
     /// smooth robustness one pair can suggest a curvature of 10⁶, and starting there freezes
     /// the steps.
     pub first_scale_min: f64,
+    /// Upper bound on that first scale (see `first_scale_min`).
     pub first_scale_max: f64,
     /// Powell's damping threshold: sᵀy below this fraction of sᵀBs is damped, in (0, 1).
     pub damping: f64,
@@ -151,6 +152,10 @@ pub struct QpOptions {
     pub equilibrate: bool,
     /// Clarabel's iterative refinement of every KKT solve.
     pub iterative_refinement: bool,
+    /// Fraction τ of the way to the boundary an interior-point step may go (slacks and duals
+    /// stay ≥ (1 − τ) of their value), in (0, 1): closer to 1 takes longer steps, at the risk of
+    /// ill-conditioned iterates. Both solvers (Clarabel's `max_step_fraction`).
+    pub step_fraction: f64,
     /// Which solver the QPs go to.
     pub solver: QpSolver,
 }
@@ -178,6 +183,7 @@ impl Default for QpOptions {
             guess_tolerance: 1e-9,
             equilibrate: true,
             iterative_refinement: false,
+            step_fraction: 0.99,
             solver: QpSolver::Auto,
         }
     }
@@ -188,7 +194,8 @@ impl Default for QpOptions {
 #[serde(default, deny_unknown_fields)]
 pub struct GuessOptions {
     /// Without a caller's guess, route every drone by the formula's structure (the global
-    /// initialiser, [`super::route`]) instead of hovering at its start.
+    /// initialiser: A* around avoided regions, schedules fitted to the windows) instead of
+    /// hovering at its start.
     pub routes: bool,
     /// Amplitude of the seeded multi-start waypoint noise once the distinct routes are used up
     /// (m).
@@ -198,6 +205,33 @@ pub struct GuessOptions {
     pub alternatives: usize,
     /// Clearance the routes keep from avoided regions and the world's faces (m).
     pub clearance: f64,
+    /// Obligation sets (combinations of either-or choices) the initialiser explores at most: a
+    /// formula with many disjunctions would otherwise multiply them out.
+    pub max_choices: usize,
+    /// Patrol windows generated per `always … eventually` at most (the scheduler also stops
+    /// after 4× this many visits per drone), bounding the work of a long patrol.
+    pub max_patrol_windows: usize,
+    /// The route grid splits every cell longer than 1/`grid_divisions` of the world's extent
+    /// along an axis, so routes may bend inside open space; more divisions give more room to
+    /// bend at the cost of a larger A* search.
+    pub grid_divisions: usize,
+    /// Factor on the cost of every grid cell a drone's earlier routes crossed, > 1: alternative
+    /// routes are pushed into other homotopy classes (left, right or over an obstacle).
+    pub route_penalty: f64,
+    /// Margin, in waypoint periods, by which routes aim to arrive after a visit window opens
+    /// and before it closes (a visit at the window's very edge is fragile once phase 1 and the
+    /// SQP move the waypoints), ≥ 0.
+    pub window_margin: f64,
+    /// Time step at which candidate routes of different drones are compared for separation
+    /// when choosing route variants (s), > 0.
+    pub deconflict_period: f64,
+    /// Region legs per drone at most in the sequenced retry guess (visit A, then B, ...).
+    pub sequence_legs: usize,
+    /// How many of the best first legs the sequenced guess extends greedily.
+    pub sequence_first_legs: usize,
+    /// Sharpness k at which the sequenced guess scores schedules: soft enough that every
+    /// conjunct, not only the worst, moves the score.
+    pub sequence_k: f64,
 }
 
 impl Default for GuessOptions {
@@ -207,6 +241,15 @@ impl Default for GuessOptions {
             perturbation: 0.3,
             alternatives: 6,
             clearance: 0.15,
+            max_choices: 12,
+            max_patrol_windows: 400,
+            grid_divisions: 6,
+            route_penalty: 4.0,
+            window_margin: 0.5,
+            deconflict_period: 0.25,
+            sequence_legs: 5,
+            sequence_first_legs: 3,
+            sequence_k: 1.0,
         }
     }
 }
@@ -215,9 +258,11 @@ impl Default for GuessOptions {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerOptions {
+    /// Stop at the first certified iterate (Boolean) or run to convergence (Robust).
     pub mode: Mode,
     /// Multi-start count, ≥ 1: starts run in parallel, the best plan is kept.
     pub starts: usize,
+    /// Seed of the multi-start perturbations (starts beyond the distinct routes).
     pub seed: u64,
     /// Threads of the local rayon pool; 0 lets rayon choose.
     pub threads: usize,
@@ -243,12 +288,19 @@ pub struct PlannerOptions {
     pub max_memory_mb: u64,
     /// Which smoothing the search climbs (the certificate is exact ρ(φ_s) > 0 either way).
     pub search: SearchSmoothing,
+    /// Continuation on the sharpness k.
     pub continuation: ContinuationOptions,
+    /// The SQP's ℓ∞ trust region.
     pub trust_region: TrustRegionOptions,
+    /// Armijo backtracking along the QP step.
     pub line_search: LineSearchOptions,
+    /// The damped BFGS Hessian model.
     pub hessian: HessianOptions,
+    /// The QP solvers of the steps and of phase 1.
     pub qp: QpOptions,
+    /// The initial guesses (routes, perturbations).
     pub guess: GuessOptions,
+    /// The tie-breaker phase of an unweighted `minimize COST`.
     pub objective: ObjectiveOptions,
 }
 
@@ -411,6 +463,7 @@ impl PlannerOptions {
         }
         positive("qp.tolerance", q.tolerance)?;
         positive("qp.guess_tolerance", q.guess_tolerance)?;
+        open_unit("qp.step_fraction", q.step_fraction)?;
         let g = &self.guess;
         if !(g.perturbation.is_finite() && g.perturbation >= 0.0) {
             return bad(
@@ -424,6 +477,31 @@ impl PlannerOptions {
                 format!("must be non-negative and finite, got {}", g.clearance),
             );
         }
+        for (name, count) in [
+            ("guess.max_choices", g.max_choices),
+            ("guess.max_patrol_windows", g.max_patrol_windows),
+            ("guess.grid_divisions", g.grid_divisions),
+            ("guess.sequence_legs", g.sequence_legs),
+            ("guess.sequence_first_legs", g.sequence_first_legs),
+        ] {
+            if count == 0 {
+                return bad(name, "must be at least 1".into());
+            }
+        }
+        if !(g.route_penalty.is_finite() && g.route_penalty > 1.0) {
+            return bad(
+                "guess.route_penalty",
+                format!("must be finite and > 1, got {}", g.route_penalty),
+            );
+        }
+        if !(g.window_margin.is_finite() && g.window_margin >= 0.0) {
+            return bad(
+                "guess.window_margin",
+                format!("must be non-negative and finite, got {}", g.window_margin),
+            );
+        }
+        positive("guess.deconflict_period", g.deconflict_period)?;
+        positive("guess.sequence_k", g.sequence_k)?;
         Ok(())
     }
 }
@@ -496,5 +574,35 @@ mod tests {
         };
         assert_eq!(name(o), "starts");
         PlannerOptions::default().validate().unwrap();
+    }
+
+    #[test]
+    fn the_initialiser_and_step_fraction_fields_are_validated_by_name() {
+        let name = |o: PlannerOptions| match o.validate() {
+            Err(PlanError::InvalidOption { name, .. }) => name,
+            other => panic!("{other:?}"),
+        };
+        let guess = |edit: fn(&mut GuessOptions)| {
+            let mut o = PlannerOptions::default();
+            edit(&mut o.guess);
+            name(o)
+        };
+        assert_eq!(guess(|g| g.max_choices = 0), "guess.max_choices");
+        assert_eq!(guess(|g| g.max_patrol_windows = 0), "guess.max_patrol_windows");
+        assert_eq!(guess(|g| g.grid_divisions = 0), "guess.grid_divisions");
+        assert_eq!(guess(|g| g.route_penalty = 1.0), "guess.route_penalty");
+        assert_eq!(guess(|g| g.window_margin = -0.1), "guess.window_margin");
+        assert_eq!(guess(|g| g.deconflict_period = 0.0), "guess.deconflict_period");
+        assert_eq!(guess(|g| g.sequence_legs = 0), "guess.sequence_legs");
+        assert_eq!(guess(|g| g.sequence_first_legs = 0), "guess.sequence_first_legs");
+        assert_eq!(guess(|g| g.sequence_k = f64::NAN), "guess.sequence_k");
+        let mut o = PlannerOptions::default();
+        o.qp.step_fraction = 1.0;
+        assert_eq!(name(o), "qp.step_fraction");
+        let o: PlannerOptions =
+            serde_json::from_str(r#"{"guess": {"grid_divisions": 9}, "qp": {"step_fraction": 0.95}}"#).unwrap();
+        assert_eq!((o.guess.grid_divisions, o.qp.step_fraction), (9, 0.95));
+        assert_eq!(o.guess.max_choices, GuessOptions::default().max_choices);
+        o.validate().unwrap();
     }
 }

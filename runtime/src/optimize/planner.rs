@@ -41,6 +41,9 @@ struct Candidate {
 }
 
 impl<S: Specification + Clone> Planner<S> {
+    /// A planner for `spec` after checking `options` ([`PlannerOptions::validate`]), the
+    /// memory estimate against `max_memory_mb`, and that the specification's sample layout
+    /// matches its mission; builds the multi-start thread pool once.
     pub fn new(spec: S, options: PlannerOptions) -> Result<Self, PlanError> {
         options.validate()?;
         let info = spec.info();
@@ -90,12 +93,15 @@ impl<S: Specification + Clone> Planner<S> {
         })
     }
 
+    /// The options it was built with.
     pub fn options(&self) -> &PlannerOptions {
         &self.options
     }
+    /// The specification's mission.
     pub fn info(&self) -> &MissionInfo {
         self.spec.info()
     }
+    /// Where each waypoint coordinate sits in a decision vector (for building guesses).
     pub fn layout(&self) -> &Layout {
         &self.layout
     }
@@ -347,7 +353,7 @@ impl<S: Specification + Clone> Planner<S> {
         let mut out = route::guesses(&mut ev, &self.layout, starts, &options.guess, k0, deadline);
         if out.is_empty() {
             out.push(directed(&mut ev, &self.layout, starts, hover.clone(), k0));
-            let seq = sequenced(&mut ev, &self.layout, starts, hover);
+            let seq = sequenced(&mut ev, &self.layout, starts, hover, &options.guess);
             if seq != out[0] {
                 out.push(seq);
             }
@@ -460,6 +466,8 @@ pub struct ShrinkingHorizon<S> {
 }
 
 impl<S: Specification + Clone> ShrinkingHorizon<S> {
+    /// Builds the [`Planner`] and makes the one-shot plan from `starts`, keeping its Hessian
+    /// model for the re-plans.
     pub fn new(spec: S, options: PlannerOptions, starts: &[InitialState]) -> Result<Self, PlanError> {
         let planner = Planner::new(spec, options)?;
         let (plan, hessian) = planner.solve(starts, None, &Control::new())?;
@@ -476,6 +484,7 @@ impl<S: Specification + Clone> ShrinkingHorizon<S> {
     pub fn plan(&self) -> &Plan {
         &self.plan
     }
+    /// The planner that re-plans (its mission, layout and options).
     pub fn planner(&self) -> &Planner<S> {
         &self.planner
     }

@@ -316,6 +316,7 @@ fn settings(max_iter: u32, o: &QpOptions) -> Result<DefaultSettings<f64>, PlanEr
         .tol_feas(o.tolerance)
         .equilibrate_enable(o.equilibrate)
         .iterative_refinement_enable(o.iterative_refinement)
+        .max_step_fraction(o.step_fraction)
         .direct_solve_method("qdldl".to_string())
         .build()
         .map_err(|e| PlanError::Solver(e.to_string()))

@@ -131,6 +131,7 @@ impl StepQp {
             settings: Settings {
                 max_iterations: options.max_iterations,
                 tolerance: options.tolerance,
+                step_fraction: options.step_fraction,
             },
             d: vec![0.0; cons.ncols],
         })
@@ -214,6 +215,7 @@ pub(crate) fn project(
     let settings = Settings {
         max_iterations: options.projection_max_iterations,
         tolerance: options.tolerance,
+        step_fraction: options.step_fraction,
     };
     let mut out = guess.to_vec();
     let mut identity: Vec<f64> = Vec::new();

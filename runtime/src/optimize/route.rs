@@ -59,10 +59,20 @@ use crate::spec::Specification;
 use crate::structure::Task;
 use crate::trajectory::{InitialState, Layout};
 
-/// Obligation sets (combinations of choices) explored at most.
-const MAX_CHOICES: usize = 12;
-/// Patrol windows generated per `always … eventually` at most.
-const MAX_PERIODIC: usize = 400;
+/// Times or coordinates closer than this are the same (s or m): float noise in window bounds
+/// and grid lines, not a tuning choice.
+const SAME: f64 = 1e-9;
+/// Segments are sampled at this fraction of the smallest grid cell to find the cells they
+/// cross, which makes the crossing test exact up to corner-cutting within a quarter cell; a
+/// resolution of the geometry, not of the search.
+const CROSSING_SAMPLES_PER_CELL: f64 = 4.0;
+/// Floor on the smallest cell for that sampling (m), and a cap on the samples of one segment:
+/// guards against degenerate grids, never reached by a real mission.
+const SMALLEST_CELL: f64 = 1e-3;
+const MAX_CROSSING_SAMPLES: usize = 10_000;
+/// A segment whose extent along an axis is below this (m) is parallel to that axis's slabs:
+/// a division-by-zero guard of the slab test.
+const PARALLEL: f64 = 1e-12;
 
 #[derive(Clone, Debug)]
 struct Visit {
@@ -117,9 +127,21 @@ impl Obligations {
 /// `forall`) into alternative obligation sets.
 struct Instantiate {
     next_id: usize,
+    /// `GuessOptions::max_choices`.
+    max_choices: usize,
+    /// `GuessOptions::max_patrol_windows`.
+    max_patrol_windows: usize,
 }
 
 impl Instantiate {
+    fn new(options: &GuessOptions) -> Self {
+        Self {
+            next_id: 0,
+            max_choices: options.max_choices,
+            max_patrol_windows: options.max_patrol_windows,
+        }
+    }
+
     fn task(&mut self, task: &Task, lo: f64, hi: f64, forall: bool) -> Vec<Obligations> {
         match task {
             Task::Other => vec![Obligations::default()],
@@ -161,7 +183,7 @@ impl Instantiate {
                             let mut m = a.clone();
                             m.merge(b);
                             next.push(m);
-                            if next.len() >= MAX_CHOICES {
+                            if next.len() >= self.max_choices {
                                 break 'outer;
                             }
                         }
@@ -174,8 +196,8 @@ impl Instantiate {
                 let mut out = Vec::new();
                 for t in ts {
                     out.extend(self.task(t, lo, hi, forall));
-                    if out.len() >= MAX_CHOICES {
-                        out.truncate(MAX_CHOICES);
+                    if out.len() >= self.max_choices {
+                        out.truncate(self.max_choices);
                         break;
                     }
                 }
@@ -218,7 +240,7 @@ impl Instantiate {
                 let mut acc = vec![Obligations::default()];
                 let mut start = lo + a;
                 let mut count = 0;
-                while start <= hi + a && count < MAX_PERIODIC {
+                while start <= hi + a && count < self.max_patrol_windows {
                     let alts = self.task(task, start, (start + step).min(hi + b), false);
                     let first = alts.into_iter().next().unwrap_or_default();
                     acc.iter_mut().for_each(|o| o.merge(&first));
@@ -246,7 +268,7 @@ impl Instantiate {
                         }
                         m.merge(&h);
                         out.push(m);
-                        if out.len() >= MAX_CHOICES {
+                        if out.len() >= self.max_choices {
                             break 'outer;
                         }
                     }
@@ -293,7 +315,7 @@ fn segment_hits(p: [f64; 3], q: [f64; 3], b: &Aabb) -> bool {
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     for i in 0..3 {
         let d = q[i] - p[i];
-        if d.abs() < 1e-12 {
+        if d.abs() < PARALLEL {
             if p[i] <= b.lo[i] || p[i] >= b.hi[i] {
                 return false;
             }
@@ -325,8 +347,7 @@ impl Space {
     }
     /// Whether a→b is free; an endpoint inside an inflated box is tested against the raw box.
     fn segment_free(&self, a: [f64; 3], b: [f64; 3]) -> bool {
-        let tol = 1e-9;
-        let grown = inflate(&self.inside, tol);
+        let grown = inflate(&self.inside, SAME);
         if !grown.contains(a) || !grown.contains(b) {
             return false;
         }
@@ -351,7 +372,8 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(world: &Aabb, boxes: &[Aabb]) -> Self {
+    /// `divisions`: `GuessOptions::grid_divisions`.
+    fn new(world: &Aabb, boxes: &[Aabb], divisions: usize) -> Self {
         let lines = std::array::from_fn(|a| {
             let (lo, hi) = (world.lo[a], world.hi[a]);
             let mut v = vec![lo, hi];
@@ -363,9 +385,9 @@ impl Grid {
                 }
             }
             v.sort_by(f64::total_cmp);
-            v.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+            v.dedup_by(|a, b| (*a - *b).abs() < SAME);
             // Split long cells so that routes may bend inside them.
-            let max = (hi - lo) / 6.0;
+            let max = (hi - lo) / divisions as f64;
             let mut out = vec![v[0]];
             for w in v.windows(2) {
                 let parts = ((w[1] - w[0]) / max).ceil().max(1.0) as usize;
@@ -399,8 +421,9 @@ impl Grid {
         let smallest = (0..3)
             .flat_map(|ax| self.lines[ax].windows(2).map(|w| w[1] - w[0]))
             .fold(f64::INFINITY, f64::min)
-            .max(1e-3);
-        let steps = ((dist(a, b) / (0.25 * smallest)).ceil() as usize).clamp(1, 10_000);
+            .max(SMALLEST_CELL);
+        let steps =
+            ((dist(a, b) / (smallest / CROSSING_SAMPLES_PER_CELL)).ceil() as usize).clamp(1, MAX_CROSSING_SAMPLES);
         let mut out: Vec<usize> = (0..=steps)
             .map(|i| {
                 let u = i as f64 / steps as f64;
@@ -555,7 +578,7 @@ impl Route {
             if t < m.depart {
                 return p;
             }
-            let s = ((t - m.depart) / m.duration.max(1e-9)).clamp(0.0, 1.0);
+            let s = ((t - m.depart) / m.duration.max(SAME)).clamp(0.0, 1.0);
             let s = s * s * (3.0 - 2.0 * s);
             let lens: Vec<f64> = m.path.windows(2).map(|w| dist(w[0], w[1])).collect();
             let total: f64 = lens.iter().sum();
@@ -650,7 +673,7 @@ impl Router<'_> {
             return None;
         }
         let tf = self.info.grid.waypoint_period();
-        let margin = 0.5 * tf;
+        let margin = self.options.window_margin * tf;
         let horizon = self.info.horizon();
         let mut route = Route {
             start,
@@ -681,7 +704,7 @@ impl Router<'_> {
         });
         pending.extend(enter);
         let mut rounds = 0;
-        while !pending.is_empty() && rounds < 4 * MAX_PERIODIC {
+        while !pending.is_empty() && rounds < 4 * self.options.max_patrol_windows {
             rounds += 1;
             pending.sort_by(|a, b| a.hi.total_cmp(&b.hi).then(a.lo.total_cmp(&b.lo)));
             // The earliest deadline first; among equal windows the nearest; a visit that is not
@@ -691,7 +714,7 @@ impl Router<'_> {
             while g < pending.len() && best.is_none() {
                 let (lo, hi) = (pending[g].lo, pending[g].hi);
                 let mut h = g;
-                while h < pending.len() && (pending[h].hi - hi).abs() < 1e-9 && (pending[h].lo - lo).abs() < 1e-9 {
+                while h < pending.len() && (pending[h].hi - hi).abs() < SAME && (pending[h].lo - lo).abs() < SAME {
                     let goal = goal_of(&pending[h]);
                     let est = dist(p, goal) / self.info.drones[drone].vmax[0];
                     let space = self.space(drone, ob, t, t + est.max(tf), &done);
@@ -722,13 +745,13 @@ impl Router<'_> {
             used.sort_unstable();
             used.dedup();
             for c in used {
-                penalty[c] *= 4.0;
+                penalty[c] *= self.options.route_penalty;
             }
             let duration = self.duration(drone, &path);
             let depart = t.max(v.lo + margin - duration);
             let arrive = depart + duration;
             route.lateness += (arrive - (v.hi - margin)).max(0.0);
-            if len > 1e-9 {
+            if len > SAME {
                 route.moves.push(Move { depart, duration, path });
             }
             done.push((v.id, arrive));
@@ -805,9 +828,9 @@ fn spread(b: &Aabb, rank: usize, count: usize, clearance: f64) -> [f64; 3] {
 }
 
 /// Per drone, in order, the route variant that comes least close to the drones already chosen
-/// (summed shortfall below `clearance` every 0.25 s); ties keep the lower variant.
-fn deconflict(routes: &[Vec<Option<Route>>], clearance: f64, horizon: f64) -> Vec<usize> {
-    let times: Vec<f64> = (0..=(horizon / 0.25) as usize).map(|i| i as f64 * 0.25).collect();
+/// (summed shortfall below `clearance` every `period` seconds); ties keep the lower variant.
+fn deconflict(routes: &[Vec<Option<Route>>], clearance: f64, horizon: f64, period: f64) -> Vec<usize> {
+    let times: Vec<f64> = (0..=(horizon / period) as usize).map(|i| i as f64 * period).collect();
     let mut chosen: Vec<Vec<[f64; 3]>> = Vec::new();
     let mut out = Vec::new();
     for variants in routes {
@@ -862,7 +885,7 @@ pub(crate) fn guesses<S: Specification>(
     let Some(task) = info.structure.routed() else {
         return Vec::new();
     };
-    let sets: Vec<Obligations> = Instantiate { next_id: 0 }
+    let sets: Vec<Obligations> = Instantiate::new(options)
         .task(&task, 0.0, 0.0, false)
         .into_iter()
         .filter(|o| !o.is_empty())
@@ -883,7 +906,7 @@ pub(crate) fn guesses<S: Specification>(
             grid_boxes.push(b);
         }
     }
-    let grid = Grid::new(&info.world, &grid_boxes);
+    let grid = Grid::new(&info.world, &grid_boxes, options.grid_divisions);
     let router = Router {
         info: &info,
         grid: &grid,
@@ -927,7 +950,10 @@ pub(crate) fn guesses<S: Specification>(
         // that keeps clear of the drones chosen before it.
         let mut combos: Vec<Vec<usize>> = (0..variants).map(|j| vec![j; drones]).collect();
         if drones > 1 && sep > 0.0 {
-            combos.insert(0, deconflict(&routes, sep + c, info.horizon()));
+            combos.insert(
+                0,
+                deconflict(&routes, sep + c, info.horizon(), options.deconflict_period),
+            );
         }
         for combo in combos {
             let mut x = hover.clone();
@@ -967,7 +993,7 @@ mod tests {
             hi: [5.0, 6.0, 3.0],
         };
         let inflated = inflate(&wall, 0.2);
-        let grid = Grid::new(&world, &[inflated, wall]);
+        let grid = Grid::new(&world, &[inflated, wall], GuessOptions::default().grid_divisions);
         let space = Space {
             inside: world,
             obstacles: vec![(inflated, wall)],
@@ -995,7 +1021,7 @@ mod tests {
                 task: Box::new(Task::In { drone: 0, region: 0 }),
             }),
         };
-        let sets = Instantiate { next_id: 0 }.task(&task, 0.0, 0.0, false);
+        let sets = Instantiate::new(&GuessOptions::default()).task(&task, 0.0, 0.0, false);
         assert_eq!(sets.len(), 1);
         let v = &sets[0].visits;
         assert_eq!(v.len(), 1);
@@ -1025,7 +1051,7 @@ mod tests {
                 },
             ]),
         ]);
-        let sets = Instantiate { next_id: 0 }.task(&task, 0.0, 0.0, false);
+        let sets = Instantiate::new(&GuessOptions::default()).task(&task, 0.0, 0.0, false);
         assert_eq!(sets.len(), 2);
         for s in &sets {
             assert_eq!(s.avoids[0].until, Some(s.visits[0].id));

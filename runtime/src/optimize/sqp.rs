@@ -193,7 +193,10 @@ pub(crate) fn stages(k_final: f64, options: &PlannerOptions) -> Vec<f64> {
 }
 
 /// Robust mode measures exact ρ(φ_s) for the caller's progress display every this many
-/// iterations (Boolean mode does on every accepted iterate, as its stopping test).
+/// iterations (Boolean mode does on every accepted iterate, as its stopping test). Not an
+/// option: the measurement only feeds [`Control::best_strict`](super::Control::best_strict),
+/// so it changes neither the search nor the plan, and its cost (one exact evaluation per eight
+/// iterations) is small next to the gradients.
 const PROGRESS_EVERY: usize = 8;
 
 /// What may stop a run from outside: the caller's [`Control`], the deadline, and (Boolean

@@ -31,6 +31,7 @@ use crate::mission::{Aabb, MissionInfo};
 pub struct SplitMix64(u64);
 
 impl SplitMix64 {
+    /// The generator seeded with `seed`.
     pub fn new(seed: u64) -> Self {
         Self(seed)
     }
@@ -40,6 +41,7 @@ impl SplitMix64 {
         g.next_u64();
         g
     }
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
@@ -64,7 +66,9 @@ pub struct StartOptions {
     pub margin: f64,
     /// Added to the mission's `max_separation` for the pairwise distance (m).
     pub separation_margin: f64,
+    /// Draws per drone before the whole placement restarts.
     pub tries_per_drone: usize,
+    /// Restarts of the whole placement before [`PlanError::NoPlacement`].
     pub restarts: usize,
     /// Per drone (by index), a box its start must lie in besides the world; missing or `None`
     /// entries leave the drone anywhere in the world.

@@ -836,7 +836,7 @@ struct PlanArgs {
     time_budget: Option<f64>,
     /// Planner options as JSON: any subset of the fields of `PlannerOptions` (trust region,
     /// line search, QP tolerances, continuation, initial guess, ...); the flags above override
-    /// the file.
+    /// the file. Every key and its default: docs/language.md, "Planner options file".
     #[arg(long, value_name = "OPTIONS.json")]
     planner_options: Option<PathBuf>,
     /// Write the plan as JSON to this file, checked before planning and written atomically.

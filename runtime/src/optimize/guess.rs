@@ -23,9 +23,10 @@ use crate::spec::Specification;
 use crate::trajectory::{InitialState, Layout};
 
 /// A point of `shape` (its part inside `world`) for drone `d` of `drones`: for boxes the
-/// centre plus a lattice offset of at most 30 % of the half-size per axis; balls, cylinders
-/// and prisms: the centre (the vertex mean of a prism's polygon); polytopes: none.
-fn target(shape: &Shape, world: &Aabb, d: usize, drones: usize) -> Option<[f64; 3]> {
+/// centre plus a lattice offset of at most `spread` of the half-size per axis
+/// (`GuessOptions::target_spread`); balls, cylinders and prisms: the centre (the vertex mean
+/// of a prism's polygon); polytopes: none.
+fn target(shape: &Shape, world: &Aabb, d: usize, drones: usize, spread: f64) -> Option<[f64; 3]> {
     match shape {
         Shape::Box(_) | Shape::PlanarBox { .. } => {
             let b = shape.bounds_within(world)?;
@@ -37,7 +38,7 @@ fn target(shape: &Shape, world: &Aabb, d: usize, drones: usize) -> Option<[f64; 
             const ORDER: [[i8; 3]; 27] = lattice();
             let o = ORDER[d % 27];
             Some(std::array::from_fn(|a| {
-                c[a] + 0.3 * 0.5 * (b.hi[a] - b.lo[a]) * f64::from(o[a])
+                c[a] + spread * 0.5 * (b.hi[a] - b.lo[a]) * f64::from(o[a])
             }))
         }
         Shape::Ball { .. } | Shape::Cylinder { .. } | Shape::Prism { .. } => shape.center_within(world),
@@ -132,10 +133,11 @@ fn leg_duration(info: &MissionInfo, d: usize, via: &[[f64; 3]], layout: &Layout)
 
 /// The candidate paths of drone `d`: its hover path first, then per region a direct path and,
 /// when the cruise altitude is above both ends, a path over the top.
-fn candidates(info: &MissionInfo, d: usize, start: [f64; 3]) -> Vec<Vec<[f64; 3]>> {
+fn candidates(info: &MissionInfo, d: usize, start: [f64; 3], options: &GuessOptions) -> Vec<Vec<[f64; 3]>> {
     let drones = info.drones.len();
     let mut out = vec![vec![start]];
-    // Cruise above every region's top if the world allows, else 3/4 of the world height.
+    // Cruise above every region's top if the world allows, else at `cruise_fraction` of the
+    // world height.
     let (wlo, whi) = (info.world.lo[2], info.world.hi[2]);
     let top = info
         .regions
@@ -152,10 +154,10 @@ fn candidates(info: &MissionInfo, d: usize, start: [f64; 3]) -> Vec<Vec<[f64; 3]
     let cruise = if top < whi {
         0.5 * (top + whi)
     } else {
-        wlo + 0.75 * (whi - wlo)
+        wlo + options.cruise_fraction * (whi - wlo)
     };
     for r in &info.regions {
-        let Some(t) = target(&r.shape, &info.world, d, drones) else {
+        let Some(t) = target(&r.shape, &info.world, d, drones, options.target_spread) else {
             continue;
         };
         out.push(vec![start, t]);
@@ -173,6 +175,7 @@ pub(crate) fn directed<S: Specification>(
     starts: &[InitialState],
     hover: Vec<f64>,
     k: f64,
+    options: &GuessOptions,
 ) -> Vec<f64> {
     let info = ev.spec.info().clone();
     if info.regions.is_empty() {
@@ -184,7 +187,7 @@ pub(crate) fn directed<S: Specification>(
     for (d, s) in starts.iter().enumerate() {
         let start = std::array::from_fn(|a| s.pos[a].clamp(info.world.lo[a], info.world.hi[a]));
         let mut chosen: Option<Vec<[f64; 3]>> = None;
-        for via in candidates(&info, d, start).into_iter().skip(1) {
+        for via in candidates(&info, d, start, options).into_iter().skip(1) {
             write_path(layout, &info, d, &via, &mut trial);
             match ev.smooth(&trial, k) {
                 Ok(v) if v > best => {
@@ -227,7 +230,7 @@ pub(crate) fn sequenced<S: Specification>(
         let targets: Vec<[f64; 3]> = info
             .regions
             .iter()
-            .filter_map(|r| target(&r.shape, &info.world, d, drones))
+            .filter_map(|r| target(&r.shape, &info.world, d, drones, options.target_spread))
             .collect();
         // First legs: every target, scored alone; the best few are extended greedily.
         let mut firsts: Vec<(f64, Vec<Leg>, usize)> = Vec::new();

@@ -47,6 +47,12 @@ pub(crate) struct Settings {
 /// tuning of the method, so not an option.
 const DIAGONAL_NUDGE: f64 = 1e-13;
 
+/// Floors of the initial slacks: the interior-point start must be strictly inside, even for a
+/// row that is active (or violated) at d = 0. They set where the first iterate starts, not
+/// what the method converges to: a guard of the start, not a tuning of the search.
+const INITIAL_SLACK: f64 = 1e-2;
+const MIN_INITIAL_SLACK: f64 = 1e-8;
+
 /// Why a solve failed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Failure {
@@ -169,7 +175,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
     let scale_h = (0..m).map(|i| hval(i).abs()).fold(1.0f64, f64::max);
     let scale_q = pr.q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
     for i in 0..m {
-        ws.s[i] = hval(i).max(1e-2 * scale_h.min(1.0)).max(1e-8);
+        ws.s[i] = hval(i).max(INITIAL_SLACK * scale_h.min(1.0)).max(MIN_INITIAL_SLACK);
         ws.z[i] = 1.0;
     }
     let tol = settings.tolerance;

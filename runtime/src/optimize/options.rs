@@ -232,6 +232,13 @@ pub struct GuessOptions {
     /// Sharpness k at which the sequenced guess scores schedules: soft enough that every
     /// conjunct, not only the worst, moves the score.
     pub sequence_k: f64,
+    /// In the directed guess (missions the structure cannot route), drones sharing a box
+    /// region aim at a 3×3×3 lattice of points this fraction of the box's half-size from its
+    /// centre, so that they do not share a point; in [0, 1].
+    pub target_spread: f64,
+    /// In the directed guess, the altitude of the path over the top, as a fraction of the
+    /// world's height, when no altitude clears every region; in [0, 1].
+    pub cruise_fraction: f64,
 }
 
 impl Default for GuessOptions {
@@ -250,6 +257,8 @@ impl Default for GuessOptions {
             sequence_legs: 5,
             sequence_first_legs: 3,
             sequence_k: 1.0,
+            target_spread: 0.3,
+            cruise_fraction: 0.75,
         }
     }
 }
@@ -502,6 +511,14 @@ impl PlannerOptions {
         }
         positive("guess.deconflict_period", g.deconflict_period)?;
         positive("guess.sequence_k", g.sequence_k)?;
+        for (name, v) in [
+            ("guess.target_spread", g.target_spread),
+            ("guess.cruise_fraction", g.cruise_fraction),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(name, format!("must lie in [0, 1], got {v}"));
+            }
+        }
         Ok(())
     }
 }
@@ -596,6 +613,8 @@ mod tests {
         assert_eq!(guess(|g| g.sequence_legs = 0), "guess.sequence_legs");
         assert_eq!(guess(|g| g.sequence_first_legs = 0), "guess.sequence_first_legs");
         assert_eq!(guess(|g| g.sequence_k = f64::NAN), "guess.sequence_k");
+        assert_eq!(guess(|g| g.target_spread = 1.5), "guess.target_spread");
+        assert_eq!(guess(|g| g.cruise_fraction = f64::NAN), "guess.cruise_fraction");
         let mut o = PlannerOptions::default();
         o.qp.step_fraction = 1.0;
         assert_eq!(name(o), "qp.step_fraction");

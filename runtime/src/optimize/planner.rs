@@ -352,7 +352,14 @@ impl<S: Specification + Clone> Planner<S> {
         let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
         let mut out = route::guesses(&mut ev, &self.layout, starts, &options.guess, k0, deadline);
         if out.is_empty() {
-            out.push(directed(&mut ev, &self.layout, starts, hover.clone(), k0));
+            out.push(directed(
+                &mut ev,
+                &self.layout,
+                starts,
+                hover.clone(),
+                k0,
+                &options.guess,
+            ));
             let seq = sequenced(&mut ev, &self.layout, starts, hover, &options.guess);
             if seq != out[0] {
                 out.push(seq);

@@ -72,7 +72,7 @@
 //!
 //! # Per-drone margin
 //!
-//! The trait gives no per-drone robustness, so [`DronePlan::min_slack`] is the smallest
+//! The trait gives no per-drone robustness, so [`DronePlan::min_slack`](crate::plan::DronePlan::min_slack) is the smallest
 //! slack of that drone's inequality rows (velocity, acceleration, step or world bound), in the
 //! row's own unit: how close the plan comes to its dynamic limits. The caller may add per-drone
 //! robustness from its own evaluator.
@@ -96,7 +96,9 @@ use thiserror::Error;
 
 use crate::trajectory::TrajectoryError;
 
-pub use crate::plan::{DronePlan, Mode, PiecePlan, Plan, Robustness, Status, Unreachable};
+// What a planning call returns, here as well as in `crate::plan`, so that a caller of the
+// planner needs one import path.
+pub use crate::plan::{Mode, Plan, Status};
 pub use control::Control;
 pub use options::{
     ContinuationOptions, GuessOptions, HessianOptions, LineSearchOptions, MAX_STARTS, ObjectiveOptions, PlannerOptions,

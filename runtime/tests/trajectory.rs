@@ -1,4 +1,4 @@
-//! Tests of the trajectory module against trajectories.md §12: closed forms, the derived
+//! Tests of the trajectory module against `docs/trajectories.md`: closed forms, the derived
 //! constants, feasibility (soundness and tightness), L against direct evaluation, and errors.
 
 use proptest::prelude::*;
@@ -35,7 +35,7 @@ fn drone(vmax: [f64; 3], amax: [f64; 3]) -> DroneInfo {
 }
 
 /// The feasible interval of the step p_k − p_{k−1} on one axis, given v_{k−1}: the rows of
-/// trajectories.md §5/§6 solved for the step.
+/// `docs/trajectories.md` §4/§5 solved for the step.
 fn step_interval(motion: Motion, c: &FeasibilityConstants, vmax: f64, amax: f64, v_prev: f64) -> (f64, f64) {
     match motion {
         Motion::StopAndGo => {

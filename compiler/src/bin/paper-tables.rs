@@ -8,7 +8,7 @@
 //! start-up), mean ± sd of the exact sampled robustness ρ* of the Robust-mode plans, and the
 //! success rate (exact sampled ρ(φ) > 0 *and* the continuous-time certificate), next to the
 //! paper's own numbers. `--paper-amax` reproduces the looser acceleration bound the paper's
-//! tables were most likely produced with (scenarios.md §4 item 5: ≈ 3.73 × ā).
+//! tables were most likely produced with (docs/trajectories.md §10: ≈ 3.73 × ā).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -130,7 +130,7 @@ fn run_once(
     let mut overrides = vec![Override::parse(&format!("D={d}")).map_err(|e| e.to_string())?];
     if paper_amax {
         // ā = 2 m/s² with the authors' constant bug is ≈ 3.73 × 2; stop-and-go's 1 m step is
-        // v̄ = 1.875 m/s, ā = 5.77 m/s² (trajectories.md §5).
+        // v̄ = 1.875 m/s, ā = 5.77 m/s² (docs/trajectories.md §4).
         let (v, a) = if stop_and_go {
             ("1.875", "5.7735")
         } else {

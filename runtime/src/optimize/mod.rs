@@ -2,7 +2,7 @@
 //! subject to the feasibility rows (paper eq. (12)), by SQP on small interior-point QPs, from
 //! starts the formula's structure routes.
 //!
-//! # Method (`stack-notes.md` §6)
+//! # Method
 //!
 //! - **Feasible directions.** Every QP keeps all linear rows exactly, in the step d, around a
 //!   feasible iterate; a phase-1 projection (nearest feasible point) makes the initial guess

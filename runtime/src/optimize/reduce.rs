@@ -1,6 +1,6 @@
 //! The reduced decision vector z the SQP works in: x = x₀ + blockdiag(M, …, M)·z.
 //!
-//! # Layout (`trajectories.md` §9)
+//! # Layout (`docs/trajectories.md` §9)
 //!
 //! Waypoints 1 … s of every drone are fixed (s = 0 for a one-shot plan; s = k for a
 //! shrinking-horizon re-plan at waypoint k); the free ones are parametrised per drone:

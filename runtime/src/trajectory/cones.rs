@@ -2,7 +2,8 @@
 //!
 //! The minimum-jerk generator drives the three axes of a piece with one scalar profile, so the
 //! Euclidean norm of a piece's velocity or acceleration peaks where the profile does, and each
-//! bound is *one exact* cone per segment (`trajectories.md` §3–§6 give the profiles):
+//! bound is *one exact* cone per segment (`docs/trajectories.md` §1 and §3 give the profiles,
+//! §7 the cones):
 //!
 //! - **free velocity, speed**: v(t) = v_{k−1} + K₃(t)·Δ_k with K₃ non-decreasing from 0 to
 //!   K₃(Tf) = 1.875/Tf, so v(t) runs along the straight segment from v_{k−1} to the end

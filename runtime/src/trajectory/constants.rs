@@ -1,5 +1,5 @@
 //! The normalised basis polynomials of both motion kinds and the feasibility constants
-//! K₁*, K₂*, K₃(Tf), t', K₄(t') derived from them (trajectories.md §2–§4).
+//! K₁*, K₂*, K₃(Tf), t', K₄(t') derived from them (`docs/trajectories.md` §1, §3).
 //!
 //! Every K function is a basis derivative scaled by a power of 1/Tf, e.g. K₁(t) = S'(t/Tf)/Tf,
 //! so the constants are the extrema of a polynomial on s ∈ [0, 1]. They are computed here from

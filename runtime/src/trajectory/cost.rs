@@ -6,7 +6,7 @@
 //!   Cauchy–Schwarz, (length)² ≤ T·∫‖v‖² dt with equality at constant speed, so minimising it
 //!   shortens paths and evens out speeds.
 //!
-//! On one piece and axis, with s = t/Tf (`trajectories.md` §2–§3):
+//! On one piece and axis, with s = t/Tf (`docs/trajectories.md` §1):
 //! - free velocity: Δ = p_k − p_{k−1} − Tf·v_{k−1}, j = Δ·P'''(s)/Tf³ and v = v_{k−1} +
 //!   Δ·P'(s)/Tf, so ∫j² = 45·Δ²/Tf⁵ and ∫v² = Tf·v_{k−1}² + 2·v_{k−1}·Δ + (10/7)·Δ²/Tf
 //!   (∫₀¹P''' ² = 45, ∫₀¹P' = 1, ∫₀¹P'² = 10/7);

@@ -1,4 +1,4 @@
-//! Dynamic feasibility (Theorems 4.1 and 4.2, trajectories.md §5–§6) and the other linear
+//! Dynamic feasibility (Theorems 4.1 and 4.2, `docs/trajectories.md` §4–§6) and the other linear
 //! conditions on waypoints, as sparse rows `lower ≤ a·x ≤ upper` over the decision vector.
 //!
 //! The initial state is data, so rows of the first segment carry it in their bounds: a row

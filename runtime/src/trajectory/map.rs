@@ -1,5 +1,5 @@
 //! The affine map from the decision vector and initial states to every high-rate sample
-//! (trajectories.md §7): samples = L·x + offset(p₀, v₀).
+//! (`docs/trajectories.md` §8): samples = L·x + offset(p₀, v₀).
 //!
 //! Per segment k and local sample j = 1 … H (s_j = j/H), one axis reads
 //! q = A_j·p_{k−1} + B_j·p_k + C_j·v_{k−1}, with per-sample scalars that depend only on the

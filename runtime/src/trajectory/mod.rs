@@ -1,7 +1,7 @@
 //! Minimum-jerk splines, feasibility (Theorems 4.1/4.2) and the waypoint-to-sample map L.
 //!
-//! The equations are those of `trajectories.md`, which corrects the paper's eqs. (4), (6), (7c)
-//! and (8).
+//! The equations are those of `docs/trajectories.md`, which corrects the paper's eqs. (4), (6),
+//! (7c) and (8) (its §10 lists every departure from the printed equations).
 //!
 //! # Decision layout
 //!

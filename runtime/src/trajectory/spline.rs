@@ -1,4 +1,4 @@
-//! Minimum-jerk quintic segments (trajectories.md §1–§3, §10) and piecewise trajectories.
+//! Minimum-jerk quintic segments (`docs/trajectories.md` §1–§2) and piecewise trajectories.
 
 use serde::{Deserialize, Serialize};
 
@@ -44,7 +44,7 @@ pub struct Piece {
     pub coeffs: [[f64; 6]; 3],
 }
 
-/// Coefficients c₀…c₅ of one axis of one segment (trajectories.md §10).
+/// Coefficients c₀…c₅ of one axis of one segment (`docs/trajectories.md` §2).
 ///
 /// Stop-and-go ignores `v0`: the segment starts and ends at rest by definition.
 pub(crate) fn segment_coeffs(motion: Motion, p0: f64, v0: f64, pf: f64, tf: f64) -> [f64; 6] {

@@ -306,7 +306,11 @@ fn docs_cite_only_files_in_the_repository() {
     for doc in &docs {
         let text = read(doc);
         let base = std::path::Path::new(doc).parent().unwrap().to_path_buf();
-        for forbidden in ["/work/", "shared reference", "reference folder"] {
+        let notes = ["stack-notes.md", "scenarios.md", "crazyflie.md", "crazyflie-2.md"];
+        for forbidden in ["/work/", "shared reference", "reference folder"]
+            .into_iter()
+            .chain(notes)
+        {
             if text.contains(forbidden) {
                 failures.push(format!("{doc} cites `{forbidden}`, which readers do not have"));
             }
@@ -334,6 +338,65 @@ fn docs_cite_only_files_in_the_repository() {
         for path in cited {
             if !path.exists() {
                 failures.push(format!("{doc} cites `{}`, which does not exist", path.display()));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Every `.rs` file under `dir`, skipping build output.
+fn rust_sources(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            if path.file_name().is_some_and(|n| n != "target") {
+                rust_sources(&path, out);
+            }
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+#[test]
+fn code_comments_cite_only_the_projects_docs() {
+    // Rustdoc is read by users too: a `docs/NAME.md` citation must exist, and the notes the
+    // project was built from (which users do not have) are never cited.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut files = Vec::new();
+    for dir in ["compiler", "runtime", "tests", "examples"] {
+        rust_sources(&root.join(dir), &mut files);
+    }
+    assert!(files.len() > 50, "found only {} Rust files", files.len());
+    let this_file = std::path::Path::new(file!()).file_name().unwrap();
+    let mut failures = Vec::new();
+    // This file names the forbidden notes itself.
+    for file in files.iter().filter(|f| f.file_name() != Some(this_file)) {
+        let text = std::fs::read_to_string(file).unwrap();
+        let name = file.strip_prefix(&root).unwrap_or(file).display().to_string();
+        for (n, line) in text.lines().enumerate() {
+            let at = format!("{name}:{}", n + 1);
+            for notes in ["stack-notes.md", "scenarios.md", "crazyflie.md", "crazyflie-2.md"] {
+                if line.contains(notes) {
+                    failures.push(format!("{at} cites `{notes}`, which readers do not have"));
+                }
+            }
+            for (i, _) in line.match_indices("trajectories.md") {
+                if !line[..i].ends_with("docs/") {
+                    failures.push(format!(
+                        "{at} cites `trajectories.md`; the page is `docs/trajectories.md`"
+                    ));
+                }
+            }
+            for (i, _) in line.match_indices("docs/") {
+                let cited: String = line[i..]
+                    .chars()
+                    .take_while(|c| c.is_ascii_alphanumeric() || "/-_.".contains(*c))
+                    .collect();
+                let cited = cited.trim_end_matches('.');
+                if cited.ends_with(".md") && !root.join(cited).exists() {
+                    failures.push(format!("{at} cites `{cited}`, which does not exist"));
+                }
             }
         }
     }

@@ -1,4 +1,4 @@
-//! Reference evaluator on the paper's reach-avoid (semantics.md §6.5; scenarios): robustness
+//! Reference evaluator on the paper's reach-avoid (docs/semantics.md §5 and §7): robustness
 //! and smooth robustness + reverse-mode gradient of φ_s for D = 1, 4, 16 drones, 121 samples
 //! per drone. The mission is built programmatically as a `check::formula::Mission`.
 

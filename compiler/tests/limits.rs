@@ -326,7 +326,7 @@ fn plan_files_that_would_sample_beyond_the_limit_are_rejected_first() {
     assert!(!dir.exists(), "nothing was written");
 }
 
-/// `stlc eval` needs max(hrz(φ), hrz(φ_s)) + 1 rows, as its help and `semantics.md` §6 say:
+/// `stlc eval` needs max(hrz(φ), hrz(φ_s)) + 1 rows, as its help and `docs/semantics.md` §6 say:
 /// `always[0, 1]` reads 21 samples, its strictified window 22.
 #[test]
 fn eval_needs_the_strictified_horizon_plus_one_rows() {

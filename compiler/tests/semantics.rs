@@ -112,7 +112,8 @@ fn until_and_release_on_a_hand_trace() {
 
 #[test]
 fn until_convention_phi1_false_only_at_t_is_violated() {
-    // semantics.md §3 test 1: φ₁ false only at t, φ₂ true only at t + h, I = [0, 1 s].
+    // docs/semantics.md §3, first Until-convention test: φ₁ false only at t, φ₂ true only at
+    // t + h, I = [0, 1 s].
     let h = 0.05;
     let n = 41;
     let xs: Vec<f64> = (0..n).map(|i| if i == 0 { -1.0 } else { 1.0 }).collect();
@@ -123,7 +124,8 @@ fn until_convention_phi1_false_only_at_t_is_violated() {
 
 #[test]
 fn until_convention_phi1_may_fail_at_t_prime() {
-    // §3 test 2: φ₁ true on [t, t'), false exactly at t' where φ₂ holds: satisfied.
+    // docs/semantics.md §3, second Until-convention test: φ₁ true on [t, t'), false exactly at
+    // t' where φ₂ holds: satisfied.
     let h = 0.05;
     let n = 41;
     let xs: Vec<f64> = (0..n).map(|i| if i == 3 { -1.0 } else { 1.0 }).collect();
@@ -375,7 +377,8 @@ fn shared_subformulas_are_one_node() {
 
 #[test]
 fn flattening_lowers_the_bound_and_is_not_blind() {
-    // Reach-avoid D = 1: the root has 2 terms, path sum ln 2 + ln 121 + ln 6 (semantics §6.5).
+    // Reach-avoid D = 1: the root has 2 terms, path sum ln 2 + ln 121 + ln 6
+    // (docs/semantics.md §7).
     let c = compile(&reach_avoid(1)).unwrap();
     let phi = smoothing::path_bounds(&c.phi, SmoothingKind::Sound)[c.phi.root()];
     assert!(

@@ -1,4 +1,4 @@
-//! The strictification property test (`semantics.md` §7.7 item 7), the backbone of the
+//! The strictification property test (`docs/semantics.md` §8, "Evidence"), the backbone of the
 //! continuous-time guarantee.
 //!
 //! Random missions (formulas over boxes, boxes unbounded in z, vertical cylinders with and
@@ -256,7 +256,8 @@ fn strictification_long_run() {
 
 #[test]
 fn fine_evaluator_agrees_with_the_oracle_on_a_coarse_grid() {
-    // The fine-grid evaluator is itself checked against the §3 oracle, on a short trace.
+    // The fine-grid evaluator is itself checked against the `docs/semantics.md` §3 oracle, on a
+    // short trace.
     let mut rng = Rng(7);
     let mut compared = 0;
     for _ in 0..200 {

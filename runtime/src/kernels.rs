@@ -8,7 +8,7 @@
 //! offsets and constants folded into literals). Everything is `#[inline]`: generated code
 //! inlines the kernels across the crate boundary and sees the same code it would have emitted.
 //!
-//! Smooth operators (`semantics.md` §6.6, in the project's docs `docs/semantics.md` §6):
+//! Smooth operators (`docs/semantics.md` §7):
 //! - SMIN_k(a) = −(1/k)·ln Σ e^{−k·aᵢ} with min a − ln(m)/k ≤ SMIN ≤ min a;
 //! - LSE_k(a) = (1/k)·ln Σ e^{k·aᵢ} with max a ≤ LSE ≤ max a + ln(m)/k;
 //! - LME_k(a) = LSE_k(a) − ln(m)/k (log-mean-exp), with max a − ln(m)/k ≤ LME ≤ max a.
@@ -218,7 +218,7 @@ pub trait Semantics {
     fn off(&self, ln_m: f64) -> f64;
 }
 
-/// The exact robust semantics (`semantics.md` §3).
+/// The exact robust semantics (`docs/semantics.md` §3).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Exact;
 
@@ -329,7 +329,7 @@ impl ChainScratch {
 
 /// Fills the running prefix and the inner value per outer offset of one Until/Release at one
 /// time, and returns the number of outer offsets m: the node's value is then `lme(inner[..m])`
-/// (Until) or `min(inner[..m])` (Release). Linear in the window (`semantics.md` §6.6): each
+/// (Until) or `min(inner[..m])` (Release). Linear in the window (`docs/semantics.md` §7): each
 /// prefix extends the previous one by one sample, exactly, because SMIN and LSE are associative.
 #[inline]
 pub fn chain<S: Semantics>(o: &S, v: &[f64], c: &Chain, sc: &mut ChainScratch) -> usize {

@@ -348,7 +348,7 @@ impl DroneInfo {
     }
     /// A bound on |w·v(t)| for weights `w` over the axes: min(Σ |w_a|·v̄_a, ‖w‖₂·speed), with
     /// the z axis of a planar drone contributing nothing (v_z = 0). The rate bound of every
-    /// predicate on positions is built from it (`semantics.md` §4).
+    /// predicate on positions is built from it (`docs/semantics.md` §4).
     pub fn velocity_rate(&self, w: [f64; 3]) -> f64 {
         Self::rate(w, self.vmax, self.speed, self.is_planar())
     }
@@ -381,7 +381,7 @@ impl DroneInfo {
     }
 }
 
-/// Which smooth max/min the smooth robustness uses (`semantics.md` §6).
+/// Which smooth max/min the smooth robustness uses (`docs/semantics.md` §7).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SmoothingKind {

@@ -53,9 +53,10 @@ pub struct SampleGradient<'a> {
 
 /// The exact and smooth robustness of a compiled mission, and the gradient of the latter.
 ///
-/// φ is the user's formula, φ_s its strictification (`semantics.md` §7), and ρ̃ the smooth
+/// φ is the user's formula, φ_s its strictification (`docs/semantics.md` §8), and ρ̃ the smooth
 /// robustness of φ_s at sharpness `k`. The sharpness is a run-time argument rather than a
-/// folded constant because the planner continues on k (`semantics.md` §6.7).
+/// folded constant because the planner continues on k (`docs/semantics.md` §7,
+/// "Continuation on k").
 ///
 /// Methods take `&mut self` so that implementations can keep their scratch space inside and
 /// never allocate per evaluation; planners clone one instance per thread.

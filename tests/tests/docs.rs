@@ -381,11 +381,13 @@ fn code_comments_cite_only_the_projects_docs() {
                     failures.push(format!("{at} cites `{notes}`, which readers do not have"));
                 }
             }
-            for (i, _) in line.match_indices("trajectories.md") {
-                if !line[..i].ends_with("docs/") {
-                    failures.push(format!(
-                        "{at} cites `trajectories.md`; the page is `docs/trajectories.md`"
-                    ));
+            // The reference notes share these names (numbered differently), so a bare name is
+            // ambiguous: the project's page is always cited with its folder.
+            for page in ["trajectories.md", "semantics.md"] {
+                for (i, _) in line.match_indices(page) {
+                    if !line[..i].ends_with("docs/") {
+                        failures.push(format!("{at} cites `{page}`; the page is `docs/{page}`"));
+                    }
                 }
             }
             for (i, _) in line.match_indices("docs/") {
@@ -394,8 +396,26 @@ fn code_comments_cite_only_the_projects_docs() {
                     .take_while(|c| c.is_ascii_alphanumeric() || "/-_.".contains(*c))
                     .collect();
                 let cited = cited.trim_end_matches('.');
-                if cited.ends_with(".md") && !root.join(cited).exists() {
+                if !cited.ends_with(".md") {
+                    continue;
+                }
+                let Ok(page) = std::fs::read_to_string(root.join(cited)) else {
                     failures.push(format!("{at} cites `{cited}`, which does not exist"));
+                    continue;
+                };
+                // `docs/semantics.md` §8 (or §3.6, §8–9): the section must be a heading there.
+                let after = line[i + cited.len()..].trim_start_matches('`').trim_start();
+                if let Some(number) = after.strip_prefix('§') {
+                    let number: String = number.chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
+                    let number = number.trim_end_matches('.');
+                    let heading = |h: &str| {
+                        let title = h.trim_start_matches('#').trim_start();
+                        h.starts_with('#')
+                            && (title.starts_with(&format!("{number}. ")) || title.starts_with(&format!("{number} ")))
+                    };
+                    if !page.lines().any(heading) {
+                        failures.push(format!("{at} cites `{cited}` §{number}, which it has not"));
+                    }
                 }
             }
         }

@@ -7,8 +7,9 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use stlc::diag::Code;
 
-fn read_doc(name: &str) -> String {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs").join(name);
+/// A page of the repository, by its path from the workspace root (`docs/language.md`).
+fn read_doc(page: &str) -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(page);
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -38,7 +39,7 @@ fn all_codes() -> BTreeSet<&'static str> {
 
 #[test]
 fn the_diagnostics_tables_list_exactly_the_compilers_codes() {
-    let doc = read_doc("language.md");
+    let doc = read_doc("docs/language.md");
     let mut listed = BTreeSet::new();
     for line in section(&doc, "## 11. Diagnostics").lines() {
         let Some(row) = line.strip_prefix("| `") else {
@@ -63,12 +64,12 @@ fn the_diagnostics_tables_list_exactly_the_compilers_codes() {
 #[test]
 fn the_reference_pages_name_only_real_codes() {
     let known = all_codes();
-    for page in ["language.md", "semantics.md"] {
+    for page in ["docs/language.md", "docs/semantics.md"] {
         let text = read_doc(page);
         let unknown: BTreeSet<_> = code_like(&text).filter(|w| !known.contains(w)).collect();
         assert!(
             unknown.is_empty(),
-            "docs/{page} names codes the compiler does not have: {unknown:?} \
+            "{page} names codes the compiler does not have: {unknown:?} \
              (diagnostic codes are listed in compiler/src/diag/code.rs)"
         );
     }

@@ -150,8 +150,8 @@ pub struct Drone {
 }
 
 impl Drone {
-    /// The bound on |v_a| the rate bounds use (`semantics.md` §4): min(v̄_a, speed), and 0 on z
-    /// for a planar drone (its z is constant).
+    /// The bound on |v_a| the rate bounds use (`docs/semantics.md` §4): min(v̄_a, speed), and 0
+    /// on z for a planar drone (its z is constant).
     pub fn rate_vmax(&self) -> [f64; 3] {
         self.limited(self.vmax, self.speed)
     }

@@ -539,7 +539,7 @@ fn mission_name_span(m: &ast::Module) -> Option<Span> {
         .map(|i| i.span)
 }
 
-/// hrz(φ) in seconds (`semantics.md` §6), with the intervals of the chain of temporal
+/// hrz(φ) in seconds (`docs/semantics.md` §6), with the intervals of the chain of temporal
 /// operators that reaches it, outermost first.
 fn formula_horizon(f: &Formula) -> (f64, Vec<Interval>) {
     let longest = |fs: &mut dyn Iterator<Item = &Formula>| {

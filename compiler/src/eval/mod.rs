@@ -88,7 +88,7 @@ pub struct IrEvaluator {
     ir: Ir,
     sched: Schedule,
     buf: Buffers,
-    /// Samples a trace must have: hrz + 1 of this formula (table form, `semantics.md` §6).
+    /// Samples a trace must have: hrz + 1 of this formula (table form, `docs/semantics.md` §6).
     required: usize,
     horizon_seconds: f64,
     what: &'static str,
@@ -523,7 +523,7 @@ impl Evaluator {
         &self.info
     }
     /// Samples per drone a trace needs for every method: max(hrz(φ), hrz(φ_s)) + 1, since the
-    /// certificate reads φ_s's widened windows (`semantics.md` §6).
+    /// certificate reads φ_s's widened windows (`docs/semantics.md` §6).
     pub fn required_samples(&self) -> usize {
         self.phi.required_samples().max(self.phi_s.required_samples())
     }

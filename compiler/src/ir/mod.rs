@@ -1,7 +1,7 @@
 //! The core STL IR: an explicit formula DAG over named drones in negation normal form.
 //!
 //! - Negation appears only inside predicates (their robustness functions are negated), and
-//!   Release exists because a negated Until needs it (`semantics.md` §6.3).
+//!   Release exists because a negated Until needs it (`docs/semantics.md` §5).
 //! - ∧ and ∨ are n-ary; ⊤ and ⊥ never appear (they are folded away by lowering).
 //! - Time windows are inclusive ranges of integer sample offsets at dt'. The evaluator never
 //!   compares floats to decide window membership.
@@ -186,7 +186,7 @@ pub struct Predicate {
     pub func: PredFn,
     /// What the predicate measures (its strictification margins are reported per kind).
     pub kind: PredKind,
-    /// R_μ: a bound on |dμ/dt| along any feasible trajectory (`semantics.md` §5).
+    /// R_μ: a bound on |dμ/dt| along any feasible trajectory (`docs/semantics.md` §4).
     pub rate: f64,
     /// The strictification margin c_μ subtracted from μ (0 in the unstrictified formula).
     pub margin: f64,

@@ -15,7 +15,7 @@ pub(crate) const ALIGN_TOL: f64 = stlc_runtime::mission::GRID_TOLERANCE;
 const MAX_OFFSET: f64 = 1e9;
 
 /// Whether a window quantifies universally (□, the outer window of R) or existentially (◇, the
-/// outer window of U); strictification treats the two differently (`semantics.md` §7.3).
+/// outer window of U); strictification treats the two differently (`docs/semantics.md` §8).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
     /// ◇, or the outer window of an Until: some sample must satisfy.
@@ -104,7 +104,7 @@ pub(crate) fn contains_zero(iv: &Interval, h: f64) -> bool {
     first_index(iv.lo / h, iv.lo_open) <= 0.0
 }
 
-/// The strictified window W_s(I) (`semantics.md` §7.3, S2 and S3). Open and closed ends use the
+/// The strictified window W_s(I) (`docs/semantics.md` §8, S2 and S3). Open and closed ends use the
 /// same inequalities: the one-sample shift dominates the difference.
 ///
 /// - existential: { j : a + h ≤ j·h ≤ b − h };

@@ -1,4 +1,4 @@
-//! IR → IR: the shape that gets evaluated (`semantics.md` §6.5).
+//! IR → IR: the shape that gets evaluated (`docs/semantics.md` §5).
 //!
 //! - A temporal operator whose window holds only offset 0 is its child (□_{[0,0]} φ = φ).
 //! - **Flattening**: a same-kind child of an n-ary ∧/∨ is merged into it only where that lowers

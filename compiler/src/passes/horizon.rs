@@ -1,4 +1,4 @@
-//! The horizon hrz(φ) in sample offsets (`semantics.md` §4): the last sample index any
+//! The horizon hrz(φ) in sample offsets (`docs/semantics.md` §6): the last sample index any
 //! predicate is read at when the formula is evaluated at t = 0.
 //!
 //! Table form: ∧/∨ take the max of their children, ◇/□ add max W(I), U/R add max W(I) to both

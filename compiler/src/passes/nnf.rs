@@ -1,6 +1,6 @@
 //! Lowering the elaborated [`Formula`] to the IR: negation normal form, predicates, folding.
 //!
-//! - **NNF** (`semantics.md` §6.3): negations are pushed into predicates, ¬◇ = □¬, ¬(φ U ψ) =
+//! - **NNF** (`docs/semantics.md` §5): negations are pushed into predicates, ¬◇ = □¬, ¬(φ U ψ) =
 //!   (¬φ) R (¬ψ), φ → ψ = ¬φ ∨ ψ, and ¬(d in region) becomes the region's "outside" predicate.
 //!   Exact robustness is unchanged; smooth robustness in sound mode needs it.
 //! - **Predicates** become their robustness functions: a box is an ∧ of six face margins

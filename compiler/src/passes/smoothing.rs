@@ -1,15 +1,15 @@
 //! Smoothing: error bounds of the smooth robustness, and the choice of the sharpness k.
 //!
-//! Two modes (`semantics.md` §6):
+//! Two modes (`docs/semantics.md` §7):
 //! - **sound** (default): after NNF every min is SMIN_k and every max is log-mean-exp LME_k, so
 //!   ρ − L/k ≤ ρ̃ ≤ ρ: smooth positivity certifies exact positivity.
 //! - **lse** (the paper's): LSE_k for max and SMIN_k for min, with a two-sided error
 //!   ρ − L/k ≤ ρ̃ ≤ ρ + U/k.
 //!
-//! Bounds scale as 1/k, so every node carries path sums (L·k, U·k) from the §6.4 recursion: an
-//! n-ary smooth node over m arguments adds ln m on the side its operator errs on, and takes the
-//! worst child otherwise. The root's pair is what [`stlc_runtime::mission::SmoothingInfo`]
-//! stores.
+//! Bounds scale as 1/k, so every node carries path sums (L·k, U·k) from the recursion of
+//! `docs/semantics.md` §7: an n-ary smooth node over m arguments adds ln m on the side its
+//! operator errs on, and takes the worst child otherwise. The root's pair is what
+//! [`stlc_runtime::mission::SmoothingInfo`] stores.
 
 use crate::ir::{Ir, NodeId, NodeKind};
 use serde::Serialize;
@@ -42,7 +42,7 @@ fn ln(m: usize) -> f64 {
     (m.max(1) as f64).ln()
 }
 
-/// The bound of one node from its children's (§6.4 table, generalised to n-ary nodes).
+/// The bound of one node from its children's (`docs/semantics.md` §7, "Bounds").
 pub(crate) fn node_bound(kind: &NodeKind, child: impl Fn(NodeId) -> PathBound, mode: SmoothingKind) -> PathBound {
     let worst = |ids: &[NodeId]| ids.iter().fold(PathBound::default(), |acc, &c| acc.max(child(c)));
     let min_node = |b: PathBound, m: usize| PathBound {

@@ -1,4 +1,4 @@
-//! Strictification str(φ) = φ_s (`semantics.md` §7.3, S1–S5), so that sampled robustness
+//! Strictification str(φ) = φ_s (`docs/semantics.md` §8, S1–S5), so that sampled robustness
 //! ρ_d(φ_s) > 0 implies that the continuous-time spline satisfies φ on [0, N·Tf].
 //!
 //! - **S1** predicate margins: μ ≥ 0 becomes μ − c_μ ≥ 0 with c_μ = R_μ·dt'/2 (refinement 1,
@@ -25,7 +25,7 @@ use crate::ir::{
 };
 use serde::Serialize;
 
-/// Which refinements of `semantics.md` §7.4 the construction uses.
+/// Which refinements of `docs/semantics.md` §8 the construction uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct Strictness {
     /// Refinement 1: c_μ = R_μ·h/2 instead of R_μ·h.
@@ -40,7 +40,7 @@ impl Strictness {
         half_period_margins: true,
         clip_plan_end: true,
     };
-    /// The baseline construction of §7.3 without refinements.
+    /// The baseline construction without refinements (`docs/semantics.md` §8).
     pub const BASELINE: Strictness = Strictness {
         half_period_margins: false,
         clip_plan_end: false,
@@ -194,8 +194,8 @@ pub(crate) fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> R
     Ok(Strictified { ir, origin })
 }
 
-/// Refinement 3 at every depth (`semantics.md` §8): the clip index of each universal window of
-/// the NNF formula `phi`, where it can matter.
+/// Refinement 3 at every depth (`docs/semantics.md` §8, S3): the clip index of each universal
+/// window of the NNF formula `phi`, where it can matter.
 ///
 /// The continuous semantics evaluates the operand ψ of a □ (or the operands of an R) only at
 /// times t′ with t′ + hrz(ψ) ≤ hrz(φ) ≤ T_plan, and the sample a widened window rounds t′ to

@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests and the benchmark: programmatic missions, formula
 //! constructors, and the oracle — a direct evaluator of the un-normalised [`Formula`] written as
-//! plain loops over the `semantics.md` §3 table, independent of the IR.
+//! plain loops over the `docs/semantics.md` §3 table, independent of the IR.
 #![allow(dead_code)]
 
 pub mod random;
@@ -341,7 +341,8 @@ pub fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// The oracle: ρ(φ, t) on samples at period `h`, straight from the §3 table (with ±∞ for ⊤/⊥).
+/// The oracle: ρ(φ, t) on samples at period `h`, straight from the `docs/semantics.md` §3 table
+/// (with ±∞ for ⊤/⊥).
 /// `last` is the last sample index; reading past it panics, so horizon bugs surface.
 pub fn oracle(phi: &Formula, s: &Signal2, h: f64, t: usize) -> f64 {
     let last = s.pos[0].len() - 1;

@@ -288,7 +288,7 @@ pub fn fine_window(i: &Interval, dt: f64) -> (usize, usize) {
     (js[0], *js.last().unwrap())
 }
 
-/// ρ(φ, t) for every fine time t, straight from the §3 table on the fine grid.
+/// ρ(φ, t) for every fine time t, straight from the `docs/semantics.md` §3 table on the fine grid.
 pub fn fine_eval(f: &Formula, s: &Signal2, dt: f64) -> Vec<f64> {
     let n = s.pos[0].len();
     match &f.kind {

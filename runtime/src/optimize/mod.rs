@@ -27,11 +27,11 @@
 //! - **Trust region.** An ℓ∞ box on d that grows after good full steps and shrinks after
 //!   backtracking, so a poor model never throws an iterate far.
 //! - **Continuation on k.** Stages k₀, k₀·r, …, ending at the mission's k; each stage starts from
-//!   the previous one's point and Hessian model (`semantics.md` §6.7). [`SearchSmoothing`]
+//!   the previous one's point and Hessian model (`docs/semantics.md` §7). [`SearchSmoothing`]
 //!   chooses the landscape of the intermediate stages: the mission's own (the default) or the
 //!   paper's log-sum-exp (measured slower on the planning benchmark, docs/benchmarks.md).
 //! - **The certificate** is exact: sampled ρ(φ_s) > 0 implies φ in continuous time
-//!   (`semantics.md` §7–8). The smooth robustness only drives the search. [`Mode::Boolean`]
+//!   (`docs/semantics.md` §8–9). The smooth robustness only drives the search. [`Mode::Boolean`]
 //!   tests the certificate on the start and on every accepted iterate of every stage and stops
 //!   at the first that has it; [`Mode::Robust`] runs to convergence at the final k.
 //! - **Starts.** Start i flies the initialiser's i-th guess (below): distinct homotopy

@@ -25,7 +25,7 @@ pub enum SearchSmoothing {
     LseStages,
 }
 
-/// Continuation on the sharpness k (`semantics.md` §6.7): stages k₀, k₀·r, …, ending at the
+/// Continuation on the sharpness k (`docs/semantics.md` §7): stages k₀, k₀·r, …, ending at the
 /// mission's k.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -14,12 +14,16 @@
 //!   ρ_fine(φ) ≥ ρ_d(φ_s) − R_max·h_f, and ρ_d(φ_s) > 0 ⇒ ρ_fine(φ) > 0,
 //! where ρ_fine is computed by an independent evaluator of the un-normalised formula on the
 //! fine grid. `STRICTIFY_CASES` overrides the case count; the ignored test runs 20 000.
+//! `STRICTIFY_SEED=<seed>` checks that one case (the seed a failure reports) instead, e.g.
+//! `STRICTIFY_SEED=4164822369991 cargo test --release -p stlc --test strictify -- --ignored
+//! strictification_long_run`.
 
 mod common;
 
 use common::random::*;
 use common::*;
 use stlc::check::formula::*;
+use stlc::diag::Code;
 use stlc::eval::Evaluator;
 use stlc::passes::{Strictness, compile_with};
 use stlc_runtime::spec::Samples;
@@ -125,6 +129,14 @@ struct Tally {
 }
 
 fn run(cases: u64, seed0: u64) -> Vec<Tally> {
+    let (cases, seed0) = match std::env::var("STRICTIFY_SEED") {
+        Ok(s) => (
+            1,
+            s.parse()
+                .expect("STRICTIFY_SEED is a case's seed (an unsigned integer)"),
+        ),
+        Err(_) => (cases, seed0),
+    };
     let mut tallies: Vec<Tally> = VARIANTS
         .iter()
         .map(|_| Tally {
@@ -286,35 +298,64 @@ fn fine_evaluator_agrees_with_the_oracle_on_a_coarse_grid() {
     assert!(compared >= 50, "{compared}");
 }
 
-/// Plan-end clipping at every depth: with the plan exactly as long as hrz(φ), nested universal
-/// windows reach past the plan end once widened. Every such case must compile with the default
-/// construction (no `horizon-exceeds-plan` for φ_s) and satisfy the bound; without clipping
-/// they do not compile at all.
+/// hrz(φ) in seconds: the intervals' upper ends, which misaligned ends put past the sampled
+/// horizon (rounded inward).
+fn continuous_horizon(f: &Formula) -> f64 {
+    match &f.kind {
+        FormulaKind::True | FormulaKind::False | FormulaKind::Pred(_) => 0.0,
+        FormulaKind::Not(a) => continuous_horizon(a),
+        FormulaKind::And(v) | FormulaKind::Or(v) => v.iter().map(continuous_horizon).fold(0.0, f64::max),
+        FormulaKind::Implies(a, b) => continuous_horizon(a).max(continuous_horizon(b)),
+        FormulaKind::Always(i, a) | FormulaKind::Eventually(i, a) => i.hi + continuous_horizon(a),
+        FormulaKind::Until(i, a, b) => i.hi + continuous_horizon(a).max(continuous_horizon(b)),
+    }
+}
+
+/// Plan-end clipping at every depth: with the plan exactly as long as the sampled hrz(φ),
+/// nested universal windows reach past the plan end once widened. Every such case whose
+/// continuous horizon fits the plan must compile with the default construction (no
+/// `horizon-exceeds-plan` for φ_s) and satisfy the bound; without clipping they do not compile
+/// at all. Where misaligned upper ends put the continuous horizon past the plan, the clip moves
+/// out with it (`semantics.md` §8) and φ_s may then need a longer plan: the only rejection
+/// allowed.
 #[test]
 fn nested_universal_windows_at_the_plan_end_compile_and_are_sound() {
-    let (mut made, mut certified, mut unclipped) = (0, 0, 0);
+    let (mut made, mut certified, mut unclipped, mut longer) = (0, 0, 0, 0);
     for c in 0..case_count(400) {
         let seed = 0xC11F_u64.wrapping_add(c.wrapping_mul(0x9E37_79B9));
         let Some(case) = make_case_with(seed, nested_universal) else {
             continue;
         };
         made += 1;
-        let Some((_, positive)) = check_case(&case, Strictness::DEFAULT, "default", seed) else {
-            panic!(
-                "seed {seed}: the default construction rejects {:#?}: {:?}",
-                case.mission.spec,
-                compile_with(&case.mission, Strictness::DEFAULT).err()
-            );
-        };
-        certified += usize::from(positive);
         let unclipped_variant = Strictness {
             half_period_margins: true,
             clip_plan_end: false,
         };
         unclipped += usize::from(compile_with(&case.mission, unclipped_variant).is_err());
+        let Some((_, positive)) = check_case(&case, Strictness::DEFAULT, "default", seed) else {
+            let err = compile_with(&case.mission, Strictness::DEFAULT).err();
+            let past_plan = continuous_horizon(&case.mission.spec) > case.mission.plan.horizon + 1e-9;
+            let only_horizon = err.as_ref().is_some_and(|e| {
+                e.iter()
+                    .filter(|d| d.is_error())
+                    .all(|d| d.code == Code::HorizonExceedsPlan)
+            });
+            assert!(
+                past_plan && only_horizon,
+                "seed {seed}: the default construction rejects {:#?}: {err:?}",
+                case.mission.spec
+            );
+            longer += 1;
+            continue;
+        };
+        certified += usize::from(positive);
     }
-    eprintln!("nested universal windows: {made} cases, {certified} certified, {unclipped} rejected without clipping");
+    eprintln!(
+        "nested universal windows: {made} cases, {certified} certified, {unclipped} rejected without clipping, \
+         {longer} needing a longer plan (continuous horizon past it)"
+    );
     assert!(made >= 300, "{made}");
+    assert!(longer * 5 <= made, "{longer} of {made} cases need a longer plan");
     assert!(
         certified * 20 >= made,
         "too few certified cases to mean anything: {certified} of {made}"
@@ -325,4 +366,30 @@ fn nested_universal_windows_at_the_plan_end_compile_and_are_sound() {
         unclipped * 5 >= made,
         "the family should need clipping: {unclipped} of {made}"
     );
+}
+
+/// The long run's seed 4164822369991, minimised: `□(0.97, 3.24] ◇(0, 2.15) (x ≤ 1.74)` at
+/// h = 0.25 s. The sampled horizon is 12 + 8 samples = 5 s, so the plan is 5 s (N·H = 20), but
+/// the misaligned upper ends put the continuous horizon at 5.39 s. Times t′ ∈ (2.875, 3.24] of
+/// the □ are reachable and round to samples 12 and 13 of its widened window 3..13; a clip from
+/// the plan end, ⌊20 + ½ − 2.15/h⌋ = 11, dropped them and certified ρ_d(φ_s) = 1.2175 against
+/// ρ_fine = 1.2043 (the seed's own case: 1.2179 against 1.2090). The clip comes from
+/// max(T_plan, hrz φ) (`semantics.md` §8): here 13, so nothing is clipped.
+#[test]
+fn clipping_counts_the_continuous_horizon_past_the_plan_end() {
+    let seed = 4_164_822_369_991;
+    let case = make_case_with(seed, |_, _, _| {
+        always(
+            iv(0.97, 3.24, true, false),
+            eventually(iv(0.0, 2.15, true, true), axis_ge(0, 0, -1.0, 1.74)),
+        )
+    })
+    .expect("the case compiles");
+    assert_eq!((case.h, case.mission.plan.horizon), (0.25, 5.0));
+    let compiled = compile_with(&case.mission, Strictness::DEFAULT).unwrap();
+    for (strictness, name) in VARIANTS {
+        check_case(&case, strictness, name, seed);
+    }
+    let listing = compiled.phi_s.to_string();
+    assert!(!listing.contains("clip@"), "{listing}");
 }

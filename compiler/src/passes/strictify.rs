@@ -198,8 +198,10 @@ pub(crate) fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> R
 /// the NNF formula `phi`, where it can matter.
 ///
 /// The continuous semantics evaluates the operand ψ of a □ (or the operands of an R) only at
-/// times t′ with t′ + hrz(ψ) ≤ hrz(φ) ≤ T_plan, and the sample a widened window rounds t′ to
-/// is within h/2 of it; so no sample past ⌊N·H + ½ − hrz(ψ)/h⌋ is the rounding of such a time,
+/// times t′ with t′ + hrz(ψ) ≤ hrz(φ), and the sample a widened window rounds t′ to is within
+/// h/2 of it; so no sample past ⌊max(N·H, hrz(φ)/h) + ½ − hrz(ψ)/h⌋ is the rounding of such a
+/// time (hrz(φ) in seconds can exceed the plan only through misaligned upper ends), nor past
+/// N·H, since those times lie inside the plan,
 /// and the window may drop the offsets that read past it. hrz is the continuous horizon (the
 /// intervals' upper ends, in seconds), so misaligned ends are accounted exactly. A window gets
 /// the clip only where its latest evaluation time (propagated from the root through the
@@ -213,6 +215,15 @@ fn plan_end_clips(phi: &Ir, plan_last: usize) -> Vec<Option<usize>> {
         let below = node.children().iter().map(|&c| reach[c]).fold(0.0, f64::max);
         reach[id] = below + node.window().map_or(0.0, |w| w.interval.hi);
     }
+    // The latest time the continuous semantics evaluates anything at, in samples. A misaligned
+    // upper end can put hrz(φ) in seconds past the plan end while the sampled horizon (rounded
+    // inward) fits; reachable times t′ then still satisfy t′ + hrz(ψ) ≤ hrz(φ), but not
+    // t′ + hrz(ψ) ≤ T_plan, so the clip is taken from the later of the two.
+    let last = if n > 0 {
+        (plan_last as f64).max(reach[phi.root()] / h)
+    } else {
+        plan_last as f64
+    };
     let mut clip = vec![None; n];
     let mut reads = vec![(0usize, 0usize); n];
     for (id, node) in phi.nodes.iter().enumerate() {
@@ -229,8 +240,9 @@ fn plan_end_clips(phi: &Ir, plan_last: usize) -> Vec<Option<usize>> {
         reads[id] = (o.lo, o.hi);
         if role == Role::Universal {
             // Rounded up by a hair: a larger clip keeps more samples, which is always sound.
-            let c = plan_last as f64 + 0.5 - operand / h;
-            clip[id] = Some((c + 1e-9 * c.abs().max(1.0)).floor().max(0.0) as usize);
+            let c = last + 0.5 - operand / h;
+            // Reachable times are inside the plan too, so no clip lies past its last sample.
+            clip[id] = Some(((c + 1e-9 * c.abs().max(1.0)).floor().max(0.0) as usize).min(plan_last));
         }
     }
     // Latest evaluation times, from the root down (parents come after their children).
@@ -374,6 +386,26 @@ mod tests {
         let err = strictify(&b.finish(root, 0.05, vec!["d".into()]), 120, Strictness::DEFAULT).unwrap_err();
         assert_eq!(err.len(), 1);
         assert_eq!(err[0].code, Code::EmptyAfterStrictification);
+    }
+
+    #[test]
+    fn clips_never_pass_the_plan_end() {
+        // □[0, 5.2] p at h = 0.25 s on a 5 s plan: the sampled window 0..20 fits, the continuous
+        // horizon 5.2 s does not. Reachable times stay inside the plan, so the widened 0..21
+        // clips at N·H = 20, not at ⌊5.2/h + ½⌋ = 21.
+        let mut b = IrBuilder::new();
+        let p = b.add(phi().nodes[0].kind.clone(), Span::default());
+        let o = exact_window(&iv(0.0, 5.2, false, false), 0.25).unwrap();
+        let w = Window {
+            lo: o.lo,
+            hi: o.hi,
+            clip: None,
+            interval: iv(0.0, 5.2, false, false),
+        };
+        let root = b.add(NodeKind::Always(w, p), Span::default());
+        let s = strictify(&b.finish(root, 0.25, vec!["d".into()]), 20, Strictness::DEFAULT).unwrap();
+        let w = s.ir.node(s.ir.root()).window().unwrap();
+        assert_eq!((w.lo, w.hi, w.clip), (0, 21, Some(20)));
     }
 
     #[test]

@@ -317,7 +317,7 @@ fn continuous_horizon(f: &Formula) -> f64 {
 /// continuous horizon fits the plan must compile with the default construction (no
 /// `horizon-exceeds-plan` for φ_s) and satisfy the bound; without clipping they do not compile
 /// at all. Where misaligned upper ends put the continuous horizon past the plan, the clip moves
-/// out with it (`semantics.md` §8) and φ_s may then need a longer plan: the only rejection
+/// out with it (`docs/semantics.md` §8) and φ_s may then need a longer plan: the only rejection
 /// allowed.
 #[test]
 fn nested_universal_windows_at_the_plan_end_compile_and_are_sound() {
@@ -375,7 +375,7 @@ fn nested_universal_windows_at_the_plan_end_compile_and_are_sound() {
 /// the □ are reachable and round to samples 12 and 13 of its widened window 3..13; a clip from
 /// the plan end, ⌊20 + ½ − 2.15/h⌋ = 11, dropped them and certified ρ_d(φ_s) = 1.2175 against
 /// ρ_fine = 1.2043 (the seed's own case: 1.2179 against 1.2090). The clip comes from
-/// max(T_plan, hrz φ) (`semantics.md` §8): here 13, so nothing is clipped.
+/// max(T_plan, hrz φ) (`docs/semantics.md` §8): here 13, so nothing is clipped.
 #[test]
 fn clipping_counts_the_continuous_horizon_past_the_plan_end() {
     let seed = 4_164_822_369_991;

@@ -178,29 +178,33 @@ impl Checker<'_> {
         }
     }
 
+    /// The coordinates of a tuple of `N` lengths (bare numbers take metres), or `None` after a
+    /// diagnostic: shared by points in space and in the plane.
+    pub(super) fn lengths<const N: usize>(&mut self, items: Vec<Val>, span: Span, what: &str) -> Option<[f64; N]> {
+        let mut out = [0.0; N];
+        for (a, it) in items.into_iter().enumerate() {
+            match it {
+                Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => out[a] = v,
+                Val::Error => return None,
+                other => {
+                    self.diags.push(
+                        Diagnostic::error(
+                            Code::UnitMismatch,
+                            format!("{what} has coordinates in metres, found {}", other.type_name()),
+                        )
+                        .primary(span, "expected lengths"),
+                    );
+                    return None;
+                }
+            }
+        }
+        Some(out)
+    }
+
     /// A point `(x, y, z)` of lengths.
     pub(super) fn as_point(&mut self, v: Val, span: Span, what: &str) -> Option<[f64; 3]> {
         match v {
-            Val::Tuple(items) if items.len() == 3 => {
-                let mut out = [0.0; 3];
-                for (a, it) in items.into_iter().enumerate() {
-                    match it {
-                        Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => out[a] = v,
-                        Val::Error => return None,
-                        other => {
-                            self.diags.push(
-                                Diagnostic::error(
-                                    Code::UnitMismatch,
-                                    format!("{what} has coordinates in metres, found {}", other.type_name()),
-                                )
-                                .primary(span, "expected lengths"),
-                            );
-                            return None;
-                        }
-                    }
-                }
-                Some(out)
-            }
+            Val::Tuple(items) if items.len() == 3 => self.lengths(items, span, what),
             Val::Error => None,
             other => {
                 self.diags.push(

@@ -37,7 +37,7 @@ mod declarations;
 mod expr;
 mod feasibility;
 pub mod formula;
-mod geometry;
+pub(crate) mod geometry;
 mod grid;
 mod mission;
 mod modules;

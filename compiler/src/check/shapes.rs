@@ -129,26 +129,7 @@ impl Checker<'_> {
     /// A point `(x, y)` of lengths in the plane.
     fn as_point2(&mut self, v: Val, span: Span, what: &str) -> Option<[f64; 2]> {
         match v {
-            Val::Tuple(items) if items.len() == 2 => {
-                let mut out = [0.0; 2];
-                for (a, it) in items.into_iter().enumerate() {
-                    match it {
-                        Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => out[a] = v,
-                        Val::Error => return None,
-                        other => {
-                            self.diags.push(
-                                Diagnostic::error(
-                                    Code::UnitMismatch,
-                                    format!("{what} has coordinates in metres, found {}", other.type_name()),
-                                )
-                                .primary(span, "expected lengths"),
-                            );
-                            return None;
-                        }
-                    }
-                }
-                Some(out)
-            }
+            Val::Tuple(items) if items.len() == 2 => self.lengths(items, span, what),
             Val::Error => None,
             Val::Tuple(items) if items.len() == 3 => {
                 self.diags.push(

@@ -1,6 +1,7 @@
 //! Region shapes as drawable geometry: polytopes (and boxes) as convex polyhedra clipped to the
 //! world box, with their vertices and faces; 2-D outlines of their projections.
 
+use crate::check::geometry::{cross, dot, sub};
 use stlc_runtime::mission::{Aabb, Shape, polygon_edges};
 
 /// A convex polyhedron: vertices and faces (each a vertex loop in order around the face).
@@ -8,20 +9,6 @@ use stlc_runtime::mission::{Aabb, Shape, polygon_edges};
 pub(crate) struct Polyhedron {
     pub(crate) vertices: Vec<[f64; 3]>,
     pub(crate) faces: Vec<Vec<usize>>,
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
 /// The half-spaces n·p ≤ b of an axis-aligned box.

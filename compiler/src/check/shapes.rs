@@ -168,25 +168,9 @@ impl Checker<'_> {
         let Some(center) = self.as_point2(cv, c.value.span, "a cylinder's centre") else {
             return Val::Error;
         };
-        let radius = match self.eval(env, &r.value) {
-            Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => v,
-            Val::Error => return Val::Error,
-            other => {
-                return self.err(
-                    Diagnostic::error(
-                        Code::UnitMismatch,
-                        format!("a radius is a length, found {}", other.type_name()),
-                    )
-                    .primary(r.value.span, "expected a length"),
-                );
-            }
+        let Some(radius) = self.radius(env, &r.value, "a cylinder", "area") else {
+            return Val::Error;
         };
-        if !(radius > 0.0 && radius.is_finite()) {
-            return self.err(
-                Diagnostic::error(Code::EmptyRegion, format!("a cylinder of radius {radius} has no area"))
-                    .primary(r.value.span, "radius must be positive"),
-            );
-        }
         let Ok(z) = self.z_range(env, named.get("z").copied()) else {
             return Val::Error;
         };
@@ -449,28 +433,40 @@ impl Checker<'_> {
         let Some(center) = self.as_point(cv, c.value.span, "a ball centre") else {
             return Val::Error;
         };
-        match self.eval(env, &r.value) {
-            Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => {
-                if v <= 0.0 || !v.is_finite() {
-                    return self.err(
-                        Diagnostic::error(Code::EmptyRegion, format!("a ball of radius {v} has no volume"))
-                            .primary(r.value.span, "radius must be positive"),
-                    );
-                }
-                Val::Region(Region {
-                    name: None,
-                    shape: Shape::Ball { center, radius: v },
-                })
+        let Some(radius) = self.radius(env, &r.value, "a ball", "volume") else {
+            return Val::Error;
+        };
+        Val::Region(Region {
+            name: None,
+            shape: Shape::Ball { center, radius },
+        })
+    }
+
+    /// The radius of a ball or cylinder: a positive, finite length (bare numbers take metres);
+    /// `None` after a diagnostic that names the shape and what a zero radius leaves it without.
+    fn radius(&mut self, env: &Env, value: &ast::Expr, shape: &str, extent: &str) -> Option<f64> {
+        let radius = match self.eval(env, value) {
+            Val::Num { v, dim, .. } if dim.is_none() || dim == Some(Dimension::LENGTH) => v,
+            Val::Error => return None,
+            other => {
+                self.err(
+                    Diagnostic::error(
+                        Code::UnitMismatch,
+                        format!("a radius is a length, found {}", other.type_name()),
+                    )
+                    .primary(value.span, "expected a length"),
+                );
+                return None;
             }
-            Val::Error => Val::Error,
-            other => self.err(
-                Diagnostic::error(
-                    Code::UnitMismatch,
-                    format!("a radius is a length, found {}", other.type_name()),
-                )
-                .primary(r.value.span, "expected a length"),
-            ),
+        };
+        if !(radius > 0.0 && radius.is_finite()) {
+            self.err(
+                Diagnostic::error(Code::EmptyRegion, format!("{shape} of radius {radius} has no {extent}"))
+                    .primary(value.span, "radius must be positive"),
+            );
+            return None;
         }
+        Some(radius)
     }
 
     pub(super) fn builtin_polytope(&mut self, env: &Env, e: &ast::Expr, args: &[ast::Arg]) -> Val {

@@ -63,6 +63,44 @@ fn the_initialiser_routes_around_an_obstacle_on_the_straight_line() {
 }
 
 #[test]
+fn the_initialisers_multi_mission_guess_certifies_without_iterations() {
+    // The paper's multi-mission, D = 4, from fixed starts: the routes are timed on the waypoint
+    // grid within the speed and acceleration rows, aim into the regions and fly through late
+    // visits, so the guess itself has exact ρ(φ_s) > 0 and Boolean mode stops before any SQP
+    // iteration. Hovering instead needs many.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/multi_mission.fbl");
+    let set = [stlc::check::Override::parse("D=4").unwrap()];
+    let mut front = stlc::driver::check_path(&path, &set).unwrap();
+    let c = front.compile().unwrap();
+    let m = front.mission.unwrap();
+    // couriers[0], couriers[1], scouts[0], scouts[1]
+    let starts = [
+        [0.66, 2.43, 4.81],
+        [-0.55, -0.55, 3.79],
+        [3.74, 0.23, 1.45],
+        [2.91, -0.95, 3.02],
+    ];
+    let run = |o: PlannerOptions| stlc::planning::plan(&c, &m, &starts, o).unwrap();
+    let p = run(boolean());
+    assert_eq!(p.status, Status::Certified, "{:?}", p.reason);
+    assert!(p.robustness.strict > 0.0);
+    assert!(p.iterations <= 3, "{} iterations", p.iterations);
+    let hover = run(PlannerOptions {
+        guess: GuessOptions {
+            routes: false,
+            ..GuessOptions::default()
+        },
+        max_iterations: 20,
+        ..boolean()
+    });
+    assert!(
+        !hover.certified() || hover.iterations > p.iterations + 3,
+        "hover: {} iterations",
+        hover.iterations
+    );
+}
+
+#[test]
 fn boolean_mode_stops_at_the_first_iterate_with_positive_strict_robustness() {
     // The paper's reach-avoid, two drones from hover: the search needs iterations, and Boolean
     // mode must stop at the first accepted iterate whose exact ρ(φ_s) is positive, well before

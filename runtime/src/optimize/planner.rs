@@ -12,7 +12,7 @@ use super::plan::{Plan, build};
 use super::qp::Constraints;
 use super::qp::project;
 use super::reduce::{ReducedRows, Reduction};
-use super::route;
+use super::route::{self, Effort};
 use super::sqp::{Evaluator, RunOutcome, Stops, polish, run, stages};
 use super::starts::SplitMix64;
 use super::{Control, PlanError, PlannerOptions, QpSolver, Status};
@@ -201,7 +201,7 @@ impl<S: Specification + Clone> Planner<S> {
         let options = &self.options;
         let deadline = options.time_budget.map(|b| t0 + b);
         let (cons, cones) = self.constraints(starts)?;
-        let guesses: Vec<Vec<f64>> = match guess {
+        let guesses = match guess {
             Some(g) => {
                 if g.len() != self.layout.len() || g.iter().any(|v| !v.is_finite()) {
                     return Err(PlanError::BadGuess {
@@ -210,11 +210,12 @@ impl<S: Specification + Clone> Planner<S> {
                     });
                 }
                 // The caller's guess first; the initialiser's routes for the starts after it.
-                let mut v = vec![g.to_vec()];
-                v.extend(self.initial_guesses(starts, deadline)?);
-                v
+                Guesses::first(g.to_vec())
             }
-            None => self.initial_guesses(starts, deadline)?,
+            None => match self.first_certified(starts, deadline)? {
+                Some(g) => Guesses::first(g),
+                None => Guesses::all(self.initial_guesses(starts, deadline)?),
+            },
         };
         let k_final = self.info().smoothing.k;
         let stages = stages(k_final, options);
@@ -229,6 +230,9 @@ impl<S: Specification + Clone> Planner<S> {
         };
         let (red, zcons, guesses, stages) = (&red, &set, &guesses, &stages);
         let zset = zset.as_ref();
+        // Only Send is asked of S: workers clone it from behind a lock.
+        let template = std::sync::Mutex::new(spec.clone());
+        let clone_spec = || template.lock().unwrap_or_else(|e| e.into_inner()).clone();
         // Start i flies guess i (distinct routes first), perturbed once the routes are used up.
         let one = |ev: &mut Evaluator<S>, i: usize| -> Result<Option<Candidate>, PlanError> {
             // Starts after the first are skipped outright once the run is over for them (a
@@ -244,8 +248,10 @@ impl<S: Specification + Clone> Planner<S> {
                 return Ok(None);
             }
             control.start_begun();
-            let mut x = guesses[i % guesses.len()].clone();
-            if i >= guesses.len() {
+            let (mut x, used_up) = guesses.get(i, || {
+                Self::initial_guesses_with(clone_spec(), map, layout, options, starts, deadline)
+            })?;
+            if used_up {
                 perturb(layout, options, &mut x, i);
             }
             let z = feasible(zcons, zset, red, red.reduce(&x), options)?;
@@ -266,12 +272,7 @@ impl<S: Specification + Clone> Planner<S> {
                 outcome,
             }))
         };
-        // Only Send is asked of S: workers clone it from behind a lock.
-        let template = std::sync::Mutex::new(spec.clone());
-        let fresh = || {
-            let spec = template.lock().unwrap_or_else(|e| e.into_inner()).clone();
-            Evaluator::new(spec, map.clone(), starts.to_vec())
-        };
+        let fresh = || Evaluator::new(clone_spec(), map.clone(), starts.to_vec());
         // One evaluator per worker, not per start, and only the best candidate is kept: memory
         // does not grow with the number of starts.
         let chosen = match &self.pool {
@@ -340,27 +341,75 @@ impl<S: Specification + Clone> Planner<S> {
         Ok((plan, c.outcome.hessian))
     }
 
-    /// The starts' guesses without a caller's: the initialiser's routes (distinct homotopy
-    /// classes, orders and choices, best first), else the directed guess, else hover.
-    fn initial_guesses(&self, starts: &[InitialState], deadline: Option<Instant>) -> Result<Vec<Vec<f64>>, PlanError> {
-        let hover = self.hover_guess(starts)?;
+    /// The initialiser's first route whose exact ρ(φ_s) is already positive, if it finds one
+    /// before trying alternative routes: a start from it certifies without an SQP iteration
+    /// in Boolean mode, and the alternatives are only built when a later start needs them.
+    fn first_certified(
+        &self,
+        starts: &[InitialState],
+        deadline: Option<Instant>,
+    ) -> Result<Option<Vec<f64>>, PlanError> {
+        self.layout.check_init(starts)?;
         let options = &self.options;
         if !options.guess.routes {
-            return Ok(vec![hover]);
+            return Ok(None);
         }
         let k0 = stages(self.info().smoothing.k, options)[0];
         let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
-        let mut out = route::guesses(&mut ev, &self.layout, starts, &options.guess, k0, deadline);
+        let found = route::guesses(
+            &mut ev,
+            &self.layout,
+            starts,
+            &options.guess,
+            k0,
+            deadline,
+            Effort::FirstCertified,
+        );
+        Ok(found.into_iter().next())
+    }
+
+    /// The starts' guesses without a caller's: the initialiser's routes (distinct homotopy
+    /// classes, orders and choices, best first), else the directed guess, else hover.
+    fn initial_guesses(&self, starts: &[InitialState], deadline: Option<Instant>) -> Result<Vec<Vec<f64>>, PlanError> {
+        Self::initial_guesses_with(
+            self.spec.clone(),
+            &self.map,
+            &self.layout,
+            &self.options,
+            starts,
+            deadline,
+        )
+    }
+
+    /// [`initial_guesses`](Self::initial_guesses) with its own copy of the specification
+    /// (workers of the multi-start pool may call it; `S` need not be `Sync`).
+    fn initial_guesses_with(
+        spec: S,
+        map: &SplineMap,
+        layout: &Layout,
+        options: &PlannerOptions,
+        starts: &[InitialState],
+        deadline: Option<Instant>,
+    ) -> Result<Vec<Vec<f64>>, PlanError> {
+        layout.check_init(starts)?;
+        let world = spec.info().world;
+        let mut hover = vec![0.0; layout.len()];
+        for (d, s) in starts.iter().enumerate() {
+            for k in 1..=layout.segments() {
+                for a in 0..3 {
+                    hover[layout.pos(d, k, a)] = s.pos[a].clamp(world.lo[a], world.hi[a]);
+                }
+            }
+        }
+        if !options.guess.routes {
+            return Ok(vec![hover]);
+        }
+        let k0 = stages(spec.info().smoothing.k, options)[0];
+        let mut ev = Evaluator::new(spec, map.clone(), starts.to_vec());
+        let mut out = route::guesses(&mut ev, layout, starts, &options.guess, k0, deadline, Effort::All);
         if out.is_empty() {
-            out.push(directed(
-                &mut ev,
-                &self.layout,
-                starts,
-                hover.clone(),
-                k0,
-                &options.guess,
-            ));
-            let seq = sequenced(&mut ev, &self.layout, starts, hover, &options.guess);
+            out.push(directed(&mut ev, layout, starts, hover.clone(), k0, &options.guess));
+            let seq = sequenced(&mut ev, layout, starts, hover, &options.guess);
             if seq != out[0] {
                 out.push(seq);
             }
@@ -389,6 +438,68 @@ fn pick(
             }
         }
     })
+}
+
+/// The starts' initial guesses: start i flies guess i while there are guesses, then guess
+/// i mod count, perturbed. A first guess known before the rest (the caller's, or a route
+/// that already certifies) is followed by the initialiser's full list, built only when a
+/// start after the first asks for it (most Boolean runs certify from the first).
+struct Guesses {
+    first: Option<Vec<f64>>,
+    /// The initialiser's list (never empty: it ends in the directed guess or hover), once
+    /// built.
+    rest: std::sync::Mutex<Option<std::sync::Arc<Vec<Vec<f64>>>>>,
+}
+
+impl Guesses {
+    fn first(g: Vec<f64>) -> Self {
+        Self {
+            first: Some(g),
+            rest: std::sync::Mutex::new(None),
+        }
+    }
+    fn all(list: Vec<Vec<f64>>) -> Self {
+        Self {
+            first: None,
+            rest: std::sync::Mutex::new(Some(std::sync::Arc::new(list))),
+        }
+    }
+    /// Guess `i` and whether the distinct guesses are used up (the start then perturbs it);
+    /// `build` makes the initialiser's full list the first time a start needs it.
+    fn get(
+        &self,
+        i: usize,
+        build: impl FnOnce() -> Result<Vec<Vec<f64>>, PlanError>,
+    ) -> Result<(Vec<f64>, bool), PlanError> {
+        if i == 0
+            && let Some(g) = &self.first
+        {
+            return Ok((g.clone(), false));
+        }
+        let rest = {
+            // A poisoned lock only means another start panicked while building; the list
+            // itself is either complete or absent.
+            let mut slot = self.rest.lock().unwrap_or_else(|e| e.into_inner());
+            match &*slot {
+                Some(list) => list.clone(),
+                None => {
+                    let list = std::sync::Arc::new(build()?);
+                    *slot = Some(list.clone());
+                    list
+                }
+            }
+        };
+        // The first guess, then the list without it.
+        let distinct: Vec<&Vec<f64>> = self
+            .first
+            .iter()
+            .chain(rest.iter().filter(|g| Some(*g) != self.first.as_ref()))
+            .collect();
+        match distinct.get(i % distinct.len().max(1)) {
+            Some(g) => Ok(((*g).clone(), i >= distinct.len())),
+            None => Err(PlanError::BadGuess { expected: 1, found: 0 }),
+        }
+    }
 }
 
 /// Bytes the planner reserves, roughly: the reduction's per-drone map and the feasibility rows

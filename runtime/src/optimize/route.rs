@@ -38,26 +38,42 @@
 //! # Schedules
 //!
 //! Each drone's visits are taken earliest deadline first; visits with equal windows (targets
-//! "in any order") nearest first, skipping those not reachable yet (a door still avoided). A
-//! drone flies to each target as soon as the window allows (arriving no earlier than its
-//! start), holds as long as asked, and waits there until it must leave for the next one. Legs
-//! are flown along their polyline with a smooth-step profile whose duration respects the
-//! per-axis speed and acceleration bounds, so sampling the route at the waypoint times gives a
-//! guess the phase-1 projection changes little. Drones sharing a target region get distinct
-//! points of it.
+//! "in any order") nearest first, skipping those not reachable yet (a door still avoided).
+//! Routes live on the plan's waypoint grid and are built from straight rest-to-rest moves whose
+//! waypoints meet the feasibility rows by construction (`docs/trajectories.md` §4–§7): with
+//! free velocity, a move's waypoint velocities follow a trapezoid in the per-axis speed bound
+//! and the per-segment velocity change the acceleration row allows, taken as early as possible,
+//! so that the spline between the waypoints runs exactly along the route's obstacle-free
+//! polyline and phase 1 has nothing to project. A drone arrives at the first waypoint inside a
+//! visit's window (less `GuessOptions::window_margin`), leaving the previous aim as late as that
+//! allows, holds as long as asked, and waits there. A visit counts as made when a sample in its
+//! window (narrowed as strictification narrows it) is inside the region by half the clearance.
+//! A visit that would be late is flown through instead: on past the aim (along the way in, or
+//! toward the next aim) with consecutive moves overlapped in time (the waypoints are linear in
+//! the velocities, so overlapping moves add up), as long as the bounds hold, the overlapped
+//! route keeps clear of the avoided regions by the strictification margin and the visits
+//! before stay made.
+//!
+//! Each drone aims at the point of its visit's region nearest to halfway to its next visit
+//! (else, when that is late, the point nearest to it), inside the region by the clearance;
+//! drones sharing a region aim into disjoint cells of it, apart by the separation and its
+//! strictification margin.
 //!
 //! Candidates (choice × route variant) are ranked by exact ρ(φ_s), then by ρ̃ at the first
-//! continuation stage; the planner's start i flies candidate i.
+//! continuation stage; the planner's start i flies candidate i. Without a caller's guess the
+//! planner first builds only the first route of each choice ([`Effort::FirstCertified`]): a
+//! guess whose exact ρ(φ_s) is already positive certifies at once in Boolean mode, and the
+//! alternative routes are built only when a later start asks for them.
 
 use std::collections::{BinaryHeap, HashMap};
 use std::time::Instant;
 
 use super::GuessOptions;
 use super::sqp::Evaluator;
-use crate::mission::{Aabb, MissionInfo};
+use crate::mission::{Aabb, MissionInfo, Motion};
 use crate::spec::Specification;
 use crate::structure::Task;
-use crate::trajectory::{InitialState, Layout};
+use crate::trajectory::{FeasibilityConstants, InitialState, Layout};
 
 /// Times or coordinates closer than this are the same (s or m): float noise in window bounds
 /// and grid lines, not a tuning choice.
@@ -555,49 +571,321 @@ fn pull(space: &Space, grid: &Grid, penalty: &[f64], pts: &[[f64; 3]]) -> Vec<[f
     out
 }
 
-/// One timed move: wait at `path[0]` until `depart`, then fly `path` in `duration` seconds.
-#[derive(Clone, Debug)]
-struct Move {
-    depart: f64,
-    duration: f64,
-    path: Vec<[f64; 3]>,
+/// Bounds are used at this fraction, so that a guess built on them passes the feasibility
+/// rows' check despite rounding (phase 1 is skipped only for a guess inside every row).
+const BOUND_USE: f64 = 0.999;
+/// Legs of a move per waypoint profile search at most: a guard against a degenerate bound,
+/// never reached by a real mission (a leg longer than this many waypoint periods).
+const MAX_LEG_SEGMENTS: usize = 100_000;
+
+/// What the feasibility rows of `docs/trajectories.md` §4–§7 allow one drone per segment.
+struct Kinematics {
+    motion: Motion,
+    constants: FeasibilityConstants,
+    vmax: [f64; 3],
+    amax: [f64; 3],
+    speed: Option<f64>,
+    accel: Option<f64>,
+    altitude: Option<f64>,
 }
 
-/// A drone's schedule: its moves and how late its visits were (s, summed).
-#[derive(Clone, Debug)]
-struct Route {
-    start: [f64; 3],
-    moves: Vec<Move>,
-    lateness: f64,
-}
-
-impl Route {
-    fn position(&self, t: f64) -> [f64; 3] {
-        let mut p = self.start;
-        for m in &self.moves {
-            if t < m.depart {
-                return p;
-            }
-            let s = ((t - m.depart) / m.duration.max(SAME)).clamp(0.0, 1.0);
-            let s = s * s * (3.0 - 2.0 * s);
-            let lens: Vec<f64> = m.path.windows(2).map(|w| dist(w[0], w[1])).collect();
-            let total: f64 = lens.iter().sum();
-            let mut target = s * total;
-            p = *m.path.last().expect("a move has a target");
-            for (w, &l) in m.path.windows(2).zip(&lens) {
-                if target <= l && l > 0.0 {
-                    let u = target / l;
-                    p = std::array::from_fn(|a| w[0][a] + u * (w[1][a] - w[0][a]));
-                    break;
-                }
-                target -= l;
-            }
-            if s < 1.0 {
-                return p;
-            }
+impl Kinematics {
+    fn new(info: &MissionInfo, drone: usize) -> Self {
+        let d = &info.drones[drone];
+        Self {
+            motion: info.motion,
+            constants: FeasibilityConstants::new(info.grid.waypoint_period()),
+            vmax: d.vmax,
+            amax: d.amax,
+            speed: d.speed,
+            accel: d.accel,
+            altitude: d.altitude,
+        }
+    }
+    fn tf(&self) -> f64 {
+        self.constants.tf
+    }
+    /// `p` with a planar drone's z at its altitude.
+    fn level(&self, mut p: [f64; 3]) -> [f64; 3] {
+        if let Some(h) = self.altitude {
+            p[2] = h;
         }
         p
     }
+    /// Free velocity: the largest change of a waypoint velocity per segment along direction
+    /// `d` (m/s per unit of `d`), from the acceleration row (A): |p_k − p_{k−1} − Tf·v_{k−1}| =
+    /// |v_k − v_{k−1}|/K₃(Tf) ≤ ā/K₄(t') under the consistency equality (E).
+    fn velocity_step(&self, d: [f64; 3]) -> f64 {
+        let c = &self.constants;
+        let mut w = f64::INFINITY;
+        for (x, amax) in d.iter().zip(self.amax) {
+            if x.abs() > 0.0 {
+                w = w.min(c.free_velocity_deviation(amax) * c.k3_end / x.abs());
+            }
+        }
+        if let Some(acc) = self.accel {
+            w = w.min(c.free_velocity_deviation(acc) * c.k3_end / norm(d));
+        }
+        BOUND_USE * w
+    }
+    /// The largest speed along `d` (per unit of `d`), from the rows (V) and the speed cone.
+    fn top_speed(&self, d: [f64; 3]) -> f64 {
+        let mut u = f64::INFINITY;
+        for (x, vmax) in d.iter().zip(self.vmax) {
+            if x.abs() > 0.0 {
+                u = u.min(vmax / x.abs());
+            }
+        }
+        if let Some(s) = self.speed {
+            u = u.min(s / norm(d));
+        }
+        BOUND_USE * u
+    }
+    /// Stop-and-go: segments to step along `d` (Theorem 4.1's per-axis step, the cone's).
+    fn stop_and_go_segments(&self, d: [f64; 3]) -> usize {
+        let c = &self.constants;
+        let mut need = 0.0f64;
+        for ((x, vmax), amax) in d.iter().zip(self.vmax).zip(self.amax) {
+            need = need.max(x.abs() / (BOUND_USE * c.stop_and_go_step(vmax, amax)));
+        }
+        let cone = match (self.speed, self.accel) {
+            (None, None) => f64::INFINITY,
+            (s, a) => (s.unwrap_or(f64::INFINITY) / c.k1_star).min(a.unwrap_or(f64::INFINITY) / c.k2_star),
+        };
+        need = need.max(norm(d) / (BOUND_USE * cone));
+        (need.ceil() as usize).clamp(1, MAX_LEG_SEGMENTS)
+    }
+    /// Free velocity: the fewest segments of a rest-to-rest move along `d`, and the waypoint
+    /// speeds (per unit of `d`, interior waypoints only) that cover exactly `d`. With
+    /// v₀ = v_n = 0 the move covers Tf·Σ interior speeds (sum the consistency equality over the
+    /// segments), so the time-optimal profile is the trapezoid min(U, k·W, (n − k)·W), less
+    /// what it covers too much, taken from its end ([`front_loaded`]): the drone is as far
+    /// along as it can be at every waypoint, and enters a region early.
+    fn free_velocity_profile(&self, d: [f64; 3]) -> Vec<f64> {
+        let (u, w) = (self.top_speed(d), self.velocity_step(d));
+        let tf = self.tf();
+        let mut n = 2;
+        loop {
+            let speeds: Vec<f64> = (1..n).map(|k| u.min(k as f64 * w).min((n - k) as f64 * w)).collect();
+            let covered = tf * speeds.iter().sum::<f64>();
+            if covered >= 1.0 || n >= MAX_LEG_SEGMENTS {
+                return front_loaded(speeds, (covered - 1.0) / tf, w)
+                    .unwrap_or_else(|s| s.into_iter().map(|x| x / covered.max(SAME)).collect());
+            }
+            n += 1;
+        }
+    }
+    /// Segments of the rest-to-rest straight move from `a` to `b` (0 when they coincide).
+    fn segments(&self, a: [f64; 3], b: [f64; 3]) -> usize {
+        let d: [f64; 3] = std::array::from_fn(|i| b[i] - a[i]);
+        if norm(d) <= SAME {
+            return 0;
+        }
+        match self.motion {
+            Motion::StopAndGo => self.stop_and_go_segments(d),
+            Motion::FreeVelocity => self.free_velocity_profile(d).len() + 1,
+        }
+    }
+    /// Segments of the moves along `path`, resting at every corner.
+    fn path_segments(&self, path: &[[f64; 3]]) -> usize {
+        path.windows(2).map(|w| self.segments(w[0], w[1])).sum()
+    }
+}
+
+/// `speeds` less `excess` (their sum's surplus), taken from the last speeds first while
+/// consecutive speeds (and the last and rest) stay within `w` of each other; `Err(speeds)`
+/// when that cannot take it all (the caller scales instead).
+fn front_loaded(mut speeds: Vec<f64>, mut excess: f64, w: f64) -> Result<Vec<f64>, Vec<f64>> {
+    let n = speeds.len();
+    for _ in 0..=n {
+        if excess <= SAME {
+            return Ok(speeds);
+        }
+        for k in (0..n).rev() {
+            // Lowering u_k keeps u_k − u_{k+1} ≤ w; the step from u_{k−1} must stay ≤ w.
+            let before = if k == 0 { 0.0 } else { speeds[k - 1] };
+            let floor = (before - w).max(0.0);
+            let cut = excess.min(speeds[k] - floor).max(0.0);
+            speeds[k] -= cut;
+            excess -= cut;
+            if excess <= SAME {
+                break;
+            }
+        }
+    }
+    if excess <= SAME { Ok(speeds) } else { Err(speeds) }
+}
+
+/// The unit vector from `a` toward `b`, if they differ.
+fn unit(a: [f64; 3], b: [f64; 3]) -> Option<[f64; 3]> {
+    let l = dist(a, b);
+    (l > SAME).then(|| std::array::from_fn(|i| (b[i] - a[i]) / l))
+}
+
+fn norm(d: [f64; 3]) -> f64 {
+    (0..3).map(|i| d[i] * d[i]).sum::<f64>().sqrt()
+}
+
+/// A drone's waypoints p_0 … p_m (p_0 its start) and their velocities, built move by move so
+/// that every segment meets its feasibility rows by construction; past p_m the drone holds.
+/// Moves are straight and rest-to-rest, so the spline between the waypoints runs exactly
+/// along the route's obstacle-free polyline, except where a late visit overlaps consecutive
+/// moves in time ([`Route::superpose`]), which is checked against the obstacles.
+#[derive(Clone, Debug)]
+struct Route {
+    pos: Vec<[f64; 3]>,
+    vel: Vec<[f64; 3]>,
+    /// Late visits: seconds past their windows (less the margin), summed.
+    lateness: f64,
+    /// The visits made so far, as (box the drone must be in, first and last sample index):
+    /// overlapping a later move must keep them made.
+    made: Vec<(Aabb, i64, i64)>,
+}
+
+impl Route {
+    /// From `start` at velocity `v0`; a moving start first brakes to rest axis by axis.
+    fn new(kin: &Kinematics, start: [f64; 3], v0: [f64; 3]) -> Self {
+        let mut r = Route {
+            pos: vec![start],
+            vel: vec![v0],
+            lateness: 0.0,
+            made: Vec::new(),
+        };
+        if kin.motion == Motion::FreeVelocity {
+            let mut guard = 0;
+            while r.vel.last().is_some_and(|v| norm(*v) > 0.0) && guard < MAX_LEG_SEGMENTS {
+                guard += 1;
+                let v = *r.vel.last().expect("non-empty");
+                let w = kin.velocity_step(v.map(|x| x / norm(v).max(SAME)));
+                let slow = norm(v);
+                let next: [f64; 3] = v.map(|x| x * (slow - w).max(0.0) / slow);
+                r.step(kin, next);
+            }
+        }
+        r
+    }
+    /// The last waypoint's index (the route's current time in waypoint periods).
+    fn now(&self) -> usize {
+        self.pos.len() - 1
+    }
+    fn last(&self) -> [f64; 3] {
+        *self.pos.last().expect("a route has its start")
+    }
+    /// Appends the waypoint reached with end velocity `v` (the consistency equality (E)).
+    fn step(&mut self, kin: &Kinematics, v: [f64; 3]) {
+        let c = &kin.constants;
+        let (p, v0) = (self.last(), *self.vel.last().expect("non-empty"));
+        let next = std::array::from_fn(|a| p[a] + (v[a] - c.v0_end_gain * v0[a]) / c.k3_end);
+        self.pos.push(next);
+        self.vel.push(v);
+    }
+    /// Holds at rest until waypoint `k`.
+    fn hold_until(&mut self, k: usize) {
+        let p = self.last();
+        while self.pos.len() <= k {
+            self.pos.push(p);
+            self.vel.push([0.0; 3]);
+        }
+    }
+    /// Flies straight to `b`, rest to rest, in the fewest segments.
+    fn fly(&mut self, kin: &Kinematics, b: [f64; 3]) {
+        let a = self.last();
+        let d: [f64; 3] = std::array::from_fn(|i| b[i] - a[i]);
+        if norm(d) <= SAME {
+            return;
+        }
+        match kin.motion {
+            Motion::StopAndGo => {
+                let n = kin.stop_and_go_segments(d);
+                for k in 1..=n {
+                    let s = k as f64 / n as f64;
+                    self.pos.push(std::array::from_fn(|i| a[i] + s * d[i]));
+                    self.vel.push([0.0; 3]);
+                }
+            }
+            Motion::FreeVelocity => {
+                for u in kin.free_velocity_profile(d) {
+                    self.step(kin, d.map(|x| u * x));
+                }
+                self.step(kin, [0.0; 3]);
+            }
+        }
+        // The profile covers `d` up to rounding; the last waypoint is the target itself.
+        *self.pos.last_mut().expect("non-empty") = b;
+    }
+    /// Free velocity: adds the rest-to-rest move along `d` starting at waypoint `start` (at
+    /// most the last) to the route, overlapping what it does after `start`. The waypoints are
+    /// linear in the velocities (the consistency equality), so the sum of two moves is a
+    /// trajectory that flies both displacements; its bounds are checked by
+    /// [`Route::within_bounds`].
+    fn superpose(&mut self, kin: &Kinematics, start: usize, d: [f64; 3]) {
+        let speeds = kin.free_velocity_profile(d);
+        let end = start + speeds.len() + 1;
+        self.hold_until(end);
+        for (j, u) in speeds.iter().enumerate() {
+            let v = &mut self.vel[start + 1 + j];
+            for a in 0..3 {
+                v[a] += u * d[a];
+            }
+        }
+        let c = &kin.constants;
+        for k in start + 1..self.pos.len() {
+            let (p, v0, v) = (self.pos[k - 1], self.vel[k - 1], self.vel[k]);
+            self.pos[k] = std::array::from_fn(|a| p[a] + (v[a] - c.v0_end_gain * v0[a]) / c.k3_end);
+        }
+    }
+    /// Whether every waypoint velocity and velocity change is within the bounds the moves are
+    /// built to (free velocity; [`Kinematics::top_speed`], [`Kinematics::velocity_step`]).
+    fn within_bounds(&self, kin: &Kinematics) -> bool {
+        let c = &kin.constants;
+        let ok = |v: [f64; 3], dv: [f64; 3]| {
+            (0..3).all(|a| {
+                v[a].abs() <= BOUND_USE * kin.vmax[a] + SAME
+                    && dv[a].abs() <= BOUND_USE * c.free_velocity_deviation(kin.amax[a]) * c.k3_end + SAME
+            }) && kin.speed.is_none_or(|s| norm(v) <= BOUND_USE * s + SAME)
+                && kin
+                    .accel
+                    .is_none_or(|acc| norm(dv) <= BOUND_USE * c.free_velocity_deviation(acc) * c.k3_end + SAME)
+        };
+        self.vel
+            .windows(2)
+            .all(|w| ok(w[1], std::array::from_fn(|a| w[1][a] - w[0][a])))
+    }
+    /// Where the spline is at time `t` (`docs/trajectories.md` §1), holding after the last
+    /// waypoint.
+    fn position(&self, kin: &Kinematics, t: f64) -> [f64; 3] {
+        let tf = kin.tf();
+        let k = (t / tf).floor();
+        if k < 0.0 {
+            return self.pos[0];
+        }
+        let k = k as usize;
+        if k + 1 >= self.pos.len() {
+            return self.last();
+        }
+        let s = (t - k as f64 * tf) / tf;
+        let (p0, p1, v0) = (self.pos[k], self.pos[k + 1], self.vel[k]);
+        match kin.motion {
+            Motion::StopAndGo => {
+                let w = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+                std::array::from_fn(|a| p0[a] + w * (p1[a] - p0[a]))
+            }
+            Motion::FreeVelocity => {
+                let w = s * s * s * (2.5 - 1.875 * s + 0.375 * s * s);
+                std::array::from_fn(|a| p0[a] + v0[a] * s * tf + w * (p1[a] - p0[a] - tf * v0[a]))
+            }
+        }
+    }
+}
+
+/// A visit scheduled on a route: whether it is made, the path's length, the route after it,
+/// the arrival waypoint and the path flown.
+struct Scheduled {
+    made: bool,
+    len: f64,
+    route: Route,
+    arrive: usize,
+    path: Vec<[f64; 3]>,
 }
 
 /// Per-drone routing context for one obligation set.
@@ -609,6 +897,10 @@ struct Router<'a> {
     /// Per region, its bounding box (avoids keep out of it).
     outer: &'a [Option<Aabb>],
     options: &'a GuessOptions,
+    /// How far overlapped (corner-cutting) moves keep from avoided regions (m): the margin
+    /// strictification adds to a region predicate (at most max ‖v̄‖·h/2, `docs/semantics.md`
+    /// §8) and a tenth of the clearance.
+    keep_out: f64,
 }
 
 impl Router<'_> {
@@ -636,18 +928,6 @@ impl Router<'_> {
         Space { inside, obstacles }
     }
 
-    /// Seconds to fly `path` from rest to rest under the smooth-step profile.
-    fn duration(&self, drone: usize, path: &[[f64; 3]]) -> f64 {
-        let d = &self.info.drones[drone];
-        (0..3)
-            .map(|a| {
-                let len: f64 = path.windows(2).map(|w| (w[1][a] - w[0][a]).abs()).sum();
-                // Smooth step: peak speed 1.5·len/τ, peak acceleration 6·len/τ².
-                (1.5 * len / d.vmax[a]).max((6.0 * len / d.amax[a]).sqrt())
-            })
-            .fold(0.0, f64::max)
-    }
-
     fn path(&self, space: &Space, a: [f64; 3], b: [f64; 3], penalty: &[f64], detour: bool) -> Option<Vec<[f64; 3]>> {
         if !detour && space.segment_free(a, b) {
             return Some(vec![a, b]);
@@ -657,11 +937,171 @@ impl Router<'_> {
             .map(|pts| pull(space, self.grid, penalty, &pts))
     }
 
+    /// `route` extended by the visit `v` along `path` (from its last waypoint to the aim): on
+    /// the waypoint grid, arriving at the first waypoint inside the window less `margin`
+    /// (leaving the previous aim as late as that allows, or at once when that is too late),
+    /// then holding as long as asked. Returns the route, the arrival waypoint and whether the
+    /// visit is made: a sample inside the region (by half the clearance) in its window as
+    /// strictification narrows it.
+    ///
+    /// A visit still late with free velocity is flown through: the path continues from the
+    /// aim toward `toward` (the next visit's aim) by a growing distance, its corner overlapped,
+    /// so that the drone crosses the region at speed instead of braking into it.
+    #[allow(clippy::too_many_arguments)]
+    fn visit(
+        &self,
+        kin: &Kinematics,
+        route: &Route,
+        path: &[[f64; 3]],
+        v: &Visit,
+        margin: f64,
+        space: &Space,
+        toward: Option<[f64; 3]>,
+    ) -> (Route, usize, bool) {
+        let plain = self.visit_at(kin, route, path, v, margin, space);
+        let (Some(q), Motion::FreeVelocity, false) = (toward, kin.motion, plain.2) else {
+            return plain;
+        };
+        let x = *path.last().expect("a path has an aim");
+        let from = path[path.len().saturating_sub(2)];
+        // On along the way in (so the last leg is flown at cruise speed), or on toward the next
+        // aim (the corner is overlapped).
+        for dir in [unit(from, x), unit(x, q)].into_iter().flatten() {
+            for e in [0.25f64, 0.5, 0.75, 1.0, 1.5, 2.0] {
+                let beyond = kin.level(std::array::from_fn(|a| x[a] + e * dir[a]));
+                if !space.segment_free(x, beyond) {
+                    break;
+                }
+                let mut through = path.to_vec();
+                through.push(beyond);
+                let r = self.visit_at(kin, route, &through, v, margin, space);
+                if r.2 {
+                    return r;
+                }
+            }
+        }
+        plain
+    }
+
+    fn visit_at(
+        &self,
+        kin: &Kinematics,
+        route: &Route,
+        path: &[[f64; 3]],
+        v: &Visit,
+        margin: f64,
+        space: &Space,
+    ) -> (Route, usize, bool) {
+        let tf = kin.tf();
+        let h = self.info.grid.sample_period();
+        let aim = self.inner[v.region].map(|b| {
+            let b = inflate(&intersect(&b, &self.info.world), -0.5 * self.options.clearance);
+            let (i0, i1) = (
+                ((v.lo + h) / h - SAME).ceil() as i64,
+                ((v.hi - h) / h + SAME).floor() as i64,
+            );
+            (b, i0, i1)
+        });
+        let made = |r: &Route, (b, i0, i1): &(Aabb, i64, i64)| {
+            // Backwards: the drone holds at its aim after arriving.
+            (*i0..=*i1).rev().any(|i| b.contains(r.position(kin, i as f64 * h)))
+        };
+        let hold = (v.hold / tf - SAME).ceil().max(0.0) as usize;
+        let n = kin.path_segments(path);
+        let first = ((v.lo + margin) / tf - SAME).ceil().max(0.0) as usize;
+        let depart = route.now().max(first.saturating_sub(n));
+        let arrive = depart + n;
+        let mut r = route.clone();
+        r.hold_until(depart);
+        for q in &path[1..] {
+            r.fly(kin, *q);
+        }
+        r.hold_until(arrive + hold);
+        let ok = aim.as_ref().is_none_or(|a| made(&r, a));
+        // Late, with free velocity: overlap the moves (each with the one before it) by one
+        // more segment at a time, while the bounds hold, the route keeps clear of the
+        // obstacles and the visits before stay made, until this one is made.
+        if !ok && kin.motion == Motion::FreeVelocity && depart == route.now() {
+            let legs: Vec<(usize, [f64; 3])> = path
+                .windows(2)
+                .map(|w| (kin.segments(w[0], w[1]), std::array::from_fn(|a| w[1][a] - w[0][a])))
+                .filter(|l| l.0 > 0)
+                .collect();
+            let clear = |r: &Route, from: usize| {
+                let (t0, t1) = (from as f64 * tf, r.now() as f64 * tf);
+                let steps = ((t1 - t0) / h).ceil() as usize;
+                (0..=steps).all(|i| {
+                    let p = r.position(kin, t0 + i as f64 * h);
+                    inflate(&self.info.world, SAME).contains(p)
+                        && space
+                            .obstacles
+                            .iter()
+                            .all(|(_, raw)| !strictly_in(&inflate(raw, self.keep_out), p))
+                })
+            };
+            let longest = legs.iter().map(|l| l.0).max().unwrap_or(0);
+            for m in 1..longest {
+                let mut t = route.clone();
+                let mut at = route.now();
+                let mut fits = true;
+                for (i, &(len, d)) in legs.iter().enumerate() {
+                    // The first move overlaps the route's last move (if it ends here).
+                    let back = if i == 0 {
+                        m.min(route.now())
+                    } else {
+                        m.min(legs[i - 1].0 - 1)
+                    };
+                    let back = back.min(len - 1);
+                    at -= back;
+                    if at < route.now().saturating_sub(m) {
+                        fits = false;
+                        break;
+                    }
+                    t.superpose(kin, at, d);
+                    at += len;
+                }
+                if !fits {
+                    break;
+                }
+                let end = at;
+                t.hold_until(end + hold);
+                let from = route.now().saturating_sub(m);
+                if !(t.within_bounds(kin) && clear(&t, from) && t.made.iter().all(|a| made(&t, a))) {
+                    break;
+                }
+                let done = aim.as_ref().is_none_or(|a| made(&t, a));
+                r = t;
+                if done {
+                    break;
+                }
+            }
+        }
+        let arrive = r.now() - hold;
+        let ok = aim.as_ref().is_none_or(|a| made(&r, a));
+        r.lateness = route.lateness + (arrive as f64 * tf - (v.hi - margin)).max(0.0);
+        if ok && let Some(a) = aim {
+            r.made.push(a);
+        }
+        (r, arrive, ok)
+    }
+
+    /// Penalises the grid cells `path` crosses, so that the next variant's search prefers
+    /// other cells.
+    fn mark(&self, penalty: &mut [f64], path: &[[f64; 3]]) {
+        let mut used: Vec<usize> = path.windows(2).flat_map(|w| self.grid.crossed(w[0], w[1])).collect();
+        used.sort_unstable();
+        used.dedup();
+        for c in used {
+            penalty[c] *= self.options.route_penalty;
+        }
+    }
+
     /// The schedule of `drone`, or `None` if it has nothing to do.
+    #[allow(clippy::too_many_arguments)]
     fn route(
         &self,
         drone: usize,
-        start: [f64; 3],
+        start: &InitialState,
         ob: &Obligations,
         targets: &Targets,
         penalty: &mut [f64],
@@ -672,27 +1112,46 @@ impl Router<'_> {
         if pending.is_empty() && !has_space {
             return None;
         }
-        let tf = self.info.grid.waypoint_period();
+        let kin = Kinematics::new(self.info, drone);
+        let tf = kin.tf();
         let margin = self.options.window_margin * tf;
-        let horizon = self.info.horizon();
-        let mut route = Route {
-            start,
-            moves: Vec::new(),
-            lateness: 0.0,
-        };
+        let world = &self.info.world;
+        let p0 = kin.level(std::array::from_fn(|a| start.pos[a].clamp(world.lo[a], world.hi[a])));
+        let mut route = Route::new(&kin, p0, start.vel);
         let mut done: Vec<(usize, f64)> = Vec::new();
-        let (mut t, mut p) = (0.0, start);
         // Entering a stay (id 0) aims at the centre of the stay inside the world.
-        let goal_of = |v: &Visit| match (v.id, self.inner[v.region]) {
-            (0, Some(b)) => spread(&intersect(&b, &self.info.world), 0, 1, 0.0),
-            _ => targets.get(&(v.drone, v.region)).copied().unwrap_or([f64::NAN; 3]),
+        // Candidate aims in a visit's cell: the point nearest to halfway between here and the
+        // next visit's cell (least flying over both legs), then the point nearest to here.
+        let goals_of = |v: &Visit, p: [f64; 3], next: Option<&Visit>| -> Vec<[f64; 3]> {
+            match (v.id, self.inner[v.region]) {
+                (0, Some(b)) => vec![kin.level(cell(&intersect(&b, world), 0, 1, f64::INFINITY, 0.0).lo)],
+                _ => match targets.get(&(v.drone, v.region)) {
+                    None => vec![[f64::NAN; 3]],
+                    Some(b) => {
+                        let near = kin.level(nearest(b, p));
+                        let toward = next.and_then(|n| targets.get(&(n.drone, n.region)));
+                        match toward {
+                            Some(nb) => {
+                                let q = cell(nb, 0, 1, f64::INFINITY, 0.0).lo;
+                                let mid = kin.level(nearest(b, std::array::from_fn(|a| 0.5 * (p[a] + q[a]))));
+                                if dist(mid, near) > SAME {
+                                    vec![mid, near]
+                                } else {
+                                    vec![near]
+                                }
+                            }
+                            None => vec![near],
+                        }
+                    }
+                },
+            }
         };
         // Ids of renewed patrol visits, above every id the formula produced.
         let mut next_id = usize::MAX / 2;
         // A stay that does not contain the start is entered first.
         let enter = ob.stays.iter().filter(|s| s.drone == drone).filter_map(|s| {
             let b = self.inner[s.region]?;
-            (!b.contains(start)).then_some(Visit {
+            (!b.contains(p0)).then_some(Visit {
                 id: 0,
                 drone,
                 region: s.region,
@@ -706,65 +1165,87 @@ impl Router<'_> {
         let mut rounds = 0;
         while !pending.is_empty() && rounds < 4 * self.options.max_patrol_windows {
             rounds += 1;
+            let (p, t) = (route.last(), route.now() as f64 * tf);
             pending.sort_by(|a, b| a.hi.total_cmp(&b.hi).then(a.lo.total_cmp(&b.lo)));
             // The earliest deadline first; among equal windows the nearest; a visit that is not
             // reachable yet (behind a door still avoided) gives way to the next window.
-            let mut best: Option<(f64, usize, Vec<[f64; 3]>)> = None;
+            let mut best: Option<(usize, Scheduled)> = None;
             let mut g = 0;
             while g < pending.len() && best.is_none() {
                 let (lo, hi) = (pending[g].lo, pending[g].hi);
                 let mut h = g;
                 while h < pending.len() && (pending[h].hi - hi).abs() < SAME && (pending[h].lo - lo).abs() < SAME {
-                    let goal = goal_of(&pending[h]);
-                    let est = dist(p, goal) / self.info.drones[drone].vmax[0];
-                    let space = self.space(drone, ob, t, t + est.max(tf), &done);
-                    if goal.iter().all(|c| c.is_finite())
-                        && let Some(path) = self.path(&space, p, goal, penalty, variant > 0)
-                    {
-                        let len: f64 = path.windows(2).map(|w| dist(w[0], w[1])).sum();
-                        if best.as_ref().is_none_or(|b| len < b.0) {
-                            best = Some((len, h, path));
+                    let next = (0..pending.len())
+                        .find(|&j| j != h && pending[j].hi >= pending[h].hi)
+                        .map(|j| &pending[j]);
+                    // The first aim whose visit is made in its window; else the last.
+                    let mut chosen: Option<Scheduled> = None;
+                    for goal in goals_of(&pending[h], p, next) {
+                        let est = dist(p, goal) / self.info.drones[drone].vmax[0];
+                        let space = self.space(drone, ob, t, t + est.max(tf), &done);
+                        if !goal.iter().all(|c| c.is_finite()) {
+                            continue;
+                        }
+                        let Some(path) = self.path(&space, p, goal, penalty, variant > 0) else {
+                            continue;
+                        };
+                        let path: Vec<[f64; 3]> = path.into_iter().map(|q| kin.level(q)).collect();
+                        let toward = next
+                            .and_then(|n| targets.get(&(n.drone, n.region)))
+                            .map(|b| kin.level(nearest(b, goal)));
+                        let (next_route, arrive, made) =
+                            self.visit(&kin, &route, &path, &pending[h], margin, &space, toward);
+                        if made || chosen.as_ref().is_none_or(|c| !c.made) {
+                            let len: f64 = path.windows(2).map(|w| dist(w[0], w[1])).sum();
+                            chosen = Some(Scheduled {
+                                made,
+                                len,
+                                route: next_route,
+                                arrive,
+                                path,
+                            });
+                        }
+                        if made {
+                            break;
+                        }
+                    }
+                    if let Some(c) = chosen {
+                        let better = best.as_ref().is_none_or(|(_, b)| (c.made, -c.len) > (b.made, -b.len));
+                        if better {
+                            best = Some((h, c));
                         }
                     }
                     h += 1;
                 }
                 g = h;
             }
-            let (len, i, path) = match best {
-                Some(b) => b,
-                None => {
-                    let goal = goal_of(&pending[0]);
-                    (dist(p, goal), 0, vec![p, goal])
-                }
+            let Some((
+                i,
+                Scheduled {
+                    route: next_route,
+                    arrive,
+                    path,
+                    ..
+                },
+            )) = best
+            else {
+                // No finite aim, or no free path to any: this visit is left to the optimiser.
+                pending.remove(0);
+                continue;
             };
             let v = pending.remove(i);
-            if path.iter().flatten().any(|c| !c.is_finite()) {
-                continue;
-            }
-            let mut used: Vec<usize> = path.windows(2).flat_map(|w| self.grid.crossed(w[0], w[1])).collect();
-            used.sort_unstable();
-            used.dedup();
-            for c in used {
-                penalty[c] *= self.options.route_penalty;
-            }
-            let duration = self.duration(drone, &path);
-            let depart = t.max(v.lo + margin - duration);
-            let arrive = depart + duration;
-            route.lateness += (arrive - (v.hi - margin)).max(0.0);
-            if len > SAME {
-                route.moves.push(Move { depart, duration, path });
-            }
-            done.push((v.id, arrive));
-            t = (arrive + v.hold + tf).min(horizon);
-            p = goal_of(&v);
+            self.mark(penalty, &path);
+            route = next_route;
+            let arrived = arrive as f64 * tf;
+            done.push((v.id, arrived));
             if let Some((period, until)) = v.period
-                && arrive < until
+                && arrived < until
             {
                 next_id += 1;
                 pending.push(Visit {
                     id: next_id,
-                    lo: arrive + tf,
-                    hi: arrive + period,
+                    lo: arrived + tf,
+                    hi: arrived + period,
                     ..v
                 });
             }
@@ -773,12 +1254,15 @@ impl Router<'_> {
     }
 }
 
-/// The point each drone aims at in each region it visits.
-type Targets = HashMap<(usize, usize), [f64; 3]>;
+/// The part of each region each drone aims at: the drone flies to the point of it nearest to
+/// where it comes from.
+type Targets = HashMap<(usize, usize), Aabb>;
 
-/// Points of each visited region for each of its drones (distinct points for drones sharing a
-/// region), inside the drone's stays.
-fn targets(info: &MissionInfo, ob: &Obligations, boxes: &[Option<Aabb>], clearance: f64) -> Targets {
+/// Per visited region and drone, a box inside the region (and inside the drone's stays) kept
+/// `clearance` from its faces, so that a drone at any point of it is that deep inside; drones
+/// sharing a region get disjoint cells of a lattice over it, `gap` apart, so that their targets
+/// stay apart whatever directions they come from.
+fn targets(info: &MissionInfo, ob: &Obligations, boxes: &[Option<Aabb>], clearance: f64, gap: f64) -> Targets {
     let mut out = Targets::new();
     let drones_of = |region: usize| -> Vec<usize> {
         let mut ds: Vec<usize> = ob
@@ -804,40 +1288,78 @@ fn targets(info: &MissionInfo, ob: &Obligations, boxes: &[Option<Aabb>], clearan
         }
         let sharing = drones_of(v.region);
         let rank = sharing.iter().position(|&d| d == v.drone).unwrap_or(0);
-        out.insert((v.drone, v.region), spread(&b, rank, sharing.len(), clearance));
+        out.insert((v.drone, v.region), cell(&b, rank, sharing.len(), clearance, gap));
     }
     out
 }
 
-/// Point `rank` of `count` inside `b`: the centre for one, else a lattice over the box's
-/// interior (kept `clearance` inside where the box allows).
-fn spread(b: &Aabb, rank: usize, count: usize, clearance: f64) -> [f64; 3] {
-    let c: [f64; 3] = std::array::from_fn(|a| 0.5 * (b.lo[a] + b.hi[a]));
-    if count <= 1 {
-        return c;
-    }
-    let per = (count as f64).cbrt().ceil() as usize;
-    let idx = [rank % per, rank / per % per, rank / (per * per)];
-    std::array::from_fn(|a| {
-        let half = (0.5 * (b.hi[a] - b.lo[a]) - clearance).max(0.0);
-        if per == 1 || half == 0.0 {
-            return c[a];
+/// Cell `rank` of `count` of `b`: `b` shrunk by `clearance` (at most a quarter of its extent,
+/// so small regions keep room), then per axis cut into parts whose points lie `gap` apart (the
+/// parts' centres spread over the whole shrunk extent, each part as wide as the gap allows).
+/// The lattice cuts z first, then the longer horizontal axis, then the other, into as many
+/// parts as fit: drones mostly approach a region horizontally, and a cell that spans the
+/// region horizontally lets each drone aim at the region's near side. With `count` ≤ 1 the
+/// cell is the whole shrunk box.
+fn cell(b: &Aabb, rank: usize, count: usize, clearance: f64, gap: f64) -> Aabb {
+    let inner: [(f64, f64); 3] = std::array::from_fn(|a| {
+        let by = clearance.min(0.25 * (b.hi[a] - b.lo[a]).max(0.0));
+        let c = 0.5 * (b.lo[a] + b.hi[a]);
+        ((b.lo[a] + by).min(c), (b.hi[a] - by).max(c))
+    });
+    let extent = |a: usize| inner[a].1 - inner[a].0;
+    let order = if extent(0) >= extent(1) { [2, 0, 1] } else { [2, 1, 0] };
+    let mut parts = [1usize; 3];
+    let mut left = count.max(1);
+    for &a in &order {
+        if left <= 1 {
+            break;
         }
-        c[a] - half + 2.0 * half * idx[a] as f64 / (per - 1) as f64
-    })
+        let fit = (extent(a) / gap.max(SAME)).floor() as usize + 1;
+        parts[a] = fit.min(left);
+        left = left.div_ceil(parts[a]);
+    }
+    // Not enough room for points `gap` apart: the last axis takes the rest, closer (the
+    // optimiser separates the drones).
+    if left > 1 {
+        parts[order[2]] *= left;
+    }
+    let mut r = rank;
+    let mut out = *b;
+    for a in 0..3 {
+        let idx = r % parts[a];
+        r /= parts[a];
+        let (lo, hi) = inner[a];
+        (out.lo[a], out.hi[a]) = if parts[a] == 1 {
+            (lo, hi)
+        } else {
+            let spacing = (hi - lo) / (parts[a] - 1) as f64;
+            let half = (0.5 * (spacing - gap)).max(0.0);
+            let c = lo + spacing * idx as f64;
+            ((c - half).max(lo), (c + half).min(hi))
+        };
+    }
+    out
+}
+
+/// The point of `b` nearest to `p`.
+fn nearest(b: &Aabb, p: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|a| p[a].clamp(b.lo[a], b.hi[a]))
 }
 
 /// Per drone, in order, the route variant that comes least close to the drones already chosen
 /// (summed shortfall below `clearance` every `period` seconds); ties keep the lower variant.
-fn deconflict(routes: &[Vec<Option<Route>>], clearance: f64, horizon: f64, period: f64) -> Vec<usize> {
-    let times: Vec<f64> = (0..=(horizon / period) as usize).map(|i| i as f64 * period).collect();
+fn deconflict(info: &MissionInfo, routes: &[Vec<Option<Route>>], clearance: f64, period: f64) -> Vec<usize> {
+    let times: Vec<f64> = (0..=(info.horizon() / period) as usize)
+        .map(|i| i as f64 * period)
+        .collect();
     let mut chosen: Vec<Vec<[f64; 3]>> = Vec::new();
     let mut out = Vec::new();
-    for variants in routes {
+    for (d, variants) in routes.iter().enumerate() {
+        let kin = Kinematics::new(info, d);
         let mut best = (f64::INFINITY, 0, Vec::new());
         for (j, r) in variants.iter().enumerate() {
             let Some(r) = r else { continue };
-            let track: Vec<[f64; 3]> = times.iter().map(|&t| r.position(t)).collect();
+            let track: Vec<[f64; 3]> = times.iter().map(|&t| r.position(&kin, t)).collect();
             let shortfall: f64 = chosen
                 .iter()
                 .map(|other| {
@@ -860,15 +1382,25 @@ fn deconflict(routes: &[Vec<Option<Route>>], clearance: f64, horizon: f64, perio
     out
 }
 
-/// Writes drone `d`'s waypoints from its route.
+/// Writes drone `d`'s waypoints from its route (held at its last waypoint past its end).
 fn write(layout: &Layout, info: &MissionInfo, d: usize, route: &Route, x: &mut [f64]) {
-    let tf = info.grid.waypoint_period();
     for k in 1..=layout.segments() {
-        let p = route.position(k as f64 * tf);
+        let p = route.pos.get(k).copied().unwrap_or_else(|| route.last());
         for (a, &v) in p.iter().enumerate() {
             x[layout.pos(d, k, a)] = v.clamp(info.world.lo[a], info.world.hi[a]);
         }
     }
+}
+
+/// How much of the initialiser [`guesses`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Effort {
+    /// The first route variant of each obligation set, in the formula's order, up to the first
+    /// guess whose exact ρ(φ_s) is positive: that guess alone, or none. One exact evaluation
+    /// per set, no alternative routes: what a start that certifies at once needs.
+    FirstCertified,
+    /// Every obligation set and route variant, ranked.
+    All,
 }
 
 /// The initialiser's guesses, best first (empty when the structure gives nothing to plan).
@@ -879,6 +1411,7 @@ pub(crate) fn guesses<S: Specification>(
     options: &GuessOptions,
     k0: f64,
     deadline: Option<Instant>,
+    effort: Effort,
 ) -> Vec<Vec<f64>> {
     let info = ev.spec.info().clone();
     // The formula's task with the mission's `via` hints: routes pass the hinted regions too.
@@ -907,12 +1440,15 @@ pub(crate) fn guesses<S: Specification>(
         }
     }
     let grid = Grid::new(&info.world, &grid_boxes, options.grid_divisions);
+    // The fastest drone's speed bound, for the margins strictification adds.
+    let fastest = info.drones.iter().map(|d| norm(d.vmax)).fold(0.0, f64::max);
     let router = Router {
         info: &info,
         grid: &grid,
         inner: &inner,
         outer: &outer,
         options,
+        keep_out: 0.5 * fastest * info.grid.sample_period() + 0.1 * c,
     };
     let hover: Vec<f64> = {
         let mut x = vec![0.0; layout.len()];
@@ -926,34 +1462,41 @@ pub(crate) fn guesses<S: Specification>(
         x
     };
     let mut scored: Vec<(bool, f64, f64, Vec<f64>)> = Vec::new();
-    let variants = options.alternatives.max(1);
+    let variants = match effort {
+        Effort::FirstCertified => 1,
+        Effort::All => options.alternatives.max(1),
+    };
     let drones = starts.len();
     let sep = info.max_separation;
+    // Drones sharing a region aim this far apart: the separation, the margin
+    // strictification adds to it (at most max ‖v̄‖·h, `docs/semantics.md` §8), and a tenth of
+    // the clearance for rounding and phase 1.
+    let gap = if sep > 0.0 {
+        sep + fastest * info.grid.sample_period() + 0.1 * c
+    } else {
+        0.0
+    };
     for ob in &sets {
         if deadline.is_some_and(|d| Instant::now() >= d) {
             break;
         }
-        let tg = targets(&info, ob, &inner, c);
+        let tg = targets(&info, ob, &inner, c, gap);
         // routes[d][j]: drone d's route variant j (None: nothing to plan, or no finite target).
         let routes: Vec<Vec<Option<Route>>> = starts
             .iter()
             .enumerate()
             .map(|(d, s)| {
-                let start = std::array::from_fn(|a| s.pos[a].clamp(info.world.lo[a], info.world.hi[a]));
                 let mut penalty = vec![1.0; grid.len()];
                 (0..variants)
-                    .map(|j| router.route(d, start, ob, &tg, &mut penalty, j))
+                    .map(|j| router.route(d, s, ob, &tg, &mut penalty, j))
                     .collect()
             })
             .collect();
-        // The same variant for every drone, and (with separation) a greedy choice per drone
-        // that keeps clear of the drones chosen before it.
+        // The same variant for every drone, and (with separation, and a choice to make) a
+        // greedy choice per drone that keeps clear of the drones chosen before it.
         let mut combos: Vec<Vec<usize>> = (0..variants).map(|j| vec![j; drones]).collect();
-        if drones > 1 && sep > 0.0 {
-            combos.insert(
-                0,
-                deconflict(&routes, sep + c, info.horizon(), options.deconflict_period),
-            );
+        if drones > 1 && sep > 0.0 && variants > 1 {
+            combos.insert(0, deconflict(&info, &routes, sep + c, options.deconflict_period));
         }
         for combo in combos {
             let mut x = hover.clone();
@@ -968,6 +1511,12 @@ pub(crate) fn guesses<S: Specification>(
                 continue;
             }
             let strict = ev.exact(&x).map(|e| e.1).unwrap_or(f64::NEG_INFINITY);
+            if effort == Effort::FirstCertified {
+                if strict > 0.0 {
+                    return vec![x];
+                }
+                continue;
+            }
             let smooth = ev.smooth(&x, k0).unwrap_or(f64::NEG_INFINITY);
             scored.push((strict > 0.0, smooth, lateness, x));
         }

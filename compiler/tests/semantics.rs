@@ -945,6 +945,40 @@ proptest! {
     }
 
     #[test]
+    fn a_gradient_after_a_smooth_pass_at_the_same_point_is_a_fresh_gradient(spec in formula(), (pos, vel) in trace(1.5), (other, _) in trace(1.5), k in prop::sample::select(vec![1.0, 20.0]), lse in any::<bool>()) {
+        // The evaluator reuses the forward pass of `smooth` for a gradient at the same samples,
+        // k and smoothing; any other pass in between, or another point, k or smoothing, must
+        // not be reused.
+        let kind = if lse { SmoothingKind::LogSumExp } else { SmoothingKind::Sound };
+        let other_kind = if lse { SmoothingKind::Sound } else { SmoothingKind::LogSumExp };
+        let Some((_, c)) = compiled(spec, kind) else { return Ok(()) };
+        let s = Samples { pos: &pos, vel: &vel };
+        let moved = Samples { pos: &other, vel: &vel };
+        let gradient = |ev: &mut IrEvaluator| {
+            let (mut gp, mut gv) = (vec![0.0; pos.len()], vec![0.0; vel.len()]);
+            let v = ev.smooth_gradient(s, N, k, kind, SampleGradient { pos: &mut gp, vel: &mut gv }).unwrap();
+            (v.to_bits(), gp.iter().chain(&gv).map(|g| g.to_bits()).collect::<Vec<_>>())
+        };
+        for ir in [&c.phi, &c.phi_s] {
+            let want = gradient(&mut IrEvaluator::new(ir.clone(), 2));
+            let before: [&dyn Fn(&mut IrEvaluator); 5] = [
+                &|ev| { ev.smooth(s, N, k, kind).unwrap(); },
+                &|ev| { ev.smooth(s, N, k, kind).unwrap(); ev.exact(s, N).unwrap(); },
+                &|ev| { ev.smooth(moved, N, k, kind).unwrap(); },
+                &|ev| { ev.smooth(s, N, 2.0 * k, kind).unwrap(); },
+                &|ev| { ev.smooth(s, N, k, other_kind).unwrap(); },
+            ];
+            for (i, first) in before.iter().enumerate() {
+                let mut ev = IrEvaluator::new(ir.clone(), 2);
+                first(&mut ev);
+                prop_assert_eq!(gradient(&mut ev), want.clone(), "case {}", i);
+                // And again: the backward sweep leaves the forward values in place.
+                prop_assert_eq!(gradient(&mut ev), want.clone(), "case {} repeated", i);
+            }
+        }
+    }
+
+    #[test]
     fn samples_after_the_horizon_never_matter(spec in formula(), (pos, vel) in trace(1.5), (noise, _) in trace(3.0)) {
         let Some((_, c)) = compiled(spec, SmoothingKind::Sound) else { return Ok(()) };
         let mut ev = Evaluator::new(&c);

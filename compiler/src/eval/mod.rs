@@ -80,6 +80,31 @@ struct Buffers {
     /// ∧/∨ arguments at one time.
     args: Vec<f64>,
     chain: ChainScratch,
+    /// What `vals` holds after a smooth forward pass: its (k, sound) and a copy of the samples
+    /// it read, so that a gradient at the same point (the SQP asks for one right after its line
+    /// search accepted a point by its value) runs only the backward sweep. `None` after any
+    /// other pass.
+    smooth_at: Option<(f64, bool)>,
+    smooth_pos: Vec<f64>,
+    smooth_vel: Vec<f64>,
+}
+
+impl Buffers {
+    /// Records that `vals` holds the smooth forward pass (k, sound) on `s`.
+    fn remember_smooth(&mut self, k: f64, sound: bool, s: &Samples<'_>) {
+        self.smooth_at = Some((k, sound));
+        self.smooth_pos.clear();
+        self.smooth_pos.extend_from_slice(s.pos);
+        self.smooth_vel.clear();
+        self.smooth_vel.extend_from_slice(s.vel);
+    }
+
+    /// Whether `vals` already holds the smooth forward pass (k, sound) on `s`. Bitwise
+    /// equality of the samples (a NaN never matches, so it is recomputed): the pass is
+    /// deterministic, so reusing it gives the very bits a new pass would.
+    fn holds_smooth(&self, k: f64, sound: bool, s: &Samples<'_>) -> bool {
+        self.smooth_at == Some((k, sound)) && self.smooth_pos == s.pos && self.smooth_vel == s.vel
+    }
 }
 
 /// An evaluator of one IR formula at t = 0.
@@ -106,6 +131,9 @@ impl IrEvaluator {
                 adj: vec![0.0; sched.total],
                 args: vec![0.0; sched.fan],
                 chain: ChainScratch::new(sched.longest + 1),
+                smooth_at: None,
+                smooth_pos: Vec::new(),
+                smooth_vel: Vec::new(),
             },
             sched,
             required: hz.samples + 1,
@@ -169,6 +197,7 @@ impl IrEvaluator {
     /// Exact robustness at t = 0 of a trace with `samples` samples per drone.
     pub fn exact(&mut self, s: Samples<'_>, samples: usize) -> Result<f64, EvalError> {
         let layout = self.check(&s, samples)?;
+        self.buf.smooth_at = None;
         self.forward(&Exact, false, &s, layout);
         Ok(self.root_value())
     }
@@ -179,7 +208,9 @@ impl IrEvaluator {
         if !(k.is_finite() && k > 0.0) {
             return Err(EvalError::InvalidSharpness(k));
         }
-        self.forward(&Smooth { k }, kind == SmoothingKind::Sound, &s, layout);
+        let sound = kind == SmoothingKind::Sound;
+        self.forward(&Smooth { k }, sound, &s, layout);
+        self.buf.remember_smooth(k, sound, &s);
         Ok(self.root_value())
     }
 
@@ -210,7 +241,10 @@ impl IrEvaluator {
             return Err(wrong("the velocity gradient", grad.vel.len()));
         }
         let sound = kind == SmoothingKind::Sound;
-        self.forward(&Smooth { k }, sound, &s, layout);
+        if !self.buf.holds_smooth(k, sound, &s) {
+            self.forward(&Smooth { k }, sound, &s, layout);
+            self.buf.remember_smooth(k, sound, &s);
+        }
         grad.pos.fill(0.0);
         grad.vel.fill(0.0);
         self.backward(k, sound, &s, layout, &mut grad);
@@ -220,6 +254,7 @@ impl IrEvaluator {
     /// The exact value's critical predicate (the argmin/argmax chain from the root).
     pub(crate) fn attribution(&mut self, s: Samples<'_>, samples: usize) -> Result<Attribution, EvalError> {
         let layout = self.check(&s, samples)?;
+        self.buf.smooth_at = None;
         self.forward(&Exact, false, &s, layout);
         Ok(attribution::trace_back(
             &self.ir,

@@ -7,6 +7,11 @@
 //! and factored densely (Cholesky) at every iteration; equalities (at most a handful) go
 //! through its Schur complement. Bound rows only touch the diagonal. Infeasible starts are
 //! fine: s and z start positive and the residuals are driven to zero together with the gap.
+//!
+//! A two-sided row l ≤ a·d ≤ u is two inequalities on one stored row ([`Side`]): products
+//! with G and Gᵀ touch the row once, and its share of GᵀWG is (w_u + w_l)·aaᵀ, formed once.
+//! Forming GᵀWG is most of an iteration's work, and the velocity and acceleration rows of a
+//! step QP usually keep both sides, so this halves it.
 
 /// One bound row: `sign · d[index] ≤ h`.
 #[derive(Clone, Copy, Debug)]
@@ -16,16 +21,26 @@ pub(crate) struct Bound {
     pub(crate) h: f64,
 }
 
+/// One inequality on a stored dense row: `sign · (g_row · d) ≤ h`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Side {
+    pub(crate) row: usize,
+    pub(crate) sign: f64,
+}
+
 /// The QP's data; rows are dense, row-major, `n` wide.
 pub(crate) struct Problem<'a> {
     pub(crate) n: usize,
     /// n × n, symmetric positive definite.
     pub(crate) p: &'a [f64],
     pub(crate) q: &'a [f64],
+    /// The stored rows, each used by one or two [`Side`]s.
     pub(crate) g: &'a [f64],
-    /// Per dense row, the columns `lo..hi` outside which it is zero (the rows of a block are
+    /// Per stored row, the columns `lo..hi` outside which it is zero (the rows of a block are
     /// prefixes: a waypoint's velocity depends on the waypoints before it only).
     pub(crate) spans: &'a [(usize, usize)],
+    /// The inequalities on the stored rows, and their right-hand sides.
+    pub(crate) sides: &'a [Side],
     pub(crate) h: &'a [f64],
     pub(crate) bounds: &'a [Bound],
     pub(crate) e_rows: &'a [f64],
@@ -90,6 +105,13 @@ pub(crate) struct Workspace {
     schur: Vec<f64>,
     tmp: Vec<f64>,
     best: Vec<f64>,
+    /// Per stored row: a·v, or the summed weights of its sides.
+    row_acc: Vec<f64>,
+    /// Per inequality, z/s, 1/s and 1/z of the current iterate: the predictor and the corrector
+    /// both need them, and divisions dominate the per-row work.
+    w: Vec<f64>,
+    inv_s: Vec<f64>,
+    inv_z: Vec<f64>,
 }
 
 fn resize(v: &mut Vec<f64>, n: usize) {
@@ -101,21 +123,20 @@ fn resize(v: &mut Vec<f64>, n: usize) {
 /// definite.
 fn cholesky(a: &mut [f64], n: usize) -> bool {
     for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
+        // Rows 0..=j, and the rows below whose column j this pivot finishes.
+        let (head, tail) = a.split_at_mut((j + 1) * n);
+        let rj = &mut head[j * n..(j + 1) * n];
+        let d = rj[..j].iter().fold(rj[j], |v, x| v - x * x);
         if d.is_nan() || d <= 0.0 || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut v = a[i * n + j];
-            for k in 0..j {
-                v -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = v / d;
+        rj[j] = d;
+        let inv = 1.0 / d;
+        let rj = &rj[..j];
+        for ri in tail.chunks_exact_mut(n) {
+            let v = ri[..j].iter().zip(rj).fold(ri[j], |v, (x, y)| v - x * y);
+            ri[j] = v * inv;
         }
     }
     true
@@ -124,10 +145,8 @@ fn cholesky(a: &mut [f64], n: usize) -> bool {
 /// Solves L·Lᵀ·x = b in place.
 fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
-        let mut v = b[i];
-        for k in 0..i {
-            v -= l[i * n + k] * b[k];
-        }
+        let row = &l[i * n..i * n + i];
+        let v = row.iter().zip(&b[..i]).fold(b[i], |v, (x, y)| v - x * y);
         b[i] = v / l[i * n + i];
     }
     for i in (0..n).rev() {
@@ -140,14 +159,18 @@ fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 /// The largest α ≤ 1 with v + α·dv ≥ (1 − τ)·v componentwise (τ of the way to 0).
+///
+/// The smallest ratio τ·v/(−dv) is found by cross-multiplying (both denominators are
+/// positive), so that only the winner is divided: a division costs as much as a dozen
+/// multiplications, and this runs four times per iteration over every row.
 fn step_to_boundary(v: &[f64], dv: &[f64], tau: f64) -> f64 {
-    let mut a = 1.0f64;
-    for (x, dx) in v.iter().zip(dv) {
-        if *dx < 0.0 {
-            a = a.min(-tau * x / dx);
+    let (mut num, mut den) = (1.0f64, 1.0f64);
+    for (&x, &dx) in v.iter().zip(dv) {
+        if dx < 0.0 && tau * x * den < num * -dx {
+            (num, den) = (tau * x, -dx);
         }
     }
-    a
+    num / den
 }
 
 /// Minimises the QP; the solution is written into `d` (length n).
@@ -156,9 +179,20 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
     let mg = pr.h.len();
     let mb = pr.bounds.len();
     let m = mg + mb;
+    let mr = pr.spans.len();
     let me = pr.e.len();
     let tau = settings.step_fraction;
-    for v in [&mut ws.s, &mut ws.z, &mut ws.rp, &mut ws.ds, &mut ws.dz, &mut ws.gd] {
+    for v in [
+        &mut ws.s,
+        &mut ws.z,
+        &mut ws.rp,
+        &mut ws.ds,
+        &mut ws.dz,
+        &mut ws.gd,
+        &mut ws.w,
+        &mut ws.inv_s,
+        &mut ws.inv_z,
+    ] {
         resize(v, m);
     }
     for v in [&mut ws.rd, &mut ws.rhs, &mut ws.dd, &mut ws.tmp] {
@@ -168,6 +202,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         resize(v, me);
     }
     resize(&mut ws.k, n * n);
+    resize(&mut ws.row_acc, mr);
     resize(&mut ws.kinv_et, me * n);
     resize(&mut ws.schur, me * me);
     d.fill(0.0);
@@ -181,19 +216,26 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
     let tol = settings.tolerance;
     let mut best = (f64::INFINITY, 0u32);
     let mut failure = Failure::MaxIterations;
-    // G·v for the dense and bound rows together.
-    let apply_g = |v: &[f64], out: &mut [f64]| {
-        for (r, (o, &(lo, hi))) in out.iter_mut().zip(pr.spans).enumerate() {
+    // G·v for the dense and bound rows together (`acc`: scratch of one value per stored row).
+    let apply_g = |v: &[f64], out: &mut [f64], acc: &mut [f64]| {
+        for (r, (a, &(lo, hi))) in acc.iter_mut().zip(pr.spans).enumerate() {
             let row = &pr.g[r * n + lo..r * n + hi];
-            *o = row.iter().zip(&v[lo..hi]).map(|(a, b)| a * b).sum();
+            *a = row.iter().zip(&v[lo..hi]).map(|(a, b)| a * b).sum();
+        }
+        for (o, side) in out.iter_mut().zip(pr.sides) {
+            *o = side.sign * acc[side.row];
         }
         for (i, b) in pr.bounds.iter().enumerate() {
             out[mg + i] = b.sign * v[b.index];
         }
     };
     // out += Gᵀ·w.
-    let apply_gt = |w: &[f64], out: &mut [f64]| {
-        for (r, (&wr, &(lo, hi))) in w.iter().zip(pr.spans).enumerate() {
+    let apply_gt = |w: &[f64], out: &mut [f64], acc: &mut [f64]| {
+        acc.fill(0.0);
+        for (&wi, side) in w.iter().zip(pr.sides) {
+            acc[side.row] += side.sign * wi;
+        }
+        for (r, (&wr, &(lo, hi))) in acc.iter().zip(pr.spans).enumerate() {
             if wr != 0.0 {
                 let row = &pr.g[r * n + lo..r * n + hi];
                 for (o, a) in out[lo..hi].iter_mut().zip(row) {
@@ -211,7 +253,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             let row = &pr.p[i * n..(i + 1) * n];
             ws.rd[i] = pr.q[i] + row.iter().zip(d.iter()).map(|(a, b)| a * b).sum::<f64>();
         }
-        apply_gt(&ws.z, &mut ws.rd);
+        apply_gt(&ws.z, &mut ws.rd, &mut ws.row_acc);
         for j in 0..me {
             let row = &pr.e_rows[j * n..(j + 1) * n];
             for (o, a) in ws.rd.iter_mut().zip(row) {
@@ -219,7 +261,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             }
             ws.re[j] = row.iter().zip(d.iter()).map(|(a, b)| a * b).sum::<f64>() - pr.e[j];
         }
-        apply_g(d, &mut ws.gd);
+        apply_g(d, &mut ws.gd, &mut ws.row_acc);
         for i in 0..m {
             ws.rp[i] = ws.gd[i] + ws.s[i] - hval(i);
         }
@@ -250,10 +292,19 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             ws.best.clear();
             ws.best.extend_from_slice(d);
         }
+        for i in 0..m {
+            ws.inv_s[i] = 1.0 / ws.s[i];
+            ws.inv_z[i] = 1.0 / ws.z[i];
+            ws.w[i] = ws.z[i] * ws.inv_s[i];
+        }
         // K = P + GᵀWG, W = z/s, factored once for both the predictor and the corrector.
         ws.k.copy_from_slice(pr.p);
-        for r in 0..mg {
-            let w = ws.z[r] / ws.s[r];
+        ws.row_acc.fill(0.0);
+        for (side, &w) in pr.sides.iter().zip(&ws.w) {
+            ws.row_acc[side.row] += w;
+        }
+        for r in 0..mr {
+            let w = ws.row_acc[r];
             let row = &pr.g[r * n..(r + 1) * n];
             let (lo, hi) = pr.spans[r];
             for i in lo..hi {
@@ -268,7 +319,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             }
         }
         for (i, b) in pr.bounds.iter().enumerate() {
-            ws.k[b.index * n + b.index] += ws.z[mg + i] / ws.s[mg + i];
+            ws.k[b.index * n + b.index] += ws.w[mg + i];
         }
         // A relative nudge of the diagonal only: an absolute one scaled by the largest entry
         // would swamp the small pivots once W grows near the solution.
@@ -302,7 +353,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             // rhs = −r_d − Gᵀ(W r_p − r_c/s).
             for i in 0..m {
                 let rc = ws.s[i] * ws.z[i] + if corrector { ws.ds[i] * ws.dz[i] - sigma_mu } else { 0.0 };
-                ws.gd[i] = (ws.z[i] * ws.rp[i] - rc) / ws.s[i];
+                ws.gd[i] = ws.w[i] * ws.rp[i] - rc * ws.inv_s[i];
                 // Keep r_c for the recovery of Δs below.
                 ws.ds[i] = rc;
             }
@@ -310,7 +361,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
                 ws.rhs[i] = -ws.rd[i];
             }
             ws.tmp.fill(0.0);
-            apply_gt(&ws.gd, &mut ws.tmp);
+            apply_gt(&ws.gd, &mut ws.tmp, &mut ws.row_acc);
             for i in 0..n {
                 ws.rhs[i] -= ws.tmp[i];
             }
@@ -330,14 +381,14 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
                     }
                 }
             }
-            apply_g(&ws.dd, &mut ws.dz);
+            apply_g(&ws.dd, &mut ws.dz, &mut ws.row_acc);
             for i in 0..m {
                 // Δz = W(GΔd + r_p) − r_c/s; Δs = −(r_c + sΔz)/z.
                 let gdd = ws.dz[i];
                 let rc = ws.ds[i];
-                let dz = ws.z[i] / ws.s[i] * (gdd + ws.rp[i]) - rc / ws.s[i];
+                let dz = ws.w[i] * (gdd + ws.rp[i]) - rc * ws.inv_s[i];
                 ws.dz[i] = dz;
-                ws.ds[i] = -(rc + ws.s[i] * dz) / ws.z[i];
+                ws.ds[i] = -(rc + ws.s[i] * dz) * ws.inv_z[i];
             }
             if corrector {
                 break;
@@ -388,6 +439,7 @@ mod tests {
         let q = [-2.0, 1.5, -0.5];
         let g = [1.0, 1.0, 0.0];
         let spans = [(0, 2)];
+        let sides = [Side { row: 0, sign: 1.0 }];
         let h = [0.5];
         let bounds: Vec<Bound> = (0..3)
             .flat_map(|i| [1.0, -1.0].map(|sign| Bound { index: i, sign, h: 1.0 }))
@@ -399,6 +451,7 @@ mod tests {
             q: &q,
             g: &g,
             spans: &spans,
+            sides: &sides,
             h: &h,
             bounds: &bounds,
             e_rows: &e_rows,
@@ -426,6 +479,73 @@ mod tests {
     }
 
     #[test]
+    fn a_two_sided_row_stored_once_solves_as_two_stored_rows() {
+        // min ½‖d − c‖² s.t. −0.3 ≤ d₀ + 2d₁ − d₂ ≤ 0.5 and |d_i| ≤ 1, pulled past either side.
+        let n = 3;
+        let p = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let a = [1.0, 2.0, -1.0];
+        let bounds: Vec<Bound> = (0..3)
+            .flat_map(|i| [1.0, -1.0].map(|sign| Bound { index: i, sign, h: 1.0 }))
+            .collect();
+        let settings = Settings {
+            max_iterations: 50,
+            tolerance: 1e-10,
+            step_fraction: 0.99,
+        };
+        let once_sides = [Side { row: 0, sign: 1.0 }, Side { row: 0, sign: -1.0 }];
+        let twice_rows = [1.0, 2.0, -1.0, -1.0, -2.0, 1.0];
+        let twice_sides = [Side { row: 0, sign: 1.0 }, Side { row: 1, sign: 1.0 }];
+        let h = [0.5, 0.3];
+        for c in [[2.0, 1.0, 0.0], [-1.0, -2.0, 0.5], [0.1, 0.0, 0.0]] {
+            let q = c.map(|v| -v);
+            let solve_with = |g: &[f64], spans: &[(usize, usize)], sides: &[Side]| {
+                let pr = Problem {
+                    n,
+                    p: &p,
+                    q: &q,
+                    g,
+                    spans,
+                    sides,
+                    h: &h,
+                    bounds: &bounds,
+                    e_rows: &[],
+                    e: &[],
+                };
+                let mut d = [0.0; 3];
+                solve(&pr, settings, &mut Workspace::default(), &mut d).unwrap();
+                d
+            };
+            let once = solve_with(&a, &[(0, 3)], &once_sides);
+            let twice = solve_with(&twice_rows, &[(0, 3), (0, 3)], &twice_sides);
+            let ad: f64 = a.iter().zip(&once).map(|(x, y)| x * y).sum();
+            assert!((-0.3 - 1e-8..=0.5 + 1e-8).contains(&ad), "{once:?}");
+            for (x, y) in once.iter().zip(&twice) {
+                assert!((x - y).abs() < 1e-7, "{once:?} vs {twice:?}");
+            }
+        }
+        // The first pull is cut by the upper side, the second by the lower one.
+        let q = [-2.0, -1.0, 0.0];
+        let pr = Problem {
+            n,
+            p: &p,
+            q: &q,
+            g: &a,
+            spans: &[(0, 3)],
+            sides: &once_sides,
+            h: &h,
+            bounds: &bounds,
+            e_rows: &[],
+            e: &[],
+        };
+        let mut d = [0.0; 3];
+        solve(&pr, settings, &mut Workspace::default(), &mut d).unwrap();
+        assert!(
+            (a.iter().zip(&d).map(|(x, y)| x * y).sum::<f64>() - 0.5).abs() < 1e-7,
+            "{d:?}"
+        );
+    }
+
+    #[test]
     fn an_infeasible_qp_fails_instead_of_returning_a_point() {
         let p = [1.0];
         let bounds = [
@@ -446,6 +566,7 @@ mod tests {
             q: &[0.0],
             g: &[],
             spans: &[],
+            sides: &[],
             h: &[],
             bounds: &bounds,
             e_rows: &[],

@@ -14,7 +14,7 @@
 //! steps of the first segment) become bounds merged with the trust region.
 
 use super::bfgs::BlockBfgs;
-use super::ipm::{self, Bound, Problem, Settings, Workspace};
+use super::ipm::{self, Bound, Problem, Settings, Side, Workspace};
 use super::reduce::ReducedRows;
 use super::{PlanError, QpOptions};
 
@@ -34,8 +34,11 @@ struct Block {
     /// Per variable, the intersection of its single-variable rows.
     bounds: Vec<(f64, f64)>,
     ws: Workspace,
+    /// The rows of the current QP (each once, whether one or both of its sides are in), their
+    /// spans, and the inequalities on them with their right-hand sides.
     g: Vec<f64>,
     spans: Vec<(usize, usize)>,
+    sides: Vec<Side>,
     h: Vec<f64>,
     bnd: Vec<Bound>,
     e_rows: Vec<f64>,
@@ -54,6 +57,7 @@ impl Block {
     fn clear(&mut self) {
         self.g.clear();
         self.spans.clear();
+        self.sides.clear();
         self.h.clear();
         self.bnd.clear();
         self.e_rows.clear();
@@ -77,6 +81,7 @@ fn blocks(cons: &ReducedRows, size: usize) -> Result<Vec<Block>, PlanError> {
             ws: Workspace::default(),
             g: Vec::new(),
             spans: Vec::new(),
+            sides: Vec::new(),
             h: Vec::new(),
             bnd: Vec::new(),
             e_rows: Vec::new(),
@@ -160,14 +165,20 @@ impl StepQp {
                 }
                 // A row x violates by rounding gets a zero right-hand side: d = 0 stays feasible.
                 let reach = blk.l1[r] * radius * (1.0 + 1e-9);
-                if u.is_finite() && u - ax <= reach {
-                    blk.g.extend_from_slice(a);
-                    blk.spans.push(blk.span[r]);
+                let upper = u.is_finite() && u - ax <= reach;
+                let lower = l.is_finite() && ax - l <= reach;
+                if !(upper || lower) {
+                    continue;
+                }
+                let row = blk.spans.len();
+                blk.g.extend_from_slice(a);
+                blk.spans.push(blk.span[r]);
+                if upper {
+                    blk.sides.push(Side { row, sign: 1.0 });
                     blk.h.push((u - ax).max(0.0));
                 }
-                if l.is_finite() && ax - l <= reach {
-                    blk.g.extend(a.iter().map(|v| -v));
-                    blk.spans.push(blk.span[r]);
+                if lower {
+                    blk.sides.push(Side { row, sign: -1.0 });
                     blk.h.push((ax - l).max(0.0));
                 }
             }
@@ -190,6 +201,7 @@ impl StepQp {
                 q: &blk.q,
                 g: &blk.g,
                 spans: &blk.spans,
+                sides: &blk.sides,
                 h: &blk.h,
                 bounds: &blk.bnd,
                 e_rows: &blk.e_rows,
@@ -234,14 +246,18 @@ pub(crate) fn project(
                 blk.e.push(l);
                 continue;
             }
+            if !(u.is_finite() || l.is_finite()) {
+                continue;
+            }
+            let row = blk.spans.len();
+            blk.g.extend_from_slice(&a);
+            blk.spans.push(blk.span[r]);
             if u.is_finite() {
-                blk.g.extend_from_slice(&a);
-                blk.spans.push(blk.span[r]);
+                blk.sides.push(Side { row, sign: 1.0 });
                 blk.h.push(u);
             }
             if l.is_finite() {
-                blk.g.extend(a.iter().map(|v| -v));
-                blk.spans.push(blk.span[r]);
+                blk.sides.push(Side { row, sign: -1.0 });
                 blk.h.push(-l);
             }
         }
@@ -270,6 +286,7 @@ pub(crate) fn project(
             q: &blk.q,
             g: &blk.g,
             spans: &blk.spans,
+            sides: &blk.sides,
             h: &blk.h,
             bounds: &blk.bnd,
             e_rows: &blk.e_rows,

@@ -874,3 +874,19 @@ fn verify_and_render_read_a_plan_back() {
     assert!(text(&out.stderr).contains("plan-file"), "{}", text(&out.stderr));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--version` and `-V` alone take a path that bypasses clap: it must print what clap prints
+/// for the version flag anywhere else on the line (`stlc --version --color never`).
+#[test]
+fn the_version_fast_path_prints_what_clap_prints() {
+    let by_clap = stlc(&["--color", "never", "--version"]);
+    assert_eq!(by_clap.status.code(), Some(0), "{}", text(&by_clap.stderr));
+    let expected = text(&by_clap.stdout);
+    assert_eq!(expected, format!("stlc {}\n", env!("CARGO_PKG_VERSION")));
+    for flag in ["--version", "-V"] {
+        let out = stlc(&[flag]);
+        assert_eq!(out.status.code(), Some(0), "{flag}: {}", text(&out.stderr));
+        assert_eq!(text(&out.stdout), expected, "{flag}");
+        assert!(out.stderr.is_empty(), "{flag}: {}", text(&out.stderr));
+    }
+}

@@ -403,6 +403,11 @@ impl Destination {
 // ------------------------------------------------------------------------------------- main
 
 fn main() -> ExitCode {
+    // `stlc --version` is what scripts call to probe the tool: answer it before building the
+    // command line or the compiler thread, so that it costs little more than starting a process.
+    if let Some(code) = version_fast_path() {
+        return code;
+    }
     // Deeply nested missions are rejected by the parser, but templates and quantifiers can
     // still build deep trees; a large stack keeps every pass comfortable.
     let child = std::thread::Builder::new().stack_size(256 << 20).spawn(run);
@@ -417,6 +422,23 @@ fn main() -> ExitCode {
             ExitCode::from(Outcome::UsageOrIo.code())
         }
     }
+}
+
+/// `stlc --version` / `stlc -V` alone: clap's exact output (`stlc X.Y.Z`), without clap.
+fn version_fast_path() -> Option<ExitCode> {
+    let mut args = std::env::args_os().skip(1);
+    let (Some(flag), None) = (args.next(), args.next()) else {
+        return None;
+    };
+    if flag != "--version" && flag != "-V" {
+        return None;
+    }
+    let mut out = std::io::stdout().lock();
+    let written = writeln!(out, "stlc {}", env!("CARGO_PKG_VERSION")).and_then(|()| out.flush());
+    Some(match written {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(_) => ExitCode::from(Outcome::UsageOrIo.code()),
+    })
 }
 
 /// The clap command, with the exit-code table on every (sub)command's help.

@@ -45,13 +45,13 @@ pub(crate) struct Settings {
 /// Relative nudge of the normal matrix's diagonal before its Cholesky factorisation: keeps
 /// pivots that rounding drove to zero positive. A numerical guard of the factorisation, not a
 /// tuning of the method, so not an option.
-const DIAGONAL_NUDGE: f64 = 1e-13;
+pub(super) const DIAGONAL_NUDGE: f64 = 1e-13;
 
 /// Floors of the initial slacks: the interior-point start must be strictly inside, even for a
 /// row that is active (or violated) at d = 0. They set where the first iterate starts, not
 /// what the method converges to: a guard of the start, not a tuning of the search.
-const INITIAL_SLACK: f64 = 1e-2;
-const MIN_INITIAL_SLACK: f64 = 1e-8;
+pub(super) const INITIAL_SLACK: f64 = 1e-2;
+pub(super) const MIN_INITIAL_SLACK: f64 = 1e-8;
 
 /// Why a solve failed.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -140,7 +140,7 @@ fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 /// The largest α ≤ 1 with v + α·dv ≥ (1 − τ)·v componentwise (τ of the way to 0).
-fn step_to_boundary(v: &[f64], dv: &[f64], tau: f64) -> f64 {
+pub(super) fn step_to_boundary(v: &[f64], dv: &[f64], tau: f64) -> f64 {
     let mut a = 1.0f64;
     for (x, dx) in v.iter().zip(dv) {
         if *dx < 0.0 {

@@ -82,6 +82,7 @@ mod bound;
 mod control;
 mod guess;
 mod ipm;
+mod ipm_chain;
 mod options;
 mod plan;
 mod planner;

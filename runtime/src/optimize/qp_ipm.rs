@@ -15,7 +15,8 @@
 
 use super::bfgs::BlockBfgs;
 use super::ipm::{self, Bound, Problem, Settings, Workspace};
-use super::reduce::ReducedRows;
+use super::ipm_chain::{self, ChainForm, ChainProblem, ChainWorkspace};
+use super::reduce::{ChainRows, ReducedRows, SparseRows};
 use super::{PlanError, QpOptions};
 
 use super::qp::QpResult;
@@ -62,7 +63,7 @@ impl Block {
 }
 
 /// Splits `cons` into blocks of `size` consecutive variables.
-fn blocks(cons: &ReducedRows, size: usize) -> Result<Vec<Block>, PlanError> {
+fn blocks(cons: &SparseRows, size: usize) -> Result<Vec<Block>, PlanError> {
     let nb = cons.ncols / size.max(1);
     let mut out: Vec<Block> = (0..nb)
         .map(|b| Block {
@@ -117,23 +118,33 @@ fn blocks(cons: &ReducedRows, size: usize) -> Result<Vec<Block>, PlanError> {
     Ok(out)
 }
 
+/// The blocks of a QP, in the form of its rows.
+enum Blocks {
+    Dense(Vec<Block>),
+    Chain(Vec<ChainBlock>),
+}
+
 /// minimise ½dᵀBd + gᵀd s.t. the rows of `cons` hold at x + d and ‖d‖∞ ≤ Δ.
 pub(crate) struct StepQp {
-    blocks: Vec<Block>,
+    blocks: Blocks,
     settings: Settings,
     pub(crate) d: Vec<f64>,
 }
 
 impl StepQp {
     pub(crate) fn new(cons: &ReducedRows, hessian: &BlockBfgs, options: &QpOptions) -> Result<Self, PlanError> {
+        let (blocks, ncols) = match cons {
+            ReducedRows::Sparse(c) => (Blocks::Dense(blocks(c, hessian.block())?), c.ncols),
+            ReducedRows::Chain(c) => (Blocks::Chain(chain_blocks(c)?), c.ncols),
+        };
         Ok(Self {
-            blocks: blocks(cons, hessian.block())?,
+            blocks,
             settings: Settings {
                 max_iterations: options.max_iterations,
                 tolerance: options.tolerance,
                 step_fraction: options.step_fraction,
             },
-            d: vec![0.0; cons.ncols],
+            d: vec![0.0; ncols],
         })
     }
 
@@ -145,7 +156,11 @@ impl StepQp {
         hessian: &BlockBfgs,
         radius: f64,
     ) -> Result<QpResult, PlanError> {
-        for (bi, blk) in self.blocks.iter_mut().enumerate() {
+        let blocks = match &mut self.blocks {
+            Blocks::Dense(b) => b,
+            Blocks::Chain(b) => return solve_chain(b, self.settings, x, g, hessian, radius, &mut self.d),
+        };
+        for (bi, blk) in blocks.iter_mut().enumerate() {
             let (o, n) = (blk.offset, blk.n);
             let xb = &x[o..o + n];
             blk.clear();
@@ -171,22 +186,12 @@ impl StepQp {
                     blk.h.push((ax - l).max(0.0));
                 }
             }
-            for (i, &(lo, hi)) in blk.bounds.iter().enumerate() {
-                blk.bnd.push(Bound {
-                    index: i,
-                    sign: 1.0,
-                    h: radius.min(hi - xb[i]).max(0.0),
-                });
-                blk.bnd.push(Bound {
-                    index: i,
-                    sign: -1.0,
-                    h: radius.min(xb[i] - lo).max(0.0),
-                });
-            }
+            trust_bounds(&blk.bounds, xb, radius, &mut blk.bnd);
             blk.q.copy_from_slice(&g[o..o + n]);
+            let p = hessian.matrix(bi);
             let pr = Problem {
                 n,
-                p: hessian.matrix(bi),
+                p: &p,
                 q: &blk.q,
                 g: &blk.g,
                 spans: &blk.spans,
@@ -204,6 +209,209 @@ impl StepQp {
     }
 }
 
+/// The bound rows of a step: the trust region intersected with the single-variable rows.
+fn trust_bounds(bounds: &[(f64, f64)], xb: &[f64], radius: f64, out: &mut Vec<Bound>) {
+    for (i, &(lo, hi)) in bounds.iter().enumerate() {
+        out.push(Bound {
+            index: i,
+            sign: 1.0,
+            h: radius.min(hi - xb[i]).max(0.0),
+        });
+        out.push(Bound {
+            index: i,
+            sign: -1.0,
+            h: radius.min(xb[i] - lo).max(0.0),
+        });
+    }
+}
+
+/// One (drone, axis) block of a long horizon: its rows in chain form, O(1) entries each.
+struct ChainBlock {
+    offset: usize,
+    n: usize,
+    k3: f64,
+    gain: f64,
+    rows: Vec<ChainForm>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// An upper bound on ‖a‖₁ of each row over z (its velocity term bounded through the
+    /// recursion), for the screening; an over-estimate only keeps a row that could be left out.
+    l1: Vec<f64>,
+    bounds: Vec<(f64, f64)>,
+    ws: ChainWorkspace,
+    g: Vec<ChainForm>,
+    h: Vec<f64>,
+    bnd: Vec<Bound>,
+    e_rows: Vec<ChainForm>,
+    e: Vec<f64>,
+    q: Vec<f64>,
+    d: Vec<f64>,
+    /// The state (z_j, w_j) of x, j = 0 … n.
+    sz: Vec<f64>,
+    sw: Vec<f64>,
+    u: Vec<f64>,
+    c: Vec<f64>,
+}
+
+impl ChainBlock {
+    fn clear(&mut self) {
+        self.g.clear();
+        self.h.clear();
+        self.bnd.clear();
+        self.e_rows.clear();
+        self.e.clear();
+    }
+
+    /// The values of the block's rows at its slice `xb` of x, in `vals`.
+    fn eval(&mut self, xb: &[f64], vals: &mut Vec<f64>) {
+        self.sz[0] = 0.0;
+        self.sw[0] = 0.0;
+        for j in 1..=self.n {
+            self.sz[j] = xb[j - 1];
+            self.sw[j] = self.k3 * (self.sz[j] - self.sz[j - 1]) + self.gain * self.sw[j - 1];
+        }
+        vals.clear();
+        for f in &self.rows {
+            let s = f.segment;
+            vals.push(f.coef[0] * self.sz[s - 1] + f.coef[1] * self.sw[s - 1] + f.coef[2] * self.sz[s]);
+        }
+    }
+
+    fn problem<'a>(&'a self, sigma: f64, u: &'a [f64], c: &'a [f64]) -> ChainProblem<'a> {
+        ChainProblem {
+            n: self.n,
+            k3: self.k3,
+            gain: self.gain,
+            sigma,
+            low_rank: u,
+            low_rank_weights: c,
+            q: &self.q,
+            g: &self.g,
+            h: &self.h,
+            bounds: &self.bnd,
+            e_rows: &self.e_rows,
+            e: &self.e,
+        }
+    }
+}
+
+/// Splits chain rows into their blocks.
+fn chain_blocks(cons: &ChainRows) -> Result<Vec<ChainBlock>, PlanError> {
+    let n = cons.n;
+    let nb = cons.ncols / n.max(1);
+    // |w_j| ≤ c_j·‖z‖∞: c_1 = |k3|, c_j = 2|k3| + |gain|·c_{j−1}.
+    let mut vel_l1 = vec![0.0; n + 1];
+    for j in 1..=n {
+        let twice = if j == 1 { 1.0 } else { 2.0 };
+        vel_l1[j] = twice * cons.k3.abs() + cons.gain.abs() * vel_l1[j - 1];
+    }
+    let mut out: Vec<ChainBlock> = (0..nb)
+        .map(|b| ChainBlock {
+            offset: b * n,
+            n,
+            k3: cons.k3,
+            gain: cons.gain,
+            rows: Vec::new(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+            l1: Vec::new(),
+            bounds: vec![(f64::NEG_INFINITY, f64::INFINITY); n],
+            ws: ChainWorkspace::default(),
+            g: Vec::new(),
+            h: Vec::new(),
+            bnd: Vec::new(),
+            e_rows: Vec::new(),
+            e: Vec::new(),
+            q: vec![0.0; n],
+            d: vec![0.0; n],
+            sz: vec![0.0; n + 1],
+            sw: vec![0.0; n + 1],
+            u: Vec::new(),
+            c: Vec::new(),
+        })
+        .collect();
+    for row in &cons.rows {
+        let Some(blk) = out.get_mut(row.block) else {
+            return Err(PlanError::Solver("a chain row lies outside the QP blocks".into()));
+        };
+        let [a0, a1, a2] = row.coef;
+        if !row.is_equality() && a0 == 0.0 && a1 == 0.0 && a2 != 0.0 {
+            let c = row.segment - 1;
+            let (l, u) = if a2 > 0.0 {
+                (row.lower / a2, row.upper / a2)
+            } else {
+                (row.upper / a2, row.lower / a2)
+            };
+            blk.bounds[c] = (blk.bounds[c].0.max(l), blk.bounds[c].1.min(u));
+            continue;
+        }
+        blk.rows.push(ChainForm {
+            segment: row.segment,
+            coef: row.coef,
+        });
+        blk.lower.push(row.lower);
+        blk.upper.push(row.upper);
+        blk.l1.push(a0.abs() + a2.abs() + a1.abs() * vel_l1[row.segment - 1]);
+    }
+    Ok(out)
+}
+
+/// [`StepQp::solve`] for chain blocks.
+fn solve_chain(
+    blocks: &mut [ChainBlock],
+    settings: Settings,
+    x: &[f64],
+    g: &[f64],
+    hessian: &BlockBfgs,
+    radius: f64,
+    d: &mut [f64],
+) -> Result<QpResult, PlanError> {
+    let mut vals = Vec::new();
+    for (bi, blk) in blocks.iter_mut().enumerate() {
+        let Some(model) = hessian.limited(bi) else {
+            return Err(PlanError::Solver("chain QP rows need the limited-memory Hessian".into()));
+        };
+        let (o, n) = (blk.offset, blk.n);
+        let xb = &x[o..o + n];
+        blk.clear();
+        blk.eval(xb, &mut vals);
+        for (r, &ax) in vals.iter().enumerate() {
+            let (l, u, f) = (blk.lower[r], blk.upper[r], blk.rows[r]);
+            if l == u {
+                blk.e_rows.push(f);
+                blk.e.push(l - ax);
+                continue;
+            }
+            let reach = blk.l1[r] * radius * (1.0 + 1e-9);
+            if u.is_finite() && u - ax <= reach {
+                blk.g.push(f);
+                blk.h.push((u - ax).max(0.0));
+            }
+            if l.is_finite() && ax - l <= reach {
+                blk.g.push(ChainForm {
+                    segment: f.segment,
+                    coef: f.coef.map(|v| -v),
+                });
+                blk.h.push((ax - l).max(0.0));
+            }
+        }
+        trust_bounds(&blk.bounds, xb, radius, &mut blk.bnd);
+        blk.q.copy_from_slice(&g[o..o + n]);
+        let (mut u, mut c) = (std::mem::take(&mut blk.u), std::mem::take(&mut blk.c));
+        model.low_rank(&mut u, &mut c);
+        let mut ws = std::mem::take(&mut blk.ws);
+        let mut step = std::mem::take(&mut blk.d);
+        let result = ipm_chain::solve(&blk.problem(model.sigma(), &u, &c), settings, &mut ws, &mut step);
+        (blk.u, blk.c, blk.ws) = (u, c, ws);
+        d[o..o + n].copy_from_slice(&step);
+        blk.d = step;
+        if let Err(f) = result {
+            return Ok(QpResult::Failed(f.to_string()));
+        }
+    }
+    Ok(QpResult::Step)
+}
+
 /// Phase 1: the point of the constraint set nearest to `guess` in the Euclidean norm, block by
 /// block (`size` variables each).
 pub(crate) fn project(
@@ -216,6 +424,10 @@ pub(crate) fn project(
         max_iterations: options.projection_max_iterations,
         tolerance: options.tolerance,
         step_fraction: options.step_fraction,
+    };
+    let cons = match cons {
+        ReducedRows::Sparse(c) => c,
+        ReducedRows::Chain(c) => return project_chain(c, guess, settings),
     };
     let mut out = guess.to_vec();
     let mut identity: Vec<f64> = Vec::new();
@@ -278,6 +490,58 @@ pub(crate) fn project(
         ipm::solve(&pr, settings, &mut blk.ws, &mut blk.d)
             .map_err(|f| PlanError::Infeasible { status: f.to_string() })?;
         out[o..o + n].copy_from_slice(&blk.d);
+    }
+    Ok(out)
+}
+
+/// [`project`] for chain rows: P = I.
+fn project_chain(cons: &ChainRows, guess: &[f64], settings: Settings) -> Result<Vec<f64>, PlanError> {
+    let mut out = guess.to_vec();
+    for mut blk in chain_blocks(cons)? {
+        let (o, n) = (blk.offset, blk.n);
+        for r in 0..blk.rows.len() {
+            let (l, u, f) = (blk.lower[r], blk.upper[r], blk.rows[r]);
+            if l == u {
+                blk.e_rows.push(f);
+                blk.e.push(l);
+                continue;
+            }
+            if u.is_finite() {
+                blk.g.push(f);
+                blk.h.push(u);
+            }
+            if l.is_finite() {
+                blk.g.push(ChainForm {
+                    segment: f.segment,
+                    coef: f.coef.map(|v| -v),
+                });
+                blk.h.push(-l);
+            }
+        }
+        for (i, &(lo, hi)) in blk.bounds.iter().enumerate() {
+            if hi.is_finite() {
+                blk.bnd.push(Bound {
+                    index: i,
+                    sign: 1.0,
+                    h: hi,
+                });
+            }
+            if lo.is_finite() {
+                blk.bnd.push(Bound {
+                    index: i,
+                    sign: -1.0,
+                    h: -lo,
+                });
+            }
+        }
+        for i in 0..n {
+            blk.q[i] = -guess[o + i];
+        }
+        let mut ws = ChainWorkspace::default();
+        let mut d = vec![0.0; n];
+        ipm_chain::solve(&blk.problem(1.0, &[], &[]), settings, &mut ws, &mut d)
+            .map_err(|f| PlanError::Infeasible { status: f.to_string() })?;
+        out[o..o + n].copy_from_slice(&d);
     }
     Ok(out)
 }

@@ -31,7 +31,8 @@
 
 use super::PlanError;
 use crate::mission::{DroneInfo, Motion};
-use crate::trajectory::{FeasibilityConstants, InitialState, Layout, LinearConstraints};
+use super::bfgs::LONG_BLOCK;
+use crate::trajectory::{FeasibilityConstants, InitialState, Layout, LinearConstraints, RowInfo};
 
 /// Coefficients below this (relative to the row's largest) are rounding of exact zeros.
 const ZERO: f64 = 1e-12;
@@ -59,14 +60,61 @@ pub(crate) struct Reduction {
     len: usize,
     /// x at z = 0.
     x0: Vec<f64>,
-    /// Free velocity: the response of waypoint j's velocity on one axis to that axis's free
-    /// positions, N × n row-major (the same for every drone and axis); positions are z itself.
-    m_vel: Vec<f64>,
+    /// The velocity recursion w_j = k3·(z_j − z_{j−1}) + gain·w_{j−1} (from w = z = 0 at the
+    /// last fixed waypoint) by which one axis's free waypoint velocities respond to its free
+    /// positions; both zero for stop-and-go, whose velocities are not variables.
+    k3: f64,
+    gain: f64,
+    /// `lag_response[l]`: the velocity w_{i+l} that a unit z_i alone causes (the recursion is
+    /// time-invariant, so one column of the dense map serves every column); the dense rows of
+    /// short blocks read it, O(n) storage instead of the N × n map.
+    lag_response: Vec<f64>,
+}
+
+/// The reduced rows, in the form the solver of the block size reads: compressed rows over z
+/// for the dense IPM, or chain rows (O(1) entries each) for long horizons.
+#[derive(Clone, Debug)]
+pub(crate) enum ReducedRows {
+    Sparse(SparseRows),
+    Chain(ChainRows),
+}
+
+/// Rows in chain form, for blocks of more than [`LONG_BLOCK`] waypoints: every row lies on one
+/// (drone, axis) block of `n` consecutive variables z_1 … z_n and reads
+/// `α·z_{s−1} + β·w_{s−1} + γ·z_s` for one free segment s = 1 … n, with z_0 = w_0 = 0 and w
+/// the velocity recursion w_j = k3·(z_j − z_{j−1}) + gain·w_{j−1}. It is exact: the velocity
+/// of a later waypoint is one recursion step from the segment's own state, so no coefficient
+/// is dropped, and applying a row to z costs O(n) for all rows of a block together.
+#[derive(Clone, Debug)]
+pub(crate) struct ChainRows {
+    pub(crate) ncols: usize,
+    /// Variables per block.
+    pub(crate) n: usize,
+    pub(crate) k3: f64,
+    pub(crate) gain: f64,
+    pub(crate) rows: Vec<ChainRow>,
+}
+
+/// One chain row: `lower ≤ coef·(z_{s−1}, w_{s−1}, z_s) ≤ upper` on block `block`, segment
+/// `segment` = s (1-based).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ChainRow {
+    pub(crate) block: usize,
+    pub(crate) segment: usize,
+    pub(crate) coef: [f64; 3],
+    pub(crate) lower: f64,
+    pub(crate) upper: f64,
+}
+
+impl ChainRow {
+    pub(crate) fn is_equality(&self) -> bool {
+        self.lower == self.upper
+    }
 }
 
 /// Rows `lower ≤ a·z ≤ upper` in compressed-row form.
 #[derive(Clone, Debug)]
-pub(crate) struct ReducedRows {
+pub(crate) struct SparseRows {
     pub(crate) ncols: usize,
     row_start: Vec<usize>,
     cols: Vec<usize>,
@@ -98,7 +146,7 @@ pub(crate) struct Affine {
     pub(crate) constant: f64,
 }
 
-impl ReducedRows {
+impl SparseRows {
     pub(crate) fn len(&self) -> usize {
         self.lower.len()
     }
@@ -193,8 +241,21 @@ impl Reduction {
             drones: vars,
             len: offset,
             x0,
-            m_vel: vec![0.0; segments * n],
+            k3: 0.0,
+            gain: 0.0,
+            lag_response: vec![0.0; n],
         };
+        if layout.motion() == Motion::FreeVelocity {
+            let c = FeasibilityConstants::new(layout.waypoint_period());
+            (red.k3, red.gain) = (c.k3_end, c.v0_end_gain);
+            let (mut v, mut p) = (0.0, 0.0);
+            for (lag, out) in red.lag_response.iter_mut().enumerate() {
+                let pn = if lag == 0 { 1.0 } else { 0.0 };
+                v = c.k3_end * (pn - p) + c.v0_end_gain * v;
+                p = pn;
+                *out = v;
+            }
+        }
         // x₀: free axes from the fixed state with zero positions, held axes at the fixed state.
         let mut x0 = std::mem::take(&mut red.x0);
         for d in 0..layout.drones() {
@@ -205,20 +266,6 @@ impl Reduction {
             }
         }
         red.x0 = x0;
-        // M: one axis's velocity response to each unit position, from a zero state.
-        if layout.motion() == Motion::FreeVelocity {
-            let c = FeasibilityConstants::new(layout.waypoint_period());
-            for col in 0..n {
-                let mut v = 0.0;
-                let mut p = 0.0;
-                for j in fixed + 1..=segments {
-                    let pn = if j - fixed - 1 == col { 1.0 } else { 0.0 };
-                    v = c.k3_end * (pn - p) + c.v0_end_gain * v;
-                    p = pn;
-                    red.m_vel[(j - 1) * n + col] = v;
-                }
-            }
-        }
         red
     }
 
@@ -334,7 +381,7 @@ impl Reduction {
         }
     }
 
-    /// x = x₀ + M·z.
+    /// x = x₀ + M·z, by the velocity recursion: O(n) per axis.
     pub(crate) fn expand(&self, z: &[f64], x: &mut [f64]) {
         let l = &self.layout;
         let (n, f) = (self.n, self.fixed);
@@ -342,21 +389,20 @@ impl Reduction {
         for (d, dv) in self.drones.iter().enumerate() {
             for (rank, &a) in dv.axes.iter().enumerate() {
                 let za = &z[dv.offset + rank * n..dv.offset + (rank + 1) * n];
-                for j in f + 1..=l.segments() {
-                    x[l.pos(d, j, a)] += za[j - f - 1];
-                }
-                for j in f + 1..=l.segments() {
+                let (mut prev, mut w) = (0.0, 0.0);
+                for (j, &zj) in (f + 1..=l.segments()).zip(za) {
+                    x[l.pos(d, j, a)] += zj;
                     if let Some(i) = l.vel(d, j, a) {
-                        // Waypoint j's velocity depends on positions up to j only.
-                        let row = &self.m_vel[(j - 1) * n..(j - 1) * n + (j - f)];
-                        x[i] += row.iter().zip(za).map(|(m, zi)| m * zi).sum::<f64>();
+                        w = self.k3 * (zj - prev) + self.gain * w;
+                        x[i] += w;
                     }
+                    prev = zj;
                 }
             }
         }
     }
 
-    /// g_z = Mᵀ·g_x.
+    /// g_z = Mᵀ·g_x: the adjoint of [`expand`](Self::expand)'s recursion, run backward.
     pub(crate) fn pull_back(&self, gx: &[f64], gz: &mut [f64]) {
         let l = &self.layout;
         let (n, f) = (self.n, self.fixed);
@@ -364,15 +410,15 @@ impl Reduction {
         for (d, dv) in self.drones.iter().enumerate() {
             for (rank, &a) in dv.axes.iter().enumerate() {
                 let ga = &mut gz[dv.offset + rank * n..dv.offset + (rank + 1) * n];
-                for j in f + 1..=l.segments() {
-                    ga[j - f - 1] += gx[l.pos(d, j, a)];
-                    if let Some(i) = l.vel(d, j, a) {
-                        let g = gx[i];
-                        if g != 0.0 {
-                            let row = &self.m_vel[(j - 1) * n..(j - 1) * n + (j - f)];
-                            for (o, m) in ga.iter_mut().zip(row) {
-                                *o += m * g;
-                            }
+                // λ_j = ∂/∂w_j of the pulled-back function: g_v(j) + gain·λ_{j+1}.
+                let mut lambda = 0.0;
+                for (i, j) in (f + 1..l.segments() + 1).enumerate().rev() {
+                    ga[i] += gx[l.pos(d, j, a)];
+                    if let Some(c) = l.vel(d, j, a) {
+                        lambda = gx[c] + self.gain * lambda;
+                        ga[i] += self.k3 * lambda;
+                        if i > 0 {
+                            ga[i - 1] -= self.k3 * lambda;
                         }
                     }
                 }
@@ -428,8 +474,9 @@ impl Reduction {
                 continue;
             }
             if is_vel {
-                let row = &self.m_vel[(j - 1) * self.n..(j - 1) * self.n + (j - f)];
-                for (col, &m) in row.iter().enumerate() {
+                // Waypoint j's velocity depends on the free positions up to j only.
+                for col in 0..j - f {
+                    let m = self.lag_response[j - f - 1 - col];
                     if m != 0.0 {
                         add(first + col, v * m, acc);
                     }
@@ -452,10 +499,20 @@ impl Reduction {
         out
     }
 
-    /// The rows of `cons` in z, for the dense IPM. A row that becomes constant must hold at x₀
-    /// and is dropped.
+    /// The rows of `cons` in z, for the interior-point QPs: compressed rows when a block has at
+    /// most [`LONG_BLOCK`] variables, chain rows otherwise. A row that becomes constant must
+    /// hold at x₀ and is dropped.
     pub(crate) fn constrain(&self, cons: &LinearConstraints) -> Result<ReducedRows, PlanError> {
-        let mut rows = ReducedRows {
+        if self.n > LONG_BLOCK {
+            self.constrain_chain(cons).map(ReducedRows::Chain)
+        } else {
+            self.constrain_sparse(cons).map(ReducedRows::Sparse)
+        }
+    }
+
+    /// The rows as compressed rows over z (dense prefixes for free-velocity rows).
+    pub(crate) fn constrain_sparse(&self, cons: &LinearConstraints) -> Result<SparseRows, PlanError> {
+        let mut rows = SparseRows {
             ncols: self.len,
             row_start: vec![0],
             cols: Vec::new(),
@@ -472,16 +529,7 @@ impl Reduction {
             let a = self.affine(row.cols, row.vals, 0.0, &mut acc);
             let constant = a.constant;
             if a.cols.is_empty() {
-                let ok =
-                    constant >= row.lower - CONSTANT_ROW_TOLERANCE && constant <= row.upper + CONSTANT_ROW_TOLERANCE;
-                if !ok {
-                    return Err(PlanError::Infeasible {
-                        status: format!(
-                            "{} is fixed at {constant}, outside [{}, {}]",
-                            row.info, row.lower, row.upper
-                        ),
-                    });
-                }
+                check_constant(&row.info, constant, row.lower, row.upper)?;
                 continue;
             }
             rows.cols.extend_from_slice(&a.cols);
@@ -491,5 +539,96 @@ impl Reduction {
             rows.upper.push(row.upper - constant);
         }
         Ok(rows)
+    }
+
+    /// The rows in chain form ([`ChainRows`]).
+    pub(crate) fn constrain_chain(&self, cons: &LinearConstraints) -> Result<ChainRows, PlanError> {
+        let mut out = ChainRows {
+            ncols: self.len,
+            n: self.n,
+            k3: self.k3,
+            gain: self.gain,
+            rows: Vec::new(),
+        };
+        let f = self.fixed;
+        let mut terms: Vec<(usize, usize, bool, f64)> = Vec::new();
+        for row in cons.rows() {
+            let constant: f64 = row.cols.iter().zip(row.vals).map(|(&c, &v)| v * self.x0[c]).sum();
+            terms.clear();
+            let mut scale = 0.0f64;
+            for (&c, &v) in row.cols.iter().zip(row.vals) {
+                scale = scale.max(v.abs());
+                let e = self.entry(c);
+                if e.k <= f {
+                    continue;
+                }
+                let Some(first) = self.zindex(e.drone, f + 1, e.axis) else {
+                    continue;
+                };
+                terms.push((first / self.n, e.k - f, e.velocity, v));
+            }
+            let Some(&(block, _, _, _)) = terms.first() else {
+                check_constant(&row.info, constant, row.lower, row.upper)?;
+                continue;
+            };
+            let segment = terms.iter().map(|t| t.1).max().unwrap_or(1);
+            // (α, β, γ) on (z_{s−1}, w_{s−1}, z_s).
+            let mut coef = [0.0; 3];
+            for &(b, j, velocity, v) in &terms {
+                if b != block {
+                    return Err(PlanError::Solver(format!("{} couples two QP blocks", row.info)));
+                }
+                match (j == segment, velocity) {
+                    (true, false) => coef[2] += v,
+                    // w_s = k3·(z_s − z_{s−1}) + gain·w_{s−1}: one step of the recursion.
+                    (true, true) => {
+                        coef[2] += v * self.k3;
+                        coef[0] -= v * self.k3;
+                        coef[1] += v * self.gain;
+                    }
+                    (false, false) if j + 1 == segment => coef[0] += v,
+                    (false, true) if j + 1 == segment => coef[1] += v,
+                    _ => {
+                        return Err(PlanError::Solver(format!(
+                            "{} spans more than one segment, which chain rows cannot hold",
+                            row.info
+                        )));
+                    }
+                }
+            }
+            if segment == 1 {
+                // z_0 = w_0 = 0: the last fixed state is data, already in the constant.
+                coef[0] = 0.0;
+                coef[1] = 0.0;
+            }
+            for c in &mut coef {
+                if c.abs() <= ZERO * scale.max(1.0) {
+                    *c = 0.0;
+                }
+            }
+            if coef == [0.0; 3] {
+                check_constant(&row.info, constant, row.lower, row.upper)?;
+                continue;
+            }
+            out.rows.push(ChainRow {
+                block,
+                segment,
+                coef,
+                lower: row.lower - constant,
+                upper: row.upper - constant,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// A row that no free variable enters must already hold at x₀.
+fn check_constant(info: &RowInfo, constant: f64, lower: f64, upper: f64) -> Result<(), PlanError> {
+    if constant >= lower - CONSTANT_ROW_TOLERANCE && constant <= upper + CONSTANT_ROW_TOLERANCE {
+        Ok(())
+    } else {
+        Err(PlanError::Infeasible {
+            status: format!("{info} is fixed at {constant}, outside [{lower}, {upper}]"),
+        })
     }
 }

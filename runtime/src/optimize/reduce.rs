@@ -381,20 +381,28 @@ impl Reduction {
         }
     }
 
-    /// x = x₀ + M·z, by the velocity recursion: O(n) per axis.
+    /// x = x₀ + M·z. Long blocks run the velocity recursion, O(n) per axis; short ones sum
+    /// the dense rows of M from `lag_response`, O(n²) but with the
+    /// rounding the tuned short-horizon benchmarks (`docs/benchmarks.md`) were measured with.
     pub(crate) fn expand(&self, z: &[f64], x: &mut [f64]) {
         let l = &self.layout;
         let (n, f) = (self.n, self.fixed);
+        let long = n > LONG_BLOCK;
         x.copy_from_slice(&self.x0);
         for (d, dv) in self.drones.iter().enumerate() {
             for (rank, &a) in dv.axes.iter().enumerate() {
                 let za = &z[dv.offset + rank * n..dv.offset + (rank + 1) * n];
                 let (mut prev, mut w) = (0.0, 0.0);
-                for (j, &zj) in (f + 1..=l.segments()).zip(za) {
+                for (i, (j, &zj)) in (f + 1..=l.segments()).zip(za).enumerate() {
                     x[l.pos(d, j, a)] += zj;
-                    if let Some(i) = l.vel(d, j, a) {
-                        w = self.k3 * (zj - prev) + self.gain * w;
-                        x[i] += w;
+                    if let Some(c) = l.vel(d, j, a) {
+                        if long {
+                            w = self.k3 * (zj - prev) + self.gain * w;
+                        } else {
+                            // Waypoint j's velocity depends on positions up to j only.
+                            w = (0..=i).map(|col| self.lag_response[i - col] * za[col]).sum::<f64>();
+                        }
+                        x[c] += w;
                     }
                     prev = zj;
                 }
@@ -402,7 +410,8 @@ impl Reduction {
         }
     }
 
-    /// g_z = Mᵀ·g_x: the adjoint of [`expand`](Self::expand)'s recursion, run backward.
+    /// g_z = Mᵀ·g_x: the adjoint of [`expand`](Self::expand), as the recursion run backward for
+    /// long blocks and by the dense rows for short ones.
     pub(crate) fn pull_back(&self, gx: &[f64], gz: &mut [f64]) {
         let l = &self.layout;
         let (n, f) = (self.n, self.fixed);
@@ -410,6 +419,20 @@ impl Reduction {
         for (d, dv) in self.drones.iter().enumerate() {
             for (rank, &a) in dv.axes.iter().enumerate() {
                 let ga = &mut gz[dv.offset + rank * n..dv.offset + (rank + 1) * n];
+                if n <= LONG_BLOCK {
+                    for (i, j) in (f + 1..=l.segments()).enumerate() {
+                        ga[i] += gx[l.pos(d, j, a)];
+                        if let Some(c) = l.vel(d, j, a) {
+                            let g = gx[c];
+                            if g != 0.0 {
+                                for col in 0..=i {
+                                    ga[col] += self.lag_response[i - col] * g;
+                                }
+                            }
+                        }
+                    }
+                    continue;
+                }
                 // λ_j = ∂/∂w_j of the pulled-back function: g_v(j) + gain·λ_{j+1}.
                 let mut lambda = 0.0;
                 for (i, j) in (f + 1..l.segments() + 1).enumerate().rev() {

@@ -163,8 +163,16 @@ impl BlockBfgs {
         let mut b = Self {
             block,
             blocks,
-            mats: if long { Vec::new() } else { vec![0.0; blocks * block * block] },
-            limited: if long { vec![Limited::new(block, scale); blocks] } else { Vec::new() },
+            mats: if long {
+                Vec::new()
+            } else {
+                vec![0.0; blocks * block * block]
+            },
+            limited: if long {
+                vec![Limited::new(block, scale); blocks]
+            } else {
+                Vec::new()
+            },
             updated: vec![false; blocks],
             bs: vec![0.0; block],
             r: vec![0.0; block],
@@ -356,6 +364,67 @@ mod tests {
         let bs: Vec<f64> = (0..3).map(|i| (0..3).map(|j| b.mats[i * 3 + j] * s[j]).sum()).collect();
         for i in 0..3 {
             assert!((bs[i] - y[i]).abs() < 1e-12, "{bs:?} vs {y:?}");
+        }
+    }
+
+    fn random_pairs(n: usize, count: usize) -> Vec<(Vec<f64>, Vec<f64>)> {
+        let mut rng = crate::optimize::starts::SplitMix64::new(21);
+        (0..count)
+            .map(|_| {
+                let s: Vec<f64> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+                // Curvature of either sign, so that some updates are damped.
+                let y: Vec<f64> = s
+                    .iter()
+                    .map(|v| v * rng.uniform(-0.5, 3.0) + rng.uniform(-0.1, 0.1))
+                    .collect();
+                (s, y)
+            })
+            .collect()
+    }
+
+    /// A long block keeps the secant condition of its newest (damped) pair, stays positive
+    /// definite through damped updates and more pairs than it keeps, and its low-rank form is
+    /// the matrix it applies.
+    #[test]
+    fn limited_memory_blocks_are_secant_and_positive_definite() {
+        let n = LONG_BLOCK + 7;
+        let o = HessianOptions::default();
+        let mut b = BlockBfgs::new(2, n, 1.0);
+        assert!(b.mats.is_empty() && b.limited.len() == 2);
+        for (s, y) in random_pairs(n, 3 * MEMORY) {
+            let (s2, y2): (Vec<f64>, Vec<f64>) = (
+                s.iter().chain(&s).copied().collect(),
+                y.iter().chain(&y).copied().collect(),
+            );
+            b.update(&s2, &y2, &o);
+            let l = &b.limited[0];
+            let last = l.s.len() - 1;
+            let mut bs = vec![0.0; n];
+            l.apply_first(l.s.len(), &l.s[last], &mut bs);
+            for (a, r) in bs.iter().zip(&l.r[last]) {
+                assert!((a - r).abs() <= 1e-9 * r.abs().max(1.0), "B·s = {a}, r = {r}");
+            }
+            assert!(b.quad(&s2) > 0.0);
+        }
+        assert_eq!(b.limited[0].s.len(), MEMORY);
+        let l = b.limited(0).unwrap();
+        let dense = b.matrix(0);
+        let (mut u, mut c) = (Vec::new(), Vec::new());
+        l.low_rank(&mut u, &mut c);
+        for i in 0..n {
+            for j in 0..n {
+                let lr: f64 = u.chunks_exact(n).zip(&c).map(|(v, w)| w * v[i] * v[j]).sum();
+                let expect = lr + if i == j { l.sigma() } else { 0.0 };
+                assert!((dense[i * n + j] - expect).abs() < 1e-9 * expect.abs().max(1.0));
+            }
+        }
+        // Restricted to the trailing variables it stays a positive definite model, dense
+        // once the block is short.
+        for drop in [3, n - LONG_BLOCK] {
+            let t = b.trailing(drop);
+            assert_eq!(t.limited.is_empty(), n - drop <= LONG_BLOCK);
+            let d: Vec<f64> = (0..2 * (n - drop)).map(|i| ((i * 7) % 5) as f64 - 2.0).collect();
+            assert!(t.quad(&d) > 0.0);
         }
     }
 }

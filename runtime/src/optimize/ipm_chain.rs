@@ -361,11 +361,7 @@ pub(crate) fn solve(
     let tol = settings.tolerance;
     let mut best = (f64::INFINITY, 0u32);
     let mut failure = Failure::MaxIterations;
-    let gmax = pr
-        .g
-        .iter()
-        .flat_map(|f| f.coef)
-        .fold(1.0f64, |a, v| a.max(v.abs()));
+    let gmax = pr.g.iter().flat_map(|f| f.coef).fold(1.0f64, |a, v| a.max(v.abs()));
     // G·v for the chain and bound rows together.
     let apply_g = |v: &[f64], out: &mut [f64], sz: &mut [f64], sw: &mut [f64]| {
         pr.states(v, sz, sw);
@@ -396,7 +392,13 @@ pub(crate) fn solve(
     for j in 0..me {
         ws.unit.fill(0.0);
         ws.unit[j] = 1.0;
-        pr.pull(pr.e_rows, &ws.unit, &mut ws.sz, &mut ws.sw, &mut e_dense[j * n..(j + 1) * n]);
+        pr.pull(
+            pr.e_rows,
+            &ws.unit,
+            &mut ws.sz,
+            &mut ws.sw,
+            &mut e_dense[j * n..(j + 1) * n],
+        );
     }
     for it in 0..settings.max_iterations {
         // Residuals: r_d = P d + q + Gᵀz + Eᵀy, r_p = G d + s − h, r_e = E d − e.
@@ -538,4 +540,216 @@ pub(crate) fn solve(
         return Ok(best.1);
     }
     Err(failure)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::ipm::{self, Problem, Workspace};
+    use super::*;
+    use crate::optimize::starts::SplitMix64;
+
+    /// A random chain QP with every kind of row, and its dense twin for [`ipm::solve`].
+    struct Case {
+        n: usize,
+        u: Vec<f64>,
+        c: Vec<f64>,
+        q: Vec<f64>,
+        g: Vec<ChainForm>,
+        h: Vec<f64>,
+        bounds: Vec<Bound>,
+        e_rows: Vec<ChainForm>,
+        e: Vec<f64>,
+    }
+
+    impl Case {
+        fn new(seed: u64, n: usize) -> Self {
+            let mut rng = SplitMix64::new(seed);
+            let mut form = |rng: &mut SplitMix64| ChainForm {
+                segment: 1 + (rng.uniform(0.0, n as f64) as usize).min(n - 1),
+                coef: [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(0.2, 1.5)],
+            };
+            let g: Vec<ChainForm> = (0..3 * n).map(|_| form(&mut rng)).collect();
+            let h = (0..g.len()).map(|_| rng.uniform(0.05, 0.5)).collect();
+            let bounds = (0..n)
+                .flat_map(|i| [1.0, -1.0].map(|sign| Bound { index: i, sign, h: 0.8 }))
+                .collect();
+            let e_rows = vec![form(&mut rng)];
+            let u: Vec<f64> = (0..3 * n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            Self {
+                n,
+                u,
+                // Two positive terms and a small negative one: P stays positive definite.
+                c: vec![0.7, 0.3, -0.005],
+                q: (0..n).map(|_| rng.uniform(-3.0, 3.0)).collect(),
+                g,
+                h,
+                bounds,
+                e_rows,
+                e: vec![0.05],
+            }
+        }
+
+        fn problem(&self) -> ChainProblem<'_> {
+            ChainProblem {
+                n: self.n,
+                k3: 1.875,
+                gain: -0.875,
+                sigma: 0.9,
+                low_rank: &self.u,
+                low_rank_weights: &self.c,
+                q: &self.q,
+                g: &self.g,
+                h: &self.h,
+                bounds: &self.bounds,
+                e_rows: &self.e_rows,
+                e: &self.e,
+            }
+        }
+    }
+
+    /// The forms as dense rows over d.
+    fn dense_rows(pr: &ChainProblem<'_>, forms: &[ChainForm]) -> Vec<f64> {
+        let n = pr.n;
+        let (mut gz, mut gw) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+        let mut out = vec![0.0; forms.len() * n];
+        for (r, f) in forms.iter().enumerate() {
+            pr.pull(
+                std::slice::from_ref(f),
+                &[1.0],
+                &mut gz,
+                &mut gw,
+                &mut out[r * n..(r + 1) * n],
+            );
+        }
+        out
+    }
+
+    fn dense_p(pr: &ChainProblem<'_>) -> Vec<f64> {
+        let n = pr.n;
+        let mut p = vec![0.0; n * n];
+        let mut e = vec![0.0; n];
+        for j in 0..n {
+            e.fill(0.0);
+            e[j] = 1.0;
+            pr.apply_p(&e, &mut p[j * n..(j + 1) * n]);
+        }
+        p
+    }
+
+    #[test]
+    fn pull_is_the_adjoint_of_the_forms() {
+        let case = Case::new(3, 50);
+        let pr = case.problem();
+        let mut rng = SplitMix64::new(4);
+        let d: Vec<f64> = (0..pr.n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let y: Vec<f64> = (0..pr.g.len()).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let (mut z, mut w) = (vec![0.0; pr.n + 1], vec![0.0; pr.n + 1]);
+        pr.states(&d, &mut z, &mut w);
+        let gd: f64 = pr.g.iter().zip(&y).map(|(f, yr)| f.eval(&z, &w) * yr).sum();
+        let mut gty = vec![0.0; pr.n];
+        pr.pull(pr.g, &y, &mut z, &mut w, &mut gty);
+        let dg: f64 = d.iter().zip(&gty).map(|(a, b)| a * b).sum();
+        assert!((gd - dg).abs() <= 1e-12 * gd.abs().max(1.0), "{gd} vs {dg}");
+    }
+
+    /// The Riccati and Woodbury solve inverts K = P + GᵀWG + diag exactly.
+    #[test]
+    fn the_factor_inverts_the_normal_matrix() {
+        let case = Case::new(5, 60);
+        let pr = case.problem();
+        let n = pr.n;
+        let mut rng = SplitMix64::new(6);
+        // Weights spanning the range an interior-point method meets near a solution.
+        let wg: Vec<f64> = (0..pr.g.len()).map(|_| 10f64.powf(rng.uniform(-6.0, 6.0))).collect();
+        let wb: Vec<f64> = (0..pr.bounds.len())
+            .map(|_| 10f64.powf(rng.uniform(-6.0, 3.0)))
+            .collect();
+        let mut f = Factor::default();
+        assert!(f.factor(&pr, &wg, &wb));
+        let rows = dense_rows(&pr, pr.g);
+        let mut k = dense_p(&pr);
+        for (r, &w) in wg.iter().enumerate() {
+            let a = &rows[r * n..(r + 1) * n];
+            for i in 0..n {
+                for j in 0..n {
+                    k[i * n + j] += w * a[i] * a[j];
+                }
+            }
+        }
+        for (b, &w) in pr.bounds.iter().zip(&wb) {
+            k[b.index * n + b.index] += w;
+        }
+        let v: Vec<f64> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let mut x = v.clone();
+        f.solve(&pr, &mut x);
+        for i in 0..n {
+            let kx: f64 = (0..n).map(|j| k[i * n + j] * x[j]).sum();
+            let scale: f64 = (0..n).map(|j| (k[i * n + j] * x[j]).abs()).sum::<f64>().max(1.0);
+            assert!((kx - v[i]).abs() <= 1e-8 * scale, "row {i}: {kx} vs {}", v[i]);
+        }
+    }
+
+    /// The chain method and the dense method reach the same minimiser.
+    #[test]
+    fn agrees_with_the_dense_method() {
+        let settings = Settings {
+            max_iterations: 80,
+            tolerance: 1e-10,
+            step_fraction: 0.99,
+        };
+        let mut solved = 0;
+        for (seed, n) in [(1, 40), (2, 77), (9, 33), (10, 34), (11, 120)] {
+            let case = Case::new(seed, n);
+            let pr = case.problem();
+            let mut d = vec![0.0; n];
+            let chain = solve(&pr, settings, &mut ChainWorkspace::default(), &mut d);
+            let g = dense_rows(&pr, pr.g);
+            let e_rows = dense_rows(&pr, pr.e_rows);
+            let p = dense_p(&pr);
+            let spans = vec![(0, n); pr.g.len()];
+            let dense = Problem {
+                n,
+                p: &p,
+                q: pr.q,
+                g: &g,
+                spans: &spans,
+                h: pr.h,
+                bounds: pr.bounds,
+                e_rows: &e_rows,
+                e: pr.e,
+            };
+            let mut reference = vec![0.0; n];
+            let dres = ipm::solve(&dense, settings, &mut Workspace::default(), &mut reference);
+            // Both succeed or both fail (a random case can be infeasible).
+            assert_eq!(chain.is_ok(), dres.is_ok(), "seed {seed}: {chain:?} vs {dres:?}");
+            if chain.is_err() {
+                continue;
+            }
+            solved += 1;
+            // The minimiser is unique (P ≻ 0, its smallest eigenvalue above 0.5 here); both methods
+            // stop within their tolerance of it, which bounds the objective gap more tightly than
+            // the distance.
+            for (a, b) in d.iter().zip(&reference) {
+                assert!((a - b).abs() < 1e-3, "seed {seed}: {a} vs {b}");
+            }
+            let objective = |d: &[f64]| {
+                let mut pd = vec![0.0; n];
+                pr.apply_p(d, &mut pd);
+                d.iter()
+                    .zip(&pd)
+                    .zip(pr.q)
+                    .map(|((x, p), q)| 0.5 * x * p + q * x)
+                    .sum::<f64>()
+            };
+            assert!((objective(&d) - objective(&reference)).abs() < 1e-7 * objective(&reference).abs().max(1.0));
+            // And it is feasible: every row and bound holds.
+            let (mut z, mut w) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+            pr.states(&d, &mut z, &mut w);
+            for (f, h) in pr.g.iter().zip(pr.h) {
+                assert!(f.eval(&z, &w) <= h + 1e-8);
+            }
+            assert!((pr.e_rows[0].eval(&z, &w) - pr.e[0]).abs() < 1e-8);
+        }
+        assert!(solved >= 3, "only {solved} cases were feasible");
+    }
 }

@@ -369,7 +369,9 @@ fn solve_chain(
     let mut vals = Vec::new();
     for (bi, blk) in blocks.iter_mut().enumerate() {
         let Some(model) = hessian.limited(bi) else {
-            return Err(PlanError::Solver("chain QP rows need the limited-memory Hessian".into()));
+            return Err(PlanError::Solver(
+                "chain QP rows need the limited-memory Hessian".into(),
+            ));
         };
         let (o, n) = (blk.offset, blk.n);
         let xb = &x[o..o + n];

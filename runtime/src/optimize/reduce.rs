@@ -30,8 +30,8 @@
 //! satisfies the original rows whenever z satisfies the reduced ones.
 
 use super::PlanError;
-use crate::mission::{DroneInfo, Motion};
 use super::bfgs::LONG_BLOCK;
+use crate::mission::{DroneInfo, Motion};
 use crate::trajectory::{FeasibilityConstants, InitialState, Layout, LinearConstraints, RowInfo};
 
 /// Coefficients below this (relative to the row's largest) are rounding of exact zeros.
@@ -653,5 +653,235 @@ fn check_constant(info: &RowInfo, constant: f64, lower: f64, upper: f64) -> Resu
         Err(PlanError::Infeasible {
             status: format!("{info} is fixed at {constant}, outside [{lower}, {upper}]"),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::{Aabb, DroneInfo};
+    use crate::optimize::starts::SplitMix64;
+    use crate::trajectory::FeasibilityOptions;
+
+    /// A free drone and a planar one, with loose bounds so that random small waypoints are
+    /// feasible (the rows of fixed segments must hold at x₀).
+    fn fleet() -> ([DroneInfo; 2], [InitialState; 2]) {
+        let drones = [
+            DroneInfo::new("a", [50.0; 3], [80.0; 3]),
+            DroneInfo::new("b", [40.0; 3], [90.0; 3]).with_altitude(Some(1.0)),
+        ];
+        let init = [
+            InitialState {
+                pos: [0.1, -0.2, 0.5],
+                vel: [0.3, 0.1, -0.2],
+            },
+            InitialState {
+                pos: [1.0, 0.5, 1.0],
+                vel: [-0.1, 0.2, 0.0],
+            },
+        ];
+        (drones, init)
+    }
+
+    /// The old dense map: per column, the velocity response of every later waypoint by the
+    /// recursion from a zero state, N × n, and x = x₀ + M·z summed densely.
+    fn dense_expand(red: &Reduction, z: &[f64]) -> Vec<f64> {
+        let l = &red.layout;
+        let (n, f, segs) = (red.n, red.fixed, l.segments());
+        let mut m_vel = vec![0.0; segs * n];
+        for col in 0..n {
+            let (mut v, mut p) = (0.0, 0.0);
+            for j in f + 1..=segs {
+                let pn = if j - f - 1 == col { 1.0 } else { 0.0 };
+                v = red.k3 * (pn - p) + red.gain * v;
+                p = pn;
+                m_vel[(j - 1) * n + col] = v;
+            }
+        }
+        let mut x = red.x0.clone();
+        for (d, dv) in red.drones.iter().enumerate() {
+            for (rank, &a) in dv.axes.iter().enumerate() {
+                let za = &z[dv.offset + rank * n..dv.offset + (rank + 1) * n];
+                for j in f + 1..=segs {
+                    x[l.pos(d, j, a)] += za[j - f - 1];
+                    if let Some(i) = l.vel(d, j, a) {
+                        x[i] += (0..n).map(|c| m_vel[(j - 1) * n + c] * za[c]).sum::<f64>();
+                    }
+                }
+            }
+        }
+        x
+    }
+
+    fn random(rng: &mut SplitMix64, len: usize, a: f64) -> Vec<f64> {
+        (0..len).map(|_| rng.uniform(-a, a)).collect()
+    }
+
+    /// Reductions over random layouts: both motions, short and long blocks, with and without
+    /// fixed leading waypoints (shrinking horizon), with the rows of each.
+    fn cases() -> Vec<(Reduction, LinearConstraints)> {
+        let (drones, init) = fleet();
+        let mut rng = SplitMix64::new(7);
+        let mut out = Vec::new();
+        for motion in [Motion::FreeVelocity, Motion::StopAndGo] {
+            for segments in [3, 17, LONG_BLOCK, LONG_BLOCK + 1, 90] {
+                for fixed in [0, 1, segments / 3] {
+                    let init = if motion == Motion::StopAndGo {
+                        init.map(|s| InitialState::at_rest(s.pos))
+                    } else {
+                        init
+                    };
+                    let tf = [0.5, 1.0, 2.0][(segments + fixed) % 3];
+                    let layout = Layout::new(2, segments, motion, tf, 0.1).unwrap();
+                    let opts = FeasibilityOptions {
+                        world: Some(Aabb {
+                            lo: [-100.0; 3],
+                            hi: [100.0; 3],
+                        }),
+                        terminal_velocity_zero: motion == Motion::FreeVelocity,
+                    };
+                    let mut rows = LinearConstraints::feasibility(&layout, &drones, &init, &opts).unwrap();
+                    // The fixed waypoints' values: a small expansion from a one-shot reduction.
+                    let free = Reduction::new(layout, &drones, &init, 0, None);
+                    let mut x = vec![0.0; layout.len()];
+                    free.expand(&random(&mut rng, free.len(), 0.05), &mut x);
+                    for d in 0..2 {
+                        for k in 1..=fixed {
+                            let pos = std::array::from_fn(|a| x[layout.pos(d, k, a)]);
+                            let vel = layout
+                                .vel(d, k, 0)
+                                .map(|_| std::array::from_fn(|a| x[layout.vel(d, k, a).unwrap()]));
+                            rows.pin(d, k, pos, vel).unwrap();
+                        }
+                    }
+                    out.push((Reduction::new(layout, &drones, &init, fixed, Some(&x)), rows));
+                }
+            }
+        }
+        out
+    }
+
+    fn close(a: f64, b: f64, scale: f64) -> bool {
+        (a - b).abs() <= 1e-12 * scale.max(1.0)
+    }
+
+    #[test]
+    fn expand_by_recursion_agrees_with_the_dense_map() {
+        let mut rng = SplitMix64::new(11);
+        for (red, _) in cases() {
+            let z = random(&mut rng, red.len(), 3.0);
+            let mut x = vec![0.0; red.layout.len()];
+            red.expand(&z, &mut x);
+            let reference = dense_expand(&red, &z);
+            let scale = reference.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            for (i, (a, b)) in x.iter().zip(&reference).enumerate() {
+                assert!(
+                    close(*a, *b, scale),
+                    "entry {i}: {a} vs {b} (n = {}, fixed {})",
+                    red.n,
+                    red.fixed
+                );
+            }
+            // And the reduction keeps the free part of z.
+            let back = red.reduce(&x);
+            assert!(back.iter().zip(&z).all(|(a, b)| close(*a, *b, 3.0)));
+        }
+    }
+
+    #[test]
+    fn pull_back_is_the_adjoint_of_expand() {
+        let mut rng = SplitMix64::new(12);
+        for (red, _) in cases() {
+            let z = random(&mut rng, red.len(), 2.0);
+            let g = random(&mut rng, red.layout.len(), 2.0);
+            let mut x = vec![0.0; red.layout.len()];
+            red.expand(&z, &mut x);
+            let lz: f64 = x.iter().zip(&red.x0).zip(&g).map(|((a, b), c)| (a - b) * c).sum();
+            let mut gz = vec![0.0; red.len()];
+            red.pull_back(&g, &mut gz);
+            let zg: f64 = z.iter().zip(&gz).map(|(a, b)| a * b).sum();
+            let scale: f64 = z.iter().zip(&gz).map(|(a, b)| (a * b).abs()).sum();
+            assert!(
+                close(lz, zg, scale * 10.0),
+                "⟨Mz, g⟩ = {lz}, ⟨z, Mᵀg⟩ = {zg} (n = {})",
+                red.n
+            );
+        }
+    }
+
+    /// Every row that survives reduction reads, at any z, what the original row reads at
+    /// x₀ + M·z, against bounds shifted by its value at x₀.
+    #[test]
+    fn reduced_rows_are_the_original_rows_in_z() {
+        let mut rng = SplitMix64::new(13);
+        for (red, cons) in cases() {
+            let z = random(&mut rng, red.len(), 2.0);
+            let mut x = vec![0.0; red.layout.len()];
+            red.expand(&z, &mut x);
+            let sparse = red.constrain_sparse(&cons).unwrap();
+            let chain = red.constrain_chain(&cons).unwrap();
+            assert_eq!(sparse.len(), chain.rows.len(), "n = {}", red.n);
+            let mut next = 0;
+            for row in cons.rows() {
+                let at = |x: &[f64]| row.cols.iter().zip(row.vals).map(|(&c, &v)| v * x[c]).sum::<f64>();
+                let (value, base) = (at(&x), at(&red.x0));
+                let scale = row.vals.iter().fold(1.0f64, |a, v| a.max(v.abs())) * 200.0;
+                if close(value, base, scale) {
+                    continue;
+                }
+                let s = sparse.row(next);
+                let c = chain.rows[next];
+                next += 1;
+                let sv: f64 = s.cols.iter().zip(s.vals).map(|(&i, &v)| v * z[i]).sum();
+                let cv = chain_value(&chain, &c, &z);
+                // The dense rows drop the tail of the velocity response below 1e-12 of the
+                // largest coefficient; the chain rows drop nothing.
+                assert!(
+                    (sv - (value - base)).abs() <= 1e-9 * scale,
+                    "{}: sparse {sv} vs {}",
+                    row.info,
+                    value - base
+                );
+                assert!(
+                    close(cv, value - base, scale),
+                    "{}: chain {cv} vs {}",
+                    row.info,
+                    value - base
+                );
+                for (reduced, original) in [
+                    (s.lower, row.lower),
+                    (s.upper, row.upper),
+                    (c.lower, row.lower),
+                    (c.upper, row.upper),
+                ] {
+                    assert!(reduced == original - base || close(reduced, original - base, scale));
+                }
+            }
+            assert_eq!(next, chain.rows.len());
+        }
+    }
+
+    /// A chain row's value at z, by the velocity recursion of its block.
+    fn chain_value(rows: &ChainRows, row: &ChainRow, z: &[f64]) -> f64 {
+        let zb = &z[row.block * rows.n..(row.block + 1) * rows.n];
+        let (mut zp, mut w) = (0.0, 0.0);
+        for zj in &zb[..row.segment - 1] {
+            w = rows.k3 * (zj - zp) + rows.gain * w;
+            zp = *zj;
+        }
+        row.coef[0] * zp + row.coef[1] * w + row.coef[2] * zb[row.segment - 1]
+    }
+
+    #[test]
+    fn chain_rows_have_at_most_three_entries_and_long_blocks_choose_them() {
+        for (red, cons) in cases() {
+            match red.constrain(&cons).unwrap() {
+                ReducedRows::Chain(c) => {
+                    assert!(red.n > LONG_BLOCK);
+                    assert!(c.rows.iter().all(|r| (1..=red.n).contains(&r.segment)));
+                }
+                ReducedRows::Sparse(_) => assert!(red.n <= LONG_BLOCK),
+            }
+        }
     }
 }

@@ -83,7 +83,7 @@ fn bad_limit_flags_are_usage_errors() {
 }
 
 /// The memory limit covers the evaluators (one per planner worker) and the planner's own rows,
-/// whose estimate grows with the square of the segments: both are stopped before planning.
+/// whose estimate grows with the segments: both are stopped before planning.
 #[test]
 fn plans_beyond_the_memory_limit_are_stopped_before_planning() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -91,7 +91,7 @@ fn plans_beyond_the_memory_limit_are_stopped_before_planning() {
     assert!(reach_avoid.contains("let T = 6 s"));
     let long = temp_file(
         "long_reach_avoid.fbl",
-        reach_avoid.replace("let T = 6 s", "let T = 2000 s").as_bytes(),
+        reach_avoid.replace("let T = 6 s", "let T = 80000 s").as_bytes(),
     );
     let started = std::time::Instant::now();
     for (mission, extra) in [

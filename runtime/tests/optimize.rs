@@ -182,6 +182,37 @@ fn multistart_is_deterministic_for_a_seed() {
     }
 }
 
+/// Over 40 s (40 waypoints per axis, more than the 32 of the dense QPs) the planner takes the
+/// long-horizon path: chain rows, limited-memory Hessian, Riccati interior point. It certifies,
+/// and re-plans from waypoint 1 (still long) and waypoint 9 (31 free waypoints: back to dense
+/// QPs, with the limited-memory model turned into a dense one).
+#[test]
+fn long_horizons_plan_and_replan_through_the_chain_qps() {
+    let spec = reach_avoid::mission_over(2, 0.1, 40.0);
+    let init = at_rest(2);
+    let mut sh = ShrinkingHorizon::new(spec, opts(Mode::Boolean), &init).unwrap();
+    assert!(sh.plan().certified(), "{:?} {:?}", sh.plan().status, sh.plan().reason);
+    for k in [1, 9] {
+        let measured: Vec<InitialState> = sh
+            .plan()
+            .drones
+            .iter()
+            .map(|d| InitialState {
+                pos: d.waypoints[k],
+                vel: d.velocities[k],
+            })
+            .collect();
+        let p = sh.step(k, &measured).unwrap();
+        assert!(p.certified(), "re-plan at {k}: {:?}", p.reason);
+        for (dp, m) in p.drones.iter().zip(&measured) {
+            for a in 0..3 {
+                assert!((dp.waypoints[k][a] - m.pos[a]).abs() < 1e-7);
+                assert!((dp.velocities[k][a] - m.vel[a]).abs() < 1e-7);
+            }
+        }
+    }
+}
+
 #[test]
 fn shrinking_horizon_keeps_past_waypoints() {
     let spec = mission(2, 0.1);

@@ -954,7 +954,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
                 let needed = (megabytes + 1) << 20;
                 let d = memory_diagnostic(needed + evaluation, limits.memory, &front, "planning this mission")
                     .note(format!(
-                        "the planner's QP blocks and feasibility rows take about {} (they grow with the square of the segments), the evaluators {}",
+                        "the planner's QP blocks and feasibility rows take about {} (they grow with the square of the segments up to 32 waypoints per drone, linearly beyond), the evaluators {}",
                         Bytes(needed),
                         Bytes(evaluation)
                     ));

@@ -293,7 +293,8 @@ pub struct PlannerOptions {
     /// Absolute tolerance of the final feasibility check.
     pub feasibility_tolerance: f64,
     /// Memory the planner may reserve (MB), checked against an estimate before any
-    /// allocation (the reduced rows grow with the square of the segment count).
+    /// allocation (it grows with the square of the segment count up to 32 waypoints per
+    /// drone and axis, linearly beyond).
     pub max_memory_mb: u64,
     /// Which smoothing the search climbs (the certificate is exact ρ(φ_s) > 0 either way).
     pub search: SearchSmoothing,

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::bfgs::BlockBfgs;
+use super::bfgs::{BlockBfgs, LONG_BLOCK};
 use super::bound;
 use super::guess::{directed, sequenced};
 use super::plan::{Plan, build};
@@ -53,7 +53,8 @@ impl<S: Specification + Clone> Planner<S> {
             t => t,
         }
         .min(options.starts);
-        let need = memory_estimate(&layout, workers);
+        let euclidean = info.drones.iter().any(|d| d.speed.is_some() || d.accel.is_some());
+        let need = memory_estimate(&layout, workers, euclidean);
         if need > options.max_memory_mb.saturating_mul(1 << 20) {
             return Err(PlanError::TooLarge {
                 megabytes: need >> 20,
@@ -391,16 +392,36 @@ fn pick(
     })
 }
 
-/// Bytes the planner reserves, roughly: the reduction's per-drone map and the feasibility rows
-/// in reduced form (both grow with N², since a free-velocity waypoint's velocity depends on all
-/// waypoints before it), and per worker the Hessian blocks, the QP blocks' dense rows and the
-/// sample buffers. Checked before anything is allocated.
-fn memory_estimate(layout: &Layout, workers: usize) -> u64 {
+/// Bytes the planner reserves, roughly, checked before anything is allocated.
+///
+/// Up to [`LONG_BLOCK`] waypoints per block (dense QPs): the feasibility rows in reduced form,
+/// which grow with N² (a free-velocity waypoint's velocity depends on all waypoints before it),
+/// and per worker the dense Hessian blocks, the QP blocks' dense rows and the sample buffers.
+///
+/// Longer blocks grow linearly: chain rows of O(1) entries, a limited-memory Hessian of a few
+/// vectors per block, and the chain QPs' rows, Woodbury factors and interior-point vectors,
+/// all O(n) per block; with Euclidean bounds (`euclidean`) Clarabel solves the QPs and forms
+/// each block's Hessian densely, n² per block.
+fn memory_estimate(layout: &Layout, workers: usize, euclidean: bool) -> u64 {
     let (d, n) = (layout.drones() as u64, layout.segments() as u64);
     let rows_per_axis = 6 * n;
-    let shared = 8 * (layout.per_drone() as u64) * 3 * n + 16 * d * 3 * rows_per_axis * (n / 2 + 1);
+    let blocks = 3 * d;
     let samples = (layout.samples() as u64) * d * 3;
-    let per_worker = 8 * 3 * d * n * n + 2 * 8 * 3 * d * rows_per_axis * n + 8 * 6 * samples;
+    let (shared, per_worker) = if layout.segments() <= LONG_BLOCK {
+        let shared = 16 * blocks * rows_per_axis * (n / 2 + 1);
+        let per_worker = 8 * blocks * n * n + 2 * 8 * blocks * rows_per_axis * n + 8 * 6 * samples;
+        (shared, per_worker)
+    } else {
+        // A chain row: block, segment, three coefficients and two bounds (56 bytes); in a QP
+        // block its form, bounds and ‖a‖₁ (56), up to two signed copies for the step (80) and
+        // the interior-point vectors of those copies (8 vectors of 8 bytes each, twice).
+        let shared = 56 * blocks * rows_per_axis;
+        let memory = 8;
+        let hessian = 3 * memory * n * 8;
+        let qp = rows_per_axis * (56 + 80 + 128) + n * (4 * memory * 8 + 200);
+        let dense_hessian = if euclidean { 3 * 8 * n * n } else { 0 };
+        (shared, blocks * (hessian + qp + dense_hessian) + 8 * 6 * samples)
+    };
     shared + workers.max(1) as u64 * per_worker
 }
 

@@ -35,10 +35,15 @@ pub struct ReachAvoid {
 
 /// The paper's reach-avoid: N = 6, Tf = 1 s, free velocity, v̄ = 1, ā = 2.
 pub fn mission(drones: usize, sample_period: f64) -> ReachAvoid {
-    let samples = (6.0 / sample_period).round() as usize + 1;
+    mission_over(drones, sample_period, 6.0)
+}
+
+/// The same mission over `horizon` seconds (N = horizon / 1 s segments).
+pub fn mission_over(drones: usize, sample_period: f64, horizon: f64) -> ReachAvoid {
+    let samples = (horizon / sample_period).round() as usize + 1;
     let terms = 2 * drones + drones * (drones - 1) / 2;
     let path = (terms as f64).ln() + (samples as f64).ln() + 6f64.ln();
-    let grid = SampleGrid::new(1.0, sample_period, 6.0).expect("a valid grid");
+    let grid = SampleGrid::new(1.0, sample_period, horizon).expect("a valid grid");
     let drone_infos = (0..drones)
         .map(|d| DroneInfo::new(format!("drones[{d}]"), [1.0; 3], [2.0; 3]))
         .collect();

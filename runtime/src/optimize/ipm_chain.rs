@@ -120,6 +120,7 @@ struct Factor {
     perm: Vec<usize>,
     b_u: Vec<f64>,
     t: Vec<f64>,
+    diag: Vec<f64>,
 }
 
 impl Factor {
@@ -138,13 +139,14 @@ impl Factor {
             h[4] += w * a[1] * a[2];
             h[5] += w * a[2] * a[2];
         }
-        let mut diag = vec![pr.sigma; n + 1];
+        self.diag.clear();
+        self.diag.resize(n + 1, pr.sigma);
         for (b, &w) in pr.bounds.iter().zip(wb) {
-            diag[b.index + 1] += w;
+            self.diag[b.index + 1] += w;
         }
-        for (k, h) in self.hess.iter_mut().enumerate().skip(1) {
+        for (h, d) in self.hess.iter_mut().zip(&self.diag).skip(1) {
             // The same relative nudge as the dense method's diagonal.
-            h[5] = (h[5] + diag[k]) * (1.0 + DIAGONAL_NUDGE);
+            h[5] = (h[5] + d) * (1.0 + DIAGONAL_NUDGE);
         }
         self.stages.clear();
         self.stages.resize(n + 1, [0.0; 3]);
@@ -313,6 +315,8 @@ pub(crate) struct ChainWorkspace {
     sz: Vec<f64>,
     sw: Vec<f64>,
     unit: Vec<f64>,
+    e_dense: Vec<f64>,
+    schur_perm: Vec<usize>,
 }
 
 fn resize(v: &mut Vec<f64>, n: usize) {
@@ -333,7 +337,6 @@ pub(crate) fn solve(
     let mb = pr.bounds.len();
     let m = mg + mb;
     let me = pr.e.len();
-    let tau = settings.step_fraction;
     for v in [&mut ws.s, &mut ws.z, &mut ws.rp, &mut ws.ds, &mut ws.dz, &mut ws.gd] {
         resize(v, m);
     }
@@ -353,11 +356,48 @@ pub(crate) fn solve(
     d.fill(0.0);
     let hval = |i: usize| if i < mg { pr.h[i] } else { pr.bounds[i - mg].h };
     let scale_h = (0..m).map(|i| hval(i).abs()).fold(1.0f64, f64::max);
-    let scale_q = pr.q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
     for i in 0..m {
         ws.s[i] = hval(i).max(INITIAL_SLACK * scale_h.min(1.0)).max(MIN_INITIAL_SLACK);
         ws.z[i] = 1.0;
     }
+    // Each equality row as a dense n-vector Eⱼᵀ, for the Schur complement.
+    resize(&mut ws.unit, me);
+    let mut e_dense = std::mem::take(&mut ws.e_dense);
+    resize(&mut e_dense, me * n);
+    for j in 0..me {
+        ws.unit.fill(0.0);
+        ws.unit[j] = 1.0;
+        pr.pull(
+            pr.e_rows,
+            &ws.unit,
+            &mut ws.sz,
+            &mut ws.sw,
+            &mut e_dense[j * n..(j + 1) * n],
+        );
+    }
+    let result = iterate(pr, settings, ws, d, &e_dense);
+    ws.e_dense = e_dense;
+    result
+}
+
+/// The iterations of [`solve`] from its start, with the equality rows as dense vectors
+/// `e_dense`.
+fn iterate(
+    pr: &ChainProblem<'_>,
+    settings: Settings,
+    ws: &mut ChainWorkspace,
+    d: &mut [f64],
+    e_dense: &[f64],
+) -> Result<u32, Failure> {
+    let n = pr.n;
+    let mg = pr.h.len();
+    let mb = pr.bounds.len();
+    let m = mg + mb;
+    let me = pr.e.len();
+    let tau = settings.step_fraction;
+    let hval = |i: usize| if i < mg { pr.h[i] } else { pr.bounds[i - mg].h };
+    let scale_h = (0..m).map(|i| hval(i).abs()).fold(1.0f64, f64::max);
+    let scale_q = pr.q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
     let tol = settings.tolerance;
     let mut best = (f64::INFINITY, 0u32);
     let mut failure = Failure::MaxIterations;
@@ -386,20 +426,6 @@ pub(crate) fn solve(
             out[b.index] += b.sign * w[mg + i];
         }
     };
-    // Each equality row as a dense n-vector Eⱼᵀ, for the Schur complement.
-    resize(&mut ws.unit, me);
-    let mut e_dense = vec![0.0; me * n];
-    for j in 0..me {
-        ws.unit.fill(0.0);
-        ws.unit[j] = 1.0;
-        pr.pull(
-            pr.e_rows,
-            &ws.unit,
-            &mut ws.sz,
-            &mut ws.sw,
-            &mut e_dense[j * n..(j + 1) * n],
-        );
-    }
     for it in 0..settings.max_iterations {
         // Residuals: r_d = P d + q + Gᵀz + Eᵀy, r_p = G d + s − h, r_e = E d − e.
         pr.apply_p(d, &mut ws.rd);
@@ -466,8 +492,7 @@ pub(crate) fn solve(
                 ws.schur[a * me + b] = ea.iter().zip(&ws.kinv_et[b * n..(b + 1) * n]).map(|(x, y)| x * y).sum();
             }
         }
-        let mut schur_perm = Vec::new();
-        if me > 0 && !lu(&mut ws.schur, &mut schur_perm, me) {
+        if me > 0 && !lu(&mut ws.schur, &mut ws.schur_perm, me) {
             failure = Failure::Numerical;
             break;
         }
@@ -491,7 +516,7 @@ pub(crate) fn solve(
                     let ej = &e_dense[j * n..(j + 1) * n];
                     ws.dy[j] = ej.iter().zip(&ws.dd).map(|(a, b)| a * b).sum::<f64>() + ws.re[j];
                 }
-                lu_solve(&ws.schur, &schur_perm, me, &mut ws.dy);
+                lu_solve(&ws.schur, &ws.schur_perm, me, &mut ws.dy);
                 for j in 0..me {
                     let c = &ws.kinv_et[j * n..(j + 1) * n];
                     for (o, v) in ws.dd.iter_mut().zip(c) {

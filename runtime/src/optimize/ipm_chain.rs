@@ -589,7 +589,7 @@ mod tests {
     impl Case {
         fn new(seed: u64, n: usize) -> Self {
             let mut rng = SplitMix64::new(seed);
-            let mut form = |rng: &mut SplitMix64| ChainForm {
+            let form = |rng: &mut SplitMix64| ChainForm {
                 segment: 1 + (rng.uniform(0.0, n as f64) as usize).min(n - 1),
                 coef: [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(0.2, 1.5)],
             };

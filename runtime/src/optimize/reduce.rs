@@ -425,8 +425,8 @@ impl Reduction {
                         if let Some(c) = l.vel(d, j, a) {
                             let g = gx[c];
                             if g != 0.0 {
-                                for col in 0..=i {
-                                    ga[col] += self.lag_response[i - col] * g;
+                                for (col, o) in ga[..=i].iter_mut().enumerate() {
+                                    *o += self.lag_response[i - col] * g;
                                 }
                             }
                         }

@@ -569,7 +569,7 @@ fn iterate(
 
 #[cfg(test)]
 mod tests {
-    use super::super::ipm::{self, Problem, Workspace};
+    use super::super::ipm::{self, Problem, Side, Workspace};
     use super::*;
     use crate::optimize::starts::SplitMix64;
 
@@ -732,12 +732,15 @@ mod tests {
             let e_rows = dense_rows(&pr, pr.e_rows);
             let p = dense_p(&pr);
             let spans = vec![(0, n); pr.g.len()];
+            // Every chain inequality is one stored row, on its + side.
+            let sides: Vec<Side> = (0..pr.g.len()).map(|row| Side { row, sign: 1.0 }).collect();
             let dense = Problem {
                 n,
                 p: &p,
                 q: pr.q,
                 g: &g,
                 spans: &spans,
+                sides: &sides,
                 h: pr.h,
                 bounds: pr.bounds,
                 e_rows: &e_rows,

@@ -233,9 +233,18 @@ fn sliding(vals: &[f64], base: usize, windows: impl Iterator<Item = Option<(usiz
     out
 }
 
-impl Bounds {
-    /// The bounds of every node of `ir`; `polys` from [`super::signal::pred_polys`].
-    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
+/// The grid, the windows and every node's needed element range.
+struct Layout {
+    grid: Grid,
+    range: Vec<Option<(usize, usize)>>,
+    wins: Vec<Option<Win>>,
+    /// Per temporal node and element of its range: the operand elements its rule reads
+    /// (witnesses for ◇ and U, the elements met for □ and R), clipped to the grid.
+    reads: Vec<Vec<Option<(usize, usize)>>>,
+}
+
+impl Layout {
+    fn of(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Layout, VerifyError> {
         let tf = fleet.segment_duration(0);
         for k in 1..fleet.segments() {
             if fleet.segment_duration(k) != tf {
@@ -300,56 +309,264 @@ impl Bounds {
                 }
             }
         }
-        let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
+        let reads = ir
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(id, node)| {
+                let (Some(w), Some((lo, hi))) = (wins[id], range[id]) else {
+                    return Vec::new();
+                };
+                let sup = matches!(node.kind, NodeKind::Eventually(..) | NodeKind::Until { .. });
+                (lo..=hi)
+                    .map(|e| clip(if sup { w.sup_range(e) } else { w.inf_range(e) }, last).ok().flatten())
+                    .collect()
+            })
+            .collect();
+        Ok(Layout {
+            grid,
+            range,
+            wins,
+            reads,
+        })
+    }
+
+    /// First element of node `id`'s range (its arrays start there).
+    fn base(&self, id: NodeId) -> usize {
+        self.range[id].map_or(0, |r| r.0)
+    }
+
+    /// The operand elements temporal node `id` reads at element e (see `reads`).
+    fn window(&self, id: NodeId, e: usize) -> Option<(usize, usize)> {
+        self.reads[id][e - self.base(id)]
+    }
+
+    /// Fills the bounds of every non-predicate node from its children's, bottom-up; the
+    /// predicates' entries of `vals` must be set.
+    fn propagate(&self, ir: &Ir, vals: &mut [Vec<f64>]) {
         for (id, node) in ir.nodes.iter().enumerate() {
-            let Some((lo, hi)) = range[id] else { continue };
-            let get = |vals: &Vec<Vec<f64>>, c: NodeId, e: usize| vals[c][e - range[c].map_or(0, |r| r.0)];
+            let Some((lo, hi)) = self.range[id] else { continue };
+            let get = |vals: &[Vec<f64>], c: NodeId, e: usize| vals[c][e - self.base(c)];
             let out: Vec<f64> = match &node.kind {
-                NodeKind::Pred(_) => pred_bounds(&polys[id], &grid, lo, hi),
-                NodeKind::And(k) | NodeKind::Or(k) => (lo..=hi)
-                    .map(|e| {
-                        let it = k.iter().map(|&c| get(&vals, c, e));
-                        if matches!(node.kind, NodeKind::And(_)) {
-                            it.fold(f64::INFINITY, f64::min)
-                        } else {
-                            it.fold(f64::NEG_INFINITY, f64::max)
+                NodeKind::Pred(_) => continue,
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    // Children folded in order, element-wise (as a fold per element would).
+                    let and = matches!(node.kind, NodeKind::And(_));
+                    let mut out = vec![if and { f64::INFINITY } else { f64::NEG_INFINITY }; hi - lo + 1];
+                    for &c in k {
+                        let b = self.base(c);
+                        let child = &vals[c][lo - b..=hi - b];
+                        for (o, &v) in out.iter_mut().zip(child) {
+                            *o = if and { o.min(v) } else { o.max(v) };
                         }
-                    })
-                    .collect(),
+                    }
+                    out
+                }
                 NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
-                    let w = wins[id].expect("temporal nodes have windows");
                     let sup = matches!(node.kind, NodeKind::Eventually(..));
-                    let base = range[*c].map_or(0, |r| r.0);
-                    let windows = (lo..=hi).map(|e| {
-                        let r = if sup { w.sup_range(e) } else { w.inf_range(e) };
-                        clip(r, last).ok().flatten()
-                    });
-                    sliding(&vals[*c], base, windows, sup)
+                    sliding(&vals[*c], self.base(*c), self.reads[id].iter().copied(), sup)
                 }
                 NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
-                    let w = wins[id].expect("temporal nodes have windows");
                     let until = matches!(node.kind, NodeKind::Until { .. });
                     (lo..=hi)
                         .map(|e| {
-                            let r = if until { w.sup_range(e) } else { w.inf_range(e) };
-                            let Some((flo, fhi)) = clip(r, last).ok().flatten() else {
+                            let Some((flo, fhi)) = self.window(id, e) else {
                                 return if until { f64::NEG_INFINITY } else { f64::INFINITY };
                             };
-                            until_value(until, e, flo, fhi, |g| get(&vals, *a, g), |f| get(&vals, *b, f)).0
+                            until_value(until, e, flo, fhi, |g| get(vals, *a, g), |f| get(vals, *b, f)).0
                         })
                         .collect()
                 }
             };
             vals[id] = out;
         }
-        Ok(Bounds {
-            grid,
-            range,
-            vals,
-            wins,
-        })
     }
 
+    /// Which elements of which nodes can change the root's bound, given enclosures
+    /// `lo ≤ b ≤ hi` of every node's bound on every element of its range (see
+    /// [`Bounds::at_root`]). An element is needed when its parent's element is and it can
+    /// still be the parent's extreme: a child of a min (∧, □) whose lower end lies above the
+    /// parent's upper end is not the minimum, a child of a max (∨, ◇) whose upper end lies
+    /// below the parent's lower end is not the maximum. U and R need all their operands'
+    /// elements in the windows of their needed elements.
+    fn needed(&self, ir: &Ir, lo: &[Vec<f64>], hi: &[Vec<f64>]) -> Vec<Vec<bool>> {
+        let mut need: Vec<Vec<bool>> = self
+            .range
+            .iter()
+            .map(|r| r.map_or(Vec::new(), |(a, b)| vec![false; b - a + 1]))
+            .collect();
+        need[ir.root()][0] = true;
+        for id in (0..ir.len()).rev() {
+            let Some((elo, ehi)) = self.range[id] else { continue };
+            let (below, rest) = need.split_at_mut(id);
+            let mine = &rest[0];
+            if !mine.iter().any(|&x| x) {
+                continue;
+            }
+            let at = |v: &[Vec<f64>], c: NodeId, e: usize| v[c][e - self.base(c)];
+            let needed_elements = || (elo..=ehi).filter(|&e| mine[e - elo]);
+            match &ir.node(id).kind {
+                NodeKind::Pred(_) => {}
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    let and = matches!(ir.node(id).kind, NodeKind::And(_));
+                    for e in needed_elements() {
+                        for &c in k {
+                            let keep = if and {
+                                at(lo, c, e) <= at(hi, id, e)
+                            } else {
+                                at(hi, c, e) >= at(lo, id, e)
+                            };
+                            if keep {
+                                below[c][e - self.base(c)] = true;
+                            }
+                        }
+                    }
+                }
+                NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
+                    let sup = matches!(ir.node(id).kind, NodeKind::Eventually(..));
+                    let windows: Vec<(usize, usize, f64)> = needed_elements()
+                        .filter_map(|e| {
+                            let thr = if sup { at(lo, id, e) } else { at(hi, id, e) };
+                            self.window(id, e).map(|(a, b)| (a, b, thr))
+                        })
+                        .collect();
+                    let base = self.base(*c);
+                    // A ◇'s child can matter where it may exceed the least threshold of the
+                    // windows holding it; a □'s where it may fall below the largest one.
+                    let reach = spread(&windows, base, below[*c].len(), !sup);
+                    for (i, t) in reach.iter().enumerate() {
+                        let Some(t) = *t else { continue };
+                        let v = if sup { hi[*c][i] } else { lo[*c][i] };
+                        if (sup && v >= t) || (!sup && v <= t) {
+                            below[*c][i] = true;
+                        }
+                    }
+                }
+                NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
+                    let (ba, bb) = (self.base(*a), self.base(*b));
+                    let mut cover_a = vec![0i64; below[*a].len() + 1];
+                    let mut cover_b = vec![0i64; below[*b].len() + 1];
+                    for e in needed_elements() {
+                        let Some((flo, fhi)) = self.window(id, e) else { continue };
+                        cover_b[flo - bb] += 1;
+                        cover_b[fhi + 1 - bb] -= 1;
+                        cover_a[e - ba] += 1;
+                        cover_a[fhi + 1 - ba] -= 1;
+                    }
+                    for (c, cover) in [(*a, cover_a), (*b, cover_b)] {
+                        let mut run = 0;
+                        for (i, d) in cover.iter().take(below[c].len()).enumerate() {
+                            run += d;
+                            if run > 0 {
+                                below[c][i] = true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        need
+    }
+}
+
+/// For each element base..base + len of a child's range, the loosest threshold (the largest
+/// when `max`) among the windows (first, last, threshold) that contain it, `None` outside them.
+/// The windows of successive elements move monotonically (both ends non-decreasing), which
+/// makes this one sweep with a monotone deque; otherwise each window is walked.
+fn spread(windows: &[(usize, usize, f64)], base: usize, len: usize, max: bool) -> Vec<Option<f64>> {
+    let looser = |a: f64, b: f64| if max { a >= b } else { a <= b };
+    let mut out: Vec<Option<f64>> = vec![None; len];
+    let monotone = windows.windows(2).all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1);
+    if !monotone {
+        for &(a, b, t) in windows {
+            for slot in &mut out[a - base..=b - base] {
+                if slot.is_none_or(|x| looser(t, x)) {
+                    *slot = Some(t);
+                }
+            }
+        }
+        return out;
+    }
+    let mut dq: VecDeque<usize> = VecDeque::new();
+    let mut next = 0;
+    for (i, slot) in out.iter_mut().enumerate() {
+        let f = base + i;
+        while next < windows.len() && windows[next].0 <= f {
+            let t = windows[next].2;
+            while dq.back().is_some_and(|&j| looser(t, windows[j].2)) {
+                dq.pop_back();
+            }
+            dq.push_back(next);
+            next += 1;
+        }
+        while dq.front().is_some_and(|&j| windows[j].1 < f) {
+            dq.pop_front();
+        }
+        *slot = dq.front().map(|&j| windows[j].2);
+    }
+    out
+}
+
+impl Bounds {
+    /// The bounds of every node of `ir` on every element of its range; `polys` from
+    /// [`super::signal::pred_polys`]. (What plots of a bound over time read.)
+    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
+        let lay = Layout::of(ir, fleet, opts)?;
+        let mut vals: Vec<Vec<f64>> = vec![Vec::new(); ir.len()];
+        for (id, node) in ir.nodes.iter().enumerate() {
+            if let (NodeKind::Pred(_), Some((lo, hi))) = (&node.kind, lay.range[id]) {
+                vals[id] = pred_bounds(&polys[id], &lay.grid, lo, hi, None);
+            }
+        }
+        lay.propagate(ir, &mut vals);
+        Ok(Bounds::from_layout(lay, vals))
+    }
+
+    /// The same root bound and witness as [`Bounds::of`], with the precise predicate bounds
+    /// computed only where they can change them. A first pass encloses every predicate on
+    /// blocks of [`BLOCK_CELLS`] cells (`PredPoly::enclosure_on`, two Horner evaluations per
+    /// block), lowered by [`COARSE_SLACK`] so that it stays below the precise bound, and
+    /// propagates both ends through the formula; [`Layout::needed`] then marks the elements
+    /// that can still be an extreme on the way to the root. Only those get the precise bound;
+    /// the others keep the block's lower end, which is itself a certified lower bound of μ, so
+    /// every node's values stay certified, and on the needed elements — the root's and the
+    /// witness chain's — they equal the full evaluation's (an element left out is strictly
+    /// dominated there by a needed one).
+    pub(crate) fn at_root(
+        ir: &Ir,
+        fleet: &Fleet,
+        polys: &[Vec<PredPoly>],
+        opts: &Options,
+    ) -> Result<Bounds, VerifyError> {
+        let lay = Layout::of(ir, fleet, opts)?;
+        let n = ir.len();
+        let (mut lo, mut hi) = (vec![Vec::new(); n], vec![Vec::new(); n]);
+        for (id, node) in ir.nodes.iter().enumerate() {
+            if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) {
+                (lo[id], hi[id]) = pred_enclosures(&polys[id], &lay.grid, a, b);
+            }
+        }
+        lay.propagate(ir, &mut lo);
+        lay.propagate(ir, &mut hi);
+        let need = lay.needed(ir, &lo, &hi);
+        let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
+        for (id, node) in ir.nodes.iter().enumerate() {
+            if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) {
+                vals[id] = pred_bounds(&polys[id], &lay.grid, a, b, Some((&need[id], &lo[id])));
+            }
+        }
+        lay.propagate(ir, &mut vals);
+        Ok(Bounds::from_layout(lay, vals))
+    }
+
+    fn from_layout(lay: Layout, vals: Vec<Vec<f64>>) -> Bounds {
+        Bounds {
+            grid: lay.grid,
+            range: lay.range,
+            vals,
+            wins: lay.wins,
+        }
+    }
     /// The bound at the root, at t = 0.
     pub(crate) fn root(&self, ir: &Ir) -> f64 {
         self.vals[ir.root()][0]
@@ -486,8 +703,9 @@ fn until_value(
 /// The predicate's bounds on elements lo..=hi: the lower end of an enclosure of μ there. A
 /// point at a segment joint belongs to both segments; both are enclosed. A cell on which μ is
 /// certainly monotone takes the lower of its two end points (its minimum is there); other
-/// cells take the refined Bernstein bound.
-fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> Vec<f64> {
+/// cells take the refined Bernstein bound. With `need = Some((mask, fallback))` only the
+/// masked elements are computed; the others take `fallback`.
+fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, need: Option<(&[bool], &[f64])>) -> Vec<f64> {
     let mps = grid.m_per_segment;
     let delta = cell_width(grid.tf, mps);
     let local = |j: usize| Iv::point(j as f64) * delta;
@@ -502,23 +720,94 @@ fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> Vec<f64
         }
         lb
     };
-    // Every grid point that bounds a needed element.
-    let (m0, m1) = (lo / 2, hi.div_ceil(2));
-    let points: Vec<f64> = (m0..=m1).map(point).collect();
-    (lo..=hi)
-        .map(|e| {
-            let m = e / 2;
-            if e.is_multiple_of(2) {
-                return points[m - m0];
-            }
-            let (k, j) = (m / mps, m % mps);
-            if polys[k].monotone_on(local(j), delta) {
-                points[m - m0].min(points[m + 1 - m0])
-            } else {
-                polys[k].lower_on(local(j), delta)
-            }
+    // Every grid point that bounds a needed element, evaluated once when first read.
+    let m0 = lo / 2;
+    let mut points: Vec<Option<f64>> = vec![None; hi.div_ceil(2) - m0 + 1];
+    let mut at = |m: usize| *points[m - m0].get_or_insert_with(|| point(m));
+    let mut out = Vec::with_capacity(hi - lo + 1);
+    for e in lo..=hi {
+        if let Some((mask, fallback)) = need
+            && !mask[e - lo]
+        {
+            out.push(fallback[e - lo]);
+            continue;
+        }
+        let m = e / 2;
+        if e.is_multiple_of(2) {
+            out.push(at(m));
+            continue;
+        }
+        let (k, j) = (m / mps, m % mps);
+        out.push(if polys[k].monotone_on(local(j), delta) {
+            at(m).min(at(m + 1))
+        } else {
+            polys[k].lower_on(local(j), delta)
+        });
+    }
+    out
+}
+
+/// Cells per block of the pruning pass's enclosures (one sample period at the default five
+/// cells per sample).
+const BLOCK_CELLS: usize = 5;
+
+/// How far the pruning pass lowers its block enclosures below their lower ends: a margin
+/// for the precise bound's own looseness (a refined Bernstein bound on a cell may lie below μ's
+/// minimum by about K·(δ/8)²/8, rounding and square roots by far less), so that a block's
+/// lower end stays below the precise bound of every element in it.
+const COARSE_SLACK: f64 = 1e-4;
+
+/// Enclosures [lo, hi] of the predicate's precise bound on elements lo..=hi, from one
+/// Taylor enclosure of μ per block of cells; lo is also a certified lower bound of μ on the
+/// element. A point on a block boundary takes the block it starts; a joint of two segments
+/// the lower of both sides (as the precise bound does).
+fn pred_enclosures(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> (Vec<f64>, Vec<f64>) {
+    let mps = grid.m_per_segment;
+    let delta = cell_width(grid.tf, mps);
+    let blocks = mps.div_ceil(BLOCK_CELLS);
+    let (m_lo, m_hi) = (lo / 2, hi / 2);
+    // A joint's point reads the segment before it too.
+    let k0 = (m_lo / mps).saturating_sub(1);
+    let k1 = (m_hi / mps).min(polys.len() - 1);
+    let encl: Vec<Iv> = (k0..=k1)
+        .flat_map(|k| {
+            (0..blocks).map(move |b| {
+                let j0 = b * BLOCK_CELLS;
+                let cells = BLOCK_CELLS.min(mps - j0);
+                polys[k].enclosure_on(Iv::point(j0 as f64) * delta, delta * Iv::point(cells as f64))
+            })
         })
-        .collect()
+        .collect();
+    let block = |k: usize, b: usize| encl[(k - k0) * blocks + b];
+    let (mut los, mut his) = (Vec::with_capacity(hi - lo + 1), Vec::with_capacity(hi - lo + 1));
+    let mut push = |enc: Iv| {
+        let l = enc.lo - COARSE_SLACK * (1.0 + enc.lo.abs());
+        los.push(if l.is_nan() { f64::NEG_INFINITY } else { l });
+        his.push(if enc.hi.is_nan() { f64::INFINITY } else { enc.hi });
+    };
+    // Walk the elements with their segment k and cell j (element 2m is the point m = k·M + j,
+    // 2m + 1 the cell after it).
+    let (mut k, mut j) = (m_lo / mps, m_lo % mps);
+    for e in lo..=hi {
+        if !e.is_multiple_of(2) {
+            push(block(k, j / BLOCK_CELLS));
+            j += 1;
+            if j == mps {
+                (k, j) = (k + 1, 0);
+            }
+        } else if j != 0 || k == 0 {
+            push(block(k, j / BLOCK_CELLS));
+        } else if k == polys.len() {
+            push(block(k - 1, blocks - 1));
+        } else {
+            let (a, b) = (block(k, 0), block(k - 1, blocks - 1));
+            push(Iv {
+                lo: a.lo.min(b.lo),
+                hi: a.hi.min(b.hi),
+            });
+        }
+    }
+    (los, his)
 }
 
 /// δ = tf / M as a certified interval (the division rounds to within half an ulp).

@@ -44,7 +44,28 @@ pub struct Options {
     pub(crate) flat: f64,
     /// Cells of the lower-bound grid per sample period dt' (δ = dt' / this).
     pub(crate) cells_per_sample: usize,
+    /// Evaluate the bound on every element and the satisfaction sets of every conjunct, even
+    /// where the pruned evaluation already gives the same results (see [`Options::exhaustive`]).
+    pub(crate) exhaustive: bool,
 }
+
+impl Options {
+    /// The default tuning without the shortcuts: the bound's precise predicate enclosures on
+    /// every grid element (not only where they can change the root's bound), and the
+    /// satisfaction sets even when the certified bound already proves φ. Same results, slower;
+    /// tests use it to check that the shortcuts change nothing.
+    pub fn exhaustive() -> Options {
+        Options {
+            exhaustive: true,
+            ..Options::default()
+        }
+    }
+}
+
+/// A certified bound above this proves the verdict `satisfied` without the satisfaction sets:
+/// ρ^c(φ, 0) > 0 implies φ holds at 0, and the sets lose only what lies within rounding of zero
+/// (unknown cells narrower than 10⁻¹² s, polynomials within 10⁻¹³ of zero), far below it.
+pub(crate) const BOUND_DECIDES: f64 = 1e-6;
 
 impl Default for Options {
     fn default() -> Options {
@@ -52,6 +73,7 @@ impl Default for Options {
             root_tolerance: 1e-12,
             flat: 1e-13,
             cells_per_sample: 5,
+            exhaustive: false,
         }
     }
 }
@@ -137,13 +159,25 @@ pub fn horizon(ir: &Ir) -> f64 {
 /// Verifies `ir` (the user's φ, in NNF) on `fleet`.
 pub fn verify(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Verification, VerifyError> {
     let polys = signal::pred_polys(ir, fleet)?;
-    let bounds = Bounds::of(ir, fleet, &polys, opts)?;
-    let sat = Satisfaction::of(ir, fleet, &polys, opts);
-    let verdict = sat.verdict(ir);
-    let violation = (verdict == Verdict::Violated).then(|| sat.diagnose(ir, ir.root(), 0.0));
+    let bounds = if opts.exhaustive {
+        Bounds::of(ir, fleet, &polys, opts)?
+    } else {
+        Bounds::at_root(ir, fleet, &polys, opts)?
+    };
+    let lower_bound = bounds.root(ir);
+    let (verdict, violation) = if !opts.exhaustive && lower_bound > BOUND_DECIDES {
+        (Verdict::Satisfied, None)
+    } else {
+        let sat = Satisfaction::of(ir, fleet, &polys, opts);
+        let verdict = sat.verdict(ir);
+        (
+            verdict,
+            (verdict == Verdict::Violated).then(|| sat.diagnose(ir, ir.root(), 0.0)),
+        )
+    };
     Ok(Verification {
         verdict,
-        lower_bound: bounds.root(ir),
+        lower_bound,
         bound_witness: bounds.witness(ir),
         violation,
         grid: bounds.grid,

@@ -208,6 +208,31 @@ impl PredPoly {
         }
     }
 
+    /// A cheap enclosure of μ over local times `x0 + w·u`, u ∈ [0, 1]: the base polynomial
+    /// (affine form or squared distance) by Taylor's theorem about the middle c,
+    /// base(c) ± (|base′(c)|·r + K·r²/2) with r = w/2 and K the segment's curvature bound, then
+    /// μ from it. Two Horner evaluations instead of one per grid element: the bound's pruning
+    /// pass uses it to see which elements can matter.
+    pub(crate) fn enclosure_on(&self, x0: Iv, w: Iv) -> Iv {
+        let r = w.scale(0.5);
+        let c = x0 + r;
+        let base = match &self.form {
+            PredForm::Affine(p) => p,
+            PredForm::Norm { sq, .. } => sq,
+        };
+        let s = self.slope.eval(c);
+        let steep = Iv::point(s.lo.abs().max(s.hi.abs()));
+        let rad = (steep * r + (Iv::point(self.curvature) * (r * r)).scale(0.5)).hi;
+        let enc = base.eval(c) + Iv { lo: -rad, hi: rad };
+        match &self.form {
+            PredForm::Affine(_) => enc,
+            PredForm::Norm { sign, offset, .. } => {
+                let n = enc.sqrt();
+                (if *sign > 0.0 { n } else { -n }) + *offset
+            }
+        }
+    }
+
     /// A lower bound of μ over local times `x0 + w·u`, u ∈ [0, 1].
     pub(crate) fn lower_on(&self, x0: Iv, w: Iv) -> f64 {
         match &self.form {

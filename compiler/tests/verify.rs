@@ -218,8 +218,12 @@ fn property_run(cases: u64, seed0: u64) -> Tally {
         };
         let rho_fine = common::random::fine_eval(&case.mission.spec, &sig, FINE_DT)[0];
         let fleet = Fleet::new(&case.splines).unwrap();
-        let v = verify::verify(&compiled.phi, &fleet, &Options::default())
+        let v = verify::verify(&compiled.phi, &fleet, &Options::exhaustive())
             .unwrap_or_else(|e| panic!("seed {seed}: {e}\n{:#?}", case.mission.spec));
+        // The default verification prunes the bound to the elements that can change it and
+        // skips the satisfaction sets when the bound proves φ: the same results.
+        let quick = verify::verify(&compiled.phi, &fleet, &Options::default()).unwrap();
+        assert_eq!(quick, v, "seed {seed}: pruned and exhaustive verification differ");
         let context = || {
             format!(
                 "seed {seed}: ρ_1ms = {rho_fine}, verdict {:?}, bound {}\nφ:\n{}",

@@ -86,6 +86,9 @@ fn check(file: &str, starts: Starts) {
         .collect();
     let opts = Options::default();
     let v = verify::verify_plan(&compiled, &mission, &trajs, None, &opts).unwrap();
+    // Pruning the bound and skipping the satisfaction sets change nothing in the report.
+    let full = verify::verify_plan(&compiled, &mission, &trajs, None, &Options::exhaustive()).unwrap();
+    assert_eq!(v, full, "{file}: pruned and exhaustive verification differ");
     assert_eq!(v.verdict, Verdict::Satisfied, "{file}: {v}");
     let fine = rho_1ms(&mission, &trajs);
     let strict = plan.robustness.strict;

@@ -769,21 +769,26 @@ fn pred_enclosures(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> (Ve
     // A joint's point reads the segment before it too.
     let k0 = (m_lo / mps).saturating_sub(1);
     let k1 = (m_hi / mps).min(polys.len() - 1);
-    let encl: Vec<Iv> = (k0..=k1)
+    // Per block: (lower end lowered by the slack, upper end), NaN read as unbounded.
+    let encl: Vec<(f64, f64)> = (k0..=k1)
         .flat_map(|k| {
             (0..blocks).map(move |b| {
                 let j0 = b * BLOCK_CELLS;
                 let cells = BLOCK_CELLS.min(mps - j0);
-                polys[k].enclosure_on(Iv::point(j0 as f64) * delta, delta * Iv::point(cells as f64))
+                let enc = polys[k].enclosure_on(Iv::point(j0 as f64) * delta, delta * Iv::point(cells as f64));
+                let l = enc.lo - COARSE_SLACK * (1.0 + enc.lo.abs());
+                (
+                    if l.is_nan() { f64::NEG_INFINITY } else { l },
+                    if enc.hi.is_nan() { f64::INFINITY } else { enc.hi },
+                )
             })
         })
         .collect();
     let block = |k: usize, b: usize| encl[(k - k0) * blocks + b];
     let (mut los, mut his) = (Vec::with_capacity(hi - lo + 1), Vec::with_capacity(hi - lo + 1));
-    let mut push = |enc: Iv| {
-        let l = enc.lo - COARSE_SLACK * (1.0 + enc.lo.abs());
-        los.push(if l.is_nan() { f64::NEG_INFINITY } else { l });
-        his.push(if enc.hi.is_nan() { f64::INFINITY } else { enc.hi });
+    let mut push = |(l, h): (f64, f64)| {
+        los.push(l);
+        his.push(h);
     };
     // Walk the elements with their segment k and cell j (element 2m is the point m = k·M + j,
     // 2m + 1 the cell after it).
@@ -801,10 +806,7 @@ fn pred_enclosures(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> (Ve
             push(block(k - 1, blocks - 1));
         } else {
             let (a, b) = (block(k, 0), block(k - 1, blocks - 1));
-            push(Iv {
-                lo: a.lo.min(b.lo),
-                hi: a.hi.min(b.hi),
-            });
+            push((a.0.min(b.0), a.1.min(b.1)));
         }
     }
     (los, his)
@@ -816,5 +818,34 @@ fn cell_width(tf: f64, m: usize) -> Iv {
     Iv {
         lo: d.next_down(),
         hi: d.next_up(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The deque sweep agrees with walking every window, and elements no window holds get none.
+    #[test]
+    fn spread_sweep_matches_walking_each_window() {
+        let windows = [(2, 5, 0.3), (3, 6, 0.1), (3, 9, 0.7), (8, 9, 0.2), (12, 14, -1.0)];
+        for max in [true, false] {
+            let swept = spread(&windows, 1, 15, max);
+            for (i, got) in swept.iter().enumerate() {
+                let f = 1 + i;
+                let holding = windows.iter().filter(|w| w.0 <= f && f <= w.1).map(|w| w.2);
+                let want = if max {
+                    holding.reduce(f64::max)
+                } else {
+                    holding.reduce(f64::min)
+                };
+                assert_eq!(*got, want, "element {f}, max {max}");
+            }
+        }
+        // Windows that do not move monotonically take the walking path, same answers.
+        let unordered = [(5, 9, 0.4), (2, 3, 0.9)];
+        assert_eq!(spread(&unordered, 2, 8, true)[0], Some(0.9));
+        assert_eq!(spread(&unordered, 2, 8, true)[2], None);
+        assert_eq!(spread(&unordered, 2, 8, true)[7], Some(0.4));
     }
 }

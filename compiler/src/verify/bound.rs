@@ -238,26 +238,34 @@ struct Layout {
     grid: Grid,
     range: Vec<Option<(usize, usize)>>,
     wins: Vec<Option<Win>>,
-    /// Per temporal node and element of its range: the operand elements its rule reads
-    /// (witnesses for ◇ and U, the elements met for □ and R), clipped to the grid.
-    reads: Vec<Vec<Option<(usize, usize)>>>,
+    /// Per temporal node and element of its range, clipped to the grid: the operand elements
+    /// contained in t + I for every t in the element (◇'s and U's witnesses) …
+    inside: Vec<Vec<Option<(usize, usize)>>>,
+    /// … and those meeting t + I for some t in it (what □ and R read).
+    meet: Vec<Vec<Option<(usize, usize)>>>,
+}
+
+/// The grid of `ir`'s bound on `fleet`: `cells_per_sample` cells per sample period.
+fn grid_of(ir: &Ir, fleet: &Fleet, cells_per_sample: usize) -> Result<Grid, VerifyError> {
+    let tf = fleet.segment_duration(0);
+    for k in 1..fleet.segments() {
+        if fleet.segment_duration(k) != tf {
+            return Err(VerifyError::UnequalSegments);
+        }
+    }
+    let per_segment = ((tf / ir.sample_period) - ALIGN_TOL).ceil().max(1.0) as usize;
+    Ok(Grid {
+        tf,
+        m_per_segment: per_segment * cells_per_sample.max(1),
+        segments: fleet.segments(),
+    })
 }
 
 impl Layout {
-    fn of(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Layout, VerifyError> {
-        let tf = fleet.segment_duration(0);
-        for k in 1..fleet.segments() {
-            if fleet.segment_duration(k) != tf {
-                return Err(VerifyError::UnequalSegments);
-            }
-        }
-        let h = ir.sample_period;
-        let per_segment = ((tf / h) - ALIGN_TOL).ceil().max(1.0) as usize;
-        let grid = Grid {
-            tf,
-            m_per_segment: per_segment * opts.cells_per_sample.max(1),
-            segments: fleet.segments(),
-        };
+    /// The layout on `grid`. With `wide`, every temporal operand's range is what the
+    /// elements *meeting* the windows span (as the pruning pass's coarse grid needs); otherwise
+    /// what the rule of each operator reads.
+    fn of(ir: &Ir, fleet: &Fleet, grid: Grid, wide: bool) -> Result<Layout, VerifyError> {
         let delta = grid.delta();
         let last = grid.elements() - 1;
         let n = ir.len();
@@ -286,9 +294,9 @@ impl Layout {
                 kind => {
                     let w = wins[id].expect("temporal nodes have windows");
                     let (c, sup) = match kind {
-                        NodeKind::Eventually(_, c) => (*c, true),
+                        NodeKind::Eventually(_, c) => (*c, !wide),
                         NodeKind::Always(_, c) => (*c, false),
-                        NodeKind::Until { pair, .. } => (pair[1], true),
+                        NodeKind::Until { pair, .. } => (pair[1], !wide),
                         NodeKind::Release { pair, .. } => (pair[1], false),
                         _ => unreachable!("handled above"),
                     };
@@ -309,25 +317,26 @@ impl Layout {
                 }
             }
         }
-        let reads = ir
-            .nodes
-            .iter()
-            .enumerate()
-            .map(|(id, node)| {
-                let (Some(w), Some((lo, hi))) = (wins[id], range[id]) else {
-                    return Vec::new();
-                };
-                let sup = matches!(node.kind, NodeKind::Eventually(..) | NodeKind::Until { .. });
-                (lo..=hi)
-                    .map(|e| clip(if sup { w.sup_range(e) } else { w.inf_range(e) }, last).ok().flatten())
-                    .collect()
-            })
-            .collect();
+        let spans = |sup: bool| -> Vec<Vec<Option<(usize, usize)>>> {
+            (0..n)
+                .map(|id| {
+                    let (Some(w), Some((lo, hi))) = (wins[id], range[id]) else {
+                        return Vec::new();
+                    };
+                    // Clipping only fails past the plan's end, which the ranges rule out for
+                    // what each rule reads; an inside range is within the meeting one.
+                    (lo..=hi)
+                        .map(|e| clip(if sup { w.sup_range(e) } else { w.inf_range(e) }, last).ok().flatten())
+                        .collect()
+                })
+                .collect()
+        };
         Ok(Layout {
             grid,
+            inside: spans(true),
+            meet: spans(false),
             range,
             wins,
-            reads,
         })
     }
 
@@ -336,14 +345,11 @@ impl Layout {
         self.range[id].map_or(0, |r| r.0)
     }
 
-    /// The operand elements temporal node `id` reads at element e (see `reads`).
-    fn window(&self, id: NodeId, e: usize) -> Option<(usize, usize)> {
-        self.reads[id][e - self.base(id)]
-    }
-
     /// Fills the bounds of every non-predicate node from its children's, bottom-up; the
-    /// predicates' entries of `vals` must be set.
-    fn propagate(&self, ir: &Ir, vals: &mut [Vec<f64>]) {
+    /// predicates' entries of `vals` must be set. `upper` computes, on a coarse grid, an
+    /// upper end for the bounds of a finer grid instead (see [`Bounds::at_root`]): ◇ takes the
+    /// max over the elements meeting the window, □ the min over those inside it, U and R +∞.
+    fn propagate(&self, ir: &Ir, vals: &mut [Vec<f64>], upper: bool) {
         for (id, node) in ir.nodes.iter().enumerate() {
             let Some((lo, hi)) = self.range[id] else { continue };
             let get = |vals: &[Vec<f64>], c: NodeId, e: usize| vals[c][e - self.base(c)];
@@ -364,13 +370,17 @@ impl Layout {
                 }
                 NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
                     let sup = matches!(node.kind, NodeKind::Eventually(..));
-                    sliding(&vals[*c], self.base(*c), self.reads[id].iter().copied(), sup)
+                    let reads = if sup != upper { &self.inside[id] } else { &self.meet[id] };
+                    sliding(&vals[*c], self.base(*c), reads.iter().copied(), sup)
                 }
+                NodeKind::Until { .. } | NodeKind::Release { .. } if upper => vec![f64::INFINITY; hi - lo + 1],
                 NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
                     let until = matches!(node.kind, NodeKind::Until { .. });
+                    let reads = if until { &self.inside[id] } else { &self.meet[id] };
                     (lo..=hi)
-                        .map(|e| {
-                            let Some((flo, fhi)) = self.window(id, e) else {
+                        .zip(reads)
+                        .map(|(e, r)| {
+                            let Some((flo, fhi)) = *r else {
                                 return if until { f64::NEG_INFINITY } else { f64::INFINITY };
                             };
                             until_value(until, e, flo, fhi, |g| get(vals, *a, g), |f| get(vals, *b, f)).0
@@ -382,13 +392,14 @@ impl Layout {
         }
     }
 
-    /// Which elements of which nodes can change the root's bound, given enclosures
-    /// `lo ≤ b ≤ hi` of every node's bound on every element of its range (see
-    /// [`Bounds::at_root`]). An element is needed when its parent's element is and it can
-    /// still be the parent's extreme: a child of a min (∧, □) whose lower end lies above the
-    /// parent's upper end is not the minimum, a child of a max (∨, ◇) whose upper end lies
-    /// below the parent's lower end is not the maximum. U and R need all their operands'
-    /// elements in the windows of their needed elements.
+    /// On the coarse grid: which elements of which nodes can change the root's bound, given
+    /// enclosures `lo ≤ b ≤ hi` of the fine grid's bounds of every node on every fine element
+    /// inside each coarse one (see [`Bounds::at_root`]). An element is needed when its
+    /// parent's element is and it can still be the parent's extreme: a child of a min (∧, □)
+    /// whose lower end lies above the parent's upper end is not the minimum, a child of a max
+    /// (∨, ◇) whose upper end lies below the parent's lower end is not the maximum. Windows
+    /// are taken as the elements meeting them (a fine element inside a fine window lies in a
+    /// coarse element meeting it). U and R need all their operands' elements there.
     fn needed(&self, ir: &Ir, lo: &[Vec<f64>], hi: &[Vec<f64>]) -> Vec<Vec<bool>> {
         let mut need: Vec<Vec<bool>> = self
             .range
@@ -427,7 +438,7 @@ impl Layout {
                     let windows: Vec<(usize, usize, f64)> = needed_elements()
                         .filter_map(|e| {
                             let thr = if sup { at(lo, id, e) } else { at(hi, id, e) };
-                            self.window(id, e).map(|(a, b)| (a, b, thr))
+                            self.meet[id][e - elo].map(|(a, b)| (a, b, thr))
                         })
                         .collect();
                     let base = self.base(*c);
@@ -447,7 +458,7 @@ impl Layout {
                     let mut cover_a = vec![0i64; below[*a].len() + 1];
                     let mut cover_b = vec![0i64; below[*b].len() + 1];
                     for e in needed_elements() {
-                        let Some((flo, fhi)) = self.window(id, e) else { continue };
+                        let Some((flo, fhi)) = self.meet[id][e - elo] else { continue };
                         cover_b[flo - bb] += 1;
                         cover_b[fhi + 1 - bb] -= 1;
                         cover_a[e - ba] += 1;
@@ -511,51 +522,90 @@ impl Bounds {
     /// The bounds of every node of `ir` on every element of its range; `polys` from
     /// [`super::signal::pred_polys`]. (What plots of a bound over time read.)
     pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
-        let lay = Layout::of(ir, fleet, opts)?;
+        let lay = Layout::of(ir, fleet, grid_of(ir, fleet, opts.cells_per_sample)?, false)?;
         let mut vals: Vec<Vec<f64>> = vec![Vec::new(); ir.len()];
         for (id, node) in ir.nodes.iter().enumerate() {
             if let (NodeKind::Pred(_), Some((lo, hi))) = (&node.kind, lay.range[id]) {
                 vals[id] = pred_bounds(&polys[id], &lay.grid, lo, hi, None);
             }
         }
-        lay.propagate(ir, &mut vals);
+        lay.propagate(ir, &mut vals, false);
         Ok(Bounds::from_layout(lay, vals))
     }
 
     /// The same root bound and witness as [`Bounds::of`], with the precise predicate bounds
-    /// computed only where they can change them. A first pass encloses every predicate on
-    /// blocks of [`BLOCK_CELLS`] cells (`PredPoly::enclosure_on`, two Horner evaluations per
-    /// block), lowered by [`COARSE_SLACK`] so that it stays below the precise bound, and
-    /// propagates both ends through the formula; [`Layout::needed`] then marks the elements
-    /// that can still be an extreme on the way to the root. Only those get the precise bound;
-    /// the others keep the block's lower end, which is itself a certified lower bound of μ, so
-    /// every node's values stay certified, and on the needed elements — the root's and the
-    /// witness chain's — they equal the full evaluation's (an element left out is strictly
-    /// dominated there by a needed one).
+    /// computed only where they can change them.
+    ///
+    /// A first pass runs on the coarse grid of one cell per sample period (each coarse element
+    /// a union of fine ones). Every predicate gets an enclosure per coarse cell
+    /// (`PredPoly::enclosure_on`, two Horner evaluations), lowered by [`COARSE_SLACK`] so
+    /// that it stays below the precise bound of each fine element inside. Both ends go up the
+    /// formula: the lower ends by the bound's own rules (on any grid they bound the finer
+    /// grid's bounds from below, since a coarse window's elements hold fine ones that the fine
+    /// rule reads), the upper ends with ◇ reading the elements that meet its window and □
+    /// those inside it (U and R: +∞), which bound the fine values from above.
+    /// [`Layout::needed`] then marks the coarse elements that can still be an extreme on the
+    /// way to the root. Only the fine elements inside those get the precise bound; the others
+    /// keep the coarse lower end, itself a certified lower bound of μ, so every value stays
+    /// certified, and on the needed elements — the root's and the witness chain's — the
+    /// values equal the full evaluation's: an element left out is strictly dominated there by
+    /// a needed one.
     pub(crate) fn at_root(
         ir: &Ir,
         fleet: &Fleet,
         polys: &[Vec<PredPoly>],
         opts: &Options,
     ) -> Result<Bounds, VerifyError> {
-        let lay = Layout::of(ir, fleet, opts)?;
+        let lay = Layout::of(ir, fleet, grid_of(ir, fleet, opts.cells_per_sample)?, false)?;
+        // The coarse ranges are wider; where they would read past the plan, evaluate all.
+        let Ok(coarse) = Layout::of(ir, fleet, grid_of(ir, fleet, 1)?, true) else {
+            return Bounds::of(ir, fleet, polys, opts);
+        };
         let n = ir.len();
         let (mut lo, mut hi) = (vec![Vec::new(); n], vec![Vec::new(); n]);
         for (id, node) in ir.nodes.iter().enumerate() {
-            if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) {
-                (lo[id], hi[id]) = pred_enclosures(&polys[id], &lay.grid, a, b);
+            if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, coarse.range[id]) {
+                (lo[id], hi[id]) = pred_enclosures(&polys[id], &coarse.grid, a, b);
             }
         }
-        lay.propagate(ir, &mut lo);
-        lay.propagate(ir, &mut hi);
-        let need = lay.needed(ir, &lo, &hi);
+        coarse.propagate(ir, &mut lo, false);
+        coarse.propagate(ir, &mut hi, true);
+        let need = coarse.needed(ir, &lo, &hi);
+        // Fine element → the coarse element holding it: a fine point on a coarse point is that
+        // point, every other fine element lies in the coarse cell around it.
+        let per = opts.cells_per_sample.max(1);
+        let holder: Vec<usize> = (0..lay.grid.elements())
+            .map(|e| {
+                let m = e / 2;
+                if e.is_multiple_of(2) && m.is_multiple_of(per) {
+                    2 * (m / per)
+                } else {
+                    2 * (m / per) + 1
+                }
+            })
+            .collect();
         let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
         for (id, node) in ir.nodes.iter().enumerate() {
-            if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) {
-                vals[id] = pred_bounds(&polys[id], &lay.grid, a, b, Some((&need[id], &lo[id])));
+            let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) else {
+                continue;
+            };
+            let (mut mask, mut fallback) = (Vec::with_capacity(b - a + 1), Vec::with_capacity(b - a + 1));
+            for &c in &holder[a..=b] {
+                match coarse.range[id] {
+                    Some((clo, chi)) if (clo..=chi).contains(&c) => {
+                        mask.push(need[id][c - clo]);
+                        fallback.push(lo[id][c - clo]);
+                    }
+                    // Outside the coarse range (never, the coarse ranges being wider): precise.
+                    _ => {
+                        mask.push(true);
+                        fallback.push(f64::NEG_INFINITY);
+                    }
+                }
             }
+            vals[id] = pred_bounds(&polys[id], &lay.grid, a, b, Some((&mask, &fallback)));
         }
-        lay.propagate(ir, &mut vals);
+        lay.propagate(ir, &mut vals, false);
         Ok(Bounds::from_layout(lay, vals))
     }
 
@@ -747,35 +797,30 @@ fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, need: Opti
     out
 }
 
-/// Cells per block of the pruning pass's enclosures (one sample period at the default five
-/// cells per sample).
-const BLOCK_CELLS: usize = 5;
-
 /// How far the pruning pass lowers its block enclosures below their lower ends: a margin
 /// for the precise bound's own looseness (a refined Bernstein bound on a cell may lie below μ's
 /// minimum by about K·(δ/8)²/8, rounding and square roots by far less), so that a block's
 /// lower end stays below the precise bound of every element in it.
 const COARSE_SLACK: f64 = 1e-4;
 
-/// Enclosures [lo, hi] of the predicate's precise bound on elements lo..=hi, from one
-/// Taylor enclosure of μ per block of cells; lo is also a certified lower bound of μ on the
-/// element. A point on a block boundary takes the block it starts; a joint of two segments
-/// the lower of both sides (as the precise bound does).
+/// On the coarse grid, enclosures [lo, hi] of the fine grid's precise predicate bounds on
+/// the fine elements inside each of the elements lo..=hi, from one Taylor enclosure of μ per
+/// coarse cell; lo is also a certified lower bound of μ there. A coarse point takes the cell
+/// it starts (a segment's end point the cell before it; a joint of two segments the lower of
+/// both sides, as the precise bound does).
 fn pred_enclosures(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> (Vec<f64>, Vec<f64>) {
     let mps = grid.m_per_segment;
     let delta = cell_width(grid.tf, mps);
-    let blocks = mps.div_ceil(BLOCK_CELLS);
+    let blocks = mps;
     let (m_lo, m_hi) = (lo / 2, hi / 2);
     // A joint's point reads the segment before it too.
     let k0 = (m_lo / mps).saturating_sub(1);
     let k1 = (m_hi / mps).min(polys.len() - 1);
-    // Per block: (lower end lowered by the slack, upper end), NaN read as unbounded.
+    // Per cell: (lower end lowered by the slack, upper end), NaN read as unbounded.
     let encl: Vec<(f64, f64)> = (k0..=k1)
         .flat_map(|k| {
-            (0..blocks).map(move |b| {
-                let j0 = b * BLOCK_CELLS;
-                let cells = BLOCK_CELLS.min(mps - j0);
-                let enc = polys[k].enclosure_on(Iv::point(j0 as f64) * delta, delta * Iv::point(cells as f64));
+            (0..blocks).map(move |j| {
+                let enc = polys[k].enclosure_on(Iv::point(j as f64) * delta, delta);
                 let l = enc.lo - COARSE_SLACK * (1.0 + enc.lo.abs());
                 (
                     if l.is_nan() { f64::NEG_INFINITY } else { l },
@@ -795,13 +840,13 @@ fn pred_enclosures(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> (Ve
     let (mut k, mut j) = (m_lo / mps, m_lo % mps);
     for e in lo..=hi {
         if !e.is_multiple_of(2) {
-            push(block(k, j / BLOCK_CELLS));
+            push(block(k, j));
             j += 1;
             if j == mps {
                 (k, j) = (k + 1, 0);
             }
         } else if j != 0 || k == 0 {
-            push(block(k, j / BLOCK_CELLS));
+            push(block(k, j));
         } else if k == polys.len() {
             push(block(k - 1, blocks - 1));
         } else {

@@ -562,28 +562,43 @@ impl Bounds {
             return Bounds::of(ir, fleet, polys, opts);
         };
         let n = ir.len();
+        // Level 0, one cell per segment (Bernstein hulls of whole pieces), screens level 1:
+        // its enclosures are computed only where level 0 needs them.
+        let segment_grid = Grid {
+            m_per_segment: 1,
+            ..coarse.grid
+        };
+        let level0 = Layout::of(ir, fleet, segment_grid, true).ok().map(|l0| {
+            let (mut lo0, mut hi0) = (vec![Vec::new(); n], vec![Vec::new(); n]);
+            for (id, node) in ir.nodes.iter().enumerate() {
+                if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, l0.range[id]) {
+                    (lo0[id], hi0[id]) = pred_enclosures(&polys[id], &l0.grid, a, b, true, None);
+                }
+            }
+            l0.propagate(ir, &mut lo0, false);
+            l0.propagate(ir, &mut hi0, true);
+            let need0 = l0.needed(ir, &lo0, &hi0);
+            (l0, lo0, hi0, need0)
+        });
+        let holder0 = holders(coarse.grid.elements(), coarse.grid.m_per_segment);
         let (mut lo, mut hi) = (vec![Vec::new(); n], vec![Vec::new(); n]);
         for (id, node) in ir.nodes.iter().enumerate() {
             if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, coarse.range[id]) {
-                (lo[id], hi[id]) = pred_enclosures(&polys[id], &coarse.grid, a, b);
+                let outer = level0.as_ref().map(|(l0, lo0, hi0, need0)| Outer {
+                    holder: &holder0,
+                    base: l0.base(id),
+                    need: &need0[id],
+                    lo: &lo0[id],
+                    hi: &hi0[id],
+                });
+                (lo[id], hi[id]) = pred_enclosures(&polys[id], &coarse.grid, a, b, false, outer);
             }
         }
         coarse.propagate(ir, &mut lo, false);
         coarse.propagate(ir, &mut hi, true);
         let need = coarse.needed(ir, &lo, &hi);
-        // Fine element → the coarse element holding it: a fine point on a coarse point is that
-        // point, every other fine element lies in the coarse cell around it.
         let per = opts.cells_per_sample.max(1);
-        let holder: Vec<usize> = (0..lay.grid.elements())
-            .map(|e| {
-                let m = e / 2;
-                if e.is_multiple_of(2) && m.is_multiple_of(per) {
-                    2 * (m / per)
-                } else {
-                    2 * (m / per) + 1
-                }
-            })
-            .collect();
+        let holder = holders(lay.grid.elements(), per);
         let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
         for (id, node) in ir.nodes.iter().enumerate() {
             let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) else {
@@ -808,53 +823,93 @@ const COARSE_SLACK: f64 = 1e-4;
 /// coarse cell; lo is also a certified lower bound of μ there. A coarse point takes the cell
 /// it starts (a segment's end point the cell before it; a joint of two segments the lower of
 /// both sides, as the precise bound does).
-fn pred_enclosures(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> (Vec<f64>, Vec<f64>) {
+fn pred_enclosures(
+    polys: &[PredPoly],
+    grid: &Grid,
+    lo: usize,
+    hi: usize,
+    hull: bool,
+    outer: Option<Outer<'_>>,
+) -> (Vec<f64>, Vec<f64>) {
     let mps = grid.m_per_segment;
     let delta = cell_width(grid.tf, mps);
-    let blocks = mps;
     let (m_lo, m_hi) = (lo / 2, hi / 2);
     // A joint's point reads the segment before it too.
     let k0 = (m_lo / mps).saturating_sub(1);
     let k1 = (m_hi / mps).min(polys.len() - 1);
-    // Per cell: (lower end lowered by the slack, upper end), NaN read as unbounded.
-    let encl: Vec<(f64, f64)> = (k0..=k1)
-        .flat_map(|k| {
-            (0..blocks).map(move |j| {
-                let enc = polys[k].enclosure_on(Iv::point(j as f64) * delta, delta);
-                let l = enc.lo - COARSE_SLACK * (1.0 + enc.lo.abs());
-                (
-                    if l.is_nan() { f64::NEG_INFINITY } else { l },
-                    if enc.hi.is_nan() { f64::INFINITY } else { enc.hi },
-                )
-            })
+    // Per cell, when first read: (lower end lowered by the slack, upper end), NaN read as
+    // unbounded.
+    let mut memo: Vec<Option<(f64, f64)>> = vec![None; (k1 - k0 + 1) * mps];
+    let mut block = |k: usize, j: usize| {
+        *memo[(k - k0) * mps + j].get_or_insert_with(|| {
+            let x0 = Iv::point(j as f64) * delta;
+            let enc = if hull {
+                polys[k].hull_on(x0, delta)
+            } else {
+                polys[k].enclosure_on(x0, delta)
+            };
+            let l = enc.lo - COARSE_SLACK * (1.0 + enc.lo.abs());
+            (
+                if l.is_nan() { f64::NEG_INFINITY } else { l },
+                if enc.hi.is_nan() { f64::INFINITY } else { enc.hi },
+            )
         })
-        .collect();
-    let block = |k: usize, b: usize| encl[(k - k0) * blocks + b];
-    let (mut los, mut his) = (Vec::with_capacity(hi - lo + 1), Vec::with_capacity(hi - lo + 1));
-    let mut push = |(l, h): (f64, f64)| {
-        los.push(l);
-        his.push(h);
     };
+    let (mut los, mut his) = (Vec::with_capacity(hi - lo + 1), Vec::with_capacity(hi - lo + 1));
     // Walk the elements with their segment k and cell j (element 2m is the point m = k·M + j,
     // 2m + 1 the cell after it).
     let (mut k, mut j) = (m_lo / mps, m_lo % mps);
     for e in lo..=hi {
+        let held = outer.as_ref().and_then(|o| {
+            let c = o.holder[e].checked_sub(o.base)?;
+            (c < o.need.len() && !o.need[c]).then(|| (o.lo[c], o.hi[c]))
+        });
+        let (l, h) = if let Some(v) = held {
+            v
+        } else if !e.is_multiple_of(2) || j != 0 || k == 0 {
+            block(k, j)
+        } else if k == polys.len() {
+            block(k - 1, mps - 1)
+        } else {
+            let (a, b) = (block(k, 0), block(k - 1, mps - 1));
+            (a.0.min(b.0), a.1.min(b.1))
+        };
+        los.push(l);
+        his.push(h);
         if !e.is_multiple_of(2) {
-            push(block(k, j));
             j += 1;
             if j == mps {
                 (k, j) = (k + 1, 0);
             }
-        } else if j != 0 || k == 0 {
-            push(block(k, j));
-        } else if k == polys.len() {
-            push(block(k - 1, blocks - 1));
-        } else {
-            let (a, b) = (block(k, 0), block(k - 1, blocks - 1));
-            push((a.0.min(b.0), a.1.min(b.1)));
         }
     }
     (los, his)
+}
+
+/// A coarser level's verdict on a predicate, for [`pred_enclosures`] one level finer: the
+/// coarser element holding each finer one, and per coarser element whether it is needed and
+/// its enclosure (valid for every finer element inside, so it stands in where not needed).
+struct Outer<'a> {
+    holder: &'a [usize],
+    base: usize,
+    need: &'a [bool],
+    lo: &'a [f64],
+    hi: &'a [f64],
+}
+
+/// For every element of a grid, the element of the grid `per` times coarser that holds it:
+/// a point on a coarse point is that point, everything else lies in the coarse cell around it.
+fn holders(elements: usize, per: usize) -> Vec<usize> {
+    (0..elements)
+        .map(|e| {
+            let m = e / 2;
+            if e.is_multiple_of(2) && m.is_multiple_of(per) {
+                2 * (m / per)
+            } else {
+                2 * (m / per) + 1
+            }
+        })
+        .collect()
 }
 
 /// δ = tf / M as a certified interval (the division rounds to within half an ulp).

@@ -233,6 +233,19 @@ impl PredPoly {
         }
     }
 
+    /// An enclosure of μ over local times `x0 + w·u`, u ∈ [0, 1], from the hull of the base
+    /// polynomial's Bernstein coefficients: tighter than [`PredPoly::enclosure_on`] on long
+    /// intervals (a whole piece), at the price of a reparametrisation.
+    pub(crate) fn hull_on(&self, x0: Iv, w: Iv) -> Iv {
+        match &self.form {
+            PredForm::Affine(p) => p.range_on(x0, w),
+            PredForm::Norm { sq, sign, offset } => {
+                let n = sq.range_on(x0, w).sqrt();
+                (if *sign > 0.0 { n } else { -n }) + *offset
+            }
+        }
+    }
+
     /// A lower bound of μ over local times `x0 + w·u`, u ∈ [0, 1].
     pub(crate) fn lower_on(&self, x0: Iv, w: Iv) -> f64 {
         match &self.form {

@@ -58,7 +58,10 @@ fn bench(c: &mut Criterion) {
         });
         // Without the pruning and the shortcut: the full evaluation they must agree with.
         let full = Options::exhaustive();
-        assert_eq!(verify::verify_plan(&compiled, &mission, &trajs, None, &full).unwrap(), v);
+        assert_eq!(
+            verify::verify_plan(&compiled, &mission, &trajs, None, &full).unwrap(),
+            v
+        );
         c.bench_function(&format!("verify {name} D={d} (exhaustive)"), |b| {
             b.iter(|| verify::verify_plan(&compiled, &mission, &trajs, None, &full).unwrap())
         });

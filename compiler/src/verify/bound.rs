@@ -326,7 +326,11 @@ impl Layout {
                     // Clipping only fails past the plan's end, which the ranges rule out for
                     // what each rule reads; an inside range is within the meeting one.
                     (lo..=hi)
-                        .map(|e| clip(if sup { w.sup_range(e) } else { w.inf_range(e) }, last).ok().flatten())
+                        .map(|e| {
+                            clip(if sup { w.sup_range(e) } else { w.inf_range(e) }, last)
+                                .ok()
+                                .flatten()
+                        })
                         .collect()
                 })
                 .collect()
@@ -458,7 +462,9 @@ impl Layout {
                     let mut cover_a = vec![0i64; below[*a].len() + 1];
                     let mut cover_b = vec![0i64; below[*b].len() + 1];
                     for e in needed_elements() {
-                        let Some((flo, fhi)) = self.meet[id][e - elo] else { continue };
+                        let Some((flo, fhi)) = self.meet[id][e - elo] else {
+                            continue;
+                        };
                         cover_b[flo - bb] += 1;
                         cover_b[fhi + 1 - bb] -= 1;
                         cover_a[e - ba] += 1;

@@ -11,7 +11,10 @@
 //!   instant, the subformula and its drones.
 //! - `bound`: a certified lower bound on the continuous-time robustness ρ^c(φ, 0), from
 //!   Bernstein enclosures of every predicate on a fine grid of cells, propagated through
-//!   min/max and the windows.
+//!   min/max and the windows. The precise enclosures are computed only on the elements that
+//!   can change the root's bound (screened on coarser grids, `Bounds::at_root`), and a bound
+//!   above `BOUND_DECIDES` proves the verdict without the satisfaction sets;
+//!   [`Options::exhaustive`] turns both shortcuts off (same results, for tests).
 //!
 //! All arithmetic on coefficients is interval arithmetic (`interval`, `poly`), so both
 //! results are statements about the real polynomials of the plan, not about their floating-

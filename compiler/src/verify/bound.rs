@@ -233,22 +233,39 @@ fn sliding(vals: &[f64], base: usize, windows: impl Iterator<Item = Option<(usiz
     out
 }
 
-impl Bounds {
-    /// The bounds of every node of `ir`; `polys` from [`super::signal::pred_polys`].
-    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
-        let tf = fleet.segment_duration(0);
-        for k in 1..fleet.segments() {
-            if fleet.segment_duration(k) != tf {
-                return Err(VerifyError::UnequalSegments);
-            }
+/// The grid, the windows and every node's needed element range.
+struct Layout {
+    grid: Grid,
+    range: Vec<Option<(usize, usize)>>,
+    wins: Vec<Option<Win>>,
+    /// Per temporal node and element of its range, clipped to the grid: the operand elements
+    /// contained in t + I for every t in the element (◇'s and U's witnesses) …
+    inside: Vec<Vec<Option<(usize, usize)>>>,
+    /// … and those meeting t + I for some t in it (what □ and R read).
+    meet: Vec<Vec<Option<(usize, usize)>>>,
+}
+
+/// The grid of `ir`'s bound on `fleet`: `cells_per_sample` cells per sample period.
+fn grid_of(ir: &Ir, fleet: &Fleet, cells_per_sample: usize) -> Result<Grid, VerifyError> {
+    let tf = fleet.segment_duration(0);
+    for k in 1..fleet.segments() {
+        if fleet.segment_duration(k) != tf {
+            return Err(VerifyError::UnequalSegments);
         }
-        let h = ir.sample_period;
-        let per_segment = ((tf / h) - ALIGN_TOL).ceil().max(1.0) as usize;
-        let grid = Grid {
-            tf,
-            m_per_segment: per_segment * opts.cells_per_sample.max(1),
-            segments: fleet.segments(),
-        };
+    }
+    let per_segment = ((tf / ir.sample_period) - ALIGN_TOL).ceil().max(1.0) as usize;
+    Ok(Grid {
+        tf,
+        m_per_segment: per_segment * cells_per_sample.max(1),
+        segments: fleet.segments(),
+    })
+}
+
+impl Layout {
+    /// The layout on `grid`. With `wide`, every temporal operand's range is what the
+    /// elements *meeting* the windows span (as the pruning pass's coarse grid needs); otherwise
+    /// what the rule of each operator reads.
+    fn of(ir: &Ir, fleet: &Fleet, grid: Grid, wide: bool) -> Result<Layout, VerifyError> {
         let delta = grid.delta();
         let last = grid.elements() - 1;
         let n = ir.len();
@@ -277,9 +294,9 @@ impl Bounds {
                 kind => {
                     let w = wins[id].expect("temporal nodes have windows");
                     let (c, sup) = match kind {
-                        NodeKind::Eventually(_, c) => (*c, true),
+                        NodeKind::Eventually(_, c) => (*c, !wide),
                         NodeKind::Always(_, c) => (*c, false),
-                        NodeKind::Until { pair, .. } => (pair[1], true),
+                        NodeKind::Until { pair, .. } => (pair[1], !wide),
                         NodeKind::Release { pair, .. } => (pair[1], false),
                         _ => unreachable!("handled above"),
                     };
@@ -300,56 +317,327 @@ impl Bounds {
                 }
             }
         }
-        let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
-        for (id, node) in ir.nodes.iter().enumerate() {
-            let Some((lo, hi)) = range[id] else { continue };
-            let get = |vals: &Vec<Vec<f64>>, c: NodeId, e: usize| vals[c][e - range[c].map_or(0, |r| r.0)];
-            let out: Vec<f64> = match &node.kind {
-                NodeKind::Pred(_) => pred_bounds(&polys[id], &grid, lo, hi),
-                NodeKind::And(k) | NodeKind::Or(k) => (lo..=hi)
-                    .map(|e| {
-                        let it = k.iter().map(|&c| get(&vals, c, e));
-                        if matches!(node.kind, NodeKind::And(_)) {
-                            it.fold(f64::INFINITY, f64::min)
-                        } else {
-                            it.fold(f64::NEG_INFINITY, f64::max)
-                        }
-                    })
-                    .collect(),
-                NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
-                    let w = wins[id].expect("temporal nodes have windows");
-                    let sup = matches!(node.kind, NodeKind::Eventually(..));
-                    let base = range[*c].map_or(0, |r| r.0);
-                    let windows = (lo..=hi).map(|e| {
-                        let r = if sup { w.sup_range(e) } else { w.inf_range(e) };
-                        clip(r, last).ok().flatten()
-                    });
-                    sliding(&vals[*c], base, windows, sup)
-                }
-                NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
-                    let w = wins[id].expect("temporal nodes have windows");
-                    let until = matches!(node.kind, NodeKind::Until { .. });
+        let spans = |sup: bool| -> Vec<Vec<Option<(usize, usize)>>> {
+            (0..n)
+                .map(|id| {
+                    let (Some(w), Some((lo, hi))) = (wins[id], range[id]) else {
+                        return Vec::new();
+                    };
+                    // Clipping only fails past the plan's end, which the ranges rule out for
+                    // what each rule reads; an inside range is within the meeting one.
                     (lo..=hi)
                         .map(|e| {
-                            let r = if until { w.sup_range(e) } else { w.inf_range(e) };
-                            let Some((flo, fhi)) = clip(r, last).ok().flatten() else {
+                            clip(if sup { w.sup_range(e) } else { w.inf_range(e) }, last)
+                                .ok()
+                                .flatten()
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        Ok(Layout {
+            grid,
+            inside: spans(true),
+            meet: spans(false),
+            range,
+            wins,
+        })
+    }
+
+    /// First element of node `id`'s range (its arrays start there).
+    fn base(&self, id: NodeId) -> usize {
+        self.range[id].map_or(0, |r| r.0)
+    }
+
+    /// Fills the bounds of every non-predicate node from its children's, bottom-up; the
+    /// predicates' entries of `vals` must be set. `upper` computes, on a coarse grid, an
+    /// upper end for the bounds of a finer grid instead (see [`Bounds::at_root`]): ◇ takes the
+    /// max over the elements meeting the window, □ the min over those inside it, U and R +∞.
+    fn propagate(&self, ir: &Ir, vals: &mut [Vec<f64>], upper: bool) {
+        for (id, node) in ir.nodes.iter().enumerate() {
+            let Some((lo, hi)) = self.range[id] else { continue };
+            let get = |vals: &[Vec<f64>], c: NodeId, e: usize| vals[c][e - self.base(c)];
+            let out: Vec<f64> = match &node.kind {
+                NodeKind::Pred(_) => continue,
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    // Children folded in order, element-wise (as a fold per element would).
+                    let and = matches!(node.kind, NodeKind::And(_));
+                    let mut out = vec![if and { f64::INFINITY } else { f64::NEG_INFINITY }; hi - lo + 1];
+                    for &c in k {
+                        let b = self.base(c);
+                        let child = &vals[c][lo - b..=hi - b];
+                        for (o, &v) in out.iter_mut().zip(child) {
+                            *o = if and { o.min(v) } else { o.max(v) };
+                        }
+                    }
+                    out
+                }
+                NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
+                    let sup = matches!(node.kind, NodeKind::Eventually(..));
+                    let reads = if sup != upper { &self.inside[id] } else { &self.meet[id] };
+                    sliding(&vals[*c], self.base(*c), reads.iter().copied(), sup)
+                }
+                NodeKind::Until { .. } | NodeKind::Release { .. } if upper => vec![f64::INFINITY; hi - lo + 1],
+                NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
+                    let until = matches!(node.kind, NodeKind::Until { .. });
+                    let reads = if until { &self.inside[id] } else { &self.meet[id] };
+                    (lo..=hi)
+                        .zip(reads)
+                        .map(|(e, r)| {
+                            let Some((flo, fhi)) = *r else {
                                 return if until { f64::NEG_INFINITY } else { f64::INFINITY };
                             };
-                            until_value(until, e, flo, fhi, |g| get(&vals, *a, g), |f| get(&vals, *b, f)).0
+                            until_value(until, e, flo, fhi, |g| get(vals, *a, g), |f| get(vals, *b, f)).0
                         })
                         .collect()
                 }
             };
             vals[id] = out;
         }
-        Ok(Bounds {
-            grid,
-            range,
-            vals,
-            wins,
-        })
     }
 
+    /// On the coarse grid: which elements of which nodes can change the root's bound, given
+    /// enclosures `lo ≤ b ≤ hi` of the fine grid's bounds of every node on every fine element
+    /// inside each coarse one (see [`Bounds::at_root`]). An element is needed when its
+    /// parent's element is and it can still be the parent's extreme: a child of a min (∧, □)
+    /// whose lower end lies above the parent's upper end is not the minimum, a child of a max
+    /// (∨, ◇) whose upper end lies below the parent's lower end is not the maximum. Windows
+    /// are taken as the elements meeting them (a fine element inside a fine window lies in a
+    /// coarse element meeting it). U and R need all their operands' elements there.
+    fn needed(&self, ir: &Ir, lo: &[Vec<f64>], hi: &[Vec<f64>]) -> Vec<Vec<bool>> {
+        let mut need: Vec<Vec<bool>> = self
+            .range
+            .iter()
+            .map(|r| r.map_or(Vec::new(), |(a, b)| vec![false; b - a + 1]))
+            .collect();
+        need[ir.root()][0] = true;
+        for id in (0..ir.len()).rev() {
+            let Some((elo, ehi)) = self.range[id] else { continue };
+            let (below, rest) = need.split_at_mut(id);
+            let mine = &rest[0];
+            if !mine.iter().any(|&x| x) {
+                continue;
+            }
+            let at = |v: &[Vec<f64>], c: NodeId, e: usize| v[c][e - self.base(c)];
+            let needed_elements = || (elo..=ehi).filter(|&e| mine[e - elo]);
+            match &ir.node(id).kind {
+                NodeKind::Pred(_) => {}
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    let and = matches!(ir.node(id).kind, NodeKind::And(_));
+                    for e in needed_elements() {
+                        for &c in k {
+                            let keep = if and {
+                                at(lo, c, e) <= at(hi, id, e)
+                            } else {
+                                at(hi, c, e) >= at(lo, id, e)
+                            };
+                            if keep {
+                                below[c][e - self.base(c)] = true;
+                            }
+                        }
+                    }
+                }
+                NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
+                    let sup = matches!(ir.node(id).kind, NodeKind::Eventually(..));
+                    let windows: Vec<(usize, usize, f64)> = needed_elements()
+                        .filter_map(|e| {
+                            let thr = if sup { at(lo, id, e) } else { at(hi, id, e) };
+                            self.meet[id][e - elo].map(|(a, b)| (a, b, thr))
+                        })
+                        .collect();
+                    let base = self.base(*c);
+                    // A ◇'s child can matter where it may exceed the least threshold of the
+                    // windows holding it; a □'s where it may fall below the largest one.
+                    let reach = spread(&windows, base, below[*c].len(), !sup);
+                    for (i, t) in reach.iter().enumerate() {
+                        let Some(t) = *t else { continue };
+                        let v = if sup { hi[*c][i] } else { lo[*c][i] };
+                        if (sup && v >= t) || (!sup && v <= t) {
+                            below[*c][i] = true;
+                        }
+                    }
+                }
+                NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
+                    let (ba, bb) = (self.base(*a), self.base(*b));
+                    let mut cover_a = vec![0i64; below[*a].len() + 1];
+                    let mut cover_b = vec![0i64; below[*b].len() + 1];
+                    for e in needed_elements() {
+                        let Some((flo, fhi)) = self.meet[id][e - elo] else {
+                            continue;
+                        };
+                        cover_b[flo - bb] += 1;
+                        cover_b[fhi + 1 - bb] -= 1;
+                        cover_a[e - ba] += 1;
+                        cover_a[fhi + 1 - ba] -= 1;
+                    }
+                    for (c, cover) in [(*a, cover_a), (*b, cover_b)] {
+                        let mut run = 0;
+                        for (i, d) in cover.iter().take(below[c].len()).enumerate() {
+                            run += d;
+                            if run > 0 {
+                                below[c][i] = true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        need
+    }
+}
+
+/// For each element base..base + len of a child's range, the loosest threshold (the largest
+/// when `max`) among the windows (first, last, threshold) that contain it, `None` outside them.
+/// The windows of successive elements move monotonically (both ends non-decreasing), which
+/// makes this one sweep with a monotone deque; otherwise each window is walked.
+fn spread(windows: &[(usize, usize, f64)], base: usize, len: usize, max: bool) -> Vec<Option<f64>> {
+    let looser = |a: f64, b: f64| if max { a >= b } else { a <= b };
+    let mut out: Vec<Option<f64>> = vec![None; len];
+    let monotone = windows.windows(2).all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1);
+    if !monotone {
+        for &(a, b, t) in windows {
+            for slot in &mut out[a - base..=b - base] {
+                if slot.is_none_or(|x| looser(t, x)) {
+                    *slot = Some(t);
+                }
+            }
+        }
+        return out;
+    }
+    let mut dq: VecDeque<usize> = VecDeque::new();
+    let mut next = 0;
+    for (i, slot) in out.iter_mut().enumerate() {
+        let f = base + i;
+        while next < windows.len() && windows[next].0 <= f {
+            let t = windows[next].2;
+            while dq.back().is_some_and(|&j| looser(t, windows[j].2)) {
+                dq.pop_back();
+            }
+            dq.push_back(next);
+            next += 1;
+        }
+        while dq.front().is_some_and(|&j| windows[j].1 < f) {
+            dq.pop_front();
+        }
+        *slot = dq.front().map(|&j| windows[j].2);
+    }
+    out
+}
+
+impl Bounds {
+    /// The bounds of every node of `ir` on every element of its range; `polys` from
+    /// [`super::signal::pred_polys`]. (What plots of a bound over time read.)
+    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
+        let lay = Layout::of(ir, fleet, grid_of(ir, fleet, opts.cells_per_sample)?, false)?;
+        let mut vals: Vec<Vec<f64>> = vec![Vec::new(); ir.len()];
+        for (id, node) in ir.nodes.iter().enumerate() {
+            if let (NodeKind::Pred(_), Some((lo, hi))) = (&node.kind, lay.range[id]) {
+                vals[id] = pred_bounds(&polys[id], &lay.grid, lo, hi, None);
+            }
+        }
+        lay.propagate(ir, &mut vals, false);
+        Ok(Bounds::from_layout(lay, vals))
+    }
+
+    /// The same root bound and witness as [`Bounds::of`], with the precise predicate bounds
+    /// computed only where they can change them.
+    ///
+    /// A first pass runs on the coarse grid of one cell per sample period (each coarse element
+    /// a union of fine ones). Every predicate gets an enclosure per coarse cell
+    /// (`PredPoly::enclosure_on`, two Horner evaluations), lowered by [`COARSE_SLACK`] so
+    /// that it stays below the precise bound of each fine element inside. Both ends go up the
+    /// formula: the lower ends by the bound's own rules (on any grid they bound the finer
+    /// grid's bounds from below, since a coarse window's elements hold fine ones that the fine
+    /// rule reads), the upper ends with ◇ reading the elements that meet its window and □
+    /// those inside it (U and R: +∞), which bound the fine values from above.
+    /// [`Layout::needed`] then marks the coarse elements that can still be an extreme on the
+    /// way to the root. Only the fine elements inside those get the precise bound; the others
+    /// keep the coarse lower end, itself a certified lower bound of μ, so every value stays
+    /// certified, and on the needed elements — the root's and the witness chain's — the
+    /// values equal the full evaluation's: an element left out is strictly dominated there by
+    /// a needed one.
+    pub(crate) fn at_root(
+        ir: &Ir,
+        fleet: &Fleet,
+        polys: &[Vec<PredPoly>],
+        opts: &Options,
+    ) -> Result<Bounds, VerifyError> {
+        let lay = Layout::of(ir, fleet, grid_of(ir, fleet, opts.cells_per_sample)?, false)?;
+        // The coarse ranges are wider; where they would read past the plan, evaluate all.
+        let Ok(coarse) = Layout::of(ir, fleet, grid_of(ir, fleet, 1)?, true) else {
+            return Bounds::of(ir, fleet, polys, opts);
+        };
+        let n = ir.len();
+        // Level 0, one cell per segment (Bernstein hulls of whole pieces), screens level 1:
+        // its enclosures are computed only where level 0 needs them.
+        let segment_grid = Grid {
+            m_per_segment: 1,
+            ..coarse.grid
+        };
+        let level0 = Layout::of(ir, fleet, segment_grid, true).ok().map(|l0| {
+            let (mut lo0, mut hi0) = (vec![Vec::new(); n], vec![Vec::new(); n]);
+            for (id, node) in ir.nodes.iter().enumerate() {
+                if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, l0.range[id]) {
+                    (lo0[id], hi0[id]) = pred_enclosures(&polys[id], &l0.grid, a, b, true, None);
+                }
+            }
+            l0.propagate(ir, &mut lo0, false);
+            l0.propagate(ir, &mut hi0, true);
+            let need0 = l0.needed(ir, &lo0, &hi0);
+            (l0, lo0, hi0, need0)
+        });
+        let holder0 = holders(coarse.grid.elements(), coarse.grid.m_per_segment);
+        let (mut lo, mut hi) = (vec![Vec::new(); n], vec![Vec::new(); n]);
+        for (id, node) in ir.nodes.iter().enumerate() {
+            if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, coarse.range[id]) {
+                let outer = level0.as_ref().map(|(l0, lo0, hi0, need0)| Outer {
+                    holder: &holder0,
+                    base: l0.base(id),
+                    need: &need0[id],
+                    lo: &lo0[id],
+                    hi: &hi0[id],
+                });
+                (lo[id], hi[id]) = pred_enclosures(&polys[id], &coarse.grid, a, b, false, outer);
+            }
+        }
+        coarse.propagate(ir, &mut lo, false);
+        coarse.propagate(ir, &mut hi, true);
+        let need = coarse.needed(ir, &lo, &hi);
+        let per = opts.cells_per_sample.max(1);
+        let holder = holders(lay.grid.elements(), per);
+        let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
+        for (id, node) in ir.nodes.iter().enumerate() {
+            let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) else {
+                continue;
+            };
+            let (mut mask, mut fallback) = (Vec::with_capacity(b - a + 1), Vec::with_capacity(b - a + 1));
+            for &c in &holder[a..=b] {
+                match coarse.range[id] {
+                    Some((clo, chi)) if (clo..=chi).contains(&c) => {
+                        mask.push(need[id][c - clo]);
+                        fallback.push(lo[id][c - clo]);
+                    }
+                    // Outside the coarse range (never, the coarse ranges being wider): precise.
+                    _ => {
+                        mask.push(true);
+                        fallback.push(f64::NEG_INFINITY);
+                    }
+                }
+            }
+            vals[id] = pred_bounds(&polys[id], &lay.grid, a, b, Some((&mask, &fallback)));
+        }
+        lay.propagate(ir, &mut vals, false);
+        Ok(Bounds::from_layout(lay, vals))
+    }
+
+    fn from_layout(lay: Layout, vals: Vec<Vec<f64>>) -> Bounds {
+        Bounds {
+            grid: lay.grid,
+            range: lay.range,
+            vals,
+            wins: lay.wins,
+        }
+    }
     /// The bound at the root, at t = 0.
     pub(crate) fn root(&self, ir: &Ir) -> f64 {
         self.vals[ir.root()][0]
@@ -486,8 +774,9 @@ fn until_value(
 /// The predicate's bounds on elements lo..=hi: the lower end of an enclosure of μ there. A
 /// point at a segment joint belongs to both segments; both are enclosed. A cell on which μ is
 /// certainly monotone takes the lower of its two end points (its minimum is there); other
-/// cells take the refined Bernstein bound.
-fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> Vec<f64> {
+/// cells take the refined Bernstein bound. With `need = Some((mask, fallback))` only the
+/// masked elements are computed; the others take `fallback`.
+fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, need: Option<(&[bool], &[f64])>) -> Vec<f64> {
     let mps = grid.m_per_segment;
     let delta = cell_width(grid.tf, mps);
     let local = |j: usize| Iv::point(j as f64) * delta;
@@ -502,20 +791,128 @@ fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize) -> Vec<f64
         }
         lb
     };
-    // Every grid point that bounds a needed element.
-    let (m0, m1) = (lo / 2, hi.div_ceil(2));
-    let points: Vec<f64> = (m0..=m1).map(point).collect();
-    (lo..=hi)
+    // Every grid point that bounds a needed element, evaluated once when first read.
+    let m0 = lo / 2;
+    let mut points: Vec<Option<f64>> = vec![None; hi.div_ceil(2) - m0 + 1];
+    let mut at = |m: usize| *points[m - m0].get_or_insert_with(|| point(m));
+    let mut out = Vec::with_capacity(hi - lo + 1);
+    for e in lo..=hi {
+        if let Some((mask, fallback)) = need
+            && !mask[e - lo]
+        {
+            out.push(fallback[e - lo]);
+            continue;
+        }
+        let m = e / 2;
+        if e.is_multiple_of(2) {
+            out.push(at(m));
+            continue;
+        }
+        let (k, j) = (m / mps, m % mps);
+        out.push(if polys[k].monotone_on(local(j), delta) {
+            at(m).min(at(m + 1))
+        } else {
+            polys[k].lower_on(local(j), delta)
+        });
+    }
+    out
+}
+
+/// How far the pruning pass lowers its block enclosures below their lower ends: a margin
+/// for the precise bound's own looseness (a refined Bernstein bound on a cell may lie below μ's
+/// minimum by about K·(δ/8)²/8, rounding and square roots by far less), so that a block's
+/// lower end stays below the precise bound of every element in it.
+const COARSE_SLACK: f64 = 1e-4;
+
+/// On the coarse grid, enclosures [lo, hi] of the fine grid's precise predicate bounds on
+/// the fine elements inside each of the elements lo..=hi, from one Taylor enclosure of μ per
+/// coarse cell; lo is also a certified lower bound of μ there. A coarse point takes the cell
+/// it starts (a segment's end point the cell before it; a joint of two segments the lower of
+/// both sides, as the precise bound does).
+fn pred_enclosures(
+    polys: &[PredPoly],
+    grid: &Grid,
+    lo: usize,
+    hi: usize,
+    hull: bool,
+    outer: Option<Outer<'_>>,
+) -> (Vec<f64>, Vec<f64>) {
+    let mps = grid.m_per_segment;
+    let delta = cell_width(grid.tf, mps);
+    let (m_lo, m_hi) = (lo / 2, hi / 2);
+    // A joint's point reads the segment before it too.
+    let k0 = (m_lo / mps).saturating_sub(1);
+    let k1 = (m_hi / mps).min(polys.len() - 1);
+    // Per cell, when first read: (lower end lowered by the slack, upper end), NaN read as
+    // unbounded.
+    let mut memo: Vec<Option<(f64, f64)>> = vec![None; (k1 - k0 + 1) * mps];
+    let mut block = |k: usize, j: usize| {
+        *memo[(k - k0) * mps + j].get_or_insert_with(|| {
+            let x0 = Iv::point(j as f64) * delta;
+            let enc = if hull {
+                polys[k].hull_on(x0, delta)
+            } else {
+                polys[k].enclosure_on(x0, delta)
+            };
+            let l = enc.lo - COARSE_SLACK * (1.0 + enc.lo.abs());
+            (
+                if l.is_nan() { f64::NEG_INFINITY } else { l },
+                if enc.hi.is_nan() { f64::INFINITY } else { enc.hi },
+            )
+        })
+    };
+    let (mut los, mut his) = (Vec::with_capacity(hi - lo + 1), Vec::with_capacity(hi - lo + 1));
+    // Walk the elements with their segment k and cell j (element 2m is the point m = k·M + j,
+    // 2m + 1 the cell after it).
+    let (mut k, mut j) = (m_lo / mps, m_lo % mps);
+    for e in lo..=hi {
+        let held = outer.as_ref().and_then(|o| {
+            let c = o.holder[e].checked_sub(o.base)?;
+            (c < o.need.len() && !o.need[c]).then(|| (o.lo[c], o.hi[c]))
+        });
+        let (l, h) = if let Some(v) = held {
+            v
+        } else if !e.is_multiple_of(2) || j != 0 || k == 0 {
+            block(k, j)
+        } else if k == polys.len() {
+            block(k - 1, mps - 1)
+        } else {
+            let (a, b) = (block(k, 0), block(k - 1, mps - 1));
+            (a.0.min(b.0), a.1.min(b.1))
+        };
+        los.push(l);
+        his.push(h);
+        if !e.is_multiple_of(2) {
+            j += 1;
+            if j == mps {
+                (k, j) = (k + 1, 0);
+            }
+        }
+    }
+    (los, his)
+}
+
+/// A coarser level's verdict on a predicate, for [`pred_enclosures`] one level finer: the
+/// coarser element holding each finer one, and per coarser element whether it is needed and
+/// its enclosure (valid for every finer element inside, so it stands in where not needed).
+struct Outer<'a> {
+    holder: &'a [usize],
+    base: usize,
+    need: &'a [bool],
+    lo: &'a [f64],
+    hi: &'a [f64],
+}
+
+/// For every element of a grid, the element of the grid `per` times coarser that holds it:
+/// a point on a coarse point is that point, everything else lies in the coarse cell around it.
+fn holders(elements: usize, per: usize) -> Vec<usize> {
+    (0..elements)
         .map(|e| {
             let m = e / 2;
-            if e.is_multiple_of(2) {
-                return points[m - m0];
-            }
-            let (k, j) = (m / mps, m % mps);
-            if polys[k].monotone_on(local(j), delta) {
-                points[m - m0].min(points[m + 1 - m0])
+            if e.is_multiple_of(2) && m.is_multiple_of(per) {
+                2 * (m / per)
             } else {
-                polys[k].lower_on(local(j), delta)
+                2 * (m / per) + 1
             }
         })
         .collect()
@@ -527,5 +924,34 @@ fn cell_width(tf: f64, m: usize) -> Iv {
     Iv {
         lo: d.next_down(),
         hi: d.next_up(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The deque sweep agrees with walking every window, and elements no window holds get none.
+    #[test]
+    fn spread_sweep_matches_walking_each_window() {
+        let windows = [(2, 5, 0.3), (3, 6, 0.1), (3, 9, 0.7), (8, 9, 0.2), (12, 14, -1.0)];
+        for max in [true, false] {
+            let swept = spread(&windows, 1, 15, max);
+            for (i, got) in swept.iter().enumerate() {
+                let f = 1 + i;
+                let holding = windows.iter().filter(|w| w.0 <= f && f <= w.1).map(|w| w.2);
+                let want = if max {
+                    holding.reduce(f64::max)
+                } else {
+                    holding.reduce(f64::min)
+                };
+                assert_eq!(*got, want, "element {f}, max {max}");
+            }
+        }
+        // Windows that do not move monotonically take the walking path, same answers.
+        let unordered = [(5, 9, 0.4), (2, 3, 0.9)];
+        assert_eq!(spread(&unordered, 2, 8, true)[0], Some(0.9));
+        assert_eq!(spread(&unordered, 2, 8, true)[2], None);
+        assert_eq!(spread(&unordered, 2, 8, true)[7], Some(0.4));
     }
 }

@@ -163,7 +163,7 @@ fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
 /// The smallest ratio τ·v/(−dv) is found by cross-multiplying (both denominators are
 /// positive), so that only the winner is divided: a division costs as much as a dozen
 /// multiplications, and this runs four times per iteration over every row.
-pub(super) fn step_to_boundary(v: &[f64], dv: &[f64], tau: f64) -> f64 {
+fn step_to_boundary(v: &[f64], dv: &[f64], tau: f64) -> f64 {
     let (mut num, mut den) = (1.0f64, 1.0f64);
     for (&x, &dx) in v.iter().zip(dv) {
         if dx < 0.0 && tau * x * den < num * -dx {
@@ -171,6 +171,49 @@ pub(super) fn step_to_boundary(v: &[f64], dv: &[f64], tau: f64) -> f64 {
         }
     }
     num / den
+}
+
+/// Mehrotra's centring target σμ, σ = (μ_aff/μ)³ capped at 1, from the affine direction
+/// (ds, dz) taken to the boundary (both solvers, [`solve`] and `ipm_chain::solve`).
+pub(super) fn centring(s: &[f64], z: &[f64], ds: &[f64], dz: &[f64], tau: f64, mu: f64) -> f64 {
+    let m = s.len();
+    let a = step_to_boundary(s, ds, tau).min(step_to_boundary(z, dz, tau));
+    let mu_aff = if m > 0 {
+        (0..m).map(|i| (s[i] + a * ds[i]) * (z[i] + a * dz[i])).sum::<f64>() / m as f64
+    } else {
+        0.0
+    };
+    let sigma = if mu > 0.0 { (mu_aff / mu).powi(3).min(1.0) } else { 0.0 };
+    sigma * mu
+}
+
+/// Moves (d, s, z, y) along the corrected direction, τ of the way to the boundary at most
+/// (both solvers).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn take_step(
+    tau: f64,
+    d: &mut [f64],
+    dd: &[f64],
+    s: &mut [f64],
+    ds: &[f64],
+    z: &mut [f64],
+    dz: &[f64],
+    y: &mut [f64],
+    dy: &[f64],
+) {
+    let a = step_to_boundary(s, ds, tau).min(step_to_boundary(z, dz, tau));
+    for (di, v) in d.iter_mut().zip(dd) {
+        *di += a * v;
+    }
+    for (si, v) in s.iter_mut().zip(ds) {
+        *si += a * v;
+    }
+    for (zi, v) in z.iter_mut().zip(dz) {
+        *zi += a * v;
+    }
+    for (yi, v) in y.iter_mut().zip(dy) {
+        *yi += a * v;
+    }
 }
 
 /// Minimises the QP; the solution is written into `d` (length n).
@@ -393,30 +436,10 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             if corrector {
                 break;
             }
-            let a = step_to_boundary(&ws.s, &ws.ds, tau).min(step_to_boundary(&ws.z, &ws.dz, tau));
-            let mu_aff = if m > 0 {
-                (0..m)
-                    .map(|i| (ws.s[i] + a * ws.ds[i]) * (ws.z[i] + a * ws.dz[i]))
-                    .sum::<f64>()
-                    / m as f64
-            } else {
-                0.0
-            };
-            let sigma = if mu > 0.0 { (mu_aff / mu).powi(3).min(1.0) } else { 0.0 };
-            sigma_mu = sigma * mu;
+            sigma_mu = centring(&ws.s, &ws.z, &ws.ds, &ws.dz, tau, mu);
             corrector = true;
         }
-        let a = step_to_boundary(&ws.s, &ws.ds, tau).min(step_to_boundary(&ws.z, &ws.dz, tau));
-        for (di, dd) in d.iter_mut().zip(&ws.dd) {
-            *di += a * dd;
-        }
-        for i in 0..m {
-            ws.s[i] += a * ws.ds[i];
-            ws.z[i] += a * ws.dz[i];
-        }
-        for j in 0..me {
-            ws.y[j] += a * ws.dy[j];
-        }
+        take_step(tau, d, &ws.dd, &mut ws.s, &ws.ds, &mut ws.z, &ws.dz, &mut ws.y, &ws.dy);
     }
     // Feasible to the tolerance and within √tol of optimal: good enough for a step or a
     // projection (the caller checks feasibility again).

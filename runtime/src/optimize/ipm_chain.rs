@@ -15,7 +15,7 @@
 //! Sherman–Morrison–Woodbury identity. Per iteration that costs O(n·(rank + equalities)) time and
 //! O(n·rank) memory, against O(n³) and O(n²) for the dense method.
 
-use super::ipm::{Bound, DIAGONAL_NUDGE, Failure, INITIAL_SLACK, MIN_INITIAL_SLACK, Settings, step_to_boundary};
+use super::ipm::{Bound, DIAGONAL_NUDGE, Failure, INITIAL_SLACK, MIN_INITIAL_SLACK, Settings, centring, take_step};
 
 /// One linear form on segment `segment` (1 … n): coef · (z_{s−1}, w_{s−1}, z_s).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -535,30 +535,10 @@ fn iterate(
             if corrector {
                 break;
             }
-            let a = step_to_boundary(&ws.s, &ws.ds, tau).min(step_to_boundary(&ws.z, &ws.dz, tau));
-            let mu_aff = if m > 0 {
-                (0..m)
-                    .map(|i| (ws.s[i] + a * ws.ds[i]) * (ws.z[i] + a * ws.dz[i]))
-                    .sum::<f64>()
-                    / m as f64
-            } else {
-                0.0
-            };
-            let sigma = if mu > 0.0 { (mu_aff / mu).powi(3).min(1.0) } else { 0.0 };
-            sigma_mu = sigma * mu;
+            sigma_mu = centring(&ws.s, &ws.z, &ws.ds, &ws.dz, tau, mu);
             corrector = true;
         }
-        let a = step_to_boundary(&ws.s, &ws.ds, tau).min(step_to_boundary(&ws.z, &ws.dz, tau));
-        for (di, dd) in d.iter_mut().zip(&ws.dd) {
-            *di += a * dd;
-        }
-        for i in 0..m {
-            ws.s[i] += a * ws.ds[i];
-            ws.z[i] += a * ws.dz[i];
-        }
-        for j in 0..me {
-            ws.y[j] += a * ws.dy[j];
-        }
+        take_step(tau, d, &ws.dd, &mut ws.s, &ws.ds, &mut ws.z, &ws.dz, &mut ws.y, &ws.dy);
     }
     if best.0 <= tol.sqrt() {
         d.copy_from_slice(&ws.best);

@@ -237,6 +237,26 @@ fn trust_bounds(bounds: &[(f64, f64)], xb: &[f64], radius: f64, out: &mut Vec<Bo
     }
 }
 
+/// The bound rows of a projection: the finite sides of the single-variable rows.
+fn projection_bounds(bounds: &[(f64, f64)], out: &mut Vec<Bound>) {
+    for (i, &(lo, hi)) in bounds.iter().enumerate() {
+        if hi.is_finite() {
+            out.push(Bound {
+                index: i,
+                sign: 1.0,
+                h: hi,
+            });
+        }
+        if lo.is_finite() {
+            out.push(Bound {
+                index: i,
+                sign: -1.0,
+                h: -lo,
+            });
+        }
+    }
+}
+
 /// One (drone, axis) block of a long horizon: its rows in chain form, O(1) entries each.
 struct ChainBlock {
     offset: usize,
@@ -475,22 +495,7 @@ pub(crate) fn project(
                 blk.h.push(-l);
             }
         }
-        for (i, &(lo, hi)) in blk.bounds.iter().enumerate() {
-            if hi.is_finite() {
-                blk.bnd.push(Bound {
-                    index: i,
-                    sign: 1.0,
-                    h: hi,
-                });
-            }
-            if lo.is_finite() {
-                blk.bnd.push(Bound {
-                    index: i,
-                    sign: -1.0,
-                    h: -lo,
-                });
-            }
-        }
+        projection_bounds(&blk.bounds, &mut blk.bnd);
         for i in 0..n {
             blk.q[i] = -guess[o + i];
         }
@@ -537,22 +542,7 @@ fn project_chain(cons: &ChainRows, guess: &[f64], settings: Settings) -> Result<
                 blk.h.push(-l);
             }
         }
-        for (i, &(lo, hi)) in blk.bounds.iter().enumerate() {
-            if hi.is_finite() {
-                blk.bnd.push(Bound {
-                    index: i,
-                    sign: 1.0,
-                    h: hi,
-                });
-            }
-            if lo.is_finite() {
-                blk.bnd.push(Bound {
-                    index: i,
-                    sign: -1.0,
-                    h: -lo,
-                });
-            }
-        }
+        projection_bounds(&blk.bounds, &mut blk.bnd);
         for i in 0..n {
             blk.q[i] = -guess[o + i];
         }

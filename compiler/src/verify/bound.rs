@@ -586,12 +586,11 @@ impl Bounds {
             let need0 = l0.needed(ir, &lo0, &hi0);
             (l0, lo0, hi0, need0)
         });
-        let holder0 = holders(coarse.grid.elements(), coarse.grid.m_per_segment);
         let (mut lo, mut hi) = (vec![Vec::new(); n], vec![Vec::new(); n]);
         for (id, node) in ir.nodes.iter().enumerate() {
             if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, coarse.range[id]) {
-                let outer = level0.as_ref().map(|(l0, lo0, hi0, need0)| Outer {
-                    holder: &holder0,
+                let outer = level0.as_ref().map(|(l0, lo0, hi0, need0)| Screen {
+                    per: coarse.grid.m_per_segment,
                     base: l0.base(id),
                     need: &need0[id],
                     lo: &lo0[id],
@@ -604,27 +603,21 @@ impl Bounds {
         coarse.propagate(ir, &mut hi, true);
         let need = coarse.needed(ir, &lo, &hi);
         let per = opts.cells_per_sample.max(1);
-        let holder = holders(lay.grid.elements(), per);
         let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
         for (id, node) in ir.nodes.iter().enumerate() {
             let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) else {
                 continue;
             };
-            let (mut mask, mut fallback) = (Vec::with_capacity(b - a + 1), Vec::with_capacity(b - a + 1));
-            for &c in &holder[a..=b] {
-                match coarse.range[id] {
-                    Some((clo, chi)) if (clo..=chi).contains(&c) => {
-                        mask.push(need[id][c - clo]);
-                        fallback.push(lo[id][c - clo]);
-                    }
-                    // Outside the coarse range (never, the coarse ranges being wider): precise.
-                    _ => {
-                        mask.push(true);
-                        fallback.push(f64::NEG_INFINITY);
-                    }
-                }
-            }
-            vals[id] = pred_bounds(&polys[id], &lay.grid, a, b, Some((&mask, &fallback)));
+            // Fine elements outside the coarse range (never, the coarse ranges being wider)
+            // get the precise bound.
+            let screen = Screen {
+                per,
+                base: coarse.base(id),
+                need: &need[id],
+                lo: &lo[id],
+                hi: &hi[id],
+            };
+            vals[id] = pred_bounds(&polys[id], &lay.grid, a, b, Some(screen));
         }
         lay.propagate(ir, &mut vals, false);
         Ok(Bounds::from_layout(lay, vals))
@@ -774,9 +767,10 @@ fn until_value(
 /// The predicate's bounds on elements lo..=hi: the lower end of an enclosure of μ there. A
 /// point at a segment joint belongs to both segments; both are enclosed. A cell on which μ is
 /// certainly monotone takes the lower of its two end points (its minimum is there); other
-/// cells take the refined Bernstein bound. With `need = Some((mask, fallback))` only the
-/// masked elements are computed; the others take `fallback`.
-fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, need: Option<(&[bool], &[f64])>) -> Vec<f64> {
+/// cells take the refined Bernstein bound. With a `screen`, only the elements inside needed
+/// coarse elements are computed; the others take their coarse element's lower end (one fill
+/// per coarse element, so that the unneeded majority costs a copy each).
+fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, screen: Option<Screen<'_>>) -> Vec<f64> {
     let mps = grid.m_per_segment;
     let delta = cell_width(grid.tf, mps);
     let local = |j: usize| Iv::point(j as f64) * delta;
@@ -791,29 +785,46 @@ fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, need: Opti
         }
         lb
     };
-    // Every grid point that bounds a needed element, evaluated once when first read.
-    let m0 = lo / 2;
-    let mut points: Vec<Option<f64>> = vec![None; hi.div_ceil(2) - m0 + 1];
-    let mut at = |m: usize| *points[m - m0].get_or_insert_with(|| point(m));
+    // The elements are visited in order and a cell reads the points at both its ends, so the
+    // last two points evaluated are all a later element can read again.
+    let mut recent = [(usize::MAX, 0.0f64); 2];
+    let mut at = |m: usize| {
+        if let Some(&(_, v)) = recent.iter().find(|r| r.0 == m) {
+            return v;
+        }
+        let v = point(m);
+        recent = [recent[1], (m, v)];
+        v
+    };
     let mut out = Vec::with_capacity(hi - lo + 1);
-    for e in lo..=hi {
-        if let Some((mask, fallback)) = need
-            && !mask[e - lo]
-        {
-            out.push(fallback[e - lo]);
+    let mut e = lo;
+    while e <= hi {
+        let (end, skipped) = match &screen {
+            None => (hi, None),
+            Some(s) => {
+                let (end, held) = s.held(e);
+                (end.min(hi), held.map(|(l, _)| l))
+            }
+        };
+        if let Some(v) = skipped {
+            out.resize(out.len() + (end - e + 1), v);
+            e = end + 1;
             continue;
         }
-        let m = e / 2;
-        if e.is_multiple_of(2) {
-            out.push(at(m));
-            continue;
+        for f in e..=end {
+            let m = f / 2;
+            if f.is_multiple_of(2) {
+                out.push(at(m));
+                continue;
+            }
+            let (k, j) = (m / mps, m % mps);
+            out.push(if polys[k].monotone_on(local(j), delta) {
+                at(m).min(at(m + 1))
+            } else {
+                polys[k].lower_on(local(j), delta)
+            });
         }
-        let (k, j) = (m / mps, m % mps);
-        out.push(if polys[k].monotone_on(local(j), delta) {
-            at(m).min(at(m + 1))
-        } else {
-            polys[k].lower_on(local(j), delta)
-        });
+        e = end + 1;
     }
     out
 }
@@ -835,7 +846,7 @@ fn pred_enclosures(
     lo: usize,
     hi: usize,
     hull: bool,
-    outer: Option<Outer<'_>>,
+    outer: Option<Screen<'_>>,
 ) -> (Vec<f64>, Vec<f64>) {
     let mps = grid.m_per_segment;
     let delta = cell_width(grid.tf, mps);
@@ -862,60 +873,72 @@ fn pred_enclosures(
         })
     };
     let (mut los, mut his) = (Vec::with_capacity(hi - lo + 1), Vec::with_capacity(hi - lo + 1));
-    // Walk the elements with their segment k and cell j (element 2m is the point m = k·M + j,
-    // 2m + 1 the cell after it).
-    let (mut k, mut j) = (m_lo / mps, m_lo % mps);
-    for e in lo..=hi {
-        let held = outer.as_ref().and_then(|o| {
-            let c = o.holder[e].checked_sub(o.base)?;
-            (c < o.need.len() && !o.need[c]).then(|| (o.lo[c], o.hi[c]))
-        });
-        let (l, h) = if let Some(v) = held {
-            v
-        } else if !e.is_multiple_of(2) || j != 0 || k == 0 {
-            block(k, j)
-        } else if k == polys.len() {
-            block(k - 1, mps - 1)
-        } else {
-            let (a, b) = (block(k, 0), block(k - 1, mps - 1));
-            (a.0.min(b.0), a.1.min(b.1))
-        };
-        los.push(l);
-        his.push(h);
-        if !e.is_multiple_of(2) {
-            j += 1;
-            if j == mps {
-                (k, j) = (k + 1, 0);
+    let mut e = lo;
+    while e <= hi {
+        let (end, held) = match &outer {
+            None => (hi, None),
+            Some(o) => {
+                let (end, held) = o.held(e);
+                (end.min(hi), held)
             }
+        };
+        if let Some((l, h)) = held {
+            los.resize(los.len() + (end - e + 1), l);
+            his.resize(his.len() + (end - e + 1), h);
+            e = end + 1;
+            continue;
         }
+        // Element 2m is the point m = k·M + j, 2m + 1 the cell after it.
+        for f in e..=end {
+            let m = f / 2;
+            let (k, j) = (m / mps, m % mps);
+            let (l, h) = if !f.is_multiple_of(2) || j != 0 || k == 0 {
+                block(k, j)
+            } else if k == polys.len() {
+                block(k - 1, mps - 1)
+            } else {
+                let (a, b) = (block(k, 0), block(k - 1, mps - 1));
+                (a.0.min(b.0), a.1.min(b.1))
+            };
+            los.push(l);
+            his.push(h);
+        }
+        e = end + 1;
     }
     (los, his)
 }
 
-/// A coarser level's verdict on a predicate, for [`pred_enclosures`] one level finer: the
-/// coarser element holding each finer one, and per coarser element whether it is needed and
-/// its enclosure (valid for every finer element inside, so it stands in where not needed).
-struct Outer<'a> {
-    holder: &'a [usize],
+/// A coarser level's verdict on a predicate, for the next finer level ([`pred_enclosures`],
+/// [`pred_bounds`]): per coarser element of the predicate's range (from `base` on), whether it
+/// is needed and its enclosure, valid for every finer element inside, so that it stands in
+/// where the element is not needed.
+struct Screen<'a> {
+    /// The finer grid has `per` times as many cells.
+    per: usize,
     base: usize,
     need: &'a [bool],
     lo: &'a [f64],
     hi: &'a [f64],
 }
 
-/// For every element of a grid, the element of the grid `per` times coarser that holds it:
-/// a point on a coarse point is that point, everything else lies in the coarse cell around it.
-fn holders(elements: usize, per: usize) -> Vec<usize> {
-    (0..elements)
-        .map(|e| {
-            let m = e / 2;
-            if e.is_multiple_of(2) && m.is_multiple_of(per) {
-                2 * (m / per)
-            } else {
-                2 * (m / per) + 1
-            }
-        })
-        .collect()
+impl Screen<'_> {
+    /// For finer element `e`: the last finer element in the same coarser element, and that
+    /// element's enclosure when it is in the range and not needed. A finer point on a coarser
+    /// point is that point; everything else lies in the coarser cell around it, which holds
+    /// the finer elements up to the one before its end point.
+    fn held(&self, e: usize) -> (usize, Option<(f64, f64)>) {
+        let m = e / 2;
+        let (c, end) = if e.is_multiple_of(2) && m.is_multiple_of(self.per) {
+            (2 * (m / self.per), e)
+        } else {
+            (2 * (m / self.per) + 1, 2 * (m / self.per + 1) * self.per - 1)
+        };
+        let held = c
+            .checked_sub(self.base)
+            .filter(|&i| i < self.need.len() && !self.need[i])
+            .map(|i| (self.lo[i], self.hi[i]));
+        (end, held)
+    }
 }
 
 /// δ = tf / M as a certified interval (the division rounds to within half an ulp).

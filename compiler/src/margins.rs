@@ -18,6 +18,7 @@ use crate::source::SourceMap;
 use crate::verify::{self, Fleet, Options, Verdict, VerifyError};
 use serde::Serialize;
 use std::fmt::Write as _;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use stlc_runtime::mission::Guarantee;
 use stlc_runtime::spec::Samples;
 use thiserror::Error;
@@ -66,54 +67,79 @@ fn top_level(f: &Formula, out: &mut Vec<Formula>) {
     }
 }
 
-/// The top-level conjuncts of the mission's formula (those that fold to ⊤ are left out).
+/// The top-level conjuncts of the mission's formula (those that fold to ⊤ are left out),
+/// lowered on one thread per core.
 pub fn conjuncts(
     mission: &Mission,
     compiled: &Compiled,
     sources: Option<&SourceMap>,
 ) -> Result<Vec<Conjunct>, MarginsError> {
+    conjuncts_on(mission, compiled, sources, Options::default().threads())
+}
+
+/// [`conjuncts`], lowered on up to `threads` threads at once: each conjunct is lowered on its
+/// own, so the list (and the first error in conjunct order) is the same on any number.
+pub(crate) fn conjuncts_on(
+    mission: &Mission,
+    compiled: &Compiled,
+    sources: Option<&SourceMap>,
+    threads: usize,
+) -> Result<Vec<Conjunct>, MarginsError> {
     let mut parts = Vec::new();
     top_level(&mission.spec, &mut parts);
-    let kind = compiled.info.smoothing.kind;
-    let last = compiled.plan_last();
     let mut out = Vec::with_capacity(parts.len());
-    for (index, f) in parts.iter().enumerate() {
-        let failed = |message: String| MarginsError::Lowering { index, message };
-        let first = |d: Vec<crate::diag::Diagnostic>| failed(d.first().map(|d| d.message.clone()).unwrap_or_default());
-        // The same passes as the whole formula's: NNF, then flattening; str(φ) of the NNF.
-        let nnf = match nnf::lower(mission, f).map_err(first)? {
-            Lowered::Ir(ir) => ir,
-            Lowered::Vacuous => continue,
-            Lowered::Unsatisfiable => return Err(failed("it folds to `false`".into())),
-        };
-        let phi = flatten(&nnf, kind).ir;
-        // With `guarantee = samples` the whole formula is not strictified (φ_s = φ), and
-        // neither are its conjuncts.
-        let phi_s = match compiled.info.guarantee {
-            Guarantee::Continuous => {
-                let strict = strictify::strictify(&nnf, last, compiled.strictness).map_err(first)?;
-                flatten(&strict.ir, kind).ir
-            }
-            Guarantee::Samples => phi.clone(),
-        };
-        let resolve = |span| {
-            let mut r = SpanRef::new(span);
-            if let Some(s) = sources {
-                r.resolve(s);
-            }
-            r
-        };
-        out.push(Conjunct {
-            text: phi.render(phi.root(), 100),
-            call: f.call.as_ref().map(|c| c.text.clone()),
-            site: resolve(f.span),
-            call_site: f.call.as_ref().map(|c| resolve(c.span)),
-            drones: verify::dense::drones_under(&phi, phi.root()),
-            phi,
-            phi_s,
-        });
+    for c in in_parallel(parts.len(), threads, |index| {
+        lower_conjunct(index, &parts[index], mission, compiled, sources)
+    }) {
+        out.extend(c?);
     }
     Ok(out)
+}
+
+/// Top-level conjunct number `index` (0-based) lowered on its own; `None` when it folds to ⊤.
+fn lower_conjunct(
+    index: usize,
+    f: &Formula,
+    mission: &Mission,
+    compiled: &Compiled,
+    sources: Option<&SourceMap>,
+) -> Result<Option<Conjunct>, MarginsError> {
+    let kind = compiled.info.smoothing.kind;
+    let last = compiled.plan_last();
+    let failed = |message: String| MarginsError::Lowering { index, message };
+    let first = |d: Vec<crate::diag::Diagnostic>| failed(d.first().map(|d| d.message.clone()).unwrap_or_default());
+    // The same passes as the whole formula's: NNF, then flattening; str(φ) of the NNF.
+    let nnf = match nnf::lower(mission, f).map_err(first)? {
+        Lowered::Ir(ir) => ir,
+        Lowered::Vacuous => return Ok(None),
+        Lowered::Unsatisfiable => return Err(failed("it folds to `false`".into())),
+    };
+    let phi = flatten(&nnf, kind).ir;
+    // With `guarantee = samples` the whole formula is not strictified (φ_s = φ), and
+    // neither are its conjuncts.
+    let phi_s = match compiled.info.guarantee {
+        Guarantee::Continuous => {
+            let strict = strictify::strictify(&nnf, last, compiled.strictness).map_err(first)?;
+            flatten(&strict.ir, kind).ir
+        }
+        Guarantee::Samples => phi.clone(),
+    };
+    let resolve = |span| {
+        let mut r = SpanRef::new(span);
+        if let Some(s) = sources {
+            r.resolve(s);
+        }
+        r
+    };
+    Ok(Some(Conjunct {
+        text: phi.render(phi.root(), 100),
+        call: f.call.as_ref().map(|c| c.text.clone()),
+        site: resolve(f.span),
+        call_site: f.call.as_ref().map(|c| resolve(c.span)),
+        drones: verify::dense::drones_under(&phi, phi.root()),
+        phi,
+        phi_s,
+    }))
 }
 
 /// The margin of one conjunct.
@@ -222,6 +248,11 @@ pub(crate) fn trace_margins(
 
 /// Margins of a plan: each conjunct verified on the pieces (verdict, certified bound and its
 /// witness), with sampled figures on the plan's samples for comparison.
+///
+/// The conjuncts are independent, so they are verified on up to `opts`' thread count at once
+/// (one per core by default); each row is computed exactly as it would be alone and put in its
+/// place, so the result does not depend on the number of threads, and the error returned is
+/// the first conjunct's in order, as on one thread.
 pub(crate) fn plan_margins(
     conjuncts: &[Conjunct],
     drone_names: &[String],
@@ -230,32 +261,12 @@ pub(crate) fn plan_margins(
     samples: usize,
     opts: &Options,
 ) -> Result<(Margins, Vec<verify::Verification>), MarginsError> {
+    let row = |i: usize| plan_row(i, &conjuncts[i], drone_names, fleet, s, samples, opts);
     let mut rows = Vec::with_capacity(conjuncts.len());
     let mut checks = Vec::with_capacity(conjuncts.len());
-    for (i, c) in conjuncts.iter().enumerate() {
-        let v = verify::verify(&c.phi, fleet, opts)?;
-        let sampled = IrEvaluator::new(c.phi.clone(), drone_names.len()).exact(s, samples)?;
-        let strict = IrEvaluator::new(c.phi_s.clone(), drone_names.len()).exact(s, samples)?;
-        let w = &v.bound_witness;
-        let predicate = match &c.phi.node(w.node).kind {
-            crate::ir::NodeKind::Pred(p) => p.description.clone(),
-            _ => c.phi.render(w.node, 80),
-        };
-        rows.push(ConjunctMargin {
-            conjunct: i + 1,
-            text: c.text.clone(),
-            call: c.call.clone(),
-            site: c.site.clone(),
-            call_site: c.call_site.clone(),
-            drones: names(c, drone_names),
-            robustness: v.lower_bound,
-            sampled,
-            strict,
-            decided_at: [w.time.0, w.time.1],
-            predicate,
-            verdict: Some(v.verdict),
-            violation_time: v.violation.as_ref().map(|x| x.time),
-        });
+    for r in in_parallel(conjuncts.len(), opts.threads(), row) {
+        let (m, v) = r?;
+        rows.push(m);
         checks.push(v);
     }
     Ok((
@@ -266,6 +277,91 @@ pub(crate) fn plan_margins(
         },
         checks,
     ))
+}
+
+/// The margins row of conjunct `i` on the plan, and its verification.
+fn plan_row(
+    i: usize,
+    c: &Conjunct,
+    drone_names: &[String],
+    fleet: &Fleet,
+    s: Samples<'_>,
+    samples: usize,
+    opts: &Options,
+) -> Result<(ConjunctMargin, verify::Verification), MarginsError> {
+    let v = verify::verify(&c.phi, fleet, opts)?;
+    let sampled = IrEvaluator::new(c.phi.clone(), drone_names.len()).exact(s, samples)?;
+    let strict = IrEvaluator::new(c.phi_s.clone(), drone_names.len()).exact(s, samples)?;
+    let w = &v.bound_witness;
+    let predicate = match &c.phi.node(w.node).kind {
+        crate::ir::NodeKind::Pred(p) => p.description.clone(),
+        _ => c.phi.render(w.node, 80),
+    };
+    let row = ConjunctMargin {
+        conjunct: i + 1,
+        text: c.text.clone(),
+        call: c.call.clone(),
+        site: c.site.clone(),
+        call_site: c.call_site.clone(),
+        drones: names(c, drone_names),
+        robustness: v.lower_bound,
+        sampled,
+        strict,
+        decided_at: [w.time.0, w.time.1],
+        predicate,
+        verdict: Some(v.verdict),
+        violation_time: v.violation.as_ref().map(|x| x.time),
+    };
+    Ok((row, v))
+}
+
+/// Stack of each worker thread: as much as the compiler's own thread has (`stlc`'s main), since
+/// templates and quantifiers can build deep formulas and some passes recurse over them.
+const WORKER_STACK: usize = 256 << 20;
+
+/// `f(0), …, f(n − 1)` in order, computed on up to `threads` threads (the caller's among them),
+/// which take the next index as they finish the last; on one thread, or when a worker thread
+/// cannot be started, in a plain loop on the caller's.
+fn in_parallel<T: Send>(n: usize, threads: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let workers = threads.min(n);
+    if workers <= 1 {
+        return (0..n).map(f).collect();
+    }
+    let next = AtomicUsize::new(0);
+    let work = || {
+        let mut done = Vec::new();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= n {
+                return done;
+            }
+            done.push((i, f(i)));
+        }
+    };
+    let mut slots: Vec<Option<T>> = (0..n).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let helpers: Vec<_> = (1..workers)
+            .filter_map(|_| {
+                std::thread::Builder::new()
+                    .stack_size(WORKER_STACK)
+                    .spawn_scoped(scope, work)
+                    .ok()
+            })
+            .collect();
+        let mut all = work();
+        for h in helpers {
+            // A worker that panicked re-raises its panic here, as a loop on one thread would.
+            match h.join() {
+                Ok(done) => all.extend(done),
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        }
+        for (i, v) in all {
+            slots[i] = Some(v);
+        }
+    });
+    // Every index was taken by exactly one thread, each of which ran to the end.
+    slots.into_iter().flatten().collect()
 }
 
 fn fmt_rho(x: f64) -> String {

@@ -1093,7 +1093,7 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
     let check = if args.no_verify {
         None
     } else {
-        match verification::check_plan(&compiled, mission, &plan, &front.sources) {
+        match verification::check_plan(&compiled, mission, &plan, &front.sources, args.threads) {
             Ok(v) => Some(v),
             Err(e) => {
                 return reporter.fail_plain(

@@ -50,6 +50,8 @@ pub struct Options {
     /// Evaluate the bound on every element and the satisfaction sets of every conjunct, even
     /// where the pruned evaluation already gives the same results (see [`Options::exhaustive`]).
     pub(crate) exhaustive: bool,
+    /// Threads verifying conjuncts at once; 0: one per core.
+    pub(crate) threads: usize,
 }
 
 impl Options {
@@ -61,6 +63,20 @@ impl Options {
         Options {
             exhaustive: true,
             ..Options::default()
+        }
+    }
+
+    /// The same tuning, verifying conjuncts on `threads` threads at once (0, the default: one
+    /// per core). The results do not depend on it.
+    pub fn with_threads(self, threads: usize) -> Options {
+        Options { threads, ..self }
+    }
+
+    /// The threads to use: `threads`, or one per core.
+    pub(crate) fn threads(&self) -> usize {
+        match self.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            t => t,
         }
     }
 }
@@ -77,6 +93,7 @@ impl Default for Options {
             flat: 1e-13,
             cells_per_sample: 5,
             exhaustive: false,
+            threads: 0,
         }
     }
 }

@@ -91,7 +91,7 @@ pub fn verify_plan(
         }
         .into());
     }
-    let conjuncts = margins::conjuncts(mission, compiled, sources)?;
+    let conjuncts = margins::conjuncts_on(mission, compiled, sources, opts.threads())?;
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
     let n = compiled.info.samples();
     let (pos, vel) = sample(

@@ -17,15 +17,18 @@ use stlc_runtime::trajectory::Trajectory;
 /// Rows of the margins table `stlc plan` prints.
 pub const PLAN_MARGIN_ROWS: usize = 5;
 
-/// Verifies a plan the planner just made.
+/// Verifies a plan the planner just made, on `threads` threads (0: one per core), as many as
+/// the planner was given.
 pub fn check_plan(
     compiled: &Compiled,
     mission: &Mission,
     plan: &Plan,
     sources: &SourceMap,
+    threads: usize,
 ) -> Result<PlanVerification, String> {
     let trajs = plan.trajectories().map_err(|e| e.to_string())?;
-    verify::verify_plan(compiled, mission, &trajs, Some(sources), &Options::default()).map_err(|e| e.to_string())
+    let opts = Options::default().with_threads(threads);
+    verify::verify_plan(compiled, mission, &trajs, Some(sources), &opts).map_err(|e| e.to_string())
 }
 
 /// Records the verification in the plan: `verified` (`None` when skipped),

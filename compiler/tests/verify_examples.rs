@@ -89,6 +89,12 @@ fn check(file: &str, starts: Starts) {
     // Pruning the bound and skipping the satisfaction sets change nothing in the report.
     let full = verify::verify_plan(&compiled, &mission, &trajs, None, &Options::exhaustive()).unwrap();
     assert_eq!(v, full, "{file}: pruned and exhaustive verification differ");
+    // Conjuncts verified one after another or on several threads at once: the same report,
+    // rows in conjunct order.
+    for threads in [1, 3] {
+        let on = verify::verify_plan(&compiled, &mission, &trajs, None, &opts.with_threads(threads)).unwrap();
+        assert_eq!(on, v, "{file}: verification on {threads} threads differs");
+    }
     assert_eq!(v.verdict, Verdict::Satisfied, "{file}: {v}");
     let fine = rho_1ms(&mission, &trajs);
     let strict = plan.robustness.strict;

@@ -842,7 +842,7 @@ struct PlanArgs {
     /// mission infeasible.
     #[arg(long, value_name = "N", default_value_t = 8)]
     retries: usize,
-    /// Worker threads for multi-start (0: one per core).
+    /// Worker threads for multi-start and for verifying the plan's conjuncts (0: one per core).
     #[arg(long, value_name = "N", default_value_t = 0)]
     threads: usize,
     /// Seed of the multi-start perturbations.

@@ -28,6 +28,7 @@ use crate::passes::schedule::Schedule;
 use stlc_runtime::kernels::{self, Chain, ChainScratch, Exact, Semantics, Smooth};
 use stlc_runtime::mission::{MissionInfo, SmoothingKind};
 use stlc_runtime::spec::{SampleGradient, SampleLayout, Samples, Specification};
+use std::sync::Arc;
 use thiserror::Error;
 
 /// Why an evaluation could not run.
@@ -73,7 +74,7 @@ pub enum EvalError {
 }
 
 /// Scratch space, sized once at construction.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 struct Buffers {
     vals: Vec<f64>,
     adj: Vec<f64>,
@@ -90,6 +91,19 @@ struct Buffers {
 }
 
 impl Buffers {
+    /// Zeroed scratch for `sched`, holding no pass.
+    fn for_schedule(sched: &Schedule) -> Buffers {
+        Buffers {
+            vals: vec![0.0; sched.total],
+            adj: vec![0.0; sched.total],
+            args: vec![0.0; sched.fan],
+            chain: ChainScratch::new(sched.longest + 1),
+            smooth_at: None,
+            smooth_pos: Vec::new(),
+            smooth_vel: Vec::new(),
+        }
+    }
+
     /// Records that `vals` holds the smooth forward pass (k, sound) on `s`.
     fn remember_smooth(&mut self, k: f64, sound: bool, s: &Samples<'_>) {
         self.smooth_at = Some((k, sound));
@@ -108,10 +122,15 @@ impl Buffers {
 }
 
 /// An evaluator of one IR formula at t = 0.
-#[derive(Clone, Debug)]
+///
+/// Cloning shares the formula and its schedule (they never change after construction) and
+/// gives the copy fresh scratch: the planner hands one copy to every worker and initialiser,
+/// and a copy of the value buffers (one value per node and needed time, megabytes for a large
+/// fleet) would be written over by its first pass anyway.
+#[derive(Debug)]
 pub struct IrEvaluator {
-    ir: Ir,
-    sched: Schedule,
+    ir: Arc<Ir>,
+    sched: Arc<Schedule>,
     buf: Buffers,
     /// Samples a trace must have: hrz + 1 of this formula (table form, `docs/semantics.md` §6).
     required: usize,
@@ -126,20 +145,12 @@ impl IrEvaluator {
         let hz = horizon::horizon(&ir);
         let sched = Schedule::new(&ir);
         IrEvaluator {
-            buf: Buffers {
-                vals: vec![0.0; sched.total],
-                adj: vec![0.0; sched.total],
-                args: vec![0.0; sched.fan],
-                chain: ChainScratch::new(sched.longest + 1),
-                smooth_at: None,
-                smooth_pos: Vec::new(),
-                smooth_vel: Vec::new(),
-            },
-            sched,
+            buf: Buffers::for_schedule(&sched),
+            sched: Arc::new(sched),
             required: hz.samples + 1,
             horizon_seconds: hz.seconds,
             what: "the formula",
-            ir,
+            ir: Arc::new(ir),
             drones,
         }
     }
@@ -535,10 +546,25 @@ fn pred_grad(p: &Predicate, s: &Samples<'_>, layout: SampleLayout, t: usize, g: 
     }
 }
 
-/// The reference implementation of [`Specification`] for a compiled mission.
+impl Clone for IrEvaluator {
+    fn clone(&self) -> Self {
+        IrEvaluator {
+            ir: Arc::clone(&self.ir),
+            sched: Arc::clone(&self.sched),
+            buf: Buffers::for_schedule(&self.sched),
+            required: self.required,
+            horizon_seconds: self.horizon_seconds,
+            what: self.what,
+            drones: self.drones,
+        }
+    }
+}
+
+/// The reference implementation of [`Specification`] for a compiled mission. Clones share the
+/// mission data and formulas and own their scratch ([`IrEvaluator`]).
 #[derive(Clone, Debug)]
 pub struct Evaluator {
-    info: MissionInfo,
+    info: Arc<MissionInfo>,
     phi: IrEvaluator,
     phi_s: IrEvaluator,
 }
@@ -548,7 +574,7 @@ impl Evaluator {
     pub fn new(c: &Compiled) -> Evaluator {
         let d = c.info.drones.len();
         Evaluator {
-            info: c.info.clone(),
+            info: Arc::new(c.info.clone()),
             phi: IrEvaluator::new(c.phi.clone(), d).named("the formula"),
             phi_s: IrEvaluator::new(c.phi_s.clone(), d).named("the strictified formula"),
         }

@@ -15,7 +15,7 @@ use super::reduce::{ReducedRows, Reduction};
 use super::route::{self, Effort};
 use super::sqp::{Evaluator, RunOutcome, Stops, polish, run, stages};
 use super::starts::SplitMix64;
-use super::{Control, PlanError, PlannerOptions, QpSolver, Status};
+use super::{Control, Mode, PlanError, PlannerOptions, QpSolver, Status};
 use crate::mission::{MissionInfo, Motion};
 use crate::spec::Specification;
 use crate::trajectory::{
@@ -202,6 +202,15 @@ impl<S: Specification + Clone> Planner<S> {
         let options = &self.options;
         let deadline = options.time_budget.map(|b| t0 + b);
         let (cons, cones) = self.constraints(starts)?;
+        let (layout, map, spec) = (&self.layout, &self.map, &self.spec);
+        // Only Send is asked of S: workers clone it from behind a lock. Clones share the
+        // specification's immutable parts, so a clone costs its scratch only.
+        let template = std::sync::Mutex::new(spec.clone());
+        let clone_spec = || template.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        let fresh = || Evaluator::new(clone_spec(), map.clone(), starts.to_vec());
+        // The evaluator of this thread: the initialiser's, the sequential starts', the
+        // retries', the polish's and the plan's, so that its buffers are set up once.
+        let mut ev = fresh();
         let guesses = match guess {
             Some(g) => {
                 if g.len() != self.layout.len() || g.iter().any(|v| !v.is_finite()) {
@@ -213,27 +222,30 @@ impl<S: Specification + Clone> Planner<S> {
                 // The caller's guess first; the initialiser's routes for the starts after it.
                 Guesses::first(g.to_vec())
             }
-            None => match self.first_certified(starts, deadline)? {
+            None => match self.first_certified(&mut ev, starts, deadline)? {
                 Some(g) => Guesses::first(g),
-                None => Guesses::all(self.initial_guesses(starts, deadline)?),
+                None => Guesses::all(Self::initial_guesses_in(&mut ev, layout, options, starts, deadline)?),
             },
         };
         let k_final = self.info().smoothing.k;
         let stages = stages(k_final, options);
         let best = AtomicUsize::new(usize::MAX);
         let n = options.starts;
-        let (layout, map, spec) = (&self.layout, &self.map, &self.spec);
         let red = Reduction::new(self.layout, &self.info().drones, starts, 0, None);
-        let zset = dense_ipm_set(options, &red, &cons, &cones)?;
-        let set = Constraints {
-            rows: cons.clone(),
-            cones: cones.clone(),
+        let zcons = Constraints { rows: cons, cones };
+        // The dense IPM's rows in z, built the first time a start needs them (a projection or
+        // an SQP step): a Boolean start whose guess certifies at once needs neither.
+        let zset_cell: std::sync::OnceLock<Option<ReducedRows>> = std::sync::OnceLock::new();
+        let zset = || -> Result<Option<&ReducedRows>, PlanError> {
+            if let Some(z) = zset_cell.get() {
+                return Ok(z.as_ref());
+            }
+            let built = dense_ipm_set(options, &red, &zcons.rows, &zcons.cones)?;
+            // Another worker may have built it meanwhile: the same rows, either copy will do.
+            Ok(zset_cell.get_or_init(|| built).as_ref())
         };
-        let (red, zcons, guesses, stages) = (&red, &set, &guesses, &stages);
-        let zset = zset.as_ref();
-        // Only Send is asked of S: workers clone it from behind a lock.
-        let template = std::sync::Mutex::new(spec.clone());
-        let clone_spec = || template.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        let boolean = options.mode == Mode::Boolean;
+        let (red, zcons, guesses, stages) = (&red, &zcons, &guesses, &stages);
         // Start i flies guess i (distinct routes first), perturbed once the routes are used up.
         let one = |ev: &mut Evaluator<S>, i: usize| -> Result<Option<Candidate>, PlanError> {
             // Starts after the first are skipped outright once the run is over for them (a
@@ -249,22 +261,44 @@ impl<S: Specification + Clone> Planner<S> {
                 return Ok(None);
             }
             control.start_begun();
-            let (mut x, used_up) = guesses.get(i, || {
-                Self::initial_guesses_with(clone_spec(), map, layout, options, starts, deadline)
-            })?;
+            let (mut x, used_up) =
+                guesses.get(i, || Self::initial_guesses_in(ev, layout, options, starts, deadline))?;
             if used_up {
                 perturb(layout, options, &mut x, i);
             }
             let z = feasible(zcons, zset, red, red.reduce(&x), options)?;
+            // Boolean mode's first certificate test, as `run` makes it, before any QP is set
+            // up: a start whose guess already certifies needs no step.
+            let certified_at_once = if boolean {
+                let strict = ev.strict_z(red, &z)?;
+                control.record_strict(strict);
+                (strict > 0.0).then_some(strict)
+            } else {
+                None
+            };
             let hessian = BlockBfgs::new(red.hessian_blocks(), red.per_axis(), options.hessian.initial_scale);
-            let mut outcome = run(ev, red, zcons, zset, z, hessian, stages, options, &stops)?;
+            let (mut outcome, strict) = match certified_at_once {
+                Some(strict) => (
+                    RunOutcome {
+                        x: z,
+                        hessian,
+                        status: Status::Certified,
+                        iterations: 0,
+                    },
+                    Some(strict),
+                ),
+                None => (run(ev, red, zcons, zset()?, z, hessian, stages, options, &stops)?, None),
+            };
             let mut x = vec![0.0; layout.len()];
             red.expand(&outcome.x, &mut x);
             outcome.x = x;
             if outcome.status == Status::Certified {
                 best.fetch_min(i, Ordering::Relaxed);
             }
-            let (_, strict) = ev.exact(&outcome.x)?;
+            let strict = match strict {
+                Some(s) => s,
+                None => ev.strict(&outcome.x)?,
+            };
             control.start_done();
             Ok(Some(Candidate {
                 index: i,
@@ -273,7 +307,6 @@ impl<S: Specification + Clone> Planner<S> {
                 outcome,
             }))
         };
-        let fresh = || Evaluator::new(clone_spec(), map.clone(), starts.to_vec());
         // One evaluator per worker, not per start, and only the best candidate is kept: memory
         // does not grow with the number of starts.
         let chosen = match &self.pool {
@@ -283,14 +316,10 @@ impl<S: Specification + Clone> Planner<S> {
                     .map_init(fresh, |ev, i| one(ev, i))
                     .reduce(|| Ok(None), pick)
             }),
-            _ => {
-                let mut ev = fresh();
-                (0..n).map(|i| one(&mut ev, i)).fold(Ok(None), pick)
-            }
+            _ => (0..n).map(|i| one(&mut ev, i)).fold(Ok(None), pick),
         }?;
         let mut chosen = chosen;
         let mut tried = n;
-        let mut ev = fresh();
         let retry_stop = options.retry_time_limit.map(|l| t0 + l);
         // Retrying a mission the reachability bound refutes only burns time.
         let proof = bound::unreachable(self.info(), starts);
@@ -318,14 +347,14 @@ impl<S: Specification + Clone> Planner<S> {
                 index: 0,
             };
             let z = red.reduce(&c.outcome.x);
-            let (z, its) = polish(&mut ev, red, zcons, zset, z, o.cost, options, &stops)?;
+            let (z, its) = polish(&mut ev, red, zcons, zset()?, z, o.cost, options, &stops)?;
             red.expand(&z, &mut c.outcome.x);
             polish_iterations = its;
         }
         let mut plan = build(
             &mut ev,
-            &cons,
-            &cones,
+            &zcons.rows,
+            &zcons.cones,
             &c.outcome.x,
             options.mode,
             c.outcome.status,
@@ -347,6 +376,7 @@ impl<S: Specification + Clone> Planner<S> {
     /// in Boolean mode, and the alternatives are only built when a later start needs them.
     fn first_certified(
         &self,
+        ev: &mut Evaluator<S>,
         starts: &[InitialState],
         deadline: Option<Instant>,
     ) -> Result<Option<Vec<f64>>, PlanError> {
@@ -356,9 +386,8 @@ impl<S: Specification + Clone> Planner<S> {
             return Ok(None);
         }
         let k0 = stages(self.info().smoothing.k, options)[0];
-        let mut ev = Evaluator::new(self.spec.clone(), self.map.clone(), starts.to_vec());
         let found = route::guesses(
-            &mut ev,
+            ev,
             &self.layout,
             starts,
             &options.guess,
@@ -370,30 +399,17 @@ impl<S: Specification + Clone> Planner<S> {
     }
 
     /// The starts' guesses without a caller's: the initialiser's routes (distinct homotopy
-    /// classes, orders and choices, best first), else the directed guess, else hover.
-    fn initial_guesses(&self, starts: &[InitialState], deadline: Option<Instant>) -> Result<Vec<Vec<f64>>, PlanError> {
-        Self::initial_guesses_with(
-            self.spec.clone(),
-            &self.map,
-            &self.layout,
-            &self.options,
-            starts,
-            deadline,
-        )
-    }
-
-    /// [`initial_guesses`](Self::initial_guesses) with its own copy of the specification
-    /// (workers of the multi-start pool may call it; `S` need not be `Sync`).
-    fn initial_guesses_with(
-        spec: S,
-        map: &SplineMap,
+    /// classes, orders and choices, best first), else the directed guess, else hover; `ev`
+    /// evaluates them (any evaluator of this planner's specification and starts).
+    fn initial_guesses_in(
+        ev: &mut Evaluator<S>,
         layout: &Layout,
         options: &PlannerOptions,
         starts: &[InitialState],
         deadline: Option<Instant>,
     ) -> Result<Vec<Vec<f64>>, PlanError> {
         layout.check_init(starts)?;
-        let world = spec.info().world;
+        let world = ev.spec.info().world;
         let mut hover = vec![0.0; layout.len()];
         for (d, s) in starts.iter().enumerate() {
             for k in 1..=layout.segments() {
@@ -405,12 +421,11 @@ impl<S: Specification + Clone> Planner<S> {
         if !options.guess.routes {
             return Ok(vec![hover]);
         }
-        let k0 = stages(spec.info().smoothing.k, options)[0];
-        let mut ev = Evaluator::new(spec, map.clone(), starts.to_vec());
-        let mut out = route::guesses(&mut ev, layout, starts, &options.guess, k0, deadline, Effort::All);
+        let k0 = stages(ev.spec.info().smoothing.k, options)[0];
+        let mut out = route::guesses(ev, layout, starts, &options.guess, k0, deadline, Effort::All);
         if out.is_empty() {
-            out.push(directed(&mut ev, layout, starts, hover.clone(), k0, &options.guess));
-            let seq = sequenced(&mut ev, layout, starts, hover, &options.guess);
+            out.push(directed(ev, layout, starts, hover.clone(), k0, &options.guess));
+            let seq = sequenced(ev, layout, starts, hover, &options.guess);
             if seq != out[0] {
                 out.push(seq);
             }
@@ -568,10 +583,11 @@ fn dense_ipm_set(
     }
 }
 
-/// `z` itself when it satisfies `cons`, otherwise its phase-1 projection.
-fn feasible(
+/// `z` itself when it satisfies `cons`, otherwise its phase-1 projection (`zset` gives the
+/// dense IPM's rows, asked for only then).
+fn feasible<'a>(
     cons: &Constraints,
-    zset: Option<&ReducedRows>,
+    zset: impl FnOnce() -> Result<Option<&'a ReducedRows>, PlanError>,
     red: &Reduction,
     z: Vec<f64>,
     options: &PlannerOptions,
@@ -580,7 +596,7 @@ fn feasible(
     red.expand(&z, &mut x);
     if cons.holds(&x, options.qp.guess_tolerance)? {
         Ok(z)
-    } else if let Some(zs) = zset {
+    } else if let Some(zs) = zset()? {
         super::qp_ipm::project(zs, &z, red.per_axis(), &options.qp)
     } else {
         project(cons, red, &z, &options.qp)
@@ -708,7 +724,7 @@ impl<S: Specification + Clone> ShrinkingHorizon<S> {
             rows: cons.clone(),
             cones: cones.clone(),
         };
-        let z = feasible(&zcons, zset.as_ref(), &red, red.reduce(&x), &planner.options)?;
+        let z = feasible(&zcons, || Ok(zset.as_ref()), &red, red.reduce(&x), &planner.options)?;
         let k_final = info.smoothing.k;
         let mut ev = Evaluator::new(planner.spec.clone(), planner.map.clone(), self.init.clone());
         let deadline = planner.options.time_budget.map(|b| t0 + b);

@@ -1510,7 +1510,7 @@ pub(crate) fn guesses<S: Specification>(
             if scored.iter().any(|s| s.3 == x) {
                 continue;
             }
-            let strict = ev.exact(&x).map(|e| e.1).unwrap_or(f64::NEG_INFINITY);
+            let strict = ev.strict(&x).unwrap_or(f64::NEG_INFINITY);
             if effort == Effort::FirstCertified {
                 if strict > 0.0 {
                     return vec![x];

@@ -164,6 +164,16 @@ impl<S: Specification> Evaluator<S> {
         Ok(value?)
     }
 
+    /// Exact ρ(φ_s) on the samples: the certificate alone.
+    pub(crate) fn strict(&mut self, x: &[f64]) -> Result<f64, PlanError> {
+        self.sample(x)?;
+        let s = Samples {
+            pos: &self.pos,
+            vel: &self.vel,
+        };
+        Ok(self.spec.strict_robustness(s))
+    }
+
     /// Exact (ρ(φ), ρ(φ_s)) on the samples.
     pub(crate) fn exact(&mut self, x: &[f64]) -> Result<(f64, f64), PlanError> {
         self.sample(x)?;

@@ -385,6 +385,9 @@ fn strictly_in(b: &Aabb, p: [f64; 3]) -> bool {
 /// A rectilinear grid over the world along every obstacle face.
 struct Grid {
     lines: [Vec<f64>; 3],
+    /// The spacing of the samples by which a segment's cells are found: a quarter of the
+    /// smallest cell ([`CROSSING_SAMPLES_PER_CELL`]).
+    sample_step: f64,
 }
 
 impl Grid {
@@ -413,7 +416,14 @@ impl Grid {
             }
             out
         });
-        Self { lines }
+        let smallest = (0..3)
+            .flat_map(|ax| lines[ax].windows(2).map(|w| w[1] - w[0]))
+            .fold(f64::INFINITY, f64::min)
+            .max(SMALLEST_CELL);
+        Self {
+            lines,
+            sample_step: smallest / CROSSING_SAMPLES_PER_CELL,
+        }
     }
     fn dims(&self) -> [usize; 3] {
         std::array::from_fn(|a| self.lines[a].len() - 1)
@@ -432,21 +442,24 @@ impl Grid {
     fn center(&self, c: [usize; 3]) -> [f64; 3] {
         std::array::from_fn(|a| 0.5 * (self.lines[a][c[a]] + self.lines[a][c[a] + 1]))
     }
-    /// The cells the segment a→b passes through (sampled at a quarter of the smallest cell).
+    /// Calls `f` with the cell of every sample of the segment a→b, in order (sampled at a
+    /// quarter of the smallest cell); consecutive samples may share a cell.
+    fn for_each_sample_cell(&self, a: [f64; 3], b: [f64; 3], mut f: impl FnMut(usize)) {
+        let steps = ((dist(a, b) / self.sample_step).ceil() as usize).clamp(1, MAX_CROSSING_SAMPLES);
+        for i in 0..=steps {
+            let u = i as f64 / steps as f64;
+            f(self.index(self.locate(std::array::from_fn(|ax| a[ax] + u * (b[ax] - a[ax])))));
+        }
+    }
+
+    /// The cells the segment a→b passes through, in order.
     fn crossed(&self, a: [f64; 3], b: [f64; 3]) -> Vec<usize> {
-        let smallest = (0..3)
-            .flat_map(|ax| self.lines[ax].windows(2).map(|w| w[1] - w[0]))
-            .fold(f64::INFINITY, f64::min)
-            .max(SMALLEST_CELL);
-        let steps =
-            ((dist(a, b) / (smallest / CROSSING_SAMPLES_PER_CELL)).ceil() as usize).clamp(1, MAX_CROSSING_SAMPLES);
-        let mut out: Vec<usize> = (0..=steps)
-            .map(|i| {
-                let u = i as f64 / steps as f64;
-                self.index(self.locate(std::array::from_fn(|ax| a[ax] + u * (b[ax] - a[ax]))))
-            })
-            .collect();
-        out.dedup();
+        let mut out: Vec<usize> = Vec::new();
+        self.for_each_sample_cell(a, b, |c| {
+            if out.last() != Some(&c) {
+                out.push(c);
+            }
+        });
         out
     }
 
@@ -548,18 +561,23 @@ fn pull(space: &Space, grid: &Grid, penalty: &[f64], pts: &[[f64; 3]]) -> Vec<[f
         grid.index(grid.locate(pts[pts.len() - 1])),
     ];
     let worst = |a: [f64; 3], b: [f64; 3]| {
-        grid.crossed(a, b)
-            .into_iter()
-            .filter(|c| !ends.contains(c))
-            .map(|c| penalty[c])
-            .fold(1.0, f64::max)
+        let mut w = 1.0f64;
+        grid.for_each_sample_cell(a, b, |c| {
+            if !ends.contains(&c) {
+                w = w.max(penalty[c]);
+            }
+        });
+        w
     };
+    // The corridor's own legs, measured once: a shortcut from i to j is compared with the
+    // worst of legs i … j − 1.
+    let legs: Vec<f64> = pts.windows(2).map(|w| worst(w[0], w[1])).collect();
     let mut out = vec![pts[0]];
     let mut i = 0;
     while i + 1 < pts.len() {
         let mut j = pts.len() - 1;
         while j > i + 1 {
-            let own = pts[i..=j].windows(2).map(|w| worst(w[0], w[1])).fold(1.0, f64::max);
+            let own = legs[i..j].iter().copied().fold(1.0, f64::max);
             if space.segment_free(pts[i], pts[j]) && worst(pts[i], pts[j]) <= own {
                 break;
             }

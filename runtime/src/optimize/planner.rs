@@ -222,9 +222,12 @@ impl<S: Specification + Clone> Planner<S> {
                 // The caller's guess first; the initialiser's routes for the starts after it.
                 Guesses::first(g.to_vec())
             }
-            None => match self.first_certified(&mut ev, starts, deadline)? {
-                Some(g) => Guesses::first(g),
-                None => Guesses::all(Self::initial_guesses_in(&mut ev, layout, options, starts, deadline)?),
+            // A first route that certifies is the first start's guess in both modes; one that
+            // does not is in Boolean mode (see `first_route`). Robust mode otherwise ranks
+            // every route before its first start.
+            None => match self.first_route(&mut ev, starts, deadline)? {
+                Some((g, certified)) if certified || options.mode == Mode::Boolean => Guesses::first(g),
+                _ => Guesses::all(Self::initial_guesses_in(&mut ev, layout, options, starts, deadline)?),
             },
         };
         let k_final = self.info().smoothing.k;
@@ -371,15 +374,18 @@ impl<S: Specification + Clone> Planner<S> {
         Ok((plan, c.outcome.hessian))
     }
 
-    /// The initialiser's first route whose exact ρ(φ_s) is already positive, if it finds one
-    /// before trying alternative routes: a start from it certifies without an SQP iteration
-    /// in Boolean mode, and the alternatives are only built when a later start needs them.
-    fn first_certified(
+    /// The initialiser's first route of each choice, without alternative routes: the first
+    /// whose exact ρ(φ_s) is already positive (`true`: a start from it certifies without an SQP
+    /// iteration in Boolean mode), else the one of highest exact ρ(φ_s) (`false`); `None` when
+    /// the structure gives nothing to route. Alternatives are only built when a start needs
+    /// them: in Boolean mode the first start flies this guess either way, since ranking the
+    /// alternatives costs more than the few SQP iterations from it (`route.rs`).
+    fn first_route(
         &self,
         ev: &mut Evaluator<S>,
         starts: &[InitialState],
         deadline: Option<Instant>,
-    ) -> Result<Option<Vec<f64>>, PlanError> {
+    ) -> Result<Option<(Vec<f64>, bool)>, PlanError> {
         self.layout.check_init(starts)?;
         let options = &self.options;
         if !options.guess.routes {
@@ -395,7 +401,7 @@ impl<S: Specification + Clone> Planner<S> {
             deadline,
             Effort::FirstCertified,
         );
-        Ok(found.into_iter().next())
+        Ok(found.into_iter().next().map(|(g, strict)| (g, strict > 0.0)))
     }
 
     /// The starts' guesses without a caller's: the initialiser's routes (distinct homotopy
@@ -422,7 +428,10 @@ impl<S: Specification + Clone> Planner<S> {
             return Ok(vec![hover]);
         }
         let k0 = stages(ev.spec.info().smoothing.k, options)[0];
-        let mut out = route::guesses(ev, layout, starts, &options.guess, k0, deadline, Effort::All);
+        let mut out: Vec<Vec<f64>> = route::guesses(ev, layout, starts, &options.guess, k0, deadline, Effort::All)
+            .into_iter()
+            .map(|(g, _)| g)
+            .collect();
         if out.is_empty() {
             out.push(directed(ev, layout, starts, hover.clone(), k0, &options.guess));
             let seq = sequenced(ev, layout, starts, hover, &options.guess);

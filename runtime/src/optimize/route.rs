@@ -63,7 +63,11 @@
 //! continuation stage; the planner's start i flies candidate i. Without a caller's guess the
 //! planner first builds only the first route of each choice ([`Effort::FirstCertified`]): a
 //! guess whose exact ρ(φ_s) is already positive certifies at once in Boolean mode, and the
-//! alternative routes are built only when a later start asks for them.
+//! alternative routes are built only when a later start asks for them. When none certifies,
+//! Boolean mode's first start flies the best of those first routes (by exact ρ(φ_s)) rather
+//! than wait for the alternatives: on the paper's missions the first route is the best-ranked
+//! candidate or close to it, and the alternatives cost several times the SQP iterations that
+//! follow (their A* detours and string pulling for every drone and variant).
 
 use std::collections::{BinaryHeap, HashMap};
 use std::time::Instant;
@@ -1414,14 +1418,17 @@ fn write(layout: &Layout, info: &MissionInfo, d: usize, route: &Route, x: &mut [
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Effort {
     /// The first route variant of each obligation set, in the formula's order, up to the first
-    /// guess whose exact ρ(φ_s) is positive: that guess alone, or none. One exact evaluation
-    /// per set, no alternative routes: what a start that certifies at once needs.
+    /// guess whose exact ρ(φ_s) is positive: that guess alone; else every set's first variant,
+    /// highest exact ρ(φ_s) first (stable). One exact evaluation per set, no alternative
+    /// routes: what a start that certifies at once needs, and in Boolean mode the first
+    /// start's guess when none does.
     FirstCertified,
     /// Every obligation set and route variant, ranked.
     All,
 }
 
-/// The initialiser's guesses, best first (empty when the structure gives nothing to plan).
+/// The initialiser's guesses with their exact ρ(φ_s), best first (empty when the structure
+/// gives nothing to plan).
 pub(crate) fn guesses<S: Specification>(
     ev: &mut Evaluator<S>,
     layout: &Layout,
@@ -1430,7 +1437,7 @@ pub(crate) fn guesses<S: Specification>(
     k0: f64,
     deadline: Option<Instant>,
     effort: Effort,
-) -> Vec<Vec<f64>> {
+) -> Vec<(Vec<f64>, f64)> {
     let info = ev.spec.info().clone();
     // The formula's task with the mission's `via` hints: routes pass the hinted regions too.
     let Some(task) = info.structure.routed() else {
@@ -1479,7 +1486,9 @@ pub(crate) fn guesses<S: Specification>(
         }
         x
     };
-    let mut scored: Vec<(bool, f64, f64, Vec<f64>)> = Vec::new();
+    let mut scored: Vec<(f64, f64, f64, Vec<f64>)> = Vec::new();
+    // Effort::FirstCertified's uncertified guesses with their exact ρ(φ_s).
+    let mut first_variants: Vec<(Vec<f64>, f64)> = Vec::new();
     let variants = match effort {
         Effort::FirstCertified => 1,
         Effort::All => options.alternatives.max(1),
@@ -1531,18 +1540,28 @@ pub(crate) fn guesses<S: Specification>(
             let strict = ev.strict(&x).unwrap_or(f64::NEG_INFINITY);
             if effort == Effort::FirstCertified {
                 if strict > 0.0 {
-                    return vec![x];
+                    return vec![(x, strict)];
                 }
+                first_variants.push((x, strict));
                 continue;
             }
             let smooth = ev.smooth(&x, k0).unwrap_or(f64::NEG_INFINITY);
-            scored.push((strict > 0.0, smooth, lateness, x));
+            scored.push((strict, smooth, lateness, x));
         }
+    }
+    if effort == Effort::FirstCertified {
+        first_variants.sort_by(|a, b| b.1.total_cmp(&a.1));
+        return first_variants;
     }
     // Certified-looking first, then by smooth robustness; stable, so ties keep the order of
     // choices and variants.
-    scored.sort_by(|a, b| b.0.cmp(&a.0).then(b.1.total_cmp(&a.1)).then(a.2.total_cmp(&b.2)));
-    scored.into_iter().map(|s| s.3).collect()
+    scored.sort_by(|a, b| {
+        (b.0 > 0.0)
+            .cmp(&(a.0 > 0.0))
+            .then(b.1.total_cmp(&a.1))
+            .then(a.2.total_cmp(&b.2))
+    });
+    scored.into_iter().map(|s| (s.3, s.0)).collect()
 }
 
 #[cfg(test)]

@@ -64,10 +64,15 @@
 //! planner first builds only the first route of each choice ([`Effort::FirstCertified`]): a
 //! guess whose exact ρ(φ_s) is already positive certifies at once in Boolean mode, and the
 //! alternative routes are built only when a later start asks for them. When none certifies,
-//! Boolean mode's first start flies the best of those first routes (by exact ρ(φ_s)) rather
-//! than wait for the alternatives: on the paper's missions the first route is the best-ranked
-//! candidate or close to it, and the alternatives cost several times the SQP iterations that
-//! follow (their A* detours and string pulling for every drone and variant).
+//! Boolean mode's first start flies the best of those first routes (by exact ρ(φ_s)) whose
+//! drones keep the separation along their routes (or whose exact ρ(φ_s) is lower than any
+//! separation predicate can be, so that it fails elsewhere), rather than wait for the
+//! alternatives: on
+//! the paper's multi-mission the first route is then the best-ranked candidate or close to
+//! it, and the alternatives cost several times the SQP iterations that follow (their A*
+//! detours and string pulling for every drone and variant). Where the first routes come
+//! closer than the separation (drones swapping sides through a shared centre), the
+//! deconflicted choice among the alternatives is usually far better, so all are ranked first.
 
 use std::collections::{BinaryHeap, HashMap};
 use std::time::Instant;
@@ -1404,6 +1409,27 @@ fn deconflict(info: &MissionInfo, routes: &[Vec<Option<Route>>], clearance: f64,
     out
 }
 
+/// Whether two of the drones' routes come closer than `clearance` at a time of the
+/// `period` grid (drones without a route are left out, as [`deconflict`] leaves them).
+fn conflict(info: &MissionInfo, routes: &[Option<&Route>], clearance: f64, period: f64) -> bool {
+    let times: Vec<f64> = (0..=(info.horizon() / period) as usize)
+        .map(|i| i as f64 * period)
+        .collect();
+    let tracks: Vec<Vec<[f64; 3]>> = routes
+        .iter()
+        .enumerate()
+        .filter_map(|(d, r)| {
+            let kin = Kinematics::new(info, d);
+            r.map(|r| times.iter().map(|&t| r.position(&kin, t)).collect())
+        })
+        .collect();
+    tracks.iter().enumerate().any(|(i, a)| {
+        tracks[..i]
+            .iter()
+            .any(|b| a.iter().zip(b).any(|(p, q)| dist(*p, *q) < clearance))
+    })
+}
+
 /// Writes drone `d`'s waypoints from its route (held at its last waypoint past its end).
 fn write(layout: &Layout, info: &MissionInfo, d: usize, route: &Route, x: &mut [f64]) {
     for k in 1..=layout.segments() {
@@ -1418,10 +1444,11 @@ fn write(layout: &Layout, info: &MissionInfo, d: usize, route: &Route, x: &mut [
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Effort {
     /// The first route variant of each obligation set, in the formula's order, up to the first
-    /// guess whose exact ρ(φ_s) is positive: that guess alone; else every set's first variant,
-    /// highest exact ρ(φ_s) first (stable). One exact evaluation per set, no alternative
-    /// routes: what a start that certifies at once needs, and in Boolean mode the first
-    /// start's guess when none does.
+    /// guess whose exact ρ(φ_s) is positive: that guess alone; else the sets' first variants
+    /// whose routes keep the separation (on the deconfliction's time grid) or whose deciding
+    /// failure cannot be a separation, highest exact ρ(φ_s) first (stable). One exact evaluation per set, no alternative routes: what a
+    /// start that certifies at once needs, and in Boolean mode the first start's guess when
+    /// none does.
     FirstCertified,
     /// Every obligation set and route variant, ranked.
     All,
@@ -1542,7 +1569,16 @@ pub(crate) fn guesses<S: Specification>(
                 if strict > 0.0 {
                     return vec![(x, strict)];
                 }
-                first_variants.push((x, strict));
+                // Routes that come closer than the separation are what the alternatives and
+                // their deconfliction are for: such a guess is not offered in their place,
+                // unless its exact ρ(φ_s) is below −gap. A separation predicate is never below
+                // −(bound + strictification margin) ≥ −gap, and the exact value is that of
+                // one predicate, so then the deciding failure is not a separation, and
+                // deconflicting would not remove it.
+                let chosen: Vec<Option<&Route>> = combo.iter().enumerate().map(|(d, &j)| routes[d][j].as_ref()).collect();
+                if sep <= 0.0 || strict < -gap || !conflict(&info, &chosen, sep + c, options.deconflict_period) {
+                    first_variants.push((x, strict));
+                }
                 continue;
             }
             let smooth = ev.smooth(&x, k0).unwrap_or(f64::NEG_INFINITY);

@@ -25,10 +25,10 @@ use crate::ir::{Ir, NodeKind, NormTarget, PredFn, Predicate, SignalKind};
 use crate::passes::Compiled;
 use crate::passes::horizon;
 use crate::passes::schedule::Schedule;
+use std::sync::Arc;
 use stlc_runtime::kernels::{self, Chain, ChainScratch, Exact, Semantics, Smooth};
 use stlc_runtime::mission::{MissionInfo, SmoothingKind};
 use stlc_runtime::spec::{SampleGradient, SampleLayout, Samples, Specification};
-use std::sync::Arc;
 use thiserror::Error;
 
 /// Why an evaluation could not run.

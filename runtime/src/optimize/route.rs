@@ -1575,7 +1575,8 @@ pub(crate) fn guesses<S: Specification>(
                 // −(bound + strictification margin) ≥ −gap, and the exact value is that of
                 // one predicate, so then the deciding failure is not a separation, and
                 // deconflicting would not remove it.
-                let chosen: Vec<Option<&Route>> = combo.iter().enumerate().map(|(d, &j)| routes[d][j].as_ref()).collect();
+                let chosen: Vec<Option<&Route>> =
+                    combo.iter().enumerate().map(|(d, &j)| routes[d][j].as_ref()).collect();
                 if sep <= 0.0 || strict < -gap || !conflict(&info, &chosen, sep + c, options.deconflict_period) {
                     first_variants.push((x, strict));
                 }

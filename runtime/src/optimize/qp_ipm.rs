@@ -21,6 +21,8 @@ use super::{PlanError, QpOptions};
 
 use super::qp::QpResult;
 
+use rayon::prelude::*;
+
 /// One (drone, axis) block: its rows, dense over its `n` variables.
 struct Block {
     offset: usize,
@@ -129,15 +131,46 @@ enum Blocks {
     Chain(Vec<ChainBlock>),
 }
 
+/// A step QP with at least this many blocks solves them on the rayon pool (when parallel
+/// solving is on): a block of the paper's missions takes tens of microseconds, so below a
+/// handful the hand-off to the workers would cost a noticeable share of the solve.
+const PARALLEL_MIN_BLOCKS: usize = 6;
+
+/// Runs `solve` on every block, on the current rayon pool when `parallel` and there are enough
+/// blocks, else in order on this thread. The blocks are independent and each is solved by the
+/// same arithmetic either way, so the results are the same bit for bit; the error returned is
+/// that of the first failed block in block order.
+fn each_block<B: Send, E: Send>(
+    blocks: &mut [B],
+    parallel: bool,
+    solve: impl Fn(usize, &mut B) -> Result<(), E> + Sync,
+) -> Result<(), E> {
+    if parallel && blocks.len() >= PARALLEL_MIN_BLOCKS {
+        let results: Vec<Result<(), E>> = blocks.par_iter_mut().enumerate().map(|(i, b)| solve(i, b)).collect();
+        results.into_iter().collect()
+    } else {
+        blocks.iter_mut().enumerate().try_for_each(|(i, b)| solve(i, b))
+    }
+}
+
 /// minimise ½dᵀBd + gᵀd s.t. the rows of `cons` hold at x + d and ‖d‖∞ ≤ Δ.
 pub(crate) struct StepQp {
     blocks: Blocks,
     settings: Settings,
+    /// Solve the blocks on the rayon pool ([`each_block`]).
+    parallel: bool,
     pub(crate) d: Vec<f64>,
 }
 
 impl StepQp {
-    pub(crate) fn new(cons: &ReducedRows, hessian: &BlockBfgs, options: &QpOptions) -> Result<Self, PlanError> {
+    /// `parallel`: solve the blocks of a step on the rayon pool (the caller's thread pool, or
+    /// rayon's global one outside it).
+    pub(crate) fn new(
+        cons: &ReducedRows,
+        hessian: &BlockBfgs,
+        options: &QpOptions,
+        parallel: bool,
+    ) -> Result<Self, PlanError> {
         let (blocks, ncols) = match cons {
             ReducedRows::Sparse(c) => (Blocks::Dense(blocks(c, hessian.block())?), c.ncols),
             ReducedRows::Chain(c) => (Blocks::Chain(chain_blocks(c)?), c.ncols),
@@ -149,6 +182,7 @@ impl StepQp {
                 tolerance: options.tolerance,
                 step_fraction: options.step_fraction,
             },
+            parallel,
             d: vec![0.0; ncols],
         })
     }
@@ -161,64 +195,84 @@ impl StepQp {
         hessian: &BlockBfgs,
         radius: f64,
     ) -> Result<QpResult, PlanError> {
+        let settings = self.settings;
         let blocks = match &mut self.blocks {
             Blocks::Dense(b) => b,
-            Blocks::Chain(b) => return solve_chain(b, self.settings, x, g, hessian, radius, &mut self.d),
+            Blocks::Chain(b) => return solve_chain(b, settings, self.parallel, x, g, hessian, radius, &mut self.d),
         };
-        for (bi, blk) in blocks.iter_mut().enumerate() {
-            let (o, n) = (blk.offset, blk.n);
-            let xb = &x[o..o + n];
-            blk.clear();
-            for r in 0..blk.rows() {
-                let a = &blk.rows[r * n..(r + 1) * n];
-                let ax: f64 = a.iter().zip(xb).map(|(p, q)| p * q).sum();
-                let (l, u) = (blk.lower[r], blk.upper[r]);
-                if l == u {
-                    blk.e_rows.extend_from_slice(a);
-                    blk.e.push(l - ax);
-                    continue;
-                }
-                // A row x violates by rounding gets a zero right-hand side: d = 0 stays feasible.
-                let reach = blk.l1[r] * radius * (1.0 + 1e-9);
-                let upper = u.is_finite() && u - ax <= reach;
-                let lower = l.is_finite() && ax - l <= reach;
-                if !(upper || lower) {
-                    continue;
-                }
-                let row = blk.spans.len();
-                blk.g.extend_from_slice(a);
-                blk.spans.push(blk.span[r]);
-                if upper {
-                    blk.sides.push(Side { row, sign: 1.0 });
-                    blk.h.push((u - ax).max(0.0));
-                }
-                if lower {
-                    blk.sides.push(Side { row, sign: -1.0 });
-                    blk.h.push((ax - l).max(0.0));
-                }
-            }
-            trust_bounds(&blk.bounds, xb, radius, &mut blk.bnd);
-            blk.q.copy_from_slice(&g[o..o + n]);
-            let p = hessian.matrix(bi);
-            let pr = Problem {
-                n,
-                p: &p,
-                q: &blk.q,
-                g: &blk.g,
-                spans: &blk.spans,
-                sides: &blk.sides,
-                h: &blk.h,
-                bounds: &blk.bnd,
-                e_rows: &blk.e_rows,
-                e: &blk.e,
-            };
-            if let Err(f) = ipm::solve(&pr, self.settings, &mut blk.ws, &mut blk.d) {
-                return Ok(QpResult::Failed(f.to_string()));
-            }
-            self.d[o..o + n].copy_from_slice(&blk.d);
+        let solved = each_block(blocks, self.parallel, |bi, blk| {
+            solve_block(blk, bi, settings, x, g, hessian, radius)
+        });
+        if let Err(f) = solved {
+            return Ok(QpResult::Failed(f.to_string()));
+        }
+        for blk in blocks.iter() {
+            self.d[blk.offset..blk.offset + blk.n].copy_from_slice(&blk.d);
         }
         Ok(QpResult::Step)
     }
+}
+
+/// One block of [`StepQp::solve`]: its screened rows at `x`, the trust region, and the IPM;
+/// the block's step is left in `blk.d`.
+#[allow(clippy::too_many_arguments)]
+fn solve_block(
+    blk: &mut Block,
+    bi: usize,
+    settings: Settings,
+    x: &[f64],
+    g: &[f64],
+    hessian: &BlockBfgs,
+    radius: f64,
+) -> Result<(), ipm::Failure> {
+    let (o, n) = (blk.offset, blk.n);
+    let xb = &x[o..o + n];
+    blk.clear();
+    for r in 0..blk.rows() {
+        let a = &blk.rows[r * n..(r + 1) * n];
+        let ax: f64 = a.iter().zip(xb).map(|(p, q)| p * q).sum();
+        let (l, u) = (blk.lower[r], blk.upper[r]);
+        if l == u {
+            blk.e_rows.extend_from_slice(a);
+            blk.e.push(l - ax);
+            continue;
+        }
+        // A row x violates by rounding gets a zero right-hand side: d = 0 stays feasible.
+        let reach = blk.l1[r] * radius * (1.0 + 1e-9);
+        let upper = u.is_finite() && u - ax <= reach;
+        let lower = l.is_finite() && ax - l <= reach;
+        if !(upper || lower) {
+            continue;
+        }
+        let row = blk.spans.len();
+        blk.g.extend_from_slice(a);
+        blk.spans.push(blk.span[r]);
+        if upper {
+            blk.sides.push(Side { row, sign: 1.0 });
+            blk.h.push((u - ax).max(0.0));
+        }
+        if lower {
+            blk.sides.push(Side { row, sign: -1.0 });
+            blk.h.push((ax - l).max(0.0));
+        }
+    }
+    trust_bounds(&blk.bounds, xb, radius, &mut blk.bnd);
+    blk.q.copy_from_slice(&g[o..o + n]);
+    let p = hessian.matrix(bi);
+    let pr = Problem {
+        n,
+        p: &p,
+        q: &blk.q,
+        g: &blk.g,
+        spans: &blk.spans,
+        sides: &blk.sides,
+        h: &blk.h,
+        bounds: &blk.bnd,
+        e_rows: &blk.e_rows,
+        e: &blk.e,
+    };
+    ipm::solve(&pr, settings, &mut blk.ws, &mut blk.d)?;
+    Ok(())
 }
 
 /// The bound rows of a step: the trust region intersected with the single-variable rows.
@@ -283,6 +337,8 @@ struct ChainBlock {
     sw: Vec<f64>,
     u: Vec<f64>,
     c: Vec<f64>,
+    /// The values of the rows at the current x (scratch of [`ChainBlock::eval`]).
+    vals: Vec<f64>,
 }
 
 impl ChainBlock {
@@ -360,6 +416,7 @@ fn chain_blocks(cons: &ChainRows) -> Result<Vec<ChainBlock>, PlanError> {
             sw: vec![0.0; n + 1],
             u: Vec::new(),
             c: Vec::new(),
+            vals: Vec::new(),
         })
         .collect();
     for row in &cons.rows {
@@ -389,25 +446,28 @@ fn chain_blocks(cons: &ChainRows) -> Result<Vec<ChainBlock>, PlanError> {
 }
 
 /// [`StepQp::solve`] for chain blocks.
+#[allow(clippy::too_many_arguments)]
 fn solve_chain(
     blocks: &mut [ChainBlock],
     settings: Settings,
+    parallel: bool,
     x: &[f64],
     g: &[f64],
     hessian: &BlockBfgs,
     radius: f64,
     d: &mut [f64],
 ) -> Result<QpResult, PlanError> {
-    let mut vals = Vec::new();
-    for (bi, blk) in blocks.iter_mut().enumerate() {
-        let Some(model) = hessian.limited(bi) else {
-            return Err(PlanError::Solver(
-                "chain QP rows need the limited-memory Hessian".into(),
-            ));
-        };
+    if (0..blocks.len()).any(|bi| hessian.limited(bi).is_none()) {
+        return Err(PlanError::Solver(
+            "chain QP rows need the limited-memory Hessian".into(),
+        ));
+    }
+    let solved = each_block(blocks, parallel, |bi, blk| {
+        let model = hessian.limited(bi).expect("checked above");
         let (o, n) = (blk.offset, blk.n);
         let xb = &x[o..o + n];
         blk.clear();
+        let mut vals = std::mem::take(&mut blk.vals);
         blk.eval(xb, &mut vals);
         for (r, &ax) in vals.iter().enumerate() {
             let (l, u, f) = (blk.lower[r], blk.upper[r], blk.rows[r]);
@@ -429,6 +489,7 @@ fn solve_chain(
                 blk.h.push((ax - l).max(0.0));
             }
         }
+        blk.vals = vals;
         trust_bounds(&blk.bounds, xb, radius, &mut blk.bnd);
         blk.q.copy_from_slice(&g[o..o + n]);
         let (mut u, mut c) = (std::mem::take(&mut blk.u), std::mem::take(&mut blk.c));
@@ -436,12 +497,14 @@ fn solve_chain(
         let mut ws = std::mem::take(&mut blk.ws);
         let mut step = std::mem::take(&mut blk.d);
         let result = ipm_chain::solve(&blk.problem(model.sigma(), &u, &c), settings, &mut ws, &mut step);
-        (blk.u, blk.c, blk.ws) = (u, c, ws);
-        d[o..o + n].copy_from_slice(&step);
-        blk.d = step;
-        if let Err(f) = result {
-            return Ok(QpResult::Failed(f.to_string()));
-        }
+        (blk.u, blk.c, blk.ws, blk.d) = (u, c, ws, step);
+        result.map(|_| ())
+    });
+    if let Err(f) = solved {
+        return Ok(QpResult::Failed(f.to_string()));
+    }
+    for blk in blocks.iter() {
+        d[blk.offset..blk.offset + blk.n].copy_from_slice(&blk.d);
     }
     Ok(QpResult::Step)
 }

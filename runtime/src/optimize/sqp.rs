@@ -241,7 +241,12 @@ impl Step {
         options: &PlannerOptions,
     ) -> Result<Self, PlanError> {
         Ok(match zset {
-            Some(z) => Step::Ipm(super::qp_ipm::StepQp::new(z, hessian, &options.qp)?),
+            Some(z) => Step::Ipm(super::qp_ipm::StepQp::new(
+                z,
+                hessian,
+                &options.qp,
+                options.threads != 1,
+            )?),
             None => Step::Clarabel(Box::new(StepQp::new(cons, red, hessian, &options.qp)?)),
         })
     }

@@ -47,7 +47,10 @@ struct Block {
     e_rows: Vec<f64>,
     e: Vec<f64>,
     q: Vec<f64>,
+    /// The block's last step (the start of the working set of the next one).
     d: Vec<f64>,
+    /// The screened inequalities of the current step QP.
+    cand: Vec<Candidate>,
 }
 
 impl Block {
@@ -91,6 +94,7 @@ fn blocks(cons: &SparseRows, size: usize) -> Result<Vec<Block>, PlanError> {
             e: Vec::new(),
             q: vec![0.0; size],
             d: vec![0.0; size],
+            cand: Vec::new(),
         })
         .collect();
     for row in cons.rows() {
@@ -159,6 +163,9 @@ pub(crate) struct StepQp {
     settings: Settings,
     /// Solve the blocks on the rayon pool ([`each_block`]).
     parallel: bool,
+    /// Start each block from a working set ([`solve_block`]); off, every screened inequality
+    /// is in from the start (the tests compare the two).
+    working_set: bool,
     pub(crate) d: Vec<f64>,
 }
 
@@ -183,6 +190,7 @@ impl StepQp {
                 step_fraction: options.step_fraction,
             },
             parallel,
+            working_set: true,
             d: vec![0.0; ncols],
         })
     }
@@ -200,8 +208,9 @@ impl StepQp {
             Blocks::Dense(b) => b,
             Blocks::Chain(b) => return solve_chain(b, settings, self.parallel, x, g, hessian, radius, &mut self.d),
         };
+        let working_set = self.working_set;
         let solved = each_block(blocks, self.parallel, |bi, blk| {
-            solve_block(blk, bi, settings, x, g, hessian, radius)
+            solve_block(blk, bi, settings, working_set, x, g, hessian, radius)
         });
         if let Err(f) = solved {
             return Ok(QpResult::Failed(f.to_string()));
@@ -213,13 +222,44 @@ impl StepQp {
     }
 }
 
+/// The working set of a block's step QP starts with the inequalities whose slack is at most
+/// this multiple of what the block's previous step moved them by ...
+const WORKING_SET_PREVIOUS: f64 = 2.0;
+/// ... or at most this fraction of their reach ‖a‖₁·Δ. Either only decides which inequalities
+/// the first solve sees: every screened inequality the solution violates is added and the
+/// block solved again, so the step is the full QP's whatever these are.
+const WORKING_SET_REACH: f64 = 0.05;
+/// Solves of one block with a growing working set before the last one takes every screened
+/// inequality.
+const WORKING_SET_ROUNDS: usize = 3;
+
+/// One screened inequality of a block's step QP: `sign · (row r · d) ≤ h`, and whether the
+/// working set holds it.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    row: usize,
+    sign: f64,
+    h: f64,
+    working: bool,
+}
+
 /// One block of [`StepQp::solve`]: its screened rows at `x`, the trust region, and the IPM;
 /// the block's step is left in `blk.d`.
+///
+/// Of the inequalities the screening keeps (those a step inside the trust region could make
+/// active), most stay far from active, and forming the IPM's normal matrix costs a rank-one
+/// update per stored row at every interior-point iteration. So the block is solved on a working
+/// set: the inequalities near active at x or moved close to active by the block's previous
+/// step. A solution that satisfies every screened inequality solves the full QP (it is feasible
+/// for it and optimal for a relaxation of it); one that does not gets the violated inequalities
+/// added and is solved again, and after [`WORKING_SET_ROUNDS`] rounds every screened
+/// inequality is in.
 #[allow(clippy::too_many_arguments)]
 fn solve_block(
     blk: &mut Block,
     bi: usize,
     settings: Settings,
+    working_set: bool,
     x: &[f64],
     g: &[f64],
     hessian: &BlockBfgs,
@@ -228,6 +268,7 @@ fn solve_block(
     let (o, n) = (blk.offset, blk.n);
     let xb = &x[o..o + n];
     blk.clear();
+    blk.cand.clear();
     for r in 0..blk.rows() {
         let a = &blk.rows[r * n..(r + 1) * n];
         let ax: f64 = a.iter().zip(xb).map(|(p, q)| p * q).sum();
@@ -244,34 +285,79 @@ fn solve_block(
         if !(upper || lower) {
             continue;
         }
-        let row = blk.spans.len();
-        blk.g.extend_from_slice(a);
-        blk.spans.push(blk.span[r]);
+        let (lo, hi) = blk.span[r];
+        let moved: f64 = a[lo..hi].iter().zip(&blk.d[lo..hi]).map(|(p, q)| p * q).sum();
+        let near = |slack: f64| !working_set || slack <= WORKING_SET_PREVIOUS * moved.abs() + WORKING_SET_REACH * reach;
         if upper {
-            blk.sides.push(Side { row, sign: 1.0 });
-            blk.h.push((u - ax).max(0.0));
+            let h = (u - ax).max(0.0);
+            blk.cand.push(Candidate {
+                row: r,
+                sign: 1.0,
+                h,
+                working: near(h),
+            });
         }
         if lower {
-            blk.sides.push(Side { row, sign: -1.0 });
-            blk.h.push((ax - l).max(0.0));
+            let h = (ax - l).max(0.0);
+            blk.cand.push(Candidate {
+                row: r,
+                sign: -1.0,
+                h,
+                working: near(h),
+            });
         }
     }
     trust_bounds(&blk.bounds, xb, radius, &mut blk.bnd);
     blk.q.copy_from_slice(&g[o..o + n]);
     let p = hessian.matrix(bi);
-    let pr = Problem {
-        n,
-        p: &p,
-        q: &blk.q,
-        g: &blk.g,
-        spans: &blk.spans,
-        sides: &blk.sides,
-        h: &blk.h,
-        bounds: &blk.bnd,
-        e_rows: &blk.e_rows,
-        e: &blk.e,
-    };
-    ipm::solve(&pr, settings, &mut blk.ws, &mut blk.d)?;
+    for round in 0..=WORKING_SET_ROUNDS {
+        if round == WORKING_SET_ROUNDS {
+            blk.cand.iter_mut().for_each(|c| c.working = true);
+        }
+        blk.g.clear();
+        blk.spans.clear();
+        blk.sides.clear();
+        blk.h.clear();
+        let mut last_row = usize::MAX;
+        for c in blk.cand.iter().filter(|c| c.working) {
+            if c.row != last_row {
+                blk.g.extend_from_slice(&blk.rows[c.row * n..(c.row + 1) * n]);
+                blk.spans.push(blk.span[c.row]);
+                last_row = c.row;
+            }
+            blk.sides.push(Side {
+                row: blk.spans.len() - 1,
+                sign: c.sign,
+            });
+            blk.h.push(c.h);
+        }
+        let pr = Problem {
+            n,
+            p: &p,
+            q: &blk.q,
+            g: &blk.g,
+            spans: &blk.spans,
+            sides: &blk.sides,
+            h: &blk.h,
+            bounds: &blk.bnd,
+            e_rows: &blk.e_rows,
+            e: &blk.e,
+        };
+        ipm::solve(&pr, settings, &mut blk.ws, &mut blk.d)?;
+        let mut complete = true;
+        for c in blk.cand.iter_mut().filter(|c| !c.working) {
+            let (lo, hi) = blk.span[c.row];
+            let a = &blk.rows[c.row * n + lo..c.row * n + hi];
+            let ad: f64 = a.iter().zip(&blk.d[lo..hi]).map(|(p, q)| p * q).sum();
+            if c.sign * ad > c.h {
+                c.working = true;
+                complete = false;
+            }
+        }
+        if complete {
+            break;
+        }
+    }
     Ok(())
 }
 
@@ -616,4 +702,77 @@ fn project_chain(cons: &ChainRows, guess: &[f64], settings: Settings) -> Result<
         out[o..o + n].copy_from_slice(&d);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two blocks of 8 variables with prefix rows (as a spline's velocity rows are), each
+    /// |Σ_{i ≤ j} c_i d_i| ≤ 0.5 around x = 0, pulled across several of them by g.
+    fn problem() -> (ReducedRows, Vec<f64>) {
+        let n = 8;
+        let mut rows = Vec::new();
+        for b in 0..2 {
+            for j in 0..n {
+                let entries = (0..=j).map(|i| (b * n + i, 1.0 + 0.1 * i as f64)).collect();
+                rows.push((entries, -0.5, 0.5));
+            }
+        }
+        let g = (0..2 * n).map(|i| if i % 3 == 0 { -2.0 } else { -1.0 }).collect();
+        (ReducedRows::Sparse(SparseRows::from_rows(2 * n, &rows)), g)
+    }
+
+    #[test]
+    fn a_step_from_a_working_set_is_the_step_of_every_screened_row() {
+        let (cons, g) = problem();
+        let hessian = BlockBfgs::new(2, 8, 1.0);
+        let x = vec![0.0; 16];
+        let options = QpOptions::default();
+        let mut ws = StepQp::new(&cons, &hessian, &options, false).unwrap();
+        let mut full = StepQp::new(&cons, &hessian, &options, false).unwrap();
+        full.working_set = false;
+        // The first step starts from no previous step (a working set of nothing, so the rows
+        // must come in through the violations); the second one, pulled the other way, from a
+        // previous step that points at the wrong side of every row.
+        for sign in [1.0, -1.0] {
+            let g: Vec<f64> = g.iter().map(|v| sign * v).collect();
+            assert!(matches!(ws.solve(&x, &g, &hessian, 1.0).unwrap(), QpResult::Step));
+            assert!(matches!(full.solve(&x, &g, &hessian, 1.0).unwrap(), QpResult::Step));
+            let ReducedRows::Sparse(rows) = &cons else {
+                unreachable!()
+            };
+            for row in rows.rows() {
+                let ad: f64 = row.cols.iter().zip(row.vals).map(|(&c, v)| v * ws.d[c]).sum();
+                assert!(ad <= row.upper + 1e-7 && ad >= row.lower - 1e-7, "{ad} outside the row");
+            }
+            for (a, b) in ws.d.iter().zip(&full.d) {
+                assert!((a - b).abs() < 1e-6, "{:?} vs {:?}", ws.d, full.d);
+            }
+            // The pull makes some row active, so the screening alone would not have done.
+            assert!(ws.d.iter().any(|v| v.abs() < 1.0 - 1e-6));
+        }
+    }
+
+    #[test]
+    fn blocks_solved_on_the_pool_give_the_same_step_bit_for_bit() {
+        let n = 4;
+        let mut rows = Vec::new();
+        for b in 0..8 {
+            for j in 0..n {
+                let entries = (0..=j).map(|i| (b * n + i, 1.0 + 0.2 * (b + i) as f64)).collect();
+                rows.push((entries, -0.3 - 0.05 * b as f64, 0.4));
+            }
+        }
+        let cons = ReducedRows::Sparse(SparseRows::from_rows(8 * n, &rows));
+        let hessian = BlockBfgs::new(8, n, 1.0);
+        let x = vec![0.0; 8 * n];
+        let g: Vec<f64> = (0..8 * n).map(|i| ((i * 7) % 5) as f64 - 2.0).collect();
+        let options = QpOptions::default();
+        let mut serial = StepQp::new(&cons, &hessian, &options, false).unwrap();
+        let mut parallel = StepQp::new(&cons, &hessian, &options, true).unwrap();
+        serial.solve(&x, &g, &hessian, 0.7).unwrap();
+        parallel.solve(&x, &g, &hessian, 0.7).unwrap();
+        assert_eq!(serial.d, parallel.d);
+    }
 }

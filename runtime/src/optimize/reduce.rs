@@ -162,6 +162,29 @@ impl SparseRows {
     pub(crate) fn rows(&self) -> impl Iterator<Item = ReducedRow<'_>> {
         (0..self.len()).map(|r| self.row(r))
     }
+
+    /// Rows given as (columns and values, lower, upper), for tests of the QP solvers.
+    #[cfg(test)]
+    pub(crate) fn from_rows(ncols: usize, rows: &[(Vec<(usize, f64)>, f64, f64)]) -> Self {
+        let mut out = Self {
+            ncols,
+            row_start: vec![0],
+            cols: Vec::new(),
+            vals: Vec::new(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+        };
+        for (entries, lower, upper) in rows {
+            for &(c, v) in entries {
+                out.cols.push(c);
+                out.vals.push(v);
+            }
+            out.row_start.push(out.cols.len());
+            out.lower.push(*lower);
+            out.upper.push(*upper);
+        }
+        out
+    }
 }
 
 /// Accumulators of [`Reduction::affine`], reused across rows.

@@ -842,7 +842,8 @@ struct PlanArgs {
     /// mission infeasible.
     #[arg(long, value_name = "N", default_value_t = 8)]
     retries: usize,
-    /// Worker threads for multi-start (0: one per core).
+    /// Worker threads for multi-start (0: one per core); other than 1, the per-(drone, axis)
+    /// blocks of every step QP are also solved in parallel.
     #[arg(long, value_name = "N", default_value_t = 0)]
     threads: usize,
     /// Seed of the multi-start perturbations.

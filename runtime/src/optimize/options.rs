@@ -273,7 +273,9 @@ pub struct PlannerOptions {
     pub starts: usize,
     /// Seed of the multi-start perturbations (starts beyond the distinct routes).
     pub seed: u64,
-    /// Threads of the local rayon pool; 0 lets rayon choose.
+    /// Threads of the local rayon pool; 0 lets rayon choose. Other than 1, the (drone, axis)
+    /// blocks of a step QP on the dense IPM are also solved in parallel (on that pool, or on
+    /// rayon's global one with a single start); 1 keeps a run on one thread.
     pub threads: usize,
     /// SQP iterations per start, over all stages.
     pub max_iterations: usize,

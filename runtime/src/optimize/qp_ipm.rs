@@ -11,7 +11,13 @@
 //! Rows that no step inside the trust region can make active (slack > ‖a‖₁·Δ, since
 //! |a·d| ≤ ‖a‖₁‖d‖∞) are left out of the step QP: an exact screening that shrinks the
 //! problems as the trust region shrinks. Rows on a single variable (world bounds, stop-and-go
-//! steps of the first segment) become bounds merged with the trust region.
+//! steps of the first segment) become bounds merged with the trust region. Of the rows the
+//! screening keeps, a step QP first sees a working set only (those near active at x or moved
+//! close to active by the block's previous step) and takes in the rest only when its solution
+//! violates them: the step is still the full QP's, at a fraction of the rows' cost.
+//!
+//! The blocks of a step are independent, so unless the planner runs on one thread they are
+//! solved on the rayon pool, with the same arithmetic per block as in order.
 
 use super::bfgs::BlockBfgs;
 use super::ipm::{self, Bound, Problem, Settings, Side, Workspace};

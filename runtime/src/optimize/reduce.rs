@@ -123,6 +123,10 @@ pub(crate) struct SparseRows {
     upper: Vec<f64>,
 }
 
+/// A row as (columns and values, lower, upper), the input of [`SparseRows::from_rows`].
+#[cfg(test)]
+pub(crate) type RowEntries = (Vec<(usize, f64)>, f64, f64);
+
 /// One reduced row, borrowed.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ReducedRow<'a> {
@@ -165,7 +169,7 @@ impl SparseRows {
 
     /// Rows given as (columns and values, lower, upper), for tests of the QP solvers.
     #[cfg(test)]
-    pub(crate) fn from_rows(ncols: usize, rows: &[(Vec<(usize, f64)>, f64, f64)]) -> Self {
+    pub(crate) fn from_rows(ncols: usize, rows: &[RowEntries]) -> Self {
         let mut out = Self {
             ncols,
             row_start: vec![0],

@@ -63,7 +63,16 @@
 //! continuation stage; the planner's start i flies candidate i. Without a caller's guess the
 //! planner first builds only the first route of each choice ([`Effort::FirstCertified`]): a
 //! guess whose exact ρ(φ_s) is already positive certifies at once in Boolean mode, and the
-//! alternative routes are built only when a later start asks for them.
+//! alternative routes are built only when a later start asks for them. When none certifies,
+//! Boolean mode's first start flies the best of those first routes (by exact ρ(φ_s)) whose
+//! drones keep the separation along their routes (or whose exact ρ(φ_s) is lower than any
+//! separation predicate can be, so that it fails elsewhere), rather than wait for the
+//! alternatives: on
+//! the paper's multi-mission the first route is then the best-ranked candidate or close to
+//! it, and the alternatives cost several times the SQP iterations that follow (their A*
+//! detours and string pulling for every drone and variant). Where the first routes come
+//! closer than the separation (drones swapping sides through a shared centre), the
+//! deconflicted choice among the alternatives is usually far better, so all are ranked first.
 
 use std::collections::{BinaryHeap, HashMap};
 use std::time::Instant;
@@ -385,6 +394,9 @@ fn strictly_in(b: &Aabb, p: [f64; 3]) -> bool {
 /// A rectilinear grid over the world along every obstacle face.
 struct Grid {
     lines: [Vec<f64>; 3],
+    /// The spacing of the samples by which a segment's cells are found: a quarter of the
+    /// smallest cell ([`CROSSING_SAMPLES_PER_CELL`]).
+    sample_step: f64,
 }
 
 impl Grid {
@@ -413,7 +425,14 @@ impl Grid {
             }
             out
         });
-        Self { lines }
+        let smallest = (0..3)
+            .flat_map(|ax| lines[ax].windows(2).map(|w| w[1] - w[0]))
+            .fold(f64::INFINITY, f64::min)
+            .max(SMALLEST_CELL);
+        Self {
+            lines,
+            sample_step: smallest / CROSSING_SAMPLES_PER_CELL,
+        }
     }
     fn dims(&self) -> [usize; 3] {
         std::array::from_fn(|a| self.lines[a].len() - 1)
@@ -432,21 +451,24 @@ impl Grid {
     fn center(&self, c: [usize; 3]) -> [f64; 3] {
         std::array::from_fn(|a| 0.5 * (self.lines[a][c[a]] + self.lines[a][c[a] + 1]))
     }
-    /// The cells the segment a→b passes through (sampled at a quarter of the smallest cell).
+    /// Calls `f` with the cell of every sample of the segment a→b, in order (sampled at a
+    /// quarter of the smallest cell); consecutive samples may share a cell.
+    fn for_each_sample_cell(&self, a: [f64; 3], b: [f64; 3], mut f: impl FnMut(usize)) {
+        let steps = ((dist(a, b) / self.sample_step).ceil() as usize).clamp(1, MAX_CROSSING_SAMPLES);
+        for i in 0..=steps {
+            let u = i as f64 / steps as f64;
+            f(self.index(self.locate(std::array::from_fn(|ax| a[ax] + u * (b[ax] - a[ax])))));
+        }
+    }
+
+    /// The cells the segment a→b passes through, in order.
     fn crossed(&self, a: [f64; 3], b: [f64; 3]) -> Vec<usize> {
-        let smallest = (0..3)
-            .flat_map(|ax| self.lines[ax].windows(2).map(|w| w[1] - w[0]))
-            .fold(f64::INFINITY, f64::min)
-            .max(SMALLEST_CELL);
-        let steps =
-            ((dist(a, b) / (smallest / CROSSING_SAMPLES_PER_CELL)).ceil() as usize).clamp(1, MAX_CROSSING_SAMPLES);
-        let mut out: Vec<usize> = (0..=steps)
-            .map(|i| {
-                let u = i as f64 / steps as f64;
-                self.index(self.locate(std::array::from_fn(|ax| a[ax] + u * (b[ax] - a[ax]))))
-            })
-            .collect();
-        out.dedup();
+        let mut out: Vec<usize> = Vec::new();
+        self.for_each_sample_cell(a, b, |c| {
+            if out.last() != Some(&c) {
+                out.push(c);
+            }
+        });
         out
     }
 
@@ -548,18 +570,23 @@ fn pull(space: &Space, grid: &Grid, penalty: &[f64], pts: &[[f64; 3]]) -> Vec<[f
         grid.index(grid.locate(pts[pts.len() - 1])),
     ];
     let worst = |a: [f64; 3], b: [f64; 3]| {
-        grid.crossed(a, b)
-            .into_iter()
-            .filter(|c| !ends.contains(c))
-            .map(|c| penalty[c])
-            .fold(1.0, f64::max)
+        let mut w = 1.0f64;
+        grid.for_each_sample_cell(a, b, |c| {
+            if !ends.contains(&c) {
+                w = w.max(penalty[c]);
+            }
+        });
+        w
     };
+    // The corridor's own legs, measured once: a shortcut from i to j is compared with the
+    // worst of legs i … j − 1.
+    let legs: Vec<f64> = pts.windows(2).map(|w| worst(w[0], w[1])).collect();
     let mut out = vec![pts[0]];
     let mut i = 0;
     while i + 1 < pts.len() {
         let mut j = pts.len() - 1;
         while j > i + 1 {
-            let own = pts[i..=j].windows(2).map(|w| worst(w[0], w[1])).fold(1.0, f64::max);
+            let own = legs[i..j].iter().copied().fold(1.0, f64::max);
             if space.segment_free(pts[i], pts[j]) && worst(pts[i], pts[j]) <= own {
                 break;
             }
@@ -1382,6 +1409,27 @@ fn deconflict(info: &MissionInfo, routes: &[Vec<Option<Route>>], clearance: f64,
     out
 }
 
+/// Whether two of the drones' routes come closer than `clearance` at a time of the
+/// `period` grid (drones without a route are left out, as [`deconflict`] leaves them).
+fn conflict(info: &MissionInfo, routes: &[Option<&Route>], clearance: f64, period: f64) -> bool {
+    let times: Vec<f64> = (0..=(info.horizon() / period) as usize)
+        .map(|i| i as f64 * period)
+        .collect();
+    let tracks: Vec<Vec<[f64; 3]>> = routes
+        .iter()
+        .enumerate()
+        .filter_map(|(d, r)| {
+            let kin = Kinematics::new(info, d);
+            r.map(|r| times.iter().map(|&t| r.position(&kin, t)).collect())
+        })
+        .collect();
+    tracks.iter().enumerate().any(|(i, a)| {
+        tracks[..i]
+            .iter()
+            .any(|b| a.iter().zip(b).any(|(p, q)| dist(*p, *q) < clearance))
+    })
+}
+
 /// Writes drone `d`'s waypoints from its route (held at its last waypoint past its end).
 fn write(layout: &Layout, info: &MissionInfo, d: usize, route: &Route, x: &mut [f64]) {
     for k in 1..=layout.segments() {
@@ -1396,14 +1444,18 @@ fn write(layout: &Layout, info: &MissionInfo, d: usize, route: &Route, x: &mut [
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Effort {
     /// The first route variant of each obligation set, in the formula's order, up to the first
-    /// guess whose exact ρ(φ_s) is positive: that guess alone, or none. One exact evaluation
-    /// per set, no alternative routes: what a start that certifies at once needs.
+    /// guess whose exact ρ(φ_s) is positive: that guess alone; else the sets' first variants
+    /// whose routes keep the separation (on the deconfliction's time grid) or whose deciding
+    /// failure cannot be a separation, highest exact ρ(φ_s) first (stable). One exact evaluation per set, no alternative routes: what a
+    /// start that certifies at once needs, and in Boolean mode the first start's guess when
+    /// none does.
     FirstCertified,
     /// Every obligation set and route variant, ranked.
     All,
 }
 
-/// The initialiser's guesses, best first (empty when the structure gives nothing to plan).
+/// The initialiser's guesses with their exact ρ(φ_s), best first (empty when the structure
+/// gives nothing to plan).
 pub(crate) fn guesses<S: Specification>(
     ev: &mut Evaluator<S>,
     layout: &Layout,
@@ -1412,7 +1464,7 @@ pub(crate) fn guesses<S: Specification>(
     k0: f64,
     deadline: Option<Instant>,
     effort: Effort,
-) -> Vec<Vec<f64>> {
+) -> Vec<(Vec<f64>, f64)> {
     let info = ev.spec.info().clone();
     // The formula's task with the mission's `via` hints: routes pass the hinted regions too.
     let Some(task) = info.structure.routed() else {
@@ -1461,7 +1513,9 @@ pub(crate) fn guesses<S: Specification>(
         }
         x
     };
-    let mut scored: Vec<(bool, f64, f64, Vec<f64>)> = Vec::new();
+    let mut scored: Vec<(f64, f64, f64, Vec<f64>)> = Vec::new();
+    // Effort::FirstCertified's uncertified guesses with their exact ρ(φ_s).
+    let mut first_variants: Vec<(Vec<f64>, f64)> = Vec::new();
     let variants = match effort {
         Effort::FirstCertified => 1,
         Effort::All => options.alternatives.max(1),
@@ -1510,21 +1564,41 @@ pub(crate) fn guesses<S: Specification>(
             if scored.iter().any(|s| s.3 == x) {
                 continue;
             }
-            let strict = ev.exact(&x).map(|e| e.1).unwrap_or(f64::NEG_INFINITY);
+            let strict = ev.strict(&x).unwrap_or(f64::NEG_INFINITY);
             if effort == Effort::FirstCertified {
                 if strict > 0.0 {
-                    return vec![x];
+                    return vec![(x, strict)];
+                }
+                // Routes that come closer than the separation are what the alternatives and
+                // their deconfliction are for: such a guess is not offered in their place,
+                // unless its exact ρ(φ_s) is below −gap. A separation predicate is never below
+                // −(bound + strictification margin) ≥ −gap, and the exact value is that of
+                // one predicate, so then the deciding failure is not a separation, and
+                // deconflicting would not remove it.
+                let chosen: Vec<Option<&Route>> =
+                    combo.iter().enumerate().map(|(d, &j)| routes[d][j].as_ref()).collect();
+                if sep <= 0.0 || strict < -gap || !conflict(&info, &chosen, sep + c, options.deconflict_period) {
+                    first_variants.push((x, strict));
                 }
                 continue;
             }
             let smooth = ev.smooth(&x, k0).unwrap_or(f64::NEG_INFINITY);
-            scored.push((strict > 0.0, smooth, lateness, x));
+            scored.push((strict, smooth, lateness, x));
         }
+    }
+    if effort == Effort::FirstCertified {
+        first_variants.sort_by(|a, b| b.1.total_cmp(&a.1));
+        return first_variants;
     }
     // Certified-looking first, then by smooth robustness; stable, so ties keep the order of
     // choices and variants.
-    scored.sort_by(|a, b| b.0.cmp(&a.0).then(b.1.total_cmp(&a.1)).then(a.2.total_cmp(&b.2)));
-    scored.into_iter().map(|s| s.3).collect()
+    scored.sort_by(|a, b| {
+        (b.0 > 0.0)
+            .cmp(&(a.0 > 0.0))
+            .then(b.1.total_cmp(&a.1))
+            .then(a.2.total_cmp(&b.2))
+    });
+    scored.into_iter().map(|s| (s.3, s.0)).collect()
 }
 
 #[cfg(test)]

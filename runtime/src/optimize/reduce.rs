@@ -123,6 +123,10 @@ pub(crate) struct SparseRows {
     upper: Vec<f64>,
 }
 
+/// A row as (columns and values, lower, upper), the input of [`SparseRows::from_rows`].
+#[cfg(test)]
+pub(crate) type RowEntries = (Vec<(usize, f64)>, f64, f64);
+
 /// One reduced row, borrowed.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ReducedRow<'a> {
@@ -161,6 +165,29 @@ impl SparseRows {
     }
     pub(crate) fn rows(&self) -> impl Iterator<Item = ReducedRow<'_>> {
         (0..self.len()).map(|r| self.row(r))
+    }
+
+    /// Rows given as (columns and values, lower, upper), for tests of the QP solvers.
+    #[cfg(test)]
+    pub(crate) fn from_rows(ncols: usize, rows: &[RowEntries]) -> Self {
+        let mut out = Self {
+            ncols,
+            row_start: vec![0],
+            cols: Vec::new(),
+            vals: Vec::new(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+        };
+        for (entries, lower, upper) in rows {
+            for &(c, v) in entries {
+                out.cols.push(c);
+                out.vals.push(v);
+            }
+            out.row_start.push(out.cols.len());
+            out.lower.push(*lower);
+            out.upper.push(*upper);
+        }
+        out
     }
 }
 

@@ -232,6 +232,11 @@ pub fn plan_bytes(c: &Compiled, workers: usize) -> u64 {
 /// The planner's workers for `starts` starts on `threads` threads (0: one per core), as the
 /// planner counts them.
 pub fn planner_workers(starts: usize, threads: usize) -> usize {
+    // One start is one worker whatever the core count: do not ask for it (on Linux the
+    // question reads the scheduler affinity and cgroup files, a cost in every `stlc plan`).
+    if starts <= 1 {
+        return 1;
+    }
     let threads = match threads {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         t => t,

@@ -48,7 +48,10 @@ impl<S: Specification + Clone> Planner<S> {
         options.validate()?;
         let info = spec.info();
         let layout = Layout::from_mission(info)?;
+        // With at most one start the core count cannot matter: do not ask for it (on Linux
+        // that reads the scheduler affinity and cgroup files).
         let workers = match options.threads {
+            _ if options.starts <= 1 => options.starts,
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             t => t,
         }

@@ -450,16 +450,12 @@ fn cli_command() -> clap::Command {
 
 fn run() -> Outcome {
     let args: Vec<OsString> = std::env::args_os().collect();
-    let mut cmd = cli_command();
-    if let Some(e) = misspelt_subcommand(&cmd, &args) {
-        return usage_error(&e, &args);
-    }
-    let cli = match cmd
-        .try_get_matches_from_mut(&args)
-        .and_then(|m| Cli::from_arg_matches(&m))
-    {
-        Ok(c) => c,
-        Err(e) => return usage_error(&e, &args),
+    let cli = match parse_one_subcommand(&args) {
+        Some(c) => c,
+        None => match parse_full(&args) {
+            Ok(c) => c,
+            Err(o) => return o,
+        },
     };
     let common = cli.common.clone();
     let reporter = Reporter::new(&common);
@@ -501,6 +497,108 @@ fn run() -> Outcome {
             cmd_check(&file, &common, &reporter, &cli.emit, false)
         }
     }
+}
+
+/// The whole command line through the whole clap command; errors, `--help` and suggestions
+/// for misspelt subcommands are printed here.
+fn parse_full(args: &[OsString]) -> Result<Cli, Outcome> {
+    let mut cmd = cli_command();
+    if let Some(e) = misspelt_subcommand(&cmd, args) {
+        return Err(usage_error(&e, args));
+    }
+    cmd.try_get_matches_from_mut(args)
+        .and_then(|m| Cli::from_arg_matches(&m))
+        .map_err(|e| usage_error(&e, args))
+}
+
+/// `stlc SUBCOMMAND ARGS...` with the subcommand's exact name first, parsed by a clap command
+/// of that one subcommand's arguments (and the global ones): building the whole command, every
+/// subcommand with every argument, was a tenth of a `stlc check`. Such a command line means
+/// the same to both, since a subcommand's arguments are parsed by its own arguments and the
+/// globals alone; `None` whenever the short command does not accept the line (help, errors,
+/// global flags before the subcommand), and then [`parse_full`] reads it, so that every
+/// message, usage line and help text is the whole command's. `tests::one_subcommand_*` holds
+/// both to the same results.
+fn parse_one_subcommand(args: &[OsString]) -> Option<Cli> {
+    // The subcommand's name stands in for the binary name the short parsers skip.
+    let rest = args.get(1..)?;
+    let command = match rest.first()?.to_str()? {
+        "check" => {
+            let one = OneCheck::try_parse_from(rest).ok()?;
+            (Command::Check {
+                file: one.file,
+                emit: one.emit,
+            }, one.common)
+        }
+        "eval" => {
+            let one = OneEval::try_parse_from(rest).ok()?;
+            (Command::Eval {
+                file: one.file,
+                trace: one.trace,
+                json: one.json,
+            }, one.common)
+        }
+        "plan" => {
+            let one = OnePlan::try_parse_from(rest).ok()?;
+            (Command::Plan {
+                file: one.file,
+                args: one.args,
+            }, one.common)
+        }
+        "verify" => {
+            let one = OneVerify::try_parse_from(rest).ok()?;
+            (Command::Verify { args: one.args }, one.common)
+        }
+        _ => return None,
+    };
+    let (command, common) = command;
+    Some(Cli {
+        command: Some(command),
+        file: None,
+        common,
+        emit: EmitArgs::default(),
+    })
+}
+
+// The arguments of one subcommand, as its `Command` variant declares them, plus the globals:
+// what [`parse_one_subcommand`] parses. Only successful parses are used, so the help texts are
+// the variants' (on `Command`).
+
+#[derive(Parser, Debug)]
+struct OneCheck {
+    file: PathBuf,
+    #[command(flatten)]
+    emit: EmitArgs,
+    #[command(flatten)]
+    common: Common,
+}
+
+#[derive(Parser, Debug)]
+struct OneEval {
+    file: PathBuf,
+    #[arg(long, value_name = "TRACE.csv")]
+    trace: PathBuf,
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    common: Common,
+}
+
+#[derive(Parser, Debug)]
+struct OnePlan {
+    file: PathBuf,
+    #[command(flatten)]
+    args: PlanArgs,
+    #[command(flatten)]
+    common: Common,
+}
+
+#[derive(Parser, Debug)]
+struct OneVerify {
+    #[command(flatten)]
+    args: verification::VerifyArgs,
+    #[command(flatten)]
+    common: Common,
 }
 
 /// Prints a clap error (or `--help`, `--version`); as a JSON diagnostic under
@@ -1335,6 +1433,80 @@ impl PlanMode {
         match self {
             PlanMode::Robust => "robust",
             PlanMode::Boolean => "boolean",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn argv(line: &str) -> Vec<OsString> {
+        std::iter::once("stlc").chain(line.split_whitespace()).map(OsString::from).collect()
+    }
+
+    /// What the whole command makes of the line (`None`: an error, help or version).
+    fn whole(args: &[OsString]) -> Option<Cli> {
+        cli_command()
+            .try_get_matches_from(args)
+            .and_then(|m| Cli::from_arg_matches(&m))
+            .ok()
+    }
+
+    /// Lines the short parse must read, each exactly as the whole command does.
+    #[test]
+    fn one_subcommand_reads_what_the_whole_command_reads() {
+        for line in [
+            "check m.fbl",
+            "check m.fbl --set D=1",
+            "check m.fbl --set D=3 --set delta=0.2m --set D=5 -I lib --include other",
+            "check --emit ir --json m.fbl -o out.txt --message-format json --color never",
+            "check m.fbl --emit=rust --limit samples=2e7 --limit memory=16GiB",
+            "check -- m.fbl",
+            "eval m.fbl --trace t.csv",
+            "eval m.fbl --trace=t.csv --json --set D=2",
+            "plan m.fbl",
+            "plan m.fbl --set D=1 --random-starts 0 --mode boolean",
+            "plan m.fbl --starts s.json --multistart 4 --threads 2 --seed 7 --retries 0",
+            "plan m.fbl --guess g.json --max-iterations 50 --time-budget 2.5 -o plan.json --no-verify",
+            "plan m.fbl --planner-options o.json --color always --limit nodes=100",
+            "verify plan.json",
+            "verify plan.json --mission m.fbl --set D=2 --json",
+        ] {
+            let args = argv(line);
+            let one = parse_one_subcommand(&args).unwrap_or_else(|| panic!("`{line}`: not read"));
+            let full = whole(&args).unwrap_or_else(|| panic!("`{line}`: the whole command rejects it"));
+            assert_eq!(format!("{one:?}"), format!("{full:?}"), "`{line}`");
+        }
+    }
+
+    /// Lines the short parse leaves to the whole command: help, errors, flags before the
+    /// subcommand, other subcommands, no subcommand.
+    #[test]
+    fn one_subcommand_leaves_the_rest_to_the_whole_command() {
+        for line in [
+            "check",
+            "check --help",
+            "check m.fbl -h",
+            "check m.fbl --version",
+            "check m.fbl --json",
+            "check m.fbl --set D",
+            "check m.fbl --limit bogus=1",
+            "check m.fbl extra.fbl",
+            "eval m.fbl",
+            "plan m.fbl --mode fast",
+            "plan m.fbl --starts s.json --random-starts 1",
+            "plan m.fbl --multistart many",
+            "verify",
+            "--set D=1 check m.fbl",
+            "chek m.fbl",
+            "render plan.json --svg out.svg",
+            "m.fbl --emit ast",
+            "--version",
+            "",
+        ] {
+            let args = argv(line);
+            assert!(parse_one_subcommand(&args).is_none(), "`{line}`: read by the short parse");
         }
     }
 }

@@ -113,6 +113,9 @@ pub(super) struct Checker<'s> {
     /// Local modules being loaded, outermost first (the mission file first when it has a
     /// path): reaching one of them again is a cycle. (file, as displayed)
     pub(super) loading: Vec<(PathBuf, String)>,
+    /// The mission file's entry in `loading` is its path as given, not yet canonical (see
+    /// `load_local`).
+    pub(super) mission_path_pending: bool,
     /// Every local module file read, in the order first read.
     pub(super) imported_files: Vec<PathBuf>,
     /// Planar fleets: (fleet index, altitude, its span), checked against the world once known.
@@ -155,6 +158,7 @@ impl<'s> Checker<'s> {
             local_loaded: HashMap::new(),
             altitudes: Vec::new(),
             loading: Vec::new(),
+            mission_path_pending: false,
             imported_files: Vec::new(),
             start_spans: BTreeMap::new(),
         }

@@ -66,13 +66,17 @@ impl Checker<'_> {
     /// Checks the mission file in the fixed order described in the module docs.
     fn run(&mut self, file: FileId, module: ast::Module) -> Option<Mission> {
         if let Some(path) = self.search.mission.clone() {
-            // A module importing the mission file is a cycle through it.
-            let canonical = std::fs::canonicalize(&path).unwrap_or(path);
+            // A module importing the mission file is a cycle through it. The path is
+            // canonicalised when a local module is first loaded (`load_local`): most missions
+            // import none, and resolving the links of every folder on the way costs a system
+            // call per path component in every process.
             let shown = self.sources.name(file).to_string();
-            self.loading.push((canonical, shown));
+            self.loading.push((path, shown));
+            self.mission_path_pending = true;
         }
         let main = self.add_module(Rc::new(module), false);
         self.loading.clear();
+        self.mission_path_pending = false;
         let ast = self.modules[main].ast.clone();
         let file_span = Span::new(file, 0, 0);
         // A declaration lost to a syntax error must not be reported as missing too.

@@ -229,6 +229,12 @@ impl Checker<'_> {
     /// Reads, parses and registers a local module once; a module already being loaded is a
     /// cycle, reported with the chain of imports.
     fn load_local(&mut self, found: &search::Found, at: Span) -> Option<usize> {
+        if std::mem::take(&mut self.mission_path_pending)
+            && let Some((path, _)) = self.loading.first_mut()
+            && let Ok(canonical) = std::fs::canonicalize(&*path)
+        {
+            *path = canonical;
+        }
         if let Some(i) = self.loading.iter().position(|(p, _)| *p == found.canonical) {
             let mut chain: Vec<&str> = self.loading[i..].iter().map(|(_, d)| d.as_str()).collect();
             chain.push(&found.display);

@@ -525,25 +525,34 @@ fn parse_one_subcommand(args: &[OsString]) -> Option<Cli> {
     let command = match rest.first()?.to_str()? {
         "check" => {
             let one = OneCheck::try_parse_from(rest).ok()?;
-            (Command::Check {
-                file: one.file,
-                emit: one.emit,
-            }, one.common)
+            (
+                Command::Check {
+                    file: one.file,
+                    emit: one.emit,
+                },
+                one.common,
+            )
         }
         "eval" => {
             let one = OneEval::try_parse_from(rest).ok()?;
-            (Command::Eval {
-                file: one.file,
-                trace: one.trace,
-                json: one.json,
-            }, one.common)
+            (
+                Command::Eval {
+                    file: one.file,
+                    trace: one.trace,
+                    json: one.json,
+                },
+                one.common,
+            )
         }
         "plan" => {
             let one = OnePlan::try_parse_from(rest).ok()?;
-            (Command::Plan {
-                file: one.file,
-                args: one.args,
-            }, one.common)
+            (
+                Command::Plan {
+                    file: one.file,
+                    args: one.args,
+                },
+                one.common,
+            )
         }
         "verify" => {
             let one = OneVerify::try_parse_from(rest).ok()?;
@@ -1442,7 +1451,10 @@ mod tests {
     use super::*;
 
     fn argv(line: &str) -> Vec<OsString> {
-        std::iter::once("stlc").chain(line.split_whitespace()).map(OsString::from).collect()
+        std::iter::once("stlc")
+            .chain(line.split_whitespace())
+            .map(OsString::from)
+            .collect()
     }
 
     /// What the whole command makes of the line (`None`: an error, help or version).
@@ -1506,7 +1518,10 @@ mod tests {
             "",
         ] {
             let args = argv(line);
-            assert!(parse_one_subcommand(&args).is_none(), "`{line}`: read by the short parse");
+            assert!(
+                parse_one_subcommand(&args).is_none(),
+                "`{line}`: read by the short parse"
+            );
         }
     }
 }

@@ -91,6 +91,9 @@ pub fn verify_plan(
         }
         .into());
     }
+    // The core count is read once (it costs a few system calls): lowering and verifying the
+    // conjuncts both use it.
+    let opts = &opts.with_threads(opts.threads());
     let conjuncts = margins::conjuncts_on(mission, compiled, sources, opts.threads())?;
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
     let n = compiled.info.samples();

@@ -14,6 +14,7 @@
 //!   adding softmax-weighted adjoints into children, weights recomputed from stored values.
 
 mod attribution;
+mod leaf;
 pub(crate) mod motion;
 pub(crate) mod report;
 
@@ -25,6 +26,7 @@ use crate::ir::{Ir, NodeKind, NormTarget, PredFn, Predicate, SignalKind};
 use crate::passes::Compiled;
 use crate::passes::horizon;
 use crate::passes::schedule::Schedule;
+use leaf::Leaf;
 use std::sync::Arc;
 use stlc_runtime::kernels::{self, Chain, ChainScratch, Exact, Semantics, Smooth};
 use stlc_runtime::mission::{MissionInfo, SmoothingKind};
@@ -131,6 +133,8 @@ impl Buffers {
 pub struct IrEvaluator {
     ir: Arc<Ir>,
     sched: Arc<Schedule>,
+    /// Every node's predicate, flat (see [`Leaf`]), by node id.
+    leaves: Arc<Vec<Leaf>>,
     buf: Buffers,
     /// Samples a trace must have: hrz + 1 of this formula (table form, `docs/semantics.md` §6).
     required: usize,
@@ -147,6 +151,7 @@ impl IrEvaluator {
         IrEvaluator {
             buf: Buffers::for_schedule(&sched),
             sched: Arc::new(sched),
+            leaves: Arc::new(Leaf::all(&ir)),
             required: hz.samples + 1,
             horizon_seconds: hz.seconds,
             what: "the formula",
@@ -284,7 +289,7 @@ impl IrEvaluator {
     /// Every node's values at its needed times, in topological order. `sound` makes the
     /// smooth max an LME (it passes ln m), which [`Exact`] ignores.
     fn forward<S: Semantics>(&mut self, o: &S, sound: bool, s: &Samples<'_>, layout: SampleLayout) {
-        let (ir, sc, buf) = (&self.ir, &self.sched, &mut self.buf);
+        let (ir, sc, lv, buf) = (&self.ir, &self.sched, &self.leaves, &mut self.buf);
         let ln = |m: usize| if sound { (m as f64).ln() } else { 0.0 };
         for (id, node) in ir.nodes.iter().enumerate() {
             let Some((lo, hi)) = sc.range[id] else { continue };
@@ -293,11 +298,9 @@ impl IrEvaluator {
             }
             let out = sc.index(id, lo);
             match &node.kind {
-                NodeKind::Pred(p) => {
+                NodeKind::Pred(_) => {
                     // The hot loop of every evaluation: one predicate over its needed times.
-                    for (t, v) in (lo..=hi).zip(&mut buf.vals[out..=out + hi - lo]) {
-                        *v = pred_value(p, s, layout, t);
-                    }
+                    lv[id].fill(ir, s, layout, lo, &mut buf.vals[out..=out + hi - lo]);
                 }
                 NodeKind::And(k) | NodeKind::Or(k) => {
                     let and = matches!(node.kind, NodeKind::And(_));
@@ -305,7 +308,7 @@ impl IrEvaluator {
                     for t in lo..=hi {
                         for (slot, &c) in buf.args.iter_mut().zip(k) {
                             *slot = if sc.group[id] {
-                                pred_value(leaf(ir, c), s, layout, t)
+                                lv[c].value(ir, s, layout, t)
                             } else {
                                 buf.vals[sc.index(c, t)]
                             };
@@ -344,7 +347,7 @@ impl IrEvaluator {
     /// Adjoints from the root down, then into the samples, for the smooth values the forward
     /// pass at sharpness `k` left in the buffer.
     fn backward(&mut self, k: f64, sound: bool, s: &Samples<'_>, layout: SampleLayout, grad: &mut SampleGradient<'_>) {
-        let (ir, sc, buf) = (&self.ir, &self.sched, &mut self.buf);
+        let (ir, sc, lv, buf) = (&self.ir, &self.sched, &self.leaves, &mut self.buf);
         // An LME value becomes its LSE value (whose weights are the softmax) by adding ln(m)/k.
         let lme_off = |m: usize| if sound { (m as f64).ln() / k } else { 0.0 };
         buf.adj.fill(0.0);
@@ -362,7 +365,7 @@ impl IrEvaluator {
                 }
                 let val = buf.vals[me];
                 match &node.kind {
-                    NodeKind::Pred(p) => pred_grad(p, s, layout, t, g, grad),
+                    NodeKind::Pred(_) => lv[id].grad(ir, s, layout, t, g, grad),
                     NodeKind::And(kids) | NodeKind::Or(kids) => {
                         let and = matches!(node.kind, NodeKind::And(_));
                         let val = if and { val } else { val + lme_off(kids.len()) };
@@ -375,11 +378,7 @@ impl IrEvaluator {
                         };
                         for &c in kids {
                             if sc.group[id] {
-                                let p = leaf(ir, c);
-                                let g = g * w(pred_value(p, s, layout, t));
-                                if g != 0.0 {
-                                    pred_grad(p, s, layout, t, g, grad);
-                                }
+                                lv[c].adjoint(ir, s, layout, t, |v| g * w(v), grad);
                             } else {
                                 let i = sc.index(c, t);
                                 buf.adj[i] += g * w(buf.vals[i]);
@@ -551,6 +550,7 @@ impl Clone for IrEvaluator {
         IrEvaluator {
             ir: Arc::clone(&self.ir),
             sched: Arc::clone(&self.sched),
+            leaves: Arc::clone(&self.leaves),
             buf: Buffers::for_schedule(&self.sched),
             required: self.required,
             horizon_seconds: self.horizon_seconds,

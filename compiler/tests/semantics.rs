@@ -879,6 +879,60 @@ fn most_random_formulas_compile() {
     assert!(ok * 10 >= total * 6, "only {ok} of {total} random formulas compile");
 }
 
+/// The Boolean planner's certificate test, `exact_if_positive`, is the exact value when it is
+/// positive (the same bits) and `None` otherwise, on random formulas under a random ∧ (so that
+/// the root splits) and alone, over a sequence of traces on one evaluator (the conjunct that
+/// failed last goes first next time), interleaved with whole exact and smooth passes.
+#[test]
+fn the_sign_test_agrees_with_the_exact_value() {
+    use proptest::strategy::ValueTree;
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let strat = (
+        any::<bool>(),
+        prop::collection::vec(formula(), 2..6),
+        prop::collection::vec(trace(1.5), 6),
+    );
+    let (mut positive, mut not_positive, mut split) = (0, 0, 0);
+    for _ in 0..400 {
+        let (single, parts, traces) = strat.new_tree(&mut runner).unwrap().current();
+        let spec = if single { parts[0].clone() } else { and(parts) };
+        let Some((_, c)) = compiled(spec, SmoothingKind::Sound) else {
+            continue;
+        };
+        for ir in [&c.phi, &c.phi_s] {
+            split += usize::from(matches!(ir.node(ir.root()).kind, NodeKind::And(_)));
+            let mut ev = IrEvaluator::new(ir.clone(), 2);
+            for (i, (pos, vel)) in traces.iter().enumerate() {
+                let s = Samples { pos, vel };
+                let got = ev.exact_if_positive(s, N).unwrap();
+                let exact = IrEvaluator::new(ir.clone(), 2).exact(s, N).unwrap();
+                let want = (exact > 0.0).then_some(exact);
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "trace {i}: {got:?} vs exact {exact}\n{ir}"
+                );
+                if got.is_some() {
+                    positive += 1
+                } else {
+                    not_positive += 1
+                }
+                match i % 3 {
+                    0 => assert_eq!(ev.exact(s, N).unwrap().to_bits(), exact.to_bits()),
+                    1 => {
+                        ev.smooth(s, N, 20.0, SmoothingKind::Sound).unwrap();
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    assert!(
+        positive >= 200 && not_positive >= 200 && split >= 200,
+        "{positive} positive, {not_positive} not, {split} split roots"
+    );
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
 

@@ -83,6 +83,15 @@ pub trait Specification: Send {
     /// Exact robustness ρ(φ_s) of the strictified formula at t = 0.
     fn strict_robustness(&mut self, samples: Samples<'_>) -> f64;
 
+    /// [`strict_robustness`](Self::strict_robustness) when it is positive, `None` when it is
+    /// not (zero, negative or NaN): the certificate test. Implementations may skip computing
+    /// a value that is not positive; a positive one must be the very bits of
+    /// `strict_robustness`.
+    fn strict_robustness_if_positive(&mut self, samples: Samples<'_>) -> Option<f64> {
+        let v = self.strict_robustness(samples);
+        (v > 0.0).then_some(v)
+    }
+
     /// Smooth robustness ρ̃_k(φ_s).
     fn smooth_robustness(&mut self, samples: Samples<'_>, k: f64) -> f64;
 

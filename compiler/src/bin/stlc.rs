@@ -409,8 +409,17 @@ fn main() -> ExitCode {
         return code;
     }
     // Deeply nested missions are rejected by the parser, but templates and quantifiers can
-    // still build deep trees; a large stack keeps every pass comfortable.
-    let child = std::thread::Builder::new().stack_size(256 << 20).spawn(run);
+    // still build deep trees; a large stack keeps every pass comfortable. The main thread,
+    // which would only wait for it, shows the planner's progress meanwhile: no thread is
+    // started for that.
+    let (to_main, watches) = std::sync::mpsc::channel();
+    let child = std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(move || run(&to_main));
+    if child.is_ok() {
+        // Returns once the compiler thread has dropped its sender: returned or panicked.
+        show_progress(&watches);
+    }
     match child.map(|h| h.join()) {
         Ok(Ok(outcome)) => ExitCode::from(outcome.code()),
         Ok(Err(_)) => {
@@ -448,7 +457,7 @@ fn cli_command() -> clap::Command {
         .mut_subcommands(|s| s.after_help(EXIT_CODES_HELP))
 }
 
-fn run() -> Outcome {
+fn run(progress: &std::sync::mpsc::Sender<Watch>) -> Outcome {
     let args: Vec<OsString> = std::env::args_os().collect();
     let cli = match parse_one_subcommand(&args) {
         Some(c) => c,
@@ -462,7 +471,7 @@ fn run() -> Outcome {
     match cli.command {
         Some(Command::Check { file, emit }) => cmd_check(&file, &common, &reporter, &emit, true),
         Some(Command::Eval { file, trace, json }) => cmd_eval(&file, &trace, json, &common, &reporter),
-        Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common, &reporter),
+        Some(Command::Plan { file, args }) => cmd_plan(&file, &args, &common, &reporter, progress),
         Some(Command::Export { args }) => flight::cmd_export(&args, &common.limits(), &reporter),
         Some(Command::Fly { args }) => match check_include(&common.include, &reporter) {
             Ok(()) => flight::cmd_fly(&args, &common.include, &common.limits(), &reporter),
@@ -978,7 +987,13 @@ struct PlanArgs {
     no_verify: bool,
 }
 
-fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) -> Outcome {
+fn cmd_plan(
+    file: &Path,
+    args: &PlanArgs,
+    common: &Common,
+    reporter: &Reporter,
+    progress: &std::sync::mpsc::Sender<Watch>,
+) -> Outcome {
     use stlc::planning::{self, PlanningError, Starts};
     use stlc_runtime::optimize::{Control, Mode, PlanError, PlannerOptions, Status};
     let started = std::time::Instant::now();
@@ -1164,26 +1179,25 @@ fn cmd_plan(file: &Path, args: &PlanArgs, common: &Common, reporter: &Reporter) 
         return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e.to_string());
     }
     let control = std::sync::Arc::new(Control::new());
-    {
-        // Ctrl-C (or SIGTERM) stops the search; the best plan so far is still reported and
-        // written. A second one exits at once.
-        let control = control.clone();
-        let _ = ctrlc::set_handler(move || {
-            if control.is_cancelled() {
-                std::process::exit(130);
-            }
-            control.cancel();
-        });
+    // Ctrl-C (or SIGTERM, SIGHUP) stops the search; the best plan so far is still reported and
+    // written. The signal handler itself sets the planner's cancel flag, so no thread waits for
+    // signals; a second signal finds the flag set and exits at once.
+    let cancel = control.cancel_flag();
+    for signal in TERMINATION_SIGNALS {
+        let _ = signal_hook::flag::register_conditional_shutdown(signal, 130, cancel.clone());
+        let _ = signal_hook::flag::register(signal, cancel.clone());
     }
-    let done = std::sync::atomic::AtomicBool::new(false);
-    let result = std::thread::scope(|scope| {
-        let shown = scope.spawn(|| progress(&control, &done, &mission.name, names.len()));
-        let r = planning::plan_guided(&compiled, mission, &positions, guess.as_ref(), options, &control);
-        done.store(true, std::sync::atomic::Ordering::Relaxed);
-        // Wake it from its wait so that a fast plan does not wait for a progress tick.
-        shown.thread().unpark();
-        r
+    let _ = progress.send(Watch::Start {
+        control: control.clone(),
+        mission: mission.name.clone(),
+        drones: names.len(),
     });
+    let result = planning::plan_guided(&compiled, mission, &positions, guess.as_ref(), options, &control);
+    // The progress display is cleared before the summary is printed.
+    let (cleared, wait_cleared) = std::sync::mpsc::channel();
+    if progress.send(Watch::Stop(cleared)).is_ok() {
+        let _ = wait_cleared.recv();
+    }
     let mut plan = match result {
         Ok(p) => p,
         Err(e) => return planning_failed(e),
@@ -1389,29 +1403,83 @@ fn plan_failure(
     s
 }
 
+/// The signals that stop a planner (`stlc plan`, Ctrl-C and the like).
+#[cfg(unix)]
+const TERMINATION_SIGNALS: [i32; 3] = [
+    signal_hook::consts::SIGINT,
+    signal_hook::consts::SIGTERM,
+    signal_hook::consts::SIGHUP,
+];
+#[cfg(not(unix))]
+const TERMINATION_SIGNALS: [i32; 2] = [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM];
+
+/// What `cmd_plan` tells the main thread, which shows the planner's progress.
+enum Watch {
+    /// A planner runs: show its progress once it has run a second.
+    Start {
+        control: std::sync::Arc<stlc_runtime::optimize::Control>,
+        mission: String,
+        drones: usize,
+    },
+    /// It returned: clear the display, then answer.
+    Stop(std::sync::mpsc::Sender<()>),
+}
+
+/// The main thread's work while the compiler thread runs: the progress of every planner it
+/// starts, until the compiler thread drops its sender.
+fn show_progress(watches: &std::sync::mpsc::Receiver<Watch>) {
+    while let Ok(w) = watches.recv() {
+        match w {
+            Watch::Start {
+                control,
+                mission,
+                drones,
+            } => match progress(watches, &control, &mission, drones) {
+                Some(cleared) => {
+                    let _ = cleared.send(());
+                }
+                None => return,
+            },
+            Watch::Stop(cleared) => {
+                let _ = cleared.send(());
+            }
+        }
+    }
+}
+
 /// Progress on stderr while the planner runs longer than a second: a spinner on a terminal,
-/// otherwise a line every 5 s. Shows the best exact strict robustness ρ(φ_s) so far.
+/// otherwise a line every 5 s. Shows the best exact strict robustness ρ(φ_s) so far. Returns
+/// the planner's [`Watch::Stop`] answer, `None` when the compiler thread is gone.
 fn progress(
+    watches: &std::sync::mpsc::Receiver<Watch>,
     control: &stlc_runtime::optimize::Control,
-    done: &std::sync::atomic::AtomicBool,
     mission: &str,
     drones: usize,
-) {
-    use std::sync::atomic::Ordering;
+) -> Option<std::sync::mpsc::Sender<()>> {
+    use std::sync::mpsc::RecvTimeoutError;
     use std::time::{Duration, Instant};
     let t0 = Instant::now();
-    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut tty = None;
     let mut spinner: Option<indicatif::ProgressBar> = None;
     let mut last_line = t0;
-    while !done.load(Ordering::Relaxed) {
-        std::thread::park_timeout(Duration::from_millis(50));
-        if done.load(Ordering::Relaxed) {
-            break;
+    // Nothing is shown in the first second, then every 50 ms.
+    let mut wait = Duration::from_secs(1);
+    let answer = loop {
+        match watches.recv_timeout(wait) {
+            Ok(Watch::Stop(cleared)) => break Some(cleared),
+            // One planner at a time: a second start cannot come before this one's stop.
+            Ok(Watch::Start { .. }) => continue,
+            Err(RecvTimeoutError::Disconnected) => break None,
+            Err(RecvTimeoutError::Timeout) => {}
         }
+        wait = Duration::from_millis(50);
         let elapsed = t0.elapsed();
         if elapsed < Duration::from_secs(1) {
             continue;
         }
+        // From now on every iterate's exact value feeds the display, not only the sign.
+        control.watch();
+        let tty = *tty.get_or_insert_with(|| std::io::IsTerminal::is_terminal(&std::io::stderr()));
         let (finished, begun) = control.starts();
         let best = control
             .best_strict()
@@ -1432,10 +1500,11 @@ fn progress(
             eprintln!("{msg}");
             last_line = Instant::now();
         }
-    }
+    };
     if let Some(s) = spinner {
         s.finish_and_clear();
     }
+    answer
 }
 
 impl PlanMode {

@@ -16,6 +16,7 @@
 mod attribution;
 pub(crate) mod motion;
 pub(crate) mod report;
+mod sign;
 
 pub use attribution::{Attribution, SpanRef};
 pub use motion::MotionCheck;
@@ -25,7 +26,7 @@ use crate::ir::{Ir, NodeKind, NormTarget, PredFn, Predicate, SignalKind};
 use crate::passes::Compiled;
 use crate::passes::horizon;
 use crate::passes::schedule::Schedule;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use stlc_runtime::kernels::{self, Chain, ChainScratch, Exact, Semantics, Smooth};
 use stlc_runtime::mission::{MissionInfo, SmoothingKind};
 use stlc_runtime::spec::{SampleGradient, SampleLayout, Samples, Specification};
@@ -137,6 +138,10 @@ pub struct IrEvaluator {
     horizon_seconds: f64,
     what: &'static str,
     drones: usize,
+    /// The root's conjuncts for [`exact_if_positive`](Self::exact_if_positive), built on its
+    /// first call and shared by clones (`None`: the root does not split).
+    conjuncts: Arc<OnceLock<Option<sign::Conjuncts>>>,
+    sign: sign::Scratch,
 }
 
 impl IrEvaluator {
@@ -152,6 +157,8 @@ impl IrEvaluator {
             what: "the formula",
             ir: Arc::new(ir),
             drones,
+            conjuncts: Arc::default(),
+            sign: sign::Scratch::default(),
         }
     }
 
@@ -211,6 +218,44 @@ impl IrEvaluator {
         self.buf.smooth_at = None;
         self.forward(&Exact, false, &s, layout);
         Ok(self.root_value())
+    }
+
+    /// [`exact`](Self::exact) when it is positive, `None` when it is not (zero, negative or
+    /// NaN), bit for bit; a value that is not positive is not computed: the test stops at the
+    /// first of the root's conjuncts that is not positive (`sign.rs`).
+    pub fn exact_if_positive(&mut self, s: Samples<'_>, samples: usize) -> Result<Option<f64>, EvalError> {
+        let layout = self.check(&s, samples)?;
+        self.buf.smooth_at = None;
+        let conjuncts = Arc::clone(&self.conjuncts);
+        let whole = |me: &mut Self| {
+            me.forward(&Exact, false, &s, layout);
+            let v = me.root_value();
+            Ok((v > 0.0).then_some(v))
+        };
+        let Some(cs) = conjuncts.get_or_init(|| sign::Conjuncts::of(&self.ir, &self.sched)) else {
+            return whole(self);
+        };
+        self.sign.begin(self.ir.len());
+        let n = cs.len();
+        let mut least = f64::INFINITY;
+        for k in 0..n {
+            let i = (self.sign.first + k) % n;
+            let (leaf, cone) = cs.get(i);
+            let todo = self.sign.take_new(cone);
+            self.forward_over(&Exact, false, &s, layout, todo.iter().copied());
+            self.sign.todo = todo;
+            let v = self.buf.vals[self.sched.index(leaf, 0)];
+            if v.is_nan() {
+                // How the root's fold treats a NaN is the whole pass's business.
+                return whole(self);
+            }
+            if v <= 0.0 {
+                self.sign.first = i;
+                return Ok(None);
+            }
+            least = least.min(v);
+        }
+        Ok(Some(least))
     }
 
     /// Smooth robustness at t = 0.
@@ -284,9 +329,23 @@ impl IrEvaluator {
     /// Every node's values at its needed times, in topological order. `sound` makes the
     /// smooth max an LME (it passes ln m), which [`Exact`] ignores.
     fn forward<S: Semantics>(&mut self, o: &S, sound: bool, s: &Samples<'_>, layout: SampleLayout) {
+        let n = self.ir.nodes.len();
+        self.forward_over(o, sound, s, layout, 0..n);
+    }
+
+    /// [`forward`](Self::forward) over the nodes `ids` only, each after its children.
+    fn forward_over<S: Semantics>(
+        &mut self,
+        o: &S,
+        sound: bool,
+        s: &Samples<'_>,
+        layout: SampleLayout,
+        ids: impl Iterator<Item = usize>,
+    ) {
         let (ir, sc, buf) = (&self.ir, &self.sched, &mut self.buf);
         let ln = |m: usize| if sound { (m as f64).ln() } else { 0.0 };
-        for (id, node) in ir.nodes.iter().enumerate() {
+        for id in ids {
+            let node = &ir.nodes[id];
             let Some((lo, hi)) = sc.range[id] else { continue };
             if sc.fused[id] {
                 continue;
@@ -556,6 +615,8 @@ impl Clone for IrEvaluator {
             horizon_seconds: self.horizon_seconds,
             what: self.what,
             drones: self.drones,
+            conjuncts: Arc::clone(&self.conjuncts),
+            sign: sign::Scratch::default(),
         }
     }
 }
@@ -637,6 +698,10 @@ impl Specification for Evaluator {
     fn strict_robustness(&mut self, samples: Samples<'_>) -> f64 {
         let n = self.info.samples();
         or_panic(self.strict_robustness_on(samples, n))
+    }
+    fn strict_robustness_if_positive(&mut self, samples: Samples<'_>) -> Option<f64> {
+        let n = self.info.samples();
+        or_panic(self.phi_s.exact_if_positive(samples, n))
     }
     fn smooth_robustness(&mut self, samples: Samples<'_>, k: f64) -> f64 {
         let n = self.info.samples();

@@ -4,27 +4,33 @@
 //! Everything is atomics, so a signal handler or a progress thread reads and writes it without
 //! locks while the planner's workers run.
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 /// Cancellation and progress of one planning call. `Default` is "not cancelled, nothing yet".
 #[derive(Debug)]
 pub struct Control {
-    cancelled: AtomicBool,
+    /// Shared, so that a signal handler can set it ([`cancel_flag`](Self::cancel_flag)).
+    cancelled: Arc<AtomicBool>,
     /// f64 bits of the best exact ρ(φ_s) seen on any iterate of any start (NaN: none yet).
     best_strict: AtomicU64,
     starts_done: AtomicUsize,
     starts_begun: AtomicUsize,
     iterations: AtomicUsize,
+    /// Someone shows [`best_strict`](Self::best_strict): Boolean mode then measures the exact
+    /// value of every iterate, not only the sign.
+    watched: AtomicBool,
 }
 
 impl Default for Control {
     fn default() -> Self {
         Self {
-            cancelled: AtomicBool::new(false),
+            cancelled: Arc::new(AtomicBool::new(false)),
             best_strict: AtomicU64::new(f64::NAN.to_bits()),
             starts_done: AtomicUsize::new(0),
             starts_begun: AtomicUsize::new(0),
             iterations: AtomicUsize::new(0),
+            watched: AtomicBool::new(false),
         }
     }
 }
@@ -40,9 +46,24 @@ impl Control {
     pub fn cancel(&self) {
         self.cancelled.store(true, Ordering::Relaxed);
     }
+    /// The flag [`cancel`](Self::cancel) sets: setting it to `true` cancels, as `cancel` does.
+    /// For a signal handler that may only store to an atomic (no thread to call `cancel` from).
+    pub fn cancel_flag(&self) -> Arc<AtomicBool> {
+        Arc::clone(&self.cancelled)
+    }
     /// Whether [`cancel`](Self::cancel) was called.
     pub fn is_cancelled(&self) -> bool {
         self.cancelled.load(Ordering::Relaxed)
+    }
+
+    /// Asks for [`best_strict`](Self::best_strict) to follow every iterate from now on. Until
+    /// then a Boolean run records only the iterates that certify: the certificate test needs
+    /// the sign alone, and stops at the first conjunct that is not positive.
+    pub fn watch(&self) {
+        self.watched.store(true, Ordering::Relaxed);
+    }
+    pub(crate) fn is_watched(&self) -> bool {
+        self.watched.load(Ordering::Relaxed)
     }
 
     /// The best exact ρ(φ_s) measured so far, if any.

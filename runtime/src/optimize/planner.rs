@@ -276,9 +276,7 @@ impl<S: Specification + Clone> Planner<S> {
             // Boolean mode's first certificate test, as `run` makes it, before any QP is set
             // up: a start whose guess already certifies needs no step.
             let certified_at_once = if boolean {
-                let strict = ev.strict_z(red, &z)?;
-                control.record_strict(strict);
-                (strict > 0.0).then_some(strict)
+                ev.certificate_z(red, &z, control)?
             } else {
                 None
             };
@@ -290,10 +288,17 @@ impl<S: Specification + Clone> Planner<S> {
                         hessian,
                         status: Status::Certified,
                         iterations: 0,
+                        strict: Some(strict),
                     },
                     Some(strict),
                 ),
-                None => (run(ev, red, zcons, zset()?, z, hessian, stages, options, &stops)?, None),
+                None => {
+                    // The run's last exact value is at its final iterate, the point expanded
+                    // below.
+                    let outcome = run(ev, red, zcons, zset()?, z, hessian, stages, options, &stops)?;
+                    let strict = outcome.strict;
+                    (outcome, strict)
+                }
             };
             let mut x = vec![0.0; layout.len()];
             red.expand(&outcome.x, &mut x);

@@ -119,6 +119,42 @@ impl<S: Specification> Evaluator<S> {
         r
     }
 
+    /// Exact ρ(φ_s) at the reduced point z when it is positive (the certificate), `None` when
+    /// it is not ([`Specification::strict_robustness_if_positive`]).
+    pub(crate) fn strict_if_positive_z(&mut self, red: &Reduction, z: &[f64]) -> Result<Option<f64>, PlanError> {
+        let x = self.expand(red, z);
+        let r = self.sample(&x).map(|()| {
+            let s = Samples {
+                pos: &self.pos,
+                vel: &self.vel,
+            };
+            self.spec.strict_robustness_if_positive(s)
+        });
+        self.xbuf = x;
+        r
+    }
+
+    /// Boolean mode's certificate test at the reduced point z: exact ρ(φ_s) when positive, and
+    /// recorded for `control`'s progress display; the value of an iterate that does not
+    /// certify only when someone watches that display.
+    pub(crate) fn certificate_z(
+        &mut self,
+        red: &Reduction,
+        z: &[f64],
+        control: &super::Control,
+    ) -> Result<Option<f64>, PlanError> {
+        if control.is_watched() {
+            let v = self.strict_z(red, z)?;
+            control.record_strict(v);
+            return Ok((v > 0.0).then_some(v));
+        }
+        let strict = self.strict_if_positive_z(red, z)?;
+        if let Some(v) = strict {
+            control.record_strict(v);
+        }
+        Ok(strict)
+    }
+
     /// ρ̃_k and its gradient with respect to z, written into `gz`.
     pub(crate) fn gradient_z(
         &mut self,
@@ -279,6 +315,8 @@ pub(crate) struct RunOutcome {
     pub(crate) hessian: BlockBfgs,
     pub(crate) status: Status,
     pub(crate) iterations: usize,
+    /// Exact ρ(φ_s) at `x` when the run measured it there (a Boolean certificate).
+    pub(crate) strict: Option<f64>,
 }
 
 /// Maximises ρ̃ from the feasible reduced point `x` (rows `cons`, map `red`) through the
@@ -302,22 +340,25 @@ pub(crate) fn run<S: Specification>(
     let n = x.len();
     let (tr, ls, hs) = (&options.trust_region, &options.line_search, &options.hessian);
     let boolean = options.mode == Mode::Boolean;
+    // Robust mode's progress measurement every few iterations.
     let certified = |ev: &mut Evaluator<S>, x: &[f64]| -> Result<bool, PlanError> {
         let strict = ev.strict_z(red, x)?;
         stops.control.record_strict(strict);
         Ok(strict > 0.0)
     };
-    let done = |x: Vec<f64>, hessian, status, iterations| {
+    let done = |x: Vec<f64>, hessian, status, iterations, strict| {
         Ok(RunOutcome {
             x,
             hessian,
             status,
             iterations,
+            strict,
         })
     };
-    if boolean && certified(ev, &x)? {
-        return done(x, hessian, Status::Certified, 0);
+    if boolean && let Some(v) = ev.certificate_z(red, &x, stops.control)? {
+        return done(x, hessian, Status::Certified, 0, Some(v));
     }
+    let mut strict = None;
     let mut qp = Step::new(cons, red, zset, &hessian, options)?;
     let (mut g, mut g_new, mut x_new, mut s, mut y) =
         (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
@@ -419,7 +460,8 @@ pub(crate) fn run<S: Specification>(
             f = f_new;
             reset_once = false;
             if boolean {
-                if certified(ev, &x)? {
+                strict = ev.certificate_z(red, &x, stops.control)?;
+                if strict.is_some() {
                     status = Status::Certified;
                     break 'stages;
                 }
@@ -429,10 +471,11 @@ pub(crate) fn run<S: Specification>(
         }
     }
     if !boolean {
-        let strict = ev.strict_z(red, &x)?;
-        stops.control.record_strict(strict);
+        let v = ev.strict_z(red, &x)?;
+        stops.control.record_strict(v);
+        strict = Some(v);
     }
-    done(x, hessian, status, iterations)
+    done(x, hessian, status, iterations, strict)
 }
 
 /// `minimize COST` as a tie-breaker: from the certified reduced point `z`, descends the cost

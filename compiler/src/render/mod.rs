@@ -134,7 +134,7 @@ pub fn scene(
     let mut series = Vec::new();
     for row in margins.lowest(CRITICAL) {
         let c = &conjuncts[row.conjunct - 1];
-        let polys = crate::verify::signal::pred_polys(&c.phi, &fleet)?;
+        let polys = crate::verify::signal::PredPolys::new(&c.phi, &fleet)?;
         let b = Bounds::of(&c.phi, &fleet, &polys, &Options::default())?;
         let root = c.phi.root();
         // The body of a root □ or ◇ is what changes over time (a distance, a depth).

@@ -20,7 +20,7 @@
 //! as on it, as in the sampled semantics.
 
 use super::interval::Iv;
-use super::signal::{Fleet, PredPoly};
+use super::signal::{Fleet, NodePolys, PredPolys};
 use super::{Options, VerifyError};
 use crate::ir::{ALIGN_TOL, Interval, Ir, NodeId, NodeKind};
 use std::collections::VecDeque;
@@ -526,13 +526,13 @@ fn spread(windows: &[(usize, usize, f64)], base: usize, len: usize, max: bool) -
 
 impl Bounds {
     /// The bounds of every node of `ir` on every element of its range; `polys` from
-    /// [`super::signal::pred_polys`]. (What plots of a bound over time read.)
-    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Result<Bounds, VerifyError> {
+    /// [`PredPolys::new`]. (What plots of a bound over time read.)
+    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &PredPolys<'_>, opts: &Options) -> Result<Bounds, VerifyError> {
         let lay = Layout::of(ir, fleet, grid_of(ir, fleet, opts.cells_per_sample)?, false)?;
         let mut vals: Vec<Vec<f64>> = vec![Vec::new(); ir.len()];
         for (id, node) in ir.nodes.iter().enumerate() {
             if let (NodeKind::Pred(_), Some((lo, hi))) = (&node.kind, lay.range[id]) {
-                vals[id] = pred_bounds(&polys[id], &lay.grid, lo, hi, None);
+                vals[id] = pred_bounds(polys.node(id), &lay.grid, lo, hi, None);
             }
         }
         lay.propagate(ir, &mut vals, false);
@@ -559,7 +559,7 @@ impl Bounds {
     pub(crate) fn at_root(
         ir: &Ir,
         fleet: &Fleet,
-        polys: &[Vec<PredPoly>],
+        polys: &PredPolys<'_>,
         opts: &Options,
     ) -> Result<Bounds, VerifyError> {
         let lay = Layout::of(ir, fleet, grid_of(ir, fleet, opts.cells_per_sample)?, false)?;
@@ -578,7 +578,7 @@ impl Bounds {
             let (mut lo0, mut hi0) = (vec![Vec::new(); n], vec![Vec::new(); n]);
             for (id, node) in ir.nodes.iter().enumerate() {
                 if let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, l0.range[id]) {
-                    (lo0[id], hi0[id]) = pred_enclosures(&polys[id], &l0.grid, a, b, true, None);
+                    (lo0[id], hi0[id]) = pred_enclosures(polys.node(id), &l0.grid, a, b, true, None);
                 }
             }
             l0.propagate(ir, &mut lo0, false);
@@ -596,7 +596,7 @@ impl Bounds {
                     lo: &lo0[id],
                     hi: &hi0[id],
                 });
-                (lo[id], hi[id]) = pred_enclosures(&polys[id], &coarse.grid, a, b, false, outer);
+                (lo[id], hi[id]) = pred_enclosures(polys.node(id), &coarse.grid, a, b, false, outer);
             }
         }
         coarse.propagate(ir, &mut lo, false);
@@ -617,7 +617,7 @@ impl Bounds {
                 lo: &lo[id],
                 hi: &hi[id],
             };
-            vals[id] = pred_bounds(&polys[id], &lay.grid, a, b, Some(screen));
+            vals[id] = pred_bounds(polys.node(id), &lay.grid, a, b, Some(screen));
         }
         lay.propagate(ir, &mut vals, false);
         Ok(Bounds::from_layout(lay, vals))
@@ -770,7 +770,7 @@ fn until_value(
 /// cells take the refined Bernstein bound. With a `screen`, only the elements inside needed
 /// coarse elements are computed; the others take their coarse element's lower end (one fill
 /// per coarse element, so that the unneeded majority costs a copy each).
-fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, screen: Option<Screen<'_>>) -> Vec<f64> {
+fn pred_bounds(polys: NodePolys<'_>, grid: &Grid, lo: usize, hi: usize, screen: Option<Screen<'_>>) -> Vec<f64> {
     let mps = grid.m_per_segment;
     let delta = cell_width(grid.tf, mps);
     let local = |j: usize| Iv::point(j as f64) * delta;
@@ -778,10 +778,10 @@ fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, screen: Op
         let (k, j) = (m / mps, m % mps);
         let mut lb = f64::INFINITY;
         if k < polys.len() {
-            lb = lb.min(polys[k].value_at(local(j)).lo);
+            lb = lb.min(polys.get(k).value_at(local(j)).lo);
         }
         if j == 0 && k > 0 {
-            lb = lb.min(polys[k - 1].value_at(local(mps)).lo);
+            lb = lb.min(polys.get(k - 1).value_at(local(mps)).lo);
         }
         lb
     };
@@ -818,10 +818,10 @@ fn pred_bounds(polys: &[PredPoly], grid: &Grid, lo: usize, hi: usize, screen: Op
                 continue;
             }
             let (k, j) = (m / mps, m % mps);
-            out.push(if polys[k].monotone_on(local(j), delta) {
+            out.push(if polys.get(k).monotone_on(local(j), delta) {
                 at(m).min(at(m + 1))
             } else {
-                polys[k].lower_on(local(j), delta)
+                polys.get(k).lower_on(local(j), delta)
             });
         }
         e = end + 1;
@@ -841,7 +841,7 @@ const COARSE_SLACK: f64 = 1e-4;
 /// it starts (a segment's end point the cell before it; a joint of two segments the lower of
 /// both sides, as the precise bound does).
 fn pred_enclosures(
-    polys: &[PredPoly],
+    polys: NodePolys<'_>,
     grid: &Grid,
     lo: usize,
     hi: usize,
@@ -861,9 +861,9 @@ fn pred_enclosures(
         *memo[(k - k0) * mps + j].get_or_insert_with(|| {
             let x0 = Iv::point(j as f64) * delta;
             let enc = if hull {
-                polys[k].hull_on(x0, delta)
+                polys.get(k).hull_on(x0, delta)
             } else {
-                polys[k].enclosure_on(x0, delta)
+                polys.get(k).enclosure_on(x0, delta)
             };
             let l = enc.lo - COARSE_SLACK * (1.0 + enc.lo.abs());
             (

@@ -9,7 +9,7 @@
 
 use super::Options;
 use super::roots::{Sign, sign_cells};
-use super::signal::{Fleet, PredPoly, SignSource};
+use super::signal::{Fleet, NodePolys, PredPolys, SignSource};
 use super::timeset::{Dir, Span, TimeSet};
 use crate::ir::{Ir, NodeId, NodeKind};
 use serde::Serialize;
@@ -61,9 +61,10 @@ fn global(s0: f64, x: f64) -> f64 {
     s0 + x
 }
 
-fn pred_sets(polys: &[PredPoly], fleet: &Fleet, opts: &Options, domain: Span) -> (TimeSet, TimeSet) {
+fn pred_sets(polys: NodePolys<'_>, fleet: &Fleet, opts: &Options, domain: Span) -> (TimeSet, TimeSet) {
     let (mut pos, mut neg, mut unknown) = (Vec::new(), Vec::new(), Vec::new());
-    for (k, poly) in polys.iter().enumerate() {
+    for k in 0..polys.len() {
+        let poly = polys.get(k);
         let (s0, s1) = (fleet.start(k), fleet.start(k + 1));
         let whole = Span::closed(s0, s1);
         match poly.sign_poly() {
@@ -106,13 +107,13 @@ fn pred_sets(polys: &[PredPoly], fleet: &Fleet, opts: &Options, domain: Span) ->
 }
 
 impl Satisfaction {
-    /// The sets of every node of `ir`; `polys` from [`super::signal::pred_polys`].
-    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &[Vec<PredPoly>], opts: &Options) -> Satisfaction {
+    /// The sets of every node of `ir`; `polys` from [`super::signal::PredPolys::new`].
+    pub(crate) fn of(ir: &Ir, fleet: &Fleet, polys: &PredPolys<'_>, opts: &Options) -> Satisfaction {
         let domain = Span::closed(0.0, fleet.duration());
         let (mut inner, mut outer): (Vec<TimeSet>, Vec<TimeSet>) = (Vec::new(), Vec::new());
         for (id, node) in ir.nodes.iter().enumerate() {
             let (i, o) = match &node.kind {
-                NodeKind::Pred(_) => pred_sets(&polys[id], fleet, opts, domain),
+                NodeKind::Pred(_) => pred_sets(polys.node(id), fleet, opts, domain),
                 NodeKind::And(k) | NodeKind::Or(k) => {
                     let and = matches!(node.kind, NodeKind::And(_));
                     let fold = |sets: &[TimeSet]| {

@@ -178,7 +178,7 @@ pub fn horizon(ir: &Ir) -> f64 {
 
 /// Verifies `ir` (the user's φ, in NNF) on `fleet`.
 pub fn verify(ir: &Ir, fleet: &Fleet, opts: &Options) -> Result<Verification, VerifyError> {
-    let polys = signal::pred_polys(ir, fleet)?;
+    let polys = signal::PredPolys::new(ir, fleet)?;
     let bounds = if opts.exhaustive {
         Bounds::of(ir, fleet, &polys, opts)?
     } else {

@@ -9,11 +9,107 @@
 //! quadratically in the width.
 
 use super::interval::Iv;
+use std::ops::{Deref, DerefMut};
+
+/// Coefficients held inline up to this many: a squared distance of two quintics has 11, and
+/// the verifier builds and drops a great many such short polynomials and Bernstein forms, for
+/// which a heap allocation each was a large share of its time.
+const INLINE: usize = 11;
+
+/// A short list of interval coefficients, inline up to [`INLINE`] of them, on the heap beyond.
+#[derive(Clone)]
+pub(crate) enum Coeffs {
+    Inline(usize, [Iv; INLINE]),
+    Heap(Vec<Iv>),
+}
+
+impl Coeffs {
+    fn new() -> Coeffs {
+        Coeffs::Inline(0, [Iv::ZERO; INLINE])
+    }
+    /// `n` zero coefficients.
+    fn zeros(n: usize) -> Coeffs {
+        if n <= INLINE {
+            Coeffs::Inline(n, [Iv::ZERO; INLINE])
+        } else {
+            Coeffs::Heap(vec![Iv::ZERO; n])
+        }
+    }
+    fn push(&mut self, x: Iv) {
+        match self {
+            Coeffs::Inline(n, a) if *n < INLINE => {
+                a[*n] = x;
+                *n += 1;
+            }
+            Coeffs::Inline(n, a) => {
+                let mut v = a[..*n].to_vec();
+                v.push(x);
+                *self = Coeffs::Heap(v);
+            }
+            Coeffs::Heap(v) => v.push(x),
+        }
+    }
+    fn pop(&mut self) {
+        match self {
+            Coeffs::Inline(n, _) => *n = n.saturating_sub(1),
+            Coeffs::Heap(v) => {
+                v.pop();
+            }
+        }
+    }
+}
+
+impl Deref for Coeffs {
+    type Target = [Iv];
+    fn deref(&self) -> &[Iv] {
+        match self {
+            Coeffs::Inline(n, a) => &a[..*n],
+            Coeffs::Heap(v) => v,
+        }
+    }
+}
+
+impl DerefMut for Coeffs {
+    fn deref_mut(&mut self) -> &mut [Iv] {
+        match self {
+            Coeffs::Inline(n, a) => &mut a[..*n],
+            Coeffs::Heap(v) => v,
+        }
+    }
+}
+
+impl FromIterator<Iv> for Coeffs {
+    fn from_iter<I: IntoIterator<Item = Iv>>(it: I) -> Coeffs {
+        let mut c = Coeffs::new();
+        for x in it {
+            c.push(x);
+        }
+        c
+    }
+}
+
+impl From<&[Iv]> for Coeffs {
+    fn from(s: &[Iv]) -> Coeffs {
+        s.iter().copied().collect()
+    }
+}
+
+impl PartialEq for Coeffs {
+    fn eq(&self, o: &Coeffs) -> bool {
+        self[..] == o[..]
+    }
+}
+
+impl std::fmt::Debug for Coeffs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
 
 /// Σ cᵢ xⁱ with interval coefficients.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct IPoly {
-    pub(crate) c: Vec<Iv>,
+    pub(crate) c: Coeffs,
 }
 
 impl IPoly {
@@ -25,7 +121,9 @@ impl IPoly {
         p
     }
     pub(crate) fn constant(c: Iv) -> IPoly {
-        IPoly { c: vec![c] }
+        IPoly {
+            c: std::iter::once(c).collect(),
+        }
     }
     /// Drops exactly-zero leading coefficients (keeps at least one).
     fn trim(&mut self) {
@@ -56,7 +154,7 @@ impl IPoly {
         p
     }
     pub(crate) fn mul(&self, o: &IPoly) -> IPoly {
-        let mut c = vec![Iv::ZERO; self.c.len() + o.c.len() - 1];
+        let mut c = Coeffs::zeros(self.c.len() + o.c.len() - 1);
         for (i, &a) in self.c.iter().enumerate() {
             for (j, &b) in o.c.iter().enumerate() {
                 c[i + j] = c[i + j] + a * b;
@@ -115,7 +213,7 @@ impl IPoly {
         IPoly { c: a }
     }
     /// Bernstein coefficients on u ∈ [0, 1]: b_k = Σ_{i ≤ k} C(k, i)/C(n, i)·a_i.
-    pub(crate) fn bernstein(&self) -> Vec<Iv> {
+    pub(crate) fn bernstein(&self) -> Coeffs {
         let n = self.degree();
         let table = ratios(n);
         (0..=n)
@@ -185,11 +283,11 @@ pub(crate) fn bernstein_hull(b: &[Iv]) -> Iv {
 }
 
 /// De Casteljau subdivision at u = 1/2: the Bernstein coefficients of both halves.
-pub(crate) fn split_half(b: &[Iv]) -> (Vec<Iv>, Vec<Iv>) {
+pub(crate) fn split_half(b: &[Iv]) -> (Coeffs, Coeffs) {
     let n = b.len();
-    let mut w = b.to_vec();
-    let mut left = vec![Iv::ZERO; n];
-    let mut right = vec![Iv::ZERO; n];
+    let mut w = Coeffs::from(b);
+    let mut left = Coeffs::zeros(n);
+    let mut right = Coeffs::zeros(n);
     left[0] = w[0];
     right[n - 1] = w[n - 1];
     for r in 1..n {

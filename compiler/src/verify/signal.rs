@@ -10,6 +10,7 @@ use super::interval::Iv;
 use super::poly::{IPoly, split_half};
 use crate::check::formula::SignalKind;
 use crate::ir::{NormTarget, PredFn, Predicate};
+use std::cell::OnceCell;
 use stlc_runtime::trajectory::{Piece, Trajectory};
 
 /// Relative tolerance for "the drones' pieces start and end together".
@@ -89,8 +90,16 @@ impl Fleet {
 #[derive(Clone, Debug)]
 pub(crate) struct PredPoly {
     pub(crate) form: PredForm,
-    /// The derivative of the polynomial whose monotonicity is μ's (the affine polynomial, or
-    /// the squared distance), and a bound on its own derivative over the segment.
+    /// The segment's duration.
+    duration: f64,
+    /// Computed when first read (the whole-piece hulls do not need it): the derivative of the
+    /// polynomial whose monotonicity is μ's (the affine polynomial, or the squared distance),
+    /// and a bound on its own derivative over the segment.
+    shape: OnceCell<Shape>,
+}
+
+#[derive(Clone, Debug)]
+struct Shape {
     slope: IPoly,
     curvature: f64,
 }
@@ -105,7 +114,8 @@ pub(crate) enum PredForm {
 }
 
 impl PredPoly {
-    pub(crate) fn of(p: &Predicate, fleet: &Fleet, k: usize) -> Result<PredPoly, VerifyError> {
+    /// Whether `fleet` has every drone `p` reads.
+    fn check(p: &Predicate, fleet: &Fleet) -> Result<(), VerifyError> {
         for d in p.drones() {
             if d >= fleet.drones() {
                 return Err(VerifyError::MissingDrone {
@@ -114,6 +124,11 @@ impl PredPoly {
                 });
             }
         }
+        Ok(())
+    }
+
+    /// `p` on segment `k`; the fleet must have its drones ([`PredPoly::check`]).
+    fn of(p: &Predicate, fleet: &Fleet, k: usize) -> PredPoly {
         let form = match &p.func {
             PredFn::Affine { terms, constant } => {
                 let mut acc = IPoly::constant(Iv::point(*constant) - Iv::point(p.margin));
@@ -147,18 +162,29 @@ impl PredPoly {
                 }
             }
         };
-        let base = match &form {
+        PredPoly {
+            form,
+            duration: fleet.segment_duration(k),
+            shape: OnceCell::new(),
+        }
+    }
+
+    /// The polynomial whose monotonicity is μ's: the affine form, or the squared distance.
+    fn base(&self) -> &IPoly {
+        match &self.form {
             PredForm::Affine(p) => p,
             PredForm::Norm { sq, .. } => sq,
-        };
-        let slope = base.derivative();
-        let bend = slope
-            .derivative()
-            .range_on(Iv::ZERO, Iv::point(fleet.segment_duration(k)));
-        Ok(PredPoly {
-            curvature: bend.lo.abs().max(bend.hi.abs()),
-            slope,
-            form,
+        }
+    }
+
+    fn shape(&self) -> &Shape {
+        self.shape.get_or_init(|| {
+            let slope = self.base().derivative();
+            let bend = slope.derivative().range_on(Iv::ZERO, Iv::point(self.duration));
+            Shape {
+                curvature: bend.lo.abs().max(bend.hi.abs()),
+                slope,
+            }
         })
     }
 
@@ -166,9 +192,10 @@ impl PredPoly {
     /// polynomial's) slope at the middle exceeds what the curvature bound lets it change over
     /// half the cell. Then μ's minimum over the closed cell is at one of its ends.
     pub(crate) fn monotone_on(&self, x0: Iv, w: Iv) -> bool {
+        let shape = self.shape();
         let mid = x0 + w.scale(0.5);
-        let s = self.slope.eval(mid);
-        let change = (Iv::point(self.curvature) * w.scale(0.5)).hi;
+        let s = shape.slope.eval(mid);
+        let change = (Iv::point(shape.curvature) * w.scale(0.5)).hi;
         s.lo > change || s.hi < -change
     }
 
@@ -214,16 +241,13 @@ impl PredPoly {
     /// μ from it. Two Horner evaluations instead of one per grid element: the bound's pruning
     /// pass uses it to see which elements can matter.
     pub(crate) fn enclosure_on(&self, x0: Iv, w: Iv) -> Iv {
+        let shape = self.shape();
         let r = w.scale(0.5);
         let c = x0 + r;
-        let base = match &self.form {
-            PredForm::Affine(p) => p,
-            PredForm::Norm { sq, .. } => sq,
-        };
-        let s = self.slope.eval(c);
+        let s = shape.slope.eval(c);
         let steep = Iv::point(s.lo.abs().max(s.hi.abs()));
-        let rad = (steep * r + (Iv::point(self.curvature) * (r * r)).scale(0.5)).hi;
-        let enc = base.eval(c) + Iv { lo: -rad, hi: rad };
+        let rad = (steep * r + (Iv::point(shape.curvature) * (r * r)).scale(0.5)).hi;
+        let enc = self.base().eval(c) + Iv { lo: -rad, hi: rad };
         match &self.form {
             PredForm::Affine(_) => enc,
             PredForm::Norm { sign, offset, .. } => {
@@ -285,16 +309,67 @@ fn min_key(b: &[Iv], key: &impl Fn(&Iv) -> f64, depth: u32) -> f64 {
     min_key(&l, key, depth - 1).min(min_key(&r, key, depth - 1))
 }
 
-/// Every predicate node of `ir` as polynomials, one per segment (empty for other nodes):
-/// computed once, read by both the exact satisfaction sets and the robustness bound.
-pub(crate) fn pred_polys(ir: &crate::ir::Ir, fleet: &Fleet) -> Result<Vec<Vec<PredPoly>>, VerifyError> {
-    ir.nodes
-        .iter()
-        .map(|n| match &n.kind {
-            crate::ir::NodeKind::Pred(p) => (0..fleet.segments()).map(|k| PredPoly::of(p, fleet, k)).collect(),
-            _ => Ok(Vec::new()),
-        })
-        .collect()
+/// Every predicate node of `ir` as polynomials, one per segment, each built when first read
+/// and then kept: read by both the exact satisfaction sets and the robustness bound, which
+/// (through the windows and the pruning of the bound) often reads a predicate on only some
+/// of the segments.
+pub(crate) struct PredPolys<'a> {
+    fleet: &'a Fleet,
+    /// Per node: its predicate (`None` for other nodes) and its polynomials so far.
+    nodes: Vec<(Option<&'a Predicate>, Vec<OnceCell<PredPoly>>)>,
+}
+
+/// One predicate node's polynomials, segment by segment.
+#[derive(Clone, Copy)]
+pub(crate) struct NodePolys<'p> {
+    fleet: &'p Fleet,
+    pred: Option<&'p Predicate>,
+    polys: &'p [OnceCell<PredPoly>],
+}
+
+impl<'p> NodePolys<'p> {
+    /// Segments (0 for a node that is not a predicate).
+    pub(crate) fn len(&self) -> usize {
+        self.polys.len()
+    }
+    /// The predicate on segment `k`.
+    pub(crate) fn get(&self, k: usize) -> &'p PredPoly {
+        let pred = self.pred.expect("only predicate nodes have polynomials");
+        self.polys[k].get_or_init(|| PredPoly::of(pred, self.fleet, k))
+    }
+}
+
+impl<'a> PredPolys<'a> {
+    /// The predicates of `ir` on `fleet`; an error when one reads a drone the fleet lacks
+    /// (the first such predicate node).
+    pub(crate) fn new(ir: &'a crate::ir::Ir, fleet: &'a Fleet) -> Result<PredPolys<'a>, VerifyError> {
+        let nodes = ir
+            .nodes
+            .iter()
+            .map(|n| match &n.kind {
+                crate::ir::NodeKind::Pred(p) => {
+                    // No segments, nothing read: as when every piece's polynomial was built
+                    // at once, which checked the drones on the first.
+                    if fleet.segments() > 0 {
+                        PredPoly::check(p, fleet)?;
+                    }
+                    Ok((Some(p), (0..fleet.segments()).map(|_| OnceCell::new()).collect()))
+                }
+                _ => Ok((None, Vec::new())),
+            })
+            .collect::<Result<_, VerifyError>>()?;
+        Ok(PredPolys { fleet, nodes })
+    }
+
+    /// Node `id`'s polynomials.
+    pub(crate) fn node(&self, id: usize) -> NodePolys<'_> {
+        let (pred, polys) = &self.nodes[id];
+        NodePolys {
+            fleet: self.fleet,
+            pred: *pred,
+            polys,
+        }
+    }
 }
 
 /// Where the sign of a predicate on a segment comes from.

@@ -18,6 +18,7 @@ use crate::source::SourceMap;
 use crate::verify::{self, Fleet, Options, Verdict, VerifyError};
 use serde::Serialize;
 use std::fmt::Write as _;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use stlc_runtime::mission::Guarantee;
 use stlc_runtime::spec::Samples;
@@ -55,8 +56,25 @@ pub struct Conjunct {
     /// Where the template was called.
     pub(crate) call_site: Option<SpanRef>,
     pub(crate) drones: Vec<usize>,
-    pub(crate) phi: Ir,
-    pub(crate) phi_s: Ir,
+    pub(crate) phi: Arc<Ir>,
+    /// The same `Arc` as `phi` when the formula is not strictified (`guarantee = samples`).
+    pub(crate) phi_s: Arc<Ir>,
+}
+
+impl Conjunct {
+    /// Exact ρ of the conjunct on `samples` samples of `s`.
+    fn sampled(&self, drones: usize, s: Samples<'_>, samples: usize) -> Result<f64, MarginsError> {
+        Ok(IrEvaluator::shared(Arc::clone(&self.phi), drones).exact(s, samples)?)
+    }
+
+    /// Exact ρ of its strictification there, given the conjunct's own (`sampled`).
+    fn strict(&self, sampled: f64, drones: usize, s: Samples<'_>, samples: usize) -> Result<f64, MarginsError> {
+        // Without strictification φ_s is φ: the same evaluation, the same figure.
+        if Arc::ptr_eq(&self.phi, &self.phi_s) {
+            return Ok(sampled);
+        }
+        Ok(IrEvaluator::shared(Arc::clone(&self.phi_s), drones).exact(s, samples)?)
+    }
 }
 
 /// The members of nested top-level ∧s.
@@ -114,15 +132,15 @@ fn lower_conjunct(
         Lowered::Vacuous => return Ok(None),
         Lowered::Unsatisfiable => return Err(failed("it folds to `false`".into())),
     };
-    let phi = flatten(&nnf, kind).ir;
+    let phi = Arc::new(flatten(&nnf, kind).ir);
     // With `guarantee = samples` the whole formula is not strictified (φ_s = φ), and
     // neither are its conjuncts.
     let phi_s = match compiled.info.guarantee {
         Guarantee::Continuous => {
             let strict = strictify::strictify(&nnf, last, compiled.strictness).map_err(first)?;
-            flatten(&strict.ir, kind).ir
+            Arc::new(flatten(&strict.ir, kind).ir)
         }
-        Guarantee::Samples => phi.clone(),
+        Guarantee::Samples => Arc::clone(&phi),
     };
     let resolve = |span| {
         let mut r = SpanRef::new(span);
@@ -219,10 +237,10 @@ pub(crate) fn trace_margins(
     let h = conjuncts.first().map_or(0.0, |c| c.phi.sample_period);
     let mut rows = Vec::with_capacity(conjuncts.len());
     for (i, c) in conjuncts.iter().enumerate() {
-        let mut ev = IrEvaluator::new(c.phi.clone(), drone_names.len());
+        let mut ev = IrEvaluator::shared(Arc::clone(&c.phi), drone_names.len());
         let sampled = ev.exact(s, samples)?;
         let at = ev.attribution(s, samples)?;
-        let strict = IrEvaluator::new(c.phi_s.clone(), drone_names.len()).exact(s, samples)?;
+        let strict = c.strict(sampled, drone_names.len(), s, samples)?;
         rows.push(ConjunctMargin {
             conjunct: i + 1,
             text: c.text.clone(),
@@ -246,42 +264,97 @@ pub(crate) fn trace_margins(
     })
 }
 
-/// Margins of a plan: each conjunct verified on the pieces (verdict, certified bound and its
-/// witness), with sampled figures on the plan's samples for comparison.
+/// A plan's margins: its conjuncts ([`conjuncts`]), each verified on the pieces (verdict,
+/// certified bound and its witness) with sampled figures on the plan's samples for comparison,
+/// and the verifications.
+pub(crate) struct PlanMargins {
+    pub(crate) conjuncts: Vec<Conjunct>,
+    pub(crate) margins: Margins,
+    pub(crate) checks: Vec<verify::Verification>,
+}
+
+/// Below this many formula nodes × plan segments (φ's IR, a proxy for the verification's
+/// work, a few µs each), a plan's conjuncts are lowered and verified on the caller's thread
+/// when the thread count is left to the machine (`threads` = 0): starting a worker — its
+/// stack, its allocator arena, and first the core count, which on Linux reads the scheduler
+/// affinity and cgroup files — costs about 0.3 ms of CPU, more than sharing such a
+/// verification saves (docs/benchmarks.md, "Verification and margins in `stlc plan`").
+pub(crate) const PARALLEL_WORK: usize = 150;
+
+/// The threads to lower and verify the conjuncts of `compiled` on, for a plan of `segments`
+/// segments: `threads`, or when it is 0, one per core (one for a small verification, see
+/// [`PARALLEL_WORK`]).
+pub(crate) fn plan_threads(compiled: &Compiled, segments: usize, threads: usize) -> usize {
+    match threads {
+        0 if compiled.phi.len().saturating_mul(segments) < PARALLEL_WORK => 1,
+        t => Options::default().with_threads(t).threads(),
+    }
+}
+
+/// Margins of a plan: the mission's top-level conjuncts, each lowered on its own
+/// ([`conjuncts`]) and verified on the pieces, with its sampled figures on `samples` (the
+/// plan's samples, or why they could not be taken).
 ///
-/// The conjuncts are independent, so they are verified on up to `opts`' thread count at once
-/// (one per core by default); each row is computed exactly as it would be alone and put in its
-/// place, so the result does not depend on the number of threads, and the error returned is
-/// the first conjunct's in order, as on one thread.
+/// The conjuncts are independent, so each is lowered and verified in one go on up to
+/// `threads` threads at once (see [`plan_threads`]); each row is computed exactly as it would
+/// be alone and put in its place, so the result does not depend on the number of threads. The
+/// error returned is the one the steps give in order on one thread: the first conjunct (in
+/// order) that does not lower, else the samples' error, else the first conjunct whose
+/// verification fails.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn plan_margins(
-    conjuncts: &[Conjunct],
+    mission: &Mission,
+    compiled: &Compiled,
+    sources: Option<&SourceMap>,
     drone_names: &[String],
     fleet: &Fleet,
-    s: Samples<'_>,
-    samples: usize,
+    samples: Result<Samples<'_>, VerifyError>,
+    n: usize,
     opts: &Options,
-) -> Result<(Margins, Vec<verify::Verification>), MarginsError> {
-    let row = |i: usize| plan_row(i, &conjuncts[i], drone_names, fleet, s, samples, opts);
-    let mut rows = Vec::with_capacity(conjuncts.len());
-    let mut checks = Vec::with_capacity(conjuncts.len());
-    for r in in_parallel(conjuncts.len(), opts.threads(), row) {
-        let (m, v) = r?;
+    threads: usize,
+) -> Result<PlanMargins, MarginsError> {
+    let mut parts = Vec::new();
+    top_level(&mission.spec, &mut parts);
+    let one = |index: usize| {
+        let c = lower_conjunct(index, &parts[index], mission, compiled, sources)?;
+        Ok::<_, MarginsError>(c.map(|c| {
+            let row = match &samples {
+                Ok(s) => plan_row(&c, drone_names, fleet, *s, n, opts),
+                Err(e) => Err(e.clone().into()),
+            };
+            (c, row)
+        }))
+    };
+    let done: Vec<_> = in_parallel(parts.len(), threads, one)
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    samples?;
+    let mut conjuncts = Vec::with_capacity(done.len());
+    let mut rows = Vec::with_capacity(done.len());
+    let mut checks = Vec::with_capacity(done.len());
+    for (i, (c, row)) in done.into_iter().enumerate() {
+        let (mut m, v) = row?;
+        m.conjunct = i + 1;
+        conjuncts.push(c);
         rows.push(m);
         checks.push(v);
     }
-    Ok((
-        Margins {
+    Ok(PlanMargins {
+        conjuncts,
+        margins: Margins {
             measure: "continuous_lower_bound",
             drones: drone_rows(&rows, drone_names),
             conjuncts: rows,
         },
         checks,
-    ))
+    })
 }
 
-/// The margins row of conjunct `i` on the plan, and its verification.
+/// The margins row of conjunct `c` on the plan (numbered by the caller), and its verification.
 fn plan_row(
-    i: usize,
     c: &Conjunct,
     drone_names: &[String],
     fleet: &Fleet,
@@ -290,15 +363,15 @@ fn plan_row(
     opts: &Options,
 ) -> Result<(ConjunctMargin, verify::Verification), MarginsError> {
     let v = verify::verify(&c.phi, fleet, opts)?;
-    let sampled = IrEvaluator::new(c.phi.clone(), drone_names.len()).exact(s, samples)?;
-    let strict = IrEvaluator::new(c.phi_s.clone(), drone_names.len()).exact(s, samples)?;
+    let sampled = c.sampled(drone_names.len(), s, samples)?;
+    let strict = c.strict(sampled, drone_names.len(), s, samples)?;
     let w = &v.bound_witness;
     let predicate = match &c.phi.node(w.node).kind {
         crate::ir::NodeKind::Pred(p) => p.description.clone(),
         _ => c.phi.render(w.node, 80),
     };
     let row = ConjunctMargin {
-        conjunct: i + 1,
+        conjunct: 0,
         text: c.text.clone(),
         call: c.call.clone(),
         site: c.site.clone(),

@@ -142,6 +142,11 @@ pub struct IrEvaluator {
 impl IrEvaluator {
     /// An evaluator of `ir` for a fleet of `drones` drones.
     pub fn new(ir: Ir, drones: usize) -> IrEvaluator {
+        IrEvaluator::shared(Arc::new(ir), drones)
+    }
+
+    /// An evaluator of a formula held elsewhere too (no copy of it).
+    pub(crate) fn shared(ir: Arc<Ir>, drones: usize) -> IrEvaluator {
         let hz = horizon::horizon(&ir);
         let sched = Schedule::new(&ir);
         IrEvaluator {
@@ -150,7 +155,7 @@ impl IrEvaluator {
             required: hz.samples + 1,
             horizon_seconds: hz.seconds,
             what: "the formula",
-            ir: Arc::new(ir),
+            ir,
             drones,
         }
     }

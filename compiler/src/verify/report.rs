@@ -91,20 +91,25 @@ pub fn verify_plan(
         }
         .into());
     }
-    // The core count is read once (it costs a few system calls): lowering and verifying the
-    // conjuncts both use it.
-    let opts = &opts.with_threads(opts.threads());
-    let conjuncts = margins::conjuncts_on(mission, compiled, sources, opts.threads())?;
     let names: Vec<String> = compiled.info.drones.iter().map(|d| d.name.clone()).collect();
     let n = compiled.info.samples();
-    let (pos, vel) = sample(
+    let sampled = sample(
         trajectories,
         compiled.info.grid.sample_period(),
         n,
         compiled.info.uses_velocity,
-    )?;
-    let s = stlc_runtime::spec::Samples { pos: &pos, vel: &vel };
-    let (margins, checks) = margins::plan_margins(&conjuncts, &names, &fleet, s, n, opts)?;
+    );
+    let s = sampled
+        .as_ref()
+        .map(|(pos, vel)| stlc_runtime::spec::Samples { pos, vel })
+        .map_err(Clone::clone);
+    // Each conjunct is lowered and verified in one go, on threads started once.
+    let threads = margins::plan_threads(compiled, fleet.segments(), opts.threads);
+    let margins::PlanMargins {
+        conjuncts,
+        margins,
+        checks,
+    } = margins::plan_margins(mission, compiled, sources, &names, &fleet, s, n, opts, threads)?;
     let verdict = if checks.iter().all(|c| c.verdict == Verdict::Satisfied) {
         Verdict::Satisfied
     } else if checks.iter().any(|c| c.verdict == Verdict::Violated) {

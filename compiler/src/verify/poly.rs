@@ -27,7 +27,21 @@ impl Coeffs {
     fn new() -> Coeffs {
         Coeffs::Inline(0, [Iv::ZERO; INLINE])
     }
+    /// `f(0), …, f(n − 1)`, in that order.
+    #[inline]
+    fn from_fn(n: usize, mut f: impl FnMut(usize) -> Iv) -> Coeffs {
+        if n <= INLINE {
+            let mut a = [Iv::ZERO; INLINE];
+            for (i, slot) in a[..n].iter_mut().enumerate() {
+                *slot = f(i);
+            }
+            Coeffs::Inline(n, a)
+        } else {
+            Coeffs::Heap((0..n).map(f).collect())
+        }
+    }
     /// `n` zero coefficients.
+    #[inline]
     fn zeros(n: usize) -> Coeffs {
         if n <= INLINE {
             Coeffs::Inline(n, [Iv::ZERO; INLINE])
@@ -35,6 +49,7 @@ impl Coeffs {
             Coeffs::Heap(vec![Iv::ZERO; n])
         }
     }
+    #[inline]
     fn push(&mut self, x: Iv) {
         match self {
             Coeffs::Inline(n, a) if *n < INLINE => {
@@ -61,6 +76,7 @@ impl Coeffs {
 
 impl Deref for Coeffs {
     type Target = [Iv];
+    #[inline]
     fn deref(&self) -> &[Iv] {
         match self {
             Coeffs::Inline(n, a) => &a[..*n],
@@ -70,6 +86,7 @@ impl Deref for Coeffs {
 }
 
 impl DerefMut for Coeffs {
+    #[inline]
     fn deref_mut(&mut self) -> &mut [Iv] {
         match self {
             Coeffs::Inline(n, a) => &mut a[..*n],
@@ -115,7 +132,7 @@ pub(crate) struct IPoly {
 impl IPoly {
     pub(crate) fn from_f64(c: &[f64]) -> IPoly {
         let mut p = IPoly {
-            c: c.iter().copied().map(Iv::point).collect(),
+            c: Coeffs::from_fn(c.len(), |i| Iv::point(c[i])),
         };
         p.trim();
         p
@@ -141,14 +158,14 @@ impl IPoly {
         let n = self.c.len().max(o.c.len());
         let get = |p: &IPoly, i: usize| p.c.get(i).copied().unwrap_or(Iv::ZERO);
         let mut p = IPoly {
-            c: (0..n).map(|i| get(self, i) + get(o, i)).collect(),
+            c: Coeffs::from_fn(n, |i| get(self, i) + get(o, i)),
         };
         p.trim();
         p
     }
     pub(crate) fn scale(&self, k: Iv) -> IPoly {
         let mut p = IPoly {
-            c: self.c.iter().map(|&c| c * k).collect(),
+            c: Coeffs::from_fn(self.c.len(), |i| self.c[i] * k),
         };
         p.trim();
         p
@@ -169,11 +186,7 @@ impl IPoly {
             return IPoly::constant(Iv::ZERO);
         }
         let mut p = IPoly {
-            c: self.c[1..]
-                .iter()
-                .enumerate()
-                .map(|(i, &c)| c * Iv::point((i + 1) as f64))
-                .collect(),
+            c: Coeffs::from_fn(self.c.len() - 1, |i| self.c[i + 1] * Iv::point((i + 1) as f64)),
         };
         p.trim();
         p
@@ -216,15 +229,13 @@ impl IPoly {
     pub(crate) fn bernstein(&self) -> Coeffs {
         let n = self.degree();
         let table = ratios(n);
-        (0..=n)
-            .map(|k| {
-                let mut b = self.c[0];
-                for i in 1..=k {
-                    b = b + table[k * (n + 1) + i] * self.c[i];
-                }
-                b
-            })
-            .collect()
+        Coeffs::from_fn(n + 1, |k| {
+            let mut b = self.c[0];
+            for i in 1..=k {
+                b = b + table[k * (n + 1) + i] * self.c[i];
+            }
+            b
+        })
     }
     /// An enclosure of the range of p on [x₀, x₀ + w].
     pub(crate) fn range_on(&self, x0: Iv, w: Iv) -> Iv {

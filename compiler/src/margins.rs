@@ -524,3 +524,30 @@ impl Margins {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn compiled(file: &str) -> Compiled {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples").join(file);
+        let mut front = crate::driver::check_path(&path, &[]).expect("the example loads");
+        front.compile().expect("the example compiles")
+    }
+
+    /// A small verification stays on the caller's thread when the count is left to the
+    /// machine; a large one, or an explicit count, gets the threads asked for.
+    #[test]
+    fn small_verifications_run_on_the_callers_thread() {
+        let c = compiled("reach_avoid.fbl");
+        let nodes = c.phi.len();
+        let small = (PARALLEL_WORK - 1) / nodes;
+        assert!(small >= 1, "reach_avoid has {nodes} nodes, too many for the test");
+        assert_eq!(plan_threads(&c, small, 0), 1);
+        assert_eq!(plan_threads(&c, small, 3), 3);
+        let large = PARALLEL_WORK.div_ceil(nodes);
+        assert_eq!(plan_threads(&c, large, 0), Options::default().threads());
+        assert_eq!(plan_threads(&c, large, 2), 2);
+    }
+}

@@ -225,6 +225,12 @@ pub struct GuessOptions {
     /// Time step at which candidate routes of different drones are compared for separation
     /// when choosing route variants (s), > 0.
     pub deconflict_period: f64,
+    /// In Robust mode, fleets of at most this many drones search their first routes for the
+    /// corridor fastest to fly under their speed bounds rather than the shortest (0: never).
+    /// Measured on the paper's missions (docs/benchmarks.md): more robustness from fleets of
+    /// 4 and 6 on the multi-mission, none lost on reach-avoid; fleets of 8 took more SQP
+    /// iterations from those routes, so the default stops at 6.
+    pub timed_route_drones: usize,
     /// Region legs per drone at most in the sequenced retry guess (visit A, then B, ...).
     pub sequence_legs: usize,
     /// How many of the best first legs the sequenced guess extends greedily.
@@ -254,6 +260,7 @@ impl Default for GuessOptions {
             route_penalty: 4.0,
             window_margin: 0.5,
             deconflict_period: 0.25,
+            timed_route_drones: 6,
             sequence_legs: 5,
             sequence_first_legs: 3,
             sequence_k: 1.0,

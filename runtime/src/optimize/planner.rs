@@ -403,6 +403,7 @@ impl<S: Specification + Clone> Planner<S> {
             k0,
             deadline,
             Effort::FirstCertified,
+            timed_routes(options, starts.len()),
         );
         Ok(found.into_iter().next().map(|(g, strict)| (g, strict > 0.0)))
     }
@@ -431,10 +432,19 @@ impl<S: Specification + Clone> Planner<S> {
             return Ok(vec![hover]);
         }
         let k0 = stages(ev.spec.info().smoothing.k, options)[0];
-        let mut out: Vec<Vec<f64>> = route::guesses(ev, layout, starts, &options.guess, k0, deadline, Effort::All)
-            .into_iter()
-            .map(|(g, _)| g)
-            .collect();
+        let mut out: Vec<Vec<f64>> = route::guesses(
+            ev,
+            layout,
+            starts,
+            &options.guess,
+            k0,
+            deadline,
+            Effort::All,
+            timed_routes(options, starts.len()),
+        )
+        .into_iter()
+        .map(|(g, _)| g)
+        .collect();
         if out.is_empty() {
             out.push(directed(ev, layout, starts, hover.clone(), k0, &options.guess));
             let seq = sequenced(ev, layout, starts, hover, &options.guess);
@@ -444,6 +454,14 @@ impl<S: Specification + Clone> Planner<S> {
         }
         Ok(out)
     }
+}
+
+/// Whether the initialiser's first routes search for the corridor fastest to fly: in Robust
+/// mode, for fleets of at most `GuessOptions::timed_route_drones` drones. Boolean mode keeps
+/// the shortest corridors, whose first routes it was measured on (a certificate, not the
+/// margin, is what it asks of them).
+fn timed_routes(options: &PlannerOptions, drones: usize) -> bool {
+    options.mode == Mode::Robust && drones <= options.guess.timed_route_drones
 }
 
 /// The better of two candidates: certified first, then the higher exact ρ(φ_s), then the lower

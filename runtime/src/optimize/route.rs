@@ -24,16 +24,27 @@
 //!
 //! The world box is cut along every face of every avoided or stayed-in region (inflated by
 //! `clearance`), and large cells are split further, into a non-uniform 3-D grid whose cells are
-//! each entirely free or entirely inside an avoided box. A* over face-adjacent free cells finds
-//! an obstacle-free corridor between two points; string pulling shortens it to a few straight
-//! legs. We chose this over sampling-based planners (RRT*, PRM) because the missions' regions
+//! each entirely free or entirely inside an avoided box. A* over free cells finds an
+//! obstacle-free corridor between two points; string pulling shortens it to a few straight
+//! legs. In Robust mode, for fleets of at most `GuessOptions::timed_route_drones` drones, a
+//! drone's first route searches for the corridor fastest to fly, not the shortest: a step
+//! goes to any of the 26 neighbouring cells through free cells and costs its flight time at
+//! the drone's top speed (per axis the displacement over the axis's bound, the largest of the
+//! three, or the length over a Euclidean speed bound), ties going to the shorter corridor.
+//! With per-axis bounds the two sides of an obstacle on the straight line can differ by
+//! seconds, which decides whether a deadline is met with room to spare (on the paper's
+//! multi-mission, the couriers' and scouts' margins), and face-adjacent steps alone could not
+//! tell them apart: every staircase between two cells has the same length. We chose this over
+//! sampling-based planners (RRT*, PRM) because the missions' regions
 //! are boxes: the decomposition is exact for them, deterministic, and small (a few hundred
 //! cells), so a search costs microseconds and needs no seed; other shapes (balls, cylinders,
 //! prisms, regions unbounded in z) are planned around through their bounding boxes within the
 //! world, which is conservative, and visited or stayed in through a box inside them
 //! ([`crate::mission::Shape::inner_box_within`]). Alternative routes in other homotopy classes
 //! (left, right or over an obstacle) come from re-running the search with the cells of the
-//! routes found so far penalised.
+//! routes found so far penalised; these searches step between face neighbours and count
+//! lengths, since a penalised search crosses most of the grid and its route is only meant to
+//! differ.
 //!
 //! # Schedules
 //!
@@ -481,7 +492,25 @@ impl Grid {
     }
 
     /// A* from a to b over free cells, cost scaled by `penalty`; the corridor as points.
-    fn search(&self, space: &Space, a: [f64; 3], b: [f64; 3], penalty: &[f64]) -> Option<Vec<[f64; 3]>> {
+    ///
+    /// With a `pace`, a step goes to any of the 26 neighbouring cells whose connecting box of
+    /// cells is free and costs its flight time at the drone's top speed ([`Pace`]): with
+    /// per-axis speed bounds a diagonal costs no more than its longest axis part, so the
+    /// corridor found is the fastest to fly. Steps between face neighbours alone add up to
+    /// the same Manhattan length for every staircase between two cells, and could not tell
+    /// apart the two sides of an obstacle when one of them is seconds faster to fly. Without,
+    /// steps go to the 6 face neighbours and cost their length: the alternative routes'
+    /// searches, whose penalties push them into other homotopy classes and across most of the
+    /// grid (where 26 neighbours would cost four times as much for routes that are only
+    /// meant to differ).
+    fn search(
+        &self,
+        space: &Space,
+        a: [f64; 3],
+        b: [f64; 3],
+        penalty: &[f64],
+        pace: Option<&Pace>,
+    ) -> Option<Vec<[f64; 3]>> {
         let n = self.len();
         let (start, goal) = (self.index(self.locate(a)), self.index(self.locate(b)));
         if start == goal {
@@ -490,10 +519,29 @@ impl Grid {
         let free: Vec<bool> = (0..n)
             .map(|i| i == start || i == goal || !space.blocks(self.center(self.cell(i))))
             .collect();
-        let mut g = vec![f64::INFINITY; n];
+        // Costs are pairs compared in order: timed, (flight time, length), so that among
+        // corridors equally fast to fly (with per-axis bounds many are, every one in the
+        // slowest axis's shadow) the shortest is taken; untimed, (length, 0).
+        let cost_of = |p: [f64; 3], q: [f64; 3]| match pace {
+            Some(pace) => (pace.time(p, q), dist(p, q)),
+            None => (dist(p, q), 0.0),
+        };
+        let add = |x: (f64, f64), y: (f64, f64)| (x.0 + y.0, x.1 + y.1);
+        let less = |x: (f64, f64), y: (f64, f64)| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)).is_lt();
+        // Offsets of the steps, as (dx, dy, dz) in {-1, 0, 1}: the face neighbours, or all 26.
+        let offsets: Vec<[i64; 3]> = (0..27usize)
+            .map(|k| [k % 3, k / 3 % 3, k / 9].map(|o| o as i64 - 1))
+            .filter(|o| {
+                let moved = o.iter().filter(|&&x| x != 0).count();
+                moved == 1 || (pace.is_some() && moved > 1)
+            })
+            .collect();
+        let mut g = vec![(f64::INFINITY, f64::INFINITY); n];
         let mut from = vec![usize::MAX; n];
+        let mut closed = vec![false; n];
+        // (estimated total cost, cell), the smallest estimate first, ties to the lower index.
         #[derive(PartialEq)]
-        struct Entry(f64, usize);
+        struct Entry((f64, f64), usize);
         impl Eq for Entry {}
         impl PartialOrd for Entry {
             fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
@@ -502,43 +550,71 @@ impl Grid {
         }
         impl Ord for Entry {
             fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-                o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+                (o.0)
+                    .0
+                    .total_cmp(&(self.0).0)
+                    .then((o.0).1.total_cmp(&(self.0).1))
+                    .then(o.1.cmp(&self.1))
             }
         }
         let mut open = BinaryHeap::new();
-        g[start] = 0.0;
+        g[start] = (0.0, 0.0);
         let goal_c = self.center(self.cell(goal));
-        open.push(Entry(dist(self.center(self.cell(start)), goal_c), start));
+        open.push(Entry(cost_of(self.center(self.cell(start)), goal_c), start));
         let dims = self.dims();
         while let Some(Entry(_, i)) = open.pop() {
             if i == goal {
                 break;
             }
+            // The estimate is consistent (time and length obey the triangle inequality, and
+            // penalties only raise step costs), so a cell popped once is final.
+            if std::mem::replace(&mut closed[i], true) {
+                continue;
+            }
             let c = self.cell(i);
             let pc = self.center(c);
-            for a in 0..3 {
-                for step in [-1i64, 1] {
-                    let j = c[a] as i64 + step;
-                    if j < 0 || j >= dims[a] as i64 {
-                        continue;
+            for offset in &offsets {
+                let mut nc = c;
+                let mut inside = true;
+                for (axis, o) in offset.iter().enumerate() {
+                    let j = c[axis] as i64 + o;
+                    inside &= j >= 0 && j < dims[axis] as i64;
+                    nc[axis] = j.max(0) as usize;
+                }
+                if !inside {
+                    continue;
+                }
+                let ni = self.index(nc);
+                if !free[ni] || closed[ni] {
+                    continue;
+                }
+                // The straight line between the centres stays in the box of cells the step
+                // spans (each entirely free or entirely blocked): a diagonal step is taken
+                // when every cell of that box is free, not only its ends.
+                let moved: usize = (0..3).filter(|&axis| offset[axis] != 0).map(|axis| 1 << axis).sum();
+                let spans_blocked = (1..moved).filter(|m| m & !moved == 0).any(|m| {
+                    let mut via = c;
+                    for (axis, v) in via.iter_mut().enumerate() {
+                        if m >> axis & 1 == 1 {
+                            *v = nc[axis];
+                        }
                     }
-                    let mut nc = c;
-                    nc[a] = j as usize;
-                    let ni = self.index(nc);
-                    if !free[ni] {
-                        continue;
-                    }
-                    let q = self.center(nc);
-                    let cost = g[i] + dist(pc, q) * penalty[ni];
-                    if cost < g[ni] {
-                        g[ni] = cost;
-                        from[ni] = i;
-                        open.push(Entry(cost + dist(q, goal_c), ni));
-                    }
+                    !free[self.index(via)]
+                });
+                if spans_blocked {
+                    continue;
+                }
+                let q = self.center(nc);
+                let step = cost_of(pc, q);
+                let cost = add(g[i], (step.0 * penalty[ni], step.1 * penalty[ni]));
+                if less(cost, g[ni]) {
+                    g[ni] = cost;
+                    from[ni] = i;
+                    open.push(Entry(add(cost, cost_of(q, goal_c)), ni));
                 }
             }
         }
-        if !g[goal].is_finite() {
+        if !g[goal].0.is_finite() {
             return None;
         }
         let mut cells = vec![goal];
@@ -557,6 +633,35 @@ impl Grid {
         );
         pts.push(b);
         Some(pts)
+    }
+}
+
+/// The time a drone takes to fly a displacement at top speed: per axis its part over the axis's
+/// speed bound, and with a Euclidean speed bound its length over that bound, whichever is
+/// longest. A norm, so A*'s estimate (the time straight to the goal) never overestimates.
+struct Pace {
+    vmax: [f64; 3],
+    speed: Option<f64>,
+}
+
+impl Pace {
+    fn of(kin: &Kinematics) -> Self {
+        Self {
+            vmax: kin.vmax,
+            speed: kin.speed,
+        }
+    }
+    fn time(&self, a: [f64; 3], b: [f64; 3]) -> f64 {
+        // An axis the drone does not move along costs nothing, whatever its bound (a planar
+        // drone's z); one it cannot move along at all, forever.
+        let axes = (0..3)
+            .map(|i| match (b[i] - a[i]).abs() {
+                0.0 => 0.0,
+                d if self.vmax[i] > 0.0 => d / self.vmax[i],
+                _ => f64::INFINITY,
+            })
+            .fold(0.0, f64::max);
+        self.speed.map_or(axes, |s| axes.max(dist(a, b) / s))
     }
 }
 
@@ -928,6 +1033,9 @@ struct Router<'a> {
     /// strictification adds to a region predicate (at most max ‖v̄‖·h/2, `docs/semantics.md`
     /// §8) and a tenth of the clearance.
     keep_out: f64,
+    /// Whether the first routes search for the corridor fastest to fly ([`Grid::search`] with
+    /// a [`Pace`]) rather than the shortest (`GuessOptions::timed_route_drones`).
+    timed: bool,
 }
 
 impl Router<'_> {
@@ -955,12 +1063,27 @@ impl Router<'_> {
         Space { inside, obstacles }
     }
 
-    fn path(&self, space: &Space, a: [f64; 3], b: [f64; 3], penalty: &[f64], detour: bool) -> Option<Vec<[f64; 3]>> {
+    #[allow(clippy::too_many_arguments)]
+    fn path(
+        &self,
+        kin: &Kinematics,
+        space: &Space,
+        a: [f64; 3],
+        b: [f64; 3],
+        penalty: &[f64],
+        detour: bool,
+    ) -> Option<Vec<[f64; 3]>> {
         if !detour && space.segment_free(a, b) {
             return Some(vec![a, b]);
         }
         self.grid
-            .search(space, a, b, penalty)
+            .search(
+                space,
+                a,
+                b,
+                penalty,
+                (self.timed && !detour).then(|| Pace::of(kin)).as_ref(),
+            )
             .map(|pts| pull(space, self.grid, penalty, &pts))
     }
 
@@ -1213,7 +1336,7 @@ impl Router<'_> {
                         if !goal.iter().all(|c| c.is_finite()) {
                             continue;
                         }
-                        let Some(path) = self.path(&space, p, goal, penalty, variant > 0) else {
+                        let Some(path) = self.path(&kin, &space, p, goal, penalty, variant > 0) else {
                             continue;
                         };
                         let path: Vec<[f64; 3]> = path.into_iter().map(|q| kin.level(q)).collect();
@@ -1464,6 +1587,7 @@ pub(crate) fn guesses<S: Specification>(
     k0: f64,
     deadline: Option<Instant>,
     effort: Effort,
+    timed: bool,
 ) -> Vec<(Vec<f64>, f64)> {
     let info = ev.spec.info().clone();
     // The formula's task with the mission's `via` hints: routes pass the hinted regions too.
@@ -1501,6 +1625,7 @@ pub(crate) fn guesses<S: Specification>(
         outer: &outer,
         options,
         keep_out: 0.5 * fastest * info.grid.sample_period() + 0.1 * c,
+        timed,
     };
     let hover: Vec<f64> = {
         let mut x = vec![0.0; layout.len()];
@@ -1624,13 +1749,52 @@ mod tests {
         let (a, b) = ([1.0, 2.0, 1.0], [7.5, 8.5, 1.0]);
         assert!(!space.segment_free(a, b));
         let flat = vec![1.0; grid.len()];
-        let pts = pull(&space, &grid, &flat, &grid.search(&space, a, b, &flat).unwrap());
+        let pts = pull(&space, &grid, &flat, &grid.search(&space, a, b, &flat, None).unwrap());
         assert!(pts.len() >= 3, "{pts:?}");
         for w in pts.windows(2) {
             assert!(space.segment_free(w[0], w[1]), "{pts:?}");
         }
         assert_eq!(pts[0], a);
         assert_eq!(*pts.last().unwrap(), b);
+    }
+
+    #[test]
+    fn the_timed_search_takes_the_side_of_an_obstacle_that_is_faster_to_fly() {
+        // From (0, 0) to (8, 4) at 1 m/s per axis, past a wall across the straight line near
+        // its lower edge: below it the flight takes 5 + 3 = 8 s, above it 3.8 + 5 = 8.8 s (both
+        // sides are equally long in steps between face neighbours).
+        let world = Aabb {
+            lo: [-1.0, -2.0, 0.9],
+            hi: [10.0, 8.0, 1.1],
+        };
+        let wall = Aabb {
+            lo: [3.0, 1.8, 0.0],
+            hi: [5.0, 3.8, 3.0],
+        };
+        let inflated = inflate(&wall, 0.1);
+        let grid = Grid::new(&world, &[inflated, wall], GuessOptions::default().grid_divisions);
+        let space = Space {
+            inside: world,
+            obstacles: vec![(inflated, wall)],
+        };
+        let (a, b) = ([0.0, 0.0, 1.0], [8.0, 4.0, 1.0]);
+        let flat = vec![1.0; grid.len()];
+        let pace = Pace {
+            vmax: [1.0; 3],
+            speed: None,
+        };
+        let pts = pull(
+            &space,
+            &grid,
+            &flat,
+            &grid.search(&space, a, b, &flat, Some(&pace)).unwrap(),
+        );
+        for w in pts.windows(2) {
+            assert!(space.segment_free(w[0], w[1]), "{pts:?}");
+        }
+        // Above the wall it could not take less than 8.8 s.
+        let time: f64 = pts.windows(2).map(|w| pace.time(w[0], w[1])).sum();
+        assert!(time < 8.5, "{time} s along {pts:?}");
     }
 
     #[test]

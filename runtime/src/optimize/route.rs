@@ -1063,7 +1063,6 @@ impl Router<'_> {
         Space { inside, obstacles }
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn path(
         &self,
         kin: &Kinematics,
@@ -1578,7 +1577,9 @@ pub(crate) enum Effort {
 }
 
 /// The initialiser's guesses with their exact ρ(φ_s), best first (empty when the structure
-/// gives nothing to plan).
+/// gives nothing to plan); `timed`: the first routes are the fastest corridors to fly, not
+/// the shortest ([`Grid::search`]).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn guesses<S: Specification>(
     ev: &mut Evaluator<S>,
     layout: &Layout,
@@ -1760,41 +1761,41 @@ mod tests {
 
     #[test]
     fn the_timed_search_takes_the_side_of_an_obstacle_that_is_faster_to_fly() {
-        // From (0, 0) to (8, 4) at 1 m/s per axis, past a wall across the straight line near
-        // its lower edge: below it the flight takes 5 + 3 = 8 s, above it 3.8 + 5 = 8.8 s (both
-        // sides are equally long in steps between face neighbours).
+        // From (0, 0) to (8, 4) at 1 m/s per axis, past a wall across the straight line. Both
+        // sides are the same 12 m in steps between face neighbours (monotone staircases), but
+        // with the wall at y ∈ [1.2, 3.8] the flight below it takes 5.1 + 3 ≈ 8.1 s and above
+        // it at least 3.9 + 5 = 8.9 s; with the wall at y ∈ [0.2, 2.8], the other way round.
+        // A fine grid, so that cell centres stand for the points.
         let world = Aabb {
-            lo: [-1.0, -2.0, 0.9],
-            hi: [10.0, 8.0, 1.1],
+            lo: [-1.0, -1.0, 0.9],
+            hi: [9.0, 5.0, 1.1],
         };
-        let wall = Aabb {
-            lo: [3.0, 1.8, 0.0],
-            hi: [5.0, 3.8, 3.0],
-        };
-        let inflated = inflate(&wall, 0.1);
-        let grid = Grid::new(&world, &[inflated, wall], GuessOptions::default().grid_divisions);
-        let space = Space {
-            inside: world,
-            obstacles: vec![(inflated, wall)],
-        };
-        let (a, b) = ([0.0, 0.0, 1.0], [8.0, 4.0, 1.0]);
-        let flat = vec![1.0; grid.len()];
         let pace = Pace {
             vmax: [1.0; 3],
             speed: None,
         };
-        let pts = pull(
-            &space,
-            &grid,
-            &flat,
-            &grid.search(&space, a, b, &flat, Some(&pace)).unwrap(),
-        );
-        for w in pts.windows(2) {
-            assert!(space.segment_free(w[0], w[1]), "{pts:?}");
+        for (lo, hi) in [(1.2, 3.8), (0.2, 2.8)] {
+            let wall = Aabb {
+                lo: [3.0, lo, 0.0],
+                hi: [5.0, hi, 3.0],
+            };
+            let inflated = inflate(&wall, 0.1);
+            let grid = Grid::new(&world, &[inflated, wall], 40);
+            let space = Space {
+                inside: world,
+                obstacles: vec![(inflated, wall)],
+            };
+            let (a, b) = ([0.0, 0.0, 1.0], [8.0, 4.0, 1.0]);
+            let flat = vec![1.0; grid.len()];
+            let corridor = grid.search(&space, a, b, &flat, Some(&pace)).unwrap();
+            let pts = pull(&space, &grid, &flat, &corridor);
+            for w in pts.windows(2) {
+                assert!(space.segment_free(w[0], w[1]), "{pts:?}");
+            }
+            // The slow side could not take less than 8.9 s.
+            let time: f64 = pts.windows(2).map(|w| pace.time(w[0], w[1])).sum();
+            assert!(time < 8.5, "wall y ∈ [{lo}, {hi}]: {time} s along {pts:?}");
         }
-        // Above the wall it could not take less than 8.8 s.
-        let time: f64 = pts.windows(2).map(|w| pace.time(w[0], w[1])).sum();
-        assert!(time < 8.5, "{time} s along {pts:?}");
     }
 
     #[test]

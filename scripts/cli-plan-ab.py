@@ -8,6 +8,7 @@ the two binaries alternating, whole-process wall-time medians, their ratio, and 
 sampled rho(phi) of the first round. Run from the repository root.
 """
 import re, statistics, subprocess, sys, time
+
 old, new = sys.argv[1], sys.argv[2]
 rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 3
 extra = sys.argv[4:]

@@ -12,7 +12,7 @@ use super::plan::{Plan, build};
 use super::qp::Constraints;
 use super::qp::project;
 use super::reduce::{ReducedRows, Reduction};
-use super::route::{self, Effort};
+use super::route::{self, Effort, FirstRoutes};
 use super::sqp::{Evaluator, RunOutcome, Stops, polish, run, stages};
 use super::starts::SplitMix64;
 use super::{Control, Mode, PlanError, PlannerOptions, QpSolver, Status};
@@ -214,6 +214,9 @@ impl<S: Specification + Clone> Planner<S> {
         // The evaluator of this thread: the initialiser's, the sequential starts', the
         // retries', the polish's and the plan's, so that its buffers are set up once.
         let mut ev = fresh();
+        // The first routes `first_route` builds, which the full list of guesses goes on from
+        // (built at most once, under `Guesses`' lock or right here).
+        let mut first_routes = FirstRoutes::default();
         let guesses = match guess {
             Some(g) => {
                 if g.len() != self.layout.len() || g.iter().any(|v| !v.is_finite()) {
@@ -228,11 +231,19 @@ impl<S: Specification + Clone> Planner<S> {
             // A first route that certifies is the first start's guess in both modes; one that
             // does not is in Boolean mode (see `first_route`). Robust mode otherwise ranks
             // every route before its first start.
-            None => match self.first_route(&mut ev, starts, deadline)? {
+            None => match self.first_route(&mut ev, starts, deadline, &mut first_routes)? {
                 Some((g, certified)) if certified || options.mode == Mode::Boolean => Guesses::first(g),
-                _ => Guesses::all(Self::initial_guesses_in(&mut ev, layout, options, starts, deadline)?),
+                _ => Guesses::all(Self::initial_guesses_in(
+                    &mut ev,
+                    layout,
+                    options,
+                    starts,
+                    deadline,
+                    &mut first_routes,
+                )?),
             },
         };
+        let first_routes = std::sync::Mutex::new(first_routes);
         let k_final = self.info().smoothing.k;
         let stages = stages(k_final, options);
         let best = AtomicUsize::new(usize::MAX);
@@ -267,8 +278,11 @@ impl<S: Specification + Clone> Planner<S> {
                 return Ok(None);
             }
             control.start_begun();
-            let (mut x, used_up) =
-                guesses.get(i, || Self::initial_guesses_in(ev, layout, options, starts, deadline))?;
+            let (mut x, used_up) = guesses.get(i, || {
+                // Only the one build locks it: no start waits on another here.
+                let mut first = first_routes.lock().unwrap_or_else(|e| e.into_inner());
+                Self::initial_guesses_in(ev, layout, options, starts, deadline, &mut first)
+            })?;
             if used_up {
                 perturb(layout, options, &mut x, i);
             }
@@ -393,6 +407,7 @@ impl<S: Specification + Clone> Planner<S> {
         ev: &mut Evaluator<S>,
         starts: &[InitialState],
         deadline: Option<Instant>,
+        first: &mut FirstRoutes,
     ) -> Result<Option<(Vec<f64>, bool)>, PlanError> {
         self.layout.check_init(starts)?;
         let options = &self.options;
@@ -409,19 +424,22 @@ impl<S: Specification + Clone> Planner<S> {
             deadline,
             Effort::FirstCertified,
             timed_routes(options, starts.len()),
+            first,
         );
         Ok(found.into_iter().next().map(|(g, strict)| (g, strict > 0.0)))
     }
 
     /// The starts' guesses without a caller's: the initialiser's routes (distinct homotopy
     /// classes, orders and choices, best first), else the directed guess, else hover; `ev`
-    /// evaluates them (any evaluator of this planner's specification and starts).
+    /// evaluates them (any evaluator of this planner's specification and starts); the routing
+    /// goes on from the first routes `first_route` recorded in `first`, if any.
     fn initial_guesses_in(
         ev: &mut Evaluator<S>,
         layout: &Layout,
         options: &PlannerOptions,
         starts: &[InitialState],
         deadline: Option<Instant>,
+        first: &mut FirstRoutes,
     ) -> Result<Vec<Vec<f64>>, PlanError> {
         layout.check_init(starts)?;
         let world = ev.spec.info().world;
@@ -446,6 +464,7 @@ impl<S: Specification + Clone> Planner<S> {
             deadline,
             Effort::All,
             timed_routes(options, starts.len()),
+            first,
         )
         .into_iter()
         .map(|(g, _)| g)

@@ -74,7 +74,8 @@
 //! continuation stage; the planner's start i flies candidate i. Without a caller's guess the
 //! planner first builds only the first route of each choice ([`Effort::FirstCertified`]): a
 //! guess whose exact ρ(φ_s) is already positive certifies at once in Boolean mode, and the
-//! alternative routes are built only when a later start asks for them. When none certifies,
+//! alternative routes are built only when a later start asks for them, going on from the first
+//! routes already built ([`FirstRoutes`]). When none certifies,
 //! Boolean mode's first start flies the best of those first routes (by exact ρ(φ_s)) whose
 //! drones keep the separation along their routes (or whose exact ρ(φ_s) is lower than any
 //! separation predicate can be, so that it fails elsewhere), rather than wait for the
@@ -1576,9 +1577,29 @@ pub(crate) enum Effort {
     All,
 }
 
+/// The first route variant of every drone per obligation set, as an [`Effort::FirstCertified`]
+/// pass built them, kept for an [`Effort::All`] pass of the same solve (same layout, starts,
+/// options and `timed`), which goes on from them instead of routing every drone again.
+/// Variant 0 starts from a flat penalty in both passes, so the routes, the penalties they
+/// leave and the first guess's exact ρ(φ_s) are the same bits either way.
+#[derive(Default)]
+pub(crate) struct FirstRoutes {
+    /// Per obligation set, in order, up to where the first pass stopped (a certified guess or
+    /// the deadline).
+    sets: Vec<FirstSet>,
+}
+
+struct FirstSet {
+    /// Per drone: its variant-0 route and the grid penalty after it.
+    drones: Vec<(Option<Route>, Vec<f64>)>,
+    /// The guess of every drone's variant 0 and its exact ρ(φ_s), once evaluated.
+    evaluated: Option<(Vec<f64>, f64)>,
+}
+
 /// The initialiser's guesses with their exact ρ(φ_s), best first (empty when the structure
 /// gives nothing to plan); `timed`: the first routes are the fastest corridors to fly, not
-/// the shortest ([`Grid::search`]).
+/// the shortest ([`Grid::search`]). An [`Effort::FirstCertified`] pass records its routes in
+/// `first`; an [`Effort::All`] pass takes them from there.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn guesses<S: Specification>(
     ev: &mut Evaluator<S>,
@@ -1589,6 +1610,7 @@ pub(crate) fn guesses<S: Specification>(
     deadline: Option<Instant>,
     effort: Effort,
     timed: bool,
+    first: &mut FirstRoutes,
 ) -> Vec<(Vec<f64>, f64)> {
     let info = ev.spec.info().clone();
     // The formula's task with the mission's `via` hints: routes pass the hinted regions too.
@@ -1656,22 +1678,48 @@ pub(crate) fn guesses<S: Specification>(
     } else {
         0.0
     };
-    for ob in &sets {
+    if effort == Effort::FirstCertified {
+        first.sets.clear();
+    }
+    for (i, ob) in sets.iter().enumerate() {
         if deadline.is_some_and(|d| Instant::now() >= d) {
             break;
         }
         let tg = targets(&info, ob, &inner, c, gap);
+        // The first pass's routes of this set, if it got this far.
+        let mut recorded = match effort {
+            Effort::All => first.sets.get_mut(i).map(|f| std::mem::take(&mut f.drones)),
+            Effort::FirstCertified => None,
+        };
+        let mut kept = Vec::new();
         // routes[d][j]: drone d's route variant j (None: nothing to plan, or no finite target).
         let routes: Vec<Vec<Option<Route>>> = starts
             .iter()
             .enumerate()
             .map(|(d, s)| {
-                let mut penalty = vec![1.0; grid.len()];
-                (0..variants)
-                    .map(|j| router.route(d, s, ob, &tg, &mut penalty, j))
-                    .collect()
+                let (mut variant_routes, mut penalty) = match recorded.as_mut().and_then(|r| r.get_mut(d)) {
+                    Some((r, p)) => (vec![r.take()], std::mem::take(p)),
+                    None => (Vec::new(), vec![1.0; grid.len()]),
+                };
+                for j in variant_routes.len()..variants {
+                    variant_routes.push(router.route(d, s, ob, &tg, &mut penalty, j));
+                }
+                if effort == Effort::FirstCertified {
+                    kept.push((variant_routes[0].clone(), penalty));
+                }
+                variant_routes
             })
             .collect();
+        let known = match effort {
+            Effort::All => first.sets.get_mut(i).and_then(|f| f.evaluated.take()),
+            Effort::FirstCertified => {
+                first.sets.push(FirstSet {
+                    drones: kept,
+                    evaluated: None,
+                });
+                None
+            }
+        };
         // The same variant for every drone, and (with separation, and a choice to make) a
         // greedy choice per drone that keeps clear of the drones chosen before it.
         let mut combos: Vec<Vec<usize>> = (0..variants).map(|j| vec![j; drones]).collect();
@@ -1690,8 +1738,14 @@ pub(crate) fn guesses<S: Specification>(
             if scored.iter().any(|s| s.3 == x) {
                 continue;
             }
-            let strict = ev.strict(&x).unwrap_or(f64::NEG_INFINITY);
+            let strict = match &known {
+                Some((g, strict)) if *g == x => *strict,
+                _ => ev.strict(&x).unwrap_or(f64::NEG_INFINITY),
+            };
             if effort == Effort::FirstCertified {
+                if let Some(f) = first.sets.last_mut() {
+                    f.evaluated = Some((x.clone(), strict));
+                }
                 if strict > 0.0 {
                     return vec![(x, strict)];
                 }

@@ -107,28 +107,29 @@ impl<S: Specification> Evaluator<S> {
 
     /// Exact ρ(φ_s) at the reduced point z.
     pub(crate) fn strict_z(&mut self, red: &Reduction, z: &[f64]) -> Result<f64, PlanError> {
-        let x = self.expand(red, z);
-        let r = self.sample(&x).map(|()| {
-            let s = Samples {
-                pos: &self.pos,
-                vel: &self.vel,
-            };
-            self.spec.strict_robustness(s)
-        });
-        self.xbuf = x;
-        r
+        self.exact_at_z(red, z, |spec, s| spec.strict_robustness(s))
     }
 
     /// Exact ρ(φ_s) at the reduced point z when it is positive (the certificate), `None` when
     /// it is not ([`Specification::strict_robustness_if_positive`]).
     pub(crate) fn strict_if_positive_z(&mut self, red: &Reduction, z: &[f64]) -> Result<Option<f64>, PlanError> {
+        self.exact_at_z(red, z, |spec, s| spec.strict_robustness_if_positive(s))
+    }
+
+    /// Samples the spline at the reduced point z and reads one exact figure of the samples.
+    fn exact_at_z<T>(
+        &mut self,
+        red: &Reduction,
+        z: &[f64],
+        read: impl FnOnce(&mut S, Samples<'_>) -> T,
+    ) -> Result<T, PlanError> {
         let x = self.expand(red, z);
         let r = self.sample(&x).map(|()| {
             let s = Samples {
                 pos: &self.pos,
                 vel: &self.vel,
             };
-            self.spec.strict_robustness_if_positive(s)
+            read(&mut self.spec, s)
         });
         self.xbuf = x;
         r

@@ -1597,7 +1597,8 @@ struct FirstSet {
 }
 
 /// The initialiser's guesses with their exact ρ(φ_s), best first (empty when the structure
-/// gives nothing to plan); `timed`: the first routes are the fastest corridors to fly, not
+/// gives nothing to plan; an [`Effort::All`] pass gives −∞ for a value it did not need: one
+/// that is not positive); `timed`: the first routes are the fastest corridors to fly, not
 /// the shortest ([`Grid::search`]). An [`Effort::FirstCertified`] pass records its routes in
 /// `first`; an [`Effort::All`] pass takes them from there.
 #[allow(clippy::too_many_arguments)]
@@ -1740,6 +1741,9 @@ pub(crate) fn guesses<S: Specification>(
             }
             let strict = match &known {
                 Some((g, strict)) if *g == x => *strict,
+                // The full ranking reads only whether a guess certifies (its value is not
+                // returned to anyone), and the test stops at the first conjunct that fails.
+                _ if effort == Effort::All => ev.strict_if_positive(&x).ok().flatten().unwrap_or(f64::NEG_INFINITY),
                 _ => ev.strict(&x).unwrap_or(f64::NEG_INFINITY),
             };
             if effort == Effort::FirstCertified {

@@ -24,6 +24,56 @@ pub(crate) struct Evaluator<S> {
     gvel: Vec<f64>,
     xbuf: Vec<f64>,
     gxbuf: Vec<f64>,
+    memo: Memo,
+}
+
+/// What the last exact ρ(φ_s) and the last smooth value were, by the decision vector they were
+/// computed at (bitwise): a specification is a function of the samples, and the samples of x,
+/// so a figure asked for again at the same x is the one already computed, bit for bit. The
+/// initialiser scores its guess, the first start tests the same point for its certificate, and
+/// the plan reports ρ(φ_s) and ρ̃ at the final iterate the search last evaluated.
+#[derive(Default)]
+struct Memo {
+    strict_x: Vec<f64>,
+    strict: Option<Strict>,
+    smooth_x: Vec<f64>,
+    /// (k's bits, kind, value).
+    smooth: Option<(u64, SmoothingKind, f64)>,
+}
+
+/// An exact ρ(φ_s) as far as it was computed.
+#[derive(Clone, Copy)]
+enum Strict {
+    Value(f64),
+    /// Zero, negative or NaN: the certificate test stops before the value.
+    NotPositive,
+}
+
+impl Memo {
+    fn strict_at(&self, x: &[f64]) -> Option<Strict> {
+        self.strict.filter(|_| same_bits(&self.strict_x, x))
+    }
+    fn set_strict(&mut self, x: &[f64], v: Strict) {
+        self.strict_x.clear();
+        self.strict_x.extend_from_slice(x);
+        self.strict = Some(v);
+    }
+    fn smooth_at(&self, x: &[f64], k: f64, kind: SmoothingKind) -> Option<f64> {
+        match self.smooth {
+            Some((kb, kd, v)) if kb == k.to_bits() && kd == kind && same_bits(&self.smooth_x, x) => Some(v),
+            _ => None,
+        }
+    }
+    fn set_smooth(&mut self, x: &[f64], k: f64, kind: SmoothingKind, v: f64) {
+        self.smooth_x.clear();
+        self.smooth_x.extend_from_slice(x);
+        self.smooth = Some((k.to_bits(), kind, v));
+    }
+}
+
+/// Equal bit for bit (so −0 ≠ +0, and a NaN matches only the same NaN).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
 }
 
 impl<S: Specification> Evaluator<S> {
@@ -42,6 +92,7 @@ impl<S: Specification> Evaluator<S> {
             gvel: vec![0.0; nv],
             xbuf: Vec::new(),
             gxbuf: Vec::new(),
+            memo: Memo::default(),
         }
     }
 
@@ -59,12 +110,17 @@ impl<S: Specification> Evaluator<S> {
 
     /// ρ̃_k(φ_s)(L·x) in the smoothing `kind`.
     pub(crate) fn smooth_as(&mut self, x: &[f64], k: f64, kind: SmoothingKind) -> Result<f64, PlanError> {
+        if let Some(v) = self.memo.smooth_at(x, k, kind) {
+            return Ok(v);
+        }
         self.sample(x)?;
         let s = Samples {
             pos: &self.pos,
             vel: &self.vel,
         };
-        Ok(self.spec.smooth_robustness_as(s, k, kind))
+        let v = self.spec.smooth_robustness_as(s, k, kind);
+        self.memo.set_smooth(x, k, kind, v);
+        Ok(v)
     }
 
     /// ρ̃_k and its gradient Lᵀ·∇ρ̃ with respect to x, written into `gx`.
@@ -79,6 +135,7 @@ impl<S: Specification> Evaluator<S> {
             vel: &mut self.gvel,
         };
         let value = self.spec.smooth_gradient_as(s, k, kind, g);
+        self.memo.set_smooth(x, k, kind, value);
         let gvel = self.uses_velocity.then_some(&self.gvel[..]);
         self.map.apply_transpose(&self.gpos, gvel, None, gx)?;
         Ok(value)
@@ -107,32 +164,36 @@ impl<S: Specification> Evaluator<S> {
 
     /// Exact ρ(φ_s) at the reduced point z.
     pub(crate) fn strict_z(&mut self, red: &Reduction, z: &[f64]) -> Result<f64, PlanError> {
-        self.exact_at_z(red, z, |spec, s| spec.strict_robustness(s))
+        let x = self.expand(red, z);
+        let r = self.strict(&x);
+        self.xbuf = x;
+        r
     }
 
     /// Exact ρ(φ_s) at the reduced point z when it is positive (the certificate), `None` when
     /// it is not ([`Specification::strict_robustness_if_positive`]).
     pub(crate) fn strict_if_positive_z(&mut self, red: &Reduction, z: &[f64]) -> Result<Option<f64>, PlanError> {
-        self.exact_at_z(red, z, |spec, s| spec.strict_robustness_if_positive(s))
-    }
-
-    /// Samples the spline at the reduced point z and reads one exact figure of the samples.
-    fn exact_at_z<T>(
-        &mut self,
-        red: &Reduction,
-        z: &[f64],
-        read: impl FnOnce(&mut S, Samples<'_>) -> T,
-    ) -> Result<T, PlanError> {
         let x = self.expand(red, z);
-        let r = self.sample(&x).map(|()| {
-            let s = Samples {
-                pos: &self.pos,
-                vel: &self.vel,
-            };
-            read(&mut self.spec, s)
-        });
+        let r = self.strict_if_positive(&x);
         self.xbuf = x;
         r
+    }
+
+    /// Exact ρ(φ_s) at x when it is positive, `None` when it is not.
+    pub(crate) fn strict_if_positive(&mut self, x: &[f64]) -> Result<Option<f64>, PlanError> {
+        match self.memo.strict_at(x) {
+            Some(Strict::Value(v)) => return Ok((v > 0.0).then_some(v)),
+            Some(Strict::NotPositive) => return Ok(None),
+            None => {}
+        }
+        self.sample(x)?;
+        let s = Samples {
+            pos: &self.pos,
+            vel: &self.vel,
+        };
+        let r = self.spec.strict_robustness_if_positive(s);
+        self.memo.set_strict(x, r.map_or(Strict::NotPositive, Strict::Value));
+        Ok(r)
     }
 
     /// Boolean mode's certificate test at the reduced point z: exact ρ(φ_s) when positive, and
@@ -203,22 +264,40 @@ impl<S: Specification> Evaluator<S> {
 
     /// Exact ρ(φ_s) on the samples: the certificate alone.
     pub(crate) fn strict(&mut self, x: &[f64]) -> Result<f64, PlanError> {
+        if let Some(Strict::Value(v)) = self.memo.strict_at(x) {
+            return Ok(v);
+        }
         self.sample(x)?;
         let s = Samples {
             pos: &self.pos,
             vel: &self.vel,
         };
-        Ok(self.spec.strict_robustness(s))
+        let v = self.spec.strict_robustness(s);
+        self.memo.set_strict(x, Strict::Value(v));
+        Ok(v)
     }
 
     /// Exact (ρ(φ), ρ(φ_s)) on the samples.
     pub(crate) fn exact(&mut self, x: &[f64]) -> Result<(f64, f64), PlanError> {
+        let known = match self.memo.strict_at(x) {
+            Some(Strict::Value(v)) => Some(v),
+            _ => None,
+        };
         self.sample(x)?;
         let s = Samples {
             pos: &self.pos,
             vel: &self.vel,
         };
-        Ok((self.spec.robustness(s), self.spec.strict_robustness(s)))
+        let sampled = self.spec.robustness(s);
+        let strict = match known {
+            Some(v) => v,
+            None => {
+                let v = self.spec.strict_robustness(s);
+                self.memo.set_strict(x, Strict::Value(v));
+                v
+            }
+        };
+        Ok((sampled, strict))
     }
 }
 

@@ -154,25 +154,36 @@ pub struct LinearConstraints {
     info: Vec<RowInfo>,
 }
 
-/// A row under construction: entries on variables plus a constant from the data.
+/// A row under construction: entries on variables plus a constant from the data. Inline
+/// storage: the rows have at most four terms, and building a mission's few thousand rows
+/// through heap vectors cost more than the planning of a Boolean run that certifies at once.
 #[derive(Default)]
 struct Terms {
-    entries: Vec<(usize, f64)>,
+    cols: [usize; MAX_TERMS],
+    vals: [f64; MAX_TERMS],
+    len: usize,
     constant: f64,
 }
 
+/// The most terms a feasibility row has (velocity consistency: v_k, p_k, p_{k−1}, v_{k−1}).
+const MAX_TERMS: usize = 4;
+
 impl Terms {
     fn var(&mut self, col: usize, v: f64) -> &mut Self {
-        self.entries.push((col, v));
+        self.cols[self.len] = col;
+        self.vals[self.len] = v;
+        self.len += 1;
         self
     }
     /// `v·value`, where `value` is a variable from `var` or, for waypoint 0, data.
     fn term(&mut self, q: Quantity, v: f64) -> &mut Self {
         match q {
-            Quantity::Var(c) => self.entries.push((c, v)),
-            Quantity::Data(d) => self.constant += v * d,
+            Quantity::Var(c) => self.var(c, v),
+            Quantity::Data(d) => {
+                self.constant += v * d;
+                self
+            }
         }
-        self
     }
 }
 
@@ -219,6 +230,10 @@ impl LinearConstraints {
         let free = layout.motion() == Motion::FreeVelocity;
         let n = layout.segments();
         let mut out = Self::empty(*layout);
+        // At most 8 rows (free velocity: V, A, E, terminal, world, 3 control points) or 2
+        // (stop-and-go) per drone, segment and axis, of at most 3 terms on average.
+        let rows = drones.len() * n * 3 * if free { 8 } else { 2 };
+        out.reserve(rows, 3 * rows);
         for (d, drone) in drones.iter().enumerate() {
             let p = |k: usize, a: usize| {
                 if k == 0 {
@@ -321,9 +336,23 @@ impl LinearConstraints {
         Self::feasibility(&layout, &info.drones, init, &options)
     }
 
+    fn reserve(&mut self, rows: usize, entries: usize) {
+        self.row_start.reserve(rows);
+        self.lower.reserve(rows);
+        self.upper.reserve(rows);
+        self.info.reserve(rows);
+        self.cols.reserve(entries);
+        self.vals.reserve(entries);
+    }
+
     fn push_terms(&mut self, info: RowInfo, t: &Terms, lower: f64, upper: f64) {
-        let (cols, vals): (Vec<usize>, Vec<f64>) = t.entries.iter().copied().unzip();
-        self.push_unchecked(info, &cols, &vals, lower - t.constant, upper - t.constant);
+        self.push_unchecked(
+            info,
+            &t.cols[..t.len],
+            &t.vals[..t.len],
+            lower - t.constant,
+            upper - t.constant,
+        );
     }
 
     fn push_unchecked(&mut self, info: RowInfo, cols: &[usize], vals: &[f64], lower: f64, upper: f64) {

@@ -399,13 +399,72 @@ impl Space {
     }
 }
 
+/// `l.partition_point(|&x| x <= p)` for a sorted `l`, walked from `hint` (any index up to
+/// `l.len()`): the same index, in as many steps as it lies from the hint.
+fn partition_point_from(l: &[f64], p: f64, hint: usize) -> usize {
+    if p.is_nan() {
+        // No x ≤ NaN: every line is on the far side.
+        return 0;
+    }
+    let mut j = hint.min(l.len());
+    while j < l.len() && l[j] <= p {
+        j += 1;
+    }
+    while j > 0 && l[j - 1] > p {
+        j -= 1;
+    }
+    j
+}
+
 fn strictly_in(b: &Aabb, p: [f64; 3]) -> bool {
     (0..3).all(|i| b.lo[i] < p[i] && p[i] < b.hi[i])
+}
+
+/// One of the A* search's steps between neighbouring cells, tabulated for a grid's strides.
+struct Step {
+    /// The axes it moves down along, and up along (bit a: axis a).
+    down: u8,
+    up: u8,
+    /// The change of the cell index.
+    delta: isize,
+    /// The index changes to the other cells of the box the step spans: the cell moved along
+    /// every proper, non-empty subset of its axes (a diagonal's corners).
+    vias: [isize; 6],
+    nvias: usize,
+}
+
+impl Step {
+    fn new(offset: [i64; 3], strides: [usize; 3]) -> Self {
+        let along = |m: usize| -> isize {
+            (0..3)
+                .filter(|&a| m >> a & 1 == 1)
+                .map(|a| offset[a] as isize * strides[a] as isize)
+                .sum()
+        };
+        let moved: usize = (0..3).filter(|&a| offset[a] != 0).map(|a| 1 << a).sum();
+        let mut vias = [0; 6];
+        let mut nvias = 0;
+        for m in (1..moved).filter(|m| m & !moved == 0) {
+            vias[nvias] = along(m);
+            nvias += 1;
+        }
+        let bits = |sign: i64| (0..3).filter(|&a| offset[a] == sign).map(|a| 1u8 << a).sum();
+        Self {
+            down: bits(-1),
+            up: bits(1),
+            delta: along(moved),
+            vias,
+            nvias,
+        }
+    }
 }
 
 /// A rectilinear grid over the world along every obstacle face.
 struct Grid {
     lines: [Vec<f64>; 3],
+    /// Every cell's centre, by index ([`center`](Self::center) of [`cell`](Self::cell)):
+    /// computed once for the many searches over one grid.
+    centers: Vec<[f64; 3]>,
     /// The spacing of the samples by which a segment's cells are found: a quarter of the
     /// smallest cell ([`CROSSING_SAMPLES_PER_CELL`]).
     sample_step: f64,
@@ -441,10 +500,13 @@ impl Grid {
             .flat_map(|ax| lines[ax].windows(2).map(|w| w[1] - w[0]))
             .fold(f64::INFINITY, f64::min)
             .max(SMALLEST_CELL);
-        Self {
+        let mut grid = Self {
             lines,
+            centers: Vec::new(),
             sample_step: smallest / CROSSING_SAMPLES_PER_CELL,
-        }
+        };
+        grid.centers = (0..grid.len()).map(|i| grid.center(grid.cell(i))).collect();
+        grid
     }
     fn dims(&self) -> [usize; 3] {
         std::array::from_fn(|a| self.lines[a].len() - 1)
@@ -467,9 +529,18 @@ impl Grid {
     /// quarter of the smallest cell); consecutive samples may share a cell.
     fn for_each_sample_cell(&self, a: [f64; 3], b: [f64; 3], mut f: impl FnMut(usize)) {
         let steps = ((dist(a, b) / self.sample_step).ceil() as usize).clamp(1, MAX_CROSSING_SAMPLES);
+        // Each sample's partition points start from the previous sample's: consecutive samples
+        // share a cell or sit next to it, and the walk ends where a binary search would.
+        let mut at = [0usize; 3];
         for i in 0..=steps {
             let u = i as f64 / steps as f64;
-            f(self.index(self.locate(std::array::from_fn(|ax| a[ax] + u * (b[ax] - a[ax])))));
+            let p: [f64; 3] = std::array::from_fn(|ax| a[ax] + u * (b[ax] - a[ax]));
+            let c = std::array::from_fn(|ax| {
+                let l = &self.lines[ax];
+                at[ax] = partition_point_from(l, p[ax], at[ax]);
+                at[ax].saturating_sub(1).min(l.len() - 2)
+            });
+            f(self.index(c));
         }
     }
 
@@ -517,8 +588,9 @@ impl Grid {
         if start == goal {
             return Some(vec![a, b]);
         }
+        let centers = &self.centers;
         let free: Vec<bool> = (0..n)
-            .map(|i| i == start || i == goal || !space.blocks(self.center(self.cell(i))))
+            .map(|i| i == start || i == goal || !space.blocks(centers[i]))
             .collect();
         // Costs are pairs compared in order: timed, (flight time, length), so that among
         // corridors equally fast to fly (with per-axis bounds many are, every one in the
@@ -529,13 +601,17 @@ impl Grid {
         };
         let add = |x: (f64, f64), y: (f64, f64)| (x.0 + y.0, x.1 + y.1);
         let less = |x: (f64, f64), y: (f64, f64)| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)).is_lt();
-        // Offsets of the steps, as (dx, dy, dz) in {-1, 0, 1}: the face neighbours, or all 26.
-        let offsets: Vec<[i64; 3]> = (0..27usize)
+        let dims = self.dims();
+        let strides = [1, dims[0], dims[0] * dims[1]];
+        // The steps, as offsets (dx, dy, dz) in {-1, 0, 1}: the face neighbours, or all 26; each
+        // with what the search reads of it, tabulated once (see `Step`).
+        let steps: Vec<Step> = (0..27usize)
             .map(|k| [k % 3, k / 3 % 3, k / 9].map(|o| o as i64 - 1))
             .filter(|o| {
                 let moved = o.iter().filter(|&&x| x != 0).count();
                 moved == 1 || (pace.is_some() && moved > 1)
             })
+            .map(|o| Step::new(o, strides))
             .collect();
         let mut g = vec![(f64::INFINITY, f64::INFINITY); n];
         let mut from = vec![usize::MAX; n];
@@ -560,9 +636,8 @@ impl Grid {
         }
         let mut open = BinaryHeap::new();
         g[start] = (0.0, 0.0);
-        let goal_c = self.center(self.cell(goal));
-        open.push(Entry(cost_of(self.center(self.cell(start)), goal_c), start));
-        let dims = self.dims();
+        let goal_c = centers[goal];
+        open.push(Entry(cost_of(centers[start], goal_c), start));
         while let Some(Entry(_, i)) = open.pop() {
             if i == goal {
                 break;
@@ -573,41 +648,30 @@ impl Grid {
                 continue;
             }
             let c = self.cell(i);
-            let pc = self.center(c);
-            for offset in &offsets {
-                let mut nc = c;
-                let mut inside = true;
-                for (axis, o) in offset.iter().enumerate() {
-                    let j = c[axis] as i64 + o;
-                    inside &= j >= 0 && j < dims[axis] as i64;
-                    nc[axis] = j.max(0) as usize;
-                }
-                if !inside {
+            let pc = centers[i];
+            // The axes along which this cell has a neighbour below, and above.
+            let (mut below, mut above) = (0u8, 0u8);
+            for axis in 0..3 {
+                below |= u8::from(c[axis] > 0) << axis;
+                above |= u8::from(c[axis] + 1 < dims[axis]) << axis;
+            }
+            for step in &steps {
+                if step.down & !below != 0 || step.up & !above != 0 {
                     continue;
                 }
-                let ni = self.index(nc);
+                let ni = i.wrapping_add_signed(step.delta);
                 if !free[ni] || closed[ni] {
                     continue;
                 }
                 // The straight line between the centres stays in the box of cells the step
                 // spans (each entirely free or entirely blocked): a diagonal step is taken
                 // when every cell of that box is free, not only its ends.
-                let moved: usize = (0..3).filter(|&axis| offset[axis] != 0).map(|axis| 1 << axis).sum();
-                let spans_blocked = (1..moved).filter(|m| m & !moved == 0).any(|m| {
-                    let mut via = c;
-                    for (axis, v) in via.iter_mut().enumerate() {
-                        if m >> axis & 1 == 1 {
-                            *v = nc[axis];
-                        }
-                    }
-                    !free[self.index(via)]
-                });
-                if spans_blocked {
+                if step.vias[..step.nvias].iter().any(|&d| !free[i.wrapping_add_signed(d)]) {
                     continue;
                 }
-                let q = self.center(nc);
-                let step = cost_of(pc, q);
-                let cost = add(g[i], (step.0 * penalty[ni], step.1 * penalty[ni]));
+                let q = centers[ni];
+                let leg = cost_of(pc, q);
+                let cost = add(g[i], (leg.0 * penalty[ni], leg.1 * penalty[ni]));
                 if less(cost, g[ni]) {
                     g[ni] = cost;
                     from[ni] = i;
@@ -630,7 +694,7 @@ impl Grid {
         pts.extend(
             cells[1..cells.len().saturating_sub(1)]
                 .iter()
-                .map(|&c| self.center(self.cell(c))),
+                .map(|&c| centers[c]),
         );
         pts.push(b);
         Some(pts)
@@ -1788,6 +1852,17 @@ pub(crate) fn guesses<S: Specification>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_walked_partition_point_is_the_binary_searched_one() {
+        let l = [-5.0, -2.5, -1.0, 0.0, 0.5, 2.0, 4.75, 5.0];
+        let probes = [-6.0, -5.0, -3.0, -2.5, -0.0, 0.0, 0.25, 2.0, 3.0, 5.0, 7.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        for p in probes {
+            for hint in 0..=l.len() + 2 {
+                assert_eq!(partition_point_from(&l, p, hint), l.partition_point(|&x| x <= p), "p = {p}, hint {hint}");
+            }
+        }
+    }
 
     #[test]
     fn the_grid_routes_around_an_obstacle_on_the_straight_line() {

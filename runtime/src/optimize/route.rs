@@ -691,11 +691,7 @@ impl Grid {
         }
         cells.reverse();
         let mut pts = vec![a];
-        pts.extend(
-            cells[1..cells.len().saturating_sub(1)]
-                .iter()
-                .map(|&c| centers[c]),
-        );
+        pts.extend(cells[1..cells.len().saturating_sub(1)].iter().map(|&c| centers[c]));
         pts.push(b);
         Some(pts)
     }
@@ -1856,10 +1852,29 @@ mod tests {
     #[test]
     fn the_walked_partition_point_is_the_binary_searched_one() {
         let l = [-5.0, -2.5, -1.0, 0.0, 0.5, 2.0, 4.75, 5.0];
-        let probes = [-6.0, -5.0, -3.0, -2.5, -0.0, 0.0, 0.25, 2.0, 3.0, 5.0, 7.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        let probes = [
+            -6.0,
+            -5.0,
+            -3.0,
+            -2.5,
+            -0.0,
+            0.0,
+            0.25,
+            2.0,
+            3.0,
+            5.0,
+            7.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
         for p in probes {
             for hint in 0..=l.len() + 2 {
-                assert_eq!(partition_point_from(&l, p, hint), l.partition_point(|&x| x <= p), "p = {p}, hint {hint}");
+                assert_eq!(
+                    partition_point_from(&l, p, hint),
+                    l.partition_point(|&x| x <= p),
+                    "p = {p}, hint {hint}"
+                );
             }
         }
     }

@@ -682,3 +682,110 @@ fn search_smoothing<S: Specification>(ev: &Evaluator<S>, search: SearchSmoothing
         _ => ev.spec.info().smoothing.kind,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::{Aabb, DroneInfo, MissionInfo, Motion, SampleGrid, SmoothingInfo};
+    use crate::trajectory::Layout;
+
+    /// A specification whose figures are sums of the samples, counting its evaluations.
+    struct Counting {
+        info: MissionInfo,
+        passes: usize,
+    }
+
+    impl Counting {
+        fn figure(&mut self, s: Samples<'_>, scale: f64) -> f64 {
+            self.passes += 1;
+            scale * s.pos.iter().sum::<f64>()
+        }
+    }
+
+    impl Specification for Counting {
+        fn info(&self) -> &MissionInfo {
+            &self.info
+        }
+        fn robustness(&mut self, s: Samples<'_>) -> f64 {
+            self.figure(s, 1.0)
+        }
+        fn strict_robustness(&mut self, s: Samples<'_>) -> f64 {
+            self.figure(s, 0.5)
+        }
+        fn smooth_robustness(&mut self, s: Samples<'_>, k: f64) -> f64 {
+            self.figure(s, 0.25 / k)
+        }
+        fn smooth_gradient(&mut self, s: Samples<'_>, k: f64, grad: SampleGradient<'_>) -> f64 {
+            grad.pos.fill(0.25 / k);
+            grad.vel.fill(0.0);
+            self.figure(s, 0.25 / k)
+        }
+    }
+
+    fn evaluator() -> Evaluator<Counting> {
+        let smoothing = SmoothingInfo {
+            kind: SmoothingKind::Sound,
+            k: 10.0,
+            lower_path: 1.0,
+            upper_path: 0.0,
+        };
+        let world = Aabb {
+            lo: [-10.0; 3],
+            hi: [10.0; 3],
+        };
+        let drones = vec![DroneInfo::new("d", [1.0; 3], [2.0; 3])];
+        let grid = SampleGrid::new(1.0, 0.25, 3.0).unwrap();
+        let info = MissionInfo::new("m", drones, world, grid, Motion::FreeVelocity, smoothing);
+        let layout = Layout::from_mission(&info).unwrap();
+        let init = vec![InitialState::at_rest([0.0; 3])];
+        Evaluator::new(Counting { info, passes: 0 }, SplineMap::new(layout), init)
+    }
+
+    #[test]
+    fn figures_asked_again_at_the_same_point_are_not_evaluated_again() {
+        let mut ev = evaluator();
+        let n = ev.map.layout().len();
+        let x: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+        let strict = ev.strict(&x).unwrap();
+        assert!(strict > 0.0);
+        assert_eq!(ev.spec.passes, 1);
+        // The certificate test and the plan's figures at the same x reuse it.
+        assert_eq!(ev.strict_if_positive(&x).unwrap(), Some(strict));
+        let (sampled, again) = ev.exact(&x).unwrap();
+        assert_eq!(again.to_bits(), strict.to_bits());
+        assert_eq!(ev.spec.passes, 2, "only ρ(φ) is new");
+        assert_eq!(sampled.to_bits(), (2.0 * strict).to_bits());
+        // A smooth value after a gradient at the same point and sharpness.
+        let mut g = vec![0.0; n];
+        let v = ev.gradient(&x, 10.0, SmoothingKind::Sound, &mut g).unwrap();
+        assert_eq!(
+            ev.smooth_as(&x, 10.0, SmoothingKind::Sound).unwrap().to_bits(),
+            v.to_bits()
+        );
+        assert_eq!(ev.spec.passes, 3);
+        // Another sharpness, another kind, or another point is evaluated.
+        ev.smooth_as(&x, 20.0, SmoothingKind::Sound).unwrap();
+        ev.smooth_as(&x, 20.0, SmoothingKind::LogSumExp).unwrap();
+        assert_eq!(ev.spec.passes, 5);
+        let mut y = x.clone();
+        y[0] = -0.0;
+        assert_eq!(x[0].to_bits(), 0.0f64.to_bits());
+        ev.strict(&y).unwrap();
+        assert_eq!(ev.spec.passes, 6, "−0 is another point, bit for bit");
+        ev.strict(&x).unwrap();
+        assert_eq!(ev.spec.passes, 7, "only the last point is remembered");
+    }
+
+    #[test]
+    fn a_certificate_test_that_failed_is_remembered_without_a_value() {
+        let mut ev = evaluator();
+        let n = ev.map.layout().len();
+        let x = vec![-1.0; n];
+        assert_eq!(ev.strict_if_positive(&x).unwrap(), None);
+        assert_eq!(ev.strict_if_positive(&x).unwrap(), None);
+        assert_eq!(ev.spec.passes, 1);
+        // The value itself was not computed: asking for it evaluates.
+        assert!(ev.strict(&x).unwrap() < 0.0);
+        assert_eq!(ev.spec.passes, 2);
+    }
+}

@@ -171,6 +171,9 @@ pub(crate) struct Bounds {
     range: Vec<Option<(usize, usize)>>,
     vals: Vec<Vec<f64>>,
     wins: Vec<Option<Win>>,
+    /// Per node, the elements of its range its bound was computed on (`None`, or no entry:
+    /// all of them); the others hold NaN and are never the extreme the root's bound reads.
+    masks: Vec<Option<Runs>>,
 }
 
 /// Where the root's bound comes from: a predicate on an element.
@@ -231,6 +234,109 @@ fn sliding(vals: &[f64], base: usize, windows: impl Iterator<Item = Option<(usiz
         );
     }
     out
+}
+
+/// Disjoint inclusive ranges of grid elements, in order.
+type Runs = Vec<(usize, usize)>;
+
+/// [`sliding`] on the elements of `runs` only (NaN on the other elements of the node's range,
+/// which starts at `lo`), reading only the child's elements of `child` (all for `None`):
+/// `windows[e − lo]` is element e's window.
+fn sliding_on(
+    vals: &[f64],
+    base: usize,
+    child: Option<&[(usize, usize)]>,
+    windows: &[Option<(usize, usize)>],
+    lo: usize,
+    runs: &[(usize, usize)],
+    max: bool,
+) -> Vec<f64> {
+    let better = |a: f64, b: f64| if max { a >= b } else { a <= b };
+    let none = if max { f64::NEG_INFINITY } else { f64::INFINITY };
+    let mut dq: VecDeque<usize> = VecDeque::new();
+    let mut next = base;
+    // The child's run holding or following `next`.
+    let mut run = 0;
+    let mut out = vec![f64::NAN; windows.len()];
+    for &(a, b) in runs {
+        for e in a..=b {
+            let Some((wlo, whi)) = windows[e - lo] else {
+                out[e - lo] = none;
+                continue;
+            };
+            while next <= whi {
+                if let Some(cr) = child {
+                    while run < cr.len() && cr[run].1 < next {
+                        run += 1;
+                    }
+                    match cr.get(run) {
+                        None => {
+                            next = whi + 1;
+                            break;
+                        }
+                        Some(&(s, _)) if s > next => {
+                            next = s;
+                            continue;
+                        }
+                        _ => {}
+                    }
+                }
+                let v = vals[next - base];
+                while dq.back().is_some_and(|&j| better(v, vals[j - base])) {
+                    dq.pop_back();
+                }
+                dq.push_back(next);
+                next += 1;
+            }
+            while dq.front().is_some_and(|&j| j < wlo) {
+                dq.pop_front();
+            }
+            out[e - lo] = dq.front().map_or(none, |&j| vals[j - base]);
+        }
+    }
+    out
+}
+
+/// The fine elements lo..=hi of a node that lie in needed coarse elements, or outside its
+/// coarse range (from `base` on, `need` long): those [`Screen::held`] holds nothing for.
+fn fine_runs(per: usize, base: usize, need: &[bool], lo: usize, hi: usize) -> Runs {
+    // A coarse point is the fine point on it; a coarse cell holds the fine elements from the
+    // one after its start point to the one before its end point.
+    let first = |c: usize| if c.is_multiple_of(2) { c * per } else { (c - 1) * per + 1 };
+    let last = |c: usize| if c.is_multiple_of(2) { c * per } else { (c + 1) * per - 1 };
+    let mut runs: Runs = Vec::new();
+    let mut push = |a: usize, b: usize| {
+        let (a, b) = (a.max(lo), b.min(hi));
+        if a > b {
+            return;
+        }
+        match runs.last_mut() {
+            Some(r) if r.1 + 1 >= a => r.1 = r.1.max(b),
+            _ => runs.push((a, b)),
+        }
+    };
+    if need.is_empty() {
+        push(lo, hi);
+        return runs;
+    }
+    if lo < first(base) {
+        push(lo, first(base) - 1);
+    }
+    let mut i = 0;
+    while i < need.len() {
+        if !need[i] {
+            i += 1;
+            continue;
+        }
+        let j = need[i..].iter().position(|&x| !x).map_or(need.len(), |p| i + p);
+        push(first(base + i), last(base + j - 1));
+        i = j;
+    }
+    let end = last(base + need.len() - 1);
+    if hi > end {
+        push(end + 1, hi);
+    }
+    runs
 }
 
 /// The grid, the windows and every node's needed element range.
@@ -355,10 +461,24 @@ impl Layout {
     /// max over the elements meeting the window, □ the min over those inside it, U and R +∞.
     fn propagate(&self, ir: &Ir, vals: &mut [Vec<f64>], upper: bool) {
         for (id, node) in ir.nodes.iter().enumerate() {
-            let Some((lo, hi)) = self.range[id] else { continue };
+            if self.range[id].is_none() || matches!(node.kind, NodeKind::Pred(_)) {
+                continue;
+            }
+            vals[id] = self.node_bounds(ir, id, vals, upper);
+        }
+    }
+
+    /// The bounds of non-predicate node `id` on its range, from its children's in `vals` (as
+    /// [`Layout::propagate`] computes them).
+    fn node_bounds(&self, ir: &Ir, id: NodeId, vals: &[Vec<f64>], upper: bool) -> Vec<f64> {
+        let node = ir.node(id);
+        let Some((lo, hi)) = self.range[id] else {
+            return Vec::new();
+        };
+        {
             let get = |vals: &[Vec<f64>], c: NodeId, e: usize| vals[c][e - self.base(c)];
             let out: Vec<f64> = match &node.kind {
-                NodeKind::Pred(_) => continue,
+                NodeKind::Pred(_) => unreachable!("predicates are set by the caller"),
                 NodeKind::And(k) | NodeKind::Or(k) => {
                     // Children folded in order, element-wise (as a fold per element would).
                     let and = matches!(node.kind, NodeKind::And(_));
@@ -390,6 +510,56 @@ impl Layout {
                             until_value(until, e, flo, fhi, |g| get(vals, *a, g), |f| get(vals, *b, f)).0
                         })
                         .collect()
+                }
+            };
+            out
+        }
+    }
+
+    /// [`Layout::propagate`] on the fine grid of [`Bounds::at_root`], computing each node only
+    /// on the elements of its `masks` entry (all of them for `None`); the predicates' entries
+    /// of `vals` must be set, with NaN on the elements left out.
+    ///
+    /// An element left out lies in a coarse element that [`Layout::needed`] found strictly
+    /// dominated wherever a needed element reads it: above the minimum (below the maximum) of
+    /// every needed parent element whose window or operand list holds it. So skipping it
+    /// changes no needed element's value: ∧ and ∨ fold NaN away (`f64::min`/`max` return the
+    /// other operand), □ and ◇ slide over the children's computed elements only. A node with
+    /// `None` (U, R and everything below them) is computed everywhere from children that are
+    /// too, exactly as by `propagate`.
+    fn propagate_needed(&self, ir: &Ir, vals: &mut [Vec<f64>], masks: &[Option<Runs>]) {
+        for (id, node) in ir.nodes.iter().enumerate() {
+            let Some((lo, hi)) = self.range[id] else { continue };
+            let Some(runs) = &masks[id] else {
+                if !matches!(node.kind, NodeKind::Pred(_)) {
+                    vals[id] = self.node_bounds(ir, id, vals, false);
+                }
+                continue;
+            };
+            let out: Vec<f64> = match &node.kind {
+                NodeKind::Pred(_) => continue,
+                NodeKind::And(k) | NodeKind::Or(k) => {
+                    let and = matches!(node.kind, NodeKind::And(_));
+                    let mut out = vec![f64::NAN; hi - lo + 1];
+                    for &(a, b) in runs {
+                        let o = &mut out[a - lo..=b - lo];
+                        o.fill(if and { f64::INFINITY } else { f64::NEG_INFINITY });
+                        for &c in k {
+                            let cb = self.base(c);
+                            for (o, &v) in o.iter_mut().zip(&vals[c][a - cb..=b - cb]) {
+                                *o = if and { o.min(v) } else { o.max(v) };
+                            }
+                        }
+                    }
+                    out
+                }
+                NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
+                    let sup = matches!(node.kind, NodeKind::Eventually(..));
+                    let reads = if sup { &self.inside[id] } else { &self.meet[id] };
+                    sliding_on(&vals[*c], self.base(*c), masks[*c].as_deref(), reads, lo, runs, sup)
+                }
+                NodeKind::Until { .. } | NodeKind::Release { .. } => {
+                    unreachable!("U and R are evaluated on every element")
                 }
             };
             vals[id] = out;
@@ -603,6 +773,25 @@ impl Bounds {
         coarse.propagate(ir, &mut hi, true);
         let need = coarse.needed(ir, &lo, &hi);
         let per = opts.cells_per_sample.max(1);
+        // The fine grid is evaluated only on the elements inside needed coarse elements (see
+        // `Layout::propagate_needed`), except below a U or R, whose rule reads every operand
+        // element of its windows: there every element is filled as the full evaluation would.
+        let mut filled = vec![false; n];
+        for id in (0..n).rev() {
+            let below_until = filled[id] || matches!(ir.node(id).kind, NodeKind::Until { .. } | NodeKind::Release { .. });
+            if below_until {
+                filled[id] = true;
+                for &c in ir.node(id).children() {
+                    filled[c] = true;
+                }
+            }
+        }
+        let masks: Vec<Option<Runs>> = (0..n)
+            .map(|id| match lay.range[id] {
+                Some((a, b)) if !filled[id] => Some(fine_runs(per, coarse.base(id), &need[id], a, b)),
+                _ => None,
+            })
+            .collect();
         let mut vals: Vec<Vec<f64>> = vec![Vec::new(); n];
         for (id, node) in ir.nodes.iter().enumerate() {
             let (NodeKind::Pred(_), Some((a, b))) = (&node.kind, lay.range[id]) else {
@@ -610,17 +799,24 @@ impl Bounds {
             };
             // Fine elements outside the coarse range (never, the coarse ranges being wider)
             // get the precise bound.
-            let screen = Screen {
-                per,
-                base: coarse.base(id),
-                need: &need[id],
-                lo: &lo[id],
-                hi: &hi[id],
+            vals[id] = match &masks[id] {
+                Some(runs) => pred_bounds_on(polys.node(id), &lay.grid, a, b, runs),
+                None => {
+                    let screen = Screen {
+                        per,
+                        base: coarse.base(id),
+                        need: &need[id],
+                        lo: &lo[id],
+                        hi: &hi[id],
+                    };
+                    pred_bounds(polys.node(id), &lay.grid, a, b, Some(screen))
+                }
             };
-            vals[id] = pred_bounds(polys.node(id), &lay.grid, a, b, Some(screen));
         }
-        lay.propagate(ir, &mut vals, false);
-        Ok(Bounds::from_layout(lay, vals))
+        lay.propagate_needed(ir, &mut vals, &masks);
+        let mut bounds = Bounds::from_layout(lay, vals);
+        bounds.masks = masks;
+        Ok(bounds)
     }
 
     fn from_layout(lay: Layout, vals: Vec<Vec<f64>>) -> Bounds {
@@ -629,6 +825,19 @@ impl Bounds {
             range: lay.range,
             vals,
             wins: lay.wins,
+            masks: Vec::new(),
+        }
+    }
+
+    /// Whether node `id` has a bound on element `e` (every element of its range, but for a
+    /// node of [`Bounds::at_root`] evaluated only where needed).
+    fn has(&self, id: NodeId, e: usize) -> bool {
+        match self.masks.get(id) {
+            Some(Some(runs)) => {
+                let i = runs.partition_point(|r| r.1 < e);
+                runs.get(i).is_some_and(|r| r.0 <= e)
+            }
+            _ => true,
         }
     }
     /// The bound at the root, at t = 0.
@@ -666,6 +875,9 @@ impl Bounds {
             let pick = |it: &mut dyn Iterator<Item = (NodeId, usize)>, max: bool| {
                 let mut best: Option<(NodeId, usize, f64)> = None;
                 for (c, f) in it {
+                    if !self.has(c, f) {
+                        continue;
+                    }
                     let v = self.at(c, f);
                     if best.is_none_or(|(_, _, b)| if max { v > b } else { v < b }) {
                         best = Some((c, f, v));
@@ -764,6 +976,65 @@ fn until_value(
     best
 }
 
+/// The precise bound of one predicate on fine elements, visited in increasing order (see
+/// [`pred_bounds`]).
+struct PrecisePred<'p> {
+    polys: NodePolys<'p>,
+    mps: usize,
+    delta: Iv,
+    /// The elements are visited in order and a cell reads the points at both its ends, so the
+    /// last two points evaluated are all a later element can read again.
+    recent: [(usize, f64); 2],
+}
+
+impl<'p> PrecisePred<'p> {
+    fn new(polys: NodePolys<'p>, grid: &Grid) -> PrecisePred<'p> {
+        let mps = grid.m_per_segment;
+        PrecisePred {
+            polys,
+            mps,
+            delta: cell_width(grid.tf, mps),
+            recent: [(usize::MAX, 0.0f64); 2],
+        }
+    }
+
+    fn local(&self, j: usize) -> Iv {
+        Iv::point(j as f64) * self.delta
+    }
+
+    /// The bound at grid point m (the lower of both sides at a joint).
+    fn point(&mut self, m: usize) -> f64 {
+        if let Some(&(_, v)) = self.recent.iter().find(|r| r.0 == m) {
+            return v;
+        }
+        let (k, j) = (m / self.mps, m % self.mps);
+        let mut lb = f64::INFINITY;
+        if k < self.polys.len() {
+            lb = lb.min(self.polys.get(k).value_at(self.local(j)).lo);
+        }
+        if j == 0 && k > 0 {
+            lb = lb.min(self.polys.get(k - 1).value_at(self.local(self.mps)).lo);
+        }
+        self.recent = [self.recent[1], (m, lb)];
+        lb
+    }
+
+    /// The bound on element f.
+    fn element(&mut self, f: usize) -> f64 {
+        let m = f / 2;
+        if f.is_multiple_of(2) {
+            return self.point(m);
+        }
+        let (k, j) = (m / self.mps, m % self.mps);
+        let poly = self.polys.get(k);
+        if poly.monotone_on(self.local(j), self.delta) {
+            self.point(m).min(self.point(m + 1))
+        } else {
+            poly.lower_on(self.local(j), self.delta)
+        }
+    }
+}
+
 /// The predicate's bounds on elements lo..=hi: the lower end of an enclosure of μ there. A
 /// point at a segment joint belongs to both segments; both are enclosed. A cell on which μ is
 /// certainly monotone takes the lower of its two end points (its minimum is there); other
@@ -771,31 +1042,7 @@ fn until_value(
 /// coarse elements are computed; the others take their coarse element's lower end (one fill
 /// per coarse element, so that the unneeded majority costs a copy each).
 fn pred_bounds(polys: NodePolys<'_>, grid: &Grid, lo: usize, hi: usize, screen: Option<Screen<'_>>) -> Vec<f64> {
-    let mps = grid.m_per_segment;
-    let delta = cell_width(grid.tf, mps);
-    let local = |j: usize| Iv::point(j as f64) * delta;
-    let point = |m: usize| {
-        let (k, j) = (m / mps, m % mps);
-        let mut lb = f64::INFINITY;
-        if k < polys.len() {
-            lb = lb.min(polys.get(k).value_at(local(j)).lo);
-        }
-        if j == 0 && k > 0 {
-            lb = lb.min(polys.get(k - 1).value_at(local(mps)).lo);
-        }
-        lb
-    };
-    // The elements are visited in order and a cell reads the points at both its ends, so the
-    // last two points evaluated are all a later element can read again.
-    let mut recent = [(usize::MAX, 0.0f64); 2];
-    let mut at = |m: usize| {
-        if let Some(&(_, v)) = recent.iter().find(|r| r.0 == m) {
-            return v;
-        }
-        let v = point(m);
-        recent = [recent[1], (m, v)];
-        v
-    };
+    let mut pred = PrecisePred::new(polys, grid);
     let mut out = Vec::with_capacity(hi - lo + 1);
     let mut e = lo;
     while e <= hi {
@@ -812,19 +1059,21 @@ fn pred_bounds(polys: NodePolys<'_>, grid: &Grid, lo: usize, hi: usize, screen: 
             continue;
         }
         for f in e..=end {
-            let m = f / 2;
-            if f.is_multiple_of(2) {
-                out.push(at(m));
-                continue;
-            }
-            let (k, j) = (m / mps, m % mps);
-            out.push(if polys.get(k).monotone_on(local(j), delta) {
-                at(m).min(at(m + 1))
-            } else {
-                polys.get(k).lower_on(local(j), delta)
-            });
+            out.push(pred.element(f));
         }
         e = end + 1;
+    }
+    out
+}
+
+/// [`pred_bounds`] on the elements of `runs`, NaN on the others of lo..=hi.
+fn pred_bounds_on(polys: NodePolys<'_>, grid: &Grid, lo: usize, hi: usize, runs: &[(usize, usize)]) -> Vec<f64> {
+    let mut pred = PrecisePred::new(polys, grid);
+    let mut out = vec![f64::NAN; hi - lo + 1];
+    for &(a, b) in runs {
+        for f in a..=b {
+            out[f - lo] = pred.element(f);
+        }
     }
     out
 }

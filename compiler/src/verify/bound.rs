@@ -1109,8 +1109,11 @@ fn pred_enclosures(
     let mut block = |k: usize, j: usize| {
         *memo[(k - k0) * mps + j].get_or_insert_with(|| {
             let x0 = Iv::point(j as f64) * delta;
+            // A whole piece (the level of one cell per segment): a shared signal hull where
+            // the predicate has one, which screens as well, being the same range up to
+            // rounding.
             let enc = if hull {
-                polys.get(k).hull_on(x0, delta)
+                polys.segment_enclosure(k).unwrap_or_else(|| polys.get(k).hull_on(x0, delta))
             } else {
                 polys.get(k).enclosure_on(x0, delta)
             };

@@ -11,6 +11,7 @@ use super::poly::{IPoly, split_half};
 use crate::check::formula::SignalKind;
 use crate::ir::{NormTarget, PredFn, Predicate};
 use std::cell::OnceCell;
+use std::sync::OnceLock;
 use stlc_runtime::trajectory::{Piece, Trajectory};
 
 /// Relative tolerance for "the drones' pieces start and end together".
@@ -22,7 +23,14 @@ pub struct Fleet {
     pieces: Vec<Vec<Piece>>,
     /// Global start time of each segment, and the end of the last one.
     starts: Vec<f64>,
+    /// Per drone, signal (position x, y, z, velocity x, y, z) and segment: the hull of the
+    /// signal's Bernstein coefficients on the whole piece, when first read (see
+    /// [`Fleet::signal_hull`]); every conjunct's predicates of one signal share it.
+    hulls: Vec<OnceLock<Iv>>,
 }
+
+/// Signals per drone in [`Fleet`]'s hull table: three positions, three velocities.
+const SIGNALS: usize = 6;
 
 impl Fleet {
     /// The fleet of `trajectories` (one per drone, in the mission's drone order). All drones
@@ -53,9 +61,11 @@ impl Fleet {
                 }
             }
         }
+        let segments = starts.len() - 1;
         Ok(Fleet {
             pieces: trajectories.iter().map(|t| t.pieces().to_vec()).collect(),
             starts,
+            hulls: (0..trajectories.len() * SIGNALS * segments).map(|_| OnceLock::new()).collect(),
         })
     }
     pub(crate) fn drones(&self) -> usize {
@@ -80,6 +90,24 @@ impl Fleet {
             SignalKind::Pos(a) => IPoly::from_f64(&c[a as usize]),
             SignalKind::Vel(a) => IPoly::from_f64(&c[a as usize]).derivative(),
         }
+    }
+    /// An enclosure of signal `kind` of `drone` over the whole of segment `k` (the hull of its
+    /// Bernstein coefficients there), computed once per fleet; `None` for an axis past z.
+    pub(crate) fn signal_hull(&self, drone: usize, k: usize, kind: SignalKind) -> Option<Iv> {
+        let s = match kind {
+            SignalKind::Pos(a) if a < 3 => a as usize,
+            SignalKind::Vel(a) if a < 3 => 3 + a as usize,
+            _ => return None,
+        };
+        let slot = self.hulls.get((drone * SIGNALS + s) * self.segments() + k)?;
+        Some(*slot.get_or_init(|| {
+            let d = self.segment_duration(k);
+            let whole = Iv {
+                lo: d.next_down(),
+                hi: d.next_up(),
+            };
+            self.axis(drone, k, kind).range_on(Iv::ZERO, whole)
+        }))
     }
     fn position(&self, drone: usize, k: usize) -> [IPoly; 3] {
         std::array::from_fn(|a| IPoly::from_f64(&self.pieces[drone][k].coeffs[a]))
@@ -331,6 +359,21 @@ impl<'p> NodePolys<'p> {
     /// Segments (0 for a node that is not a predicate).
     pub(crate) fn len(&self) -> usize {
         self.polys.len()
+    }
+    /// An enclosure of μ over the whole of segment `k` without μ's own polynomial, for an
+    /// affine predicate of one signal, c·s + r: c·S + r from the signal's hull S
+    /// ([`Fleet::signal_hull`], shared by every predicate that reads the signal). `None` for
+    /// other predicates.
+    pub(crate) fn segment_enclosure(&self, k: usize) -> Option<Iv> {
+        let p = self.pred?;
+        match &p.func {
+            PredFn::Affine { terms, constant } if terms.len() == 1 => {
+                let (sig, c) = &terms[0];
+                let hull = self.fleet.signal_hull(sig.drone, k, sig.kind)?;
+                Some(hull * Iv::point(*c) + (Iv::point(*constant) - Iv::point(p.margin)))
+            }
+            _ => None,
+        }
     }
     /// The predicate on segment `k`.
     pub(crate) fn get(&self, k: usize) -> &'p PredPoly {

@@ -829,6 +829,20 @@ impl Bounds {
         }
     }
 
+    /// The elements of lo..=hi node `id` has bounds on, as runs.
+    fn spans_in(&self, id: NodeId, lo: usize, hi: usize) -> Runs {
+        match self.masks.get(id) {
+            Some(Some(runs)) => runs
+                .iter()
+                .filter_map(|&(a, b)| {
+                    let (a, b) = (a.max(lo), b.min(hi));
+                    (a <= b).then_some((a, b))
+                })
+                .collect(),
+            _ => vec![(lo, hi)],
+        }
+    }
+
     /// Whether node `id` has a bound on element `e` (every element of its range, but for a
     /// node of [`Bounds::at_root`] evaluated only where needed).
     fn has(&self, id: NodeId, e: usize) -> bool {
@@ -896,7 +910,10 @@ impl Bounds {
                     clip(r, last)
                         .ok()
                         .flatten()
-                        .and_then(|(lo, hi)| pick(&mut (lo..=hi).map(|f| (*c, f)), sup))
+                        .and_then(|(lo, hi)| {
+                            let spans = self.spans_in(*c, lo, hi);
+                            pick(&mut spans.iter().flat_map(|&(a, b)| (a..=b).map(|f| (*c, f))), sup)
+                        })
                 }
                 NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
                     let until = matches!(node.kind, NodeKind::Until { .. });

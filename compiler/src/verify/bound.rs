@@ -302,8 +302,20 @@ fn sliding_on(
 fn fine_runs(per: usize, base: usize, need: &[bool], lo: usize, hi: usize) -> Runs {
     // A coarse point is the fine point on it; a coarse cell holds the fine elements from the
     // one after its start point to the one before its end point.
-    let first = |c: usize| if c.is_multiple_of(2) { c * per } else { (c - 1) * per + 1 };
-    let last = |c: usize| if c.is_multiple_of(2) { c * per } else { (c + 1) * per - 1 };
+    let first = |c: usize| {
+        if c.is_multiple_of(2) {
+            c * per
+        } else {
+            (c - 1) * per + 1
+        }
+    };
+    let last = |c: usize| {
+        if c.is_multiple_of(2) {
+            c * per
+        } else {
+            (c + 1) * per - 1
+        }
+    };
     let mut runs: Runs = Vec::new();
     let mut push = |a: usize, b: usize| {
         let (a, b) = (a.max(lo), b.min(hi));
@@ -778,7 +790,8 @@ impl Bounds {
         // element of its windows: there every element is filled as the full evaluation would.
         let mut filled = vec![false; n];
         for id in (0..n).rev() {
-            let below_until = filled[id] || matches!(ir.node(id).kind, NodeKind::Until { .. } | NodeKind::Release { .. });
+            let below_until =
+                filled[id] || matches!(ir.node(id).kind, NodeKind::Until { .. } | NodeKind::Release { .. });
             if below_until {
                 filled[id] = true;
                 for &c in ir.node(id).children() {
@@ -907,13 +920,10 @@ impl Bounds {
                     let sup = matches!(node.kind, NodeKind::Eventually(..));
                     let w = self.wins[id].expect("temporal nodes have windows");
                     let r = if sup { w.sup_range(e) } else { w.inf_range(e) };
-                    clip(r, last)
-                        .ok()
-                        .flatten()
-                        .and_then(|(lo, hi)| {
-                            let spans = self.spans_in(*c, lo, hi);
-                            pick(&mut spans.iter().flat_map(|&(a, b)| (a..=b).map(|f| (*c, f))), sup)
-                        })
+                    clip(r, last).ok().flatten().and_then(|(lo, hi)| {
+                        let spans = self.spans_in(*c, lo, hi);
+                        pick(&mut spans.iter().flat_map(|&(a, b)| (a..=b).map(|f| (*c, f))), sup)
+                    })
                 }
                 NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
                     let until = matches!(node.kind, NodeKind::Until { .. });
@@ -1130,7 +1140,9 @@ fn pred_enclosures(
             // the predicate has one, which screens as well, being the same range up to
             // rounding.
             let enc = if hull {
-                polys.segment_enclosure(k).unwrap_or_else(|| polys.get(k).hull_on(x0, delta))
+                polys
+                    .segment_enclosure(k)
+                    .unwrap_or_else(|| polys.get(k).hull_on(x0, delta))
             } else {
                 polys.get(k).enclosure_on(x0, delta)
             };

@@ -65,7 +65,9 @@ impl Fleet {
         Ok(Fleet {
             pieces: trajectories.iter().map(|t| t.pieces().to_vec()).collect(),
             starts,
-            hulls: (0..trajectories.len() * SIGNALS * segments).map(|_| OnceLock::new()).collect(),
+            hulls: (0..trajectories.len() * SIGNALS * segments)
+                .map(|_| OnceLock::new())
+                .collect(),
         })
     }
     pub(crate) fn drones(&self) -> usize {

@@ -83,6 +83,8 @@ struct Buffers {
     adj: Vec<f64>,
     /// ∧/∨ arguments at one time.
     args: Vec<f64>,
+    /// A fused group's predicates, one column of its times per child (grown on first use).
+    cols: Vec<f64>,
     chain: ChainScratch,
     /// What `vals` holds after a smooth forward pass: its (k, sound) and a copy of the samples
     /// it read, so that a gradient at the same point (the SQP asks for one right after its line
@@ -100,6 +102,7 @@ impl Buffers {
             vals: vec![0.0; sched.total],
             adj: vec![0.0; sched.total],
             args: vec![0.0; sched.fan],
+            cols: Vec::new(),
             chain: ChainScratch::new(sched.longest + 1),
             smooth_at: None,
             smooth_pos: Vec::new(),
@@ -369,16 +372,34 @@ impl IrEvaluator {
                 NodeKind::And(k) | NodeKind::Or(k) => {
                     let and = matches!(node.kind, NodeKind::And(_));
                     let ln_m = ln(k.len());
-                    for t in lo..=hi {
-                        for (slot, &c) in buf.args.iter_mut().zip(k) {
-                            *slot = if sc.group[id] {
-                                lv[c].value(ir, s, layout, t)
-                            } else {
-                                buf.vals[sc.index(c, t)]
-                            };
+                    let m = k.len();
+                    let w = hi - lo + 1;
+                    if sc.group[id] {
+                        // The fused predicates a column each over all the times (one dispatch and
+                        // a strided loop per child, `Leaf::fill`), then read across: the values
+                        // `Leaf::value` would give one at a time, so the same bits.
+                        if buf.cols.len() < m * w {
+                            buf.cols.resize(m * w, 0.0);
                         }
-                        let a = &buf.args[..k.len()];
-                        buf.vals[out + t - lo] = if and { o.min(a) } else { o.lme(a, ln_m) };
+                        for (col, &c) in buf.cols.chunks_exact_mut(w).zip(k) {
+                            lv[c].fill(ir, s, layout, lo, col);
+                        }
+                        let cols = &buf.cols[..m * w];
+                        for i in 0..w {
+                            for (slot, col) in buf.args.iter_mut().zip(cols.chunks_exact(w)) {
+                                *slot = col[i];
+                            }
+                            let a = &buf.args[..m];
+                            buf.vals[out + i] = if and { o.min(a) } else { o.lme(a, ln_m) };
+                        }
+                    } else {
+                        for t in lo..=hi {
+                            for (slot, &c) in buf.args.iter_mut().zip(k) {
+                                *slot = buf.vals[sc.index(c, t)];
+                            }
+                            let a = &buf.args[..m];
+                            buf.vals[out + t - lo] = if and { o.min(a) } else { o.lme(a, ln_m) };
+                        }
                     }
                 }
                 NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
@@ -421,8 +442,9 @@ impl IrEvaluator {
             if sc.fused[id] {
                 continue;
             }
+            let base = sc.index(id, lo);
             for t in lo..=hi {
-                let me = sc.index(id, t);
+                let me = base + (t - lo);
                 let g = buf.adj[me];
                 if g == 0.0 {
                     continue;

@@ -112,6 +112,8 @@ pub(crate) struct Workspace {
     w: Vec<f64>,
     inv_s: Vec<f64>,
     inv_z: Vec<f64>,
+    /// Per inequality, its right-hand side (the dense rows', then the bounds').
+    hv: Vec<f64>,
 }
 
 fn resize(v: &mut Vec<f64>, n: usize) {
@@ -216,6 +218,67 @@ pub(super) fn take_step(
     }
 }
 
+// The elementwise loops of an interior-point iteration, over every inequality, as zipped slices:
+// no bounds checks, so the compiler vectorises them (each entry's arithmetic is unchanged).
+
+/// 1/s, 1/z and w = z·(1/s).
+fn reciprocals(s: &[f64], z: &[f64], inv_s: &mut [f64], inv_z: &mut [f64], w: &mut [f64]) {
+    for ((((is, iz), w), &s), &z) in inv_s.iter_mut().zip(inv_z.iter_mut()).zip(w.iter_mut()).zip(s).zip(z) {
+        *is = 1.0 / s;
+        *iz = 1.0 / z;
+        *w = z * *is;
+    }
+}
+
+/// r_c = s∘z (+ Δs_aff∘Δz_aff − σμ for the corrector, `sigma_mu` given; Δs_aff is in `ds` on
+/// entry) into `ds`, and W r_p − r_c/s into `gd`.
+fn complementarity(sigma_mu: Option<f64>, [s, z, w, rp, inv_s, dz]: [&[f64]; 6], ds: &mut [f64], gd: &mut [f64]) {
+    let it = ds
+        .iter_mut()
+        .zip(gd.iter_mut())
+        .zip(s)
+        .zip(z)
+        .zip(w)
+        .zip(rp)
+        .zip(inv_s)
+        .zip(dz);
+    match sigma_mu {
+        Some(sm) => {
+            for (((((((ds, gd), &s), &z), &w), &rp), &is), &dz) in it {
+                let rc = s * z + (*ds * dz - sm);
+                *gd = w * rp - rc * is;
+                *ds = rc;
+            }
+        }
+        None => {
+            for (((((((ds, gd), &s), &z), &w), &rp), &is), _) in it {
+                let rc = s * z + 0.0;
+                *gd = w * rp - rc * is;
+                *ds = rc;
+            }
+        }
+    }
+}
+
+/// Δz = W(GΔd + r_p) − r_c/s (GΔd in `dz` on entry) and Δs = −(r_c + sΔz)/z (r_c in `ds`).
+fn recover_dual([w, rp, inv_s, s, inv_z]: [&[f64]; 5], dz: &mut [f64], ds: &mut [f64]) {
+    let it = dz
+        .iter_mut()
+        .zip(ds.iter_mut())
+        .zip(w)
+        .zip(rp)
+        .zip(inv_s)
+        .zip(s)
+        .zip(inv_z);
+    for ((((((dz, ds), &w), &rp), &is), &s), &iz) in it {
+        let gdd = *dz;
+        let rc = *ds;
+        let v = w * (gdd + rp) - rc * is;
+        *dz = v;
+        *ds = -(rc + s * v) * iz;
+    }
+}
+
 /// Minimises the QP; the solution is written into `d` (length n).
 pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d: &mut [f64]) -> Result<u32, Failure> {
     let n = pr.n;
@@ -235,6 +298,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         &mut ws.w,
         &mut ws.inv_s,
         &mut ws.inv_z,
+        &mut ws.hv,
     ] {
         resize(v, m);
     }
@@ -253,9 +317,12 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
     let scale_h = (0..m).map(|i| hval(i).abs()).fold(1.0f64, f64::max);
     let scale_q = pr.q.iter().fold(1.0f64, |a, v| a.max(v.abs()));
     for i in 0..m {
+        ws.hv[i] = hval(i);
         ws.s[i] = hval(i).max(INITIAL_SLACK * scale_h.min(1.0)).max(MIN_INITIAL_SLACK);
         ws.z[i] = 1.0;
     }
+    // Loop-invariant: the largest entry of the rows, for the dual residual's scale.
+    let gmax = pr.g.iter().fold(0.0f64, |a, x| a.max(x.abs())).max(1.0);
     let tol = settings.tolerance;
     let mut best = (f64::INFINITY, 0u32);
     let mut failure = Failure::MaxIterations;
@@ -305,8 +372,8 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             ws.re[j] = row.iter().zip(d.iter()).map(|(a, b)| a * b).sum::<f64>() - pr.e[j];
         }
         apply_g(d, &mut ws.gd, &mut ws.row_acc);
-        for i in 0..m {
-            ws.rp[i] = ws.gd[i] + ws.s[i] - hval(i);
+        for (((r, &g), &s), &h) in ws.rp.iter_mut().zip(&ws.gd).zip(&ws.s).zip(&ws.hv) {
+            *r = g + s - h;
         }
         let mu = if m > 0 {
             ws.s.iter().zip(&ws.z).map(|(a, b)| a * b).sum::<f64>() / m as f64
@@ -322,7 +389,6 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         // The dual residual is judged against the size of the terms it sums (Gᵀz can be large
         // near a degenerate vertex, and rounding then sets its floor).
         let zmax = inf(&ws.z);
-        let gmax = inf(pr.g).max(1.0);
         let scale_d = scale_q + zmax * gmax;
         let primal_ok = np <= tol * scale_h && ne <= tol * scale_h;
         if primal_ok && nd <= tol * scale_d && mu <= tol * scale_h {
@@ -335,11 +401,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
             ws.best.clear();
             ws.best.extend_from_slice(d);
         }
-        for i in 0..m {
-            ws.inv_s[i] = 1.0 / ws.s[i];
-            ws.inv_z[i] = 1.0 / ws.z[i];
-            ws.w[i] = ws.z[i] * ws.inv_s[i];
-        }
+        reciprocals(&ws.s, &ws.z, &mut ws.inv_s, &mut ws.inv_z, &mut ws.w);
         // K = P + GᵀWG, W = z/s, factored once for both the predictor and the corrector.
         ws.k.copy_from_slice(pr.p);
         ws.row_acc.fill(0.0);
@@ -394,12 +456,12 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         loop {
             // r_c = s∘z (+ Δs_aff∘Δz_aff − σμ for the corrector); Δz = W(GΔd + r_p) − r_c/s.
             // rhs = −r_d − Gᵀ(W r_p − r_c/s).
-            for i in 0..m {
-                let rc = ws.s[i] * ws.z[i] + if corrector { ws.ds[i] * ws.dz[i] - sigma_mu } else { 0.0 };
-                ws.gd[i] = ws.w[i] * ws.rp[i] - rc * ws.inv_s[i];
-                // Keep r_c for the recovery of Δs below.
-                ws.ds[i] = rc;
-            }
+            complementarity(
+                corrector.then_some(sigma_mu),
+                [&ws.s, &ws.z, &ws.w, &ws.rp, &ws.inv_s, &ws.dz],
+                &mut ws.ds,
+                &mut ws.gd,
+            );
             for i in 0..n {
                 ws.rhs[i] = -ws.rd[i];
             }
@@ -425,14 +487,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
                 }
             }
             apply_g(&ws.dd, &mut ws.dz, &mut ws.row_acc);
-            for i in 0..m {
-                // Δz = W(GΔd + r_p) − r_c/s; Δs = −(r_c + sΔz)/z.
-                let gdd = ws.dz[i];
-                let rc = ws.ds[i];
-                let dz = ws.w[i] * (gdd + ws.rp[i]) - rc * ws.inv_s[i];
-                ws.dz[i] = dz;
-                ws.ds[i] = -(rc + ws.s[i] * dz) * ws.inv_z[i];
-            }
+            recover_dual([&ws.w, &ws.rp, &ws.inv_s, &ws.s, &ws.inv_z], &mut ws.dz, &mut ws.ds);
             if corrector {
                 break;
             }

@@ -81,6 +81,8 @@ pub enum EvalError {
 struct Buffers {
     vals: Vec<f64>,
     adj: Vec<f64>,
+    /// Whether every adjoint is 0, as a finished backward sweep leaves them.
+    adj_clean: bool,
     /// ∧/∨ arguments at one time.
     args: Vec<f64>,
     /// A fused group's predicates, one column of its times per child (grown on first use).
@@ -101,6 +103,7 @@ impl Buffers {
         Buffers {
             vals: vec![0.0; sched.total],
             adj: vec![0.0; sched.total],
+            adj_clean: true,
             args: vec![0.0; sched.fan],
             cols: Vec::new(),
             chain: ChainScratch::new(sched.longest + 1),
@@ -435,7 +438,11 @@ impl IrEvaluator {
         let (ir, sc, lv, buf) = (&self.ir, &self.sched, &self.leaves, &mut self.buf);
         // An LME value becomes its LSE value (whose weights are the softmax) by adding ln(m)/k.
         let lme_off = |m: usize| if sound { (m as f64).ln() / k } else { 0.0 };
-        buf.adj.fill(0.0);
+        // A finished sweep leaves every adjoint 0 (below), so only an unfinished one costs a fill.
+        if !buf.adj_clean {
+            buf.adj.fill(0.0);
+        }
+        buf.adj_clean = false;
         buf.adj[sc.index(ir.root(), 0)] = 1.0;
         for (id, node) in ir.nodes.iter().enumerate().rev() {
             let Some((lo, hi)) = sc.range[id] else { continue };
@@ -443,12 +450,24 @@ impl IrEvaluator {
                 continue;
             }
             let base = sc.index(id, lo);
-            for t in lo..=hi {
-                let me = base + (t - lo);
+            let mut next = lo;
+            while next <= hi {
+                let me = base + (next - lo);
+                // Most adjoints are exactly 0 (weights beyond the cut-off): skip them a run of
+                // `SKIP` at a time, one vector comparison instead of a branch each.
+                if next + SKIP <= hi + 1 && !buf.adj[me..me + SKIP].iter().fold(false, |a, &g| a | (g != 0.0)) {
+                    next += SKIP;
+                    continue;
+                }
+                let t = next;
+                next += 1;
                 let g = buf.adj[me];
                 if g == 0.0 {
                     continue;
                 }
+                // Read for the last time (the children come later, the parents are done): zero
+                // it for the next sweep.
+                buf.adj[me] = 0.0;
                 let val = buf.vals[me];
                 match &node.kind {
                     NodeKind::Pred(_) => lv[id].grad(ir, s, layout, t, g, grad),
@@ -493,8 +512,12 @@ impl IrEvaluator {
                 }
             }
         }
+        buf.adj_clean = true;
     }
 }
+
+/// Adjoints the backward sweep tests for zero at once.
+const SKIP: usize = 8;
 
 /// The predicate of node `id`, a fused group's child.
 fn leaf(ir: &Ir, id: usize) -> &Predicate {

@@ -379,21 +379,27 @@ impl IrEvaluator {
                     let w = hi - lo + 1;
                     if sc.group[id] {
                         // The fused predicates a column each over all the times (one dispatch and
-                        // a strided loop per child, `Leaf::fill`), then read across: the values
-                        // `Leaf::value` would give one at a time, so the same bits.
-                        if buf.cols.len() < m * w {
-                            buf.cols.resize(m * w, 0.0);
+                        // a strided loop per child, `Leaf::fill`), then transposed to one row of
+                        // arguments per time: the values `Leaf::value` would give one at a time,
+                        // so the same bits. All rows are written before the first is read: the
+                        // kernel reads its arguments with vector loads, which cannot be forwarded
+                        // from the scalar stores of a row written just before (a stall of
+                        // about a dozen cycles per call).
+                        if buf.cols.len() < 2 * m * w {
+                            buf.cols.resize(2 * m * w, 0.0);
                         }
-                        for (col, &c) in buf.cols.chunks_exact_mut(w).zip(k) {
+                        let (cols, rows) = buf.cols.split_at_mut(m * w);
+                        for (col, &c) in cols.chunks_exact_mut(w).zip(k) {
                             lv[c].fill(ir, s, layout, lo, col);
                         }
-                        let cols = &buf.cols[..m * w];
-                        for i in 0..w {
-                            for (slot, col) in buf.args.iter_mut().zip(cols.chunks_exact(w)) {
-                                *slot = col[i];
+                        let rows = &mut rows[..m * w];
+                        for (j, col) in cols.chunks_exact(w).enumerate() {
+                            for (i, &v) in col.iter().enumerate() {
+                                rows[i * m + j] = v;
                             }
-                            let a = &buf.args[..m];
-                            buf.vals[out + i] = if and { o.min(a) } else { o.lme(a, ln_m) };
+                        }
+                        for (v, a) in buf.vals[out..out + w].iter_mut().zip(rows.chunks_exact(m)) {
+                            *v = if and { o.min(a) } else { o.lme(a, ln_m) };
                         }
                     } else {
                         for t in lo..=hi {

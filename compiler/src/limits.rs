@@ -204,12 +204,13 @@ fn parse_bytes(text: &str) -> Option<u64> {
 }
 
 /// Bytes one reference evaluator of `ir` holds (`crate::eval`): a value and an adjoint for
-/// every (node, time) pair its [`Schedule`] evaluates, the argument array of the widest ∧/∨
-/// and the three Until/Release prefix buffers of the longest window, plus the schedule
-/// itself. Computed from the schedule, before the buffers are allocated.
+/// every (node, time) pair its [`Schedule`] evaluates, the argument columns and rows of the
+/// widest ∧/∨ over a batch of times, and the three Until/Release prefix buffers of the longest
+/// window, plus the schedule itself. Computed from the schedule, before the buffers are allocated.
 pub(crate) fn evaluator_bytes(ir: &Ir) -> u64 {
     let sched = Schedule::new(ir);
-    let floats = 2 * sched.total as u64 + sched.fan as u64 + 3 * (sched.longest as u64 + 1);
+    let args = 2 * crate::eval::ARG_BATCH as u64 * sched.fan as u64;
+    let floats = 2 * sched.total as u64 + args + 3 * (sched.longest as u64 + 1);
     // Per node: its range, base offset and two flags.
     8 * floats + 26 * ir.len() as u64
 }

@@ -83,9 +83,8 @@ struct Buffers {
     adj: Vec<f64>,
     /// Whether every adjoint is 0, as a finished backward sweep leaves them.
     adj_clean: bool,
-    /// ∧/∨ arguments at one time.
-    args: Vec<f64>,
-    /// A fused group's predicates, one column of its times per child (grown on first use).
+    /// An ∧/∨ node's arguments over at most [`ARG_BATCH`] times: one column of times per
+    /// child, then one row of children per time.
     cols: Vec<f64>,
     chain: ChainScratch,
     /// What `vals` holds after a smooth forward pass: its (k, sound) and a copy of the samples
@@ -104,8 +103,7 @@ impl Buffers {
             vals: vec![0.0; sched.total],
             adj: vec![0.0; sched.total],
             adj_clean: true,
-            args: vec![0.0; sched.fan],
-            cols: Vec::new(),
+            cols: vec![0.0; 2 * ARG_BATCH * sched.fan],
             chain: ChainScratch::new(sched.longest + 1),
             smooth_at: None,
             smooth_pos: Vec::new(),
@@ -376,38 +374,34 @@ impl IrEvaluator {
                     let and = matches!(node.kind, NodeKind::And(_));
                     let ln_m = ln(k.len());
                     let m = k.len();
-                    let w = hi - lo + 1;
-                    if sc.group[id] {
-                        // The fused predicates a column each over all the times (one dispatch and
-                        // a strided loop per child, `Leaf::fill`), then transposed to one row of
-                        // arguments per time: the values `Leaf::value` would give one at a time,
-                        // so the same bits. All rows are written before the first is read: the
-                        // kernel reads its arguments with vector loads, which cannot be forwarded
-                        // from the scalar stores of a row written just before (a stall of
-                        // about a dozen cycles per call).
-                        if buf.cols.len() < 2 * m * w {
-                            buf.cols.resize(2 * m * w, 0.0);
-                        }
-                        let (cols, rows) = buf.cols.split_at_mut(m * w);
+                    // The children's values a column each over a batch of times (a fused
+                    // group's predicates by one dispatch and a strided loop per child,
+                    // `Leaf::fill`; other children copied from their stored values), then
+                    // transposed to one row of arguments per time: the values `Leaf::value` or
+                    // the buffer would give one at a time, so the same bits. A batch's rows are
+                    // all written before the first is read: the kernel reads its arguments
+                    // with vector loads, which cannot be forwarded from the scalar stores of a
+                    // row written just before (a stall of about a dozen cycles per call).
+                    let (cols, rows) = buf.cols.split_at_mut(ARG_BATCH * sc.fan);
+                    for t0 in (lo..=hi).step_by(ARG_BATCH) {
+                        let w = ARG_BATCH.min(hi + 1 - t0);
+                        let (cols, rows) = (&mut cols[..m * w], &mut rows[..m * w]);
                         for (col, &c) in cols.chunks_exact_mut(w).zip(k) {
-                            lv[c].fill(ir, s, layout, lo, col);
+                            if sc.group[id] {
+                                lv[c].fill(ir, s, layout, t0, col);
+                            } else {
+                                let first = sc.index(c, t0);
+                                col.copy_from_slice(&buf.vals[first..first + w]);
+                            }
                         }
-                        let rows = &mut rows[..m * w];
                         for (j, col) in cols.chunks_exact(w).enumerate() {
                             for (i, &v) in col.iter().enumerate() {
                                 rows[i * m + j] = v;
                             }
                         }
-                        for (v, a) in buf.vals[out..out + w].iter_mut().zip(rows.chunks_exact(m)) {
+                        let at = out + (t0 - lo);
+                        for (v, a) in buf.vals[at..at + w].iter_mut().zip(rows.chunks_exact(m)) {
                             *v = if and { o.min(a) } else { o.lme(a, ln_m) };
-                        }
-                    } else {
-                        for t in lo..=hi {
-                            for (slot, &c) in buf.args.iter_mut().zip(k) {
-                                *slot = buf.vals[sc.index(c, t)];
-                            }
-                            let a = &buf.args[..m];
-                            buf.vals[out + t - lo] = if and { o.min(a) } else { o.lme(a, ln_m) };
                         }
                     }
                 }
@@ -521,6 +515,9 @@ impl IrEvaluator {
         buf.adj_clean = true;
     }
 }
+
+/// Times of an ∧/∨ node whose arguments the forward sweep gathers at once.
+pub(crate) const ARG_BATCH: usize = 64;
 
 /// Adjoints the backward sweep tests for zero at once.
 const SKIP: usize = 8;

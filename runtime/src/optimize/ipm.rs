@@ -279,6 +279,24 @@ fn recover_dual([w, rp, inv_s, s, inv_z]: [&[f64]; 5], dz: &mut [f64], ds: &mut 
     }
 }
 
+/// max(0, max |v_i|) over the non-NaN entries, in four independent lanes (a maximum of a set
+/// does not depend on the order it is taken in, and after `abs` every zero is +0, so this is
+/// the sequential fold's value); one chain of dependent `max`es costs a few cycles per entry.
+fn inf_norm(v: &[f64]) -> f64 {
+    let mut m = [0.0f64; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            m[l] = m[l].max(c[l].abs());
+        }
+    }
+    let mut r = m[0].max(m[1]).max(m[2].max(m[3]));
+    for x in chunks.remainder() {
+        r = r.max(x.abs());
+    }
+    r
+}
+
 /// Minimises the QP; the solution is written into `d` (length n).
 pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d: &mut [f64]) -> Result<u32, Failure> {
     let n = pr.n;
@@ -322,7 +340,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         ws.z[i] = 1.0;
     }
     // Loop-invariant: the largest entry of the rows, for the dual residual's scale.
-    let gmax = pr.g.iter().fold(0.0f64, |a, x| a.max(x.abs())).max(1.0);
+    let gmax = inf_norm(pr.g).max(1.0);
     let tol = settings.tolerance;
     let mut best = (f64::INFINITY, 0u32);
     let mut failure = Failure::MaxIterations;
@@ -380,7 +398,7 @@ pub(crate) fn solve(pr: &Problem<'_>, settings: Settings, ws: &mut Workspace, d:
         } else {
             0.0
         };
-        let inf = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let inf = inf_norm;
         let (nd, np, ne) = (inf(&ws.rd), inf(&ws.rp), inf(&ws.re));
         if !(nd.is_finite() && np.is_finite() && ne.is_finite() && mu.is_finite()) {
             failure = Failure::Numerical;

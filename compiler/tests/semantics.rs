@@ -865,6 +865,39 @@ fn compiled(spec: Formula, kind: SmoothingKind) -> Option<(Mission, stlc::passes
     compile(&m).ok().map(|c| (m, c))
 }
 
+/// ∧ and ∨ nodes needed at more times than the evaluator gathers their arguments for at once
+/// (64) give the oracle's robustness: the batches join at their boundaries. Random formulas
+/// over 161 samples, each under an `always` whose window covers most of the plan.
+#[test]
+fn conjunctions_over_many_times_match_the_oracle() {
+    use proptest::strategy::ValueTree;
+    const LONG: usize = 161;
+    let plan = (LONG - 1) as f64 * H;
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let strat = (
+        prop::collection::vec(formula(), 2..4),
+        prop::collection::vec(-1.5..1.5f64, 2 * LONG * 3),
+        prop::collection::vec(-1.5..1.5f64, 2 * LONG * 3),
+    );
+    let mut checked = 0;
+    for _ in 0..60 {
+        let (parts, pos, vel) = strat.new_tree(&mut runner).unwrap().current();
+        let spec = always(iv(0.0, 6.0, false, false), or(parts));
+        let m = mission(2, spec, plan, 0.5, H, SmoothingKind::Sound, Some(20.0));
+        let Ok(c) = compile(&m) else { continue };
+        let mut ev = Evaluator::new(&c);
+        let got = ev.robustness(Samples { pos: &pos, vel: &vel });
+        let want = oracle(&m.spec, &Signal2::from_flat(2, LONG, &pos, &vel), H, 0);
+        assert!(
+            (got - want).abs() <= 1e-9 * (1.0 + want.abs()),
+            "evaluator {got} vs oracle {want}\n{}",
+            c.phi
+        );
+        checked += 1;
+    }
+    assert!(checked >= 30, "only {checked} of 60 formulas compiled");
+}
+
 /// The properties below skip formulas that do not compile (constant, window emptied by
 /// strictification, horizon past the plan); make sure that is the exception.
 #[test]
@@ -1015,12 +1048,18 @@ proptest! {
         };
         for ir in [&c.phi, &c.phi_s] {
             let want = gradient(&mut IrEvaluator::new(ir.clone(), 2));
-            let before: [&dyn Fn(&mut IrEvaluator); 5] = [
+            let before: [&dyn Fn(&mut IrEvaluator); 6] = [
                 &|ev| { ev.smooth(s, N, k, kind).unwrap(); },
                 &|ev| { ev.smooth(s, N, k, kind).unwrap(); ev.exact(s, N).unwrap(); },
                 &|ev| { ev.smooth(moved, N, k, kind).unwrap(); },
                 &|ev| { ev.smooth(s, N, 2.0 * k, kind).unwrap(); },
                 &|ev| { ev.smooth(s, N, k, other_kind).unwrap(); },
+                // A finished backward sweep leaves its adjoints zero for the next one: a gradient
+                // at another point first must leave nothing behind.
+                &|ev| {
+                    let (mut gp, mut gv) = (vec![0.0; pos.len()], vec![0.0; vel.len()]);
+                    ev.smooth_gradient(moved, N, k, kind, SampleGradient { pos: &mut gp, vel: &mut gv }).unwrap();
+                },
             ];
             for (i, first) in before.iter().enumerate() {
                 let mut ev = IrEvaluator::new(ir.clone(), 2);

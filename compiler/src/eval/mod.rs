@@ -81,8 +81,11 @@ pub enum EvalError {
 struct Buffers {
     vals: Vec<f64>,
     adj: Vec<f64>,
-    /// ∧/∨ arguments at one time.
-    args: Vec<f64>,
+    /// Whether every adjoint is 0, as a finished backward sweep leaves them.
+    adj_clean: bool,
+    /// An ∧/∨ node's arguments over at most [`ARG_BATCH`] times: one column of times per
+    /// child, then one row of children per time.
+    cols: Vec<f64>,
     chain: ChainScratch,
     /// What `vals` holds after a smooth forward pass: its (k, sound) and a copy of the samples
     /// it read, so that a gradient at the same point (the SQP asks for one right after its line
@@ -99,7 +102,8 @@ impl Buffers {
         Buffers {
             vals: vec![0.0; sched.total],
             adj: vec![0.0; sched.total],
-            args: vec![0.0; sched.fan],
+            adj_clean: true,
+            cols: vec![0.0; 2 * ARG_BATCH * sched.fan],
             chain: ChainScratch::new(sched.longest + 1),
             smooth_at: None,
             smooth_pos: Vec::new(),
@@ -369,16 +373,36 @@ impl IrEvaluator {
                 NodeKind::And(k) | NodeKind::Or(k) => {
                     let and = matches!(node.kind, NodeKind::And(_));
                     let ln_m = ln(k.len());
-                    for t in lo..=hi {
-                        for (slot, &c) in buf.args.iter_mut().zip(k) {
-                            *slot = if sc.group[id] {
-                                lv[c].value(ir, s, layout, t)
+                    let m = k.len();
+                    // The children's values a column each over a batch of times (a fused
+                    // group's predicates by one dispatch and a strided loop per child,
+                    // `Leaf::fill`; other children copied from their stored values), then
+                    // transposed to one row of arguments per time: the values `Leaf::value` or
+                    // the buffer would give one at a time, so the same bits. A batch's rows are
+                    // all written before the first is read: the kernel reads its arguments
+                    // with vector loads, which cannot be forwarded from the scalar stores of a
+                    // row written just before (a stall of about a dozen cycles per call).
+                    let (cols, rows) = buf.cols.split_at_mut(ARG_BATCH * sc.fan);
+                    for t0 in (lo..=hi).step_by(ARG_BATCH) {
+                        let w = ARG_BATCH.min(hi + 1 - t0);
+                        let (cols, rows) = (&mut cols[..m * w], &mut rows[..m * w]);
+                        for (col, &c) in cols.chunks_exact_mut(w).zip(k) {
+                            if sc.group[id] {
+                                lv[c].fill(ir, s, layout, t0, col);
                             } else {
-                                buf.vals[sc.index(c, t)]
-                            };
+                                let first = sc.index(c, t0);
+                                col.copy_from_slice(&buf.vals[first..first + w]);
+                            }
                         }
-                        let a = &buf.args[..k.len()];
-                        buf.vals[out + t - lo] = if and { o.min(a) } else { o.lme(a, ln_m) };
+                        for (j, col) in cols.chunks_exact(w).enumerate() {
+                            for (i, &v) in col.iter().enumerate() {
+                                rows[i * m + j] = v;
+                            }
+                        }
+                        let at = out + (t0 - lo);
+                        for (v, a) in buf.vals[at..at + w].iter_mut().zip(rows.chunks_exact(m)) {
+                            *v = if and { o.min(a) } else { o.lme(a, ln_m) };
+                        }
                     }
                 }
                 NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
@@ -414,19 +438,36 @@ impl IrEvaluator {
         let (ir, sc, lv, buf) = (&self.ir, &self.sched, &self.leaves, &mut self.buf);
         // An LME value becomes its LSE value (whose weights are the softmax) by adding ln(m)/k.
         let lme_off = |m: usize| if sound { (m as f64).ln() / k } else { 0.0 };
-        buf.adj.fill(0.0);
+        // A finished sweep leaves every adjoint 0 (below), so only an unfinished one costs a fill.
+        if !buf.adj_clean {
+            buf.adj.fill(0.0);
+        }
+        buf.adj_clean = false;
         buf.adj[sc.index(ir.root(), 0)] = 1.0;
         for (id, node) in ir.nodes.iter().enumerate().rev() {
             let Some((lo, hi)) = sc.range[id] else { continue };
             if sc.fused[id] {
                 continue;
             }
-            for t in lo..=hi {
-                let me = sc.index(id, t);
+            let base = sc.index(id, lo);
+            let mut next = lo;
+            while next <= hi {
+                let me = base + (next - lo);
+                // Most adjoints are exactly 0 (weights beyond the cut-off): skip them a run of
+                // `SKIP` at a time, one vector comparison instead of a branch each.
+                if next + SKIP <= hi + 1 && !buf.adj[me..me + SKIP].iter().fold(false, |a, &g| a | (g != 0.0)) {
+                    next += SKIP;
+                    continue;
+                }
+                let t = next;
+                next += 1;
                 let g = buf.adj[me];
                 if g == 0.0 {
                     continue;
                 }
+                // Read for the last time (the children come later, the parents are done): zero
+                // it for the next sweep.
+                buf.adj[me] = 0.0;
                 let val = buf.vals[me];
                 match &node.kind {
                     NodeKind::Pred(_) => lv[id].grad(ir, s, layout, t, g, grad),
@@ -471,8 +512,15 @@ impl IrEvaluator {
                 }
             }
         }
+        buf.adj_clean = true;
     }
 }
+
+/// Times of an ∧/∨ node whose arguments the forward sweep gathers at once.
+pub(crate) const ARG_BATCH: usize = 64;
+
+/// Adjoints the backward sweep tests for zero at once.
+const SKIP: usize = 8;
 
 /// The predicate of node `id`, a fused group's child.
 fn leaf(ir: &Ir, id: usize) -> &Predicate {

@@ -10,9 +10,9 @@ use super::formula::{DistTarget, Smoothing, SmoothingKind};
 use super::units::Dimension;
 use super::value::{Val, describe};
 use crate::diag::{Code, Diagnostic, closest_name};
+use crate::fasthash::FastMap as HashMap;
 use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind};
-use std::collections::HashMap;
 
 impl Checker<'_> {
     /// A call: a template in scope, else a built-in, else `unknown-name`.
@@ -98,7 +98,7 @@ impl Checker<'_> {
         args: &'a [ast::Arg],
         allowed: &[&str],
     ) -> Option<HashMap<String, &'a ast::Arg>> {
-        let mut out = HashMap::new();
+        let mut out = HashMap::default();
         for a in args {
             let Some(n) = &a.name else {
                 self.diags.push(

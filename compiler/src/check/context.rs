@@ -10,10 +10,11 @@ use super::params::Override;
 use super::search::ModuleSearch;
 use super::value::{TemplateRef, Val};
 use crate::diag::{Code, Diagnostic, Diagnostics};
+use crate::fasthash::{FastMap as HashMap, FastSet as HashSet};
 use crate::limits::Limits;
 use crate::source::{SourceMap, Span};
 use crate::syntax::ast;
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::rc::Rc;
 
@@ -141,21 +142,21 @@ impl<'s> Checker<'s> {
             sources,
             modules: Vec::new(),
             diags: Diagnostics::default(),
-            values: HashMap::new(),
-            in_progress: HashSet::new(),
+            values: HashMap::default(),
+            in_progress: HashSet::default(),
             drones: Vec::new(),
             fleets: Vec::new(),
-            fleet_of_item: HashMap::new(),
+            fleet_of_item: HashMap::default(),
             overrides: overrides.to_vec(),
             template_stack: Vec::new(),
             limits,
             nodes: 0,
             too_large_reported: false,
-            stdlib_loaded: HashMap::new(),
+            stdlib_loaded: HashMap::default(),
             broken_items: Vec::new(),
-            used: HashSet::new(),
+            used: HashSet::default(),
             search: search.clone(),
-            local_loaded: HashMap::new(),
+            local_loaded: HashMap::default(),
             altitudes: Vec::new(),
             loading: Vec::new(),
             mission_path_pending: false,

@@ -25,8 +25,9 @@ use super::context::Checker;
 use super::formula::{Aabb, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate, Shape, SignalKind};
 use super::geometry::{self, Room};
 use crate::diag::{Code, Diagnostic};
+use crate::fasthash::FastMap as HashMap;
 use crate::source::Span;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use stlc_runtime::mission::polygon_edges;
 
 /// A predicate in the polarity the specification uses it: the predicate (or, when `negated`,
@@ -574,7 +575,7 @@ impl Checker<'_> {
             mission: m,
             truths: Vec::new(),
             judged: Vec::new(),
-            regions: HashMap::new(),
+            regions: HashMap::default(),
         };
         let root = v.walk(&m.spec, false);
         let mut blamed = Vec::new();

@@ -16,9 +16,9 @@ use super::search::{self, SearchError};
 use super::stdlib;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, closest_name};
+use crate::fasthash::FastMap as HashMap;
 use crate::source::Span;
 use crate::syntax::ast::{self, ItemKind};
-use std::collections::HashMap;
 use std::rc::Rc;
 
 const BUILTINS: &[&str] = &[
@@ -34,7 +34,7 @@ impl Checker<'_> {
     /// its index. `local`: read from a file next to the mission or on the include path.
     pub(super) fn add_module(&mut self, ast: Rc<ast::Module>, local: bool) -> usize {
         let id = self.modules.len();
-        let mut globals: HashMap<String, Global> = HashMap::new();
+        let mut globals: HashMap<String, Global> = HashMap::default();
         for (i, item) in ast.items.iter().enumerate() {
             let (kind, name) = match &item.kind {
                 ItemKind::Param { name, .. } => (GlobalKind::Param, name),
@@ -74,7 +74,7 @@ impl Checker<'_> {
         self.modules.push(ModuleScope {
             ast: ast.clone(),
             globals,
-            imports: HashMap::new(),
+            imports: HashMap::default(),
             import_order: Vec::new(),
             imported_worlds: Vec::new(),
             local,

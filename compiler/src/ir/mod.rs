@@ -22,9 +22,9 @@ pub use validate::IrError;
 pub(crate) use window::{ALIGN_TOL, contains_zero, strict_window};
 pub use window::{Offsets, Role, WindowError, exact_window};
 
+use crate::fasthash::FastMap;
 use crate::source::{SourceMap, Span};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 use std::fmt;
 
 /// Index of a node in [`Ir::nodes`].
@@ -651,7 +651,10 @@ fn render_fn(f: &PredFn, names: &[String]) -> String {
 #[derive(Debug)]
 pub(crate) struct IrBuilder {
     nodes: Vec<Node>,
-    index: HashMap<Vec<u64>, NodeId>,
+    index: FastMap<Vec<u64>, NodeId>,
+    /// The key of the node being added, reused: adding a node that is already there (every
+    /// second lowering of a shared subformula) allocates nothing.
+    key: Vec<u64>,
 }
 
 impl Default for IrBuilder {
@@ -664,7 +667,8 @@ impl IrBuilder {
     pub(crate) fn new() -> IrBuilder {
         IrBuilder {
             nodes: Vec::new(),
-            index: HashMap::new(),
+            index: FastMap::default(),
+            key: Vec::new(),
         }
     }
     /// Adds a node, or returns the existing structurally equal one (keeping its span).
@@ -674,8 +678,12 @@ impl IrBuilder {
             k.sort_unstable();
             k.dedup();
         }
-        let key = node_key(&kind);
-        if let Some(&id) = self.index.get(&key) {
+        let mut key = std::mem::take(&mut self.key);
+        key.clear();
+        node_key(&kind, &mut key);
+        let found = self.index.get(key.as_slice()).copied();
+        if let Some(id) = found {
+            self.key = key;
             return id;
         }
         let id = self.nodes.len();
@@ -684,7 +692,8 @@ impl IrBuilder {
             span,
             label: None,
         });
-        self.index.insert(key, id);
+        self.index.insert(key.clone(), id);
+        self.key = key;
         id
     }
     pub(crate) fn node(&self, id: NodeId) -> &Node {
@@ -746,10 +755,9 @@ impl IrBuilder {
     }
 }
 
-/// The structural identity of a node: everything but span and label. Floats compare by bits,
+/// Appends the structural identity of a node to `k`: everything but span and label. Floats compare by bits,
 /// so only bit-identical coefficients merge (exact, never approximate).
-fn node_key(kind: &NodeKind) -> Vec<u64> {
-    let mut k = Vec::with_capacity(8);
+fn node_key(kind: &NodeKind, k: &mut Vec<u64>) {
     // The source interval is part of a window's identity: two intervals with the same offsets
     // at dt' (say (10, 20) and [10.001, 19.999]) strictify to different windows.
     let win = |k: &mut Vec<u64>, w: &Window| {
@@ -810,17 +818,16 @@ fn node_key(kind: &NodeKind) -> Vec<u64> {
         }
         NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
             k.push(if matches!(kind, NodeKind::Always(..)) { 3 } else { 4 });
-            win(&mut k, w);
+            win(k, w);
             k.push(*c as u64);
         }
         NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
             k.push(if matches!(kind, NodeKind::Until { .. }) { 5 } else { 6 });
-            win(&mut k, window);
+            win(k, window);
             k.push(*inner as u64);
             k.extend(pair.iter().map(|&c| c as u64));
         }
     }
-    k
 }
 
 #[cfg(test)]

@@ -722,3 +722,165 @@ fn bounds_objectives_and_hints_parse() {
     assert!(matches!(e.kind, ExprKind::Binary(BinOp::Mul, ..)));
     assert_eq!(&src[m.items[2].span.range()], "via eventually[0, 2] (d in gate)");
 }
+
+/// Every `.fbl` file of the repository (missions, modules, diagnostics cases, fuzz corpora).
+fn repository_fbl_files() -> Vec<(std::path::PathBuf, String)> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut out = Vec::new();
+    let mut dirs: Vec<std::path::PathBuf> = ["examples", "stdlib", "tests", "fuzz"]
+        .iter()
+        .map(|d| root.join(d))
+        .collect();
+    while let Some(dir) = dirs.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "fbl")
+                && let Ok(text) = std::fs::read_to_string(&p)
+            {
+                out.push((p, text));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The fast parser may only answer where lalrpop reads the file without a diagnostic, and then
+/// with lalrpop's tree (spans included).
+fn assert_fast_agrees(text: &str) -> bool {
+    let Some(fast) = super::fast::parse(0, text) else {
+        return false;
+    };
+    let (slow, diags) = super::parse_module_lalrpop(0, text);
+    assert!(
+        diags.is_empty(),
+        "the fast parser accepted {text:?}, which has diagnostics {diags:#?}"
+    );
+    assert_eq!(fast, slow, "the parsers disagree on {text:?}");
+    true
+}
+
+#[test]
+fn the_fast_parser_agrees_with_lalrpop_on_the_repository() {
+    let files = repository_fbl_files();
+    assert!(files.len() > 50, "found only {} .fbl files", files.len());
+    let mut read = 0;
+    for (path, text) in &files {
+        let clean = super::parse_module_lalrpop(0, text).1.is_empty();
+        let fast = assert_fast_agrees(text);
+        // The examples and standard modules are all clean, so the fast parser must read them.
+        let shipped = ["examples", "stdlib"]
+            .iter()
+            .any(|d| path.components().any(|c| c.as_os_str() == *d));
+        if shipped && clean {
+            assert!(fast, "the fast parser gave up on {}", path.display());
+        }
+        read += usize::from(fast);
+    }
+    assert!(read > 30, "the fast parser read only {read} files");
+}
+
+/// Token-level mutations of the repository's files (deleting, repeating, swapping and
+/// inserting tokens) reach precedence, optional parts and error paths the files do not.
+#[test]
+fn the_fast_parser_agrees_with_lalrpop_on_mutated_files() {
+    const INSERTS: &[&str] = &[
+        "(",
+        ")",
+        "[",
+        "]",
+        "{",
+        "}",
+        ",",
+        ":",
+        "::",
+        ";",
+        "!",
+        "-",
+        "+",
+        "*",
+        "/",
+        "&&",
+        "||",
+        "->",
+        "<",
+        "<=",
+        "==",
+        "=",
+        ".",
+        "in",
+        "until",
+        "always",
+        "eventually",
+        "forall",
+        "exists",
+        "x",
+        "1",
+        "2 s",
+        "true",
+        "region",
+        "fleet",
+        "spec",
+        "use",
+        "/",
+        "..",
+        "F",
+        "G",
+    ];
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move |n: usize| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % n as u64) as usize
+    };
+    let (mut tried, mut accepted) = (0, 0);
+    for (_, text) in repository_fbl_files() {
+        let mut report = super::lexer::LexReport::default();
+        let spans: Vec<(usize, usize)> = super::lexer::Lexer::new(0, &text, &mut report)
+            .filter_map(Result::ok)
+            .map(|(l, _, r)| (l, r))
+            .collect();
+        if spans.len() < 2 {
+            continue;
+        }
+        for _ in 0..60 {
+            let i = next(spans.len() - 1);
+            let (l, r) = spans[i];
+            let (l2, r2) = spans[i + 1];
+            let mutated = match next(4) {
+                0 => format!("{}{}", &text[..l], &text[r..]),
+                1 => format!("{} {}", &text[..r], &text[l..]),
+                2 => format!(
+                    "{}{}{}{}{}",
+                    &text[..l],
+                    &text[l2..r2],
+                    &text[r..l2],
+                    &text[l..r],
+                    &text[r2..]
+                ),
+                _ => format!("{} {} {}", &text[..l], INSERTS[next(INSERTS.len())], &text[l..]),
+            };
+            tried += 1;
+            accepted += usize::from(assert_fast_agrees(&mutated));
+        }
+    }
+    // Many mutations stay valid (a repeated `!`, a swapped pair of names): the comparison bites.
+    assert!(
+        accepted * 20 > tried,
+        "only {accepted} of {tried} mutated files were read by the fast parser"
+    );
+}
+
+#[test]
+fn deep_files_go_to_lalrpop_and_parse_the_same() {
+    let nest = |n: usize| format!("spec = {}x{}", "(".repeat(n), ")".repeat(n));
+    assert!(assert_fast_agrees(&nest(40)));
+    // Deeper than the fast parser goes, still within the depth limit: lalrpop reads it.
+    let deep = nest(120);
+    assert!(super::fast::parse(0, &deep).is_none());
+    assert_eq!(parse_ok(&deep), super::parse_module_lalrpop(0, &deep).0);
+}

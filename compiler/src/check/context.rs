@@ -62,19 +62,62 @@ pub(super) struct ModuleScope {
 }
 
 /// The lexical environment of an expression: its module and the local bindings (template
-/// parameters, quantified variables, `polytope` coordinates), innermost last.
+/// parameters, quantified variables, `polytope` coordinates).
 #[derive(Clone, Default)]
 pub(super) struct Env {
     pub(super) module: usize,
-    pub(super) locals: Vec<(String, Val)>,
+    pub(super) locals: Locals,
 }
 
 impl Env {
     /// This environment with one more local binding (shadowing earlier ones).
     pub(super) fn with(&self, name: &str, val: Val) -> Env {
-        let mut e = self.clone();
-        e.locals.push((name.to_string(), val));
-        e
+        Env {
+            module: self.module,
+            locals: Locals(Some(Rc::new(Local {
+                name: name.to_string(),
+                val,
+                outer: self.locals.clone(),
+            }))),
+        }
+    }
+}
+
+/// Local bindings as a shared list, innermost first: adding one copies none of the others
+/// (a quantifier over a fleet binds each drone inside a template whose parameters hold the
+/// fleet and formulas, and copying those for every binding was most of checking a large fleet).
+#[derive(Clone, Default)]
+pub(super) struct Locals(Option<Rc<Local>>);
+
+struct Local {
+    name: String,
+    val: Val,
+    outer: Locals,
+}
+
+impl Locals {
+    /// The innermost binding of `name`.
+    pub(super) fn get(&self, name: &str) -> Option<&Val> {
+        let mut at = &self.0;
+        while let Some(l) = at {
+            if l.name == name {
+                return Some(&l.val);
+            }
+            at = &l.outer.0;
+        }
+        None
+    }
+
+    /// Every bound name, outermost first (shadowed ones too).
+    pub(super) fn names(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut at = &self.0;
+        while let Some(l) = at {
+            out.push(l.name.clone());
+            at = &l.outer.0;
+        }
+        out.reverse();
+        out
     }
 }
 

@@ -222,7 +222,7 @@ impl Checker<'_> {
                 match self.eval(
                     &Env {
                         module: *m,
-                        locals: vec![],
+                        locals: Default::default(),
                     },
                     e,
                 ) {
@@ -345,7 +345,7 @@ impl Checker<'_> {
                 let v = self.eval(
                     &Env {
                         module: main,
-                        locals: vec![],
+                        locals: Default::default(),
                     },
                     e,
                 );
@@ -494,7 +494,7 @@ impl Checker<'_> {
             Some(w) => {
                 let env = Env {
                     module: main,
-                    locals: vec![],
+                    locals: Default::default(),
                 };
                 match self.eval(&env, w) {
                     Val::Num { v, dim: None, .. } if v > 0.0 && v.is_finite() => Some(v),
@@ -524,7 +524,7 @@ impl Checker<'_> {
             let v = self.eval(
                 &Env {
                     module: main,
-                    locals: vec![],
+                    locals: Default::default(),
                 },
                 e,
             );

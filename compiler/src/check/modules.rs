@@ -400,7 +400,7 @@ impl Checker<'_> {
     /// The value of `name` in `env`: a local binding, a declaration of the module, or an
     /// imported template. `None` when the name is not in scope.
     pub(super) fn lookup(&mut self, env: &Env, name: &str) -> Option<Val> {
-        if let Some((_, v)) = env.locals.iter().rev().find(|(n, _)| n == name) {
+        if let Some(v) = env.locals.get(name) {
             return Some(v.clone());
         }
         if let Some(g) = self.modules[env.module].globals.get(name).copied() {
@@ -438,7 +438,7 @@ impl Checker<'_> {
                     .help(format!("call it: {example}")),
             );
         }
-        let mut names: Vec<String> = env.locals.iter().map(|(n, _)| n.clone()).collect();
+        let mut names: Vec<String> = env.locals.names();
         names.extend(self.modules[env.module].globals.keys().cloned());
         names.extend(self.modules[env.module].imports.keys().cloned());
         names.extend(BUILTINS.iter().map(|s| s.to_string()));

@@ -231,7 +231,10 @@ impl Checker<'_> {
         let ItemKind::Param { name, ty, default } = &item.kind else {
             unreachable!()
         };
-        let env = Env { module, locals: vec![] };
+        let env = Env {
+            module,
+            locals: Default::default(),
+        };
         let declared = ty.as_ref().map(|t| (param_type(&t.name), t));
         if let Some((None, t)) = &declared {
             return self.err(

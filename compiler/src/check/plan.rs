@@ -41,7 +41,7 @@ impl Checker<'_> {
     ) -> Option<PlanSettings> {
         let env = Env {
             module: main,
-            locals: vec![],
+            locals: Default::default(),
         };
         let mut s = PlanSettings {
             horizon: f64::NAN,

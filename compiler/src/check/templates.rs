@@ -142,7 +142,7 @@ impl Checker<'_> {
         }
         let mut inner = Env {
             module: t.module,
-            locals: vec![],
+            locals: Default::default(),
         };
         let mut bound: Vec<Option<Val>> = vec![None; params.len()];
         let mut shown: Vec<String> = Vec::with_capacity(args.len());

@@ -671,6 +671,17 @@ impl IrBuilder {
             key: Vec::new(),
         }
     }
+    /// A builder with room for `n` nodes: a pass over an IR of `n` nodes builds about as many,
+    /// and growing a vector of nodes copies them all.
+    pub(crate) fn with_capacity(n: usize) -> IrBuilder {
+        let mut index = FastMap::default();
+        index.reserve(n);
+        IrBuilder {
+            nodes: Vec::with_capacity(n),
+            index,
+            key: Vec::new(),
+        }
+    }
     /// Adds a node, or returns the existing structurally equal one (keeping its span).
     /// Children of ∧/∨ are sorted and deduplicated here.
     pub(crate) fn add(&mut self, mut kind: NodeKind, span: Span) -> NodeId {
@@ -694,6 +705,23 @@ impl IrBuilder {
         });
         self.index.insert(key.clone(), id);
         self.key = key;
+        id
+    }
+    /// [`IrBuilder::add`] for a predicate whose description is built only when the node is new
+    /// (the formatting was a large part of lowering a fleet's pairwise separations).
+    pub(crate) fn add_described(
+        &mut self,
+        kind: NodeKind,
+        span: Span,
+        describe: impl FnOnce(&PredFn) -> String,
+    ) -> NodeId {
+        let fresh = self.nodes.len();
+        let id = self.add(kind, span);
+        if id == fresh
+            && let NodeKind::Pred(p) = &mut self.nodes[id].kind
+        {
+            p.description = describe(&p.func);
+        }
         id
     }
     pub(crate) fn node(&self, id: NodeId) -> &Node {
@@ -727,7 +755,7 @@ impl IrBuilder {
             }
         }
         let mut map = vec![None; self.nodes.len()];
-        let mut nodes = Vec::new();
+        let mut nodes = Vec::with_capacity(reach.iter().filter(|&&r| r).count());
         let renumber =
             |map: &[Option<NodeId>], c: &mut NodeId| *c = map[*c].expect("children of reachable nodes are reachable");
         for (id, node) in self.nodes.into_iter().enumerate().take(root + 1) {

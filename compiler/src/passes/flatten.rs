@@ -32,7 +32,7 @@ struct Flattener {
 pub(crate) fn flatten(ir: &Ir, smoothing: SmoothingKind) -> Flattened {
     let mut f = Flattener {
         smoothing,
-        b: IrBuilder::new(),
+        b: IrBuilder::with_capacity(ir.len()),
         bounds: Vec::new(),
     };
     let mut to: Vec<NodeId> = Vec::with_capacity(ir.len());

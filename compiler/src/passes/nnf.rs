@@ -402,16 +402,26 @@ impl Lowerer<'_> {
         &self.mission.drones[d].name
     }
 
-    fn leaf(&mut self, func: PredFn, kind: PredKind, rate: f64, description: String, span: Span) -> NodeId {
-        self.add(
+    /// A predicate node; `describe` runs only when the node is new (a predicate met again, as
+    /// in every pair's separation, keeps its first description, as [`IrBuilder::add`] does).
+    fn leaf(
+        &mut self,
+        func: PredFn,
+        kind: PredKind,
+        rate: f64,
+        span: Span,
+        describe: impl FnOnce(&PredFn) -> String,
+    ) -> NodeId {
+        self.b.add_described(
             NodeKind::Pred(Predicate {
                 func,
                 kind,
                 rate,
                 margin: 0.0,
-                description,
+                description: String::new(),
             }),
             span,
+            describe,
         )
     }
 
@@ -471,7 +481,10 @@ impl Lowerer<'_> {
                     (DistOp::AtMost, false) => "<=",
                     (DistOp::AtMost, true) => ">",
                 };
-                let desc = format!("dist({}, {other}) {cmp} {}", self.name(first), fmt_num(*bound));
+                let mission = self.mission;
+                let bound = *bound;
+                let desc =
+                    move |_: &PredFn| format!("dist({}, {other}) {cmp} {}", mission.drones[first].name, fmt_num(bound));
                 Low::Node(self.leaf(
                     PredFn::Norm {
                         drone: first,
@@ -482,8 +495,8 @@ impl Lowerer<'_> {
                     },
                     kind,
                     rate,
-                    desc,
                     span,
+                    desc,
                 ))
             }
         }
@@ -527,7 +540,7 @@ impl Lowerer<'_> {
                     planar: true,
                 };
                 let rate = vmax[0].hypot(vmax[1]);
-                let side = self.leaf(func, kind, rate, format!("{group} (side)"), span);
+                let side = self.leaf(func, kind, rate, span, |_| format!("{group} (side)"));
                 let mut parts = vec![Low::Node(side)];
                 if let Some([lo, hi]) = z {
                     let kinds = (PredKind::CapFace, PredKind::OutsideCapFace);
@@ -566,13 +579,9 @@ impl Lowerer<'_> {
                         terms,
                         constant: s * off / len,
                     };
-                    parts.push(Low::Node(self.leaf(
-                        func,
-                        kind,
-                        rate,
-                        format!("{group} (edge {j})"),
-                        span,
-                    )));
+                    parts.push(Low::Node(
+                        self.leaf(func, kind, rate, span, |_| format!("{group} (edge {j})")),
+                    ));
                 }
                 if let Some([lo, hi]) = z {
                     let kinds = (PredKind::CapFace, PredKind::OutsideCapFace);
@@ -593,7 +602,7 @@ impl Lowerer<'_> {
                     offset: -sign * radius,
                     planar: false,
                 };
-                Low::Node(self.leaf(func, kind, norm3(vmax), group, span))
+                Low::Node(self.leaf(func, kind, norm3(vmax), span, move |_| group))
             }
             Shape::Polytope { normals, offsets } => {
                 let mut rows = Vec::with_capacity(normals.len());
@@ -622,7 +631,6 @@ impl Lowerer<'_> {
                     } else {
                         PredKind::PolytopeRow
                     };
-                    let desc = format!("{group} (row {j})");
                     rows.push(Low::Node(self.leaf(
                         PredFn::Affine {
                             terms,
@@ -630,8 +638,8 @@ impl Lowerer<'_> {
                         },
                         kind,
                         rate,
-                        desc,
                         span,
+                        |_| format!("{group} (row {j})"),
                     )));
                 }
                 self.junction(!neg, rows, span, Some(group))
@@ -664,7 +672,7 @@ impl Lowerer<'_> {
                 } else {
                     (coef, constant, inside_cmp, kinds.0)
                 };
-                let desc = format!("{group} (face {axis} {cmp} {})", fmt_num(bound));
+                let desc = |_: &PredFn| format!("{group} (face {axis} {cmp} {})", fmt_num(bound));
                 let func = PredFn::Affine {
                     terms: vec![(
                         Signal {
@@ -675,7 +683,7 @@ impl Lowerer<'_> {
                     )],
                     constant: k,
                 };
-                faces.push(Low::Node(self.leaf(func, kind, vmax[a], desc, span)));
+                faces.push(Low::Node(self.leaf(func, kind, vmax[a], span, desc)));
             }
         }
         faces
@@ -709,14 +717,21 @@ impl Lowerer<'_> {
                     }
                 };
         }
-        let names: Vec<String> = self.mission.drones.iter().map(|d| d.name.clone()).collect();
-        let desc = format!("{} >= 0", render_affine(&terms, constant, &names));
+        let mission = self.mission;
+        let desc = move |f: &PredFn| {
+            let names: Vec<String> = mission.drones.iter().map(|d| d.name.clone()).collect();
+            match f {
+                PredFn::Affine { terms, constant } => format!("{} >= 0", render_affine(terms, *constant, &names)),
+                // Not reached: `leaf` passes the affine function built above.
+                PredFn::Norm { .. } => String::new(),
+            }
+        };
         let kind = if velocity {
             PredKind::AffineVelocity
         } else {
             PredKind::Affine
         };
-        Low::Node(self.leaf(PredFn::Affine { terms, constant }, kind, rate, desc, span))
+        Low::Node(self.leaf(PredFn::Affine { terms, constant }, kind, rate, span, desc))
     }
 }
 

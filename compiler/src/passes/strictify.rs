@@ -100,7 +100,7 @@ pub(crate) struct Strictified {
 /// empties.
 pub(crate) fn strictify(phi: &Ir, plan_last: usize, strictness: Strictness) -> Result<Strictified, Vec<Diagnostic>> {
     let h = phi.sample_period;
-    let mut b = IrBuilder::new();
+    let mut b = IrBuilder::with_capacity(phi.len());
     let mut to: Vec<NodeId> = Vec::with_capacity(phi.len());
     let mut diags: Vec<Diagnostic> = Vec::new();
     let clips = if strictness.clip_plan_end {

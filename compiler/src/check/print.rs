@@ -157,49 +157,102 @@ impl Printer<'_> {
         }
     }
 
-    /// One-line form; compound operands are parenthesised.
-    fn inline(&self, f: &Formula) -> String {
-        let paren = |s: String, f: &Formula| match f.kind {
-            FormulaKind::And(_)
-            | FormulaKind::Or(_)
-            | FormulaKind::Implies(..)
-            | FormulaKind::Until(..)
-            | FormulaKind::Pred(_) => {
-                format!("({s})")
-            }
-            _ => s,
-        };
+    /// Appends the one-line form of `f` to `out`, compound operands parenthesised. Gives up
+    /// (false, `out` cut anywhere) once `out` is longer than `end` bytes: [`Printer::block`]
+    /// only asks whether a line fits, and writing all of a large formula at every level of its
+    /// tree made printing quadratic (1 M instructions of a multi-mission `stlc plan`, which
+    /// prints the mission for its hash).
+    fn inline_into(&self, f: &Formula, out: &mut String, end: usize) -> bool {
         match &f.kind {
-            FormulaKind::True => "true".into(),
-            FormulaKind::False => "false".into(),
-            FormulaKind::Pred(p) => self.pred(p),
-            FormulaKind::Not(a) => format!("!{}", paren(self.inline(a), a)),
+            FormulaKind::True => out.push_str("true"),
+            FormulaKind::False => out.push_str("false"),
+            FormulaKind::Pred(p) => out.push_str(&self.pred(p)),
+            FormulaKind::Not(a) => {
+                out.push('!');
+                if !self.operand(a, out, end) {
+                    return false;
+                }
+            }
             FormulaKind::And(v) | FormulaKind::Or(v) => {
                 let op = if matches!(f.kind, FormulaKind::And(_)) {
                     " && "
                 } else {
                     " || "
                 };
-                v.iter().map(|c| paren(self.inline(c), c)).collect::<Vec<_>>().join(op)
+                for (k, c) in v.iter().enumerate() {
+                    if k > 0 {
+                        out.push_str(op);
+                    }
+                    if !self.operand(c, out, end) {
+                        return false;
+                    }
+                }
             }
-            FormulaKind::Implies(a, b) => format!("{} -> {}", paren(self.inline(a), a), paren(self.inline(b), b)),
-            FormulaKind::Always(i, a) => format!("always{} {}", interval(i), paren(self.inline(a), a)),
-            FormulaKind::Eventually(i, a) => format!("eventually{} {}", interval(i), paren(self.inline(a), a)),
-            FormulaKind::Until(i, a, b) => format!(
-                "{} until{} {}",
-                paren(self.inline(a), a),
-                interval(i),
-                paren(self.inline(b), b)
-            ),
+            FormulaKind::Implies(a, b) => {
+                if !self.operand(a, out, end) {
+                    return false;
+                }
+                out.push_str(" -> ");
+                if !self.operand(b, out, end) {
+                    return false;
+                }
+            }
+            FormulaKind::Always(i, a) | FormulaKind::Eventually(i, a) => {
+                out.push_str(if matches!(f.kind, FormulaKind::Always(..)) {
+                    "always"
+                } else {
+                    "eventually"
+                });
+                out.push_str(&interval(i));
+                out.push(' ');
+                if !self.operand(a, out, end) {
+                    return false;
+                }
+            }
+            FormulaKind::Until(i, a, b) => {
+                if !self.operand(a, out, end) {
+                    return false;
+                }
+                out.push_str(" until");
+                out.push_str(&interval(i));
+                out.push(' ');
+                if !self.operand(b, out, end) {
+                    return false;
+                }
+            }
         }
+        out.len() <= end
+    }
+
+    /// An operand of [`Printer::inline_into`], in parentheses when compound.
+    fn operand(&self, f: &Formula, out: &mut String, end: usize) -> bool {
+        let wrap = matches!(
+            f.kind,
+            FormulaKind::And(_)
+                | FormulaKind::Or(_)
+                | FormulaKind::Implies(..)
+                | FormulaKind::Until(..)
+                | FormulaKind::Pred(_)
+        );
+        if wrap {
+            out.push('(');
+        }
+        if !self.inline_into(f, out, end) {
+            return false;
+        }
+        if wrap {
+            out.push(')');
+        }
+        out.len() <= end
     }
 
     fn block(&self, f: &Formula, indent: usize, out: &mut String) {
-        let line = self.inline(f);
-        if line.len() + indent <= 96 {
-            out.push_str(&line);
+        // The one-line form when it fits in 96 columns with the indent.
+        let start = out.len();
+        if indent <= 96 && self.inline_into(f, out, start + 96 - indent) {
             return;
         }
+        out.truncate(start);
         let pad = " ".repeat(indent + 2);
         match &f.kind {
             FormulaKind::And(v) | FormulaKind::Or(v) => {
@@ -242,7 +295,9 @@ impl Printer<'_> {
                 self.block(b, indent + 2, out);
                 let _ = write!(out, "\n{})", " ".repeat(indent));
             }
-            _ => out.push_str(&line),
+            _ => {
+                self.inline_into(f, out, usize::MAX);
+            }
         }
     }
 }

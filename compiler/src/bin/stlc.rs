@@ -767,7 +767,7 @@ fn cmd_check(file: &Path, common: &Common, reporter: &Reporter, emit: &EmitArgs,
     let Some(compiled) = compiled else {
         return Outcome::InvalidInput;
     };
-    match emit.emit {
+    let outcome = match emit.emit {
         Some(Emit::Rust) => {
             // The same options as `stlc::build`, so both produce the same bytes.
             let Some(opts) = stlc::codegen::CodegenOptions::for_path(file) else {
@@ -807,7 +807,11 @@ fn cmd_check(file: &Path, common: &Common, reporter: &Reporter, emit: &EmitArgs,
         Some(Emit::Ast) => unreachable!("handled before the passes"),
         None if summary => dest.write(&compiled.summary().to_string(), reporter),
         None => Outcome::Success,
-    }
+    };
+    // The process exits next: freeing the trees, the IR and the sources one allocation at a
+    // time (a tenth of a multi-mission check) would be work for nothing.
+    std::mem::forget((compiled, front));
+    outcome
 }
 
 fn cmd_eval(file: &Path, trace_path: &Path, json: bool, common: &Common, reporter: &Reporter) -> Outcome {

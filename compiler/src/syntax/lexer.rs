@@ -580,7 +580,9 @@ impl<'a, 'r> Lexer<'a, 'r> {
                 Raw::Number => return Some(self.number(r)),
                 Raw::Ident => {
                     let name = self.slice(r.clone());
-                    let bracket_next = matches!(self.peek(0), Some((Ok(Raw::LParen | Raw::LBracket), _)));
+                    // Only the aliases look ahead: the look-ahead queue costs every other name.
+                    let bracket_next = matches!(name, "G" | "F" | "U")
+                        && matches!(self.peek(0), Some((Ok(Raw::LParen | Raw::LBracket), _)));
                     match name {
                         "G" if bracket_next => Tok::Always,
                         "F" if bracket_next => Tok::Eventually,

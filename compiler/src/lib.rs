@@ -13,7 +13,6 @@ pub mod codegen;
 pub mod diag;
 pub mod driver;
 pub mod eval;
-mod fasthash;
 /// `stlc export` and `stlc fly`: plans back to their missions, flown trajectories evaluated.
 #[cfg(feature = "cli")]
 pub mod flight;

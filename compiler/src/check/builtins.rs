@@ -10,9 +10,9 @@ use super::formula::{DistTarget, Smoothing, SmoothingKind};
 use super::units::Dimension;
 use super::value::{Val, describe};
 use crate::diag::{Code, Diagnostic, closest_name};
-use crate::fasthash::FastMap as HashMap;
 use crate::source::Span;
 use crate::syntax::ast::{self, ExprKind};
+use rustc_hash::FxHashMap as HashMap;
 
 impl Checker<'_> {
     /// A call: a template in scope, else a built-in, else `unknown-name`.

@@ -25,8 +25,8 @@ use super::context::Checker;
 use super::formula::{Aabb, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate, Shape, SignalKind};
 use super::geometry::{self, Room};
 use crate::diag::{Code, Diagnostic};
-use crate::fasthash::FastMap as HashMap;
 use crate::source::Span;
+use rustc_hash::FxHashMap as HashMap;
 use std::collections::BTreeMap;
 use stlc_runtime::mission::polygon_edges;
 

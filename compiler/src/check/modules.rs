@@ -16,9 +16,9 @@ use super::search::{self, SearchError};
 use super::stdlib;
 use super::value::Val;
 use crate::diag::{Code, Diagnostic, closest_name};
-use crate::fasthash::FastMap as HashMap;
 use crate::source::Span;
 use crate::syntax::ast::{self, ItemKind};
+use rustc_hash::FxHashMap as HashMap;
 use std::rc::Rc;
 
 const BUILTINS: &[&str] = &[

@@ -22,8 +22,8 @@ pub use validate::IrError;
 pub(crate) use window::{ALIGN_TOL, contains_zero, strict_window};
 pub use window::{Offsets, Role, WindowError, exact_window};
 
-use crate::fasthash::FastMap;
 use crate::source::{SourceMap, Span};
+use rustc_hash::FxHashMap as FastMap;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 

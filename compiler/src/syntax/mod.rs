@@ -7,7 +7,6 @@
 
 mod actions;
 pub mod ast;
-mod fast;
 pub(crate) mod lexer;
 
 lalrpop_util::lalrpop_mod!(
@@ -29,16 +28,6 @@ use lexer::{LexError, LexErrorKind, LexReport, Lexer, Tok};
 
 /// Parses one `.fbl` file. Never panics; the diagnostics are in source order.
 pub fn parse_module(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {
-    // A file without errors (every run's standard modules, and most missions) is read by the
-    // recursive-descent parser; the lalrpop parser reads the rest, and reports.
-    match fast::parse(file, text) {
-        Some(module) => (module, Vec::new()),
-        None => parse_module_lalrpop(file, text),
-    }
-}
-
-/// [`parse_module`] by the lalrpop parser alone, with its error recovery.
-pub(crate) fn parse_module_lalrpop(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {
     let mut report = LexReport::default();
     let mut ctx = Ctx::new(file);
     let result = grammar::ModuleParser::new().parse(&mut ctx, Lexer::new(file, text, &mut report));

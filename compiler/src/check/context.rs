@@ -13,7 +13,8 @@ use crate::diag::{Code, Diagnostic, Diagnostics};
 use crate::limits::Limits;
 use crate::source::{SourceMap, Span};
 use crate::syntax::ast;
-use std::collections::{BTreeMap, HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::rc::Rc;
 
@@ -61,19 +62,62 @@ pub(super) struct ModuleScope {
 }
 
 /// The lexical environment of an expression: its module and the local bindings (template
-/// parameters, quantified variables, `polytope` coordinates), innermost last.
+/// parameters, quantified variables, `polytope` coordinates).
 #[derive(Clone, Default)]
 pub(super) struct Env {
     pub(super) module: usize,
-    pub(super) locals: Vec<(String, Val)>,
+    pub(super) locals: Locals,
 }
 
 impl Env {
     /// This environment with one more local binding (shadowing earlier ones).
     pub(super) fn with(&self, name: &str, val: Val) -> Env {
-        let mut e = self.clone();
-        e.locals.push((name.to_string(), val));
-        e
+        Env {
+            module: self.module,
+            locals: Locals(Some(Rc::new(Local {
+                name: name.to_string(),
+                val,
+                outer: self.locals.clone(),
+            }))),
+        }
+    }
+}
+
+/// Local bindings as a shared list, innermost first: adding one copies none of the others
+/// (a quantifier over a fleet binds each drone inside a template whose parameters hold the
+/// fleet and formulas, and copying those for every binding was most of checking a large fleet).
+#[derive(Clone, Default)]
+pub(super) struct Locals(Option<Rc<Local>>);
+
+struct Local {
+    name: String,
+    val: Val,
+    outer: Locals,
+}
+
+impl Locals {
+    /// The innermost binding of `name`.
+    pub(super) fn get(&self, name: &str) -> Option<&Val> {
+        let mut at = &self.0;
+        while let Some(l) = at {
+            if l.name == name {
+                return Some(&l.val);
+            }
+            at = &l.outer.0;
+        }
+        None
+    }
+
+    /// Every bound name, outermost first (shadowed ones too).
+    pub(super) fn names(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut at = &self.0;
+        while let Some(l) = at {
+            out.push(l.name.clone());
+            at = &l.outer.0;
+        }
+        out.reverse();
+        out
     }
 }
 
@@ -141,21 +185,21 @@ impl<'s> Checker<'s> {
             sources,
             modules: Vec::new(),
             diags: Diagnostics::default(),
-            values: HashMap::new(),
-            in_progress: HashSet::new(),
+            values: HashMap::default(),
+            in_progress: HashSet::default(),
             drones: Vec::new(),
             fleets: Vec::new(),
-            fleet_of_item: HashMap::new(),
+            fleet_of_item: HashMap::default(),
             overrides: overrides.to_vec(),
             template_stack: Vec::new(),
             limits,
             nodes: 0,
             too_large_reported: false,
-            stdlib_loaded: HashMap::new(),
+            stdlib_loaded: HashMap::default(),
             broken_items: Vec::new(),
-            used: HashSet::new(),
+            used: HashSet::default(),
             search: search.clone(),
-            local_loaded: HashMap::new(),
+            local_loaded: HashMap::default(),
             altitudes: Vec::new(),
             loading: Vec::new(),
             mission_path_pending: false,

@@ -26,7 +26,8 @@ use super::formula::{Aabb, DistOp, DistTarget, Formula, FormulaKind, Interval, M
 use super::geometry::{self, Room};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
-use std::collections::{BTreeMap, HashMap};
+use rustc_hash::FxHashMap as HashMap;
+use std::collections::BTreeMap;
 use stlc_runtime::mission::polygon_edges;
 
 /// A predicate in the polarity the specification uses it: the predicate (or, when `negated`,
@@ -574,7 +575,7 @@ impl Checker<'_> {
             mission: m,
             truths: Vec::new(),
             judged: Vec::new(),
-            regions: HashMap::new(),
+            regions: HashMap::default(),
         };
         let root = v.walk(&m.spec, false);
         let mut blamed = Vec::new();

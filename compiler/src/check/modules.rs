@@ -18,7 +18,7 @@ use super::value::Val;
 use crate::diag::{Code, Diagnostic, closest_name};
 use crate::source::Span;
 use crate::syntax::ast::{self, ItemKind};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::rc::Rc;
 
 const BUILTINS: &[&str] = &[
@@ -34,7 +34,7 @@ impl Checker<'_> {
     /// its index. `local`: read from a file next to the mission or on the include path.
     pub(super) fn add_module(&mut self, ast: Rc<ast::Module>, local: bool) -> usize {
         let id = self.modules.len();
-        let mut globals: HashMap<String, Global> = HashMap::new();
+        let mut globals: HashMap<String, Global> = HashMap::default();
         for (i, item) in ast.items.iter().enumerate() {
             let (kind, name) = match &item.kind {
                 ItemKind::Param { name, .. } => (GlobalKind::Param, name),
@@ -74,7 +74,7 @@ impl Checker<'_> {
         self.modules.push(ModuleScope {
             ast: ast.clone(),
             globals,
-            imports: HashMap::new(),
+            imports: HashMap::default(),
             import_order: Vec::new(),
             imported_worlds: Vec::new(),
             local,
@@ -400,7 +400,7 @@ impl Checker<'_> {
     /// The value of `name` in `env`: a local binding, a declaration of the module, or an
     /// imported template. `None` when the name is not in scope.
     pub(super) fn lookup(&mut self, env: &Env, name: &str) -> Option<Val> {
-        if let Some((_, v)) = env.locals.iter().rev().find(|(n, _)| n == name) {
+        if let Some(v) = env.locals.get(name) {
             return Some(v.clone());
         }
         if let Some(g) = self.modules[env.module].globals.get(name).copied() {
@@ -438,7 +438,7 @@ impl Checker<'_> {
                     .help(format!("call it: {example}")),
             );
         }
-        let mut names: Vec<String> = env.locals.iter().map(|(n, _)| n.clone()).collect();
+        let mut names: Vec<String> = env.locals.names();
         names.extend(self.modules[env.module].globals.keys().cloned());
         names.extend(self.modules[env.module].imports.keys().cloned());
         names.extend(BUILTINS.iter().map(|s| s.to_string()));

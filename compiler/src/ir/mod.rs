@@ -23,8 +23,8 @@ pub(crate) use window::{ALIGN_TOL, contains_zero, strict_window};
 pub use window::{Offsets, Role, WindowError, exact_window};
 
 use crate::source::{SourceMap, Span};
+use rustc_hash::FxHashMap as FastMap;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 use std::fmt;
 
 /// Index of a node in [`Ir::nodes`].
@@ -651,7 +651,10 @@ fn render_fn(f: &PredFn, names: &[String]) -> String {
 #[derive(Debug)]
 pub(crate) struct IrBuilder {
     nodes: Vec<Node>,
-    index: HashMap<Vec<u64>, NodeId>,
+    index: FastMap<Vec<u64>, NodeId>,
+    /// The key of the node being added, reused: adding a node that is already there (every
+    /// second lowering of a shared subformula) allocates nothing.
+    key: Vec<u64>,
 }
 
 impl Default for IrBuilder {
@@ -664,7 +667,19 @@ impl IrBuilder {
     pub(crate) fn new() -> IrBuilder {
         IrBuilder {
             nodes: Vec::new(),
-            index: HashMap::new(),
+            index: FastMap::default(),
+            key: Vec::new(),
+        }
+    }
+    /// A builder with room for `n` nodes: a pass over an IR of `n` nodes builds about as many,
+    /// and growing a vector of nodes copies them all.
+    pub(crate) fn with_capacity(n: usize) -> IrBuilder {
+        let mut index = FastMap::default();
+        index.reserve(n);
+        IrBuilder {
+            nodes: Vec::with_capacity(n),
+            index,
+            key: Vec::new(),
         }
     }
     /// Adds a node, or returns the existing structurally equal one (keeping its span).
@@ -674,8 +689,12 @@ impl IrBuilder {
             k.sort_unstable();
             k.dedup();
         }
-        let key = node_key(&kind);
-        if let Some(&id) = self.index.get(&key) {
+        let mut key = std::mem::take(&mut self.key);
+        key.clear();
+        node_key(&kind, &mut key);
+        let found = self.index.get(key.as_slice()).copied();
+        if let Some(id) = found {
+            self.key = key;
             return id;
         }
         let id = self.nodes.len();
@@ -684,7 +703,25 @@ impl IrBuilder {
             span,
             label: None,
         });
-        self.index.insert(key, id);
+        self.index.insert(key.clone(), id);
+        self.key = key;
+        id
+    }
+    /// [`IrBuilder::add`] for a predicate whose description is built only when the node is new
+    /// (the formatting was a large part of lowering a fleet's pairwise separations).
+    pub(crate) fn add_described(
+        &mut self,
+        kind: NodeKind,
+        span: Span,
+        describe: impl FnOnce(&PredFn) -> String,
+    ) -> NodeId {
+        let fresh = self.nodes.len();
+        let id = self.add(kind, span);
+        if id == fresh
+            && let NodeKind::Pred(p) = &mut self.nodes[id].kind
+        {
+            p.description = describe(&p.func);
+        }
         id
     }
     pub(crate) fn node(&self, id: NodeId) -> &Node {
@@ -718,7 +755,7 @@ impl IrBuilder {
             }
         }
         let mut map = vec![None; self.nodes.len()];
-        let mut nodes = Vec::new();
+        let mut nodes = Vec::with_capacity(reach.iter().filter(|&&r| r).count());
         let renumber =
             |map: &[Option<NodeId>], c: &mut NodeId| *c = map[*c].expect("children of reachable nodes are reachable");
         for (id, node) in self.nodes.into_iter().enumerate().take(root + 1) {
@@ -746,10 +783,9 @@ impl IrBuilder {
     }
 }
 
-/// The structural identity of a node: everything but span and label. Floats compare by bits,
+/// Appends the structural identity of a node to `k`: everything but span and label. Floats compare by bits,
 /// so only bit-identical coefficients merge (exact, never approximate).
-fn node_key(kind: &NodeKind) -> Vec<u64> {
-    let mut k = Vec::with_capacity(8);
+fn node_key(kind: &NodeKind, k: &mut Vec<u64>) {
     // The source interval is part of a window's identity: two intervals with the same offsets
     // at dt' (say (10, 20) and [10.001, 19.999]) strictify to different windows.
     let win = |k: &mut Vec<u64>, w: &Window| {
@@ -810,17 +846,16 @@ fn node_key(kind: &NodeKind) -> Vec<u64> {
         }
         NodeKind::Always(w, c) | NodeKind::Eventually(w, c) => {
             k.push(if matches!(kind, NodeKind::Always(..)) { 3 } else { 4 });
-            win(&mut k, w);
+            win(k, w);
             k.push(*c as u64);
         }
         NodeKind::Until { window, inner, pair } | NodeKind::Release { window, inner, pair } => {
             k.push(if matches!(kind, NodeKind::Until { .. }) { 5 } else { 6 });
-            win(&mut k, window);
+            win(k, window);
             k.push(*inner as u64);
             k.extend(pair.iter().map(|&c| c as u64));
         }
     }
-    k
 }
 
 #[cfg(test)]

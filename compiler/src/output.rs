@@ -9,6 +9,10 @@
 //!   also catches `/proc`, read-only mounts and missing permissions).
 //! - [`OutputFile::write`] (and [`write_atomic`]) write to a temporary file in the destination
 //!   folder, sync it, and rename it over the destination, which is atomic within a folder.
+//!   A destination that exists and is not a regular file (`/dev/null`, a terminal, a named
+//!   pipe) is written directly: a rename would replace the device or pipe with a plain file —
+//!   run as root, `-o /dev/null` replaced `/dev/null` itself, and every later reader of
+//!   `/dev/null` read the plan.
 //!
 //! The CLI (`plan -o`, `--emit … -o`, `check -o`) and the build API share these functions.
 
@@ -97,6 +101,13 @@ impl OutputFile {
         {
             return Err(OutputError::ReadOnly { path: err_path() });
         }
+        if is_special(&target) {
+            // Written in place (no temporary file), so its folder need not be writable.
+            return Ok(OutputFile {
+                shown: path.to_path_buf(),
+                target,
+            });
+        }
         // The only reliable test of "can a file be created here" is to create one; the
         // temporary file is removed when dropped.
         temp_file_in(folder, &target).map_err(|e| OutputError::FolderNotWritable {
@@ -174,7 +185,17 @@ fn without_temp_path(e: std::io::Error) -> std::io::Error {
     }
 }
 
+/// An existing destination that is neither a regular file nor a folder: a device, a named
+/// pipe or a socket, which must stay what it is (see the module documentation).
+fn is_special(target: &Path) -> bool {
+    std::fs::metadata(target).is_ok_and(|m| !m.is_file() && !m.is_dir())
+}
+
 fn replace(target: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if is_special(target) {
+        let mut f = std::fs::OpenOptions::new().write(true).open(target)?;
+        return f.write_all(bytes);
+    }
     let mut tmp = temp_file_in(folder_of(target), target).map_err(without_temp_path)?;
     // An existing file keeps its permissions.
     if let Ok(meta) = std::fs::metadata(target) {
@@ -259,5 +280,53 @@ mod tests {
         OutputFile::check(&link).unwrap().write(b"new").unwrap();
         assert!(link.is_symlink());
         assert_eq!(std::fs::read(&real).unwrap(), b"new");
+    }
+
+    /// `-o /dev/null` and `-o` a named pipe write into them; they stay a device and a pipe.
+    #[cfg(unix)]
+    #[test]
+    fn devices_and_pipes_are_written_in_place_not_replaced() {
+        use std::io::Read;
+        use std::os::unix::fs::FileTypeExt;
+        let null = Path::new("/dev/null");
+        if std::fs::metadata(null).is_ok_and(|m| m.file_type().is_char_device()) {
+            let out = OutputFile::check(null).unwrap();
+            out.write(b"a plan").unwrap();
+            write_atomic(null, b"a plan").unwrap();
+            let kind = std::fs::metadata(null).unwrap().file_type();
+            assert!(kind.is_char_device(), "/dev/null was replaced: {kind:?}");
+        }
+        let dir = scratch("fifo");
+        let fifo = dir.join("plan.pipe");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            eprintln!("SKIPPED: mkfifo is not available");
+            return;
+        }
+        let reader = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || {
+                let mut text = String::new();
+                std::fs::File::open(&fifo).unwrap().read_to_string(&mut text).unwrap();
+                text
+            })
+        };
+        let out = OutputFile::check(&fifo).unwrap();
+        out.write(b"{\"schema\": 1}").unwrap();
+        // Before the join: a pipe replaced by a file would leave the reader waiting.
+        assert!(
+            std::fs::metadata(&fifo).unwrap().file_type().is_fifo(),
+            "the pipe was replaced"
+        );
+        assert_eq!(reader.join().unwrap(), "{\"schema\": 1}");
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(
+            left,
+            vec![std::ffi::OsString::from("plan.pipe")],
+            "no temporary is left"
+        );
     }
 }

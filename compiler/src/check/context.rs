@@ -70,6 +70,14 @@ pub(super) struct Env {
 }
 
 impl Env {
+    /// The environment of a module's top level: no local bindings.
+    pub(super) fn top(module: usize) -> Env {
+        Env {
+            module,
+            locals: Locals::default(),
+        }
+    }
+
     /// This environment with one more local binding (shadowing earlier ones).
     pub(super) fn with(&self, name: &str, val: Val) -> Env {
         Env {

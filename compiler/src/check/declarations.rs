@@ -52,10 +52,7 @@ impl Checker<'_> {
             );
         }
         self.in_progress.insert((module, item));
-        let env = Env {
-            module,
-            locals: Default::default(),
-        };
+        let env = Env::top(module);
         let v = match &it.kind {
             ItemKind::Param { .. } => self.eval_param(module, it),
             ItemKind::Let { value, .. } => self.eval(&env, value),
@@ -146,10 +143,7 @@ impl Checker<'_> {
         let ItemKind::Fleet { name, size, props } = &it.kind else {
             return;
         };
-        let env = Env {
-            module,
-            locals: Default::default(),
-        };
+        let env = Env::top(module);
         let count = match size {
             None => Some(1),
             Some(e) => match self.eval(&env, e) {

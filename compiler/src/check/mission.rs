@@ -219,13 +219,7 @@ impl Checker<'_> {
                 let ItemKind::World(e) = &module_ast.items[*i].kind else {
                     unreachable!()
                 };
-                match self.eval(
-                    &Env {
-                        module: *m,
-                        locals: Default::default(),
-                    },
-                    e,
-                ) {
+                match self.eval(&Env::top(*m), e) {
                     Val::Region(Region {
                         shape: Shape::Box(b), ..
                     }) => Some((b, e.span)),
@@ -342,13 +336,7 @@ impl Checker<'_> {
         let spec_formula = match spec {
             Some(item) => {
                 let ItemKind::Spec(e) = &item.kind else { unreachable!() };
-                let v = self.eval(
-                    &Env {
-                        module: main,
-                        locals: Default::default(),
-                    },
-                    e,
-                );
+                let v = self.eval(&Env::top(main), e);
                 self.as_formula(v, e.span, "the specification")
             }
             None if had_syntax_errors => None,
@@ -492,10 +480,7 @@ impl Checker<'_> {
         let weight = match weight {
             None => None,
             Some(w) => {
-                let env = Env {
-                    module: main,
-                    locals: Default::default(),
-                };
+                let env = Env::top(main);
                 match self.eval(&env, w) {
                     Val::Num { v, dim: None, .. } if v > 0.0 && v.is_finite() => Some(v),
                     Val::Error => return None,
@@ -521,13 +506,7 @@ impl Checker<'_> {
         let mut out = Vec::new();
         for item in &ast.items {
             let ItemKind::Via(e) = &item.kind else { continue };
-            let v = self.eval(
-                &Env {
-                    module: main,
-                    locals: Default::default(),
-                },
-                e,
-            );
+            let v = self.eval(&Env::top(main), e);
             if let Some(f) = self.as_formula(v, e.span, "a `via` hint") {
                 out.push(f);
             }

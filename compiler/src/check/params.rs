@@ -231,10 +231,7 @@ impl Checker<'_> {
         let ItemKind::Param { name, ty, default } = &item.kind else {
             unreachable!()
         };
-        let env = Env {
-            module,
-            locals: Default::default(),
-        };
+        let env = Env::top(module);
         let declared = ty.as_ref().map(|t| (param_type(&t.name), t));
         if let Some((None, t)) = &declared {
             return self.err(

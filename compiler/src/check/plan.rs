@@ -39,10 +39,7 @@ impl Checker<'_> {
         plan: Option<&ast::Item>,
         fallback_span: Span,
     ) -> Option<PlanSettings> {
-        let env = Env {
-            module: main,
-            locals: Default::default(),
-        };
+        let env = Env::top(main);
         let mut s = PlanSettings {
             horizon: f64::NAN,
             horizon_span: plan.map_or(fallback_span, |p| p.span),

@@ -140,10 +140,7 @@ impl Checker<'_> {
                 .secondary(dname.span, format!("defined as `{}({})`", dname.name, sig.join(", "))),
             );
         }
-        let mut inner = Env {
-            module: t.module,
-            locals: Default::default(),
-        };
+        let mut inner = Env::top(t.module);
         let mut bound: Vec<Option<Val>> = vec![None; params.len()];
         let mut shown: Vec<String> = Vec::with_capacity(args.len());
         for (i, a) in args.iter().enumerate() {

@@ -487,44 +487,46 @@ impl Layout {
         let Some((lo, hi)) = self.range[id] else {
             return Vec::new();
         };
-        {
-            let get = |vals: &[Vec<f64>], c: NodeId, e: usize| vals[c][e - self.base(c)];
-            let out: Vec<f64> = match &node.kind {
-                NodeKind::Pred(_) => unreachable!("predicates are set by the caller"),
-                NodeKind::And(k) | NodeKind::Or(k) => {
-                    // Children folded in order, element-wise (as a fold per element would).
-                    let and = matches!(node.kind, NodeKind::And(_));
-                    let mut out = vec![if and { f64::INFINITY } else { f64::NEG_INFINITY }; hi - lo + 1];
-                    for &c in k {
-                        let b = self.base(c);
-                        let child = &vals[c][lo - b..=hi - b];
-                        for (o, &v) in out.iter_mut().zip(child) {
-                            *o = if and { o.min(v) } else { o.max(v) };
-                        }
-                    }
-                    out
-                }
-                NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
-                    let sup = matches!(node.kind, NodeKind::Eventually(..));
-                    let reads = if sup != upper { &self.inside[id] } else { &self.meet[id] };
-                    sliding(&vals[*c], self.base(*c), reads.iter().copied(), sup)
-                }
-                NodeKind::Until { .. } | NodeKind::Release { .. } if upper => vec![f64::INFINITY; hi - lo + 1],
-                NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
-                    let until = matches!(node.kind, NodeKind::Until { .. });
-                    let reads = if until { &self.inside[id] } else { &self.meet[id] };
-                    (lo..=hi)
-                        .zip(reads)
-                        .map(|(e, r)| {
-                            let Some((flo, fhi)) = *r else {
-                                return if until { f64::NEG_INFINITY } else { f64::INFINITY };
-                            };
-                            until_value(until, e, flo, fhi, |g| get(vals, *a, g), |f| get(vals, *b, f)).0
-                        })
-                        .collect()
-                }
-            };
-            out
+        let get = |vals: &[Vec<f64>], c: NodeId, e: usize| vals[c][e - self.base(c)];
+        match &node.kind {
+            NodeKind::Pred(_) => unreachable!("predicates are set by the caller"),
+            NodeKind::And(k) | NodeKind::Or(k) => {
+                let mut out = vec![0.0; hi - lo + 1];
+                self.fold_children(matches!(node.kind, NodeKind::And(_)), k, vals, lo, &mut out);
+                out
+            }
+            NodeKind::Eventually(_, c) | NodeKind::Always(_, c) => {
+                let sup = matches!(node.kind, NodeKind::Eventually(..));
+                let reads = if sup != upper { &self.inside[id] } else { &self.meet[id] };
+                sliding(&vals[*c], self.base(*c), reads.iter().copied(), sup)
+            }
+            NodeKind::Until { .. } | NodeKind::Release { .. } if upper => vec![f64::INFINITY; hi - lo + 1],
+            NodeKind::Until { pair: [a, b], .. } | NodeKind::Release { pair: [a, b], .. } => {
+                let until = matches!(node.kind, NodeKind::Until { .. });
+                let reads = if until { &self.inside[id] } else { &self.meet[id] };
+                (lo..=hi)
+                    .zip(reads)
+                    .map(|(e, r)| {
+                        let Some((flo, fhi)) = *r else {
+                            return if until { f64::NEG_INFINITY } else { f64::INFINITY };
+                        };
+                        until_value(until, e, flo, fhi, |g| get(vals, *a, g), |f| get(vals, *b, f)).0
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// The ∧ (`and`) or ∨ of children `k` on elements `a..a + out.len()`, written into `out`:
+    /// the children folded in order, element-wise (as a fold per element would).
+    fn fold_children(&self, and: bool, k: &[NodeId], vals: &[Vec<f64>], a: usize, out: &mut [f64]) {
+        out.fill(if and { f64::INFINITY } else { f64::NEG_INFINITY });
+        for &c in k {
+            let cb = self.base(c);
+            let n = out.len();
+            for (o, &v) in out.iter_mut().zip(&vals[c][a - cb..a - cb + n]) {
+                *o = if and { o.min(v) } else { o.max(v) };
+            }
         }
     }
 
@@ -554,14 +556,7 @@ impl Layout {
                     let and = matches!(node.kind, NodeKind::And(_));
                     let mut out = vec![f64::NAN; hi - lo + 1];
                     for &(a, b) in runs {
-                        let o = &mut out[a - lo..=b - lo];
-                        o.fill(if and { f64::INFINITY } else { f64::NEG_INFINITY });
-                        for &c in k {
-                            let cb = self.base(c);
-                            for (o, &v) in o.iter_mut().zip(&vals[c][a - cb..=b - cb]) {
-                                *o = if and { o.min(v) } else { o.max(v) };
-                            }
-                        }
+                        self.fold_children(and, k, vals, a, &mut out[a - lo..=b - lo]);
                     }
                     out
                 }

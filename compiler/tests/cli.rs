@@ -533,6 +533,32 @@ fn every_help_lists_the_exit_codes() {
     }
 }
 
+/// Each subcommand is summarised by its own doc comment, in `stlc --help`'s list and atop its
+/// own help (a doc comment once sat on the wrong variant: `verify` described flying and `fly`
+/// showed an argument struct's comment).
+#[test]
+fn every_subcommand_is_described_by_its_own_summary() {
+    let summaries = [
+        ("check", "Check a mission"),
+        ("eval", "Evaluate a recorded or simulated trajectory"),
+        ("plan", "Plan trajectories"),
+        ("export", "Export a plan for Crazyflies"),
+        ("fly", "Fly a plan"),
+        ("verify", "Verify a plan on its pieces in dense time"),
+        ("render", "Draw a plan"),
+    ];
+    let top = text(&stlc(&["--help"]).stdout);
+    for (name, summary) in summaries {
+        let listed = top
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("{name} ")))
+            .unwrap_or_else(|| panic!("`stlc --help` does not list `{name}`:\n{top}"));
+        assert!(listed.contains(summary), "`stlc --help` describes `{name}` as `{listed}`");
+        let own = text(&stlc(&[name, "--help"]).stdout);
+        assert!(own.starts_with(summary), "`stlc {name} --help` starts `{}`", own.lines().next().unwrap_or(""));
+    }
+}
+
 #[test]
 fn unwritable_outputs_fail_before_any_work() {
     let dir = temp_dir().join("outputs");

@@ -170,14 +170,6 @@ enum Command {
         #[command(flatten)]
         args: flight::ExportArgs,
     },
-    /// Fly a plan: in the simulator (--sim) or on Crazyflies (--uri DRONE=URI, needs the
-    /// `crazyflie` build feature).
-    ///
-    /// --sim flies every drone through the same commands a real flight sends and reports the
-    /// tracking error per drone and the robustness of the flown trajectories against the
-    /// mission (the plan's mission file, checked against the plan's hash). Exit 3 when the
-    /// flown trajectories violate the mission; 1 when the plan or its mission cannot be used
-    /// or a live flight did not complete (every drone was landed).
     /// Verify a plan on its pieces in dense time, independently of the planner's certificate.
     ///
     /// Exact satisfaction of φ by certified root isolation on every quintic piece (the first
@@ -196,6 +188,14 @@ enum Command {
         #[command(flatten)]
         args: verification::RenderArgs,
     },
+    /// Fly a plan: in the simulator (--sim) or on Crazyflies (--uri DRONE=URI, needs the
+    /// `crazyflie` build feature).
+    ///
+    /// --sim flies every drone through the same commands a real flight sends and reports the
+    /// tracking error per drone and the robustness of the flown trajectories against the
+    /// mission (the plan's mission file, checked against the plan's hash). Exit 3 when the
+    /// flown trajectories violate the mission; 1 when the plan or its mission cannot be used
+    /// or a live flight did not complete (every drone was landed).
     Fly {
         #[command(flatten)]
         args: flight::FlyArgs,

@@ -91,7 +91,7 @@ use std::time::Instant;
 
 use super::GuessOptions;
 use super::sqp::Evaluator;
-use crate::mission::{Aabb, MissionInfo, Motion};
+use crate::mission::{Aabb, MissionInfo, Motion, Shape, polygon_edges};
 use crate::spec::Specification;
 use crate::structure::Task;
 use crate::trajectory::{FeasibilityConstants, InitialState, Layout};
@@ -107,6 +107,12 @@ const CROSSING_SAMPLES_PER_CELL: f64 = 4.0;
 /// guards against degenerate grids, never reached by a real mission.
 const SMALLEST_CELL: f64 = 1e-3;
 const MAX_CROSSING_SAMPLES: usize = 10_000;
+/// Grid spacing (m) across the bounding box of a polytope or prism obstacle, along the axes its
+/// faces lean along: cells blocked when they may meet the slanted face then waste at most this
+/// much room beside it; a resolution of the geometry. At most this many parts per axis (the
+/// grid, and every A* over it, grows with their product).
+const SLANTED_CELL: f64 = 0.25;
+const MAX_SLANTED_PARTS: f64 = 32.0;
 /// A segment whose extent along an axis is below this (m) is parallel to that axis's slabs:
 /// a division-by-zero guard of the slab test.
 const PARALLEL: f64 = 1e-12;
@@ -371,31 +377,217 @@ fn segment_hits(p: [f64; 3], q: [f64; 3], b: &Aabb) -> bool {
     true
 }
 
+/// Unit-normal rows n·p ≤ o of a convex region that is not a box.
+type Rows = Vec<([f64; 3], f64)>;
+
+/// The rows of a polytope or a prism, normalised so that offsetting a row by c moves its plane
+/// by c metres; `None` for the other shapes, which are kept out of through their bounding box.
+fn convex_rows(shape: &Shape) -> Option<Rows> {
+    let unit = |n: [f64; 3], o: f64| {
+        let l = norm(n);
+        (l > PARALLEL).then(|| (n.map(|c| c / l), o / l))
+    };
+    match shape {
+        Shape::Polytope { normals, offsets } => Some(normals.iter().zip(offsets).filter_map(|(n, o)| unit(*n, *o)).collect()),
+        Shape::Prism { points, z } => {
+            let mut rows: Rows = polygon_edges(points).into_iter().filter_map(|(n, o)| unit([n[0], n[1], 0.0], o)).collect();
+            if let Some([lo, hi]) = z {
+                rows.push(([0.0, 0.0, -1.0], -lo));
+                rows.push(([0.0, 0.0, 1.0], *hi));
+            }
+            Some(rows)
+        }
+        _ => None,
+    }
+}
+
+/// The bounding box of { p ∈ world : every row holds }, from the vertices of that polytope
+/// (every feasible intersection of three of its planes, the world's faces included); `None`
+/// when it has no vertex, i.e. no part inside the world.
+fn convex_bounds(rows: &[([f64; 3], f64)], world: &Aabb) -> Option<Aabb> {
+    let mut planes: Rows = rows.to_vec();
+    for a in 0..3 {
+        let mut n = [0.0; 3];
+        n[a] = 1.0;
+        planes.push((n, world.hi[a]));
+        n[a] = -1.0;
+        planes.push((n, -world.lo[a]));
+    }
+    let tol = 1e-9 * (1.0 + (0..3).map(|a| world.hi[a].abs().max(world.lo[a].abs())).fold(0.0, f64::max));
+    let mut out: Option<Aabb> = None;
+    let m = planes.len();
+    for i in 0..m {
+        for j in i + 1..m {
+            for k in j + 1..m {
+                let Some(p) = solve3([planes[i], planes[j], planes[k]]) else { continue };
+                if planes.iter().all(|(n, o)| dot(*n, p) <= o + tol) {
+                    let b = out.get_or_insert(Aabb { lo: p, hi: p });
+                    for a in 0..3 {
+                        b.lo[a] = b.lo[a].min(p[a]);
+                        b.hi[a] = b.hi[a].max(p[a]);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The point on the three planes n·p = o (Cramer's rule); `None` when they do not meet in one.
+fn solve3(r: [([f64; 3], f64); 3]) -> Option<[f64; 3]> {
+    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let (n0, n1, n2) = (r[0].0, r[1].0, r[2].0);
+    let c12 = cross(n1, n2);
+    let det = dot(n0, c12);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let (c20, c01) = (cross(n2, n0), cross(n0, n1));
+    Some(std::array::from_fn(|a| (r[0].1 * c12[a] + r[1].1 * c20[a] + r[2].1 * c01[a]) / det))
+}
+
+/// An avoided region as the router keeps out of it: its bounding box within the world (raw and
+/// grown by the clearance) and, for a polytope or prism, its rows, so that a slanted wall
+/// blocks its own cells only and not its whole bounding box.
+#[derive(Clone, Debug)]
+struct Obstacle {
+    inflated: Aabb,
+    raw: Aabb,
+    rows: Option<Rows>,
+}
+
+impl Obstacle {
+    /// Whether p lies strictly inside the obstacle grown by `by` (`inflated` is the box grown
+    /// by the clearance `c`, passed as `by` = `c` with `grown`).
+    fn strictly_contains(&self, p: [f64; 3], grown: Option<f64>, by: f64) -> bool {
+        let b = match grown {
+            Some(_) => self.inflated,
+            None => inflate(&self.raw, by),
+        };
+        let by = grown.unwrap_or(by);
+        strictly_in(&b, p) && self.rows.as_ref().is_none_or(|rows| rows.iter().all(|(n, o)| dot(*n, p) < o + by))
+    }
+    /// Whether the segment a→b meets the open obstacle (grown as in `strictly_contains`).
+    fn segment_hits(&self, a: [f64; 3], b: [f64; 3], grown: Option<f64>) -> bool {
+        let bx = if grown.is_some() { self.inflated } else { self.raw };
+        let Some(rows) = &self.rows else {
+            return segment_hits(a, b, &bx);
+        };
+        let by = grown.unwrap_or(0.0);
+        // Cyrus–Beck: clip the segment's parameter range by the box's slabs and the rows.
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        let d: [f64; 3] = std::array::from_fn(|i| b[i] - a[i]);
+        let mut clip = |n: [f64; 3], o: f64| -> bool {
+            let (den, num) = (dot(n, d), o - dot(n, a));
+            if den.abs() < PARALLEL {
+                return num > 0.0;
+            }
+            let t = num / den;
+            if den > 0.0 {
+                t1 = t1.min(t);
+            } else {
+                t0 = t0.max(t);
+            }
+            t0 < t1
+        };
+        for i in 0..3 {
+            let mut n = [0.0; 3];
+            n[i] = 1.0;
+            if !clip(n, bx.hi[i]) {
+                return false;
+            }
+            n[i] = -1.0;
+            if !clip(n, -bx.lo[i]) {
+                return false;
+            }
+        }
+        rows.iter().all(|(n, o)| clip(*n, o + by))
+    }
+    /// Whether the closed cell might meet the grown obstacle: the cell meets its grown box
+    /// and lies on the inner side of no row entirely outside it. Conservative (a cell near a
+    /// slanted edge can count as blocked), never the other way; boxes are tested by their
+    /// cells' centres instead, which the grid along their faces makes exact.
+    fn may_meet_cell(&self, cell: &Aabb) -> bool {
+        let Some(rows) = &self.rows else { return false };
+        let c = intersect(cell, &self.inflated);
+        if (0..3).any(|a| c.lo[a] >= c.hi[a]) {
+            return false;
+        }
+        let by = self.inflated.hi[0] - self.raw.hi[0];
+        rows.iter().all(|(n, o)| {
+            let low: f64 = (0..3).map(|a| n[a] * if n[a] > 0.0 { cell.lo[a] } else { cell.hi[a] }).sum();
+            low < o + by
+        })
+    }
+}
+
 /// The free space of one leg: the world (or the stays' intersection) minus the active avoids.
 struct Space {
     inside: Aabb,
-    /// (inflated, raw) boxes to keep out of.
-    obstacles: Vec<(Aabb, Aabb)>,
+    /// The regions to keep out of.
+    obstacles: Vec<Obstacle>,
+    /// The clearance the obstacles are grown by.
+    clearance: f64,
 }
 
 impl Space {
     fn blocks(&self, p: [f64; 3]) -> bool {
-        !self.inside.contains(p) || self.obstacles.iter().any(|(inf, _)| strictly_in(inf, p))
+        !self.inside.contains(p)
+            || self
+                .obstacles
+                .iter()
+                .any(|o| o.strictly_contains(p, Some(self.clearance), 0.0))
     }
-    /// Whether a→b is free; an endpoint inside an inflated box is tested against the raw box.
+    /// Whether a grid cell might meet a polytope or prism obstacle (boxes: see
+    /// [`Obstacle::may_meet_cell`]).
+    fn blocks_cell(&self, cell: &Aabb) -> bool {
+        self.obstacles.iter().any(|o| o.may_meet_cell(cell))
+    }
+    fn has_convex(&self) -> bool {
+        self.obstacles.iter().any(|o| o.rows.is_some())
+    }
+    /// Whether a→b is free; an endpoint inside an inflated obstacle is tested against the raw
+    /// one.
     fn segment_free(&self, a: [f64; 3], b: [f64; 3]) -> bool {
         let grown = inflate(&self.inside, SAME);
         if !grown.contains(a) || !grown.contains(b) {
             return false;
         }
-        self.obstacles.iter().all(|(inf, raw)| {
-            let test = if strictly_in(inf, a) || strictly_in(inf, b) {
-                raw
+        let c = Some(self.clearance);
+        self.obstacles.iter().all(|o| {
+            let g = if o.strictly_contains(a, c, 0.0) || o.strictly_contains(b, c, 0.0) {
+                None
             } else {
-                inf
+                c
             };
-            !segment_hits(a, b, test)
+            !o.segment_hits(a, b, g)
         })
+    }
+    /// The point of `b` nearest to `p` that no obstacle blocks, on a lattice of `b`; `None`
+    /// when every lattice point is blocked. An aim inside an avoided region (a goal that
+    /// touches a wall, a ball half behind a slanted one) would leave A* nowhere to go.
+    fn free_point_in(&self, b: &Aabb, p: [f64; 3]) -> Option<[f64; 3]> {
+        const N: usize = 8;
+        let mut best: Option<(f64, [f64; 3])> = None;
+        for i in 0..=N {
+            for j in 0..=N {
+                for k in 0..=N {
+                    let u = [i, j, k].map(|t| t as f64 / N as f64);
+                    let q: [f64; 3] = std::array::from_fn(|a| b.lo[a] + u[a] * (b.hi[a] - b.lo[a]));
+                    if !self.blocks(q) {
+                        let d = dist(p, q);
+                        if best.is_none_or(|(bd, _)| d < bd) {
+                            best = Some((d, q));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|(_, q)| q)
     }
 }
 
@@ -472,13 +664,24 @@ struct Grid {
 
 impl Grid {
     /// `divisions`: `GuessOptions::grid_divisions`.
-    fn new(world: &Aabb, boxes: &[Aabb], divisions: usize) -> Self {
+    /// `fine`: boxes of slanted obstacles with the axes their rows lean along, cut every
+    /// [`SLANTED_CELL`] along those, so that their cells hug the slanted faces.
+    fn new(world: &Aabb, boxes: &[Aabb], fine: &[(Aabb, [bool; 3])], divisions: usize) -> Self {
         let lines = std::array::from_fn(|a| {
             let (lo, hi) = (world.lo[a], world.hi[a]);
             let mut v = vec![lo, hi];
             for b in boxes {
                 for x in [b.lo[a], b.hi[a]] {
                     if x > lo && x < hi {
+                        v.push(x);
+                    }
+                }
+            }
+            for (b, axes) in fine.iter().filter(|f| f.1[a]) {
+                let parts = ((b.hi[a] - b.lo[a]) / SLANTED_CELL).ceil().clamp(1.0, MAX_SLANTED_PARTS) as usize;
+                for j in 1..parts {
+                    let x = b.lo[a] + (b.hi[a] - b.lo[a]) * j as f64 / parts as f64;
+                    if x > lo && x < hi && axes[a] {
                         v.push(x);
                     }
                 }
@@ -521,6 +724,13 @@ impl Grid {
     fn cell(&self, i: usize) -> [usize; 3] {
         let n = self.dims();
         [i % n[0], i / n[0] % n[1], i / (n[0] * n[1])]
+    }
+    fn cell_box(&self, i: usize) -> Aabb {
+        let c = self.cell(i);
+        Aabb {
+            lo: std::array::from_fn(|a| self.lines[a][c[a]]),
+            hi: std::array::from_fn(|a| self.lines[a][c[a] + 1]),
+        }
     }
     fn center(&self, c: [usize; 3]) -> [f64; 3] {
         std::array::from_fn(|a| 0.5 * (self.lines[a][c[a]] + self.lines[a][c[a] + 1]))
@@ -589,8 +799,9 @@ impl Grid {
             return Some(vec![a, b]);
         }
         let centers = &self.centers;
+        let convex = space.has_convex();
         let free: Vec<bool> = (0..n)
-            .map(|i| i == start || i == goal || !space.blocks(centers[i]))
+            .map(|i| i == start || i == goal || !(space.blocks(centers[i]) || convex && space.blocks_cell(&self.cell_box(i))))
             .collect();
         // Costs are pairs compared in order: timed, (flight time, length), so that among
         // corridors equally fast to fly (with per-axis bounds many are, every one in the
@@ -1089,6 +1300,8 @@ struct Router<'a> {
     inner: &'a [Option<Aabb>],
     /// Per region, its bounding box (avoids keep out of it).
     outer: &'a [Option<Aabb>],
+    /// Per region, the rows of a polytope or prism (avoids keep out of those too).
+    rows: &'a [Option<Rows>],
     options: &'a GuessOptions,
     /// How far overlapped (corner-cutting) moves keep from avoided regions (m): the margin
     /// strictification adds to a region predicate (at most max ‖v̄‖·h/2, `docs/semantics.md`
@@ -1118,10 +1331,18 @@ impl Router<'_> {
                 && end > t0
                 && let Some(b) = self.outer[av.region]
             {
-                obstacles.push((inflate(&b, c), b));
+                obstacles.push(Obstacle {
+                    inflated: inflate(&b, c),
+                    raw: b,
+                    rows: self.rows[av.region].clone(),
+                });
             }
         }
-        Space { inside, obstacles }
+        Space {
+            inside,
+            obstacles,
+            clearance: c,
+        }
     }
 
     fn path(
@@ -1246,7 +1467,7 @@ impl Router<'_> {
                         && space
                             .obstacles
                             .iter()
-                            .all(|(_, raw)| !strictly_in(&inflate(raw, self.keep_out), p))
+                            .all(|o| !o.strictly_contains(p, None, self.keep_out))
                 })
             };
             let longest = legs.iter().map(|l| l.0).max().unwrap_or(0);
@@ -1396,6 +1617,12 @@ impl Router<'_> {
                         if !goal.iter().all(|c| c.is_finite()) {
                             continue;
                         }
+                        let goal = match targets.get(&(drone, pending[h].region)) {
+                            Some(b) if pending[h].id != 0 && space.blocks(goal) => {
+                                space.free_point_in(b, goal).map_or(goal, |q| kin.level(q))
+                            }
+                            _ => goal,
+                        };
                         let Some(path) = self.path(&kin, &space, p, goal, penalty, variant > 0) else {
                             continue;
                         };
@@ -1688,9 +1915,18 @@ pub(crate) fn guesses<S: Specification>(
     }
     let regions = &info.structure.regions;
     let inner: Vec<Option<Aabb>> = regions.iter().map(|s| s.inner_box_within(&info.world)).collect();
-    let outer: Vec<Option<Aabb>> = regions.iter().map(|s| s.bounds_within(&info.world)).collect();
+    let rows: Vec<Option<Rows>> = regions.iter().map(convex_rows).collect();
+    let outer: Vec<Option<Aabb>> = regions
+        .iter()
+        .zip(&rows)
+        .map(|(s, r)| match (s, r) {
+            (Shape::Polytope { .. }, Some(r)) => convex_bounds(r, &info.world),
+            _ => s.bounds_within(&info.world),
+        })
+        .collect();
     let c = options.clearance;
     let mut grid_boxes: Vec<Aabb> = Vec::new();
+    let mut fine: Vec<(Aabb, [bool; 3])> = Vec::new();
     for o in &sets {
         let avoided = o.avoids.iter().map(|a| outer[a.region]);
         let stayed = o.stays.iter().map(|s| inner[s.region]);
@@ -1698,8 +1934,15 @@ pub(crate) fn guesses<S: Specification>(
             grid_boxes.push(inflate(&b, c));
             grid_boxes.push(b);
         }
+        for a in &o.avoids {
+            if let (Some(b), Some(r)) = (outer[a.region], &rows[a.region]) {
+                // Axes a row leans along (not one of the box's own faces).
+                let axes = std::array::from_fn(|ax| r.iter().any(|(n, _)| n[ax].abs() > SAME && n[ax].abs() < 1.0 - SAME));
+                fine.push((inflate(&b, c), axes));
+            }
+        }
     }
-    let grid = Grid::new(&info.world, &grid_boxes, options.grid_divisions);
+    let grid = Grid::new(&info.world, &grid_boxes, &fine, options.grid_divisions);
     // The fastest drone's speed bound, for the margins strictification adds.
     let fastest = info.drones.iter().map(|d| norm(d.vmax)).fold(0.0, f64::max);
     let router = Router {
@@ -1707,6 +1950,7 @@ pub(crate) fn guesses<S: Specification>(
         grid: &grid,
         inner: &inner,
         outer: &outer,
+        rows: &rows,
         options,
         keep_out: 0.5 * fastest * info.grid.sample_period() + 0.1 * c,
         timed,
@@ -1890,10 +2134,15 @@ mod tests {
             hi: [5.0, 6.0, 3.0],
         };
         let inflated = inflate(&wall, 0.2);
-        let grid = Grid::new(&world, &[inflated, wall], GuessOptions::default().grid_divisions);
+        let grid = Grid::new(&world, &[inflated, wall], &[], GuessOptions::default().grid_divisions);
         let space = Space {
             inside: world,
-            obstacles: vec![(inflated, wall)],
+            obstacles: vec![Obstacle {
+                inflated,
+                raw: wall,
+                rows: None,
+            }],
+            clearance: 0.2,
         };
         let (a, b) = ([1.0, 2.0, 1.0], [7.5, 8.5, 1.0]);
         assert!(!space.segment_free(a, b));
@@ -1928,10 +2177,15 @@ mod tests {
                 hi: [5.0, hi, 3.0],
             };
             let inflated = inflate(&wall, 0.1);
-            let grid = Grid::new(&world, &[inflated, wall], 40);
+            let grid = Grid::new(&world, &[inflated, wall], &[], 40);
             let space = Space {
                 inside: world,
-                obstacles: vec![(inflated, wall)],
+                obstacles: vec![Obstacle {
+                    inflated,
+                    raw: wall,
+                    rows: None,
+                }],
+                clearance: 0.1,
             };
             let (a, b) = ([0.0, 0.0, 1.0], [8.0, 4.0, 1.0]);
             let flat = vec![1.0; grid.len()];

@@ -1915,7 +1915,20 @@ pub(crate) fn guesses<S: Specification>(
     }
     let regions = &info.structure.regions;
     let inner: Vec<Option<Aabb>> = regions.iter().map(|s| s.inner_box_within(&info.world)).collect();
-    let rows: Vec<Option<Rows>> = regions.iter().map(convex_rows).collect();
+    // A polytope or prism is routed around by its rows when every choice avoids it. One that
+    // only some choices avoid (the antecedent of an implication, `always ((d in corridor) ->
+    // ...)`) keeps its bounding box (a prism) or is left to the optimiser (a polytope): the
+    // choice that avoids it outright is a strengthening, and kept exactly it can seal a
+    // passage the mission means the drones to use (examples/corridor.fbl: certified from
+    // fewer starts).
+    let rows: Vec<Option<Rows>> = regions
+        .iter()
+        .enumerate()
+        .map(|(r, shape)| {
+            let always = sets.iter().all(|o| o.avoids.iter().any(|a| a.region == r));
+            always.then(|| convex_rows(shape)).flatten()
+        })
+        .collect();
     let outer: Vec<Option<Aabb>> = regions
         .iter()
         .zip(&rows)

@@ -173,3 +173,28 @@ fn planner_options_read_from_json_reject_bad_values_by_name() {
     let e = bad.validate().unwrap_err().to_string();
     assert!(e.contains("trust_region.grow"), "{e}");
 }
+
+#[test]
+fn slanted_obstacles_and_a_goal_half_filled_by_an_obstacle_are_routed_round() {
+    // A polytope band across the room (formerly not avoided by the routes at all), a thin
+    // diagonal prism (formerly blocked as its bounding box, which covers the goal's approach)
+    // and a goal box half taken by a cabinet (formerly aimed at inside the cabinet). Before,
+    // each failed its first start and every retry; the routes now certify at once.
+    for (file, obstacle) in [
+        ("fresh/slanted_slab.fbl", "slab"),
+        ("fresh/diagonal_wall.fbl", "wall"),
+        ("fresh/furnished_goal.fbl", "cabinet"),
+    ] {
+        let (c, p) = plan(file, boolean());
+        assert!(p.certified(), "{file}: {:?} {:?}", p.status, p.reason);
+        assert!(p.iterations <= 3, "{file}: the route should nearly certify by itself: {} iterations", p.iterations);
+        let shape = &c.info.regions.iter().find(|r| r.name == obstacle).unwrap().shape;
+        for piece in &p.drones[0].pieces {
+            for i in 0..=1000 {
+                let t = piece.duration * i as f64 / 1000.0;
+                let ev = |c: &[f64; 6]| c.iter().rev().fold(0.0, |acc, v| acc * t + v);
+                assert!(!shape.contains([ev(&piece.x), ev(&piece.y), ev(&piece.z)]), "{file}: inside {obstacle}");
+            }
+        }
+    }
+}

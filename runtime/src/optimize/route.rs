@@ -2136,6 +2136,79 @@ mod tests {
         }
     }
 
+    /// The band 6 ≤ x + y ≤ 7, 1 ≤ x ≤ 6 across an 8 m × 8 m room, as an obstacle grown by
+    /// `c`, with the grid that routes around it.
+    fn slanted_slab(c: f64) -> (Aabb, Space, Grid) {
+        let world = Aabb {
+            lo: [0.0, 0.0, 0.9],
+            hi: [8.0, 8.0, 1.1],
+        };
+        let shape = Shape::Polytope {
+            normals: vec![[-1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+            offsets: vec![-6.0, 7.0, -1.0, 6.0],
+        };
+        let rows = convex_rows(&shape).unwrap();
+        let raw = convex_bounds(&rows, &world).unwrap();
+        let inflated = inflate(&raw, c);
+        let grid = Grid::new(&world, &[inflated, raw], &[(inflated, [true, true, false])], 6);
+        let space = Space {
+            inside: world,
+            obstacles: vec![Obstacle {
+                inflated,
+                raw,
+                rows: Some(rows),
+            }],
+            clearance: c,
+        };
+        (world, space, grid)
+    }
+
+    #[test]
+    fn a_slanted_polytope_blocks_its_own_cells_not_its_bounding_box() {
+        let (_, space, grid) = slanted_slab(0.15);
+        let raw = space.obstacles[0].raw;
+        // The box of the polytope's vertices inside the world.
+        for (got, want) in raw.lo.iter().chain(&raw.hi).zip([1.0, 0.0, 0.9, 6.0, 6.0, 1.1]) {
+            assert!((got - want).abs() < 1e-9, "{raw:?}");
+        }
+        // Inside the band, and inside its bounding box on either side of it.
+        assert!(space.blocks([3.0, 3.5, 1.0]));
+        assert!(!space.blocks([2.0, 2.0, 1.0]) && !space.blocks([5.0, 5.0, 1.0]));
+        assert!(!space.segment_free([2.0, 2.0, 1.0], [5.0, 5.0, 1.0]));
+        assert!(space.segment_free([2.0, 2.0, 1.0], [4.0, 1.5, 1.0]));
+        // Around its west end (x < 1), as the routes go: every leg free.
+        let (a, b) = ([2.0, 2.0, 1.0], [2.2, 5.3, 1.0]);
+        let flat = vec![1.0; grid.len()];
+        let pts = pull(&space, &grid, &flat, &grid.search(&space, a, b, &flat, None).unwrap());
+        assert!(pts.len() >= 3, "{pts:?}");
+        for w in pts.windows(2) {
+            assert!(space.segment_free(w[0], w[1]), "{pts:?}");
+        }
+        assert!(pts.iter().any(|p| p[0] < 1.0 - 0.15), "{pts:?}");
+    }
+
+    #[test]
+    fn an_aim_inside_an_avoided_region_moves_to_the_nearest_free_point_of_the_target() {
+        let (_, space, _) = slanted_slab(0.15);
+        // A target box straddling the band's upper face: its corner toward the band is blocked.
+        let target = Aabb {
+            lo: [1.9, 4.9, 1.0],
+            hi: [2.4, 5.4, 1.0],
+        };
+        let aim = [1.9, 4.9, 1.0];
+        assert!(space.blocks(aim));
+        let q = space.free_point_in(&target, aim).unwrap();
+        assert!(!space.blocks(q) && target.contains(q), "{q:?}");
+        // Beyond the grown face x + y ≤ 7 + 0.15·√2, and no farther than the target's far corner.
+        assert!(q[0] + q[1] > 7.0 + 0.15 * 2f64.sqrt(), "{q:?}");
+        // A target wholly inside leaves nothing to move to.
+        let buried = Aabb {
+            lo: [3.0, 3.4, 1.0],
+            hi: [3.1, 3.5, 1.0],
+        };
+        assert_eq!(space.free_point_in(&buried, [3.0, 3.4, 1.0]), None);
+    }
+
     #[test]
     fn the_grid_routes_around_an_obstacle_on_the_straight_line() {
         let world = Aabb {

@@ -37,10 +37,17 @@
 //! tell them apart: every staircase between two cells has the same length. We chose this over
 //! sampling-based planners (RRT*, PRM) because the missions' regions
 //! are boxes: the decomposition is exact for them, deterministic, and small (a few hundred
-//! cells), so a search costs microseconds and needs no seed; other shapes (balls, cylinders,
-//! prisms, regions unbounded in z) are planned around through their bounding boxes within the
-//! world, which is conservative, and visited or stayed in through a box inside them
-//! ([`crate::mission::Shape::inner_box_within`]). Alternative routes in other homotopy classes
+//! cells), so a search costs microseconds and needs no seed. Polytopes and prisms that every
+//! choice avoids are kept out of by their own faces: the grid is cut finer across their
+//! bounding box along the axes their faces lean along, a cell is blocked when it may meet the
+//! grown shape (conservatively), and legs are clipped against the faces exactly, so that a
+//! slanted wall blocks a band, not the box around it (which can cover the targets beside it).
+//! Balls, cylinders, regions unbounded in z, and a polytope or prism only some choices avoid
+//! (an implication's antecedent) are planned around through their bounding boxes within the
+//! world (a polytope's: not at all), which is conservative; regions are visited or stayed in
+//! through a box inside them ([`crate::mission::Shape::inner_box_within`]), and an aim in that
+//! box that an avoided region covers moves to the nearest free point of the box (a goal with
+//! furniture in it). Alternative routes in other homotopy classes
 //! (left, right or over an obstacle) come from re-running the search with the cells of the
 //! routes found so far penalised; these searches step between face neighbours and count
 //! lengths, since a penalised search crosses most of the grid and its route is only meant to

@@ -553,9 +553,16 @@ fn every_subcommand_is_described_by_its_own_summary() {
             .lines()
             .find(|l| l.trim_start().starts_with(&format!("{name} ")))
             .unwrap_or_else(|| panic!("`stlc --help` does not list `{name}`:\n{top}"));
-        assert!(listed.contains(summary), "`stlc --help` describes `{name}` as `{listed}`");
+        assert!(
+            listed.contains(summary),
+            "`stlc --help` describes `{name}` as `{listed}`"
+        );
         let own = text(&stlc(&[name, "--help"]).stdout);
-        assert!(own.starts_with(summary), "`stlc {name} --help` starts `{}`", own.lines().next().unwrap_or(""));
+        assert!(
+            own.starts_with(summary),
+            "`stlc {name} --help` starts `{}`",
+            own.lines().next().unwrap_or("")
+        );
     }
 }
 

@@ -202,3 +202,116 @@ fn stepping_stones_are_certified_at_the_samples_only_and_every_output_says_so() 
     assert!(out.contains("satisfied at the samples only, not certified"), "{out}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `stlc plan` on a search that runs long (a start from which no plan is found, many
+/// retries), with stderr read as it comes; returns once the progress line shows the search
+/// running, so the signal handlers are in place.
+fn long_search(plan: &std::path::Path) -> (std::process::Child, std::sync::mpsc::Receiver<String>) {
+    use std::io::BufRead;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stlc"))
+        .args([
+            "plan",
+            "examples/multi_mission.fbl",
+            "--set",
+            "D=4",
+            "--random-starts",
+            "24",
+            "--retries",
+            "100",
+            "-o",
+            plan.to_str().unwrap(),
+        ])
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (lines, seen) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            if lines.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    let started = std::time::Instant::now();
+    loop {
+        let line = seen
+            .recv_timeout(std::time::Duration::from_secs(120))
+            .expect("no progress line within 120 s");
+        if line.starts_with("planning multi_mission") {
+            break;
+        }
+        assert!(started.elapsed().as_secs() < 120, "no progress line");
+    }
+    (child, seen)
+}
+
+fn interrupt(child: &std::process::Child) {
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+/// Waits at most `secs` for the process to end (and kills it if it does not).
+fn exit_within(child: &mut std::process::Child, secs: u64) -> std::process::ExitStatus {
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(secs);
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        if std::time::Instant::now() > until {
+            child.kill().ok();
+            panic!("`stlc plan` did not exit within {secs} s of Ctrl-C");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+/// Whether the signal lands inside a start or between two retries, the plan kept says the
+/// search was interrupted (between retries it once kept the finished retry's `converged`).
+#[test]
+fn ctrl_c_stops_the_search_and_keeps_the_best_plan() {
+    let dir = scratch("ctrl-c");
+    let plan = dir.join("plan.json");
+    let (mut child, stderr) = long_search(&plan);
+    interrupt(&child);
+    let status = exit_within(&mut child, 120);
+    // The best plan found does not certify (no start does here): exit 3, and it is written.
+    assert_eq!(status.code(), Some(3), "{status}");
+    // The reader thread ends at the pipe's end, after the process's last line.
+    let said: Vec<String> = stderr.iter().collect();
+    assert!(
+        said.iter()
+            .any(|l| l.starts_with("interrupted: reporting the best plan found so far")),
+        "{said:?}"
+    );
+    let mut out = String::new();
+    std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut out).unwrap();
+    assert!(out.contains("result: interrupted"), "{out}");
+    assert!(out.contains("the search was interrupted (1 start + "), "{out}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    assert_eq!(json["status"], "interrupted");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_second_ctrl_c_exits_at_once_with_130() {
+    let dir = scratch("ctrl-c-twice");
+    let plan = dir.join("plan.json");
+    let (mut child, _stderr) = long_search(&plan);
+    interrupt(&child);
+    // Two signals sent back to back can merge into one pending signal: let the first land.
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    if child.try_wait().unwrap().is_some() {
+        // Finished its report within 20 ms: the first test's case, nothing left to interrupt.
+        return;
+    }
+    interrupt(&child);
+    let status = exit_within(&mut child, 10);
+    assert_eq!(status.code(), Some(130), "{status}");
+    std::fs::remove_dir_all(&dir).ok();
+}

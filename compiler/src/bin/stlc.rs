@@ -1393,15 +1393,24 @@ fn plan_failure(
         );
     }
     let parallel = plan.starts - plan.retries;
+    let ran = format!(
+        "{parallel} start{} + {} retr{}",
+        if parallel == 1 { "" } else { "s" },
+        plan.retries,
+        if plan.retries == 1 { "y" } else { "ies" }
+    );
+    // Whether the search ended on its own or was cut short decides what to try next.
+    let ended = match plan.status {
+        stlc_runtime::optimize::Status::Interrupted => format!("the search was interrupted ({ran})"),
+        stlc_runtime::optimize::Status::TimeBudget => format!("the time budget ran out ({ran})"),
+        _ => format!("the search gave up ({ran})"),
+    };
     let _ = match &plan.unreachable {
         Some(u) => writeln!(s, "infeasible: {u}; no plan exists from these starts"),
         None => writeln!(
             s,
-            "the search gave up ({parallel} start{} + {} retr{}); the reachability bound does not prove the mission \
-             infeasible: try --multistart N, --retries N or a longer --time-budget",
-            if parallel == 1 { "" } else { "s" },
-            plan.retries,
-            if plan.retries == 1 { "y" } else { "ies" }
+            "{ended}; the reachability bound does not prove the mission infeasible: try --multistart N, \
+             --retries N or a longer --time-budget"
         ),
     };
     s

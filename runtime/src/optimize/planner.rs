@@ -359,6 +359,21 @@ impl<S: Specification + Clone> Planner<S> {
             tried += 1;
         }
         let mut c = chosen.expect("start 0 is never cancelled");
+        // A search cut short by the caller or the budget says so, even when the plan kept is
+        // one that ended on its own before the cut (an earlier start, a finished retry): the
+        // starts and retries it did not run might have certified.
+        let cut = if control.is_cancelled() {
+            Some(Status::Interrupted)
+        } else if deadline.is_some_and(|d| Instant::now() >= d) && tried < n + retries {
+            Some(Status::TimeBudget)
+        } else {
+            None
+        };
+        if let Some(status) = cut
+            && !c.certified
+        {
+            c.outcome.status = status;
+        }
         // `minimize COST` without a weight: break the tie among certified plans.
         let mut polish_iterations = 0;
         if let Some(o) = self.info().objective

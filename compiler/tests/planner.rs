@@ -187,13 +187,20 @@ fn slanted_obstacles_and_a_goal_half_filled_by_an_obstacle_are_routed_round() {
     ] {
         let (c, p) = plan(file, boolean());
         assert!(p.certified(), "{file}: {:?} {:?}", p.status, p.reason);
-        assert!(p.iterations <= 3, "{file}: the route should nearly certify by itself: {} iterations", p.iterations);
+        assert!(
+            p.iterations <= 3,
+            "{file}: the route should nearly certify by itself: {} iterations",
+            p.iterations
+        );
         let shape = &c.info.regions.iter().find(|r| r.name == obstacle).unwrap().shape;
         for piece in &p.drones[0].pieces {
             for i in 0..=1000 {
                 let t = piece.duration * i as f64 / 1000.0;
                 let ev = |c: &[f64; 6]| c.iter().rev().fold(0.0, |acc, v| acc * t + v);
-                assert!(!shape.contains([ev(&piece.x), ev(&piece.y), ev(&piece.z)]), "{file}: inside {obstacle}");
+                assert!(
+                    !shape.contains([ev(&piece.x), ev(&piece.y), ev(&piece.z)]),
+                    "{file}: inside {obstacle}"
+                );
             }
         }
     }

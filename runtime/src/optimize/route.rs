@@ -395,9 +395,14 @@ fn convex_rows(shape: &Shape) -> Option<Rows> {
         (l > PARALLEL).then(|| (n.map(|c| c / l), o / l))
     };
     match shape {
-        Shape::Polytope { normals, offsets } => Some(normals.iter().zip(offsets).filter_map(|(n, o)| unit(*n, *o)).collect()),
+        Shape::Polytope { normals, offsets } => {
+            Some(normals.iter().zip(offsets).filter_map(|(n, o)| unit(*n, *o)).collect())
+        }
         Shape::Prism { points, z } => {
-            let mut rows: Rows = polygon_edges(points).into_iter().filter_map(|(n, o)| unit([n[0], n[1], 0.0], o)).collect();
+            let mut rows: Rows = polygon_edges(points)
+                .into_iter()
+                .filter_map(|(n, o)| unit([n[0], n[1], 0.0], o))
+                .collect();
             if let Some([lo, hi]) = z {
                 rows.push(([0.0, 0.0, -1.0], -lo));
                 rows.push(([0.0, 0.0, 1.0], *hi));
@@ -420,13 +425,19 @@ fn convex_bounds(rows: &[([f64; 3], f64)], world: &Aabb) -> Option<Aabb> {
         n[a] = -1.0;
         planes.push((n, -world.lo[a]));
     }
-    let tol = 1e-9 * (1.0 + (0..3).map(|a| world.hi[a].abs().max(world.lo[a].abs())).fold(0.0, f64::max));
+    let tol = 1e-9
+        * (1.0
+            + (0..3)
+                .map(|a| world.hi[a].abs().max(world.lo[a].abs()))
+                .fold(0.0, f64::max));
     let mut out: Option<Aabb> = None;
     let m = planes.len();
     for i in 0..m {
         for j in i + 1..m {
             for k in j + 1..m {
-                let Some(p) = solve3([planes[i], planes[j], planes[k]]) else { continue };
+                let Some(p) = solve3([planes[i], planes[j], planes[k]]) else {
+                    continue;
+                };
                 if planes.iter().all(|(n, o)| dot(*n, p) <= o + tol) {
                     let b = out.get_or_insert(Aabb { lo: p, hi: p });
                     for a in 0..3 {
@@ -446,7 +457,13 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 /// The point on the three planes n·p = o (Cramer's rule); `None` when they do not meet in one.
 fn solve3(r: [([f64; 3], f64); 3]) -> Option<[f64; 3]> {
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
     let (n0, n1, n2) = (r[0].0, r[1].0, r[2].0);
     let c12 = cross(n1, n2);
     let det = dot(n0, c12);
@@ -454,7 +471,9 @@ fn solve3(r: [([f64; 3], f64); 3]) -> Option<[f64; 3]> {
         return None;
     }
     let (c20, c01) = (cross(n2, n0), cross(n0, n1));
-    Some(std::array::from_fn(|a| (r[0].1 * c12[a] + r[1].1 * c20[a] + r[2].1 * c01[a]) / det))
+    Some(std::array::from_fn(|a| {
+        (r[0].1 * c12[a] + r[1].1 * c20[a] + r[2].1 * c01[a]) / det
+    }))
 }
 
 /// An avoided region as the router keeps out of it: its bounding box within the world (raw and
@@ -476,7 +495,11 @@ impl Obstacle {
             None => inflate(&self.raw, by),
         };
         let by = grown.unwrap_or(by);
-        strictly_in(&b, p) && self.rows.as_ref().is_none_or(|rows| rows.iter().all(|(n, o)| dot(*n, p) < o + by))
+        strictly_in(&b, p)
+            && self
+                .rows
+                .as_ref()
+                .is_none_or(|rows| rows.iter().all(|(n, o)| dot(*n, p) < o + by))
     }
     /// Whether the segment a→b meets the open obstacle (grown as in `strictly_contains`).
     fn segment_hits(&self, a: [f64; 3], b: [f64; 3], grown: Option<f64>) -> bool {
@@ -526,7 +549,9 @@ impl Obstacle {
         }
         let by = self.inflated.hi[0] - self.raw.hi[0];
         rows.iter().all(|(n, o)| {
-            let low: f64 = (0..3).map(|a| n[a] * if n[a] > 0.0 { cell.lo[a] } else { cell.hi[a] }).sum();
+            let low: f64 = (0..3)
+                .map(|a| n[a] * if n[a] > 0.0 { cell.lo[a] } else { cell.hi[a] })
+                .sum();
             low < o + by
         })
     }
@@ -685,7 +710,9 @@ impl Grid {
                 }
             }
             for (b, axes) in fine.iter().filter(|f| f.1[a]) {
-                let parts = ((b.hi[a] - b.lo[a]) / SLANTED_CELL).ceil().clamp(1.0, MAX_SLANTED_PARTS) as usize;
+                let parts = ((b.hi[a] - b.lo[a]) / SLANTED_CELL)
+                    .ceil()
+                    .clamp(1.0, MAX_SLANTED_PARTS) as usize;
                 for j in 1..parts {
                     let x = b.lo[a] + (b.hi[a] - b.lo[a]) * j as f64 / parts as f64;
                     if x > lo && x < hi && axes[a] {
@@ -808,7 +835,9 @@ impl Grid {
         let centers = &self.centers;
         let convex = space.has_convex();
         let free: Vec<bool> = (0..n)
-            .map(|i| i == start || i == goal || !(space.blocks(centers[i]) || convex && space.blocks_cell(&self.cell_box(i))))
+            .map(|i| {
+                i == start || i == goal || !(space.blocks(centers[i]) || convex && space.blocks_cell(&self.cell_box(i)))
+            })
             .collect();
         // Costs are pairs compared in order: timed, (flight time, length), so that among
         // corridors equally fast to fly (with per-axis bounds many are, every one in the
@@ -1957,7 +1986,8 @@ pub(crate) fn guesses<S: Specification>(
         for a in &o.avoids {
             if let (Some(b), Some(r)) = (outer[a.region], &rows[a.region]) {
                 // Axes a row leans along (not one of the box's own faces).
-                let axes = std::array::from_fn(|ax| r.iter().any(|(n, _)| n[ax].abs() > SAME && n[ax].abs() < 1.0 - SAME));
+                let axes =
+                    std::array::from_fn(|ax| r.iter().any(|(n, _)| n[ax].abs() > SAME && n[ax].abs() < 1.0 - SAME));
                 fine.push((inflate(&b, c), axes));
             }
         }

@@ -440,10 +440,8 @@ fn convex_bounds(rows: &[([f64; 3], f64)], world: &Aabb) -> Option<Aabb> {
                 };
                 if planes.iter().all(|(n, o)| dot(*n, p) <= o + tol) {
                     let b = out.get_or_insert(Aabb { lo: p, hi: p });
-                    for a in 0..3 {
-                        b.lo[a] = b.lo[a].min(p[a]);
-                        b.hi[a] = b.hi[a].max(p[a]);
-                    }
+                    b.lo = std::array::from_fn(|a| b.lo[a].min(p[a]));
+                    b.hi = std::array::from_fn(|a| b.hi[a].max(p[a]));
                 }
             }
         }

@@ -374,8 +374,12 @@ pub struct Unreachable {
     pub axis: usize,
     /// The distance to the region along `axis`, m.
     pub distance: f64,
-    /// v̄_axis · by: the farthest the drone can fly along the axis (m).
+    /// The farthest the drone can fly along the axis by then (m): v̄_axis · by, or with
+    /// stop-and-go motion the sum of the per-segment step bounds σ (about v̄_axis · by / 1.875).
     pub reach: f64,
+    /// Whether `reach` is the stop-and-go bound (the drone rests at every waypoint).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stop_and_go: bool,
 }
 
 impl std::fmt::Display for Unreachable {
@@ -385,9 +389,14 @@ impl std::fmt::Display for Unreachable {
             .as_deref()
             .map(|r| format!("`{r}`"))
             .unwrap_or("a region".into());
+        let bound = if self.stop_and_go {
+            "stopping at every waypoint (stop_and_go), at most"
+        } else {
+            "at most v̄·t ="
+        };
         write!(
             f,
-            "{} must be in {region} by t = {} s, but it starts {:.3} m from it along {} and can fly at most v̄·t = {:.3} m",
+            "{} must be in {region} by t = {} s, but it starts {:.3} m from it along {} and can fly {bound} {:.3} m",
             self.drone,
             self.by,
             self.distance,

@@ -232,6 +232,7 @@ fn refuted() -> Plan {
         axis: 0,
         distance: 5.0,
         reach: 3.0,
+        stop_and_go: false,
     });
     p
 }

@@ -210,8 +210,9 @@ pub fn mission_hash(mission: &Mission) -> String {
 }
 
 /// Resolves the start positions of every drone and checks them against what the specification
-/// requires at t = 0 (drones start at rest). Random starts are drawn to meet it: inside the
-/// boxes its single-axis position predicates allow, and passing the rest.
+/// requires at t = 0 (drones start at rest). Random starts are drawn to meet what the
+/// certificate requires there ([`InitialConditions::for_certificate`]): inside the boxes its
+/// single-axis position predicates allow, and passing the rest.
 pub fn start_positions(
     compiled: &Compiled,
     mission: &Mission,
@@ -221,11 +222,14 @@ pub fn start_positions(
     let positions = match starts {
         Starts::Given(v) => v.clone(),
         Starts::Random(seed) => {
+            // Drawn for the certificate, not only for φ: a start φ allows but φ_s does not
+            // (the left side of `a until[0, T] b` false at t = 0) can never be certified.
+            let strict = InitialConditions::for_certificate(mission);
             let options = StartOptions {
-                within: init.start_boxes(mission),
+                within: strict.start_boxes(mission),
                 ..StartOptions::default()
             };
-            random_starts_where(&compiled.info, *seed, &options, |placed, p| init.admits(placed, p))?
+            random_starts_where(&compiled.info, *seed, &options, |placed, p| strict.admits(placed, p))?
         }
         Starts::Declared => mission
             .drones

@@ -225,6 +225,34 @@ fn random_starts_respect_what_the_mission_requires_at_t0() {
     }
 }
 
+/// `(d.z <= 1) until[0, 8] (d in inspect)` holds at t = 0 when the drone starts in `inspect`,
+/// so φ requires neither side there; φ_s's until window starts one sample later and
+/// reads its left side from t = 0 on, so no plan from a start above 1 m can be certified.
+/// Random starts (outside every region) must be drawn below it; seeds 1 and 2 were not.
+#[test]
+fn random_starts_meet_what_the_certificate_requires_at_t0() {
+    let path = temp_file(
+        "until_low.fbl",
+        b"world box(x: [0, 10], y: [0, 10], z: [0, 3])
+region inspect = box(x: [6, 7], y: [6, 7], z: [0.4, 0.9])
+fleet uav { vmax = 1 m/s  amax = 2 m/s^2  start = (1, 1, 0.6) }
+spec = ((uav.z <= 1) until[0, 8] (uav in inspect)) && always[0, 16] (uav.z >= 0.3)
+",
+    );
+    let (c, m) = front(path.to_str().unwrap());
+    let exact = InitialConditions::of(&m);
+    let strict = InitialConditions::for_certificate(&m);
+    assert_eq!(exact.literals.len(), 1, "{:?}", exact.literals);
+    assert_eq!(strict.literals.len(), 2, "{:?}", strict.literals);
+    let b = strict.start_boxes(&m)[0].expect("both bounds box the start");
+    assert!((b.lo[2] - 0.325).abs() < 1e-12 && (b.hi[2] - 0.975).abs() < 1e-12, "{b:?}");
+    for seed in 0..20 {
+        let p = start_positions(&c, &m, &Starts::Random(seed)).unwrap();
+        assert!((0.325..=0.975).contains(&p[0][2]), "seed {seed}: {p:?}");
+        assert!(strict.violation(&p).is_none());
+    }
+}
+
 /// The feasibility analysis computes a literal's robustness at a start by itself; it must
 /// agree with the reference evaluator on a one-sample trace, for every kind of predicate, both
 /// polarities, at random points.

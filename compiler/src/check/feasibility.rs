@@ -28,7 +28,7 @@ use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
 use rustc_hash::FxHashMap as HashMap;
 use std::collections::BTreeMap;
-use stlc_runtime::mission::polygon_edges;
+use stlc_runtime::mission::{Guarantee, polygon_edges};
 
 /// A predicate in the polarity the specification uses it: the predicate (or, when `negated`,
 /// its negation) must be positive.
@@ -167,7 +167,23 @@ impl InitialConditions {
     /// Collects the literals `m`'s specification requires at t = 0.
     pub fn of(m: &Mission) -> InitialConditions {
         let mut literals = Vec::new();
-        required_at_zero(&m.spec, false, m.plan.sample_period, &mut literals);
+        required_at_zero(&m.spec, false, m.plan.sample_period, Windows::Exact, &mut literals);
+        InitialConditions { literals }
+    }
+
+    /// The literals the certificate ρ(φ_s) > 0 needs at t = 0, a superset of [`Self::of`]'s:
+    /// strictification moves every existential window off offset 0 (S2) and widens universal
+    /// ones by a sample (S3), so `a until[0, T] b` needs `a` at t = 0 in φ_s even though φ is
+    /// met by `b` there, and `always(0, T]` reads t = 0. A start that violates one of them
+    /// may satisfy φ but can never be certified; random starts are drawn to meet these.
+    /// Without strictification (`guarantee = samples`) they are those of [`Self::of`].
+    pub fn for_certificate(m: &Mission) -> InitialConditions {
+        let windows = match m.plan.guarantee {
+            Guarantee::Continuous => Windows::Strict,
+            Guarantee::Samples => Windows::Exact,
+        };
+        let mut literals = Vec::new();
+        required_at_zero(&m.spec, false, m.plan.sample_period, windows, &mut literals);
         InitialConditions { literals }
     }
 
@@ -242,10 +258,22 @@ impl InitialConditions {
     }
 }
 
+/// Which windows [`required_at_zero`] reads: φ's own, or φ_s's strictified ones.
+#[derive(Clone, Copy, PartialEq)]
+enum Windows {
+    Exact,
+    Strict,
+}
+
 /// Pushes the literals of `f` (negated when `neg`) that must hold at the time `f` is
-/// evaluated at.
-fn required_at_zero(f: &Formula, neg: bool, h: f64, out: &mut Vec<Literal>) {
-    let contains_zero = |iv: &Interval| crate::ir::contains_zero(iv, h);
+/// evaluated at, in φ (`Exact`) or in φ_s (`Strict`).
+fn required_at_zero(f: &Formula, neg: bool, h: f64, w: Windows, out: &mut Vec<Literal>) {
+    // Whether a universal window (□, ¬◇, the outer window of ¬U) reads offset 0; S3 widens
+    // it to { j ≥ 0 : a − h ≤ j·h }.
+    let universal_at_zero = |iv: &Interval| match w {
+        Windows::Exact => crate::ir::contains_zero(iv, h),
+        Windows::Strict => crate::ir::strict_window(iv, h, crate::ir::Role::Universal).is_ok_and(|o| o.lo == 0),
+    };
     match (&f.kind, neg) {
         (FormulaKind::True | FormulaKind::False, _) => {}
         (FormulaKind::Pred(p), _) => out.push(Literal {
@@ -253,35 +281,39 @@ fn required_at_zero(f: &Formula, neg: bool, h: f64, out: &mut Vec<Literal>) {
             negated: neg,
             span: f.span,
         }),
-        (FormulaKind::Not(a), _) => required_at_zero(a, !neg, h, out),
+        (FormulaKind::Not(a), _) => required_at_zero(a, !neg, h, w, out),
         (FormulaKind::And(v), false) | (FormulaKind::Or(v), true) => {
-            v.iter().for_each(|a| required_at_zero(a, neg, h, out));
+            v.iter().for_each(|a| required_at_zero(a, neg, h, w, out));
         }
         (FormulaKind::And(v), true) | (FormulaKind::Or(v), false) => {
             if let [only] = v.as_slice() {
-                required_at_zero(only, neg, h, out);
+                required_at_zero(only, neg, h, w, out);
             }
         }
         // ¬(a → b) = a ∧ ¬b.
         (FormulaKind::Implies(a, b), true) => {
-            required_at_zero(a, false, h, out);
-            required_at_zero(b, true, h, out);
+            required_at_zero(a, false, h, w, out);
+            required_at_zero(b, true, h, w, out);
         }
         (FormulaKind::Implies(..), false) => {}
         // □ (or ¬◇) over an interval with offset 0 reads its operand at t.
         (FormulaKind::Always(iv, a), false) | (FormulaKind::Eventually(iv, a), true) => {
-            if contains_zero(iv) {
-                required_at_zero(a, neg, h, out);
+            if universal_at_zero(iv) {
+                required_at_zero(a, neg, h, w, out);
             }
         }
         (FormulaKind::Always(..), true) | (FormulaKind::Eventually(..), false) => {}
-        // a U_I b with 0 ∉ I needs a on [t, t'), so at t; ¬(a U_I b) = ¬a R_I ¬b needs ¬b at t
-        // when 0 ∈ I.
-        (FormulaKind::Until(iv, a, b), neg) => {
-            if !neg && !contains_zero(iv) {
-                required_at_zero(a, false, h, out);
-            } else if neg && contains_zero(iv) {
-                required_at_zero(b, true, h, out);
+        // a U_I b with 0 ∉ I needs a on [t, t'), so at t; in φ_s always, since S2 takes offset
+        // 0 out of I and S4 reads a on [t, t']. ¬(a U_I b) = ¬a R_I ¬b needs ¬b at t when its
+        // (universal) window holds offset 0.
+        (FormulaKind::Until(iv, a, _), false) => {
+            if w == Windows::Strict || !crate::ir::contains_zero(iv, h) {
+                required_at_zero(a, false, h, w, out);
+            }
+        }
+        (FormulaKind::Until(iv, _, b), true) => {
+            if universal_at_zero(iv) {
+                required_at_zero(b, true, h, w, out);
             }
         }
     }

@@ -245,6 +245,12 @@ fn bad_plans_and_oversized_uploads_are_errors() {
         "{}",
         text(&o.stderr)
     );
+    // The error says what does work.
+    assert!(
+        text(&o.stderr).contains("help: `--format stream`"),
+        "{}",
+        text(&o.stderr)
+    );
     // The same plan streams fine.
     let o = stlc(&[
         "export",
@@ -322,4 +328,35 @@ fn plan_output_reads_back() {
         text(&o.stdout),
         text(&o.stderr)
     );
+}
+
+/// A 100 s patrol plans and verifies, but its 100 pieces do not fit the trajectory memory:
+/// `fly --sim` (which flies `hl` by default) fails and points to `--via stream`, which flies it.
+#[test]
+fn a_plan_too_long_for_the_trajectory_memory_is_flown_through_the_stream() {
+    let dir = temp_dir("longfly");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mission = dir.join("long_patrol.fbl");
+    std::fs::write(
+        &mission,
+        "world box(x: [0, 10], y: [0, 10], z: [0, 3])
+region north = box(center: (5, 8.5, 1.5), half: 0.6)
+region south = box(center: (5, 1.5, 1.5), half: 0.6)
+fleet uav { vmax = 1 m/s  amax = 2 m/s^2  start = (5, 5, 1.5) }
+spec = always[0, 80] (eventually[0, 20] (uav in north) && eventually[0, 20] (uav in south))
+",
+    )
+    .unwrap();
+    let plan = dir.join("long.json");
+    let (m, p) = (mission.to_str().unwrap(), plan.to_str().unwrap());
+    // Robust mode: its plan moves on every piece (Boolean mode's fits compressed).
+    let o = stlc(&["plan", m, "-o", p]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = stlc(&["fly", p, "--sim"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    let e = text(&o.stderr);
+    assert!(e.contains("do not fit in the 4096-byte trajectory memory"), "{e}");
+    assert!(e.contains("help: fly it with `--via stream`"), "{e}");
+    let o = stlc(&["fly", p, "--sim", "--via", "stream"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
 }

@@ -6,13 +6,15 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use stlc::flight::{FlightError, flown_robustness, mission_for_plan};
-use stlc_runtime::crazyflie::script::{ScriptOptions, Via, script};
+use stlc_runtime::crazyflie::WireError;
+use stlc_runtime::crazyflie::script::{ScriptError, ScriptOptions, Via, script};
 use stlc_runtime::crazyflie::{Firmware, crazyswarm};
 use stlc_runtime::plan::Plan;
-use stlc_runtime::sim::{Noise, SimOptions, Wind};
+use stlc_runtime::sim::{Noise, SimError, SimOptions, Wind};
 
 use super::{Outcome, Reporter};
-use stlc::diag::Code;
+use stlc::diag::{Code, Diagnostic};
+use stlc::source::SourceMap;
 use stlc::limits::Limits;
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -321,11 +323,14 @@ pub fn cmd_export(args: &ExportArgs, limits: &Limits, reporter: &Reporter) -> Ou
                 let s = match script(&plan, d, via, &options) {
                     Ok(s) => s,
                     Err(e) => {
-                        return reporter.fail_plain(
-                            Outcome::InvalidInput,
-                            Code::ExportFailed,
-                            format!("{}: {e}", args.plan.display()),
-                        );
+                        let mut diag =
+                            Diagnostic::error(Code::ExportFailed, format!("{}: {e}", args.plan.display()));
+                        if too_long_for_memory(&e) {
+                            diag = diag.help(
+                                "`--format stream` (setpoints streamed from the laptop) has no such limit",
+                            );
+                        }
+                        return reporter.fail(Outcome::InvalidInput, diag, &SourceMap::new());
                     }
                 };
                 let what = match s.image() {
@@ -470,11 +475,11 @@ fn fly_sim(
     let flight = match stlc_runtime::sim::fly(plan, &options) {
         Ok(f) => f,
         Err(e) => {
-            return reporter.fail_plain(
-                Outcome::InvalidInput,
-                Code::SimulationFailed,
-                format!("simulation: {e}"),
-            );
+            let mut diag = Diagnostic::error(Code::SimulationFailed, format!("simulation: {e}"));
+            if matches!(&e, SimError::Script(e) if too_long_for_memory(e)) {
+                diag = diag.help("fly it with `--via stream`: streamed setpoints have no size limit");
+            }
+            return reporter.fail(Outcome::InvalidInput, diag, &SourceMap::new());
         }
     };
     let report = match flown_robustness(&compiled, &flight.flown, &front) {
@@ -571,5 +576,17 @@ fn fly_live(plan: &Plan, args: &FlyArgs, reporter: &Reporter) -> Outcome {
         &args.uri,
         args.json,
         reporter,
+    )
+}
+
+/// Whether the upload image of a plan does not fit the drone's trajectory memory: a plan too
+/// long for `hl`, which the stream (and Crazyswarm's own upload) still carries.
+fn too_long_for_memory(e: &ScriptError) -> bool {
+    matches!(
+        e,
+        ScriptError::Wire {
+            source: WireError::DoesNotFit { .. },
+            ..
+        }
     )
 }

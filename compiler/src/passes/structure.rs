@@ -6,8 +6,10 @@
 //! - a bound on one position axis of one drone (`d.z >= 0.9`) becomes a box region (the world
 //!   box cut at the bound), `dist(d, p) <= r` a ball, `dist(d, p) >= r` the outside of one;
 //! - negations are pushed inward (¬◇ = □¬, ¬(a ∧ b) = ¬a ∨ ¬b, a → b = ¬a ∨ b);
-//! - everything else (separation between drones, velocities, affine terms over several signals,
-//!   a negated `until`) is [`Task::Other`].
+//! - a negated `until` (a release) becomes the choice between the until that orders its sides
+//!   and the plain always;
+//! - everything else (separation between drones, velocities, affine terms over several signals)
+//!   is [`Task::Other`].
 //!
 //! `via` hints are extracted the same way into [`MissionStructure::hints`].
 //!
@@ -88,8 +90,26 @@ impl Extractor {
                     Task::Eventually { lo, hi, task }
                 }
             }
-            // A negated until is a release, which the initialiser does not plan for.
-            FormulaKind::Until(..) if neg => Task::Other,
+            // ¬(a U_I b) = ¬a R_I ¬b: ¬b on I up to the first ¬a, or on all of I. As a guide,
+            // the first alternative is the until that orders them (¬b kept until ¬a is
+            // reached, as a door is avoided until its key), the second the plain always;
+            // `!(!key until door)` then routes through the key like `!door until key` does.
+            FormulaKind::Until(iv, a, b) if neg => {
+                let (not_a, not_b) = (self.task(a, true), self.task(b, true));
+                Task::Any(vec![
+                    Task::Until {
+                        lo: 0.0,
+                        hi: iv.hi,
+                        hold: Box::new(not_b.clone()),
+                        reach: Box::new(not_a),
+                    },
+                    Task::Always {
+                        lo: iv.lo,
+                        hi: iv.hi,
+                        task: Box::new(not_b),
+                    },
+                ])
+            }
             FormulaKind::Until(iv, a, b) => Task::Until {
                 lo: iv.lo,
                 hi: iv.hi,
@@ -223,5 +243,33 @@ mod tests {
         );
         let Task::Any(alts) = &ts[1] else { panic!("{:?}", ts[1]) };
         assert_eq!(alts[0], Task::Out { drone: 0, region: 1 });
+    }
+
+    #[test]
+    fn a_release_orders_its_sides_like_an_until() {
+        // `!(!(d in goal) until[0, 12] (d in door))`: the door is avoided until the goal is
+        // visited (or for the whole window).
+        let s = structure(&format!(
+            "{HEAD}spec = !((!(drones[0] in goal)) until[2, 12] (drones[0] in door))"
+        ));
+        let Some(Task::Any(alts)) = &s.task else { panic!("{s:?}") };
+        let out = Task::Out { drone: 0, region: 1 };
+        assert_eq!(
+            alts[0],
+            Task::Until {
+                lo: 0.0,
+                hi: 12.0,
+                hold: Box::new(out.clone()),
+                reach: Box::new(Task::In { drone: 0, region: 0 }),
+            }
+        );
+        assert_eq!(
+            alts[1],
+            Task::Always {
+                lo: 2.0,
+                hi: 12.0,
+                task: Box::new(out)
+            }
+        );
     }
 }

@@ -153,6 +153,30 @@ fn an_unreachable_goal_is_proved_infeasible_and_never_certified() {
 }
 
 #[test]
+fn a_stop_and_go_mission_beyond_its_step_bounds_is_proved_infeasible() {
+    // v̄·t = 10 m covers the 5.5 m to the first shelf; ten rest-to-rest segments of at most
+    // 0.346 m do not.
+    let (_, p) = plan("fresh/stop_and_go_out_of_reach.fbl", PlannerOptions::default());
+    assert!(!p.certified());
+    let u = p.unreachable.expect("the stop-and-go bound proves it");
+    assert!(u.stop_and_go);
+    assert_eq!((u.axis, u.by, u.region.as_deref()), (1, 10.0, Some("sh1")));
+    assert!((u.reach - 10.0 * 2.0 * 3f64.sqrt() / 10.0).abs() < 1e-9, "{u:?}");
+    assert_eq!(p.retries, 0);
+}
+
+#[test]
+fn a_release_is_routed_through_its_gate_and_certified() {
+    // `!(!gate until shelf)`: the straight line to the shelf breaks it; the initialiser reads
+    // the ordering (gate first) from the negated until. Without it no start certified.
+    for options in [boolean(), PlannerOptions { retries: 0, ..PlannerOptions::default() }] {
+        let (_, p) = plan("fresh/release_gate.fbl", options);
+        assert!(p.certified(), "{:?} {:?} ρ(φ_s) = {}", p.status, p.reason, p.robustness.strict);
+        assert_eq!(p.retries, 0);
+    }
+}
+
+#[test]
 fn a_cancelled_run_returns_its_best_plan_marked_interrupted() {
     let (c, m) = compile("bench/line_obstacle.fbl");
     let starts: Vec<[f64; 3]> = c.info.drones.iter().map(|d| d.start.unwrap()).collect();

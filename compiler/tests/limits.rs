@@ -245,7 +245,10 @@ spec = ((uav.z <= 1) until[0, 8] (uav in inspect)) && always[0, 16] (uav.z >= 0.
     assert_eq!(exact.literals.len(), 1, "{:?}", exact.literals);
     assert_eq!(strict.literals.len(), 2, "{:?}", strict.literals);
     let b = strict.start_boxes(&m)[0].expect("both bounds box the start");
-    assert!((b.lo[2] - 0.325).abs() < 1e-12 && (b.hi[2] - 0.975).abs() < 1e-12, "{b:?}");
+    assert!(
+        (b.lo[2] - 0.325).abs() < 1e-12 && (b.hi[2] - 0.975).abs() < 1e-12,
+        "{b:?}"
+    );
     for seed in 0..20 {
         let p = start_positions(&c, &m, &Starts::Random(seed)).unwrap();
         assert!((0.325..=0.975).contains(&p[0][2]), "seed {seed}: {p:?}");

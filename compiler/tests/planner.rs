@@ -169,9 +169,21 @@ fn a_stop_and_go_mission_beyond_its_step_bounds_is_proved_infeasible() {
 fn a_release_is_routed_through_its_gate_and_certified() {
     // `!(!gate until shelf)`: the straight line to the shelf breaks it; the initialiser reads
     // the ordering (gate first) from the negated until. Without it no start certified.
-    for options in [boolean(), PlannerOptions { retries: 0, ..PlannerOptions::default() }] {
+    for options in [
+        boolean(),
+        PlannerOptions {
+            retries: 0,
+            ..PlannerOptions::default()
+        },
+    ] {
         let (_, p) = plan("fresh/release_gate.fbl", options);
-        assert!(p.certified(), "{:?} {:?} ρ(φ_s) = {}", p.status, p.reason, p.robustness.strict);
+        assert!(
+            p.certified(),
+            "{:?} {:?} ρ(φ_s) = {}",
+            p.status,
+            p.reason,
+            p.robustness.strict
+        );
         assert_eq!(p.retries, 0);
     }
 }

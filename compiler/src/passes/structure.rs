@@ -252,7 +252,9 @@ mod tests {
         let s = structure(&format!(
             "{HEAD}spec = !((!(drones[0] in goal)) until[2, 12] (drones[0] in door))"
         ));
-        let Some(Task::Any(alts)) = &s.task else { panic!("{s:?}") };
+        let Some(Task::Any(alts)) = &s.task else {
+            panic!("{s:?}")
+        };
         let out = Task::Out { drone: 0, region: 1 };
         assert_eq!(
             alts[0],

@@ -149,7 +149,10 @@ mod tests {
         let p = unreachable(&info_with(reach(13.0), Motion::StopAndGo), &start).unwrap();
         let sigma = 2.0 / (10.0 / 3f64.sqrt());
         assert!((p.reach - 13.0 * sigma).abs() < 1e-9, "{p:?}");
-        assert!(p.stop_and_go && p.to_string().contains("stopping at every waypoint"), "{p}");
+        assert!(
+            p.stop_and_go && p.to_string().contains("stopping at every waypoint"),
+            "{p}"
+        );
         assert_eq!(unreachable(&info(reach(13.0)), &start), None);
         // 2.5 segments: two whole steps and the quintic's half-way point (exactly half a step).
         let (r, _) = super::reach(&info_with(Task::Other, Motion::StopAndGo), 1.0, 2.0, 2.5);

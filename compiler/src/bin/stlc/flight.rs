@@ -14,8 +14,8 @@ use stlc_runtime::sim::{Noise, SimError, SimOptions, Wind};
 
 use super::{Outcome, Reporter};
 use stlc::diag::{Code, Diagnostic};
-use stlc::source::SourceMap;
 use stlc::limits::Limits;
+use stlc::source::SourceMap;
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ExportFormat {
@@ -323,12 +323,10 @@ pub fn cmd_export(args: &ExportArgs, limits: &Limits, reporter: &Reporter) -> Ou
                 let s = match script(&plan, d, via, &options) {
                     Ok(s) => s,
                     Err(e) => {
-                        let mut diag =
-                            Diagnostic::error(Code::ExportFailed, format!("{}: {e}", args.plan.display()));
+                        let mut diag = Diagnostic::error(Code::ExportFailed, format!("{}: {e}", args.plan.display()));
                         if too_long_for_memory(&e) {
-                            diag = diag.help(
-                                "`--format stream` (setpoints streamed from the laptop) has no such limit",
-                            );
+                            diag =
+                                diag.help("`--format stream` (setpoints streamed from the laptop) has no such limit");
                         }
                         return reporter.fail(Outcome::InvalidInput, diag, &SourceMap::new());
                     }

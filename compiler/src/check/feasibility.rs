@@ -22,7 +22,9 @@
 //! at t = 0 is judged with zero velocity.
 
 use super::context::Checker;
-use super::formula::{Aabb, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate, Shape, SignalKind};
+use super::formula::{
+    Aabb, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate, Region, Shape, SignalKind,
+};
 use super::geometry::{self, Room};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
@@ -446,6 +448,9 @@ struct Verdicts<'m> {
     /// Verdicts on region literals by polarity, name and shape: a polytope's test enumerates
     /// vertices, and a quantifier repeats the same region for every drone.
     regions: HashMap<RegionKey, (Truth, String)>,
+    /// Conjunctions that never hold because they put one drone in two regions with no point
+    /// in common: the walk slot of the `&&`, its span, the drone and why.
+    conflicts: Vec<(usize, Span, usize, String)>,
 }
 
 /// A region literal's polarity, the region's name and its shape's bits.
@@ -522,7 +527,19 @@ impl Verdicts<'_> {
                 if neg { t.not() } else { t }
             }
             FormulaKind::Not(a) => self.walk(a, !neg).not(),
-            FormulaKind::And(v) => all(v.iter().map(|a| self.walk(a, neg)).collect()),
+            FormulaKind::And(v) => {
+                let t = all(v.iter().map(|a| self.walk(a, neg)).collect());
+                match (t, neg) {
+                    (Truth::Maybe, false) => match self.disjoint_memberships(v) {
+                        Some((drone, why)) => {
+                            self.conflicts.push((slot, f.span, drone, why));
+                            Truth::Never
+                        }
+                        None => t,
+                    },
+                    _ => t,
+                }
+            }
             FormulaKind::Or(v) => any(v.iter().map(|a| self.walk(a, neg)).collect()),
             FormulaKind::Implies(a, b) => {
                 let ta = self.walk(a, !neg).not();
@@ -547,12 +564,58 @@ impl Verdicts<'_> {
         t
     }
 
+    /// Two operands of one `&&` that put the same drone in regions whose bounding boxes (within
+    /// the world) do not overlap, e.g. `d in left && d in right` 8 m apart: at no instant
+    /// can both hold (their depths are never both positive), whatever the time window around
+    /// them. Polytopes, whose extent is not computed, are skipped.
+    fn disjoint_memberships(&self, v: &[Formula]) -> Option<(usize, String)> {
+        let world = &self.mission.world;
+        let members: Vec<(usize, &Region, Aabb)> = v
+            .iter()
+            .filter_map(|a| match &a.kind {
+                FormulaKind::Pred(Predicate::In { drone, region }) => {
+                    Some((*drone, region, region.shape.bounds_within(world)?))
+                }
+                _ => None,
+            })
+            .collect();
+        for (i, (d, ra, a)) in members.iter().enumerate() {
+            for (e, rb, b) in &members[i + 1..] {
+                if d != e {
+                    continue;
+                }
+                // An empty box is the literal's own never-holds.
+                if (0..3).any(|k| a.hi[k] < a.lo[k] || b.hi[k] < b.lo[k]) {
+                    continue;
+                }
+                if let Some(k) = (0..3).find(|&k| a.hi[k] <= b.lo[k] || b.hi[k] <= a.lo[k]) {
+                    let gap = (b.lo[k] - a.hi[k]).max(a.lo[k] - b.hi[k]);
+                    let name = |r: &Region| r.name.as_ref().map_or("an inline region".into(), |n| format!("`{n}`"));
+                    return Some((
+                        *d,
+                        format!(
+                            "a drone cannot be in {} and in {} at once: they are {} m apart along {}",
+                            name(ra),
+                            name(rb),
+                            short(gap),
+                            ["x", "y", "z"][k]
+                        ),
+                    ));
+                }
+            }
+        }
+        None
+    }
+
     /// The spans of the predicates that make a never-holding formula never hold, walking the
     /// formula in the same order as [`walk`](Self::walk) (`at` is the visiting index): below a
     /// blamed node, the children whose verdict alone explains the node's (never under ∧, always
     /// under ¬ of a never, …) are blamed in turn.
     fn blame(&self, f: &Formula, at: &mut usize, blamed: bool, out: &mut Vec<Span>) {
         let t = self.truths[*at];
+        if blamed && self.conflicts.iter().any(|c| c.0 == *at) {
+            out.push(f.span);
+        }
         *at += 1;
         let h = self.mission.plan.sample_period;
         // Each child with the verdict that would explain this node's.
@@ -608,6 +671,7 @@ impl Checker<'_> {
             truths: Vec::new(),
             judged: Vec::new(),
             regions: HashMap::default(),
+            conflicts: Vec::new(),
         };
         let root = v.walk(&m.spec, false);
         let mut blamed = Vec::new();
@@ -655,6 +719,30 @@ impl Checker<'_> {
                     .primary(span, why)
                     .note(format!("for {instances}"))
                     .help("it constrains nothing: check the bound against the world box and the fleet's `vmax`"),
+            };
+            self.diags.push(d);
+        }
+
+        // A conjunction is reported once per place, for every drone a quantifier repeats it for.
+        let mut places: BTreeMap<Span, (&String, Vec<String>)> = BTreeMap::new();
+        for (_, span, drone, why) in &v.conflicts {
+            let e = places.entry(*span).or_insert((why, Vec::new()));
+            let name = &m.drones[*drone].name;
+            if !e.1.contains(name) {
+                e.1.push(name.clone());
+            }
+        }
+        for (span, (why, drones)) in places {
+            let d = if blamed.contains(&span) {
+                Diagnostic::error(Code::NeverHolds, "this conjunction can never hold")
+                    .primary(span, why.clone())
+                    .note(format!("for {}", drones.join(", ")))
+                    .note("the specification needs it, so no plan can satisfy the mission")
+            } else {
+                Diagnostic::warning(Code::NeverHolds, "this conjunction can never hold")
+                    .primary(span, why.clone())
+                    .note(format!("for {}", drones.join(", ")))
+                    .note("only the other alternatives of the `||` (or `exists`) around it can be satisfied")
             };
             self.diags.push(d);
         }

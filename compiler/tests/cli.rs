@@ -517,6 +517,10 @@ fn every_help_lists_the_exit_codes() {
         &["check", "--help"],
         &["eval", "--help"],
         &["plan", "--help"],
+        &["export", "--help"],
+        &["verify", "--help"],
+        &["render", "--help"],
+        &["fly", "--help"],
     ] {
         let out = stlc(args);
         assert_eq!(out.status.code(), Some(0));
@@ -527,6 +531,7 @@ fn every_help_lists_the_exit_codes() {
             "1  errors in the mission",
             "2  usage or I/O",
             "3  result written",
+            "101  internal error",
         ] {
             assert!(help.contains(line), "`stlc {args:?}` lacks `{line}`:\n{help}");
         }

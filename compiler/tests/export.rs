@@ -280,6 +280,21 @@ fn fly_sim_reports_tracking_and_flown_robustness() {
     ]);
     assert!(text(&o.stdout).contains("position error max"), "{}", text(&o.stdout));
     assert!(text(&o.stdout).contains("flown: ρ(φ)"));
+    // The first line says what was flown in the flags' own terms, not in Rust's debug form.
+    let first = text(&o.stdout).lines().next().unwrap_or_default().to_string();
+    assert!(
+        first.contains("via stream at 20 Hz")
+            && first.contains("wind (0.5, 0, 0) m/s with gusts of 0.2 m/s")
+            && first.contains("sensor noise 0.005 m position, 0.01 m/s velocity"),
+        "{first}"
+    );
+    let o = stlc(&["fly", PLAN, "--sim"]);
+    let first = text(&o.stdout).lines().next().unwrap_or_default().to_string();
+    // Onboard playback streams nothing: no rate to report.
+    assert!(
+        first.contains("via hl, no wind, no sensor noise") && !first.contains("Hz"),
+        "{first}"
+    );
     // The plan's hash ties it to its mission.
     let o = stlc(&["fly", PLAN, "--sim", "--mission", "examples/multi_mission.fbl"]);
     assert_eq!(o.status.code(), Some(1));

@@ -284,7 +284,8 @@ Exit codes (the same for every subcommand):
   0  success: the mission checks, the plan is certified, the trace satisfies the mission
   1  errors in the mission or its inputs (trace, starts file, plan file)
   2  usage or I/O error (bad flags, unreadable input, unwritable output)
-  3  result written, but not certified (plan) or not satisfied (trace)";
+  3  result written, but not certified (plan) or not satisfied (trace)
+  101  internal error: a bug in stlc (please report it with the mission)";
 
 // --------------------------------------------------------------------------------- messages
 

@@ -505,20 +505,11 @@ fn fly_sim(
         outln!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
     } else {
         outln!(
-            "simulated {} ({} drones, via {}, {} Hz stream, {})",
+            "simulated {} ({} drones, {}, {})",
             plan.mission,
             plan.drones.len(),
-            options.via.as_str(),
-            options.script.stream_rate,
-            match (&options.wind, &options.noise) {
-                (None, None) => "no wind, no sensor noise".to_string(),
-                (w, n) => format!(
-                    "wind {:?} m/s gust {} m/s, noise {:?}",
-                    w.as_ref().map(|w| w.mean).unwrap_or_default(),
-                    w.as_ref().map(|w| w.gust).unwrap_or_default(),
-                    n.as_ref().map(|n| (n.position, n.velocity))
-                ),
-            }
+            sim_path(&options),
+            sim_disturbances(&options)
         );
         for d in &flight.drones {
             let t = &d.tracking;
@@ -551,6 +542,34 @@ fn fly_sim(
     } else {
         Outcome::NotCertified
     }
+}
+
+/// How the simulated drones were flown, for the report's first line: the stream rate only
+/// where setpoints are streamed (onboard playback never uses it).
+fn sim_path(options: &SimOptions) -> String {
+    match options.via {
+        Via::Hl => "via hl".to_string(),
+        Via::Stream => format!("via stream at {} Hz", options.script.stream_rate),
+    }
+}
+
+/// The wind and noise the simulation ran with, in the flags' own units.
+fn sim_disturbances(options: &SimOptions) -> String {
+    let wind = match &options.wind {
+        None => "no wind".to_string(),
+        Some(w) => format!(
+            "wind ({}, {}, {}) m/s with gusts of {} m/s",
+            w.mean[0], w.mean[1], w.mean[2], w.gust
+        ),
+    };
+    let noise = match &options.noise {
+        None => "no sensor noise".to_string(),
+        Some(n) => format!(
+            "sensor noise {} m position, {} m/s velocity",
+            n.position, n.velocity
+        ),
+    };
+    format!("{wind}, {noise}")
 }
 
 #[cfg(not(feature = "crazyflie"))]

@@ -1278,6 +1278,11 @@ fn cmd_plan(
     }
 }
 
+/// "1 drone", "4 drones": a fleet's size in a report's first line.
+fn drone_count(n: usize) -> String {
+    format!("{n} drone{}", if n == 1 { "" } else { "s" })
+}
+
 /// The human summary of a plan: robustness, result, timing, each drone's start and end.
 fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f64) -> String {
     use std::fmt::Write as _;
@@ -1285,9 +1290,9 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
     let r = &plan.robustness;
     let _ = writeln!(
         s,
-        "mission {}: {} drones, {} mode, {}",
+        "mission {}: {}, {} mode, {}",
         plan.mission,
-        plan.drones.len(),
+        drone_count(plan.drones.len()),
         mode.as_str(),
         plan.motion.as_str()
     );

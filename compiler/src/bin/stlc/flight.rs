@@ -505,9 +505,9 @@ fn fly_sim(
         outln!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
     } else {
         outln!(
-            "simulated {} ({} drones, {}, {})",
+            "simulated {} ({}, {}, {})",
             plan.mission,
-            plan.drones.len(),
+            super::drone_count(plan.drones.len()),
             sim_path(&options),
             sim_disturbances(&options)
         );

@@ -122,9 +122,9 @@ pub fn fly(plan: &Plan, via: Via, script: &ScriptOptions, uris: &[String], json:
             }
         }
         eprintln!(
-            "flying {} ({} drones, via {}); Ctrl-C lands every drone",
+            "flying {} ({}, via {}); Ctrl-C lands every drone",
             plan.mission,
-            drones.len(),
+            super::drone_count(drones.len()),
             via.as_str()
         );
         let abort = async {

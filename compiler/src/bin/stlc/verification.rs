@@ -200,10 +200,10 @@ pub fn cmd_verify(args: &VerifyArgs, common: &Common, reporter: &Reporter) -> Ou
         serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
     } else {
         format!(
-            "plan `{}` for mission {} ({} drones, {} s)\n{v}{}",
+            "plan `{}` for mission {} ({}, {} s)\n{v}{}",
             args.plan.display(),
             loaded.plan.mission,
-            loaded.plan.drones.len(),
+            super::drone_count(loaded.plan.drones.len()),
             stlc::ir::fmt_secs(loaded.plan.horizon),
             v.margins.table(usize::MAX, Some(&loaded.front.sources))
         )

@@ -921,3 +921,22 @@ fn the_version_fast_path_prints_what_clap_prints() {
         assert!(out.stderr.is_empty(), "{flag}: {}", text(&out.stderr));
     }
 }
+
+/// The benchmark runners answer `--help` with their flags and refuse a value they cannot read
+/// (`plan-bench --help` once said "unknown argument --help", and `--runs x` ran the default 5).
+#[test]
+fn benchmark_runners_have_help_and_refuse_bad_values() {
+    // Next to `stlc`: the rustc wrapper is a POSIX shell script, which does not pass on
+    // variables with a `-` in their name, such as `CARGO_BIN_EXE_plan-bench`.
+    let bin = |name: &str| std::path::Path::new(env!("CARGO_BIN_EXE_stlc")).with_file_name(name);
+    for name in ["plan-bench", "paper-tables"] {
+        let out = Command::new(bin(name)).arg("--help").output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{name} --help: {}", text(&out.stderr));
+        assert!(text(&out.stdout).contains("--runs R"), "{name} --help: {}", text(&out.stdout));
+    }
+    for bad in [&["--runs", "x"][..], &["--mode", "robst"], &["--search", "lse"], &["--bogus"]] {
+        let out = Command::new(bin("plan-bench")).args(bad).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "plan-bench {bad:?}: {}", text(&out.stdout));
+        assert!(text(&out.stderr).contains("try --help"), "plan-bench {bad:?}: {}", text(&out.stderr));
+    }
+}

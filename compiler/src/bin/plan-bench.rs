@@ -125,6 +125,25 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
+const USAGE: &str = "\
+plan-bench [--runs R (5)] [--mode boolean|robust|both (both)] [--multistart N (1)]
+           [--search mission|lse-stages] [--qp auto|clarabel|dense-ipm|both] [--dir DIR] [--only NAME]...
+Plans every mission of examples/bench/ (or DIR) R times, single-threaded, and prints per mission
+and mode the certified runs, the median and largest time, the mean robustness and the plans that
+stay in the world box; --qp both also prints the solvers' time ratios.";
+
+/// A flag's count, or a usage error: a typo must not silently run the default.
+fn number<T: std::str::FromStr>(flag: &str, value: &str) -> T {
+    value
+        .parse()
+        .unwrap_or_else(|_| usage_error(&format!("{flag} takes a whole number, not `{value}`")))
+}
+
+fn usage_error(message: &str) -> ! {
+    eprintln!("error: {message} (try --help)");
+    std::process::exit(2)
+}
+
 fn main() {
     let mut runs = 5u64;
     let mut modes = vec![Mode::Boolean, Mode::Robust];
@@ -136,19 +155,21 @@ fn main() {
     while let Some(a) = args.next() {
         let mut value = || args.next().unwrap_or_default();
         match a.as_str() {
-            "--runs" => runs = value().parse().unwrap_or(runs),
-            "--multistart" => options.starts = value().parse().unwrap_or(1),
+            "--runs" => runs = number(&a, &value()),
+            "--multistart" => options.starts = number(&a, &value()),
             "--mode" => {
                 modes = match value().as_str() {
                     "boolean" => vec![Mode::Boolean],
                     "robust" => vec![Mode::Robust],
-                    _ => vec![Mode::Boolean, Mode::Robust],
+                    "both" => vec![Mode::Boolean, Mode::Robust],
+                    other => usage_error(&format!("--mode takes boolean, robust or both, not `{other}`")),
                 }
             }
             "--search" => {
                 options.search = match value().as_str() {
                     "lse-stages" => SearchSmoothing::LseStages,
-                    _ => SearchSmoothing::Mission,
+                    "mission" => SearchSmoothing::Mission,
+                    other => usage_error(&format!("--search takes mission or lse-stages, not `{other}`")),
                 }
             }
             "--qp" => {
@@ -157,18 +178,16 @@ fn main() {
                     "clarabel" => vec![QpSolver::Clarabel],
                     "dense-ipm" => vec![QpSolver::DenseIpm],
                     "both" => vec![QpSolver::Clarabel, QpSolver::DenseIpm],
-                    other => {
-                        eprintln!("--qp takes auto, clarabel, dense-ipm or both, not {other}");
-                        std::process::exit(2);
-                    }
+                    other => usage_error(&format!("--qp takes auto, clarabel, dense-ipm or both, not `{other}`")),
                 }
             }
             "--only" => only.push(value()),
             "--dir" => dir = PathBuf::from(value()),
-            other => {
-                eprintln!("unknown argument {other}");
-                std::process::exit(2);
+            "--help" | "-h" => {
+                println!("{USAGE}");
+                return;
             }
+            other => usage_error(&format!("unknown argument `{other}`")),
         }
     }
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)

@@ -179,7 +179,14 @@ fn eval_reports_robustness_as_json() {
         trace.to_str().unwrap(),
     ]);
     assert_eq!(human.status.code(), Some(0));
-    assert!(!human.stdout.is_empty());
+    // The deciding predicate is in the standard library's template, not in the mission file:
+    // its location names the file (it once said only "line 5, column 51").
+    assert!(
+        text(&human.stdout).contains("= +0.250000 at t = 0 s (<std>/reach_avoid.fbl:5:"),
+        "{}",
+        text(&human.stdout)
+    );
+    assert_eq!(v["critical"]["span"]["path"], "<std>/reach_avoid.fbl", "{v}");
 }
 
 #[test]

@@ -973,9 +973,11 @@ struct PlanArgs {
     /// SQP iteration limit per start.
     #[arg(long, value_name = "N")]
     max_iterations: Option<usize>,
-    /// Wall-clock budget in seconds, from the start of the command (reading and compiling the
-    /// mission included). When it runs out, or on Ctrl-C, the best plan so far is reported and
-    /// written with -o, marked by its status and certificate.
+    /// Wall-clock budget in seconds for the search, from the start of the command (reading and
+    /// compiling the mission included; the running SQP iteration finishes first). When it runs
+    /// out, or on Ctrl-C, the best plan so far is reported and written with -o, marked by its
+    /// status and certificate. The dense-time verification of that plan comes after the budget
+    /// (--no-verify skips it).
     #[arg(long, value_name = "SECONDS")]
     time_budget: Option<f64>,
     /// Planner options as JSON: any subset of the fields of `PlannerOptions` (trust region,

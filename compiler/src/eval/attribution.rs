@@ -20,6 +20,10 @@ pub struct SpanRef {
     pub line: Option<usize>,
     /// 1-based column, once resolved.
     pub column: Option<usize>,
+    /// The file's name as the diagnostics print it (`<std>/…` for the standard library), once
+    /// resolved: a line and column alone do not say which of the mission's files they are in.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub path: Option<String>,
 }
 
 impl SpanRef {
@@ -30,12 +34,14 @@ impl SpanRef {
             end: span.end,
             line: None,
             column: None,
+            path: None,
         }
     }
     pub(crate) fn resolve(&mut self, sources: &SourceMap) {
         let (l, c) = sources.line_col(self.file, self.start as usize);
         self.line = Some(l);
         self.column = Some(c);
+        self.path = Some(sources.name(self.file).to_string());
     }
     /// The span itself.
     pub fn span(&self) -> Span {

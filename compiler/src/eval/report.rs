@@ -216,8 +216,9 @@ impl fmt::Display for EvalReport {
             self.k, self.smooth_robustness, self.smooth_bound.lower, self.smooth_bound.upper
         )?;
         let c = &self.critical;
-        let loc = match (c.span.line, c.span.column) {
-            (Some(l), Some(col)) => format!(" (line {l}, column {col})"),
+        let loc = match (&c.span.path, c.span.line, c.span.column) {
+            (Some(path), Some(l), Some(col)) => format!(" ({path}:{l}:{col})"),
+            (None, Some(l), Some(col)) => format!(" (line {l}, column {col})"),
             _ => String::new(),
         };
         writeln!(

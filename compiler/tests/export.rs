@@ -338,3 +338,29 @@ fn plan_output_reads_back() {
         text(&o.stderr)
     );
 }
+
+/// A flight flag out of range is a usage error naming the flag, before the plan is read; it
+/// was exit 1 blaming the plan file (`PLAN.json: invalid script option stream_rate: ...`).
+#[test]
+fn bad_script_flags_are_usage_errors_that_name_the_flag() {
+    let dir = temp_dir("bad-flags");
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    for (args, flag) in [
+        (&["export", PLAN, "--format", "stream", "--rate", "2", "--out", out][..], "--rate"),
+        (&["export", PLAN, "--format", "hl", "--firmware", "before-2024.10", "--trajectory-id", "12", "--out", out], "--trajectory-id 12"),
+        (&["export", PLAN, "--format", "hl", "--hover=-1", "--out", out], "--hover"),
+        (&["fly", PLAN, "--sim", "--via", "stream", "--rate", "0"], "--rate"),
+        (&["fly", PLAN, "--sim", "--land-duration", "0"], "--land-duration"),
+    ] {
+        let o = stlc(args);
+        assert_eq!(o.status.code(), Some(2), "stlc {args:?}: {}", text(&o.stderr));
+        let err = text(&o.stderr);
+        assert!(err.contains("invalid-usage") && err.contains(flag), "stlc {args:?}: {err}");
+        assert!(!err.contains(PLAN), "stlc {args:?} blames the plan: {err}");
+    }
+    assert!(!std::path::Path::new(out).exists(), "nothing is written");
+    // The CSV formats fly nothing and read none of these flags.
+    let o = stlc(&["export", PLAN, "--format", "crazyswarm", "--rate", "2", "--out", out]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}

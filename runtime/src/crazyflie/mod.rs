@@ -45,8 +45,8 @@ pub enum Firmware {
 }
 
 impl Firmware {
-    /// The number of trajectory definitions (`NUM_TRAJECTORY_DEFINITIONS`).
-    pub(crate) fn trajectory_ids(self) -> u8 {
+    /// The number of trajectory definitions (`NUM_TRAJECTORY_DEFINITIONS`): ids are below it.
+    pub fn trajectory_ids(self) -> u8 {
         match self {
             Firmware::Current => 31,
             Firmware::Before2024_10 => 10,

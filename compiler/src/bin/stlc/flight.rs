@@ -80,6 +80,40 @@ pub struct ScriptArgs {
 }
 
 impl ScriptArgs {
+    /// The flags a flight script reads, checked before the plan is read: a bad value is a usage
+    /// error that names its flag (the script builder would name an option of its own and blame
+    /// the plan file).
+    fn check(&self) -> Result<(), String> {
+        for (flag, v) in [
+            ("--takeoff-duration", self.takeoff_duration),
+            ("--goto-duration", self.goto_duration),
+            ("--land-duration", self.land_duration),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{flag} must be a positive number of seconds, got {v}"));
+            }
+        }
+        if !(self.hover.is_finite() && self.hover >= 0.0) {
+            return Err(format!("--hover must be a non-negative number of seconds, got {}", self.hover));
+        }
+        // The script builder's own rule (setpoints less than 500 ms apart), stated as a rate.
+        if !(self.rate.is_finite() && self.rate > 2.0) {
+            return Err(format!(
+                "--rate must be more than 2 Hz: the firmware's watchdog levels the drone after 500 ms without a setpoint, got {}",
+                self.rate
+            ));
+        }
+        let ids = self.options().firmware.trajectory_ids();
+        if self.trajectory_id >= ids {
+            return Err(format!(
+                "--trajectory-id {} is not below {ids}, the number of trajectory ids of --firmware {}",
+                self.trajectory_id,
+                self.firmware.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default()
+            ));
+        }
+        Ok(())
+    }
+
     fn options(&self) -> ScriptOptions {
         ScriptOptions {
             firmware: match self.firmware {
@@ -284,6 +318,11 @@ fn warn_outside_world(plan: &Plan) {
 }
 
 pub fn cmd_export(args: &ExportArgs, limits: &Limits, reporter: &Reporter) -> Outcome {
+    if matches!(args.format, ExportFormat::Hl | ExportFormat::Stream)
+        && let Err(e) = args.script.check()
+    {
+        return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e);
+    }
     let rates = match args.format {
         ExportFormat::Stream => vec![("at the stream rate", args.script.rate)],
         _ => vec![],
@@ -407,6 +446,9 @@ pub fn cmd_fly(args: &FlyArgs, include: &[PathBuf], limits: &Limits, reporter: &
             Code::InvalidUsage,
             "--gust must be a non-negative number of m/s",
         );
+    }
+    if let Err(e) = args.script.check() {
+        return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e);
     }
     // An unwritable --flown file stops the command before the flight.
     let flown = match args.flown.as_deref().map(stlc::output::OutputFile::check) {

@@ -453,6 +453,17 @@ fn close(a: f64, b: f64) -> bool {
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
+/// serde_json's message without the " at line L column C" it appends: the error variants
+/// carry the position themselves, and printed both it read twice.
+fn bare_message(e: &serde_json::Error) -> String {
+    let message = e.to_string();
+    let position = format!(" at line {} column {}", e.line(), e.column());
+    match message.strip_suffix(&position) {
+        Some(bare) => bare.to_string(),
+        None => message,
+    }
+}
+
 impl Plan {
     /// Whether the plan carries the continuous-time certificate.
     pub fn certified(&self) -> bool {
@@ -465,7 +476,7 @@ impl Plan {
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| PlanFileError::Syntax {
             line: e.line(),
             column: e.column(),
-            message: e.to_string(),
+            message: bare_message(&e),
         })?;
         let Some(object) = value.as_object() else {
             return Err(invalid("", "a plan is a JSON object"));
@@ -493,7 +504,7 @@ impl Plan {
                 path,
                 line: inner.line(),
                 column: inner.column(),
-                message: inner.to_string(),
+                message: bare_message(&inner),
             }
         })?;
         plan.validate()?;

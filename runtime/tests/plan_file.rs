@@ -184,6 +184,10 @@ fn errors_are_located() {
         v["drones"][1]["pieces"][2]["x"] = serde_json::json!([1, 2, 3])
     }));
     assert!(e.contains("drones[1].pieces[2].x") && e.contains("line"), "{e}");
+    // The position once, not serde_json's "at line L column C" and then "(line L, column C)".
+    assert_eq!(e.matches("line").count(), 1, "{e}");
+    let e = message(Plan::from_json("{\n  \"schema\": 1,\n"));
+    assert_eq!(e.matches("line").count(), 1, "{e}");
     let e = message(edited(|v| v["drones"][0]["pieces"][1]["duration"] = (-1.0).into()));
     assert!(
         e.contains("drones[0].pieces[1].duration") && e.contains("positive"),

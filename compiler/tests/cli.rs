@@ -947,3 +947,15 @@ fn benchmark_runners_have_help_and_refuse_bad_values() {
         assert!(text(&out.stderr).contains("try --help"), "plan-bench {bad:?}: {}", text(&out.stderr));
     }
 }
+
+/// `stlc` alone is a usage error that shows the subcommands; it used to say only that `<FILE>`
+/// was missing, which sends a new user looking for a mission file to compile.
+#[test]
+fn bare_stlc_shows_the_subcommands() {
+    let out = stlc(&[]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    for word in ["Commands:", "check", "plan", "fly", "Exit codes"] {
+        assert!(err.contains(word), "`stlc` lacks `{word}`:\n{err}");
+    }
+}

@@ -44,7 +44,9 @@ use stlc::source::{SourceMap, Span};
     long_about = "Checks .fbl missions, prints their elaborated formula, evaluates recorded \
                   trajectories against them and plans fleet trajectories that satisfy them.",
     args_conflicts_with_subcommands = true,
-    subcommand_negates_reqs = true
+    subcommand_negates_reqs = true,
+    // A bare `stlc` shows the subcommands, not only "required argument <FILE>".
+    arg_required_else_help = true
 )]
 struct Cli {
     #[command(subcommand)]

@@ -324,6 +324,19 @@ fn plan_files_that_would_sample_beyond_the_limit_are_rejected_first() {
         );
     }
     assert!(!dir.exists(), "nothing was written");
+    // The simulator flies the script around a short plan too: a 10^6 s hover is 10^9 physics
+    // steps, which ran for minutes (the check allowed a fixed minute for the script).
+    let (ok, out_dir) = (planned.to_str().unwrap(), dir.to_str().unwrap());
+    let out = stlc(&["fly", ok, "--sim", "--hover", "1e6", "--color", "never"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let e = text(&out.stderr);
+    assert!(
+        e.contains("error[plan-too-long]") && e.contains("and its 1000006 s of take-off, go-to, hover and landing"),
+        "{e}"
+    );
+    // A stream sends setpoints over the plan only, so the same hover exports.
+    let out = stlc(&["export", ok, "--format", "stream", "--hover", "1e6", "--out", out_dir]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
 }
 
 /// `stlc eval` needs max(hrz(φ), hrz(φ_s)) + 1 rows, as its help and `docs/semantics.md` §6 say:

@@ -114,6 +114,11 @@ impl ScriptArgs {
         Ok(())
     }
 
+    /// Seconds a script flies besides the plan: take-off, go-to, hover and landing.
+    fn seconds(&self) -> f64 {
+        self.takeoff_duration + self.goto_duration + self.hover + self.land_duration
+    }
+
     fn options(&self) -> ScriptOptions {
         ScriptOptions {
             firmware: match self.firmware {
@@ -212,12 +217,13 @@ fn parse_noise(s: &str) -> Result<[f64; 2], String> {
 
 /// Reads and validates a plan file, and checks that sampling it stays within `--limit samples`:
 /// at its sample period (the CSV export, the flown trace of `fly --sim`, the margins of `verify`
-/// and `render`) and at each of `rates`
-/// (setpoints streamed, simulator steps), before anything is sampled.
+/// and `render`) and at each of `rates` (setpoints streamed, simulator steps: what, Hz, and
+/// the seconds of flight script beyond the plan that are sampled at that rate), before
+/// anything is sampled.
 pub(super) fn read_plan(
     path: &Path,
     limits: &Limits,
-    rates: &[(&str, f64)],
+    rates: &[(&str, f64, f64)],
     reporter: &Reporter,
 ) -> Result<Plan, Outcome> {
     let text = std::fs::read_to_string(path).map_err(|e| {
@@ -235,15 +241,18 @@ pub(super) fn read_plan(
         )
     })?;
     let at_period = [("at its sample period", 1.0 / plan.sample_period, 0.0)];
-    // A script adds take-off, go-to, hover and landing: well under a minute.
-    let scripts = rates.iter().map(|&(what, hz)| (what, hz, 60.0));
-    for (what, hz, extra) in at_period.into_iter().chain(scripts) {
+    for (what, hz, extra) in at_period.into_iter().chain(rates.iter().copied()) {
         let samples = (plan.horizon + extra) * hz + 1.0;
         if samples > limits.samples as f64 {
+            let script = if extra > 0.0 {
+                format!(" and its {} s of take-off, go-to, hover and landing", extra)
+            } else {
+                String::new()
+            };
             let d = stlc::diag::Diagnostic::error(
                 Code::PlanTooLong,
                 format!(
-                    "{}: sampling this {} s plan {what} gives {} samples per drone, more than the limit of {}",
+                    "{}: sampling this {} s plan{script} {what} gives {} samples per drone, more than the limit of {}",
                     path.display(),
                     plan.horizon,
                     stlc::limits::count(samples),
@@ -324,7 +333,9 @@ pub fn cmd_export(args: &ExportArgs, limits: &Limits, reporter: &Reporter) -> Ou
         return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e);
     }
     let rates = match args.format {
-        ExportFormat::Stream => vec![("at the stream rate", args.script.rate)],
+        // Setpoints are streamed over the plan only; take-off, go-to and landing are
+        // high-level commands.
+        ExportFormat::Stream => vec![("at the stream rate", args.script.rate, 0.0)],
         _ => vec![],
     };
     let plan = match read_plan(&args.plan, limits, &rates, reporter) {
@@ -458,10 +469,16 @@ pub fn cmd_fly(args: &FlyArgs, include: &[PathBuf], limits: &Limits, reporter: &
     };
     let mut rates = vec![];
     if args.via == ViaArg::Stream {
-        rates.push(("at the stream rate", args.script.rate));
+        rates.push(("at the stream rate", args.script.rate, 0.0));
     }
     if args.sim {
-        rates.push(("at the simulator's physics rate", SimOptions::default().physics_rate));
+        // The simulator flies the whole script, as long as its flags make it: a long `--hover`
+        // is as many more physics steps.
+        rates.push((
+            "at the simulator's physics rate",
+            SimOptions::default().physics_rate,
+            args.script.seconds(),
+        ));
     }
     let plan = match read_plan(&args.plan, limits, &rates, reporter) {
         Ok(p) => p,

@@ -946,12 +946,25 @@ fn benchmark_runners_have_help_and_refuse_bad_values() {
     for name in ["plan-bench", "paper-tables"] {
         let out = Command::new(bin(name)).arg("--help").output().unwrap();
         assert_eq!(out.status.code(), Some(0), "{name} --help: {}", text(&out.stderr));
-        assert!(text(&out.stdout).contains("--runs R"), "{name} --help: {}", text(&out.stdout));
+        assert!(
+            text(&out.stdout).contains("--runs R"),
+            "{name} --help: {}",
+            text(&out.stdout)
+        );
     }
-    for bad in [&["--runs", "x"][..], &["--mode", "robst"], &["--search", "lse"], &["--bogus"]] {
+    for bad in [
+        &["--runs", "x"][..],
+        &["--mode", "robst"],
+        &["--search", "lse"],
+        &["--bogus"],
+    ] {
         let out = Command::new(bin("plan-bench")).args(bad).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "plan-bench {bad:?}: {}", text(&out.stdout));
-        assert!(text(&out.stderr).contains("try --help"), "plan-bench {bad:?}: {}", text(&out.stderr));
+        assert!(
+            text(&out.stderr).contains("try --help"),
+            "plan-bench {bad:?}: {}",
+            text(&out.stderr)
+        );
     }
 }
 

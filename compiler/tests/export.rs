@@ -347,16 +347,39 @@ fn bad_script_flags_are_usage_errors_that_name_the_flag() {
     let out = dir.join("out");
     let out = out.to_str().unwrap();
     for (args, flag) in [
-        (&["export", PLAN, "--format", "stream", "--rate", "2", "--out", out][..], "--rate"),
-        (&["export", PLAN, "--format", "hl", "--firmware", "before-2024.10", "--trajectory-id", "12", "--out", out], "--trajectory-id 12"),
-        (&["export", PLAN, "--format", "hl", "--hover=-1", "--out", out], "--hover"),
+        (
+            &["export", PLAN, "--format", "stream", "--rate", "2", "--out", out][..],
+            "--rate",
+        ),
+        (
+            &[
+                "export",
+                PLAN,
+                "--format",
+                "hl",
+                "--firmware",
+                "before-2024.10",
+                "--trajectory-id",
+                "12",
+                "--out",
+                out,
+            ],
+            "--trajectory-id 12",
+        ),
+        (
+            &["export", PLAN, "--format", "hl", "--hover=-1", "--out", out],
+            "--hover",
+        ),
         (&["fly", PLAN, "--sim", "--via", "stream", "--rate", "0"], "--rate"),
         (&["fly", PLAN, "--sim", "--land-duration", "0"], "--land-duration"),
     ] {
         let o = stlc(args);
         assert_eq!(o.status.code(), Some(2), "stlc {args:?}: {}", text(&o.stderr));
         let err = text(&o.stderr);
-        assert!(err.contains("invalid-usage") && err.contains(flag), "stlc {args:?}: {err}");
+        assert!(
+            err.contains("invalid-usage") && err.contains(flag),
+            "stlc {args:?}: {err}"
+        );
         assert!(!err.contains(PLAN), "stlc {args:?} blames the plan: {err}");
     }
     assert!(!std::path::Path::new(out).exists(), "nothing is written");

@@ -115,7 +115,10 @@ fn keys_and_doors_on_a_floor_with_region_arrays_is_certified() {
     // One drone is "1 drone" in every report's first line (plan, verify, fly).
     assert!(out.starts_with("mission keys_doors_2d: 1 drone, robust mode"), "{out}");
     let (_, verified, _) = stlc(&["verify", plan.to_str().unwrap()]);
-    assert!(verified.contains("for mission keys_doors_2d (1 drone, 50 s)"), "{verified}");
+    assert!(
+        verified.contains("for mission keys_doors_2d (1 drone, 50 s)"),
+        "{verified}"
+    );
     let (_, flown, _) = stlc(&["fly", plan.to_str().unwrap(), "--sim"]);
     assert!(flown.starts_with("simulated keys_doors_2d (1 drone, via hl"), "{flown}");
     assert!(

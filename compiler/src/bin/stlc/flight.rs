@@ -94,7 +94,10 @@ impl ScriptArgs {
             }
         }
         if !(self.hover.is_finite() && self.hover >= 0.0) {
-            return Err(format!("--hover must be a non-negative number of seconds, got {}", self.hover));
+            return Err(format!(
+                "--hover must be a non-negative number of seconds, got {}",
+                self.hover
+            ));
         }
         // The script builder's own rule (setpoints less than 500 ms apart), stated as a rate.
         if !(self.rate.is_finite() && self.rate > 2.0) {
@@ -108,7 +111,10 @@ impl ScriptArgs {
             return Err(format!(
                 "--trajectory-id {} is not below {ids}, the number of trajectory ids of --firmware {}",
                 self.trajectory_id,
-                self.firmware.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default()
+                self.firmware
+                    .to_possible_value()
+                    .map(|v| v.get_name().to_string())
+                    .unwrap_or_default()
             ));
         }
         Ok(())
@@ -623,10 +629,7 @@ fn sim_disturbances(options: &SimOptions) -> String {
     };
     let noise = match &options.noise {
         None => "no sensor noise".to_string(),
-        Some(n) => format!(
-            "sensor noise {} m position, {} m/s velocity",
-            n.position, n.velocity
-        ),
+        Some(n) => format!("sensor noise {} m position, {} m/s velocity", n.position, n.velocity),
     };
     format!("{wind}, {noise}")
 }

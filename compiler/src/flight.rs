@@ -70,6 +70,16 @@ pub fn plan_overrides(plan: &Plan) -> Vec<Override> {
         .collect()
 }
 
+/// The name of the mission in `path` when it is not the plan's, read without the plan's
+/// parameters: they are the likely cause of that mission's errors (`--set delta=0.1` names no
+/// parameter of another mission), and the mismatch is what the user needs to hear. `None`
+/// when the file is the plan's mission or has errors of its own.
+pub fn other_mission(plan: &Plan, path: &Path, include: &[PathBuf]) -> Option<String> {
+    let front = driver::check_path_with(path, &[], include).ok()?;
+    let name = &front.mission.as_ref()?.name;
+    (name != &plan.mission).then(|| name.clone())
+}
+
 /// Checks and compiles the mission a plan was made for: `mission`, or the file the plan
 /// records, with the plan's parameters and local modules also looked up in `include`; the
 /// mission's name and hash must match the plan's.
@@ -85,6 +95,13 @@ pub fn mission_for_plan(
     let mut front = driver::check_path_with(&path, &plan_overrides(plan), include)?;
     let compiled = front.compile();
     let (Some(compiled), Some(m)) = (compiled, front.mission.as_ref()) else {
+        if let Some(found) = other_mission(plan, &path, include) {
+            return Err(FlightError::NameMismatch {
+                path,
+                plan: plan.mission.clone(),
+                found,
+            });
+        }
         let diagnostics = front
             .diagnostics
             .iter()

@@ -387,3 +387,31 @@ fn bad_script_flags_are_usage_errors_that_name_the_flag() {
     let o = stlc(&["export", PLAN, "--format", "crazyswarm", "--rate", "2", "--out", out]);
     assert!(o.status.success(), "{}", text(&o.stderr));
 }
+
+/// A plan given another mission is told so by name, whichever way that mission fails with the
+/// plan's parameters (reach-avoid's `delta` is no parameter of multi-mission: it was reported
+/// as "`--set delta=0.1` names no parameter", a flag the user never gave).
+#[test]
+fn another_mission_is_named_not_blamed_on_a_set_flag() {
+    for args in [
+        &["fly", PLAN, "--sim", "--mission", "examples/multi_mission.fbl"][..],
+        &["verify", PLAN, "--mission", "examples/multi_mission.fbl"],
+        &[
+            "render",
+            PLAN,
+            "--mission",
+            "examples/multi_mission.fbl",
+            "--svg",
+            "/dev/null",
+        ],
+    ] {
+        let o = stlc(args);
+        assert_eq!(o.status.code(), Some(1), "stlc {args:?}");
+        let err = text(&o.stderr);
+        assert!(
+            err.contains("plan-mission-mismatch") && err.contains("reach_avoid") && err.contains("multi_mission"),
+            "stlc {args:?}: {err}"
+        );
+        assert!(!err.contains("--set"), "stlc {args:?}: {err}");
+    }
+}

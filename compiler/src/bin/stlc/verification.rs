@@ -94,6 +94,18 @@ struct Loaded {
     trajectories: Vec<Trajectory>,
 }
 
+fn mission_mismatch(plan: &Plan, file: &Path, found: &str, reporter: &Reporter) -> Outcome {
+    reporter.fail_plain(
+        Outcome::InvalidInput,
+        Code::PlanMissionMismatch,
+        format!(
+            "the plan is for mission `{}`, `{}` is mission `{found}`",
+            plan.mission,
+            file.display()
+        ),
+    )
+}
+
 /// Reads PLAN.json and elaborates its mission (`--mission`, or the recorded file, with the
 /// plan's parameters and then `--set`). Without `--mission` and `--set` it must be the mission
 /// the plan was made for (name and hash); with them a different hash is a warning, since a
@@ -119,6 +131,11 @@ fn load_plan(path: &Path, mission: Option<&Path>, common: &Common, reporter: &Re
     let mut front = driver::check_path_with(&file, &overrides, &common.include)
         .map_err(|e| reporter.fail_plain(Outcome::UsageOrIo, Code::CannotRead, e.to_string()))?;
     let compiled = front.compile();
+    if front.diagnostics.error_count() > 0
+        && let Some(found) = stlc::flight::other_mission(&plan, &file, &common.include)
+    {
+        return Err(mission_mismatch(&plan, &file, &found, reporter));
+    }
     if reporter.frontend(&front) {
         return Err(Outcome::InvalidInput);
     }
@@ -126,16 +143,7 @@ fn load_plan(path: &Path, mission: Option<&Path>, common: &Common, reporter: &Re
         return Err(Outcome::InvalidInput);
     };
     if m.name != plan.mission {
-        return Err(reporter.fail_plain(
-            Outcome::InvalidInput,
-            Code::PlanMissionMismatch,
-            format!(
-                "the plan is for mission `{}`, `{}` is mission `{}`",
-                plan.mission,
-                file.display(),
-                m.name
-            ),
-        ));
+        return Err(mission_mismatch(&plan, &file, &m.name, reporter));
     }
     if let Some(recorded) = &plan.mission_hash {
         let found = stlc::planning::mission_hash(m);

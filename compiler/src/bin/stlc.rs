@@ -1470,6 +1470,29 @@ fn show_progress(watches: &std::sync::mpsc::Receiver<Watch>) {
     }
 }
 
+/// One progress report: time, starts finished of those begun, iterations, the best exact
+/// ρ(φ_s) so far.
+fn progress_line(
+    mission: &str,
+    drones: usize,
+    seconds: f64,
+    (finished, begun): (usize, usize),
+    iterations: usize,
+    best: Option<f64>,
+) -> String {
+    let best = best.map_or("none yet".to_string(), |v| format!("{v:+.4}"));
+    // Before the first start begins (routes, initial guess) a count of 0/0 says nothing.
+    let starts = if begun == 0 {
+        "preparing the first start".to_string()
+    } else {
+        format!("{finished}/{begun} starts done")
+    };
+    format!(
+        "planning {mission} ({}): {seconds:.1} s, {starts}, {iterations} SQP iterations, best exact ρ(φ_s) {best}",
+        drone_count(drones)
+    )
+}
+
 /// Progress on stderr while the planner runs longer than a second: a spinner on a terminal,
 /// otherwise a line every 5 s. Shows the best exact strict robustness ρ(φ_s) so far. Returns
 /// the planner's [`Watch::Stop`] answer, `None` when the compiler thread is gone.
@@ -1503,14 +1526,13 @@ fn progress(
         // From now on every iterate's exact value feeds the display, not only the sign.
         control.watch();
         let tty = *tty.get_or_insert_with(|| std::io::IsTerminal::is_terminal(&std::io::stderr()));
-        let (finished, begun) = control.starts();
-        let best = control
-            .best_strict()
-            .map_or("none yet".to_string(), |v| format!("{v:+.4}"));
-        let msg = format!(
-            "planning {mission} ({drones} drones): {:.1} s, {finished}/{begun} starts done, {} SQP iterations, best exact ρ(φ_s) {best}",
+        let msg = progress_line(
+            mission,
+            drones,
             elapsed.as_secs_f64(),
-            control.iterations()
+            control.starts(),
+            control.iterations(),
+            control.best_strict(),
         );
         if tty {
             let s = spinner.get_or_insert_with(|| {
@@ -1542,6 +1564,20 @@ impl PlanMode {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn progress_before_the_first_start_shows_no_empty_count() {
+        let line = progress_line("reach_avoid", 4, 1.0, (0, 0), 0, None);
+        assert_eq!(
+            line,
+            "planning reach_avoid (4 drones): 1.0 s, preparing the first start, 0 SQP iterations, best exact ρ(φ_s) none yet"
+        );
+        let line = progress_line("keys_doors_2d", 1, 6.04, (1, 3), 55, Some(0.1038));
+        assert_eq!(
+            line,
+            "planning keys_doors_2d (1 drone): 6.0 s, 1/3 starts done, 55 SQP iterations, best exact ρ(φ_s) +0.1038"
+        );
+    }
 
     fn argv(line: &str) -> Vec<OsString> {
         std::iter::once("stlc")

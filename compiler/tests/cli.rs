@@ -179,7 +179,14 @@ fn eval_reports_robustness_as_json() {
         trace.to_str().unwrap(),
     ]);
     assert_eq!(human.status.code(), Some(0));
-    assert!(!human.stdout.is_empty());
+    // The deciding predicate is in the standard library's template, not in the mission file:
+    // its location names the file (it once said only "line 5, column 51").
+    assert!(
+        text(&human.stdout).contains("= +0.250000 at t = 0 s (<std>/reach_avoid.fbl:5:"),
+        "{}",
+        text(&human.stdout)
+    );
+    assert_eq!(v["critical"]["span"]["path"], "<std>/reach_avoid.fbl", "{v}");
 }
 
 #[test]
@@ -517,6 +524,10 @@ fn every_help_lists_the_exit_codes() {
         &["check", "--help"],
         &["eval", "--help"],
         &["plan", "--help"],
+        &["export", "--help"],
+        &["verify", "--help"],
+        &["render", "--help"],
+        &["fly", "--help"],
     ] {
         let out = stlc(args);
         assert_eq!(out.status.code(), Some(0));
@@ -527,6 +538,7 @@ fn every_help_lists_the_exit_codes() {
             "1  errors in the mission",
             "2  usage or I/O",
             "3  result written",
+            "101  internal error",
         ] {
             assert!(help.contains(line), "`stlc {args:?}` lacks `{line}`:\n{help}");
         }
@@ -921,5 +933,49 @@ fn the_version_fast_path_prints_what_clap_prints() {
         assert_eq!(out.status.code(), Some(0), "{flag}: {}", text(&out.stderr));
         assert_eq!(text(&out.stdout), expected, "{flag}");
         assert!(out.stderr.is_empty(), "{flag}: {}", text(&out.stderr));
+    }
+}
+
+/// The benchmark runners answer `--help` with their flags and refuse a value they cannot read
+/// (`plan-bench --help` once said "unknown argument --help", and `--runs x` ran the default 5).
+#[test]
+fn benchmark_runners_have_help_and_refuse_bad_values() {
+    // Next to `stlc`: the rustc wrapper is a POSIX shell script, which does not pass on
+    // variables with a `-` in their name, such as `CARGO_BIN_EXE_plan-bench`.
+    let bin = |name: &str| std::path::Path::new(env!("CARGO_BIN_EXE_stlc")).with_file_name(name);
+    for name in ["plan-bench", "paper-tables"] {
+        let out = Command::new(bin(name)).arg("--help").output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{name} --help: {}", text(&out.stderr));
+        assert!(
+            text(&out.stdout).contains("--runs R"),
+            "{name} --help: {}",
+            text(&out.stdout)
+        );
+    }
+    for bad in [
+        &["--runs", "x"][..],
+        &["--mode", "robst"],
+        &["--search", "lse"],
+        &["--bogus"],
+    ] {
+        let out = Command::new(bin("plan-bench")).args(bad).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "plan-bench {bad:?}: {}", text(&out.stdout));
+        assert!(
+            text(&out.stderr).contains("try --help"),
+            "plan-bench {bad:?}: {}",
+            text(&out.stderr)
+        );
+    }
+}
+
+/// `stlc` alone is a usage error that shows the subcommands; it used to say only that `<FILE>`
+/// was missing, which sends a new user looking for a mission file to compile.
+#[test]
+fn bare_stlc_shows_the_subcommands() {
+    let out = stlc(&[]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    for word in ["Commands:", "check", "plan", "fly", "Exit codes"] {
+        assert!(err.contains(word), "`stlc` lacks `{word}`:\n{err}");
     }
 }

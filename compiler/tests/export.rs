@@ -245,6 +245,12 @@ fn bad_plans_and_oversized_uploads_are_errors() {
         "{}",
         text(&o.stderr)
     );
+    // The error says what does work.
+    assert!(
+        text(&o.stderr).contains("help: `--format stream`"),
+        "{}",
+        text(&o.stderr)
+    );
     // The same plan streams fine.
     let o = stlc(&[
         "export",
@@ -280,6 +286,21 @@ fn fly_sim_reports_tracking_and_flown_robustness() {
     ]);
     assert!(text(&o.stdout).contains("position error max"), "{}", text(&o.stdout));
     assert!(text(&o.stdout).contains("flown: ρ(φ)"));
+    // The first line says what was flown in the flags' own terms, not in Rust's debug form.
+    let first = text(&o.stdout).lines().next().unwrap_or_default().to_string();
+    assert!(
+        first.contains("via stream at 20 Hz")
+            && first.contains("wind (0.5, 0, 0) m/s with gusts of 0.2 m/s")
+            && first.contains("sensor noise 0.005 m position, 0.01 m/s velocity"),
+        "{first}"
+    );
+    let o = stlc(&["fly", PLAN, "--sim"]);
+    let first = text(&o.stdout).lines().next().unwrap_or_default().to_string();
+    // Onboard playback streams nothing: no rate to report.
+    assert!(
+        first.contains("via hl, no wind, no sensor noise") && !first.contains("Hz"),
+        "{first}"
+    );
     // The plan's hash ties it to its mission.
     let o = stlc(&["fly", PLAN, "--sim", "--mission", "examples/multi_mission.fbl"]);
     assert_eq!(o.status.code(), Some(1));
@@ -322,4 +343,112 @@ fn plan_output_reads_back() {
         text(&o.stdout),
         text(&o.stderr)
     );
+}
+
+/// A 100 s patrol plans and verifies, but its 100 pieces do not fit the trajectory memory:
+/// `fly --sim` (which flies `hl` by default) fails and points to `--via stream`, which flies it.
+#[test]
+fn a_plan_too_long_for_the_trajectory_memory_is_flown_through_the_stream() {
+    let dir = temp_dir("longfly");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mission = dir.join("long_patrol.fbl");
+    std::fs::write(
+        &mission,
+        "world box(x: [0, 10], y: [0, 10], z: [0, 3])
+region north = box(center: (5, 8.5, 1.5), half: 0.6)
+region south = box(center: (5, 1.5, 1.5), half: 0.6)
+fleet uav { vmax = 1 m/s  amax = 2 m/s^2  start = (5, 5, 1.5) }
+spec = always[0, 80] (eventually[0, 20] (uav in north) && eventually[0, 20] (uav in south))
+",
+    )
+    .unwrap();
+    let plan = dir.join("long.json");
+    let (m, p) = (mission.to_str().unwrap(), plan.to_str().unwrap());
+    // Robust mode: its plan moves on every piece (Boolean mode's fits compressed).
+    let o = stlc(&["plan", m, "-o", p]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = stlc(&["fly", p, "--sim"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    let e = text(&o.stderr);
+    assert!(e.contains("do not fit in the 4096-byte trajectory memory"), "{e}");
+    assert!(e.contains("help: fly it with `--via stream`"), "{e}");
+    let o = stlc(&["fly", p, "--sim", "--via", "stream"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}
+
+/// A flight flag out of range is a usage error naming the flag, before the plan is read; it
+/// was exit 1 blaming the plan file (`PLAN.json: invalid script option stream_rate: ...`).
+#[test]
+fn bad_script_flags_are_usage_errors_that_name_the_flag() {
+    let dir = temp_dir("bad-flags");
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    for (args, flag) in [
+        (
+            &["export", PLAN, "--format", "stream", "--rate", "2", "--out", out][..],
+            "--rate",
+        ),
+        (
+            &[
+                "export",
+                PLAN,
+                "--format",
+                "hl",
+                "--firmware",
+                "before-2024.10",
+                "--trajectory-id",
+                "12",
+                "--out",
+                out,
+            ],
+            "--trajectory-id 12",
+        ),
+        (
+            &["export", PLAN, "--format", "hl", "--hover=-1", "--out", out],
+            "--hover",
+        ),
+        (&["fly", PLAN, "--sim", "--via", "stream", "--rate", "0"], "--rate"),
+        (&["fly", PLAN, "--sim", "--land-duration", "0"], "--land-duration"),
+    ] {
+        let o = stlc(args);
+        assert_eq!(o.status.code(), Some(2), "stlc {args:?}: {}", text(&o.stderr));
+        let err = text(&o.stderr);
+        assert!(
+            err.contains("invalid-usage") && err.contains(flag),
+            "stlc {args:?}: {err}"
+        );
+        assert!(!err.contains(PLAN), "stlc {args:?} blames the plan: {err}");
+    }
+    assert!(!std::path::Path::new(out).exists(), "nothing is written");
+    // The CSV formats fly nothing and read none of these flags.
+    let o = stlc(&["export", PLAN, "--format", "crazyswarm", "--rate", "2", "--out", out]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}
+
+/// A plan given another mission is told so by name, whichever way that mission fails with the
+/// plan's parameters (reach-avoid's `delta` is no parameter of multi-mission: it was reported
+/// as "`--set delta=0.1` names no parameter", a flag the user never gave).
+#[test]
+fn another_mission_is_named_not_blamed_on_a_set_flag() {
+    for args in [
+        &["fly", PLAN, "--sim", "--mission", "examples/multi_mission.fbl"][..],
+        &["verify", PLAN, "--mission", "examples/multi_mission.fbl"],
+        &[
+            "render",
+            PLAN,
+            "--mission",
+            "examples/multi_mission.fbl",
+            "--svg",
+            "/dev/null",
+        ],
+    ] {
+        let o = stlc(args);
+        assert_eq!(o.status.code(), Some(1), "stlc {args:?}");
+        let err = text(&o.stderr);
+        assert!(
+            err.contains("plan-mission-mismatch") && err.contains("reach_avoid") && err.contains("multi_mission"),
+            "stlc {args:?}: {err}"
+        );
+        assert!(!err.contains("--set"), "stlc {args:?}: {err}");
+    }
 }

@@ -374,8 +374,12 @@ pub struct Unreachable {
     pub axis: usize,
     /// The distance to the region along `axis`, m.
     pub distance: f64,
-    /// v̄_axis · by: the farthest the drone can fly along the axis (m).
+    /// The farthest the drone can fly along the axis by then (m): v̄_axis · by, or with
+    /// stop-and-go motion the sum of the per-segment step bounds σ (about v̄_axis · by / 1.875).
     pub reach: f64,
+    /// Whether `reach` is the stop-and-go bound (the drone rests at every waypoint).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stop_and_go: bool,
 }
 
 impl std::fmt::Display for Unreachable {
@@ -385,9 +389,14 @@ impl std::fmt::Display for Unreachable {
             .as_deref()
             .map(|r| format!("`{r}`"))
             .unwrap_or("a region".into());
+        let bound = if self.stop_and_go {
+            "stopping at every waypoint (stop_and_go), at most"
+        } else {
+            "at most v̄·t ="
+        };
         write!(
             f,
-            "{} must be in {region} by t = {} s, but it starts {:.3} m from it along {} and can fly at most v̄·t = {:.3} m",
+            "{} must be in {region} by t = {} s, but it starts {:.3} m from it along {} and can fly {bound} {:.3} m",
             self.drone,
             self.by,
             self.distance,
@@ -453,6 +462,17 @@ fn close(a: f64, b: f64) -> bool {
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
+/// serde_json's message without the " at line L column C" it appends: the error variants
+/// carry the position themselves, and printed both it read twice.
+fn bare_message(e: &serde_json::Error) -> String {
+    let message = e.to_string();
+    let position = format!(" at line {} column {}", e.line(), e.column());
+    match message.strip_suffix(&position) {
+        Some(bare) => bare.to_string(),
+        None => message,
+    }
+}
+
 impl Plan {
     /// Whether the plan carries the continuous-time certificate.
     pub fn certified(&self) -> bool {
@@ -465,7 +485,7 @@ impl Plan {
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| PlanFileError::Syntax {
             line: e.line(),
             column: e.column(),
-            message: e.to_string(),
+            message: bare_message(&e),
         })?;
         let Some(object) = value.as_object() else {
             return Err(invalid("", "a plan is a JSON object"));
@@ -493,7 +513,7 @@ impl Plan {
                 path,
                 line: inner.line(),
                 column: inner.column(),
-                message: inner.to_string(),
+                message: bare_message(&inner),
             }
         })?;
         plan.validate()?;

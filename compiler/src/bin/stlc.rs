@@ -44,7 +44,9 @@ use stlc::source::{SourceMap, Span};
     long_about = "Checks .fbl missions, prints their elaborated formula, evaluates recorded \
                   trajectories against them and plans fleet trajectories that satisfy them.",
     args_conflicts_with_subcommands = true,
-    subcommand_negates_reqs = true
+    subcommand_negates_reqs = true,
+    // A bare `stlc` shows the subcommands, not only "required argument <FILE>".
+    arg_required_else_help = true
 )]
 struct Cli {
     #[command(subcommand)]
@@ -284,7 +286,8 @@ Exit codes (the same for every subcommand):
   0  success: the mission checks, the plan is certified, the trace satisfies the mission
   1  errors in the mission or its inputs (trace, starts file, plan file)
   2  usage or I/O error (bad flags, unreadable input, unwritable output)
-  3  result written, but not certified (plan) or not satisfied (trace)";
+  3  result written, but not certified (plan) or not satisfied (trace)
+  101  internal error: a bug in stlc (please report it with the mission)";
 
 // --------------------------------------------------------------------------------- messages
 
@@ -972,9 +975,11 @@ struct PlanArgs {
     /// SQP iteration limit per start.
     #[arg(long, value_name = "N")]
     max_iterations: Option<usize>,
-    /// Wall-clock budget in seconds, from the start of the command (reading and compiling the
-    /// mission included). When it runs out, or on Ctrl-C, the best plan so far is reported and
-    /// written with -o, marked by its status and certificate.
+    /// Wall-clock budget in seconds for the search, from the start of the command (reading and
+    /// compiling the mission included; the running SQP iteration finishes first). When it runs
+    /// out, or on Ctrl-C, the best plan so far is reported and written with -o, marked by its
+    /// status and certificate. The dense-time verification of that plan comes after the budget
+    /// (--no-verify skips it).
     #[arg(long, value_name = "SECONDS")]
     time_budget: Option<f64>,
     /// Planner options as JSON: any subset of the fields of `PlannerOptions` (trust region,
@@ -1277,6 +1282,11 @@ fn cmd_plan(
     }
 }
 
+/// "1 drone", "4 drones": a fleet's size in a report's first line.
+fn drone_count(n: usize) -> String {
+    format!("{n} drone{}", if n == 1 { "" } else { "s" })
+}
+
 /// The human summary of a plan: robustness, result, timing, each drone's start and end.
 fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f64) -> String {
     use std::fmt::Write as _;
@@ -1284,9 +1294,9 @@ fn plan_summary(plan: &stlc_runtime::optimize::Plan, mode: PlanMode, total_s: f6
     let r = &plan.robustness;
     let _ = writeln!(
         s,
-        "mission {}: {} drones, {} mode, {}",
+        "mission {}: {}, {} mode, {}",
         plan.mission,
-        plan.drones.len(),
+        drone_count(plan.drones.len()),
         mode.as_str(),
         plan.motion.as_str()
     );
@@ -1460,6 +1470,29 @@ fn show_progress(watches: &std::sync::mpsc::Receiver<Watch>) {
     }
 }
 
+/// One progress report: time, starts finished of those begun, iterations, the best exact
+/// ρ(φ_s) so far.
+fn progress_line(
+    mission: &str,
+    drones: usize,
+    seconds: f64,
+    (finished, begun): (usize, usize),
+    iterations: usize,
+    best: Option<f64>,
+) -> String {
+    let best = best.map_or("none yet".to_string(), |v| format!("{v:+.4}"));
+    // Before the first start begins (routes, initial guess) a count of 0/0 says nothing.
+    let starts = if begun == 0 {
+        "preparing the first start".to_string()
+    } else {
+        format!("{finished}/{begun} starts done")
+    };
+    format!(
+        "planning {mission} ({}): {seconds:.1} s, {starts}, {iterations} SQP iterations, best exact ρ(φ_s) {best}",
+        drone_count(drones)
+    )
+}
+
 /// Progress on stderr while the planner runs longer than a second: a spinner on a terminal,
 /// otherwise a line every 5 s. Shows the best exact strict robustness ρ(φ_s) so far. Returns
 /// the planner's [`Watch::Stop`] answer, `None` when the compiler thread is gone.
@@ -1493,14 +1526,13 @@ fn progress(
         // From now on every iterate's exact value feeds the display, not only the sign.
         control.watch();
         let tty = *tty.get_or_insert_with(|| std::io::IsTerminal::is_terminal(&std::io::stderr()));
-        let (finished, begun) = control.starts();
-        let best = control
-            .best_strict()
-            .map_or("none yet".to_string(), |v| format!("{v:+.4}"));
-        let msg = format!(
-            "planning {mission} ({drones} drones): {:.1} s, {finished}/{begun} starts done, {} SQP iterations, best exact ρ(φ_s) {best}",
+        let msg = progress_line(
+            mission,
+            drones,
             elapsed.as_secs_f64(),
-            control.iterations()
+            control.starts(),
+            control.iterations(),
+            control.best_strict(),
         );
         if tty {
             let s = spinner.get_or_insert_with(|| {
@@ -1532,6 +1564,20 @@ impl PlanMode {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn progress_before_the_first_start_shows_no_empty_count() {
+        let line = progress_line("reach_avoid", 4, 1.0, (0, 0), 0, None);
+        assert_eq!(
+            line,
+            "planning reach_avoid (4 drones): 1.0 s, preparing the first start, 0 SQP iterations, best exact ρ(φ_s) none yet"
+        );
+        let line = progress_line("keys_doors_2d", 1, 6.04, (1, 3), 55, Some(0.1038));
+        assert_eq!(
+            line,
+            "planning keys_doors_2d (1 drone): 6.0 s, 1/3 starts done, 55 SQP iterations, best exact ρ(φ_s) +0.1038"
+        );
+    }
 
     fn argv(line: &str) -> Vec<OsString> {
         std::iter::once("stlc")

@@ -22,13 +22,15 @@
 //! at t = 0 is judged with zero velocity.
 
 use super::context::Checker;
-use super::formula::{Aabb, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate, Shape, SignalKind};
+use super::formula::{
+    Aabb, DistOp, DistTarget, Formula, FormulaKind, Interval, Mission, Predicate, Region, Shape, SignalKind,
+};
 use super::geometry::{self, Room};
 use crate::diag::{Code, Diagnostic};
 use crate::source::Span;
 use rustc_hash::FxHashMap as HashMap;
 use std::collections::BTreeMap;
-use stlc_runtime::mission::polygon_edges;
+use stlc_runtime::mission::{Guarantee, polygon_edges};
 
 /// A predicate in the polarity the specification uses it: the predicate (or, when `negated`,
 /// its negation) must be positive.
@@ -167,7 +169,23 @@ impl InitialConditions {
     /// Collects the literals `m`'s specification requires at t = 0.
     pub fn of(m: &Mission) -> InitialConditions {
         let mut literals = Vec::new();
-        required_at_zero(&m.spec, false, m.plan.sample_period, &mut literals);
+        required_at_zero(&m.spec, false, m.plan.sample_period, Windows::Exact, &mut literals);
+        InitialConditions { literals }
+    }
+
+    /// The literals the certificate ρ(φ_s) > 0 needs at t = 0, a superset of [`Self::of`]'s:
+    /// strictification moves every existential window off offset 0 (S2) and widens universal
+    /// ones by a sample (S3), so `a until[0, T] b` needs `a` at t = 0 in φ_s even though φ is
+    /// met by `b` there, and `always(0, T]` reads t = 0. A start that violates one of them
+    /// may satisfy φ but can never be certified; random starts are drawn to meet these.
+    /// Without strictification (`guarantee = samples`) they are those of [`Self::of`].
+    pub fn for_certificate(m: &Mission) -> InitialConditions {
+        let windows = match m.plan.guarantee {
+            Guarantee::Continuous => Windows::Strict,
+            Guarantee::Samples => Windows::Exact,
+        };
+        let mut literals = Vec::new();
+        required_at_zero(&m.spec, false, m.plan.sample_period, windows, &mut literals);
         InitialConditions { literals }
     }
 
@@ -242,10 +260,22 @@ impl InitialConditions {
     }
 }
 
+/// Which windows [`required_at_zero`] reads: φ's own, or φ_s's strictified ones.
+#[derive(Clone, Copy, PartialEq)]
+enum Windows {
+    Exact,
+    Strict,
+}
+
 /// Pushes the literals of `f` (negated when `neg`) that must hold at the time `f` is
-/// evaluated at.
-fn required_at_zero(f: &Formula, neg: bool, h: f64, out: &mut Vec<Literal>) {
-    let contains_zero = |iv: &Interval| crate::ir::contains_zero(iv, h);
+/// evaluated at, in φ (`Exact`) or in φ_s (`Strict`).
+fn required_at_zero(f: &Formula, neg: bool, h: f64, w: Windows, out: &mut Vec<Literal>) {
+    // Whether a universal window (□, ¬◇, the outer window of ¬U) reads offset 0; S3 widens
+    // it to { j ≥ 0 : a − h ≤ j·h }.
+    let universal_at_zero = |iv: &Interval| match w {
+        Windows::Exact => crate::ir::contains_zero(iv, h),
+        Windows::Strict => crate::ir::strict_window(iv, h, crate::ir::Role::Universal).is_ok_and(|o| o.lo == 0),
+    };
     match (&f.kind, neg) {
         (FormulaKind::True | FormulaKind::False, _) => {}
         (FormulaKind::Pred(p), _) => out.push(Literal {
@@ -253,35 +283,39 @@ fn required_at_zero(f: &Formula, neg: bool, h: f64, out: &mut Vec<Literal>) {
             negated: neg,
             span: f.span,
         }),
-        (FormulaKind::Not(a), _) => required_at_zero(a, !neg, h, out),
+        (FormulaKind::Not(a), _) => required_at_zero(a, !neg, h, w, out),
         (FormulaKind::And(v), false) | (FormulaKind::Or(v), true) => {
-            v.iter().for_each(|a| required_at_zero(a, neg, h, out));
+            v.iter().for_each(|a| required_at_zero(a, neg, h, w, out));
         }
         (FormulaKind::And(v), true) | (FormulaKind::Or(v), false) => {
             if let [only] = v.as_slice() {
-                required_at_zero(only, neg, h, out);
+                required_at_zero(only, neg, h, w, out);
             }
         }
         // ¬(a → b) = a ∧ ¬b.
         (FormulaKind::Implies(a, b), true) => {
-            required_at_zero(a, false, h, out);
-            required_at_zero(b, true, h, out);
+            required_at_zero(a, false, h, w, out);
+            required_at_zero(b, true, h, w, out);
         }
         (FormulaKind::Implies(..), false) => {}
         // □ (or ¬◇) over an interval with offset 0 reads its operand at t.
         (FormulaKind::Always(iv, a), false) | (FormulaKind::Eventually(iv, a), true) => {
-            if contains_zero(iv) {
-                required_at_zero(a, neg, h, out);
+            if universal_at_zero(iv) {
+                required_at_zero(a, neg, h, w, out);
             }
         }
         (FormulaKind::Always(..), true) | (FormulaKind::Eventually(..), false) => {}
-        // a U_I b with 0 ∉ I needs a on [t, t'), so at t; ¬(a U_I b) = ¬a R_I ¬b needs ¬b at t
-        // when 0 ∈ I.
-        (FormulaKind::Until(iv, a, b), neg) => {
-            if !neg && !contains_zero(iv) {
-                required_at_zero(a, false, h, out);
-            } else if neg && contains_zero(iv) {
-                required_at_zero(b, true, h, out);
+        // a U_I b with 0 ∉ I needs a on [t, t'), so at t; in φ_s always, since S2 takes offset
+        // 0 out of I and S4 reads a on [t, t']. ¬(a U_I b) = ¬a R_I ¬b needs ¬b at t when its
+        // (universal) window holds offset 0.
+        (FormulaKind::Until(iv, a, _), false) => {
+            if w == Windows::Strict || !crate::ir::contains_zero(iv, h) {
+                required_at_zero(a, false, h, w, out);
+            }
+        }
+        (FormulaKind::Until(iv, _, b), true) => {
+            if universal_at_zero(iv) {
+                required_at_zero(b, true, h, w, out);
             }
         }
     }
@@ -414,6 +448,9 @@ struct Verdicts<'m> {
     /// Verdicts on region literals by polarity, name and shape: a polytope's test enumerates
     /// vertices, and a quantifier repeats the same region for every drone.
     regions: HashMap<RegionKey, (Truth, String)>,
+    /// Conjunctions that never hold because they put one drone in two regions with no point
+    /// in common: the walk slot of the `&&`, its span, the drone and why.
+    conflicts: Vec<(usize, Span, usize, String)>,
 }
 
 /// A region literal's polarity, the region's name and its shape's bits.
@@ -490,7 +527,19 @@ impl Verdicts<'_> {
                 if neg { t.not() } else { t }
             }
             FormulaKind::Not(a) => self.walk(a, !neg).not(),
-            FormulaKind::And(v) => all(v.iter().map(|a| self.walk(a, neg)).collect()),
+            FormulaKind::And(v) => {
+                let t = all(v.iter().map(|a| self.walk(a, neg)).collect());
+                match (t, neg) {
+                    (Truth::Maybe, false) => match self.disjoint_memberships(v) {
+                        Some((drone, why)) => {
+                            self.conflicts.push((slot, f.span, drone, why));
+                            Truth::Never
+                        }
+                        None => t,
+                    },
+                    _ => t,
+                }
+            }
             FormulaKind::Or(v) => any(v.iter().map(|a| self.walk(a, neg)).collect()),
             FormulaKind::Implies(a, b) => {
                 let ta = self.walk(a, !neg).not();
@@ -515,12 +564,58 @@ impl Verdicts<'_> {
         t
     }
 
+    /// Two operands of one `&&` that put the same drone in regions whose bounding boxes (within
+    /// the world) do not overlap, e.g. `d in left && d in right` 8 m apart: at no instant
+    /// can both hold (their depths are never both positive), whatever the time window around
+    /// them. Polytopes, whose extent is not computed, are skipped.
+    fn disjoint_memberships(&self, v: &[Formula]) -> Option<(usize, String)> {
+        let world = &self.mission.world;
+        let members: Vec<(usize, &Region, Aabb)> = v
+            .iter()
+            .filter_map(|a| match &a.kind {
+                FormulaKind::Pred(Predicate::In { drone, region }) => {
+                    Some((*drone, region, region.shape.bounds_within(world)?))
+                }
+                _ => None,
+            })
+            .collect();
+        for (i, (d, ra, a)) in members.iter().enumerate() {
+            for (e, rb, b) in &members[i + 1..] {
+                if d != e {
+                    continue;
+                }
+                // An empty box is the literal's own never-holds.
+                if (0..3).any(|k| a.hi[k] < a.lo[k] || b.hi[k] < b.lo[k]) {
+                    continue;
+                }
+                if let Some(k) = (0..3).find(|&k| a.hi[k] <= b.lo[k] || b.hi[k] <= a.lo[k]) {
+                    let gap = (b.lo[k] - a.hi[k]).max(a.lo[k] - b.hi[k]);
+                    let name = |r: &Region| r.name.as_ref().map_or("an inline region".into(), |n| format!("`{n}`"));
+                    return Some((
+                        *d,
+                        format!(
+                            "a drone cannot be in {} and in {} at once: they are {} m apart along {}",
+                            name(ra),
+                            name(rb),
+                            short(gap),
+                            ["x", "y", "z"][k]
+                        ),
+                    ));
+                }
+            }
+        }
+        None
+    }
+
     /// The spans of the predicates that make a never-holding formula never hold, walking the
     /// formula in the same order as [`walk`](Self::walk) (`at` is the visiting index): below a
     /// blamed node, the children whose verdict alone explains the node's (never under ∧, always
     /// under ¬ of a never, …) are blamed in turn.
     fn blame(&self, f: &Formula, at: &mut usize, blamed: bool, out: &mut Vec<Span>) {
         let t = self.truths[*at];
+        if blamed && self.conflicts.iter().any(|c| c.0 == *at) {
+            out.push(f.span);
+        }
         *at += 1;
         let h = self.mission.plan.sample_period;
         // Each child with the verdict that would explain this node's.
@@ -576,6 +671,7 @@ impl Checker<'_> {
             truths: Vec::new(),
             judged: Vec::new(),
             regions: HashMap::default(),
+            conflicts: Vec::new(),
         };
         let root = v.walk(&m.spec, false);
         let mut blamed = Vec::new();
@@ -623,6 +719,30 @@ impl Checker<'_> {
                     .primary(span, why)
                     .note(format!("for {instances}"))
                     .help("it constrains nothing: check the bound against the world box and the fleet's `vmax`"),
+            };
+            self.diags.push(d);
+        }
+
+        // A conjunction is reported once per place, for every drone a quantifier repeats it for.
+        let mut places: BTreeMap<Span, (&String, Vec<String>)> = BTreeMap::new();
+        for (_, span, drone, why) in &v.conflicts {
+            let e = places.entry(*span).or_insert((why, Vec::new()));
+            let name = &m.drones[*drone].name;
+            if !e.1.contains(name) {
+                e.1.push(name.clone());
+            }
+        }
+        for (span, (why, drones)) in places {
+            let d = if blamed.contains(&span) {
+                Diagnostic::error(Code::NeverHolds, "this conjunction can never hold")
+                    .primary(span, why.clone())
+                    .note(format!("for {}", drones.join(", ")))
+                    .note("the specification needs it, so no plan can satisfy the mission")
+            } else {
+                Diagnostic::warning(Code::NeverHolds, "this conjunction can never hold")
+                    .primary(span, why.clone())
+                    .note(format!("for {}", drones.join(", ")))
+                    .note("only the other alternatives of the `||` (or `exists`) around it can be satisfied")
             };
             self.diags.push(d);
         }

@@ -6,14 +6,16 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use stlc::flight::{FlightError, flown_robustness, mission_for_plan};
-use stlc_runtime::crazyflie::script::{ScriptOptions, Via, script};
+use stlc_runtime::crazyflie::WireError;
+use stlc_runtime::crazyflie::script::{ScriptError, ScriptOptions, Via, script};
 use stlc_runtime::crazyflie::{Firmware, crazyswarm};
 use stlc_runtime::plan::Plan;
-use stlc_runtime::sim::{Noise, SimOptions, Wind};
+use stlc_runtime::sim::{Noise, SimError, SimOptions, Wind};
 
 use super::{Outcome, Reporter};
-use stlc::diag::Code;
+use stlc::diag::{Code, Diagnostic};
 use stlc::limits::Limits;
+use stlc::source::SourceMap;
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ExportFormat {
@@ -80,6 +82,51 @@ pub struct ScriptArgs {
 }
 
 impl ScriptArgs {
+    /// The flags a flight script reads, checked before the plan is read: a bad value is a usage
+    /// error that names its flag (the script builder would name an option of its own and blame
+    /// the plan file).
+    fn check(&self) -> Result<(), String> {
+        for (flag, v) in [
+            ("--takeoff-duration", self.takeoff_duration),
+            ("--goto-duration", self.goto_duration),
+            ("--land-duration", self.land_duration),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{flag} must be a positive number of seconds, got {v}"));
+            }
+        }
+        if !(self.hover.is_finite() && self.hover >= 0.0) {
+            return Err(format!(
+                "--hover must be a non-negative number of seconds, got {}",
+                self.hover
+            ));
+        }
+        // The script builder's own rule (setpoints less than 500 ms apart), stated as a rate.
+        if !(self.rate.is_finite() && self.rate > 2.0) {
+            return Err(format!(
+                "--rate must be more than 2 Hz: the firmware's watchdog levels the drone after 500 ms without a setpoint, got {}",
+                self.rate
+            ));
+        }
+        let ids = self.options().firmware.trajectory_ids();
+        if self.trajectory_id >= ids {
+            return Err(format!(
+                "--trajectory-id {} is not below {ids}, the number of trajectory ids of --firmware {}",
+                self.trajectory_id,
+                self.firmware
+                    .to_possible_value()
+                    .map(|v| v.get_name().to_string())
+                    .unwrap_or_default()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Seconds a script flies besides the plan: take-off, go-to, hover and landing.
+    fn seconds(&self) -> f64 {
+        self.takeoff_duration + self.goto_duration + self.hover + self.land_duration
+    }
+
     fn options(&self) -> ScriptOptions {
         ScriptOptions {
             firmware: match self.firmware {
@@ -178,12 +225,13 @@ fn parse_noise(s: &str) -> Result<[f64; 2], String> {
 
 /// Reads and validates a plan file, and checks that sampling it stays within `--limit samples`:
 /// at its sample period (the CSV export, the flown trace of `fly --sim`, the margins of `verify`
-/// and `render`) and at each of `rates`
-/// (setpoints streamed, simulator steps), before anything is sampled.
+/// and `render`) and at each of `rates` (setpoints streamed, simulator steps: what, Hz, and
+/// the seconds of flight script beyond the plan that are sampled at that rate), before
+/// anything is sampled.
 pub(super) fn read_plan(
     path: &Path,
     limits: &Limits,
-    rates: &[(&str, f64)],
+    rates: &[(&str, f64, f64)],
     reporter: &Reporter,
 ) -> Result<Plan, Outcome> {
     let text = std::fs::read_to_string(path).map_err(|e| {
@@ -201,15 +249,18 @@ pub(super) fn read_plan(
         )
     })?;
     let at_period = [("at its sample period", 1.0 / plan.sample_period, 0.0)];
-    // A script adds take-off, go-to, hover and landing: well under a minute.
-    let scripts = rates.iter().map(|&(what, hz)| (what, hz, 60.0));
-    for (what, hz, extra) in at_period.into_iter().chain(scripts) {
+    for (what, hz, extra) in at_period.into_iter().chain(rates.iter().copied()) {
         let samples = (plan.horizon + extra) * hz + 1.0;
         if samples > limits.samples as f64 {
+            let script = if extra > 0.0 {
+                format!(" and its {} s of take-off, go-to, hover and landing", extra)
+            } else {
+                String::new()
+            };
             let d = stlc::diag::Diagnostic::error(
                 Code::PlanTooLong,
                 format!(
-                    "{}: sampling this {} s plan {what} gives {} samples per drone, more than the limit of {}",
+                    "{}: sampling this {} s plan{script} {what} gives {} samples per drone, more than the limit of {}",
                     path.display(),
                     plan.horizon,
                     stlc::limits::count(samples),
@@ -284,8 +335,15 @@ fn warn_outside_world(plan: &Plan) {
 }
 
 pub fn cmd_export(args: &ExportArgs, limits: &Limits, reporter: &Reporter) -> Outcome {
+    if matches!(args.format, ExportFormat::Hl | ExportFormat::Stream)
+        && let Err(e) = args.script.check()
+    {
+        return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e);
+    }
     let rates = match args.format {
-        ExportFormat::Stream => vec![("at the stream rate", args.script.rate)],
+        // Setpoints are streamed over the plan only; take-off, go-to and landing are
+        // high-level commands.
+        ExportFormat::Stream => vec![("at the stream rate", args.script.rate, 0.0)],
         _ => vec![],
     };
     let plan = match read_plan(&args.plan, limits, &rates, reporter) {
@@ -321,11 +379,12 @@ pub fn cmd_export(args: &ExportArgs, limits: &Limits, reporter: &Reporter) -> Ou
                 let s = match script(&plan, d, via, &options) {
                     Ok(s) => s,
                     Err(e) => {
-                        return reporter.fail_plain(
-                            Outcome::InvalidInput,
-                            Code::ExportFailed,
-                            format!("{}: {e}", args.plan.display()),
-                        );
+                        let mut diag = Diagnostic::error(Code::ExportFailed, format!("{}: {e}", args.plan.display()));
+                        if too_long_for_memory(&e) {
+                            diag =
+                                diag.help("`--format stream` (setpoints streamed from the laptop) has no such limit");
+                        }
+                        return reporter.fail(Outcome::InvalidInput, diag, &SourceMap::new());
                     }
                 };
                 let what = match s.image() {
@@ -408,6 +467,9 @@ pub fn cmd_fly(args: &FlyArgs, include: &[PathBuf], limits: &Limits, reporter: &
             "--gust must be a non-negative number of m/s",
         );
     }
+    if let Err(e) = args.script.check() {
+        return reporter.fail_plain(Outcome::UsageOrIo, Code::InvalidUsage, e);
+    }
     // An unwritable --flown file stops the command before the flight.
     let flown = match args.flown.as_deref().map(stlc::output::OutputFile::check) {
         None => None,
@@ -416,10 +478,16 @@ pub fn cmd_fly(args: &FlyArgs, include: &[PathBuf], limits: &Limits, reporter: &
     };
     let mut rates = vec![];
     if args.via == ViaArg::Stream {
-        rates.push(("at the stream rate", args.script.rate));
+        rates.push(("at the stream rate", args.script.rate, 0.0));
     }
     if args.sim {
-        rates.push(("at the simulator's physics rate", SimOptions::default().physics_rate));
+        // The simulator flies the whole script, as long as its flags make it: a long `--hover`
+        // is as many more physics steps.
+        rates.push((
+            "at the simulator's physics rate",
+            SimOptions::default().physics_rate,
+            args.script.seconds(),
+        ));
     }
     let plan = match read_plan(&args.plan, limits, &rates, reporter) {
         Ok(p) => p,
@@ -470,11 +538,11 @@ fn fly_sim(
     let flight = match stlc_runtime::sim::fly(plan, &options) {
         Ok(f) => f,
         Err(e) => {
-            return reporter.fail_plain(
-                Outcome::InvalidInput,
-                Code::SimulationFailed,
-                format!("simulation: {e}"),
-            );
+            let mut diag = Diagnostic::error(Code::SimulationFailed, format!("simulation: {e}"));
+            if matches!(&e, SimError::Script(e) if too_long_for_memory(e)) {
+                diag = diag.help("fly it with `--via stream`: streamed setpoints have no size limit");
+            }
+            return reporter.fail(Outcome::InvalidInput, diag, &SourceMap::new());
         }
     };
     let report = match flown_robustness(&compiled, &flight.flown, &front) {
@@ -505,20 +573,11 @@ fn fly_sim(
         outln!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
     } else {
         outln!(
-            "simulated {} ({} drones, via {}, {} Hz stream, {})",
+            "simulated {} ({}, {}, {})",
             plan.mission,
-            plan.drones.len(),
-            options.via.as_str(),
-            options.script.stream_rate,
-            match (&options.wind, &options.noise) {
-                (None, None) => "no wind, no sensor noise".to_string(),
-                (w, n) => format!(
-                    "wind {:?} m/s gust {} m/s, noise {:?}",
-                    w.as_ref().map(|w| w.mean).unwrap_or_default(),
-                    w.as_ref().map(|w| w.gust).unwrap_or_default(),
-                    n.as_ref().map(|n| (n.position, n.velocity))
-                ),
-            }
+            super::drone_count(plan.drones.len()),
+            sim_path(&options),
+            sim_disturbances(&options)
         );
         for d in &flight.drones {
             let t = &d.tracking;
@@ -553,6 +612,31 @@ fn fly_sim(
     }
 }
 
+/// How the simulated drones were flown, for the report's first line: the stream rate only
+/// where setpoints are streamed (onboard playback never uses it).
+fn sim_path(options: &SimOptions) -> String {
+    match options.via {
+        Via::Hl => "via hl".to_string(),
+        Via::Stream => format!("via stream at {} Hz", options.script.stream_rate),
+    }
+}
+
+/// The wind and noise the simulation ran with, in the flags' own units.
+fn sim_disturbances(options: &SimOptions) -> String {
+    let wind = match &options.wind {
+        None => "no wind".to_string(),
+        Some(w) => format!(
+            "wind ({}, {}, {}) m/s with gusts of {} m/s",
+            w.mean[0], w.mean[1], w.mean[2], w.gust
+        ),
+    };
+    let noise = match &options.noise {
+        None => "no sensor noise".to_string(),
+        Some(n) => format!("sensor noise {} m position, {} m/s velocity", n.position, n.velocity),
+    };
+    format!("{wind}, {noise}")
+}
+
 #[cfg(not(feature = "crazyflie"))]
 fn fly_live(_plan: &Plan, _args: &FlyArgs, reporter: &Reporter) -> Outcome {
     reporter.fail_plain(
@@ -571,5 +655,17 @@ fn fly_live(plan: &Plan, args: &FlyArgs, reporter: &Reporter) -> Outcome {
         &args.uri,
         args.json,
         reporter,
+    )
+}
+
+/// Whether the upload image of a plan does not fit the drone's trajectory memory: a plan too
+/// long for `hl`, which the stream (and Crazyswarm's own upload) still carries.
+fn too_long_for_memory(e: &ScriptError) -> bool {
+    matches!(
+        e,
+        ScriptError::Wire {
+            source: WireError::DoesNotFit { .. },
+            ..
+        }
     )
 }

@@ -957,10 +957,11 @@ pub(crate) fn generate_tokens(c: &Compiled, opts: &CodegenOptions) -> Result<Tok
         TokenStream::new()
     };
     let doc = format!(
-        " The generated specification of mission `{}`: {} drones, {} samples per drone at dt' = {} s, \
+        " The generated specification of mission `{}`: {} drone{}, {} samples per drone at dt' = {} s, \
          φ with {} nodes, φ_s with {} nodes, {} smoothing, final k = {}.",
         info.name,
         info.drones.len(),
+        if info.drones.len() == 1 { "" } else { "s" },
         samples,
         info.grid.sample_period(),
         c.phi.len(),

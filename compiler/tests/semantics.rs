@@ -1154,10 +1154,11 @@ proptest! {
                     prop_assert_eq!(ps.margin, stlc::passes::strictify::margin(po.rate, H, Strictness::DEFAULT));
                 }
                 // The same operator over the same interval...
-                _ if c.phi_s.nodes[s].kind_name() == c.phi.nodes[o].kind_name() => {
-                    prop_assert_eq!(c.phi_s.nodes[s].window().map(|w| w.interval), c.phi.nodes[o].window().map(|w| w.interval));
-                }
-                // ...or one whose exact window holds only offset 0, which φ drops for its operand.
+                _ if c.phi_s.nodes[s].kind_name() == c.phi.nodes[o].kind_name()
+                    && c.phi_s.nodes[s].window().map(|w| w.interval) == c.phi.nodes[o].window().map(|w| w.interval) => {}
+                // ...or one whose exact window holds only offset 0, which φ drops for its operand
+                // (whatever that operand is: `(□[0, 0.1] p) U[0.05, 0.15] true` keeps □[0, 0.05) in
+                // φ_s and maps it to the inner □[0, 0.1] of φ, an operator of the same kind).
                 _ => {
                     let w = c.phi_s.nodes[s].window().expect("a temporal node");
                     let exact = stlc::ir::exact_window(&w.interval, H).unwrap();

@@ -212,24 +212,19 @@ fn stepping_stones_are_certified_at_the_samples_only_and_every_output_says_so() 
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// `stlc plan` on a search that runs long (a start from which no plan is found, many
-/// retries), with stderr read as it comes; returns once the progress line shows the search
-/// running, so the signal handlers are in place.
-fn long_search(plan: &std::path::Path) -> (std::process::Child, std::sync::mpsc::Receiver<String>) {
+/// `stlc plan` on a search that runs long (`args`: starts from which no plan is found, many
+/// retries), with stderr read as it comes; returns once the progress line of `mission` shows
+/// the search running, so the signal handlers are in place.
+fn long_search(
+    mission: &str,
+    args: &[&str],
+    plan: &std::path::Path,
+) -> (std::process::Child, std::sync::mpsc::Receiver<String>) {
     use std::io::BufRead;
     let mut child = Command::new(env!("CARGO_BIN_EXE_stlc"))
-        .args([
-            "plan",
-            "examples/multi_mission.fbl",
-            "--set",
-            "D=4",
-            "--random-starts",
-            "24",
-            "--retries",
-            "100",
-            "-o",
-            plan.to_str().unwrap(),
-        ])
+        .args(["plan", &format!("examples/{mission}.fbl")])
+        .args(args)
+        .args(["-o", plan.to_str().unwrap()])
         .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -249,7 +244,7 @@ fn long_search(plan: &std::path::Path) -> (std::process::Child, std::sync::mpsc:
         let line = seen
             .recv_timeout(std::time::Duration::from_secs(120))
             .expect("no progress line within 120 s");
-        if line.starts_with("planning multi_mission") {
+        if line.starts_with(&format!("planning {}", mission.rsplit('/').next().unwrap())) {
             break;
         }
         assert!(started.elapsed().as_secs() < 120, "no progress line");
@@ -280,13 +275,18 @@ fn exit_within(child: &mut std::process::Child, secs: u64) -> std::process::Exit
     }
 }
 
-/// Whether the signal lands inside a start or between two retries, the plan kept says the
-/// search was interrupted (between retries it once kept the finished retry's `converged`).
+/// The plan kept after Ctrl-C says the search was interrupted even when it is a retry that
+/// ended on its own before the signal: here every retry stops after one iteration, so the
+/// best of the ~1000 finished in the first second is kept (it once kept its `max_iterations`,
+/// and the summary said the search gave up).
 #[test]
 fn ctrl_c_stops_the_search_and_keeps_the_best_plan() {
     let dir = scratch("ctrl-c");
     let plan = dir.join("plan.json");
-    let (mut child, stderr) = long_search(&plan);
+    let options = dir.join("options.json");
+    std::fs::write(&options, r#"{"guess": {"routes": false}, "max_iterations": 1}"#).unwrap();
+    let args = ["--planner-options", options.to_str().unwrap(), "--retries", "100000"];
+    let (mut child, stderr) = long_search("bench/line_obstacle", &args, &plan);
     interrupt(&child);
     let status = exit_within(&mut child, 120);
     // The best plan found does not certify (no start does here): exit 3, and it is written.
@@ -311,7 +311,10 @@ fn ctrl_c_stops_the_search_and_keeps_the_best_plan() {
 fn a_second_ctrl_c_exits_at_once_with_130() {
     let dir = scratch("ctrl-c-twice");
     let plan = dir.join("plan.json");
-    let (mut child, _stderr) = long_search(&plan);
+    // A start of four drones that no search certifies: the report after the first signal
+    // (verifying the plan kept) takes long enough for the second to land.
+    let args = ["--set", "D=4", "--random-starts", "24", "--retries", "100"];
+    let (mut child, _stderr) = long_search("multi_mission", &args, &plan);
     interrupt(&child);
     // Two signals sent back to back can merge into one pending signal: let the first land.
     std::thread::sleep(std::time::Duration::from_millis(20));

@@ -533,6 +533,61 @@ pub fn polygon_edges(points: &[[f64; 2]]) -> Vec<([f64; 2], f64)> {
         .collect()
 }
 
+/// The vertices of { p : nᵢ·p ≤ oᵢ for every row } ∩ `bx` (every feasible meeting point of
+/// three of those planes, the box's faces included), within a tolerance relative to the box's
+/// size, each once. Empty when the polytope has no point in the box. The checker decides with
+/// it whether a polytope is empty or flat, and the initialiser bounds a polytope obstacle by it.
+pub fn polytope_vertices(rows: &[([f64; 3], f64)], bx: &Aabb) -> Vec<[f64; 3]> {
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let dist =
+        |a: [f64; 3], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let mut all: Vec<([f64; 3], f64)> = rows.to_vec();
+    for a in 0..3 {
+        let mut e = [0.0; 3];
+        e[a] = 1.0;
+        all.push((e, bx.hi[a]));
+        e[a] = -1.0;
+        all.push((e, -bx.lo[a]));
+    }
+    let scale = (0..3).map(|a| bx.lo[a].abs().max(bx.hi[a].abs())).fold(1.0, f64::max);
+    let tol = 1e-9 * scale;
+    let mut out: Vec<[f64; 3]> = Vec::new();
+    let m = all.len();
+    for i in 0..m {
+        for j in i + 1..m {
+            let nij = cross(all[i].0, all[j].0);
+            if dot(nij, nij).sqrt() < 1e-12 {
+                continue;
+            }
+            for k in j + 1..m {
+                let (a, b, c) = (all[i], all[j], all[k]);
+                let det = dot(a.0, cross(b.0, c.0));
+                if det.abs() < 1e-12 {
+                    continue;
+                }
+                // Cramer's rule for aᵀp = a_b, bᵀp = b_b, cᵀp = c_b.
+                let p: [f64; 3] = std::array::from_fn(|x| {
+                    (a.1 * cross(b.0, c.0)[x] + b.1 * cross(c.0, a.0)[x] + c.1 * cross(a.0, b.0)[x]) / det
+                });
+                if p.iter().all(|v| v.is_finite())
+                    && all.iter().all(|(n, off)| dot(*n, p) <= off + tol)
+                    && !out.iter().any(|q| dist(*q, p) <= tol)
+                {
+                    out.push(p);
+                }
+            }
+        }
+    }
+    out
+}
+
 impl Shape {
     /// Closed membership test.
     pub fn contains(&self, p: [f64; 3]) -> bool {

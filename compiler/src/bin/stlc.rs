@@ -1410,9 +1410,10 @@ fn plan_failure(
         if plan.retries == 1 { "y" } else { "ies" }
     );
     // Whether the search ended on its own or was cut short decides what to try next.
+    use stlc_runtime::optimize::Status;
     let ended = match plan.status {
-        stlc_runtime::optimize::Status::Interrupted => format!("the search was interrupted ({ran})"),
-        stlc_runtime::optimize::Status::TimeBudget => format!("the time budget ran out ({ran})"),
+        Status::Interrupted => format!("the search was interrupted ({ran})"),
+        Status::TimeBudget => format!("the time budget ran out ({ran})"),
         _ => format!("the search gave up ({ran})"),
     };
     let _ = match &plan.unreachable {

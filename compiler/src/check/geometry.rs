@@ -9,7 +9,7 @@
 //! [`MAX_POLYTOPE_ROWS`] half-spaces are not tested (treated as overlapping the world).
 
 use super::formula::{Aabb, Shape};
-use stlc_runtime::mission::polygon_edges;
+use stlc_runtime::mission::{polygon_edges, polytope_vertices as vertices};
 
 /// Polytopes with more half-spaces than this are not tested.
 pub(crate) const MAX_POLYTOPE_ROWS: usize = 60;
@@ -230,48 +230,6 @@ fn unit_rows(normals: &[[f64; 3]], offsets: &[f64]) -> Option<Vec<([f64; 3], f64
             })
             .collect(),
     )
-}
-
-/// The vertices of {aᵢᵀp ≤ bᵢ} ∩ `bx`, within a tolerance relative to the box's size.
-fn vertices(rows: &[([f64; 3], f64)], bx: &Aabb) -> Vec<[f64; 3]> {
-    let mut all: Vec<([f64; 3], f64)> = rows.to_vec();
-    for a in 0..3 {
-        let mut e = [0.0; 3];
-        e[a] = 1.0;
-        all.push((e, bx.hi[a]));
-        e[a] = -1.0;
-        all.push((e, -bx.lo[a]));
-    }
-    let scale = (0..3).map(|a| bx.lo[a].abs().max(bx.hi[a].abs())).fold(1.0, f64::max);
-    let tol = 1e-9 * scale;
-    let mut out: Vec<[f64; 3]> = Vec::new();
-    let m = all.len();
-    for i in 0..m {
-        for j in i + 1..m {
-            let nij = cross(all[i].0, all[j].0);
-            if norm(nij) < 1e-12 {
-                continue;
-            }
-            for k in j + 1..m {
-                let (a, b, c) = (all[i], all[j], all[k]);
-                let det = dot(a.0, cross(b.0, c.0));
-                if det.abs() < 1e-12 {
-                    continue;
-                }
-                // Cramer's rule for aᵀp = a_b, bᵀp = b_b, cᵀp = c_b.
-                let p: [f64; 3] = std::array::from_fn(|x| {
-                    (a.1 * cross(b.0, c.0)[x] + b.1 * cross(c.0, a.0)[x] + c.1 * cross(a.0, b.0)[x]) / det
-                });
-                if p.iter().all(|v| v.is_finite())
-                    && all.iter().all(|(n, off)| dot(*n, p) <= off + tol)
-                    && !out.iter().any(|q| norm(sub(*q, p)) <= tol)
-                {
-                    out.push(p);
-                }
-            }
-        }
-    }
-    out
 }
 
 /// Whether {aᵢᵀp ≤ bᵢ} ∩ `bx` has an interior point: its vertices span three dimensions.

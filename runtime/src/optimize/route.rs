@@ -98,7 +98,7 @@ use std::time::Instant;
 
 use super::GuessOptions;
 use super::sqp::Evaluator;
-use crate::mission::{Aabb, MissionInfo, Motion, Shape, polygon_edges};
+use crate::mission::{Aabb, MissionInfo, Motion, Shape, polygon_edges, polytope_vertices};
 use crate::spec::Specification;
 use crate::structure::Task;
 use crate::trajectory::{FeasibilityConstants, InitialState, Layout};
@@ -413,65 +413,19 @@ fn convex_rows(shape: &Shape) -> Option<Rows> {
     }
 }
 
-/// The bounding box of { p ∈ world : every row holds }, from the vertices of that polytope
-/// (every feasible intersection of three of its planes, the world's faces included); `None`
-/// when it has no vertex, i.e. no part inside the world.
+/// The bounding box of { p ∈ world : every row holds }, from the vertices of that polytope;
+/// `None` when it has no part inside the world.
 fn convex_bounds(rows: &[([f64; 3], f64)], world: &Aabb) -> Option<Aabb> {
-    let mut planes: Rows = rows.to_vec();
-    for a in 0..3 {
-        let mut n = [0.0; 3];
-        n[a] = 1.0;
-        planes.push((n, world.hi[a]));
-        n[a] = -1.0;
-        planes.push((n, -world.lo[a]));
-    }
-    let tol = 1e-9
-        * (1.0
-            + (0..3)
-                .map(|a| world.hi[a].abs().max(world.lo[a].abs()))
-                .fold(0.0, f64::max));
-    let mut out: Option<Aabb> = None;
-    let m = planes.len();
-    for i in 0..m {
-        for j in i + 1..m {
-            for k in j + 1..m {
-                let Some(p) = solve3([planes[i], planes[j], planes[k]]) else {
-                    continue;
-                };
-                if planes.iter().all(|(n, o)| dot(*n, p) <= o + tol) {
-                    let b = out.get_or_insert(Aabb { lo: p, hi: p });
-                    b.lo = std::array::from_fn(|a| b.lo[a].min(p[a]));
-                    b.hi = std::array::from_fn(|a| b.hi[a].max(p[a]));
-                }
-            }
-        }
-    }
-    out
+    let v = polytope_vertices(rows, world);
+    let first = *v.first()?;
+    Some(v.iter().fold(Aabb { lo: first, hi: first }, |b, p| Aabb {
+        lo: std::array::from_fn(|a| b.lo[a].min(p[a])),
+        hi: std::array::from_fn(|a| b.hi[a].max(p[a])),
+    }))
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// The point on the three planes n·p = o (Cramer's rule); `None` when they do not meet in one.
-fn solve3(r: [([f64; 3], f64); 3]) -> Option<[f64; 3]> {
-    let cross = |a: [f64; 3], b: [f64; 3]| {
-        [
-            a[1] * b[2] - a[2] * b[1],
-            a[2] * b[0] - a[0] * b[2],
-            a[0] * b[1] - a[1] * b[0],
-        ]
-    };
-    let (n0, n1, n2) = (r[0].0, r[1].0, r[2].0);
-    let c12 = cross(n1, n2);
-    let det = dot(n0, c12);
-    if det.abs() < 1e-12 {
-        return None;
-    }
-    let (c20, c01) = (cross(n2, n0), cross(n0, n1));
-    Some(std::array::from_fn(|a| {
-        (r[0].1 * c12[a] + r[1].1 * c20[a] + r[2].1 * c01[a]) / det
-    }))
 }
 
 /// An avoided region as the router keeps out of it: its bounding box within the world (raw and
